@@ -1,0 +1,36 @@
+# The core: no gRPC, protobuf or spdlog, so its tests and benchmarks build
+# here and run on a bare GPU machine.
+add_library(vopt_engine
+  src/status.cc
+  src/types.cc
+  src/volume.cc
+  src/transfer_function.cc
+  src/camera_frame.cc
+  src/mi.cc
+  src/view_sets.cc
+  src/optimiser.cc
+  src/cpu/cpu_engine.cc
+  src/factory.cc)
+target_include_directories(vopt_engine PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR}/include
+  ${CMAKE_CURRENT_SOURCE_DIR})  # "kernels/..." for both engines
+target_include_directories(vopt_engine PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(vopt_engine PUBLIC Threads::Threads)
+# Bit-equal engines: no contraction of a*b+c into an FMA on the host either.
+target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off -Wall -Wextra>)
+
+if(VOPT_HAVE_CUDA)
+  target_sources(vopt_engine PRIVATE src/cuda/cuda_engine.cu)
+  set_source_files_properties(src/factory.cc PROPERTIES COMPILE_DEFINITIONS VOPT_HAVE_CUDA=1)
+  # --fmad=false keeps the exact path's arithmetic equal to the CPU engine's.
+  target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -lineinfo --expt-relaxed-constexpr>)
+  target_link_libraries(vopt_engine PUBLIC CUDA::cudart_static)
+endif()
+
+# File formats: volumes, transfer functions, PNG.
+add_library(vopt_io
+  src/io/volume_io.cc
+  src/io/transfer_function_io.cc
+  src/io/png_io.cc)
+target_link_libraries(vopt_io PUBLIC vopt_engine PRIVATE ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
+target_compile_options(vopt_io PRIVATE -Wall -Wextra)

@@ -1,0 +1,107 @@
+// The abstract engine: a CPU implementation (the reference) and a CUDA one,
+// both built on the single definition of SPEC.md in engine/kernels/.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::engine {
+
+// Min and max of the finite values in each brick of kBrickSize^3 cells
+// (nodes shared with the neighbouring bricks included). Bricks with no finite
+// node hold min = +inf, max = -inf.
+struct BrickGrid {
+  static constexpr int kBrickSize = 8;
+  int bnx = 0, bny = 0, bnz = 0;
+  std::vector<float> min, max;
+  size_t count() const { return static_cast<size_t>(bnx) * bny * bnz; }
+};
+
+// A timestep as an engine holds it: immutable once uploaded, shared by every
+// query that runs on it, freed when the last one lets go.
+class ResidentVolume {
+ public:
+  virtual ~ResidentVolume() = default;
+
+  int nx = 0, ny = 0, nz = 0;
+  float sx = 1.0f, sy = 1.0f, sz = 1.0f;
+  double value_min = 0.0, value_max = 0.0;  // finite values only
+  uint64_t nan_nodes = 0;
+  BrickGrid bricks;
+  size_t device_bytes = 0;  // memory the engine holds for it
+};
+
+struct EvalControl {
+  // Polled between views (and between chunks of a view); true stops the
+  // batch with CANCELLED.
+  std::function<bool()> cancelled;
+  // Called with (views done, views total) as a batch progresses.
+  std::function<void(size_t, size_t)> progress;
+};
+
+struct MemoryInfo {
+  size_t total_bytes = 0;
+  size_t free_bytes = 0;
+  size_t resident_bytes = 0;  // held by this engine's volumes
+};
+
+enum class EngineKind { kAuto, kCpu, kCuda };
+const char* ToString(EngineKind k);
+StatusOr<EngineKind> ParseEngineKind(const std::string& s);
+
+struct EngineOptions {
+  int threads = 0;     // CPU: 0 = every hardware thread
+  int device = 0;      // CUDA: device index
+};
+
+class Engine {
+ public:
+  virtual ~Engine() = default;
+
+  virtual EngineKind kind() const = 0;
+  // "cpu (2 threads)", "cuda:0 NVIDIA H100 80GB HBM3".
+  virtual std::string description() const = 0;
+
+  // Validates (NaN policy, finiteness, dimensions) and makes the volume
+  // resident. Errors: INVALID_ARGUMENT for bad data, RESOURCE_EXHAUSTED
+  // when it does not fit.
+  virtual StatusOr<std::shared_ptr<const ResidentVolume>> Upload(const Volume& volume,
+                                                                 NanPolicy nan_policy) = 0;
+
+  // Evaluates the metric of every pose (one batch). Results in pose order,
+  // poses reported canonical.
+  virtual StatusOr<std::vector<ViewResult>> EvaluateViews(const ResidentVolume& volume,
+                                                          const ViewConfig& config,
+                                                          std::span<const Pose> poses,
+                                                          const EvalControl& control = {}) = 0;
+
+  // The joint histogram of one view (tests, studies); fills *result too.
+  virtual StatusOr<JointHistogram> ViewHistogram(const ResidentVolume& volume,
+                                                 const ViewConfig& config, Pose pose,
+                                                 ViewResult* result) = 0;
+
+  // The rendered image of one pose (premultiplied colour over black).
+  virtual StatusOr<Image> Render(const ResidentVolume& volume, const ViewConfig& config,
+                                 Pose pose) = 0;
+
+  virtual MemoryInfo Memory() const = 0;
+};
+
+// CPU: always available. CUDA: UNIMPLEMENTED when built without CUDA,
+// UNAVAILABLE when no device is present. AUTO: CUDA when it can be had,
+// else CPU (the fallback reason goes to *note when given).
+StatusOr<std::unique_ptr<Engine>> CreateEngine(EngineKind kind, const EngineOptions& options = {},
+                                               std::string* note = nullptr);
+
+// True when this build contains the CUDA engine.
+bool CudaCompiledIn();
+
+}  // namespace vopt::engine

@@ -1,0 +1,61 @@
+// Host-side pieces of SPEC.md shared by both engines: validation, the
+// transfer-function table, the camera frame, the brick visibility used for
+// empty-space skipping, and mutual information from integer counts.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "vopt/engine/engine.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::kernels {
+struct CameraFrame;
+struct MarchParams;
+struct Rgba;
+}  // namespace vopt::kernels
+
+namespace vopt::engine {
+
+// Dimensions, spacing, size, and the NaN policy (REJECT refuses NaN; +-Inf
+// is always refused). Messages name the first offending node.
+Status ValidateVolume(const Volume& volume, NanPolicy nan_policy);
+
+// Fills the fields of a ResidentVolume that both engines share: dims,
+// spacing, finite value range, NaN count, brick min/max.
+void DescribeVolume(const Volume& volume, ResidentVolume* out);
+
+// Every option of a ViewConfig against SPEC.md's domains.
+Status ValidateViewConfig(const ViewConfig& config);
+
+// SPEC §3: control points -> table (linear interpolation at m/(T-1),
+// constant beyond the end points). Refuses x or components outside [0, 1],
+// T < 2, density <= 0, no points.
+StatusOr<TransferFunction> BuildTransferFunction(const TransferFunctionSpec& spec);
+
+// The value range a view uses: the scene's pinned range, or the volume's.
+struct ValueRange {
+  double lo = 0.0, hi = 0.0;
+};
+ValueRange RangeInUse(const ResidentVolume& volume, const MetricOptions& metric);
+
+// SPEC §2 in double, rounded once to float.
+kernels::CameraFrame MakeCameraFrame(const ResidentVolume& volume, const CameraOptions& camera,
+                                     Pose pose);
+
+// One flag per brick: 1 when a sample in it can have TF opacity > 0.
+// Conservative by one table entry on each side to absorb float rounding.
+std::vector<uint8_t> BrickVisibility(const BrickGrid& bricks, const TransferFunction& tf,
+                                     const ValueRange& range);
+
+// Everything MarchRay needs except device pointers, which the engine sets:
+// tf and brick_visible are left null.
+kernels::MarchParams MakeMarchParams(const ResidentVolume& volume, const ViewConfig& config);
+
+// SPEC §5 from integer counts, in double, non-zero cells only.
+MiResult ComputeMi(const JointHistogram& hist, Estimator estimator);
+// Same, from a flat count array of value_bins x colour_bins.
+MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator);
+
+}  // namespace vopt::engine

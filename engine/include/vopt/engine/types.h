@@ -1,0 +1,139 @@
+// Plain-struct types shared by both engines, the optimiser, the file readers
+// and the server. Defaults are SPEC.md's.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vopt/engine/status.h"
+
+namespace vopt::engine {
+
+enum class CountMode { kVisible, kAll };
+enum class ColourMode { kComposite, kSample };
+enum class Estimator { kMillerMadow, kPlugin };
+enum class NanPolicy { kReject, kEmpty };
+// kExact: software trilinear, bit-equal between engines. kFast: the CUDA
+// engine's hardware-filtered texture (the CPU engine treats it as kExact).
+enum class Sampling { kExact, kFast };
+enum class Objective { kMaximize, kMinimize };
+
+const char* ToString(CountMode m);
+const char* ToString(ColourMode m);
+const char* ToString(Estimator m);
+const char* ToString(NanPolicy m);
+const char* ToString(Sampling m);
+const char* ToString(Objective m);
+
+// One timestep on the host: nx*ny*nz floats, x fastest.
+struct Volume {
+  int nx = 0, ny = 0, nz = 0;
+  float sx = 1.0f, sy = 1.0f, sz = 1.0f;
+  std::vector<float> data;
+
+  size_t voxel_count() const {
+    return static_cast<size_t>(nx) * static_cast<size_t>(ny) *
+           static_cast<size_t>(nz);
+  }
+};
+
+struct TfControlPoint {
+  double x = 0.0;                     // normalised value in [0, 1]
+  std::array<double, 4> rgba{};       // each in [0, 1]
+};
+
+struct TransferFunctionSpec {
+  int table_size = 256;               // T >= 2
+  double density = 1.0;               // rho > 0
+  std::vector<TfControlPoint> points; // sorted by x after validation
+};
+
+// The built table (SPEC §3): T RGBA entries, float.
+struct TransferFunction {
+  std::vector<std::array<float, 4>> table;
+  float density = 1.0f;
+};
+
+// The built-in default TF used when none is given (a ramp through blue,
+// green, yellow, red with rising opacity; zero opacity at the low end so
+// empty space stays empty).
+TransferFunctionSpec DefaultTransferFunctionSpec();
+
+struct CameraOptions {
+  double distance = 4.0;   // in units of the bounding radius R
+  double fov_y_deg = 30.0;
+  int width = 256;
+  int height = 256;
+};
+
+struct MetricOptions {
+  int value_bins = 512;    // Bx
+  int colour_levels = 8;   // L, By = L^3
+  double step_factor = 0.5;
+  CountMode count = CountMode::kVisible;
+  ColourMode colour = ColourMode::kComposite;
+  Estimator estimator = Estimator::kMillerMadow;
+  double ert = 0.0;        // early ray termination threshold; 0 = off
+  bool fixed_range = false;
+  double range_lo = 0.0, range_hi = 1.0;
+  NanPolicy nan_policy = NanPolicy::kReject;
+  bool empty_space_skipping = true;  // never changes a count
+  Sampling sampling = Sampling::kExact;
+};
+
+// Everything an evaluation needs besides the volume and the pose.
+struct ViewConfig {
+  CameraOptions camera;
+  MetricOptions metric;
+  TransferFunction tf;
+};
+
+struct Pose {
+  double theta = 0.0;  // yaw about +y, radians
+  double phi = 0.0;    // pitch from the xz-plane, radians
+};
+
+// Canonical form of SPEC §2: theta in [-pi, pi), phi in [-pi/2, pi/2].
+Pose CanonicalPose(Pose p);
+// Great-circle angle (radians) between the view directions of two poses.
+double GreatCircleAngle(Pose a, Pose b);
+
+// A joint histogram: value_bins x colour_bins exact counts, row-major by
+// value bin (J[x][y] at x * colour_bins + y).
+struct JointHistogram {
+  int value_bins = 0;
+  int colour_bins = 0;
+  std::vector<uint64_t> counts;
+};
+
+struct MiResult {
+  double mi_bits = 0.0;         // the chosen estimator
+  double mi_plugin_bits = 0.0;
+  double mi_mm_bits = 0.0;      // Miller-Madow
+  double h_x_bits = 0.0;
+  double h_y_bits = 0.0;
+  double h_xy_bits = 0.0;
+  uint64_t samples = 0;         // N
+  uint64_t occupied_cells = 0;  // Kxy
+  uint64_t occupied_x = 0;      // Kx
+  uint64_t occupied_y = 0;      // Ky
+  bool empty = true;            // N == 0
+};
+
+struct ViewResult {
+  Pose pose;                    // canonical
+  MiResult mi;
+  uint64_t samples_marched = 0; // samples whose value was computed
+  uint64_t samples_skipped = 0; // skipped by empty space or termination
+  double elapsed_ms = 0.0;      // this view's share of the batch's time
+};
+
+// An RGBA8 image, rows from the top.
+struct Image {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgba;
+};
+
+}  // namespace vopt::engine

@@ -1,0 +1,33 @@
+// Host/device qualifiers so the one definition of SPEC.md compiles under g++
+// (CPU engine) and nvcc (CUDA engine).
+#pragma once
+
+#if defined(__CUDACC__)
+#define VOPT_HD __host__ __device__ __forceinline__
+#else
+#define VOPT_HD inline
+#endif
+
+namespace vopt::kernels {
+
+struct Vec3 {
+  float x, y, z;
+};
+
+VOPT_HD Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+VOPT_HD Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+VOPT_HD Vec3 operator*(float s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
+VOPT_HD float Dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+VOPT_HD Vec3 Normalize(Vec3 a) {
+  // sqrt and division are correctly rounded on both compilers (no fast math),
+  // so this is bit-equal between engines.
+  float inv_len = 1.0f / sqrtf(Dot(a, a));
+  return inv_len * a;
+}
+VOPT_HD float MinF(float a, float b) { return a < b ? a : b; }
+VOPT_HD float MaxF(float a, float b) { return a > b ? a : b; }
+VOPT_HD float ClampF(float v, float lo, float hi) { return MinF(MaxF(v, lo), hi); }
+VOPT_HD int MinI(int a, int b) { return a < b ? a : b; }
+VOPT_HD int MaxI(int a, int b) { return a > b ? a : b; }
+
+}  // namespace vopt::kernels

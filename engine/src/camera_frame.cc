@@ -1,0 +1,163 @@
+// Host-side set-up shared by both engines: config validation, the camera
+// frame (double, rounded once), the march parameters and brick visibility.
+#include <algorithm>
+#include <cmath>
+#include <glm/glm.hpp>
+#include <numbers>
+#include <string>
+
+#include "kernels/march.h"
+#include "vopt/engine/metric.h"
+
+namespace vopt::engine {
+namespace {
+
+kernels::Vec3 ToVec3(const glm::dvec3& v) {
+  return {static_cast<float>(v.x), static_cast<float>(v.y), static_cast<float>(v.z)};
+}
+
+glm::dvec3 BoxExtent(const ResidentVolume& v) {
+  return {(v.nx - 1) * static_cast<double>(v.sx), (v.ny - 1) * static_cast<double>(v.sy),
+          (v.nz - 1) * static_cast<double>(v.sz)};
+}
+
+Status OutOfRange(const std::string& name, double value, const std::string& rule) {
+  return InvalidArgument(name + " " + std::to_string(value) + " invalid: " + rule);
+}
+
+}  // namespace
+
+Status ValidateViewConfig(const ViewConfig& c) {
+  const auto& cam = c.camera;
+  const auto& m = c.metric;
+  if (cam.width < 1 || cam.width > 16384) return OutOfRange("width", cam.width, "must be in [1, 16384]");
+  if (cam.height < 1 || cam.height > 16384) return OutOfRange("height", cam.height, "must be in [1, 16384]");
+  if (!(std::isfinite(cam.distance) && cam.distance > 0.0 && cam.distance <= 1e6)) {
+    return OutOfRange("distance", cam.distance, "must be in (0, 1e6] bounding radii");
+  }
+  if (!(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0)) {
+    return OutOfRange("fov", cam.fov_y_deg, "must be in (0, 180) degrees");
+  }
+  if (m.value_bins < 2 || m.value_bins > 65536) {
+    return OutOfRange("bins", m.value_bins, "must be in [2, 65536]");
+  }
+  if (m.colour_levels < 2 || m.colour_levels > 64) {
+    return OutOfRange("levels", m.colour_levels, "must be in [2, 64]");
+  }
+  const double cells = static_cast<double>(m.value_bins) * m.colour_levels * m.colour_levels *
+                       m.colour_levels;
+  if (cells > double(1 << 24)) {
+    return InvalidArgument("bins x levels^3 = " + std::to_string(static_cast<long long>(cells)) +
+                           " histogram cells invalid: at most 16777216");
+  }
+  if (!(std::isfinite(m.step_factor) && m.step_factor >= 1e-3 && m.step_factor <= 100.0)) {
+    return OutOfRange("step", m.step_factor, "must be in [0.001, 100] times the smallest spacing");
+  }
+  if (!(m.ert == 0.0 || (m.ert > 0.0 && m.ert <= 1.0))) {
+    return OutOfRange("ert", m.ert, "must be 0 (off) or in (0, 1]");
+  }
+  if (m.fixed_range) {
+    if (!(std::isfinite(m.range_lo) && std::isfinite(m.range_hi) && m.range_lo <= m.range_hi)) {
+      return InvalidArgument("range " + std::to_string(m.range_lo) + ":" +
+                             std::to_string(m.range_hi) +
+                             " invalid: needs finite lo <= hi");
+    }
+  }
+  if (c.tf.table.size() < 2) {
+    return InvalidArgument("transfer function table has " + std::to_string(c.tf.table.size()) +
+                           " entries: at least 2 are needed");
+  }
+  if (!(std::isfinite(c.tf.density) && c.tf.density > 0.0f)) {
+    return OutOfRange("density", c.tf.density, "must be finite and > 0");
+  }
+  return Status::Ok();
+}
+
+ValueRange RangeInUse(const ResidentVolume& v, const MetricOptions& m) {
+  if (m.fixed_range) return {m.range_lo, m.range_hi};
+  return {v.value_min, v.value_max};
+}
+
+kernels::CameraFrame MakeCameraFrame(const ResidentVolume& v, const CameraOptions& cam, Pose pose) {
+  const glm::dvec3 extent = BoxExtent(v);
+  const glm::dvec3 centre = 0.5 * extent;
+  const double radius = 0.5 * glm::length(extent);
+  const double ct = std::cos(pose.theta), st = std::sin(pose.theta);
+  const double cp = std::cos(pose.phi), sp = std::sin(pose.phi);
+  const glm::dvec3 eye = centre + cam.distance * radius * glm::dvec3(cp * st, sp, cp * ct);
+  const glm::dvec3 fwd = glm::normalize(centre - eye);
+  const glm::dvec3 right(ct, 0.0, -st);
+  const glm::dvec3 up = glm::cross(right, fwd);
+  kernels::CameraFrame f;
+  f.eye = ToVec3(eye);
+  f.fwd = ToVec3(fwd);
+  f.right = ToVec3(right);
+  f.up = ToVec3(up);
+  f.tan_half_fov = static_cast<float>(std::tan(cam.fov_y_deg * std::numbers::pi / 360.0));
+  f.aspect = static_cast<float>(static_cast<double>(cam.width) / cam.height);
+  f.width = cam.width;
+  f.height = cam.height;
+  return f;
+}
+
+std::vector<uint8_t> BrickVisibility(const BrickGrid& bricks, const TransferFunction& tf,
+                                     const ValueRange& range) {
+  const int t = static_cast<int>(tf.table.size());
+  // positive[m] = number of entries < m with opacity > 0.
+  std::vector<int> positive(t + 1, 0);
+  for (int m = 0; m < t; ++m) positive[m + 1] = positive[m] + (tf.table[m][3] > 0.0f ? 1 : 0);
+  const float lo = static_cast<float>(range.lo);
+  const float inv = range.hi > range.lo ? static_cast<float>(1.0 / (range.hi - range.lo)) : 0.0f;
+  std::vector<uint8_t> visible(bricks.count(), 0);
+  for (size_t b = 0; b < bricks.count(); ++b) {
+    if (!(bricks.min[b] <= bricks.max[b])) continue;  // no finite node
+    const float vmin = kernels::NormaliseValue(bricks.min[b], lo, inv);
+    const float vmax = kernels::NormaliseValue(bricks.max[b], lo, inv);
+    // Entries that a lookup in [vmin, vmax] can touch, widened by one.
+    const int m0 = std::max(0, static_cast<int>(std::floor(vmin * (t - 1))) - 1);
+    const int m1 = std::min(t - 1, static_cast<int>(std::floor(vmax * (t - 1))) + 2);
+    visible[b] = positive[m1 + 1] - positive[m0] > 0 ? 1 : 0;
+  }
+  return visible;
+}
+
+kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& c) {
+  kernels::MarchParams p{};
+  p.nx = v.nx;
+  p.ny = v.ny;
+  p.nz = v.nz;
+  p.spacing = {v.sx, v.sy, v.sz};
+  p.inv_spacing = {1.0f / v.sx, 1.0f / v.sy, 1.0f / v.sz};
+  p.box_hi = ToVec3(BoxExtent(v));
+  const double min_spacing = std::min({v.sx, v.sy, v.sz});
+  p.step = static_cast<float>(c.metric.step_factor * min_spacing);
+  const ValueRange r = RangeInUse(v, c.metric);
+  p.lo = static_cast<float>(r.lo);
+  p.inv_range = r.hi > r.lo ? static_cast<float>(1.0 / (r.hi - r.lo)) : 0.0f;
+  p.tf = nullptr;
+  p.tf_size = static_cast<int>(c.tf.table.size());
+  p.density = c.tf.density;
+  // Delta / min(spacing) is the step factor itself.
+  const double e = c.metric.step_factor;
+  p.exponent = static_cast<float>(e);
+  p.exponent_form = e == 1.0   ? kernels::ExponentForm::kOne
+                    : e == 0.5 ? kernels::ExponentForm::kHalf
+                    : e == 2.0 ? kernels::ExponentForm::kTwo
+                               : kernels::ExponentForm::kGeneral;
+  p.value_bins = c.metric.value_bins;
+  p.colour_levels = c.metric.colour_levels;
+  p.count_all = c.metric.count == CountMode::kAll;
+  p.colour_sample = c.metric.colour == ColourMode::kSample;
+  p.ert = c.metric.ert > 0.0 ? static_cast<float>(c.metric.ert) : 2.0f;
+  p.brick_visible = nullptr;
+  p.brick_size = BrickGrid::kBrickSize;
+  p.bnx = v.bricks.bnx;
+  p.bny = v.bricks.bny;
+  p.bnz = v.bricks.bnz;
+  const double extent = glm::length(BoxExtent(v));
+  const double reach = c.camera.distance * 0.5 * extent + extent;  // farthest t in the box
+  p.skip_margin = static_cast<float>(1e-3 * min_spacing + 4e-6 * reach);
+  return p;
+}
+
+}  // namespace vopt::engine

@@ -1,0 +1,295 @@
+#include "cpu/cpu_engine.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "kernels/march.h"
+#include "vopt/engine/metric.h"
+
+namespace vopt::engine {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+class CpuVolume : public ResidentVolume {
+ public:
+  std::vector<float> data;
+};
+
+// Adds runs of equal cells along a ray with one increment each.
+struct RunLengthSink {
+  uint64_t* counts;
+  int colour_bins;
+  int last = -1;
+  uint64_t run = 0;
+
+  void Count(int x, int y) {
+    const int cell = x * colour_bins + y;
+    if (cell == last) {
+      ++run;
+      return;
+    }
+    Flush();
+    last = cell;
+    run = 1;
+  }
+  void Flush() {
+    if (run != 0) counts[last] += run;
+    run = 0;
+    last = -1;
+  }
+};
+
+// Per-view constants: the march parameters with host pointers set.
+struct Prepared {
+  kernels::MarchParams params;
+  std::vector<kernels::Rgba> tf;
+  std::vector<uint8_t> brick_visible;
+  kernels::TrilinearSampler sampler;
+  int colour_bins = 0;
+  size_t cells = 0;
+};
+
+Prepared Prepare(const CpuVolume& v, const ViewConfig& c) {
+  Prepared p;
+  p.params = MakeMarchParams(v, c);
+  p.tf.reserve(c.tf.table.size());
+  for (const auto& e : c.tf.table) p.tf.push_back({e[0], e[1], e[2], e[3]});
+  p.params.tf = p.tf.data();
+  if (c.metric.empty_space_skipping && c.metric.count == CountMode::kVisible) {
+    p.brick_visible = BrickVisibility(v.bricks, c.tf, RangeInUse(v, c.metric));
+    p.params.brick_visible = p.brick_visible.data();
+  }
+  p.sampler.volume = {v.data.data(), v.nx, v.ny, v.nz};
+  const int l = c.metric.colour_levels;
+  p.colour_bins = l * l * l;
+  p.cells = static_cast<size_t>(c.metric.value_bins) * p.colour_bins;
+  return p;
+}
+
+struct RowStats {
+  uint64_t marched = 0, skipped = 0;
+};
+
+// Marches rows [row0, row1) of one view into counts.
+RowStats MarchRows(const Prepared& p, const kernels::CameraFrame& f, int row0, int row1,
+                   uint64_t* counts) {
+  RowStats s;
+  RunLengthSink sink{counts, p.colour_bins};
+  for (int j = row0; j < row1; ++j) {
+    for (int i = 0; i < f.width; ++i) {
+      const kernels::Ray ray = kernels::PixelRay(f, i, j);
+      const kernels::RayOutcome o = kernels::MarchRay(p.params, p.sampler, ray, sink);
+      s.marched += o.marched;
+      s.skipped += o.skipped;
+    }
+  }
+  sink.Flush();
+  return s;
+}
+
+class CpuEngine : public Engine {
+ public:
+  explicit CpuEngine(const EngineOptions& o) {
+    threads_ = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
+    threads_ = std::max(1, threads_);
+  }
+
+  EngineKind kind() const override { return EngineKind::kCpu; }
+  std::string description() const override {
+    return "cpu (" + std::to_string(threads_) + " thread" + (threads_ == 1 ? "" : "s") + ")";
+  }
+
+  StatusOr<std::shared_ptr<const ResidentVolume>> Upload(const Volume& volume,
+                                                         NanPolicy nan_policy) override {
+    VOPT_RETURN_IF_ERROR(ValidateVolume(volume, nan_policy));
+    auto v = std::make_shared<CpuVolume>();
+    DescribeVolume(volume, v.get());
+    v->data = volume.data;
+    v->device_bytes = v->data.size() * sizeof(float) + 2 * v->bricks.count() * sizeof(float);
+    return std::shared_ptr<const ResidentVolume>(std::move(v));
+  }
+
+  StatusOr<std::vector<ViewResult>> EvaluateViews(const ResidentVolume& volume,
+                                                  const ViewConfig& config,
+                                                  std::span<const Pose> poses,
+                                                  const EvalControl& control) override {
+    VOPT_ASSIGN_OR_RETURN(const CpuVolume* v, AsCpu(volume));
+    VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
+    const Prepared p = Prepare(*v, config);
+    std::vector<ViewResult> results(poses.size());
+    std::atomic<bool> stop{false};
+    std::mutex progress_mu;
+    size_t done = 0;
+    auto report = [&]() {
+      if (!control.progress) return;
+      std::lock_guard<std::mutex> lock(progress_mu);
+      control.progress(++done, poses.size());
+    };
+    auto cancelled = [&]() {
+      if (stop.load(std::memory_order_relaxed)) return true;
+      if (control.cancelled && control.cancelled()) stop = true;
+      return stop.load(std::memory_order_relaxed);
+    };
+    if (poses.size() >= 2 * static_cast<size_t>(threads_)) {
+      // Many views: each worker takes whole views, so nothing is merged.
+      std::atomic<size_t> next{0};
+      RunWorkers([&](int) {
+        std::vector<uint64_t> counts(p.cells);
+        for (size_t idx; (idx = next.fetch_add(1)) < poses.size();) {
+          if (cancelled()) return;
+          const auto t = Clock::now();
+          std::fill(counts.begin(), counts.end(), 0);
+          const Pose pose = CanonicalPose(poses[idx]);
+          const auto frame = MakeCameraFrame(*v, config.camera, pose);
+          const RowStats s = MarchRows(p, frame, 0, frame.height, counts.data());
+          results[idx] = Finish(pose, counts, config, s, MsSince(t));
+          report();
+        }
+      });
+    } else {
+      for (size_t idx = 0; idx < poses.size(); ++idx) {
+        if (cancelled()) break;
+        const auto t = Clock::now();
+        std::vector<uint64_t> counts;
+        RowStats s;
+        VOPT_RETURN_IF_ERROR(OneView(*v, p, config, poses[idx], &counts, &s, cancelled));
+        results[idx] = Finish(CanonicalPose(poses[idx]), counts, config, s, MsSince(t));
+        report();
+      }
+    }
+    if (stop) return Cancelled("evaluation cancelled after " + std::to_string(done) + " of " +
+                               std::to_string(poses.size()) + " views");
+    return results;
+  }
+
+  StatusOr<JointHistogram> ViewHistogram(const ResidentVolume& volume, const ViewConfig& config,
+                                         Pose pose, ViewResult* result) override {
+    VOPT_ASSIGN_OR_RETURN(const CpuVolume* v, AsCpu(volume));
+    VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
+    const Prepared p = Prepare(*v, config);
+    const auto t = Clock::now();
+    JointHistogram h;
+    h.value_bins = config.metric.value_bins;
+    h.colour_bins = p.colour_bins;
+    RowStats s;
+    VOPT_RETURN_IF_ERROR(OneView(*v, p, config, pose, &h.counts, &s, [] { return false; }));
+    if (result != nullptr) *result = Finish(CanonicalPose(pose), h.counts, config, s, MsSince(t));
+    return h;
+  }
+
+  StatusOr<Image> Render(const ResidentVolume& volume, const ViewConfig& config,
+                         Pose pose) override {
+    VOPT_ASSIGN_OR_RETURN(const CpuVolume* v, AsCpu(volume));
+    VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
+    const Prepared p = Prepare(*v, config);
+    const auto frame = MakeCameraFrame(*v, config.camera, CanonicalPose(pose));
+    Image img;
+    img.width = frame.width;
+    img.height = frame.height;
+    img.rgba.assign(static_cast<size_t>(img.width) * img.height * 4, 255);
+    std::atomic<int> next_row{0};
+    RunWorkers([&](int) {
+      kernels::NullSink sink;
+      for (int j; (j = next_row.fetch_add(1)) < frame.height;) {
+        for (int i = 0; i < frame.width; ++i) {
+          const auto o = kernels::MarchRay(p.params, p.sampler, kernels::PixelRay(frame, i, j), sink);
+          uint8_t* px = &img.rgba[(static_cast<size_t>(j) * frame.width + i) * 4];
+          const float c[3] = {o.r, o.g, o.b};
+          for (int k = 0; k < 3; ++k) {
+            px[k] = static_cast<uint8_t>(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
+          }
+        }
+      }
+    });
+    return img;
+  }
+
+  MemoryInfo Memory() const override { return {}; }
+
+ private:
+  static StatusOr<const CpuVolume*> AsCpu(const ResidentVolume& volume) {
+    const auto* v = dynamic_cast<const CpuVolume*>(&volume);
+    if (v == nullptr) return FailedPrecondition("volume was not uploaded to the cpu engine");
+    return v;
+  }
+
+  template <class F>
+  void RunWorkers(F&& body) const {
+    if (threads_ == 1) {
+      body(0);
+      return;
+    }
+    std::vector<std::thread> pool;
+    pool.reserve(threads_);
+    for (int w = 0; w < threads_; ++w) pool.emplace_back([&, w] { body(w); });
+    for (auto& t : pool) t.join();
+  }
+
+  // One view split into row blocks over the workers, each with its own
+  // histogram, summed at the end (integer sums: order does not matter).
+  template <class IsCancelled>
+  Status OneView(const CpuVolume& v, const Prepared& p, const ViewConfig& config, Pose pose,
+                 std::vector<uint64_t>* counts, RowStats* stats, IsCancelled&& cancelled) const {
+    const auto frame = MakeCameraFrame(v, config.camera, CanonicalPose(pose));
+    constexpr int kRowsPerBlock = 4;
+    std::vector<std::vector<uint64_t>> partial(threads_);
+    std::vector<RowStats> row_stats(threads_);
+    std::atomic<int> next{0};
+    std::atomic<bool> stopped{false};
+    RunWorkers([&](int w) {
+      partial[w].assign(p.cells, 0);
+      for (int b; (b = next.fetch_add(kRowsPerBlock)) < frame.height;) {
+        if (cancelled()) {
+          stopped = true;
+          return;
+        }
+        const RowStats s = MarchRows(p, frame, b, std::min(b + kRowsPerBlock, frame.height),
+                                     partial[w].data());
+        row_stats[w].marched += s.marched;
+        row_stats[w].skipped += s.skipped;
+      }
+    });
+    if (stopped) return Cancelled("evaluation cancelled");
+    *counts = std::move(partial[0]);
+    for (int w = 1; w < threads_; ++w) {
+      for (size_t c = 0; c < p.cells; ++c) (*counts)[c] += partial[w][c];
+    }
+    for (const auto& s : row_stats) {
+      stats->marched += s.marched;
+      stats->skipped += s.skipped;
+    }
+    return Status::Ok();
+  }
+
+  static ViewResult Finish(Pose pose, const std::vector<uint64_t>& counts, const ViewConfig& c,
+                           const RowStats& s, double ms) {
+    ViewResult r;
+    r.pose = pose;
+    const int l = c.metric.colour_levels;
+    r.mi = ComputeMi(counts.data(), c.metric.value_bins, l * l * l, c.metric.estimator);
+    r.samples_marched = s.marched;
+    r.samples_skipped = s.skipped;
+    r.elapsed_ms = ms;
+    return r;
+  }
+
+  int threads_ = 1;
+};
+
+}  // namespace
+
+std::unique_ptr<Engine> MakeCpuEngine(const EngineOptions& options) {
+  return std::make_unique<CpuEngine>(options);
+}
+
+}  // namespace vopt::engine

@@ -1,0 +1,43 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Tests read ../shared/data beside the checkout; VOPT_TEST_DATA overrides it
+# at run time (the GPU machine gets a copy inside the repo).
+set(VOPT_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Test volumes")
+
+# vopt_add_test(NAME SOURCES... LIBS libs... [LABELS labels...])
+function(vopt_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  foreach(src IN LISTS T_SOURCES)
+    if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
+      return()  # an area whose tests are not written yet
+    endif()
+  endforeach()
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main Threads::Threads)
+  target_compile_definitions(${name} PRIVATE VOPT_SHARED_DATA_DIR="${VOPT_SHARED_DATA_DIR}")
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  set(props "")
+  if(T_LABELS)
+    set(props PROPERTIES LABELS "${T_LABELS}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 ${props})
+endfunction()
+
+vopt_add_test(kernels_test SOURCES kernels_test.cc LIBS vopt_engine)
+vopt_add_test(mi_test SOURCES mi_test.cc LIBS vopt_engine)
+vopt_add_test(engine_test SOURCES engine_test.cc LIBS vopt_engine vopt_io)
+vopt_add_test(optimiser_test SOURCES optimiser_test.cc LIBS vopt_engine vopt_io)
+vopt_add_test(golden_test SOURCES golden_test.cc LIBS vopt_engine vopt_io)
+vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
+vopt_add_test(sphere_map_test SOURCES sphere_map_test.cc LIBS vopt_cli_lib)
+vopt_add_test(conformance_test SOURCES conformance_test.cc LIBS vopt_engine vopt_io LABELS gpu)
+vopt_add_test(cli_test SOURCES cli_test.cc LIBS vopt_engine)
+if(VOPT_BUILD_SERVICE)
+  vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client)
+endif()
+
+add_subdirectory(bench)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/stress/CMakeLists.txt)
+  add_subdirectory(stress)
+endif()
