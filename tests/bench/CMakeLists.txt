@@ -1,1 +1,15 @@
-# Benchmarks: see tests/bench/README.md
+# Benchmarks (not timed tests): run by hand, results in docs/benchmarks.md.
+foreach(bench cpu_bench gpu_bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${bench}.cc)
+    add_executable(${bench} ${bench}.cc)
+    target_link_libraries(${bench} PRIVATE vopt_engine vopt_io Threads::Threads)
+    target_include_directories(${bench} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+    target_compile_definitions(${bench} PRIVATE VOPT_SHARED_DATA_DIR="${VOPT_SHARED_DATA_DIR}")
+  endif()
+endforeach()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/accuracy/CMakeLists.txt)
+  add_subdirectory(accuracy)
+endif()
+if(VOPT_BUILD_SERVICE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/service/CMakeLists.txt)
+  add_subdirectory(service)
+endif()
