@@ -1,0 +1,64 @@
+// Synthetic volumes for tests and benchmarks.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+
+#include "vopt/engine/types.h"
+
+namespace vopt::testing {
+
+// A few Gaussian blobs of different heights in an otherwise empty box: a
+// smooth field with one dominant structure and empty space around it.
+inline engine::Volume MakeBlobs(int n, float spacing = 1.0f) {
+  engine::Volume v;
+  v.nx = v.ny = v.nz = n;
+  v.sx = v.sy = v.sz = spacing;
+  v.data.resize(v.voxel_count());
+  struct Blob { double x, y, z, r, h; };
+  const Blob blobs[] = {{0.35, 0.4, 0.5, 0.12, 1.0}, {0.65, 0.6, 0.45, 0.08, 0.7},
+                        {0.5, 0.3, 0.7, 0.06, 0.5}};
+  for (int k = 0; k < n; ++k) {
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) {
+        const double x = double(i) / (n - 1), y = double(j) / (n - 1), z = double(k) / (n - 1);
+        double f = 0;
+        for (const auto& b : blobs) {
+          const double d2 = (x - b.x) * (x - b.x) + (y - b.y) * (y - b.y) + (z - b.z) * (z - b.z);
+          f += b.h * std::exp(-d2 / (2 * b.r * b.r));
+        }
+        v.data[i + static_cast<size_t>(n) * (j + static_cast<size_t>(n) * k)] = static_cast<float>(f);
+      }
+    }
+  }
+  return v;
+}
+
+// A noisy multimodal field: sum of sines plus uniform noise.
+inline engine::Volume MakeNoisy(int n, uint64_t seed = 1) {
+  engine::Volume v;
+  v.nx = v.ny = v.nz = n;
+  v.data.resize(v.voxel_count());
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> noise(-0.15f, 0.15f);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double x = double(i) / (n - 1), y = double(j) / (n - 1), z = double(k) / (n - 1);
+        const double f = std::sin(7 * x) * std::cos(5 * y) + 0.5 * std::sin(11 * z + 3 * x);
+        v.data[i + static_cast<size_t>(n) * (j + static_cast<size_t>(n) * k)] =
+            static_cast<float>(f) + noise(rng);
+      }
+  return v;
+}
+
+// Nodes with x index below mask_below set to NaN (missing data).
+inline void MaskBelowX(engine::Volume* v, int mask_below) {
+  for (int k = 0; k < v->nz; ++k)
+    for (int j = 0; j < v->ny; ++j)
+      for (int i = 0; i < std::min(mask_below, v->nx); ++i)
+        v->data[i + static_cast<size_t>(v->nx) * (j + static_cast<size_t>(v->ny) * k)] = std::nanf("");
+}
+
+}  // namespace vopt::testing
