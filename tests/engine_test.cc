@@ -1,0 +1,276 @@
+// CPU engine invariants: skipping changes no count, determinism across
+// runs and thread counts, canonical poses, NaN policies, validation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "kernels/march.h"
+#include "synthetic.h"
+#include "vopt/engine/engine.h"
+#include "vopt/engine/metric.h"
+#include "vopt/engine/view_sets.h"
+
+namespace vopt {
+namespace {
+
+using namespace engine;
+constexpr double kPi = std::numbers::pi;
+
+std::unique_ptr<Engine> Cpu(int threads = 0) {
+  auto e = CreateEngine(EngineKind::kCpu, {.threads = threads});
+  EXPECT_TRUE(e.ok());
+  return std::move(e).value();
+}
+
+ViewConfig SmallConfig(int size = 48) {
+  ViewConfig c;
+  c.camera.width = c.camera.height = size;
+  c.tf = BuildTransferFunction(DefaultTransferFunctionSpec()).value();
+  return c;
+}
+
+const std::vector<Pose> kPoses = {{0.0, 0.0},       {0.7, 0.3},  {-2.0, -1.1},
+                                  {0.0, kPi / 2},   {1.0, -kPi / 2}, {-kPi, 0.2}};
+
+TEST(CpuEngine, SkippingChangesNoCount) {
+  auto e = Cpu();
+  auto v = e->Upload(testing::MakeBlobs(40), NanPolicy::kReject).value();
+  for (ColourMode colour : {ColourMode::kComposite, ColourMode::kSample}) {
+    for (double ert : {0.0, 0.9}) {
+      ViewConfig on = SmallConfig();
+      on.metric.colour = colour;
+      on.metric.ert = ert;
+      ViewConfig off = on;
+      off.metric.empty_space_skipping = false;
+      uint64_t skipped_total = 0;
+      for (const Pose& p : kPoses) {
+        ViewResult ron, roff;
+        const auto hon = e->ViewHistogram(*v, on, p, &ron).value();
+        const auto hoff = e->ViewHistogram(*v, off, p, &roff).value();
+        ASSERT_EQ(hon.counts, hoff.counts) << "pose " << p.theta << "," << p.phi;
+        // Every sample is either marched or skipped, whatever the path.
+        EXPECT_EQ(ron.samples_marched + ron.samples_skipped,
+                  roff.samples_marched + roff.samples_skipped);
+        EXPECT_LT(ron.samples_marched, roff.samples_marched);
+        skipped_total += ron.samples_skipped;
+      }
+      EXPECT_GT(skipped_total, 0u);
+    }
+  }
+}
+
+TEST(CpuEngine, DeterministicAcrossRunsAndThreads) {
+  auto v1 = testing::MakeNoisy(32);
+  std::vector<JointHistogram> hs;
+  for (int threads : {1, 2, 3, 5}) {
+    auto e = Cpu(threads);
+    auto v = e->Upload(v1, NanPolicy::kReject).value();
+    for (int run = 0; run < 2; ++run) {
+      hs.push_back(e->ViewHistogram(*v, SmallConfig(37), {0.4, 0.2}, nullptr).value());
+    }
+  }
+  for (size_t i = 1; i < hs.size(); ++i) EXPECT_EQ(hs[i].counts, hs[0].counts) << i;
+}
+
+TEST(CpuEngine, BatchEqualsOneByOne) {
+  auto e = Cpu(2);
+  auto v = e->Upload(testing::MakeBlobs(32), NanPolicy::kReject).value();
+  const auto poses = FibonacciViews(9);  // >= 2 x threads: the per-view path
+  const auto batch = e->EvaluateViews(*v, SmallConfig(32), poses).value();
+  ASSERT_EQ(batch.size(), poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const auto one = e->EvaluateViews(*v, SmallConfig(32), std::span(&poses[i], 1)).value();
+    EXPECT_EQ(one[0].mi.samples, batch[i].mi.samples);
+    EXPECT_EQ(one[0].mi.mi_bits, batch[i].mi.mi_bits);
+    EXPECT_EQ(one[0].samples_marched, batch[i].samples_marched);
+  }
+}
+
+TEST(CpuEngine, CanonicalPoseEquivalence) {
+  auto e = Cpu();
+  auto v = e->Upload(testing::MakeNoisy(32), NanPolicy::kReject).value();
+  for (const Pose& p : std::vector<Pose>{{0.3, 0.4}, {-1.2, -0.9}, {2.5, 1.2}}) {
+    const Pose twin{p.theta + kPi, kPi - p.phi};
+    const std::vector<Pose> both = {p, twin};
+    const auto r = e->EvaluateViews(*v, SmallConfig(), both).value();
+    EXPECT_NEAR(r[0].mi.mi_bits, r[1].mi.mi_bits, 1e-4);
+    EXPECT_NEAR(r[1].pose.theta, CanonicalPose(p).theta, 1e-9);
+    EXPECT_NEAR(r[1].pose.phi, CanonicalPose(p).phi, 1e-9);
+    EXPECT_GE(r[1].pose.theta, -kPi);
+    EXPECT_LT(r[1].pose.theta, kPi);
+  }
+}
+
+TEST(CpuEngine, ConstantFieldHasZeroMi) {
+  Volume c;
+  c.nx = c.ny = c.nz = 16;
+  c.data.assign(c.voxel_count(), 3.0f);
+  auto e = Cpu();
+  auto v = e->Upload(c, NanPolicy::kReject).value();
+  // hi == lo: v = 0, where the default TF has zero opacity: empty view.
+  auto r = e->EvaluateViews(*v, SmallConfig(), std::vector<Pose>{{0, 0}}).value();
+  EXPECT_TRUE(r[0].mi.empty);
+  EXPECT_EQ(r[0].mi.mi_bits, 0.0);
+  // Count every sample: one value bin, colours vary -> MI exactly 0, no NaN.
+  ViewConfig all = SmallConfig();
+  all.metric.count = CountMode::kAll;
+  r = e->EvaluateViews(*v, all, std::vector<Pose>{{0, 0}}).value();
+  EXPECT_FALSE(r[0].mi.empty);
+  EXPECT_EQ(r[0].mi.mi_bits, 0.0);
+  EXPECT_EQ(r[0].mi.h_x_bits, 0.0);
+  EXPECT_FALSE(std::isnan(r[0].mi.mi_plugin_bits));
+}
+
+TEST(CpuEngine, CountAllIncludesInvisible) {
+  auto e = Cpu();
+  auto v = e->Upload(testing::MakeBlobs(32), NanPolicy::kReject).value();
+  ViewConfig vis = SmallConfig(), all = SmallConfig();
+  all.metric.count = CountMode::kAll;
+  const Pose p{0.2, 0.1};
+  const auto rv = e->EvaluateViews(*v, vis, std::span(&p, 1)).value();
+  const auto ra = e->EvaluateViews(*v, all, std::span(&p, 1)).value();
+  EXPECT_GT(ra[0].mi.samples, rv[0].mi.samples);
+  EXPECT_EQ(ra[0].samples_skipped, 0u);  // no skipping under count = ALL
+  EXPECT_EQ(ra[0].mi.samples, ra[0].samples_marched);  // no NaN: every sample counts
+}
+
+TEST(CpuEngine, NanPolicies) {
+  auto vol = testing::MakeBlobs(32);
+  testing::MaskBelowX(&vol, 12);
+  auto e = Cpu();
+  auto rejected = e->Upload(vol, NanPolicy::kReject);
+  ASSERT_FALSE(rejected.ok());
+  EXPECT_EQ(rejected.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(rejected.status().message().find("NaN"), std::string::npos);
+
+  auto v = e->Upload(vol, NanPolicy::kEmpty).value();
+  EXPECT_EQ(v->nan_nodes, 12u * 32 * 32);
+  ViewConfig all = SmallConfig(24);
+  all.metric.count = CountMode::kAll;
+  const Pose p{0.5, 0.3};
+  const auto r = e->EvaluateViews(*v, all, std::span(&p, 1)).value();
+  // Independent count: samples whose cell has no NaN node (x cell >= 12).
+  const auto frame = MakeCameraFrame(*v, all.camera, p);
+  const auto params = MakeMarchParams(*v, all);
+  uint64_t want = 0, total = 0;
+  for (int j = 0; j < frame.height; ++j) {
+    for (int i = 0; i < frame.width; ++i) {
+      const auto ray = kernels::PixelRay(frame, i, j);
+      float t0, t1;
+      if (!kernels::IntersectBox(ray, {0, 0, 0}, params.box_hi, &t0, &t1)) continue;
+      const int n = kernels::SampleCount(t0, t1, params.step);
+      for (int k = 0; k < n; ++k) {
+        const float t = t0 + (k + 0.5f) * params.step;
+        const float gx = (ray.origin + t * ray.dir).x;
+        ++total;
+        if (kernels::CellIndex(gx, 32) >= 12) ++want;
+      }
+    }
+  }
+  EXPECT_EQ(r[0].mi.samples, want);
+  EXPECT_EQ(r[0].samples_marched, total);
+  EXPECT_TRUE(std::isfinite(r[0].mi.mi_bits));
+  float finite_max = -INFINITY;
+  for (float x : vol.data) {
+    if (!std::isnan(x)) finite_max = std::max(finite_max, x);
+  }
+  EXPECT_EQ(v->value_max, finite_max);  // the range ignores NaN nodes
+}
+
+TEST(CpuEngine, AllNanVolumeIsEmpty) {
+  Volume vol;
+  vol.nx = vol.ny = vol.nz = 8;
+  vol.data.assign(vol.voxel_count(), std::nanf(""));
+  auto e = Cpu();
+  auto v = e->Upload(vol, NanPolicy::kEmpty).value();
+  const auto r = e->EvaluateViews(*v, SmallConfig(16), std::vector<Pose>{{0, 0}}).value();
+  EXPECT_TRUE(r[0].mi.empty);
+  EXPECT_EQ(r[0].mi.mi_bits, 0.0);
+}
+
+TEST(CpuEngine, InfinityRefusedUnderEveryPolicy) {
+  auto vol = testing::MakeBlobs(8);
+  vol.data[100] = INFINITY;
+  auto e = Cpu();
+  for (NanPolicy policy : {NanPolicy::kReject, NanPolicy::kEmpty}) {
+    auto r = e->Upload(vol, policy);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.status().message().find("+inf"), std::string::npos) << r.status().message();
+  }
+}
+
+TEST(CpuEngine, ValidationMessages) {
+  auto e = Cpu();
+  Volume bad;
+  bad.nx = 512;
+  bad.ny = 512;
+  bad.nz = 0;
+  auto r = e->Upload(bad, NanPolicy::kReject);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().message(), "volume dims 512x512x0 invalid: every dimension must be >= 2");
+  Volume shortv;
+  shortv.nx = shortv.ny = shortv.nz = 4;
+  shortv.data.resize(10);
+  EXPECT_FALSE(e->Upload(shortv, NanPolicy::kReject).ok());
+
+  auto v = e->Upload(testing::MakeBlobs(8), NanPolicy::kReject).value();
+  ViewConfig c = SmallConfig();
+  c.metric.value_bins = 1;
+  auto q = e->EvaluateViews(*v, c, std::vector<Pose>{{0, 0}});
+  ASSERT_FALSE(q.ok());
+  EXPECT_NE(q.status().message().find("bins 1"), std::string::npos) << q.status().message();
+  c = SmallConfig();
+  c.camera.width = 0;
+  EXPECT_FALSE(e->EvaluateViews(*v, c, std::vector<Pose>{{0, 0}}).ok());
+  c = SmallConfig();
+  c.metric.ert = 1.5;
+  EXPECT_FALSE(e->EvaluateViews(*v, c, std::vector<Pose>{{0, 0}}).ok());
+  c = SmallConfig();
+  c.metric.fixed_range = true;
+  c.metric.range_lo = 2;
+  c.metric.range_hi = 1;
+  EXPECT_FALSE(e->EvaluateViews(*v, c, std::vector<Pose>{{0, 0}}).ok());
+}
+
+TEST(CpuEngine, CancelStopsABatch) {
+  auto e = Cpu(2);
+  auto v = e->Upload(testing::MakeBlobs(16), NanPolicy::kReject).value();
+  EvalControl control;
+  int polls = 0;
+  control.cancelled = [&] { return ++polls > 3; };
+  auto r = e->EvaluateViews(*v, SmallConfig(16), FibonacciViews(50), control);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kCancelled);
+}
+
+TEST(CpuEngine, RenderShowsTheBlobOnBlack) {
+  auto e = Cpu();
+  auto v = e->Upload(testing::MakeBlobs(32), NanPolicy::kReject).value();
+  const auto img = e->Render(*v, SmallConfig(64), {0, 0}).value();
+  ASSERT_EQ(img.width, 64);
+  ASSERT_EQ(img.rgba.size(), 64u * 64 * 4);
+  EXPECT_EQ(img.rgba[0], 0);  // a corner ray misses the box
+  int lit = 0;
+  for (size_t p = 0; p < img.rgba.size(); p += 4) lit += img.rgba[p] + img.rgba[p + 1] + img.rgba[p + 2] > 30;
+  EXPECT_GT(lit, 64 * 64 / 40);
+}
+
+TEST(CpuEngine, FixedRangeChangesBinning) {
+  auto e = Cpu();
+  auto v = e->Upload(testing::MakeBlobs(24), NanPolicy::kReject).value();
+  ViewConfig c = SmallConfig(24);
+  const Pose p{0.1, 0.1};
+  const auto a = e->EvaluateViews(*v, c, std::span(&p, 1)).value();
+  c.metric.fixed_range = true;
+  c.metric.range_lo = v->value_min;
+  c.metric.range_hi = v->value_max;
+  const auto b = e->EvaluateViews(*v, c, std::span(&p, 1)).value();
+  EXPECT_EQ(a[0].mi.mi_bits, b[0].mi.mi_bits);  // pinned to its own range: same
+  c.metric.range_hi = v->value_max * 4;
+  const auto d = e->EvaluateViews(*v, c, std::span(&p, 1)).value();
+  EXPECT_NE(a[0].mi.samples, d[0].mi.samples);
+}
+
+}  // namespace
+}  // namespace vopt
