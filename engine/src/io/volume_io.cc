@@ -311,7 +311,6 @@ Status ReadAsciiElements(std::istream& in, const std::string& path, size_t count
     auto [q, ec] = std::from_chars(p, end, v);
     if (ec == std::errc::result_out_of_range) {
       // Overflow to +-inf or underflow to 0, as strtod would.
-      v = (*p == '-') ? -HUGE_VAL : HUGE_VAL;
       const char* t = p;
       while (t < end && !std::isspace(static_cast<unsigned char>(*t))) ++t;
       std::string token(p, t);
@@ -340,13 +339,18 @@ class HeaderReader {
   // False at end of file. Strips "\n" and "\r\n".
   bool Next(std::string* line, Status* status) {
     line->clear();
-    if (!std::getline(in_, *line)) return false;
-    consumed_ += line->size() + 1;
-    if (consumed_ > kMaxHeaderBytes) {
-      *status = InvalidArgument(path_ + ": header longer than " + HumanBytes(kMaxHeaderBytes) +
-                                " (is this a text header at all?)");
-      return false;
+    int c = in_.get();
+    if (c == std::char_traits<char>::eof()) return false;
+    while (c != std::char_traits<char>::eof() && c != '\n') {
+      if (++consumed_ > kMaxHeaderBytes) {
+        *status = InvalidArgument(path_ + ": header longer than " + HumanBytes(kMaxHeaderBytes) +
+                                  " (is this a text header at all?)");
+        return false;
+      }
+      line->push_back(static_cast<char>(c));
+      c = in_.get();
     }
+    if (c == std::char_traits<char>::eof()) in_.clear();  // keep tellg() working
     if (!line->empty() && line->back() == '\r') line->pop_back();
     ++line_number_;
     return true;
@@ -738,13 +742,19 @@ StatusOr<Volume> ReadVtk(std::ifstream& in, const std::string& path, uint64_t fi
     }
   }
   // LOOKUP_TABLE is optional here: without it the data starts at once.
+  const std::string scalar_type = w[2];
   const std::streampos data_start = in.tellg();
-  if (next(&w) && Upper(w[0]) == "LOOKUP_TABLE") {
-    if (w.size() != 2) {
+  Status peek_status;
+  std::vector<std::string> peek;
+  while (header.Next(&line, &peek_status)) {
+    peek = SplitWords(line);
+    if (!peek.empty() || binary) break;
+  }
+  if (!peek.empty() && Upper(peek[0]) == "LOOKUP_TABLE") {
+    if (peek.size() != 2) {
       return InvalidArgument(where() + " '" + line + "' malformed: expected LOOKUP_TABLE name");
     }
   } else {
-    if (!status.ok()) return status;
     in.clear();
     in.seekg(data_start);
   }
@@ -761,7 +771,7 @@ StatusOr<Volume> ReadVtk(std::ifstream& in, const std::string& path, uint64_t fi
     const uint64_t data_bytes = uint64_t{voxels} * fmt.size();
     if (left < data_bytes) {
       return DataLoss(path + ": data truncated: header declares " +
-                      DimsString(dims[0], dims[1], dims[2]) + " " + w[2] + " = " +
+                      DimsString(dims[0], dims[1], dims[2]) + " " + scalar_type + " = " +
                       HumanBytes(data_bytes) + " but only " + HumanBytes(left) +
                       " follow the header");
     }
