@@ -258,6 +258,8 @@ TEST_F(IoTest, NrrdSpaceDirections) {
       "sizes: 2 2 2\r\n"
       "space directions: (0.5,0,0) (0,0,-2) (3,4,0)\r\n"
       "kinds: domain domain domain\r\n"
+      "content:\r\n"
+      "author:=someone\r\n"
       "space origin: (0,0,0)\r\n"
       "encoding: raw\r\n"
       "\r\n" +

@@ -391,14 +391,15 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
     const std::string where = path + ": header line " + std::to_string(header.line_number());
     // "key:=value" pairs carry free-form metadata.
     const size_t kv = l.find(":=");
-    const size_t colon = l.find(": ");
+    size_t colon = l.find(": ");
     if (kv != std::string_view::npos && (colon == std::string_view::npos || kv < colon)) continue;
+    if (colon == std::string_view::npos && l.back() == ':') colon = l.size() - 1;  // empty value
     if (colon == std::string_view::npos) {
       return InvalidArgument(where + " '" + std::string(l) +
                              "' malformed: expected 'field: value'");
     }
     const std::string field = Lower(Trim(l.substr(0, colon)));
-    const std::string value(Trim(l.substr(colon + 2)));
+    const std::string value(Trim(l.substr(std::min(l.size(), colon + 2))));
     if (field == "type") {
       type_name = value;
     } else if (field == "dimension") {
