@@ -21,6 +21,10 @@ target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-ffp-contra
 
 if(VOPT_HAVE_CUDA)
   target_sources(vopt_engine PRIVATE src/cuda/cuda_engine.cu)
+  # CMake 3.25 does not know nvcc 13's C++20 flag: pass it ourselves.
+  set_property(TARGET vopt_engine PROPERTY CUDA_STANDARD)
+  set_property(TARGET vopt_engine PROPERTY CUDA_STANDARD_REQUIRED OFF)
+  target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-std=c++20>)
   set_source_files_properties(src/factory.cc PROPERTIES COMPILE_DEFINITIONS VOPT_HAVE_CUDA=1)
   # --fmad=false keeps the exact path's arithmetic equal to the CPU engine's.
   target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -lineinfo --expt-relaxed-constexpr>)

@@ -1,0 +1,828 @@
+// The CUDA engine: SPEC.md's single pass (ray, box, march, sample, TF,
+// opacity, compositing, joint histogram) as one kernel over many views, built
+// from the same engine/kernels/ definitions as the CPU engine. See
+// docs/gpu.md for the design and the measurements.
+#include "cuda/cuda_engine.h"
+
+#include <cuda_runtime.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "kernels/march.h"
+#include "vopt/engine/metric.h"
+
+namespace vopt::engine {
+
+// Kernel time of the last EvaluateViews batch (all chunks), for the
+// benchmark's kernel-only ratios. Weak-linked from tests/bench/gpu_bench.cc.
+extern "C" double vopt_cuda_last_kernel_ms();
+extern "C" const char* vopt_cuda_last_variant();
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+std::atomic<double> g_last_kernel_ms{0.0};
+std::atomic<const char*> g_last_variant{"none"};
+
+Status CudaError(cudaError_t e, const char* what) {
+  const StatusCode code = e == cudaErrorMemoryAllocation ? StatusCode::kResourceExhausted
+                                                         : StatusCode::kInternal;
+  return Status(code, std::string("cuda: ") + what + ": " + cudaGetErrorName(e) + " (" +
+                          cudaGetErrorString(e) + ")");
+}
+
+#define VOPT_CUDA(expr)                                  \
+  do {                                                   \
+    const cudaError_t vopt_e_ = (expr);                  \
+    if (vopt_e_ != cudaSuccess) return CudaError(vopt_e_, #expr); \
+  } while (0)
+
+std::string Gib(double bytes) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2f GiB", bytes / (1024.0 * 1024.0 * 1024.0));
+  return buf;
+}
+
+// ---------------------------------------------------------------------------
+// Device side.
+
+using kernels::CameraFrame;
+using kernels::MarchParams;
+using kernels::Ray;
+using kernels::RayOutcome;
+
+// Hardware-filtered sampling (SPEC's fast path): texel centres at g + 0.5,
+// clamp addressing equals SPEC §1's clamp into the box.
+struct TexSampler {
+  cudaTextureObject_t tex;
+  __host__ __device__ float operator()(float gx, float gy, float gz) const {
+#ifdef __CUDA_ARCH__
+    return tex3D<float>(tex, gx + 0.5f, gy + 0.5f, gz + 0.5f);
+#else
+    return 0.0f;
+#endif
+  }
+};
+
+// How counted samples reach the view's global histogram.
+enum class Hist : int {
+  kNone = 0,    // render-only variant (NullSink): the baseline of the ratio
+  kGlobal = 1,  // one 64-bit global atomic per counted sample (naive)
+  kRun = 2,     // runs of equal cells along the ray, one global atomic per run
+  kShared = 3,  // runs, then a per-block shared-memory hash table, flushed once
+};
+
+constexpr int kBlockThreads = 256;  // 16 x 16 pixel tile
+constexpr int kTile = 16;
+constexpr int kHashSlots = 2048;    // per block: 16 KiB of keys + counts
+constexpr int kHashProbes = 32;
+
+struct GlobalSink {
+  unsigned long long* counts;
+  int colour_bins;
+  __device__ void Count(int x, int y) {
+    atomicAdd(counts + static_cast<size_t>(x) * colour_bins + y, 1ull);
+  }
+};
+
+struct RunGlobalSink {
+  unsigned long long* counts;
+  int colour_bins;
+  int last = -1;
+  unsigned run = 0;
+  __device__ void Count(int x, int y) {
+    const int cell = x * colour_bins + y;
+    if (cell == last) {
+      ++run;
+      return;
+    }
+    Flush();
+    last = cell;
+    run = 1;
+  }
+  __device__ void Flush() {
+    if (run != 0) atomicAdd(counts + last, static_cast<unsigned long long>(run));
+    run = 0;
+  }
+};
+
+// Open-addressing table of (cell + 1 -> count) in shared memory. Keys only
+// ever go from 0 to a cell, so a stale read of 0 is settled by the CAS.
+struct SharedTable {
+  unsigned* keys;
+  unsigned* vals;
+  unsigned long long* counts;  // the view's global histogram (overflow, flush)
+
+  __device__ void Add(unsigned cell, unsigned n) {
+    const unsigned key = cell + 1u;
+    unsigned h = (cell * 2654435761u) >> (32 - 11);  // log2(kHashSlots) = 11
+    for (int probe = 0; probe < kHashProbes; ++probe) {
+      unsigned k = reinterpret_cast<volatile unsigned*>(keys)[h];
+      if (k == 0u) {
+        k = atomicCAS(keys + h, 0u, key);
+        if (k == 0u) k = key;
+      }
+      if (k == key) {
+        atomicAdd(vals + h, n);
+        return;
+      }
+      h = (h + 1u) & (kHashSlots - 1);
+    }
+    atomicAdd(counts + cell, static_cast<unsigned long long>(n));  // table full here
+  }
+};
+
+struct RunSharedSink {
+  SharedTable table;
+  int colour_bins;
+  int last = -1;
+  unsigned run = 0;
+  __device__ void Count(int x, int y) {
+    const int cell = x * colour_bins + y;
+    if (cell == last) {
+      ++run;
+      return;
+    }
+    Flush();
+    last = cell;
+    run = 1;
+  }
+  __device__ void Flush() {
+    if (run != 0) table.Add(static_cast<unsigned>(last), run);
+    run = 0;
+  }
+};
+
+struct KernelArgs {
+  MarchParams params;
+  const CameraFrame* frames;     // one per view of the chunk
+  unsigned long long* hist;      // views x cells
+  size_t cells;
+  int colour_bins;
+  int tiles_x;
+  unsigned long long* stats;     // per view: marched, skipped
+  float4* image;                 // Render only: width x height, else null
+};
+
+__device__ __forceinline__ unsigned long long WarpSum(unsigned long long v) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
+  return v;
+}
+
+template <class Sampler, Hist kHist>
+__global__ void __launch_bounds__(kBlockThreads)
+    MarchKernel(KernelArgs a, Sampler sampler) {
+  __shared__ unsigned s_keys[kHist == Hist::kShared ? kHashSlots : 1];
+  __shared__ unsigned s_vals[kHist == Hist::kShared ? kHashSlots : 1];
+  const int view = blockIdx.y;
+  const CameraFrame& f = a.frames[view];
+  unsigned long long* hist = a.hist + static_cast<size_t>(view) * a.cells;
+  const int tid = threadIdx.x;
+  if constexpr (kHist == Hist::kShared) {
+    for (int s = tid; s < kHashSlots; s += kBlockThreads) {
+      s_keys[s] = 0u;
+      s_vals[s] = 0u;
+    }
+    __syncthreads();
+  }
+  // A warp covers 8 x 4 pixels of the 16 x 16 tile.
+  const int warp = tid >> 5, lane = tid & 31;
+  const int tx = blockIdx.x % a.tiles_x, ty = blockIdx.x / a.tiles_x;
+  const int i = tx * kTile + (warp & 1) * 8 + (lane & 7);
+  const int j = ty * kTile + (warp >> 1) * 4 + (lane >> 3);
+  unsigned marched = 0, skipped = 0;
+  if (i < f.width && j < f.height) {
+    const Ray ray = kernels::PixelRay(f, i, j);
+    RayOutcome o;
+    if constexpr (kHist == Hist::kNone) {
+      kernels::NullSink sink;
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+    } else if constexpr (kHist == Hist::kGlobal) {
+      GlobalSink sink{hist, a.colour_bins};
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+    } else if constexpr (kHist == Hist::kRun) {
+      RunGlobalSink sink{hist, a.colour_bins};
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      sink.Flush();
+    } else {
+      RunSharedSink sink{{s_keys, s_vals, hist}, a.colour_bins};
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      sink.Flush();
+    }
+    marched = o.marched;
+    skipped = o.skipped;
+    if (a.image != nullptr) a.image[static_cast<size_t>(j) * f.width + i] = make_float4(o.r, o.g, o.b, o.a);
+  }
+  if constexpr (kHist == Hist::kShared) {
+    __syncthreads();
+    for (int s = tid; s < kHashSlots; s += kBlockThreads) {
+      const unsigned k = s_keys[s];
+      if (k != 0u) atomicAdd(hist + (k - 1u), static_cast<unsigned long long>(s_vals[s]));
+    }
+  }
+  const unsigned long long m = WarpSum(marched), k = WarpSum(skipped);
+  if (lane == 0 && (m | k) != 0) {
+    atomicAdd(a.stats + 2 * view, m);
+    atomicAdd(a.stats + 2 * view + 1, k);
+  }
+}
+
+struct SparseEntry {
+  unsigned view;
+  unsigned cell;
+  unsigned long long count;
+};
+
+// Appends every non-zero cell of the chunk's histograms to one list.
+__global__ void CompactKernel(const unsigned long long* __restrict__ hist, size_t cells,
+                              SparseEntry* out, unsigned long long capacity,
+                              unsigned long long* used) {
+  const int view = blockIdx.y;
+  const unsigned long long* h = hist + static_cast<size_t>(view) * cells;
+  const int lane = threadIdx.x & 31;
+  for (size_t c = static_cast<size_t>(blockIdx.x) * blockDim.x + threadIdx.x;
+       c - threadIdx.x < cells; c += static_cast<size_t>(gridDim.x) * blockDim.x) {
+    const unsigned long long n = c < cells ? h[c] : 0ull;
+    const unsigned ballot = __ballot_sync(0xffffffffu, n != 0ull);
+    if (ballot == 0u) continue;
+    unsigned long long base = 0;
+    if (lane == 0) base = atomicAdd(used, static_cast<unsigned long long>(__popc(ballot)));
+    base = __shfl_sync(0xffffffffu, base, 0);
+    if (n != 0ull) {
+      const unsigned long long slot = base + __popc(ballot & ((1u << lane) - 1u));
+      if (slot < capacity) out[slot] = {static_cast<unsigned>(view), static_cast<unsigned>(c), n};
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Host side.
+
+// Device buffers that die with the last volume or engine that uses them.
+struct DeviceContext {
+  int device = 0;
+  std::atomic<size_t> resident_bytes{0};
+};
+
+class CudaVolume : public ResidentVolume {
+ public:
+  ~CudaVolume() override {
+    cudaSetDevice(ctx->device);
+    if (tex != 0) cudaDestroyTextureObject(tex);
+    if (array != nullptr) cudaFreeArray(array);
+    if (data != nullptr) cudaFree(data);
+    ctx->resident_bytes -= device_bytes + tex_bytes;
+  }
+  std::shared_ptr<DeviceContext> ctx;
+  uint64_t id = 0;
+  float* data = nullptr;
+  // The fast path's texture, made on first use.
+  mutable std::mutex tex_mu;
+  mutable cudaArray_t array = nullptr;
+  mutable cudaTextureObject_t tex = 0;
+  mutable size_t tex_bytes = 0;
+};
+
+template <class T>
+struct DeviceBuffer {
+  T* ptr = nullptr;
+  size_t n = 0;
+  ~DeviceBuffer() {
+    if (ptr != nullptr) cudaFree(ptr);
+  }
+  Status Reserve(size_t want) {
+    if (want <= n) return Status::Ok();
+    if (ptr != nullptr) cudaFree(ptr);
+    ptr = nullptr;
+    n = 0;
+    VOPT_CUDA(cudaMalloc(&ptr, want * sizeof(T)));
+    n = want;
+    return Status::Ok();
+  }
+};
+
+template <class T>
+struct PinnedBuffer {
+  T* ptr = nullptr;
+  size_t n = 0;
+  ~PinnedBuffer() {
+    if (ptr != nullptr) cudaFreeHost(ptr);
+  }
+  Status Reserve(size_t want) {
+    if (want <= n) return Status::Ok();
+    if (ptr != nullptr) cudaFreeHost(ptr);
+    ptr = nullptr;
+    n = 0;
+    VOPT_CUDA(cudaMallocHost(&ptr, want * sizeof(T)));
+    n = want;
+    return Status::Ok();
+  }
+};
+
+std::atomic<uint64_t> g_next_volume_id{1};
+
+Hist VariantFromEnv() {
+  const char* e = std::getenv("VOPT_CUDA_HIST");
+  if (e == nullptr) return Hist::kShared;
+  if (std::strcmp(e, "none") == 0) return Hist::kNone;
+  if (std::strcmp(e, "global") == 0) return Hist::kGlobal;
+  if (std::strcmp(e, "run") == 0) return Hist::kRun;
+  return Hist::kShared;
+}
+
+const char* VariantName(Hist h) {
+  switch (h) {
+    case Hist::kNone: return "none";
+    case Hist::kGlobal: return "global";
+    case Hist::kRun: return "run";
+    case Hist::kShared: return "shared";
+  }
+  return "?";
+}
+
+class CudaEngine : public Engine {
+ public:
+  CudaEngine(std::shared_ptr<DeviceContext> ctx, std::string name, int sms)
+      : ctx_(std::move(ctx)), name_(std::move(name)), sms_(sms) {}
+
+  ~CudaEngine() override {
+    cudaSetDevice(ctx_->device);
+    if (stream_ != nullptr) cudaStreamDestroy(stream_);
+    if (start_ != nullptr) cudaEventDestroy(start_);
+    if (stop_ != nullptr) cudaEventDestroy(stop_);
+  }
+
+  Status Init() {
+    VOPT_CUDA(cudaSetDevice(ctx_->device));
+    VOPT_CUDA(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
+    VOPT_CUDA(cudaEventCreate(&start_));
+    VOPT_CUDA(cudaEventCreate(&stop_));
+    return Status::Ok();
+  }
+
+  EngineKind kind() const override { return EngineKind::kCuda; }
+  std::string description() const override {
+    return "cuda:" + std::to_string(ctx_->device) + " " + name_;
+  }
+
+  StatusOr<std::shared_ptr<const ResidentVolume>> Upload(const Volume& volume,
+                                                         NanPolicy nan_policy) override {
+    VOPT_CUDA(cudaSetDevice(ctx_->device));
+    // Refuse by size before looking at the data: a volume that cannot fit
+    // is refused without a pass over it.
+    if (volume.nx >= 2 && volume.ny >= 2 && volume.nz >= 2) {
+      const size_t need = volume.voxel_count() * sizeof(float);
+      size_t free_b = 0, total_b = 0;
+      VOPT_CUDA(cudaMemGetInfo(&free_b, &total_b));
+      const size_t reserve = 256ull << 20;  // histogram workspace and headroom
+      if (need + reserve > free_b) {
+        return ResourceExhausted(
+            "volume " + std::to_string(volume.nx) + "x" + std::to_string(volume.ny) + "x" +
+            std::to_string(volume.nz) + " needs " + Gib(static_cast<double>(need)) +
+            " of device memory (plus " + Gib(static_cast<double>(reserve)) +
+            " workspace); " + Gib(static_cast<double>(free_b)) + " of " +
+            Gib(static_cast<double>(total_b)) + " free on " + description());
+      }
+    }
+    VOPT_RETURN_IF_ERROR(ValidateVolume(volume, nan_policy));
+    auto v = std::make_shared<CudaVolume>();
+    v->ctx = ctx_;
+    v->id = g_next_volume_id.fetch_add(1);
+    DescribeVolume(volume, v.get());
+    const size_t bytes = volume.voxel_count() * sizeof(float);
+    const cudaError_t e = cudaMalloc(&v->data, bytes);
+    if (e != cudaSuccess) {
+      v->data = nullptr;
+      cudaGetLastError();
+      return ResourceExhausted("volume of " + Gib(static_cast<double>(bytes)) +
+                               " could not be allocated on " + description() + ": " +
+                               cudaGetErrorString(e));
+    }
+    v->device_bytes = bytes;
+    ctx_->resident_bytes += bytes;
+    VOPT_CUDA(cudaMemcpy(v->data, volume.data.data(), bytes, cudaMemcpyHostToDevice));
+    return std::shared_ptr<const ResidentVolume>(std::move(v));
+  }
+
+  StatusOr<std::vector<ViewResult>> EvaluateViews(const ResidentVolume& volume,
+                                                  const ViewConfig& config,
+                                                  std::span<const Pose> poses,
+                                                  const EvalControl& control) override {
+    VOPT_ASSIGN_OR_RETURN(const CudaVolume* v, AsCuda(volume));
+    VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
+    std::vector<ViewResult> results(poses.size());
+    if (poses.empty()) return results;
+    std::lock_guard<std::mutex> lock(mu_);
+    VOPT_CUDA(cudaSetDevice(ctx_->device));
+    const auto t_start = Clock::now();
+    Prepared p;
+    VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
+    std::vector<Pose> canon(poses.size());
+    for (size_t k = 0; k < poses.size(); ++k) canon[k] = CanonicalPose(poses[k]);
+    const size_t per_chunk = ViewsPerChunk(p.cells);
+    double kernel_ms = 0.0;
+    for (size_t first = 0; first < poses.size(); first += per_chunk) {
+      if (control.cancelled && control.cancelled()) {
+        return Cancelled("evaluation cancelled after " + std::to_string(first) + " of " +
+                         std::to_string(poses.size()) + " views");
+      }
+      const size_t n = std::min(per_chunk, poses.size() - first);
+      float ms = 0.0f;
+      VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(canon).subspan(first, n), nullptr, &ms));
+      kernel_ms += ms;
+      VOPT_RETURN_IF_ERROR(Collect(config, p, n, &results[first]));
+      for (size_t k = 0; k < n; ++k) results[first + k].pose = canon[first + k];
+      if (control.progress) control.progress(first + n, poses.size());
+    }
+    const double share = MsSince(t_start) / static_cast<double>(poses.size());
+    for (auto& r : results) r.elapsed_ms = share;
+    g_last_kernel_ms = kernel_ms;
+    g_last_variant = VariantName(p.hist);
+    return results;
+  }
+
+  StatusOr<JointHistogram> ViewHistogram(const ResidentVolume& volume, const ViewConfig& config,
+                                         Pose pose, ViewResult* result) override {
+    VOPT_ASSIGN_OR_RETURN(const CudaVolume* v, AsCuda(volume));
+    VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
+    std::lock_guard<std::mutex> lock(mu_);
+    VOPT_CUDA(cudaSetDevice(ctx_->device));
+    const auto t = Clock::now();
+    Prepared p;
+    VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
+    if (p.hist == Hist::kNone) p.hist = Hist::kShared;
+    const Pose canon = CanonicalPose(pose);
+    float ms = 0.0f;
+    VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), nullptr, &ms));
+    JointHistogram h;
+    h.value_bins = config.metric.value_bins;
+    h.colour_bins = p.colour_bins;
+    h.counts.resize(p.cells);
+    VOPT_CUDA(cudaMemcpyAsync(h.counts.data(), hist_.ptr, p.cells * sizeof(uint64_t),
+                              cudaMemcpyDeviceToHost, stream_));
+    unsigned long long stats[2];
+    VOPT_CUDA(cudaMemcpyAsync(stats, stats_.ptr, sizeof stats, cudaMemcpyDeviceToHost, stream_));
+    VOPT_CUDA(cudaStreamSynchronize(stream_));
+    if (result != nullptr) {
+      result->pose = canon;
+      result->mi = ComputeMi(h, config.metric.estimator);
+      result->samples_marched = stats[0];
+      result->samples_skipped = stats[1];
+      result->elapsed_ms = MsSince(t);
+    }
+    return h;
+  }
+
+  StatusOr<Image> Render(const ResidentVolume& volume, const ViewConfig& config,
+                         Pose pose) override {
+    VOPT_ASSIGN_OR_RETURN(const CudaVolume* v, AsCuda(volume));
+    VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
+    std::lock_guard<std::mutex> lock(mu_);
+    VOPT_CUDA(cudaSetDevice(ctx_->device));
+    Prepared p;
+    VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
+    p.hist = Hist::kNone;
+    const Pose canon = CanonicalPose(pose);
+    const size_t pixels = static_cast<size_t>(config.camera.width) * config.camera.height;
+    VOPT_RETURN_IF_ERROR(image_.Reserve(pixels));
+    float ms = 0.0f;
+    VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), image_.ptr, &ms));
+    std::vector<float4> px(pixels);
+    VOPT_CUDA(cudaMemcpyAsync(px.data(), image_.ptr, pixels * sizeof(float4),
+                              cudaMemcpyDeviceToHost, stream_));
+    VOPT_CUDA(cudaStreamSynchronize(stream_));
+    Image img;
+    img.width = config.camera.width;
+    img.height = config.camera.height;
+    img.rgba.assign(pixels * 4, 255);
+    for (size_t q = 0; q < pixels; ++q) {
+      const float c[3] = {px[q].x, px[q].y, px[q].z};
+      for (int k = 0; k < 3; ++k) {
+        img.rgba[q * 4 + k] = static_cast<uint8_t>(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
+      }
+    }
+    return img;
+  }
+
+  MemoryInfo Memory() const override {
+    MemoryInfo m;
+    cudaSetDevice(ctx_->device);
+    size_t free_b = 0, total_b = 0;
+    if (cudaMemGetInfo(&free_b, &total_b) == cudaSuccess) {
+      m.total_bytes = total_b;
+      m.free_bytes = free_b;
+    } else {
+      cudaGetLastError();
+    }
+    m.resident_bytes = ctx_->resident_bytes.load();
+    return m;
+  }
+
+ private:
+  struct Prepared {
+    MarchParams params;
+    int colour_bins = 0;
+    size_t cells = 0;
+    Hist hist = Hist::kShared;
+    bool fast = false;
+    cudaTextureObject_t tex = 0;
+  };
+
+  static StatusOr<const CudaVolume*> AsCuda(const ResidentVolume& volume) {
+    const auto* v = dynamic_cast<const CudaVolume*>(&volume);
+    if (v == nullptr) return FailedPrecondition("volume was not uploaded to the cuda engine");
+    return v;
+  }
+
+  size_t ViewsPerChunk(size_t cells) const {
+    const size_t budget = 512ull << 20;  // histogram bytes per launch
+    size_t n = std::max<size_t>(1, budget / (cells * sizeof(uint64_t)));
+    return std::min<size_t>(n, 65535);
+  }
+
+  // Device copies of the TF and the brick flags; march parameters.
+  Status Prepare(const CudaVolume& v, const ViewConfig& c, Prepared* p) {
+    p->params = MakeMarchParams(v, c);
+    const int l = c.metric.colour_levels;
+    p->colour_bins = l * l * l;
+    p->cells = static_cast<size_t>(c.metric.value_bins) * p->colour_bins;
+    p->hist = VariantFromEnv();
+    // Per-block counts live in 32-bit shared slots: the block's samples
+    // must stay below 2^32 (a bound: the box diagonal over the step).
+    {
+      const double diag = std::sqrt(static_cast<double>(p->params.box_hi.x) * p->params.box_hi.x +
+                                    static_cast<double>(p->params.box_hi.y) * p->params.box_hi.y +
+                                    static_cast<double>(p->params.box_hi.z) * p->params.box_hi.z);
+      const double per_ray = diag / p->params.step + 2.0;
+      if (per_ray * kBlockThreads >= 4.0e9 && p->hist == Hist::kShared) p->hist = Hist::kRun;
+    }
+    // TF table.
+    std::vector<kernels::Rgba> tf;
+    tf.reserve(c.tf.table.size());
+    for (const auto& e : c.tf.table) tf.push_back({e[0], e[1], e[2], e[3]});
+    VOPT_RETURN_IF_ERROR(tf_.Reserve(tf.size()));
+    VOPT_CUDA(cudaMemcpyAsync(tf_.ptr, tf.data(), tf.size() * sizeof(kernels::Rgba),
+                              cudaMemcpyHostToDevice, stream_));
+    p->params.tf = tf_.ptr;
+    // Brick flags, cached per (volume, TF, range).
+    if (c.metric.empty_space_skipping && c.metric.count == CountMode::kVisible) {
+      const ValueRange range = RangeInUse(v, c.metric);
+      const bool same = bricks_volume_ == v.id && bricks_tf_ == c.tf.table &&
+                        bricks_lo_ == range.lo && bricks_hi_ == range.hi;
+      if (!same) {
+        const std::vector<uint8_t> flags = BrickVisibility(v.bricks, c.tf, range);
+        VOPT_RETURN_IF_ERROR(bricks_.Reserve(std::max<size_t>(1, flags.size())));
+        VOPT_CUDA(cudaMemcpyAsync(bricks_.ptr, flags.data(), flags.size(), cudaMemcpyHostToDevice,
+                                  stream_));
+        VOPT_CUDA(cudaStreamSynchronize(stream_));  // flags is a host temporary
+        bricks_volume_ = v.id;
+        bricks_tf_ = c.tf.table;
+        bricks_lo_ = range.lo;
+        bricks_hi_ = range.hi;
+      }
+      p->params.brick_visible = bricks_.ptr;
+    } else {
+      p->params.brick_visible = nullptr;
+    }
+    // Sampling path. The texture's filter cannot say "a sample with any NaN
+    // node is empty" (its 9-bit weights mix NaN differently), so volumes with
+    // NaN nodes always take the exact path.
+    p->fast = c.metric.sampling == Sampling::kFast && v.nan_nodes == 0;
+    if (p->fast) {
+      VOPT_RETURN_IF_ERROR(EnsureTexture(v));
+      p->tex = v.tex;
+    }
+    return Status::Ok();
+  }
+
+  Status EnsureTexture(const CudaVolume& v) {
+    std::lock_guard<std::mutex> lock(v.tex_mu);
+    if (v.tex != 0) return Status::Ok();
+    const size_t bytes = static_cast<size_t>(v.nx) * v.ny * v.nz * sizeof(float);
+    size_t free_b = 0, total_b = 0;
+    VOPT_CUDA(cudaMemGetInfo(&free_b, &total_b));
+    if (bytes + (128ull << 20) > free_b) {
+      return ResourceExhausted("fast sampling needs a " + Gib(static_cast<double>(bytes)) +
+                               " texture copy of the volume; " + Gib(static_cast<double>(free_b)) +
+                               " free on " + description() + ": use sampling=exact");
+    }
+    const cudaChannelFormatDesc fmt = cudaCreateChannelDesc<float>();
+    const cudaExtent ext = make_cudaExtent(v.nx, v.ny, v.nz);
+    VOPT_CUDA(cudaMalloc3DArray(&v.array, &fmt, ext));
+    v.tex_bytes = bytes;
+    ctx_->resident_bytes += bytes;
+    cudaMemcpy3DParms cp{};
+    cp.srcPtr = make_cudaPitchedPtr(v.data, v.nx * sizeof(float), v.nx, v.ny);
+    cp.dstArray = v.array;
+    cp.extent = ext;
+    cp.kind = cudaMemcpyDeviceToDevice;
+    VOPT_CUDA(cudaMemcpy3D(&cp));
+    cudaResourceDesc res{};
+    res.resType = cudaResourceTypeArray;
+    res.res.array.array = v.array;
+    cudaTextureDesc td{};
+    td.addressMode[0] = td.addressMode[1] = td.addressMode[2] = cudaAddressModeClamp;
+    td.filterMode = cudaFilterModeLinear;
+    td.readMode = cudaReadModeElementType;
+    td.normalizedCoords = 0;
+    VOPT_CUDA(cudaCreateTextureObject(&v.tex, &res, &td, nullptr));
+    return Status::Ok();
+  }
+
+  template <class Sampler>
+  Status LaunchWith(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
+    switch (h) {
+      case Hist::kNone: MarchKernel<Sampler, Hist::kNone><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+      case Hist::kGlobal: MarchKernel<Sampler, Hist::kGlobal><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+      case Hist::kRun: MarchKernel<Sampler, Hist::kRun><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+      case Hist::kShared: MarchKernel<Sampler, Hist::kShared><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+    }
+    VOPT_CUDA(cudaGetLastError());
+    return Status::Ok();
+  }
+
+  // Zeroes the chunk's histograms and stats and marches every view of it.
+  Status RunChunk(const CudaVolume& v, const ViewConfig& c, const Prepared& p,
+                  std::span<const Pose> poses, float4* image, float* kernel_ms) {
+    const size_t n = poses.size();
+    std::vector<CameraFrame> frames(n);
+    for (size_t k = 0; k < n; ++k) frames[k] = MakeCameraFrame(v, c.camera, poses[k]);
+    VOPT_RETURN_IF_ERROR(frames_.Reserve(n));
+    VOPT_RETURN_IF_ERROR(frames_host_.Reserve(n));
+    std::memcpy(frames_host_.ptr, frames.data(), n * sizeof(CameraFrame));
+    VOPT_CUDA(cudaMemcpyAsync(frames_.ptr, frames_host_.ptr, n * sizeof(CameraFrame),
+                              cudaMemcpyHostToDevice, stream_));
+    VOPT_RETURN_IF_ERROR(hist_.Reserve(n * p.cells));
+    VOPT_RETURN_IF_ERROR(stats_.Reserve(2 * n));
+    if (p.hist != Hist::kNone) {
+      VOPT_CUDA(cudaMemsetAsync(hist_.ptr, 0, n * p.cells * sizeof(uint64_t), stream_));
+    }
+    VOPT_CUDA(cudaMemsetAsync(stats_.ptr, 0, 2 * n * sizeof(uint64_t), stream_));
+    KernelArgs a{};
+    a.params = p.params;
+    a.frames = frames_.ptr;
+    a.hist = reinterpret_cast<unsigned long long*>(hist_.ptr);
+    a.cells = p.cells;
+    a.colour_bins = p.colour_bins;
+    a.tiles_x = (c.camera.width + kTile - 1) / kTile;
+    const int tiles_y = (c.camera.height + kTile - 1) / kTile;
+    a.stats = stats_.ptr;
+    a.image = image;
+    const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(n));
+    VOPT_CUDA(cudaEventRecord(start_, stream_));
+    if (p.fast) {
+      VOPT_RETURN_IF_ERROR(LaunchWith(p.hist, grid, a, TexSampler{p.tex}));
+    } else {
+      kernels::TrilinearSampler s;
+      s.volume = {v.data, v.nx, v.ny, v.nz};
+      VOPT_RETURN_IF_ERROR(LaunchWith(p.hist, grid, a, s));
+    }
+    VOPT_CUDA(cudaEventRecord(stop_, stream_));
+    VOPT_CUDA(cudaEventSynchronize(stop_));
+    VOPT_CUDA(cudaEventElapsedTime(kernel_ms, start_, stop_));
+    return Status::Ok();
+  }
+
+  // Brings the chunk's counts back as a sparse list and computes MI per view.
+  Status Collect(const ViewConfig& c, const Prepared& p, size_t n, ViewResult* out) {
+    VOPT_RETURN_IF_ERROR(stats_host_.Reserve(2 * n));
+    VOPT_CUDA(cudaMemcpyAsync(stats_host_.ptr, stats_.ptr, 2 * n * sizeof(uint64_t),
+                              cudaMemcpyDeviceToHost, stream_));
+    std::vector<std::vector<std::pair<unsigned, uint64_t>>> per_view(n);
+    if (p.hist != Hist::kNone) {
+      const size_t capacity = std::max<size_t>(1 << 20, std::min<size_t>(n * 16384, 16u << 20));
+      VOPT_RETURN_IF_ERROR(sparse_.Reserve(capacity));
+      VOPT_RETURN_IF_ERROR(used_.Reserve(1));
+      VOPT_RETURN_IF_ERROR(used_host_.Reserve(1));
+      VOPT_CUDA(cudaMemsetAsync(used_.ptr, 0, sizeof(unsigned long long), stream_));
+      const int blocks_per_view =
+          static_cast<int>(std::min<size_t>((p.cells + 255) / 256, std::max<size_t>(1, 4 * sms_ / n + 1)));
+      const dim3 grid(blocks_per_view, static_cast<unsigned>(n));
+      CompactKernel<<<grid, 256, 0, stream_>>>(reinterpret_cast<const unsigned long long*>(hist_.ptr),
+                                               p.cells, sparse_.ptr, capacity, used_.ptr);
+      VOPT_CUDA(cudaGetLastError());
+      VOPT_CUDA(cudaMemcpyAsync(used_host_.ptr, used_.ptr, sizeof(unsigned long long),
+                                cudaMemcpyDeviceToHost, stream_));
+      VOPT_CUDA(cudaStreamSynchronize(stream_));
+      const size_t used = *used_host_.ptr;
+      if (used <= capacity) {
+        VOPT_RETURN_IF_ERROR(sparse_host_.Reserve(std::max<size_t>(1, used)));
+        VOPT_CUDA(cudaMemcpyAsync(sparse_host_.ptr, sparse_.ptr, used * sizeof(SparseEntry),
+                                  cudaMemcpyDeviceToHost, stream_));
+        VOPT_CUDA(cudaStreamSynchronize(stream_));
+        for (size_t e = 0; e < used; ++e) {
+          const SparseEntry& s = sparse_host_.ptr[e];
+          per_view[s.view].push_back({s.cell, s.count});
+        }
+      } else {
+        // More occupied cells than the list holds: copy the dense counts.
+        std::vector<uint64_t> dense(p.cells);
+        for (size_t k = 0; k < n; ++k) {
+          VOPT_CUDA(cudaMemcpy(dense.data(), hist_.ptr + k * p.cells, p.cells * sizeof(uint64_t),
+                               cudaMemcpyDeviceToHost));
+          for (size_t cell = 0; cell < p.cells; ++cell) {
+            if (dense[cell] != 0) per_view[k].push_back({static_cast<unsigned>(cell), dense[cell]});
+          }
+        }
+      }
+    } else {
+      VOPT_CUDA(cudaStreamSynchronize(stream_));
+    }
+    // MI per view on the host (ComputeMi over a dense array), spread over
+    // threads for large batches.
+    const int vb = c.metric.value_bins;
+    const int cb = p.colour_bins;
+    const Estimator est = c.metric.estimator;
+    auto work = [&](size_t k0, size_t k1) {
+      std::vector<uint64_t> dense(p.cells, 0);
+      for (size_t k = k0; k < k1; ++k) {
+        for (const auto& [cell, cnt] : per_view[k]) dense[cell] = cnt;
+        out[k].mi = ComputeMi(dense.data(), vb, cb, est);
+        for (const auto& [cell, cnt] : per_view[k]) dense[cell] = 0;
+        out[k].samples_marched = stats_host_.ptr[2 * k];
+        out[k].samples_skipped = stats_host_.ptr[2 * k + 1];
+      }
+    };
+    const size_t hw = std::max(1u, std::thread::hardware_concurrency());
+    const size_t mem_cap = std::max<size_t>(1, (1ull << 30) / (p.cells * sizeof(uint64_t)));
+    const size_t threads = std::min({hw, n, mem_cap});
+    if (threads <= 1) {
+      work(0, n);
+    } else {
+      std::vector<std::thread> pool;
+      const size_t per = (n + threads - 1) / threads;
+      for (size_t t = 0; t < threads; ++t) {
+        const size_t k0 = t * per, k1 = std::min(n, k0 + per);
+        if (k0 < k1) pool.emplace_back(work, k0, k1);
+      }
+      for (auto& t : pool) t.join();
+    }
+    return Status::Ok();
+  }
+
+  std::shared_ptr<DeviceContext> ctx_;
+  std::string name_;
+  int sms_ = 1;
+  std::mutex mu_;  // one batch at a time on the engine's stream
+  cudaStream_t stream_ = nullptr;
+  cudaEvent_t start_ = nullptr, stop_ = nullptr;
+  DeviceBuffer<kernels::Rgba> tf_;
+  DeviceBuffer<uint8_t> bricks_;
+  uint64_t bricks_volume_ = 0;
+  std::vector<std::array<float, 4>> bricks_tf_;
+  double bricks_lo_ = 0.0, bricks_hi_ = 0.0;
+  DeviceBuffer<CameraFrame> frames_;
+  PinnedBuffer<CameraFrame> frames_host_;
+  DeviceBuffer<uint64_t> hist_;
+  DeviceBuffer<unsigned long long> stats_;
+  PinnedBuffer<unsigned long long> stats_host_;
+  DeviceBuffer<SparseEntry> sparse_;
+  PinnedBuffer<SparseEntry> sparse_host_;
+  DeviceBuffer<unsigned long long> used_;
+  PinnedBuffer<unsigned long long> used_host_;
+  DeviceBuffer<float4> image_;
+};
+
+}  // namespace
+
+extern "C" double vopt_cuda_last_kernel_ms() { return g_last_kernel_ms.load(); }
+extern "C" const char* vopt_cuda_last_variant() { return g_last_variant.load(); }
+
+StatusOr<std::unique_ptr<Engine>> MakeCudaEngine(const EngineOptions& options) {
+  int count = 0;
+  const cudaError_t e = cudaGetDeviceCount(&count);
+  if (e != cudaSuccess) {
+    cudaGetLastError();
+    return Unavailable(std::string("no cuda device: ") + cudaGetErrorName(e) + " (" +
+                       cudaGetErrorString(e) + ")");
+  }
+  if (count == 0) return Unavailable("no cuda device: the driver reports 0 devices");
+  if (options.device < 0 || options.device >= count) {
+    return Unavailable("cuda device " + std::to_string(options.device) + " out of range: " +
+                       std::to_string(count) + " device" + (count == 1 ? "" : "s") + " present");
+  }
+  cudaDeviceProp prop{};
+  VOPT_CUDA(cudaGetDeviceProperties(&prop, options.device));
+  auto ctx = std::make_shared<DeviceContext>();
+  ctx->device = options.device;
+  auto engine = std::make_unique<CudaEngine>(ctx, prop.name, prop.multiProcessorCount);
+  VOPT_RETURN_IF_ERROR(engine->Init());
+  return std::unique_ptr<Engine>(std::move(engine));
+}
+
+}  // namespace vopt::engine

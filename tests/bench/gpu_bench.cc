@@ -1,0 +1,331 @@
+// CUDA engine benchmarks (docs/benchmarks.md, "CUDA engine"). No gRPC or
+// protobuf: links vopt_engine and vopt_io only, runs on a bare GPU machine.
+//
+//   gpu_bench [--quick] [--max-size N]
+//
+// For each volume (synthetic N^3 float for N = 128, 256, 512, 1024 and the
+// ironprot volume upsampled trilinearly to 256^3) and image (256^2, 512^2,
+// 1024^2), with the default metric and the rainbow TF: kernel ms per view
+// (median), G samples/s marched, the histogram kernel's time over the
+// render-only variant of the same kernel (NullSink), the fast path's MI
+// error, and for 256^3 at 512^2 the 36x36 map and the best-view search.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "test_util.h"
+#include "vopt/engine/engine.h"
+#include "vopt/engine/io.h"
+#include "vopt/engine/metric.h"
+#include "vopt/engine/optimiser.h"
+#include "vopt/engine/view_sets.h"
+
+// Defined by the CUDA engine (engine/src/cuda/cuda_engine.cu); null when the
+// engine is not linked in.
+extern "C" double vopt_cuda_last_kernel_ms() __attribute__((weak));
+extern "C" const char* vopt_cuda_last_variant() __attribute__((weak));
+
+namespace {
+
+using namespace vopt::engine;
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? 0.0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
+}
+
+template <class F>
+void ParallelFor(int n, F&& f) {
+  const int t = std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  for (int w = 0; w < t; ++w) {
+    pool.emplace_back([&, w] {
+      for (int k = w; k < n; k += t) f(k);
+    });
+  }
+  for (auto& th : pool) th.join();
+}
+
+// A smooth field: separable Gaussian blobs plus a low-amplitude wave, so
+// generating 1024^3 takes seconds (per-axis tables, products per voxel).
+Volume Synthetic(int n) {
+  Volume v;
+  v.nx = v.ny = v.nz = n;
+  v.data.resize(v.voxel_count());
+  struct Blob {
+    double cx, cy, cz, width, amp;
+  };
+  const Blob blobs[] = {{0.35, 0.45, 0.5, 0.16, 1.0}, {0.65, 0.55, 0.4, 0.11, 0.8},
+                        {0.5, 0.3, 0.7, 0.08, 0.6},   {0.55, 0.7, 0.55, 0.2, 0.4}};
+  const int nb = 4;
+  std::vector<double> tab(static_cast<size_t>(nb) * 3 * n), wave(3 * static_cast<size_t>(n));
+  for (int b = 0; b < nb; ++b) {
+    for (int i = 0; i < n; ++i) {
+      const double x = static_cast<double>(i) / (n - 1);
+      const double c[3] = {blobs[b].cx, blobs[b].cy, blobs[b].cz};
+      for (int a = 0; a < 3; ++a) {
+        const double d = (x - c[a]) / blobs[b].width;
+        tab[(static_cast<size_t>(b) * 3 + a) * n + i] = std::exp(-0.5 * d * d);
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const double x = static_cast<double>(i) / (n - 1);
+    for (int a = 0; a < 3; ++a) wave[a * static_cast<size_t>(n) + i] = std::sin((7.0 + 2 * a) * x);
+  }
+  ParallelFor(n, [&](int k) {
+    for (int j = 0; j < n; ++j) {
+      float* row = v.data.data() + (static_cast<size_t>(k) * n + j) * n;
+      for (int i = 0; i < n; ++i) {
+        double f = 0.0;
+        for (int b = 0; b < nb; ++b) {
+          f += blobs[b].amp * tab[(b * 3 + 0) * static_cast<size_t>(n) + i] *
+               tab[(b * 3 + 1) * static_cast<size_t>(n) + j] * tab[(b * 3 + 2) * static_cast<size_t>(n) + k];
+        }
+        f += 0.05 * wave[i] * wave[n + j] * wave[2 * static_cast<size_t>(n) + k];
+        row[i] = static_cast<float>(f);
+      }
+    }
+  });
+  return v;
+}
+
+// Trilinear upsampling of a real volume to n^3 (node-centred).
+Volume Upsample(const Volume& src, int n) {
+  Volume v;
+  v.nx = v.ny = v.nz = n;
+  v.data.resize(v.voxel_count());
+  auto at = [&](int i, int j, int k) {
+    return src.data[i + static_cast<size_t>(src.nx) * (j + static_cast<size_t>(src.ny) * k)];
+  };
+  ParallelFor(n, [&](int k) {
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) {
+        const double g[3] = {static_cast<double>(i) * (src.nx - 1) / (n - 1),
+                             static_cast<double>(j) * (src.ny - 1) / (n - 1),
+                             static_cast<double>(k) * (src.nz - 1) / (n - 1)};
+        const int dims[3] = {src.nx, src.ny, src.nz};
+        int c[3];
+        double w[3];
+        for (int a = 0; a < 3; ++a) {
+          c[a] = std::min(static_cast<int>(g[a]), dims[a] - 2);
+          w[a] = g[a] - c[a];
+        }
+        double f = 0.0;
+        for (int dz = 0; dz < 2; ++dz)
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx)
+              f += (dx ? w[0] : 1 - w[0]) * (dy ? w[1] : 1 - w[1]) * (dz ? w[2] : 1 - w[2]) *
+                   at(c[0] + dx, c[1] + dy, c[2] + dz);
+        v.data[i + static_cast<size_t>(n) * (j + static_cast<size_t>(n) * k)] = static_cast<float>(f);
+      }
+    }
+  });
+  return v;
+}
+
+struct Timing {
+  double kernel_ms_per_view = 0.0;
+  double wall_ms_per_view = 0.0;
+  double gsamples_per_s = 0.0;
+  std::vector<ViewResult> results;
+};
+
+Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
+                 const std::vector<Pose>& poses, const char* variant, int reps) {
+  setenv("VOPT_CUDA_HIST", variant, 1);
+  Timing t;
+  std::vector<double> kms, wms;
+  uint64_t marched = 0;
+  for (int r = 0; r < reps + 1; ++r) {  // the first is a warm-up
+    const auto a = Clock::now();
+    auto res = e.EvaluateViews(v, c, poses);
+    const auto b = Clock::now();
+    if (!res.ok()) {
+      std::fprintf(stderr, "EvaluateViews: %s\n", res.status().ToString().c_str());
+      std::exit(1);
+    }
+    if (r == 0) continue;
+    kms.push_back(vopt_cuda_last_kernel_ms() / poses.size());
+    wms.push_back(Ms(a, b) / poses.size());
+    marched = 0;
+    for (const auto& x : res.value()) marched += x.samples_marched;
+    t.results = std::move(res.value());
+  }
+  setenv("VOPT_CUDA_HIST", "shared", 1);
+  t.kernel_ms_per_view = Median(kms);
+  t.wall_ms_per_view = Median(wms);
+  t.gsamples_per_s = marched / poses.size() / (t.kernel_ms_per_view * 1e6);
+  return t;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool quick = false;
+  int max_size = 1024;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--quick") == 0) quick = true;
+    if (std::strcmp(argv[i], "--max-size") == 0 && i + 1 < argc) max_size = std::atoi(argv[++i]);
+  }
+  if (vopt_cuda_last_kernel_ms == nullptr) {
+    std::printf("gpu_bench: the CUDA engine is not compiled in\n");
+    return 0;
+  }
+  auto made = CreateEngine(EngineKind::kCuda);
+  if (!made.ok()) {
+    std::printf("gpu_bench: %s\n", made.status().ToString().c_str());
+    return 0;
+  }
+  auto& engine = *made.value();
+  std::printf("# engine: %s\n", engine.description().c_str());
+
+  ViewConfig base;
+  {
+    auto spec = ReadTransferFunction(vopt::testing::DataPath("tf_rainbow.json"));
+    auto tf = BuildTransferFunction(spec.ok() ? spec.value() : DefaultTransferFunctionSpec());
+    base.tf = tf.value();
+  }
+
+  struct Case {
+    std::string name;
+    int n;
+  };
+  std::vector<Case> volumes;
+  for (int n : {128, 256, 512, 1024}) {
+    if (n <= max_size) volumes.push_back({"synth" + std::to_string(n), n});
+  }
+  volumes.push_back({"ironprot-up256", 256});
+  const std::vector<int> images = quick ? std::vector<int>{512} : std::vector<int>{256, 512, 1024};
+
+  std::printf("\n| volume | image | views | hist ms/view | render-only ms/view | ratio | G samples/s (hist) | "
+              "G samples/s (render-only) | wall ms/view | fast ms/view | max dMI fast (bits) | skipped %% |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::fflush(stdout);
+  std::vector<std::string> extra;
+  for (const auto& vc : volumes) {
+    const auto g0 = Clock::now();
+    Volume host;
+    if (vc.name.rfind("ironprot", 0) == 0) {
+      auto src = ReadVolume(vopt::testing::DataPath("ironprot.nrrd"));
+      if (!src.ok()) {
+        std::printf("skip %s: %s\n", vc.name.c_str(), src.status().ToString().c_str());
+        continue;
+      }
+      host = Upsample(src.value(), vc.n);
+    } else {
+      host = Synthetic(vc.n);
+    }
+    const auto g1 = Clock::now();
+    auto up = engine.Upload(host, NanPolicy::kReject);
+    const auto g2 = Clock::now();
+    if (!up.ok()) {
+      std::printf("skip %s: %s\n", vc.name.c_str(), up.status().ToString().c_str());
+      continue;
+    }
+    host.data.clear();
+    host.data.shrink_to_fit();
+    extra.push_back("# " + vc.name + ": generated in " + std::to_string(Ms(g0, g1)) + " ms, uploaded in " +
+                    std::to_string(Ms(g1, g2)) + " ms");
+    const auto& vol = *up.value();
+    for (int img : images) {
+      ViewConfig c = base;
+      c.camera.width = c.camera.height = img;
+      const double work = static_cast<double>(vc.n) * img * img;  // ~ samples per view
+      int views = static_cast<int>(std::clamp(4.0e10 / work / 20.0, 8.0, 64.0));
+      const int reps = quick ? 3 : 5;
+      const auto poses = FibonacciViews(views);
+      const Timing h = TimeBatch(engine, vol, c, poses, "shared", reps);
+      const Timing r = TimeBatch(engine, vol, c, poses, "none", reps);
+      ViewConfig fc = c;
+      fc.metric.sampling = Sampling::kFast;
+      const Timing f = TimeBatch(engine, vol, fc, poses, "shared", reps);
+      double dmi = 0.0;
+      uint64_t marched = 0, skipped = 0;
+      for (size_t k = 0; k < poses.size(); ++k) {
+        dmi = std::max(dmi, std::fabs(h.results[k].mi.mi_bits - f.results[k].mi.mi_bits));
+        marched += h.results[k].samples_marched;
+        skipped += h.results[k].samples_skipped;
+      }
+      std::printf("| %s | %d² | %d | %.3f | %.3f | %.2f | %.1f | %.1f | %.3f | %.3f | %.2g | %.0f |\n",
+                  vc.name.c_str(), img, views, h.kernel_ms_per_view, r.kernel_ms_per_view,
+                  h.kernel_ms_per_view / r.kernel_ms_per_view, h.gsamples_per_s, r.gsamples_per_s,
+                  h.wall_ms_per_view, f.kernel_ms_per_view, dmi,
+                  100.0 * skipped / std::max<double>(1.0, marched + skipped));
+      std::fflush(stdout);
+      if (vc.n == 256 && img == 512 && vc.name.rfind("synth", 0) == 0) {
+        // Histogram variants on the target case.
+        for (const char* var : {"run", "global"}) {
+          const Timing t = TimeBatch(engine, vol, c, poses, var, reps);
+          char line[256];
+          std::snprintf(line, sizeof line,
+                        "variant %-7s %s %d²: %.3f ms/view kernel, %.1f G samples/s, ratio %.2f to render-only",
+                        var, vc.name.c_str(), img, t.kernel_ms_per_view, t.gsamples_per_s,
+                        t.kernel_ms_per_view / r.kernel_ms_per_view);
+          extra.push_back(line);
+        }
+      }
+      if (vc.n == 256 && img == 512) {
+        // The 36 x 36 map through EvaluateViews.
+        const auto grid = GridViews(36, 36);
+        std::vector<double> map_ms, map_kernel;
+        for (int rep = 0; rep < 4; ++rep) {
+          const auto a = Clock::now();
+          auto res = engine.EvaluateViews(vol, c, grid);
+          const auto b = Clock::now();
+          if (!res.ok()) {
+            std::printf("map: %s\n", res.status().ToString().c_str());
+            return 1;
+          }
+          if (rep == 0) continue;
+          map_ms.push_back(Ms(a, b));
+          map_kernel.push_back(vopt_cuda_last_kernel_ms());
+        }
+        char line[256];
+        std::snprintf(line, sizeof line,
+                      "map 36x36 %s %d²: %.1f ms wall (median of 3), kernel %.1f ms, target 500 ms: %s",
+                      vc.name.c_str(), img, Median(map_ms), Median(map_kernel),
+                      Median(map_ms) <= 500.0 ? "met" : "missed");
+        extra.push_back(line);
+        // Best-view search, default strategy.
+        BatchEvaluator eval = [&](std::span<const Pose> ps) { return engine.EvaluateViews(vol, c, ps); };
+        std::vector<double> bv_ms;
+        int evals = 0;
+        double best_mi = 0.0;
+        for (int rep = 0; rep < 6; ++rep) {
+          const auto a = Clock::now();
+          auto res = FindBestView(eval, OptimiserOptions{});
+          const auto b = Clock::now();
+          if (!res.ok()) {
+            std::printf("best view: %s\n", res.status().ToString().c_str());
+            return 1;
+          }
+          if (rep == 0) continue;
+          bv_ms.push_back(Ms(a, b));
+          evals = res.value().evaluations;
+          best_mi = res.value().best.mi.mi_bits;
+        }
+        std::snprintf(line, sizeof line,
+                      "best view %s %d²: %.1f ms (median of 5), %d evaluations, best MI %.4f bits, target 30 ms: %s",
+                      vc.name.c_str(), img, Median(bv_ms), evals, best_mi,
+                      Median(bv_ms) <= 30.0 ? "met" : "missed");
+        extra.push_back(line);
+      }
+    }
+  }
+  std::printf("\n");
+  for (const auto& s : extra) std::printf("%s\n", s.c_str());
+  return 0;
+}
