@@ -27,6 +27,9 @@ VOPT_HD Vec3 Normalize(Vec3 a) {
 VOPT_HD float MinF(float a, float b) { return a < b ? a : b; }
 VOPT_HD float MaxF(float a, float b) { return a > b ? a : b; }
 VOPT_HD float ClampF(float v, float lo, float hi) { return MinF(MaxF(v, lo), hi); }
+// floor for x >= 0 (every caller clamps first): a plain truncation, which
+// x86-64's baseline SSE2 does in one instruction where floorf is a libm call.
+VOPT_HD int FloorNonNegative(float x) { return static_cast<int>(x); }
 VOPT_HD int MinI(int a, int b) { return a < b ? a : b; }
 VOPT_HD int MaxI(int a, int b) { return a > b ? a : b; }
 

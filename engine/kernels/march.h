@@ -12,6 +12,9 @@
 
 namespace vopt::kernels {
 
+// Bricks of empty-space skipping are kBrickCells^3 cells (BrickGrid matches).
+constexpr int kBrickCells = 8;
+
 struct MarchParams {
   int nx, ny, nz;
   Vec3 spacing;
@@ -34,10 +37,9 @@ struct MarchParams {
   bool colour_sample;  // colour = SAMPLE
   float ert;           // early termination threshold; > 1 when off
 
-  // Empty-space skipping: one flag per brick of brick_size^3 cells, 1 when a
+  // Empty-space skipping: one flag per brick of kBrickCells^3 cells, 1 when a
   // sample in it may be visible. nullptr disables skipping.
   const uint8_t* brick_visible;
-  int brick_size;
   int bnx, bny, bnz;
   float skip_margin;   // in t, keeps a jump clear of the brick's far face
 };
@@ -64,13 +66,13 @@ VOPT_HD int SampleCount(float t0, float t1, float step) {
 }
 
 VOPT_HD int CellIndex(float g, int n) {
-  return MinI(static_cast<int>(floorf(ClampF(g, 0.0f, static_cast<float>(n - 1)))), n - 2);
+  return MinI(FloorNonNegative(ClampF(g, 0.0f, static_cast<float>(n - 1))), n - 2);
 }
 
 // Distance along the ray to where it leaves brick (bx, by, bz).
 VOPT_HD float BrickExit(const MarchParams& p, const Ray& r, int bx, int by, int bz) {
   const float inf = 3.402823466e38f;
-  const int b = p.brick_size;
+  const int b = kBrickCells;
   const float lo[3] = {static_cast<float>(bx * b) * p.spacing.x,
                        static_cast<float>(by * b) * p.spacing.y,
                        static_cast<float>(bz * b) * p.spacing.z};
@@ -104,9 +106,9 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
     const float gy = pos.y * p.inv_spacing.y;
     const float gz = pos.z * p.inv_spacing.z;
     if (p.brick_visible != nullptr) {
-      const int bx = CellIndex(gx, p.nx) / p.brick_size;
-      const int by = CellIndex(gy, p.ny) / p.brick_size;
-      const int bz = CellIndex(gz, p.nz) / p.brick_size;
+      const int bx = CellIndex(gx, p.nx) / kBrickCells;
+      const int by = CellIndex(gy, p.ny) / kBrickCells;
+      const int bz = CellIndex(gz, p.nz) / kBrickCells;
       if (!p.brick_visible[(static_cast<size_t>(bz) * p.bny + by) * p.bnx + bx]) {
         // Every sample before the brick's exit (less a margin for rounding)
         // has its cell in this brick, so it is invisible or empty and would

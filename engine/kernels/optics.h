@@ -25,7 +25,7 @@ VOPT_HD float Lerp(float a, float b, float w) { return a + w * (b - a); }
 // i0 = min(floor(g), n-2), weight g - i0.
 VOPT_HD void CellAndWeight(float g, int n, int* i0, float* w) {
   g = ClampF(g, 0.0f, static_cast<float>(n - 1));
-  int i = MinI(static_cast<int>(floorf(g)), n - 2);
+  int i = MinI(FloorNonNegative(g), n - 2);
   *i0 = i;
   *w = g - static_cast<float>(i);
 }
@@ -61,7 +61,7 @@ VOPT_HD float NormaliseValue(float value, float lo, float inv_range) {
 // SPEC §3 lookup at v in [0, 1] into a table of t >= 2 entries.
 VOPT_HD Rgba LookupTf(const Rgba* table, int t, float v) {
   const float f = v * static_cast<float>(t - 1);
-  const int m = MinI(static_cast<int>(floorf(f)), t - 2);
+  const int m = MinI(FloorNonNegative(f), t - 2);
   const float w = f - static_cast<float>(m);
   const Rgba a = table[m];
   const Rgba b = table[m + 1];
@@ -141,12 +141,12 @@ VOPT_HD float CorrectedOpacity(float a, float density, float e, ExponentForm for
 
 // Value bin x = min(Bx - 1, floor(v * Bx)).
 VOPT_HD int ValueBin(float v, int bins) {
-  return MinI(bins - 1, static_cast<int>(floorf(v * static_cast<float>(bins))));
+  return MinI(bins - 1, FloorNonNegative(v * static_cast<float>(bins)));
 }
 
 // One channel quantised to L levels: min(L - 1, floor(L * clamp(c, 0, 1))).
 VOPT_HD int QuantiseChannel(float c, int levels) {
-  return MinI(levels - 1, static_cast<int>(floorf(static_cast<float>(levels) * ClampF(c, 0.0f, 1.0f))));
+  return MinI(levels - 1, FloorNonNegative(static_cast<float>(levels) * ClampF(c, 0.0f, 1.0f)));
 }
 
 // Colour bin y = (q(r) * L + q(g)) * L + q(b).

@@ -121,6 +121,8 @@ std::vector<uint8_t> BrickVisibility(const BrickGrid& bricks, const TransferFunc
   return visible;
 }
 
+static_assert(BrickGrid::kBrickSize == kernels::kBrickCells, "one brick size for both sides");
+
 kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& c) {
   kernels::MarchParams p{};
   p.nx = v.nx;
@@ -150,7 +152,6 @@ kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& 
   p.colour_sample = c.metric.colour == ColourMode::kSample;
   p.ert = c.metric.ert > 0.0 ? static_cast<float>(c.metric.ert) : 2.0f;
   p.brick_visible = nullptr;
-  p.brick_size = BrickGrid::kBrickSize;
   p.bnx = v.bricks.bnx;
   p.bny = v.bricks.bny;
   p.bnz = v.bricks.bnz;

@@ -19,7 +19,7 @@ namespace vopt::engine {
 // (nodes shared with the neighbouring bricks included). Bricks with no finite
 // node hold min = +inf, max = -inf.
 struct BrickGrid {
-  static constexpr int kBrickSize = 8;
+  static constexpr int kBrickSize = 8;  // = kernels::kBrickCells
   int bnx = 0, bny = 0, bnz = 0;
   std::vector<float> min, max;
   size_t count() const { return static_cast<size_t>(bnx) * bny * bnz; }

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package vopt needs, only those missing; safe to
+# re-run. CUDA is optional: the CUDA engine is built when nvcc is found
+# (/usr/local/cuda), and the CPU engine serves everywhere else.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build pkg-config git
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
+  libglm-dev libspdlog-dev nlohmann-json3-dev
+  libgtest-dev libgmock-dev zlib1g-dev libpng-dev
+  python3 python3-grpcio python3-grpc-tools python3-numpy
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install_deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+echo "install_deps: installing ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+$SUDO apt-get update
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
