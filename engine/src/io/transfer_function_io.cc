@@ -266,7 +266,8 @@ StatusOr<TransferFunctionSpec> ParseParaViewPreset(const json& preset, const std
     for (size_t i = 0; i < copies; ++i) {
       TfControlPoint cp;
       cp.x = x;
-      double rgb[3], a = 0.0;
+      double rgb[3] = {0.0, 0.0, 0.0};
+      double a = 0.0;
       if (at_c.empty()) {
         Interpolate(colour, x, 3, rgb);
       } else {
