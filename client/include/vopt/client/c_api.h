@@ -1,0 +1,102 @@
+/* A plain C API over the vopt client library, for C and Fortran
+ * simulations (Fortran: bind(C) interfaces over these functions; every
+ * argument is a pointer, an int, an int64_t, a double or a NUL-terminated
+ * string).
+ *
+ * Every function returning int returns 0 on success, else the gRPC status
+ * code of the failure; vopt_last_error() then gives the message.
+ */
+#ifndef VOPT_CLIENT_C_API_H_
+#define VOPT_CLIENT_C_API_H_
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct vopt_client vopt_client;
+typedef struct vopt_async vopt_async;
+
+/* Element types of a pushed timestep. */
+enum {
+  VOPT_U8 = 1,
+  VOPT_U16 = 2,
+  VOPT_I16 = 3,
+  VOPT_I32 = 4,
+  VOPT_F32 = 5,
+  VOPT_F64 = 6
+};
+
+/* Async push policies. */
+enum { VOPT_BLOCK = 0, VOPT_DROP_OLDEST = 1 };
+
+/* A subset of the scene configuration; vopt_scene_options_init fills in
+ * SPEC.md's defaults. */
+typedef struct vopt_scene_options {
+  int width, height;        /* image, default 256 x 256 */
+  double distance;          /* in bounding radii, default 4 */
+  double fov_y_deg;         /* default 30 */
+  int value_bins;           /* default 512 */
+  int colour_levels;        /* default 8 */
+  double step_factor;       /* default 0.5 */
+  int nan_empty;            /* 1: NaN marks empty space (NaN policy EMPTY) */
+  int fixed_range;          /* 1: use range_lo..range_hi for every timestep */
+  double range_lo, range_hi;
+  int max_evals;            /* best-view budget, default 100 */
+  int coarse_views;         /* default 32 */
+  int starts;               /* default 3 */
+  int auto_best_view;       /* 1 (default): search after every push */
+} vopt_scene_options;
+
+void vopt_scene_options_init(vopt_scene_options* o);
+
+/* address NULL or "": $VOPT_SERVER, else 127.0.0.1:50051; token NULL or "":
+ * $VOPT_TOKEN. Returns NULL on failure (message in vopt_last_error(NULL)). */
+vopt_client* vopt_connect(const char* address, const char* token);
+void vopt_close(vopt_client* c);
+
+/* The message of the last failure on this client (or of vopt_connect when c
+ * is NULL); valid until the next call on c. */
+const char* vopt_last_error(const vopt_client* c);
+
+/* Creates the scene; ALREADY_EXISTS (6) when it exists and exist_ok is 0,
+ * success when exist_ok is 1. */
+int vopt_create_scene(vopt_client* c, const char* scene, const vopt_scene_options* o, int exist_ok);
+int vopt_delete_scene(vopt_client* c, const char* scene);
+
+/* Pushes nx*ny*nz elements of dtype (x fastest) and waits until it landed. */
+int vopt_push(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
+              int ny, int nz, double sx, double sy, double sz);
+
+/* Best view of the current timestep (warm-started). Any output may be NULL. */
+int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits);
+
+/* The metric of one pose. */
+int vopt_evaluate(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits);
+
+/* The latest steering pose the server computed after a push (no search
+ * here): NOT_FOUND (5) when there is none yet. */
+int vopt_latest_pose(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
+                     double* mi_bits);
+
+/* Renders a pose to a PNG file. */
+int vopt_render_png(vopt_client* c, const char* scene, double theta, double phi, int width,
+                    int height, const char* path);
+
+/* Asynchronous pushes: a bounded queue drained by a thread of its own.
+ * vopt_async_push copies the data and returns at once (VOPT_DROP_OLDEST) or
+ * when there is room (VOPT_BLOCK). vopt_async_close flushes. */
+vopt_async* vopt_async_open(vopt_client* c, const char* scene, int capacity, int policy);
+int vopt_async_push(vopt_async* a, int64_t step, const void* data, int dtype, int nx, int ny,
+                    int nz, double sx, double sy, double sz);
+int vopt_async_flush(vopt_async* a); /* 0, or the code of the last failed push */
+void vopt_async_counts(const vopt_async* a, int64_t* pushed, int64_t* dropped, int64_t* failed);
+void vopt_async_close(vopt_async* a);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* VOPT_CLIENT_C_API_H_ */

@@ -1,0 +1,291 @@
+// The C++ client of vopt-server. Hides the proto, the chunking and the
+// checksum of pushes, and sets a deadline on every call. Types are the
+// engine's plain structs (vopt/engine/types.h), so results read the same as
+// in local mode.
+//
+//   auto c = vopt::client::Client::Connect({});        // $VOPT_SERVER
+//   c->CreateScene("run1", settings);
+//   c->PushTimestep("run1", step, data, DataType::kF32, {nx, ny, nz});
+//   auto best = c->BestView("run1");
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "vopt/engine/io.h"
+#include "vopt/engine/optimiser.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::client {
+
+using engine::Status;
+using engine::StatusOr;
+
+struct ClientOptions {
+  // "HOST:PORT" or "unix:PATH"; empty: $VOPT_SERVER, else 127.0.0.1:50051.
+  std::string address;
+  // Bearer token; empty: the contents of token_file, else $VOPT_TOKEN.
+  std::string token;
+  std::string token_file;
+  // TLS: the server's root certificate (PEM file); empty: plaintext.
+  std::string tls_root_cert_file;
+  // Deadline of every call but pushes and watches.
+  std::chrono::milliseconds deadline{60000};
+  // Deadline of one push (the whole stream).
+  std::chrono::milliseconds push_deadline{600000};
+  size_t chunk_bytes = size_t{4} << 20;  // at most 4 MiB
+};
+
+// A scene's configuration; defaults are SPEC.md's.
+struct SceneSettings {
+  engine::TransferFunctionSpec tf = engine::DefaultTransferFunctionSpec();
+  engine::CameraOptions camera;
+  engine::MetricOptions metric;
+  engine::OptimiserOptions optimiser;  // seeds are ignored
+  int history_size = 64;
+  bool auto_best_view = true;  // search after every push, stream to watchers
+};
+
+struct Dims {
+  int nx = 0, ny = 0, nz = 0;
+};
+struct Spacing {
+  double sx = 1, sy = 1, sz = 1;
+};
+
+struct TimestepInfo {
+  int64_t step = 0;
+  Dims dims;
+  Spacing spacing;
+  engine::DataType dtype = engine::DataType::kF32;
+  uint64_t bytes = 0;
+  double value_min = 0, value_max = 0;
+  uint64_t nan_nodes = 0;
+  uint64_t device_bytes = 0;
+  int64_t received_unix_ms = 0;
+};
+
+struct StepResult {
+  int64_t step = 0;
+  engine::Pose pose;
+  double mi_bits = 0;
+  int evaluations = 0;
+  bool converged = false;
+  double elapsed_ms = 0;
+  int64_t unix_ms = 0;
+};
+
+struct SceneInfo {
+  std::string name;
+  SceneSettings settings;
+  bool has_timestep = false;
+  TimestepInfo current;
+  std::vector<StepResult> history;  // oldest first
+  std::string engine;
+};
+
+struct PushResult {
+  TimestepInfo timestep;
+  double server_ms = 0;  // header to swap, on the server
+  double elapsed_ms = 0; // the whole call, here
+};
+
+struct CallInfo {
+  int64_t step = 0;
+  std::string engine;
+  double engine_ms = 0;
+  double server_ms = 0;
+  double elapsed_ms = 0;
+};
+
+struct BestViewRequest {
+  std::optional<engine::OptimiserOptions> options;  // unset: the scene's
+  std::vector<engine::Pose> seeds;
+  bool warm_start = true;
+  bool include_views = true;
+  // Called as the search progresses (evaluations, max, best so far).
+  std::function<void(int, int, engine::Pose, double)> progress;
+};
+
+struct BestViewResult {
+  engine::Pose pose;
+  engine::ViewResult best;
+  int evaluations = 0, starts = 0;
+  bool converged = false, warm_started = false;
+  std::vector<engine::ViewResult> views;
+  CallInfo info;
+};
+
+struct ViewSet {
+  enum Kind { kGrid, kFibonacci } kind = kGrid;
+  int n_theta = 36, n_phi = 36;  // grid
+  int n = 0;                     // fibonacci
+};
+
+struct MapResult {
+  std::string set_name, label;
+  std::vector<engine::ViewResult> views;
+  int best_index = -1, worst_index = -1;
+  CallInfo info;
+};
+
+struct RenderResult {
+  std::vector<uint8_t> png;
+  int width = 0, height = 0;
+  engine::Pose pose;
+  CallInfo info;
+};
+
+struct SteeringPose {
+  std::string scene;
+  int64_t step = 0;
+  engine::Pose pose;
+  double mi_bits = 0;
+  int evaluations = 0;
+  bool converged = false;
+  double elapsed_ms = 0;
+  int64_t unix_ms = 0;
+};
+
+struct ServerStats {
+  std::string engine;
+  uint64_t pushes = 0, pushes_failed = 0, push_bytes = 0;
+  uint64_t queries = 0, queries_failed = 0, queries_rejected = 0, evaluations = 0;
+  uint64_t resident_bytes = 0, staging_bytes = 0, device_total_bytes = 0, device_free_bytes = 0;
+  int scenes = 0, queue_depth = 0, pushes_in_progress = 0, watchers = 0;
+  double uptime_s = 0;
+  double evaluate_p50_ms = 0, best_view_p50_ms = 0, push_p50_ms = 0;
+};
+
+class Watch;
+
+class Client {
+ public:
+  static StatusOr<std::unique_ptr<Client>> Connect(const ClientOptions& options = {});
+  ~Client();
+
+  const std::string& address() const;
+
+  StatusOr<SceneInfo> CreateScene(const std::string& name, const SceneSettings& settings = {});
+  StatusOr<SceneInfo> GetScene(const std::string& name);
+  StatusOr<std::vector<SceneInfo>> ListScenes();
+  StatusOr<SceneInfo> UpdateScene(const std::string& name, const SceneSettings& settings);
+  Status DeleteScene(const std::string& name);
+
+  // Pushes nx*ny*nz elements of dtype (little-endian, x fastest) from data.
+  // progress(bytes sent, total) after each chunk.
+  StatusOr<PushResult> PushTimestep(const std::string& scene, int64_t step, const void* data,
+                                    engine::DataType dtype, Dims dims, Spacing spacing = {},
+                                    const std::function<void(uint64_t, uint64_t)>& progress = nullptr);
+
+  StatusOr<std::vector<engine::ViewResult>> EvaluateViews(const std::string& scene,
+                                                          const std::vector<engine::Pose>& poses,
+                                                          CallInfo* info = nullptr);
+  StatusOr<engine::ViewResult> EvaluateView(const std::string& scene, engine::Pose pose,
+                                            CallInfo* info = nullptr);
+  StatusOr<BestViewResult> BestView(const std::string& scene, const BestViewRequest& request = {});
+  StatusOr<MapResult> MapViews(const std::string& scene, const ViewSet& set,
+                               const std::function<void(int64_t, int64_t)>& progress = nullptr);
+  StatusOr<RenderResult> RenderView(const std::string& scene, engine::Pose pose, int width = 0,
+                                    int height = 0, bool use_best_pose = false);
+  StatusOr<ServerStats> GetStats();
+  // grpc.health.v1: OK when the server reports SERVING.
+  Status CheckHealth(const std::string& service = "");
+
+  // Blocks, calling on_pose for every steering pose, until on_pose returns
+  // false, the stream ends, or Cancel() on the returned handle's twin.
+  Status WatchBestView(const std::string& scene, const std::function<bool(const SteeringPose&)>& on_pose,
+                       bool send_latest = false);
+  // The same on a thread of its own; stop it with Watch::Stop().
+  std::unique_ptr<Watch> StartWatch(const std::string& scene, std::function<void(const SteeringPose&)> on_pose,
+                                    bool send_latest = false);
+
+  struct Impl;
+
+ private:
+  explicit Client(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+  friend class Watch;
+};
+
+class Watch {
+ public:
+  ~Watch();  // stops
+  void Stop();
+  // The stream's final status once it ended (OK after Stop()).
+  Status Join();
+
+ private:
+  friend class Client;
+  Watch() = default;
+  struct State;
+  std::shared_ptr<State> state_;
+  std::thread thread_;
+};
+
+// Pushes timesteps from a bounded queue on a thread of its own, so the
+// simulation never waits for the network (unless it asks to: kBlock).
+class AsyncPusher {
+ public:
+  enum class Policy {
+    kBlock,       // Push() waits for room in the queue
+    kDropOldest,  // Push() drops the oldest queued timestep
+  };
+  struct Result {
+    int64_t step = 0;
+    Status status;
+    PushResult push;  // when status is OK
+  };
+  struct Counters {
+    uint64_t queued = 0, pushed = 0, dropped = 0, failed = 0;
+  };
+
+  // client must outlive the pusher.
+  AsyncPusher(Client* client, std::string scene, size_t capacity = 2, Policy policy = Policy::kDropOldest,
+              std::function<void(const Result&)> on_done = nullptr);
+  ~AsyncPusher();  // Flush(), then stop
+
+  // Copies the data, queues it and returns.
+  Status Push(int64_t step, const void* data, engine::DataType dtype, Dims dims, Spacing spacing = {});
+  // Waits until every queued timestep was sent (or failed).
+  void Flush();
+  Counters counters() const;
+  // The last failure (OK when none).
+  Status last_error() const;
+
+ private:
+  struct Item {
+    int64_t step;
+    std::vector<uint8_t> bytes;
+    engine::DataType dtype;
+    Dims dims;
+    Spacing spacing;
+  };
+  void Loop();
+
+  Client* client_;
+  const std::string scene_;
+  const size_t capacity_;
+  const Policy policy_;
+  std::function<void(const Result&)> on_done_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<Item> queue_;
+  bool busy_ = false, stop_ = false;
+  Counters counters_;
+  Status last_error_;
+  std::thread thread_;
+};
+
+}  // namespace vopt::client

@@ -1,0 +1,210 @@
+#include "vopt/client/c_api.h"
+
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "vopt/client/client.h"
+
+using vopt::client::AsyncPusher;
+using vopt::client::Client;
+using vopt::engine::DataType;
+using vopt::engine::Status;
+
+struct vopt_client {
+  std::unique_ptr<Client> client;
+  std::string error;
+};
+
+struct vopt_async {
+  vopt_client* owner;
+  std::unique_ptr<AsyncPusher> pusher;
+};
+
+namespace {
+
+thread_local std::string g_connect_error;
+
+int Code(vopt_client* c, const Status& s) {
+  if (s.ok()) return 0;
+  if (c) c->error = s.message();
+  return static_cast<int>(s.code());
+}
+
+bool ToDataType(int t, DataType* out) {
+  switch (t) {
+    case VOPT_U8: *out = DataType::kU8; return true;
+    case VOPT_U16: *out = DataType::kU16; return true;
+    case VOPT_I16: *out = DataType::kI16; return true;
+    case VOPT_I32: *out = DataType::kI32; return true;
+    case VOPT_F32: *out = DataType::kF32; return true;
+    case VOPT_F64: *out = DataType::kF64; return true;
+    default: return false;
+  }
+}
+
+}  // namespace
+
+extern "C" {
+
+void vopt_scene_options_init(vopt_scene_options* o) {
+  if (!o) return;
+  vopt::client::SceneSettings d;
+  o->width = d.camera.width;
+  o->height = d.camera.height;
+  o->distance = d.camera.distance;
+  o->fov_y_deg = d.camera.fov_y_deg;
+  o->value_bins = d.metric.value_bins;
+  o->colour_levels = d.metric.colour_levels;
+  o->step_factor = d.metric.step_factor;
+  o->nan_empty = 0;
+  o->fixed_range = 0;
+  o->range_lo = 0;
+  o->range_hi = 1;
+  o->max_evals = d.optimiser.max_evals;
+  o->coarse_views = d.optimiser.coarse_views;
+  o->starts = d.optimiser.starts;
+  o->auto_best_view = 1;
+}
+
+vopt_client* vopt_connect(const char* address, const char* token) {
+  vopt::client::ClientOptions o;
+  if (address) o.address = address;
+  if (token) o.token = token;
+  auto c = Client::Connect(o);
+  if (!c.ok()) {
+    g_connect_error = c.status().message();
+    return nullptr;
+  }
+  auto* out = new vopt_client();
+  out->client = std::move(c).value();
+  return out;
+}
+
+void vopt_close(vopt_client* c) { delete c; }
+
+const char* vopt_last_error(const vopt_client* c) {
+  return c ? c->error.c_str() : g_connect_error.c_str();
+}
+
+int vopt_create_scene(vopt_client* c, const char* scene, const vopt_scene_options* o, int exist_ok) {
+  if (!c || !scene) return 3;
+  vopt::client::SceneSettings s;
+  if (o) {
+    s.camera.width = o->width;
+    s.camera.height = o->height;
+    s.camera.distance = o->distance;
+    s.camera.fov_y_deg = o->fov_y_deg;
+    s.metric.value_bins = o->value_bins;
+    s.metric.colour_levels = o->colour_levels;
+    s.metric.step_factor = o->step_factor;
+    s.metric.nan_policy = o->nan_empty ? vopt::engine::NanPolicy::kEmpty : vopt::engine::NanPolicy::kReject;
+    s.metric.fixed_range = o->fixed_range != 0;
+    s.metric.range_lo = o->range_lo;
+    s.metric.range_hi = o->range_hi;
+    s.optimiser.max_evals = o->max_evals;
+    s.optimiser.coarse_views = o->coarse_views;
+    s.optimiser.starts = o->starts;
+    s.auto_best_view = o->auto_best_view != 0;
+  }
+  auto r = c->client->CreateScene(scene, s);
+  if (!r.ok() && exist_ok && r.status().code() == vopt::engine::StatusCode::kAlreadyExists) return 0;
+  return Code(c, r.status());
+}
+
+int vopt_delete_scene(vopt_client* c, const char* scene) {
+  if (!c || !scene) return 3;
+  return Code(c, c->client->DeleteScene(scene));
+}
+
+int vopt_push(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx, int ny,
+              int nz, double sx, double sy, double sz) {
+  if (!c || !scene) return 3;
+  DataType t;
+  if (!ToDataType(dtype, &t)) return Code(c, vopt::engine::InvalidArgument("dtype " + std::to_string(dtype) + " unknown"));
+  auto r = c->client->PushTimestep(scene, step, data, t, {nx, ny, nz}, {sx, sy, sz});
+  return Code(c, r.status());
+}
+
+int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits) {
+  if (!c || !scene) return 3;
+  vopt::client::BestViewRequest req;
+  req.include_views = false;
+  auto r = c->client->BestView(scene, req);
+  if (!r.ok()) return Code(c, r.status());
+  if (theta) *theta = r->pose.theta;
+  if (phi) *phi = r->pose.phi;
+  if (mi_bits) *mi_bits = r->best.mi.mi_bits;
+  return 0;
+}
+
+int vopt_evaluate(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits) {
+  if (!c || !scene) return 3;
+  auto r = c->client->EvaluateView(scene, {theta, phi});
+  if (!r.ok()) return Code(c, r.status());
+  if (mi_bits) *mi_bits = r->mi.mi_bits;
+  return 0;
+}
+
+int vopt_latest_pose(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
+                     double* mi_bits) {
+  if (!c || !scene) return 3;
+  auto r = c->client->GetScene(scene);
+  if (!r.ok()) return Code(c, r.status());
+  if (r->history.empty()) {
+    return Code(c, vopt::engine::NotFound(std::string("scene '") + scene + "' has no steering pose yet"));
+  }
+  const auto& h = r->history.back();
+  if (step) *step = h.step;
+  if (theta) *theta = h.pose.theta;
+  if (phi) *phi = h.pose.phi;
+  if (mi_bits) *mi_bits = h.mi_bits;
+  return 0;
+}
+
+int vopt_render_png(vopt_client* c, const char* scene, double theta, double phi, int width, int height,
+                    const char* path) {
+  if (!c || !scene || !path) return 3;
+  auto r = c->client->RenderView(scene, {theta, phi}, width, height);
+  if (!r.ok()) return Code(c, r.status());
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(r->png.data()), static_cast<std::streamsize>(r->png.size()));
+  if (!out) return Code(c, vopt::engine::Status(vopt::engine::StatusCode::kUnknown, std::string("cannot write ") + path));
+  return 0;
+}
+
+vopt_async* vopt_async_open(vopt_client* c, const char* scene, int capacity, int policy) {
+  if (!c || !scene) return nullptr;
+  auto* a = new vopt_async();
+  a->owner = c;
+  a->pusher = std::make_unique<AsyncPusher>(c->client.get(), scene, capacity < 1 ? 1 : capacity,
+                                            policy == VOPT_BLOCK ? AsyncPusher::Policy::kBlock
+                                                                 : AsyncPusher::Policy::kDropOldest);
+  return a;
+}
+
+int vopt_async_push(vopt_async* a, int64_t step, const void* data, int dtype, int nx, int ny, int nz, double sx,
+                    double sy, double sz) {
+  if (!a) return 3;
+  DataType t;
+  if (!ToDataType(dtype, &t)) return Code(a->owner, vopt::engine::InvalidArgument("dtype " + std::to_string(dtype) + " unknown"));
+  return Code(a->owner, a->pusher->Push(step, data, t, {nx, ny, nz}, {sx, sy, sz}));
+}
+
+int vopt_async_flush(vopt_async* a) {
+  if (!a) return 3;
+  a->pusher->Flush();
+  return Code(a->owner, a->pusher->last_error());
+}
+
+void vopt_async_counts(const vopt_async* a, int64_t* pushed, int64_t* dropped, int64_t* failed) {
+  if (!a) return;
+  auto k = a->pusher->counters();
+  if (pushed) *pushed = static_cast<int64_t>(k.pushed);
+  if (dropped) *dropped = static_cast<int64_t>(k.dropped);
+  if (failed) *failed = static_cast<int64_t>(k.failed);
+}
+
+void vopt_async_close(vopt_async* a) { delete a; }
+
+}  // extern "C"

@@ -1,0 +1,648 @@
+#include "vopt/client/client.h"
+
+#include <grpcpp/grpcpp.h>
+
+#include <algorithm>
+#include <cstring>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "vopt/v1/view_optimiser.grpc.pb.h"
+#include "vopt/wire/convert.h"
+#include "vopt/wire/crc32c.h"
+
+namespace vopt::client {
+
+namespace pb = ::vopt::v1;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+Status FromGrpc(const grpc::Status& s, const std::string& what) {
+  if (s.ok()) return Status::Ok();
+  std::string m = s.error_message();
+  if (m.empty()) m = "(no message)";
+  return Status(static_cast<engine::StatusCode>(s.error_code()), what + ": " + m);
+}
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+bool ReadFile(const std::string& path, std::string* out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::ostringstream s;
+  s << in.rdbuf();
+  *out = s.str();
+  return true;
+}
+
+wire::SceneSettings ToWire(const SceneSettings& s) {
+  wire::SceneSettings w;
+  w.tf_spec = s.tf;
+  w.view.camera = s.camera;
+  w.view.metric = s.metric;
+  w.optimiser = s.optimiser;
+  w.optimiser.seeds.clear();
+  w.history_size = s.history_size;
+  w.auto_best_view = s.auto_best_view;
+  return w;
+}
+
+SceneSettings FromWire(const pb::SceneConfig& c) {
+  SceneSettings s;
+  auto w = wire::FromProto(c, "config");
+  if (!w.ok()) return s;  // the server sends the resolved, valid form
+  s.tf = w->tf_spec;
+  s.camera = w->view.camera;
+  s.metric = w->view.metric;
+  s.optimiser = w->optimiser;
+  s.history_size = w->history_size;
+  s.auto_best_view = w->auto_best_view;
+  return s;
+}
+
+TimestepInfo FromProto(const pb::TimestepInfo& t) {
+  TimestepInfo r;
+  r.step = t.step();
+  r.dims = {t.nx(), t.ny(), t.nz()};
+  r.spacing = {t.sx(), t.sy(), t.sz()};
+  auto dt = wire::FromProto(t.dtype(), "dtype");
+  if (dt.ok()) r.dtype = *dt;
+  r.bytes = t.bytes();
+  r.value_min = t.value_min();
+  r.value_max = t.value_max();
+  r.nan_nodes = t.nan_nodes();
+  r.device_bytes = t.device_bytes();
+  r.received_unix_ms = t.received_unix_ms();
+  return r;
+}
+
+SceneInfo FromProto(const pb::Scene& s) {
+  SceneInfo r;
+  r.name = s.name();
+  r.settings = FromWire(s.config());
+  r.has_timestep = s.has_timestep();
+  if (s.has_timestep()) r.current = FromProto(s.current());
+  for (const auto& h : s.history()) {
+    StepResult x;
+    x.step = h.step();
+    x.pose = wire::FromProto(h.pose());
+    x.mi_bits = h.mi_bits();
+    x.evaluations = h.evaluations();
+    x.converged = h.converged();
+    x.elapsed_ms = h.elapsed_ms();
+    x.unix_ms = h.unix_ms();
+    r.history.push_back(x);
+  }
+  r.engine = s.engine();
+  return r;
+}
+
+SteeringPose FromProto(const pb::SteeringPose& p) {
+  SteeringPose r;
+  r.scene = p.scene();
+  r.step = p.step();
+  r.pose = wire::FromProto(p.pose());
+  r.mi_bits = p.mi_bits();
+  r.evaluations = p.evaluations();
+  r.converged = p.converged();
+  r.elapsed_ms = p.elapsed_ms();
+  r.unix_ms = p.unix_ms();
+  return r;
+}
+
+BestViewResult FromProto(const pb::BestViewResponse& r) {
+  BestViewResult b;
+  b.pose = wire::FromProto(r.pose());
+  b.best = wire::FromProto(r.best());
+  b.evaluations = r.evaluations();
+  b.starts = r.starts();
+  b.converged = r.converged();
+  b.warm_started = r.warm_started();
+  for (const auto& v : r.views()) b.views.push_back(wire::FromProto(v));
+  b.info.step = r.step();
+  b.info.engine = r.engine();
+  b.info.engine_ms = r.engine_ms();
+  b.info.server_ms = r.server_ms();
+  return b;
+}
+
+}  // namespace
+
+struct Client::Impl {
+  ClientOptions options;
+  std::string address;
+  std::string token;
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<pb::ViewOptimiser::Stub> stub;
+  std::unique_ptr<grpc::health::v1::Health::Stub> health;
+
+  void Prepare(grpc::ClientContext* ctx, std::chrono::milliseconds deadline) const {
+    if (deadline.count() > 0) ctx->set_deadline(std::chrono::system_clock::now() + deadline);
+    if (!token.empty()) ctx->AddMetadata("authorization", "Bearer " + token);
+  }
+};
+
+Client::Client(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Client::~Client() = default;
+
+const std::string& Client::address() const { return impl_->address; }
+
+StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  impl->address = options.address;
+  if (impl->address.empty()) {
+    const char* env = std::getenv("VOPT_SERVER");
+    impl->address = env != nullptr && *env != '\0' ? env : "127.0.0.1:50051";
+  }
+  impl->token = options.token;
+  if (impl->token.empty() && !options.token_file.empty()) {
+    if (!ReadFile(options.token_file, &impl->token)) {
+      return engine::InvalidArgument("cannot read token file " + options.token_file);
+    }
+  }
+  if (impl->token.empty()) {
+    const char* env = std::getenv("VOPT_TOKEN");
+    if (env != nullptr) impl->token = env;
+  }
+  while (!impl->token.empty() && std::isspace(static_cast<unsigned char>(impl->token.back()))) impl->token.pop_back();
+  if (options.chunk_bytes == 0 || options.chunk_bytes > wire::kMaxChunkBytes) {
+    return engine::InvalidArgument("chunk_bytes " + std::to_string(options.chunk_bytes) +
+                                   " invalid: must be in [1, 4 MiB]");
+  }
+  std::shared_ptr<grpc::ChannelCredentials> creds;
+  if (!options.tls_root_cert_file.empty()) {
+    grpc::SslCredentialsOptions ssl;
+    if (!ReadFile(options.tls_root_cert_file, &ssl.pem_root_certs)) {
+      return engine::InvalidArgument("cannot read TLS root certificate " + options.tls_root_cert_file);
+    }
+    creds = grpc::SslCredentials(ssl);
+  } else {
+    creds = grpc::InsecureChannelCredentials();
+  }
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(-1);  // maps and PNGs may exceed 4 MiB
+  args.SetMaxSendMessageSize(-1);
+  impl->channel = grpc::CreateCustomChannel(impl->address, creds, args);
+  impl->stub = pb::ViewOptimiser::NewStub(impl->channel);
+  impl->health = grpc::health::v1::Health::NewStub(impl->channel);
+  return std::unique_ptr<Client>(new Client(std::move(impl)));
+}
+
+StatusOr<SceneInfo> Client::CreateScene(const std::string& name, const SceneSettings& settings) {
+  pb::CreateSceneRequest req;
+  req.set_name(name);
+  *req.mutable_config() = wire::ToProto(ToWire(settings));
+  pb::Scene resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->CreateScene(&ctx, req, &resp), "CreateScene " + name));
+  return FromProto(resp);
+}
+
+StatusOr<SceneInfo> Client::GetScene(const std::string& name) {
+  pb::GetSceneRequest req;
+  req.set_name(name);
+  pb::Scene resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetScene(&ctx, req, &resp), "GetScene " + name));
+  return FromProto(resp);
+}
+
+StatusOr<std::vector<SceneInfo>> Client::ListScenes() {
+  pb::ListScenesRequest req;
+  pb::ListScenesResponse resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->ListScenes(&ctx, req, &resp), "ListScenes"));
+  std::vector<SceneInfo> out;
+  for (const auto& s : resp.scenes()) out.push_back(FromProto(s));
+  return out;
+}
+
+StatusOr<SceneInfo> Client::UpdateScene(const std::string& name, const SceneSettings& settings) {
+  pb::UpdateSceneRequest req;
+  req.set_name(name);
+  *req.mutable_config() = wire::ToProto(ToWire(settings));
+  pb::Scene resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->UpdateScene(&ctx, req, &resp), "UpdateScene " + name));
+  return FromProto(resp);
+}
+
+Status Client::DeleteScene(const std::string& name) {
+  pb::DeleteSceneRequest req;
+  req.set_name(name);
+  pb::DeleteSceneResponse resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  return FromGrpc(impl_->stub->DeleteScene(&ctx, req, &resp), "DeleteScene " + name);
+}
+
+StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,
+                                          engine::DataType dtype, Dims dims, Spacing spacing,
+                                          const std::function<void(uint64_t, uint64_t)>& progress) {
+  const auto t0 = Clock::now();
+  if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) {
+    return engine::InvalidArgument("dims " + std::to_string(dims.nx) + "x" + std::to_string(dims.ny) + "x" +
+                                   std::to_string(dims.nz) + " invalid");
+  }
+  const uint64_t total = static_cast<uint64_t>(dims.nx) * dims.ny * dims.nz * engine::DataTypeSize(dtype);
+  if (data == nullptr && total > 0) return engine::InvalidArgument("push data is null");
+  const std::string what = "PushTimestep " + scene + " step " + std::to_string(step);
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.push_deadline);
+  pb::PushTimestepResponse resp;
+  auto writer = impl_->stub->PushTimestep(&ctx, &resp);
+  pb::PushTimestepRequest msg;
+  auto* h = msg.mutable_header();
+  h->set_scene(scene);
+  h->set_step(step);
+  h->set_nx(dims.nx);
+  h->set_ny(dims.ny);
+  h->set_nz(dims.nz);
+  h->set_dtype(wire::ToProto(dtype));
+  h->set_sx(spacing.sx);
+  h->set_sy(spacing.sy);
+  h->set_sz(spacing.sz);
+  h->set_total_bytes(total);
+  h->set_crc32c(Crc32c(data, total));
+  bool ok = writer->Write(msg);
+  const auto* bytes = static_cast<const char*>(data);
+  const size_t chunk = impl_->options.chunk_bytes;
+  for (uint64_t off = 0; ok && off < total; off += chunk) {
+    const size_t n = static_cast<size_t>(std::min<uint64_t>(chunk, total - off));
+    msg.Clear();
+    msg.set_chunk(bytes + off, n);
+    ok = writer->Write(msg);
+    if (ok && progress) progress(off + n, total);
+  }
+  if (ok) writer->WritesDone();
+  VOPT_RETURN_IF_ERROR(FromGrpc(writer->Finish(), what));
+  PushResult r;
+  r.timestep = FromProto(resp.timestep());
+  r.server_ms = resp.elapsed_ms();
+  r.elapsed_ms = MsSince(t0);
+  return r;
+}
+
+StatusOr<std::vector<engine::ViewResult>> Client::EvaluateViews(const std::string& scene,
+                                                                const std::vector<engine::Pose>& poses,
+                                                                CallInfo* info) {
+  const auto t0 = Clock::now();
+  pb::EvaluateViewRequest req;
+  req.set_scene(scene);
+  for (const auto& p : poses) wire::ToProto(p, req.add_poses());
+  pb::EvaluateViewResponse resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->EvaluateView(&ctx, req, &resp), "EvaluateView " + scene));
+  std::vector<engine::ViewResult> out;
+  for (const auto& v : resp.views()) out.push_back(wire::FromProto(v));
+  if (info) {
+    info->step = resp.step();
+    info->engine = resp.engine();
+    info->engine_ms = resp.engine_ms();
+    info->server_ms = resp.server_ms();
+    info->elapsed_ms = MsSince(t0);
+  }
+  return out;
+}
+
+StatusOr<engine::ViewResult> Client::EvaluateView(const std::string& scene, engine::Pose pose, CallInfo* info) {
+  VOPT_ASSIGN_OR_RETURN(auto v, EvaluateViews(scene, {pose}, info));
+  if (v.size() != 1) return engine::Internal("EvaluateView: server returned " + std::to_string(v.size()) + " views");
+  return v[0];
+}
+
+StatusOr<BestViewResult> Client::BestView(const std::string& scene, const BestViewRequest& request) {
+  const auto t0 = Clock::now();
+  pb::BestViewRequest req;
+  req.set_scene(scene);
+  if (request.options) *req.mutable_optimiser() = wire::ToProto(*request.options);
+  std::vector<engine::Pose> seeds = request.seeds;
+  if (request.options) seeds.insert(seeds.end(), request.options->seeds.begin(), request.options->seeds.end());
+  for (const auto& p : seeds) wire::ToProto(p, req.add_seeds());
+  req.set_no_warm_start(!request.warm_start);
+  req.set_omit_views(!request.include_views);
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  BestViewResult out;
+  if (!request.progress) {
+    pb::BestViewResponse resp;
+    VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->BestView(&ctx, req, &resp), "BestView " + scene));
+    out = FromProto(resp);
+  } else {
+    auto reader = impl_->stub->BestViewStream(&ctx, req);
+    pb::BestViewEvent e;
+    bool have = false;
+    while (reader->Read(&e)) {
+      if (e.has_progress()) {
+        const auto& p = e.progress();
+        request.progress(p.evaluations(), p.max_evals(), wire::FromProto(p.best_pose()), p.best_mi_bits());
+      } else if (e.has_result()) {
+        out = FromProto(e.result());
+        have = true;
+      }
+    }
+    VOPT_RETURN_IF_ERROR(FromGrpc(reader->Finish(), "BestView " + scene));
+    if (!have) return engine::Internal("BestView " + scene + ": stream ended without a result");
+  }
+  out.info.elapsed_ms = MsSince(t0);
+  return out;
+}
+
+StatusOr<MapResult> Client::MapViews(const std::string& scene, const ViewSet& set,
+                                     const std::function<void(int64_t, int64_t)>& progress) {
+  const auto t0 = Clock::now();
+  pb::MapViewsRequest req;
+  req.set_scene(scene);
+  if (set.kind == ViewSet::kFibonacci) {
+    req.set_fibonacci(set.n);
+  } else {
+    req.mutable_grid()->set_n_theta(set.n_theta);
+    req.mutable_grid()->set_n_phi(set.n_phi);
+  }
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  pb::MapViewsResponse resp;
+  if (!progress) {
+    VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->MapViews(&ctx, req, &resp), "MapViews " + scene));
+  } else {
+    auto reader = impl_->stub->MapViewsStream(&ctx, req);
+    pb::MapViewsEvent e;
+    bool have = false;
+    while (reader->Read(&e)) {
+      if (e.has_progress()) {
+        progress(e.progress().done(), e.progress().total());
+      } else if (e.has_result()) {
+        resp = std::move(*e.mutable_result());
+        have = true;
+      }
+    }
+    VOPT_RETURN_IF_ERROR(FromGrpc(reader->Finish(), "MapViews " + scene));
+    if (!have) return engine::Internal("MapViews " + scene + ": stream ended without a result");
+  }
+  MapResult out;
+  out.set_name = resp.set_name();
+  out.label = resp.label();
+  for (const auto& v : resp.views()) out.views.push_back(wire::FromProto(v));
+  out.best_index = resp.best_index();
+  out.worst_index = resp.worst_index();
+  out.info.step = resp.step();
+  out.info.engine = resp.engine();
+  out.info.engine_ms = resp.engine_ms();
+  out.info.server_ms = resp.server_ms();
+  out.info.elapsed_ms = MsSince(t0);
+  return out;
+}
+
+StatusOr<RenderResult> Client::RenderView(const std::string& scene, engine::Pose pose, int width, int height,
+                                          bool use_best_pose) {
+  const auto t0 = Clock::now();
+  pb::RenderViewRequest req;
+  req.set_scene(scene);
+  wire::ToProto(pose, req.mutable_pose());
+  req.set_width(width);
+  req.set_height(height);
+  req.set_use_best_pose(use_best_pose);
+  pb::RenderViewResponse resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->RenderView(&ctx, req, &resp), "RenderView " + scene));
+  RenderResult r;
+  r.png.assign(resp.png().begin(), resp.png().end());
+  r.width = resp.width();
+  r.height = resp.height();
+  r.pose = wire::FromProto(resp.pose());
+  r.info.step = resp.step();
+  r.info.engine_ms = resp.engine_ms();
+  r.info.elapsed_ms = MsSince(t0);
+  return r;
+}
+
+StatusOr<ServerStats> Client::GetStats() {
+  pb::GetStatsRequest req;
+  pb::Stats s;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetStats(&ctx, req, &s), "GetStats"));
+  ServerStats r;
+  r.engine = s.engine();
+  r.pushes = s.pushes();
+  r.pushes_failed = s.pushes_failed();
+  r.push_bytes = s.push_bytes();
+  r.queries = s.queries();
+  r.queries_failed = s.queries_failed();
+  r.queries_rejected = s.queries_rejected();
+  r.evaluations = s.evaluations();
+  r.resident_bytes = s.resident_bytes();
+  r.staging_bytes = s.staging_bytes();
+  r.device_total_bytes = s.device_total_bytes();
+  r.device_free_bytes = s.device_free_bytes();
+  r.scenes = s.scenes();
+  r.queue_depth = s.queue_depth();
+  r.pushes_in_progress = s.pushes_in_progress();
+  r.watchers = s.watchers();
+  r.uptime_s = s.uptime_s();
+  r.evaluate_p50_ms = s.evaluate_latency().p50_ms();
+  r.best_view_p50_ms = s.best_view_latency().p50_ms();
+  r.push_p50_ms = s.push_latency().p50_ms();
+  return r;
+}
+
+Status Client::CheckHealth(const std::string& service) {
+  grpc::health::v1::HealthCheckRequest req;
+  req.set_service(service);
+  grpc::health::v1::HealthCheckResponse resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, std::chrono::milliseconds(5000));
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->health->Check(&ctx, req, &resp), "health check"));
+  if (resp.status() != grpc::health::v1::HealthCheckResponse::SERVING) {
+    return engine::Unavailable("health check: " +
+                               grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status()));
+  }
+  return Status::Ok();
+}
+
+// ------------------------------------------------------------ watch
+
+struct Watch::State {
+  std::mutex mu;
+  grpc::ClientContext* ctx = nullptr;
+  bool stop = false;
+  Status final;
+};
+
+Status Client::WatchBestView(const std::string& scene, const std::function<bool(const SteeringPose&)>& on_pose,
+                             bool send_latest) {
+  pb::WatchBestViewRequest req;
+  req.set_scene(scene);
+  req.set_send_latest(send_latest);
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, std::chrono::milliseconds(0));  // no deadline: a watch lasts
+  auto reader = impl_->stub->WatchBestView(&ctx, req);
+  pb::SteeringPose p;
+  bool cancelled = false;
+  while (reader->Read(&p)) {
+    if (!on_pose(FromProto(p))) {
+      cancelled = true;
+      ctx.TryCancel();
+      break;
+    }
+  }
+  Status s = FromGrpc(reader->Finish(), "WatchBestView " + scene);
+  if (cancelled) return Status::Ok();
+  return s;
+}
+
+std::unique_ptr<Watch> Client::StartWatch(const std::string& scene, std::function<void(const SteeringPose&)> on_pose,
+                                          bool send_latest) {
+  std::unique_ptr<Watch> w(new Watch());
+  w->state_ = std::make_shared<Watch::State>();
+  auto state = w->state_;
+  Impl* impl = impl_.get();
+  w->thread_ = std::thread([impl, state, scene, on_pose = std::move(on_pose), send_latest] {
+    pb::WatchBestViewRequest req;
+    req.set_scene(scene);
+    req.set_send_latest(send_latest);
+    grpc::ClientContext ctx;
+    impl->Prepare(&ctx, std::chrono::milliseconds(0));
+    {
+      std::lock_guard<std::mutex> lock(state->mu);
+      if (state->stop) return;
+      state->ctx = &ctx;
+    }
+    auto reader = impl->stub->WatchBestView(&ctx, req);
+    pb::SteeringPose p;
+    while (reader->Read(&p)) on_pose(FromProto(p));
+    grpc::Status s = reader->Finish();
+    std::lock_guard<std::mutex> lock(state->mu);
+    state->ctx = nullptr;
+    state->final = state->stop ? Status::Ok() : FromGrpc(s, "WatchBestView " + scene);
+  });
+  return w;
+}
+
+void Watch::Stop() {
+  if (!state_) return;
+  {
+    std::lock_guard<std::mutex> lock(state_->mu);
+    state_->stop = true;
+    if (state_->ctx) state_->ctx->TryCancel();
+  }
+  if (thread_.joinable()) thread_.join();
+}
+
+Status Watch::Join() {
+  if (thread_.joinable()) thread_.join();
+  return state_ ? state_->final : Status::Ok();
+}
+
+Watch::~Watch() { Stop(); }
+
+// ------------------------------------------------------------ async push
+
+AsyncPusher::AsyncPusher(Client* client, std::string scene, size_t capacity, Policy policy,
+                         std::function<void(const Result&)> on_done)
+    : client_(client),
+      scene_(std::move(scene)),
+      capacity_(std::max<size_t>(1, capacity)),
+      policy_(policy),
+      on_done_(std::move(on_done)) {
+  thread_ = std::thread([this] { Loop(); });
+}
+
+AsyncPusher::~AsyncPusher() {
+  Flush();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+Status AsyncPusher::Push(int64_t step, const void* data, engine::DataType dtype, Dims dims, Spacing spacing) {
+  if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) return engine::InvalidArgument("dims invalid");
+  const size_t n = static_cast<size_t>(dims.nx) * dims.ny * dims.nz * engine::DataTypeSize(dtype);
+  Item item{step, std::vector<uint8_t>(n), dtype, dims, spacing};
+  if (n) std::memcpy(item.bytes.data(), data, n);
+  std::unique_lock<std::mutex> lock(mu_);
+  if (stop_) return engine::Unavailable("async pusher stopped");
+  if (queue_.size() >= capacity_) {
+    if (policy_ == Policy::kBlock) {
+      cv_.wait(lock, [this] { return queue_.size() < capacity_ || stop_; });
+    } else {
+      while (queue_.size() >= capacity_) {
+        queue_.pop_front();
+        ++counters_.dropped;
+      }
+    }
+  }
+  queue_.push_back(std::move(item));
+  ++counters_.queued;
+  lock.unlock();
+  cv_.notify_all();
+  return Status::Ok();
+}
+
+void AsyncPusher::Flush() {
+  std::unique_lock<std::mutex> lock(mu_);
+  cv_.wait(lock, [this] { return queue_.empty() && !busy_; });
+}
+
+AsyncPusher::Counters AsyncPusher::counters() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return counters_;
+}
+
+Status AsyncPusher::last_error() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return last_error_;
+}
+
+void AsyncPusher::Loop() {
+  for (;;) {
+    Item item;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [this] { return stop_ || !queue_.empty(); });
+      if (queue_.empty()) return;
+      item = std::move(queue_.front());
+      queue_.pop_front();
+      busy_ = true;
+    }
+    cv_.notify_all();  // room for a blocked Push
+    auto r = client_->PushTimestep(scene_, item.step, item.bytes.data(), item.dtype, item.dims, item.spacing);
+    Result res;
+    res.step = item.step;
+    if (r.ok()) {
+      res.push = *r;
+    } else {
+      res.status = r.status();
+    }
+    item.bytes = std::vector<uint8_t>();
+    if (on_done_) on_done_(res);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      busy_ = false;
+      if (r.ok()) {
+        ++counters_.pushed;
+      } else {
+        ++counters_.failed;
+        last_error_ = r.status();
+      }
+    }
+    cv_.notify_all();
+  }
+}
+
+}  // namespace vopt::client

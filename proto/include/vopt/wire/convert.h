@@ -1,0 +1,63 @@
+// Wire (vopt.v1 proto) <-> engine types, shared by the server and the client
+// library. Unset wire fields take SPEC.md's defaults; every error is
+// INVALID_ARGUMENT naming the field and the value.
+#pragma once
+
+#include <string>
+
+#include "vopt/engine/io.h"
+#include "vopt/engine/optimiser.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+#include "vopt/v1/view_optimiser.pb.h"
+
+namespace vopt::wire {
+
+namespace pb = ::vopt::v1;
+using engine::Status;
+using engine::StatusOr;
+
+constexpr size_t kMaxChunkBytes = size_t{4} << 20;  // 4 MiB per PushTimestep chunk
+constexpr int kDefaultHistorySize = 64;
+
+// A scene's configuration in engine terms.
+struct SceneSettings {
+  engine::TransferFunctionSpec tf_spec = engine::DefaultTransferFunctionSpec();
+  engine::ViewConfig view;  // view.tf built from tf_spec
+  engine::OptimiserOptions optimiser;
+  int history_size = kDefaultHistorySize;
+  bool auto_best_view = true;
+};
+
+// Defaults of SPEC.md with the TF built.
+SceneSettings DefaultSceneSettings();
+
+// field: the name of c in messages, e.g. "config".
+StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field = "config");
+// Every field explicit (the resolved form).
+pb::SceneConfig ToProto(const SceneSettings& s);
+
+// Fields set in o replace base's.
+StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions& base,
+                                                  const pb::OptimiserOptions& o,
+                                                  const std::string& field);
+pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o);  // seeds left out
+
+inline engine::Pose FromProto(const pb::Pose& p) { return {p.theta(), p.phi()}; }
+inline void ToProto(engine::Pose p, pb::Pose* out) {
+  out->set_theta(p.theta);
+  out->set_phi(p.phi);
+}
+// INVALID_ARGUMENT when theta or phi is not finite.
+Status CheckPose(const pb::Pose& p, const std::string& field);
+
+void ToProto(const engine::ViewResult& v, pb::ViewMetrics* out);
+engine::ViewResult FromProto(const pb::ViewMetrics& m);
+
+StatusOr<engine::DataType> FromProto(pb::DataType t, const std::string& field);
+pb::DataType ToProto(engine::DataType t);
+
+// [A-Za-z0-9._-]{1,128}
+Status CheckSceneName(const std::string& name, const std::string& field);
+
+}  // namespace vopt::wire

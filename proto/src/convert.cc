@@ -1,0 +1,317 @@
+#include "vopt/wire/convert.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "vopt/engine/metric.h"
+
+namespace vopt::wire {
+
+using engine::InvalidArgument;
+
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
+  return s.str();
+}
+
+Status Finite(double v, const std::string& field) {
+  if (!std::isfinite(v)) return InvalidArgument(field + " " + Num(v) + " invalid: must be finite");
+  return Status::Ok();
+}
+
+Status NonNegative(double v, const std::string& field) {
+  VOPT_RETURN_IF_ERROR(Finite(v, field));
+  if (v < 0) return InvalidArgument(field + " " + Num(v) + " invalid: must be >= 0 (0: default)");
+  return Status::Ok();
+}
+
+template <class E>
+Status KnownEnum(int v, int max, const std::string& field) {
+  if (v < 0 || v > max) {
+    return InvalidArgument(field + " " + std::to_string(v) + " invalid: unknown enum value");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+SceneSettings DefaultSceneSettings() {
+  SceneSettings s;
+  auto tf = engine::BuildTransferFunction(s.tf_spec);
+  if (tf.ok()) s.view.tf = std::move(tf).value();
+  return s;
+}
+
+Status CheckPose(const pb::Pose& p, const std::string& field) {
+  VOPT_RETURN_IF_ERROR(Finite(p.theta(), field + ".theta"));
+  return Finite(p.phi(), field + ".phi");
+}
+
+StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions& base,
+                                                  const pb::OptimiserOptions& o,
+                                                  const std::string& field) {
+  engine::OptimiserOptions r = base;
+  VOPT_RETURN_IF_ERROR(KnownEnum<int>(o.objective(), 2, field + ".objective"));
+  if (o.objective() == pb::OBJECTIVE_MAXIMIZE) r.objective = engine::Objective::kMaximize;
+  if (o.objective() == pb::OBJECTIVE_MINIMIZE) r.objective = engine::Objective::kMinimize;
+  if (o.has_coarse_views()) {
+    if (o.coarse_views() < 0 || o.coarse_views() > 100000) {
+      return InvalidArgument(field + ".coarse_views " + std::to_string(o.coarse_views()) +
+                             " invalid: must be in [0, 100000]");
+    }
+    r.coarse_views = o.coarse_views();
+  }
+  if (o.has_starts()) {
+    if (o.starts() < 0 || o.starts() > 1000) {
+      return InvalidArgument(field + ".starts " + std::to_string(o.starts()) +
+                             " invalid: must be in [0, 1000]");
+    }
+    r.starts = o.starts();
+  }
+  if (o.max_evals() < 0 || o.max_evals() > 1000000) {
+    return InvalidArgument(field + ".max_evals " + std::to_string(o.max_evals()) +
+                           " invalid: must be in [0, 1000000] (0: default)");
+  }
+  if (o.max_evals() > 0) r.max_evals = o.max_evals();
+  VOPT_RETURN_IF_ERROR(NonNegative(o.tol_deg(), field + ".tol_deg"));
+  if (o.tol_deg() > 0) r.tol_deg = o.tol_deg();
+  VOPT_RETURN_IF_ERROR(NonNegative(o.initial_step_deg(), field + ".initial_step_deg"));
+  if (o.initial_step_deg() > 0) r.initial_step_deg = o.initial_step_deg();
+  return r;
+}
+
+pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o) {
+  pb::OptimiserOptions r;
+  r.set_objective(o.objective == engine::Objective::kMinimize ? pb::OBJECTIVE_MINIMIZE
+                                                               : pb::OBJECTIVE_MAXIMIZE);
+  r.set_coarse_views(o.coarse_views);
+  r.set_starts(o.starts);
+  r.set_max_evals(o.max_evals);
+  r.set_tol_deg(o.tol_deg);
+  r.set_initial_step_deg(o.initial_step_deg);
+  return r;
+}
+
+StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field) {
+  SceneSettings s;
+  // Transfer function.
+  const auto& tf = c.tf();
+  const std::string tff = field + ".tf";
+  if (tf.points_size() > 0) {
+    s.tf_spec.points.clear();
+    for (int i = 0; i < tf.points_size(); ++i) {
+      const auto& p = tf.points(i);
+      const std::string pf = tff + ".points[" + std::to_string(i) + "]";
+      if (p.rgba_size() != 4) {
+        return InvalidArgument(pf + ".rgba has " + std::to_string(p.rgba_size()) +
+                               " components: expected 4");
+      }
+      engine::TfControlPoint cp;
+      cp.x = p.x();
+      for (int k = 0; k < 4; ++k) cp.rgba[k] = p.rgba(k);
+      s.tf_spec.points.push_back(cp);
+    }
+  }
+  if (tf.table_size() < 0) {
+    return InvalidArgument(tff + ".table_size " + std::to_string(tf.table_size()) +
+                           " invalid: must be >= 2 (0: default 256)");
+  }
+  if (tf.table_size() > 0) s.tf_spec.table_size = tf.table_size();
+  VOPT_RETURN_IF_ERROR(NonNegative(tf.density(), tff + ".density"));
+  if (tf.density() > 0) s.tf_spec.density = tf.density();
+  auto built = engine::BuildTransferFunction(s.tf_spec);
+  if (!built.ok()) return built.status().WithContext(tff);
+  s.view.tf = std::move(built).value();
+
+  // Camera.
+  const auto& cam = c.camera();
+  const std::string cf = field + ".camera";
+  VOPT_RETURN_IF_ERROR(NonNegative(cam.distance(), cf + ".distance"));
+  VOPT_RETURN_IF_ERROR(NonNegative(cam.fov_y_deg(), cf + ".fov_y_deg"));
+  if (cam.width() < 0 || cam.width() > 16384) {
+    return InvalidArgument(cf + ".width " + std::to_string(cam.width()) +
+                           " invalid: must be in [1, 16384] (0: default 256)");
+  }
+  if (cam.height() < 0 || cam.height() > 16384) {
+    return InvalidArgument(cf + ".height " + std::to_string(cam.height()) +
+                           " invalid: must be in [1, 16384] (0: default 256)");
+  }
+  if (cam.distance() > 0) s.view.camera.distance = cam.distance();
+  if (cam.fov_y_deg() > 0) s.view.camera.fov_y_deg = cam.fov_y_deg();
+  if (cam.width() > 0) s.view.camera.width = cam.width();
+  if (cam.height() > 0) s.view.camera.height = cam.height();
+
+  // Metric.
+  const auto& m = c.metric();
+  const std::string mf = field + ".metric";
+  engine::MetricOptions& e = s.view.metric;
+  if (m.value_bins() < 0) {
+    return InvalidArgument(mf + ".value_bins " + std::to_string(m.value_bins()) + " invalid: must be >= 1");
+  }
+  if (m.colour_levels() < 0) {
+    return InvalidArgument(mf + ".colour_levels " + std::to_string(m.colour_levels()) +
+                           " invalid: must be >= 1");
+  }
+  if (m.value_bins() > 0) e.value_bins = m.value_bins();
+  if (m.colour_levels() > 0) e.colour_levels = m.colour_levels();
+  VOPT_RETURN_IF_ERROR(NonNegative(m.step_factor(), mf + ".step_factor"));
+  if (m.step_factor() > 0) e.step_factor = m.step_factor();
+  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.count(), 2, mf + ".count"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.colour(), 2, mf + ".colour"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.estimator(), 2, mf + ".estimator"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.nan_policy(), 2, mf + ".nan_policy"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.sampling(), 2, mf + ".sampling"));
+  if (m.count() == pb::COUNT_MODE_ALL) e.count = engine::CountMode::kAll;
+  if (m.colour() == pb::COLOUR_MODE_SAMPLE) e.colour = engine::ColourMode::kSample;
+  if (m.estimator() == pb::ESTIMATOR_PLUGIN) e.estimator = engine::Estimator::kPlugin;
+  if (m.nan_policy() == pb::NAN_POLICY_EMPTY) e.nan_policy = engine::NanPolicy::kEmpty;
+  if (m.sampling() == pb::SAMPLING_FAST) e.sampling = engine::Sampling::kFast;
+  VOPT_RETURN_IF_ERROR(Finite(m.ert(), mf + ".ert"));
+  e.ert = m.ert();
+  if (m.has_fixed_range()) {
+    VOPT_RETURN_IF_ERROR(Finite(m.fixed_range().lo(), mf + ".fixed_range.lo"));
+    VOPT_RETURN_IF_ERROR(Finite(m.fixed_range().hi(), mf + ".fixed_range.hi"));
+    e.fixed_range = true;
+    e.range_lo = m.fixed_range().lo();
+    e.range_hi = m.fixed_range().hi();
+  }
+  e.empty_space_skipping = !m.disable_empty_space_skipping();
+  {
+    Status st = engine::ValidateViewConfig(s.view);
+    if (!st.ok()) return st.WithContext(field);
+  }
+
+  // Optimiser and the rest.
+  VOPT_ASSIGN_OR_RETURN(s.optimiser,
+                        MergeOptimiser(engine::OptimiserOptions{}, c.optimiser(), field + ".optimiser"));
+  {
+    Status st = engine::ValidateOptimiserOptions(s.optimiser);
+    if (!st.ok()) return st.WithContext(field + ".optimiser");
+  }
+  if (c.history_size() < 0 || c.history_size() > 100000) {
+    return InvalidArgument(field + ".history_size " + std::to_string(c.history_size()) +
+                           " invalid: must be in [1, 100000] (0: default 64)");
+  }
+  if (c.history_size() > 0) s.history_size = c.history_size();
+  s.auto_best_view = !c.disable_auto_best_view();
+  return s;
+}
+
+pb::SceneConfig ToProto(const SceneSettings& s) {
+  pb::SceneConfig c;
+  auto* tf = c.mutable_tf();
+  for (const auto& p : s.tf_spec.points) {
+    auto* q = tf->add_points();
+    q->set_x(p.x);
+    for (double v : p.rgba) q->add_rgba(v);
+  }
+  tf->set_table_size(s.tf_spec.table_size);
+  tf->set_density(s.tf_spec.density);
+  auto* cam = c.mutable_camera();
+  cam->set_distance(s.view.camera.distance);
+  cam->set_fov_y_deg(s.view.camera.fov_y_deg);
+  cam->set_width(s.view.camera.width);
+  cam->set_height(s.view.camera.height);
+  const auto& e = s.view.metric;
+  auto* m = c.mutable_metric();
+  m->set_value_bins(e.value_bins);
+  m->set_colour_levels(e.colour_levels);
+  m->set_step_factor(e.step_factor);
+  m->set_count(e.count == engine::CountMode::kAll ? pb::COUNT_MODE_ALL : pb::COUNT_MODE_VISIBLE);
+  m->set_colour(e.colour == engine::ColourMode::kSample ? pb::COLOUR_MODE_SAMPLE
+                                                        : pb::COLOUR_MODE_COMPOSITE);
+  m->set_estimator(e.estimator == engine::Estimator::kPlugin ? pb::ESTIMATOR_PLUGIN
+                                                             : pb::ESTIMATOR_MILLER_MADOW);
+  m->set_ert(e.ert);
+  if (e.fixed_range) {
+    m->mutable_fixed_range()->set_lo(e.range_lo);
+    m->mutable_fixed_range()->set_hi(e.range_hi);
+  }
+  m->set_nan_policy(e.nan_policy == engine::NanPolicy::kEmpty ? pb::NAN_POLICY_EMPTY
+                                                              : pb::NAN_POLICY_REJECT);
+  m->set_sampling(e.sampling == engine::Sampling::kFast ? pb::SAMPLING_FAST : pb::SAMPLING_EXACT);
+  m->set_disable_empty_space_skipping(!e.empty_space_skipping);
+  *c.mutable_optimiser() = ToProto(s.optimiser);
+  c.set_history_size(s.history_size);
+  c.set_disable_auto_best_view(!s.auto_best_view);
+  return c;
+}
+
+void ToProto(const engine::ViewResult& v, pb::ViewMetrics* out) {
+  ToProto(v.pose, out->mutable_pose());
+  out->set_mi_bits(v.mi.mi_bits);
+  out->set_mi_plugin_bits(v.mi.mi_plugin_bits);
+  out->set_h_x_bits(v.mi.h_x_bits);
+  out->set_h_y_bits(v.mi.h_y_bits);
+  out->set_h_xy_bits(v.mi.h_xy_bits);
+  out->set_samples(v.mi.samples);
+  out->set_occupied_cells(v.mi.occupied_cells);
+  out->set_samples_marched(v.samples_marched);
+  out->set_samples_skipped(v.samples_skipped);
+  out->set_empty(v.mi.empty);
+  out->set_elapsed_ms(v.elapsed_ms);
+}
+
+engine::ViewResult FromProto(const pb::ViewMetrics& m) {
+  engine::ViewResult v;
+  v.pose = FromProto(m.pose());
+  v.mi.mi_bits = m.mi_bits();
+  v.mi.mi_plugin_bits = m.mi_plugin_bits();
+  v.mi.h_x_bits = m.h_x_bits();
+  v.mi.h_y_bits = m.h_y_bits();
+  v.mi.h_xy_bits = m.h_xy_bits();
+  v.mi.samples = m.samples();
+  v.mi.occupied_cells = m.occupied_cells();
+  v.mi.empty = m.empty();
+  v.samples_marched = m.samples_marched();
+  v.samples_skipped = m.samples_skipped();
+  v.elapsed_ms = m.elapsed_ms();
+  return v;
+}
+
+StatusOr<engine::DataType> FromProto(pb::DataType t, const std::string& field) {
+  switch (t) {
+    case pb::DATA_TYPE_U8: return engine::DataType::kU8;
+    case pb::DATA_TYPE_U16: return engine::DataType::kU16;
+    case pb::DATA_TYPE_I16: return engine::DataType::kI16;
+    case pb::DATA_TYPE_I32: return engine::DataType::kI32;
+    case pb::DATA_TYPE_F32: return engine::DataType::kF32;
+    case pb::DATA_TYPE_F64: return engine::DataType::kF64;
+    default:
+      return InvalidArgument(field + " " + std::to_string(static_cast<int>(t)) +
+                             " invalid: expected one of DATA_TYPE_U8, U16, I16, I32, F32, F64");
+  }
+}
+
+pb::DataType ToProto(engine::DataType t) {
+  switch (t) {
+    case engine::DataType::kU8: return pb::DATA_TYPE_U8;
+    case engine::DataType::kU16: return pb::DATA_TYPE_U16;
+    case engine::DataType::kI16: return pb::DATA_TYPE_I16;
+    case engine::DataType::kI32: return pb::DATA_TYPE_I32;
+    case engine::DataType::kF32: return pb::DATA_TYPE_F32;
+    case engine::DataType::kF64: return pb::DATA_TYPE_F64;
+  }
+  return pb::DATA_TYPE_UNSPECIFIED;
+}
+
+Status CheckSceneName(const std::string& name, const std::string& field) {
+  if (name.empty()) return InvalidArgument(field + " is empty: a scene name is required");
+  if (name.size() > 128) {
+    return InvalidArgument(field + " '" + name.substr(0, 32) + "...' invalid: longer than 128 characters");
+  }
+  for (char ch : name) {
+    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
+                    ch == '.' || ch == '_' || ch == '-';
+    if (!ok) {
+      return InvalidArgument(field + " '" + name + "' invalid: use letters, digits, '.', '_' and '-'");
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace vopt::wire

@@ -1,0 +1,20 @@
+# vopt-server: transport and lifecycle around the engine.
+find_package(spdlog REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+
+add_library(vopt_server_lib
+  src/executor.cc
+  src/server.cc
+  src/service.cc
+  src/status_map.cc
+  src/volume_store.cc)
+target_include_directories(vopt_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                           PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(vopt_server_lib
+  PUBLIC vopt_engine gRPC::grpc++
+  PRIVATE vopt_wire vopt_io gRPC::grpc++_reflection spdlog::spdlog Threads::Threads)
+target_compile_options(vopt_server_lib PRIVATE -Wall -Wextra)
+
+add_executable(vopt-server src/main.cc)
+target_link_libraries(vopt-server PRIVATE vopt_server_lib spdlog::spdlog Threads::Threads)
+install(TARGETS vopt-server RUNTIME DESTINATION bin)

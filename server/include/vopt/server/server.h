@@ -1,0 +1,72 @@
+// vopt-server as a library: the gRPC service around one engine, its
+// executor, the scenes and their volume store, health and reflection, and
+// drain-then-stop. The executable (server/src/main.cc) parses flags and
+// signals; tests start it in-process on a loopback port.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <mutex>
+
+#include "vopt/engine/engine.h"
+#include "vopt/engine/status.h"
+
+namespace grpc {
+class Server;
+}  // namespace grpc
+
+namespace vopt::server {
+
+struct ServerOptions {
+  // "HOST:PORT" (port 0 picks a free one) or "unix:PATH".
+  std::string listen = "127.0.0.1:50051";
+  engine::EngineKind engine = engine::EngineKind::kAuto;
+  engine::EngineOptions engine_options;
+  // Raw bytes of one pushed timestep, and its float form, must fit.
+  uint64_t max_volume_bytes = uint64_t{4} << 30;
+  int max_scenes = 64;
+  // Queries waiting or running at once; beyond it RESOURCE_EXHAUSTED.
+  int max_concurrent_queries = 16;
+  // Non-empty: every call needs `authorization: Bearer <auth_token>`.
+  std::string auth_token;
+  // PEM contents (not paths); both set: TLS.
+  std::string tls_cert_pem, tls_key_pem;
+  // How long Drain() waits for in-flight work before stopping anyway.
+  std::chrono::milliseconds drain_timeout{30000};
+};
+
+class ServiceImpl;
+
+class Server {
+ public:
+  // Listening and SERVING when it returns.
+  static engine::StatusOr<std::unique_ptr<Server>> Start(const ServerOptions& options);
+  ~Server();  // drains if still running
+
+  // "127.0.0.1:PORT" (the port actually bound) or "unix:PATH".
+  const std::string& address() const { return address_; }
+  int port() const { return port_; }
+  std::string engine_description() const;
+
+  // Health NOT_SERVING, new calls refused with UNAVAILABLE, in-flight work
+  // finished (up to drain_timeout), watch streams closed, then stop.
+  // Idempotent; thread-safe.
+  void Drain();
+  // Blocks until the server has stopped.
+  void Wait();
+
+ private:
+  Server() = default;
+  std::unique_ptr<ServiceImpl> service_;
+  std::unique_ptr<grpc::Server> grpc_server_;
+  std::string address_;
+  int port_ = 0;
+  std::chrono::milliseconds drain_timeout_{30000};
+  std::mutex drain_mu_;
+  bool stopped_ = false;
+};
+
+}  // namespace vopt::server

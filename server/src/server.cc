@@ -1,0 +1,106 @@
+#include "vopt/server/server.h"
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <spdlog/spdlog.h>
+
+#include "service.h"
+#include "vopt/wire/convert.h"
+
+namespace vopt::server {
+
+namespace {
+constexpr const char* kServiceName = "vopt.v1.ViewOptimiser";
+
+void SetHealth(grpc::Server* s, bool serving) {
+  auto* h = s->GetHealthCheckService();
+  if (h == nullptr) return;
+  h->SetServingStatus(serving);                 // every service, and ""
+  h->SetServingStatus(kServiceName, serving);
+}
+}  // namespace
+
+engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
+  if (options.max_scenes < 1) {
+    return engine::InvalidArgument("--max-scenes " + std::to_string(options.max_scenes) + " invalid: must be >= 1");
+  }
+  if (options.max_concurrent_queries < 1) {
+    return engine::InvalidArgument("--max-concurrent-queries " + std::to_string(options.max_concurrent_queries) +
+                                   " invalid: must be >= 1");
+  }
+  if (options.max_volume_bytes < 8) {
+    return engine::InvalidArgument("--max-volume-bytes " + std::to_string(options.max_volume_bytes) + " invalid: too small");
+  }
+  if (options.tls_cert_pem.empty() != options.tls_key_pem.empty()) {
+    return engine::InvalidArgument("--tls-cert and --tls-key go together");
+  }
+  std::unique_ptr<Server> server(new Server());
+  server->service_ = std::make_unique<ServiceImpl>(options);
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  std::shared_ptr<grpc::ServerCredentials> creds;
+  if (!options.tls_cert_pem.empty()) {
+    grpc::SslServerCredentialsOptions ssl;
+    ssl.pem_key_cert_pairs.push_back({options.tls_key_pem, options.tls_cert_pem});
+    creds = grpc::SslServerCredentials(ssl);
+  } else {
+    creds = grpc::InsecureServerCredentials();
+  }
+  int port = 0;
+  builder.AddListeningPort(options.listen, creds, &port);
+  builder.RegisterService(server->service_.get());
+  // A chunk is at most 4 MiB of data plus framing.
+  builder.SetMaxReceiveMessageSize(static_cast<int>(wire::kMaxChunkBytes + (64 << 10)));
+  builder.SetMaxSendMessageSize(-1);
+  server->grpc_server_ = builder.BuildAndStart();
+  const bool is_unix = options.listen.rfind("unix:", 0) == 0;
+  if (!server->grpc_server_ || (!is_unix && port == 0)) {
+    return engine::Unavailable("cannot listen on '" + options.listen + "' (address in use or invalid)");
+  }
+  SetHealth(server->grpc_server_.get(), false);  // starting
+  server->port_ = port;
+  server->drain_timeout_ = options.drain_timeout;
+  if (is_unix) {
+    server->address_ = options.listen;
+  } else {
+    const auto colon = options.listen.rfind(':');
+    server->address_ = options.listen.substr(0, colon) + ":" + std::to_string(port);
+  }
+  if (engine::Status s = server->service_->Init(); !s.ok()) {
+    server->grpc_server_->Shutdown();
+    return s;
+  }
+  SetHealth(server->grpc_server_.get(), true);
+  spdlog::info("event=serving address={} tls={} auth={} max_volume_bytes={} max_scenes={} max_concurrent_queries={}",
+               server->address_, !options.tls_cert_pem.empty(), !options.auth_token.empty(),
+               options.max_volume_bytes, options.max_scenes, options.max_concurrent_queries);
+  return server;
+}
+
+Server::~Server() { Drain(); }
+
+std::string Server::engine_description() const { return service_ ? service_->engine_description() : ""; }
+
+void Server::Drain() {
+  std::lock_guard<std::mutex> lock(drain_mu_);
+  if (stopped_ || !grpc_server_) return;
+  spdlog::info("event=draining");
+  SetHealth(grpc_server_.get(), false);
+  service_->BeginDrain();
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool clean = service_->WaitInFlight(drain_timeout_);
+  grpc_server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  service_->StopExecutor();
+  stopped_ = true;
+  spdlog::info("event=stopped clean={} drain_ms={:.0f}", clean,
+               std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+}
+
+void Server::Wait() {
+  if (grpc_server_) grpc_server_->Wait();
+}
+
+}  // namespace vopt::server

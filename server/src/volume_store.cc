@@ -1,0 +1,160 @@
+#include "volume_store.h"
+
+#include <cmath>
+#include <cstring>
+#include <new>
+
+#include "vopt/wire/crc32c.h"
+
+namespace vopt::server {
+
+using engine::InvalidArgument;
+using engine::Status;
+using engine::StatusOr;
+
+namespace {
+std::string Bytes(uint64_t n) { return std::to_string(n) + " bytes"; }
+}  // namespace
+
+StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::TimestepHeader& h,
+                                                        const StagingLimits& limits,
+                                                        StagingAccount* account) {
+  VOPT_RETURN_IF_ERROR(wire::CheckSceneName(h.scene(), "header.scene"));
+  VOPT_ASSIGN_OR_RETURN(engine::DataType dtype, wire::FromProto(h.dtype(), "header.dtype"));
+  const int dims[3] = {h.nx(), h.ny(), h.nz()};
+  const char* names[3] = {"header.nx", "header.ny", "header.nz"};
+  for (int i = 0; i < 3; ++i) {
+    if (dims[i] < 2) {
+      return InvalidArgument(std::string(names[i]) + " " + std::to_string(dims[i]) +
+                             " invalid: every dimension must be >= 2 (volume dims " +
+                             std::to_string(h.nx()) + "x" + std::to_string(h.ny()) + "x" +
+                             std::to_string(h.nz()) + ")");
+    }
+  }
+  const double sp[3] = {h.sx(), h.sy(), h.sz()};
+  const char* snames[3] = {"header.sx", "header.sy", "header.sz"};
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(sp[i]) || sp[i] < 0) {
+      return InvalidArgument(std::string(snames[i]) + " " + std::to_string(sp[i]) +
+                             " invalid: spacing must be > 0 (0: default 1)");
+    }
+  }
+  const unsigned __int128 voxels = static_cast<unsigned __int128>(h.nx()) * h.ny() * h.nz();
+  const unsigned __int128 expected = voxels * engine::DataTypeSize(dtype);
+  if (expected != h.total_bytes()) {
+    return InvalidArgument("header.total_bytes " + std::to_string(h.total_bytes()) +
+                           " invalid: " + std::to_string(h.nx()) + "x" + std::to_string(h.ny()) +
+                           "x" + std::to_string(h.nz()) + " " + engine::DataTypeName(dtype) +
+                           " needs " + std::to_string(static_cast<uint64_t>(expected)) + " bytes");
+  }
+  const unsigned __int128 float_bytes = voxels * sizeof(float);
+  const uint64_t limit = limits.max_volume_bytes;
+  if (expected > limit || float_bytes > limit) {
+    return engine::ResourceExhausted(
+        "timestep of " + Bytes(h.total_bytes()) + " (" +
+        Bytes(static_cast<uint64_t>(float_bytes)) + " as float) exceeds --max-volume-bytes " +
+        std::to_string(limit));
+  }
+  // What this push holds while staging: the raw bytes plus, for types other
+  // than f32, the float copy made at the end.
+  const uint64_t reserve = dtype == engine::DataType::kF32
+                               ? h.total_bytes()
+                               : h.total_bytes() + static_cast<uint64_t>(float_bytes);
+  uint64_t before = account->bytes.fetch_add(reserve);
+  if (before + reserve > limits.max_staging_bytes) {
+    account->bytes.fetch_sub(reserve);
+    return engine::ResourceExhausted("pushes in progress already hold " + Bytes(before) +
+                                     "; another " + Bytes(reserve) + " exceeds the staging budget of " +
+                                     Bytes(limits.max_staging_bytes));
+  }
+  std::unique_ptr<StagedPush> p(new StagedPush());
+  p->account_ = account;
+  p->reserved_ = reserve;
+  account->pushes.fetch_add(1);
+  p->header_ = h;
+  p->dtype_ = dtype;
+  p->volume_.nx = h.nx();
+  p->volume_.ny = h.ny();
+  p->volume_.nz = h.nz();
+  p->volume_.sx = h.sx() > 0 ? static_cast<float>(h.sx()) : 1.0f;
+  p->volume_.sy = h.sy() > 0 ? static_cast<float>(h.sy()) : 1.0f;
+  p->volume_.sz = h.sz() > 0 ? static_cast<float>(h.sz()) : 1.0f;
+  try {
+    if (dtype == engine::DataType::kF32) {
+      p->volume_.data.resize(static_cast<size_t>(voxels));
+    } else {
+      p->raw_.reset(new uint8_t[h.total_bytes()]);
+    }
+  } catch (const std::bad_alloc&) {
+    return engine::ResourceExhausted("cannot allocate " + Bytes(h.total_bytes()) +
+                                     " to stage the timestep");
+  }
+  return p;
+}
+
+StagedPush::~StagedPush() { Release(); }
+
+void StagedPush::Release() {
+  volume_.data = std::vector<float>();
+  raw_.reset();
+  if (account_ != nullptr) {
+    account_->bytes.fetch_sub(reserved_);
+    account_->pushes.fetch_sub(1);
+    account_ = nullptr;
+  }
+}
+
+Status StagedPush::Append(std::string_view chunk) {
+  if (chunk.size() > wire::kMaxChunkBytes) {
+    return InvalidArgument("chunk of " + Bytes(chunk.size()) + " invalid: at most " +
+                           Bytes(wire::kMaxChunkBytes) + " per chunk");
+  }
+  if (received_ + chunk.size() > total()) {
+    return InvalidArgument("chunk invalid: the stream carries more than header.total_bytes " +
+                           std::to_string(total()));
+  }
+  uint8_t* base = raw_ ? raw_.get() : reinterpret_cast<uint8_t*>(volume_.data.data());
+  std::memcpy(base + received_, chunk.data(), chunk.size());
+  crc_ = Crc32cExtend(crc_, chunk.data(), chunk.size());
+  received_ += chunk.size();
+  return Status::Ok();
+}
+
+StatusOr<engine::Volume> StagedPush::Finish() {
+  if (received_ != total()) {
+    Status s = engine::DataLoss("push of step " + std::to_string(header_.step()) +
+                                " ended after " + Bytes(received_) + " of " + Bytes(total()));
+    Release();
+    return s;
+  }
+  if (crc_ != header_.crc32c()) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "checksum mismatch: header.crc32c 0x%08x, data 0x%08x",
+                  header_.crc32c(), crc_);
+    Release();
+    return engine::DataLoss(buf);
+  }
+  engine::Volume out;
+  if (raw_) {
+    out.nx = volume_.nx;
+    out.ny = volume_.ny;
+    out.nz = volume_.nz;
+    out.sx = volume_.sx;
+    out.sy = volume_.sy;
+    out.sz = volume_.sz;
+    try {
+      out.data.resize(out.voxel_count());
+    } catch (const std::bad_alloc&) {
+      Release();
+      return engine::ResourceExhausted("cannot allocate the float copy of the timestep");
+    }
+    engine::ConvertToFloat(raw_.get(), dtype_, out.voxel_count(), out.data.data());
+  } else {
+    // Little-endian f32 is already float: ConvertToFloat would be a copy.
+    out = std::move(volume_);
+  }
+  Release();
+  return out;
+}
+
+}  // namespace vopt::server

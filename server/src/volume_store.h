@@ -1,0 +1,64 @@
+// Staging of a chunked push: the declared size is checked against the limits
+// before anything is allocated, chunks are appended with a running CRC-32C,
+// and only a whole, checked push becomes a Volume. Destroying a StagedPush
+// that never finished frees its buffer and its share of the staging budget.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string_view>
+
+#include "vopt/engine/io.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+#include "vopt/wire/convert.h"
+
+namespace vopt::server {
+
+struct StagingLimits {
+  uint64_t max_volume_bytes = uint64_t{4} << 30;  // raw and float size of one timestep
+  uint64_t max_staging_bytes = uint64_t{8} << 30;  // every push in progress together
+};
+
+// Bytes held by pushes in progress (shared by all StagedPush of a server).
+struct StagingAccount {
+  std::atomic<uint64_t> bytes{0};
+  std::atomic<int> pushes{0};
+};
+
+class StagedPush {
+ public:
+  // Validates the header (INVALID_ARGUMENT naming the field), checks the
+  // limits (RESOURCE_EXHAUSTED), then allocates.
+  static engine::StatusOr<std::unique_ptr<StagedPush>> Begin(const wire::pb::TimestepHeader& header,
+                                                             const StagingLimits& limits,
+                                                             StagingAccount* account);
+  ~StagedPush();
+
+  // INVALID_ARGUMENT for a chunk over 4 MiB or past the declared size.
+  engine::Status Append(std::string_view chunk);
+  // DATA_LOSS when short or the checksum differs; else the float volume
+  // (the staging buffer is released either way).
+  engine::StatusOr<engine::Volume> Finish();
+
+  const wire::pb::TimestepHeader& header() const { return header_; }
+  engine::DataType dtype() const { return dtype_; }
+  uint64_t received() const { return received_; }
+  uint64_t total() const { return header_.total_bytes(); }
+
+ private:
+  StagedPush() = default;
+  void Release();
+
+  wire::pb::TimestepHeader header_;
+  engine::DataType dtype_ = engine::DataType::kF32;
+  StagingAccount* account_ = nullptr;
+  uint64_t reserved_ = 0;
+  uint64_t received_ = 0;
+  uint32_t crc_ = 0;
+  engine::Volume volume_;             // f32: chunks land in volume_.data directly
+  std::unique_ptr<uint8_t[]> raw_;    // other types: raw bytes, converted at the end
+};
+
+}  // namespace vopt::server
