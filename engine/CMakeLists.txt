@@ -9,6 +9,8 @@ add_library(vopt_engine
   src/mi.cc
   src/view_sets.cc
   src/optimiser.cc
+  src/reference.cc
+  src/presets.cc
   src/cpu/cpu_engine.cc
   src/factory.cc)
 target_include_directories(vopt_engine PUBLIC

@@ -17,8 +17,10 @@ constexpr const char* kUsage = R"(usage: vopt COMMAND [options]
 Local mode (a volume file, engine in-process):
   vopt eval FILE --theta RAD --phi RAD
   vopt best FILE [--starts K] [--coarse N] [--max-evals N] [--tol DEG] [--minimize] [--from T,P] [--png OUT]
+       [--reference [--reference-views 2000] [--reference-starts 3]]  (regret against a dense scan)
   vopt map FILE [--grid 36x36 | --fibonacci N] [--png OUT]
   vopt render FILE --theta RAD --phi RAD --png OUT
+  vopt report FILE [FILE...] --out DIR [--grid 36x36 | --fibonacci N]  (markdown page: map, views, MI over time)
 Remote mode (--server ADDR, default $VOPT_SERVER, and --scene NAME in place of FILE):
   vopt push FILE --server ADDR --scene NAME [--step N]
   vopt scenes --server ADDR
@@ -29,6 +31,7 @@ Scene options (SPEC.md defaults): --tf FILE.json --width W --height H --fov DEG
   --distance D --step F --bins B --levels L --estimator plugin|miller-madow
   --count visible|all --colour composite|sample --ert A --range LO:HI
   --nan reject|empty --engine auto|cpu|cuda --sampling exact|fast --no-skip
+  --preset fast|balanced|accurate (applied first; explicit options override it)
 Raw volumes: --dims NXxNYxNZ --dtype u8|u16|i16|i32|f32|f64 [--spacing SX,SY,SZ]
 Every command takes --json (one JSON object on stdout) and --quiet.
 )";
@@ -59,7 +62,8 @@ int main(int argc, char** argv) {
     return 0;
   }
   const bool remote_only = command == "push" || command == "scenes" || command == "watch";
-  const bool local_command = command == "eval" || command == "best" || command == "map" || command == "render";
+  const bool local_command = command == "eval" || command == "best" || command == "map" || command == "render" ||
+                             command == "report";
   if (!remote_only && !local_command) {
     return vopt::cli::Fail("unknown command '" + command + "' (see vopt --help)");
   }

@@ -3,6 +3,8 @@
 // and the JSON shapes of eval / best / map.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -12,6 +14,7 @@
 
 #include "vopt/engine/engine.h"
 #include "vopt/engine/optimiser.h"
+#include "vopt/engine/presets.h"
 #include "vopt/engine/status.h"
 #include "vopt/engine/types.h"
 
@@ -50,11 +53,16 @@ struct SceneArgs {
   engine::EngineKind engine_kind = engine::EngineKind::kAuto;
 };
 
-// --tf --width --height --fov --distance --step --bins --levels --estimator
+// --preset fast|balanced|accurate (none: SPEC.md's defaults). ParseSceneArgs
+// and ParseOptimiserArgs apply it before their own options, so an explicit
+// option overrides the preset's value.
+StatusOr<std::optional<engine::Preset>> ParsePreset(Args& args);
+
+// --preset (first), then --tf --width --height --fov --distance --step --bins --levels --estimator
 // --count --colour --ert --range --nan --engine --sampling --no-skip
 StatusOr<SceneArgs> ParseSceneArgs(Args& args);
 
-// --starts --coarse --max-evals --tol --minimize --from THETA,PHI
+// --preset (first), then --starts --coarse --max-evals --tol --minimize --from THETA,PHI
 StatusOr<engine::OptimiserOptions> ParseOptimiserArgs(Args& args);
 
 // --grid NTxNP | --fibonacci N (default --grid 36x36); *name is "grid" or
@@ -67,5 +75,31 @@ StatusOr<std::pair<double, double>> ParsePair(const std::string& text, const std
 // INTERFACE.md's JSON fields.
 nlohmann::json ViewJson(const engine::ViewResult& v);
 nlohmann::json PoseMiJson(const engine::ViewResult& v);  // theta, phi, mi_bits
+
+}  // namespace vopt::cli
+
+namespace vopt::cli {
+
+// Pictures the CLI and the accuracy study write: a line plot with axes,
+// tick labels, axis titles and a legend, drawn in a built-in 3x5 font
+// (letters, digits, . , - + : % ( ) / = x), scaled by 2.
+struct PlotSeries {
+  std::string label;
+  std::vector<double> x, y;  // non-finite points (and <= 0 on a log axis) are left out
+  std::array<uint8_t, 3> colour{31, 119, 180};
+};
+
+struct PlotStyle {
+  int width = 720;
+  int height = 440;
+  bool log_x = false;
+  bool log_y = false;
+  std::string title, x_label, y_label;
+};
+
+engine::Image DrawLinePlot(const std::vector<PlotSeries>& series, const PlotStyle& style);
+
+// A categorical palette (tab10-like); i wraps.
+std::array<uint8_t, 3> PlotColour(int i);
 
 }  // namespace vopt::cli

@@ -1,0 +1,44 @@
+// Named accuracy/speed settings (`--preset fast|balanced|accurate`), chosen
+// from the accuracy study's Pareto front (docs/accuracy/README.md has the
+// measured time and error of each). A preset sets only the fields below;
+// everything else keeps SPEC.md's defaults, and options given explicitly
+// after a preset override it.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "vopt/engine/optimiser.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::engine {
+
+struct Preset {
+  std::string name;
+  // ViewConfig fields.
+  int width = 256, height = 256;
+  int value_bins = 512;
+  int colour_levels = 8;
+  double step_factor = 0.5;
+  Estimator estimator = Estimator::kMillerMadow;
+  double ert = 0.0;
+  // OptimiserOptions fields.
+  int coarse_views = 32;
+  int starts = 3;
+  int max_evals = 100;
+  double tol_deg = 0.5;
+  // One line: what the study measured for it.
+  std::string summary;
+};
+
+// fast, balanced, accurate (in that order).
+const std::vector<Preset>& Presets();
+
+// "fast|balanced|accurate"; anything else is INVALID_ARGUMENT naming the choices.
+StatusOr<Preset> FindPreset(const std::string& name);
+
+void ApplyPreset(const Preset& preset, ViewConfig* config);
+void ApplyPreset(const Preset& preset, OptimiserOptions* options);
+
+}  // namespace vopt::engine

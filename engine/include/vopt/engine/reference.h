@@ -1,0 +1,56 @@
+// SPEC §6's accuracy of a best-view answer: a dense reference scan (a
+// Fibonacci view set refined by local Nelder-Mead searches from its best few
+// views) and the regret of a returned pose against it.
+#pragma once
+
+#include <vector>
+
+#include "vopt/engine/optimiser.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::engine {
+
+struct ReferenceOptions {
+  Objective objective = Objective::kMaximize;
+  int scan_views = 2000;       // F(scan_views)
+  int refine_starts = 3;       // local searches from the best few (distinct) scan views
+  int refine_max_evals = 40;   // per local search
+  double refine_tol_deg = 0.1;
+};
+
+struct ReferenceResult {
+  Pose best_pose;              // canonical
+  ViewResult best;             // best of the scan and its refinement
+  double best_bits = 0.0;      // best.mi.mi_bits
+  double max_bits = 0.0;       // over every evaluated view (scan and refinement)
+  double min_bits = 0.0;
+  double range_bits() const { return max_bits - min_bits; }
+  int evaluations = 0;
+  std::vector<ViewResult> scan;  // the Fibonacci scan, in view-set order
+};
+
+// Preconditions: scan_views in [1, 1000000], refine_starts >= 0,
+// refine_max_evals >= 3 when refine_starts > 0, refine_tol_deg > 0.
+Status ValidateReferenceOptions(const ReferenceOptions& options);
+
+StatusOr<ReferenceResult> ReferenceScan(const BatchEvaluator& evaluate,
+                                        const ReferenceOptions& options = {});
+
+struct Regret {
+  // Reference best minus the returned view's metric (returned minus the
+  // reference best when minimising), in bits. Negative when the returned view
+  // beats the reference: reported as measured, not clamped.
+  double bits = 0.0;
+  // bits / (max - min over the reference); 0 when the range is 0 and bits is 0,
+  // +inf when the range is 0 and bits > 0.
+  double fraction = 0.0;
+  double angle_deg = 0.0;      // great-circle angle, returned pose to the reference best
+};
+
+// returned_bits must be the returned pose's metric under the same metric as
+// the reference (same ViewConfig), or the regret mixes two metrics.
+Regret ComputeRegret(const ReferenceResult& reference, Pose returned, double returned_bits,
+                     Objective objective = Objective::kMaximize);
+
+}  // namespace vopt::engine

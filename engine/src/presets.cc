@@ -1,0 +1,62 @@
+#include "vopt/engine/presets.h"
+
+namespace vopt::engine {
+
+namespace {
+
+std::vector<Preset> MakePresets() {
+  std::vector<Preset> p(3);
+  // Values from the accuracy study (tests/bench/accuracy, docs/accuracy/README.md).
+  p[0].name = "fast";
+  p[0].width = p[0].height = 128;
+  p[0].value_bins = 128;
+  p[0].max_evals = 60;
+  p[0].tol_deg = 1.0;
+  p[0].starts = 2;
+  p[0].summary = "study pending";
+  p[1].name = "balanced";
+  p[1].summary = "study pending";
+  p[2].name = "accurate";
+  p[2].width = p[2].height = 512;
+  p[2].step_factor = 0.25;
+  p[2].starts = 5;
+  p[2].max_evals = 200;
+  p[2].tol_deg = 0.25;
+  p[2].summary = "study pending";
+  return p;
+}
+
+}  // namespace
+
+const std::vector<Preset>& Presets() {
+  static const std::vector<Preset> presets = MakePresets();
+  return presets;
+}
+
+StatusOr<Preset> FindPreset(const std::string& name) {
+  std::string names;
+  for (const Preset& p : Presets()) {
+    if (p.name == name) return p;
+    names += (names.empty() ? "" : ", ") + p.name;
+  }
+  return InvalidArgument("preset '" + name + "' unknown: expected " + names);
+}
+
+void ApplyPreset(const Preset& p, ViewConfig* c) {
+  c->camera.width = p.width;
+  c->camera.height = p.height;
+  c->metric.value_bins = p.value_bins;
+  c->metric.colour_levels = p.colour_levels;
+  c->metric.step_factor = p.step_factor;
+  c->metric.estimator = p.estimator;
+  c->metric.ert = p.ert;
+}
+
+void ApplyPreset(const Preset& p, OptimiserOptions* o) {
+  o->coarse_views = p.coarse_views;
+  o->starts = p.starts;
+  o->max_evals = p.max_evals;
+  o->tol_deg = p.tol_deg;
+}
+
+}  // namespace vopt::engine
