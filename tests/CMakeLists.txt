@@ -42,7 +42,25 @@ if(TARGET conformance_gpu_test)
 endif()
 vopt_add_test(cli_test SOURCES cli_test.cc LIBS vopt_engine)
 if(VOPT_BUILD_SERVICE)
-  vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client)
+  vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
+  # The C API compiled as C, and the Python interop test, each against a
+  # vopt-server started by tests/python/run_with_server.py.
+  find_package(Python3 COMPONENTS Interpreter)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/service_c_api_test.c AND TARGET vopt_client)
+    add_executable(service_c_api_test service_c_api_test.c)
+    set_source_files_properties(service_c_api_test.c PROPERTIES LANGUAGE C)
+    target_link_libraries(service_c_api_test PRIVATE vopt_client)
+    set_target_properties(service_c_api_test PROPERTIES LINKER_LANGUAGE CXX)
+    if(Python3_Interpreter_FOUND)
+      add_test(NAME service_c_api COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/run_with_server.py
+               $<TARGET_FILE:vopt-server> -- $<TARGET_FILE:service_c_api_test> {address})
+    endif()
+  endif()
+  if(Python3_Interpreter_FOUND AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/interop_test.py)
+    add_test(NAME service_python_interop COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/interop_test.py
+             --server $<TARGET_FILE:vopt-server> --proto-dir ${CMAKE_SOURCE_DIR}/proto)
+    set_tests_properties(service_python_interop PROPERTIES TIMEOUT 120)
+  endif()
 endif()
 
 add_subdirectory(bench)

@@ -950,7 +950,15 @@ grpc::ServerUnaryReactor* ServiceImpl::GetStats(grpc::CallbackServerContext* ctx
   const engine::MemoryInfo mem = engine_->Memory();
   resp->set_device_total_bytes(mem.total_bytes);
   resp->set_device_free_bytes(mem.free_bytes);
-  resp->set_resident_bytes(mem.resident_bytes);
+  uint64_t held = 0;  // the scenes' current timesteps (the engine may count more)
+  {
+    std::lock_guard<std::mutex> lock(scenes_mu_);
+    for (auto& [k, s] : scenes_) {
+      std::lock_guard<std::mutex> l2(s->mu);
+      if (s->volume) held += s->volume->device_bytes;
+    }
+  }
+  resp->set_resident_bytes(std::max<uint64_t>(mem.resident_bytes, held));
   resp->set_staging_bytes(staging_.bytes.load());
   resp->set_pushes_in_progress(staging_.pushes.load());
   int watchers = 0;

@@ -1,0 +1,619 @@
+// Service tests over loopback TCP against the CPU engine (small volumes and
+// images so they are quick).
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "vopt/client/client.h"
+#include "vopt/engine/engine.h"
+#include "vopt/engine/io.h"
+#include "vopt/engine/metric.h"
+#include "vopt/server/server.h"
+#include "vopt/v1/view_optimiser.grpc.pb.h"
+#include "vopt/wire/crc32c.h"
+
+namespace {
+
+using namespace std::chrono_literals;
+using vopt::client::Client;
+using vopt::client::ClientOptions;
+using vopt::client::SceneSettings;
+using vopt::engine::DataType;
+using vopt::engine::Pose;
+using vopt::engine::StatusCode;
+using vopt::engine::Volume;
+using vopt::server::Server;
+using vopt::server::ServerOptions;
+namespace pb = vopt::v1;
+
+// A blob with a ring around it: MI depends on the view.
+Volume TestVolume(int n, float shift = 0.0f) {
+  Volume v;
+  v.nx = n;
+  v.ny = n - 2;
+  v.nz = n + 2;
+  v.data.resize(v.voxel_count());
+  for (int k = 0; k < v.nz; ++k) {
+    for (int j = 0; j < v.ny; ++j) {
+      for (int i = 0; i < v.nx; ++i) {
+        const float x = (i - 0.5f * v.nx) / v.nx - shift, y = (j - 0.5f * v.ny) / v.ny, z = (k - 0.5f * v.nz) / v.nz;
+        const float blob = std::exp(-20.0f * (x * x + 2 * y * y + 0.5f * z * z));
+        const float ring = std::exp(-200.0f * std::pow(std::sqrt(x * x + z * z) - 0.35f, 2.0f) - 30.0f * y * y);
+        v.data[i + v.nx * (j + v.ny * static_cast<size_t>(k))] = blob + 0.6f * ring + 0.1f * x;
+      }
+    }
+  }
+  return v;
+}
+
+SceneSettings SmallScene() {
+  SceneSettings s;
+  s.camera.width = 32;
+  s.camera.height = 32;
+  s.metric.value_bins = 64;
+  s.optimiser.max_evals = 24;
+  s.optimiser.coarse_views = 8;
+  s.optimiser.starts = 1;
+  return s;
+}
+
+ServerOptions LoopbackOptions() {
+  ServerOptions o;
+  o.listen = "127.0.0.1:0";
+  o.engine = vopt::engine::EngineKind::kCpu;
+  o.engine_options.threads = 2;
+  return o;
+}
+
+std::unique_ptr<Server> StartServer(const ServerOptions& o = LoopbackOptions()) {
+  auto s = Server::Start(o);
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return s.ok() ? std::move(s).value() : nullptr;
+}
+
+std::unique_ptr<Client> Connect(const Server& s, const std::string& token = "") {
+  ClientOptions o;
+  o.address = s.address();
+  o.token = token;
+  o.deadline = 30s;
+  auto c = Client::Connect(o);
+  EXPECT_TRUE(c.ok()) << c.status().ToString();
+  return std::move(c).value();
+}
+
+vopt::client::Dims DimsOf(const Volume& v) { return {v.nx, v.ny, v.nz}; }
+
+void Push(Client& c, const std::string& scene, int64_t step, const Volume& v) {
+  auto r = c.PushTimestep(scene, step, v.data.data(), DataType::kF32, DimsOf(v));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+}
+
+// A raw stub for what the client library would never send.
+struct RawStub {
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<pb::ViewOptimiser::Stub> stub;
+  explicit RawStub(const std::string& address)
+      : channel(grpc::CreateChannel(address, grpc::InsecureChannelCredentials())),
+        stub(pb::ViewOptimiser::NewStub(channel)) {}
+};
+
+pb::TimestepHeader HeaderFor(const std::string& scene, int64_t step, const Volume& v) {
+  pb::TimestepHeader h;
+  h.set_scene(scene);
+  h.set_step(step);
+  h.set_nx(v.nx);
+  h.set_ny(v.ny);
+  h.set_nz(v.nz);
+  h.set_dtype(pb::DATA_TYPE_F32);
+  h.set_total_bytes(v.data.size() * 4);
+  h.set_crc32c(vopt::Crc32c(v.data.data(), v.data.size() * 4));
+  return h;
+}
+
+vopt::client::ServerStats WaitForNoStaging(Client& c) {
+  vopt::client::ServerStats st;
+  for (int i = 0; i < 200; ++i) {
+    auto s = c.GetStats();
+    EXPECT_TRUE(s.ok());
+    st = *s;
+    if (st.staging_bytes == 0 && st.pushes_in_progress == 0) break;
+    std::this_thread::sleep_for(10ms);
+  }
+  return st;
+}
+
+TEST(ServiceTest, EveryRpc) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  ASSERT_TRUE(c->CheckHealth().ok());
+  ASSERT_TRUE(c->CheckHealth("vopt.v1.ViewOptimiser").ok());
+
+  auto created = c->CreateScene("s1", SmallScene());
+  ASSERT_TRUE(created.ok()) << created.status().ToString();
+  EXPECT_EQ(created->settings.camera.width, 32);
+  EXPECT_FALSE(created->has_timestep);
+  EXPECT_EQ(c->CreateScene("s1", SmallScene()).status().code(), StatusCode::kAlreadyExists);
+
+  // Watch before the push: a steering pose arrives when the timestep lands.
+  std::atomic<int> poses{0};
+  std::atomic<int64_t> watched_step{-1};
+  auto watch = c->StartWatch("s1", [&](const vopt::client::SteeringPose& p) {
+    watched_step = p.step;
+    ++poses;
+  });
+  std::this_thread::sleep_for(100ms);
+
+  const Volume v = TestVolume(20);
+  Push(*c, "s1", 7, v);
+  auto got = c->GetScene("s1");
+  ASSERT_TRUE(got.ok());
+  EXPECT_TRUE(got->has_timestep);
+  EXPECT_EQ(got->current.step, 7);
+  EXPECT_EQ(got->current.dims.nx, v.nx);
+  EXPECT_EQ(got->current.bytes, v.data.size() * 4);
+
+  vopt::client::CallInfo info;
+  auto e = c->EvaluateView("s1", {0.3, 0.2}, &info);
+  ASSERT_TRUE(e.ok()) << e.status().ToString();
+  EXPECT_GT(e->mi.mi_bits, 0.0);
+  EXPECT_GT(e->mi.samples, 0u);
+  EXPECT_EQ(info.step, 7);
+  EXPECT_NE(info.engine.find("cpu"), std::string::npos);
+
+  auto many = c->EvaluateViews("s1", {{0, 0}, {1, 0.5}, {-2, -1}});
+  ASSERT_TRUE(many.ok());
+  EXPECT_EQ(many->size(), 3u);
+
+  int progress_calls = 0;
+  vopt::client::BestViewRequest breq;
+  breq.progress = [&](int, int, Pose, double) { ++progress_calls; };
+  auto best = c->BestView("s1", breq);
+  ASSERT_TRUE(best.ok()) << best.status().ToString();
+  EXPECT_GT(best->evaluations, 0);
+  EXPECT_LE(best->evaluations, 24);
+  EXPECT_EQ(static_cast<int>(best->views.size()), best->evaluations);
+  EXPECT_GT(progress_calls, 0);
+  auto best2 = c->BestView("s1");
+  ASSERT_TRUE(best2.ok());
+  EXPECT_TRUE(best2->warm_started);
+
+  int64_t last_done = 0;
+  auto map = c->MapViews("s1", {vopt::client::ViewSet::kGrid, 6, 4, 0}, [&](int64_t d, int64_t) { last_done = d; });
+  ASSERT_TRUE(map.ok()) << map.status().ToString();
+  EXPECT_EQ(map->views.size(), 24u);
+  EXPECT_EQ(map->set_name, "grid");
+  EXPECT_EQ(map->label, "6x4");
+  EXPECT_EQ(last_done, 24);
+  auto fib = c->MapViews("s1", {vopt::client::ViewSet::kFibonacci, 0, 0, 10});
+  ASSERT_TRUE(fib.ok());
+  EXPECT_EQ(fib->views.size(), 10u);
+  EXPECT_GE(fib->views[fib->best_index].mi.mi_bits, fib->views[fib->worst_index].mi.mi_bits);
+
+  auto png = c->RenderView("s1", {0.5, 0.1}, 40, 24);
+  ASSERT_TRUE(png.ok()) << png.status().ToString();
+  ASSERT_GT(png->png.size(), 8u);
+  EXPECT_EQ(png->png[1], 'P');
+  EXPECT_EQ(png->width, 40);
+  EXPECT_EQ(png->height, 24);
+
+  for (int i = 0; i < 300 && poses.load() == 0; ++i) std::this_thread::sleep_for(10ms);
+  EXPECT_GE(poses.load(), 1);
+  EXPECT_EQ(watched_step.load(), 7);
+
+  auto stats = c->GetStats();
+  ASSERT_TRUE(stats.ok());
+  EXPECT_EQ(stats->pushes, 1u);
+  EXPECT_GT(stats->evaluations, 0u);
+  EXPECT_EQ(stats->scenes, 1);
+  EXPECT_GT(stats->resident_bytes, 0u);
+
+  auto list = c->ListScenes();
+  ASSERT_TRUE(list.ok());
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].name, "s1");
+  EXPECT_FALSE((*list)[0].history.empty());
+
+  SceneSettings upd = SmallScene();
+  upd.camera.width = 48;
+  auto updated = c->UpdateScene("s1", upd);
+  ASSERT_TRUE(updated.ok());
+  EXPECT_EQ(updated->settings.camera.width, 48);
+  EXPECT_TRUE(updated->has_timestep);
+
+  ASSERT_TRUE(c->DeleteScene("s1").ok());
+  EXPECT_TRUE(watch->Join().ok());  // the watch stream ends with the scene
+  EXPECT_EQ(c->GetScene("s1").status().code(), StatusCode::kNotFound);
+}
+
+TEST(ServiceTest, ChunkedPushEqualsFile) {
+  // u16 data written to a file, read back by the local reader, and pushed in
+  // many small chunks: the server's timestep equals the file's.
+  Volume v = TestVolume(18);
+  std::vector<uint16_t> raw(v.data.size());
+  for (size_t i = 0; i < raw.size(); ++i) raw[i] = static_cast<uint16_t>(std::lround(v.data[i] * 20000.0f + 3000));
+  const std::string path = (std::filesystem::temp_directory_path() / "vopt_service_chunked.raw").string();
+  {
+    FILE* f = std::fopen(path.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    std::fwrite(raw.data(), 2, raw.size(), f);
+    std::fclose(f);
+  }
+  vopt::engine::RawVolumeSpec spec;
+  spec.nx = v.nx;
+  spec.ny = v.ny;
+  spec.nz = v.nz;
+  spec.dtype = DataType::kU16;
+  auto file = vopt::engine::ReadRawVolume(path, spec);
+  std::filesystem::remove(path);
+  ASSERT_TRUE(file.ok()) << file.status().ToString();
+
+  auto server = StartServer();
+  ClientOptions co;
+  co.address = server->address();
+  co.chunk_bytes = 1000;  // ~24 chunks
+  auto c = std::move(Client::Connect(co)).value();
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  ASSERT_TRUE(c->CreateScene("f", s).ok());
+  uint64_t progress_calls = 0;
+  auto r = c->PushTimestep("f", 1, raw.data(), DataType::kU16, DimsOf(v), {}, [&](uint64_t, uint64_t) { ++progress_calls; });
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(progress_calls, (raw.size() * 2 + 999) / 1000);
+
+  auto eng = std::move(vopt::engine::CreateEngine(vopt::engine::EngineKind::kCpu)).value();
+  auto resident = eng->Upload(*file, vopt::engine::NanPolicy::kReject);
+  ASSERT_TRUE(resident.ok());
+  EXPECT_EQ(r->timestep.value_min, (*resident)->value_min);
+  EXPECT_EQ(r->timestep.value_max, (*resident)->value_max);
+
+  vopt::engine::ViewConfig cfg;
+  cfg.camera = s.camera;
+  cfg.metric = s.metric;
+  cfg.tf = std::move(vopt::engine::BuildTransferFunction(s.tf)).value();
+  const std::vector<Pose> poses = {{0.1, 0.2}, {2.0, -0.7}, {-1.3, 1.1}};
+  auto local = eng->EvaluateViews(**resident, cfg, poses);
+  auto remote = c->EvaluateViews("f", poses);
+  ASSERT_TRUE(local.ok());
+  ASSERT_TRUE(remote.ok());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_EQ((*local)[i].mi.samples, (*remote)[i].mi.samples);
+    EXPECT_EQ((*local)[i].mi.mi_bits, (*remote)[i].mi.mi_bits);
+  }
+}
+
+TEST(ServiceTest, CutOffPushLeavesOldTimestep) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  ASSERT_TRUE(c->CreateScene("cut", s).ok());
+  const Volume a = TestVolume(20), b = TestVolume(20, 0.2f);
+  Push(*c, "cut", 1, a);
+  auto before = c->EvaluateView("cut", {0.4, 0.3});
+  ASSERT_TRUE(before.ok());
+
+  RawStub raw(server->address());
+  const size_t bytes = b.data.size() * 4, chunk = 4096;
+  {  // Broken off by the client mid-stream.
+    grpc::ClientContext ctx;
+    pb::PushTimestepResponse resp;
+    auto w = raw.stub->PushTimestep(&ctx, &resp);
+    pb::PushTimestepRequest m;
+    *m.mutable_header() = HeaderFor("cut", 2, b);
+    ASSERT_TRUE(w->Write(m));
+    for (size_t off = 0; off < bytes / 2; off += chunk) {
+      m.Clear();
+      m.set_chunk(reinterpret_cast<const char*>(b.data.data()) + off, chunk);
+      ASSERT_TRUE(w->Write(m));
+    }
+    std::this_thread::sleep_for(50ms);
+    ctx.TryCancel();
+    EXPECT_FALSE(w->Finish().ok());
+  }
+  {  // Ended early by the client (WritesDone before all bytes).
+    grpc::ClientContext ctx;
+    pb::PushTimestepResponse resp;
+    auto w = raw.stub->PushTimestep(&ctx, &resp);
+    pb::PushTimestepRequest m;
+    *m.mutable_header() = HeaderFor("cut", 3, b);
+    ASSERT_TRUE(w->Write(m));
+    m.Clear();
+    m.set_chunk(reinterpret_cast<const char*>(b.data.data()), chunk);
+    ASSERT_TRUE(w->Write(m));
+    w->WritesDone();
+    grpc::Status st = w->Finish();
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::DATA_LOSS) << st.error_message();
+    EXPECT_NE(st.error_message().find("ended after 4096 bytes of"), std::string::npos) << st.error_message();
+  }
+  auto got = c->GetScene("cut");
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(got->current.step, 1);
+  auto after = c->EvaluateView("cut", {0.4, 0.3});
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after->mi.mi_bits, before->mi.mi_bits);
+  const auto st = WaitForNoStaging(*c);
+  EXPECT_EQ(st.staging_bytes, 0u);
+  EXPECT_EQ(st.pushes_in_progress, 0);
+  EXPECT_EQ(st.pushes, 1u);
+  EXPECT_EQ(st.pushes_failed, 2u);
+}
+
+TEST(ServiceTest, ChecksumMismatchIsDataLoss) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  ASSERT_TRUE(c->CreateScene("crc", SmallScene()).ok());
+  const Volume a = TestVolume(16);
+  Push(*c, "crc", 1, a);
+  RawStub raw(server->address());
+  grpc::ClientContext ctx;
+  pb::PushTimestepResponse resp;
+  auto w = raw.stub->PushTimestep(&ctx, &resp);
+  pb::PushTimestepRequest m;
+  *m.mutable_header() = HeaderFor("crc", 2, a);
+  m.mutable_header()->set_crc32c(m.header().crc32c() ^ 1u);
+  ASSERT_TRUE(w->Write(m));
+  m.Clear();
+  m.set_chunk(a.data.data(), a.data.size() * 4);
+  ASSERT_TRUE(w->Write(m));
+  w->WritesDone();
+  grpc::Status st = w->Finish();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::DATA_LOSS);
+  EXPECT_NE(st.error_message().find("checksum mismatch"), std::string::npos) << st.error_message();
+  EXPECT_EQ(c->GetScene("crc")->current.step, 1);
+  EXPECT_EQ(WaitForNoStaging(*c).staging_bytes, 0u);
+  // CRC-32C check value.
+  EXPECT_EQ(vopt::Crc32c("123456789", 9), 0xE3069283u);
+}
+
+TEST(ServiceTest, LimitsAndCodes) {
+  ServerOptions o = LoopbackOptions();
+  o.max_volume_bytes = 64 << 10;
+  o.max_scenes = 2;
+  auto server = StartServer(o);
+  auto c = Connect(*server);
+
+  // Unknown scenes.
+  EXPECT_EQ(c->GetScene("nope").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(c->EvaluateView("nope", {0, 0}).status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(c->BestView("nope").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(c->DeleteScene("nope").code(), StatusCode::kNotFound);
+  const Volume small = TestVolume(12);
+  EXPECT_EQ(c->PushTimestep("nope", 0, small.data.data(), DataType::kF32, DimsOf(small)).status().code(),
+            StatusCode::kNotFound);
+
+  // Malformed requests name the field and the value.
+  SceneSettings bad = SmallScene();
+  bad.camera.width = -5;
+  auto r = c->CreateScene("bad", bad);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("config.camera.width -5"), std::string::npos) << r.status().message();
+  EXPECT_EQ(c->CreateScene("bad name!", SmallScene()).status().code(), StatusCode::kInvalidArgument);
+
+  ASSERT_TRUE(c->CreateScene("a", SmallScene()).ok());
+  // Before any timestep.
+  EXPECT_EQ(c->EvaluateView("a", {0, 0}).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(c->RenderView("a", {0, 0}).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(c->MapViews("a", {}).status().code(), StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(c->CreateScene("b", SmallScene()).ok());
+  EXPECT_EQ(c->CreateScene("c", SmallScene()).status().code(), StatusCode::kResourceExhausted);
+
+  // Too big: refused from the header, nothing staged.
+  const Volume big = TestVolume(40);
+  auto p = c->PushTimestep("a", 1, big.data.data(), DataType::kF32, DimsOf(big));
+  EXPECT_EQ(p.status().code(), StatusCode::kResourceExhausted) << p.status().ToString();
+  EXPECT_NE(p.status().message().find("--max-volume-bytes"), std::string::npos);
+  EXPECT_EQ(WaitForNoStaging(*c).staging_bytes, 0u);
+
+  // NaN under REJECT.
+  Volume nan = small;
+  nan.data[5] = std::nanf("");
+  auto pn = c->PushTimestep("a", 2, nan.data.data(), DataType::kF32, DimsOf(nan));
+  EXPECT_EQ(pn.status().code(), StatusCode::kInvalidArgument) << pn.status().ToString();
+
+  // Poses and view sets.
+  Push(*c, "a", 3, small);
+  EXPECT_EQ(c->EvaluateView("a", {std::nan(""), 0}).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(c->EvaluateViews("a", {}).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(c->MapViews("a", {vopt::client::ViewSet::kGrid, 0, 3, 0}).status().code(), StatusCode::kInvalidArgument);
+  vopt::client::BestViewRequest br;
+  br.options = SmallScene().optimiser;
+  br.options->tol_deg = -1;
+  EXPECT_EQ(c->BestView("a", br).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST(ServiceTest, FullQueueAndDeadline) {
+  ServerOptions o = LoopbackOptions();
+  o.max_concurrent_queries = 1;
+  auto server = StartServer(o);
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  s.camera.width = s.camera.height = 64;
+  ASSERT_TRUE(c->CreateScene("q", s).ok());
+  Push(*c, "q", 1, TestVolume(24));
+  vopt::client::BestViewRequest slow;
+  slow.options = s.optimiser;
+  slow.options->max_evals = 150;
+  slow.options->tol_deg = 1e-6;
+  std::atomic<int> ok{0}, exhausted{0}, other{0};
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 4; ++i) {
+    threads.emplace_back([&] {
+      auto r = c->BestView("q", slow);
+      if (r.ok()) ++ok;
+      else if (r.status().code() == StatusCode::kResourceExhausted) ++exhausted;
+      else ++other;
+    });
+  }
+  for (auto& t : threads) t.join();
+  EXPECT_GE(ok.load(), 1);
+  EXPECT_GE(exhausted.load(), 1);
+  EXPECT_EQ(other.load(), 0);
+
+  ClientOptions co;
+  co.address = server->address();
+  co.deadline = 30ms;
+  auto hurried = std::move(Client::Connect(co)).value();
+  auto late = hurried->BestView("q", slow);
+  EXPECT_EQ(late.status().code(), StatusCode::kDeadlineExceeded) << late.status().ToString();
+  std::this_thread::sleep_for(200ms);
+  EXPECT_TRUE(c->EvaluateView("q", {0, 0}).ok());  // the cancelled search gave the engine back
+}
+
+TEST(ServiceTest, ConcurrentQueriesDuringPushSeeWholeTimesteps) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  ASSERT_TRUE(c->CreateScene("cc", s).ok());
+  const Volume a = TestVolume(22), b = TestVolume(22, 0.25f);
+  Push(*c, "cc", 0, a);
+  const Pose pose{0.7, 0.3};
+  const double mi_a = c->EvaluateView("cc", pose)->mi.mi_bits;
+  Push(*c, "cc", 1, b);
+  const double mi_b = c->EvaluateView("cc", pose)->mi.mi_bits;
+  ASSERT_NE(mi_a, mi_b);
+
+  std::atomic<bool> done{false};
+  std::atomic<int> queries{0}, failures{0}, torn{0};
+  std::vector<std::thread> readers;
+  for (int t = 0; t < 3; ++t) {
+    readers.emplace_back([&] {
+      auto rc = Connect(*server);
+      while (!done) {
+        vopt::client::CallInfo info;
+        auto r = rc->EvaluateView("cc", pose, &info);
+        if (!r.ok()) {
+          ++failures;
+          continue;
+        }
+        ++queries;
+        const double want = info.step % 2 == 0 ? mi_a : mi_b;
+        if (r->mi.mi_bits != want) ++torn;
+      }
+    });
+  }
+  for (int step = 2; step < 12; ++step) Push(*c, "cc", step, step % 2 == 0 ? a : b);
+  done = true;
+  for (auto& t : readers) t.join();
+  EXPECT_GT(queries.load(), 0);
+  EXPECT_EQ(failures.load(), 0);
+  EXPECT_EQ(torn.load(), 0);
+}
+
+TEST(ServiceTest, HealthFlipsDuringDrain) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  s.camera.width = s.camera.height = 64;
+  ASSERT_TRUE(c->CreateScene("d", s).ok());
+  Push(*c, "d", 1, TestVolume(24));
+  ASSERT_TRUE(c->CheckHealth().ok());
+
+  vopt::client::BestViewRequest slow;
+  slow.options = s.optimiser;
+  slow.options->max_evals = 120;
+  slow.options->tol_deg = 1e-6;
+  std::atomic<bool> finished{false};
+  vopt::engine::Status slow_status;
+  std::thread query([&] {
+    auto r = c->BestView("d", slow);
+    slow_status = r.status();
+    finished = true;
+  });
+  // Wait until it runs.
+  for (int i = 0; i < 200; ++i) {
+    auto st = c->GetStats();
+    if (st.ok() && st->queue_depth > 0) break;
+    std::this_thread::sleep_for(5ms);
+  }
+  std::thread drain([&] { server->Drain(); });
+  bool saw_not_serving = false, refused_new = false;
+  for (int i = 0; i < 400 && !finished; ++i) {
+    auto h = c->CheckHealth();
+    if (!h.ok() && h.message().find("NOT_SERVING") != std::string::npos) saw_not_serving = true;
+    if (saw_not_serving && !refused_new) {
+      refused_new = c->EvaluateView("d", {0, 0}).status().code() == StatusCode::kUnavailable;
+    }
+    std::this_thread::sleep_for(5ms);
+  }
+  query.join();
+  drain.join();
+  EXPECT_TRUE(saw_not_serving);
+  EXPECT_TRUE(refused_new);
+  EXPECT_TRUE(slow_status.ok()) << slow_status.ToString();  // in-flight work finished
+  EXPECT_FALSE(c->CheckHealth().ok());
+}
+
+TEST(ServiceTest, TokenEnforced) {
+  ServerOptions o = LoopbackOptions();
+  o.auth_token = "s3cret-token";
+  auto server = StartServer(o);
+  auto none = Connect(*server, "");
+  auto wrong = Connect(*server, "s3cret-tokeX");
+  auto right = Connect(*server, "s3cret-token");
+  EXPECT_EQ(none->ListScenes().status().code(), StatusCode::kUnauthenticated);
+  EXPECT_EQ(wrong->ListScenes().status().code(), StatusCode::kUnauthenticated);
+  const Volume v = TestVolume(12);
+  EXPECT_EQ(none->PushTimestep("x", 0, v.data.data(), DataType::kF32, DimsOf(v)).status().code(),
+            StatusCode::kUnauthenticated);
+  EXPECT_EQ(none->WatchBestView("x", [](const auto&) { return false; }).code(), StatusCode::kUnauthenticated);
+  ASSERT_TRUE(right->CreateScene("x", SmallScene()).ok());
+  EXPECT_TRUE(right->ListScenes().ok());
+  EXPECT_TRUE(none->CheckHealth().ok());  // probes need no token
+}
+
+TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  ASSERT_TRUE(c->CreateScene("async", s).ok());
+  const Volume v = TestVolume(20);
+  {
+    std::atomic<int> done{0};
+    vopt::client::AsyncPusher pusher(c.get(), "async", 1, vopt::client::AsyncPusher::Policy::kDropOldest,
+                                     [&](const vopt::client::AsyncPusher::Result& r) {
+                                       EXPECT_TRUE(r.status.ok()) << r.status.ToString();
+                                       ++done;
+                                     });
+    for (int step = 0; step < 8; ++step) ASSERT_TRUE(pusher.Push(step, v.data.data(), DataType::kF32, DimsOf(v)).ok());
+    pusher.Flush();
+    const auto k = pusher.counters();
+    EXPECT_EQ(k.queued, 8u);
+    EXPECT_EQ(k.pushed + k.dropped, 8u);
+    EXPECT_EQ(k.failed, 0u);
+    EXPECT_EQ(done.load(), static_cast<int>(k.pushed));
+  }
+  EXPECT_EQ(c->GetScene("async")->current.step, 7);  // the newest always lands
+  {
+    vopt::client::AsyncPusher pusher(c.get(), "async", 1, vopt::client::AsyncPusher::Policy::kBlock);
+    for (int step = 10; step < 14; ++step) ASSERT_TRUE(pusher.Push(step, v.data.data(), DataType::kF32, DimsOf(v)).ok());
+    pusher.Flush();
+    EXPECT_EQ(pusher.counters().pushed, 4u);
+    EXPECT_EQ(pusher.counters().dropped, 0u);
+  }
+  EXPECT_EQ(c->GetScene("async")->current.step, 13);
+}
+
+TEST(ServiceTest, UnixSocket) {
+  ServerOptions o = LoopbackOptions();
+  const std::string path = (std::filesystem::temp_directory_path() / ("vopt_test_" + std::to_string(::getpid()) + ".sock")).string();
+  o.listen = "unix:" + path;
+  auto server = StartServer(o);
+  ASSERT_TRUE(server);
+  EXPECT_EQ(server->address(), "unix:" + path);
+  auto c = Connect(*server);
+  EXPECT_TRUE(c->ListScenes().ok());
+  server->Drain();
+  std::filesystem::remove(path);
+}
+
+}  // namespace
