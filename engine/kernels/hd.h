@@ -4,6 +4,10 @@
 
 #if defined(__CUDACC__)
 #define VOPT_HD __host__ __device__ __forceinline__
+#elif defined(__GNUC__)
+// The CPU engine's hot loop is these functions; g++ otherwise keeps some
+// (the opacity switch) out of line.
+#define VOPT_HD inline __attribute__((always_inline))
 #else
 #define VOPT_HD inline
 #endif

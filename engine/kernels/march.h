@@ -12,9 +12,6 @@
 
 namespace vopt::kernels {
 
-// Bricks of empty-space skipping are kBrickCells^3 cells (BrickGrid matches).
-constexpr int kBrickCells = 8;
-
 struct MarchParams {
   int nx, ny, nz;
   Vec3 spacing;
@@ -37,9 +34,12 @@ struct MarchParams {
   bool colour_sample;  // colour = SAMPLE
   float ert;           // early termination threshold; > 1 when off
 
-  // Empty-space skipping: one flag per brick of kBrickCells^3 cells, 1 when a
-  // sample in it may be visible. nullptr disables skipping.
-  const uint8_t* brick_visible;
+  // Empty-space skipping, one byte per brick of 2^brick_shift cells a side: 0 when a
+  // sample in it may be visible; s > 0 when no sample is visible in any brick
+  // within Chebyshev distance s - 1 of it (so a ray may jump out of that
+  // cube of bricks at once). nullptr disables skipping.
+  const uint8_t* brick_skip;
+  int brick_shift;
   int bnx, bny, bnz;
   float skip_margin;   // in t, keeps a jump clear of the brick's far face
 };
@@ -69,24 +69,39 @@ VOPT_HD int CellIndex(float g, int n) {
   return MinI(FloorNonNegative(ClampF(g, 0.0f, static_cast<float>(n - 1))), n - 2);
 }
 
-// Distance along the ray to where it leaves brick (bx, by, bz).
-VOPT_HD float BrickExit(const MarchParams& p, const Ray& r, int bx, int by, int bz) {
-  const float inf = 3.402823466e38f;
-  const int b = kBrickCells;
-  const float lo[3] = {static_cast<float>(bx * b) * p.spacing.x,
-                       static_cast<float>(by * b) * p.spacing.y,
-                       static_cast<float>(bz * b) * p.spacing.z};
-  const float hi[3] = {static_cast<float>(MinI((bx + 1) * b, p.nx - 1)) * p.spacing.x,
-                       static_cast<float>(MinI((by + 1) * b, p.ny - 1)) * p.spacing.y,
-                       static_cast<float>(MinI((bz + 1) * b, p.nz - 1)) * p.spacing.z};
-  const float o[3] = {r.origin.x, r.origin.y, r.origin.z};
+// Distance along the ray to where it leaves the cube of bricks within
+// Chebyshev distance `reach` of brick (bx, by, bz); inv_dir is 1 / ray.dir
+// per axis (used only where that component is non-zero).
+VOPT_HD float BrickExit(const MarchParams& p, const Ray& r, Vec3 inv_dir, int bx, int by, int bz,
+                        int reach) {
+  const int b = 1 << p.brick_shift;
+  float t = 3.402823466e38f;
   const float d[3] = {r.dir.x, r.dir.y, r.dir.z};
-  float t = inf;
+  const float inv[3] = {inv_dir.x, inv_dir.y, inv_dir.z};
+  const float o[3] = {r.origin.x, r.origin.y, r.origin.z};
+  const float s[3] = {p.spacing.x, p.spacing.y, p.spacing.z};
+  const int brick[3] = {bx, by, bz};
+  const int last[3] = {p.nx - 1, p.ny - 1, p.nz - 1};
   for (int a = 0; a < 3; ++a) {
-    if (d[a] > 0.0f) t = MinF(t, (hi[a] - o[a]) / d[a]);
-    if (d[a] < 0.0f) t = MinF(t, (lo[a] - o[a]) / d[a]);
+    float face;
+    if (d[a] > 0.0f) {
+      face = static_cast<float>(MinI((brick[a] + reach + 1) * b, last[a])) * s[a];
+    } else if (d[a] < 0.0f) {
+      face = static_cast<float>(MaxI(brick[a] - reach, 0) * b) * s[a];
+    } else {
+      continue;
+    }
+    const float ta = (face - o[a]) * inv[a];
+    if (ta < t) t = ta;
   }
   return t;
+}
+
+// ceil(x) without libm (x86-64's baseline has no rounding instruction).
+VOPT_HD int CeilToInt(float x) {
+  x = ClampF(x, -2.0e9f, 2.0e9f);
+  const int i = static_cast<int>(x);  // truncates toward zero
+  return i + (static_cast<float>(i) < x ? 1 : 0);
 }
 
 template <class Sampler, class Sink>
@@ -98,6 +113,9 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
   if (!IntersectBox(ray, zero, p.box_hi, &t0, &t1)) return out;
   const int n = SampleCount(t0, t1, p.step);
   float cr = 0.0f, cg = 0.0f, cb = 0.0f, ca = 0.0f;
+  const Vec3 inv_dir{1.0f / ray.dir.x, 1.0f / ray.dir.y, 1.0f / ray.dir.z};
+  // Samples before this t lie in a brick already found visible: no lookup.
+  float visible_until = -1.0f;
   int k = 0;
   while (k < n) {
     const float t = t0 + (static_cast<float>(k) + 0.5f) * p.step;
@@ -105,22 +123,25 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
     const float gx = pos.x * p.inv_spacing.x;
     const float gy = pos.y * p.inv_spacing.y;
     const float gz = pos.z * p.inv_spacing.z;
-    if (p.brick_visible != nullptr) {
-      const int bx = CellIndex(gx, p.nx) / kBrickCells;
-      const int by = CellIndex(gy, p.ny) / kBrickCells;
-      const int bz = CellIndex(gz, p.nz) / kBrickCells;
-      if (!p.brick_visible[(static_cast<size_t>(bz) * p.bny + by) * p.bnx + bx]) {
-        // Every sample before the brick's exit (less a margin for rounding)
-        // has its cell in this brick, so it is invisible or empty and would
-        // neither composite nor count.
-        const float exit = BrickExit(p, ray, bx, by, bz) - p.skip_margin;
-        int next = static_cast<int>(ceilf((exit - t0) / p.step - 0.5f));
+    if (p.brick_skip != nullptr && !(t < visible_until)) {
+      const int bx = CellIndex(gx, p.nx) >> p.brick_shift;
+      const int by = CellIndex(gy, p.ny) >> p.brick_shift;
+      const int bz = CellIndex(gz, p.nz) >> p.brick_shift;
+      const int skip = p.brick_skip[(static_cast<size_t>(bz) * p.bny + by) * p.bnx + bx];
+      if (skip != 0) {
+        // Every sample before the exit of the empty cube of bricks (less a
+        // margin for rounding) has its cell in that cube, so it is invisible
+        // or empty and would neither composite nor count.
+        const float exit = BrickExit(p, ray, inv_dir, bx, by, bz, skip - 1) - p.skip_margin;
+        int next = CeilToInt((exit - t0) / p.step - 0.5f);
         next = MaxI(next, k + 1);
         next = MinI(next, n);
         out.skipped += static_cast<uint32_t>(next - k);
         k = next;
         continue;
       }
+      // Checking again inside a visible brick could only say "visible".
+      visible_until = BrickExit(p, ray, inv_dir, bx, by, bz, 0) - p.skip_margin;
     }
     const float value = sample(gx, gy, gz);
     ++out.marched;

@@ -121,7 +121,38 @@ std::vector<uint8_t> BrickVisibility(const BrickGrid& bricks, const TransferFunc
   return visible;
 }
 
-static_assert(BrickGrid::kBrickSize == kernels::kBrickCells, "one brick size for both sides");
+std::vector<uint8_t> BrickSkipDistances(const BrickGrid& g, const std::vector<uint8_t>& visible) {
+  const size_t n = g.count();
+  std::vector<uint8_t> skip(n);
+  for (size_t b = 0; b < n; ++b) skip[b] = visible[b] ? 0 : 1;
+  // Level L holds where every brick within distance L-1 is invisible: the
+  // level-(L-1) set eroded by a 3x3x3 cube, done one axis at a time.
+  std::vector<uint8_t> in(n), tmp(n);
+  const int dims[3] = {g.bnx, g.bny, g.bnz};
+  const size_t stride[3] = {1, static_cast<size_t>(g.bnx), static_cast<size_t>(g.bnx) * g.bny};
+  for (int level = 2; level <= kMaxBrickSkip; ++level) {
+    for (size_t b = 0; b < n; ++b) in[b] = skip[b] >= level - 1;
+    for (int a = 0; a < 3; ++a) {
+      for (size_t b = 0; b < n; ++b) {
+        const int c = static_cast<int>((b / stride[a]) % dims[a]);
+        // Outside the grid counts as empty: rays leave the volume there.
+        const bool lo = c == 0 || in[b - stride[a]];
+        const bool hi = c == dims[a] - 1 || in[b + stride[a]];
+        tmp[b] = in[b] && lo && hi;
+      }
+      std::swap(in, tmp);
+    }
+    bool grew = false;
+    for (size_t b = 0; b < n; ++b) {
+      if (in[b]) {
+        skip[b] = static_cast<uint8_t>(level);
+        grew = true;
+      }
+    }
+    if (!grew) break;
+  }
+  return skip;
+}
 
 kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& c) {
   kernels::MarchParams p{};
@@ -151,7 +182,9 @@ kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& 
   p.count_all = c.metric.count == CountMode::kAll;
   p.colour_sample = c.metric.colour == ColourMode::kSample;
   p.ert = c.metric.ert > 0.0 ? static_cast<float>(c.metric.ert) : 2.0f;
-  p.brick_visible = nullptr;
+  p.brick_skip = nullptr;
+  p.brick_shift = 0;
+  while ((1 << p.brick_shift) < v.bricks.brick_size) ++p.brick_shift;
   p.bnx = v.bricks.bnx;
   p.bny = v.bricks.bny;
   p.bnz = v.bricks.bnz;

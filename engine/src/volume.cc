@@ -78,33 +78,38 @@ void DescribeVolume(const Volume& v, ResidentVolume* out) {
 
   // Brick (bx, by, bz) covers cells [b*B, (b+1)*B) and so nodes
   // [b*B, min((b+1)*B, n-1)] on each axis.
-  constexpr int kB = BrickGrid::kBrickSize;
   BrickGrid& g = out->bricks;
+  g.brick_size = BrickGrid::BrickSizeFor(v.nx, v.ny, v.nz);
+  const int kB = g.brick_size;
   g.bnx = (v.nx - 2) / kB + 1;
   g.bny = (v.ny - 2) / kB + 1;
   g.bnz = (v.nz - 2) / kB + 1;
   g.min.assign(g.count(), kInf);
   g.max.assign(g.count(), -kInf);
+  // Brick by brick over its node range, so each node is read about
+  // (1 + 1/B)^3 times in unit-stride rows.
   const size_t sy = v.nx, sz = static_cast<size_t>(v.nx) * v.ny;
-  for (int k = 0; k < v.nz; ++k) {
-    // A node on a brick face belongs to both bricks beside it.
-    const int bz0 = std::min(k / kB, g.bnz - 1), bz1 = (k % kB == 0 && k > 0) ? k / kB - 1 : bz0;
-    for (int j = 0; j < v.ny; ++j) {
-      const int by0 = std::min(j / kB, g.bny - 1), by1 = (j % kB == 0 && j > 0) ? j / kB - 1 : by0;
-      const float* row = v.data.data() + j * sy + k * sz;
-      for (int i = 0; i < v.nx; ++i) {
-        const float x = row[i];
-        if (x != x) continue;
-        const int bx0 = std::min(i / kB, g.bnx - 1), bx1 = (i % kB == 0 && i > 0) ? i / kB - 1 : bx0;
-        for (int bz : {bz0, bz1}) {
-          for (int by : {by0, by1}) {
-            for (int bx : {bx0, bx1}) {
-              const size_t b = (static_cast<size_t>(bz) * g.bny + by) * g.bnx + bx;
-              g.min[b] = std::min(g.min[b], x);
-              g.max[b] = std::max(g.max[b], x);
+  for (int bz = 0; bz < g.bnz; ++bz) {
+    const int k0 = bz * kB, k1 = std::min(k0 + kB, v.nz - 1);
+    for (int by = 0; by < g.bny; ++by) {
+      const int j0 = by * kB, j1 = std::min(j0 + kB, v.ny - 1);
+      for (int bx = 0; bx < g.bnx; ++bx) {
+        const int i0 = bx * kB, i1 = std::min(i0 + kB, v.nx - 1);
+        float lo_b = kInf, hi_b = -kInf;
+        for (int k = k0; k <= k1; ++k) {
+          for (int j = j0; j <= j1; ++j) {
+            const float* row = v.data.data() + j * sy + k * sz;
+            for (int i = i0; i <= i1; ++i) {
+              const float x = row[i];
+              // NaN compares false both ways and so never moves lo or hi.
+              lo_b = x < lo_b ? x : lo_b;
+              hi_b = x > hi_b ? x : hi_b;
             }
           }
         }
+        const size_t b = (static_cast<size_t>(bz) * g.bny + by) * g.bnx + bx;
+        g.min[b] = lo_b;
+        g.max[b] = hi_b;
       }
     }
   }

@@ -2,6 +2,7 @@
 // both built on the single definition of SPEC.md in engine/kernels/.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -15,11 +16,15 @@
 
 namespace vopt::engine {
 
-// Min and max of the finite values in each brick of kBrickSize^3 cells
+// Min and max of the finite values in each brick of brick_size^3 cells
 // (nodes shared with the neighbouring bricks included). Bricks with no finite
 // node hold min = +inf, max = -inf.
 struct BrickGrid {
-  static constexpr int kBrickSize = 8;  // = kernels::kBrickCells
+  // 4 cells a side up to 128 nodes along the longest axis, 8 above: finer
+  // bricks skip more, but a ray then crosses more of them (measured in
+  // docs/benchmarks.md).
+  static int BrickSizeFor(int nx, int ny, int nz) { return std::max({nx, ny, nz}) <= 128 ? 4 : 8; }
+  int brick_size = 8;  // a power of two
   int bnx = 0, bny = 0, bnz = 0;
   std::vector<float> min, max;
   size_t count() const { return static_cast<size_t>(bnx) * bny * bnz; }

@@ -49,8 +49,13 @@ kernels::CameraFrame MakeCameraFrame(const ResidentVolume& volume, const CameraO
 std::vector<uint8_t> BrickVisibility(const BrickGrid& bricks, const TransferFunction& tf,
                                      const ValueRange& range);
 
+// MarchParams::brick_skip from visibility flags: 0 for a visible brick, else
+// min(kMaxBrickSkip, Chebyshev distance in bricks to the nearest visible one).
+constexpr int kMaxBrickSkip = 32;
+std::vector<uint8_t> BrickSkipDistances(const BrickGrid& bricks, const std::vector<uint8_t>& visible);
+
 // Everything MarchRay needs except device pointers, which the engine sets:
-// tf and brick_visible are left null.
+// tf and brick_skip are left null.
 kernels::MarchParams MakeMarchParams(const ResidentVolume& volume, const ViewConfig& config);
 
 // SPEC §5 from integer counts, in double, non-zero cells only.
