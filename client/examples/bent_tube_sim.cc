@@ -1,0 +1,361 @@
+// A small time-varying simulation that steers its own camera through
+// vopt-server: a reaction-diffusion front (Fisher-KPP, u_t = D lap u +
+// k u (1 - u)) travelling along a bent tube, with NaN outside the tube (the
+// scene's NaN policy is EMPTY, so the solid is empty space).
+//
+// Every --every steps it pushes the field through the asynchronous client
+// (a bounded queue: the simulation never waits for the network), and a watch
+// stream prints the steering pose the server computes for each timestep
+// that lands. With --out DIR it also writes, every --render-every frames,
+// the best view of that timestep (RenderView -> PNG) and at the end a line
+// plot of the best MI over time (engine Image + WritePng).
+//
+//   bent_tube_sim --server unix:/tmp/vopt.sock --frames 8 --out demo-out
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "vopt/client/client.h"
+#include "vopt/engine/io.h"
+
+namespace {
+
+using vopt::client::AsyncPusher;
+using vopt::client::Client;
+using vopt::engine::DataType;
+using vopt::engine::Image;
+
+struct Options {
+  std::string server, scene = "bent-tube", out;
+  int n = 56;              // grid: n x 0.7n x 0.85n
+  int frames = 8;          // timesteps pushed
+  int every = 40;          // simulation steps between pushes
+  int render_every = 3;    // frames between pictures (with --out)
+  int width = 128, height = 128;
+  int max_evals = 48;
+  double timeout_s = 60;   // waiting for a steering pose
+};
+
+[[noreturn]] void Die(const std::string& m) {
+  std::fprintf(stderr, "bent_tube_sim: %s\n", m.c_str());
+  std::exit(1);
+}
+
+Options Parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) Die("option " + a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--server") o.server = next();
+    else if (a == "--scene") o.scene = next();
+    else if (a == "--out") o.out = next();
+    else if (a == "--size") o.n = std::atoi(next().c_str());
+    else if (a == "--frames") o.frames = std::atoi(next().c_str());
+    else if (a == "--every") o.every = std::atoi(next().c_str());
+    else if (a == "--render-every") o.render_every = std::atoi(next().c_str());
+    else if (a == "--width") o.width = std::atoi(next().c_str());
+    else if (a == "--height") o.height = std::atoi(next().c_str());
+    else if (a == "--max-evals") o.max_evals = std::atoi(next().c_str());
+    else if (a == "--timeout") o.timeout_s = std::atof(next().c_str());
+    else if (a == "--help") {
+      std::printf("usage: bent_tube_sim [--server ADDR] [--scene NAME] [--size N] [--frames F] [--every K]\n"
+                  "                     [--render-every R] [--width W] [--height H] [--max-evals E] [--out DIR]\n");
+      std::exit(0);
+    } else {
+      Die("unknown option " + a);
+    }
+  }
+  if (o.n < 16 || o.n > 256) Die("--size must be in [16, 256]");
+  if (o.frames < 1 || o.every < 1) Die("--frames and --every must be >= 1");
+  return o;
+}
+
+// The tube: a quarter-torus bend between two straight legs, in the xz-plane.
+class Tube {
+ public:
+  Tube(int nx, int ny, int nz) : nx_(nx), ny_(ny), nz_(nz) {
+    radius_ = 0.16 * ny * 1.4;
+    bend_ = 0.42 * std::min(nx, nz);
+    cx_ = 0.5 * nx + 0.5 * bend_;
+    cz_ = 0.5 * nz - 0.5 * bend_;
+  }
+  // Distance from the centreline and the arc length along it (0 at the
+  // inlet), in voxels.
+  void Locate(double x, double y, double z, double* dist, double* s) const {
+    const double yc = 0.5 * (ny_ - 1);
+    const double dx = x - cx_, dz = z - cz_;
+    const double leg1 = cx_;  // inlet leg along +x at z = cz_ + bend_ ... simplified below
+    (void)leg1;
+    double d, along;
+    if (dx <= 0 && dz >= 0) {  // first leg: along +x at z = cz_ + bend_
+      d = std::hypot(z - (cz_ + bend_), y - yc);
+      along = x;
+    } else if (dx > 0 && dz >= 0) {  // the bend
+      const double r = std::hypot(dx, dz);
+      d = std::hypot(r - bend_, y - yc);
+      along = cx_ + bend_ * std::atan2(dx, dz);
+    } else {  // second leg: along -z at x = cx_ + bend_
+      d = std::hypot(x - (cx_ + bend_), y - yc);
+      along = cx_ + bend_ * M_PI / 2 + (cz_ - z);
+    }
+    *dist = d;
+    *s = along;
+  }
+  double radius() const { return radius_; }
+
+ private:
+  int nx_, ny_, nz_;
+  double radius_, bend_, cx_, cz_;
+};
+
+// Fisher-KPP on the voxels inside the tube (zero-flux walls).
+class Simulation {
+ public:
+  explicit Simulation(int n) : nx_(n), ny_(std::max(12, static_cast<int>(0.7 * n))), nz_(std::max(12, static_cast<int>(0.85 * n))) {
+    const size_t count = static_cast<size_t>(nx_) * ny_ * nz_;
+    inside_.assign(count, 0);
+    u_.assign(count, 0.0f);
+    v_.assign(count, 0.0f);
+    Tube tube(nx_, ny_, nz_);
+    for (int k = 0; k < nz_; ++k)
+      for (int j = 0; j < ny_; ++j)
+        for (int i = 0; i < nx_; ++i) {
+          double d, s;
+          tube.Locate(i, j, k, &d, &s);
+          const size_t id = Index(i, j, k);
+          if (d <= tube.radius()) {
+            inside_[id] = 1;
+            // The front starts at the inlet; a faint pulse pattern rides on it.
+            u_[id] = s < 6 ? 1.0f : 0.0f;
+          }
+        }
+  }
+
+  void Step(double dt) {
+    constexpr double kD = 1.0, kK = 0.6;
+    for (int k = 0; k < nz_; ++k)
+      for (int j = 0; j < ny_; ++j)
+        for (int i = 0; i < nx_; ++i) {
+          const size_t id = Index(i, j, k);
+          if (!inside_[id]) continue;
+          const float c = u_[id];
+          double lap = 0;
+          const int di[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+          for (const auto& d : di) {
+            const int a = i + d[0], b = j + d[1], e = k + d[2];
+            if (a < 0 || b < 0 || e < 0 || a >= nx_ || b >= ny_ || e >= nz_) continue;
+            const size_t nb = Index(a, b, e);
+            if (inside_[nb]) lap += u_[nb] - c;  // zero flux through the wall
+          }
+          v_[id] = static_cast<float>(c + dt * (kD * lap + kK * c * (1 - c)));
+        }
+    std::swap(u_, v_);
+    time_ += dt;
+  }
+
+  // The field pushed: u with a pulsatile ripple behind the front, NaN outside.
+  std::vector<float> Field() const {
+    std::vector<float> f(u_.size());
+    for (size_t id = 0; id < u_.size(); ++id) {
+      if (!inside_[id]) {
+        f[id] = std::nanf("");
+        continue;
+      }
+      const float u = u_[id];
+      f[id] = u * (0.8f + 0.2f * static_cast<float>(std::sin(0.9 * time_))) ;
+    }
+    return f;
+  }
+
+  int nx() const { return nx_; }
+  int ny() const { return ny_; }
+  int nz() const { return nz_; }
+  double time() const { return time_; }
+
+ private:
+  size_t Index(int i, int j, int k) const { return i + static_cast<size_t>(nx_) * (j + static_cast<size_t>(ny_) * k); }
+  int nx_, ny_, nz_;
+  std::vector<uint8_t> inside_;
+  std::vector<float> u_, v_;
+  double time_ = 0;
+};
+
+// ---- a tiny line plot on an engine Image
+
+void Put(Image& im, int x, int y, std::array<uint8_t, 3> c) {
+  if (x < 0 || y < 0 || x >= im.width || y >= im.height) return;
+  uint8_t* p = &im.rgba[4 * (static_cast<size_t>(y) * im.width + x)];
+  p[0] = c[0];
+  p[1] = c[1];
+  p[2] = c[2];
+  p[3] = 255;
+}
+
+void Line(Image& im, int x0, int y0, int x1, int y1, std::array<uint8_t, 3> c) {
+  const int dx = std::abs(x1 - x0), dy = -std::abs(y1 - y0);
+  const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
+  int err = dx + dy;
+  for (;;) {
+    Put(im, x0, y0, c);
+    if (x0 == x1 && y0 == y1) break;
+    const int e2 = 2 * err;
+    if (e2 >= dy) err += dy, x0 += sx;
+    if (e2 <= dx) err += dx, y0 += sy;
+  }
+}
+
+Image PlotMi(const std::vector<std::pair<int64_t, double>>& pts) {
+  Image im;
+  im.width = 480;
+  im.height = 240;
+  im.rgba.assign(static_cast<size_t>(im.width) * im.height * 4, 0);
+  for (size_t i = 0; i < im.rgba.size(); i += 4) im.rgba[i] = im.rgba[i + 1] = im.rgba[i + 2] = 24, im.rgba[i + 3] = 255;
+  const int l = 40, r = im.width - 16, t = 16, b = im.height - 30;
+  const std::array<uint8_t, 3> axis{170, 170, 170}, grid{60, 60, 60}, curve{255, 196, 0};
+  for (int g = 1; g < 4; ++g) Line(im, l, t + g * (b - t) / 4, r, t + g * (b - t) / 4, grid);
+  Line(im, l, b, r, b, axis);
+  Line(im, l, t, l, b, axis);
+  if (pts.empty()) return im;
+  int64_t s0 = pts.front().first, s1 = pts.back().first;
+  double lo = pts.front().second, hi = lo;
+  for (auto& p : pts) lo = std::min(lo, p.second), hi = std::max(hi, p.second);
+  lo = std::max(0.0, lo - 0.1 * (hi - lo + 1e-9));
+  hi = hi + 0.1 * (hi - lo + 1e-9);
+  auto X = [&](int64_t s) { return s1 == s0 ? (l + r) / 2 : l + static_cast<int>((r - l) * double(s - s0) / double(s1 - s0)); };
+  auto Y = [&](double m) { return b - static_cast<int>((b - t) * (m - lo) / (hi - lo)); };
+  for (size_t i = 1; i < pts.size(); ++i) Line(im, X(pts[i - 1].first), Y(pts[i - 1].second), X(pts[i].first), Y(pts[i].second), curve);
+  for (auto& p : pts)
+    for (int dy = -2; dy <= 2; ++dy)
+      for (int dx = -2; dx <= 2; ++dx) Put(im, X(p.first) + dx, Y(p.second) + dy, {255, 255, 255});
+  // Tick marks at every point on the x axis.
+  for (auto& p : pts) Line(im, X(p.first), b, X(p.first), b + 4, axis);
+  return im;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options o = Parse(argc, argv);
+  vopt::client::ClientOptions co;
+  co.address = o.server;  // empty: $VOPT_SERVER
+  auto connected = Client::Connect(co);
+  if (!connected.ok()) Die(connected.status().message());
+  auto client = std::move(connected).value();
+
+  Simulation sim(o.n);
+  std::printf("simulation: Fisher-KPP front in a bent tube, %dx%dx%d, pushing every %d steps to %s scene %s\n",
+              sim.nx(), sim.ny(), sim.nz(), o.every, client->address().c_str(), o.scene.c_str());
+
+  vopt::client::SceneSettings s;
+  s.camera.width = o.width;
+  s.camera.height = o.height;
+  s.metric.nan_policy = vopt::engine::NanPolicy::kEmpty;  // NaN: outside the tube
+  s.metric.fixed_range = true;                             // comparable across timesteps
+  s.metric.range_lo = 0.0;
+  s.metric.range_hi = 1.0;
+  s.metric.value_bins = 128;
+  s.optimiser.max_evals = o.max_evals;
+  s.optimiser.coarse_views = 12;
+  s.optimiser.starts = 2;
+  s.auto_best_view = true;
+  auto created = client->CreateScene(o.scene, s);
+  if (!created.ok() && created.status().code() != vopt::engine::StatusCode::kAlreadyExists) {
+    Die(created.status().message());
+  }
+
+  // Steering poses, as the server finds them.
+  std::mutex mu;
+  std::condition_variable cv;
+  std::map<int64_t, vopt::client::SteeringPose> poses;
+  auto watch = client->StartWatch(o.scene, [&](const vopt::client::SteeringPose& p) {
+    std::printf("  steering pose for step %4lld: theta %+.4f phi %+.4f  MI %.4f bits (%d evals, %.0f ms)\n",
+                static_cast<long long>(p.step), p.pose.theta, p.pose.phi, p.mi_bits, p.evaluations, p.elapsed_ms);
+    std::fflush(stdout);
+    std::lock_guard<std::mutex> lock(mu);
+    poses[p.step] = p;
+    cv.notify_all();
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the watch is registered
+
+  if (!o.out.empty()) std::filesystem::create_directories(o.out);
+  AsyncPusher pusher(client.get(), o.scene, 2, AsyncPusher::Policy::kDropOldest,
+                     [](const AsyncPusher::Result& r) {
+                       if (!r.status.ok()) std::fprintf(stderr, "  push of step %lld failed: %s\n", static_cast<long long>(r.step), r.status.message().c_str());
+                     });
+  auto wait_for = [&](int64_t step) -> std::optional<vopt::client::SteeringPose> {
+    std::unique_lock<std::mutex> lock(mu);
+    const bool ok = cv.wait_for(lock, std::chrono::milliseconds(static_cast<int64_t>(o.timeout_s * 1000)),
+                                [&] { return poses.count(step) > 0; });
+    if (!ok) return std::nullopt;
+    return poses[step];
+  };
+
+  const auto t0 = std::chrono::steady_clock::now();
+  int64_t step = 0;
+  int pictures = 0;
+  for (int frame = 0; frame < o.frames; ++frame) {
+    for (int k = 0; k < o.every; ++k, ++step) sim.Step(0.12);
+    const std::vector<float> field = sim.Field();
+    auto st = pusher.Push(step, field.data(), DataType::kF32, {sim.nx(), sim.ny(), sim.nz()});
+    if (!st.ok()) Die(st.message());
+    std::printf("step %4lld (t = %.1f): pushed frame %d\n", static_cast<long long>(step), sim.time(), frame);
+    std::fflush(stdout);
+    const bool picture = !o.out.empty() && (frame % std::max(1, o.render_every) == 0 || frame == o.frames - 1);
+    if (picture) {
+      // A checkpoint frame: wait for this step's pose, then render it while
+      // it is still the current timestep.
+      pusher.Flush();
+      auto p = wait_for(step);
+      if (!p) Die("no steering pose for step " + std::to_string(step) + " within the timeout");
+      auto img = client->RenderView(o.scene, p->pose, 256, 256);
+      if (!img.ok()) Die(img.status().message());
+      char name[64];
+      std::snprintf(name, sizeof name, "best_view_step%04lld.png", static_cast<long long>(step));
+      std::ofstream(std::filesystem::path(o.out) / name, std::ios::binary)
+          .write(reinterpret_cast<const char*>(img->png.data()), static_cast<std::streamsize>(img->png.size()));
+      ++pictures;
+    }
+  }
+  pusher.Flush();
+  const auto last = wait_for(step);
+  watch->Stop();
+  const auto k = pusher.counters();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("done: %lld simulation steps, %llu frames pushed, %llu dropped, %llu failed, %.1f s\n",
+              static_cast<long long>(step), static_cast<unsigned long long>(k.pushed),
+              static_cast<unsigned long long>(k.dropped), static_cast<unsigned long long>(k.failed), secs);
+  if (!last) Die("no steering pose for the last step " + std::to_string(step));
+  if (k.failed > 0) Die("some pushes failed: " + pusher.last_error().message());
+
+  if (!o.out.empty()) {
+    auto scene = client->GetScene(o.scene);
+    if (!scene.ok()) Die(scene.status().message());
+    std::vector<std::pair<int64_t, double>> pts;
+    std::ofstream csv(std::filesystem::path(o.out) / "mi_over_time.csv");
+    csv << "step,theta,phi,mi_bits,evaluations\n";
+    for (const auto& h : scene->history) {
+      pts.emplace_back(h.step, h.mi_bits);
+      csv << h.step << "," << h.pose.theta << "," << h.pose.phi << "," << h.mi_bits << "," << h.evaluations << "\n";
+    }
+    auto w = vopt::engine::WritePng((std::filesystem::path(o.out) / "mi_over_time.png").string(), PlotMi(pts));
+    if (!w.ok()) Die(w.message());
+    std::printf("wrote %d best-view pictures, mi_over_time.png and mi_over_time.csv (%zu timesteps) to %s\n",
+                pictures, pts.size(), o.out.c_str());
+  }
+  return 0;
+}
