@@ -40,7 +40,11 @@ vopt_add_test(conformance_gpu_test SOURCES conformance_test.cc LIBS vopt_engine 
 if(TARGET conformance_gpu_test)
   target_compile_definitions(conformance_gpu_test PRIVATE VOPT_CONFORMANCE_GPU=1)
 endif()
-vopt_add_test(cli_test SOURCES cli_test.cc LIBS vopt_engine)
+vopt_add_test(cli_test SOURCES cli_test.cc LIBS vopt_io nlohmann_json::nlohmann_json)
+if(TARGET cli_test AND TARGET vopt)
+  target_compile_definitions(cli_test PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>")
+  add_dependencies(cli_test vopt)
+endif()
 if(VOPT_BUILD_SERVICE)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
   # The C API compiled as C, and the Python interop test, each against a
