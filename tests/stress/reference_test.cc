@@ -1,0 +1,115 @@
+// The reference scan and regret (engine/reference.h) against an analytic
+// objective, and presets (engine/presets.h) through the CLI's parsing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "options.h"
+#include "vopt/engine/metric.h"
+#include "vopt/engine/presets.h"
+#include "vopt/engine/reference.h"
+
+namespace vopt {
+namespace {
+
+using namespace engine;
+constexpr double kPi = std::numbers::pi;
+
+// f = cos(angle to a peak direction): max 1 at the peak, min -1 opposite.
+BatchEvaluator Analytic(Pose peak, int* evals) {
+  return [peak, evals](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+    std::vector<ViewResult> out;
+    for (const Pose& p : poses) {
+      ViewResult r;
+      r.pose = CanonicalPose(p);
+      r.mi.mi_bits = std::cos(GreatCircleAngle(p, peak));
+      r.mi.empty = false;
+      out.push_back(r);
+      ++*evals;
+    }
+    return out;
+  };
+}
+
+TEST(Reference, FindsTheAnalyticPeakAndRange) {
+  const Pose peak{2.0, 0.6};
+  int evals = 0;
+  ReferenceOptions o;
+  o.scan_views = 500;
+  const auto ref = ReferenceScan(Analytic(peak, &evals), o).value();
+  EXPECT_EQ(ref.evaluations, evals);
+  EXPECT_EQ(ref.scan.size(), 500u);
+  EXPECT_LT(GreatCircleAngle(ref.best_pose, peak) * 180 / kPi, 0.5);
+  EXPECT_NEAR(ref.max_bits, 1.0, 1e-4);
+  EXPECT_NEAR(ref.min_bits, -1.0, 0.01);
+  // The peak itself: zero regret; the antipode: the whole range.
+  const Regret at_peak = ComputeRegret(ref, peak, 1.0);
+  EXPECT_NEAR(at_peak.bits, 0.0, 1e-4);
+  EXPECT_LT(at_peak.angle_deg, 0.5);
+  const Pose anti{peak.theta + kPi, -peak.phi};
+  const Regret at_anti = ComputeRegret(ref, anti, -1.0);
+  EXPECT_NEAR(at_anti.fraction, 1.0, 0.01);
+  EXPECT_NEAR(at_anti.angle_deg, 180.0, 0.5);
+}
+
+TEST(Reference, MinimiseAndValidation) {
+  int evals = 0;
+  ReferenceOptions o;
+  o.scan_views = 300;
+  o.objective = Objective::kMinimize;
+  const auto ref = ReferenceScan(Analytic({0.5, -0.3}, &evals), o).value();
+  EXPECT_NEAR(ref.best_bits, -1.0, 1e-4);
+  EXPECT_NEAR(ComputeRegret(ref, ref.best_pose, ref.best_bits, Objective::kMinimize).bits, 0.0, 1e-12);
+  o.scan_views = 0;
+  EXPECT_FALSE(ReferenceScan(Analytic({}, &evals), o).ok());
+  o.scan_views = 10;
+  o.refine_max_evals = 2;
+  EXPECT_FALSE(ValidateReferenceOptions(o).ok());
+}
+
+TEST(Reference, ZeroRange) {
+  ReferenceResult r;
+  r.best_bits = r.max_bits = r.min_bits = 0.5;
+  EXPECT_EQ(ComputeRegret(r, {}, 0.5).fraction, 0.0);
+  EXPECT_TRUE(std::isinf(ComputeRegret(r, {}, 0.4).fraction));
+}
+
+TEST(Presets, NamesAndUnknown) {
+  ASSERT_EQ(Presets().size(), 3u);
+  EXPECT_EQ(Presets()[0].name, "fast");
+  EXPECT_EQ(Presets()[1].name, "balanced");
+  EXPECT_EQ(Presets()[2].name, "accurate");
+  for (const auto& p : Presets()) {
+    ViewConfig c;
+    c.tf.table.assign(256, {1, 1, 1, 1});
+    ApplyPreset(p, &c);
+    EXPECT_TRUE(ValidateViewConfig(c).ok()) << p.name;
+    OptimiserOptions o;
+    ApplyPreset(p, &o);
+    EXPECT_TRUE(ValidateOptimiserOptions(o).ok()) << p.name;
+  }
+  auto bad = FindPreset("quick");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("fast, balanced, accurate"), std::string::npos);
+}
+
+TEST(Presets, ExplicitOptionsOverrideThePreset) {
+  const Preset fast = FindPreset("fast").value();
+  auto args = cli::Args::Parse({"--preset", "fast", "--bins", "77", "--tol", "3"}).value();
+  const auto scene = cli::ParseSceneArgs(args).value();
+  const auto opt = cli::ParseOptimiserArgs(args).value();
+  EXPECT_EQ(scene.config.camera.width, fast.width);
+  EXPECT_EQ(scene.config.metric.step_factor, fast.step_factor);
+  EXPECT_EQ(scene.config.metric.value_bins, 77);
+  EXPECT_EQ(opt.max_evals, fast.max_evals);
+  EXPECT_EQ(opt.tol_deg, 3.0);
+  EXPECT_TRUE(args.CheckAllUsed().ok());
+  auto unknown = cli::Args::Parse({"--preset", "turbo"}).value();
+  auto s = cli::ParseSceneArgs(unknown);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("preset 'turbo' unknown"), std::string::npos) << s.status().message();
+}
+
+}  // namespace
+}  // namespace vopt
