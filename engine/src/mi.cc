@@ -37,21 +37,30 @@ double Entropy(const std::vector<uint64_t>& counts, double n) {
 
 }  // namespace
 
-MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator) {
+MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
+                   const std::vector<uint32_t>* cells) {
+  // Visits the non-zero cells in ascending order, from the list or the array.
+  auto for_each_cell = [&](auto&& f) {
+    if (cells != nullptr) {
+      for (uint32_t cell : *cells) f(cell / colour_bins, cell % colour_bins, counts[cell]);
+      return;
+    }
+    for (int x = 0; x < value_bins; ++x) {
+      const uint64_t* row = counts + static_cast<size_t>(x) * colour_bins;
+      for (int y = 0; y < colour_bins; ++y) {
+        if (row[y] != 0) f(x, y, row[y]);
+      }
+    }
+  };
   MiResult r;
   std::vector<uint64_t> jx(value_bins, 0), jy(colour_bins, 0);
   uint64_t n = 0, kxy = 0;
-  for (int x = 0; x < value_bins; ++x) {
-    const uint64_t* row = counts + static_cast<size_t>(x) * colour_bins;
-    for (int y = 0; y < colour_bins; ++y) {
-      const uint64_t c = row[y];
-      if (c == 0) continue;
-      jx[x] += c;
-      jy[y] += c;
-      n += c;
-      ++kxy;
-    }
-  }
+  for_each_cell([&](int x, int y, uint64_t c) {
+    jx[x] += c;
+    jy[y] += c;
+    n += c;
+    ++kxy;
+  });
   r.samples = n;
   r.occupied_cells = kxy;
   if (n == 0) {
@@ -63,18 +72,13 @@ MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Esti
   for (uint64_t c : jy) r.occupied_y += c != 0;
   const double nd = static_cast<double>(n);
   Sum mi, hxy;
-  for (int x = 0; x < value_bins; ++x) {
-    const uint64_t* row = counts + static_cast<size_t>(x) * colour_bins;
-    for (int y = 0; y < colour_bins; ++y) {
-      const uint64_t c = row[y];
-      if (c == 0) continue;
-      const double cd = static_cast<double>(c);
-      const double p = cd / nd;
-      // J N / (Jx Jy) as two ratios of numbers below 2^64: no overflow.
-      mi.Add(p * std::log2((cd / static_cast<double>(jx[x])) * (nd / static_cast<double>(jy[y]))));
-      hxy.Add(-p * std::log2(p));
-    }
-  }
+  for_each_cell([&](int x, int y, uint64_t c) {
+    const double cd = static_cast<double>(c);
+    const double p = cd / nd;
+    // J N / (Jx Jy) as two ratios of numbers below 2^64: no overflow.
+    mi.Add(p * std::log2((cd / static_cast<double>(jx[x])) * (nd / static_cast<double>(jy[y]))));
+    hxy.Add(-p * std::log2(p));
+  });
   r.h_x_bits = Entropy(jx, nd);
   r.h_y_bits = Entropy(jy, nd);
   r.h_xy_bits = hxy.value();

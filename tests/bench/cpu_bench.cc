@@ -127,6 +127,13 @@ int main(int argc, char** argv) {
     const auto [on, off] = TimePair(*engine, *vol, c, no_skip, poses, repeats * 3);
     Report("ironprot 68^3, 256^2, skipping", on, on);
     Report("ironprot 68^3, 256^2, no skipping", off, on);
+    // What the 512x512 joint histogram costs: the same views into 64x64.
+    ViewConfig small = c;
+    small.metric.value_bins = 64;
+    small.metric.colour_levels = 4;
+    const auto [big_h, small_h] = TimePair(*engine, *vol, c, small, poses, repeats * 3);
+    Report("ironprot 68^3, 256^2, skipping, 512x512", big_h, big_h);
+    Report("ironprot 68^3, 256^2, skipping, 64x64", small_h, small_h);
     // A 36x36 map at the paper's scale, batched.
     if (!with_map) return 0;
     const auto grid = GridViews(36, 36);

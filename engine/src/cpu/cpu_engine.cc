@@ -25,9 +25,32 @@ class CpuVolume : public ResidentVolume {
   std::vector<float> data;
 };
 
+// A worker's histogram: dense counts plus the list of cells it touched, so
+// clearing it and computing MI cost the occupied cells (a few thousand), not
+// all bins x levels^3 of them.
+struct SparseCounts {
+  std::vector<uint64_t> counts;
+  std::vector<uint32_t> touched;
+
+  explicit SparseCounts(size_t cells) : counts(cells, 0) {}
+  void Add(uint32_t cell, uint64_t n) {
+    if (counts[cell] == 0) touched.push_back(cell);
+    counts[cell] += n;
+  }
+  void Clear() {
+    for (uint32_t cell : touched) counts[cell] = 0;
+    touched.clear();
+  }
+  // Ascending, as ComputeMi's cell list must be.
+  const std::vector<uint32_t>& SortedCells() {
+    std::sort(touched.begin(), touched.end());
+    return touched;
+  }
+};
+
 // Adds runs of equal cells along a ray with one increment each.
 struct RunLengthSink {
-  uint64_t* counts;
+  SparseCounts* counts;
   int colour_bins;
   int last = -1;
   uint64_t run = 0;
@@ -43,7 +66,7 @@ struct RunLengthSink {
     run = 1;
   }
   void Flush() {
-    if (run != 0) counts[last] += run;
+    if (run != 0) counts->Add(static_cast<uint32_t>(last), run);
     run = 0;
     last = -1;
   }
@@ -80,17 +103,30 @@ struct RowStats {
   uint64_t marched = 0, skipped = 0;
 };
 
-// Marches rows [row0, row1) of one view into counts.
-RowStats MarchRows(const Prepared& p, const kernels::CameraFrame& f, int row0, int row1,
-                   uint64_t* counts) {
+// Pixels go in square tiles: neighbouring rays in both directions read the
+// same cache lines of the volume.
+constexpr int kTile = 16;
+
+int TileCount(const kernels::CameraFrame& f) {
+  return ((f.width + kTile - 1) / kTile) * ((f.height + kTile - 1) / kTile);
+}
+
+// Marches tiles [tile0, tile1) of one view (row-major over the image) into counts.
+RowStats MarchTiles(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
+                    SparseCounts* counts) {
   RowStats s;
   RunLengthSink sink{counts, p.colour_bins};
-  for (int j = row0; j < row1; ++j) {
-    for (int i = 0; i < f.width; ++i) {
-      const kernels::Ray ray = kernels::PixelRay(f, i, j);
-      const kernels::RayOutcome o = kernels::MarchRay(p.params, p.sampler, ray, sink);
-      s.marched += o.marched;
-      s.skipped += o.skipped;
+  const int tiles_x = (f.width + kTile - 1) / kTile;
+  for (int tile = tile0; tile < tile1; ++tile) {
+    const int x0 = (tile % tiles_x) * kTile, y0 = (tile / tiles_x) * kTile;
+    const int x1 = std::min(x0 + kTile, f.width), y1 = std::min(y0 + kTile, f.height);
+    for (int j = y0; j < y1; ++j) {
+      for (int i = x0; i < x1; ++i) {
+        const kernels::Ray ray = kernels::PixelRay(f, i, j);
+        const kernels::RayOutcome o = kernels::MarchRay(p.params, p.sampler, ray, sink);
+        s.marched += o.marched;
+        s.skipped += o.skipped;
+      }
     }
   }
   sink.Flush();
@@ -144,15 +180,15 @@ class CpuEngine : public Engine {
       // Many views: each worker takes whole views, so nothing is merged.
       std::atomic<size_t> next{0};
       RunWorkers([&](int) {
-        std::vector<uint64_t> counts(p.cells);
+        SparseCounts counts(p.cells);
         for (size_t idx; (idx = next.fetch_add(1)) < poses.size();) {
           if (cancelled()) return;
           const auto t = Clock::now();
-          std::fill(counts.begin(), counts.end(), 0);
+          counts.Clear();
           const Pose pose = CanonicalPose(poses[idx]);
           const auto frame = MakeCameraFrame(*v, config.camera, pose);
-          const RowStats s = MarchRows(p, frame, 0, frame.height, counts.data());
-          results[idx] = Finish(pose, counts, config, s, MsSince(t));
+          const RowStats s = MarchTiles(p, frame, 0, TileCount(frame), &counts);
+          results[idx] = Finish(pose, &counts, config, s, MsSince(t));
           report();
         }
       });
@@ -160,10 +196,10 @@ class CpuEngine : public Engine {
       for (size_t idx = 0; idx < poses.size(); ++idx) {
         if (cancelled()) break;
         const auto t = Clock::now();
-        std::vector<uint64_t> counts;
+        SparseCounts counts(0);
         RowStats s;
         VOPT_RETURN_IF_ERROR(OneView(*v, p, config, poses[idx], &counts, &s, cancelled));
-        results[idx] = Finish(CanonicalPose(poses[idx]), counts, config, s, MsSince(t));
+        results[idx] = Finish(CanonicalPose(poses[idx]), &counts, config, s, MsSince(t));
         report();
       }
     }
@@ -182,8 +218,10 @@ class CpuEngine : public Engine {
     h.value_bins = config.metric.value_bins;
     h.colour_bins = p.colour_bins;
     RowStats s;
-    VOPT_RETURN_IF_ERROR(OneView(*v, p, config, pose, &h.counts, &s, [] { return false; }));
-    if (result != nullptr) *result = Finish(CanonicalPose(pose), h.counts, config, s, MsSince(t));
+    SparseCounts counts(0);
+    VOPT_RETURN_IF_ERROR(OneView(*v, p, config, pose, &counts, &s, [] { return false; }));
+    if (result != nullptr) *result = Finish(CanonicalPose(pose), &counts, config, s, MsSince(t));
+    h.counts = std::move(counts.counts);
     return h;
   }
 
@@ -235,26 +273,25 @@ class CpuEngine : public Engine {
     for (auto& t : pool) t.join();
   }
 
-  // One view split into row blocks over the workers, each with its own
+  // One view split into tiles over the workers, each with its own
   // histogram, summed at the end (integer sums: order does not matter).
   template <class IsCancelled>
   Status OneView(const CpuVolume& v, const Prepared& p, const ViewConfig& config, Pose pose,
-                 std::vector<uint64_t>* counts, RowStats* stats, IsCancelled&& cancelled) const {
+                 SparseCounts* counts, RowStats* stats, IsCancelled&& cancelled) const {
     const auto frame = MakeCameraFrame(v, config.camera, CanonicalPose(pose));
-    constexpr int kRowsPerBlock = 4;
-    std::vector<std::vector<uint64_t>> partial(threads_);
+    const int tiles = TileCount(frame);
+    std::vector<SparseCounts> partial(threads_, SparseCounts(0));
     std::vector<RowStats> row_stats(threads_);
     std::atomic<int> next{0};
     std::atomic<bool> stopped{false};
     RunWorkers([&](int w) {
-      partial[w].assign(p.cells, 0);
-      for (int b; (b = next.fetch_add(kRowsPerBlock)) < frame.height;) {
+      partial[w].counts.assign(p.cells, 0);
+      for (int b; (b = next.fetch_add(1)) < tiles;) {
         if (cancelled()) {
           stopped = true;
           return;
         }
-        const RowStats s = MarchRows(p, frame, b, std::min(b + kRowsPerBlock, frame.height),
-                                     partial[w].data());
+        const RowStats s = MarchTiles(p, frame, b, b + 1, &partial[w]);
         row_stats[w].marched += s.marched;
         row_stats[w].skipped += s.skipped;
       }
@@ -262,7 +299,7 @@ class CpuEngine : public Engine {
     if (stopped) return Cancelled("evaluation cancelled");
     *counts = std::move(partial[0]);
     for (int w = 1; w < threads_; ++w) {
-      for (size_t c = 0; c < p.cells; ++c) (*counts)[c] += partial[w][c];
+      for (uint32_t cell : partial[w].touched) counts->Add(cell, partial[w].counts[cell]);
     }
     for (const auto& s : row_stats) {
       stats->marched += s.marched;
@@ -271,12 +308,13 @@ class CpuEngine : public Engine {
     return Status::Ok();
   }
 
-  static ViewResult Finish(Pose pose, const std::vector<uint64_t>& counts, const ViewConfig& c,
+  static ViewResult Finish(Pose pose, SparseCounts* counts, const ViewConfig& c,
                            const RowStats& s, double ms) {
     ViewResult r;
     r.pose = pose;
     const int l = c.metric.colour_levels;
-    r.mi = ComputeMi(counts.data(), c.metric.value_bins, l * l * l, c.metric.estimator);
+    r.mi = ComputeMi(counts->counts.data(), c.metric.value_bins, l * l * l, c.metric.estimator,
+                     &counts->SortedCells());
     r.samples_marched = s.marched;
     r.samples_skipped = s.skipped;
     r.elapsed_ms = ms;

@@ -60,7 +60,11 @@ kernels::MarchParams MakeMarchParams(const ResidentVolume& volume, const ViewCon
 
 // SPEC §5 from integer counts, in double, non-zero cells only.
 MiResult ComputeMi(const JointHistogram& hist, Estimator estimator);
-// Same, from a flat count array of value_bins x colour_bins.
-MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator);
+// Same, from a flat count array of value_bins x colour_bins. When cells is
+// given it lists every non-zero cell in ascending order (the sum then runs in
+// the same order as over the whole array, so the result is bit-identical)
+// and only those are read.
+MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
+                   const std::vector<uint32_t>* cells = nullptr);
 
 }  // namespace vopt::engine
