@@ -32,6 +32,12 @@ vopt_add_test(golden_test SOURCES golden_test.cc LIBS vopt_engine vopt_io nlohma
 if(TARGET golden_test)
   target_compile_definitions(golden_test PRIVATE VOPT_GOLDEN_JSON="${CMAKE_CURRENT_SOURCE_DIR}/golden/expected.json")
 endif()
+# The golden numbers are what the independent reference computes (numpy).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME golden_reference_reproduces
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/golden/reference.py ${VOPT_SHARED_DATA_DIR}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected.json --check)
+endif()
 vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
 vopt_add_test(sphere_map_test SOURCES sphere_map_test.cc LIBS vopt_cli_lib)
 # The conformance suite: CPU instantiation for CI, CUDA instantiation (label gpu).

@@ -6,6 +6,8 @@ code with the engines. Writes expected.json: for each real volume in
 ../shared/data and each pose, the miller-madow and plug-in MI, the entropies
 and the sample counts of a small view. Regenerate with
     python3 tests/golden/reference.py ../shared/data tests/golden/expected.json
+or check that the committed file is what this script computes with
+    python3 tests/golden/reference.py ../shared/data tests/golden/expected.json --check
 """
 import json
 import math
@@ -131,6 +133,7 @@ def view(vol, sp, table, density, theta, phi, bins=512, levels=8, step_factor=0.
 
 def main():
     data_dir, out = sys.argv[1], sys.argv[2]
+    check = "--check" in sys.argv[3:]
     table, density = tf_table(f"{data_dir}/tf_rainbow.json")
     cases = []
     for name in VOLUMES:
@@ -140,7 +143,17 @@ def main():
             r.update({"volume": name, "theta": theta, "phi": phi})
             cases.append(r)
             print(name, theta, phi, r["mi_bits"], r["samples"], flush=True)
-    json.dump({"width": W, "height": H, "tf": "tf_rainbow.json", "cases": cases}, open(out, "w"), indent=1)
+    result = {"width": W, "height": H, "tf": "tf_rainbow.json", "cases": cases}
+    if check:
+        committed = json.load(open(out))
+        bad = [(a["volume"], a["theta"], a["phi"], k) for a, b in zip(cases, committed["cases"])
+               for k in a if isinstance(a[k], float) and abs(a[k] - b[k]) > 1e-9 or a[k] != b[k] and not isinstance(a[k], float)]
+        if len(committed["cases"]) != len(cases) or bad:
+            print("golden file differs from the reference:", bad[:5])
+            sys.exit(1)
+        print(f"{len(cases)} golden cases reproduced")
+        return
+    json.dump(result, open(out, "w"), indent=1)
 
 
 if __name__ == "__main__":
