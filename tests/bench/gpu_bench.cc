@@ -267,11 +267,15 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
       if (vc.n == 256 && img == 512 && vc.name.rfind("synth", 0) == 0) {
         // Histogram variants on the target case.
-        for (const char* var : {"run", "global"}) {
+        for (const char* var : {"run", "global", "shared", "none"}) {
+          const bool occ5 = std::strcmp(var, "shared") == 0 || std::strcmp(var, "none") == 0;
+          if (occ5) setenv("VOPT_CUDA_OCC", "5", 1);
           const Timing t = TimeBatch(engine, vol, c, poses, var, reps);
+          unsetenv("VOPT_CUDA_OCC");
+          if (occ5) var = std::strcmp(var, "shared") == 0 ? "shared/occ5" : "none/occ5";
           char line[256];
           std::snprintf(line, sizeof line,
-                        "variant %-7s %s %d²: %.3f ms/view kernel, %.1f G samples/s, ratio %.2f to render-only",
+                        "variant %-11s %s %d²: %.3f ms/view kernel, %.1f G samples/s, ratio %.2f to render-only",
                         var, vc.name.c_str(), img, t.kernel_ms_per_view, t.gsamples_per_s,
                         t.kernel_ms_per_view / r.kernel_ms_per_view);
           extra.push_back(line);

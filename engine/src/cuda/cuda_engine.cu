@@ -184,8 +184,10 @@ __device__ __forceinline__ unsigned long long WarpSum(unsigned long long v) {
   return v;
 }
 
-template <class Sampler, Hist kHist>
-__global__ void __launch_bounds__(kBlockThreads)
+// kMinBlocks 4: 64 registers, 4 blocks (1024 threads) per SM; 5: 48
+// registers (a few bytes of spill on the exact path), 5 blocks per SM.
+template <class Sampler, Hist kHist, int kMinBlocks>
+__global__ void __launch_bounds__(kBlockThreads, kMinBlocks)
     MarchKernel(KernelArgs a, Sampler sampler) {
   __shared__ unsigned s_keys[kHist == Hist::kShared ? kHashSlots : 1];
   __shared__ unsigned s_vals[kHist == Hist::kShared ? kHashSlots : 1];
@@ -579,13 +581,14 @@ class CudaEngine : public Engine {
     VOPT_CUDA(cudaMemcpyAsync(tf_.ptr, tf.data(), tf.size() * sizeof(kernels::Rgba),
                               cudaMemcpyHostToDevice, stream_));
     p->params.tf = tf_.ptr;
-    // Brick flags, cached per (volume, TF, range).
+    // Brick skip distances, cached per (volume, TF, range).
     if (c.metric.empty_space_skipping && c.metric.count == CountMode::kVisible) {
       const ValueRange range = RangeInUse(v, c.metric);
       const bool same = bricks_volume_ == v.id && bricks_tf_ == c.tf.table &&
                         bricks_lo_ == range.lo && bricks_hi_ == range.hi;
       if (!same) {
-        const std::vector<uint8_t> flags = BrickVisibility(v.bricks, c.tf, range);
+        const std::vector<uint8_t> flags =
+            BrickSkipDistances(v.bricks, BrickVisibility(v.bricks, c.tf, range));
         VOPT_RETURN_IF_ERROR(bricks_.Reserve(std::max<size_t>(1, flags.size())));
         VOPT_CUDA(cudaMemcpyAsync(bricks_.ptr, flags.data(), flags.size(), cudaMemcpyHostToDevice,
                                   stream_));
@@ -595,9 +598,9 @@ class CudaEngine : public Engine {
         bricks_lo_ = range.lo;
         bricks_hi_ = range.hi;
       }
-      p->params.brick_visible = bricks_.ptr;
+      p->params.brick_skip = bricks_.ptr;
     } else {
-      p->params.brick_visible = nullptr;
+      p->params.brick_skip = nullptr;
     }
     // Sampling path. The texture's filter cannot say "a sample with any NaN
     // node is empty" (its 9-bit weights mix NaN differently), so volumes with
@@ -644,16 +647,23 @@ class CudaEngine : public Engine {
     return Status::Ok();
   }
 
-  template <class Sampler>
-  Status LaunchWith(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
+  template <class Sampler, int kMinBlocks>
+  Status LaunchWithOcc(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
     switch (h) {
-      case Hist::kNone: MarchKernel<Sampler, Hist::kNone><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
-      case Hist::kGlobal: MarchKernel<Sampler, Hist::kGlobal><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
-      case Hist::kRun: MarchKernel<Sampler, Hist::kRun><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
-      case Hist::kShared: MarchKernel<Sampler, Hist::kShared><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+      case Hist::kNone: MarchKernel<Sampler, Hist::kNone, kMinBlocks><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+      case Hist::kGlobal: MarchKernel<Sampler, Hist::kGlobal, kMinBlocks><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+      case Hist::kRun: MarchKernel<Sampler, Hist::kRun, kMinBlocks><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+      case Hist::kShared: MarchKernel<Sampler, Hist::kShared, kMinBlocks><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
     }
     VOPT_CUDA(cudaGetLastError());
     return Status::Ok();
+  }
+
+  template <class Sampler>
+  Status LaunchWith(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
+    const char* e = std::getenv("VOPT_CUDA_OCC");
+    if (e != nullptr && std::strcmp(e, "5") == 0) return LaunchWithOcc<Sampler, 5>(h, grid, a, s);
+    return LaunchWithOcc<Sampler, 4>(h, grid, a, s);
   }
 
   // Zeroes the chunk's histograms and stats and marches every view of it.
@@ -705,7 +715,7 @@ class CudaEngine : public Engine {
                               cudaMemcpyDeviceToHost, stream_));
     std::vector<std::vector<std::pair<unsigned, uint64_t>>> per_view(n);
     if (p.hist != Hist::kNone) {
-      const size_t capacity = std::max<size_t>(1 << 20, std::min<size_t>(n * 16384, 16u << 20));
+      const size_t capacity = std::min<size_t>(n * p.cells, std::max<size_t>(4u << 20, std::min<size_t>(n * 131072, 32u << 20)));
       VOPT_RETURN_IF_ERROR(sparse_.Reserve(capacity));
       VOPT_RETURN_IF_ERROR(used_.Reserve(1));
       VOPT_RETURN_IF_ERROR(used_host_.Reserve(1));
@@ -743,24 +753,41 @@ class CudaEngine : public Engine {
     } else {
       VOPT_CUDA(cudaStreamSynchronize(stream_));
     }
-    // MI per view on the host (ComputeMi over a dense array), spread over
-    // threads for large batches.
+    // MI per view on the host with ComputeMi. The view's non-empty value
+    // bins and colour bins are packed into a Kx x Ky array first: dropping
+    // all-zero rows and columns keeps every non-zero cell, marginal and
+    // their row-major order, so ComputeMi adds the same terms in the same
+    // order and returns the same bits as on the full Bx x By array, while
+    // scanning ~Kx*Ky cells instead of 262144.
     const int vb = c.metric.value_bins;
     const int cb = p.colour_bins;
     const Estimator est = c.metric.estimator;
     auto work = [&](size_t k0, size_t k1) {
-      std::vector<uint64_t> dense(p.cells, 0);
+      std::vector<int> xr(vb), yr(cb);
+      std::vector<uint64_t> packed;
       for (size_t k = k0; k < k1; ++k) {
-        for (const auto& [cell, cnt] : per_view[k]) dense[cell] = cnt;
-        out[k].mi = ComputeMi(dense.data(), vb, cb, est);
-        for (const auto& [cell, cnt] : per_view[k]) dense[cell] = 0;
+        std::fill(xr.begin(), xr.end(), 0);
+        std::fill(yr.begin(), yr.end(), 0);
+        for (const auto& [cell, cnt] : per_view[k]) {
+          xr[cell / cb] = 1;
+          yr[cell % cb] = 1;
+        }
+        int kx = 0, ky = 0;
+        for (int x = 0; x < vb; ++x) xr[x] = xr[x] ? kx++ : -1;
+        for (int y = 0; y < cb; ++y) yr[y] = yr[y] ? ky++ : -1;
+        kx = std::max(kx, 1);
+        ky = std::max(ky, 1);
+        packed.assign(static_cast<size_t>(kx) * ky, 0);
+        for (const auto& [cell, cnt] : per_view[k]) {
+          packed[static_cast<size_t>(xr[cell / cb]) * ky + yr[cell % cb]] = cnt;
+        }
+        out[k].mi = ComputeMi(packed.data(), kx, ky, est);
         out[k].samples_marched = stats_host_.ptr[2 * k];
         out[k].samples_skipped = stats_host_.ptr[2 * k + 1];
       }
     };
     const size_t hw = std::max(1u, std::thread::hardware_concurrency());
-    const size_t mem_cap = std::max<size_t>(1, (1ull << 30) / (p.cells * sizeof(uint64_t)));
-    const size_t threads = std::min({hw, n, mem_cap});
+    const size_t threads = std::min(hw, (n + 1) / 2);
     if (threads <= 1) {
       work(0, n);
     } else {
