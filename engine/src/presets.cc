@@ -10,19 +10,23 @@ std::vector<Preset> MakePresets() {
   p[0].name = "fast";
   p[0].width = p[0].height = 128;
   p[0].value_bins = 128;
+  p[0].step_factor = 1.0;
+  p[0].starts = 2;
   p[0].max_evals = 60;
   p[0].tol_deg = 1.0;
-  p[0].starts = 2;
-  p[0].summary = "study pending";
+  p[0].summary = "128^2, 128 bins, step 1, 2 starts, 60 evaluations";
   p[1].name = "balanced";
-  p[1].summary = "study pending";
+  p[1].width = p[1].height = 192;
+  p[1].value_bins = 256;
+  p[1].max_evals = 80;
+  p[1].summary = "192^2, 256 bins, step 0.5, 3 starts, 80 evaluations";
   p[2].name = "accurate";
-  p[2].width = p[2].height = 512;
+  p[2].width = p[2].height = 256;
   p[2].step_factor = 0.25;
   p[2].starts = 5;
-  p[2].max_evals = 200;
+  p[2].max_evals = 150;
   p[2].tol_deg = 0.25;
-  p[2].summary = "study pending";
+  p[2].summary = "256^2, 512 bins, step 0.25, 5 starts, 150 evaluations";
   return p;
 }
 
