@@ -8,12 +8,12 @@ add_library(vopt_proto
 set(VOPT_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${VOPT_PROTO_OUT})
 protobuf_generate(TARGET vopt_proto LANGUAGE cpp
-  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR} ${Protobuf_INCLUDE_DIRS}
   PROTOC_OUT_DIR ${VOPT_PROTO_OUT})
 protobuf_generate(TARGET vopt_proto LANGUAGE grpc
   GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
   PLUGIN "protoc-gen-grpc=\$<TARGET_FILE:gRPC::grpc_cpp_plugin>"
-  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR} ${Protobuf_INCLUDE_DIRS}
   PROTOC_OUT_DIR ${VOPT_PROTO_OUT})
 target_include_directories(vopt_proto PUBLIC ${VOPT_PROTO_OUT})
 target_link_libraries(vopt_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)

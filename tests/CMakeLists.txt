@@ -55,16 +55,17 @@ if(VOPT_BUILD_SERVICE)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
   # The C API compiled as C, and the Python interop test, each against a
   # vopt-server started by tests/python/run_with_server.py.
+  # Debian's python3 carries python3-grpcio; a python3 earlier on PATH (pyenv)
+  # may not.
+  if(EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
   find_package(Python3 COMPONENTS Interpreter)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/service_c_api_test.c AND TARGET vopt_client)
-    add_executable(service_c_api_test service_c_api_test.c)
-    set_source_files_properties(service_c_api_test.c PROPERTIES LANGUAGE C)
-    target_link_libraries(service_c_api_test PRIVATE vopt_client)
-    set_target_properties(service_c_api_test PROPERTIES LINKER_LANGUAGE CXX)
-    if(Python3_Interpreter_FOUND)
-      add_test(NAME service_c_api COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/run_with_server.py
-               $<TARGET_FILE:vopt-server> -- $<TARGET_FILE:service_c_api_test> {address})
-    endif()
+  # The C API compiled as C (client/examples/c_api_example.c).
+  if(TARGET c_api_example AND Python3_Interpreter_FOUND)
+    add_test(NAME service_c_api COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/run_with_server.py
+             $<TARGET_FILE:vopt-server> -- $<TARGET_FILE:c_api_example> {address})
+    set_tests_properties(service_c_api PROPERTIES TIMEOUT 60)
   endif()
   if(Python3_Interpreter_FOUND AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/interop_test.py)
     add_test(NAME service_python_interop COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/interop_test.py

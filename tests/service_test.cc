@@ -456,6 +456,8 @@ TEST(ServiceTest, FullQueueAndDeadline) {
   EXPECT_GE(exhausted.load(), 1);
   EXPECT_EQ(other.load(), 0);
 
+  // The executor frees a slot just after the reply goes out.
+  for (int i = 0; i < 200 && c->GetStats()->queue_depth > 0; ++i) std::this_thread::sleep_for(5ms);
   ClientOptions co;
   co.address = server->address();
   co.deadline = 30ms;

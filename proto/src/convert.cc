@@ -59,18 +59,18 @@ StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions
   if (o.objective() == pb::OBJECTIVE_MAXIMIZE) r.objective = engine::Objective::kMaximize;
   if (o.objective() == pb::OBJECTIVE_MINIMIZE) r.objective = engine::Objective::kMinimize;
   if (o.has_coarse_views()) {
-    if (o.coarse_views() < 0 || o.coarse_views() > 100000) {
-      return InvalidArgument(field + ".coarse_views " + std::to_string(o.coarse_views()) +
-                             " invalid: must be in [0, 100000]");
+    const int v = o.coarse_views().value();
+    if (v < 0 || v > 100000) {
+      return InvalidArgument(field + ".coarse_views " + std::to_string(v) + " invalid: must be in [0, 100000]");
     }
-    r.coarse_views = o.coarse_views();
+    r.coarse_views = v;
   }
   if (o.has_starts()) {
-    if (o.starts() < 0 || o.starts() > 1000) {
-      return InvalidArgument(field + ".starts " + std::to_string(o.starts()) +
-                             " invalid: must be in [0, 1000]");
+    const int v = o.starts().value();
+    if (v < 0 || v > 1000) {
+      return InvalidArgument(field + ".starts " + std::to_string(v) + " invalid: must be in [0, 1000]");
     }
-    r.starts = o.starts();
+    r.starts = v;
   }
   if (o.max_evals() < 0 || o.max_evals() > 1000000) {
     return InvalidArgument(field + ".max_evals " + std::to_string(o.max_evals()) +
@@ -88,8 +88,8 @@ pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o) {
   pb::OptimiserOptions r;
   r.set_objective(o.objective == engine::Objective::kMinimize ? pb::OBJECTIVE_MINIMIZE
                                                                : pb::OBJECTIVE_MAXIMIZE);
-  r.set_coarse_views(o.coarse_views);
-  r.set_starts(o.starts);
+  r.mutable_coarse_views()->set_value(o.coarse_views);
+  r.mutable_starts()->set_value(o.starts);
   r.set_max_evals(o.max_evals);
   r.set_tol_deg(o.tol_deg);
   r.set_initial_step_deg(o.initial_step_deg);
