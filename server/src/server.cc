@@ -3,6 +3,7 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <malloc.h>
 #include <spdlog/spdlog.h>
 
 #include "service.h"
@@ -35,6 +36,10 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   if (options.tls_cert_pem.empty() != options.tls_key_pem.empty()) {
     return engine::InvalidArgument("--tls-cert and --tls-key go together");
   }
+  if (options.tune_malloc) {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  }
   std::unique_ptr<Server> server(new Server());
   server->service_ = std::make_unique<ServiceImpl>(options);
 
@@ -55,6 +60,7 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   // A chunk is at most 4 MiB of data plus framing.
   builder.SetMaxReceiveMessageSize(static_cast<int>(wire::kMaxChunkBytes + (64 << 10)));
   builder.SetMaxSendMessageSize(-1);
+
   server->grpc_server_ = builder.BuildAndStart();
   const bool is_unix = options.listen.rfind("unix:", 0) == 0;
   if (!server->grpc_server_ || (!is_unix && port == 0)) {

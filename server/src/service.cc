@@ -449,9 +449,12 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     // Upload and swap on the executor: pushes are never refused for a full
     // query queue.
     auto v = std::make_shared<engine::Volume>(std::move(volume).value());
+    const double receive_ms = MsSince(t0_);
     const bool queued = svc_->executor_.Submit(
-        [this, v, header, bytes] {
+        [this, v, header, bytes, receive_ms] {
+          const auto l0 = Clock::now();
           Status s = svc_->LandTimestep(scene_, std::move(*v), header, resp_);
+          const double land_ms = MsSince(l0);
           v->data = std::vector<float>();
           if (s.ok()) {
             const double ms = MsSince(t0_);
@@ -459,8 +462,8 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
             ++svc_->stats_.pushes;
             svc_->stats_.push_bytes += bytes;
             svc_->stats_.push.Add(ms);
-            spdlog::info("event=push scene={} step={} bytes={} ms={:.1f} mb_per_s={:.0f}", header.scene(),
-                         header.step(), bytes, ms, bytes / 1e3 / std::max(ms, 1e-3));
+            spdlog::info("event=push scene={} step={} bytes={} ms={:.1f} receive_ms={:.1f} land_ms={:.1f} mb_per_s={:.0f}",
+                         header.scene(), header.step(), bytes, ms, receive_ms, land_ms, bytes / 1e3 / std::max(ms, 1e-3));
             Finish(grpc::Status::OK);
           } else {
             Fail(s);

@@ -34,6 +34,10 @@ struct ServerOptions {
   std::string auth_token;
   // PEM contents (not paths); both set: TLS.
   std::string tls_cert_pem, tls_key_pem;
+  // Keep large freed blocks in the heap (glibc mallopt) so that the 4 MiB
+  // message buffers of a push reuse memory instead of faulting in fresh
+  // pages for every chunk. Process-wide; on by default.
+  bool tune_malloc = true;
   // How long Drain() waits for in-flight work before stopping anyway.
   std::chrono::milliseconds drain_timeout{30000};
 };
