@@ -200,6 +200,34 @@ TEST(CpuEngine, InfinityRefusedUnderEveryPolicy) {
   }
 }
 
+// Volumes above 4 M voxels are scanned in parallel chunks: the reported node
+// is still the first bad one, and the range and NaN count are whole.
+TEST(CpuEngine, LargeVolumeScansAreExactAndDeterministic) {
+  Volume vol;
+  vol.nx = vol.ny = vol.nz = 170;  // 4.9 M voxels
+  vol.data.assign(vol.voxel_count(), 1.0f);
+  auto at = [&](int i, int j, int k) -> float& { return vol.data[i + 170 * (j + 170 * static_cast<size_t>(k))]; };
+  at(7, 8, 150) = std::nanf("");
+  at(5, 6, 100) = std::nanf("");
+  at(1, 2, 3) = -4.0f;
+  at(160, 161, 169) = 9.0f;
+  auto e = Cpu();
+  auto r = e->Upload(vol, NanPolicy::kReject);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("(5,6,100) is NaN"), std::string::npos) << r.status().message();
+  auto v = e->Upload(vol, NanPolicy::kEmpty).value();
+  EXPECT_EQ(v->nan_nodes, 2u);
+  EXPECT_EQ(v->value_min, -4.0);
+  EXPECT_EQ(v->value_max, 9.0);
+  // The brick holding node (160,161,169) has max 9; one far from it has 1.
+  const auto& g = v->bricks;
+  const int bs = g.brick_size;
+  const size_t b = (static_cast<size_t>(std::min(169 / bs, g.bnz - 1)) * g.bny + 161 / bs) * g.bnx + 160 / bs;
+  EXPECT_EQ(g.max[b], 9.0f);
+  EXPECT_EQ(g.max[0], 1.0f);
+  EXPECT_EQ(g.min[0], -4.0f);
+}
+
 TEST(CpuEngine, ValidationMessages) {
   auto e = Cpu();
   Volume bad;

@@ -2,6 +2,8 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "vopt/engine/metric.h"
 
@@ -10,6 +12,29 @@ namespace {
 
 std::string Dims(const Volume& v) {
   return std::to_string(v.nx) + "x" + std::to_string(v.ny) + "x" + std::to_string(v.nz);
+}
+
+// Runs body(chunk, begin, end) over [0, n) split into chunks, one thread
+// each: a 1024^3 timestep is scanned three times on upload.
+template <class Body>
+void RunChunks(int chunks, size_t n, Body&& body) {
+  if (chunks <= 1) {
+    body(0, size_t{0}, n);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int c = 0; c < chunks; ++c) {
+    pool.emplace_back([&, c] { body(c, n * c / chunks, n * (c + 1) / chunks); });
+  }
+  for (auto& t : pool) t.join();
+}
+
+// One chunk per hardware thread (at most kMaxChunks) for volumes of more than
+// 4 M voxels, else one.
+constexpr int kMaxChunks = 64;
+int ChunksFor(size_t voxels) {
+  if (voxels < (size_t{1} << 22)) return 1;
+  return std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, kMaxChunks);
 }
 
 }  // namespace
@@ -34,9 +59,23 @@ Status ValidateVolume(const Volume& v, NanPolicy nan_policy) {
                              " invalid: every spacing must be finite and > 0");
     }
   }
-  for (size_t idx = 0; idx < count; ++idx) {
+  // The first node that is not finite (NaN allowed under EMPTY), found in
+  // parallel; the lowest index wins so the message does not depend on timing.
+  const bool nan_ok = nan_policy == NanPolicy::kEmpty;
+  std::vector<size_t> first(kMaxChunks, count);
+  RunChunks(ChunksFor(count), count, [&](int c, size_t begin, size_t end) {
+    for (size_t idx = begin; idx < end; ++idx) {
+      const float x = v.data[idx];
+      if (!std::isfinite(x) && !(nan_ok && x != x)) {
+        first[c] = idx;
+        return;
+      }
+    }
+  });
+  const size_t bad = *std::min_element(first.begin(), first.end());
+  if (bad < count) {
+    const size_t idx = bad;
     const float x = v.data[idx];
-    if (std::isfinite(x)) continue;
     const size_t i = idx % v.nx, j = (idx / v.nx) % v.ny, k = idx / (static_cast<size_t>(v.nx) * v.ny);
     const std::string where = "(" + std::to_string(i) + "," + std::to_string(j) + "," +
                               std::to_string(k) + ")";
@@ -44,11 +83,9 @@ Status ValidateVolume(const Volume& v, NanPolicy nan_policy) {
       return InvalidArgument("volume value at node " + where + " is " + (x > 0 ? "+inf" : "-inf") +
                              ": infinite values are refused under every NaN policy");
     }
-    if (nan_policy == NanPolicy::kReject) {
-      return InvalidArgument("volume value at node " + where +
-                             " is NaN: refused under nan policy reject (use nan policy empty to "
-                             "mark missing data)");
-    }
+    return InvalidArgument("volume value at node " + where +
+                           " is NaN: refused under nan policy reject (use nan policy empty to "
+                           "mark missing data)");
   }
   return Status::Ok();
 }
@@ -61,16 +98,26 @@ void DescribeVolume(const Volume& v, ResidentVolume* out) {
   out->sy = v.sy;
   out->sz = v.sz;
   constexpr float kInf = std::numeric_limits<float>::infinity();
-  float lo = kInf, hi = -kInf;
-  uint64_t nans = 0;
-  for (float x : v.data) {
-    if (x != x) {
-      ++nans;
-      continue;
+  std::vector<float> lo_c(kMaxChunks, kInf), hi_c(kMaxChunks, -kInf);
+  std::vector<uint64_t> nan_c(kMaxChunks, 0);
+  RunChunks(ChunksFor(v.data.size()), v.data.size(), [&](int c, size_t begin, size_t end) {
+    float lo_l = kInf, hi_l = -kInf;
+    uint64_t nans_l = 0;
+    for (size_t idx = begin; idx < end; ++idx) {
+      const float x = v.data[idx];
+      nans_l += x != x;
+      lo_l = x < lo_l ? x : lo_l;  // NaN compares false: never taken
+      hi_l = x > hi_l ? x : hi_l;
     }
-    lo = std::min(lo, x);
-    hi = std::max(hi, x);
-  }
+    lo_c[c] = lo_l;
+    hi_c[c] = hi_l;
+    nan_c[c] = nans_l;
+  });
+  const float lo_init = *std::min_element(lo_c.begin(), lo_c.end());
+  const float hi_init = *std::max_element(hi_c.begin(), hi_c.end());
+  float lo = lo_init, hi = hi_init;
+  uint64_t nans = 0;
+  for (uint64_t n : nan_c) nans += n;
   if (lo > hi) lo = hi = 0.0f;  // every node NaN: nothing is ever visible
   out->value_min = lo;
   out->value_max = hi;
@@ -89,7 +136,10 @@ void DescribeVolume(const Volume& v, ResidentVolume* out) {
   // Brick by brick over its node range, so each node is read about
   // (1 + 1/B)^3 times in unit-stride rows.
   const size_t sy = v.nx, sz = static_cast<size_t>(v.nx) * v.ny;
-  for (int bz = 0; bz < g.bnz; ++bz) {
+  // Slabs of bricks in parallel; each brick is written by one thread.
+  RunChunks(std::min(ChunksFor(v.data.size()), g.bnz), static_cast<size_t>(g.bnz),
+            [&](int, size_t begin, size_t end) {
+  for (int bz = static_cast<int>(begin); bz < static_cast<int>(end); ++bz) {
     const int k0 = bz * kB, k1 = std::min(k0 + kB, v.nz - 1);
     for (int by = 0; by < g.bny; ++by) {
       const int j0 = by * kB, j1 = std::min(j0 + kB, v.ny - 1);
@@ -113,6 +163,7 @@ void DescribeVolume(const Volume& v, ResidentVolume* out) {
       }
     }
   }
+  });
 }
 
 }  // namespace vopt::engine
