@@ -289,6 +289,8 @@ StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step
   PushResult r;
   r.timestep = FromProto(resp.timestep());
   r.server_ms = resp.elapsed_ms();
+  r.receive_ms = resp.receive_ms();
+  r.land_ms = resp.land_ms();
   r.elapsed_ms = MsSince(t0);
   return r;
 }

@@ -361,6 +361,7 @@ grpc::ServerUnaryReactor* ServiceImpl::DeleteScene(grpc::CallbackServerContext* 
     std::lock_guard<std::mutex> lock((*scene)->mu);
     (*scene)->deleted = true;
     (*scene)->volume.reset();  // freed once the queries holding it finish
+    (*scene)->spare = std::vector<float>();
     w.swap((*scene)->watchers);
   }
   for (auto& stream : w) stream->Close(grpc::Status::OK);
@@ -394,7 +395,16 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
         return;
       }
       scene_ = std::move(scene).value();
-      auto staged = StagedPush::Begin(req_.header(), svc_->staging_limits_, &svc_->staging_);
+      std::vector<float> recycled;
+      {
+        std::lock_guard<std::mutex> lock(scene_->mu);
+        recycled.swap(scene_->spare);
+      }
+      auto staged = StagedPush::Begin(req_.header(), svc_->staging_limits_, &svc_->staging_, &recycled);
+      if (!recycled.empty()) {  // not used: give it back
+        std::lock_guard<std::mutex> lock(scene_->mu);
+        if (scene_->spare.empty()) scene_->spare.swap(recycled);
+      }
       if (!staged.ok()) {
         Fail(staged.status());
         return;
@@ -453,12 +463,18 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     const bool queued = svc_->executor_.Submit(
         [this, v, header, bytes, receive_ms] {
           const auto l0 = Clock::now();
-          Status s = svc_->LandTimestep(scene_, std::move(*v), header, resp_);
+          Status s = svc_->LandTimestep(scene_, v.get(), header, resp_);
           const double land_ms = MsSince(l0);
+          if (s.ok()) {  // keep the buffer for the scene's next push
+            std::lock_guard<std::mutex> lock(scene_->mu);
+            if (!scene_->deleted) scene_->spare = std::move(v->data);
+          }
           v->data = std::vector<float>();
           if (s.ok()) {
             const double ms = MsSince(t0_);
             resp_->set_elapsed_ms(ms);
+            resp_->set_receive_ms(receive_ms);
+            resp_->set_land_ms(land_ms);
             ++svc_->stats_.pushes;
             svc_->stats_.push_bytes += bytes;
             svc_->stats_.push.Add(ms);
@@ -488,7 +504,7 @@ grpc::ServerReadReactor<pb::PushTimestepRequest>* ServiceImpl::PushTimestep(grpc
   return new PushReactor(this, ctx, resp);
 }
 
-Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engine::Volume volume,
+Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engine::Volume* volume,
                                  const pb::TimestepHeader& header, pb::PushTimestepResponse* resp) {
   engine::NanPolicy nan;
   {
@@ -496,7 +512,7 @@ Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engin
     if (scene->deleted) return engine::NotFound("scene '" + scene->name + "' was deleted during the push");
     nan = scene->settings.view.metric.nan_policy;
   }
-  auto resident = engine_->Upload(volume, nan);
+  auto resident = engine_->Upload(*volume, nan);
   if (!resident.ok()) return resident.status().WithContext("step " + std::to_string(header.step()));
   const auto& r = **resident;
   pb::TimestepInfo info;
@@ -954,14 +970,17 @@ grpc::ServerUnaryReactor* ServiceImpl::GetStats(grpc::CallbackServerContext* ctx
   resp->set_device_total_bytes(mem.total_bytes);
   resp->set_device_free_bytes(mem.free_bytes);
   uint64_t held = 0;  // the scenes' current timesteps (the engine may count more)
+  uint64_t spare = 0;
   {
     std::lock_guard<std::mutex> lock(scenes_mu_);
     for (auto& [k, s] : scenes_) {
       std::lock_guard<std::mutex> l2(s->mu);
       if (s->volume) held += s->volume->device_bytes;
+      spare += s->spare.size() * sizeof(float);
     }
   }
   resp->set_resident_bytes(std::max<uint64_t>(mem.resident_bytes, held));
+  resp->set_spare_bytes(spare);
   resp->set_staging_bytes(staging_.bytes.load());
   resp->set_pushes_in_progress(staging_.pushes.load());
   int watchers = 0;

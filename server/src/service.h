@@ -51,6 +51,9 @@ struct SceneState {
   std::optional<engine::Pose> last_best;
   std::vector<std::shared_ptr<WriteStream<pb::SteeringPose>>> watchers;
   bool deleted = false;
+  // The float buffer of the last landed push, kept for the next one of the
+  // same size (the engine holds its own copy).
+  std::vector<float> spare;
 };
 
 // What a query works on: taken under the scene's lock, then used without it.
@@ -140,7 +143,7 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   void AutoBestView(std::shared_ptr<SceneState> scene, uint64_t generation);
 
   // PushReactor's end: convert, upload, swap (on the executor).
-  engine::Status LandTimestep(const std::shared_ptr<SceneState>& scene, engine::Volume volume,
+  engine::Status LandTimestep(const std::shared_ptr<SceneState>& scene, engine::Volume* volume,
                               const pb::TimestepHeader& header, pb::PushTimestepResponse* resp);
 
   const ServerOptions options_;

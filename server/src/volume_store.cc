@@ -18,7 +18,8 @@ std::string Bytes(uint64_t n) { return std::to_string(n) + " bytes"; }
 
 StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::TimestepHeader& h,
                                                         const StagingLimits& limits,
-                                                        StagingAccount* account) {
+                                                        StagingAccount* account,
+                                                        std::vector<float>* recycled) {
   VOPT_RETURN_IF_ERROR(wire::CheckSceneName(h.scene(), "header.scene"));
   VOPT_ASSIGN_OR_RETURN(engine::DataType dtype, wire::FromProto(h.dtype(), "header.dtype"));
   const int dims[3] = {h.nx(), h.ny(), h.nz()};
@@ -80,10 +81,16 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
   p->volume_.sy = h.sy() > 0 ? static_cast<float>(h.sy()) : 1.0f;
   p->volume_.sz = h.sz() > 0 ? static_cast<float>(h.sz()) : 1.0f;
   try {
+    const bool reuse = recycled != nullptr && recycled->size() == static_cast<size_t>(voxels);
     if (dtype == engine::DataType::kF32) {
-      p->volume_.data.resize(static_cast<size_t>(voxels));
+      if (reuse) {
+        p->volume_.data = std::move(*recycled);
+      } else {
+        p->volume_.data.resize(static_cast<size_t>(voxels));
+      }
     } else {
       p->raw_.reset(new uint8_t[h.total_bytes()]);
+      if (reuse) p->float_buffer_ = std::move(*recycled);
     }
   } catch (const std::bad_alloc&) {
     return engine::ResourceExhausted("cannot allocate " + Bytes(h.total_bytes()) +
@@ -96,6 +103,7 @@ StagedPush::~StagedPush() { Release(); }
 
 void StagedPush::Release() {
   volume_.data = std::vector<float>();
+  float_buffer_ = std::vector<float>();
   raw_.reset();
   if (account_ != nullptr) {
     account_->bytes.fetch_sub(reserved_);
@@ -143,7 +151,11 @@ StatusOr<engine::Volume> StagedPush::Finish() {
     out.sy = volume_.sy;
     out.sz = volume_.sz;
     try {
-      out.data.resize(out.voxel_count());
+      if (float_buffer_.size() == out.voxel_count()) {
+        out.data = std::move(float_buffer_);
+      } else {
+        out.data.resize(out.voxel_count());
+      }
     } catch (const std::bad_alloc&) {
       Release();
       return engine::ResourceExhausted("cannot allocate the float copy of the timestep");

@@ -31,9 +31,13 @@ class StagedPush {
  public:
   // Validates the header (INVALID_ARGUMENT naming the field), checks the
   // limits (RESOURCE_EXHAUSTED), then allocates.
+  // recycled: a float buffer of an earlier push of the scene; used (and
+  // taken) when it has the right size, which spares allocating and
+  // faulting in fresh pages for every timestep.
   static engine::StatusOr<std::unique_ptr<StagedPush>> Begin(const wire::pb::TimestepHeader& header,
                                                              const StagingLimits& limits,
-                                                             StagingAccount* account);
+                                                             StagingAccount* account,
+                                                             std::vector<float>* recycled = nullptr);
   ~StagedPush();
 
   // INVALID_ARGUMENT for a chunk over 4 MiB or past the declared size.
@@ -58,6 +62,7 @@ class StagedPush {
   uint64_t received_ = 0;
   uint32_t crc_ = 0;
   engine::Volume volume_;             // f32: chunks land in volume_.data directly
+  std::vector<float> float_buffer_;   // other types: the recycled buffer for the float copy
   std::unique_ptr<uint8_t[]> raw_;    // other types: raw bytes, converted at the end
 };
 

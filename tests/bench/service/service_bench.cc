@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
 
   struct PushRow {
     int n;
-    double mib, median_gbs, median_ms, server_ms;
+    double mib, median_gbs, median_ms, server_ms, receive_gbs, receive_ms, land_ms;
     int reps;
   };
   std::vector<PushRow> rows;
@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
   if (with_512) sizes.push_back(512);  // 512^3 f32 = 512 MiB
   for (int n : sizes) {
     const int reps = quick ? 2 : (n == 512 ? 3 : 7);
-    std::vector<double> gbs, ms, sms;
+    std::vector<double> gbs, ms, sms, rgbs, rms, lms;
     {
       const std::vector<float> f = Field(n);
       const double bytes = f.size() * 4.0;
@@ -95,8 +95,11 @@ int main(int argc, char** argv) {
         gbs.push_back(bytes / (p->elapsed_ms * 1e6));
         ms.push_back(p->elapsed_ms);
         sms.push_back(p->server_ms);
+        rgbs.push_back(bytes / (p->receive_ms * 1e6));
+        rms.push_back(p->receive_ms);
+        lms.push_back(p->land_ms);
       }
-      rows.push_back({n, bytes / (1 << 20), Median(gbs), Median(ms), Median(sms), reps});
+      rows.push_back({n, bytes / (1 << 20), Median(gbs), Median(ms), Median(sms), Median(rgbs), Median(rms), Median(lms), reps});
     }
     // Let the big timestep go before the next size.
     client->DeleteScene("push");
@@ -154,8 +157,9 @@ int main(int argc, char** argv) {
   if (json) {
     std::printf("{\"engine\":\"%s\",\"push\":[", (*server)->engine_description().c_str());
     for (size_t i = 0; i < rows.size(); ++i) {
-      std::printf("%s{\"mib\":%.0f,\"median_gb_per_s\":%.3f,\"median_ms\":%.1f,\"server_ms\":%.1f,\"reps\":%d}", i ? "," : "",
-                  rows[i].mib, rows[i].median_gbs, rows[i].median_ms, rows[i].server_ms, rows[i].reps);
+      std::printf("%s{\"mib\":%.0f,\"median_gb_per_s\":%.3f,\"median_ms\":%.1f,\"server_ms\":%.1f,\"receive_gb_per_s\":%.3f,\"receive_ms\":%.1f,\"land_ms\":%.1f,\"reps\":%d}",
+                  i ? "," : "", rows[i].mib, rows[i].median_gbs, rows[i].median_ms, rows[i].server_ms, rows[i].receive_gbs,
+                  rows[i].receive_ms, rows[i].land_ms, rows[i].reps);
     }
     std::printf("],\"latency\":[");
     for (size_t i = 0; i < lat.size(); ++i) {
@@ -167,10 +171,10 @@ int main(int argc, char** argv) {
   } else {
     std::printf("engine: %s, loopback TCP %s, %zu KiB chunks\n\n", (*server)->engine_description().c_str(),
                 (*server)->address().c_str(), chunk >> 10);
-    std::printf("| timestep | reps | median push (client) | median GB/s | server header->swap |\n|---|---|---|---|---|\n");
+    std::printf("| timestep | reps | push end-to-end | GB/s end-to-end | receive (transport+staging+CRC) | GB/s receive | land (engine upload+swap) |\n|---|---|---|---|---|---|---|\n");
     for (const auto& r : rows) {
-      std::printf("| %d^3 f32, %.0f MiB | %d | %.1f ms | %.2f | %.1f ms |\n", r.n, r.mib, r.reps, r.median_ms, r.median_gbs,
-                  r.server_ms);
+      std::printf("| %d^3 f32, %.0f MiB | %d | %.1f ms | %.2f | %.1f ms | %.2f | %.1f ms |\n", r.n, r.mib, r.reps, r.median_ms,
+                  r.median_gbs, r.receive_ms, r.receive_gbs, r.land_ms);
     }
     std::printf("\n| call | image | calls | median end-to-end | median engine | median overhead |\n|---|---|---|---|---|---|\n");
     for (const auto& l : lat) {

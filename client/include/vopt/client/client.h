@@ -98,6 +98,8 @@ struct SceneInfo {
 struct PushResult {
   TimestepInfo timestep;
   double server_ms = 0;  // header to swap, on the server
+  double receive_ms = 0; // header to last chunk checked, on the server
+  double land_ms = 0;    // engine upload and swap, on the server
   double elapsed_ms = 0; // the whole call, here
 };
 

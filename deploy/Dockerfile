@@ -1,0 +1,38 @@
+# vopt-server in a container: built on the CUDA devel image, run on the CUDA
+# runtime image as a non-root user.
+#
+#   docker build -f deploy/Dockerfile -t vopt-server .
+#   docker run --gpus all -p 50051:50051 vopt-server
+ARG CUDA_VERSION=12.4.1
+ARG UBUNTU=ubuntu22.04
+
+FROM nvidia/cuda:${CUDA_VERSION}-devel-${UBUNTU} AS build
+RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      cmake ninja-build g++ pkg-config zlib1g-dev libpng-dev nlohmann-json3-dev libspdlog-dev \
+      libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc libgtest-dev \
+    && rm -rf /var/lib/apt/lists/*
+WORKDIR /src
+COPY . .
+# Build for the GPUs the image will run on (never "native": no GPU at build time).
+ARG CUDA_ARCHS=80;90
+RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DVOPT_ENABLE_CUDA=ON \
+      -DCMAKE_CUDA_ARCHITECTURES="${CUDA_ARCHS}" -DVOPT_BUILD_TESTS=OFF \
+    && cmake --build /build --target vopt-server vopt \
+    && cmake --install /build --prefix /opt/vopt --component Unspecified || true \
+    && mkdir -p /opt/vopt/bin && cp /build/server/vopt-server /build/client/cli/vopt /opt/vopt/bin/
+
+FROM nvidia/cuda:${CUDA_VERSION}-runtime-${UBUNTU}
+RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      libgrpc++1 libprotobuf23 libspdlog1 libpng16-16 zlib1g ca-certificates \
+    && rm -rf /var/lib/apt/lists/* \
+    && groupadd --system --gid 10001 vopt \
+    && useradd --system --uid 10001 --gid vopt --home-dir /var/lib/vopt --create-home --shell /usr/sbin/nologin vopt
+COPY --from=build /opt/vopt/bin/ /usr/local/bin/
+USER 10001:10001
+WORKDIR /var/lib/vopt
+EXPOSE 50051
+# Health: grpc.health.v1 on the same port (Kubernetes grpc probes, or
+# grpc_health_probe). SIGTERM drains in-flight work, then stops.
+STOPSIGNAL SIGTERM
+ENTRYPOINT ["/usr/local/bin/vopt-server"]
+CMD ["--listen", "0.0.0.0:50051", "--engine", "auto", "--max-volume-bytes", "8G", "--log-level", "info"]
