@@ -277,7 +277,7 @@ const char* Glyph(char c) {
     case 'c': return ".###..#..#...##";
     case 'd': return "##.#.##.##.###.";
     case 'e': return "####..####..###";
-    case 'f': return "####..###..#..#";
+    case 'f': return "####..##.#..#..";
     case 'g': return ".###..#.##.#.##";
     case 'h': return "#.##.####.##.##";
     case 'i': return "###.#..#..#.###";
