@@ -72,6 +72,11 @@ if(VOPT_BUILD_SERVICE)
              --server $<TARGET_FILE:vopt-server> --proto-dir ${CMAKE_SOURCE_DIR}/proto)
     set_tests_properties(service_python_interop PROPERTIES TIMEOUT 120)
   endif()
+  if(Python3_Interpreter_FOUND AND TARGET vopt AND EXISTS ${VOPT_SHARED_DATA_DIR}/hydrogen.nrrd)
+    add_test(NAME service_cli_remote COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/cli_remote_test.py
+             --server $<TARGET_FILE:vopt-server> --vopt $<TARGET_FILE:vopt> --volume ${VOPT_SHARED_DATA_DIR}/hydrogen.nrrd)
+    set_tests_properties(service_cli_remote PROPERTIES TIMEOUT 180)
+  endif()
 endif()
 
 add_subdirectory(bench)

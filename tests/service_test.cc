@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -603,6 +605,39 @@ TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
     EXPECT_EQ(pusher.counters().dropped, 0u);
   }
   EXPECT_EQ(c->GetScene("async")->current.step, 13);
+}
+
+TEST(ServiceTest, Tls) {
+  const auto dir = std::filesystem::temp_directory_path() / ("vopt_tls_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string cert = (dir / "cert.pem").string(), key = (dir / "key.pem").string();
+  const std::string cmd = "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
+                          "-addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " + key + " -out " + cert +
+                          " > /dev/null 2>&1";
+  if (std::system(cmd.c_str()) != 0) GTEST_SKIP() << "openssl not available";
+  auto slurp = [](const std::string& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  ServerOptions o = LoopbackOptions();
+  o.tls_cert_pem = slurp(cert);
+  o.tls_key_pem = slurp(key);
+  auto server = StartServer(o);
+  ASSERT_TRUE(server);
+  ClientOptions co;
+  co.address = server->address();
+  co.tls_root_cert_file = cert;
+  co.deadline = 10s;
+  auto secure = std::move(Client::Connect(co)).value();
+  EXPECT_TRUE(secure->ListScenes().ok()) << secure->ListScenes().status().ToString();
+  co.tls_root_cert_file.clear();
+  co.deadline = 2s;
+  auto plain = std::move(Client::Connect(co)).value();
+  EXPECT_FALSE(plain->ListScenes().ok());  // plaintext against TLS
+  server->Drain();
+  std::filesystem::remove_all(dir);
 }
 
 TEST(ServiceTest, UnixSocket) {

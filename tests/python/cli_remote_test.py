@@ -1,0 +1,132 @@
+#!/usr/bin/env python3
+"""The CLI's remote mode against a vopt-server started for the test:
+push (creating the scene from command-line options), scenes, eval, best,
+map, render, watch, each with --json (one JSON object on stdout), and the
+one-line error on stderr with a non-zero exit.
+
+    cli_remote_test.py --server PATH/vopt-server --vopt PATH/vopt --volume FILE.nrrd
+"""
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--server", required=True)
+    ap.add_argument("--vopt", required=True)
+    ap.add_argument("--volume", required=True)
+    a = ap.parse_args()
+    tmp = tempfile.TemporaryDirectory()
+    port_file = os.path.join(tmp.name, "address")
+    token_file = os.path.join(tmp.name, "token")
+    with open(token_file, "w") as f:
+        f.write("cli-token\n")
+    log = open(os.path.join(tmp.name, "server.log"), "w+")
+    proc = subprocess.Popen([a.server, "--engine", "cpu", "--listen", "127.0.0.1:0", "--port-file", port_file,
+                             "--auth-token-file", token_file], stdout=log, stderr=subprocess.STDOUT)
+    failures = []
+
+    def run(*args, ok=True, env_extra=None):
+        env = dict(os.environ)
+        env.pop("VOPT_TOKEN", None)
+        env["VOPT_SERVER"] = address
+        env.update(env_extra or {})
+        p = subprocess.run([a.vopt] + list(args), capture_output=True, text=True, env=env, timeout=120)
+        if ok and p.returncode != 0:
+            failures.append("%s: exit %d: %s" % (" ".join(args), p.returncode, p.stderr.strip()))
+            return None
+        if not ok:
+            if p.returncode == 0 or p.stdout.strip() or len(p.stderr.strip().splitlines()) != 1:
+                failures.append("%s: expected one-line failure, got exit %d stdout %r stderr %r" %
+                                (" ".join(args), p.returncode, p.stdout, p.stderr))
+            return p.stderr
+        return p.stdout
+
+    def check(cond, what):
+        print(("ok: " if cond else "FAIL: ") + what)
+        if not cond:
+            failures.append(what)
+
+    try:
+        for _ in range(400):
+            if os.path.exists(port_file) and os.path.getsize(port_file) > 0:
+                break
+            time.sleep(0.05)
+        address = open(port_file).read().strip()
+        tok = ["--token-file", token_file]
+
+        err = run("scenes", "--json", ok=False)
+        check(err is not None and "authorization" in err, "no token: one-line error (%s)" % (err or "").strip())
+
+        out = run("push", a.volume, "--scene", "cli", "--width", "40", "--height", "40", "--max-evals", "16",
+                  "--coarse", "6", "--starts", "1", "--json", *tok)
+        j = json.loads(out) if out else {}
+        check(j.get("created") is True and j.get("step") == 0 and j.get("bytes", 0) > 0, "push creates the scene")
+        out = run("push", a.volume, "--scene", "cli", "--json", *tok)
+        j = json.loads(out) if out else {}
+        check(j.get("created") is False and j.get("step") == 1, "second push: step current + 1")
+
+        out = run("scenes", "--json", *tok)
+        j = json.loads(out) if out else {}
+        check([s["name"] for s in j.get("scenes", [])] == ["cli"] and j["scenes"][0]["width"] == 40,
+              "scenes lists the scene with its options")
+
+        out = run("eval", "--scene", "cli", "--theta", "0.3", "--phi", "0.1", "--json", *tok)
+        j = json.loads(out) if out else {}
+        need = ["theta", "phi", "mi_bits", "mi_plugin_bits", "h_x_bits", "h_y_bits", "h_xy_bits", "samples",
+                "occupied_cells", "samples_marched", "samples_skipped", "empty", "engine", "elapsed_ms"]
+        check(all(k in j for k in need) and j.get("step") == 1, "eval --json has INTERFACE.md's fields")
+
+        out = run("best", "--scene", "cli", "--json", *tok)
+        j = json.loads(out) if out else {}
+        need = ["theta", "phi", "mi_bits", "evaluations", "starts", "converged", "engine", "elapsed_ms", "views"]
+        check(all(k in j for k in need) and len(j["views"]) == j["evaluations"], "best --json has INTERFACE.md's fields")
+
+        png = os.path.join(tmp.name, "map.png")
+        out = run("map", "--scene", "cli", "--grid", "6x3", "--png", png, "--json", *tok)
+        j = json.loads(out) if out else {}
+        check(j.get("grid") == "6x3" and len(j.get("views", [])) == 18 and "best" in j and "worst" in j
+              and os.path.getsize(png) > 100, "map --grid 6x3 --png")
+
+        png = os.path.join(tmp.name, "view.png")
+        out = run("render", "--scene", "cli", "--best", "--png", png, "--json", *tok)
+        check(out is not None and open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n", "render --best --png")
+
+        # watch: a pose arrives once a timestep lands.
+        env = dict(os.environ, VOPT_SERVER=address)
+        w = subprocess.Popen([a.vopt, "watch", "--scene", "cli", "--count", "1", "--json", *tok],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        time.sleep(0.5)
+        run("push", a.volume, "--scene", "cli", "--step", "9", "--quiet", *tok)
+        try:
+            wout, werr = w.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            w.kill()
+            wout, werr = w.communicate()
+        lines = [l for l in wout.splitlines() if l.strip()]
+        check(w.returncode == 0 and len(lines) == 1 and json.loads(lines[0])["step"] == 9,
+              "watch --count 1 prints the steering pose of step 9")
+
+        err = run("eval", "--scene", "nope", "--theta", "0", "--phi", "0", *tok, ok=False)
+        check(err is not None and "not found" in err, "unknown scene: one-line error")
+        err = run("eval", "--scene", "cli", "--theta", "0", "--phi", "0", "--bins", "3", *tok, ok=False)
+        check(err is not None and "--bins" in err, "scene option on eval: one-line error naming it")
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(30)
+    check(rc == 0, "server drained and exited 0")
+    if failures:
+        print("\n".join(failures), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
