@@ -122,6 +122,13 @@ def main():
         h = health.Check(health_pb2.HealthCheckRequest(service="vopt.v1.ViewOptimiser"), timeout=10)
         check(h.status == health_pb2.HealthCheckResponse.SERVING, "health SERVING without a token")
 
+        # Server reflection, spoken with hand-encoded bytes (no reflection
+        # package needed): ServerReflectionRequest{list_services: ""}.
+        reflect = channel.stream_stream("/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
+                                        request_serializer=None, response_deserializer=None)
+        replies = list(reflect(iter([b"\x3a\x00"]), timeout=10))
+        check(replies and b"vopt.v1.ViewOptimiser" in replies[0], "server reflection lists vopt.v1.ViewOptimiser")
+
         try:
             stub.ListScenes(pb.ListScenesRequest(), timeout=10)
             raise Failure("ListScenes without a token succeeded")
