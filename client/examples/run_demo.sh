@@ -8,7 +8,7 @@
 #
 #   client/examples/run_demo.sh [OUT_DIR]          (default ./demo-out)
 #
-# Environment: VOPT_BUILD_DIR (default: build-svc, else build, beside this
+# Environment: VOPT_BUILD_DIR (default: build, else build-svc, beside this
 # checkout), DEMO_FRAMES (default 8), DEMO_SIZE (default 56).
 set -euo pipefail
 
@@ -17,7 +17,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
 build="${VOPT_BUILD_DIR:-}"
 if [[ -z "$build" ]]; then
-  for b in "$root/build-svc" "$root/build"; do
+  for b in "$root/build" "$root/build-svc"; do
     if [[ -x "$b/server/vopt-server" && -x "$b/client/examples/bent_tube_sim" ]]; then build="$b"; break; fi
   done
 fi
