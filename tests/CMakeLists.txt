@@ -57,23 +57,26 @@ if(VOPT_BUILD_SERVICE)
   # vopt-server started by tests/python/run_with_server.py.
   # Debian's python3 carries python3-grpcio; a python3 earlier on PATH (pyenv)
   # may not.
+  # (a variable of its own, so other areas' Python3 lookups are untouched).
   if(EXISTS /usr/bin/python3)
-    set(Python3_EXECUTABLE /usr/bin/python3)
+    set(VOPT_SERVICE_PYTHON /usr/bin/python3)
+  else()
+    find_package(Python3 COMPONENTS Interpreter)
+    set(VOPT_SERVICE_PYTHON ${Python3_EXECUTABLE})
   endif()
-  find_package(Python3 COMPONENTS Interpreter)
   # The C API compiled as C (client/examples/c_api_example.c).
-  if(TARGET c_api_example AND Python3_Interpreter_FOUND)
-    add_test(NAME service_c_api COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/run_with_server.py
+  if(TARGET c_api_example AND VOPT_SERVICE_PYTHON)
+    add_test(NAME service_c_api COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/run_with_server.py
              $<TARGET_FILE:vopt-server> -- $<TARGET_FILE:c_api_example> {address})
     set_tests_properties(service_c_api PROPERTIES TIMEOUT 60)
   endif()
-  if(Python3_Interpreter_FOUND AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/interop_test.py)
-    add_test(NAME service_python_interop COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/interop_test.py
+  if(VOPT_SERVICE_PYTHON AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/interop_test.py)
+    add_test(NAME service_python_interop COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/interop_test.py
              --server $<TARGET_FILE:vopt-server> --proto-dir ${CMAKE_SOURCE_DIR}/proto)
-    set_tests_properties(service_python_interop PROPERTIES TIMEOUT 120)
+    set_tests_properties(service_python_interop PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
   endif()
-  if(Python3_Interpreter_FOUND AND TARGET vopt AND EXISTS ${VOPT_SHARED_DATA_DIR}/hydrogen.nrrd)
-    add_test(NAME service_cli_remote COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/cli_remote_test.py
+  if(VOPT_SERVICE_PYTHON AND TARGET vopt AND EXISTS ${VOPT_SHARED_DATA_DIR}/hydrogen.nrrd)
+    add_test(NAME service_cli_remote COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/cli_remote_test.py
              --server $<TARGET_FILE:vopt-server> --vopt $<TARGET_FILE:vopt> --volume ${VOPT_SHARED_DATA_DIR}/hydrogen.nrrd)
     set_tests_properties(service_cli_remote PROPERTIES TIMEOUT 180)
   endif()

@@ -90,7 +90,12 @@ def main():
     ap.add_argument("--proto-dir", required=True)
     a = ap.parse_args()
 
-    import grpc
+    try:
+        import grpc
+        import grpc_tools  # noqa: F401
+    except ImportError as e:
+        print("SKIP: python3-grpcio / python3-grpc-tools not installed (%s)" % e)
+        return 77  # ctest SKIP_RETURN_CODE
     tmp = tempfile.TemporaryDirectory()
     generate_stubs(a.proto_dir, tmp.name)
     from vopt.v1 import view_optimiser_pb2 as pb
