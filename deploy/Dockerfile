@@ -1,10 +1,12 @@
 # vopt-server in a container: built on the CUDA devel image, run on the CUDA
 # runtime image as a non-root user.
 #
-#   docker build -f deploy/Dockerfile -t vopt-server .
+#   docker build -f deploy/Dockerfile -t vopt-server .      (context: the repository root;
+#   deploy/Dockerfile.dockerignore keeps build trees out of it)
 #   docker run --gpus all -p 50051:50051 vopt-server
-ARG CUDA_VERSION=12.4.1
-ARG UBUNTU=ubuntu22.04
+# Ubuntu 24.04: CMake >= 3.25 (the project's minimum), gRPC 1.51, protobuf 3.21.
+ARG CUDA_VERSION=12.6.3
+ARG UBUNTU=ubuntu24.04
 
 FROM nvidia/cuda:${CUDA_VERSION}-devel-${UBUNTU} AS build
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
@@ -18,12 +20,12 @@ ARG CUDA_ARCHS=80;90
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DVOPT_ENABLE_CUDA=ON \
       -DCMAKE_CUDA_ARCHITECTURES="${CUDA_ARCHS}" -DVOPT_BUILD_TESTS=OFF \
     && cmake --build /build --target vopt-server vopt \
-    && cmake --install /build --prefix /opt/vopt --component Unspecified || true \
-    && mkdir -p /opt/vopt/bin && cp /build/server/vopt-server /build/client/cli/vopt /opt/vopt/bin/
+    && mkdir -p /opt/vopt/bin \
+    && cp /build/server/vopt-server /build/client/cli/vopt /opt/vopt/bin/
 
 FROM nvidia/cuda:${CUDA_VERSION}-runtime-${UBUNTU}
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libgrpc++1 libprotobuf23 libspdlog1 libpng16-16 zlib1g ca-certificates \
+      libgrpc++1.51t64 libgrpc29t64 libprotobuf32t64 libspdlog1.12 libfmt9 libpng16-16t64 zlib1g ca-certificates \
     && rm -rf /var/lib/apt/lists/* \
     && groupadd --system --gid 10001 vopt \
     && useradd --system --uid 10001 --gid vopt --home-dir /var/lib/vopt --create-home --shell /usr/sbin/nologin vopt

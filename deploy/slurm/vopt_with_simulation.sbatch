@@ -41,8 +41,11 @@ echo "vopt-server at $VOPT_SERVER (address in $ADDRESS_FILE, token in $TOKEN_FIL
 # 3. The simulation on the remaining nodes; it reads $VOPT_SERVER/$VOPT_TOKEN.
 rc=0
 if [[ $# -gt 0 ]]; then
-  srun --nodes=$((SLURM_JOB_NUM_NODES > 1 ? SLURM_JOB_NUM_NODES - 1 : 1)) --exclude="$([[ $SLURM_JOB_NUM_NODES -gt 1 ]] && echo "$SERVER_NODE")" \
-    --export=ALL "$@" || rc=$?
+  if [[ ${SLURM_JOB_NUM_NODES:-1} -gt 1 ]]; then
+    srun --nodes=$((SLURM_JOB_NUM_NODES - 1)) --exclude="$SERVER_NODE" --export=ALL "$@" || rc=$?
+  else
+    srun --overlap --nodes=1 --export=ALL "$@" || rc=$?   # one node: beside the server
+  fi
 fi
 
 # 4. Drain and stop the server (SIGTERM), keep its exit status.
