@@ -85,42 +85,37 @@ Options Parse(int argc, char** argv) {
   return o;
 }
 
-// The tube: a quarter-torus bend between two straight legs, in the xz-plane.
+// The tube: a straight inlet leg along +x, a quarter-torus bend, and an
+// outlet leg along -z, all inside the box (margin: the tube radius + 2).
 class Tube {
  public:
-  Tube(int nx, int ny, int nz) : nx_(nx), ny_(ny), nz_(nz) {
-    radius_ = 0.16 * ny * 1.4;
+  Tube(int nx, int ny, int nz) : yc_(0.5 * (ny - 1)) {
+    radius_ = 0.22 * ny;
+    const double margin = radius_ + 2;
     bend_ = 0.42 * std::min(nx, nz);
-    cx_ = 0.5 * nx + 0.5 * bend_;
-    cz_ = 0.5 * nz - 0.5 * bend_;
+    xb_ = nx - 1 - margin - bend_;  // where the bend starts
+    zt_ = nz - 1 - margin;          // the inlet leg's z
+    zc_ = zt_ - bend_;              // the bend's centre is (xb_, zc_)
   }
   // Distance from the centreline and the arc length along it (0 at the
   // inlet), in voxels.
   void Locate(double x, double y, double z, double* dist, double* s) const {
-    const double yc = 0.5 * (ny_ - 1);
-    const double dx = x - cx_, dz = z - cz_;
-    const double leg1 = cx_;  // inlet leg along +x at z = cz_ + bend_ ... simplified below
-    (void)leg1;
-    double d, along;
-    if (dx <= 0 && dz >= 0) {  // first leg: along +x at z = cz_ + bend_
-      d = std::hypot(z - (cz_ + bend_), y - yc);
-      along = x;
-    } else if (dx > 0 && dz >= 0) {  // the bend
-      const double r = std::hypot(dx, dz);
-      d = std::hypot(r - bend_, y - yc);
-      along = cx_ + bend_ * std::atan2(dx, dz);
-    } else {  // second leg: along -z at x = cx_ + bend_
-      d = std::hypot(x - (cx_ + bend_), y - yc);
-      along = cx_ + bend_ * M_PI / 2 + (cz_ - z);
+    const double dx = x - xb_, dz = z - zc_;
+    if (dx <= 0 && dz >= 0) {  // inlet leg
+      *dist = std::hypot(z - zt_, y - yc_);
+      *s = x;
+    } else if (dz >= 0) {  // the bend
+      *dist = std::hypot(std::hypot(dx, dz) - bend_, y - yc_);
+      *s = xb_ + bend_ * std::atan2(dx, dz);
+    } else {  // outlet leg
+      *dist = std::hypot(x - (xb_ + bend_), y - yc_);
+      *s = xb_ + bend_ * M_PI / 2 + (zc_ - z);
     }
-    *dist = d;
-    *s = along;
   }
   double radius() const { return radius_; }
 
  private:
-  int nx_, ny_, nz_;
-  double radius_, bend_, cx_, cz_;
+  double yc_, radius_, bend_, xb_, zt_, zc_;
 };
 
 // Fisher-KPP on the voxels inside the tube (zero-flux walls).
@@ -129,8 +124,10 @@ class Simulation {
   explicit Simulation(int n) : nx_(n), ny_(std::max(12, static_cast<int>(0.7 * n))), nz_(std::max(12, static_cast<int>(0.85 * n))) {
     const size_t count = static_cast<size_t>(nx_) * ny_ * nz_;
     inside_.assign(count, 0);
+    along_.assign(count, 0.0f);
     u_.assign(count, 0.0f);
     v_.assign(count, 0.0f);
+    wall_.assign(count, 0.0f);
     Tube tube(nx_, ny_, nz_);
     for (int k = 0; k < nz_; ++k)
       for (int j = 0; j < ny_; ++j)
@@ -140,8 +137,9 @@ class Simulation {
           const size_t id = Index(i, j, k);
           if (d <= tube.radius()) {
             inside_[id] = 1;
-            // The front starts at the inlet; a faint pulse pattern rides on it.
-            u_[id] = s < 6 ? 1.0f : 0.0f;
+            along_[id] = static_cast<float>(s);
+            wall_[id] = static_cast<float>(d / tube.radius());
+            u_[id] = s < 6 ? 1.0f : 0.0f;  // the front starts at the inlet
           }
         }
   }
@@ -168,7 +166,9 @@ class Simulation {
     time_ += dt;
   }
 
-  // The field pushed: u with a pulsatile ripple behind the front, NaN outside.
+  // The field pushed: the reacted fraction u, modulated behind the front by
+  // a pulse travelling down the tube (pulsatile flow: faster on the axis than
+  // at the wall), NaN outside the tube.
   std::vector<float> Field() const {
     std::vector<float> f(u_.size());
     for (size_t id = 0; id < u_.size(); ++id) {
@@ -176,8 +176,9 @@ class Simulation {
         f[id] = std::nanf("");
         continue;
       }
-      const float u = u_[id];
-      f[id] = u * (0.8f + 0.2f * static_cast<float>(std::sin(0.9 * time_))) ;
+      const double profile = 1.0 - 0.6 * wall_[id] * wall_[id];
+      const double pulse = 0.5 + 0.5 * std::sin(0.45 * along_[id] - 1.2 * time_ * profile);
+      f[id] = static_cast<float>(u_[id] * (0.45 + 0.55 * pulse));
     }
     return f;
   }
@@ -191,6 +192,7 @@ class Simulation {
   size_t Index(int i, int j, int k) const { return i + static_cast<size_t>(nx_) * (j + static_cast<size_t>(ny_) * k); }
   int nx_, ny_, nz_;
   std::vector<uint8_t> inside_;
+  std::vector<float> along_, wall_;  // arc length, distance from the axis / radius
   std::vector<float> u_, v_;
   double time_ = 0;
 };
@@ -264,6 +266,7 @@ int main(int argc, char** argv) {
   vopt::client::SceneSettings s;
   s.camera.width = o.width;
   s.camera.height = o.height;
+  s.camera.distance = 2.8;  // the tube fills more of the frame
   s.metric.nan_policy = vopt::engine::NanPolicy::kEmpty;  // NaN: outside the tube
   s.metric.fixed_range = true;                             // comparable across timesteps
   s.metric.range_lo = 0.0;

@@ -59,7 +59,7 @@ done
 address="$(cat "$tmp/address")"
 
 echo "== running the simulation against $address"
-"$sim_bin" --server "$address" --frames "${DEMO_FRAMES:-8}" --size "${DEMO_SIZE:-56}" --every 40 \
+"$sim_bin" --server "$address" --frames "${DEMO_FRAMES:-8}" --size "${DEMO_SIZE:-56}" --every 60 \
   --render-every 3 --width 128 --height 128 --out "$out"
 
 echo "== stopping the server (SIGTERM: drain, then stop)"
