@@ -532,8 +532,10 @@ Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engin
   info.set_received_unix_ms(UnixMs());
   uint64_t generation;
   bool auto_best;
+  std::shared_ptr<const engine::ResidentVolume> old;  // released outside the lock
   {
     std::lock_guard<std::mutex> lock(scene->mu);
+    old = std::move(scene->volume);
     scene->volume = std::move(resident).value();  // the atomic swap
     scene->info = info;
     generation = ++scene->generation;
