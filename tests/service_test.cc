@@ -441,16 +441,19 @@ TEST(ServiceTest, FullQueueAndDeadline) {
   Push(*c, "q", 1, TestVolume(24));
   vopt::client::BestViewRequest slow;
   slow.options = s.optimiser;
-  slow.options->max_evals = 150;
+  slow.options->max_evals = 200;
   slow.options->tol_deg = 1e-6;
   std::atomic<int> ok{0}, exhausted{0}, other{0};
   std::vector<std::thread> threads;
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < 6; ++i) {
     threads.emplace_back([&] {
       auto r = c->BestView("q", slow);
       if (r.ok()) ++ok;
       else if (r.status().code() == StatusCode::kResourceExhausted) ++exhausted;
-      else ++other;
+      else {
+        ADD_FAILURE() << r.status().ToString();
+        ++other;
+      }
     });
   }
   for (auto& t : threads) t.join();
