@@ -103,6 +103,32 @@ TEST(Mi, CountsAbove32BitsDoNotOverflow) {
   EXPECT_NEAR(r.mi_plugin_bits, 1.0, 1e-15);
 }
 
+TEST(Mi, SparseFormsAreBitIdenticalToDense) {
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> d(0, 9);
+  auto h = Empty(64, 32);
+  std::vector<uint32_t> cells;
+  std::vector<engine::CellCount> pairs;
+  for (size_t i = 0; i < h.counts.size(); ++i) {
+    const int c = d(rng);
+    if (c < 6) continue;  // sparse, like a real view
+    h.counts[i] = static_cast<uint64_t>(c) * 1000 + i;
+    cells.push_back(static_cast<uint32_t>(i));
+    pairs.push_back({static_cast<uint32_t>(i), h.counts[i]});
+  }
+  const auto dense = ComputeMi(h, Estimator::kMillerMadow);
+  const auto listed = engine::ComputeMi(h.counts.data(), 64, 32, Estimator::kMillerMadow, &cells);
+  const auto paired = engine::ComputeMiFromCells(pairs, 64, 32, Estimator::kMillerMadow);
+  for (const auto* r : {&listed, &paired}) {
+    EXPECT_EQ(r->mi_bits, dense.mi_bits);
+    EXPECT_EQ(r->mi_plugin_bits, dense.mi_plugin_bits);
+    EXPECT_EQ(r->h_x_bits, dense.h_x_bits);
+    EXPECT_EQ(r->h_y_bits, dense.h_y_bits);
+    EXPECT_EQ(r->h_xy_bits, dense.h_xy_bits);
+    EXPECT_EQ(r->occupied_cells, dense.occupied_cells);
+  }
+}
+
 TEST(Mi, NeverNegative) {
   std::mt19937_64 rng(3);
   for (int trial = 0; trial < 50; ++trial) {

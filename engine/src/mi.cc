@@ -35,23 +35,11 @@ double Entropy(const std::vector<uint64_t>& counts, double n) {
   return h.value();
 }
 
-}  // namespace
-
-MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
-                   const std::vector<uint32_t>* cells) {
-  // Visits the non-zero cells in ascending order, from the list or the array.
-  auto for_each_cell = [&](auto&& f) {
-    if (cells != nullptr) {
-      for (uint32_t cell : *cells) f(cell / colour_bins, cell % colour_bins, counts[cell]);
-      return;
-    }
-    for (int x = 0; x < value_bins; ++x) {
-      const uint64_t* row = counts + static_cast<size_t>(x) * colour_bins;
-      for (int y = 0; y < colour_bins; ++y) {
-        if (row[y] != 0) f(x, y, row[y]);
-      }
-    }
-  };
+// for_each_cell(f) calls f(x, y, count) for every non-zero cell in ascending
+// cell order; every entry point below feeds this one body, so they all add
+// the same terms in the same order.
+template <class ForEachCell>
+MiResult MiFromCells(ForEachCell&& for_each_cell, int value_bins, int colour_bins, Estimator estimator) {
   MiResult r;
   std::vector<uint64_t> jx(value_bins, 0), jy(colour_bins, 0);
   uint64_t n = 0, kxy = 0;
@@ -89,6 +77,33 @@ MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Esti
   r.mi_mm_bits = std::max(0.0, mi.value() - bias);
   r.mi_bits = estimator == Estimator::kPlugin ? r.mi_plugin_bits : r.mi_mm_bits;
   return r;
+}
+
+}  // namespace
+
+MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
+                   const std::vector<uint32_t>* cells) {
+  auto for_each_cell = [&](auto&& f) {
+    if (cells != nullptr) {
+      for (uint32_t cell : *cells) f(cell / colour_bins, cell % colour_bins, counts[cell]);
+      return;
+    }
+    for (int x = 0; x < value_bins; ++x) {
+      const uint64_t* row = counts + static_cast<size_t>(x) * colour_bins;
+      for (int y = 0; y < colour_bins; ++y) {
+        if (row[y] != 0) f(x, y, row[y]);
+      }
+    }
+  };
+  return MiFromCells(for_each_cell, value_bins, colour_bins, estimator);
+}
+
+MiResult ComputeMiFromCells(const std::vector<CellCount>& sorted_cells, int value_bins,
+                            int colour_bins, Estimator estimator) {
+  auto for_each_cell = [&](auto&& f) {
+    for (const auto& [cell, count] : sorted_cells) f(cell / colour_bins, cell % colour_bins, count);
+  };
+  return MiFromCells(for_each_cell, value_bins, colour_bins, estimator);
 }
 
 MiResult ComputeMi(const JointHistogram& h, Estimator estimator) {

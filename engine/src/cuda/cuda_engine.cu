@@ -713,7 +713,9 @@ class CudaEngine : public Engine {
     VOPT_RETURN_IF_ERROR(stats_host_.Reserve(2 * n));
     VOPT_CUDA(cudaMemcpyAsync(stats_host_.ptr, stats_.ptr, 2 * n * sizeof(uint64_t),
                               cudaMemcpyDeviceToHost, stream_));
-    std::vector<std::vector<std::pair<unsigned, uint64_t>>> per_view(n);
+    std::vector<std::vector<CellCount>> per_view(n);
+    const SparseEntry* entries = nullptr;
+    size_t used = 0;
     if (p.hist != Hist::kNone) {
       const size_t capacity = std::min<size_t>(n * p.cells, std::max<size_t>(4u << 20, std::min<size_t>(n * 131072, 32u << 20)));
       VOPT_RETURN_IF_ERROR(sparse_.Reserve(capacity));
@@ -729,16 +731,13 @@ class CudaEngine : public Engine {
       VOPT_CUDA(cudaMemcpyAsync(used_host_.ptr, used_.ptr, sizeof(unsigned long long),
                                 cudaMemcpyDeviceToHost, stream_));
       VOPT_CUDA(cudaStreamSynchronize(stream_));
-      const size_t used = *used_host_.ptr;
+      used = *used_host_.ptr;
       if (used <= capacity) {
         VOPT_RETURN_IF_ERROR(sparse_host_.Reserve(std::max<size_t>(1, used)));
         VOPT_CUDA(cudaMemcpyAsync(sparse_host_.ptr, sparse_.ptr, used * sizeof(SparseEntry),
                                   cudaMemcpyDeviceToHost, stream_));
         VOPT_CUDA(cudaStreamSynchronize(stream_));
-        for (size_t e = 0; e < used; ++e) {
-          const SparseEntry& s = sparse_host_.ptr[e];
-          per_view[s.view].push_back({s.cell, s.count});
-        }
+        entries = sparse_host_.ptr;
       } else {
         // More occupied cells than the list holds: copy the dense counts.
         std::vector<uint64_t> dense(p.cells);
@@ -746,42 +745,33 @@ class CudaEngine : public Engine {
           VOPT_CUDA(cudaMemcpy(dense.data(), hist_.ptr + k * p.cells, p.cells * sizeof(uint64_t),
                                cudaMemcpyDeviceToHost));
           for (size_t cell = 0; cell < p.cells; ++cell) {
-            if (dense[cell] != 0) per_view[k].push_back({static_cast<unsigned>(cell), dense[cell]});
+            if (dense[cell] != 0) per_view[k].push_back({static_cast<uint32_t>(cell), dense[cell]});
           }
         }
       }
     } else {
       VOPT_CUDA(cudaStreamSynchronize(stream_));
     }
-    // MI per view on the host with ComputeMi. The view's non-empty value
-    // bins and colour bins are packed into a Kx x Ky array first: dropping
-    // all-zero rows and columns keeps every non-zero cell, marginal and
-    // their row-major order, so ComputeMi adds the same terms in the same
-    // order and returns the same bits as on the full Bx x By array, while
-    // scanning ~Kx*Ky cells instead of 262144.
+    // The list holds every view's cells in no particular order. Group them by
+    // view (a counting pass, then a scatter), then per view, in parallel:
+    // sort by cell and compute MI with ComputeMiFromCells, which adds the
+    // same terms in the same order as the CPU engine and so returns the same
+    // bits.
+    if (entries != nullptr) {
+      std::vector<size_t> per_view_count(n, 0);
+      for (size_t e = 0; e < used; ++e) ++per_view_count[entries[e].view];
+      for (size_t k = 0; k < n; ++k) per_view[k].reserve(per_view_count[k]);
+      for (size_t e = 0; e < used; ++e) {
+        per_view[entries[e].view].push_back({entries[e].cell, entries[e].count});
+      }
+    }
     const int vb = c.metric.value_bins;
     const int cb = p.colour_bins;
     const Estimator est = c.metric.estimator;
     auto work = [&](size_t k0, size_t k1) {
-      std::vector<int> xr(vb), yr(cb);
-      std::vector<uint64_t> packed;
       for (size_t k = k0; k < k1; ++k) {
-        std::fill(xr.begin(), xr.end(), 0);
-        std::fill(yr.begin(), yr.end(), 0);
-        for (const auto& [cell, cnt] : per_view[k]) {
-          xr[cell / cb] = 1;
-          yr[cell % cb] = 1;
-        }
-        int kx = 0, ky = 0;
-        for (int x = 0; x < vb; ++x) xr[x] = xr[x] ? kx++ : -1;
-        for (int y = 0; y < cb; ++y) yr[y] = yr[y] ? ky++ : -1;
-        kx = std::max(kx, 1);
-        ky = std::max(ky, 1);
-        packed.assign(static_cast<size_t>(kx) * ky, 0);
-        for (const auto& [cell, cnt] : per_view[k]) {
-          packed[static_cast<size_t>(xr[cell / cb]) * ky + yr[cell % cb]] = cnt;
-        }
-        out[k].mi = ComputeMi(packed.data(), kx, ky, est);
+        std::sort(per_view[k].begin(), per_view[k].end());
+        out[k].mi = ComputeMiFromCells(per_view[k], vb, cb, est);
         out[k].samples_marched = stats_host_.ptr[2 * k];
         out[k].samples_skipped = stats_host_.ptr[2 * k + 1];
       }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "vopt/engine/engine.h"
@@ -66,5 +67,10 @@ MiResult ComputeMi(const JointHistogram& hist, Estimator estimator);
 // and only those are read.
 MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
                    const std::vector<uint32_t>* cells = nullptr);
+// Same, from (cell, count) pairs with count > 0 in ascending cell order
+// (cell = x * colour_bins + y): bit-identical to the dense form.
+using CellCount = std::pair<uint32_t, uint64_t>;
+MiResult ComputeMiFromCells(const std::vector<CellCount>& sorted_cells, int value_bins,
+                            int colour_bins, Estimator estimator);
 
 }  // namespace vopt::engine
