@@ -46,28 +46,6 @@ struct LocalScene {
   bool quiet = false;
 };
 
-StatusOr<RawVolumeSpec> ParseRawSpec(Args& args, const std::string& dims) {
-  RawVolumeSpec spec;
-  char x1 = 0, x2 = 0, extra = 0;
-  if (std::sscanf(dims.c_str(), "%d%c%d%c%d%c", &spec.nx, &x1, &spec.ny, &x2, &spec.nz, &extra) != 5 ||
-      x1 != 'x' || x2 != 'x') {
-    return InvalidArgument("option --dims value '" + dims + "' invalid: expected NXxNYxNZ");
-  }
-  auto dtype = args.Value("dtype");
-  if (!dtype) return InvalidArgument("raw volume needs --dtype u8|u16|i16|i32|f32|f64 with --dims");
-  VOPT_ASSIGN_OR_RETURN(spec.dtype, ParseDataType(*dtype));
-  if (auto s = args.Value("spacing")) {
-    double sx = 0, sy = 0, sz = 0;
-    if (std::sscanf(s->c_str(), "%lf,%lf,%lf%c", &sx, &sy, &sz, &extra) != 3) {
-      return InvalidArgument("option --spacing value '" + *s + "' invalid: expected SX,SY,SZ");
-    }
-    spec.sx = static_cast<float>(sx);
-    spec.sy = static_cast<float>(sy);
-    spec.sz = static_cast<float>(sz);
-  }
-  return spec;
-}
-
 StatusOr<LocalScene> OpenScene(Args& args) {
   LocalScene s;
   s.json = args.Flag("json");
@@ -78,16 +56,7 @@ StatusOr<LocalScene> OpenScene(Args& args) {
   }
   const std::string path = args.positional()[0];
   VOPT_ASSIGN_OR_RETURN(s.scene, ParseSceneArgs(args));
-  Volume volume;
-  if (auto dims = args.Value("dims")) {
-    VOPT_ASSIGN_OR_RETURN(auto spec, ParseRawSpec(args, *dims));
-    VOPT_ASSIGN_OR_RETURN(volume, ReadRawVolume(path, spec));
-  } else {
-    if (args.Value("dtype") || args.Value("spacing")) {
-      return InvalidArgument("options --dtype and --spacing need --dims (raw volumes only)");
-    }
-    VOPT_ASSIGN_OR_RETURN(volume, ReadVolume(path));
-  }
+  VOPT_ASSIGN_OR_RETURN(Volume volume, ReadVolumeArgs(args, path));
   std::string note;
   VOPT_ASSIGN_OR_RETURN(s.engine, CreateEngine(s.scene.engine_kind, {}, &note));
   if (!note.empty() && CudaCompiledIn() && !s.quiet) {
@@ -383,12 +352,8 @@ int Report(Args& args) {
   std::string set_name, set_label;
   auto poses = ParseViewSet(args, &set_name, &set_label);
   if (!poses.ok()) return Fail(poses.status().message());
-  std::optional<RawVolumeSpec> raw;
-  if (auto dims = args.Value("dims")) {
-    auto spec = ParseRawSpec(args, *dims);
-    if (!spec.ok()) return Fail(spec.status().message());
-    raw = *spec;
-  }
+  auto raw = ParseRawVolumeArgs(args);
+  if (!raw.ok()) return Fail(raw.status().message());
   if (auto st = args.CheckAllUsed(); !st.ok()) return Fail(st.message());
   std::error_code ec;
   std::filesystem::create_directories(*out_dir, ec);
@@ -406,7 +371,7 @@ int Report(Args& args) {
   std::vector<ViewResult> map;
   std::shared_ptr<const ResidentVolume> first;
   for (size_t f = 0; f < files.size(); ++f) {
-    auto volume = raw ? ReadRawVolume(files[f], *raw) : ReadVolume(files[f]);
+    auto volume = *raw ? ReadRawVolume(files[f], **raw) : ReadVolume(files[f]);
     if (!volume.ok()) return Fail(volume.status().message());
     auto up = (*engine)->Upload(*volume, config.metric.nan_policy);
     if (!up.ok()) return Fail(up.status().WithContext(files[f]).message());

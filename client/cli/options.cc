@@ -16,8 +16,10 @@ namespace vopt::cli {
 using engine::InvalidArgument;
 
 bool IsBooleanOption(const std::string& name) {
-  static const std::set<std::string> kBooleans = {"json", "quiet", "minimize", "reference",
-                                                  "no-skip", "help", "progress"};
+  static const std::set<std::string> kBooleans = {
+      "json",    "quiet", "minimize", "reference", "no-skip", "help", "progress",
+      // remote mode only
+      "best", "latest", "no-warm-start", "no-auto-best"};
   return kBooleans.count(name) > 0;
 }
 
@@ -97,6 +99,41 @@ Status Args::CheckAllUsed() const {
     if (!used_.count(k)) return InvalidArgument("option --" + k + " does not apply to this command");
   }
   return Status::Ok();
+}
+
+StatusOr<std::optional<engine::RawVolumeSpec>> ParseRawVolumeArgs(Args& args) {
+  using engine::RawVolumeSpec;
+  auto dims = args.Value("dims");
+  if (!dims) {
+    if (args.Value("dtype") || args.Value("spacing")) {
+      return InvalidArgument("options --dtype and --spacing need --dims (raw volumes only)");
+    }
+    return std::optional<RawVolumeSpec>();
+  }
+  RawVolumeSpec spec;
+  char x1 = 0, x2 = 0, extra = 0;
+  if (std::sscanf(dims->c_str(), "%d%c%d%c%d%c", &spec.nx, &x1, &spec.ny, &x2, &spec.nz, &extra) != 5 ||
+      x1 != 'x' || x2 != 'x') {
+    return InvalidArgument("option --dims value '" + *dims + "' invalid: expected NXxNYxNZ");
+  }
+  auto dtype = args.Value("dtype");
+  if (!dtype) return InvalidArgument("raw volume needs --dtype u8|u16|i16|i32|f32|f64 with --dims");
+  VOPT_ASSIGN_OR_RETURN(spec.dtype, engine::ParseDataType(*dtype));
+  if (auto s = args.Value("spacing")) {
+    double sx = 0, sy = 0, sz = 0;
+    if (std::sscanf(s->c_str(), "%lf,%lf,%lf%c", &sx, &sy, &sz, &extra) != 3) {
+      return InvalidArgument("option --spacing value '" + *s + "' invalid: expected SX,SY,SZ");
+    }
+    spec.sx = static_cast<float>(sx);
+    spec.sy = static_cast<float>(sy);
+    spec.sz = static_cast<float>(sz);
+  }
+  return std::optional<RawVolumeSpec>(spec);
+}
+
+StatusOr<engine::Volume> ReadVolumeArgs(Args& args, const std::string& path) {
+  VOPT_ASSIGN_OR_RETURN(auto raw, ParseRawVolumeArgs(args));
+  return raw ? engine::ReadRawVolume(path, *raw) : engine::ReadVolume(path);
 }
 
 StatusOr<std::pair<double, double>> ParsePair(const std::string& text, const std::string& option) {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "vopt/engine/engine.h"
+#include "vopt/engine/io.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/presets.h"
 #include "vopt/engine/status.h"
@@ -68,6 +69,12 @@ StatusOr<engine::OptimiserOptions> ParseOptimiserArgs(Args& args);
 // --grid NTxNP | --fibonacci N (default --grid 36x36); *name is "grid" or
 // "fibonacci", *label "36x36" or "2000".
 StatusOr<std::vector<engine::Pose>> ParseViewSet(Args& args, std::string* name, std::string* label);
+
+// A raw volume's header from --dims NXxNYxNZ --dtype T [--spacing SX,SY,SZ];
+// none without --dims (then --dtype and --spacing are refused).
+StatusOr<std::optional<engine::RawVolumeSpec>> ParseRawVolumeArgs(Args& args);
+// The volume FILE names: raw with the header above, else NRRD or VTK.
+StatusOr<engine::Volume> ReadVolumeArgs(Args& args, const std::string& path);
 
 // Two comma-separated numbers: "0.5,-0.2".
 StatusOr<std::pair<double, double>> ParsePair(const std::string& text, const std::string& option);

@@ -23,10 +23,8 @@ using client::Client;
 
 void PrintJson(const nlohmann::json& j) { std::cout << j.dump() << std::endl; }
 
-// Boolean options of remote mode only. options.cc's parser does not know
-// them, so RunRemote rewrites "--best" as "--best=1" before parsing.
-const char* const kRemoteFlags[] = {"best", "latest", "no-warm-start", "no-auto-best"};
-bool RemoteFlag(Args& args, const std::string& name) { return args.Value(name).has_value(); }
+// Boolean options of remote mode only (IsBooleanOption knows them).
+bool RemoteFlag(Args& args, const std::string& name) { return args.Flag(name); }
 
 // Options every remote command takes.
 struct Remote {
@@ -95,31 +93,6 @@ Status WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
   return Status::Ok();
 }
 
-StatusOr<Volume> ReadInput(Args& args, const std::string& path) {
-  if (auto dims = args.Value("dims")) {
-    RawVolumeSpec spec;
-    char x1 = 0, x2 = 0, extra = 0;
-    if (std::sscanf(dims->c_str(), "%d%c%d%c%d%c", &spec.nx, &x1, &spec.ny, &x2, &spec.nz, &extra) != 5 ||
-        x1 != 'x' || x2 != 'x') {
-      return InvalidArgument("option --dims value '" + *dims + "' invalid: expected NXxNYxNZ");
-    }
-    auto dtype = args.Value("dtype");
-    if (!dtype) return InvalidArgument("raw volume needs --dtype u8|u16|i16|i32|f32|f64 with --dims");
-    VOPT_ASSIGN_OR_RETURN(spec.dtype, ParseDataType(*dtype));
-    if (auto s = args.Value("spacing")) {
-      double sx = 0, sy = 0, sz = 0;
-      if (std::sscanf(s->c_str(), "%lf,%lf,%lf%c", &sx, &sy, &sz, &extra) != 3) {
-        return InvalidArgument("option --spacing value '" + *s + "' invalid: expected SX,SY,SZ");
-      }
-      spec.sx = static_cast<float>(sx);
-      spec.sy = static_cast<float>(sy);
-      spec.sz = static_cast<float>(sz);
-    }
-    return ReadRawVolume(path, spec);
-  }
-  return ReadVolume(path);
-}
-
 nlohmann::json StepJson(const client::StepResult& h) {
   return {{"step", h.step}, {"theta", h.pose.theta}, {"phi", h.pose.phi}, {"mi_bits", h.mi_bits},
           {"evaluations", h.evaluations}, {"converged", h.converged}, {"elapsed_ms", h.elapsed_ms}};
@@ -138,7 +111,7 @@ int Push(Args& args) {
   auto history = args.Int("history", 64);
   if (!history.ok()) return Fail(history.status().message());
   const bool no_auto = RemoteFlag(args, "no-auto-best");
-  auto volume = ReadInput(args, path);
+  auto volume = ReadVolumeArgs(args, path);
   if (!volume.ok()) return Fail(volume.status().message());
   if (auto st = args.CheckAllUsed(); !st.ok()) return Fail(st.message());
 
@@ -440,13 +413,7 @@ int Watch(Args& args) {
 }  // namespace
 
 int RunRemote(const std::string& command, const std::vector<std::string>& argv) {
-  std::vector<std::string> rewritten = argv;
-  for (auto& a : rewritten) {
-    for (const char* f : kRemoteFlags) {
-      if (a == std::string("--") + f) a += "=1";
-    }
-  }
-  auto args = Args::Parse(rewritten);
+  auto args = Args::Parse(argv);
   if (!args.ok()) return Fail(args.status().message());
   if (command == "push") return Push(*args);
   if (command == "scenes") return Scenes(*args);
