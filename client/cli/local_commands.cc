@@ -28,6 +28,9 @@ namespace {
 using namespace engine;
 using Clock = std::chrono::steady_clock;
 
+// Why --engine auto fell back to the CPU engine, if it did.
+std::string g_engine_note;
+
 double NowSeconds() {
   return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
 }
@@ -59,9 +62,7 @@ StatusOr<LocalScene> OpenScene(Args& args) {
   VOPT_ASSIGN_OR_RETURN(Volume volume, ReadVolumeArgs(args, path));
   std::string note;
   VOPT_ASSIGN_OR_RETURN(s.engine, CreateEngine(s.scene.engine_kind, {}, &note));
-  if (!note.empty() && CudaCompiledIn() && !s.quiet) {
-    std::cerr << "vopt: " << note << "\n";
-  }
+  if (CudaCompiledIn() && !s.quiet) g_engine_note = note;
   auto uploaded = s.engine->Upload(volume, s.scene.config.metric.nan_policy);
   if (!uploaded.ok()) return uploaded.status().WithContext(path);
   s.volume = std::move(uploaded).value();
@@ -501,12 +502,24 @@ void ProgressBar::Update(size_t done, size_t total) {
 int RunLocal(const std::string& command, const std::vector<std::string>& argv) {
   auto args = Args::Parse(argv);
   if (!args.ok()) return Fail(args.status().message());
-  if (command == "eval") return Eval(*args);
-  if (command == "best") return Best(*args);
-  if (command == "map") return Map(*args);
-  if (command == "render") return Render(*args);
-  if (command == "report") return Report(*args);
-  return Fail("unknown command '" + command + "'");
+  int code;
+  if (command == "eval") {
+    code = Eval(*args);
+  } else if (command == "best") {
+    code = Best(*args);
+  } else if (command == "map") {
+    code = Map(*args);
+  } else if (command == "render") {
+    code = Render(*args);
+  } else if (command == "report") {
+    code = Report(*args);
+  } else {
+    return Fail("unknown command '" + command + "'");
+  }
+  // The engine fallback is logged only when the command succeeded: a
+  // failure leaves exactly one line on stderr.
+  if (code == 0 && !g_engine_note.empty()) std::cerr << "vopt: " << g_engine_note << "\n";
+  return code;
 }
 
 }  // namespace vopt::cli
