@@ -6,27 +6,27 @@ namespace {
 
 std::vector<Preset> MakePresets() {
   std::vector<Preset> p(3);
-  // Values from the accuracy study (tests/bench/accuracy, docs/accuracy/README.md).
+  // Chosen from the accuracy study's single-knob fronts (docs/accuracy):
+  // one Nelder-Mead start beat three on both time and regret; 128 value bins
+  // ranked views better than 512 at small images; 384^2 was the image knob's
+  // most accurate point that stays affordable.
   p[0].name = "fast";
   p[0].width = p[0].height = 128;
   p[0].value_bins = 128;
   p[0].step_factor = 1.0;
-  p[0].starts = 2;
+  p[0].starts = 1;
   p[0].max_evals = 60;
   p[0].tol_deg = 1.0;
-  p[0].summary = "128^2, 128 bins, step 1, 2 starts, 60 evaluations";
+  p[0].summary = "128^2, 128 bins, step 1, 1 start, 60 evaluations";
   p[1].name = "balanced";
-  p[1].width = p[1].height = 192;
-  p[1].value_bins = 256;
-  p[1].max_evals = 80;
-  p[1].summary = "192^2, 256 bins, step 0.5, 3 starts, 80 evaluations";
+  p[1].starts = 1;
+  p[1].summary = "256^2, 512 bins, step 0.5, 1 start, 100 evaluations";
   p[2].name = "accurate";
-  p[2].width = p[2].height = 256;
-  p[2].step_factor = 0.25;
-  p[2].starts = 5;
+  p[2].width = p[2].height = 384;
+  p[2].starts = 2;
   p[2].max_evals = 150;
   p[2].tol_deg = 0.25;
-  p[2].summary = "256^2, 512 bins, step 0.25, 5 starts, 150 evaluations";
+  p[2].summary = "384^2, 512 bins, step 0.5, 2 starts, 150 evaluations";
   return p;
 }
 
