@@ -228,6 +228,27 @@ TEST(CpuEngine, LargeVolumeScansAreExactAndDeterministic) {
   EXPECT_EQ(g.min[0], -4.0f);
 }
 
+TEST(CpuEngine, UploadOwnedAndReclaimStorage) {
+  auto e = Cpu();
+  const Volume original = testing::MakeBlobs(24);
+  auto copied = e->Upload(original, NanPolicy::kReject).value();
+  Volume moved = original;
+  auto owned = e->UploadOwned(std::move(moved), NanPolicy::kReject).value();
+  const Pose p{0.3, 0.1};
+  EXPECT_EQ(e->ViewHistogram(*copied, SmallConfig(24), p, nullptr).value().counts,
+            e->ViewHistogram(*owned, SmallConfig(24), p, nullptr).value().counts);
+  // A refused volume keeps its data: nothing the caller gave is lost.
+  Volume bad = original;
+  bad.data[5] = std::nanf("");
+  EXPECT_FALSE(e->UploadOwned(std::move(bad), NanPolicy::kReject).ok());
+  EXPECT_EQ(bad.data.size(), original.data.size());
+  // Storage comes back only from the last holder.
+  auto held = owned;
+  EXPECT_TRUE(e->ReclaimStorage(std::move(owned)).empty());
+  const auto storage = e->ReclaimStorage(std::move(held));
+  EXPECT_EQ(storage, original.data);
+}
+
 TEST(CpuEngine, ValidationMessages) {
   auto e = Cpu();
   Volume bad;

@@ -60,6 +60,7 @@ TEST(Optimiser, MinimiseFindsTheAntipode) {
 TEST(Optimiser, RespectsTheBudgetAndBatches) {
   OptimiserOptions o;
   o.max_evals = 40;
+  o.starts = 3;
   int calls = 0;
   const auto r = FindBestView(Bump({1.0, 0.3}, &calls), o).value();
   EXPECT_LE(r.evaluations, 40);

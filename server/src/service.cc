@@ -467,7 +467,8 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
           const double land_ms = MsSince(l0);
           if (s.ok()) {  // keep the buffer for the scene's next push
             std::lock_guard<std::mutex> lock(scene_->mu);
-            if (!scene_->deleted) scene_->spare = std::move(v->data);
+            // Left here by engines that copy (CUDA); the CPU engine took it.
+            if (!scene_->deleted && !v->data.empty()) scene_->spare = std::move(v->data);
           }
           v->data = std::vector<float>();
           if (s.ok()) {
@@ -512,7 +513,9 @@ Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engin
     if (scene->deleted) return engine::NotFound("scene '" + scene->name + "' was deleted during the push");
     nan = scene->settings.view.metric.nan_policy;
   }
-  auto resident = engine_->Upload(*volume, nan);
+  // The CPU engine takes the pushed buffer as its resident copy; the CUDA
+  // engine copies it to the device and leaves it for the next push's spare.
+  auto resident = engine_->UploadOwned(std::move(*volume), nan);
   if (!resident.ok()) return resident.status().WithContext("step " + std::to_string(header.step()));
   const auto& r = **resident;
   pb::TimestepInfo info;
@@ -542,6 +545,13 @@ Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engin
     auto_best = scene->settings.auto_best_view;
   }
   *resp->mutable_timestep() = info;
+  // The replaced timestep's storage, if no query still holds it, becomes the
+  // next push's staging buffer (no page faults on a steady stream).
+  std::vector<float> reclaimed = engine_->ReclaimStorage(std::move(old));
+  if (!reclaimed.empty()) {
+    std::lock_guard<std::mutex> lock(scene->mu);
+    if (!scene->deleted && scene->spare.empty()) scene->spare = std::move(reclaimed);
+  }
   if (auto_best) {
     executor_.Submit([this, scene, generation] { AutoBestView(scene, generation); }, false);
   }

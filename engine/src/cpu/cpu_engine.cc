@@ -147,12 +147,31 @@ class CpuEngine : public Engine {
 
   StatusOr<std::shared_ptr<const ResidentVolume>> Upload(const Volume& volume,
                                                          NanPolicy nan_policy) override {
+    Volume copy = volume;
+    return UploadOwned(std::move(copy), nan_policy);
+  }
+
+  StatusOr<std::shared_ptr<const ResidentVolume>> UploadOwned(Volume&& volume,
+                                                              NanPolicy nan_policy) override {
     VOPT_RETURN_IF_ERROR(ValidateVolume(volume, nan_policy));
     auto v = std::make_shared<CpuVolume>();
     DescribeVolume(volume, v.get());
-    v->data = volume.data;
+    v->data = std::move(volume.data);
     v->device_bytes = v->data.size() * sizeof(float) + 2 * v->bricks.count() * sizeof(float);
     return std::shared_ptr<const ResidentVolume>(std::move(v));
+  }
+
+  std::vector<float> ReclaimStorage(std::shared_ptr<const ResidentVolume>&& volume) override {
+    std::vector<float> storage;
+    // use_count() == 1: ours is the only reference, and no one can make
+    // another from it, so taking the data out is safe.
+    if (volume && volume.use_count() == 1) {
+      if (const auto* v = dynamic_cast<const CpuVolume*>(volume.get())) {
+        storage = std::move(const_cast<CpuVolume*>(v)->data);
+      }
+    }
+    volume.reset();
+    return storage;
   }
 
   StatusOr<std::vector<ViewResult>> EvaluateViews(const ResidentVolume& volume,

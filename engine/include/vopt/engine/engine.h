@@ -81,6 +81,24 @@ class Engine {
   virtual StatusOr<std::shared_ptr<const ResidentVolume>> Upload(const Volume& volume,
                                                                  NanPolicy nan_policy) = 0;
 
+  // Same, but may take the volume's storage instead of copying it (the CPU
+  // engine keeps volumes in host memory: a push then costs no copy). The
+  // volume is left valid but unspecified.
+  virtual StatusOr<std::shared_ptr<const ResidentVolume>> UploadOwned(Volume&& volume,
+                                                                      NanPolicy nan_policy) {
+    return Upload(volume, nan_policy);
+  }
+
+  // Hands back the host storage of a volume that nobody else holds any more
+  // (the CPU engine's data), so a caller pushing timesteps of one size reuses
+  // it instead of faulting in fresh memory for every push (buffers this large
+  // bypass malloc's free lists). Empty when the engine keeps volumes
+  // elsewhere or others still hold this one; the volume is released either way.
+  virtual std::vector<float> ReclaimStorage(std::shared_ptr<const ResidentVolume>&& volume) {
+    volume.reset();
+    return {};
+  }
+
   // Evaluates the metric of every pose (one batch). Results in pose order,
   // poses reported canonical.
   virtual StatusOr<std::vector<ViewResult>> EvaluateViews(const ResidentVolume& volume,

@@ -14,8 +14,10 @@ namespace vopt::engine {
 struct OptimiserOptions {
   Objective objective = Objective::kMaximize;
   // Starts from the best views of a coarse Fibonacci scan (0 views: no scan).
+  // One start is the "balanced" preset, the default since the accuracy study
+  // (docs/accuracy) found it better than three on both time and regret.
   int coarse_views = 32;
-  int starts = 3;
+  int starts = 1;
   // Extra starts: a given pose and/or the previous best pose (warm start).
   std::vector<Pose> seeds;
   int max_evals = 100;          // every evaluation counts, the scan's too

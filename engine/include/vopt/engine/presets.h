@@ -25,7 +25,7 @@ struct Preset {
   double ert = 0.0;
   // OptimiserOptions fields.
   int coarse_views = 32;
-  int starts = 3;
+  int starts = 1;
   int max_evals = 100;
   double tol_deg = 0.5;
   // One line: what the study measured for it.
