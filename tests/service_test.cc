@@ -184,6 +184,20 @@ TEST(ServiceTest, EveryRpc) {
   auto best2 = c->BestView("s1");
   ASSERT_TRUE(best2.ok());
   EXPECT_TRUE(best2->warm_started);
+  EXPECT_FALSE(best2->regret.has_value());
+  // Regret against a (small) reference scan, run server-side.
+  vopt::client::BestViewRequest rreq;
+  rreq.reference = true;
+  rreq.reference_views = 40;
+  auto reg = c->BestView("s1", rreq);
+  ASSERT_TRUE(reg.ok()) << reg.status().ToString();
+  ASSERT_TRUE(reg->regret.has_value());
+  EXPECT_NEAR(reg->regret->bits, reg->regret->reference_mi_bits - reg->best.mi.mi_bits, 1e-12);
+  EXPECT_GE(reg->regret->max_bits, reg->regret->reference_mi_bits - 1e-12);
+  EXPECT_GT(reg->regret->reference_evaluations, 40);
+  EXPECT_GE(reg->regret->angle_deg, 0.0);
+  rreq.reference_views = -1;
+  EXPECT_EQ(c->BestView("s1", rreq).status().code(), StatusCode::kInvalidArgument);
 
   int64_t last_done = 0;
   auto map = c->MapViews("s1", {vopt::client::ViewSet::kGrid, 6, 4, 0}, [&](int64_t d, int64_t) { last_done = d; });

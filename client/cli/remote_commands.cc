@@ -242,7 +242,9 @@ int Eval(Args& args) {
 int Best(Args& args) {
   auto r = Open(args, true);
   if (!r.ok()) return Fail(r.status().message());
-  if (args.Flag("reference")) return Fail("option --reference is not available in remote mode yet (use local mode)");
+  const bool reference = args.Flag("reference");
+  auto reference_views = args.Int("reference-views", 0);
+  if (!reference_views.ok()) return Fail(reference_views.status().message());
   const bool any_opt = args.Value("starts") || args.Value("coarse") || args.Value("max-evals") ||
                        args.Value("tol") || args.Flag("minimize");
   auto from = args.Value("from");
@@ -259,6 +261,8 @@ int Best(Args& args) {
   }
   if (from) req.seeds = opt->seeds;
   req.warm_start = !no_warm;
+  req.reference = reference;
+  req.reference_views = *reference_views;
   ProgressBar bar("best " + r->scene, r->quiet || r->json);
   if (!r->quiet && !r->json && isatty(STDERR_FILENO)) {
     req.progress = [&](int done, int total, Pose, double) { bar.Update(done, total); };
@@ -273,19 +277,32 @@ int Best(Args& args) {
   if (r->json) {
     nlohmann::json views = nlohmann::json::array();
     for (const auto& v : b->views) views.push_back(PoseMiJson(v));
-    PrintJson({{"theta", b->pose.theta},
-               {"phi", b->pose.phi},
-               {"mi_bits", b->best.mi.mi_bits},
-               {"evaluations", b->evaluations},
-               {"starts", b->starts},
-               {"converged", b->converged},
-               {"warm_started", b->warm_started},
-               {"engine", b->info.engine},
-               {"elapsed_ms", b->info.elapsed_ms},
-               {"engine_ms", b->info.engine_ms},
-               {"step", b->info.step},
-               {"scene", r->scene},
-               {"views", views}});
+    nlohmann::json j = {{"theta", b->pose.theta},
+                        {"phi", b->pose.phi},
+                        {"mi_bits", b->best.mi.mi_bits},
+                        {"evaluations", b->evaluations},
+                        {"starts", b->starts},
+                        {"converged", b->converged},
+                        {"warm_started", b->warm_started},
+                        {"engine", b->info.engine},
+                        {"elapsed_ms", b->info.elapsed_ms},
+                        {"engine_ms", b->info.engine_ms},
+                        {"step", b->info.step},
+                        {"scene", r->scene},
+                        {"views", views}};
+    if (b->regret) {  // the same fields as local mode's --reference
+      const auto& g = *b->regret;
+      j["regret_bits"] = g.bits;
+      j["regret_fraction"] = std::isfinite(g.fraction) ? nlohmann::json(g.fraction) : nlohmann::json();
+      j["angle_deg"] = g.angle_deg;
+      j["reference_theta"] = g.reference_pose.theta;
+      j["reference_phi"] = g.reference_pose.phi;
+      j["reference_mi_bits"] = g.reference_mi_bits;
+      j["reference_min_bits"] = g.min_bits;
+      j["reference_max_bits"] = g.max_bits;
+      j["reference_evaluations"] = g.reference_evaluations;
+    }
+    PrintJson(j);
   } else {
     std::printf("best theta %.6f phi %.6f  mi %.6f bits  (%d evaluations, %d starts%s%s, %.0f ms) [step %lld]\n",
                 b->pose.theta, b->pose.phi, b->best.mi.mi_bits, b->evaluations, b->starts,

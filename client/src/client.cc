@@ -124,6 +124,11 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
   b.converged = r.converged();
   b.warm_started = r.warm_started();
   for (const auto& v : r.views()) b.views.push_back(wire::FromProto(v));
+  if (r.has_regret()) {
+    const auto& g = r.regret();
+    b.regret = RegretInfo{g.regret_bits(), g.regret_fraction(), g.angle_deg(), wire::FromProto(g.reference_pose()),
+                          g.reference_mi_bits(), g.min_bits(), g.max_bits(), g.reference_evaluations()};
+  }
   b.info.step = r.step();
   b.info.engine = r.engine();
   b.info.engine_ms = r.engine_ms();
@@ -334,6 +339,8 @@ StatusOr<BestViewResult> Client::BestView(const std::string& scene, const BestVi
   for (const auto& p : seeds) wire::ToProto(p, req.add_seeds());
   req.set_no_warm_start(!request.warm_start);
   req.set_omit_views(!request.include_views);
+  req.set_reference(request.reference);
+  req.set_reference_views(request.reference_views);
   grpc::ClientContext ctx;
   impl_->Prepare(&ctx, impl_->options.deadline);
   BestViewResult out;

@@ -10,6 +10,7 @@
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
+#include "vopt/engine/reference.h"
 #include "vopt/engine/view_sets.h"
 
 namespace vopt::server {
@@ -598,8 +599,9 @@ grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext*
 StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
     const Snapshot& snap, const pb::BestViewRequest& req, const engine::EvalControl& control,
     const std::function<void(const pb::BestViewProgress&)>& progress) {
-  if (req.reference()) {
-    return engine::Unimplemented("BestViewRequest.reference (regret against a dense scan) is not implemented yet");
+  if (req.reference_views() < 0 || req.reference_views() > 1000000) {
+    return engine::InvalidArgument("reference_views " + std::to_string(req.reference_views()) +
+                                   " invalid: must be in [0, 1000000] (0: 2000)");
   }
   VOPT_ASSIGN_OR_RETURN(engine::OptimiserOptions opt,
                         wire::MergeOptimiser(snap.settings.optimiser, req.optimiser(), "optimiser"));
@@ -640,6 +642,23 @@ StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
     return r;
   };
   VOPT_ASSIGN_OR_RETURN(out.result, engine::FindBestView(evaluate, opt));
+  if (req.reference()) {
+    engine::ReferenceOptions ro;
+    ro.objective = opt.objective;
+    if (req.reference_views() > 0) ro.scan_views = req.reference_views();
+    VOPT_ASSIGN_OR_RETURN(engine::ReferenceResult ref, engine::ReferenceScan(evaluate, ro));
+    const engine::Regret g =
+        engine::ComputeRegret(ref, out.result.pose, out.result.best.mi.mi_bits, opt.objective);
+    out.has_regret = true;
+    out.regret.set_regret_bits(g.bits);
+    out.regret.set_regret_fraction(g.fraction);
+    out.regret.set_angle_deg(g.angle_deg);
+    wire::ToProto(ref.best_pose, out.regret.mutable_reference_pose());
+    out.regret.set_reference_mi_bits(ref.best_bits);
+    out.regret.set_min_bits(ref.min_bits);
+    out.regret.set_max_bits(ref.max_bits);
+    out.regret.set_reference_evaluations(ref.evaluations);
+  }
   return out;
 }
 
@@ -709,8 +728,8 @@ void ServiceImpl::AutoBestView(std::shared_ptr<SceneState> scene, uint64_t gener
 }
 
 namespace {
-void FillBestResponse(const engine::BestViewResult& r, double engine_ms, bool warm, bool omit_views,
-                      pb::BestViewResponse* resp) {
+void FillBestResponse(const ServiceImpl::BestViewOut& out, bool omit_views, pb::BestViewResponse* resp) {
+  const engine::BestViewResult& r = out.result;
   wire::ToProto(r.pose, resp->mutable_pose());
   wire::ToProto(r.best, resp->mutable_best());
   resp->set_evaluations(r.evaluations);
@@ -719,8 +738,9 @@ void FillBestResponse(const engine::BestViewResult& r, double engine_ms, bool wa
   if (!omit_views) {
     for (const auto& v : r.views) wire::ToProto(v, resp->add_views());
   }
-  resp->set_engine_ms(engine_ms);
-  resp->set_warm_started(warm);
+  resp->set_engine_ms(out.engine_ms);
+  resp->set_warm_started(out.warm_started);
+  if (out.has_regret) *resp->mutable_regret() = out.regret;
 }
 }  // namespace
 
@@ -739,7 +759,7 @@ grpc::ServerUnaryReactor* ServiceImpl::BestView(grpc::CallbackServerContext* ctx
          [this, req, resp, scene = *scene, t0](const engine::EvalControl& control) -> Status {
            VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
            VOPT_ASSIGN_OR_RETURN(BestViewOut out, RunBestView(snap, *req, control, nullptr));
-           FillBestResponse(out.result, out.engine_ms, out.warm_started, req->omit_views(), resp);
+           FillBestResponse(out, req->omit_views(), resp);
            resp->set_step(snap.step);
            resp->set_engine(engine_desc_);
            resp->set_server_ms(MsSince(t0));
@@ -773,7 +793,7 @@ grpc::ServerWriteReactor<pb::BestViewEvent>* ServiceImpl::BestViewStream(grpc::C
         VOPT_ASSIGN_OR_RETURN(BestViewOut out, RunBestView(snap, *req, control, progress));
         pb::BestViewEvent e;
         auto* resp = e.mutable_result();
-        FillBestResponse(out.result, out.engine_ms, out.warm_started, req->omit_views(), resp);
+        FillBestResponse(out, req->omit_views(), resp);
         resp->set_step(snap.step);
         resp->set_engine(engine_desc_);
         resp->set_server_ms(MsSince(t0));

@@ -127,12 +127,17 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   void SubmitStream(grpc::CallbackServerContext* ctx, std::shared_ptr<WriteStream<T>> stream,
                     LatencyRecorder* lat, const char* what, Work work);
 
+ public:
   // The searches, on the executor thread.
   struct BestViewOut {
     engine::BestViewResult result;
     double engine_ms = 0;
     bool warm_started = false;
+    bool has_regret = false;  // the request asked for a reference scan
+    pb::Regret regret;
   };
+
+ private:
   engine::StatusOr<BestViewOut> RunBestView(const Snapshot& snap, const pb::BestViewRequest& req,
                                             const engine::EvalControl& control,
                                             const std::function<void(const pb::BestViewProgress&)>& progress);

@@ -118,6 +118,19 @@ struct BestViewRequest {
   bool include_views = true;
   // Called as the search progresses (evaluations, max, best so far).
   std::function<void(int, int, engine::Pose, double)> progress;
+  // Also run a dense reference scan server-side and report the regret.
+  bool reference = false;
+  int reference_views = 0;  // 0: the server's default (2000)
+};
+
+// The regret of a best-view answer against the server's reference scan.
+struct RegretInfo {
+  double bits = 0.0;        // reference best minus returned (signed)
+  double fraction = 0.0;    // of the sphere's MI range
+  double angle_deg = 0.0;
+  engine::Pose reference_pose;
+  double reference_mi_bits = 0.0, min_bits = 0.0, max_bits = 0.0;
+  int reference_evaluations = 0;
 };
 
 struct BestViewResult {
@@ -126,6 +139,7 @@ struct BestViewResult {
   int evaluations = 0, starts = 0;
   bool converged = false, warm_started = false;
   std::vector<engine::ViewResult> views;
+  std::optional<RegretInfo> regret;  // when the request asked for reference
   CallInfo info;
 };
 
