@@ -249,6 +249,27 @@ TEST(CpuEngine, UploadOwnedAndReclaimStorage) {
   EXPECT_EQ(storage, original.data);
 }
 
+TEST(CpuEngine, SkipTableIsCachedPerTransferFunctionAndRange) {
+  auto e = Cpu();
+  auto v = e->Upload(testing::MakeBlobs(24), NanPolicy::kReject).value();
+  ViewConfig c = SmallConfig(16);
+  const auto a = BrickSkipTable(*v, c);
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(BrickSkipTable(*v, c), a);  // same TF and range: the same table
+  EXPECT_EQ(*a, BrickSkipDistances(v->bricks, BrickVisibility(v->bricks, c.tf, RangeInUse(*v, c.metric))));
+  c.metric.fixed_range = true;
+  c.metric.range_lo = 0.0;
+  c.metric.range_hi = 10.0;
+  const auto b = BrickSkipTable(*v, c);
+  EXPECT_NE(b, a);
+  EXPECT_EQ(*b, BrickSkipDistances(v->bricks, BrickVisibility(v->bricks, c.tf, RangeInUse(*v, c.metric))));
+  c.metric.count = CountMode::kAll;
+  EXPECT_EQ(BrickSkipTable(*v, c), nullptr);  // no skipping under count = ALL
+  c.metric.count = CountMode::kVisible;
+  c.metric.empty_space_skipping = false;
+  EXPECT_EQ(BrickSkipTable(*v, c), nullptr);
+}
+
 TEST(CpuEngine, ValidationMessages) {
   auto e = Cpu();
   Volume bad;

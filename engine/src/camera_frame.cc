@@ -154,6 +154,22 @@ std::vector<uint8_t> BrickSkipDistances(const BrickGrid& g, const std::vector<ui
   return skip;
 }
 
+std::shared_ptr<const std::vector<uint8_t>> BrickSkipTable(const ResidentVolume& v,
+                                                           const ViewConfig& c) {
+  if (!c.metric.empty_space_skipping || c.metric.count != CountMode::kVisible) return nullptr;
+  const ValueRange range = RangeInUse(v, c.metric);
+  auto& cache = v.skip_cache;
+  std::lock_guard<std::mutex> lock(cache.mu);
+  if (!cache.table || cache.tf != c.tf.table || cache.lo != range.lo || cache.hi != range.hi) {
+    cache.table = std::make_shared<const std::vector<uint8_t>>(
+        BrickSkipDistances(v.bricks, BrickVisibility(v.bricks, c.tf, range)));
+    cache.tf = c.tf.table;
+    cache.lo = range.lo;
+    cache.hi = range.hi;
+  }
+  return cache.table;
+}
+
 kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& c) {
   kernels::MarchParams p{};
   p.nx = v.nx;

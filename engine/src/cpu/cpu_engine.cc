@@ -76,7 +76,7 @@ struct RunLengthSink {
 struct Prepared {
   kernels::MarchParams params;
   std::vector<kernels::Rgba> tf;
-  std::vector<uint8_t> brick_skip;
+  std::shared_ptr<const std::vector<uint8_t>> brick_skip;
   kernels::TrilinearSampler sampler;
   int colour_bins = 0;
   size_t cells = 0;
@@ -88,10 +88,8 @@ Prepared Prepare(const CpuVolume& v, const ViewConfig& c) {
   p.tf.reserve(c.tf.table.size());
   for (const auto& e : c.tf.table) p.tf.push_back({e[0], e[1], e[2], e[3]});
   p.params.tf = p.tf.data();
-  if (c.metric.empty_space_skipping && c.metric.count == CountMode::kVisible) {
-    p.brick_skip = BrickSkipDistances(v.bricks, BrickVisibility(v.bricks, c.tf, RangeInUse(v, c.metric)));
-    p.params.brick_skip = p.brick_skip.data();
-  }
+  p.brick_skip = BrickSkipTable(v, c);
+  if (p.brick_skip) p.params.brick_skip = p.brick_skip->data();
   p.sampler.volume = {v.data.data(), v.nx, v.ny, v.nz};
   const int l = c.metric.colour_levels;
   p.colour_bins = l * l * l;

@@ -582,13 +582,12 @@ class CudaEngine : public Engine {
                               cudaMemcpyHostToDevice, stream_));
     p->params.tf = tf_.ptr;
     // Brick skip distances, cached per (volume, TF, range).
-    if (c.metric.empty_space_skipping && c.metric.count == CountMode::kVisible) {
+    if (const auto table = BrickSkipTable(v, c)) {
       const ValueRange range = RangeInUse(v, c.metric);
       const bool same = bricks_volume_ == v.id && bricks_tf_ == c.tf.table &&
                         bricks_lo_ == range.lo && bricks_hi_ == range.hi;
       if (!same) {
-        const std::vector<uint8_t> flags =
-            BrickSkipDistances(v.bricks, BrickVisibility(v.bricks, c.tf, range));
+        const std::vector<uint8_t>& flags = *table;
         VOPT_RETURN_IF_ERROR(bricks_.Reserve(std::max<size_t>(1, flags.size())));
         VOPT_CUDA(cudaMemcpyAsync(bricks_.ptr, flags.data(), flags.size(), cudaMemcpyHostToDevice,
                                   stream_));

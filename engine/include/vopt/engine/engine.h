@@ -3,7 +3,9 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <atomic>
+#include <mutex>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -42,6 +44,20 @@ class ResidentVolume {
   uint64_t nan_nodes = 0;
   BrickGrid bricks;
   size_t device_bytes = 0;  // memory the engine holds for it
+
+  // The last skip table computed for this volume (BrickSkipTable in
+  // metric.h): queries of one scene share a TF and range, so it is computed
+  // once per timestep rather than once per batch.
+  struct SkipCache {
+    SkipCache() = default;
+    SkipCache(const SkipCache&) {}  // a copied volume starts with no cache
+    SkipCache& operator=(const SkipCache&) { return *this; }
+    std::mutex mu;
+    std::vector<std::array<float, 4>> tf;
+    double lo = 0.0, hi = 0.0;
+    std::shared_ptr<const std::vector<uint8_t>> table;
+  };
+  mutable SkipCache skip_cache;
 };
 
 struct EvalControl {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -54,6 +55,12 @@ std::vector<uint8_t> BrickVisibility(const BrickGrid& bricks, const TransferFunc
 // min(kMaxBrickSkip, Chebyshev distance in bricks to the nearest visible one).
 constexpr int kMaxBrickSkip = 32;
 std::vector<uint8_t> BrickSkipDistances(const BrickGrid& bricks, const std::vector<uint8_t>& visible);
+
+// The skip table a view configuration uses (visibility, then distances), or
+// null when skipping does not apply (turned off, or count = ALL). Cached on
+// the volume for the last (TF, range) asked for; thread-safe.
+std::shared_ptr<const std::vector<uint8_t>> BrickSkipTable(const ResidentVolume& volume,
+                                                           const ViewConfig& config);
 
 // Everything MarchRay needs except device pointers, which the engine sets:
 // tf and brick_skip are left null.
