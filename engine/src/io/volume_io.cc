@@ -86,7 +86,9 @@ std::string NormaliseTypeName(std::string_view s) {
   return out;
 }
 
-bool ParseU64(std::string_view s, uint64_t* out) {
+// The whole (trimmed) field as one number; a leading '+' is allowed.
+template <class T>
+bool ParseNumber(std::string_view s, T* out) {
   s = Trim(s);
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   if (s.empty()) return false;
@@ -94,21 +96,9 @@ bool ParseU64(std::string_view s, uint64_t* out) {
   return ec == std::errc() && ptr == s.data() + s.size();
 }
 
-bool ParseI64(std::string_view s, int64_t* out) {
-  s = Trim(s);
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  if (s.empty()) return false;
-  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
-  return ec == std::errc() && ptr == s.data() + s.size();
-}
-
-bool ParseDouble(std::string_view s, double* out) {
-  s = Trim(s);
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  if (s.empty()) return false;
-  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
-  return ec == std::errc() && ptr == s.data() + s.size();
-}
+bool ParseU64(std::string_view s, uint64_t* out) { return ParseNumber(s, out); }
+bool ParseI64(std::string_view s, int64_t* out) { return ParseNumber(s, out); }
+bool ParseDouble(std::string_view s, double* out) { return ParseNumber(s, out); }
 
 std::string FormatDouble(double v) {
   std::ostringstream os;
