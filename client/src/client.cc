@@ -81,6 +81,18 @@ TimestepInfo FromProto(const pb::TimestepInfo& t) {
   return r;
 }
 
+// pb::StepResult and pb::SteeringPose carry the same step fields.
+template <class Proto>
+void CopyStepFields(const Proto& p, StepResult* r) {
+  r->step = p.step();
+  r->pose = wire::FromProto(p.pose());
+  r->mi_bits = p.mi_bits();
+  r->evaluations = p.evaluations();
+  r->converged = p.converged();
+  r->elapsed_ms = p.elapsed_ms();
+  r->unix_ms = p.unix_ms();
+}
+
 SceneInfo FromProto(const pb::Scene& s) {
   SceneInfo r;
   r.name = s.name();
@@ -89,13 +101,7 @@ SceneInfo FromProto(const pb::Scene& s) {
   if (s.has_timestep()) r.current = FromProto(s.current());
   for (const auto& h : s.history()) {
     StepResult x;
-    x.step = h.step();
-    x.pose = wire::FromProto(h.pose());
-    x.mi_bits = h.mi_bits();
-    x.evaluations = h.evaluations();
-    x.converged = h.converged();
-    x.elapsed_ms = h.elapsed_ms();
-    x.unix_ms = h.unix_ms();
+    CopyStepFields(h, &x);
     r.history.push_back(x);
   }
   r.engine = s.engine();
@@ -105,13 +111,7 @@ SceneInfo FromProto(const pb::Scene& s) {
 SteeringPose FromProto(const pb::SteeringPose& p) {
   SteeringPose r;
   r.scene = p.scene();
-  r.step = p.step();
-  r.pose = wire::FromProto(p.pose());
-  r.mi_bits = p.mi_bits();
-  r.evaluations = p.evaluations();
-  r.converged = p.converged();
-  r.elapsed_ms = p.elapsed_ms();
-  r.unix_ms = p.unix_ms();
+  CopyStepFields(p, &r);
   return r;
 }
 

@@ -163,15 +163,9 @@ struct RenderResult {
   CallInfo info;
 };
 
-struct SteeringPose {
+// A step's best-view result as WatchBestView streams it, with its scene.
+struct SteeringPose : StepResult {
   std::string scene;
-  int64_t step = 0;
-  engine::Pose pose;
-  double mi_bits = 0;
-  int evaluations = 0;
-  bool converged = false;
-  double elapsed_ms = 0;
-  int64_t unix_ms = 0;
 };
 
 struct ServerStats {
