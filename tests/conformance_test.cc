@@ -164,9 +164,19 @@ class Conformance : public ::testing::TestWithParam<EngineKind> {
       EXPECT_EQ(rd.samples_marched, rr.samples_marched);
       EXPECT_EQ(rd.samples_skipped, rr.samples_skipped);
       const ViewResult& b = batch.value()[k];
+      // Every sum of the MI, not just the estimate: the CUDA engine computes
+      // them on the device in kernels/mi.h's order.
       EXPECT_EQ(b.mi.mi_bits, rr.mi.mi_bits);
+      EXPECT_EQ(b.mi.mi_plugin_bits, rr.mi.mi_plugin_bits);
+      EXPECT_EQ(b.mi.mi_mm_bits, rr.mi.mi_mm_bits);
+      EXPECT_EQ(b.mi.h_x_bits, rr.mi.h_x_bits);
+      EXPECT_EQ(b.mi.h_y_bits, rr.mi.h_y_bits);
+      EXPECT_EQ(b.mi.h_xy_bits, rr.mi.h_xy_bits);
       EXPECT_EQ(b.mi.samples, rr.mi.samples);
       EXPECT_EQ(b.mi.occupied_cells, rr.mi.occupied_cells);
+      EXPECT_EQ(b.mi.occupied_x, rr.mi.occupied_x);
+      EXPECT_EQ(b.mi.occupied_y, rr.mi.occupied_y);
+      EXPECT_EQ(b.mi.empty, rr.mi.empty);
       EXPECT_EQ(b.samples_marched, rr.samples_marched);
       const Pose c = CanonicalPose(poses[k]);
       EXPECT_EQ(b.pose.theta, c.theta);

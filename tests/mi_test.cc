@@ -4,7 +4,10 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <utility>
+#include <vector>
 
+#include "kernels/mi.h"
 #include "vopt/engine/metric.h"
 
 namespace vopt {
@@ -103,29 +106,118 @@ TEST(Mi, CountsAbove32BitsDoNotOverflow) {
   EXPECT_NEAR(r.mi_plugin_bits, 1.0, 1e-15);
 }
 
-TEST(Mi, SparseFormsAreBitIdenticalToDense) {
+TEST(Mi, CellListIsBitIdenticalToDense) {
   std::mt19937_64 rng(11);
   std::uniform_int_distribution<int> d(0, 9);
   auto h = Empty(64, 32);
   std::vector<uint32_t> cells;
-  std::vector<engine::CellCount> pairs;
   for (size_t i = 0; i < h.counts.size(); ++i) {
     const int c = d(rng);
     if (c < 6) continue;  // sparse, like a real view
     h.counts[i] = static_cast<uint64_t>(c) * 1000 + i;
     cells.push_back(static_cast<uint32_t>(i));
-    pairs.push_back({static_cast<uint32_t>(i), h.counts[i]});
   }
   const auto dense = ComputeMi(h, Estimator::kMillerMadow);
   const auto listed = engine::ComputeMi(h.counts.data(), 64, 32, Estimator::kMillerMadow, &cells);
-  const auto paired = engine::ComputeMiFromCells(pairs, 64, 32, Estimator::kMillerMadow);
-  for (const auto* r : {&listed, &paired}) {
-    EXPECT_EQ(r->mi_bits, dense.mi_bits);
-    EXPECT_EQ(r->mi_plugin_bits, dense.mi_plugin_bits);
-    EXPECT_EQ(r->h_x_bits, dense.h_x_bits);
-    EXPECT_EQ(r->h_y_bits, dense.h_y_bits);
-    EXPECT_EQ(r->h_xy_bits, dense.h_xy_bits);
-    EXPECT_EQ(r->occupied_cells, dense.occupied_cells);
+  EXPECT_EQ(listed.mi_bits, dense.mi_bits);
+  EXPECT_EQ(listed.mi_plugin_bits, dense.mi_plugin_bits);
+  EXPECT_EQ(listed.h_x_bits, dense.h_x_bits);
+  EXPECT_EQ(listed.h_y_bits, dense.h_y_bits);
+  EXPECT_EQ(listed.h_xy_bits, dense.h_xy_bits);
+  EXPECT_EQ(listed.occupied_cells, dense.occupied_cells);
+}
+
+TEST(Mi, PortableLog2IsWithinFourUlpOfLibm) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> mant(1.0, 2.0);
+  std::uniform_int_distribution<int> ex(-1074, 1023);
+  for (int i = 0; i < 200000; ++i) {
+    const double x = std::ldexp(mant(rng), ex(rng));
+    if (!(x > 0.0) || !std::isfinite(x)) continue;
+    const double got = kernels::PortableLog2d(x), want = std::log2(x);
+    const double ulp = std::nextafter(std::fabs(want), INFINITY) - std::fabs(want);
+    ASSERT_LE(std::fabs(got - want), 4 * ulp + 1e-300) << "x = " << x;
+  }
+  for (int e = -1074; e <= 1023; ++e) EXPECT_EQ(kernels::PortableLog2d(std::ldexp(1.0, e)), e);
+  EXPECT_EQ(kernels::PortableLog2d(1.0), 0.0);
+  EXPECT_FALSE(std::signbit(kernels::PortableLog2d(1.0)));
+}
+
+// The tree PairwiseSum promises, written out: pad to a power of two, add
+// neighbours level by level.
+double PaddedTree(std::vector<double> a) {
+  size_t n = 1;
+  while (n < a.size()) n *= 2;
+  a.resize(n, 0.0);
+  for (size_t s = 1; s < n; s *= 2) {
+    for (size_t i = 0; i + s < n; i += 2 * s) a[i] = a[i] + a[i + s];
+  }
+  return a.empty() ? 0.0 : a[0];
+}
+
+TEST(Mi, PairwiseSumIsThePaddedTreeAndSplitsIntoAlignedRuns) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> d(-1.0, 1.0);
+  for (size_t n : {0u, 1u, 2u, 3u, 5u, 8u, 31u, 64u, 100u, 1000u, 4097u}) {
+    std::vector<double> a(n);
+    for (auto& x : a) x = d(rng) * std::pow(10.0, d(rng) * 8);
+    kernels::PairwiseSum s;
+    for (double x : a) s.Add(x);
+    EXPECT_EQ(s.Total(), PaddedTree(a)) << n;
+    // As a GPU block does it: runs of 8 summed alone, then a tree of runs.
+    std::vector<double> runs;
+    for (size_t r = 0; r < n; r += 8) {
+      kernels::PairwiseSum part;
+      for (size_t i = r; i < std::min(n, r + 8); ++i) part.Add(a[i]);
+      runs.push_back(part.Total());
+    }
+    EXPECT_EQ(PaddedTree(runs), s.Total()) << n;
+  }
+}
+
+// An independent, direct evaluation of SPEC §5 in long double.
+struct Direct {
+  long double mi = 0, hx = 0, hy = 0, hxy = 0;
+};
+Direct DirectMi(const JointHistogram& h) {
+  std::vector<long double> jx(h.value_bins, 0), jy(h.colour_bins, 0);
+  long double n = 0;
+  for (int x = 0; x < h.value_bins; ++x) {
+    for (int y = 0; y < h.colour_bins; ++y) {
+      const long double c = h.counts[static_cast<size_t>(x) * h.colour_bins + y];
+      jx[x] += c;
+      jy[y] += c;
+      n += c;
+    }
+  }
+  Direct r;
+  for (int x = 0; x < h.value_bins; ++x) {
+    for (int y = 0; y < h.colour_bins; ++y) {
+      const long double c = h.counts[static_cast<size_t>(x) * h.colour_bins + y];
+      if (c == 0) continue;
+      r.mi += c / n * std::log2(c * n / (jx[x] * jy[y]));
+      r.hxy -= c / n * std::log2(c / n);
+    }
+  }
+  for (auto c : jx) if (c != 0) r.hx -= c / n * std::log2(c / n);
+  for (auto c : jy) if (c != 0) r.hy -= c / n * std::log2(c / n);
+  return r;
+}
+
+TEST(Mi, TiledPairwiseOrderAgreesWithDirectLongDouble) {
+  std::mt19937_64 rng(13);
+  // Shapes with partial row tiles (kMiTileRows = 32) and one-tile histograms.
+  for (auto [bx, by] : {std::pair{512, 512}, {37, 64}, {2, 4096}, {100, 8}, {4096, 2}}) {
+    auto h = Empty(bx, by);
+    std::uniform_int_distribution<uint64_t> d(0, 1u << 20);
+    for (auto& c : h.counts) c = (d(rng) % 4 == 0) ? d(rng) * (1 + d(rng) % 1000) : 0;
+    const auto r = ComputeMi(h, Estimator::kPlugin);
+    const Direct want = DirectMi(h);
+    const double tol = 1e-12;
+    EXPECT_NEAR(r.mi_plugin_bits, static_cast<double>(want.mi), tol) << bx << "x" << by;
+    EXPECT_NEAR(r.h_x_bits, static_cast<double>(want.hx), tol);
+    EXPECT_NEAR(r.h_y_bits, static_cast<double>(want.hy), tol);
+    EXPECT_NEAR(r.h_xy_bits, static_cast<double>(want.hxy), tol);
   }
 }
 

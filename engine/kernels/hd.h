@@ -2,6 +2,8 @@
 // (CPU engine) and nvcc (CUDA engine).
 #pragma once
 
+#include <cmath>
+
 #if defined(__CUDACC__)
 #define VOPT_HD __host__ __device__ __forceinline__
 #elif defined(__GNUC__)

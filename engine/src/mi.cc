@@ -1,85 +1,84 @@
-// SPEC §5: mutual information from exact integer counts, computed once on
-// the host in double for both engines.
+// SPEC §5: mutual information from exact integer counts, in double, in the
+// order of kernels/mi.h (the CUDA engine computes the same sums on the device).
 #include <algorithm>
-#include <cmath>
 #include <numbers>
 #include <vector>
 
+#include "kernels/mi.h"
 #include "vopt/engine/metric.h"
 
 namespace vopt::engine {
 namespace {
 
-// Neumaier-compensated sum: a 512x512 histogram has up to 262144 terms.
-class Sum {
- public:
-  void Add(double x) {
-    const double t = s_ + x;
-    c_ += std::fabs(s_) >= std::fabs(x) ? (s_ - t) + x : (x - t) + s_;
-    s_ = t;
-  }
-  double value() const { return s_ + c_; }
-
- private:
-  double s_ = 0.0, c_ = 0.0;
-};
-
-// -sum p log2 p over the non-zero counts, with p = count / n.
-double Entropy(const std::vector<uint64_t>& counts, double n) {
-  Sum h;
-  for (uint64_t c : counts) {
-    if (c == 0) continue;
-    const double p = static_cast<double>(c) / n;
-    h.Add(-p * std::log2(p));
-  }
-  return h.value();
-}
+using kernels::MiSums;
 
 // for_each_cell(f) calls f(x, y, count) for every non-zero cell in ascending
-// cell order; every entry point below feeds this one body, so they all add
-// the same terms in the same order.
+// cell order; every entry point below feeds this one body. The sums follow
+// kernels/mi.h's order, which the CUDA engine's MI kernels follow too.
 template <class ForEachCell>
-MiResult MiFromCells(ForEachCell&& for_each_cell, int value_bins, int colour_bins, Estimator estimator) {
-  MiResult r;
+MiSums SumsFromCells(ForEachCell&& for_each_cell, int value_bins, int colour_bins) {
+  MiSums s{};
   std::vector<uint64_t> jx(value_bins, 0), jy(colour_bins, 0);
-  uint64_t n = 0, kxy = 0;
   for_each_cell([&](int x, int y, uint64_t c) {
     jx[x] += c;
     jy[y] += c;
-    n += c;
-    ++kxy;
+    s.samples += c;
+    ++s.occupied_cells;
   });
-  r.samples = n;
-  r.occupied_cells = kxy;
-  if (n == 0) {
+  if (s.samples == 0) return s;
+  const uint64_t n = s.samples;
+  const size_t partials = static_cast<size_t>(kernels::MiTiles(value_bins)) * colour_bins;
+  std::vector<double> mi(partials, 0.0), hxy(partials, 0.0);
+  for_each_cell([&](int x, int y, uint64_t c) {
+    const size_t i = static_cast<size_t>(x / kernels::kMiTileRows) * colour_bins + y;
+    mi[i] = mi[i] + kernels::MiCellTerm(c, jx[x], jy[y], n);
+    hxy[i] = hxy[i] + kernels::EntropyTerm(c, n);
+  });
+  kernels::PairwiseSum mi_sum, hxy_sum, hx_sum, hy_sum;
+  for (size_t i = 0; i < partials; ++i) {
+    mi_sum.Add(mi[i]);
+    hxy_sum.Add(hxy[i]);
+  }
+  for (uint64_t c : jx) {
+    s.occupied_x += c != 0;
+    hx_sum.Add(c != 0 ? kernels::EntropyTerm(c, n) : 0.0);
+  }
+  for (uint64_t c : jy) {
+    s.occupied_y += c != 0;
+    hy_sum.Add(c != 0 ? kernels::EntropyTerm(c, n) : 0.0);
+  }
+  s.mi = mi_sum.Total();
+  s.h_xy = hxy_sum.Total();
+  s.h_x = hx_sum.Total();
+  s.h_y = hy_sum.Total();
+  return s;
+}
+
+}  // namespace
+
+MiResult FinishMi(const kernels::MiSums& s, Estimator estimator) {
+  MiResult r;
+  r.samples = s.samples;
+  r.occupied_cells = s.occupied_cells;
+  if (s.samples == 0) {
     r.empty = true;
     return r;
   }
   r.empty = false;
-  for (uint64_t c : jx) r.occupied_x += c != 0;
-  for (uint64_t c : jy) r.occupied_y += c != 0;
-  const double nd = static_cast<double>(n);
-  Sum mi, hxy;
-  for_each_cell([&](int x, int y, uint64_t c) {
-    const double cd = static_cast<double>(c);
-    const double p = cd / nd;
-    // J N / (Jx Jy) as two ratios of numbers below 2^64: no overflow.
-    mi.Add(p * std::log2((cd / static_cast<double>(jx[x])) * (nd / static_cast<double>(jy[y]))));
-    hxy.Add(-p * std::log2(p));
-  });
-  r.h_x_bits = Entropy(jx, nd);
-  r.h_y_bits = Entropy(jy, nd);
-  r.h_xy_bits = hxy.value();
-  r.mi_plugin_bits = std::max(0.0, mi.value());
-  const double bias = (static_cast<double>(kxy) - static_cast<double>(r.occupied_x) -
-                       static_cast<double>(r.occupied_y) + 1.0) /
+  r.occupied_x = s.occupied_x;
+  r.occupied_y = s.occupied_y;
+  r.h_x_bits = s.h_x;
+  r.h_y_bits = s.h_y;
+  r.h_xy_bits = s.h_xy;
+  const double nd = static_cast<double>(s.samples);
+  r.mi_plugin_bits = std::max(0.0, s.mi);
+  const double bias = (static_cast<double>(s.occupied_cells) - static_cast<double>(s.occupied_x) -
+                       static_cast<double>(s.occupied_y) + 1.0) /
                       (2.0 * nd * std::numbers::ln2);
-  r.mi_mm_bits = std::max(0.0, mi.value() - bias);
+  r.mi_mm_bits = std::max(0.0, s.mi - bias);
   r.mi_bits = estimator == Estimator::kPlugin ? r.mi_plugin_bits : r.mi_mm_bits;
   return r;
 }
-
-}  // namespace
 
 MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
                    const std::vector<uint32_t>* cells) {
@@ -95,15 +94,7 @@ MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Esti
       }
     }
   };
-  return MiFromCells(for_each_cell, value_bins, colour_bins, estimator);
-}
-
-MiResult ComputeMiFromCells(const std::vector<CellCount>& sorted_cells, int value_bins,
-                            int colour_bins, Estimator estimator) {
-  auto for_each_cell = [&](auto&& f) {
-    for (const auto& [cell, count] : sorted_cells) f(cell / colour_bins, cell % colour_bins, count);
-  };
-  return MiFromCells(for_each_cell, value_bins, colour_bins, estimator);
+  return FinishMi(SumsFromCells(for_each_cell, value_bins, colour_bins), estimator);
 }
 
 MiResult ComputeMi(const JointHistogram& h, Estimator estimator) {

@@ -16,10 +16,10 @@
 #include <cstring>
 #include <mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "kernels/march.h"
+#include "kernels/mi.h"
 #include "vopt/engine/metric.h"
 
 namespace vopt::engine {
@@ -244,32 +244,146 @@ __global__ void __launch_bounds__(kBlockThreads, kMinBlocks)
   }
 }
 
-struct SparseEntry {
-  unsigned view;
-  unsigned cell;
-  unsigned long long count;
+// MI on the device, in kernels/mi.h's order (so the bits equal the CPU
+// engine's): three launches over the chunk's dense histograms, grid
+// (column blocks, row tiles, views) for the first two.
+constexpr int kMiColumns = 256;   // columns per block of the tile kernels
+constexpr int kMiThreads = 256;   // threads of the per-view sums kernel
+using kernels::kMiTileRows;
+
+struct MiScratch {
+  unsigned long long* jx;      // views x value_bins
+  unsigned long long* jy;      // views x colour_bins
+  unsigned long long* totals;  // views x {N, Kxy}
+  double* mi;                  // views x partials (tile * colour_bins + column)
+  double* hxy;
+  size_t partials;
 };
 
-// Appends every non-zero cell of the chunk's histograms to one list.
-__global__ void CompactKernel(const unsigned long long* __restrict__ hist, size_t cells,
-                              SparseEntry* out, unsigned long long capacity,
-                              unsigned long long* used) {
-  const int view = blockIdx.y;
-  const unsigned long long* h = hist + static_cast<size_t>(view) * cells;
-  const int lane = threadIdx.x & 31;
-  for (size_t c = static_cast<size_t>(blockIdx.x) * blockDim.x + threadIdx.x;
-       c - threadIdx.x < cells; c += static_cast<size_t>(gridDim.x) * blockDim.x) {
-    const unsigned long long n = c < cells ? h[c] : 0ull;
-    const unsigned ballot = __ballot_sync(0xffffffffu, n != 0ull);
-    if (ballot == 0u) continue;
-    unsigned long long base = 0;
-    if (lane == 0) base = atomicAdd(used, static_cast<unsigned long long>(__popc(ballot)));
-    base = __shfl_sync(0xffffffffu, base, 0);
-    if (n != 0ull) {
-      const unsigned long long slot = base + __popc(ballot & ((1u << lane) - 1u));
-      if (slot < capacity) out[slot] = {static_cast<unsigned>(view), static_cast<unsigned>(c), n};
+// Integer marginals, N and Kxy: exact, so atomics in any order are fine.
+__global__ void __launch_bounds__(kMiColumns)
+    MarginalsKernel(const unsigned long long* __restrict__ hist, int vb, int cb, MiScratch m) {
+  const int view = blockIdx.z, x0 = blockIdx.y * kMiTileRows;
+  const int y = blockIdx.x * kMiColumns + threadIdx.x;
+  const unsigned long long* h = hist + static_cast<size_t>(view) * vb * cb;
+  const int warp = threadIdx.x >> 5, lane = threadIdx.x & 31;
+  __shared__ unsigned long long row_part[kMiColumns / 32][kMiTileRows];
+  unsigned long long column = 0, occupied = 0;
+  for (int r = 0; r < kMiTileRows; ++r) {
+    const int x = x0 + r;
+    const unsigned long long c = (x < vb && y < cb) ? h[static_cast<size_t>(x) * cb + y] : 0ull;
+    column += c;
+    occupied += c != 0ull;
+    unsigned long long row = 0;
+    if (__any_sync(0xffffffffu, c != 0ull)) row = WarpSum(c);
+    if (lane == 0) row_part[warp][r] = row;
+  }
+  __syncthreads();
+  if (threadIdx.x < kMiTileRows && x0 + static_cast<int>(threadIdx.x) < vb) {
+    unsigned long long row = 0;
+    for (int w = 0; w < kMiColumns / 32; ++w) row += row_part[w][threadIdx.x];
+    if (row != 0ull) atomicAdd(m.jx + static_cast<size_t>(view) * vb + x0 + threadIdx.x, row);
+  }
+  if (y < cb && column != 0ull) atomicAdd(m.jy + static_cast<size_t>(view) * cb + y, column);
+  column = WarpSum(column);
+  occupied = WarpSum(occupied);
+  if (lane == 0 && column != 0ull) {
+    atomicAdd(m.totals + 2 * view, column);
+    atomicAdd(m.totals + 2 * view + 1, occupied);
+  }
+}
+
+// One thread per (tile, column): that column's cell terms in ascending row.
+__global__ void __launch_bounds__(kMiColumns)
+    CellTermsKernel(const unsigned long long* __restrict__ hist, int vb, int cb, MiScratch m) {
+  const int view = blockIdx.z, tile = blockIdx.y, x0 = tile * kMiTileRows;
+  const int y = blockIdx.x * kMiColumns + threadIdx.x;
+  __shared__ unsigned long long s_jx[kMiTileRows];
+  if (threadIdx.x < kMiTileRows) {
+    const int x = x0 + threadIdx.x;
+    s_jx[threadIdx.x] = x < vb ? m.jx[static_cast<size_t>(view) * vb + x] : 0ull;
+  }
+  __syncthreads();
+  const unsigned long long n = m.totals[2 * view];
+  if (y >= cb || n == 0ull) return;
+  const unsigned long long* h = hist + static_cast<size_t>(view) * vb * cb;
+  const unsigned long long column = m.jy[static_cast<size_t>(view) * cb + y];
+  double mi = 0.0, hxy = 0.0;
+  if (column != 0ull) {
+    const int rows = min(kMiTileRows, vb - x0);
+    for (int r = 0; r < rows; ++r) {
+      const unsigned long long c = h[static_cast<size_t>(x0 + r) * cb + y];
+      if (c == 0ull) continue;
+      mi = mi + kernels::MiCellTerm(c, s_jx[r], column, n);
+      hxy = hxy + kernels::EntropyTerm(c, n);
     }
   }
+  const size_t i = static_cast<size_t>(view) * m.partials + static_cast<size_t>(tile) * cb + y;
+  m.mi[i] = mi;
+  m.hxy[i] = hxy;
+}
+
+// kernels::PairwiseSum of term(0..len-1) across the block: one aligned
+// power-of-two run per thread, then a tree across threads.
+template <class Term>
+__device__ double BlockPairwiseSum(size_t len, Term term, double* red) {
+  size_t padded = 1;
+  while (padded < len) padded <<= 1;
+  const size_t run = padded > kMiThreads ? padded / kMiThreads : 1;
+  kernels::PairwiseSum s;
+  const size_t first = threadIdx.x * run;
+  for (size_t i = first; i < first + run && i < len; ++i) s.Add(term(i));
+  red[threadIdx.x] = s.Total();
+  __syncthreads();
+  for (int stride = 1; stride < kMiThreads; stride *= 2) {
+    if ((threadIdx.x & (2 * stride - 1)) == 0) red[threadIdx.x] = red[threadIdx.x] + red[threadIdx.x + stride];
+    __syncthreads();
+  }
+  const double total = red[0];
+  __syncthreads();  // red is reused by the next sum
+  return total;
+}
+
+template <class Pred>
+__device__ unsigned long long BlockCount(size_t len, Pred pred, unsigned long long* shared_count) {
+  if (threadIdx.x == 0) *shared_count = 0;
+  __syncthreads();
+  unsigned long long mine = 0;
+  for (size_t i = threadIdx.x; i < len; i += kMiThreads) mine += pred(i) ? 1 : 0;
+  atomicAdd(shared_count, mine);
+  __syncthreads();
+  const unsigned long long total = *shared_count;
+  __syncthreads();
+  return total;
+}
+
+// One block per view: the four pairwise sums and Kx, Ky.
+__global__ void __launch_bounds__(kMiThreads)
+    MiSumsKernel(int vb, int cb, MiScratch m, kernels::MiSums* out) {
+  const int view = blockIdx.x;
+  __shared__ double red[kMiThreads];
+  __shared__ unsigned long long count;
+  kernels::MiSums r{};
+  r.samples = m.totals[2 * view];
+  r.occupied_cells = m.totals[2 * view + 1];
+  if (r.samples != 0ull) {
+    const unsigned long long n = r.samples;
+    const unsigned long long* jx = m.jx + static_cast<size_t>(view) * vb;
+    const unsigned long long* jy = m.jy + static_cast<size_t>(view) * cb;
+    const double* mi = m.mi + static_cast<size_t>(view) * m.partials;
+    const double* hxy = m.hxy + static_cast<size_t>(view) * m.partials;
+    r.mi = BlockPairwiseSum(m.partials, [&](size_t i) { return mi[i]; }, red);
+    r.h_xy = BlockPairwiseSum(m.partials, [&](size_t i) { return hxy[i]; }, red);
+    r.h_x = BlockPairwiseSum(static_cast<size_t>(vb), [&](size_t i) {
+      return jx[i] != 0ull ? kernels::EntropyTerm(jx[i], n) : 0.0;
+    }, red);
+    r.h_y = BlockPairwiseSum(static_cast<size_t>(cb), [&](size_t i) {
+      return jy[i] != 0ull ? kernels::EntropyTerm(jy[i], n) : 0.0;
+    }, red);
+    r.occupied_x = BlockCount(static_cast<size_t>(vb), [&](size_t i) { return jx[i] != 0ull; }, &count);
+    r.occupied_y = BlockCount(static_cast<size_t>(cb), [&](size_t i) { return jy[i] != 0ull; }, &count);
+  }
+  if (threadIdx.x == 0) out[view] = r;
 }
 
 // ---------------------------------------------------------------------------
@@ -359,8 +473,8 @@ const char* VariantName(Hist h) {
 
 class CudaEngine : public Engine {
  public:
-  CudaEngine(std::shared_ptr<DeviceContext> ctx, std::string name, int sms)
-      : ctx_(std::move(ctx)), name_(std::move(name)), sms_(sms) {}
+  CudaEngine(std::shared_ptr<DeviceContext> ctx, std::string name)
+      : ctx_(std::move(ctx)), name_(std::move(name)) {}
 
   ~CudaEngine() override {
     cudaSetDevice(ctx_->device);
@@ -444,10 +558,11 @@ class CudaEngine : public Engine {
                          std::to_string(poses.size()) + " views");
       }
       const size_t n = std::min(per_chunk, poses.size() - first);
-      float ms = 0.0f;
-      VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(canon).subspan(first, n), nullptr, &ms));
-      kernel_ms += ms;
+      VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(canon).subspan(first, n), nullptr));
       VOPT_RETURN_IF_ERROR(Collect(config, p, n, &results[first]));
+      float ms = 0.0f;
+      VOPT_RETURN_IF_ERROR(KernelMs(&ms));
+      kernel_ms += ms;
       for (size_t k = 0; k < n; ++k) results[first + k].pose = canon[first + k];
       if (control.progress) control.progress(first + n, poses.size());
     }
@@ -469,8 +584,7 @@ class CudaEngine : public Engine {
     VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
     if (p.hist == Hist::kNone) p.hist = Hist::kShared;
     const Pose canon = CanonicalPose(pose);
-    float ms = 0.0f;
-    VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), nullptr, &ms));
+    VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), nullptr));
     JointHistogram h;
     h.value_bins = config.metric.value_bins;
     h.colour_bins = p.colour_bins;
@@ -502,8 +616,7 @@ class CudaEngine : public Engine {
     const Pose canon = CanonicalPose(pose);
     const size_t pixels = static_cast<size_t>(config.camera.width) * config.camera.height;
     VOPT_RETURN_IF_ERROR(image_.Reserve(pixels));
-    float ms = 0.0f;
-    VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), image_.ptr, &ms));
+    VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), image_.ptr));
     std::vector<float4> px(pixels);
     VOPT_CUDA(cudaMemcpyAsync(px.data(), image_.ptr, pixels * sizeof(float4),
                               cudaMemcpyDeviceToHost, stream_));
@@ -665,9 +778,10 @@ class CudaEngine : public Engine {
     return LaunchWithOcc<Sampler, 4>(h, grid, a, s);
   }
 
-  // Zeroes the chunk's histograms and stats and marches every view of it.
+  // Zeroes the chunk's histograms and stats and queues the march of every
+  // view of it on the stream (KernelMs gives its time after a sync).
   Status RunChunk(const CudaVolume& v, const ViewConfig& c, const Prepared& p,
-                  std::span<const Pose> poses, float4* image, float* kernel_ms) {
+                  std::span<const Pose> poses, float4* image) {
     const size_t n = poses.size();
     std::vector<CameraFrame> frames(n);
     for (size_t k = 0; k < n; ++k) frames[k] = MakeCameraFrame(v, c.camera, poses[k]);
@@ -702,98 +816,64 @@ class CudaEngine : public Engine {
       VOPT_RETURN_IF_ERROR(LaunchWith(p.hist, grid, a, s));
     }
     VOPT_CUDA(cudaEventRecord(stop_, stream_));
-    VOPT_CUDA(cudaEventSynchronize(stop_));
-    VOPT_CUDA(cudaEventElapsedTime(kernel_ms, start_, stop_));
     return Status::Ok();
   }
 
-  // Brings the chunk's counts back as a sparse list and computes MI per view.
+  // The last RunChunk's kernel time; call once the stream has synchronised.
+  Status KernelMs(float* ms) {
+    VOPT_CUDA(cudaEventElapsedTime(ms, start_, stop_));
+    return Status::Ok();
+  }
+
+  // MI of every view of the chunk on the device (MarginalsKernel,
+  // CellTermsKernel, MiSumsKernel); brings back the sums and the stats only.
   Status Collect(const ViewConfig& c, const Prepared& p, size_t n, ViewResult* out) {
     VOPT_RETURN_IF_ERROR(stats_host_.Reserve(2 * n));
+    VOPT_RETURN_IF_ERROR(sums_host_.Reserve(n));
     VOPT_CUDA(cudaMemcpyAsync(stats_host_.ptr, stats_.ptr, 2 * n * sizeof(uint64_t),
                               cudaMemcpyDeviceToHost, stream_));
-    std::vector<std::vector<CellCount>> per_view(n);
-    const SparseEntry* entries = nullptr;
-    size_t used = 0;
+    const int vb = c.metric.value_bins, cb = p.colour_bins;
     if (p.hist != Hist::kNone) {
-      const size_t capacity = std::min<size_t>(n * p.cells, std::max<size_t>(4u << 20, std::min<size_t>(n * 131072, 32u << 20)));
-      VOPT_RETURN_IF_ERROR(sparse_.Reserve(capacity));
-      VOPT_RETURN_IF_ERROR(used_.Reserve(1));
-      VOPT_RETURN_IF_ERROR(used_host_.Reserve(1));
-      VOPT_CUDA(cudaMemsetAsync(used_.ptr, 0, sizeof(unsigned long long), stream_));
-      const int blocks_per_view =
-          static_cast<int>(std::min<size_t>((p.cells + 255) / 256, std::max<size_t>(1, 4 * sms_ / n + 1)));
-      const dim3 grid(blocks_per_view, static_cast<unsigned>(n));
-      CompactKernel<<<grid, 256, 0, stream_>>>(reinterpret_cast<const unsigned long long*>(hist_.ptr),
-                                               p.cells, sparse_.ptr, capacity, used_.ptr);
+      MiScratch m{};
+      m.partials = static_cast<size_t>(kernels::MiTiles(vb)) * cb;
+      VOPT_RETURN_IF_ERROR(jx_.Reserve(n * vb));
+      VOPT_RETURN_IF_ERROR(jy_.Reserve(n * cb));
+      VOPT_RETURN_IF_ERROR(totals_.Reserve(2 * n));
+      VOPT_RETURN_IF_ERROR(partial_mi_.Reserve(n * m.partials));
+      VOPT_RETURN_IF_ERROR(partial_hxy_.Reserve(n * m.partials));
+      VOPT_RETURN_IF_ERROR(sums_.Reserve(n));
+      m.jx = jx_.ptr;
+      m.jy = jy_.ptr;
+      m.totals = totals_.ptr;
+      m.mi = partial_mi_.ptr;
+      m.hxy = partial_hxy_.ptr;
+      VOPT_CUDA(cudaMemsetAsync(jx_.ptr, 0, n * vb * sizeof(unsigned long long), stream_));
+      VOPT_CUDA(cudaMemsetAsync(jy_.ptr, 0, n * cb * sizeof(unsigned long long), stream_));
+      VOPT_CUDA(cudaMemsetAsync(totals_.ptr, 0, 2 * n * sizeof(unsigned long long), stream_));
+      const auto* hist = reinterpret_cast<const unsigned long long*>(hist_.ptr);
+      const dim3 tiles((cb + kMiColumns - 1) / kMiColumns, kernels::MiTiles(vb), static_cast<unsigned>(n));
+      MarginalsKernel<<<tiles, kMiColumns, 0, stream_>>>(hist, vb, cb, m);
       VOPT_CUDA(cudaGetLastError());
-      VOPT_CUDA(cudaMemcpyAsync(used_host_.ptr, used_.ptr, sizeof(unsigned long long),
+      CellTermsKernel<<<tiles, kMiColumns, 0, stream_>>>(hist, vb, cb, m);
+      VOPT_CUDA(cudaGetLastError());
+      MiSumsKernel<<<static_cast<unsigned>(n), kMiThreads, 0, stream_>>>(vb, cb, m, sums_.ptr);
+      VOPT_CUDA(cudaGetLastError());
+      VOPT_CUDA(cudaMemcpyAsync(sums_host_.ptr, sums_.ptr, n * sizeof(kernels::MiSums),
                                 cudaMemcpyDeviceToHost, stream_));
-      VOPT_CUDA(cudaStreamSynchronize(stream_));
-      used = *used_host_.ptr;
-      if (used <= capacity) {
-        VOPT_RETURN_IF_ERROR(sparse_host_.Reserve(std::max<size_t>(1, used)));
-        VOPT_CUDA(cudaMemcpyAsync(sparse_host_.ptr, sparse_.ptr, used * sizeof(SparseEntry),
-                                  cudaMemcpyDeviceToHost, stream_));
-        VOPT_CUDA(cudaStreamSynchronize(stream_));
-        entries = sparse_host_.ptr;
-      } else {
-        // More occupied cells than the list holds: copy the dense counts.
-        std::vector<uint64_t> dense(p.cells);
-        for (size_t k = 0; k < n; ++k) {
-          VOPT_CUDA(cudaMemcpy(dense.data(), hist_.ptr + k * p.cells, p.cells * sizeof(uint64_t),
-                               cudaMemcpyDeviceToHost));
-          for (size_t cell = 0; cell < p.cells; ++cell) {
-            if (dense[cell] != 0) per_view[k].push_back({static_cast<uint32_t>(cell), dense[cell]});
-          }
-        }
-      }
     } else {
-      VOPT_CUDA(cudaStreamSynchronize(stream_));
+      std::memset(sums_host_.ptr, 0, n * sizeof(kernels::MiSums));  // render-only: empty views
     }
-    // The list holds every view's cells in no particular order. Group them by
-    // view (a counting pass, then a scatter), then per view, in parallel:
-    // sort by cell and compute MI with ComputeMiFromCells, which adds the
-    // same terms in the same order as the CPU engine and so returns the same
-    // bits.
-    if (entries != nullptr) {
-      std::vector<size_t> per_view_count(n, 0);
-      for (size_t e = 0; e < used; ++e) ++per_view_count[entries[e].view];
-      for (size_t k = 0; k < n; ++k) per_view[k].reserve(per_view_count[k]);
-      for (size_t e = 0; e < used; ++e) {
-        per_view[entries[e].view].push_back({entries[e].cell, entries[e].count});
-      }
-    }
-    const int vb = c.metric.value_bins;
-    const int cb = p.colour_bins;
-    const Estimator est = c.metric.estimator;
-    auto work = [&](size_t k0, size_t k1) {
-      for (size_t k = k0; k < k1; ++k) {
-        std::sort(per_view[k].begin(), per_view[k].end());
-        out[k].mi = ComputeMiFromCells(per_view[k], vb, cb, est);
-        out[k].samples_marched = stats_host_.ptr[2 * k];
-        out[k].samples_skipped = stats_host_.ptr[2 * k + 1];
-      }
-    };
-    const size_t hw = std::max(1u, std::thread::hardware_concurrency());
-    const size_t threads = std::min(hw, (n + 1) / 2);
-    if (threads <= 1) {
-      work(0, n);
-    } else {
-      std::vector<std::thread> pool;
-      const size_t per = (n + threads - 1) / threads;
-      for (size_t t = 0; t < threads; ++t) {
-        const size_t k0 = t * per, k1 = std::min(n, k0 + per);
-        if (k0 < k1) pool.emplace_back(work, k0, k1);
-      }
-      for (auto& t : pool) t.join();
+    VOPT_CUDA(cudaStreamSynchronize(stream_));
+    for (size_t k = 0; k < n; ++k) {
+      out[k].mi = FinishMi(sums_host_.ptr[k], c.metric.estimator);
+      out[k].samples_marched = stats_host_.ptr[2 * k];
+      out[k].samples_skipped = stats_host_.ptr[2 * k + 1];
     }
     return Status::Ok();
   }
 
   std::shared_ptr<DeviceContext> ctx_;
   std::string name_;
-  int sms_ = 1;
   std::mutex mu_;  // one batch at a time on the engine's stream
   cudaStream_t stream_ = nullptr;
   cudaEvent_t start_ = nullptr, stop_ = nullptr;
@@ -807,10 +887,10 @@ class CudaEngine : public Engine {
   DeviceBuffer<uint64_t> hist_;
   DeviceBuffer<unsigned long long> stats_;
   PinnedBuffer<unsigned long long> stats_host_;
-  DeviceBuffer<SparseEntry> sparse_;
-  PinnedBuffer<SparseEntry> sparse_host_;
-  DeviceBuffer<unsigned long long> used_;
-  PinnedBuffer<unsigned long long> used_host_;
+  DeviceBuffer<unsigned long long> jx_, jy_, totals_;
+  DeviceBuffer<double> partial_mi_, partial_hxy_;
+  DeviceBuffer<kernels::MiSums> sums_;
+  PinnedBuffer<kernels::MiSums> sums_host_;
   DeviceBuffer<float4> image_;
 };
 
@@ -836,7 +916,7 @@ StatusOr<std::unique_ptr<Engine>> MakeCudaEngine(const EngineOptions& options) {
   VOPT_CUDA(cudaGetDeviceProperties(&prop, options.device));
   auto ctx = std::make_shared<DeviceContext>();
   ctx->device = options.device;
-  auto engine = std::make_unique<CudaEngine>(ctx, prop.name, prop.multiProcessorCount);
+  auto engine = std::make_unique<CudaEngine>(ctx, prop.name);
   VOPT_RETURN_IF_ERROR(engine->Init());
   return std::unique_ptr<Engine>(std::move(engine));
 }

@@ -15,6 +15,7 @@
 namespace vopt::kernels {
 struct CameraFrame;
 struct MarchParams;
+struct MiSums;
 struct Rgba;
 }  // namespace vopt::kernels
 
@@ -74,10 +75,8 @@ MiResult ComputeMi(const JointHistogram& hist, Estimator estimator);
 // and only those are read.
 MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
                    const std::vector<uint32_t>* cells = nullptr);
-// Same, from (cell, count) pairs with count > 0 in ascending cell order
-// (cell = x * colour_bins + y): bit-identical to the dense form.
-using CellCount = std::pair<uint32_t, uint64_t>;
-MiResult ComputeMiFromCells(const std::vector<CellCount>& sorted_cells, int value_bins,
-                            int colour_bins, Estimator estimator);
+// The estimator's result from the sums of kernels/mi.h (how the CUDA engine,
+// which sums on the device, finishes the same computation).
+MiResult FinishMi(const kernels::MiSums& sums, Estimator estimator);
 
 }  // namespace vopt::engine
