@@ -1,7 +1,7 @@
 // CUDA engine benchmarks (docs/benchmarks.md, "CUDA engine"). No gRPC or
 // protobuf: links vopt_engine and vopt_io only, runs on a bare GPU machine.
 //
-//   gpu_bench [--quick] [--max-size N]
+//   gpu_bench [--quick] [--min-size N] [--max-size N]
 //
 // For each volume (synthetic N^3 float for N = 128, 256, 512, 1024 and the
 // ironprot volume upsampled trilinearly to 256^3) and image (256^2, 512^2,
@@ -175,10 +175,11 @@ Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
 
 int main(int argc, char** argv) {
   bool quick = false;
-  int max_size = 1024;
+  int max_size = 1024, min_size = 128;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) quick = true;
     if (std::strcmp(argv[i], "--max-size") == 0 && i + 1 < argc) max_size = std::atoi(argv[++i]);
+    if (std::strcmp(argv[i], "--min-size") == 0 && i + 1 < argc) min_size = std::atoi(argv[++i]);
   }
   if (vopt_cuda_last_kernel_ms == nullptr) {
     std::printf("gpu_bench: the CUDA engine is not compiled in\n");
@@ -205,7 +206,7 @@ int main(int argc, char** argv) {
   };
   std::vector<Case> volumes;
   for (int n : {128, 256, 512, 1024}) {
-    if (n <= max_size) volumes.push_back({"synth" + std::to_string(n), n});
+    if (n >= min_size && n <= max_size) volumes.push_back({"synth" + std::to_string(n), n});
   }
   volumes.push_back({"ironprot-up256", 256});
   const std::vector<int> images = quick ? std::vector<int>{512} : std::vector<int>{256, 512, 1024};
@@ -265,7 +266,7 @@ int main(int argc, char** argv) {
                   h.wall_ms_per_view, f.kernel_ms_per_view, dmi,
                   100.0 * skipped / std::max<double>(1.0, marched + skipped));
       std::fflush(stdout);
-      if (vc.n == 256 && img == 512 && vc.name.rfind("synth", 0) == 0) {
+      if (vc.n == 256 && img == 512) {
         // Histogram variants on the target case.
         for (const char* var : {"run", "global", "shared", "none"}) {
           const bool occ5 = std::strcmp(var, "shared") == 0 || std::strcmp(var, "none") == 0;
@@ -303,29 +304,46 @@ int main(int argc, char** argv) {
                       vc.name.c_str(), img, Median(map_ms), Median(map_kernel),
                       Median(map_ms) <= 500.0 ? "met" : "missed");
         extra.push_back(line);
-        // Best-view search, default strategy.
-        BatchEvaluator eval = [&](std::span<const Pose> ps) { return engine.EvaluateViews(vol, c, ps); };
-        std::vector<double> bv_ms;
-        int evals = 0;
-        double best_mi = 0.0;
-        for (int rep = 0; rep < 6; ++rep) {
-          const auto a = Clock::now();
-          auto res = FindBestView(eval, OptimiserOptions{});
-          const auto b = Clock::now();
-          if (!res.ok()) {
-            std::printf("best view: %s\n", res.status().ToString().c_str());
-            return 1;
+        // Best-view search, default strategy (and the same on the fast path):
+        // wall, rounds (EvaluateViews batches) and their kernel time.
+        for (const bool fast : {false, true}) {
+          ViewConfig bc = c;
+          if (fast) bc.metric.sampling = Sampling::kFast;
+          int rounds = 0;
+          double round_kernel_ms = 0.0;
+          BatchEvaluator eval = [&](std::span<const Pose> ps) {
+            auto r = engine.EvaluateViews(vol, bc, ps);
+            ++rounds;
+            round_kernel_ms += vopt_cuda_last_kernel_ms();
+            return r;
+          };
+          std::vector<double> bv_ms, bv_kernel;
+          int evals = 0, rounds_per_search = 0;
+          double best_mi = 0.0;
+          for (int rep = 0; rep < 6; ++rep) {
+            rounds = 0;
+            round_kernel_ms = 0.0;
+            const auto a = Clock::now();
+            auto res = FindBestView(eval, OptimiserOptions{});
+            const auto b = Clock::now();
+            if (!res.ok()) {
+              std::printf("best view: %s\n", res.status().ToString().c_str());
+              return 1;
+            }
+            if (rep == 0) continue;
+            bv_ms.push_back(Ms(a, b));
+            bv_kernel.push_back(round_kernel_ms);
+            evals = res.value().evaluations;
+            rounds_per_search = rounds;
+            best_mi = res.value().best.mi.mi_bits;
           }
-          if (rep == 0) continue;
-          bv_ms.push_back(Ms(a, b));
-          evals = res.value().evaluations;
-          best_mi = res.value().best.mi.mi_bits;
+          std::snprintf(line, sizeof line,
+                        "best view%s %s %d²: %.1f ms (median of 5; kernel %.1f ms), %d evaluations in %d rounds, "
+                        "best MI %.4f bits, target 30 ms: %s",
+                        fast ? " (fast)" : "", vc.name.c_str(), img, Median(bv_ms), Median(bv_kernel), evals,
+                        rounds_per_search, best_mi, Median(bv_ms) <= 30.0 ? "met" : "missed");
+          extra.push_back(line);
         }
-        std::snprintf(line, sizeof line,
-                      "best view %s %d²: %.1f ms (median of 5), %d evaluations, best MI %.4f bits, target 30 ms: %s",
-                      vc.name.c_str(), img, Median(bv_ms), evals, best_mi,
-                      Median(bv_ms) <= 30.0 ? "met" : "missed");
-        extra.push_back(line);
       }
     }
   }
