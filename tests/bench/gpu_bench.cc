@@ -1,7 +1,7 @@
 // CUDA engine benchmarks (docs/benchmarks.md, "CUDA engine"). No gRPC or
 // protobuf: links vopt_engine and vopt_io only, runs on a bare GPU machine.
 //
-//   gpu_bench [--quick] [--min-size N] [--max-size N]
+//   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile]
 //
 // For each volume (synthetic N^3 float for N = 128, 256, 512, 1024 and the
 // ironprot volume upsampled trilinearly to 256^3) and image (256^2, 512^2,
@@ -176,8 +176,10 @@ Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
 int main(int argc, char** argv) {
   bool quick = false;
   int max_size = 1024, min_size = 128;
+  bool profile = false;  // one row (synth256 at 512^2) and exit: for ncu
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) quick = true;
+    if (std::strcmp(argv[i], "--profile") == 0) profile = quick = true;
     if (std::strcmp(argv[i], "--max-size") == 0 && i + 1 < argc) max_size = std::atoi(argv[++i]);
     if (std::strcmp(argv[i], "--min-size") == 0 && i + 1 < argc) min_size = std::atoi(argv[++i]);
   }
@@ -208,7 +210,8 @@ int main(int argc, char** argv) {
   for (int n : {128, 256, 512, 1024}) {
     if (n >= min_size && n <= max_size) volumes.push_back({"synth" + std::to_string(n), n});
   }
-  volumes.push_back({"ironprot-up256", 256});
+  if (profile) volumes = {{"synth256", 256}};
+  if (!profile) volumes.push_back({"ironprot-up256", 256});
   const std::vector<int> images = quick ? std::vector<int>{512} : std::vector<int>{256, 512, 1024};
 
   std::printf("\n| volume | image | views | hist ms/view | render-only ms/view | ratio | G samples/s (hist) | "
@@ -266,6 +269,7 @@ int main(int argc, char** argv) {
                   h.wall_ms_per_view, f.kernel_ms_per_view, dmi,
                   100.0 * skipped / std::max<double>(1.0, marched + skipped));
       std::fflush(stdout);
+      if (profile) return 0;
       if (vc.n == 256 && img == 512) {
         // Histogram variants on the target case.
         for (const char* var : {"run", "global", "shared", "none"}) {
