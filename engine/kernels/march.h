@@ -55,6 +55,32 @@ struct NullSink {
   VOPT_HD void Count(int /*x*/, int /*y*/) {}
 };
 
+// Merges consecutive counted samples of one cell into runs handed to
+// target.Add(cell, run): one histogram update per run instead of per sample
+// (the CPU engine's sparse counts, the CUDA engine's atomics).
+template <class Target, class Run>
+struct RunLengthSink {
+  Target target;
+  int colour_bins;
+  int last = -1;
+  Run run = 0;
+  VOPT_HD void Count(int x, int y) {
+    const int cell = x * colour_bins + y;
+    if (cell == last) {
+      ++run;
+      return;
+    }
+    Flush();
+    last = cell;
+    run = 1;
+  }
+  VOPT_HD void Flush() {
+    if (run != 0) target.Add(static_cast<uint32_t>(last), run);
+    run = 0;
+    last = -1;
+  }
+};
+
 // Number of k >= 0 with t0 + (k + 0.5) * step < t1, evaluated in the same
 // float arithmetic as the sample positions.
 VOPT_HD int SampleCount(float t0, float t1, float step) {

@@ -49,28 +49,12 @@ struct SparseCounts {
 };
 
 // Adds runs of equal cells along a ray with one increment each.
-struct RunLengthSink {
+// RunLengthSink's target: a worker's sparse counts (runs may span rays).
+struct CountsTarget {
   SparseCounts* counts;
-  int colour_bins;
-  int last = -1;
-  uint64_t run = 0;
-
-  void Count(int x, int y) {
-    const int cell = x * colour_bins + y;
-    if (cell == last) {
-      ++run;
-      return;
-    }
-    Flush();
-    last = cell;
-    run = 1;
-  }
-  void Flush() {
-    if (run != 0) counts->Add(static_cast<uint32_t>(last), run);
-    run = 0;
-    last = -1;
-  }
+  void Add(uint32_t cell, uint64_t n) { counts->Add(cell, n); }
 };
+using RunLengthSink = kernels::RunLengthSink<CountsTarget, uint64_t>;
 
 // Per-view constants: the march parameters with host pointers set.
 struct Prepared {
@@ -113,7 +97,7 @@ int TileCount(const kernels::CameraFrame& f) {
 RowStats MarchTiles(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
                     SparseCounts* counts) {
   RowStats s;
-  RunLengthSink sink{counts, p.colour_bins};
+  RunLengthSink sink{{counts}, p.colour_bins};
   const int tiles_x = (f.width + kTile - 1) / kTile;
   for (int tile = tile0; tile < tile1; ++tile) {
     const int x0 = (tile % tiles_x) * kTile, y0 = (tile / tiles_x) * kTile;

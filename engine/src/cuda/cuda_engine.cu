@@ -100,24 +100,11 @@ struct GlobalSink {
   }
 };
 
-struct RunGlobalSink {
+// RunLengthSink targets: the view's global histogram, or the block's table.
+struct GlobalTarget {
   unsigned long long* counts;
-  int colour_bins;
-  int last = -1;
-  unsigned run = 0;
-  __device__ void Count(int x, int y) {
-    const int cell = x * colour_bins + y;
-    if (cell == last) {
-      ++run;
-      return;
-    }
-    Flush();
-    last = cell;
-    run = 1;
-  }
-  __device__ void Flush() {
-    if (run != 0) atomicAdd(counts + last, static_cast<unsigned long long>(run));
-    run = 0;
+  __device__ void Add(unsigned cell, unsigned n) {
+    atomicAdd(counts + cell, static_cast<unsigned long long>(n));
   }
 };
 
@@ -147,26 +134,6 @@ struct SharedTable {
   }
 };
 
-struct RunSharedSink {
-  SharedTable table;
-  int colour_bins;
-  int last = -1;
-  unsigned run = 0;
-  __device__ void Count(int x, int y) {
-    const int cell = x * colour_bins + y;
-    if (cell == last) {
-      ++run;
-      return;
-    }
-    Flush();
-    last = cell;
-    run = 1;
-  }
-  __device__ void Flush() {
-    if (run != 0) table.Add(static_cast<unsigned>(last), run);
-    run = 0;
-  }
-};
 
 struct KernelArgs {
   MarchParams params;
@@ -218,11 +185,11 @@ __global__ void __launch_bounds__(kBlockThreads, kMinBlocks)
       GlobalSink sink{hist, a.colour_bins};
       o = kernels::MarchRay(a.params, sampler, ray, sink);
     } else if constexpr (kHist == Hist::kRun) {
-      RunGlobalSink sink{hist, a.colour_bins};
+      kernels::RunLengthSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
       o = kernels::MarchRay(a.params, sampler, ray, sink);
       sink.Flush();
     } else {
-      RunSharedSink sink{{s_keys, s_vals, hist}, a.colour_bins};
+      kernels::RunLengthSink<SharedTable, unsigned> sink{{s_keys, s_vals, hist}, a.colour_bins};
       o = kernels::MarchRay(a.params, sampler, ray, sink);
       sink.Flush();
     }
@@ -414,41 +381,36 @@ class CudaVolume : public ResidentVolume {
   mutable size_t tex_bytes = 0;
 };
 
-template <class T>
-struct DeviceBuffer {
+// A grow-only buffer in device memory or, with kPinned, page-locked host
+// memory (the staging side of async copies).
+template <class T, bool kPinned>
+struct CudaBuffer {
   T* ptr = nullptr;
   size_t n = 0;
-  ~DeviceBuffer() {
-    if (ptr != nullptr) cudaFree(ptr);
+  ~CudaBuffer() { Release(); }
+  void Release() {
+    if (ptr != nullptr) kPinned ? cudaFreeHost(ptr) : cudaFree(ptr);
+    ptr = nullptr;
+    n = 0;
   }
   Status Reserve(size_t want) {
     if (want <= n) return Status::Ok();
-    if (ptr != nullptr) cudaFree(ptr);
-    ptr = nullptr;
-    n = 0;
-    VOPT_CUDA(cudaMalloc(&ptr, want * sizeof(T)));
+    Release();
+    void* p = nullptr;
+    if constexpr (kPinned) {
+      VOPT_CUDA(cudaMallocHost(&p, want * sizeof(T)));
+    } else {
+      VOPT_CUDA(cudaMalloc(&p, want * sizeof(T)));
+    }
+    ptr = static_cast<T*>(p);
     n = want;
     return Status::Ok();
   }
 };
-
 template <class T>
-struct PinnedBuffer {
-  T* ptr = nullptr;
-  size_t n = 0;
-  ~PinnedBuffer() {
-    if (ptr != nullptr) cudaFreeHost(ptr);
-  }
-  Status Reserve(size_t want) {
-    if (want <= n) return Status::Ok();
-    if (ptr != nullptr) cudaFreeHost(ptr);
-    ptr = nullptr;
-    n = 0;
-    VOPT_CUDA(cudaMallocHost(&ptr, want * sizeof(T)));
-    n = want;
-    return Status::Ok();
-  }
-};
+using DeviceBuffer = CudaBuffer<T, false>;
+template <class T>
+using PinnedBuffer = CudaBuffer<T, true>;
 
 std::atomic<uint64_t> g_next_volume_id{1};
 
