@@ -1,28 +1,54 @@
 #!/usr/bin/env bash
-# Runs the CUDA conformance tests and the GPU benchmarks on the device
-# machine in one call. Expects the binaries and data in .carry/ (see
-# docs/gpu.md); logs go to $OUT (or ./gpu-out).
+# Runs the CUDA conformance tests, the GPU benchmarks and a few CLI checks on
+# the device machine in one call. Expects the binaries and data in .carry/
+# (see docs/gpu.md); logs go to $OUT (or ./gpu-out).
 #   tests/bench/run_gpu.sh [bench args...]
+# BIN=dir        binaries to test (default .carry/bin)
+# BASE_BIN=dir   also run an older build's quick bench (same card, same call)
+# NCU=1          profile a few march kernels of `gpu_bench --profile` with ncu
+# SKIP_TESTS=1, SKIP_BENCH=1
 set -u
 OUT=${OUT:-gpu-out}
 mkdir -p "$OUT"
 export VOPT_TEST_DATA=${VOPT_TEST_DATA:-.carry/data}
 BIN=${BIN:-.carry/bin}
+D=$VOPT_TEST_DATA
 {
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm,clocks.sm,power.limit --format=csv
   date -u +%FT%TZ
-  cat .carry/COMMIT 2>/dev/null
+  echo "tested: $(cat "$BIN/COMMIT" 2>/dev/null)  base: $(cat "${BASE_BIN:-/none}/COMMIT" 2>/dev/null)"
 } 2>&1 | tee "$OUT/card.txt"
 if [ "${SKIP_TESTS:-0}" != 1 ]; then
-  set -o pipefail
-  "$BIN/conformance_gpu_test" --gtest_brief=1 2>&1 | tee "$OUT/tests.log"
-  echo "conformance_gpu_test rc=$?"
-  set +o pipefail
+  timeout 200 "$BIN/conformance_gpu_test" --gtest_brief=1 > "$OUT/tests.log" 2>&1
+  echo "conformance_gpu_test rc=$?" | tee -a "$OUT/tests.log"
+  tail -4 "$OUT/tests.log"
+  {
+    for e in cuda cpu; do
+      "$BIN/vopt" eval "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --theta 0.3 --phi 0.2 --engine $e --json
+    done
+    "$BIN/vopt" eval "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --theta 0.3 --phi 0.2 --engine cuda --sampling fast --json
+    "$BIN/vopt" best "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --engine cuda --json | head -c 400; echo
+    "$BIN/vopt" map "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --engine cuda --grid 36x36 --json | head -c 300; echo
+    "$BIN/vopt" render "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --engine cuda --theta 0 --phi 0 --png "$OUT/render.png" --json
+    "$BIN/vopt" eval "$D/ironprot.nrrd" --engine cuda --bins 1 --theta 0 --phi 0; echo "bad option rc=$?"
+  } > "$OUT/cli.log" 2>&1
+  grep -o '"mi_bits":[^,]*' "$OUT/cli.log"
 fi
 if [ "${SKIP_BENCH:-0}" != 1 ]; then
-  "$BIN/gpu_bench" "$@" 2>&1 | tee "$OUT/bench.log"
-  echo "gpu_bench rc=$?"
+  timeout 300 "$BIN/gpu_bench" "$@" > "$OUT/bench.log" 2>&1
+  echo "gpu_bench rc=$?" | tee -a "$OUT/bench.log"
+  tail -32 "$OUT/bench.log"
 fi
-if [ -n "${NCU:-}" ]; then
-  $NCU 2>&1 | tail -80 | tee "$OUT/ncu.log"
+if [ -n "${BASE_BIN:-}" ]; then
+  timeout 90 "$BASE_BIN/gpu_bench" --quick --max-size 256 > "$OUT/bench_base.log" 2>&1
+  echo "base gpu_bench rc=$?" | tee -a "$OUT/bench_base.log"
+  grep -E '^\| (synth256|ironprot)|map|best' "$OUT/bench_base.log"
+fi
+if [ "${NCU:-0}" = 1 ]; then
+  timeout 90 ncu --clock-control none --kernel-name regex:MarchKernel --launch-skip 1 --launch-count 5 \
+    --section SpeedOfLight --section WarpStateStats --section Occupancy --section MemoryWorkloadAnalysis \
+    --section ComputeWorkloadAnalysis --section SchedulerStats --section LaunchStats \
+    "$BIN/gpu_bench" --profile > "$OUT/ncu.txt" 2>&1
+  echo "ncu rc=$?"
+  grep -E 'MarchKernel|Duration|Throughput|Issue Slots Busy|Warp Cycles Per Issued|Achieved Occupancy|No Eligible|Active Warps Per' "$OUT/ncu.txt" | head -60
 fi
