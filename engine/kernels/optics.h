@@ -9,7 +9,8 @@
 
 namespace vopt::kernels {
 
-struct Rgba {
+// 16-byte aligned so that nvcc loads a table entry with one vector load.
+struct alignas(16) Rgba {
   float r, g, b, a;
 };
 
