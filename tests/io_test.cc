@@ -529,6 +529,17 @@ TEST_F(IoTest, VolumeErrors) {
        NrrdHeader("type: uchar\ndimension: 3\nsizes: 64 64 64\nencoding: gzip\n") +
            Gzip(std::string(64 * 64 * 64, 'a')).substr(0, 40),
        StatusCode::kDataLoss, "truncated"},
+      {"gzcrc.nrrd",
+       NrrdHeader("type: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: gzip\n") + [] {
+         std::string z = Gzip(std::string(64, 'a'));
+         z[z.size() - 8] = static_cast<char>(z[z.size() - 8] ^ 0x01);  // the CRC-32's low byte
+         return z;
+       }(),
+       StatusCode::kDataLoss, "incorrect data check"},
+      {"gznotrailer.nrrd",
+       NrrdHeader("type: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: gzip\n") +
+           Gzip(std::string(64, 'a')).substr(0, Gzip(std::string(64, 'a')).size() - 8),
+       StatusCode::kDataLoss, "checksum trailer"},
       {"gzcorrupt.nrrd",
        NrrdHeader("type: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: gzip\n") +
            "\x1f\x8b\x08\x00\x00\x00\x00\x00\x00\x03" + std::string(40, '\xff'),

@@ -205,7 +205,8 @@ Status ReadRawElements(std::istream& in, const std::string& path, const ElementF
 }
 
 // gzip (or zlib) data, inflated a chunk at a time; the output grows only as
-// real data arrives. Data past the declared size is ignored.
+// real data arrives. The stream's checksum is checked; data past the
+// declared size is ignored.
 Status ReadGzipElements(std::istream& in, const std::string& path, const ElementFormat& fmt,
                         size_t count, std::vector<float>* out) {
   const size_t esize = fmt.size();
@@ -224,6 +225,7 @@ Status ReadGzipElements(std::istream& in, const std::string& path, const Element
   bool input_eof = false;
   size_t out_fill = 0;  // bytes in outbuf not yet converted
   uint64_t produced = 0;
+  bool ended = false;  // inflate reached the stream's end (and checked its trailer)
   while (produced < expected) {
     if (zs.avail_in == 0 && !input_eof) {
       in.read(reinterpret_cast<char*>(inbuf.data()), static_cast<std::streamsize>(inbuf.size()));
@@ -250,6 +252,7 @@ Status ReadGzipElements(std::istream& in, const std::string& path, const Element
       break;
     }
     const bool stream_end = rc == Z_STREAM_END;
+    ended = ended || stream_end;
     if (out_fill == outbuf.size() || produced >= expected || stream_end) {
       const size_t n = out_fill / esize;
       ConvertElements(outbuf.data(), fmt, n, converted.data());
@@ -263,6 +266,38 @@ Status ReadGzipElements(std::istream& in, const std::string& path, const Element
                         " of " + fmt.name() + " data but the stream ends after " +
                         HumanBytes(produced));
       break;
+    }
+  }
+  // Read on to the stream's end so that zlib checks the trailer (gzip's
+  // CRC-32 and length, zlib's Adler-32): a flipped bit in the data must not
+  // load silently. More than a chunk past the declared size is ignored
+  // unchecked, as the header says how much data there is.
+  if (status.ok() && !ended) {
+    uint8_t* scratch = outbuf.data();
+    uint64_t beyond = 0;
+    for (;;) {
+      if (zs.avail_in == 0 && !input_eof) {
+        in.read(reinterpret_cast<char*>(inbuf.data()), static_cast<std::streamsize>(inbuf.size()));
+        zs.next_in = inbuf.data();
+        zs.avail_in = static_cast<uInt>(in.gcount());
+        if (in.gcount() == 0) input_eof = true;
+      }
+      if (zs.avail_in == 0 && input_eof) {
+        status = DataLoss(path + ": gzip data truncated: the compressed stream is cut off before its " +
+                          "checksum trailer (all " + HumanBytes(expected) + " of data were read)");
+        break;
+      }
+      zs.next_out = scratch;
+      zs.avail_out = static_cast<uInt>(outbuf.size());
+      const int rc = inflate(&zs, Z_NO_FLUSH);
+      beyond += outbuf.size() - zs.avail_out;
+      if (rc == Z_STREAM_END) break;
+      if (rc != Z_OK && rc != Z_BUF_ERROR) {
+        status = DataLoss(path + ": gzip stream corrupt: " +
+                          (zs.msg != nullptr ? std::string(zs.msg) : std::string("inflate failed")));
+        break;
+      }
+      if (beyond > kChunkBytes) break;
     }
   }
   inflateEnd(&zs);
