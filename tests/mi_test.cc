@@ -175,6 +175,31 @@ TEST(Mi, PairwiseSumIsThePaddedTreeAndSplitsIntoAlignedRuns) {
   }
 }
 
+TEST(Mi, PairwiseSumSplitLikeTheCudaSumsKernel) {
+  // MiSumsKernel (engine/src/cuda/cuda_engine.cu): 256 threads, each sums
+  // one aligned run of max(1, padded / 256) terms, then a tree across the
+  // threads; lengths as in real histograms (tile partials, bins, levels^3).
+  constexpr size_t kThreads = 256;
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> d(-1.0, 1.0);
+  for (size_t len : {2u, 8u, 100u, 255u, 256u, 257u, 512u, 4096u, 8192u, 12345u, 786432u}) {
+    std::vector<double> a(len);
+    for (auto& x : a) x = d(rng) * std::pow(2.0, d(rng) * 30);
+    kernels::PairwiseSum whole;
+    for (double x : a) whole.Add(x);
+    size_t padded = 1;
+    while (padded < len) padded <<= 1;
+    const size_t run = padded > kThreads ? padded / kThreads : 1;
+    std::vector<double> per_thread(kThreads, 0.0);
+    for (size_t t = 0; t < kThreads; ++t) {
+      kernels::PairwiseSum part;
+      for (size_t i = t * run; i < t * run + run && i < len; ++i) part.Add(a[i]);
+      per_thread[t] = part.Total();
+    }
+    EXPECT_EQ(PaddedTree(per_thread), whole.Total()) << len;
+  }
+}
+
 // An independent, direct evaluation of SPEC §5 in long double.
 struct Direct {
   long double mi = 0, hx = 0, hy = 0, hxy = 0;
