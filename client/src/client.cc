@@ -150,6 +150,16 @@ struct Client::Impl {
     if (deadline.count() > 0) ctx->set_deadline(std::chrono::system_clock::now() + deadline);
     if (!token.empty()) ctx->AddMetadata("authorization", "Bearer " + token);
   }
+
+  // One unary RPC of the service with the default deadline and the token;
+  // `what` names the call in the error.
+  template <class Request, class Response>
+  Status Call(grpc::Status (pb::ViewOptimiser::Stub::*method)(grpc::ClientContext*, const Request&, Response*),
+              const Request& req, Response* resp, const std::string& what) const {
+    grpc::ClientContext ctx;
+    Prepare(&ctx, options.deadline);
+    return FromGrpc((stub.get()->*method)(&ctx, req, resp), what);
+  }
 };
 
 Client::Client(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -204,9 +214,7 @@ StatusOr<SceneInfo> Client::CreateScene(const std::string& name, const SceneSett
   req.set_name(name);
   *req.mutable_config() = wire::ToProto(ToWire(settings));
   pb::Scene resp;
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->CreateScene(&ctx, req, &resp), "CreateScene " + name));
+  VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::CreateScene, req, &resp, "CreateScene " + name));
   return FromProto(resp);
 }
 
@@ -214,18 +222,14 @@ StatusOr<SceneInfo> Client::GetScene(const std::string& name) {
   pb::GetSceneRequest req;
   req.set_name(name);
   pb::Scene resp;
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetScene(&ctx, req, &resp), "GetScene " + name));
+  VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::GetScene, req, &resp, "GetScene " + name));
   return FromProto(resp);
 }
 
 StatusOr<std::vector<SceneInfo>> Client::ListScenes() {
   pb::ListScenesRequest req;
   pb::ListScenesResponse resp;
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->ListScenes(&ctx, req, &resp), "ListScenes"));
+  VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::ListScenes, req, &resp, "ListScenes"));
   std::vector<SceneInfo> out;
   for (const auto& s : resp.scenes()) out.push_back(FromProto(s));
   return out;
@@ -236,9 +240,7 @@ StatusOr<SceneInfo> Client::UpdateScene(const std::string& name, const SceneSett
   req.set_name(name);
   *req.mutable_config() = wire::ToProto(ToWire(settings));
   pb::Scene resp;
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->UpdateScene(&ctx, req, &resp), "UpdateScene " + name));
+  VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::UpdateScene, req, &resp, "UpdateScene " + name));
   return FromProto(resp);
 }
 
@@ -246,9 +248,7 @@ Status Client::DeleteScene(const std::string& name) {
   pb::DeleteSceneRequest req;
   req.set_name(name);
   pb::DeleteSceneResponse resp;
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  return FromGrpc(impl_->stub->DeleteScene(&ctx, req, &resp), "DeleteScene " + name);
+  return impl_->Call(&pb::ViewOptimiser::Stub::DeleteScene, req, &resp, "DeleteScene " + name);
 }
 
 StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,
@@ -308,9 +308,7 @@ StatusOr<std::vector<engine::ViewResult>> Client::EvaluateViews(const std::strin
   req.set_scene(scene);
   for (const auto& p : poses) wire::ToProto(p, req.add_poses());
   pb::EvaluateViewResponse resp;
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->EvaluateView(&ctx, req, &resp), "EvaluateView " + scene));
+  VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::EvaluateView, req, &resp, "EvaluateView " + scene));
   std::vector<engine::ViewResult> out;
   for (const auto& v : resp.views()) out.push_back(wire::FromProto(v));
   if (info) {
@@ -423,9 +421,7 @@ StatusOr<RenderResult> Client::RenderView(const std::string& scene, engine::Pose
   req.set_height(height);
   req.set_use_best_pose(use_best_pose);
   pb::RenderViewResponse resp;
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->RenderView(&ctx, req, &resp), "RenderView " + scene));
+  VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::RenderView, req, &resp, "RenderView " + scene));
   RenderResult r;
   r.png.assign(resp.png().begin(), resp.png().end());
   r.width = resp.width();
@@ -440,9 +436,7 @@ StatusOr<RenderResult> Client::RenderView(const std::string& scene, engine::Pose
 StatusOr<ServerStats> Client::GetStats() {
   pb::GetStatsRequest req;
   pb::Stats s;
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetStats(&ctx, req, &s), "GetStats"));
+  VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::GetStats, req, &s, "GetStats"));
   ServerStats r;
   r.engine = s.engine();
   r.pushes = s.pushes();
