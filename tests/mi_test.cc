@@ -155,6 +155,18 @@ double PaddedTree(std::vector<double> a) {
   return a.empty() ? 0.0 : a[0];
 }
 
+// a split as a GPU block splits it: `runs` aligned runs of `run` terms each
+// (past the end: nothing), each summed alone, then a tree across the runs.
+double SplitSum(const std::vector<double>& a, size_t run, size_t runs) {
+  std::vector<double> per_run(runs, 0.0);
+  for (size_t r = 0; r < runs; ++r) {
+    kernels::PairwiseSum part;
+    for (size_t i = r * run; i < r * run + run && i < a.size(); ++i) part.Add(a[i]);
+    per_run[r] = part.Total();
+  }
+  return PaddedTree(per_run);
+}
+
 TEST(Mi, PairwiseSumIsThePaddedTreeAndSplitsIntoAlignedRuns) {
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> d(-1.0, 1.0);
@@ -164,14 +176,7 @@ TEST(Mi, PairwiseSumIsThePaddedTreeAndSplitsIntoAlignedRuns) {
     kernels::PairwiseSum s;
     for (double x : a) s.Add(x);
     EXPECT_EQ(s.Total(), PaddedTree(a)) << n;
-    // As a GPU block does it: runs of 8 summed alone, then a tree of runs.
-    std::vector<double> runs;
-    for (size_t r = 0; r < n; r += 8) {
-      kernels::PairwiseSum part;
-      for (size_t i = r; i < std::min(n, r + 8); ++i) part.Add(a[i]);
-      runs.push_back(part.Total());
-    }
-    EXPECT_EQ(PaddedTree(runs), s.Total()) << n;
+    EXPECT_EQ(SplitSum(a, 8, (n + 7) / 8), s.Total()) << n;
   }
 }
 
@@ -190,13 +195,7 @@ TEST(Mi, PairwiseSumSplitLikeTheCudaSumsKernel) {
     size_t padded = 1;
     while (padded < len) padded <<= 1;
     const size_t run = padded > kThreads ? padded / kThreads : 1;
-    std::vector<double> per_thread(kThreads, 0.0);
-    for (size_t t = 0; t < kThreads; ++t) {
-      kernels::PairwiseSum part;
-      for (size_t i = t * run; i < t * run + run && i < len; ++i) part.Add(a[i]);
-      per_thread[t] = part.Total();
-    }
-    EXPECT_EQ(PaddedTree(per_thread), whole.Total()) << len;
+    EXPECT_EQ(SplitSum(a, run, kThreads), whole.Total()) << len;
   }
 }
 
