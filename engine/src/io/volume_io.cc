@@ -226,13 +226,16 @@ Status ReadGzipElements(std::istream& in, const std::string& path, const Element
   size_t out_fill = 0;  // bytes in outbuf not yet converted
   uint64_t produced = 0;
   bool ended = false;  // inflate reached the stream's end (and checked its trailer)
+  // Next chunk of compressed input once inflate has used the last one.
+  auto Refill = [&] {
+    if (zs.avail_in != 0 || input_eof) return;
+    in.read(reinterpret_cast<char*>(inbuf.data()), static_cast<std::streamsize>(inbuf.size()));
+    zs.next_in = inbuf.data();
+    zs.avail_in = static_cast<uInt>(in.gcount());
+    if (in.gcount() == 0) input_eof = true;
+  };
   while (produced < expected) {
-    if (zs.avail_in == 0 && !input_eof) {
-      in.read(reinterpret_cast<char*>(inbuf.data()), static_cast<std::streamsize>(inbuf.size()));
-      zs.next_in = inbuf.data();
-      zs.avail_in = static_cast<uInt>(in.gcount());
-      if (in.gcount() == 0) input_eof = true;
-    }
+    Refill();
     if (zs.avail_in == 0 && input_eof) {
       status = DataLoss(path + ": gzip data truncated: expected " + HumanBytes(expected) +
                         " of " + fmt.name() + " data but the compressed stream is cut off after " +
@@ -276,12 +279,7 @@ Status ReadGzipElements(std::istream& in, const std::string& path, const Element
     uint8_t* scratch = outbuf.data();
     uint64_t beyond = 0;
     for (;;) {
-      if (zs.avail_in == 0 && !input_eof) {
-        in.read(reinterpret_cast<char*>(inbuf.data()), static_cast<std::streamsize>(inbuf.size()));
-        zs.next_in = inbuf.data();
-        zs.avail_in = static_cast<uInt>(in.gcount());
-        if (in.gcount() == 0) input_eof = true;
-      }
+      Refill();
       if (zs.avail_in == 0 && input_eof) {
         status = DataLoss(path + ": gzip data truncated: the compressed stream is cut off before its " +
                           "checksum trailer (all " + HumanBytes(expected) + " of data were read)");
