@@ -247,10 +247,30 @@ TEST(Binning, EdgesAndBoundaries) {
 }
 
 TEST(Normalise, RangeAndDegenerate) {
-  EXPECT_FLOAT_EQ(kernels::NormaliseValue(5.0f, 0.0f, 0.1f), 0.5f);
-  EXPECT_FLOAT_EQ(kernels::NormaliseValue(-5.0f, 0.0f, 0.1f), 0.0f);
-  EXPECT_FLOAT_EQ(kernels::NormaliseValue(50.0f, 0.0f, 0.1f), 1.0f);
-  EXPECT_FLOAT_EQ(kernels::NormaliseValue(3.0f, 3.0f, 0.0f), 0.0f);  // hi == lo
+  const kernels::ValueScale s = kernels::MakeValueScale(0.0, 10.0);
+  EXPECT_FLOAT_EQ(kernels::NormaliseValue(5.0f, s), 0.5f);
+  EXPECT_FLOAT_EQ(kernels::NormaliseValue(-5.0f, s), 0.0f);
+  EXPECT_FLOAT_EQ(kernels::NormaliseValue(50.0f, s), 1.0f);
+  EXPECT_EQ(kernels::NormaliseValue(3.0f, kernels::MakeValueScale(3.0, 3.0)), 0.0f);  // hi == lo
+}
+
+// A range so narrow that 1/(hi - lo) overflows a float: v still spans
+// [0, 1] (it used to be NaN at lo and 1 elsewhere).
+TEST(Normalise, SubnormalRange) {
+  const float lo = 1.0e-40f;
+  const float hi = 1.0e-40f + 4.0e-45f;  // a few subnormal ulps apart
+  const kernels::ValueScale s = kernels::MakeValueScale(lo, hi);
+  EXPECT_TRUE(std::isfinite(s.inv));
+  EXPECT_EQ(kernels::NormaliseValue(lo, s), 0.0f);
+  EXPECT_FLOAT_EQ(kernels::NormaliseValue(hi, s), 1.0f);
+  const float mid = std::nextafter(std::nextafter(lo, 1.0f), 1.0f);
+  const float v = kernels::NormaliseValue(mid, s);
+  EXPECT_GT(v, 0.0f);
+  EXPECT_LT(v, 1.0f);
+  EXPECT_FLOAT_EQ(kernels::NormaliseValue(-1.0e30f, s), 0.0f);  // far outside: saturates
+  EXPECT_FLOAT_EQ(kernels::NormaliseValue(1.0e30f, s), 1.0f);
+  // An ordinary range keeps pre = 1, so nothing else changes.
+  EXPECT_EQ(kernels::MakeValueScale(-2.0, 5.0).pre, 1.0f);
 }
 
 TEST(CanonicalPose, FoldsAndWraps) {
@@ -288,8 +308,7 @@ TEST(March, ConstantColumnByHand) {
   p.inv_spacing = {1, 1, 1};
   p.box_hi = {2, 2, 4};
   p.step = 0.5f;
-  p.lo = 0.0f;
-  p.inv_range = 0.5f;
+  p.range = kernels::MakeValueScale(0.0, 2.0);
   std::vector<kernels::Rgba> tf = {{0.9f, 0.3f, 0, 0.5f}, {0.9f, 0.3f, 0, 0.5f}};
   p.tf = tf.data();
   p.tf_size = 2;

@@ -19,8 +19,7 @@ struct MarchParams {
   Vec3 box_hi;       // ((nx-1) sx, (ny-1) sy, (nz-1) sz); the box starts at 0
   float step;        // Delta = step_factor * min(spacing)
 
-  float lo;          // value range in use
-  float inv_range;   // 1 / (hi - lo), or 0 when hi == lo
+  ValueScale range;  // the value range in use (NormaliseValue)
 
   const Rgba* tf;    // tf_size entries
   int tf_size;
@@ -173,7 +172,7 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
     ++out.marched;
     ++k;
     if (value != value) continue;  // a NaN node: empty, neither composited nor counted
-    const float v = NormaliseValue(value, p.lo, p.inv_range);
+    const float v = NormaliseValue(value, p.range);
     const Rgba c = LookupTf(p.tf, p.tf_size, v);
     const bool visible = c.a > 0.0f;
     if (!visible && !p.count_all) continue;

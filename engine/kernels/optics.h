@@ -52,11 +52,29 @@ VOPT_HD float SampleTrilinear(const VolumeView& v, float gx, float gy, float gz)
   return Lerp(c0, c1, wz);
 }
 
-// Normalised value v = clamp((value - lo) / (hi - lo), 0, 1), written as a
-// multiply by 1/(hi - lo) precomputed on the host; inv_range == 0 encodes
-// hi == lo (v = 0 everywhere).
-VOPT_HD float NormaliseValue(float value, float lo, float inv_range) {
-  return ClampF((value - lo) * inv_range, 0.0f, 1.0f);
+// Normalised value v = clamp((value - lo) / (hi - lo), 0, 1), written as
+// multiplies by factors precomputed on the host (MakeValueScale): inv =
+// 1/(hi - lo), or 0 when hi == lo (v = 0 everywhere). pre is 1, or 2^64 when
+// 1/(hi - lo) would overflow a float (a range narrower than ~2.9e-39): a
+// power of two first leaves the rounded product as it was.
+struct ValueScale {
+  float lo = 0.0f;
+  float pre = 1.0f;
+  float inv = 0.0f;
+};
+
+VOPT_HD float NormaliseValue(float value, const ValueScale& s) {
+  return ClampF((value - s.lo) * s.pre * s.inv, 0.0f, 1.0f);
+}
+
+inline ValueScale MakeValueScale(double lo, double hi) {
+  ValueScale s;
+  s.lo = static_cast<float>(lo);
+  if (!(hi > lo)) return s;
+  const double width = hi - lo;
+  if (1.0 / width > 3.0e38) s.pre = 18446744073709551616.0f;  // 2^64
+  s.inv = static_cast<float>(1.0 / (width * s.pre));
+  return s;
 }
 
 // SPEC §3 lookup at v in [0, 1] into a table of t >= 2 entries.

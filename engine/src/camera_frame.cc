@@ -106,13 +106,12 @@ std::vector<uint8_t> BrickVisibility(const BrickGrid& bricks, const TransferFunc
   // positive[m] = number of entries < m with opacity > 0.
   std::vector<int> positive(t + 1, 0);
   for (int m = 0; m < t; ++m) positive[m + 1] = positive[m] + (tf.table[m][3] > 0.0f ? 1 : 0);
-  const float lo = static_cast<float>(range.lo);
-  const float inv = range.hi > range.lo ? static_cast<float>(1.0 / (range.hi - range.lo)) : 0.0f;
+  const kernels::ValueScale scale = kernels::MakeValueScale(range.lo, range.hi);
   std::vector<uint8_t> visible(bricks.count(), 0);
   for (size_t b = 0; b < bricks.count(); ++b) {
     if (!(bricks.min[b] <= bricks.max[b])) continue;  // no finite node
-    const float vmin = kernels::NormaliseValue(bricks.min[b], lo, inv);
-    const float vmax = kernels::NormaliseValue(bricks.max[b], lo, inv);
+    const float vmin = kernels::NormaliseValue(bricks.min[b], scale);
+    const float vmax = kernels::NormaliseValue(bricks.max[b], scale);
     // Entries that a lookup in [vmin, vmax] can touch, widened by one.
     const int m0 = std::max(0, static_cast<int>(std::floor(vmin * (t - 1))) - 1);
     const int m1 = std::min(t - 1, static_cast<int>(std::floor(vmax * (t - 1))) + 2);
@@ -181,8 +180,7 @@ kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& 
   const double min_spacing = std::min({v.sx, v.sy, v.sz});
   p.step = static_cast<float>(c.metric.step_factor * min_spacing);
   const ValueRange r = RangeInUse(v, c.metric);
-  p.lo = static_cast<float>(r.lo);
-  p.inv_range = r.hi > r.lo ? static_cast<float>(1.0 / (r.hi - r.lo)) : 0.0f;
+  p.range = kernels::MakeValueScale(r.lo, r.hi);
   p.tf = nullptr;
   p.tf_size = static_cast<int>(c.tf.table.size());
   p.density = c.tf.density;
