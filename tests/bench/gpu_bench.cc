@@ -143,9 +143,24 @@ struct Timing {
   std::vector<ViewResult> results;
 };
 
+// The kernel variant the engine launches (VOPT_CUDA_HIST, VOPT_CUDA_BLOCK).
+struct Kernel {
+  std::string hist = "shared";
+  std::string block = "256";
+  std::string Name() const { return hist + "/" + block; }
+};
+Kernel g_default_kernel;
+
+void UseKernel(const Kernel& k) {
+  setenv("VOPT_CUDA_HIST", k.hist.c_str(), 1);
+  setenv("VOPT_CUDA_BLOCK", k.block.c_str(), 1);
+}
+
 Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
                  const std::vector<Pose>& poses, const char* variant, int reps) {
-  setenv("VOPT_CUDA_HIST", variant, 1);
+  Kernel k = g_default_kernel;
+  if (std::strcmp(variant, "default") != 0) k.hist = variant;
+  UseKernel(k);
   Timing t;
   std::vector<double> kms, wms;
   uint64_t marched = 0;
@@ -164,7 +179,7 @@ Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
     for (const auto& x : res.value()) marched += x.samples_marched;
     t.results = std::move(res.value());
   }
-  setenv("VOPT_CUDA_HIST", "shared", 1);
+  UseKernel(g_default_kernel);
   t.kernel_ms_per_view = Median(kms);
   t.wall_ms_per_view = Median(wms);
   t.gsamples_per_s = marched / poses.size() / (t.kernel_ms_per_view * 1e6);
@@ -182,7 +197,10 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--profile") == 0) profile = quick = true;
     if (std::strcmp(argv[i], "--max-size") == 0 && i + 1 < argc) max_size = std::atoi(argv[++i]);
     if (std::strcmp(argv[i], "--min-size") == 0 && i + 1 < argc) min_size = std::atoi(argv[++i]);
+    if (std::strcmp(argv[i], "--hist") == 0 && i + 1 < argc) g_default_kernel.hist = argv[++i];
+    if (std::strcmp(argv[i], "--block") == 0 && i + 1 < argc) g_default_kernel.block = argv[++i];
   }
+  UseKernel(g_default_kernel);
   if (vopt_cuda_last_kernel_ms == nullptr) {
     std::printf("gpu_bench: the CUDA engine is not compiled in\n");
     return 0;
@@ -193,7 +211,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   auto& engine = *made.value();
-  std::printf("# engine: %s\n", engine.description().c_str());
+  std::printf("# engine: %s; hist kernel %s\n", engine.description().c_str(), g_default_kernel.Name().c_str());
 
   ViewConfig base;
   {
@@ -271,18 +289,31 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
       if (profile) return 0;
       if (vc.n == 256 && img == 512) {
-        // Histogram variants on the target case.
-        for (const char* var : {"run", "global", "shared", "none"}) {
-          const bool occ5 = std::strcmp(var, "shared") == 0 || std::strcmp(var, "none") == 0;
-          if (occ5) setenv("VOPT_CUDA_OCC", "5", 1);
-          const Timing t = TimeBatch(engine, vol, c, poses, var, reps);
-          unsetenv("VOPT_CUDA_OCC");
-          if (occ5) var = std::strcmp(var, "shared") == 0 ? "shared/occ5" : "none/occ5";
-          char line[256];
+        // Histogram variants and block shapes on the target case, and the
+        // kernel time of small batches (a Nelder-Mead round is 1-2 views).
+        const std::vector<Kernel> kernels = {{"run", "256"}, {"global", "256"}, {"shared", "256"},
+                                             {"none", "256"}, {"run", "64"},   {"none", "64"},
+                                             {"run", "32"},   {"none", "32"}};
+        for (const Kernel& k : kernels) {
+          const Kernel saved = g_default_kernel;
+          g_default_kernel = k;
+          const Timing t = TimeBatch(engine, vol, c, poses, "default", reps);
+          std::string small;
+          for (int batch : {1, 2, 4}) {
+            const std::vector<Pose> few(poses.begin(), poses.begin() + batch);
+            const Timing s1 = TimeBatch(engine, vol, c, few, "default", 15);
+            char b[64];
+            std::snprintf(b, sizeof b, " %d:%.3f", batch, s1.kernel_ms_per_view * batch);
+            small += b;
+          }
+          g_default_kernel = saved;
+          UseKernel(g_default_kernel);
+          char line[320];
           std::snprintf(line, sizeof line,
-                        "variant %-11s %s %d²: %.3f ms/view kernel, %.1f G samples/s, ratio %.2f to render-only",
-                        var, vc.name.c_str(), img, t.kernel_ms_per_view, t.gsamples_per_s,
-                        t.kernel_ms_per_view / r.kernel_ms_per_view);
+                        "variant %-10s %s %d²: %.3f ms/view kernel, %.1f G samples/s, ratio %.2f to render-only "
+                        "(the table's); batch of n views, kernel ms:%s",
+                        k.Name().c_str(), vc.name.c_str(), img, t.kernel_ms_per_view, t.gsamples_per_s,
+                        t.kernel_ms_per_view / r.kernel_ms_per_view, small.c_str());
           extra.push_back(line);
         }
       }
@@ -310,7 +341,15 @@ int main(int argc, char** argv) {
         extra.push_back(line);
         // Best-view search, default strategy (and the same on the fast path):
         // wall, rounds (EvaluateViews batches) and their kernel time.
-        for (const bool fast : {false, true}) {
+        struct Search {
+          bool fast;
+          Kernel kernel;
+        };
+        const Search searches[] = {{false, g_default_kernel}, {true, g_default_kernel},
+                                   {false, {"run", "64"}},     {false, {"run", "32"}},
+                                   {true, {"run", "32"}}};
+        for (const auto& [fast, kernel] : searches) {
+          UseKernel(kernel);
           ViewConfig bc = c;
           if (fast) bc.metric.sampling = Sampling::kFast;
           int rounds = 0;
@@ -342,12 +381,13 @@ int main(int argc, char** argv) {
             best_mi = res.value().best.mi.mi_bits;
           }
           std::snprintf(line, sizeof line,
-                        "best view%s %s %d²: %.1f ms (median of 5; kernel %.1f ms), %d evaluations in %d rounds, "
+                        "best view%s %s %s %d²: %.1f ms (median of 5; kernel %.1f ms), %d evaluations in %d rounds, "
                         "best MI %.4f bits, target 30 ms: %s",
-                        fast ? " (fast)" : "", vc.name.c_str(), img, Median(bv_ms), Median(bv_kernel), evals,
+                        fast ? " (fast)" : "", kernel.Name().c_str(), vc.name.c_str(), img, Median(bv_ms), Median(bv_kernel), evals,
                         rounds_per_search, best_mi, Median(bv_ms) <= 30.0 ? "met" : "missed");
           extra.push_back(line);
         }
+        UseKernel(g_default_kernel);
       }
     }
   }

@@ -87,8 +87,16 @@ enum class Hist : int {
   kShared = 3,  // runs, then a per-block shared-memory hash table, flushed once
 };
 
-constexpr int kBlockThreads = 256;  // 16 x 16 pixel tile
-constexpr int kTile = 16;
+// Block shapes: 256 threads = a 16 x 16 pixel tile, 64 = 8 x 8, 32 = 8 x 4.
+// A warp always covers 8 x 4 pixels. Small blocks let the block scheduler
+// balance the tail of a launch of few views (rays differ in length).
+constexpr int kBlockThreads = 256;  // the shared-table variant's block
+template <int kThreads>
+struct TileShape {
+  static constexpr int w = kThreads >= 256 ? 16 : 8;
+  static constexpr int h = kThreads / w;
+};
+constexpr int kThreadsPerSm = 1024;  // 64 registers per thread
 constexpr int kHashSlots = 2048;    // per block: 16 KiB of keys + counts
 constexpr int kHashProbes = 32;
 
@@ -151,11 +159,11 @@ __device__ __forceinline__ unsigned long long WarpSum(unsigned long long v) {
   return v;
 }
 
-// kMinBlocks 4: 64 registers, 4 blocks (1024 threads) per SM; 5: 48
-// registers (a few bytes of spill on the exact path), 5 blocks per SM.
-template <class Sampler, Hist kHist, int kMinBlocks>
-__global__ void __launch_bounds__(kBlockThreads, kMinBlocks)
+template <class Sampler, Hist kHist, int kThreads>
+__global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
     MarchKernel(KernelArgs a, Sampler sampler) {
+  static_assert(kHist != Hist::kShared || kThreads == kBlockThreads);
+  using Tile = TileShape<kThreads>;
   __shared__ unsigned s_keys[kHist == Hist::kShared ? kHashSlots : 1];
   __shared__ unsigned s_vals[kHist == Hist::kShared ? kHashSlots : 1];
   const int view = blockIdx.y;
@@ -169,11 +177,12 @@ __global__ void __launch_bounds__(kBlockThreads, kMinBlocks)
     }
     __syncthreads();
   }
-  // A warp covers 8 x 4 pixels of the 16 x 16 tile.
+  // A warp covers 8 x 4 pixels of the tile.
   const int warp = tid >> 5, lane = tid & 31;
+  constexpr int kWarpsPerRow = Tile::w / 8;
   const int tx = blockIdx.x % a.tiles_x, ty = blockIdx.x / a.tiles_x;
-  const int i = tx * kTile + (warp & 1) * 8 + (lane & 7);
-  const int j = ty * kTile + (warp >> 1) * 4 + (lane >> 3);
+  const int i = tx * Tile::w + (warp % kWarpsPerRow) * 8 + (lane & 7);
+  const int j = ty * Tile::h + (warp / kWarpsPerRow) * 4 + (lane >> 3);
   unsigned marched = 0, skipped = 0;
   if (i < f.width && j < f.height) {
     const Ray ray = kernels::PixelRay(f, i, j);
@@ -423,6 +432,13 @@ Hist VariantFromEnv() {
   return Hist::kShared;
 }
 
+int BlockThreadsFromEnv() {
+  const char* e = std::getenv("VOPT_CUDA_BLOCK");
+  if (e != nullptr && std::strcmp(e, "32") == 0) return 32;
+  if (e != nullptr && std::strcmp(e, "64") == 0) return 64;
+  return 256;
+}
+
 const char* VariantName(Hist h) {
   switch (h) {
     case Hist::kNone: return "none";
@@ -616,6 +632,7 @@ class CudaEngine : public Engine {
     int colour_bins = 0;
     size_t cells = 0;
     Hist hist = Hist::kShared;
+    int block_threads = 256;
     bool fast = false;
     cudaTextureObject_t tex = 0;
   };
@@ -639,6 +656,7 @@ class CudaEngine : public Engine {
     p->colour_bins = l * l * l;
     p->cells = static_cast<size_t>(c.metric.value_bins) * p->colour_bins;
     p->hist = VariantFromEnv();
+    p->block_threads = BlockThreadsFromEnv();
     // Per-block counts live in 32-bit shared slots: the block's samples
     // must stay below 2^32 (a bound: the box diagonal over the step).
     {
@@ -721,23 +739,32 @@ class CudaEngine : public Engine {
     return Status::Ok();
   }
 
-  template <class Sampler, int kMinBlocks>
-  Status LaunchWithOcc(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
+  template <class Sampler, int kThreads>
+  Status LaunchShape(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
     switch (h) {
-      case Hist::kNone: MarchKernel<Sampler, Hist::kNone, kMinBlocks><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
-      case Hist::kGlobal: MarchKernel<Sampler, Hist::kGlobal, kMinBlocks><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
-      case Hist::kRun: MarchKernel<Sampler, Hist::kRun, kMinBlocks><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
-      case Hist::kShared: MarchKernel<Sampler, Hist::kShared, kMinBlocks><<<grid, kBlockThreads, 0, stream_>>>(a, s); break;
+      case Hist::kNone: MarchKernel<Sampler, Hist::kNone, kThreads><<<grid, kThreads, 0, stream_>>>(a, s); break;
+      case Hist::kGlobal: MarchKernel<Sampler, Hist::kGlobal, kThreads><<<grid, kThreads, 0, stream_>>>(a, s); break;
+      case Hist::kRun: MarchKernel<Sampler, Hist::kRun, kThreads><<<grid, kThreads, 0, stream_>>>(a, s); break;
+      case Hist::kShared:
+        if constexpr (kThreads == kBlockThreads) {
+          MarchKernel<Sampler, Hist::kShared, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
+        }
+        break;
     }
     VOPT_CUDA(cudaGetLastError());
     return Status::Ok();
   }
 
+  // The grid covers every view's tiles of the block shape `threads`.
   template <class Sampler>
-  Status LaunchWith(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
-    const char* e = std::getenv("VOPT_CUDA_OCC");
-    if (e != nullptr && std::strcmp(e, "5") == 0) return LaunchWithOcc<Sampler, 5>(h, grid, a, s);
-    return LaunchWithOcc<Sampler, 4>(h, grid, a, s);
+  Status Launch(Hist h, int threads, int width, int height, size_t views, KernelArgs a, const Sampler& s) {
+    const int tw = threads >= 256 ? 16 : 8, th = threads / tw;
+    a.tiles_x = (width + tw - 1) / tw;
+    const int tiles_y = (height + th - 1) / th;
+    const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(views));
+    if (threads == 32) return LaunchShape<Sampler, 32>(h, grid, a, s);
+    if (threads == 64) return LaunchShape<Sampler, 64>(h, grid, a, s);
+    return LaunchShape<Sampler, 256>(h, grid, a, s);
   }
 
   // Zeroes the chunk's histograms and stats and queues the march of every
@@ -764,18 +791,17 @@ class CudaEngine : public Engine {
     a.hist = reinterpret_cast<unsigned long long*>(hist_.ptr);
     a.cells = p.cells;
     a.colour_bins = p.colour_bins;
-    a.tiles_x = (c.camera.width + kTile - 1) / kTile;
-    const int tiles_y = (c.camera.height + kTile - 1) / kTile;
     a.stats = stats_.ptr;
     a.image = image;
-    const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(n));
+    const int threads = p.hist == Hist::kShared ? kBlockThreads : p.block_threads;
+    const int w = c.camera.width, h = c.camera.height;
     VOPT_CUDA(cudaEventRecord(start_, stream_));
     if (p.fast) {
-      VOPT_RETURN_IF_ERROR(LaunchWith(p.hist, grid, a, TexSampler{p.tex}));
+      VOPT_RETURN_IF_ERROR(Launch(p.hist, threads, w, h, n, a, TexSampler{p.tex}));
     } else {
       kernels::TrilinearSampler s;
       s.volume = {v.data, v.nx, v.ny, v.nz};
-      VOPT_RETURN_IF_ERROR(LaunchWith(p.hist, grid, a, s));
+      VOPT_RETURN_IF_ERROR(Launch(p.hist, threads, w, h, n, a, s));
     }
     VOPT_CUDA(cudaEventRecord(stop_, stream_));
     return Status::Ok();
