@@ -143,17 +143,20 @@ struct Timing {
   std::vector<ViewResult> results;
 };
 
-// The kernel variant the engine launches (VOPT_CUDA_HIST, VOPT_CUDA_BLOCK).
+// The kernel variant the engine launches (VOPT_CUDA_HIST, VOPT_CUDA_BLOCK,
+// VOPT_CUDA_ORDER).
 struct Kernel {
   std::string hist = "shared";
   std::string block = "256";
-  std::string Name() const { return hist + "/" + block; }
+  std::string order = "row";
+  std::string Name() const { return hist + "/" + block + (order == "row" ? "" : "/" + order); }
 };
 Kernel g_default_kernel;
 
 void UseKernel(const Kernel& k) {
   setenv("VOPT_CUDA_HIST", k.hist.c_str(), 1);
   setenv("VOPT_CUDA_BLOCK", k.block.c_str(), 1);
+  setenv("VOPT_CUDA_ORDER", k.order.c_str(), 1);
 }
 
 Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
@@ -199,6 +202,7 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--min-size") == 0 && i + 1 < argc) min_size = std::atoi(argv[++i]);
     if (std::strcmp(argv[i], "--hist") == 0 && i + 1 < argc) g_default_kernel.hist = argv[++i];
     if (std::strcmp(argv[i], "--block") == 0 && i + 1 < argc) g_default_kernel.block = argv[++i];
+    if (std::strcmp(argv[i], "--order") == 0 && i + 1 < argc) g_default_kernel.order = argv[++i];
   }
   UseKernel(g_default_kernel);
   if (vopt_cuda_last_kernel_ms == nullptr) {
@@ -291,9 +295,12 @@ int main(int argc, char** argv) {
       if (vc.n == 256 && img == 512) {
         // Histogram variants and block shapes on the target case, and the
         // kernel time of small batches (a Nelder-Mead round is 1-2 views).
-        const std::vector<Kernel> kernels = {{"run", "256"}, {"global", "256"}, {"shared", "256"},
-                                             {"none", "256"}, {"run", "64"},   {"none", "64"},
-                                             {"run", "32"},   {"none", "32"}};
+        const std::vector<Kernel> kernels = {
+            {"run", "256"},           {"global", "256"},          {"shared", "256"},
+            {"none", "256"},          {"run", "64"},              {"none", "64"},
+            {"run", "32"},            {"none", "32"},             {"shared", "256", "centre"},
+            {"run", "256", "centre"}, {"run", "64", "centre"},    {"run", "32", "centre"},
+            {"none", "32", "centre"}};
         for (const Kernel& k : kernels) {
           const Kernel saved = g_default_kernel;
           g_default_kernel = k;
@@ -345,9 +352,11 @@ int main(int argc, char** argv) {
           bool fast;
           Kernel kernel;
         };
-        const Search searches[] = {{false, g_default_kernel}, {true, g_default_kernel},
-                                   {false, {"run", "64"}},     {false, {"run", "32"}},
-                                   {true, {"run", "32"}}};
+        const Search searches[] = {{false, g_default_kernel},          {true, g_default_kernel},
+                                   {false, {"run", "256"}},            {false, {"run", "64"}},
+                                   {false, {"run", "32"}},             {false, {"run", "256", "centre"}},
+                                   {false, {"run", "64", "centre"}},   {false, {"run", "32", "centre"}},
+                                   {true, {"run", "32", "centre"}}};
         for (const auto& [fast, kernel] : searches) {
           UseKernel(kernel);
           ViewConfig bc = c;

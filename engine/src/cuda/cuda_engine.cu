@@ -150,6 +150,7 @@ struct KernelArgs {
   size_t cells;
   int colour_bins;
   int tiles_x;
+  const int* tile_order;         // block -> tile, centre first; null: row order
   unsigned long long* stats;     // per view: marched, skipped
   float4* image;                 // Render only: width x height, else null
 };
@@ -180,7 +181,8 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
   // A warp covers 8 x 4 pixels of the tile.
   const int warp = tid >> 5, lane = tid & 31;
   constexpr int kWarpsPerRow = Tile::w / 8;
-  const int tx = blockIdx.x % a.tiles_x, ty = blockIdx.x / a.tiles_x;
+  const int tile = a.tile_order != nullptr ? a.tile_order[blockIdx.x] : static_cast<int>(blockIdx.x);
+  const int tx = tile % a.tiles_x, ty = tile / a.tiles_x;
   const int i = tx * Tile::w + (warp % kWarpsPerRow) * 8 + (lane & 7);
   const int j = ty * Tile::h + (warp / kWarpsPerRow) * 4 + (lane >> 3);
   unsigned marched = 0, skipped = 0;
@@ -437,6 +439,11 @@ int BlockThreadsFromEnv() {
   if (e != nullptr && std::strcmp(e, "32") == 0) return 32;
   if (e != nullptr && std::strcmp(e, "64") == 0) return 64;
   return 256;
+}
+
+bool CentreFirstFromEnv() {
+  const char* e = std::getenv("VOPT_CUDA_ORDER");
+  return e != nullptr && std::strcmp(e, "centre") == 0;
 }
 
 const char* VariantName(Hist h) {
@@ -761,10 +768,34 @@ class CudaEngine : public Engine {
     const int tw = threads >= 256 ? 16 : 8, th = threads / tw;
     a.tiles_x = (width + tw - 1) / tw;
     const int tiles_y = (height + th - 1) / th;
+    a.tile_order = nullptr;
+    if (CentreFirstFromEnv()) {
+      VOPT_ASSIGN_OR_RETURN(a.tile_order, CentreFirstOrder(a.tiles_x, tiles_y));
+    }
     const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(views));
     if (threads == 32) return LaunchShape<Sampler, 32>(h, grid, a, s);
     if (threads == 64) return LaunchShape<Sampler, 64>(h, grid, a, s);
     return LaunchShape<Sampler, 256>(h, grid, a, s);
+  }
+
+  // Tiles sorted by distance from the image centre: the camera looks at the
+  // volume's centre, so central tiles hold the longest rays, and starting
+  // them first shortens the tail of a launch (longest job first).
+  StatusOr<const int*> CentreFirstOrder(int tiles_x, int tiles_y) {
+    if (order_tiles_x_ != tiles_x || order_tiles_y_ != tiles_y) {
+      std::vector<int> order(static_cast<size_t>(tiles_x) * tiles_y);
+      for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
+      auto dist = [&](int t) {
+        const double dx = (t % tiles_x + 0.5) - 0.5 * tiles_x, dy = (t / tiles_x + 0.5) - 0.5 * tiles_y;
+        return dx * dx + dy * dy;
+      };
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return dist(a) < dist(b); });
+      VOPT_RETURN_IF_ERROR(tile_order_.Reserve(order.size()));
+      VOPT_CUDA(cudaMemcpy(tile_order_.ptr, order.data(), order.size() * sizeof(int), cudaMemcpyHostToDevice));
+      order_tiles_x_ = tiles_x;
+      order_tiles_y_ = tiles_y;
+    }
+    return static_cast<const int*>(tile_order_.ptr);
   }
 
   // Zeroes the chunk's histograms and stats and queues the march of every
@@ -880,6 +911,8 @@ class CudaEngine : public Engine {
   DeviceBuffer<kernels::MiSums> sums_;
   PinnedBuffer<kernels::MiSums> sums_host_;
   DeviceBuffer<float4> image_;
+  DeviceBuffer<int> tile_order_;
+  int order_tiles_x_ = 0, order_tiles_y_ = 0;
 };
 
 }  // namespace
