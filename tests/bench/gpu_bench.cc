@@ -1,14 +1,16 @@
 // CUDA engine benchmarks (docs/benchmarks.md, "CUDA engine"). No gRPC or
 // protobuf: links vopt_engine and vopt_io only, runs on a bare GPU machine.
 //
-//   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile]
+//   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile] [--no-search]
+//             [--hist run|shared|global] [--block 256|64|32] [--order row|centre]
 //
-// For each volume (synthetic N^3 float for N = 128, 256, 512, 1024 and the
-// ironprot volume upsampled trilinearly to 256^3) and image (256^2, 512^2,
+// For each volume (synthetic N^3 float and the ironprot volume upsampled
+// trilinearly to N^3, N = 128, 256, 512, 1024) and image (256^2, 512^2,
 // 1024^2), with the default metric and the rainbow TF: kernel ms per view
 // (median), G samples/s marched, the histogram kernel's time over the
 // render-only variant of the same kernel (NullSink), the fast path's MI
-// error, and for 256^3 at 512^2 the 36x36 map and the best-view search.
+// error, the 36x36 map and the best-view search (default strategy); for
+// 256^3 at 512^2 also the kernel variants, small batches and the targets.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -189,12 +191,76 @@ Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
   return t;
 }
 
+// The 36 x 36 map through one EvaluateViews call: median wall and kernel ms
+// of `reps` runs after a warm-up.
+struct MapTiming {
+  double wall_ms = 0.0, kernel_ms = 0.0;
+};
+MapTiming TimeMap(Engine& e, const ResidentVolume& v, const ViewConfig& c, int reps) {
+  const auto grid = GridViews(36, 36);
+  std::vector<double> wall, kernel;
+  for (int rep = 0; rep < reps + 1; ++rep) {
+    const auto a = Clock::now();
+    auto res = e.EvaluateViews(v, c, grid);
+    const auto b = Clock::now();
+    if (!res.ok()) {
+      std::fprintf(stderr, "map: %s\n", res.status().ToString().c_str());
+      std::exit(1);
+    }
+    if (rep == 0) continue;
+    wall.push_back(Ms(a, b));
+    kernel.push_back(vopt_cuda_last_kernel_ms());
+  }
+  return {Median(wall), Median(kernel)};
+}
+
+// A best-view search with the default OptimiserOptions: median wall and
+// kernel ms of `reps` searches after a warm-up; rounds are EvaluateViews
+// batches.
+struct SearchTiming {
+  double wall_ms = 0.0, kernel_ms = 0.0, best_mi = 0.0;
+  int evaluations = 0, rounds = 0;
+};
+SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c, int reps) {
+  int rounds = 0;
+  double round_kernel_ms = 0.0;
+  BatchEvaluator eval = [&](std::span<const Pose> ps) {
+    auto r = e.EvaluateViews(v, c, ps);
+    ++rounds;
+    round_kernel_ms += vopt_cuda_last_kernel_ms();
+    return r;
+  };
+  SearchTiming t;
+  std::vector<double> wall, kernel;
+  for (int rep = 0; rep < reps + 1; ++rep) {
+    rounds = 0;
+    round_kernel_ms = 0.0;
+    const auto a = Clock::now();
+    auto res = FindBestView(eval, OptimiserOptions{});
+    const auto b = Clock::now();
+    if (!res.ok()) {
+      std::fprintf(stderr, "best view: %s\n", res.status().ToString().c_str());
+      std::exit(1);
+    }
+    if (rep == 0) continue;
+    wall.push_back(Ms(a, b));
+    kernel.push_back(round_kernel_ms);
+    t.evaluations = res.value().evaluations;
+    t.rounds = rounds;
+    t.best_mi = res.value().best.mi.mi_bits;
+  }
+  t.wall_ms = Median(wall);
+  t.kernel_ms = Median(kernel);
+  return t;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   bool quick = false;
   int max_size = 1024, min_size = 128;
   bool profile = false;  // one row (synth256 at 512^2) and exit: for ncu
+  bool no_search = false;  // table only: no map or search per row, no target section
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) quick = true;
     if (std::strcmp(argv[i], "--profile") == 0) profile = quick = true;
@@ -203,6 +269,7 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--hist") == 0 && i + 1 < argc) g_default_kernel.hist = argv[++i];
     if (std::strcmp(argv[i], "--block") == 0 && i + 1 < argc) g_default_kernel.block = argv[++i];
     if (std::strcmp(argv[i], "--order") == 0 && i + 1 < argc) g_default_kernel.order = argv[++i];
+    if (std::strcmp(argv[i], "--no-search") == 0) no_search = true;
   }
   UseKernel(g_default_kernel);
   if (vopt_cuda_last_kernel_ms == nullptr) {
@@ -229,16 +296,18 @@ int main(int argc, char** argv) {
     int n;
   };
   std::vector<Case> volumes;
-  for (int n : {128, 256, 512, 1024}) {
-    if (n >= min_size && n <= max_size) volumes.push_back({"synth" + std::to_string(n), n});
+  for (const char* kind : {"synth", "ironprot-up"}) {
+    for (int n : {128, 256, 512, 1024}) {
+      if (n >= min_size && n <= max_size) volumes.push_back({kind + std::to_string(n), n});
+    }
   }
   if (profile) volumes = {{"synth256", 256}};
-  if (!profile) volumes.push_back({"ironprot-up256", 256});
   const std::vector<int> images = quick ? std::vector<int>{512} : std::vector<int>{256, 512, 1024};
 
   std::printf("\n| volume | image | views | hist ms/view | render-only ms/view | ratio | G samples/s (hist) | "
-              "G samples/s (render-only) | wall ms/view | fast ms/view | max dMI fast (bits) | skipped %% |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "G samples/s (render-only) | wall ms/view | fast ms/view | max dMI fast (bits) | skipped %% | "
+              "map 36x36 ms | best view ms |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
   std::vector<std::string> extra;
   for (const auto& vc : volumes) {
@@ -273,11 +342,11 @@ int main(int argc, char** argv) {
       int views = static_cast<int>(std::clamp(4.0e10 / work / 20.0, 8.0, 64.0));
       const int reps = quick ? 3 : 5;
       const auto poses = FibonacciViews(views);
-      const Timing h = TimeBatch(engine, vol, c, poses, "shared", reps);
+      const Timing h = TimeBatch(engine, vol, c, poses, "default", reps);
       const Timing r = TimeBatch(engine, vol, c, poses, "none", reps);
       ViewConfig fc = c;
       fc.metric.sampling = Sampling::kFast;
-      const Timing f = TimeBatch(engine, vol, fc, poses, "shared", reps);
+      const Timing f = TimeBatch(engine, vol, fc, poses, "default", reps);
       double dmi = 0.0;
       uint64_t marched = 0, skipped = 0;
       for (size_t k = 0; k < poses.size(); ++k) {
@@ -285,14 +354,25 @@ int main(int argc, char** argv) {
         marched += h.results[k].samples_marched;
         skipped += h.results[k].samples_skipped;
       }
-      std::printf("| %s | %d² | %d | %.3f | %.3f | %.2f | %.1f | %.1f | %.3f | %.3f | %.2g | %.0f |\n",
+      if (profile) {
+        std::printf("| %s | %d² | %d | %.3f | %.3f | %.2f |\n", vc.name.c_str(), img, views, h.kernel_ms_per_view,
+                    r.kernel_ms_per_view, h.kernel_ms_per_view / r.kernel_ms_per_view);
+        return 0;
+      }
+      // The map and the search of every case; one map run where it is long.
+      MapTiming map;
+      SearchTiming search;
+      if (!no_search) {
+        map = TimeMap(engine, vol, c, h.wall_ms_per_view * 1296 > 1500.0 ? 1 : 3);
+        search = TimeSearch(engine, vol, c, 3);
+      }
+      std::printf("| %s | %d² | %d | %.3f | %.3f | %.2f | %.1f | %.1f | %.3f | %.3f | %.2g | %.0f | %.0f | %.1f |\n",
                   vc.name.c_str(), img, views, h.kernel_ms_per_view, r.kernel_ms_per_view,
                   h.kernel_ms_per_view / r.kernel_ms_per_view, h.gsamples_per_s, r.gsamples_per_s,
                   h.wall_ms_per_view, f.kernel_ms_per_view, dmi,
-                  100.0 * skipped / std::max<double>(1.0, marched + skipped));
+                  100.0 * skipped / std::max<double>(1.0, marched + skipped), map.wall_ms, search.wall_ms);
       std::fflush(stdout);
-      if (profile) return 0;
-      if (vc.n == 256 && img == 512) {
+      if (vc.n == 256 && img == 512 && !no_search) {
         // Histogram variants and block shapes on the target case, and the
         // kernel time of small batches (a Nelder-Mead round is 1-2 views).
         const std::vector<Kernel> kernels = {
@@ -324,30 +404,14 @@ int main(int argc, char** argv) {
           extra.push_back(line);
         }
       }
-      if (vc.n == 256 && img == 512) {
-        // The 36 x 36 map through EvaluateViews.
-        const auto grid = GridViews(36, 36);
-        std::vector<double> map_ms, map_kernel;
-        for (int rep = 0; rep < 4; ++rep) {
-          const auto a = Clock::now();
-          auto res = engine.EvaluateViews(vol, c, grid);
-          const auto b = Clock::now();
-          if (!res.ok()) {
-            std::printf("map: %s\n", res.status().ToString().c_str());
-            return 1;
-          }
-          if (rep == 0) continue;
-          map_ms.push_back(Ms(a, b));
-          map_kernel.push_back(vopt_cuda_last_kernel_ms());
-        }
-        char line[256];
+      if (vc.n == 256 && img == 512 && !no_search) {
+        char line[320];
+        const MapTiming m = TimeMap(engine, vol, c, 3);
         std::snprintf(line, sizeof line,
                       "map 36x36 %s %d²: %.1f ms wall (median of 3), kernel %.1f ms, target 500 ms: %s",
-                      vc.name.c_str(), img, Median(map_ms), Median(map_kernel),
-                      Median(map_ms) <= 500.0 ? "met" : "missed");
+                      vc.name.c_str(), img, m.wall_ms, m.kernel_ms, m.wall_ms <= 500.0 ? "met" : "missed");
         extra.push_back(line);
-        // Best-view search, default strategy (and the same on the fast path):
-        // wall, rounds (EvaluateViews batches) and their kernel time.
+        // Best-view search, default strategy, per kernel variant and path.
         struct Search {
           bool fast;
           Kernel kernel;
@@ -361,39 +425,12 @@ int main(int argc, char** argv) {
           UseKernel(kernel);
           ViewConfig bc = c;
           if (fast) bc.metric.sampling = Sampling::kFast;
-          int rounds = 0;
-          double round_kernel_ms = 0.0;
-          BatchEvaluator eval = [&](std::span<const Pose> ps) {
-            auto r = engine.EvaluateViews(vol, bc, ps);
-            ++rounds;
-            round_kernel_ms += vopt_cuda_last_kernel_ms();
-            return r;
-          };
-          std::vector<double> bv_ms, bv_kernel;
-          int evals = 0, rounds_per_search = 0;
-          double best_mi = 0.0;
-          for (int rep = 0; rep < 6; ++rep) {
-            rounds = 0;
-            round_kernel_ms = 0.0;
-            const auto a = Clock::now();
-            auto res = FindBestView(eval, OptimiserOptions{});
-            const auto b = Clock::now();
-            if (!res.ok()) {
-              std::printf("best view: %s\n", res.status().ToString().c_str());
-              return 1;
-            }
-            if (rep == 0) continue;
-            bv_ms.push_back(Ms(a, b));
-            bv_kernel.push_back(round_kernel_ms);
-            evals = res.value().evaluations;
-            rounds_per_search = rounds;
-            best_mi = res.value().best.mi.mi_bits;
-          }
+          const SearchTiming t = TimeSearch(engine, vol, bc, 5);
           std::snprintf(line, sizeof line,
                         "best view%s %s %s %d²: %.1f ms (median of 5; kernel %.1f ms), %d evaluations in %d rounds, "
                         "best MI %.4f bits, target 30 ms: %s",
-                        fast ? " (fast)" : "", kernel.Name().c_str(), vc.name.c_str(), img, Median(bv_ms), Median(bv_kernel), evals,
-                        rounds_per_search, best_mi, Median(bv_ms) <= 30.0 ? "met" : "missed");
+                        fast ? " (fast)" : "", kernel.Name().c_str(), vc.name.c_str(), img, t.wall_ms, t.kernel_ms,
+                        t.evaluations, t.rounds, t.best_mi, t.wall_ms <= 30.0 ? "met" : "missed");
           extra.push_back(line);
         }
         UseKernel(g_default_kernel);
