@@ -232,6 +232,27 @@ TEST_P(Conformance, GeneralExponentErtAndPinnedRange) {
   ExpectMatchesReference("general exponent, ert 0.9", v, NanPolicy::kReject, c, TestPoses());
 }
 
+// A value range too narrow for a float 1/(hi - lo): subnormal values a few
+// ulps apart. The values still spread over the bins (no NaN at lo), and the
+// engines agree count for count.
+TEST_P(Conformance, SubnormalRangeMatchesReference) {
+  Volume v = SyntheticVolume(false);
+  const float base = 1.0e-40f, ulp = std::ldexp(1.0f, -149);
+  for (float& x : v.data) x = base + std::round(std::clamp(x + 1.0f, 0.0f, 12.0f)) * ulp;
+  ViewConfig c = BaseConfig();
+  ExpectMatchesReference("subnormal range", v, NanPolicy::kReject, c, TestPoses());
+  auto vol = Up(*engine_, v, NanPolicy::kReject);
+  ASSERT_TRUE(vol);
+  auto r = engine_->EvaluateViews(*vol, c, TestPoses());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  uint64_t most_value_bins = 0;
+  for (const ViewResult& x : r.value()) {
+    EXPECT_TRUE(std::isfinite(x.mi.mi_bits));
+    most_value_bins = std::max<uint64_t>(most_value_bins, x.mi.occupied_x);
+  }
+  EXPECT_GE(most_value_bins, 4u) << "normalised values collapsed into few bins";
+}
+
 TEST_P(Conformance, SkippingChangesNoCount) {
   const auto volumes = RealVolumes();
   ASSERT_FALSE(volumes.empty());
