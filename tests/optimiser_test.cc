@@ -95,6 +95,72 @@ TEST(Optimiser, RefusesBadOptions) {
   EXPECT_NE(r.status().message().find("no start"), std::string::npos);
 }
 
+// A bumpy landscape: a broad maximum plus ripples, so searches expand,
+// contract and shrink.
+BatchEvaluator Ripples(int* calls, int* views) {
+  return [=](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+    ++*calls;
+    *views += static_cast<int>(poses.size());
+    std::vector<ViewResult> out;
+    for (const Pose& p : poses) {
+      ViewResult r;
+      r.pose = CanonicalPose(p);
+      const double a = GreatCircleAngle(p, {0.8, 0.4}), b = GreatCircleAngle(p, {-2.0, -0.7});
+      r.mi.mi_bits = std::cos(a) + 0.3 * std::cos(7.0 * b) + 0.1 * std::sin(5.0 * p.theta);
+      out.push_back(r);
+    }
+    return out;
+  };
+}
+
+// Speculation changes how the points are batched, never the search: the same
+// views in the same order, the same answer, the same budget; fewer batches.
+TEST(Optimiser, SpeculationGivesTheSameSearchInFewerBatches) {
+  int cases = 0, fewer = 0, with_unused = 0;
+  for (int starts : {1, 3}) {
+    for (int max_evals : {12, 40, 45, 100, 300}) {
+      for (Objective objective : {Objective::kMaximize, Objective::kMinimize}) {
+        for (double tol : {0.5, 0.05}) {
+          OptimiserOptions o;
+          o.starts = starts;
+          o.max_evals = max_evals;
+          o.objective = objective;
+          o.tol_deg = tol;
+          int plain_calls = 0, plain_views = 0, spec_calls = 0, spec_views = 0;
+          const auto plain = FindBestView(Ripples(&plain_calls, &plain_views), o).value();
+          o.speculate = true;
+          const auto spec = FindBestView(Ripples(&spec_calls, &spec_views), o).value();
+          SCOPED_TRACE("starts " + std::to_string(starts) + " max_evals " + std::to_string(max_evals) + " tol " +
+                       std::to_string(tol));
+          ASSERT_EQ(plain.views.size(), spec.views.size());
+          for (size_t i = 0; i < plain.views.size(); ++i) {
+            EXPECT_EQ(plain.views[i].pose.theta, spec.views[i].pose.theta) << i;
+            EXPECT_EQ(plain.views[i].pose.phi, spec.views[i].pose.phi) << i;
+            EXPECT_EQ(plain.views[i].mi.mi_bits, spec.views[i].mi.mi_bits) << i;
+            EXPECT_EQ(plain.start_of_view[i], spec.start_of_view[i]) << i;
+          }
+          EXPECT_EQ(plain.evaluations, spec.evaluations);
+          EXPECT_LE(spec.evaluations, max_evals);
+          EXPECT_EQ(plain.pose.theta, spec.pose.theta);
+          EXPECT_EQ(plain.pose.phi, spec.pose.phi);
+          EXPECT_EQ(plain.converged, spec.converged);
+          EXPECT_EQ(plain.speculative_unused, 0);
+          EXPECT_EQ(plain.batches, plain_calls);
+          EXPECT_EQ(spec.batches, spec_calls);
+          // Every evaluated view is either used or counted as unused.
+          EXPECT_EQ(spec_views, spec.evaluations + spec.speculative_unused);
+          EXPECT_LE(spec.batches, plain.batches);
+          ++cases;
+          fewer += spec.batches < plain.batches;
+          with_unused += spec.speculative_unused > 0;
+        }
+      }
+    }
+  }
+  EXPECT_GE(fewer, cases / 2) << "speculation rarely saved a batch";
+  EXPECT_GT(with_unused, 0);
+}
+
 TEST(Optimiser, PropagatesEvaluatorErrors) {
   BatchEvaluator failing = [](std::span<const Pose>) -> StatusOr<std::vector<ViewResult>> {
     return Cancelled("deadline passed");

@@ -35,6 +35,12 @@ class NelderMead {
   }
 
   bool done() const { return phase_ == Phase::kDone; }
+  // A reflection's possible follow-ups, computed exactly as Receive will
+  // request them (the same expressions, so the same bits).
+  std::vector<Pose> FollowUps() const {
+    if (phase_ != Phase::kReflect) return {};
+    return {Add(centroid_, v_[2].p, -2.0), Add(centroid_, pending_[0], 0.5), Add(centroid_, v_[2].p, 0.5)};
+  }
   const std::vector<Pose>& requests() const { return pending_; }
   const Vertex& best() const { return v_[0]; }
   bool converged() const { return converged_; }
@@ -56,7 +62,7 @@ class NelderMead {
         } else if (fr < v_[1].f) {
           Accept(xr_, tol);
         } else if (fr < v_[2].f) {
-          Request(Phase::kContractOut, {Add(centroid_, xr_.p, 0.5)});
+          Request(Phase::kContractOut, {Add(centroid_, xr_.p, 0.5)});  // xr_.p is pending_[0]
         } else {
           Request(Phase::kContractIn, {Add(centroid_, v_[2].p, 0.5)});
         }
@@ -174,6 +180,7 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
   if (!o.seeds.empty()) {
     std::vector<Pose> seeds(o.seeds.begin(), o.seeds.begin() + std::min<size_t>(o.seeds.size(), budget()));
     VOPT_ASSIGN_OR_RETURN(auto rs, evaluate(seeds));
+    ++out.batches;
     const auto f = record(rs, std::vector<int>(seeds.size(), -1));
     for (size_t i = 0; i < seeds.size(); ++i) start_points.push_back({seeds[i], f[i]});
   }
@@ -181,6 +188,7 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
     const int n = std::min(o.coarse_views, budget());
     const auto scan = FibonacciViews(n);
     VOPT_ASSIGN_OR_RETURN(auto rs, evaluate(scan));
+    ++out.batches;
     const auto f = record(rs, std::vector<int>(scan.size(), -1));
     std::vector<int> order(scan.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
@@ -204,7 +212,23 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
   for (const auto& s : start_points) runs.emplace_back(s, step);
   out.starts = static_cast<int>(runs.size());
   const double tol = o.tol_deg * kDeg;
-  // Lock-step: each round evaluates every live run's requests together.
+  // Lock-step: each round takes every live run's requests together. With
+  // speculate, a request may already have been evaluated as a follow-up in
+  // an earlier batch; a round whose requests all were needs no batch. The
+  // rounds, their order and the budget are the same either way.
+  // Per run: (pose as requested, its result) for the current reflection.
+  std::vector<std::vector<std::pair<Pose, ViewResult>>> follow_ups(runs.size());
+  auto take_follow_up = [&](size_t r, const Pose& p, ViewResult* out_view) {
+    auto& cache = follow_ups[r];
+    for (size_t i = 0; i < cache.size(); ++i) {
+      if (cache[i].first.theta == p.theta && cache[i].first.phi == p.phi) {
+        *out_view = cache[i].second;
+        cache.erase(cache.begin() + static_cast<long>(i));
+        return true;
+      }
+    }
+    return false;
+  };
   while (true) {
     std::vector<Pose> batch;
     std::vector<int> owners;
@@ -223,7 +247,38 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
       }
     }
     if (batch.empty()) break;
-    VOPT_ASSIGN_OR_RETURN(auto rs, evaluate(batch));
+    // Results in batch order: from the follow-ups where they were evaluated
+    // already, the rest (plus the new follow-ups) in one evaluator call.
+    std::vector<ViewResult> rs(batch.size());
+    std::vector<size_t> missing;
+    for (size_t i = 0; i < batch.size(); ++i) {
+      if (!take_follow_up(owners[i], batch[i], &rs[i])) missing.push_back(i);
+    }
+    if (!missing.empty()) {
+      std::vector<Pose> call;
+      for (size_t i : missing) call.push_back(batch[i]);
+      std::vector<std::pair<size_t, Pose>> extra;  // (run, pose)
+      // Every request of this round is served or in `call`: the follow-ups
+      // of earlier reflections are moot now.
+      for (auto& cache : follow_ups) {
+        out.speculative_unused += static_cast<int>(cache.size());
+        cache.clear();
+      }
+      // Follow-ups only where one could still be afforded after this round.
+      if (o.speculate && budget() > static_cast<int>(batch.size())) {
+        for (size_t r = 0; r < runs.size(); ++r) {
+          if (runs[r].done()) continue;
+          for (const Pose& p : runs[r].FollowUps()) extra.emplace_back(r, p);
+        }
+        for (const auto& e : extra) call.push_back(e.second);
+      }
+      VOPT_ASSIGN_OR_RETURN(auto got, evaluate(call));
+      ++out.batches;
+      for (size_t k = 0; k < missing.size(); ++k) rs[missing[k]] = got[k];
+      for (size_t k = 0; k < extra.size(); ++k) {
+        follow_ups[extra[k].first].emplace_back(extra[k].second, got[missing.size() + k]);
+      }
+    }
     const auto f = record(rs, owners);
     for (size_t r = 0; r < runs.size(); ++r) {
       if (runs[r].done()) continue;
@@ -232,6 +287,7 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
     }
   }
   out.evaluations = static_cast<int>(out.views.size());
+  for (const auto& cache : follow_ups) out.speculative_unused += static_cast<int>(cache.size());
   out.best = out.views[best_index];
   out.pose = CanonicalPose(out.best.pose);
   const int owner = out.start_of_view[best_index];

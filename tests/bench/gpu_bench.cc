@@ -221,7 +221,8 @@ struct SearchTiming {
   double wall_ms = 0.0, kernel_ms = 0.0, best_mi = 0.0;
   int evaluations = 0, rounds = 0;
 };
-SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c, int reps) {
+SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c, int reps,
+                        bool speculate = false) {
   int rounds = 0;
   double round_kernel_ms = 0.0;
   BatchEvaluator eval = [&](std::span<const Pose> ps) {
@@ -236,7 +237,9 @@ SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
     rounds = 0;
     round_kernel_ms = 0.0;
     const auto a = Clock::now();
-    auto res = FindBestView(eval, OptimiserOptions{});
+    OptimiserOptions o;
+    o.speculate = speculate;
+    auto res = FindBestView(eval, o);
     const auto b = Clock::now();
     if (!res.ok()) {
       std::fprintf(stderr, "best view: %s\n", res.status().ToString().c_str());
@@ -415,22 +418,26 @@ int main(int argc, char** argv) {
         struct Search {
           bool fast;
           Kernel kernel;
+          bool speculate = false;
         };
-        const Search searches[] = {{false, g_default_kernel},          {true, g_default_kernel},
-                                   {false, {"run", "256"}},            {false, {"run", "64"}},
-                                   {false, {"run", "32"}},             {false, {"run", "256", "centre"}},
-                                   {false, {"run", "64", "centre"}},   {false, {"run", "32", "centre"}},
-                                   {true, {"run", "32", "centre"}}};
-        for (const auto& [fast, kernel] : searches) {
+        const Search searches[] = {
+            {false, g_default_kernel},         {true, g_default_kernel},          {false, g_default_kernel, true},
+            {false, {"run", "256"}},           {false, {"run", "64"}},            {false, {"run", "32"}},
+            {false, {"run", "256", "centre"}}, {false, {"run", "64", "centre"}},  {false, {"run", "32", "centre"}},
+            {false, {"run", "256", "centre"}, true}, {false, {"run", "64", "centre"}, true},
+            {false, {"run", "32", "centre"}, true},  {true, {"run", "32", "centre"}},
+            {true, {"run", "32", "centre"}, true}};
+        for (const auto& [fast, kernel, speculate] : searches) {
           UseKernel(kernel);
           ViewConfig bc = c;
           if (fast) bc.metric.sampling = Sampling::kFast;
-          const SearchTiming t = TimeSearch(engine, vol, bc, 5);
+          const SearchTiming t = TimeSearch(engine, vol, bc, 5, speculate);
           std::snprintf(line, sizeof line,
-                        "best view%s %s %s %d²: %.1f ms (median of 5; kernel %.1f ms), %d evaluations in %d rounds, "
+                        "best view%s%s %s %s %d²: %.1f ms (median of 5; kernel %.1f ms), %d evaluations in %d rounds, "
                         "best MI %.4f bits, target 30 ms: %s",
-                        fast ? " (fast)" : "", kernel.Name().c_str(), vc.name.c_str(), img, t.wall_ms, t.kernel_ms,
-                        t.evaluations, t.rounds, t.best_mi, t.wall_ms <= 30.0 ? "met" : "missed");
+                        fast ? " (fast)" : "", speculate ? " (speculate)" : "", kernel.Name().c_str(), vc.name.c_str(),
+                        img, t.wall_ms, t.kernel_ms, t.evaluations, t.rounds, t.best_mi,
+                        t.wall_ms <= 30.0 ? "met" : "missed");
           extra.push_back(line);
         }
         UseKernel(g_default_kernel);

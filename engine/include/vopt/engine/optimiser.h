@@ -23,6 +23,12 @@ struct OptimiserOptions {
   int max_evals = 100;          // every evaluation counts, the scan's too
   double tol_deg = 0.5;         // simplex span, great-circle
   double initial_step_deg = 0;  // 0: half the coarse scan's spacing (or 10 deg without a scan)
+  // Evaluate a reflection's possible follow-ups (expansion, both
+  // contractions) in the reflection's batch: fewer, wider batches, the same
+  // search. The result is identical either way (the follow-ups never used are
+  // not counted, recorded or budgeted); worth it where a batch of four views
+  // costs little more than one (a GPU), not on the CPU.
+  bool speculate = false;
 };
 
 // Evaluates a batch of poses; results in order.
@@ -32,6 +38,8 @@ struct BestViewResult {
   Pose pose;                    // canonical
   ViewResult best;              // the best evaluated view
   int evaluations = 0;
+  int speculative_unused = 0;   // extra evaluations of speculate = true never used
+  int batches = 0;              // evaluator calls
   int starts = 0;               // Nelder-Mead runs
   bool converged = false;       // the best view's run met tol
   std::vector<ViewResult> views;  // every evaluation, in order
