@@ -148,7 +148,7 @@ struct Timing {
 // The kernel variant the engine launches (VOPT_CUDA_HIST, VOPT_CUDA_BLOCK,
 // VOPT_CUDA_ORDER).
 struct Kernel {
-  std::string hist = "shared";
+  std::string hist = "run";
   std::string block = "256";
   std::string order = "row";
   std::string Name() const { return hist + "/" + block + (order == "row" ? "" : "/" + order); }

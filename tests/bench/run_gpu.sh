@@ -6,7 +6,12 @@
 # BIN=dir        binaries to test (default .carry/bin)
 # BASE_BIN=dir   also run an older build's quick bench (same card, same call)
 # NCU=1          profile a few march kernels of `gpu_bench --profile` with ncu
+# VARIANTS=1     also the conformance tests and the table (no maps or searches)
+#                under other kernel variants (block shape, tile order, shared
+#                table); $OUT/variants.log
 # SKIP_TESTS=1, SKIP_BENCH=1
+# At most 8 files come back from $OUT: keep to card, tests, cli, bench,
+# bench_base, ncu, variants.
 set -u
 OUT=${OUT:-gpu-out}
 mkdir -p "$OUT"
@@ -29,15 +34,32 @@ if [ "${SKIP_TESTS:-0}" != 1 ]; then
     "$BIN/vopt" eval "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --theta 0.3 --phi 0.2 --engine cuda --sampling fast --json
     "$BIN/vopt" best "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --engine cuda --json | head -c 400; echo
     "$BIN/vopt" map "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --engine cuda --grid 36x36 --json | head -c 300; echo
-    "$BIN/vopt" render "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --engine cuda --theta 0 --phi 0 --png "$OUT/render.png" --json
+    "$BIN/vopt" render "$D/ironprot.nrrd" --tf "$D/tf_rainbow.json" --engine cuda --theta 0 --phi 0 --png /tmp/render.png --json
     "$BIN/vopt" eval "$D/ironprot.nrrd" --engine cuda --bins 1 --theta 0 --phi 0; echo "bad option rc=$?"
   } > "$OUT/cli.log" 2>&1
   grep -o '"mi_bits":[^,]*' "$OUT/cli.log"
+  if [ "${VARIANTS:-0}" = 1 ]; then
+    for k in "shared 256 row" "run 32 centre" "run 64 centre"; do
+      set -- $k
+      echo "=== conformance with VOPT_CUDA_HIST=$1 VOPT_CUDA_BLOCK=$2 VOPT_CUDA_ORDER=$3" >> "$OUT/tests.log"
+      VOPT_CUDA_HIST=$1 VOPT_CUDA_BLOCK=$2 VOPT_CUDA_ORDER=$3 timeout 60 "$BIN/conformance_gpu_test" --gtest_brief=1 >> "$OUT/tests.log" 2>&1
+      echo "[$1/$2/$3] conformance rc=$? $(tail -1 "$OUT/tests.log")"
+    done
+  fi
 fi
 if [ "${SKIP_BENCH:-0}" != 1 ]; then
-  timeout 300 "$BIN/gpu_bench" "$@" > "$OUT/bench.log" 2>&1
+  timeout 330 "$BIN/gpu_bench" "$@" > "$OUT/bench.log" 2>&1
   echo "gpu_bench rc=$?" | tee -a "$OUT/bench.log"
   tail -32 "$OUT/bench.log"
+fi
+if [ "${VARIANTS:-0}" = 1 ]; then
+  for k in "run 32 centre" "run 64 centre" "shared 256 row"; do
+    set -- $k
+    echo "=== table with --hist $1 --block $2 --order $3" >> "$OUT/variants.log"
+    timeout 120 "$BIN/gpu_bench" --no-search --hist $1 --block $2 --order $3 >> "$OUT/variants.log" 2>&1
+    echo "table $k rc=$?"
+  done
+  grep -E '^(===|\|)' "$OUT/variants.log" | cut -d'|' -f1-8
 fi
 if [ -n "${BASE_BIN:-}" ]; then
   timeout 90 "$BASE_BIN/gpu_bench" --quick --max-size 256 > "$OUT/bench_base.log" 2>&1

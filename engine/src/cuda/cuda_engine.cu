@@ -425,13 +425,16 @@ using PinnedBuffer = CudaBuffer<T, true>;
 
 std::atomic<uint64_t> g_next_volume_id{1};
 
+// The default is `run`: in run 3 (H100, docs/benchmarks.md) it beat
+// `shared` at 256^3 / 512^2 on both volumes (0.280 vs 0.298 ms per view on
+// synth256, 0.161 vs 0.249 on ironprot-up256).
 Hist VariantFromEnv() {
   const char* e = std::getenv("VOPT_CUDA_HIST");
-  if (e == nullptr) return Hist::kShared;
+  if (e == nullptr) return Hist::kRun;
   if (std::strcmp(e, "none") == 0) return Hist::kNone;
   if (std::strcmp(e, "global") == 0) return Hist::kGlobal;
-  if (std::strcmp(e, "run") == 0) return Hist::kRun;
-  return Hist::kShared;
+  if (std::strcmp(e, "shared") == 0) return Hist::kShared;
+  return Hist::kRun;
 }
 
 int BlockThreadsFromEnv() {
@@ -567,7 +570,7 @@ class CudaEngine : public Engine {
     const auto t = Clock::now();
     Prepared p;
     VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
-    if (p.hist == Hist::kNone) p.hist = Hist::kShared;
+    if (p.hist == Hist::kNone) p.hist = Hist::kRun;
     const Pose canon = CanonicalPose(pose);
     VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), nullptr));
     JointHistogram h;
@@ -638,7 +641,7 @@ class CudaEngine : public Engine {
     MarchParams params;
     int colour_bins = 0;
     size_t cells = 0;
-    Hist hist = Hist::kShared;
+    Hist hist = Hist::kRun;
     int block_threads = 256;
     bool fast = false;
     cudaTextureObject_t tex = 0;
