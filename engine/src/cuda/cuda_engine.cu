@@ -758,6 +758,8 @@ class CudaEngine : public Engine {
       case Hist::kShared:
         if constexpr (kThreads == kBlockThreads) {
           MarchKernel<Sampler, Hist::kShared, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
+        } else {
+          return Internal("the shared-table kernel needs blocks of " + std::to_string(kBlockThreads) + " threads");
         }
         break;
     }
