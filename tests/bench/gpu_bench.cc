@@ -198,20 +198,9 @@ struct MapTiming {
 };
 MapTiming TimeMap(Engine& e, const ResidentVolume& v, const ViewConfig& c, int reps) {
   const auto grid = GridViews(36, 36);
-  std::vector<double> wall, kernel;
-  for (int rep = 0; rep < reps + 1; ++rep) {
-    const auto a = Clock::now();
-    auto res = e.EvaluateViews(v, c, grid);
-    const auto b = Clock::now();
-    if (!res.ok()) {
-      std::fprintf(stderr, "map: %s\n", res.status().ToString().c_str());
-      std::exit(1);
-    }
-    if (rep == 0) continue;
-    wall.push_back(Ms(a, b));
-    kernel.push_back(vopt_cuda_last_kernel_ms());
-  }
-  return {Median(wall), Median(kernel)};
+  const Timing t = TimeBatch(e, v, c, grid, "default", reps);
+  const double n = static_cast<double>(grid.size());
+  return {t.wall_ms_per_view * n, t.kernel_ms_per_view * n};
 }
 
 // A best-view search with the default OptimiserOptions: median wall and
