@@ -395,6 +395,18 @@ uint64_t BytesLeft(std::istream& in, uint64_t file_size) {
 
 // ---------------------------------------------------------------- NRRD ----
 
+// A volume of the header's shape and spacing, its data still to be read.
+Volume EmptyVolume(const uint64_t (&dims)[3], const std::array<double, 3>& spacing) {
+  Volume volume;
+  volume.nx = static_cast<int>(dims[0]);
+  volume.ny = static_cast<int>(dims[1]);
+  volume.nz = static_cast<int>(dims[2]);
+  volume.sx = static_cast<float>(spacing[0]);
+  volume.sy = static_cast<float>(spacing[1]);
+  volume.sz = static_cast<float>(spacing[2]);
+  return volume;
+}
+
 StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t file_size) {
   HeaderReader header(in, path);
   std::string line;
@@ -578,13 +590,7 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
     fmt.big_endian = endian == "big";
   }
 
-  Volume volume;
-  volume.nx = static_cast<int>(dims[0]);
-  volume.ny = static_cast<int>(dims[1]);
-  volume.nz = static_cast<int>(dims[2]);
-  volume.sx = static_cast<float>(spacing[0]);
-  volume.sy = static_cast<float>(spacing[1]);
-  volume.sz = static_cast<float>(spacing[2]);
+  Volume volume = EmptyVolume(dims, spacing);
   const uint64_t data_bytes = uint64_t{voxels} * fmt.size();
   if (ascii) {
     VOPT_RETURN_IF_ERROR(
@@ -783,13 +789,7 @@ StatusOr<Volume> ReadVtk(std::ifstream& in, const std::string& path, uint64_t fi
     in.seekg(data_start);
   }
 
-  Volume volume;
-  volume.nx = static_cast<int>(dims[0]);
-  volume.ny = static_cast<int>(dims[1]);
-  volume.nz = static_cast<int>(dims[2]);
-  volume.sx = static_cast<float>(spacing[0]);
-  volume.sy = static_cast<float>(spacing[1]);
-  volume.sz = static_cast<float>(spacing[2]);
+  Volume volume = EmptyVolume(dims, spacing);
   const uint64_t left = BytesLeft(in, file_size);
   if (binary) {
     const uint64_t data_bytes = uint64_t{voxels} * fmt.size();
