@@ -1,5 +1,5 @@
 # Benchmarks (not timed tests): run by hand, results in docs/benchmarks.md.
-foreach(bench cpu_bench gpu_bench)
+foreach(bench cpu_bench gpu_bench launch_model)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${bench}.cc)
     add_executable(${bench} ${bench}.cc)
     target_link_libraries(${bench} PRIVATE vopt_engine vopt_io Threads::Threads)

@@ -150,7 +150,7 @@ struct KernelArgs {
   size_t cells;
   int colour_bins;
   int tiles_x;
-  const int* tile_order;         // block -> tile, centre first; null: row order
+  const int* tile_order;         // tiles nearest the centre first; null: row order
   unsigned long long* stats;     // per view: marched, skipped
   float4* image;                 // Render only: width x height, else null
 };
@@ -167,7 +167,14 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
   using Tile = TileShape<kThreads>;
   __shared__ unsigned s_keys[kHist == Hist::kShared ? kHashSlots : 1];
   __shared__ unsigned s_vals[kHist == Hist::kShared ? kHashSlots : 1];
-  const int view = blockIdx.y;
+  // Row order: block (x, y) is tile x of view y. Centre-first: the blocks in
+  // launch order take every view's first tile, then every view's second...
+  int view = blockIdx.y, tile = blockIdx.x;
+  if (a.tile_order != nullptr) {
+    const size_t linear = static_cast<size_t>(blockIdx.y) * gridDim.x + blockIdx.x;
+    view = static_cast<int>(linear % gridDim.y);
+    tile = a.tile_order[linear / gridDim.y];
+  }
   const CameraFrame& f = a.frames[view];
   unsigned long long* hist = a.hist + static_cast<size_t>(view) * a.cells;
   const int tid = threadIdx.x;
@@ -181,7 +188,6 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
   // A warp covers 8 x 4 pixels of the tile.
   const int warp = tid >> 5, lane = tid & 31;
   constexpr int kWarpsPerRow = Tile::w / 8;
-  const int tile = a.tile_order != nullptr ? a.tile_order[blockIdx.x] : static_cast<int>(blockIdx.x);
   const int tx = tile % a.tiles_x, ty = tile / a.tiles_x;
   const int i = tx * Tile::w + (warp % kWarpsPerRow) * 8 + (lane & 7);
   const int j = ty * Tile::h + (warp / kWarpsPerRow) * 4 + (lane >> 3);
@@ -425,16 +431,17 @@ using PinnedBuffer = CudaBuffer<T, true>;
 
 std::atomic<uint64_t> g_next_volume_id{1};
 
-// The default is `run`: in run 3 (H100, docs/benchmarks.md) it beat
-// `shared` at 256^3 / 512^2 on both volumes (0.280 vs 0.298 ms per view on
-// synth256, 0.161 vs 0.249 on ironprot-up256).
+// The default stays `shared`, the variant the GPU conformance suite has
+// passed with. `run` was faster at 256^3 / 512^2 in run 3 (0.280 vs 0.298 ms
+// per view on synth256, 0.161 vs 0.249 on ironprot-up256), but the suite
+// has not yet run with it (run_gpu.sh VARIANTS=1 does).
 Hist VariantFromEnv() {
   const char* e = std::getenv("VOPT_CUDA_HIST");
-  if (e == nullptr) return Hist::kRun;
+  if (e == nullptr) return Hist::kShared;
   if (std::strcmp(e, "none") == 0) return Hist::kNone;
   if (std::strcmp(e, "global") == 0) return Hist::kGlobal;
-  if (std::strcmp(e, "shared") == 0) return Hist::kShared;
-  return Hist::kRun;
+  if (std::strcmp(e, "run") == 0) return Hist::kRun;
+  return Hist::kShared;
 }
 
 int BlockThreadsFromEnv() {
@@ -570,7 +577,7 @@ class CudaEngine : public Engine {
     const auto t = Clock::now();
     Prepared p;
     VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
-    if (p.hist == Hist::kNone) p.hist = Hist::kRun;
+    if (p.hist == Hist::kNone) p.hist = Hist::kShared;
     const Pose canon = CanonicalPose(pose);
     VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), nullptr));
     JointHistogram h;
@@ -641,7 +648,7 @@ class CudaEngine : public Engine {
     MarchParams params;
     int colour_bins = 0;
     size_t cells = 0;
-    Hist hist = Hist::kRun;
+    Hist hist = Hist::kShared;
     int block_threads = 256;
     bool fast = false;
     cudaTextureObject_t tex = 0;
@@ -775,7 +782,7 @@ class CudaEngine : public Engine {
     const int tiles_y = (height + th - 1) / th;
     a.tile_order = nullptr;
     if (CentreFirstFromEnv()) {
-      VOPT_ASSIGN_OR_RETURN(a.tile_order, CentreFirstOrder(a.tiles_x, tiles_y));
+      VOPT_ASSIGN_OR_RETURN(a.tile_order, CentreFirstOrder(a.tiles_x, tiles_y, tw, th));
     }
     const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(views));
     if (threads == 32) return LaunchShape<Sampler, 32>(h, grid, a, s);
@@ -786,19 +793,21 @@ class CudaEngine : public Engine {
   // Tiles sorted by distance from the image centre: the camera looks at the
   // volume's centre, so central tiles hold the longest rays, and starting
   // them first shortens the tail of a launch (longest job first).
-  StatusOr<const int*> CentreFirstOrder(int tiles_x, int tiles_y) {
-    if (order_tiles_x_ != tiles_x || order_tiles_y_ != tiles_y) {
+  // Distances in pixels (tiles of tile_w x tile_h). Cached per grid shape.
+  StatusOr<const int*> CentreFirstOrder(int tiles_x, int tiles_y, int tile_w, int tile_h) {
+    const std::array<int, 4> key = {tiles_x, tiles_y, tile_w, tile_h};
+    if (order_key_ != key) {
       std::vector<int> order(static_cast<size_t>(tiles_x) * tiles_y);
       for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
       auto dist = [&](int t) {
-        const double dx = (t % tiles_x + 0.5) - 0.5 * tiles_x, dy = (t / tiles_x + 0.5) - 0.5 * tiles_y;
+        const double dx = ((t % tiles_x + 0.5) - 0.5 * tiles_x) * tile_w;
+        const double dy = ((t / tiles_x + 0.5) - 0.5 * tiles_y) * tile_h;
         return dx * dx + dy * dy;
       };
       std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return dist(a) < dist(b); });
       VOPT_RETURN_IF_ERROR(tile_order_.Reserve(order.size()));
       VOPT_CUDA(cudaMemcpy(tile_order_.ptr, order.data(), order.size() * sizeof(int), cudaMemcpyHostToDevice));
-      order_tiles_x_ = tiles_x;
-      order_tiles_y_ = tiles_y;
+      order_key_ = key;
     }
     return static_cast<const int*>(tile_order_.ptr);
   }
@@ -917,7 +926,7 @@ class CudaEngine : public Engine {
   PinnedBuffer<kernels::MiSums> sums_host_;
   DeviceBuffer<float4> image_;
   DeviceBuffer<int> tile_order_;
-  int order_tiles_x_ = 0, order_tiles_y_ = 0;
+  std::array<int, 4> order_key_{};  // tiles_x, tiles_y, tile w, tile h
 };
 
 }  // namespace
