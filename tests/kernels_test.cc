@@ -1,7 +1,10 @@
 // Hand-computed cases for each function of engine/kernels (SPEC §1-4).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdlib>
 #include <numbers>
 #include <vector>
 
@@ -271,6 +274,31 @@ TEST(Normalise, SubnormalRange) {
   EXPECT_FLOAT_EQ(kernels::NormaliseValue(1.0e30f, s), 1.0f);
   // An ordinary range keeps pre = 1, so nothing else changes.
   EXPECT_EQ(kernels::MakeValueScale(-2.0, 5.0).pre, 1.0f);
+}
+
+// The CUDA engine's centre order must be a permutation (every pixel
+// marched exactly once), nearest the centre first, in pixel distance.
+TEST(TileOrder, CentreFirstIsAPermutationByDistance) {
+  for (auto [tx, ty, tw, th] : std::vector<std::array<int, 4>>{{32, 32, 16, 16}, {64, 128, 8, 4}, {5, 3, 8, 8}, {1, 1, 16, 16}, {7, 1, 8, 4}}) {
+    const std::vector<int> order = engine::CentreFirstTileOrder(tx, ty, tw, th);
+    ASSERT_EQ(order.size(), static_cast<size_t>(tx) * ty);
+    std::vector<int> seen(order.size(), 0);
+    double last = -1.0;
+    for (int t : order) {
+      ASSERT_GE(t, 0);
+      ASSERT_LT(t, tx * ty);
+      ++seen[t];
+      const double dx = ((t % tx + 0.5) - 0.5 * tx) * tw, dy = ((t / tx + 0.5) - 0.5 * ty) * th;
+      EXPECT_GE(dx * dx + dy * dy, last);
+      last = dx * dx + dy * dy;
+    }
+    EXPECT_EQ(std::count(seen.begin(), seen.end(), 1), static_cast<long>(order.size()));
+  }
+  // 8 x 4 tiles on a 512 x 512 image: the first tiles touch the centre pixel.
+  const std::vector<int> order = engine::CentreFirstTileOrder(64, 128, 8, 4);
+  const int t = order[0];
+  EXPECT_LE(std::abs((t % 64) * 8 + 4 - 256), 4);
+  EXPECT_LE(std::abs((t / 64) * 4 + 2 - 256), 2);
 }
 
 TEST(CanonicalPose, FoldsAndWraps) {

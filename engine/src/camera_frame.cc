@@ -169,6 +169,18 @@ std::shared_ptr<const std::vector<uint8_t>> BrickSkipTable(const ResidentVolume&
   return cache.table;
 }
 
+std::vector<int> CentreFirstTileOrder(int tiles_x, int tiles_y, int tile_w, int tile_h) {
+  std::vector<int> order(static_cast<size_t>(tiles_x) * tiles_y);
+  for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
+  auto dist = [&](int t) {
+    const double dx = ((t % tiles_x + 0.5) - 0.5 * tiles_x) * tile_w;
+    const double dy = ((t / tiles_x + 0.5) - 0.5 * tiles_y) * tile_h;
+    return dx * dx + dy * dy;
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return dist(a) < dist(b); });
+  return order;
+}
+
 kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& c) {
   kernels::MarchParams p{};
   p.nx = v.nx;

@@ -68,13 +68,7 @@ std::vector<Block> ViewBlocks(const std::vector<double>& work, int w, int h, int
   const int tx = (w + tw - 1) / tw, ty = (h + th - 1) / th;
   std::vector<int> order(static_cast<size_t>(tx) * ty);
   for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
-  if (centre) {
-    auto dist = [&](int t) {
-      const double dx = ((t % tx + 0.5) - 0.5 * tx) * tw, dy = ((t / tx + 0.5) - 0.5 * ty) * th;
-      return dx * dx + dy * dy;
-    };
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return dist(a) < dist(b); });
-  }
+  if (centre) order = CentreFirstTileOrder(tx, ty, tw, th);
   std::vector<Block> blocks;
   for (int t : order) {
     Block b;

@@ -790,21 +790,11 @@ class CudaEngine : public Engine {
     return LaunchShape<Sampler, 256>(h, grid, a, s);
   }
 
-  // Tiles sorted by distance from the image centre: the camera looks at the
-  // volume's centre, so central tiles hold the longest rays, and starting
-  // them first shortens the tail of a launch (longest job first).
-  // Distances in pixels (tiles of tile_w x tile_h). Cached per grid shape.
+  // CentreFirstTileOrder on the device, cached per grid shape.
   StatusOr<const int*> CentreFirstOrder(int tiles_x, int tiles_y, int tile_w, int tile_h) {
     const std::array<int, 4> key = {tiles_x, tiles_y, tile_w, tile_h};
     if (order_key_ != key) {
-      std::vector<int> order(static_cast<size_t>(tiles_x) * tiles_y);
-      for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
-      auto dist = [&](int t) {
-        const double dx = ((t % tiles_x + 0.5) - 0.5 * tiles_x) * tile_w;
-        const double dy = ((t / tiles_x + 0.5) - 0.5 * tiles_y) * tile_h;
-        return dx * dx + dy * dy;
-      };
-      std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return dist(a) < dist(b); });
+      const std::vector<int> order = CentreFirstTileOrder(tiles_x, tiles_y, tile_w, tile_h);
       VOPT_RETURN_IF_ERROR(tile_order_.Reserve(order.size()));
       VOPT_CUDA(cudaMemcpy(tile_order_.ptr, order.data(), order.size() * sizeof(int), cudaMemcpyHostToDevice));
       order_key_ = key;

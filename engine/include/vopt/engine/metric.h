@@ -63,6 +63,13 @@ std::vector<uint8_t> BrickSkipDistances(const BrickGrid& bricks, const std::vect
 std::shared_ptr<const std::vector<uint8_t>> BrickSkipTable(const ResidentVolume& volume,
                                                            const ViewConfig& config);
 
+// The tiles of a tiles_x x tiles_y grid (tile_w x tile_h pixels each,
+// row-major indices) sorted by pixel distance from the image centre, nearest
+// first, ties in row order. The camera looks at the volume's centre, so the
+// central tiles hold the longest rays: a launch that starts them first ends
+// sooner (the CUDA engine's centre order; tests/bench/launch_model).
+std::vector<int> CentreFirstTileOrder(int tiles_x, int tiles_y, int tile_w, int tile_h);
+
 // Everything MarchRay needs except device pointers, which the engine sets:
 // tf and brick_skip are left null.
 kernels::MarchParams MakeMarchParams(const ResidentVolume& volume, const ViewConfig& config);
