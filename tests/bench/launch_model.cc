@@ -3,7 +3,12 @@
 // one or two views). No GPU needed; its predictions are checked against
 // gpu_bench's small-batch lines (docs/gpu.md).
 //
-//   launch_model [--size N] [--image N] [--batch-ms MS]
+//   launch_model [--size N] [--image N] [--batch-ms MS] [--search]
+//
+// --search also predicts the default best-view search: the CPU engine runs
+// it (the exact path gives the GPU the same views, bit for bit), and each of
+// its batches is one modelled launch plus 0.12 ms per batch for the rest of
+// the round (run 3: 40.3 ms wall less 36.5 ms kernel over 32 rounds).
 //
 // Per ray, the marched samples of kernels::MarchRay (+4 for the ray's
 // setup) on the benchmark's synthetic N^3 volume; a warp costs its longest
@@ -26,6 +31,7 @@
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
+#include "vopt/engine/optimiser.h"
 #include "vopt/engine/view_sets.h"
 
 namespace {
@@ -154,7 +160,10 @@ std::vector<Block> Batch(const std::vector<std::vector<double>>& views, size_t n
 int main(int argc, char** argv) {
   int size = 256, image = 512;
   double batch_ms = 0.298;
-  for (int i = 1; i + 1 < argc; ++i) {
+  bool search = false;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--search") == 0) search = true;
+    if (i + 1 >= argc) continue;
     if (std::strcmp(argv[i], "--size") == 0) size = std::atoi(argv[++i]);
     else if (std::strcmp(argv[i], "--image") == 0) image = std::atoi(argv[++i]);
     else if (std::strcmp(argv[i], "--batch-ms") == 0) batch_ms = std::atof(argv[++i]);
@@ -194,6 +203,39 @@ int main(int argc, char** argv) {
         ms[k++] = total / (8 / n);
       }
       std::printf("| %d | %s | %.3f | %.3f | %.3f |\n", threads, centre ? "centre" : "row", ms[0], ms[1], ms[2]);
+    }
+  }
+  if (!search) return 0;
+
+  // The default search, plain and speculative, batch by batch.
+  std::printf("\n| block | order | search | batches | views | predicted ms |\n|---|---|---|---|---|---|\n");
+  for (bool speculate : {false, true}) {
+    std::vector<std::vector<Pose>> batches;
+    BatchEvaluator eval = [&](std::span<const Pose> ps) {
+      batches.emplace_back(ps.begin(), ps.end());
+      return engine->EvaluateViews(*resident, c, ps);
+    };
+    OptimiserOptions o;
+    o.speculate = speculate;
+    const auto best = FindBestView(eval, o);
+    if (!best.ok()) {
+      std::fprintf(stderr, "search: %s\n", best.status().ToString().c_str());
+      return 1;
+    }
+    std::vector<std::vector<std::vector<double>>> work;
+    size_t views_total = 0;
+    for (const auto& b : batches) {
+      work.emplace_back();
+      for (const Pose& p : b) work.back().push_back(RayWork(*resident, host, c, p));
+      views_total += b.size();
+    }
+    for (int threads : {256, 64, 32}) {
+      for (bool centre : {false, true}) {
+        double ms = 0.0;
+        for (const auto& w : work) ms += SimulateLaunch(Batch(w, w.size(), image, image, threads, centre), threads, p_sm) + 0.12;
+        std::printf("| %d | %s | %s | %zu | %zu | %.1f |\n", threads, centre ? "centre" : "row",
+                    speculate ? "speculate" : "plain", batches.size(), views_total, ms);
+      }
     }
   }
   return 0;
