@@ -527,6 +527,9 @@ class CudaEngine : public Engine {
     v->device_bytes = bytes;
     ctx_->resident_bytes += bytes;
     VOPT_CUDA(cudaMemcpy(v->data, volume.data.data(), bytes, cudaMemcpyHostToDevice));
+    // From pageable memory cudaMemcpy may return before its DMA lands, and
+    // the queries' stream does not wait for the legacy stream: wait here.
+    VOPT_CUDA(cudaStreamSynchronize(cudaStreamLegacy));
     return std::shared_ptr<const ResidentVolume>(std::move(v));
   }
 
@@ -744,6 +747,7 @@ class CudaEngine : public Engine {
     cp.extent = ext;
     cp.kind = cudaMemcpyDeviceToDevice;
     VOPT_CUDA(cudaMemcpy3D(&cp));
+    VOPT_CUDA(cudaStreamSynchronize(cudaStreamLegacy));  // device-to-device copies return at once
     cudaResourceDesc res{};
     res.resType = cudaResourceTypeArray;
     res.res.array.array = v.array;
@@ -796,7 +800,9 @@ class CudaEngine : public Engine {
     if (order_key_ != key) {
       const std::vector<int> order = CentreFirstTileOrder(tiles_x, tiles_y, tile_w, tile_h);
       VOPT_RETURN_IF_ERROR(tile_order_.Reserve(order.size()));
-      VOPT_CUDA(cudaMemcpy(tile_order_.ptr, order.data(), order.size() * sizeof(int), cudaMemcpyHostToDevice));
+      // On the launch's stream, so the kernel sees the whole table.
+      VOPT_CUDA(cudaMemcpyAsync(tile_order_.ptr, order.data(), order.size() * sizeof(int), cudaMemcpyHostToDevice,
+                                stream_));
       order_key_ = key;
     }
     return static_cast<const int*>(tile_order_.ptr);
