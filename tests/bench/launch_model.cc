@@ -3,7 +3,7 @@
 // one or two views). No GPU needed; its predictions are checked against
 // gpu_bench's small-batch lines (docs/gpu.md).
 //
-//   launch_model [--size N] [--image N] [--batch-ms MS] [--search]
+//   launch_model [--volume synth|ironprot] [--size N] [--image N] [--batch-ms MS] [--search]
 //
 // --search also predicts the default best-view search: the CPU engine runs
 // it (the exact path gives the GPU the same views, bit for bit), and each of
@@ -12,7 +12,8 @@
 //
 // Per ray, the marched samples of kernels::MarchRay (+4 for the ray's
 // setup) on the benchmark's synthetic N^3 volume; a warp costs its longest
-// ray. Each of 132 SMs holds 1024 threads of blocks; a block keeps its slot
+// ray (synth: the benchmark's synthetic field; ironprot: ironprot upsampled
+// to N^3, as gpu_bench's ironprot-upN). Each of 132 SMs holds 1024 threads of blocks; a block keeps its slot
 // until its last warp ends; blocks are handed out in grid order to the
 // first free slot. The live warps of an SM share its issue rate P equally,
 // and one warp goes no faster than P / 8. P is calibrated so that a batch of
@@ -161,14 +162,29 @@ int main(int argc, char** argv) {
   int size = 256, image = 512;
   double batch_ms = 0.298;
   bool search = false;
+  std::string volume = "synth";
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--search") == 0) search = true;
     if (i + 1 >= argc) continue;
     if (std::strcmp(argv[i], "--size") == 0) size = std::atoi(argv[++i]);
     else if (std::strcmp(argv[i], "--image") == 0) image = std::atoi(argv[++i]);
     else if (std::strcmp(argv[i], "--batch-ms") == 0) batch_ms = std::atof(argv[++i]);
+    else if (std::strcmp(argv[i], "--volume") == 0) volume = argv[++i];
   }
-  const Volume host = vopt::bench::Synthetic(size);
+  Volume host;
+  if (volume == "ironprot") {
+    auto src = ReadVolume(vopt::testing::DataPath("ironprot.nrrd"));
+    if (!src.ok()) {
+      std::fprintf(stderr, "launch_model: %s\n", src.status().ToString().c_str());
+      return 1;
+    }
+    host = vopt::bench::Upsample(src.value(), size);
+  } else if (volume == "synth") {
+    host = vopt::bench::Synthetic(size);
+  } else {
+    std::fprintf(stderr, "launch_model: --volume %s invalid: expected synth or ironprot\n", volume.c_str());
+    return 2;
+  }
   auto engine = CreateEngine(EngineKind::kCpu).value();
   auto resident = engine->Upload(host, NanPolicy::kReject).value();
   ViewConfig c;
@@ -187,8 +203,8 @@ int main(int argc, char** argv) {
   }
   p_sm /= kSms * batch_ms * 8;
   for (int it = 0; it < 5; ++it) p_sm *= SimulateLaunch(calib, 256, p_sm) / (batch_ms * 8);
-  std::printf("synth%d at %d², P calibrated to %.3f ms per view in a batch of 8 (256 threads, row order)\n", size,
-              image, batch_ms);
+  std::printf("%s%d at %d², P calibrated to %.3f ms per view in a batch of 8 (256 threads, row order)\n",
+              volume == "synth" ? "synth" : "ironprot-up", size, image, batch_ms);
   std::printf("| block | order | 1 view ms | 2 views ms | 4 views ms |\n|---|---|---|---|---|\n");
   for (int threads : {256, 64, 32}) {
     for (bool centre : {false, true}) {
