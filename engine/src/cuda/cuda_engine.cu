@@ -91,9 +91,10 @@ enum class Hist : int {
 // A warp always covers 8 x 4 pixels. Small blocks let the block scheduler
 // balance the tail of a launch of few views (rays differ in length).
 constexpr int kBlockThreads = 256;  // the shared-table variant's block
+constexpr int TileWidth(int threads) { return threads >= 256 ? 16 : 8; }
 template <int kThreads>
 struct TileShape {
-  static constexpr int w = kThreads >= 256 ? 16 : 8;
+  static constexpr int w = TileWidth(kThreads);
   static constexpr int h = kThreads / w;
 };
 constexpr int kThreadsPerSm = 1024;  // 64 registers per thread
@@ -653,6 +654,7 @@ class CudaEngine : public Engine {
     size_t cells = 0;
     Hist hist = Hist::kShared;
     int block_threads = 256;
+    bool centre_first = false;  // tile order
     bool fast = false;
     cudaTextureObject_t tex = 0;
   };
@@ -677,6 +679,7 @@ class CudaEngine : public Engine {
     p->cells = static_cast<size_t>(c.metric.value_bins) * p->colour_bins;
     p->hist = VariantFromEnv();
     p->block_threads = BlockThreadsFromEnv();
+    p->centre_first = CentreFirstFromEnv();
     // Per-block counts live in 32-bit shared slots: the block's samples
     // must stay below 2^32 (a bound: the box diagonal over the step).
     {
@@ -780,12 +783,13 @@ class CudaEngine : public Engine {
 
   // The grid covers every view's tiles of the block shape `threads`.
   template <class Sampler>
-  Status Launch(Hist h, int threads, int width, int height, size_t views, KernelArgs a, const Sampler& s) {
-    const int tw = threads >= 256 ? 16 : 8, th = threads / tw;
+  Status Launch(Hist h, int threads, bool centre_first, int width, int height, size_t views, KernelArgs a,
+                const Sampler& s) {
+    const int tw = TileWidth(threads), th = threads / tw;
     a.tiles_x = (width + tw - 1) / tw;
     const int tiles_y = (height + th - 1) / th;
     a.tile_order = nullptr;
-    if (CentreFirstFromEnv()) {
+    if (centre_first) {
       VOPT_ASSIGN_OR_RETURN(a.tile_order, CentreFirstOrder(a.tiles_x, tiles_y, tw, th));
     }
     const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(views));
@@ -838,11 +842,11 @@ class CudaEngine : public Engine {
     const int w = c.camera.width, h = c.camera.height;
     VOPT_CUDA(cudaEventRecord(start_, stream_));
     if (p.fast) {
-      VOPT_RETURN_IF_ERROR(Launch(p.hist, threads, w, h, n, a, TexSampler{p.tex}));
+      VOPT_RETURN_IF_ERROR(Launch(p.hist, threads, p.centre_first, w, h, n, a, TexSampler{p.tex}));
     } else {
       kernels::TrilinearSampler s;
       s.volume = {v.data, v.nx, v.ny, v.nz};
-      VOPT_RETURN_IF_ERROR(Launch(p.hist, threads, w, h, n, a, s));
+      VOPT_RETURN_IF_ERROR(Launch(p.hist, threads, p.centre_first, w, h, n, a, s));
     }
     VOPT_CUDA(cudaEventRecord(stop_, stream_));
     return Status::Ok();
