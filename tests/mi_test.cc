@@ -155,6 +155,12 @@ double PaddedTree(std::vector<double> a) {
   return a.empty() ? 0.0 : a[0];
 }
 
+double PairwiseTotal(const std::vector<double>& a) {
+  kernels::PairwiseSum s;
+  for (double x : a) s.Add(x);
+  return s.Total();
+}
+
 // a split as a GPU block splits it: `runs` aligned runs of `run` terms each
 // (past the end: nothing), each summed alone, then a tree across the runs.
 double SplitSum(const std::vector<double>& a, size_t run, size_t runs) {
@@ -173,10 +179,8 @@ TEST(Mi, PairwiseSumIsThePaddedTreeAndSplitsIntoAlignedRuns) {
   for (size_t n : {0u, 1u, 2u, 3u, 5u, 8u, 31u, 64u, 100u, 1000u, 4097u}) {
     std::vector<double> a(n);
     for (auto& x : a) x = d(rng) * std::pow(10.0, d(rng) * 8);
-    kernels::PairwiseSum s;
-    for (double x : a) s.Add(x);
-    EXPECT_EQ(s.Total(), PaddedTree(a)) << n;
-    EXPECT_EQ(SplitSum(a, 8, (n + 7) / 8), s.Total()) << n;
+    EXPECT_EQ(PairwiseTotal(a), PaddedTree(a)) << n;
+    EXPECT_EQ(SplitSum(a, 8, (n + 7) / 8), PairwiseTotal(a)) << n;
   }
 }
 
@@ -190,12 +194,10 @@ TEST(Mi, PairwiseSumSplitLikeTheCudaSumsKernel) {
   for (size_t len : {2u, 8u, 100u, 255u, 256u, 257u, 512u, 4096u, 8192u, 12345u, 786432u}) {
     std::vector<double> a(len);
     for (auto& x : a) x = d(rng) * std::pow(2.0, d(rng) * 30);
-    kernels::PairwiseSum whole;
-    for (double x : a) whole.Add(x);
     size_t padded = 1;
     while (padded < len) padded <<= 1;
     const size_t run = padded > kThreads ? padded / kThreads : 1;
-    EXPECT_EQ(SplitSum(a, run, kThreads), whole.Total()) << len;
+    EXPECT_EQ(SplitSum(a, run, kThreads), PairwiseTotal(a)) << len;
   }
 }
 
