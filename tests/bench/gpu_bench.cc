@@ -3,6 +3,7 @@
 //
 //   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile] [--no-search]
 //             [--hist run|shared|global] [--block 256|64|32] [--order row|centre]
+//             [--prefetch 0|1]
 //
 // For each volume (synthetic N^3 float and the ironprot volume upsampled
 // trilinearly to N^3, N = 128, 256, 512, 1024) and image (256^2, 512^2,
@@ -61,10 +62,13 @@ struct Timing {
 // The kernel variant the engine launches (VOPT_CUDA_HIST, VOPT_CUDA_BLOCK,
 // VOPT_CUDA_ORDER).
 struct Kernel {
-  std::string hist = "shared";
-  std::string block = "256";
-  std::string order = "row";
-  std::string Name() const { return hist + "/" + block + (order == "row" ? "" : "/" + order); }
+  std::string hist = "run";  // the engine's defaults
+  std::string block = "64";
+  std::string order = "centre";
+  std::string prefetch = "0";
+  std::string Name() const {
+    return hist + "/" + block + (order == "row" ? "" : "/" + order) + (prefetch == "1" ? "/prefetch" : "");
+  }
 };
 Kernel g_default_kernel;
 
@@ -72,6 +76,7 @@ void UseKernel(const Kernel& k) {
   setenv("VOPT_CUDA_HIST", k.hist.c_str(), 1);
   setenv("VOPT_CUDA_BLOCK", k.block.c_str(), 1);
   setenv("VOPT_CUDA_ORDER", k.order.c_str(), 1);
+  setenv("VOPT_CUDA_PREFETCH", k.prefetch.c_str(), 1);
 }
 
 Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
@@ -174,6 +179,7 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--hist") == 0 && i + 1 < argc) g_default_kernel.hist = argv[++i];
     if (std::strcmp(argv[i], "--block") == 0 && i + 1 < argc) g_default_kernel.block = argv[++i];
     if (std::strcmp(argv[i], "--order") == 0 && i + 1 < argc) g_default_kernel.order = argv[++i];
+    if (std::strcmp(argv[i], "--prefetch") == 0 && i + 1 < argc) g_default_kernel.prefetch = argv[++i];
     if (std::strcmp(argv[i], "--no-search") == 0) no_search = true;
   }
   UseKernel(g_default_kernel);
@@ -281,11 +287,9 @@ int main(int argc, char** argv) {
         // Histogram variants and block shapes on the target case, and the
         // kernel time of small batches (a Nelder-Mead round is 1-2 views).
         const std::vector<Kernel> kernels = {
-            {"run", "256"},           {"global", "256"},          {"shared", "256"},
-            {"none", "256"},          {"run", "64"},              {"none", "64"},
-            {"run", "32"},            {"none", "32"},             {"shared", "256", "centre"},
-            {"run", "256", "centre"}, {"run", "64", "centre"},    {"run", "32", "centre"},
-            {"none", "32", "centre"}};
+            {"shared", "256", "row"},       {"run", "256", "row"},          {"run", "64", "centre"},
+            {"run", "64", "centre", "1"},   {"run", "32", "centre"},        {"run", "32", "centre", "1"},
+            {"run", "256", "centre", "1"},  {"none", "64", "centre"},       {"none", "64", "centre", "1"}};
         for (const Kernel& k : kernels) {
           const Kernel saved = g_default_kernel;
           g_default_kernel = k;
@@ -322,13 +326,12 @@ int main(int argc, char** argv) {
           Kernel kernel;
           bool speculate = false;
         };
+        const Kernel old_default = {"shared", "256", "row"}, prefetch = {"run", "64", "centre", "1"};
         const Search searches[] = {
-            {false, g_default_kernel},         {true, g_default_kernel},          {false, g_default_kernel, true},
-            {false, {"run", "256"}},           {false, {"run", "64"}},            {false, {"run", "32"}},
-            {false, {"run", "256", "centre"}}, {false, {"run", "64", "centre"}},  {false, {"run", "32", "centre"}},
-            {false, {"run", "256", "centre"}, true}, {false, {"run", "64", "centre"}, true},
-            {false, {"run", "32", "centre"}, true},  {true, {"run", "32", "centre"}},
-            {true, {"run", "32", "centre"}, true}};
+            {false, g_default_kernel},           {true, g_default_kernel},       {false, g_default_kernel, true},
+            {false, old_default},                {false, prefetch},              {true, prefetch},
+            {false, prefetch, true},             {false, {"run", "32", "centre", "1"}},
+            {false, {"run", "256", "centre", "1"}}, {false, {"run", "32", "centre"}}};
         for (const auto& [fast, kernel, speculate] : searches) {
           UseKernel(kernel);
           ViewConfig bc = c;

@@ -69,14 +69,16 @@ using kernels::RayOutcome;
 // Hardware-filtered sampling (SPEC's fast path): texel centres at g + 0.5,
 // clamp addressing equals SPEC §1's clamp into the box.
 struct TexSampler {
+  using Fetched = float;
   cudaTextureObject_t tex;
-  __host__ __device__ float operator()(float gx, float gy, float gz) const {
+  __host__ __device__ float Fetch(float gx, float gy, float gz) const {
 #ifdef __CUDA_ARCH__
     return tex3D<float>(tex, gx + 0.5f, gy + 0.5f, gz + 0.5f);
 #else
     return 0.0f;
 #endif
   }
+  __host__ __device__ float Value(float fetched) const { return fetched; }
 };
 
 // How counted samples reach the view's global histogram.
@@ -98,6 +100,9 @@ struct TileShape {
   static constexpr int h = kThreads / w;
 };
 constexpr int kThreadsPerSm = 1024;  // 64 registers per thread
+// The prefetching march keeps a second sample's loads live: at 64
+// registers it spills, so it runs at 80 (768 threads per SM).
+constexpr int kPrefetchThreadsPerSm = 768;
 constexpr int kHashSlots = 2048;    // per block: 16 KiB of keys + counts
 constexpr int kHashProbes = 32;
 
@@ -161,8 +166,8 @@ __device__ __forceinline__ unsigned long long WarpSum(unsigned long long v) {
   return v;
 }
 
-template <class Sampler, Hist kHist, int kThreads>
-__global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
+template <class Sampler, Hist kHist, int kThreads, bool kPrefetch>
+__global__ void __launch_bounds__(kThreads, (kPrefetch ? kPrefetchThreadsPerSm : kThreadsPerSm) / kThreads)
     MarchKernel(KernelArgs a, Sampler sampler) {
   static_assert(kHist != Hist::kShared || kThreads == kBlockThreads);
   using Tile = TileShape<kThreads>;
@@ -198,17 +203,17 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
     RayOutcome o;
     if constexpr (kHist == Hist::kNone) {
       kernels::NullSink sink;
-      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      o = kernels::MarchRay<kPrefetch>(a.params, sampler, ray, sink);
     } else if constexpr (kHist == Hist::kGlobal) {
       GlobalSink sink{hist, a.colour_bins};
-      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      o = kernels::MarchRay<kPrefetch>(a.params, sampler, ray, sink);
     } else if constexpr (kHist == Hist::kRun) {
       kernels::RunLengthSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
-      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      o = kernels::MarchRay<kPrefetch>(a.params, sampler, ray, sink);
       sink.Flush();
     } else {
       kernels::RunLengthSink<SharedTable, unsigned> sink{{s_keys, s_vals, hist}, a.colour_bins};
-      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      o = kernels::MarchRay<kPrefetch>(a.params, sampler, ray, sink);
       sink.Flush();
     }
     marched = o.marched;
@@ -432,29 +437,36 @@ using PinnedBuffer = CudaBuffer<T, true>;
 
 std::atomic<uint64_t> g_next_volume_id{1};
 
-// The default stays `shared`, the variant the GPU conformance suite has
-// passed with. `run` was faster at 256^3 / 512^2 in run 3 (0.280 vs 0.298 ms
-// per view on synth256, 0.161 vs 0.249 on ironprot-up256), but the suite
-// has not yet run with it (run_gpu.sh VARIANTS=1 does).
+// Defaults from run 4 (H100, a5211a1): `run` with 8x8 blocks in
+// centre-first order passed the GPU conformance suite and was the fastest
+// at 256^3 / 512^2 in batches (0.265 ms per view on synth256 against 0.293
+// for shared/256/row) and in the best-view search (32.5 against 40.4 ms on
+// synth256, 19.7 against 41.2 on ironprot-up256). The others stay as
+// variants for measurement.
 Hist VariantFromEnv() {
   const char* e = std::getenv("VOPT_CUDA_HIST");
-  if (e == nullptr) return Hist::kShared;
+  if (e == nullptr) return Hist::kRun;
   if (std::strcmp(e, "none") == 0) return Hist::kNone;
   if (std::strcmp(e, "global") == 0) return Hist::kGlobal;
-  if (std::strcmp(e, "run") == 0) return Hist::kRun;
-  return Hist::kShared;
+  if (std::strcmp(e, "shared") == 0) return Hist::kShared;
+  return Hist::kRun;
 }
 
 int BlockThreadsFromEnv() {
   const char* e = std::getenv("VOPT_CUDA_BLOCK");
   if (e != nullptr && std::strcmp(e, "32") == 0) return 32;
-  if (e != nullptr && std::strcmp(e, "64") == 0) return 64;
-  return 256;
+  if (e != nullptr && std::strcmp(e, "256") == 0) return 256;
+  return 64;
 }
 
 bool CentreFirstFromEnv() {
   const char* e = std::getenv("VOPT_CUDA_ORDER");
-  return e != nullptr && std::strcmp(e, "centre") == 0;
+  return e == nullptr || std::strcmp(e, "row") != 0;
+}
+
+bool PrefetchFromEnv() {
+  const char* e = std::getenv("VOPT_CUDA_PREFETCH");
+  return e != nullptr && std::strcmp(e, "1") == 0;
 }
 
 const char* VariantName(Hist h) {
@@ -581,7 +593,7 @@ class CudaEngine : public Engine {
     const auto t = Clock::now();
     Prepared p;
     VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
-    if (p.hist == Hist::kNone) p.hist = Hist::kShared;
+    if (p.hist == Hist::kNone) p.hist = Hist::kRun;  // this call's point is the counts
     const Pose canon = CanonicalPose(pose);
     VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), nullptr));
     JointHistogram h;
@@ -652,9 +664,10 @@ class CudaEngine : public Engine {
     MarchParams params;
     int colour_bins = 0;
     size_t cells = 0;
-    Hist hist = Hist::kShared;
-    int block_threads = 256;
-    bool centre_first = false;  // tile order
+    Hist hist = Hist::kRun;
+    int block_threads = 64;
+    bool centre_first = true;  // tile order
+    bool prefetch = false;     // MarchRay<true>: the next sample's loads first
     bool fast = false;
     cudaTextureObject_t tex = 0;
   };
@@ -680,6 +693,7 @@ class CudaEngine : public Engine {
     p->hist = VariantFromEnv();
     p->block_threads = BlockThreadsFromEnv();
     p->centre_first = CentreFirstFromEnv();
+    p->prefetch = PrefetchFromEnv();
     // Per-block counts live in 32-bit shared slots: the block's samples
     // must stay below 2^32 (a bound: the box diagonal over the step).
     {
@@ -689,13 +703,17 @@ class CudaEngine : public Engine {
       const double per_ray = diag / p->params.step + 2.0;
       if (per_ray * kBlockThreads >= 4.0e9 && p->hist == Hist::kShared) p->hist = Hist::kRun;
     }
-    // TF table.
-    std::vector<kernels::Rgba> tf;
-    tf.reserve(c.tf.table.size());
-    for (const auto& e : c.tf.table) tf.push_back({e[0], e[1], e[2], e[3]});
-    VOPT_RETURN_IF_ERROR(tf_.Reserve(tf.size()));
-    VOPT_CUDA(cudaMemcpyAsync(tf_.ptr, tf.data(), tf.size() * sizeof(kernels::Rgba),
-                              cudaMemcpyHostToDevice, stream_));
+    // The TF table, uploaded once per TF: a Nelder-Mead round would
+    // otherwise pay a pageable copy for the same table.
+    if (tf_.ptr == nullptr || tf_table_ != c.tf.table) {
+      std::vector<kernels::Rgba> tf;
+      tf.reserve(c.tf.table.size());
+      for (const auto& e : c.tf.table) tf.push_back({e[0], e[1], e[2], e[3]});
+      VOPT_RETURN_IF_ERROR(tf_.Reserve(tf.size()));
+      VOPT_CUDA(cudaMemcpyAsync(tf_.ptr, tf.data(), tf.size() * sizeof(kernels::Rgba),
+                                cudaMemcpyHostToDevice, stream_));
+      tf_table_ = c.tf.table;
+    }
     p->params.tf = tf_.ptr;
     // Brick skip distances, cached per (volume, TF, range).
     if (const auto table = BrickSkipTable(v, c)) {
@@ -763,15 +781,21 @@ class CudaEngine : public Engine {
     return Status::Ok();
   }
 
-  template <class Sampler, int kThreads>
+  template <class Sampler, int kThreads, bool kPrefetch>
   Status LaunchShape(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
     switch (h) {
-      case Hist::kNone: MarchKernel<Sampler, Hist::kNone, kThreads><<<grid, kThreads, 0, stream_>>>(a, s); break;
-      case Hist::kGlobal: MarchKernel<Sampler, Hist::kGlobal, kThreads><<<grid, kThreads, 0, stream_>>>(a, s); break;
-      case Hist::kRun: MarchKernel<Sampler, Hist::kRun, kThreads><<<grid, kThreads, 0, stream_>>>(a, s); break;
+      case Hist::kNone:
+        MarchKernel<Sampler, Hist::kNone, kThreads, kPrefetch><<<grid, kThreads, 0, stream_>>>(a, s);
+        break;
+      case Hist::kGlobal:
+        MarchKernel<Sampler, Hist::kGlobal, kThreads, kPrefetch><<<grid, kThreads, 0, stream_>>>(a, s);
+        break;
+      case Hist::kRun:
+        MarchKernel<Sampler, Hist::kRun, kThreads, kPrefetch><<<grid, kThreads, 0, stream_>>>(a, s);
+        break;
       case Hist::kShared:
         if constexpr (kThreads == kBlockThreads) {
-          MarchKernel<Sampler, Hist::kShared, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
+          MarchKernel<Sampler, Hist::kShared, kThreads, kPrefetch><<<grid, kThreads, 0, stream_>>>(a, s);
         } else {
           return Internal("the shared-table kernel needs blocks of " + std::to_string(kBlockThreads) + " threads");
         }
@@ -781,21 +805,28 @@ class CudaEngine : public Engine {
     return Status::Ok();
   }
 
-  // The grid covers every view's tiles of the block shape `threads`.
+  template <class Sampler, bool kPrefetch>
+  Status LaunchPrefetch(Hist h, int threads, dim3 grid, const KernelArgs& a, const Sampler& s) {
+    if (threads == 32) return LaunchShape<Sampler, 32, kPrefetch>(h, grid, a, s);
+    if (threads == 64) return LaunchShape<Sampler, 64, kPrefetch>(h, grid, a, s);
+    return LaunchShape<Sampler, 256, kPrefetch>(h, grid, a, s);
+  }
+
+  // The grid covers every view's tiles of the block shape `p.block_threads`
+  // (256 for the shared table).
   template <class Sampler>
-  Status Launch(Hist h, int threads, bool centre_first, int width, int height, size_t views, KernelArgs a,
-                const Sampler& s) {
+  Status Launch(const Prepared& p, int width, int height, size_t views, KernelArgs a, const Sampler& s) {
+    const int threads = p.hist == Hist::kShared ? kBlockThreads : p.block_threads;
     const int tw = TileWidth(threads), th = threads / tw;
     a.tiles_x = (width + tw - 1) / tw;
     const int tiles_y = (height + th - 1) / th;
     a.tile_order = nullptr;
-    if (centre_first) {
+    if (p.centre_first) {
       VOPT_ASSIGN_OR_RETURN(a.tile_order, CentreFirstOrder(a.tiles_x, tiles_y, tw, th));
     }
     const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(views));
-    if (threads == 32) return LaunchShape<Sampler, 32>(h, grid, a, s);
-    if (threads == 64) return LaunchShape<Sampler, 64>(h, grid, a, s);
-    return LaunchShape<Sampler, 256>(h, grid, a, s);
+    if (p.prefetch) return LaunchPrefetch<Sampler, true>(p.hist, threads, grid, a, s);
+    return LaunchPrefetch<Sampler, false>(p.hist, threads, grid, a, s);
   }
 
   // CentreFirstTileOrder on the device, cached per grid shape.
@@ -838,15 +869,14 @@ class CudaEngine : public Engine {
     a.colour_bins = p.colour_bins;
     a.stats = stats_.ptr;
     a.image = image;
-    const int threads = p.hist == Hist::kShared ? kBlockThreads : p.block_threads;
     const int w = c.camera.width, h = c.camera.height;
     VOPT_CUDA(cudaEventRecord(start_, stream_));
     if (p.fast) {
-      VOPT_RETURN_IF_ERROR(Launch(p.hist, threads, p.centre_first, w, h, n, a, TexSampler{p.tex}));
+      VOPT_RETURN_IF_ERROR(Launch(p, w, h, n, a, TexSampler{p.tex}));
     } else {
       kernels::TrilinearSampler s;
       s.volume = {v.data, v.nx, v.ny, v.nz};
-      VOPT_RETURN_IF_ERROR(Launch(p.hist, threads, p.centre_first, w, h, n, a, s));
+      VOPT_RETURN_IF_ERROR(Launch(p, w, h, n, a, s));
     }
     VOPT_CUDA(cudaEventRecord(stop_, stream_));
     return Status::Ok();
@@ -914,6 +944,7 @@ class CudaEngine : public Engine {
   DeviceBuffer<uint8_t> bricks_;
   uint64_t bricks_volume_ = 0;
   std::vector<std::array<float, 4>> bricks_tf_;
+  std::vector<std::array<float, 4>> tf_table_;  // the TF tf_ holds
   double bricks_lo_ = 0.0, bricks_hi_ = 0.0;
   DeviceBuffer<CameraFrame> frames_;
   PinnedBuffer<CameraFrame> frames_host_;
