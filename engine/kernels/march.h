@@ -129,13 +129,7 @@ VOPT_HD int CeilToInt(float x) {
   return i + (static_cast<float>(i) < x ? 1 : 0);
 }
 
-// Samplers split a sample into Fetch (its loads, returning Sampler::Fetched)
-// and Value (the arithmetic on them). With kPrefetch the march issues sample
-// k+1's loads before it shades sample k, so on the GPU a long ray's memory
-// latency overlaps its shading; the values, and so every count, are the same
-// bits either way (the next position is the same expression in the same
-// float arithmetic; a prefetch a skip jumps over is dropped).
-template <bool kPrefetch = false, class Sampler, class Sink>
+template <class Sampler, class Sink>
 VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const Ray& ray,
                             Sink& sink) {
   RayOutcome out{0.0f, 0.0f, 0.0f, 0.0f, 0u, 0u};
@@ -147,8 +141,6 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
   const Vec3 inv_dir{1.0f / ray.dir.x, 1.0f / ray.dir.y, 1.0f / ray.dir.z};
   // Samples before this t lie in a brick already found visible: no lookup.
   float visible_until = -1.0f;
-  typename Sampler::Fetched ahead{};
-  int ahead_k = -1;  // the sample whose loads `ahead` holds
   int k = 0;
   while (k < n) {
     const float t = t0 + (static_cast<float>(k) + 0.5f) * p.step;
@@ -176,21 +168,7 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
       // Checking again inside a visible brick could only say "visible".
       visible_until = BrickExit(p, ray, inv_dir, bx, by, bz, 0) - p.skip_margin;
     }
-    typename Sampler::Fetched here;
-    if (kPrefetch && ahead_k == k) {
-      here = ahead;
-    } else {
-      here = sample.Fetch(gx, gy, gz);
-    }
-    if constexpr (kPrefetch) {
-      if (k + 1 < n) {
-        const float tn = t0 + (static_cast<float>(k + 1) + 0.5f) * p.step;
-        const Vec3 pn = ray.origin + tn * ray.dir;
-        ahead = sample.Fetch(pn.x * p.inv_spacing.x, pn.y * p.inv_spacing.y, pn.z * p.inv_spacing.z);
-        ahead_k = k + 1;
-      }
-    }
-    const float value = sample.Value(here);
+    const float value = sample(gx, gy, gz);
     ++out.marched;
     ++k;
     if (value != value) continue;  // a NaN node: empty, neither composited nor counted
@@ -226,10 +204,10 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
 
 // The exact sampler: software trilinear, identical in both engines.
 struct TrilinearSampler {
-  using Fetched = TrilinearCorners;
   VolumeView volume;
-  VOPT_HD Fetched Fetch(float gx, float gy, float gz) const { return FetchCorners(volume, gx, gy, gz); }
-  VOPT_HD float Value(const Fetched& q) const { return TrilinearFromCorners(q); }
+  VOPT_HD float operator()(float gx, float gy, float gz) const {
+    return SampleTrilinear(volume, gx, gy, gz);
+  }
 };
 
 }  // namespace vopt::kernels

@@ -31,49 +31,25 @@ VOPT_HD void CellAndWeight(float g, int n, int* i0, float* w) {
   *w = g - static_cast<float>(i);
 }
 
-// The eight nodes of a sample's cell and its weights: the loads of a
-// trilinear sample, apart from its arithmetic (TrilinearFromCorners), so a
-// marcher can issue the next sample's loads before it shades this one.
-struct TrilinearCorners {
-  float c000, c100, c010, c110, c001, c101, c011, c111;
-  float wx, wy, wz;
-};
-
-VOPT_HD TrilinearCorners FetchCorners(const VolumeView& v, float gx, float gy, float gz) {
+// Software trilinear at continuous index (gx, gy, gz). NaN when any of the
+// eight nodes is NaN (IEEE propagation: NaN * 0 is NaN), which is how the
+// EMPTY policy's masked samples are recognised.
+VOPT_HD float SampleTrilinear(const VolumeView& v, float gx, float gy, float gz) {
   int i, j, k;
-  TrilinearCorners q;
-  CellAndWeight(gx, v.nx, &i, &q.wx);
-  CellAndWeight(gy, v.ny, &j, &q.wy);
-  CellAndWeight(gz, v.nz, &k, &q.wz);
+  float wx, wy, wz;
+  CellAndWeight(gx, v.nx, &i, &wx);
+  CellAndWeight(gy, v.ny, &j, &wy);
+  CellAndWeight(gz, v.nz, &k, &wz);
   const size_t sx = 1, sy = static_cast<size_t>(v.nx),
                sz = static_cast<size_t>(v.nx) * static_cast<size_t>(v.ny);
   const float* p = v.data + i * sx + j * sy + k * sz;
-  q.c000 = p[0];
-  q.c100 = p[sx];
-  q.c010 = p[sy];
-  q.c110 = p[sy + sx];
-  q.c001 = p[sz];
-  q.c101 = p[sz + sx];
-  q.c011 = p[sz + sy];
-  q.c111 = p[sz + sy + sx];
-  return q;
-}
-
-// NaN when any of the eight nodes is NaN (IEEE propagation: NaN * 0 is
-// NaN), which is how the EMPTY policy's masked samples are recognised.
-VOPT_HD float TrilinearFromCorners(const TrilinearCorners& q) {
-  const float c00 = Lerp(q.c000, q.c100, q.wx);
-  const float c10 = Lerp(q.c010, q.c110, q.wx);
-  const float c01 = Lerp(q.c001, q.c101, q.wx);
-  const float c11 = Lerp(q.c011, q.c111, q.wx);
-  const float c0 = Lerp(c00, c10, q.wy);
-  const float c1 = Lerp(c01, c11, q.wy);
-  return Lerp(c0, c1, q.wz);
-}
-
-// Software trilinear at continuous index (gx, gy, gz).
-VOPT_HD float SampleTrilinear(const VolumeView& v, float gx, float gy, float gz) {
-  return TrilinearFromCorners(FetchCorners(v, gx, gy, gz));
+  const float c00 = Lerp(p[0], p[sx], wx);
+  const float c10 = Lerp(p[sy], p[sy + sx], wx);
+  const float c01 = Lerp(p[sz], p[sz + sx], wx);
+  const float c11 = Lerp(p[sz + sy], p[sz + sy + sx], wx);
+  const float c0 = Lerp(c00, c10, wy);
+  const float c1 = Lerp(c01, c11, wy);
+  return Lerp(c0, c1, wz);
 }
 
 // Normalised value v = clamp((value - lo) / (hi - lo), 0, 1), written as

@@ -69,16 +69,14 @@ using kernels::RayOutcome;
 // Hardware-filtered sampling (SPEC's fast path): texel centres at g + 0.5,
 // clamp addressing equals SPEC §1's clamp into the box.
 struct TexSampler {
-  using Fetched = float;
   cudaTextureObject_t tex;
-  __host__ __device__ float Fetch(float gx, float gy, float gz) const {
+  __host__ __device__ float operator()(float gx, float gy, float gz) const {
 #ifdef __CUDA_ARCH__
     return tex3D<float>(tex, gx + 0.5f, gy + 0.5f, gz + 0.5f);
 #else
     return 0.0f;
 #endif
   }
-  __host__ __device__ float Value(float fetched) const { return fetched; }
 };
 
 // How counted samples reach the view's global histogram.
@@ -100,9 +98,6 @@ struct TileShape {
   static constexpr int h = kThreads / w;
 };
 constexpr int kThreadsPerSm = 1024;  // 64 registers per thread
-// The prefetching march keeps a second sample's loads live: at 64
-// registers it spills, so it runs at 80 (768 threads per SM).
-constexpr int kPrefetchThreadsPerSm = 768;
 constexpr int kHashSlots = 2048;    // per block: 16 KiB of keys + counts
 constexpr int kHashProbes = 32;
 
@@ -166,8 +161,8 @@ __device__ __forceinline__ unsigned long long WarpSum(unsigned long long v) {
   return v;
 }
 
-template <class Sampler, Hist kHist, int kThreads, bool kPrefetch>
-__global__ void __launch_bounds__(kThreads, (kPrefetch ? kPrefetchThreadsPerSm : kThreadsPerSm) / kThreads)
+template <class Sampler, Hist kHist, int kThreads>
+__global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
     MarchKernel(KernelArgs a, Sampler sampler) {
   static_assert(kHist != Hist::kShared || kThreads == kBlockThreads);
   using Tile = TileShape<kThreads>;
@@ -203,17 +198,17 @@ __global__ void __launch_bounds__(kThreads, (kPrefetch ? kPrefetchThreadsPerSm :
     RayOutcome o;
     if constexpr (kHist == Hist::kNone) {
       kernels::NullSink sink;
-      o = kernels::MarchRay<kPrefetch>(a.params, sampler, ray, sink);
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
     } else if constexpr (kHist == Hist::kGlobal) {
       GlobalSink sink{hist, a.colour_bins};
-      o = kernels::MarchRay<kPrefetch>(a.params, sampler, ray, sink);
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
     } else if constexpr (kHist == Hist::kRun) {
       kernels::RunLengthSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
-      o = kernels::MarchRay<kPrefetch>(a.params, sampler, ray, sink);
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
       sink.Flush();
     } else {
       kernels::RunLengthSink<SharedTable, unsigned> sink{{s_keys, s_vals, hist}, a.colour_bins};
-      o = kernels::MarchRay<kPrefetch>(a.params, sampler, ray, sink);
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
       sink.Flush();
     }
     marched = o.marched;
@@ -464,11 +459,6 @@ bool CentreFirstFromEnv() {
   return e == nullptr || std::strcmp(e, "row") != 0;
 }
 
-bool PrefetchFromEnv() {
-  const char* e = std::getenv("VOPT_CUDA_PREFETCH");
-  return e != nullptr && std::strcmp(e, "1") == 0;
-}
-
 const char* VariantName(Hist h) {
   switch (h) {
     case Hist::kNone: return "none";
@@ -667,7 +657,6 @@ class CudaEngine : public Engine {
     Hist hist = Hist::kRun;
     int block_threads = 64;
     bool centre_first = true;  // tile order
-    bool prefetch = false;     // MarchRay<true>: the next sample's loads first
     bool fast = false;
     cudaTextureObject_t tex = 0;
   };
@@ -693,7 +682,6 @@ class CudaEngine : public Engine {
     p->hist = VariantFromEnv();
     p->block_threads = BlockThreadsFromEnv();
     p->centre_first = CentreFirstFromEnv();
-    p->prefetch = PrefetchFromEnv();
     // Per-block counts live in 32-bit shared slots: the block's samples
     // must stay below 2^32 (a bound: the box diagonal over the step).
     {
@@ -781,21 +769,21 @@ class CudaEngine : public Engine {
     return Status::Ok();
   }
 
-  template <class Sampler, int kThreads, bool kPrefetch>
+  template <class Sampler, int kThreads>
   Status LaunchShape(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
     switch (h) {
       case Hist::kNone:
-        MarchKernel<Sampler, Hist::kNone, kThreads, kPrefetch><<<grid, kThreads, 0, stream_>>>(a, s);
+        MarchKernel<Sampler, Hist::kNone, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
         break;
       case Hist::kGlobal:
-        MarchKernel<Sampler, Hist::kGlobal, kThreads, kPrefetch><<<grid, kThreads, 0, stream_>>>(a, s);
+        MarchKernel<Sampler, Hist::kGlobal, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
         break;
       case Hist::kRun:
-        MarchKernel<Sampler, Hist::kRun, kThreads, kPrefetch><<<grid, kThreads, 0, stream_>>>(a, s);
+        MarchKernel<Sampler, Hist::kRun, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
         break;
       case Hist::kShared:
         if constexpr (kThreads == kBlockThreads) {
-          MarchKernel<Sampler, Hist::kShared, kThreads, kPrefetch><<<grid, kThreads, 0, stream_>>>(a, s);
+          MarchKernel<Sampler, Hist::kShared, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
         } else {
           return Internal("the shared-table kernel needs blocks of " + std::to_string(kBlockThreads) + " threads");
         }
@@ -803,13 +791,6 @@ class CudaEngine : public Engine {
     }
     VOPT_CUDA(cudaGetLastError());
     return Status::Ok();
-  }
-
-  template <class Sampler, bool kPrefetch>
-  Status LaunchPrefetch(Hist h, int threads, dim3 grid, const KernelArgs& a, const Sampler& s) {
-    if (threads == 32) return LaunchShape<Sampler, 32, kPrefetch>(h, grid, a, s);
-    if (threads == 64) return LaunchShape<Sampler, 64, kPrefetch>(h, grid, a, s);
-    return LaunchShape<Sampler, 256, kPrefetch>(h, grid, a, s);
   }
 
   // The grid covers every view's tiles of the block shape `p.block_threads`
@@ -825,8 +806,9 @@ class CudaEngine : public Engine {
       VOPT_ASSIGN_OR_RETURN(a.tile_order, CentreFirstOrder(a.tiles_x, tiles_y, tw, th));
     }
     const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(views));
-    if (p.prefetch) return LaunchPrefetch<Sampler, true>(p.hist, threads, grid, a, s);
-    return LaunchPrefetch<Sampler, false>(p.hist, threads, grid, a, s);
+    if (threads == 32) return LaunchShape<Sampler, 32>(p.hist, grid, a, s);
+    if (threads == 64) return LaunchShape<Sampler, 64>(p.hist, grid, a, s);
+    return LaunchShape<Sampler, 256>(p.hist, grid, a, s);
   }
 
   // CentreFirstTileOrder on the device, cached per grid shape.
