@@ -11,7 +11,6 @@
 #include "kernels/march.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
-#include "synthetic.h"
 
 namespace vopt {
 namespace {
@@ -379,75 +378,6 @@ TEST(March, ConstantColumnByHand) {
   EXPECT_EQ(sink2.cells.size(), 4u);
   EXPECT_EQ(o.marched, 4u);
   EXPECT_EQ(o.skipped, 4u);
-}
-
-// MarchRay<true> (two samples shaded at once, the CUDA engine's paired
-// variant) against the plain march: the same samples, values, cells and
-// outcome bits for every ray, with empty-space jumps, NaN nodes and early
-// termination all in play.
-// Counts the NaN samples a march shades (the EMPTY policy's masked nodes).
-struct NanCountingSampler {
-  kernels::TrilinearSampler inner;
-  uint64_t* nans;
-  float operator()(float gx, float gy, float gz) const {
-    const float v = inner(gx, gy, gz);
-    if (v != v) ++*nans;
-    return v;
-  }
-};
-
-TEST(March, PairedChangesNoSampleOrCount) {
-  engine::Volume host = testing::MakeBlobs(24);
-  testing::MaskBelowX(&host, 4);
-  auto cpu = engine::CreateEngine(engine::EngineKind::kCpu);
-  ASSERT_TRUE(cpu.ok());
-  auto resident = cpu.value()->Upload(host, engine::NanPolicy::kEmpty);
-  ASSERT_TRUE(resident.ok()) << resident.status().ToString();
-  const engine::ResidentVolume& v = *resident.value();
-  uint64_t rays = 0, jumps = 0, terminated = 0, nan_samples = 0;
-  for (auto [ert, count] : {std::pair{0.0, engine::CountMode::kVisible}, {0.6, engine::CountMode::kVisible},
-                            {0.6, engine::CountMode::kAll}}) {
-    engine::ViewConfig c;
-    c.metric.count = count;
-    c.tf = engine::BuildTransferFunction(engine::DefaultTransferFunctionSpec()).value();
-    c.camera.width = c.camera.height = 24;
-    c.metric.nan_policy = engine::NanPolicy::kEmpty;
-    c.metric.ert = ert;
-    kernels::MarchParams p = engine::MakeMarchParams(v, c);
-    std::vector<kernels::Rgba> tf;
-    for (const auto& e : c.tf.table) tf.push_back({e[0], e[1], e[2], e[3]});
-    p.tf = tf.data();
-    const auto skip = engine::BrickSkipTable(v, c);  // none for count = ALL
-    ASSERT_EQ(skip == nullptr, count == engine::CountMode::kAll);
-    p.brick_skip = skip ? skip->data() : nullptr;
-    const kernels::TrilinearSampler s{{host.data.data(), host.nx, host.ny, host.nz}};
-    const NanCountingSampler counting{s, &nan_samples};
-    for (Pose pose : {Pose{0.3, 0.2}, Pose{-2.0, 1.1}, Pose{1.0, kPi / 2}, Pose{2.5, -kPi / 2}}) {
-      const kernels::CameraFrame f = engine::MakeCameraFrame(v, c.camera, engine::CanonicalPose(pose));
-      for (int j = 0; j < f.height; ++j) {
-        for (int i = 0; i < f.width; ++i) {
-          const kernels::Ray ray = kernels::PixelRay(f, i, j);
-          RecordingSink plain_sink, paired_sink;
-          const auto a = kernels::MarchRay<false>(p, counting, ray, plain_sink);
-          const auto b = kernels::MarchRay<true>(p, s, ray, paired_sink);
-          ASSERT_EQ(a.marched, b.marched) << "pixel " << i << "," << j;
-          ASSERT_EQ(a.skipped, b.skipped) << "pixel " << i << "," << j;
-          ASSERT_EQ(plain_sink.cells, paired_sink.cells) << "pixel " << i << "," << j;
-          for (auto [x, y] : {std::pair{a.r, b.r}, {a.g, b.g}, {a.b, b.b}, {a.a, b.a}}) {
-            ASSERT_EQ(kernels::FloatToBits(x), kernels::FloatToBits(y)) << "pixel " << i << "," << j;
-          }
-          ++rays;
-          if (a.skipped > 0 && a.a < 0.6f) ++jumps;
-          if (ert > 0 && a.a >= 0.6f) ++terminated;
-        }
-      }
-    }
-  }
-  // The cases the pairing must survive did occur.
-  EXPECT_GT(jumps, 0u);
-  EXPECT_GT(terminated, 0u);
-  EXPECT_GT(nan_samples, 0u);
-  EXPECT_EQ(rays, 3u * 4u * 24u * 24u);
 }
 
 }  // namespace

@@ -129,58 +129,7 @@ VOPT_HD int CeilToInt(float x) {
   return i + (static_cast<float>(i) < x ? 1 : 0);
 }
 
-// What a sample contributes before compositing: independent of every
-// other sample, so two of them can be shaded at once.
-struct ShadedSample {
-  bool empty;    // a NaN node: neither composited nor counted
-  bool visible;  // TF opacity > 0
-  float v;       // normalised value (0 when empty)
-  Rgba c;        // TF colour
-  float alpha;   // corrected opacity (0 when invisible)
-};
-
-VOPT_HD ShadedSample Shade(const MarchParams& p, float value) {
-  ShadedSample s;
-  s.empty = value != value;
-  s.v = s.empty ? 0.0f : NormaliseValue(value, p.range);
-  s.c = LookupTf(p.tf, p.tf_size, s.v);
-  s.visible = s.c.a > 0.0f;
-  s.alpha = s.visible ? CorrectedOpacity(s.c.a, p.density, p.exponent, p.exponent_form) : 0.0f;
-  return s;
-}
-
-// The ray's running state: the composited colour, in sample order.
-struct Composite {
-  float r = 0.0f, g = 0.0f, b = 0.0f, a = 0.0f;
-};
-
-// Composites and counts one shaded sample, in ray order; true when early
-// termination ends the ray.
-template <class Sink>
-VOPT_HD bool Consume(const MarchParams& p, const ShadedSample& s, Composite& acc, Sink& sink) {
-  if (s.empty) return false;
-  if (!s.visible && !p.count_all) return false;
-  if (s.visible) {
-    const float weight = (1.0f - acc.a) * s.alpha;
-    acc.r += weight * s.c.r;
-    acc.g += weight * s.c.g;
-    acc.b += weight * s.c.b;
-    acc.a += weight;
-  }
-  const int x = ValueBin(s.v, p.value_bins);
-  const int y = p.colour_sample
-                    ? ColourBin(s.alpha * s.c.r, s.alpha * s.c.g, s.alpha * s.c.b, p.colour_levels)
-                    : ColourBin(acc.r, acc.g, acc.b, p.colour_levels);
-  sink.Count(x, y);
-  return acc.a >= p.ert;
-}
-
-// kPaired: where sample k+1 needs no brick lookup (it lies in a brick
-// already found visible, or skipping is off), samples k and k+1 are fetched
-// and shaded together and then composited in order. The same samples, values
-// and counts as one at a time (the CPU test checks every bit); on the GPU a
-// long ray's two shading chains overlap.
-template <bool kPaired = false, class Sampler, class Sink>
+template <class Sampler, class Sink>
 VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const Ray& ray,
                             Sink& sink) {
   RayOutcome out{0.0f, 0.0f, 0.0f, 0.0f, 0u, 0u};
@@ -188,7 +137,7 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
   const Vec3 zero{0.0f, 0.0f, 0.0f};
   if (!IntersectBox(ray, zero, p.box_hi, &t0, &t1)) return out;
   const int n = SampleCount(t0, t1, p.step);
-  Composite acc;
+  float cr = 0.0f, cg = 0.0f, cb = 0.0f, ca = 0.0f;
   const Vec3 inv_dir{1.0f / ray.dir.x, 1.0f / ray.dir.y, 1.0f / ray.dir.z};
   // Samples before this t lie in a brick already found visible: no lookup.
   float visible_until = -1.0f;
@@ -219,40 +168,37 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
       // Checking again inside a visible brick could only say "visible".
       visible_until = BrickExit(p, ray, inv_dir, bx, by, bz, 0) - p.skip_margin;
     }
-    if constexpr (kPaired) {
-      const float t2 = t0 + (static_cast<float>(k + 1) + 0.5f) * p.step;
-      if (k + 1 < n && (p.brick_skip == nullptr || t2 < visible_until)) {
-        const Vec3 pos2 = ray.origin + t2 * ray.dir;
-        const ShadedSample s1 = Shade(p, sample(gx, gy, gz));
-        const ShadedSample s2 =
-            Shade(p, sample(pos2.x * p.inv_spacing.x, pos2.y * p.inv_spacing.y, pos2.z * p.inv_spacing.z));
-        ++out.marched;
-        ++k;
-        if (Consume(p, s1, acc, sink)) {
-          out.skipped += static_cast<uint32_t>(n - k);
-          break;
-        }
-        ++out.marched;
-        ++k;
-        if (Consume(p, s2, acc, sink)) {
-          out.skipped += static_cast<uint32_t>(n - k);
-          break;
-        }
-        continue;
-      }
-    }
-    const ShadedSample s = Shade(p, sample(gx, gy, gz));
+    const float value = sample(gx, gy, gz);
     ++out.marched;
     ++k;
-    if (Consume(p, s, acc, sink)) {
+    if (value != value) continue;  // a NaN node: empty, neither composited nor counted
+    const float v = NormaliseValue(value, p.range);
+    const Rgba c = LookupTf(p.tf, p.tf_size, v);
+    const bool visible = c.a > 0.0f;
+    if (!visible && !p.count_all) continue;
+    float alpha = 0.0f;
+    if (visible) {
+      alpha = CorrectedOpacity(c.a, p.density, p.exponent, p.exponent_form);
+      const float weight = (1.0f - ca) * alpha;
+      cr += weight * c.r;
+      cg += weight * c.g;
+      cb += weight * c.b;
+      ca += weight;
+    }
+    const int x = ValueBin(v, p.value_bins);
+    const int y = p.colour_sample
+                      ? ColourBin(alpha * c.r, alpha * c.g, alpha * c.b, p.colour_levels)
+                      : ColourBin(cr, cg, cb, p.colour_levels);
+    sink.Count(x, y);
+    if (ca >= p.ert) {
       out.skipped += static_cast<uint32_t>(n - k);
       break;
     }
   }
-  out.r = acc.r;
-  out.g = acc.g;
-  out.b = acc.b;
-  out.a = acc.a;
+  out.r = cr;
+  out.g = cg;
+  out.b = cb;
+  out.a = ca;
   return out;
 }
 

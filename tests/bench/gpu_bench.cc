@@ -3,7 +3,6 @@
 //
 //   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile] [--no-search]
 //             [--hist run|shared|global] [--block 256|64|32] [--order row|centre]
-//             [--paired 0|1|2]
 //
 // For each volume (synthetic N^3 float and the ironprot volume upsampled
 // trilinearly to N^3, N = 128, 256, 512, 1024) and image (256^2, 512^2,
@@ -65,10 +64,7 @@ struct Kernel {
   std::string hist = "run";  // the engine's defaults
   std::string block = "64";
   std::string order = "centre";
-  std::string paired = "0";
-  std::string Name() const {
-    return hist + "/" + block + (order == "row" ? "" : "/" + order) + (paired == "0" ? "" : "/paired" + paired);
-  }
+  std::string Name() const { return hist + "/" + block + (order == "row" ? "" : "/" + order); }
 };
 Kernel g_default_kernel;
 
@@ -76,7 +72,6 @@ void UseKernel(const Kernel& k) {
   setenv("VOPT_CUDA_HIST", k.hist.c_str(), 1);
   setenv("VOPT_CUDA_BLOCK", k.block.c_str(), 1);
   setenv("VOPT_CUDA_ORDER", k.order.c_str(), 1);
-  setenv("VOPT_CUDA_PAIRED", k.paired.c_str(), 1);
 }
 
 Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
@@ -179,7 +174,6 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--hist") == 0 && i + 1 < argc) g_default_kernel.hist = argv[++i];
     if (std::strcmp(argv[i], "--block") == 0 && i + 1 < argc) g_default_kernel.block = argv[++i];
     if (std::strcmp(argv[i], "--order") == 0 && i + 1 < argc) g_default_kernel.order = argv[++i];
-    if (std::strcmp(argv[i], "--paired") == 0 && i + 1 < argc) g_default_kernel.paired = argv[++i];
     if (std::strcmp(argv[i], "--no-search") == 0) no_search = true;
   }
   UseKernel(g_default_kernel);
@@ -287,9 +281,8 @@ int main(int argc, char** argv) {
         // Histogram variants and block shapes on the target case, and the
         // kernel time of small batches (a Nelder-Mead round is 1-2 views).
         const std::vector<Kernel> kernels = {
-            {"shared", "256", "row"},        {"run", "64", "centre"},         {"run", "64", "centre", "1"},
-            {"run", "64", "centre", "2"},    {"run", "32", "centre", "1"},    {"run", "256", "centre", "1"},
-            {"none", "64", "centre"},        {"none", "64", "centre", "1"},   {"none", "64", "centre", "2"}};
+            {"shared", "256", "row"}, {"run", "256", "row"},    {"run", "64", "row"},  {"run", "256", "centre"},
+            {"run", "64", "centre"},  {"run", "32", "centre"},  {"none", "64", "centre"}};
         for (const Kernel& k : kernels) {
           const Kernel saved = g_default_kernel;
           g_default_kernel = k;
@@ -326,12 +319,10 @@ int main(int argc, char** argv) {
           Kernel kernel;
           bool speculate = false;
         };
-        const Kernel paired = {"run", "64", "centre", "1"};
         const Search searches[] = {
-            {false, g_default_kernel},             {true, g_default_kernel},    {false, {"shared", "256", "row"}},
-            {false, paired},                       {true, paired},              {false, paired, true},
-            {false, {"run", "64", "centre", "2"}}, {false, {"run", "32", "centre", "1"}},
-            {false, {"run", "256", "centre", "1"}}};
+            {false, g_default_kernel},          {true, g_default_kernel},           {false, g_default_kernel, true},
+            {false, {"shared", "256", "row"}},  {false, {"run", "64", "row"}},      {false, {"run", "256", "centre"}},
+            {false, {"run", "32", "centre"}}};
         for (const auto& [fast, kernel, speculate] : searches) {
           UseKernel(kernel);
           ViewConfig bc = c;

@@ -98,9 +98,6 @@ struct TileShape {
   static constexpr int h = kThreads / w;
 };
 constexpr int kThreadsPerSm = 1024;  // 64 registers per thread
-// Pairing 0: MarchRay<false>; 1: MarchRay<true> at 64 registers (no
-// spills); 2: MarchRay<true> at 80 registers, 768 threads per SM.
-constexpr int kWidePairedThreadsPerSm = 768;
 constexpr int kHashSlots = 2048;    // per block: 16 KiB of keys + counts
 constexpr int kHashProbes = 32;
 
@@ -164,8 +161,8 @@ __device__ __forceinline__ unsigned long long WarpSum(unsigned long long v) {
   return v;
 }
 
-template <class Sampler, Hist kHist, int kThreads, int kPairing>
-__global__ void __launch_bounds__(kThreads, (kPairing == 2 ? kWidePairedThreadsPerSm : kThreadsPerSm) / kThreads)
+template <class Sampler, Hist kHist, int kThreads>
+__global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
     MarchKernel(KernelArgs a, Sampler sampler) {
   static_assert(kHist != Hist::kShared || kThreads == kBlockThreads);
   using Tile = TileShape<kThreads>;
@@ -201,17 +198,17 @@ __global__ void __launch_bounds__(kThreads, (kPairing == 2 ? kWidePairedThreadsP
     RayOutcome o;
     if constexpr (kHist == Hist::kNone) {
       kernels::NullSink sink;
-      o = kernels::MarchRay<kPairing != 0>(a.params, sampler, ray, sink);
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
     } else if constexpr (kHist == Hist::kGlobal) {
       GlobalSink sink{hist, a.colour_bins};
-      o = kernels::MarchRay<kPairing != 0>(a.params, sampler, ray, sink);
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
     } else if constexpr (kHist == Hist::kRun) {
       kernels::RunLengthSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
-      o = kernels::MarchRay<kPairing != 0>(a.params, sampler, ray, sink);
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
       sink.Flush();
     } else {
       kernels::RunLengthSink<SharedTable, unsigned> sink{{s_keys, s_vals, hist}, a.colour_bins};
-      o = kernels::MarchRay<kPairing != 0>(a.params, sampler, ray, sink);
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
       sink.Flush();
     }
     marched = o.marched;
@@ -462,15 +459,6 @@ bool CentreFirstFromEnv() {
   return e == nullptr || std::strcmp(e, "row") != 0;
 }
 
-// VOPT_CUDA_PAIRED=1|2: MarchRay<true>, two samples shaded at once (2: with
-// 80 registers).
-int PairingFromEnv() {
-  const char* e = std::getenv("VOPT_CUDA_PAIRED");
-  if (e != nullptr && std::strcmp(e, "1") == 0) return 1;
-  if (e != nullptr && std::strcmp(e, "2") == 0) return 2;
-  return 0;
-}
-
 const char* VariantName(Hist h) {
   switch (h) {
     case Hist::kNone: return "none";
@@ -669,7 +657,6 @@ class CudaEngine : public Engine {
     Hist hist = Hist::kRun;
     int block_threads = 64;
     bool centre_first = true;  // tile order
-    int pairing = 0;           // PairingFromEnv
     bool fast = false;
     cudaTextureObject_t tex = 0;
   };
@@ -695,7 +682,6 @@ class CudaEngine : public Engine {
     p->hist = VariantFromEnv();
     p->block_threads = BlockThreadsFromEnv();
     p->centre_first = CentreFirstFromEnv();
-    p->pairing = PairingFromEnv();
     // Per-block counts live in 32-bit shared slots: the block's samples
     // must stay below 2^32 (a bound: the box diagonal over the step).
     {
@@ -783,21 +769,21 @@ class CudaEngine : public Engine {
     return Status::Ok();
   }
 
-  template <class Sampler, int kThreads, int kPairing>
+  template <class Sampler, int kThreads>
   Status LaunchShape(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s) {
     switch (h) {
       case Hist::kNone:
-        MarchKernel<Sampler, Hist::kNone, kThreads, kPairing><<<grid, kThreads, 0, stream_>>>(a, s);
+        MarchKernel<Sampler, Hist::kNone, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
         break;
       case Hist::kGlobal:
-        MarchKernel<Sampler, Hist::kGlobal, kThreads, kPairing><<<grid, kThreads, 0, stream_>>>(a, s);
+        MarchKernel<Sampler, Hist::kGlobal, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
         break;
       case Hist::kRun:
-        MarchKernel<Sampler, Hist::kRun, kThreads, kPairing><<<grid, kThreads, 0, stream_>>>(a, s);
+        MarchKernel<Sampler, Hist::kRun, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
         break;
       case Hist::kShared:
         if constexpr (kThreads == kBlockThreads) {
-          MarchKernel<Sampler, Hist::kShared, kThreads, kPairing><<<grid, kThreads, 0, stream_>>>(a, s);
+          MarchKernel<Sampler, Hist::kShared, kThreads><<<grid, kThreads, 0, stream_>>>(a, s);
         } else {
           return Internal("the shared-table kernel needs blocks of " + std::to_string(kBlockThreads) + " threads");
         }
@@ -805,13 +791,6 @@ class CudaEngine : public Engine {
     }
     VOPT_CUDA(cudaGetLastError());
     return Status::Ok();
-  }
-
-  template <class Sampler, int kPairing>
-  Status LaunchPairing(Hist h, int threads, dim3 grid, const KernelArgs& a, const Sampler& s) {
-    if (threads == 32) return LaunchShape<Sampler, 32, kPairing>(h, grid, a, s);
-    if (threads == 64) return LaunchShape<Sampler, 64, kPairing>(h, grid, a, s);
-    return LaunchShape<Sampler, 256, kPairing>(h, grid, a, s);
   }
 
   // The grid covers every view's tiles of the block shape `p.block_threads`
@@ -827,9 +806,9 @@ class CudaEngine : public Engine {
       VOPT_ASSIGN_OR_RETURN(a.tile_order, CentreFirstOrder(a.tiles_x, tiles_y, tw, th));
     }
     const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(views));
-    if (p.pairing == 1) return LaunchPairing<Sampler, 1>(p.hist, threads, grid, a, s);
-    if (p.pairing == 2) return LaunchPairing<Sampler, 2>(p.hist, threads, grid, a, s);
-    return LaunchPairing<Sampler, 0>(p.hist, threads, grid, a, s);
+    if (threads == 32) return LaunchShape<Sampler, 32>(p.hist, grid, a, s);
+    if (threads == 64) return LaunchShape<Sampler, 64>(p.hist, grid, a, s);
+    return LaunchShape<Sampler, 256>(p.hist, grid, a, s);
   }
 
   // CentreFirstTileOrder on the device, cached per grid shape.
