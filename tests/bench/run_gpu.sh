@@ -7,8 +7,8 @@
 # BASE_BIN=dir   also run an older build's quick bench (same card, same call)
 # NCU=1          profile a few march kernels of `gpu_bench --profile` with ncu
 # VARIANTS=1     also the conformance tests and the table (no maps or searches)
-#                under other kernel variants (block shape, tile order, shared
-#                table); $OUT/variants.log
+#                under kernel variants other than the default run/64/centre
+#                (block shape, tile order, shared table); $OUT/variants.log
 # SKIP_TESTS=1, SKIP_BENCH=1
 # At most 8 files come back from $OUT: keep to card, tests, cli, bench,
 # bench_base, ncu, variants.
@@ -39,7 +39,7 @@ if [ "${SKIP_TESTS:-0}" != 1 ]; then
   } > "$OUT/cli.log" 2>&1
   grep -o '"mi_bits":[^,]*' "$OUT/cli.log"
   if [ "${VARIANTS:-0}" = 1 ]; then
-    for k in "run 256 row" "run 256 centre" "run 32 centre" "run 64 centre"; do
+    for k in "shared 256 row" "run 256 row" "run 256 centre" "run 32 centre"; do
       set -- $k
       echo "=== conformance with VOPT_CUDA_HIST=$1 VOPT_CUDA_BLOCK=$2 VOPT_CUDA_ORDER=$3" >> "$OUT/tests.log"
       VOPT_CUDA_HIST=$1 VOPT_CUDA_BLOCK=$2 VOPT_CUDA_ORDER=$3 timeout 60 "$BIN/conformance_gpu_test" --gtest_brief=1 >> "$OUT/tests.log" 2>&1
@@ -53,7 +53,7 @@ if [ "${SKIP_BENCH:-0}" != 1 ]; then
   tail -32 "$OUT/bench.log"
 fi
 if [ "${VARIANTS:-0}" = 1 ]; then
-  for k in "run 256 row" "run 256 centre" "run 64 centre"; do
+  for k in "shared 256 row" "run 256 row" "run 256 centre"; do
     set -- $k
     echo "=== table with --hist $1 --block $2 --order $3" >> "$OUT/variants.log"
     timeout 120 "$BIN/gpu_bench" --no-search --hist $1 --block $2 --order $3 >> "$OUT/variants.log" 2>&1
