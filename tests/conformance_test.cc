@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <numbers>
 #include <string>
@@ -395,6 +396,34 @@ TEST_P(Conformance, TooLargeVolumeIsRefused) {
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted) << r.status().ToString();
   EXPECT_NE(r.status().message().find("needs"), std::string::npos) << r.status().message();
+}
+
+// The CUDA engine's kernel-variant variables refuse values they do not know
+// (a typo would otherwise measure the default under another name); the
+// volume already uploaded stays usable.
+TEST_P(Conformance, UnknownKernelVariantIsRefused) {
+  if (GetParam() == EngineKind::kCpu) GTEST_SKIP() << "the cpu engine has no kernel variants";
+  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
+  ASSERT_TRUE(vol);
+  const ViewConfig c = BaseConfig();
+  const std::vector<Pose> pose = {{0.3, 0.2}};
+  for (const char* name : {"VOPT_CUDA_HIST", "VOPT_CUDA_BLOCK", "VOPT_CUDA_ORDER"}) {
+    const char* was = std::getenv(name);
+    const std::string saved = was ? was : "";
+    setenv(name, "128", 1);
+    auto bad = engine_->EvaluateViews(*vol, c, pose);
+    if (was) {
+      setenv(name, saved.c_str(), 1);
+    } else {
+      unsetenv(name);
+    }
+    ASSERT_FALSE(bad.ok()) << name;
+    EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument) << bad.status().ToString();
+    EXPECT_NE(bad.status().message().find(std::string(name) + "=128 invalid"), std::string::npos)
+        << bad.status().message();
+    auto good = engine_->EvaluateViews(*vol, c, pose);
+    ASSERT_TRUE(good.ok()) << name << ": " << good.status().ToString();
+  }
 }
 
 TEST_P(Conformance, MemoryAccountsForResidentVolumes) {

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <initializer_list>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -432,31 +433,38 @@ using PinnedBuffer = CudaBuffer<T, true>;
 
 std::atomic<uint64_t> g_next_volume_id{1};
 
-// Defaults from run 4 (H100, a5211a1): `run` with 8x8 blocks in
-// centre-first order passed the GPU conformance suite and was the fastest
-// at 256^3 / 512^2 in batches (0.265 ms per view on synth256 against 0.293
-// for shared/256/row) and in the best-view search (32.5 against 40.4 ms on
-// synth256, 19.7 against 41.2 on ironprot-up256). The others stay as
-// variants for measurement.
-Hist VariantFromEnv() {
-  const char* e = std::getenv("VOPT_CUDA_HIST");
-  if (e == nullptr) return Hist::kRun;
-  if (std::strcmp(e, "none") == 0) return Hist::kNone;
-  if (std::strcmp(e, "global") == 0) return Hist::kGlobal;
-  if (std::strcmp(e, "shared") == 0) return Hist::kShared;
-  return Hist::kRun;
+// One of `choices` from the diagnostic variable `name`; index 0 (the
+// default) when it is unset or empty. Any other value is refused, so a typo
+// never measures the default under another name.
+StatusOr<int> EnvChoice(const char* name, std::initializer_list<const char*> choices) {
+  const char* e = std::getenv(name);
+  if (e == nullptr || *e == '\0') return 0;
+  std::string allowed;
+  int k = 0;
+  for (const char* c : choices) {
+    if (std::strcmp(e, c) == 0) return k;
+    allowed += (k == 0 ? "" : k + 1 == static_cast<int>(choices.size()) ? " or " : ", ") + std::string(c);
+    ++k;
+  }
+  return InvalidArgument(std::string(name) + "=" + e + " invalid: expected " + allowed);
 }
 
-int BlockThreadsFromEnv() {
-  const char* e = std::getenv("VOPT_CUDA_BLOCK");
-  if (e != nullptr && std::strcmp(e, "32") == 0) return 32;
-  if (e != nullptr && std::strcmp(e, "256") == 0) return 256;
-  return 64;
-}
-
-bool CentreFirstFromEnv() {
-  const char* e = std::getenv("VOPT_CUDA_ORDER");
-  return e == nullptr || std::strcmp(e, "row") != 0;
+// Kernel variants by environment (VOPT_CUDA_HIST, _BLOCK, _ORDER). Defaults
+// from run 4 (H100, a5211a1): `run` with 8x8 blocks in centre-first order
+// passed the GPU conformance suite and was the fastest at 256^3 / 512^2 in
+// batches (0.265 ms per view on synth256 against 0.293 for shared/256/row)
+// and in the best-view search (32.5 against 40.4 ms on synth256, 19.7
+// against 41.2 on ironprot-up256). The others stay for measurement.
+Status VariantFromEnv(Hist* hist, int* block_threads, bool* centre_first) {
+  constexpr Hist kHists[] = {Hist::kRun, Hist::kShared, Hist::kGlobal, Hist::kNone};
+  VOPT_ASSIGN_OR_RETURN(const int h, EnvChoice("VOPT_CUDA_HIST", {"run", "shared", "global", "none"}));
+  constexpr int kBlocks[] = {64, 32, 256};
+  VOPT_ASSIGN_OR_RETURN(const int b, EnvChoice("VOPT_CUDA_BLOCK", {"64", "32", "256"}));
+  VOPT_ASSIGN_OR_RETURN(const int o, EnvChoice("VOPT_CUDA_ORDER", {"centre", "row"}));
+  *hist = kHists[h];
+  *block_threads = kBlocks[b];
+  *centre_first = o == 0;
+  return Status::Ok();
 }
 
 const char* VariantName(Hist h) {
@@ -679,9 +687,7 @@ class CudaEngine : public Engine {
     const int l = c.metric.colour_levels;
     p->colour_bins = l * l * l;
     p->cells = static_cast<size_t>(c.metric.value_bins) * p->colour_bins;
-    p->hist = VariantFromEnv();
-    p->block_threads = BlockThreadsFromEnv();
-    p->centre_first = CentreFirstFromEnv();
+    VOPT_RETURN_IF_ERROR(VariantFromEnv(&p->hist, &p->block_threads, &p->centre_first));
     // Per-block counts live in 32-bit shared slots: the block's samples
     // must stay below 2^32 (a bound: the box diagonal over the step).
     {
