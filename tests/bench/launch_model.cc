@@ -71,7 +71,7 @@ struct Block {
 
 // One view's blocks in launch order, as MarchKernel maps them to pixels.
 std::vector<Block> ViewBlocks(const std::vector<double>& work, int w, int h, int threads, bool centre) {
-  const int tw = threads >= 256 ? 16 : 8, th = threads / tw;
+  const int tw = TileWidth(threads), th = threads / tw;
   const int tx = (w + tw - 1) / tw, ty = (h + th - 1) / th;
   std::vector<int> order(static_cast<size_t>(tx) * ty);
   for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);

@@ -92,7 +92,6 @@ enum class Hist : int {
 // A warp always covers 8 x 4 pixels. Small blocks let the block scheduler
 // balance the tail of a launch of few views (rays differ in length).
 constexpr int kBlockThreads = 256;  // the shared-table variant's block
-constexpr int TileWidth(int threads) { return threads >= 256 ? 16 : 8; }
 template <int kThreads>
 struct TileShape {
   static constexpr int w = TileWidth(kThreads);

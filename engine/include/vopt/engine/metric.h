@@ -70,6 +70,10 @@ std::shared_ptr<const std::vector<uint8_t>> BrickSkipTable(const ResidentVolume&
 // sooner (the CUDA engine's centre order; tests/bench/launch_model).
 std::vector<int> CentreFirstTileOrder(int tiles_x, int tiles_y, int tile_w, int tile_h);
 
+// The CUDA kernel's pixel tile for a block of `threads` (256, 64 or 32):
+// 16 wide for 256 threads, else 8; the height is threads / width.
+constexpr int TileWidth(int threads) { return threads >= 256 ? 16 : 8; }
+
 // Everything MarchRay needs except device pointers, which the engine sets:
 // tf and brick_skip are left null.
 kernels::MarchParams MakeMarchParams(const ResidentVolume& volume, const ViewConfig& config);
