@@ -9,9 +9,11 @@ ARG CUDA_VERSION=12.6.3
 ARG UBUNTU=ubuntu24.04
 
 FROM nvidia/cuda:${CUDA_VERSION}-devel-${UBUNTU} AS build
-RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      cmake ninja-build g++ pkg-config zlib1g-dev libpng-dev nlohmann-json3-dev libspdlog-dev \
-      libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc libgtest-dev \
+# The build packages are scripts/packages.txt, the list scripts/install_deps.sh
+# installs too: one list, so the container and a developer's machine build alike.
+COPY scripts/packages.txt /tmp/packages.txt
+RUN apt-get update && sed -e 's/#.*//' -e '/^[[:space:]]*$/d' /tmp/packages.txt \
+      | DEBIAN_FRONTEND=noninteractive xargs apt-get install -y --no-install-recommends \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
@@ -25,7 +27,8 @@ RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DVOPT_ENABLE_CUDA=
 
 FROM nvidia/cuda:${CUDA_VERSION}-runtime-${UBUNTU}
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libgrpc++1.51t64 libgrpc29t64 libprotobuf32t64 libspdlog1.12 libfmt9 libpng16-16t64 zlib1g ca-certificates \
+      libgrpc++1.51t64 libgrpc29t64 libprotobuf32t64 libspdlog1.12 libfmt9 libpng16-16t64 zlib1g libbz2-1.0 \
+      libcairo2 fonts-dejavu-core ca-certificates \
     && rm -rf /var/lib/apt/lists/* \
     && groupadd --system --gid 10001 vopt \
     && useradd --system --uid 10001 --gid vopt --home-dir /var/lib/vopt --create-home --shell /usr/sbin/nologin vopt

@@ -4,13 +4,9 @@
 # (/usr/local/cuda), and the CPU engine serves everywhere else.
 set -euo pipefail
 
-packages=(
-  build-essential cmake ninja-build pkg-config git
-  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
-  libglm-dev libspdlog-dev nlohmann-json3-dev
-  libgtest-dev libgmock-dev zlib1g-dev libpng-dev
-  python3 python3-grpcio python3-grpc-tools python3-numpy
-)
+here=$(cd "$(dirname "$0")" && pwd)
+# One package a line; '#' starts a comment.
+mapfile -t packages < <(sed -e 's/#.*//' -e '/^[[:space:]]*$/d' "$here/packages.txt" "$here/packages-test.txt")
 
 missing=()
 for p in "${packages[@]}"; do
