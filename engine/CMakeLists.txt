@@ -10,6 +10,7 @@ add_library(vopt_engine
   src/view_sets.cc
   src/optimiser.cc
   src/reference.cc
+  src/queries.cc
   src/presets.cc
   src/cpu/cpu_engine.cc
   src/factory.cc)
@@ -18,6 +19,8 @@ target_include_directories(vopt_engine PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR})  # "kernels/..." for both engines
 target_include_directories(vopt_engine PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(vopt_engine PUBLIC Threads::Threads)
+# One version for every program (the project's VERSION).
+target_compile_definitions(vopt_engine PUBLIC VOPT_VERSION="${PROJECT_VERSION}")
 # Bit-equal engines: no contraction of a*b+c into an FMA on the host either.
 target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off -Wall -Wextra>)
 

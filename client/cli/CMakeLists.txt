@@ -1,21 +1,23 @@
-# The CLI: local mode always; remote mode when the service is built.
-set(VOPT_CLI_LIB_SOURCES sphere_map.cc)
-foreach(src options.cc local_commands.cc)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
-    list(APPEND VOPT_CLI_LIB_SOURCES ${src})
-  endif()
-endforeach()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sphere_map.cc)
-  add_library(vopt_cli_lib ${VOPT_CLI_LIB_SOURCES})
-  target_include_directories(vopt_cli_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(vopt_cli_lib PUBLIC vopt_engine vopt_io PRIVATE nlohmann_json::nlohmann_json)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
-  add_executable(vopt main.cc)
-  target_link_libraries(vopt PRIVATE vopt_cli_lib nlohmann_json::nlohmann_json)
-  if(VOPT_BUILD_SERVICE AND TARGET vopt_client AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/remote_commands.cc)
-    target_sources(vopt PRIVATE remote_commands.cc)
-    target_compile_definitions(vopt PRIVATE VOPT_WITH_REMOTE=1)
-    target_link_libraries(vopt PRIVATE vopt_client)
-  endif()
+# The CLI: one command set over two backends. Local mode always; remote mode
+# when the service (gRPC) is built.
+find_package(CLI11 CONFIG REQUIRED)
+add_library(vopt_cli_lib
+  flags.cc
+  output.cc
+  local_backend.cc
+  commands.cc
+  report.cc
+  sphere_map.cc
+  options.cc)
+target_include_directories(vopt_cli_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vopt_cli_lib PUBLIC vopt_engine vopt_io CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_options(vopt_cli_lib PRIVATE -Wall -Wextra)
+
+add_executable(vopt main.cc)
+target_link_libraries(vopt PRIVATE vopt_cli_lib)
+target_compile_options(vopt PRIVATE -Wall -Wextra)
+if(VOPT_BUILD_SERVICE AND TARGET vopt_client)
+  target_sources(vopt PRIVATE remote_backend.cc remote_commands.cc)
+  target_compile_definitions(vopt PRIVATE VOPT_WITH_REMOTE=1)
+  target_link_libraries(vopt PRIVATE vopt_client)
 endif()

@@ -1,80 +1,308 @@
-// vopt: the command-line interface (INTERFACE.md "Programs").
-#include <cstdlib>
+// vopt: the command-line interface (docs/interface.md "vopt"). One command
+// set over two backends: a volume FILE runs the engine in-process, --scene
+// NAME (with --server or $VOPT_SERVER) asks a vopt-server.
+#include <CLI/CLI.hpp>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
-#include "local_commands.h"
+#include "commands.h"
+#include "flags.h"
+#include "local_backend.h"
+#include "output.h"
+#include "report.h"
 #include "vopt/engine/engine.h"
 #ifdef VOPT_WITH_REMOTE
+#include "remote_backend.h"
 #include "remote_commands.h"
 #endif
 
+namespace vopt::cli {
 namespace {
 
-constexpr const char* kUsage = R"(usage: vopt COMMAND [options]
-
-Local mode (a volume file, engine in-process):
-  vopt eval FILE --theta RAD --phi RAD
-  vopt best FILE [--starts K] [--coarse N] [--max-evals N] [--tol DEG] [--minimize] [--from T,P] [--png OUT]
-       [--reference [--reference-views 2000] [--reference-starts 3]]  (regret against a dense scan)
-  vopt map FILE [--grid 36x36 | --fibonacci N] [--png OUT]
-  vopt render FILE --theta RAD --phi RAD --png OUT
-  vopt report FILE [FILE...] --out DIR [--grid 36x36 | --fibonacci N]  (markdown page: map, views, MI over time)
-Remote mode (--server ADDR, default $VOPT_SERVER, and --scene NAME in place of FILE):
-  vopt push FILE --server ADDR --scene NAME [--step N]
-  vopt scenes --server ADDR
-  vopt watch --server ADDR --scene NAME
-  vopt eval|best|map|render --server ADDR --scene NAME ...
-
-Scene options (SPEC.md defaults): --tf FILE.json --width W --height H --fov DEG
-  --distance D --step F --bins B --levels L --estimator plugin|miller-madow
-  --count visible|all --colour composite|sample --ert A --range LO:HI
-  --nan reject|empty --engine auto|cpu|cuda --sampling exact|fast --no-skip
-  --preset fast|balanced|accurate (applied first; explicit options override it)
-Raw volumes: --dims NXxNYxNZ --dtype u8|u16|i16|i32|f32|f64 [--spacing SX,SY,SZ]
-Every command takes --json (one JSON object on stdout) and --quiet.
-)";
-
-bool HasOption(const std::vector<std::string>& argv, const std::string& name) {
-  for (const auto& a : argv) {
-    if (a == "--" + name || a.rfind("--" + name + "=", 0) == 0) return true;
-  }
-  return false;
+std::string Version() {
+  return std::string("vopt ") + VOPT_VERSION + " (cuda engine " +
+         (engine::CudaCompiledIn() ? "built in" : "not built") + ", remote mode " +
+#ifdef VOPT_WITH_REMOTE
+         "built in)";
+#else
+         "not built)";
+#endif
 }
+
+// The flags one query command (eval, best, map, render) can take.
+struct QueryCommand {
+  CLI::App* app = nullptr;
+  std::string synopsis;
+  OutputFlags output;
+  VolumeFlags volume;
+  SceneFlags scene;
+  RemoteFlags remote;
+  OptimiserFlags optimiser;
+  ReferenceFlags reference;
+  ViewSetFlags view_set;
+  PoseFlags pose;
+  std::string png, out_dir;
+  bool no_warm_start = false;
+  bool use_best = false;
+  CLI::Option* no_warm_start_opt = nullptr;
+  CLI::Option* use_best_opt = nullptr;
+};
+
+QueryCommand* AddQuery(CLI::App& app, std::vector<std::unique_ptr<QueryCommand>>& all, const std::string& name,
+                       const std::string& about, const std::string& synopsis) {
+  auto c = std::make_unique<QueryCommand>();
+  c->app = app.add_subcommand(name, about);
+  c->synopsis = synopsis;
+  c->app->footer("usage: " + synopsis);
+  c->output.Add(c->app);
+  c->volume.Add(c->app, name == "report");
+  if (name != "report") c->remote.Add(c->app, true);
+  c->scene.Add(c->app);
+  all.push_back(std::move(c));
+  return all.back().get();
+}
+
+Status RefuseGiven(const std::vector<std::string>& given, const std::string& why) {
+  if (given.empty()) return Status::Ok();
+  return engine::InvalidArgument("option " + given[0] + " " + why);
+}
+
+// Local mode: the scene from the flags, the engine, the volume.
+StatusOr<std::unique_ptr<LocalBackend>> OpenLocal(QueryCommand& c, const Output& out, SceneArgs* scene_out) {
+  if (c.volume.files.size() != 1) {
+    return engine::InvalidArgument("expected one volume FILE (local mode) or --scene NAME (remote mode); usage: " +
+                                   c.synopsis);
+  }
+  std::vector<std::string> remote_only;
+  if (c.no_warm_start_opt && c.no_warm_start_opt->count()) remote_only.push_back("--no-warm-start");
+  if (c.use_best_opt && c.use_best_opt->count()) remote_only.push_back("--best");
+  VOPT_RETURN_IF_ERROR(RefuseGiven(remote_only, "applies to remote mode only (--scene NAME)"));
+  VOPT_ASSIGN_OR_RETURN(SceneArgs scene, c.scene.Resolve());
+  if (!scene.tf_warning.empty()) out.Warn(scene.tf_warning);
+  std::string note;
+  VOPT_ASSIGN_OR_RETURN(auto backend, LocalBackend::Create(scene, &note));
+  if (c.output.verbose && !note.empty()) std::cerr << "vopt: " << note << std::endl;
+  VOPT_ASSIGN_OR_RETURN(engine::Volume volume, c.volume.Read(0));
+  VOPT_RETURN_IF_ERROR(backend->Load(volume, c.volume.files[0]));
+  if (scene_out) *scene_out = scene;
+  return backend;
+}
+
+StatusOr<std::unique_ptr<Backend>> OpenBackend(QueryCommand& c, const Output& out) {
+  if (!c.remote.given()) {
+    VOPT_ASSIGN_OR_RETURN(auto local, OpenLocal(c, out, nullptr));
+    return std::unique_ptr<Backend>(std::move(local));
+  }
+#ifdef VOPT_WITH_REMOTE
+  if (c.volume.given()) {
+    return engine::InvalidArgument("give a volume FILE (local mode) or --scene NAME (remote mode), not both");
+  }
+  if (c.remote.scene.empty()) return engine::InvalidArgument("remote mode needs --scene NAME; usage: " + c.synopsis);
+  auto scene_flags = c.scene.Given();
+  if (c.app->get_name() == "render") {  // --width/--height size the picture
+    std::erase_if(scene_flags, [](const std::string& n) { return n == "--width" || n == "--height"; });
+  }
+  VOPT_RETURN_IF_ERROR(RefuseGiven(scene_flags, "does not apply to remote " + c.app->get_name() +
+                                                    ": the scene's configuration is set when it is created "
+                                                    "(vopt push FILE --scene NAME ...)"));
+  std::vector<std::string> volume_flags;
+  volume_flags = c.volume.Given();
+  VOPT_RETURN_IF_ERROR(RefuseGiven(volume_flags, "applies to a volume FILE, not to a remote scene"));
+  VOPT_ASSIGN_OR_RETURN(auto client, ConnectRemote(c.remote));
+  return std::unique_ptr<Backend>(std::make_unique<RemoteBackend>(std::move(client), c.remote.scene, c.remote.timeout));
+#else
+  (void)out;
+  return engine::Unimplemented("remote mode not built: this vopt was built without gRPC (VOPT_BUILD_SERVICE=OFF)");
+#endif
+}
+
+StatusOr<BestQuery> SearchQuery(QueryCommand& c) {
+  BestQuery q;
+  VOPT_ASSIGN_OR_RETURN(q.overrides, c.optimiser.Overrides(c.scene.preset));
+  VOPT_ASSIGN_OR_RETURN(q.seeds, c.optimiser.Seeds());
+  q.warm_start = !c.no_warm_start;
+  return q;
+}
+
+StatusOr<ViewSetSpec> ViewSet(QueryCommand& c) {
+  VOPT_ASSIGN_OR_RETURN(auto s, c.view_set.Resolve());
+  ViewSetSpec v;
+  v.name = s.name;
+  v.n_theta = s.n_theta;
+  v.n_phi = s.n_phi;
+  v.n = s.n;
+  v.poses = std::move(s.poses);
+  return v;
+}
+
+int Run(QueryCommand& c) {
+  const Output out(c.output.json, c.output.quiet);
+  const std::string name = c.app->get_name();
+  if (name == "report") {
+    SceneArgs scene;
+    auto search = SearchQuery(c);
+    if (!search.ok()) return out.Fail(search.status());
+    auto set = ViewSet(c);
+    if (!set.ok()) return out.Fail(set.status());
+    auto scene_args = c.scene.Resolve();
+    if (!scene_args.ok()) return out.Fail(scene_args.status());
+    if (!scene_args->tf_warning.empty()) out.Warn(scene_args->tf_warning);
+    std::string note;
+    auto backend = LocalBackend::Create(*scene_args, &note);
+    if (!backend.ok()) return out.Fail(backend.status());
+    if (c.output.verbose && !note.empty()) std::cerr << "vopt: " << note << std::endl;
+    return RunReport(**backend, out, c.volume, *scene_args, *set, *search, c.out_dir);
+  }
+  auto backend = OpenBackend(c, out);
+  if (!backend.ok()) return out.Fail(backend.status());
+  Backend& b = **backend;
+  if (name == "eval") return RunEval(b, out, {c.pose.theta, c.pose.phi});
+  if (name == "render") {
+    if (!c.use_best && !c.pose.given()) {
+      return out.Fail(engine::InvalidArgument("render needs --theta RAD --phi RAD (or --best for a scene's latest best pose)"));
+    }
+    const int w = c.scene.SizeGiven() ? c.scene.width : 0;
+    const int h = c.scene.SizeGiven() ? c.scene.height : 0;
+    return RunRender(b, out, {c.pose.theta, c.pose.phi}, b.remote() ? w : 0, b.remote() ? h : 0, c.use_best, c.png);
+  }
+  auto search = SearchQuery(c);
+  if (!search.ok()) return out.Fail(search.status());
+  if (name == "best") {
+    auto ref = c.reference.Options();
+    if (!ref.ok()) return out.Fail(ref.status());
+    search->reference = *ref;
+    return RunBest(b, out, *search, c.png);
+  }
+  auto set = ViewSet(c);
+  if (!set.ok()) return out.Fail(set.status());
+  return RunMap(b, out, *set, *search, c.png);
+}
+
+constexpr const char* kFooter =
+    "A volume FILE runs the engine in-process (local mode); --scene NAME asks the vopt-server at --server ADDR\n"
+    "or $VOPT_SERVER (remote mode), whose scene options were set when the scene was created.\n"
+    "Errors: one line on stderr (and under --json a {\"error\": {\"code\", \"message\"}} object on stdout), exit 1.";
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::cerr << kUsage;
-    return 2;
-  }
-  const std::string command = argv[1];
-  const std::vector<std::string> rest(argv + 2, argv + argc);
-  if (command == "--help" || command == "-h" || command == "help") {
-    std::cout << kUsage;
-    return 0;
-  }
-  if (command == "--version" || command == "version") {
-    std::cout << "vopt 0.1.0 (cuda engine " << (vopt::engine::CudaCompiledIn() ? "built in" : "not built")
-              << ")\n";
-    return 0;
-  }
-  const bool remote_only = command == "push" || command == "scenes" || command == "watch";
-  const bool local_command = command == "eval" || command == "best" || command == "map" || command == "render" ||
-                             command == "report";
-  if (!remote_only && !local_command) {
-    return vopt::cli::Fail("unknown command '" + command + "' (see vopt --help)");
-  }
-  // Remote when a scene or server is named; a FILE argument means local.
-  const bool remote = remote_only || HasOption(rest, "scene") || HasOption(rest, "server");
-  if (remote) {
+int Main(int argc, char** argv) {
+  CLI::App app{"vopt: the best view of a volume by mutual information (Cartwright, Chen and Hill), in-process or "
+               "from a vopt-server"};
+  app.name("vopt");
+  app.set_version_flag("--version", Version());
+  app.require_subcommand(1);
+  app.option_defaults()->always_capture_default();
+  app.footer(kFooter);
+  std::vector<std::unique_ptr<QueryCommand>> queries;
+
+  auto* eval = AddQuery(app, queries, "eval", "the MI of one view",
+                        "vopt eval FILE|--scene NAME --theta RAD --phi RAD [options]");
+  eval->pose.Add(eval->app, true);
+
+  auto* best = AddQuery(app, queries, "best", "the best view: Nelder-Mead from the best views of a coarse scan",
+                        "vopt best FILE|--scene NAME [--preset P] [--starts K] [--coarse N] [--max-evals N] "
+                        "[--reference] [--png OUT] [options]");
+  best->optimiser.Add(best->app, true);
+  best->reference.Add(best->app);
+  best->app->add_option("--png", best->png, "write the best view's image");
+  best->no_warm_start_opt = best->app->add_flag("--no-warm-start", best->no_warm_start,
+                                                "remote: do not seed the search with the scene's previous best pose");
+
+  auto* map = AddQuery(app, queries, "map", "the MI of every view of a view set (the paper's 36x36 sphere map)",
+                       "vopt map FILE|--scene NAME [--grid 36x36 | --fibonacci N] [--png OUT] [options]");
+  map->view_set.Add(map->app);
+  map->optimiser.Add(map->app, false);
+  map->app->add_option("--png", map->png, "draw the sphere map (the search runs too: its answer and path are drawn)");
+
+  auto* render = AddQuery(app, queries, "render", "the image of one view",
+                          "vopt render FILE|--scene NAME --theta RAD --phi RAD --png OUT [options]");
+  render->pose.Add(render->app, false);
+  render->app->add_option("--png", render->png, "the image file to write")->required();
+  render->use_best_opt =
+      render->app->add_flag("--best", render->use_best, "remote: render the scene's latest best pose");
+
+  auto* report = AddQuery(app, queries, "report", "a markdown page: sphere map, views, MI over time (local files)",
+                          "vopt report FILE [FILE...] --out DIR [--grid 36x36 | --fibonacci N] [options]");
+  report->view_set.Add(report->app);
+  report->optimiser.Add(report->app, false);
+  report->app->add_option("--out", report->out_dir, "the folder to write index.md and the pictures into")->required();
+
 #ifdef VOPT_WITH_REMOTE
-    return vopt::cli::RunRemote(command, rest);
-#else
-    return vopt::cli::Fail("remote mode not built: this vopt was built without gRPC (VOPT_BUILD_SERVICE=OFF)");
+  auto* push = app.add_subcommand("push", "push a volume FILE as a timestep of a scene (created when missing)");
+  push->footer("usage: vopt push FILE --scene NAME [--server ADDR] [--timestep N] [scene options]");
+  OutputFlags push_out;
+  VolumeFlags push_volume;
+  SceneFlags push_scene;
+  OptimiserFlags push_optimiser;
+  RemoteFlags push_remote;
+  PushFlags push_flags;
+  int64_t timestep = 0;
+  push_out.Add(push);
+  push_volume.Add(push);
+  push_remote.Add(push, true);
+  push_scene.Add(push);
+  push_optimiser.Add(push, false);
+  auto* timestep_opt = push->add_option("--timestep", timestep, "the timestep's number (default: the scene's next)");
+  timestep_opt->default_str("next");
+  push->add_option("--history", push_flags.history, "per-timestep results the scene keeps (when created)");
+  push->add_flag("--no-auto-best", push_flags.no_auto_best, "no best-view search after each push (when created)");
+
+  auto* scenes = app.add_subcommand("scenes", "list a server's scenes");
+  OutputFlags scenes_out;
+  RemoteFlags scenes_remote;
+  scenes_out.Add(scenes);
+  scenes_remote.Add(scenes, false);
+
+  auto* watch = app.add_subcommand("watch", "print a steering pose each time a timestep of the scene lands");
+  OutputFlags watch_out;
+  RemoteFlags watch_remote;
+  int watch_count = 0;
+  bool watch_latest = false;
+  watch_out.Add(watch);
+  watch_remote.Add(watch, true);
+  watch->add_option("--count", watch_count, "stop after this many poses (0: until the stream ends)");
+  watch->add_flag("--latest", watch_latest, "start with the scene's latest pose");
 #endif
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    bool json = false;
+    for (int i = 1; i < argc; ++i) json = json || std::string(argv[i]) == "--json";
+    std::string where;
+    std::string usage = "vopt COMMAND [options]; vopt --help lists the commands";
+    for (const auto* sub : app.get_subcommands()) {
+      where += (where.empty() ? "" : " ") + sub->get_name();
+      std::string footer = sub->get_footer();
+      if (footer.rfind("usage: ", 0) == 0) footer = footer.substr(7);
+      usage = (footer.empty() ? "vopt " + sub->get_name() + " [options]" : footer) + "; vopt " + sub->get_name() +
+              " --help lists every option";
+    }
+    return Output(json, false).Fail(engine::InvalidArgument((where.empty() ? "" : where + ": ") + e.what() + " (usage: " + usage + ")"));
   }
-  return vopt::cli::RunLocal(command, rest);
+  for (auto& q : queries) {
+    if (q->app->parsed()) return Run(*q);
+  }
+#ifdef VOPT_WITH_REMOTE
+  if (push->parsed()) {
+    if (timestep_opt->count()) push_flags.timestep = timestep;
+    return RunPush(push_remote, Output(push_out.json, push_out.quiet), push_volume, push_scene, push_optimiser,
+                   push_flags);
+  }
+  if (scenes->parsed()) return RunScenes(scenes_remote, Output(scenes_out.json, scenes_out.quiet));
+  if (watch->parsed()) return RunWatch(watch_remote, Output(watch_out.json, watch_out.quiet), watch_count, watch_latest);
+#endif
+  return Output(false, false).Fail(engine::InvalidArgument("no command given (vopt --help lists them)"));
 }
+
+}  // namespace vopt::cli
+
+int main(int argc, char** argv) { return vopt::cli::Main(argc, argv); }

@@ -1,15 +1,26 @@
-// The CLI's remote mode: the same subcommands against a vopt-server scene
-// (--server ADDR, default $VOPT_SERVER; --scene NAME), plus push, scenes and
-// watch.
+// The remote-only commands: push a volume file as a timestep (creating the
+// scene with the given scene options when it does not exist), list scenes,
+// watch a scene's steering poses. Each returns the exit code.
 #pragma once
 
-#include <string>
-#include <vector>
+#include <cstdint>
+#include <optional>
+
+#include "flags.h"
+#include "output.h"
 
 namespace vopt::cli {
 
-// push | scenes | watch | eval | best | map | render; argv after the
-// subcommand. Returns the process exit code.
-int RunRemote(const std::string& command, const std::vector<std::string>& argv);
+struct PushFlags {
+  std::optional<int64_t> timestep;  // --timestep N; none: the scene's next step (or 0)
+  int history = 64;
+  bool no_auto_best = false;
+};
+
+int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& volume, const SceneFlags& scene,
+            const OptimiserFlags& optimiser, const PushFlags& push);
+int RunScenes(const RemoteFlags& remote, const Output& out);
+// count 0: until the stream ends; latest: start with the scene's latest pose.
+int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool latest);
 
 }  // namespace vopt::cli

@@ -1,0 +1,96 @@
+// What the CLI's eval / best / map / render / report ask of "a scene",
+// whether the scene is a volume file with the engine in-process (local
+// mode) or a scene on a vopt-server (remote mode). The commands are written
+// once over this interface (commands.cc); the two backends only run them.
+//
+// Thread safety: a backend is used from one thread.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "vopt/engine/optimiser.h"
+#include "vopt/engine/queries.h"
+#include "vopt/engine/reference.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::cli {
+
+using engine::Status;
+using engine::StatusOr;
+
+// Where and how an answer was computed.
+struct CallMeta {
+  std::string engine;
+  double elapsed_ms = 0;             // the whole call, as the CLI saw it
+  std::optional<double> engine_ms;   // engine time, where the backend knows it
+  std::optional<int64_t> step;       // the timestep it ran on (remote)
+};
+
+// For titles and reports: what the scene is and how it is measured.
+struct SceneFacts {
+  std::string name;  // the file name, or "scene NAME"
+  std::optional<int64_t> step;
+  int width = 0, height = 0;
+  engine::Estimator estimator = engine::Estimator::kMillerMadow;
+};
+
+struct BestQuery {
+  engine::OptimiserOverrides overrides;  // over the scene's (local: the defaults)
+  std::vector<engine::Pose> seeds;
+  bool warm_start = true;                // remote: seed with the scene's previous best
+  std::optional<engine::ReferenceOptions> reference;
+  // (evaluations so far, expected total); may be called from the call's thread only.
+  std::function<void(size_t, size_t)> progress;
+};
+
+struct RegretReport {
+  engine::Regret regret;
+  engine::Pose reference_pose;
+  double reference_bits = 0, min_bits = 0, max_bits = 0;
+  int evaluations = 0;
+  int scan_views = 0;
+};
+
+struct BestReply {
+  engine::BestViewResult search;
+  bool warm_started = false;
+  std::optional<RegretReport> regret;
+  CallMeta meta;
+};
+
+struct MapReply {
+  std::string set_name, label;
+  engine::MapAnswer map;
+  CallMeta meta;
+};
+
+struct ViewSetSpec {
+  std::string name;  // "grid" | "fibonacci"
+  int n_theta = 36, n_phi = 36, n = 0;
+  std::vector<engine::Pose> poses;
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  virtual bool remote() const = 0;
+  // The scene's name on the server (remote); empty in local mode.
+  virtual std::string scene() const = 0;
+  virtual StatusOr<SceneFacts> Facts() = 0;
+  virtual StatusOr<std::vector<engine::ViewResult>> Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) = 0;
+  virtual StatusOr<BestReply> BestView(const BestQuery& query) = 0;
+  virtual StatusOr<MapReply> Map(const ViewSetSpec& set, const std::function<void(size_t, size_t)>& progress) = 0;
+  // PNG bytes of the view at pose; width/height 0: the scene's. With
+  // use_best the scene's latest best pose (remote only) and *pose gets it.
+  virtual StatusOr<std::vector<uint8_t>> RenderPng(engine::Pose* pose, int width, int height, bool use_best,
+                                                   CallMeta* meta) = 0;
+};
+
+}  // namespace vopt::cli

@@ -1,0 +1,152 @@
+// The CLI's option groups (docs/interface.md "vopt"): each group registers
+// its flags on a CLI11 subcommand, with the defaults the engine defines (so
+// `--help` shows them), and turns what was given into engine types. A flag's
+// presence is tracked, so a preset or a scene's defaults are overridden only
+// by the flags the user actually gave.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vopt/engine/engine.h"
+#include "vopt/engine/io.h"
+#include "vopt/engine/optimiser.h"
+#include "vopt/engine/reference.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::cli {
+
+using engine::Status;
+using engine::StatusOr;
+
+// --json --quiet --verbose: every command.
+struct OutputFlags {
+  bool json = false;
+  bool quiet = false;
+  bool verbose = false;
+  void Add(CLI::App* app);
+};
+
+// A volume file and how to read it: FILE (one, or several with `many`),
+// --dims --dtype --spacing for raw files, --array NAME.
+struct VolumeFlags {
+  std::vector<std::string> files;
+  std::string dims, dtype, spacing, array;
+  void Add(CLI::App* app, bool many = false);
+  // Reads files[i] (raw when --dims was given).
+  StatusOr<engine::Volume> Read(size_t i) const;
+  bool given() const { return !files.empty(); }
+  // The flags of this group given ("--dims", ...).
+  std::vector<std::string> Given() const;
+
+ private:
+  CLI::Option *array_ = nullptr;
+  CLI::Option *dims_ = nullptr, *dtype_ = nullptr, *spacing_ = nullptr;
+};
+
+// A scene's configuration as local mode builds it (and push, to create a
+// scene): --preset, the transfer function, the camera, the metric, the engine.
+struct SceneArgs {
+  engine::ViewConfig config;
+  engine::TransferFunctionSpec tf_spec;
+  std::string tf_source = "built-in";
+  engine::EngineKind engine_kind = engine::EngineKind::kAuto;
+  // A warning about the transfer function (fully transparent or opaque).
+  std::string tf_warning;
+};
+
+struct SceneFlags {
+  std::string preset, tf, tf_name, estimator, count, colour, nan, sampling, engine, range;
+  int width, height, bins, levels;
+  double fov, distance, step, ert;
+  bool no_skip = false;
+  SceneFlags();
+  void Add(CLI::App* app);
+  // Defaults, then the preset, then every flag given. Validated.
+  StatusOr<SceneArgs> Resolve() const;
+  // The flags of this group that were given ("--tf", ...), for remote
+  // commands that cannot take them.
+  std::vector<std::string> Given() const;
+  bool SizeGiven() const;  // --width or --height
+
+ private:
+  std::vector<CLI::Option*> options_;
+  CLI::Option *width_ = nullptr, *height_ = nullptr;
+};
+
+// --preset's optimiser part and --starts --coarse --max-evals --tol
+// --minimize --speculate [--from THETA,PHI].
+struct OptimiserFlags {
+  int starts, coarse, max_evals;
+  double tol;
+  bool minimize = false, speculate = false;
+  std::string from;
+  OptimiserFlags();
+  void Add(CLI::App* app, bool with_from);
+  // The fields given, as overrides of a base (the preset's fields first when
+  // `preset` names one).
+  StatusOr<engine::OptimiserOverrides> Overrides(const std::string& preset) const;
+  // Seeds from --from.
+  StatusOr<std::vector<engine::Pose>> Seeds() const;
+
+ private:
+  CLI::Option *starts_ = nullptr, *coarse_ = nullptr, *max_evals_ = nullptr, *tol_ = nullptr;
+  CLI::Option *minimize_ = nullptr, *speculate_ = nullptr;
+};
+
+// --reference [--reference-views N --reference-starts K].
+struct ReferenceFlags {
+  bool on = false;
+  int views, starts;
+  ReferenceFlags();
+  void Add(CLI::App* app);
+  StatusOr<std::optional<engine::ReferenceOptions>> Options() const;
+};
+
+// --grid NTxNP | --fibonacci N (default --grid 36x36).
+struct ViewSetFlags {
+  std::string grid = "36x36";
+  int fibonacci = 0;
+  void Add(CLI::App* app);
+  struct Set {
+    std::string name, label;  // "grid" "36x36" | "fibonacci" "2000"
+    int n_theta = 0, n_phi = 0, n = 0;
+    std::vector<engine::Pose> poses;
+  };
+  StatusOr<Set> Resolve() const;
+
+ private:
+  CLI::Option *grid_ = nullptr, *fibonacci_ = nullptr;
+};
+
+// --theta RAD --phi RAD.
+struct PoseFlags {
+  double theta = 0, phi = 0;
+  void Add(CLI::App* app, bool required);
+  bool given() const;
+
+ private:
+  CLI::Option *theta_ = nullptr, *phi_ = nullptr;
+};
+
+// --server ADDR (default $VOPT_SERVER) --scene NAME --token-file FILE
+// --tls-ca FILE --timeout S.
+struct RemoteFlags {
+  std::string server, scene, token_file, tls_ca;
+  double timeout = 600;
+  void Add(CLI::App* app, bool with_scene);
+  bool given() const { return !server.empty() || !scene.empty(); }
+  // The address to use: --server, else $VOPT_SERVER.
+  StatusOr<std::string> Address() const;
+};
+
+// Whether a CLI11 option was given on the command line.
+bool Given(const CLI::Option* o);
+
+// Two numbers "A,B" (or "A:B") for the option named `option`.
+StatusOr<std::pair<double, double>> ParsePair(const std::string& text, const std::string& option);
+
+}  // namespace vopt::cli

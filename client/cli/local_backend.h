@@ -1,0 +1,43 @@
+// Local mode's backend: a volume file, the engine in-process, and the same
+// answers the server gives (vopt/engine/queries.h).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "backend.h"
+#include "flags.h"
+#include "vopt/engine/engine.h"
+
+namespace vopt::cli {
+
+class LocalBackend : public Backend {
+ public:
+  // Creates the engine scene.engine_kind names. *engine_note says why
+  // `auto` fell back to the CPU engine, if it did.
+  static StatusOr<std::unique_ptr<LocalBackend>> Create(const SceneArgs& scene, std::string* engine_note);
+
+  // Makes `volume` the scene's timestep (uploads it); `name` is for titles
+  // and error messages.
+  Status Load(const engine::Volume& volume, const std::string& name);
+
+  bool remote() const override { return false; }
+  std::string scene() const override { return ""; }
+  StatusOr<SceneFacts> Facts() override;
+  StatusOr<std::vector<engine::ViewResult>> Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) override;
+  StatusOr<BestReply> BestView(const BestQuery& query) override;
+  StatusOr<MapReply> Map(const ViewSetSpec& set, const std::function<void(size_t, size_t)>& progress) override;
+  StatusOr<std::vector<uint8_t>> RenderPng(engine::Pose* pose, int width, int height, bool use_best,
+                                           CallMeta* meta) override;
+
+ private:
+  LocalBackend() = default;
+  engine::BatchEvaluator Evaluator(const std::function<void(size_t)>& on_batch);
+
+  std::unique_ptr<engine::Engine> engine_;
+  std::shared_ptr<const engine::ResidentVolume> volume_;
+  SceneArgs scene_;
+  std::string name_;
+};
+
+}  // namespace vopt::cli

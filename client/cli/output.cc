@@ -1,0 +1,94 @@
+#include "output.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+namespace vopt::cli {
+namespace {
+
+double NowSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// One line: newlines and other control characters of a message are escaped.
+std::string OneLine(const std::string& s) {
+  std::string out;
+  for (unsigned char c : s) {
+    if (c == '\n') {
+      out += "; ";
+    } else if (c < 0x20 || c == 0x7f) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\x%02x", c);
+      out += b;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int Output::Fail(const engine::Status& status) const {
+  const std::string message = OneLine(status.message());
+  if (json_) {
+    std::cout << nlohmann::json{{"error", {{"code", engine::StatusCodeName(status.code())}, {"message", message}}}}
+                     .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
+              << std::endl;
+  }
+  std::cerr << "vopt: " << message << std::endl;
+  return 1;
+}
+
+void Output::Print(const nlohmann::json& j) const {
+  std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << std::endl;
+}
+
+void Output::Warn(const std::string& line) const {
+  if (!quiet_) std::cerr << "vopt: warning: " << OneLine(line) << std::endl;
+}
+
+nlohmann::json ViewJson(const engine::ViewResult& v) {
+  return {{"theta", v.pose.theta},
+          {"phi", v.pose.phi},
+          {"mi_bits", v.mi.mi_bits},
+          {"mi_plugin_bits", v.mi.mi_plugin_bits},
+          {"h_x_bits", v.mi.h_x_bits},
+          {"h_y_bits", v.mi.h_y_bits},
+          {"h_xy_bits", v.mi.h_xy_bits},
+          {"samples", v.mi.samples},
+          {"occupied_cells", v.mi.occupied_cells},
+          {"samples_marched", v.samples_marched},
+          {"samples_skipped", v.samples_skipped},
+          {"empty", v.mi.empty}};
+}
+
+nlohmann::json PoseMiJson(const engine::ViewResult& v) {
+  return {{"theta", v.pose.theta}, {"phi", v.pose.phi}, {"mi_bits", v.mi.mi_bits}};
+}
+
+ProgressBar::ProgressBar(std::string label, const Output& out)
+    : label_(std::move(label)), enabled_(!out.quiet() && !out.json() && isatty(STDERR_FILENO)), start_(NowSeconds()) {}
+
+ProgressBar::~ProgressBar() {
+  if (drawn_) std::fprintf(stderr, "\n");
+}
+
+void ProgressBar::Update(size_t done, size_t total) {
+  if (!enabled_ || total == 0) return;
+  const double elapsed = NowSeconds() - start_;
+  if (elapsed < 1.0) return;  // only work that takes more than a second
+  const double f = std::min(1.0, static_cast<double>(done) / total);
+  const int width = 30, filled = static_cast<int>(f * width);
+  const double eta = f > 0 ? elapsed * (1 - f) / f : 0;
+  std::fprintf(stderr, "\r%s [%s%s] %zu/%zu %.0fs left ", label_.c_str(), std::string(filled, '#').c_str(),
+               std::string(width - filled, '.').c_str(), done, total, eta);
+  std::fflush(stderr);
+  drawn_ = true;
+}
+
+}  // namespace vopt::cli

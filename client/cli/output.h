@@ -1,0 +1,49 @@
+// How the CLI speaks: one JSON object on stdout under --json, text
+// otherwise; a failure is one line on stderr ("vopt: MESSAGE") and, under
+// --json, also {"error": {"code": "INVALID_ARGUMENT", "message": ...}} on
+// stdout. Warnings go to stderr unless --quiet.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::cli {
+
+class Output {
+ public:
+  Output(bool json, bool quiet) : json_(json), quiet_(quiet) {}
+  bool json() const { return json_; }
+  bool quiet() const { return quiet_; }
+
+  // Prints the failure and returns the exit code (1).
+  int Fail(const engine::Status& status) const;
+  void Print(const nlohmann::json& j) const;
+  void Warn(const std::string& line) const;
+
+ private:
+  bool json_, quiet_;
+};
+
+// The metric fields of docs/interface.md "eval".
+nlohmann::json ViewJson(const engine::ViewResult& v);
+nlohmann::json PoseMiJson(const engine::ViewResult& v);  // theta, phi, mi_bits
+
+// A progress bar on stderr for work that takes more than a second; silent
+// when stderr is not a terminal, or under --quiet or --json.
+class ProgressBar {
+ public:
+  ProgressBar(std::string label, const Output& out);
+  ~ProgressBar();
+  void Update(size_t done, size_t total);
+
+ private:
+  std::string label_;
+  bool enabled_;
+  bool drawn_ = false;
+  double start_;
+};
+
+}  // namespace vopt::cli
