@@ -5,6 +5,7 @@ add_library(vopt_engine
   src/types.cc
   src/volume.cc
   src/transfer_function.cc
+  src/transfer_function_check.cc
   src/camera_frame.cc
   src/mi.cc
   src/view_sets.cc
@@ -37,6 +38,9 @@ endif()
 add_library(vopt_io
   src/io/volume_io.cc
   src/io/transfer_function_io.cc
+  src/io/paraview_preset_io.cc
+  src/io/colour_space.cc
   src/io/png_io.cc)
 target_link_libraries(vopt_io PUBLIC vopt_engine PRIVATE ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
+target_include_directories(vopt_io PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)  # "io/..." internal headers
 target_compile_options(vopt_io PRIVATE -Wall -Wextra)

@@ -1,5 +1,6 @@
-// Transfer function files: the project's JSON and ParaView colour-map
-// presets. Every error names the source and the JSON path of the bad value.
+// Transfer function files: the project's JSON, and the dispatch to ParaView
+// colour-map presets (paraview_preset_io.cc). Every error names the source
+// and the JSON path of the bad value.
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -15,15 +16,11 @@
 #include <utility>
 #include <vector>
 
+#include "io/tf_json.h"
 #include "vopt/engine/io.h"
 
 namespace vopt::engine {
-namespace {
-
-using nlohmann::json;
-
-constexpr int kMinTableSize = 2;
-constexpr int kMaxTableSize = 65536;
+namespace tf_json {
 
 std::string FormatNumber(double v) {
   std::ostringstream os;
@@ -32,7 +29,9 @@ std::string FormatNumber(double v) {
   return os.str();
 }
 
+namespace {
 std::string TypeOf(const json& j) { return j.type_name(); }
+}  // namespace
 
 // A finite number at `where`, or an error.
 StatusOr<double> Number(const json& j, const std::string& source, const std::string& where) {
@@ -65,6 +64,67 @@ Status Finish(const std::string& source, TransferFunctionSpec* spec) {
                    [](const TfControlPoint& a, const TfControlPoint& b) { return a.x < b.x; });
   return Status::Ok();
 }
+
+std::string RelaxedJsonToStrict(const std::string& text) {
+  std::string out = text;
+  const size_t n = out.size();
+  size_t i = 0;
+  // Index of the last comma outside strings and comments whose following
+  // token is not known yet; npos when none is pending. A comma right after
+  // '[', '{' or another comma is left for the parser to refuse.
+  size_t pending_comma = std::string::npos;
+  char previous = '\0';  // the last character of the previous token
+  while (i < n) {
+    const char c = out[i];
+    if (c == '"') {
+      pending_comma = std::string::npos;
+      previous = '"';
+      for (++i; i < n && out[i] != '"'; ++i) {
+        if (out[i] == '\\') ++i;
+      }
+      ++i;
+      continue;
+    }
+    if (c == '/' && i + 1 < n && out[i + 1] == '/') {
+      for (; i < n && out[i] != '\n'; ++i) out[i] = ' ';
+      continue;
+    }
+    if (c == '/' && i + 1 < n && out[i + 1] == '*') {
+      const size_t end = out.find("*/", i + 2);
+      const size_t stop = end == std::string::npos ? n : end + 2;
+      for (; i < stop; ++i) {
+        if (out[i] != '\n' && out[i] != '\r') out[i] = ' ';
+      }
+      continue;
+    }
+    if (c == ' ' || c == '\t' || c == '\n' || c == '\r') {
+      ++i;
+      continue;
+    }
+    if ((c == ']' || c == '}') && pending_comma != std::string::npos) out[pending_comma] = ' ';
+    pending_comma = c == ',' && previous != '[' && previous != '{' && previous != ','
+                        ? i
+                        : std::string::npos;
+    previous = c;
+    ++i;
+  }
+  return out;
+}
+
+}  // namespace tf_json
+
+namespace {
+
+using nlohmann::json;
+using tf_json::CheckUnit;
+using tf_json::FormatNumber;
+using tf_json::Finish;
+using tf_json::Number;
+
+constexpr int kMinTableSize = 2;
+constexpr int kMaxTableSize = 65536;
+
+std::string TypeOf(const json& j) { return j.type_name(); }
 
 // {"table_size": 256, "density": 1.0, "points": [{"x": 0, "rgba": [..]}]}
 StatusOr<TransferFunctionSpec> ParseProjectFormat(const json& root, const std::string& source) {
@@ -148,181 +208,45 @@ StatusOr<TransferFunctionSpec> ParseProjectFormat(const json& root, const std::s
   return spec;
 }
 
-struct Knot {
-  double x;
-  double v[3];
-};
-
-// Piecewise linear through knots sorted by x; constant beyond the ends.
-// channels: how many of v[] are used.
-void Interpolate(const std::vector<Knot>& knots, double x, int channels, double* out) {
-  if (x <= knots.front().x) {
-    std::copy(knots.front().v, knots.front().v + channels, out);
-    return;
-  }
-  if (x >= knots.back().x) {
-    std::copy(knots.back().v, knots.back().v + channels, out);
-    return;
-  }
-  for (size_t i = 0; i + 1 < knots.size(); ++i) {
-    const Knot& a = knots[i];
-    const Knot& b = knots[i + 1];
-    if (x >= a.x && x <= b.x) {
-      const double span = b.x - a.x;
-      const double t = span > 0.0 ? (x - a.x) / span : 0.0;
-      for (int c = 0; c < channels; ++c) out[c] = a.v[c] + t * (b.v[c] - a.v[c]);
-      return;
-    }
-  }
-  std::copy(knots.back().v, knots.back().v + channels, out);
-}
-
-// Reads a flat array of groups of `stride` numbers; the first of each group
-// is x, the next `channels` are values in [0, 1]; further ones are ignored.
-Status ReadKnots(const json& array, const std::string& source, const std::string& name,
-                 size_t stride, int channels, std::vector<Knot>* knots) {
-  if (!array.is_array()) {
-    return InvalidArgument(source + ": " + name + " is " + TypeOf(array) +
-                           ": expected a flat array of numbers");
-  }
-  if (array.empty() || array.size() % stride != 0) {
-    return InvalidArgument(source + ": " + name + " has " + std::to_string(array.size()) +
-                           " numbers: expected a non-empty multiple of " + std::to_string(stride));
-  }
-  for (size_t i = 0; i < array.size(); i += stride) {
-    Knot k{};
-    for (size_t j = 0; j < stride; ++j) {
-      const std::string where = name + "[" + std::to_string(i + j) + "]";
-      VOPT_ASSIGN_OR_RETURN(const double v, Number(array[i + j], source, where));
-      if (j == 0) {
-        k.x = v;
-      } else if (static_cast<int>(j) <= channels) {
-        VOPT_RETURN_IF_ERROR(CheckUnit(v, source, where, j == 1 && channels == 1 ? "opacity"
-                                                                                 : "component"));
-        k.v[j - 1] = v;
-      }
-    }
-    knots->push_back(k);
-  }
-  std::stable_sort(knots->begin(), knots->end(),
-                   [](const Knot& a, const Knot& b) { return a.x < b.x; });
-  return Status::Ok();
-}
-
-// A ParaView colour-map preset: {"RGBPoints": [x, r, g, b, ...],
-// "Points": [x, opacity, midpoint, sharpness, ...]} over data values.
-//
-// Both lists' x are rescaled from the preset's own span (min..max over
-// RGBPoints and Points together) to [0, 1]. Control points are emitted at
-// the union of the x positions; colour and opacity are each interpolated
-// linearly from their own points (midpoint and sharpness are ignored, which
-// is exact for ParaView's defaults 0.5 and 0). A repeated x (a step) is kept
-// as two control points. Without "Points" the opacity is a linear ramp from
-// 0 at x = 0 to 1 at x = 1 (after rescaling).
-StatusOr<TransferFunctionSpec> ParseParaViewPreset(const json& preset, const std::string& source,
-                                                   const std::string& prefix) {
-  std::vector<Knot> colour, opacity;
-  VOPT_RETURN_IF_ERROR(ReadKnots(preset["RGBPoints"], source, prefix + "RGBPoints", 4, 3, &colour));
-  const bool have_opacity = preset.contains("Points");
-  if (have_opacity) {
-    VOPT_RETURN_IF_ERROR(ReadKnots(preset["Points"], source, prefix + "Points", 4, 1, &opacity));
-  }
-  double lo = colour.front().x, hi = colour.back().x;
-  for (const Knot& k : opacity) {
-    lo = std::min(lo, k.x);
-    hi = std::max(hi, k.x);
-  }
-  if (!(hi > lo)) {
-    return InvalidArgument(source + ": " + prefix + "RGBPoints x span " + FormatNumber(lo) +
-                           ".." + FormatNumber(hi) +
-                           " is empty: a preset needs at least two distinct x positions");
-  }
-  const double span = hi - lo;
-  auto rescale = [&](std::vector<Knot>* knots) {
-    for (Knot& k : *knots) k.x = std::clamp((k.x - lo) / span, 0.0, 1.0);
-  };
-  rescale(&colour);
-  rescale(&opacity);
-  if (!have_opacity) {
-    opacity = {Knot{0.0, {0.0, 0.0, 0.0}}, Knot{1.0, {1.0, 0.0, 0.0}}};
-  }
-
-  std::vector<double> xs;
-  for (const Knot& k : colour) xs.push_back(k.x);
-  for (const Knot& k : opacity) xs.push_back(k.x);
-  std::sort(xs.begin(), xs.end());
-  xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
-
-  TransferFunctionSpec spec;
-  for (double x : xs) {
-    std::vector<const Knot*> at_c, at_o;
-    for (const Knot& k : colour) {
-      if (k.x == x) at_c.push_back(&k);
-    }
-    for (const Knot& k : opacity) {
-      if (k.x == x) at_o.push_back(&k);
-    }
-    const size_t copies = std::max<size_t>({1, at_c.size(), at_o.size()});
-    for (size_t i = 0; i < copies; ++i) {
-      TfControlPoint cp;
-      cp.x = x;
-      double rgb[3] = {0.0, 0.0, 0.0};
-      double a = 0.0;
-      if (at_c.empty()) {
-        Interpolate(colour, x, 3, rgb);
-      } else {
-        std::copy(at_c[std::min(i, at_c.size() - 1)]->v, at_c[std::min(i, at_c.size() - 1)]->v + 3,
-                  rgb);
-      }
-      if (at_o.empty()) {
-        Interpolate(opacity, x, 1, &a);
-      } else {
-        a = at_o[std::min(i, at_o.size() - 1)]->v[0];
-      }
-      cp.rgba = {std::clamp(rgb[0], 0.0, 1.0), std::clamp(rgb[1], 0.0, 1.0),
-                 std::clamp(rgb[2], 0.0, 1.0), std::clamp(a, 0.0, 1.0)};
-      spec.points.push_back(cp);
-    }
-  }
-  VOPT_RETURN_IF_ERROR(Finish(source, &spec));
-  return spec;
-}
-
 }  // namespace
 
-StatusOr<TransferFunctionSpec> ParseTransferFunctionJson(const std::string& text,
-                                                         const std::string& source_name) {
+StatusOr<LoadedTransferFunction> LoadTransferFunctionJson(const std::string& text,
+                                                          const std::string& source_name,
+                                                          const std::string& preset_name) {
   json root;
   try {
-    root = json::parse(text);
+    root = json::parse(tf_json::RelaxedJsonToStrict(text));
   } catch (const json::exception& e) {
     return InvalidArgument(source_name + ": malformed json: " + e.what());
   }
-  if (root.is_array()) {
-    // ParaView exports a list of presets; the first is used.
-    if (root.empty()) {
-      return InvalidArgument(source_name +
-                             ": empty array: expected a list of ParaView colour-map presets");
-    }
-    const json& first = root[0];
-    if (!first.is_object() || !first.contains("RGBPoints")) {
-      return InvalidArgument(source_name +
-                             ": [0] is not a ParaView colour-map preset: expected an object "
-                             "with RGBPoints");
-    }
-    return ParseParaViewPreset(first, source_name, "[0].");
-  }
+  if (root.is_array()) return paraview::LoadPreset(root, source_name, preset_name);
   if (!root.is_object()) {
     return InvalidArgument(source_name + ": top level is " + TypeOf(root) +
                            ": expected an object with points, or a ParaView preset");
   }
-  if (root.contains("RGBPoints") && !root.contains("points")) {
-    return ParseParaViewPreset(root, source_name, "");
+  if (paraview::LooksLikePreset(root)) return paraview::LoadPreset(root, source_name, preset_name);
+  if (!preset_name.empty()) {
+    return InvalidArgument(source_name + ": preset \"" + preset_name +
+                           "\" asked for, but the file is in the project's format (points), "
+                           "which holds one transfer function and no named presets");
   }
-  return ParseProjectFormat(root, source_name);
+  LoadedTransferFunction loaded;
+  VOPT_ASSIGN_OR_RETURN(loaded.spec, ParseProjectFormat(root, source_name));
+  loaded.colour_space = "RGB";
+  return loaded;
 }
 
-StatusOr<TransferFunctionSpec> ReadTransferFunction(const std::string& path) {
+StatusOr<TransferFunctionSpec> ParseTransferFunctionJson(const std::string& text,
+                                                         const std::string& source_name,
+                                                         const std::string& preset_name) {
+  VOPT_ASSIGN_OR_RETURN(LoadedTransferFunction loaded,
+                        LoadTransferFunctionJson(text, source_name, preset_name));
+  return std::move(loaded.spec);
+}
+
+namespace {
+
+StatusOr<std::string> ReadTfFile(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return NotFound(path + ": no such file");
   if (std::filesystem::is_directory(path, ec)) {
@@ -339,7 +263,39 @@ StatusOr<TransferFunctionSpec> ReadTransferFunction(const std::string& path) {
   }
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) return DataLoss(path + ": read failed: " + std::strerror(errno));
-  return ParseTransferFunctionJson(text, path);
+  return text;
+}
+
+}  // namespace
+
+StatusOr<LoadedTransferFunction> LoadTransferFunction(const std::string& path,
+                                                      const std::string& preset_name) {
+  VOPT_ASSIGN_OR_RETURN(const std::string text, ReadTfFile(path));
+  return LoadTransferFunctionJson(text, path, preset_name);
+}
+
+StatusOr<TransferFunctionSpec> ReadTransferFunction(const std::string& path,
+                                                    const std::string& preset_name) {
+  VOPT_ASSIGN_OR_RETURN(LoadedTransferFunction loaded, LoadTransferFunction(path, preset_name));
+  return std::move(loaded.spec);
+}
+
+StatusOr<std::vector<std::string>> ListTransferFunctionPresets(const std::string& path) {
+  VOPT_ASSIGN_OR_RETURN(const std::string text, ReadTfFile(path));
+  json root;
+  try {
+    root = json::parse(tf_json::RelaxedJsonToStrict(text));
+  } catch (const json::exception& e) {
+    return InvalidArgument(path + ": malformed json: " + e.what());
+  }
+  if (root.is_array() || (root.is_object() && paraview::LooksLikePreset(root))) {
+    return paraview::PresetNames(root);
+  }
+  if (!root.is_object()) {
+    return InvalidArgument(path + ": top level is " + TypeOf(root) +
+                           ": expected an object with points, or a ParaView preset");
+  }
+  return std::vector<std::string>{};
 }
 
 }  // namespace vopt::engine
