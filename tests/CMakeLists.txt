@@ -39,6 +39,14 @@ if(EXISTS /usr/bin/python3)
                    ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected.json --check)
 endif()
 vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
+vopt_add_test(tf_io_test SOURCES tf_io_test.cc LIBS vopt_io)
+# tf_io_test's reference colours are what this script computes from
+# ParaView's formulas.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME paraview_tf_reference_reproduces
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/golden/paraview_tf_reference.py
+                   --check ${CMAKE_CURRENT_SOURCE_DIR}/tf_io_test.cc)
+endif()
 vopt_add_test(sphere_map_test SOURCES sphere_map_test.cc LIBS vopt_cli_lib)
 # The conformance suite: CPU instantiation for CI, CUDA instantiation (label gpu).
 vopt_add_test(conformance_test SOURCES conformance_test.cc LIBS vopt_engine vopt_io)
