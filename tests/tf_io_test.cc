@@ -526,6 +526,7 @@ TEST_F(TfIoTest, ColourSpaceAndHsvWrapErrors) {
   struct Case {
     const char* json;
     const char* keyword;
+    const char* preset = "";
   };
   const std::vector<Case> cases = {
       {R"([{"Name": "c", "ColorSpace": "Lab/CIEDE2000", "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]}])",
@@ -536,14 +537,16 @@ TEST_F(TfIoTest, ColourSpaceAndHsvWrapErrors) {
       {R"({"ColorSpace": "HSV", "HSVWrap": "yes", "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]})",
        "HSVWrap is string invalid: expected true, false, 0 or 1"},
       {R"({"ColorSpace": "HSV", "HSVWrap": 2, "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]})", "HSVWrap = 2"},
-      {R"({"Name": "n", "ColorSpace": "HSV"})", "cs.json: preset \"n\": preset has no RGBPoints"},
+      {R"({"Name": "n", "ColorSpace": "HSV"})", "cs.json: preset \"n\": RGBPoints missing: expected a ParaView colour-map preset"},
       {R"([{"Name": "n", "RGBPoints": [0, 0, 0, 0, 1, 1, 2, 1]}])",
        "cs.json: preset \"n\": [0].RGBPoints[6] = 2 out of range: every component must be in [0, 1]"},
+      {R"([{"Name": "m", "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]}, {"Name": "n"}])",
+       "cs.json: preset \"n\": [1].RGBPoints missing", "n"},
       {R"([3])", "[0] is number"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.json);
-    StatusOr<LoadedTransferFunction> tf = LoadTransferFunctionJson(c.json, "cs.json");
+    StatusOr<LoadedTransferFunction> tf = LoadTransferFunctionJson(c.json, "cs.json", c.preset);
     ASSERT_FALSE(tf.ok());
     EXPECT_EQ(tf.status().code(), StatusCode::kInvalidArgument);
     EXPECT_CONTAINS(tf.status().message(), c.keyword);

@@ -165,15 +165,15 @@ StatusOr<LoadedTransferFunction> ParseOne(const json& preset, const std::string&
                                           const std::string& prefix) {
   if (preset.contains("IndexedColors") ||
       (preset.contains("Annotations") && !preset.contains("RGBPoints"))) {
-    return InvalidArgument(source + ": " +
+    return InvalidArgument(source + ": " + prefix +
                            (preset.contains("IndexedColors") ? "IndexedColors" : "Annotations") +
                            ": categorical presets are not supported for volume rendering "
                            "(expected a continuous preset with RGBPoints)");
   }
   if (!preset.contains("RGBPoints")) {
-    return InvalidArgument(source + ": " + (prefix.empty() ? "preset" : prefix.substr(0, prefix.size() - 1)) +
-                           " has no RGBPoints: expected a ParaView colour-map preset, an "
-                           "object with RGBPoints");
+    return InvalidArgument(source + ": " + prefix +
+                           "RGBPoints missing: expected a ParaView colour-map preset, an object "
+                           "with RGBPoints [x, r, g, b, ...]");
   }
   colour::Space space = colour::Space::kRgb;
   if (auto it = preset.find("ColorSpace"); it != preset.end()) {

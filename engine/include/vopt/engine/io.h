@@ -68,6 +68,9 @@ Status WriteNrrd(const std::string& path, const Volume& volume, bool gzip);
 // comes from Points (midpoint and sharpness ignored: exact for ParaView's
 // 0.5 and 0), or is a ramp from 0 to 1 when Points is absent.
 //
+// Other preset keys (NanColor, Creator, DefaultMap, Source, License, ...)
+// are ignored: the engine has no NaN colour.
+//
 // Refused: categorical presets (IndexedColors, or Annotations without
 // RGBPoints: "categorical presets are not supported for volume rendering"),
 // ColorSpace "Lab/CIEDE2000" and unknown ones.
