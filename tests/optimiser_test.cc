@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <string>
 #include <numbers>
 
 #include "test_util.h"
@@ -59,11 +61,12 @@ TEST(Optimiser, MinimiseFindsTheAntipode) {
 
 TEST(Optimiser, RespectsTheBudgetAndBatches) {
   OptimiserOptions o;
-  o.max_evals = 40;
+  o.max_evals = 8;  // after the 32-view scan
   o.starts = 3;
   int calls = 0;
   const auto r = FindBestView(Bump({1.0, 0.3}, &calls), o).value();
-  EXPECT_LE(r.evaluations, 40);
+  EXPECT_EQ(r.scan_evaluations, 32);
+  EXPECT_LE(r.evaluations - r.scan_evaluations, 8);
   // The scan is one batch and the starts run in lock-step: far fewer
   // batches than evaluations.
   EXPECT_LT(calls, r.evaluations / 2);
@@ -140,7 +143,8 @@ TEST(Optimiser, SpeculationGivesTheSameSearchInFewerBatches) {
             EXPECT_EQ(plain.start_of_view[i], spec.start_of_view[i]) << i;
           }
           EXPECT_EQ(plain.evaluations, spec.evaluations);
-          EXPECT_LE(spec.evaluations, max_evals);
+          EXPECT_LE(spec.evaluations - spec.scan_evaluations, max_evals);
+          EXPECT_EQ(spec.scan_evaluations, plain.scan_evaluations);
           EXPECT_EQ(plain.pose.theta, spec.pose.theta);
           EXPECT_EQ(plain.pose.phi, spec.pose.phi);
           EXPECT_EQ(plain.converged, spec.converged);
@@ -159,6 +163,158 @@ TEST(Optimiser, SpeculationGivesTheSameSearchInFewerBatches) {
   }
   EXPECT_GE(fewer, cases / 2) << "speculation rarely saved a batch";
   EXPECT_GT(with_unused, 0);
+}
+
+// max_evals used to count every evaluation, the scan's too (default 100);
+// it now counts those after the scan (default 68). The numbers below were
+// measured with the old code (commit 999b896) and its old budgets: the same
+// searches must come out, evaluation for evaluation, bit for bit.
+TEST(Optimiser, DefaultSearchUnchangedByTheBudgetsNewMeaning) {
+  struct Case {
+    const char* name;
+    std::vector<Pose> seeds;
+    int starts;
+    Objective objective;
+    double tol_deg;
+    int max_evals;  // new meaning; the old total was this + 32
+    int evaluations, batches, starts_run;
+    bool converged;
+    double theta, phi, mi;
+  };
+  const Case cases[] = {
+      // OptimiserOptions{}: old max_evals 100.
+      {"default", {}, 1, Objective::kMaximize, 0.5, OptimiserOptions{}.max_evals, 62, 30, 1, true,
+       0x1.5f66b2fdf2178p+0, 0x1.3bb43ade26ae8p-2, 0x1.35c16e83e51f6p+0},
+      {"seeded", {{-1.9, -0.6}}, 1, Objective::kMaximize, 0.5, OptimiserOptions{}.max_evals, 92, 31, 2, true,
+       0x1.5f66b2fdf2178p+0, 0x1.3bb43ade26ae8p-2, 0x1.35c16e83e51f6p+0},
+      // The budget binds: old totals 100 and 150.
+      {"tight", {}, 1, Objective::kMaximize, 0.001, OptimiserOptions{}.max_evals, 100, 68, 1, false,
+       0x1.5f8dfd5ecf478p+0, 0x1.3d0e2bdc16e4dp-2, 0x1.35c1f08af7658p+0},
+      {"min3", {}, 3, Objective::kMinimize, 0.5, 150 - 32, 150, 41, 3, false,
+       -0x1.404c5d705a454p+1, -0x1.b78438fb954a5p-2, -0x1.43abe7b22a53cp+0},
+  };
+  EXPECT_EQ(OptimiserOptions{}.max_evals, 68);
+  EXPECT_EQ(OptimiserOptions{}.coarse_views, 32);
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    int calls = 0, views = 0;
+    OptimiserOptions o;
+    o.seeds = c.seeds;
+    o.starts = c.starts;
+    o.objective = c.objective;
+    o.tol_deg = c.tol_deg;
+    o.max_evals = c.max_evals;
+    const auto r = FindBestView(Ripples(&calls, &views), o).value();
+    EXPECT_EQ(r.evaluations, c.evaluations);
+    EXPECT_EQ(r.scan_evaluations, 32);
+    EXPECT_EQ(r.batches, c.batches);
+    EXPECT_EQ(r.starts, c.starts_run);
+    EXPECT_EQ(r.converged, c.converged);
+    EXPECT_EQ(r.pose.theta, c.theta);
+    EXPECT_EQ(r.pose.phi, c.phi);
+    EXPECT_EQ(r.best.mi.mi_bits, c.mi);
+    EXPECT_LE(r.evaluations - r.scan_evaluations, o.max_evals);
+  }
+}
+
+// The symptom: --coarse 128 with the old default budget (100) cut the scan
+// at 100 views and left Nelder-Mead nothing.
+TEST(Optimiser, CoarseScanIsNeverCutByTheBudget) {
+  for (int max_evals : {1, 10, 68}) {
+    SCOPED_TRACE(max_evals);
+    OptimiserOptions o;
+    o.coarse_views = 128;
+    o.max_evals = max_evals;
+    int calls = 0, views = 0;
+    const auto r = FindBestView(Ripples(&calls, &views), o).value();
+    EXPECT_EQ(r.scan_evaluations, 128);
+    const int nm = r.evaluations - r.scan_evaluations;
+    EXPECT_LE(nm, max_evals);
+    EXPECT_EQ(views, r.evaluations);
+    int scan_tagged = 0;
+    for (int s : r.start_of_view) scan_tagged += s == -1;
+    EXPECT_EQ(scan_tagged, 128);
+    if (max_evals >= 3) {
+      // A simplex fits: Nelder-Mead runs, and either converges or uses the
+      // budget up (its next round would not fit).
+      EXPECT_GT(nm, 0);
+      EXPECT_TRUE(r.converged || nm > max_evals - 2) << nm;
+    } else {
+      EXPECT_EQ(nm, 0);  // not even a simplex's two new vertices
+    }
+  }
+}
+
+TEST(Optimiser, SeedsShareTheNelderMeadBudget) {
+  OptimiserOptions o;
+  o.max_evals = 3;
+  o.seeds = {{0.1, 0.1}, {0.2, 0.2}, {0.3, 0.3}, {0.4, 0.4}, {0.5, 0.5}};
+  const auto r = FindBestView(Bump({1.0, 0.3}), o).value();
+  EXPECT_EQ(r.scan_evaluations, 32);
+  EXPECT_EQ(r.evaluations, 32 + 3);  // three seeds, no room for a simplex
+  o.coarse_views = 0;
+  const auto no_scan = FindBestView(Bump({1.0, 0.3}), o).value();
+  EXPECT_EQ(no_scan.scan_evaluations, 0);
+  EXPECT_EQ(no_scan.evaluations, 3);
+}
+
+// ApplyOverrides: one case per field; each changes exactly its field.
+bool SameExcept(const OptimiserOptions& a, const OptimiserOptions& b, const std::string& field) {
+  return (field == "objective" || a.objective == b.objective) &&
+         (field == "coarse_views" || a.coarse_views == b.coarse_views) &&
+         (field == "starts" || a.starts == b.starts) && (field == "max_evals" || a.max_evals == b.max_evals) &&
+         (field == "tol_deg" || a.tol_deg == b.tol_deg) &&
+         (field == "initial_step_deg" || a.initial_step_deg == b.initial_step_deg) &&
+         (field == "speculate" || a.speculate == b.speculate) && a.seeds.size() == b.seeds.size();
+}
+
+class ApplyOverridesTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ApplyOverridesTest, SetsOnlyTheGivenField) {
+  const std::string field = GetParam();
+  OptimiserOptions base;
+  base.objective = Objective::kMinimize;
+  base.coarse_views = 7;
+  base.starts = 3;
+  base.max_evals = 41;
+  base.tol_deg = 0.3;
+  base.initial_step_deg = 4;
+  base.speculate = true;
+  base.seeds = {{0.1, 0.2}};
+  OptimiserOverrides v;
+  EXPECT_TRUE(v.empty());
+  // Values that differ from base's, including the zeros that mean something.
+  if (field == "objective") v.objective = Objective::kMaximize;
+  if (field == "coarse_views") v.coarse_views = 0;
+  if (field == "starts") v.starts = 0;
+  if (field == "max_evals") v.max_evals = 9;
+  if (field == "tol_deg") v.tol_deg = 2.5;
+  if (field == "initial_step_deg") v.initial_step_deg = 0;
+  if (field == "speculate") v.speculate = false;
+  ASSERT_FALSE(v.empty()) << "unknown field " << field;
+  const OptimiserOptions out = ApplyOverrides(base, v);
+  EXPECT_TRUE(SameExcept(base, out, field));
+  EXPECT_FALSE(SameExcept(base, out, ""));  // the field did change
+  if (field == "objective") EXPECT_EQ(out.objective, Objective::kMaximize);
+  if (field == "coarse_views") EXPECT_EQ(out.coarse_views, 0);
+  if (field == "starts") EXPECT_EQ(out.starts, 0);
+  if (field == "max_evals") EXPECT_EQ(out.max_evals, 9);
+  if (field == "tol_deg") EXPECT_EQ(out.tol_deg, 2.5);
+  if (field == "initial_step_deg") EXPECT_EQ(out.initial_step_deg, 0.0);
+  if (field == "speculate") EXPECT_FALSE(out.speculate);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryField, ApplyOverridesTest,
+                         ::testing::Values("objective", "coarse_views", "starts", "max_evals", "tol_deg",
+                                           "initial_step_deg", "speculate"),
+                         [](const auto& info) { return info.param; });
+
+TEST(ApplyOverrides, NothingSetIsTheBase) {
+  OptimiserOptions base;
+  base.max_evals = 5;
+  base.tol_deg = 1.5;
+  const OptimiserOptions out = ApplyOverrides(base, {});
+  EXPECT_TRUE(SameExcept(base, out, ""));
 }
 
 TEST(Optimiser, PropagatesEvaluatorErrors) {
@@ -210,7 +366,8 @@ TEST(Optimiser, DefaultStrategyOnIronprot) {
   ASSERT_GT(range, 0.0);
 
   const auto best = FindBestView(eval, OptimiserOptions{}).value();
-  EXPECT_LE(best.evaluations, 100);
+  EXPECT_LE(best.evaluations, 100);  // 32 scan + at most 68
+  EXPECT_EQ(best.scan_evaluations, 32);
   const double regret = reference - best.best.mi.mi_bits;
   std::printf("ironprot: reference %.5f, range %.5f, default found %.5f in %d evaluations: regret %.3f%% of range\n",
               reference, range, best.best.mi.mi_bits, best.evaluations, 100 * regret / range);

@@ -131,8 +131,26 @@ class NelderMead {
 
 }  // namespace
 
+bool OptimiserOverrides::empty() const {
+  return !objective && !coarse_views && !starts && !max_evals && !tol_deg && !initial_step_deg && !speculate;
+}
+
+OptimiserOptions ApplyOverrides(OptimiserOptions base, const OptimiserOverrides& v) {
+  if (v.objective) base.objective = *v.objective;
+  if (v.coarse_views) base.coarse_views = *v.coarse_views;
+  if (v.starts) base.starts = *v.starts;
+  if (v.max_evals) base.max_evals = *v.max_evals;
+  if (v.tol_deg) base.tol_deg = *v.tol_deg;
+  if (v.initial_step_deg) base.initial_step_deg = *v.initial_step_deg;
+  if (v.speculate) base.speculate = *v.speculate;
+  return base;
+}
+
 Status ValidateOptimiserOptions(const OptimiserOptions& o) {
-  if (o.max_evals < 1) return InvalidArgument("max_evals " + std::to_string(o.max_evals) + " invalid: must be >= 1");
+  if (o.max_evals < 1) {
+    return InvalidArgument("max_evals " + std::to_string(o.max_evals) +
+                           " invalid: must be >= 1 (the Nelder-Mead budget; the coarse scan is not counted)");
+  }
   if (!(o.tol_deg > 0.0 && o.tol_deg <= 180.0)) {
     return InvalidArgument("tol " + std::to_string(o.tol_deg) + " invalid: must be in (0, 180] degrees");
   }
@@ -172,7 +190,8 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
     }
     return f;
   };
-  auto budget = [&]() { return o.max_evals - static_cast<int>(out.views.size()); };
+  // The Nelder-Mead budget left: the scan's views never count.
+  auto budget = [&]() { return o.max_evals - (static_cast<int>(out.views.size()) - out.scan_evaluations); };
 
   // Starts: the seeds first, then the best views of the coarse scan.
   std::vector<Vertex> start_points;
@@ -184,12 +203,13 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
     const auto f = record(rs, std::vector<int>(seeds.size(), -1));
     for (size_t i = 0; i < seeds.size(); ++i) start_points.push_back({seeds[i], f[i]});
   }
-  if (o.coarse_views > 0 && o.starts > 0 && budget() > 0) {
-    const int n = std::min(o.coarse_views, budget());
+  if (o.coarse_views > 0 && o.starts > 0) {
+    const int n = o.coarse_views;  // in full, whatever the budget
     const auto scan = FibonacciViews(n);
     VOPT_ASSIGN_OR_RETURN(auto rs, evaluate(scan));
     ++out.batches;
     const auto f = record(rs, std::vector<int>(scan.size(), -1));
+    out.scan_evaluations = static_cast<int>(scan.size());
     std::vector<int> order(scan.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return f[a] < f[b]; });

@@ -4,6 +4,14 @@ namespace vopt::engine {
 
 namespace {
 
+// The study measured each preset's budget as a total that counted the coarse
+// scan; max_evals now counts the Nelder-Mead evaluations after the scan only,
+// so each preset keeps its measured search with its old total minus its
+// scan (at least 12: a start's simplex and a few steps).
+constexpr int NelderMeadBudget(int old_total, int coarse_views) {
+  return old_total - coarse_views > 12 ? old_total - coarse_views : 12;
+}
+
 std::vector<Preset> MakePresets() {
   std::vector<Preset> p(3);
   // Chosen from the accuracy study's single-knob fronts (docs/accuracy):
@@ -15,18 +23,19 @@ std::vector<Preset> MakePresets() {
   p[0].value_bins = 128;
   p[0].step_factor = 1.0;
   p[0].starts = 1;
-  p[0].max_evals = 60;
+  p[0].max_evals = NelderMeadBudget(60, p[0].coarse_views);  // 28
   p[0].tol_deg = 1.0;
-  p[0].summary = "128^2, 128 bins, step 1, 1 start, 60 evaluations";
+  p[0].summary = "128^2, 128 bins, step 1, 1 start, 60 evaluations (32 scan + 28)";
   p[1].name = "balanced";
   p[1].starts = 1;
-  p[1].summary = "256^2, 512 bins, step 0.5, 1 start, 100 evaluations";
+  p[1].max_evals = NelderMeadBudget(100, p[1].coarse_views);  // 68, the default
+  p[1].summary = "256^2, 512 bins, step 0.5, 1 start, 100 evaluations (32 scan + 68)";
   p[2].name = "accurate";
   p[2].width = p[2].height = 384;
   p[2].starts = 2;
-  p[2].max_evals = 150;
+  p[2].max_evals = NelderMeadBudget(150, p[2].coarse_views);  // 118
   p[2].tol_deg = 0.25;
-  p[2].summary = "384^2, 512 bins, step 0.5, 2 starts, 150 evaluations";
+  p[2].summary = "384^2, 512 bins, step 0.5, 2 starts, 150 evaluations (32 scan + 118)";
   return p;
 }
 

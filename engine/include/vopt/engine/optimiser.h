@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -20,7 +21,11 @@ struct OptimiserOptions {
   int starts = 1;
   // Extra starts: a given pose and/or the previous best pose (warm start).
   std::vector<Pose> seeds;
-  int max_evals = 100;          // every evaluation counts, the scan's too
+  // The Nelder-Mead budget: evaluations after the coarse scan (the seeds,
+  // every start's simplex and steps), summed over all starts. The scan's
+  // coarse_views evaluations are always made in full and never count here;
+  // 68 + the default 32-view scan = the 100 evaluations of the accuracy study.
+  int max_evals = 68;
   double tol_deg = 0.5;         // simplex span, great-circle
   double initial_step_deg = 0;  // 0: half the coarse scan's spacing (or 10 deg without a scan)
   // Evaluate a reflection's possible follow-ups (expansion, both
@@ -34,10 +39,26 @@ struct OptimiserOptions {
 // Evaluates a batch of poses; results in order.
 using BatchEvaluator = std::function<StatusOr<std::vector<ViewResult>>(std::span<const Pose>)>;
 
+// Per-query changes to a scene's (or the CLI's) optimiser options: each set
+// field replaces that field of the base, every unset one keeps the base's.
+// Seeds are not here: a query passes its own.
+struct OptimiserOverrides {
+  std::optional<Objective> objective;
+  std::optional<int> coarse_views, starts, max_evals;
+  std::optional<double> tol_deg, initial_step_deg;
+  std::optional<bool> speculate;
+
+  bool empty() const;
+};
+
+// base with every field set in overrides replaced (no validation).
+OptimiserOptions ApplyOverrides(OptimiserOptions base, const OptimiserOverrides& overrides);
+
 struct BestViewResult {
   Pose pose;                    // canonical
   ViewResult best;              // the best evaluated view
-  int evaluations = 0;
+  int evaluations = 0;          // all of them: scan_evaluations + the Nelder-Mead budget's
+  int scan_evaluations = 0;     // the coarse scan's (coarse_views, or 0 without a scan)
   int speculative_unused = 0;   // extra evaluations of speculate = true never used
   int batches = 0;              // evaluator calls
   int starts = 0;               // Nelder-Mead runs
@@ -48,6 +69,9 @@ struct BestViewResult {
 
 // Preconditions: max_evals >= 1, tol_deg > 0, starts >= 0, coarse_views >= 0,
 // and at least one start (a seed or coarse_views >= 1 with starts >= 1).
+// The scan runs when coarse_views >= 1 and starts >= 1, always in full;
+// then the seeds, starts and steps share max_evals (seeds beyond it are
+// dropped; a run stops when its next step would exceed it).
 Status ValidateOptimiserOptions(const OptimiserOptions& options);
 
 StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate,

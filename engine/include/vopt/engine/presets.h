@@ -26,7 +26,7 @@ struct Preset {
   // OptimiserOptions fields.
   int coarse_views = 32;
   int starts = 1;
-  int max_evals = 100;
+  int max_evals = 68;  // the Nelder-Mead budget, after the scan (OptimiserOptions)
   double tol_deg = 0.5;
   // One line: what the study measured for it.
   std::string summary;
