@@ -18,6 +18,7 @@
 #include "vopt/engine/metric.h"
 #include "vopt/server/server.h"
 #include "vopt/v1/view_optimiser.grpc.pb.h"
+#include "vopt/wire/convert.h"
 #include "vopt/wire/crc32c.h"
 
 namespace {
@@ -59,7 +60,7 @@ SceneSettings SmallScene() {
   s.camera.width = 32;
   s.camera.height = 32;
   s.metric.value_bins = 64;
-  s.optimiser.max_evals = 24;
+  s.optimiser.max_evals = 16;  // after the 8-view scan: 24 in all
   s.optimiser.coarse_views = 8;
   s.optimiser.starts = 1;
   return s;
@@ -179,6 +180,7 @@ TEST(ServiceTest, EveryRpc) {
   ASSERT_TRUE(best.ok()) << best.status().ToString();
   EXPECT_GT(best->evaluations, 0);
   EXPECT_LE(best->evaluations, 24);
+  EXPECT_EQ(best->scan_evaluations, 8);
   EXPECT_EQ(static_cast<int>(best->views.size()), best->evaluations);
   EXPECT_GT(progress_calls, 0);
   auto best2 = c->BestView("s1");
@@ -438,9 +440,228 @@ TEST(ServiceTest, LimitsAndCodes) {
   EXPECT_EQ(c->EvaluateViews("a", {}).status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(c->MapViews("a", {vopt::client::ViewSet::kGrid, 0, 3, 0}).status().code(), StatusCode::kInvalidArgument);
   vopt::client::BestViewRequest br;
-  br.options = SmallScene().optimiser;
-  br.options->tol_deg = -1;
+  br.options.tol_deg = -1;
   EXPECT_EQ(c->BestView("a", br).status().code(), StatusCode::kInvalidArgument);
+  br.options = {};
+  br.options.max_evals = 0;  // set: refused, not taken for "the default"
+  auto zero = c->BestView("a", br);
+  EXPECT_EQ(zero.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(zero.status().message().find("max_evals 0"), std::string::npos) << zero.status().ToString();
+  EXPECT_NE(zero.status().message().find("Nelder-Mead"), std::string::npos) << zero.status().ToString();
+}
+
+// ---------------------------------------------------------------- options
+
+using vopt::engine::Objective;
+using vopt::engine::OptimiserOptions;
+using vopt::engine::OptimiserOverrides;
+
+const std::vector<std::string> kOptimiserFields = {"objective", "coarse_views", "starts", "max_evals",
+                                        "tol_deg", "initial_step_deg", "speculate"};
+
+// Non-default in every field.
+OptimiserOptions SceneOptimiser() {
+  OptimiserOptions o;
+  o.objective = Objective::kMinimize;
+  o.coarse_views = 6;
+  o.starts = 2;
+  o.max_evals = 13;
+  o.tol_deg = 2.0;
+  o.initial_step_deg = 7.0;
+  o.speculate = true;
+  return o;
+}
+
+// A query value for one field that differs from the scene's and, where 0 or
+// false means something, is that 0 or false.
+OptimiserOverrides OneField(const std::string& field) {
+  OptimiserOverrides v;
+  if (field == "objective") v.objective = Objective::kMaximize;
+  if (field == "coarse_views") v.coarse_views = 11;
+  if (field == "starts") v.starts = 1;
+  if (field == "max_evals") v.max_evals = 5;
+  if (field == "tol_deg") v.tol_deg = 3.5;
+  if (field == "initial_step_deg") v.initial_step_deg = 0.0;  // automatic
+  if (field == "speculate") v.speculate = false;
+  EXPECT_FALSE(v.empty()) << field;
+  return v;
+}
+
+void ExpectSameOptions(const OptimiserOptions& a, const OptimiserOptions& b) {
+  EXPECT_EQ(a.objective, b.objective);
+  EXPECT_EQ(a.coarse_views, b.coarse_views);
+  EXPECT_EQ(a.starts, b.starts);
+  EXPECT_EQ(a.max_evals, b.max_evals);
+  EXPECT_EQ(a.tol_deg, b.tol_deg);
+  EXPECT_EQ(a.initial_step_deg, b.initial_step_deg);
+  EXPECT_EQ(a.speculate, b.speculate);
+}
+
+// What the reply says about the search matches the options it reports.
+void ExpectSearchFollows(const vopt::client::BestViewResult& r, const OptimiserOptions& o) {
+  EXPECT_EQ(r.scan_evaluations, o.starts > 0 ? o.coarse_views : 0);
+  EXPECT_GT(r.evaluations, r.scan_evaluations);
+  EXPECT_LE(r.evaluations - r.scan_evaluations, o.max_evals);
+  EXPECT_GE(r.starts, 1);  // a scan start near one already taken is skipped
+  EXPECT_LE(r.starts, o.starts);
+  EXPECT_EQ(static_cast<int>(r.views.size()), r.evaluations);
+}
+
+class OptimiserFieldTest : public ::testing::TestWithParam<std::string> {};
+
+// A query that sets one field changes that field only: every other one is
+// the scene's (the issue: --max-evals 60 used to drop the scene's starts).
+TEST_P(OptimiserFieldTest, QuerySettingOneFieldKeepsTheScenesOthers) {
+  const std::string field = GetParam();
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  s.optimiser = SceneOptimiser();
+  ASSERT_TRUE(c->CreateScene("f", s).ok());
+  Push(*c, "f", 1, TestVolume(16));
+
+  vopt::client::BestViewRequest req;
+  req.warm_start = false;
+  req.options = OneField(field);
+  auto r = c->BestView("f", req);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const OptimiserOptions want = vopt::engine::ApplyOverrides(SceneOptimiser(), req.options);
+  ExpectSameOptions(r->effective_options, want);
+  // Spelled out: the field is the query's, and differs from the scene's.
+  const OptimiserOptions& e = r->effective_options;
+  const OptimiserOptions scene = SceneOptimiser();
+  if (field == "objective") EXPECT_TRUE(e.objective == Objective::kMaximize && scene.objective != e.objective);
+  if (field == "coarse_views") EXPECT_TRUE(e.coarse_views == 11 && scene.coarse_views != 11);
+  if (field == "starts") EXPECT_TRUE(e.starts == 1 && scene.starts != 1);
+  if (field == "max_evals") EXPECT_TRUE(e.max_evals == 5 && scene.max_evals != 5);
+  if (field == "tol_deg") EXPECT_TRUE(e.tol_deg == 3.5 && scene.tol_deg != 3.5);
+  if (field == "initial_step_deg") EXPECT_TRUE(e.initial_step_deg == 0.0 && scene.initial_step_deg != 0.0);
+  if (field == "speculate") EXPECT_TRUE(!e.speculate && scene.speculate);
+  ExpectSearchFollows(*r, want);
+
+  // The same merge on the wire without the client library: only the one
+  // field present in the request's OptimiserOptions.
+  RawStub raw(server->address());
+  pb::BestViewRequest preq;
+  preq.set_scene("f");
+  preq.set_no_warm_start(true);
+  *preq.mutable_optimiser() = vopt::wire::ToProto(req.options);
+  int present = 0;
+  const auto* d = preq.optimiser().GetDescriptor();
+  const auto* refl = preq.optimiser().GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) present += refl->HasField(preq.optimiser(), d->field(i));
+  EXPECT_EQ(present, 1);
+  pb::BestViewResponse presp;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(raw.stub->BestView(&ctx, preq, &presp).ok());
+  auto echoed = vopt::wire::MergeOptimiser(OptimiserOptions{}, presp.effective_options(), "effective_options");
+  ASSERT_TRUE(echoed.ok());
+  ExpectSameOptions(*echoed, want);
+  EXPECT_EQ(presp.scan_evaluations(), r->scan_evaluations);
+  EXPECT_EQ(presp.evaluations(), r->evaluations);  // deterministic: the same search
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryField, OptimiserFieldTest, ::testing::ValuesIn(kOptimiserFields),
+                         [](const auto& info) { return info.param; });
+
+TEST(ServiceTest, QuerySettingNothingUsesTheScenesOptionsExactly) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  s.optimiser = SceneOptimiser();
+  ASSERT_TRUE(c->CreateScene("n", s).ok());
+  Push(*c, "n", 1, TestVolume(16));
+  auto info = c->GetScene("n");
+  ASSERT_TRUE(info.ok());
+  ExpectSameOptions(info->settings.optimiser, SceneOptimiser());
+
+  vopt::client::BestViewRequest req;
+  req.warm_start = false;
+  auto r = c->BestView("n", req);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ExpectSameOptions(r->effective_options, SceneOptimiser());
+  ExpectSearchFollows(*r, SceneOptimiser());
+  // An empty OptimiserOptions message on the wire is the same as none.
+  RawStub raw(server->address());
+  pb::BestViewRequest preq;
+  preq.set_scene("n");
+  preq.set_no_warm_start(true);
+  preq.mutable_optimiser();
+  pb::BestViewResponse presp;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(raw.stub->BestView(&ctx, preq, &presp).ok());
+  EXPECT_EQ(presp.evaluations(), r->evaluations);
+  EXPECT_EQ(presp.pose().theta(), r->pose.theta);
+  EXPECT_EQ(presp.pose().phi(), r->pose.phi);
+}
+
+// The symptom: --coarse 128 under the default budget cut the scan at 100 and
+// ran no Nelder-Mead.
+TEST(ServiceTest, CoarseScanIsMadeInFullAndNelderMeadStillRuns) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  s.optimiser = OptimiserOptions{};  // SPEC defaults: 32 + 68
+  ASSERT_TRUE(c->CreateScene("c", s).ok());
+  Push(*c, "c", 1, TestVolume(16));
+  vopt::client::BestViewRequest req;
+  req.warm_start = false;
+  req.include_views = false;
+  req.options.coarse_views = 128;
+  auto r = c->BestView("c", req);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->scan_evaluations, 128);
+  EXPECT_GT(r->evaluations - r->scan_evaluations, 0);
+  EXPECT_LE(r->evaluations - r->scan_evaluations, 68);
+  EXPECT_EQ(r->effective_options.max_evals, 68);
+  req.options.max_evals = 10;
+  auto small = c->BestView("c", req);
+  ASSERT_TRUE(small.ok()) << small.status().ToString();
+  EXPECT_EQ(small->scan_evaluations, 128);
+  EXPECT_GT(small->evaluations - small->scan_evaluations, 0);
+  EXPECT_LE(small->evaluations - small->scan_evaluations, 10);
+  EXPECT_TRUE(small->converged || small->evaluations - small->scan_evaluations > 10 - 2);
+}
+
+// UpdateScene replaces the whole configuration: its unset optimiser fields
+// are SPEC.md's defaults, not the scene's earlier values; set ones count even
+// where 0 (initial_step_deg 0: automatic).
+TEST(ServiceTest, UpdateSceneReplacesTheOptimiserOptions) {
+  auto server = StartServer();
+  RawStub raw(server->address());
+  pb::CreateSceneRequest creq;
+  creq.set_name("u");
+  creq.mutable_config()->mutable_camera()->set_width(32);
+  creq.mutable_config()->mutable_camera()->set_height(32);
+  auto* o = creq.mutable_config()->mutable_optimiser();
+  o->mutable_starts()->set_value(2);
+  o->mutable_max_evals()->set_value(13);
+  o->mutable_initial_step_deg()->set_value(7);
+  pb::Scene scene;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(raw.stub->CreateScene(&ctx, creq, &scene).ok());
+  }
+  EXPECT_EQ(scene.config().optimiser().starts().value(), 2);
+  EXPECT_EQ(scene.config().optimiser().max_evals().value(), 13);
+  EXPECT_EQ(scene.config().optimiser().initial_step_deg().value(), 7.0);
+  EXPECT_EQ(scene.config().optimiser().coarse_views().value(), 32);
+  pb::UpdateSceneRequest ureq;
+  ureq.set_name("u");
+  *ureq.mutable_config() = creq.config();
+  ureq.mutable_config()->mutable_optimiser()->clear_max_evals();
+  ureq.mutable_config()->mutable_optimiser()->mutable_initial_step_deg()->set_value(0);
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(raw.stub->UpdateScene(&ctx, ureq, &scene).ok());
+  }
+  EXPECT_EQ(scene.config().optimiser().starts().value(), 2);
+  EXPECT_EQ(scene.config().optimiser().max_evals().value(), OptimiserOptions{}.max_evals);
+  EXPECT_EQ(scene.config().optimiser().initial_step_deg().value(), 0.0);
+  EXPECT_TRUE(scene.config().optimiser().has_speculate());
 }
 
 TEST(ServiceTest, FullQueueAndDeadline) {
@@ -454,9 +675,8 @@ TEST(ServiceTest, FullQueueAndDeadline) {
   ASSERT_TRUE(c->CreateScene("q", s).ok());
   Push(*c, "q", 1, TestVolume(24));
   vopt::client::BestViewRequest slow;
-  slow.options = s.optimiser;
-  slow.options->max_evals = 200;
-  slow.options->tol_deg = 1e-6;
+  slow.options.max_evals = 192;  // + the 8-view scan: 200, as before
+  slow.options.tol_deg = 1e-6;
   std::atomic<int> ok{0}, exhausted{0}, other{0};
   std::vector<std::thread> threads;
   for (int i = 0; i < 6; ++i) {
@@ -539,9 +759,8 @@ TEST(ServiceTest, HealthFlipsDuringDrain) {
   ASSERT_TRUE(c->CheckHealth().ok());
 
   vopt::client::BestViewRequest slow;
-  slow.options = s.optimiser;
-  slow.options->max_evals = 120;
-  slow.options->tol_deg = 1e-6;
+  slow.options.max_evals = 112;  // + the 8-view scan: 120, as before
+  slow.options.tol_deg = 1e-6;
   std::atomic<bool> finished{false};
   vopt::engine::Status slow_status;
   std::thread query([&] {

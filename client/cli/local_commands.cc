@@ -183,7 +183,7 @@ int Best(Args& args) {
   BatchEvaluator eval = [&](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
     auto r = s->engine->EvaluateViews(*s->volume, s->scene.config, poses);
     done += poses.size();
-    bar.Update(done, static_cast<size_t>(opts->max_evals));
+    bar.Update(done, static_cast<size_t>(opts->coarse_views + opts->max_evals));
     return r;
   };
   auto best = FindBestView(eval, *opts);

@@ -255,9 +255,12 @@ int Best(Args& args) {
   if (auto st = NoSceneOptions(args, "best"); !st.ok()) return Fail(st.message());
   if (auto st = args.CheckAllUsed(); !st.ok()) return Fail(st.message());
   client::BestViewRequest req;
-  if (any_opt) {
-    req.options = *opt;
-    req.options->seeds.clear();
+  if (any_opt) {  // only the options given: the scene keeps the rest
+    if (args.Value("starts")) req.options.starts = opt->starts;
+    if (args.Value("coarse")) req.options.coarse_views = opt->coarse_views;
+    if (args.Value("max-evals")) req.options.max_evals = opt->max_evals;
+    if (args.Value("tol")) req.options.tol_deg = opt->tol_deg;
+    if (args.Flag("minimize")) req.options.objective = opt->objective;
   }
   if (from) req.seeds = opt->seeds;
   req.warm_start = !no_warm;

@@ -44,7 +44,7 @@ struct Options {
   int every = 40;          // simulation steps between pushes
   int render_every = 3;    // frames between pictures (with --out)
   int width = 128, height = 128;
-  int max_evals = 48;
+  int max_evals = 36;      // Nelder-Mead, after the 12-view scan: 48 in all
   double timeout_s = 60;   // waiting for a steering pose
 };
 

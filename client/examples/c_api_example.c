@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
   vopt_scene_options o;
   vopt_scene_options_init(&o);
   o.width = o.height = 32;
-  o.max_evals = 20;
+  o.max_evals = 12; /* Nelder-Mead, after the 8-view scan: 20 in all */
   o.coarse_views = 8;
   o.starts = 1;
   o.auto_best_view = 0;

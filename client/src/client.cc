@@ -120,7 +120,11 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
   b.pose = wire::FromProto(r.pose());
   b.best = wire::FromProto(r.best());
   b.evaluations = r.evaluations();
+  b.scan_evaluations = r.scan_evaluations();
   b.starts = r.starts();
+  if (auto e = wire::MergeOptimiser(engine::OptimiserOptions{}, r.effective_options(), "effective_options"); e.ok()) {
+    b.effective_options = *e;
+  }
   b.converged = r.converged();
   b.warm_started = r.warm_started();
   for (const auto& v : r.views()) b.views.push_back(wire::FromProto(v));
@@ -331,10 +335,10 @@ StatusOr<BestViewResult> Client::BestView(const std::string& scene, const BestVi
   const auto t0 = Clock::now();
   pb::BestViewRequest req;
   req.set_scene(scene);
-  if (request.options) *req.mutable_optimiser() = wire::ToProto(*request.options);
-  std::vector<engine::Pose> seeds = request.seeds;
-  if (request.options) seeds.insert(seeds.end(), request.options->seeds.begin(), request.options->seeds.end());
-  for (const auto& p : seeds) wire::ToProto(p, req.add_seeds());
+  // Only the fields the caller set go on the wire: the server keeps the
+  // scene's value of every other one.
+  if (!request.options.empty()) *req.mutable_optimiser() = wire::ToProto(request.options);
+  for (const auto& p : request.seeds) wire::ToProto(p, req.add_seeds());
   req.set_no_warm_start(!request.warm_start);
   req.set_omit_views(!request.include_views);
   req.set_reference(request.reference);
@@ -353,7 +357,8 @@ StatusOr<BestViewResult> Client::BestView(const std::string& scene, const BestVi
     while (reader->Read(&e)) {
       if (e.has_progress()) {
         const auto& p = e.progress();
-        request.progress(p.evaluations(), p.max_evals(), wire::FromProto(p.best_pose()), p.best_mi_bits());
+        request.progress(p.evaluations(), p.scan_views() + p.max_evals(), wire::FromProto(p.best_pose()),
+                         p.best_mi_bits());
       } else if (e.has_result()) {
         out = FromProto(e.result());
         have = true;

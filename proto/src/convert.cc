@@ -51,10 +51,8 @@ Status CheckPose(const pb::Pose& p, const std::string& field) {
   return Finite(p.phi(), field + ".phi");
 }
 
-StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions& base,
-                                                  const pb::OptimiserOptions& o,
-                                                  const std::string& field) {
-  engine::OptimiserOptions r = base;
+StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, const std::string& field) {
+  engine::OptimiserOverrides r;
   VOPT_RETURN_IF_ERROR(KnownEnum<int>(o.objective(), 2, field + ".objective"));
   if (o.objective() == pb::OBJECTIVE_MAXIMIZE) r.objective = engine::Objective::kMaximize;
   if (o.objective() == pb::OBJECTIVE_MINIMIZE) r.objective = engine::Objective::kMinimize;
@@ -72,28 +70,67 @@ StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions
     }
     r.starts = v;
   }
-  if (o.max_evals() < 0 || o.max_evals() > 1000000) {
-    return InvalidArgument(field + ".max_evals " + std::to_string(o.max_evals()) +
-                           " invalid: must be in [0, 1000000] (0: default)");
+  if (o.has_max_evals()) {
+    const int v = o.max_evals().value();
+    if (v < 1 || v > 1000000) {
+      return InvalidArgument(field + ".max_evals " + std::to_string(v) +
+                             " invalid: must be in [1, 1000000] (the Nelder-Mead budget; the coarse scan is not "
+                             "counted)");
+    }
+    r.max_evals = v;
   }
-  if (o.max_evals() > 0) r.max_evals = o.max_evals();
-  VOPT_RETURN_IF_ERROR(NonNegative(o.tol_deg(), field + ".tol_deg"));
-  if (o.tol_deg() > 0) r.tol_deg = o.tol_deg();
-  VOPT_RETURN_IF_ERROR(NonNegative(o.initial_step_deg(), field + ".initial_step_deg"));
-  if (o.initial_step_deg() > 0) r.initial_step_deg = o.initial_step_deg();
+  if (o.has_tol_deg()) {
+    const double v = o.tol_deg().value();
+    VOPT_RETURN_IF_ERROR(Finite(v, field + ".tol_deg"));
+    if (!(v > 0.0 && v <= 180.0)) {
+      return InvalidArgument(field + ".tol_deg " + Num(v) + " invalid: must be in (0, 180] degrees");
+    }
+    r.tol_deg = v;
+  }
+  if (o.has_initial_step_deg()) {
+    const double v = o.initial_step_deg().value();
+    VOPT_RETURN_IF_ERROR(Finite(v, field + ".initial_step_deg"));
+    if (!(v >= 0.0 && v <= 90.0)) {
+      return InvalidArgument(field + ".initial_step_deg " + Num(v) +
+                             " invalid: must be in [0, 90] degrees (0: automatic)");
+    }
+    r.initial_step_deg = v;
+  }
+  if (o.has_speculate()) r.speculate = o.speculate().value();
   return r;
 }
 
-pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o) {
+pb::OptimiserOptions ToProto(const engine::OptimiserOverrides& o) {
   pb::OptimiserOptions r;
-  r.set_objective(o.objective == engine::Objective::kMinimize ? pb::OBJECTIVE_MINIMIZE
-                                                               : pb::OBJECTIVE_MAXIMIZE);
-  r.mutable_coarse_views()->set_value(o.coarse_views);
-  r.mutable_starts()->set_value(o.starts);
-  r.set_max_evals(o.max_evals);
-  r.set_tol_deg(o.tol_deg);
-  r.set_initial_step_deg(o.initial_step_deg);
+  if (o.objective) {
+    r.set_objective(*o.objective == engine::Objective::kMinimize ? pb::OBJECTIVE_MINIMIZE : pb::OBJECTIVE_MAXIMIZE);
+  }
+  if (o.coarse_views) r.mutable_coarse_views()->set_value(*o.coarse_views);
+  if (o.starts) r.mutable_starts()->set_value(*o.starts);
+  if (o.max_evals) r.mutable_max_evals()->set_value(*o.max_evals);
+  if (o.tol_deg) r.mutable_tol_deg()->set_value(*o.tol_deg);
+  if (o.initial_step_deg) r.mutable_initial_step_deg()->set_value(*o.initial_step_deg);
+  if (o.speculate) r.mutable_speculate()->set_value(*o.speculate);
   return r;
+}
+
+StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions& base,
+                                                  const pb::OptimiserOptions& o,
+                                                  const std::string& field) {
+  VOPT_ASSIGN_OR_RETURN(engine::OptimiserOverrides v, FromProto(o, field));
+  return engine::ApplyOverrides(base, v);
+}
+
+pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o) {
+  engine::OptimiserOverrides all;
+  all.objective = o.objective;
+  all.coarse_views = o.coarse_views;
+  all.starts = o.starts;
+  all.max_evals = o.max_evals;
+  all.tol_deg = o.tol_deg;
+  all.initial_step_deg = o.initial_step_deg;
+  all.speculate = o.speculate;
+  return ToProto(all);
 }
 
 StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field) {

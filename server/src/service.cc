@@ -603,9 +603,13 @@ StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
     return engine::InvalidArgument("reference_views " + std::to_string(req.reference_views()) +
                                    " invalid: must be in [0, 1000000] (0: 2000)");
   }
+  // The scene's options with each field the request sets in its place
+  // (field presence); unset fields keep the scene's.
   VOPT_ASSIGN_OR_RETURN(engine::OptimiserOptions opt,
                         wire::MergeOptimiser(snap.settings.optimiser, req.optimiser(), "optimiser"));
   BestViewOut out;
+  out.effective = opt;
+  out.effective.seeds.clear();
   for (const auto& p : req.seeds()) opt.seeds.push_back(wire::FromProto(p));
   if (!req.no_warm_start() && snap.last_best) {
     opt.seeds.push_back(*snap.last_best);
@@ -615,6 +619,7 @@ StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
   int evaluations = 0;
   pb::BestViewProgress prog;
   prog.set_max_evals(opt.max_evals);
+  prog.set_scan_views(opt.starts > 0 ? opt.coarse_views : 0);
   bool have_best = false;
   const bool maximise = opt.objective == engine::Objective::kMaximize;
   engine::BatchEvaluator evaluate = [&](std::span<const engine::Pose> poses)
@@ -733,6 +738,8 @@ void FillBestResponse(const ServiceImpl::BestViewOut& out, bool omit_views, pb::
   wire::ToProto(r.pose, resp->mutable_pose());
   wire::ToProto(r.best, resp->mutable_best());
   resp->set_evaluations(r.evaluations);
+  resp->set_scan_evaluations(r.scan_evaluations);
+  *resp->mutable_effective_options() = wire::ToProto(out.effective);
   resp->set_starts(r.starts);
   resp->set_converged(r.converged);
   if (!omit_views) {

@@ -131,6 +131,7 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   // The searches, on the executor thread.
   struct BestViewOut {
     engine::BestViewResult result;
+    engine::OptimiserOptions effective;  // the scene's with the request's fields; seeds cleared
     double engine_ms = 0;
     bool warm_started = false;
     bool has_regret = false;  // the request asked for a reference scan

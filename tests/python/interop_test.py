@@ -142,8 +142,9 @@ def main():
 
         cfg = pb.SceneConfig(camera=pb.Camera(width=32, height=32),
                              metric=pb.MetricOptions(value_bins=64),
-                             optimiser=pb.OptimiserOptions(max_evals=20, coarse_views=wrappers.Int32Value(value=8),
-                                                             starts=wrappers.Int32Value(value=1)))
+                             optimiser=pb.OptimiserOptions(max_evals=wrappers.Int32Value(value=12),
+                                                           coarse_views=wrappers.Int32Value(value=8),
+                                                           starts=wrappers.Int32Value(value=1)))
         scene = stub.CreateScene(pb.CreateSceneRequest(name="py", config=cfg), metadata=md, timeout=10)
         check(scene.config.camera.width == 32 and scene.config.camera.distance == 4.0,
               "CreateScene returns the resolved config (SPEC defaults filled in)")

@@ -213,11 +213,13 @@ std::vector<Point> MakePoints(const ViewConfig& base, const Scale& s) {
   for (double e : s.quick ? std::vector<double>{0.95} : std::vector<double>{0.99, 0.95, 0.9})
     add("ert", Fmt(e, "%g"), [e](ViewConfig& c, OptimiserOptions&) { c.metric.ert = e; }, true);
   for (int k : s.quick ? std::vector<int>{1} : std::vector<int>{1, 2, 5, 8})
-    add("starts", std::to_string(k), [k](ViewConfig&, OptimiserOptions& o) { o.starts = k; o.max_evals = std::max(o.max_evals, 32 + 25 * k); }, false);
+    add("starts", std::to_string(k), [k](ViewConfig&, OptimiserOptions& o) { o.starts = k; o.max_evals = std::max(o.max_evals, 25 * k); }, false);
   for (double t : s.quick ? std::vector<double>{2.0} : std::vector<double>{0.1, 1.0, 2.0, 5.0})
     add("tol", Fmt(t, "%g") + "deg", [t](ViewConfig&, OptimiserOptions& o) { o.tol_deg = t; }, false);
+  // The knob's values are totals, the scan's included, as the study measured
+  // them; max_evals itself counts only the Nelder-Mead evaluations after it.
   for (int m : s.quick ? std::vector<int>{40} : std::vector<int>{40, 60, 150, 250})
-    add("max_evals", std::to_string(m), [m](ViewConfig&, OptimiserOptions& o) { o.max_evals = m; }, false);
+    add("max_evals", std::to_string(m), [m](ViewConfig&, OptimiserOptions& o) { o.max_evals = m - o.coarse_views; }, false);
   for (const Preset& pr : Presets()) {
     Point p{"preset", pr.name, base, opt, true};
     ApplyPreset(pr, &p.config);
@@ -529,14 +531,14 @@ int main(int argc, char** argv) {
   } else {
     md << "- No setting kept the best-view regret under 1% of the range on every volume.\n";
   }
-  md << "\n## Presets\n\n| preset | image | bins | levels | step | estimator | ert | starts | max evals | tol | best-view ms | MI error | map ρ | regret mean | regret worst |\n"
+  md << "\n## Presets\n\n| preset | image | bins | levels | step | estimator | ert | starts | evaluations (scan + max_evals) | tol | best-view ms | MI error | map ρ | regret mean | regret worst |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Preset& pr : Presets()) {
     for (const Agg& a : aggs) {
       if (a.knob != "preset" || a.value != pr.name) continue;
       md << "| " << pr.name << " | " << pr.width << "^2 | " << pr.value_bins << " | " << pr.colour_levels << " | "
          << pr.step_factor << " | " << ToString(pr.estimator) << " | " << pr.ert << " | " << pr.starts << " | "
-         << pr.max_evals << " | " << pr.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
+         << pr.coarse_views + pr.max_evals << " | " << pr.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
          << " | " << Fmt(a.rho, "%.3f") << " | " << Fmt(100 * a.regret_frac, "%.2f%%") << " | "
          << Fmt(100 * a.regret_max, "%.2f%%") << " |\n";
     }

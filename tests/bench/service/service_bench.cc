@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
     vopt::client::SceneSettings s;
     s.camera.width = s.camera.height = image;
     s.auto_best_view = false;
-    s.optimiser.max_evals = 40;
+    s.optimiser.max_evals = 8;  // after the 32-view scan: 40 in all, as before
     const std::string name = "lat" + std::to_string(image);
     if (!client->CreateScene(name, s).ok()) Die("create scene");
     if (!client->PushTimestep(name, 0, small.data(), DataType::kF32, {64, 64, 64}).ok()) Die("push");

@@ -44,9 +44,9 @@ typedef struct vopt_scene_options {
   int nan_empty;            /* 1: NaN marks empty space (NaN policy EMPTY) */
   int fixed_range;          /* 1: use range_lo..range_hi for every timestep */
   double range_lo, range_hi;
-  int max_evals;            /* best-view budget, default 100 */
-  int coarse_views;         /* default 32 */
-  int starts;               /* default 3 */
+  int max_evals;            /* Nelder-Mead budget after the coarse scan, default 68 */
+  int coarse_views;         /* coarse scan, always made in full, default 32 */
+  int starts;               /* default 1 */
   int auto_best_view;       /* 1 (default): search after every push */
 } vopt_scene_options;
 

@@ -112,11 +112,15 @@ struct CallInfo {
 };
 
 struct BestViewRequest {
-  std::optional<engine::OptimiserOptions> options;  // unset: the scene's
+  // Each field set replaces that field of the scene's optimiser options for
+  // this query only; every unset field keeps the scene's (none set: the
+  // scene's options exactly). BestViewResult::effective_options says what ran.
+  engine::OptimiserOverrides options;
   std::vector<engine::Pose> seeds;
   bool warm_start = true;
   bool include_views = true;
-  // Called as the search progresses (evaluations, max, best so far).
+  // Called as the search progresses (evaluations so far, the most it can
+  // make = the scan's views + max_evals, best pose and MI so far).
   std::function<void(int, int, engine::Pose, double)> progress;
   // Also run a dense reference scan server-side and report the regret.
   bool reference = false;
@@ -136,7 +140,12 @@ struct RegretInfo {
 struct BestViewResult {
   engine::Pose pose;
   engine::ViewResult best;
-  int evaluations = 0, starts = 0;
+  int evaluations = 0;       // all, the scan's included
+  int scan_evaluations = 0;  // the coarse scan's (never limited by max_evals)
+  int starts = 0;
+  // The options the server ran: the scene's with the request's set fields
+  // (seeds empty; the request's seeds and the warm start are not in it).
+  engine::OptimiserOptions effective_options;
   bool converged = false, warm_started = false;
   std::vector<engine::ViewResult> views;
   std::optional<RegretInfo> regret;  // when the request asked for reference

@@ -37,11 +37,16 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
 // Every field explicit (the resolved form).
 pb::SceneConfig ToProto(const SceneSettings& s);
 
-// Fields set in o replace base's.
+// The fields present in o (field presence on the wire), each range-checked;
+// absent ones stay unset.
+StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, const std::string& field);
+// Only the overrides' set fields are set.
+pb::OptimiserOptions ToProto(const engine::OptimiserOverrides& o);
+// Fields present in o replace base's, one by one; absent ones keep base's.
 StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions& base,
                                                   const pb::OptimiserOptions& o,
                                                   const std::string& field);
-pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o);  // seeds left out
+pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o);  // every field set; seeds left out
 
 inline engine::Pose FromProto(const pb::Pose& p) { return {p.theta(), p.phi()}; }
 inline void ToProto(engine::Pose p, pb::Pose* out) {
