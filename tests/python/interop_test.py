@@ -203,6 +203,16 @@ def main():
 
         best = stub.BestView(pb.BestViewRequest(scene="py"), metadata=md, timeout=60)
         check(0 < best.evaluations <= 20 and len(best.views) == best.evaluations, "BestView")
+        check(best.scan_evaluations == 8 and best.effective_options.max_evals.value == 12
+              and best.effective_options.starts.value == 1, "BestView: scan_evaluations, effective_options")
+        # One field set: it alone replaces the scene's (tol), the rest stay.
+        one = stub.BestView(pb.BestViewRequest(scene="py", no_warm_start=True,
+                                               optimiser=pb.OptimiserOptions(tol_deg=wrappers.DoubleValue(value=3.0))),
+                            metadata=md, timeout=60)
+        eff = one.effective_options
+        check(eff.tol_deg.value == 3.0 and eff.max_evals.value == 12 and eff.coarse_views.value == 8
+              and one.scan_evaluations == 8 and one.evaluations - one.scan_evaluations <= 12,
+              "BestView: a query's one field overrides only that field")
 
         events = list(stub.BestViewStream(pb.BestViewRequest(scene="py", omit_views=True), metadata=md, timeout=60))
         check(events and events[-1].HasField("result") and any(e.HasField("progress") for e in events),

@@ -490,7 +490,10 @@ int main(int argc, char** argv) {
      << "- Volumes: ";
   for (size_t i = 0; i < volumes.size(); ++i) md << (i ? ", " : "") << volumes[i].name;
   md << ". Default TF, SPEC.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
-     << "Miller-Madow, no early termination; optimiser: F(32) coarse scan, 3 starts, 100 evaluations, tol 0.5 deg).\n"
+     << "Miller-Madow, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") coarse scan, "
+     << OptimiserOptions{}.starts << " start(s), " << OptimiserOptions{}.coarse_views + OptimiserOptions{}.max_evals
+     << " evaluations (the scan + max_evals " << OptimiserOptions{}.max_evals << "), tol " << OptimiserOptions{}.tol_deg
+     << " deg; the max_evals knob's values are such totals).\n"
      << "- Each knob swept with every other at its default. Reference configuration R: the defaults with a "
      << s.ref_size << "^2 image and step " << s.ref_step << ".\n"
      << "- MI error: mean |MI(setting) − MI(R)| over F(" << s.error_poses << ") poses, as a fraction of the reference sphere's MI range.\n"
