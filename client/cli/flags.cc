@@ -175,8 +175,10 @@ StatusOr<SceneArgs> SceneFlags::Resolve() const {
   using namespace engine;
   SceneArgs s;
   if (!tf.empty()) {
-    VOPT_ASSIGN_OR_RETURN(s.tf_spec, ReadTransferFunction(tf, tf_name));
-    s.tf_source = tf + (tf_name.empty() ? "" : " (" + tf_name + ")");
+    VOPT_ASSIGN_OR_RETURN(LoadedTransferFunction loaded, LoadTransferFunction(tf, tf_name));
+    s.tf_spec = std::move(loaded.spec);
+    s.tf_source = tf;
+    if (!loaded.preset_name.empty()) s.tf_source += " (preset \"" + loaded.preset_name + "\")";
   } else if (!tf_name.empty()) {
     return InvalidArgument("option --tf-name needs --tf FILE (a ParaView preset file)");
   } else {

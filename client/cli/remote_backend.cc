@@ -106,6 +106,7 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
   reply.search.pose = b->pose;
   reply.search.best = b->best;
   reply.search.evaluations = b->evaluations;
+  reply.search.scan_evaluations = b->scan_evaluations;
   reply.search.starts = b->starts;
   reply.search.converged = b->converged;
   reply.search.views = b->views;
