@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "options.h"
+#include "flags.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/presets.h"
 #include "vopt/engine/reference.h"
@@ -96,17 +96,32 @@ TEST(Presets, NamesAndUnknown) {
 
 TEST(Presets, ExplicitOptionsOverrideThePreset) {
   const Preset fast = FindPreset("fast").value();
-  auto args = cli::Args::Parse({"--preset", "fast", "--bins", "77", "--tol", "3"}).value();
-  const auto scene = cli::ParseSceneArgs(args).value();
-  const auto opt = cli::ParseOptimiserArgs(args).value();
+  CLI::App app;
+  cli::SceneFlags scene_flags;
+  cli::OptimiserFlags optimiser_flags;
+  scene_flags.Add(&app);
+  optimiser_flags.Add(&app, true);
+  app.parse("--preset fast --bins 77 --tol 3", false);
+  const auto scene = scene_flags.Resolve().value();
+  const OptimiserOptions opt = ApplyOverrides(OptimiserOptions{}, optimiser_flags.Overrides(scene_flags.preset).value());
   EXPECT_EQ(scene.config.camera.width, fast.width);
   EXPECT_EQ(scene.config.metric.step_factor, fast.step_factor);
   EXPECT_EQ(scene.config.metric.value_bins, 77);
   EXPECT_EQ(opt.max_evals, fast.max_evals);
+  EXPECT_EQ(opt.coarse_views, fast.coarse_views);
   EXPECT_EQ(opt.tol_deg, 3.0);
-  EXPECT_TRUE(args.CheckAllUsed().ok());
-  auto unknown = cli::Args::Parse({"--preset", "turbo"}).value();
-  auto s = cli::ParseSceneArgs(unknown);
+  // A flag given with the default's value still overrides the preset.
+  CLI::App app2;
+  cli::SceneFlags scene2;
+  scene2.Add(&app2);
+  app2.parse("--preset fast --width 256", false);
+  EXPECT_EQ(scene2.Resolve().value().config.camera.width, 256);
+  EXPECT_NE(fast.width, 256);
+  CLI::App app3;
+  cli::SceneFlags unknown;
+  unknown.Add(&app3);
+  app3.parse("--preset turbo", false);
+  auto s = unknown.Resolve();
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.status().message().find("preset 'turbo' unknown"), std::string::npos) << s.status().message();
 }
