@@ -1,9 +1,10 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Tests read ../shared/data beside the checkout; VOPT_TEST_DATA overrides it
-# at run time (the GPU machine gets a copy inside the repo).
-set(VOPT_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Test volumes")
+# Tests read the repository's data/ (volumes and TF, attribution in
+# data/README.md); VOPT_TEST_DATA overrides it at run time (e.g. a copy
+# carried to a GPU machine beside the binaries).
+set(VOPT_DATA_DIR "${CMAKE_SOURCE_DIR}/data" CACHE PATH "Test volumes")
 
 # vopt_add_test(NAME SOURCES... LIBS libs... [LABELS labels...])
 function(vopt_add_test name)
@@ -15,7 +16,7 @@ function(vopt_add_test name)
   endforeach()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main Threads::Threads)
-  target_compile_definitions(${name} PRIVATE VOPT_SHARED_DATA_DIR="${VOPT_SHARED_DATA_DIR}")
+  target_compile_definitions(${name} PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}")
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   set(props "")
   if(T_LABELS)
@@ -35,7 +36,7 @@ endif()
 # The golden numbers are what the independent reference computes (numpy).
 if(EXISTS /usr/bin/python3)
   add_test(NAME golden_reference_reproduces
-           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/golden/reference.py ${VOPT_SHARED_DATA_DIR}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/golden/reference.py ${VOPT_DATA_DIR}
                    ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected.json --check)
 endif()
 vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
@@ -75,9 +76,9 @@ if(VOPT_BUILD_SERVICE)
              --server $<TARGET_FILE:vopt-server> --proto-dir ${CMAKE_SOURCE_DIR}/proto)
     set_tests_properties(service_python_interop PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
   endif()
-  if(VOPT_SERVICE_PYTHON AND TARGET vopt AND EXISTS ${VOPT_SHARED_DATA_DIR}/hydrogen.nrrd)
+  if(VOPT_SERVICE_PYTHON AND TARGET vopt)
     add_test(NAME service_cli_remote COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/cli_remote_test.py
-             --server $<TARGET_FILE:vopt-server> --vopt $<TARGET_FILE:vopt> --volume ${VOPT_SHARED_DATA_DIR}/hydrogen.nrrd)
+             --server $<TARGET_FILE:vopt-server> --vopt $<TARGET_FILE:vopt> --volume ${VOPT_DATA_DIR}/hydrogen.nrrd)
     set_tests_properties(service_cli_remote PROPERTIES TIMEOUT 180)
   endif()
 endif()

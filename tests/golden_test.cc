@@ -1,6 +1,6 @@
 // Golden cases on the real volumes: expected numbers come from
 // tests/golden/reference.py, an independent double-precision implementation
-// of SPEC.md (numpy, no shared code), committed as tests/golden/expected.json.
+// of docs/spec.md (numpy, no shared code), committed as tests/golden/expected.json.
 // The engine is float, so a handful of samples may land in a neighbouring bin
 // or flip visibility at a threshold: tolerances below are set by that.
 #include <gtest/gtest.h>

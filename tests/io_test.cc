@@ -66,6 +66,26 @@ std::string Gzip(const std::string& bytes) {
   return out;
 }
 
+// The inflated bytes of a gzip (or zlib) stream.
+std::string Gunzip(const char* data, size_t size) {
+  z_stream zs{};
+  EXPECT_EQ(inflateInit2(&zs, 32 + MAX_WBITS), Z_OK);
+  zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data));
+  zs.avail_in = static_cast<uInt>(size);
+  std::string out;
+  char buf[1 << 16];
+  int rc = Z_OK;
+  while (rc == Z_OK) {
+    zs.next_out = reinterpret_cast<Bytef*>(buf);
+    zs.avail_out = sizeof buf;
+    rc = inflate(&zs, Z_NO_FLUSH);
+    out.append(buf, sizeof buf - zs.avail_out);
+  }
+  EXPECT_EQ(rc, Z_STREAM_END);
+  inflateEnd(&zs);
+  return out;
+}
+
 template <typename T>
 std::string Bytes(const std::vector<T>& values, bool big_endian) {
   std::string out;
@@ -119,12 +139,17 @@ TEST(RealVolumes, MatchTheirRawBytes) {
     const size_t count = static_cast<size_t>(rv.n) * rv.n * rv.n;
     ASSERT_EQ(v->data.size(), count);
 
+    // The file's own bytes after the header, inflated where the file is gzip.
     const std::string file = ReadAll(path);
     const size_t header_end = file.find("\n\n");
     ASSERT_NE(header_end, std::string::npos);
-    const char* data = file.data() + header_end + 2;
+    std::string body = file.substr(header_end + 2);
+    if (file.substr(0, header_end).find("encoding: gzip") != std::string::npos) {
+      body = Gunzip(body.data(), body.size());
+    }
+    const char* data = body.data();
     const size_t esize = rv.is_float ? 4 : 1;
-    ASSERT_GE(file.size() - header_end - 2, count * esize);
+    ASSERT_GE(body.size(), count * esize);
     auto raw = [&](size_t i) -> float {
       if (!rv.is_float) return static_cast<float>(static_cast<uint8_t>(data[i]));
       float f;

@@ -1,4 +1,4 @@
-// Hand-computed cases for each function of engine/kernels (SPEC §1-4).
+// Hand-computed cases for each function of engine/kernels (docs/spec.md §1-4).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -317,7 +317,7 @@ TEST(CanonicalPose, FoldsAndWraps) {
 }
 
 // A hand-marched ray: one ray straight down the z axis through a constant
-// slab, checked sample by sample against SPEC §3's compositing.
+// slab, checked sample by sample against docs/spec.md §3's compositing.
 struct RecordingSink {
   std::vector<std::pair<int, int>> cells;
   void Count(int x, int y) { cells.emplace_back(x, y); }

@@ -1,4 +1,4 @@
-// SPEC §5: mutual information from integer counts.
+// docs/spec.md §5: mutual information from integer counts.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -201,7 +201,7 @@ TEST(Mi, PairwiseSumSplitLikeTheCudaSumsKernel) {
   }
 }
 
-// An independent, direct evaluation of SPEC §5 in long double.
+// An independent, direct evaluation of docs/spec.md §5 in long double.
 struct Direct {
   long double mi = 0, hx = 0, hy = 0, hxy = 0;
 };

@@ -6,10 +6,10 @@
 
 namespace vopt::testing {
 
-// A file of ../shared/data (or of $VOPT_TEST_DATA when set).
+// A file of the repository's data/ (or of $VOPT_TEST_DATA when set).
 inline std::string DataPath(const std::string& name) {
   const char* dir = std::getenv("VOPT_TEST_DATA");
-  return std::string(dir != nullptr && *dir != '\0' ? dir : VOPT_SHARED_DATA_DIR) + "/" + name;
+  return std::string(dir != nullptr && *dir != '\0' ? dir : VOPT_DATA_DIR) + "/" + name;
 }
 
 }  // namespace vopt::testing

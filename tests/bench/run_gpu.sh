@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs the CUDA conformance tests, the GPU benchmarks and a few CLI checks on
-# the device machine in one call. Expects the binaries and data in .carry/
-# (see docs/gpu.md); logs go to $OUT (or ./gpu-out).
+# the device machine in one call. Expects the binaries in .carry/bin (see
+# docs/gpu.md) and reads the repository's data/ (VOPT_TEST_DATA overrides
+# it); logs go to $OUT (or ./gpu-out).
 #   tests/bench/run_gpu.sh [bench args...]
 # BIN=dir        binaries to test (default .carry/bin)
 # BASE_BIN=dir   also run an older build's quick bench (same card, same call)
@@ -15,7 +16,8 @@
 set -u
 OUT=${OUT:-gpu-out}
 mkdir -p "$OUT"
-export VOPT_TEST_DATA=${VOPT_TEST_DATA:-.carry/data}
+root=$(cd "$(dirname "$0")/../.." && pwd)
+export VOPT_TEST_DATA=${VOPT_TEST_DATA:-$root/data}
 BIN=${BIN:-.carry/bin}
 D=$VOPT_TEST_DATA
 {

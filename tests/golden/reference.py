@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
-"""Independent reference for the golden test, written from SPEC.md alone.
+"""Independent reference for the golden test, written from docs/spec.md alone.
 
 Double precision throughout, numpy vectorised over the rays; it shares no
 code with the engines. Writes expected.json: for each real volume in
-../shared/data and each pose, the miller-madow and plug-in MI, the entropies
+data/ and each pose, the miller-madow and plug-in MI, the entropies
 and the sample counts of a small view. Regenerate with
-    python3 tests/golden/reference.py ../shared/data tests/golden/expected.json
+    python3 tests/golden/reference.py data tests/golden/expected.json
 or check that the committed file is what this script computes with
-    python3 tests/golden/reference.py ../shared/data tests/golden/expected.json --check
+    python3 tests/golden/reference.py data tests/golden/expected.json --check
 """
+import gzip
 import json
 import math
 import sys
@@ -33,7 +34,15 @@ def read_nrrd(path):
             header[k.strip()] = v.strip()
     nx, ny, nz = (int(s) for s in header["sizes"].split())
     sp = [float(s) for s in header.get("spacings", "1 1 1").split()]
-    data = np.frombuffer(raw[end:], dtype=TYPES[header["type"]], count=nx * ny * nz)
+    body = raw[end:]
+    encoding = header.get("encoding", "raw")
+    if encoding in ("gzip", "gz"):
+        body = gzip.decompress(body)
+    elif encoding != "raw":
+        raise ValueError(f"{path}: encoding {encoding!r} unsupported: expected raw or gzip")
+    if header.get("endian", "little") != "little" and np.dtype(TYPES[header["type"]]).itemsize > 1:
+        raise ValueError(f"{path}: big-endian data unsupported")
+    data = np.frombuffer(body, dtype=TYPES[header["type"]], count=nx * ny * nz)
     return data.astype(np.float64).reshape(nz, ny, nx), sp  # [k, j, i]
 
 

@@ -82,12 +82,12 @@ def main():
         j = json.loads(out) if out else {}
         need = ["theta", "phi", "mi_bits", "mi_plugin_bits", "h_x_bits", "h_y_bits", "h_xy_bits", "samples",
                 "occupied_cells", "samples_marched", "samples_skipped", "empty", "engine", "elapsed_ms"]
-        check(all(k in j for k in need) and j.get("step") == 1, "eval --json has INTERFACE.md's fields")
+        check(all(k in j for k in need) and j.get("step") == 1, "eval --json has docs/interface.md's fields")
 
         out = run("best", "--scene", "cli", "--json", *tok)
         j = json.loads(out) if out else {}
         need = ["theta", "phi", "mi_bits", "evaluations", "starts", "converged", "engine", "elapsed_ms", "views"]
-        check(all(k in j for k in need) and len(j["views"]) == j["evaluations"], "best --json has INTERFACE.md's fields")
+        check(all(k in j for k in need) and len(j["views"]) == j["evaluations"], "best --json has docs/interface.md's fields")
 
         png = os.path.join(tmp.name, "map.png")
         out = run("map", "--scene", "cli", "--grid", "6x3", "--png", png, "--json", *tok)

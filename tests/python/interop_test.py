@@ -146,7 +146,7 @@ def main():
                                                              starts=wrappers.Int32Value(value=1)))
         scene = stub.CreateScene(pb.CreateSceneRequest(name="py", config=cfg), metadata=md, timeout=10)
         check(scene.config.camera.width == 32 and scene.config.camera.distance == 4.0,
-              "CreateScene returns the resolved config (SPEC defaults filled in)")
+              "CreateScene returns the resolved config (docs/spec.md defaults filled in)")
         check(scene.config.metric.estimator == pb.ESTIMATOR_MILLER_MADOW, "default estimator MILLER_MADOW")
 
         try:

@@ -16,7 +16,7 @@ namespace {
 
 using namespace engine;
 
-// A view with more than 2^32 counted samples (SPEC §4: 64-bit counts). A
+// A view with more than 2^32 counted samples (docs/spec.md §4: 64-bit counts). A
 // 3x3x3 constant volume, count = ALL with a TF of zero opacity (every sample
 // counts, none composites: the cheapest sample there is), the smallest step
 // (0.001) and a 1536^2 image from the bounding sphere (the box fills the

@@ -50,7 +50,7 @@ const std::vector<Pose> kPoses = {{0.0, 0.0}, {0.7, 0.3}, {-2.0, -1.1}, {2.5, 0.
 
 // Every reported number is finite and the information identities hold:
 // 0 <= I_plugin <= min(H(X), H(Y)), H(X,Y) <= H(X) + H(Y), empty iff N == 0,
-// and I_mm is SPEC §5's correction of I_plugin, clamped at 0. (The correction
+// and I_mm is docs/spec.md §5's correction of I_plugin, clamped at 0. (The correction
 // (Kxy - Kx - Ky + 1) / (2 N ln 2) is negative when fewer cells are occupied
 // than Kx + Ky - 1, e.g. when colour is a function of value, so I_mm may
 // exceed I_plugin and even min(H(X), H(Y)): a property of the estimator.)
@@ -82,7 +82,7 @@ std::vector<ViewResult> EvalAll(Engine& e, const Volume& vol, const ViewConfig& 
   return std::move(r).value();
 }
 
-// Constant field: hi == lo, so SPEC §1 gives v = 0 for every sample. With the
+// Constant field: hi == lo, so docs/spec.md §1 gives v = 0 for every sample. With the
 // default TF (opacity 0 at v = 0) nothing is visible: empty view, I = 0. With
 // a TF opaque at 0 every sample is in value bin 0: H(X) = 0, so I = 0 exactly.
 TEST(Stress, ConstantField) {
@@ -284,7 +284,7 @@ TEST(Stress, NanMasks) {
   }
 }
 
-// +-Inf is refused under both policies (SPEC §1), naming the node.
+// +-Inf is refused under both policies (docs/spec.md §1), naming the node.
 TEST(Stress, InfinityRefused) {
   auto e = Cpu();
   for (float inf : {std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity()}) {
@@ -325,7 +325,7 @@ TEST(Stress, PolesAndSeam) {
 }
 
 // Thousands of random poses, far outside the canonical range too: (theta, phi)
-// and (theta + pi, pi - phi) name the same eye (SPEC §2), so the engine,
+// and (theta + pi, pi - phi) name the same eye (docs/spec.md §2), so the engine,
 // which canonicalises first, gives bit-equal metrics and the same canonical
 // pose; CanonicalPose is idempotent, in range, and 0 degrees from its input.
 TEST(Stress, CanonicalEquivalenceRandomPoses) {

@@ -4,7 +4,7 @@ if(TARGET vopt_cli_lib)
   add_executable(accuracy_study accuracy_study.cc)
   target_link_libraries(accuracy_study PRIVATE vopt_cli_lib vopt_engine vopt_io Threads::Threads)
   target_include_directories(accuracy_study PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/client/cli)
-  target_compile_definitions(accuracy_study PRIVATE VOPT_SHARED_DATA_DIR="${VOPT_SHARED_DATA_DIR}"
+  target_compile_definitions(accuracy_study PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}"
                                                     VOPT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_test(NAME accuracy_study_quick
            COMMAND accuracy_study --quick --out ${CMAKE_CURRENT_BINARY_DIR}/quick)

@@ -1,6 +1,6 @@
 // The accuracy study (issue 5): run time against error for every accuracy
-// knob, one knob at a time with the others at SPEC.md's defaults, on the
-// three real volumes of ../shared/data and two synthetic ones. Writes
+// knob, one knob at a time with the others at docs/spec.md's defaults, on
+// the three real volumes of data/ and two synthetic ones. Writes
 // docs/accuracy/README.md (tables), results.csv and PNG plots (time against
 // error, one curve per knob), stamped with the git commit.
 //
@@ -487,7 +487,7 @@ int main(int argc, char** argv) {
   md << "## Setup\n\n"
      << "- Volumes: ";
   for (size_t i = 0; i < volumes.size(); ++i) md << (i ? ", " : "") << volumes[i].name;
-  md << ". Default TF, SPEC.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
+  md << ". Default TF, docs/spec.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
      << "Miller-Madow, no early termination; optimiser: F(32) coarse scan, 3 starts, 100 evaluations, tol 0.5 deg).\n"
      << "- Each knob swept with every other at its default. Reference configuration R: the defaults with a "
      << s.ref_size << "^2 image and step " << s.ref_step << ".\n"
