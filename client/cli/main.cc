@@ -1,4 +1,4 @@
-// vopt: the command-line interface (INTERFACE.md "Programs").
+// vopt: the command-line interface (docs/interface.md "Programs").
 #include <cstdlib>
 #include <iostream>
 #include <string>
@@ -27,7 +27,7 @@ Remote mode (--server ADDR, default $VOPT_SERVER, and --scene NAME in place of F
   vopt watch --server ADDR --scene NAME
   vopt eval|best|map|render --server ADDR --scene NAME ...
 
-Scene options (SPEC.md defaults): --tf FILE.json --width W --height H --fov DEG
+Scene options (docs/spec.md defaults): --tf FILE.json --width W --height H --fov DEG
   --distance D --step F --bins B --levels L --estimator plugin|miller-madow
   --count visible|all --colour composite|sample --ert A --range LO:HI
   --nan reject|empty --engine auto|cpu|cuda --sampling exact|fast --no-skip

@@ -1,5 +1,5 @@
 // Command-line parsing shared by the CLI's local and remote modes: the
-// options of INTERFACE.md mapped onto engine types with SPEC.md's defaults,
+// options of docs/interface.md mapped onto engine types with docs/spec.md's defaults,
 // and the JSON shapes of eval / best / map.
 #pragma once
 
@@ -54,7 +54,7 @@ struct SceneArgs {
   engine::EngineKind engine_kind = engine::EngineKind::kAuto;
 };
 
-// --preset fast|balanced|accurate (none: SPEC.md's defaults). ParseSceneArgs
+// --preset fast|balanced|accurate (none: docs/spec.md's defaults). ParseSceneArgs
 // and ParseOptimiserArgs apply it before their own options, so an explicit
 // option overrides the preset's value.
 StatusOr<std::optional<engine::Preset>> ParsePreset(Args& args);
@@ -79,7 +79,7 @@ StatusOr<engine::Volume> ReadVolumeArgs(Args& args, const std::string& path);
 // Two comma-separated numbers: "0.5,-0.2".
 StatusOr<std::pair<double, double>> ParsePair(const std::string& text, const std::string& option);
 
-// INTERFACE.md's JSON fields.
+// docs/interface.md's JSON fields.
 nlohmann::json ViewJson(const engine::ViewResult& v);
 nlohmann::json PoseMiJson(const engine::ViewResult& v);  // theta, phi, mi_bits
 

@@ -1,4 +1,4 @@
-// SPEC §2: the pinhole camera, one ray per pixel, and SPEC §3's slab test.
+// docs/spec.md §2: the pinhole camera, one ray per pixel, and docs/spec.md §3's slab test.
 #pragma once
 
 #include "hd.h"

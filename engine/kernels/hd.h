@@ -1,4 +1,4 @@
-// Host/device qualifiers so the one definition of SPEC.md compiles under g++
+// Host/device qualifiers so the one definition of docs/spec.md compiles under g++
 // (CPU engine) and nvcc (CUDA engine).
 #pragma once
 

@@ -1,4 +1,4 @@
-// SPEC §3-4: marching one ray, front-to-back compositing and the counted
+// docs/spec.md §3-4: marching one ray, front-to-back compositing and the counted
 // samples of the joint histogram. The CPU engine calls MarchRay per pixel;
 // the CUDA kernel is a thin wrapper around it. The sampler (exact trilinear or
 // a hardware texture) and the histogram sink are template parameters.

@@ -1,4 +1,4 @@
-// SPEC §5: the sums behind mutual information, in one fixed order that both
+// docs/spec.md §5: the sums behind mutual information, in one fixed order that both
 // engines follow, so that equal histograms give equal bits on g++ and nvcc.
 //
 // The order: a histogram of value_bins x colour_bins cells is cut into tiles

@@ -1,4 +1,4 @@
-// SPEC §3-4: trilinear sampling, the transfer function, opacity correction
+// docs/spec.md §3-4: trilinear sampling, the transfer function, opacity correction
 // and the two bins of a counted sample.
 #pragma once
 
@@ -22,7 +22,7 @@ struct VolumeView {
 
 VOPT_HD float Lerp(float a, float b, float w) { return a + w * (b - a); }
 
-// One axis of SPEC §1's continuous index: clamp into the box, cell
+// One axis of docs/spec.md §1's continuous index: clamp into the box, cell
 // i0 = min(floor(g), n-2), weight g - i0.
 VOPT_HD void CellAndWeight(float g, int n, int* i0, float* w) {
   g = ClampF(g, 0.0f, static_cast<float>(n - 1));
@@ -77,7 +77,7 @@ inline ValueScale MakeValueScale(double lo, double hi) {
   return s;
 }
 
-// SPEC §3 lookup at v in [0, 1] into a table of t >= 2 entries.
+// docs/spec.md §3 lookup at v in [0, 1] into a table of t >= 2 entries.
 VOPT_HD Rgba LookupTf(const Rgba* table, int t, float v) {
   const float f = v * static_cast<float>(t - 1);
   const int m = MinI(FloorNonNegative(f), t - 2);
@@ -141,7 +141,7 @@ VOPT_HD float PortableExp2(float y) {
 // common exponents get exact IEEE forms, the rest the portable power.
 enum class ExponentForm : int { kOne = 0, kHalf = 1, kTwo = 2, kGeneral = 3 };
 
-// SPEC §3: alpha = 1 - (1 - min(1, rho * a))^e.
+// docs/spec.md §3: alpha = 1 - (1 - min(1, rho * a))^e.
 VOPT_HD float CorrectedOpacity(float a, float density, float e, ExponentForm form) {
   const float ac = MinF(1.0f, density * a);
   const float keep = 1.0f - ac;

@@ -1,4 +1,4 @@
-// SPEC §5: mutual information from exact integer counts, in double, in the
+// docs/spec.md §5: mutual information from exact integer counts, in double, in the
 // order of kernels/mi.h (the CUDA engine computes the same sums on the device).
 #include <algorithm>
 #include <numbers>

@@ -1,4 +1,4 @@
-// vopt-server: flags (INTERFACE.md), logging, signals; the rest is
+// vopt-server: flags (docs/interface.md), logging, signals; the rest is
 // vopt_server_lib.
 #include <signal.h>
 #include <spdlog/spdlog.h>

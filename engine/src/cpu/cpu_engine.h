@@ -1,4 +1,4 @@
-// The CPU engine: the reference implementation of SPEC.md, multithreaded
+// The CPU engine: the reference implementation of docs/spec.md, multithreaded
 // and deterministic (integer histograms merged in any order give the same
 // counts).
 #pragma once

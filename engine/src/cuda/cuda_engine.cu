@@ -1,4 +1,4 @@
-// The CUDA engine: SPEC.md's single pass (ray, box, march, sample, TF,
+// The CUDA engine: docs/spec.md's single pass (ray, box, march, sample, TF,
 // opacity, compositing, joint histogram) as one kernel over many views, built
 // from the same engine/kernels/ definitions as the CPU engine. See
 // docs/gpu.md for the design and the measurements.
@@ -67,8 +67,8 @@ using kernels::MarchParams;
 using kernels::Ray;
 using kernels::RayOutcome;
 
-// Hardware-filtered sampling (SPEC's fast path): texel centres at g + 0.5,
-// clamp addressing equals SPEC §1's clamp into the box.
+// Hardware-filtered sampling (docs/spec.md's fast path): texel centres at g + 0.5,
+// clamp addressing equals docs/spec.md §1's clamp into the box.
 struct TexSampler {
   cudaTextureObject_t tex;
   __host__ __device__ float operator()(float gx, float gy, float gz) const {

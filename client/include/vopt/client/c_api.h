@@ -33,7 +33,7 @@ enum {
 enum { VOPT_BLOCK = 0, VOPT_DROP_OLDEST = 1 };
 
 /* A subset of the scene configuration; vopt_scene_options_init fills in
- * SPEC.md's defaults. */
+ * docs/spec.md's defaults. */
 typedef struct vopt_scene_options {
   int width, height;        /* image, default 256 x 256 */
   double distance;          /* in bounding radii, default 4 */

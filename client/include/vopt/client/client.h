@@ -47,7 +47,7 @@ struct ClientOptions {
   size_t chunk_bytes = size_t{4} << 20;  // at most 4 MiB
 };
 
-// A scene's configuration; defaults are SPEC.md's.
+// A scene's configuration; defaults are docs/spec.md's.
 struct SceneSettings {
   engine::TransferFunctionSpec tf = engine::DefaultTransferFunctionSpec();
   engine::CameraOptions camera;

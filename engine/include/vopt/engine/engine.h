@@ -1,5 +1,5 @@
 // The abstract engine: a CPU implementation (the reference) and a CUDA one,
-// both built on the single definition of SPEC.md in engine/kernels/.
+// both built on the single definition of docs/spec.md in engine/kernels/.
 #pragma once
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// File formats (INTERFACE.md "Files"): volumes, transfer functions, PNG.
+// File formats (docs/interface.md "Files"): volumes, transfer functions, PNG.
 // Every error names the file and what was wrong with it.
 #pragma once
 

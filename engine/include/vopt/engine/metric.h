@@ -1,4 +1,4 @@
-// Host-side pieces of SPEC.md shared by both engines: validation, the
+// Host-side pieces of docs/spec.md shared by both engines: validation, the
 // transfer-function table, the camera frame, the brick visibility used for
 // empty-space skipping, and mutual information from integer counts.
 #pragma once
@@ -29,10 +29,10 @@ Status ValidateVolume(const Volume& volume, NanPolicy nan_policy);
 // spacing, finite value range, NaN count, brick min/max.
 void DescribeVolume(const Volume& volume, ResidentVolume* out);
 
-// Every option of a ViewConfig against SPEC.md's domains.
+// Every option of a ViewConfig against docs/spec.md's domains.
 Status ValidateViewConfig(const ViewConfig& config);
 
-// SPEC §3: control points -> table (linear interpolation at m/(T-1),
+// docs/spec.md §3: control points -> table (linear interpolation at m/(T-1),
 // constant beyond the end points). Refuses x or components outside [0, 1],
 // T < 2, density <= 0, no points.
 StatusOr<TransferFunction> BuildTransferFunction(const TransferFunctionSpec& spec);
@@ -43,7 +43,7 @@ struct ValueRange {
 };
 ValueRange RangeInUse(const ResidentVolume& volume, const MetricOptions& metric);
 
-// SPEC §2 in double, rounded once to float.
+// docs/spec.md §2 in double, rounded once to float.
 kernels::CameraFrame MakeCameraFrame(const ResidentVolume& volume, const CameraOptions& camera,
                                      Pose pose);
 
@@ -78,7 +78,7 @@ constexpr int TileWidth(int threads) { return threads >= 256 ? 16 : 8; }
 // tf and brick_skip are left null.
 kernels::MarchParams MakeMarchParams(const ResidentVolume& volume, const ViewConfig& config);
 
-// SPEC §5 from integer counts, in double, non-zero cells only.
+// docs/spec.md §5 from integer counts, in double, non-zero cells only.
 MiResult ComputeMi(const JointHistogram& hist, Estimator estimator);
 // Same, from a flat count array of value_bins x colour_bins. When cells is
 // given it lists every non-zero cell in ascending order (the sum then runs in

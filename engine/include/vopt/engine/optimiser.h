@@ -1,4 +1,4 @@
-// SPEC §6: Nelder-Mead over the unconstrained (theta, phi) plane, from one or
+// docs/spec.md §6: Nelder-Mead over the unconstrained (theta, phi) plane, from one or
 // more starts, with every step's candidates evaluated in one batch.
 #pragma once
 

@@ -1,7 +1,7 @@
 // Named accuracy/speed settings (`--preset fast|balanced|accurate`), chosen
 // from the accuracy study's Pareto front (docs/accuracy/README.md has the
 // measured time and error of each). A preset sets only the fields below;
-// everything else keeps SPEC.md's defaults, and options given explicitly
+// everything else keeps docs/spec.md's defaults, and options given explicitly
 // after a preset override it.
 #pragma once
 

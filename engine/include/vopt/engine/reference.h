@@ -1,4 +1,4 @@
-// SPEC §6's accuracy of a best-view answer: a dense reference scan (a
+// docs/spec.md §6's accuracy of a best-view answer: a dense reference scan (a
 // Fibonacci view set refined by local Nelder-Mead searches from its best few
 // views) and the regret of a returned pose against it.
 #pragma once

@@ -1,5 +1,5 @@
 // Plain-struct types shared by both engines, the optimiser, the file readers
-// and the server. Defaults are SPEC.md's.
+// and the server. Defaults are docs/spec.md's.
 #pragma once
 
 #include <array>
@@ -50,7 +50,7 @@ struct TransferFunctionSpec {
   std::vector<TfControlPoint> points; // sorted by x after validation
 };
 
-// The built table (SPEC §3): T RGBA entries, float.
+// The built table (docs/spec.md §3): T RGBA entries, float.
 struct TransferFunction {
   std::vector<std::array<float, 4>> table;
   float density = 1.0f;
@@ -95,7 +95,7 @@ struct Pose {
   double phi = 0.0;    // pitch from the xz-plane, radians
 };
 
-// Canonical form of SPEC §2: theta in [-pi, pi), phi in [-pi/2, pi/2].
+// Canonical form of docs/spec.md §2: theta in [-pi, pi), phi in [-pi/2, pi/2].
 Pose CanonicalPose(Pose p);
 // Great-circle angle (radians) between the view directions of two poses.
 double GreatCircleAngle(Pose a, Pose b);

@@ -1,4 +1,4 @@
-// SPEC §6 view sets.
+// docs/spec.md §6 view sets.
 #pragma once
 
 #include <vector>

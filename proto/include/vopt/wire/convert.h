@@ -1,5 +1,5 @@
 // Wire (vopt.v1 proto) <-> engine types, shared by the server and the client
-// library. Unset wire fields take SPEC.md's defaults; every error is
+// library. Unset wire fields take docs/spec.md's defaults; every error is
 // INVALID_ARGUMENT naming the field and the value.
 #pragma once
 
@@ -29,7 +29,7 @@ struct SceneSettings {
   bool auto_best_view = true;
 };
 
-// Defaults of SPEC.md with the TF built.
+// Defaults of docs/spec.md with the TF built.
 SceneSettings DefaultSceneSettings();
 
 // field: the name of c in messages, e.g. "config".
