@@ -39,6 +39,12 @@ if(EXISTS /usr/bin/python3)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/golden/reference.py ${VOPT_DATA_DIR}
                    ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected.json --check)
 endif()
+# deploy/Dockerfile installs what scripts/install_deps.sh installs, and its
+# runtime stage the libraries the build links (a grep-level check).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME deploy_lists_in_step
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py ${CMAKE_SOURCE_DIR})
+endif()
 vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
 vopt_add_test(sphere_map_test SOURCES sphere_map_test.cc LIBS vopt_cli_lib)
 # The conformance suite: CPU instantiation for CI, CUDA instantiation (label gpu).
