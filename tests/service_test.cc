@@ -627,7 +627,7 @@ TEST(ServiceTest, CoarseScanIsMadeInFullAndNelderMeadStillRuns) {
 }
 
 // UpdateScene replaces the whole configuration: its unset optimiser fields
-// are SPEC.md's defaults, not the scene's earlier values; set ones count even
+// are docs/spec.md's defaults, not the scene's earlier values; set ones count even
 // where 0 (initial_step_deg 0: automatic).
 TEST(ServiceTest, UpdateSceneReplacesTheOptimiserOptions) {
   auto server = StartServer();

@@ -1,6 +1,6 @@
 // The accuracy study (issue 5): run time against error for every accuracy
-// knob, one knob at a time with the others at SPEC.md's defaults, on the
-// three real volumes of ../shared/data and two synthetic ones. Writes
+// knob, one knob at a time with the others at docs/spec.md's defaults, on
+// the three real volumes of data/ and two synthetic ones. Writes
 // docs/accuracy/README.md (tables), results.csv and PNG plots (time against
 // error, one curve per knob), stamped with the git commit.
 //
@@ -489,7 +489,7 @@ int main(int argc, char** argv) {
   md << "## Setup\n\n"
      << "- Volumes: ";
   for (size_t i = 0; i < volumes.size(); ++i) md << (i ? ", " : "") << volumes[i].name;
-  md << ". Default TF, SPEC.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
+  md << ". Default TF, docs/spec.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
      << "Miller-Madow, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") coarse scan, "
      << OptimiserOptions{}.starts << " start(s), " << OptimiserOptions{}.coarse_views + OptimiserOptions{}.max_evals
      << " evaluations (the scan + max_evals " << OptimiserOptions{}.max_evals << "), tol " << OptimiserOptions{}.tol_deg

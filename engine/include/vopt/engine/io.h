@@ -1,4 +1,4 @@
-// File formats (INTERFACE.md "Files"): volumes, transfer functions, PNG.
+// File formats (docs/interface.md "Files"): volumes, transfer functions, PNG.
 // Every error names the file and what was wrong with it.
 #pragma once
 
@@ -41,7 +41,7 @@ StatusOr<Volume> ReadRawVolume(const std::string& path, const RawVolumeSpec& spe
 // Writers, for demo data, examples and tests.
 Status WriteNrrd(const std::string& path, const Volume& volume, bool gzip);
 
-// Transfer function files (INTERFACE.md "Files"), either
+// Transfer function files (docs/interface.md "Files"), either
 //  - the project's JSON ({"table_size", "density", "points": [{"x", "rgba"}]}),
 //    validated: every x and component in [0, 1], table_size in [2, 65536],
 //    density > 0; or
