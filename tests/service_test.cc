@@ -604,7 +604,7 @@ TEST(ServiceTest, CoarseScanIsMadeInFullAndNelderMeadStillRuns) {
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
   s.auto_best_view = false;
-  s.optimiser = OptimiserOptions{};  // SPEC defaults: 32 + 68
+  s.optimiser = OptimiserOptions{};  // docs/spec.md defaults: 32 + 68
   ASSERT_TRUE(c->CreateScene("c", s).ok());
   Push(*c, "c", 1, TestVolume(16));
   vopt::client::BestViewRequest req;
