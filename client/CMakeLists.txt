@@ -1,6 +1,7 @@
 if(VOPT_BUILD_SERVICE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/client.cc)
   add_subdirectory(src)
 endif()
+add_subdirectory(plot)
 add_subdirectory(cli)
 if(VOPT_BUILD_SERVICE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/examples/CMakeLists.txt)
   add_subdirectory(examples)

@@ -39,7 +39,7 @@ if(EXISTS /usr/bin/python3)
                    ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected.json --check)
 endif()
 vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
-vopt_add_test(sphere_map_test SOURCES sphere_map_test.cc LIBS vopt_cli_lib)
+vopt_add_test(plot_test SOURCES plot_test.cc LIBS vopt_plot vopt_io)
 # The conformance suite: CPU instantiation for CI, CUDA instantiation (label gpu).
 vopt_add_test(conformance_test SOURCES conformance_test.cc LIBS vopt_engine vopt_io)
 vopt_add_test(conformance_gpu_test SOURCES conformance_test.cc LIBS vopt_engine vopt_io LABELS gpu)

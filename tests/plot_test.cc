@@ -1,0 +1,452 @@
+// vopt_plot: figure sizes, the sphere map's cells, markers and path, tick
+// labels, legends, titles, left-out points, degenerate data, determinism.
+// With VOPT_PLOT_SAMPLES=DIR it also writes sample pictures to DIR.
+#include "vopt/plot/plot.h"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "vopt/engine/io.h"
+
+namespace vopt::plot {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+Rgb PixelAt(const engine::Image& image, int x, int y) {
+  const uint8_t* p = &image.rgba[(static_cast<size_t>(y) * image.width + x) * 4];
+  return {p[0], p[1], p[2]};
+}
+
+double Luminance(const Rgb& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; }
+
+// Pixels in [x0, x1) x [y0, y1) that are not the white background.
+int Ink(const engine::Image& image, int x0, int y0, int x1, int y1) {
+  int n = 0;
+  for (int y = std::max(0, y0); y < std::min(image.height, y1); ++y)
+    for (int x = std::max(0, x0); x < std::min(image.width, x1); ++x) n += PixelAt(image, x, y) != Rgb{255, 255, 255};
+  return n;
+}
+
+double Deg(double d) { return d * kPi / 180.0; }
+
+// A grid of views every 10 degrees with MI = theta index + phi index.
+std::vector<MapPoint> GridViews() {
+  std::vector<MapPoint> v;
+  for (int i = 0; i < 36; ++i)
+    for (int j = 0; j <= 18; ++j) v.push_back({Deg(-180 + 10 * i), Deg(-90 + 10 * j), 0.1 * i + 0.05 * j});
+  return v;
+}
+
+std::vector<MapPoint> Fibonacci(int n, bool cosine) {
+  std::vector<MapPoint> out;
+  const double golden = kPi * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double phi = std::asin(1.0 - 2.0 * (i + 0.5) / n);
+    const double theta = std::remainder(golden * i, 2.0 * kPi);
+    out.push_back({theta, phi, cosine ? 2.0 + std::cos(phi) * (1.0 + 0.5 * std::sin(2 * theta)) : double(i)});
+  }
+  return out;
+}
+
+TEST(Colours, ViridisEndsAndMonotoneLightness) {
+  EXPECT_EQ(ViridisColour(0.0), (Rgb{68, 1, 84}));
+  EXPECT_EQ(ViridisColour(1.0), (Rgb{253, 231, 37}));
+  EXPECT_EQ(ViridisColour(-3.0), ViridisColour(0.0));
+  EXPECT_EQ(ViridisColour(7.0), ViridisColour(1.0));
+  EXPECT_EQ(ViridisColour(kNaN), kNonFiniteColour);
+  double last = -1.0;
+  for (int i = 0; i <= 100; ++i) {
+    const double l = Luminance(ViridisColour(i / 100.0));
+    EXPECT_GT(l, last) << i;
+    last = l;
+  }
+  EXPECT_EQ(PlotColour(0), PlotColour(10));
+  EXPECT_NE(PlotColour(0), PlotColour(1));
+}
+
+TEST(SphereMap, DocumentedSizes) {
+  const engine::Image image = DrawSphereMap(GridViews(), {}, {});
+  EXPECT_EQ(image.width, 1440);
+  EXPECT_EQ(image.height, 800);
+  EXPECT_EQ(image.rgba.size(), size_t{1440} * 800 * 4);
+  const Frame f = SphereMapFrame();
+  EXPECT_EQ(f.width, 1120);
+  EXPECT_EQ(f.height, 560);
+  SphereMapStyle one;
+  one.scale = 1;
+  const engine::Image small = DrawSphereMap(GridViews(), {}, {}, one);
+  EXPECT_EQ(small.width, 720);
+  EXPECT_EQ(small.height, 400);
+  EXPECT_EQ(SphereMapFrame(one).width * 2, f.width);
+}
+
+TEST(SphereMap, PixelLayout) {
+  const Frame f = SphereMapFrame();
+  EXPECT_EQ(SphereMapPixel(-kPi, kPi / 2), (std::pair<int, int>{f.x, f.y}));
+  EXPECT_EQ(SphereMapPixel(kPi - 1e-9, -kPi / 2), (std::pair<int, int>{f.x + f.width - 1, f.y + f.height - 1}));
+  EXPECT_EQ(SphereMapPixel(0.0, 0.0), (std::pair<int, int>{f.x + f.width / 2, f.y + f.height / 2}));
+  EXPECT_EQ(SphereMapPixel(kPi, 0.0).first, f.x);  // +pi wraps to -pi
+  EXPECT_EQ(SphereMapPixel(3 * kPi, 0.0).first, f.x);
+}
+
+TEST(SphereMap, CellHasTheColourOfItsMi) {
+  const auto views = GridViews();  // values 0 .. 3.5 + 0.9
+  const double lo = 0.0, hi = 0.1 * 35 + 0.05 * 18;
+  const engine::Image image = DrawSphereMap(views, {}, {});
+  for (const auto& [ti, pj] : std::vector<std::pair<int, int>>{{3, 4}, {20, 9}, {30, 15}, {18, 9}}) {
+    const MapPoint& v = views[static_cast<size_t>(ti * 19 + pj)];
+    const auto [x, y] = SphereMapPixel(v.theta, v.phi);
+    EXPECT_EQ(PixelAt(image, x, y), ViridisColour((v.value - lo) / (hi - lo))) << ti << "," << pj;
+  }
+}
+
+TEST(SphereMap, NearestViewMatchesBruteForce) {
+  const auto views = Fibonacci(300, false);
+  SphereMapStyle style;
+  style.scale = 1;
+  const engine::Image image = DrawSphereMap(views, {}, {}, style);
+  const Frame f = SphereMapFrame(style);
+  std::mt19937 rng(7);
+  int checked = 0;
+  for (int k = 0; k < 400; ++k) {
+    const int px = 2 + static_cast<int>(rng() % static_cast<unsigned>(f.width - 4));
+    const int py = 2 + static_cast<int>(rng() % static_cast<unsigned>(f.height - 4));
+    const double theta = -kPi + (px + 0.5) * 2 * kPi / f.width, phi = kPi / 2 - (py + 0.5) * kPi / f.height;
+    size_t best = 0;
+    double best_d = 1e9, second = 1e9;
+    for (size_t i = 0; i < views.size(); ++i) {
+      const double c = std::sin(phi) * std::sin(views[i].phi) +
+                       std::cos(phi) * std::cos(views[i].phi) * std::cos(theta - views[i].theta);
+      const double d = std::acos(std::clamp(c, -1.0, 1.0));
+      if (d < best_d) {
+        second = best_d;
+        best_d = d;
+        best = i;
+      } else {
+        second = std::min(second, d);
+      }
+    }
+    if (second - best_d < 1e-6) continue;  // a tie: either is right
+    EXPECT_EQ(PixelAt(image, f.x + px, f.y + py), ViridisColour(views[best].value / (views.size() - 1)))
+        << px << "," << py;
+    ++checked;
+  }
+  EXPECT_GT(checked, 350);
+}
+
+TEST(SphereMap, MarkersPaintTheirColourAtTheirPlace) {
+  const auto views = GridViews();
+  const std::vector<MapMarker> markers = {RoleMarker(MarkerRole::kBestOfMap, 1.0, 0.5),
+                                          RoleMarker(MarkerRole::kMedian, -2.0, -0.7),
+                                          RoleMarker(MarkerRole::kWorst, 2.5, 0.9)};
+  const engine::Image image = DrawSphereMap(views, markers, {});
+  const engine::Image bare = DrawSphereMap(views, {}, {});
+  for (const MapMarker& m : markers) {
+    const auto [x, y] = SphereMapPixel(m.theta, m.phi);
+    EXPECT_EQ(PixelAt(image, x, y), m.colour) << m.label;
+    // 30 pixels away the map is unchanged.
+    EXPECT_EQ(PixelAt(image, x + 30, y), PixelAt(bare, x + 30, y)) << m.label;
+  }
+  EXPECT_EQ(RoleMarker(MarkerRole::kBestOfMap, 0, 0).label, "best of map");
+  EXPECT_EQ(RoleMarker(MarkerRole::kMedian, 0, 0).label, "median");
+  EXPECT_EQ(RoleMarker(MarkerRole::kWorst, 0, 0).label, "worst");
+  EXPECT_EQ(RoleMarker(MarkerRole::kSearchAnswer, 0, 0).label, "search answer");
+  // The hollow search-answer diamond leaves the best-of-map circle visible
+  // when both mark the same view.
+  const engine::Image both = DrawSphereMap(
+      views, {RoleMarker(MarkerRole::kBestOfMap, 0.3, 0.2), RoleMarker(MarkerRole::kSearchAnswer, 0.3, 0.2)}, {});
+  const auto [bx, by] = SphereMapPixel(0.3, 0.2);
+  EXPECT_EQ(PixelAt(both, bx, by), (Rgb{255, 255, 255}));
+  EXPECT_EQ(PixelAt(both, bx + 17, by), RoleMarker(MarkerRole::kSearchAnswer, 0, 0).colour);
+}
+
+TEST(SphereMap, MarkerAtTheSeamWrapsToTheOtherEdge) {
+  const MapMarker m{-kPi + 0.001, 0.0, {0, 255, 0}, kMarkerSquare, "edge"};
+  const engine::Image image = DrawSphereMap(GridViews(), {m}, {});
+  const Frame f = SphereMapFrame();
+  const int y = SphereMapPixel(0.0, 0.0).second;
+  EXPECT_EQ(PixelAt(image, f.x + 2, y), m.colour);
+  EXPECT_EQ(PixelAt(image, f.x + f.width - 3, y), m.colour);
+}
+
+TEST(SphereMap, PathWrapsAcrossTheSeam) {
+  const std::vector<MapPoint> views = {{0, 0, 1.0}};
+  SphereMapStyle style;
+  style.path_colour = {255, 0, 255};
+  // From theta = 170 deg to -170 deg: the short way, across the seam.
+  const engine::Image image = DrawSphereMap(views, {}, {{Deg(170), 0.0}, {Deg(-170), 0.0}}, style);
+  const int y = SphereMapPixel(0.0, 0.0).second;
+  const Frame f = SphereMapFrame();
+  EXPECT_EQ(PixelAt(image, f.x + 1, y), style.path_colour);
+  EXPECT_EQ(PixelAt(image, f.x + f.width - 2, y), style.path_colour);
+  EXPECT_NE(PixelAt(image, SphereMapPixel(0.0, 0.0).first, y), style.path_colour);  // not the long way
+  const engine::Image plain = DrawSphereMap(views, {}, {{-1.0, 0.3}, {1.0, 0.3}}, style);
+  const int y2 = SphereMapPixel(0.0, 0.3).second;
+  for (double t : {-0.9, -0.5, 0.0, 0.5, 0.9}) {
+    EXPECT_EQ(PixelAt(plain, SphereMapPixel(t, 0.3).first, y2), style.path_colour) << t;
+  }
+}
+
+TEST(SphereMap, TickLabelsUnderEveryThetaAndBesideEveryPhiTick) {
+  const engine::Image image = DrawSphereMap(GridViews(), {}, {});
+  const Frame f = SphereMapFrame();
+  const int band0 = f.y + f.height + 14, band1 = band0 + 24;  // theta tick labels
+  for (int k = 0; k <= 8; ++k) {
+    const int x = f.x + k * f.width / 8;
+    EXPECT_GT(Ink(image, x - 12, band0, x + 12, band1), 40) << "theta tick " << k;
+  }
+  // Between ticks the band is blank (labels are centred on their ticks).
+  EXPECT_EQ(Ink(image, f.x + f.width / 16 - 8, band0, f.x + f.width / 16 + 8, band1), 0);
+  for (int k = 0; k <= 6; ++k) {
+    const int y = f.y + f.height - k * f.height / 6;
+    EXPECT_GT(Ink(image, f.x - 50, y - 8, f.x - 14, y + 8), 30) << "phi tick " << k;
+  }
+  // Axis labels: below the tick labels, and left of the phi tick labels.
+  EXPECT_GT(Ink(image, f.x + f.width / 2 - 60, band1 + 4, f.x + f.width / 2 + 60, band1 + 40), 60);
+  EXPECT_GT(Ink(image, 0, f.y + f.height / 2 - 60, 60, f.y + f.height / 2 + 60), 60);
+  // The colour bar's tick labels.
+  EXPECT_GT(Ink(image, f.x + f.width + 70, f.y, f.x + f.width + 150, f.y + f.height), 300);
+}
+
+TEST(SphereMap, LegendAndTitle) {
+  const auto views = GridViews();
+  const Frame f = SphereMapFrame();
+  const int legend0 = f.y + f.height + 110;
+  SphereMapStyle titled;
+  titled.title = "ironprot.nrrd \u00b7 step 3 \u00b7 256\u00d7256 \u00b7 miller-madow";
+  const Frame tf = SphereMapFrame(titled);
+  const engine::Image bare = DrawSphereMap(views, {}, {}, titled);
+  EXPECT_EQ(Ink(bare, 0, tf.y + tf.height + 110, bare.width, bare.height), 0);  // nothing to name
+  EXPECT_GT(Ink(bare, 0, 0, bare.width, tf.y - 14), 500);      // the title
+  const engine::Image untitled = DrawSphereMap(views, {}, {});
+  EXPECT_EQ(Ink(untitled, 0, 0, untitled.width, f.y - 16), 0);
+  const engine::Image named = DrawSphereMap(views, {RoleMarker(MarkerRole::kBestOfMap, 0, 0)}, {{0, 0}, {1, 1}});
+  EXPECT_GT(Ink(named, 0, legend0, named.width, named.height), 500);
+}
+
+TEST(SphereMap, NonFiniteViewsAreGreyAndLeftOutOfTheRange) {
+  auto views = GridViews();
+  const MapPoint probe = views[100];
+  auto with_nan = views;
+  with_nan[200].value = kNaN;
+  with_nan[201].value = kInf;
+  with_nan.push_back({Deg(5), Deg(5), kNaN});
+  const engine::Image a = DrawSphereMap(views, {}, {});
+  const engine::Image b = DrawSphereMap(with_nan, {}, {});
+  const auto [px, py] = SphereMapPixel(probe.theta, probe.phi);
+  EXPECT_EQ(PixelAt(a, px, py), PixelAt(b, px, py));
+  const auto [nx, ny] = SphereMapPixel(Deg(5), Deg(5));
+  EXPECT_EQ(PixelAt(b, nx, ny), kNonFiniteColour);
+  // An empty map is drawn (grey, with axes).
+  const engine::Image empty = DrawSphereMap({}, {}, {});
+  EXPECT_EQ(empty.width, 1440);
+  const Frame f = SphereMapFrame();
+  EXPECT_EQ(PixelAt(empty, f.x + 100, f.y + 100), PixelAt(empty, f.x + 500, f.y + 300));
+  // A constant map: every cell the middle colour.
+  const engine::Image flat = DrawSphereMap({{0, 0, 2.0}, {1, 1, 2.0}}, {}, {});
+  EXPECT_EQ(PixelAt(flat, f.x + 100, f.y + 100), ViridisColour(0.5));
+}
+
+// ---- Line plots.
+
+PlotSeries Series(std::vector<double> x, std::vector<double> y, std::string label = "s", int colour = 0) {
+  return {std::move(label), std::move(x), std::move(y), PlotColour(colour)};
+}
+
+TEST(LinePlot, DocumentedSize) {
+  const engine::Image image = DrawLinePlot({Series({0, 1, 2}, {1, 3, 2})});
+  EXPECT_EQ(image.width, 1440);
+  EXPECT_EQ(image.height, 880);
+  PlotStyle one;
+  one.scale = 1;
+  EXPECT_EQ(DrawLinePlot({Series({0, 1}, {1, 2})}, one).width, 720);
+}
+
+TEST(LinePlot, NiceTicksWithReadableLabels) {
+  PlotStyle style;
+  const LinePlotLayout L = LayOutLinePlot({Series({0, 1, 2, 3, 4, 5, 6, 7}, {3.1, 3.4, 3.3, 3.9, 4.2, 4.0, 4.4, 4.1})},
+                                          style);
+  // Integer x (timesteps): integer ticks.
+  ASSERT_GE(L.x.ticks.size(), 3u);
+  for (double t : L.x.ticks) EXPECT_EQ(t, std::round(t));
+  EXPECT_LE(L.x.lo, 0.0);
+  EXPECT_GE(L.x.hi, 7.0);
+  // 1-2-5 steps.
+  ASSERT_GE(L.y.ticks.size(), 3u);
+  const double step = L.y.ticks[1] - L.y.ticks[0];
+  const double m = step / std::pow(10.0, std::floor(std::log10(step) + 1e-9));
+  EXPECT_TRUE(std::abs(m - 1) < 1e-6 || std::abs(m - 2) < 1e-6 || std::abs(m - 5) < 1e-6) << step;
+  EXPECT_LE(L.y.lo, 3.1);
+  EXPECT_GE(L.y.hi, 4.4);
+  EXPECT_LE(L.x.ticks.size(), 11u);
+  EXPECT_EQ(L.y.labels.size(), L.y.ticks.size());
+  // Labels are drawn: ink under each x tick, beside each y tick.
+  const engine::Image image =
+      DrawLinePlot({Series({0, 1, 2, 3, 4, 5, 6, 7}, {3.1, 3.4, 3.3, 3.9, 4.2, 4.0, 4.4, 4.1})}, style);
+  const Frame& f = L.plot;
+  for (double t : L.x.ticks) {
+    const int x = f.x + static_cast<int>((t - L.x.lo) / (L.x.hi - L.x.lo) * f.width);
+    EXPECT_GT(Ink(image, x - 10, f.y + f.height + 14, x + 10, f.y + f.height + 38), 20) << t;
+  }
+  for (double t : L.y.ticks) {
+    const int y = f.y + f.height - static_cast<int>((t - L.y.lo) / (L.y.hi - L.y.lo) * f.height);
+    EXPECT_GT(Ink(image, f.x - 60, y - 8, f.x - 14, y + 8), 20) << t;
+  }
+}
+
+TEST(LinePlot, LegendTitleAndAxisLabels) {
+  PlotStyle style;
+  style.title = "best-view MI over time";
+  style.x_label = "timestep";
+  style.y_label = "MI (bits)";
+  const std::vector<PlotSeries> series = {Series({0, 1, 2}, {1, 2, 3}, "best MI", 0),
+                                          Series({0, 1, 2}, {2, 1, 0.5}, "median MI", 1)};
+  const LinePlotLayout L = LayOutLinePlot(series, style);
+  ASSERT_GT(L.legend.width, 0);
+  EXPECT_GE(L.legend.x, L.plot.x + L.plot.width);
+  const engine::Image image = DrawLinePlot(series, style);
+  EXPECT_GT(Ink(image, L.legend.x + 4, L.legend.y + 4, L.legend.x + L.legend.width - 4,
+                L.legend.y + L.legend.height - 4),
+            400);
+  EXPECT_GT(Ink(image, 0, 0, image.width, L.plot.y - 4), 500);                     // title
+  EXPECT_GT(Ink(image, 0, L.plot.y, L.plot.x - 70, L.plot.y + L.plot.height), 150);  // y label
+  EXPECT_GT(Ink(image, L.plot.x, L.plot.y + L.plot.height + 44, L.plot.x + L.plot.width, image.height), 150);
+  // Unlabelled series: no legend, a wider plot.
+  const LinePlotLayout bare = LayOutLinePlot({Series({0, 1}, {1, 2}, "")}, style);
+  EXPECT_EQ(bare.legend.width, 0);
+  EXPECT_GT(bare.plot.width, L.plot.width);
+}
+
+TEST(LinePlot, NonFinitePointsAreLeftOut) {
+  const LinePlotLayout clean = LayOutLinePlot({Series({1, 2, 3}, {1, 2, 3})});
+  const LinePlotLayout dirty =
+      LayOutLinePlot({Series({1, 2, kNaN, 3, 4, kInf}, {1, 2, 5, 3, kNaN, 1e9}), Series({kNaN}, {kInf})});
+  EXPECT_DOUBLE_EQ(dirty.x.lo, clean.x.lo);
+  EXPECT_DOUBLE_EQ(dirty.x.hi, clean.x.hi);
+  EXPECT_DOUBLE_EQ(dirty.y.lo, clean.y.lo);
+  EXPECT_DOUBLE_EQ(dirty.y.hi, clean.y.hi);
+  const engine::Image image = DrawLinePlot({Series({1, kNaN, 3}, {1, 2, kInf})});
+  EXPECT_EQ(image.width, 1440);
+}
+
+TEST(LinePlot, LogAxesLeaveOutNonPositiveValues) {
+  PlotStyle style;
+  style.log_x = true;
+  style.log_y = true;
+  const LinePlotLayout L = LayOutLinePlot({Series({-1, 0, 2, 30, 400}, {0.5, 0.02, 0.03, 0.2, -4})}, style);
+  EXPECT_TRUE(L.x.log);
+  EXPECT_DOUBLE_EQ(L.x.lo, 1.0);  // from 2 (not -1 or 0) ..
+  EXPECT_DOUBLE_EQ(L.x.hi, 100.0);  // .. to 30 (400's y is negative)
+  EXPECT_NEAR(L.y.lo, 0.01, 1e-12);
+  EXPECT_NEAR(L.y.hi, 1.0, 1e-12);
+  for (double t : L.y.ticks) EXPECT_GT(t, 0.0);
+  ASSERT_EQ(L.y.labels.size(), 3u);
+  EXPECT_EQ(L.y.labels[0], "0.01");
+  EXPECT_EQ(L.y.labels[2], "1");
+  const engine::Image image = DrawLinePlot({Series({-1, 0, 2, 30}, {0.5, 0.02, 0.03, 0.2})}, style);
+  EXPECT_EQ(image.height, 880);
+}
+
+TEST(LinePlot, OnePointConstantAndEmptySeriesHaveFiniteRanges) {
+  const std::vector<std::vector<PlotSeries>> cases = {
+      {Series({3}, {2.5})}, {Series({0, 1, 2, 3}, {1.25, 1.25, 1.25, 1.25})}, {}, {Series({}, {})},
+      {Series({5, 5}, {0, 0})}};
+  for (const auto& c : cases) {
+    for (bool log : {false, true}) {
+      PlotStyle style;
+      style.log_x = style.log_y = log;
+      const LinePlotLayout L = LayOutLinePlot(c, style);
+      EXPECT_TRUE(std::isfinite(L.x.lo) && std::isfinite(L.x.hi) && L.x.lo < L.x.hi);
+      EXPECT_TRUE(std::isfinite(L.y.lo) && std::isfinite(L.y.hi) && L.y.lo < L.y.hi);
+      EXPECT_FALSE(L.y.ticks.empty());
+      const engine::Image image = DrawLinePlot(c, style);
+      EXPECT_EQ(image.width, 1440);
+    }
+  }
+  const LinePlotLayout one = LayOutLinePlot({Series({3}, {2.5})});
+  EXPECT_LT(one.y.lo, 2.5);
+  EXPECT_GT(one.y.hi, 2.5);
+}
+
+TEST(Figures, DeterministicAndUnicodeText) {
+  SphereMapStyle ms;
+  ms.title = "ironprot.nrrd \u00b7 step 3 \u00b7 256\u00d7256 \u00b7 miller-madow";
+  const auto views = Fibonacci(500, true);
+  const std::vector<MapMarker> marks = {RoleMarker(MarkerRole::kBestOfMap, 0.2, 0.1)};
+  const std::vector<std::pair<double, double>> path = {{0, 0}, {0.1, 0.05}, {0.2, 0.1}};
+  EXPECT_EQ(DrawSphereMap(views, marks, path, ms).rgba, DrawSphereMap(views, marks, path, ms).rgba);
+  PlotStyle ps;
+  ps.title = "MI over time \u00b7 \u03b8 \u03c6 \u00b2";
+  const std::vector<PlotSeries> s = {Series({0, 1, 2}, {1, 2, 1.5}, "best MI")};
+  EXPECT_EQ(DrawLinePlot(s, ps).rgba, DrawLinePlot(s, ps).rgba);
+  // Greek letters are drawn as glyphs, not as empty boxes of one shape.
+  PlotStyle a = ps, b = ps;
+  a.title = "\u03b8";
+  b.title = "\u03c6";
+  EXPECT_NE(DrawLinePlot(s, a).rgba, DrawLinePlot(s, b).rgba);
+}
+
+// Sample pictures for a person to look at (not a check).
+TEST(Figures, WriteSamples) {
+  const char* dir = std::getenv("VOPT_PLOT_SAMPLES");
+  if (dir == nullptr) GTEST_SKIP() << "VOPT_PLOT_SAMPLES not set";
+  const std::string d = dir;
+  const auto views = Fibonacci(1296, true);
+  std::vector<std::pair<double, double>> path;
+  for (int i = 0; i <= 24; ++i) path.emplace_back(2.6 + 0.05 * i + 0.1 * std::sin(i), -0.6 + 0.05 * i);
+  path.emplace_back(-2.9, 0.55);
+  SphereMapStyle ms;
+  ms.title = "ironprot.nrrd \u00b7 step 3 \u00b7 256\u00d7256 \u00b7 miller-madow";
+  const std::vector<MapMarker> marks = {
+      RoleMarker(MarkerRole::kBestOfMap, Deg(45), 0.0), RoleMarker(MarkerRole::kMedian, Deg(-20), Deg(50)),
+      RoleMarker(MarkerRole::kWorst, Deg(0), Deg(-88)), RoleMarker(MarkerRole::kSearchAnswer, -2.9, 0.55)};
+  ASSERT_TRUE(engine::WritePng(d + "/sphere_map.png", DrawSphereMap(views, marks, path, ms)).ok());
+  auto nan_views = GridViews();
+  for (size_t i = 0; i < 60; ++i) nan_views[i].value = kNaN;
+  SphereMapStyle small = ms;
+  small.scale = 1;
+  ASSERT_TRUE(engine::WritePng(d + "/sphere_map_scale1.png", DrawSphereMap(nan_views, marks, {}, small)).ok());
+  PlotStyle ps;
+  ps.title = "ironprot.nrrd \u00b7 best-view MI over time \u00b7 256\u00d7256 \u00b7 miller-madow";
+  ps.x_label = "timestep";
+  ps.y_label = "MI (bits)";
+  ASSERT_TRUE(engine::WritePng(d + "/mi_over_time.png",
+                               DrawLinePlot({Series({0, 1, 2, 3, 4, 5, 6, 7, 8, 9},
+                                                    {2.31, 2.35, 2.42, 2.40, 2.51, 2.62, 2.58, 2.71, 2.69, 2.75},
+                                                    "best MI")},
+                                            ps))
+                  .ok());
+  PlotStyle ls;
+  ls.log_x = ls.log_y = true;
+  ls.title = "MI error against time";
+  ls.x_label = "best-view query time (ms, mean over volumes)";
+  ls.y_label = "MI error (fraction of range)";
+  std::vector<PlotSeries> knobs;
+  const char* names[] = {"value_bins", "colour_levels", "step_factor", "image size", "presets"};
+  for (int k = 0; k < 5; ++k) {
+    PlotSeries s = Series({}, {}, names[k], k);
+    for (int i = 0; i < 5; ++i) {
+      s.x.push_back(3.0 * std::pow(2.2, i + 0.3 * k));
+      s.y.push_back(0.2 * std::pow(0.45, i) * (1 + 0.3 * k));
+    }
+    knobs.push_back(s);
+  }
+  knobs.push_back({"defaults", {12.0}, {0.01}, {0, 0, 0}});
+  ASSERT_TRUE(engine::WritePng(d + "/log_plot.png", DrawLinePlot(knobs, ls)).ok());
+}
+
+}  // namespace
+}  // namespace vopt::plot
