@@ -446,6 +446,25 @@ TEST(Figures, WriteSamples) {
   }
   knobs.push_back({"defaults", {12.0}, {0.01}, {0, 0, 0}});
   ASSERT_TRUE(engine::WritePng(d + "/log_plot.png", DrawLinePlot(knobs, ls)).ok());
+  PlotStyle bs;
+  bs.title = "bent tube (bent-tube) \u00b7 best-view MI over time \u00b7 128\u00d7128 \u00b7 miller-madow";
+  bs.x_label = "timestep (simulation step)";
+  bs.y_label = "MI (bits)";
+  PlotSeries steps = Series({}, {}, "best-view MI", 1);
+  for (int i = 1; i <= 8; ++i) {
+    steps.x.push_back(40.0 * i);
+    steps.y.push_back(0.8 + 0.3 * std::sin(0.7 * i));
+  }
+  ASSERT_TRUE(engine::WritePng(d + "/bent_tube_mi.png", DrawLinePlot({steps}, bs)).ok());
+  PlotStyle flat;
+  flat.title = "one point and a constant series";
+  flat.x_label = "timestep";
+  flat.y_label = "MI (bits)";
+  ASSERT_TRUE(engine::WritePng(d + "/degenerate.png", DrawLinePlot({Series({3}, {2.5}, "one point", 0),
+                                                                     Series({0, 1, 2, 3}, {2.5, 2.5, 2.5, 2.5},
+                                                                            "constant", 1)},
+                                                                    flat))
+                  .ok());
 }
 
 }  // namespace

@@ -14,7 +14,7 @@
 #include <optional>
 
 #include "options.h"
-#include "sphere_map.h"
+#include "vopt/plot/plot.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
@@ -26,6 +26,7 @@ namespace vopt::cli {
 namespace {
 
 using namespace engine;
+using namespace plot;  // the pictures (vopt_plot)
 using Clock = std::chrono::steady_clock;
 
 // Why --engine auto fell back to the CPU engine, if it did.

@@ -11,7 +11,7 @@
 
 #include "local_commands.h"
 #include "options.h"
-#include "sphere_map.h"
+#include "vopt/plot/plot.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/io.h"
 
@@ -19,6 +19,7 @@ namespace vopt::cli {
 namespace {
 
 using namespace engine;
+using namespace plot;  // the pictures (vopt_plot)
 using client::Client;
 
 void PrintJson(const nlohmann::json& j) { std::cout << j.dump() << std::endl; }

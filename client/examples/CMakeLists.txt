@@ -1,7 +1,7 @@
 # Examples: a simulation that steers through the C++ client, and the C API
 # compiled as C.
 add_executable(bent_tube_sim bent_tube_sim.cc)
-target_link_libraries(bent_tube_sim PRIVATE vopt_client vopt_io Threads::Threads)
+target_link_libraries(bent_tube_sim PRIVATE vopt_client vopt_io vopt_plot Threads::Threads)
 
 add_executable(c_api_example c_api_example.c)
 set_source_files_properties(c_api_example.c PROPERTIES LANGUAGE C)

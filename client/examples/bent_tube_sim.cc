@@ -8,7 +8,7 @@
 // stream prints the steering pose the server computes for each timestep
 // that lands. With --out DIR it also writes, every --render-every frames,
 // the best view of that timestep (RenderView -> PNG) and at the end a line
-// plot of the best MI over time (engine Image + WritePng).
+// plot of the best MI over time (vopt_plot + WritePng).
 //
 //   bent_tube_sim --server unix:/tmp/vopt.sock --frames 8 --out demo-out
 #include <algorithm>
@@ -29,6 +29,7 @@
 
 #include "vopt/client/client.h"
 #include "vopt/engine/io.h"
+#include "vopt/plot/plot.h"
 
 namespace {
 
@@ -197,56 +198,20 @@ class Simulation {
   double time_ = 0;
 };
 
-// ---- a tiny line plot on an engine Image
-
-void Put(Image& im, int x, int y, std::array<uint8_t, 3> c) {
-  if (x < 0 || y < 0 || x >= im.width || y >= im.height) return;
-  uint8_t* p = &im.rgba[4 * (static_cast<size_t>(y) * im.width + x)];
-  p[0] = c[0];
-  p[1] = c[1];
-  p[2] = c[2];
-  p[3] = 255;
-}
-
-void Line(Image& im, int x0, int y0, int x1, int y1, std::array<uint8_t, 3> c) {
-  const int dx = std::abs(x1 - x0), dy = -std::abs(y1 - y0);
-  const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
-  int err = dx + dy;
-  for (;;) {
-    Put(im, x0, y0, c);
-    if (x0 == x1 && y0 == y1) break;
-    const int e2 = 2 * err;
-    if (e2 >= dy) err += dy, x0 += sx;
-    if (e2 <= dx) err += dx, y0 += sy;
+// The best MI over time: one series over the timesteps that landed.
+Image PlotMi(const std::vector<std::pair<int64_t, double>>& pts, const Options& o, const std::string& estimator) {
+  vopt::plot::PlotSeries series;
+  series.label = "best-view MI";
+  for (const auto& [step, mi] : pts) {
+    series.x.push_back(static_cast<double>(step));
+    series.y.push_back(mi);
   }
-}
-
-Image PlotMi(const std::vector<std::pair<int64_t, double>>& pts) {
-  Image im;
-  im.width = 480;
-  im.height = 240;
-  im.rgba.assign(static_cast<size_t>(im.width) * im.height * 4, 0);
-  for (size_t i = 0; i < im.rgba.size(); i += 4) im.rgba[i] = im.rgba[i + 1] = im.rgba[i + 2] = 24, im.rgba[i + 3] = 255;
-  const int l = 40, r = im.width - 16, t = 16, b = im.height - 30;
-  const std::array<uint8_t, 3> axis{170, 170, 170}, grid{60, 60, 60}, curve{255, 196, 0};
-  for (int g = 1; g < 4; ++g) Line(im, l, t + g * (b - t) / 4, r, t + g * (b - t) / 4, grid);
-  Line(im, l, b, r, b, axis);
-  Line(im, l, t, l, b, axis);
-  if (pts.empty()) return im;
-  int64_t s0 = pts.front().first, s1 = pts.back().first;
-  double lo = pts.front().second, hi = lo;
-  for (auto& p : pts) lo = std::min(lo, p.second), hi = std::max(hi, p.second);
-  lo = std::max(0.0, lo - 0.1 * (hi - lo + 1e-9));
-  hi = hi + 0.1 * (hi - lo + 1e-9);
-  auto X = [&](int64_t s) { return s1 == s0 ? (l + r) / 2 : l + static_cast<int>((r - l) * double(s - s0) / double(s1 - s0)); };
-  auto Y = [&](double m) { return b - static_cast<int>((b - t) * (m - lo) / (hi - lo)); };
-  for (size_t i = 1; i < pts.size(); ++i) Line(im, X(pts[i - 1].first), Y(pts[i - 1].second), X(pts[i].first), Y(pts[i].second), curve);
-  for (auto& p : pts)
-    for (int dy = -2; dy <= 2; ++dy)
-      for (int dx = -2; dx <= 2; ++dx) Put(im, X(p.first) + dx, Y(p.second) + dy, {255, 255, 255});
-  // Tick marks at every point on the x axis.
-  for (auto& p : pts) Line(im, X(p.first), b, X(p.first), b + 4, axis);
-  return im;
+  vopt::plot::PlotStyle style;
+  style.title = "bent tube (" + o.scene + ") \u00b7 best-view MI over time \u00b7 " + std::to_string(o.width) +
+                "\u00d7" + std::to_string(o.height) + " \u00b7 " + estimator;
+  style.x_label = "timestep (simulation step)";
+  style.y_label = "MI (bits)";
+  return vopt::plot::DrawLinePlot({series}, style);
 }
 
 }  // namespace
@@ -355,7 +320,8 @@ int main(int argc, char** argv) {
       pts.emplace_back(h.step, h.mi_bits);
       csv << h.step << "," << h.pose.theta << "," << h.pose.phi << "," << h.mi_bits << "," << h.evaluations << "\n";
     }
-    auto w = vopt::engine::WritePng((std::filesystem::path(o.out) / "mi_over_time.png").string(), PlotMi(pts));
+    auto w = vopt::engine::WritePng((std::filesystem::path(o.out) / "mi_over_time.png").string(),
+                                       PlotMi(pts, o, vopt::engine::ToString(s.metric.estimator)));
     if (!w.ok()) Die(w.message());
     std::printf("wrote %d best-view pictures, mi_over_time.png and mi_over_time.csv (%zu timesteps) to %s\n",
                 pictures, pts.size(), o.out.c_str());

@@ -323,7 +323,9 @@ engine::Image DrawSphereMap(const std::vector<MapPoint>& views, const std::vecto
     legend.push_back({detail::LegendEntry::kPath, s.path_label, s.path_colour});
   }
   if (non_finite) legend.push_back({detail::LegendEntry::kSwatch, "no value", kNonFiniteColour});
-  detail::DrawLegendRow(fig, legend, fig.width() / 2.0, fig.height() - fig.S(16), fig.width() - fig.S(16));
+  // The legend row sits under the theta axis label.
+  const double legend_y = f.y + f.height + fig.S(8 + detail::kTickSize + 9 + detail::kLabelSize + 22);
+  detail::DrawLegendRow(fig, legend, fig.width() / 2.0, legend_y, fig.width() - fig.S(16));
 
   fig.Title(s.title, fig.width() / 2.0, fig.S(13), fig.width() - fig.S(24));
   return fig.ToImage();

@@ -2,7 +2,7 @@
 # `accuracy_study --quick` (about a minute) is registered as a ctest.
 if(TARGET vopt_cli_lib)
   add_executable(accuracy_study accuracy_study.cc)
-  target_link_libraries(accuracy_study PRIVATE vopt_cli_lib vopt_engine vopt_io Threads::Threads)
+  target_link_libraries(accuracy_study PRIVATE vopt_cli_lib vopt_plot vopt_engine vopt_io Threads::Threads)
   target_include_directories(accuracy_study PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/client/cli)
   target_compile_definitions(accuracy_study PRIVATE VOPT_SHARED_DATA_DIR="${VOPT_SHARED_DATA_DIR}"
                                                     VOPT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

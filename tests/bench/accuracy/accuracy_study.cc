@@ -42,7 +42,6 @@
 #include <vector>
 
 #include "options.h"
-#include "sphere_map.h"
 #include "synthetic.h"
 #include "test_util.h"
 #include "vopt/engine/engine.h"
@@ -51,6 +50,7 @@
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/presets.h"
 #include "vopt/engine/view_sets.h"
+#include "vopt/plot/plot.h"
 
 namespace vopt {
 namespace {
@@ -444,14 +444,14 @@ int main(int argc, char** argv) {
   // Plots: one curve per knob (its values in order, the defaults point
   // included where the knob passes through it), presets as a curve too.
   auto plot = [&](const char* file, const char* title, const char* ylabel, std::function<double(const Agg&)> y, bool logy, bool metric_only) {
-    std::vector<cli::PlotSeries> series;
+    std::vector<plot::PlotSeries> series;
     std::map<std::string, int> index;
     for (const Agg& a : aggs) {
       if (a.knob == "defaults") continue;
       if (metric_only && !a.metric) continue;
       if (!index.count(a.knob)) {
         index[a.knob] = static_cast<int>(series.size());
-        series.push_back({a.knob, {}, {}, cli::PlotColour(static_cast<int>(series.size()))});
+        series.push_back({a.knob, {}, {}, plot::PlotColour(static_cast<int>(series.size()))});
       }
       auto& sr = series[index[a.knob]];
       sr.x.push_back(a.best_ms);
@@ -459,19 +459,21 @@ int main(int argc, char** argv) {
     }
     const Agg& d = aggs[0];
     series.push_back({"defaults", {d.best_ms}, {y(d)}, {0, 0, 0}});
-    cli::PlotStyle st;
+    plot::PlotStyle st;
     st.log_x = true;
     st.log_y = logy;
-    st.title = title;
+    st.title = std::string(title) + " \u00b7 " + std::to_string(volumes.size()) +
+               (volumes.size() == 1 ? " volume \u00b7 " : " volumes \u00b7 ") + std::to_string(s.base_size) +
+               "\u00d7" + std::to_string(s.base_size) + " images at the defaults";
     st.x_label = "best-view query time (ms, mean over volumes)";
     st.y_label = ylabel;
-    Check(WritePng((dir / file).string(), cli::DrawLinePlot(series, st)), file);
+    Check(WritePng((dir / file).string(), plot::DrawLinePlot(series, st)), file);
   };
-  plot("regret_vs_time.png", "best-view regret against time", "regret (fraction of mi range)",
+  plot("regret_vs_time.png", "Best-view regret against time", "regret (fraction of MI range)",
        [](const Agg& a) { return a.regret_frac; }, false, false);
-  plot("mi_error_vs_time.png", "mi error against time", "mi error (fraction of range)",
+  plot("mi_error_vs_time.png", "MI error against time", "MI error (fraction of range)",
        [](const Agg& a) { return a.mi_err_frac; }, true, true);
-  plot("rank_error_vs_time.png", "map rank error against time", "1 - spearman rho",
+  plot("rank_error_vs_time.png", "Map rank error against time", "1 \u2212 Spearman \u03c1",
        [](const Agg& a) { return 1.0 - a.rho; }, true, true);
 
   // The cheapest setting whose regret stays under 1% on every volume.
