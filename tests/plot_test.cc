@@ -353,9 +353,14 @@ TEST(LinePlot, LogAxesLeaveOutNonPositiveValues) {
   EXPECT_NEAR(L.y.lo, 0.01, 1e-12);
   EXPECT_NEAR(L.y.hi, 1.0, 1e-12);
   for (double t : L.y.ticks) EXPECT_GT(t, 0.0);
-  ASSERT_EQ(L.y.labels.size(), 3u);
-  EXPECT_EQ(L.y.labels[0], "0.01");
-  EXPECT_EQ(L.y.labels[2], "1");
+  // Two decades: 1, 2 and 5 times each are labelled.
+  const std::vector<std::string> want = {"0.01", "0.02", "0.05", "0.1", "0.2", "0.5", "1"};
+  EXPECT_EQ(L.y.labels, want);
+  // Five decades: decades only.
+  const LinePlotLayout wide = LayOutLinePlot({Series({1, 2}, {1e-5, 0.5})}, style);
+  EXPECT_EQ(wide.y.labels.front(), "10\u207b\u2075");
+  EXPECT_EQ(wide.y.labels.back(), "1");
+  for (const auto& l : wide.y.labels) EXPECT_EQ(l.find("2"), std::string::npos) << l;
   const engine::Image image = DrawLinePlot({Series({-1, 0, 2, 30}, {0.5, 0.02, 0.03, 0.2})}, style);
   EXPECT_EQ(image.height, 880);
 }

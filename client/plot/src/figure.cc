@@ -276,6 +276,16 @@ std::string FormatDecade(int e) {
   return out;
 }
 
+std::string FormatDecadeMultiple(int m, int e) {
+  if (m == 1) return FormatDecade(e);
+  if (e >= -3 && e <= 4) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.*f", std::max(0, -e), m * std::pow(10.0, e));
+    return buf;
+  }
+  return std::to_string(m) + "\u00d7" + FormatDecade(e);
+}
+
 namespace {
 
 // Whether labels `spacing` pixels apart fit.
@@ -344,6 +354,19 @@ AxisScale LogAxis(Figure& fig, double lo, double hi, double length, bool horizon
   a.log = true;
   a.lo = std::pow(10.0, e0);
   a.hi = std::pow(10.0, e1);
+  // Over at most two decades, 2 and 5 times each decade are labelled too
+  // where they fit.
+  if (e1 - e0 <= 2) {
+    for (int e = e0; e <= e1; ++e) {
+      for (int m : {1, 2, 5}) {
+        if (e == e1 && m > 1) break;
+        a.ticks.push_back(m * std::pow(10.0, e));
+        a.labels.push_back(FormatDecadeMultiple(m, e));
+      }
+    }
+    const double spacing = std::log10(2.5) / (e1 - e0) * std::abs(length);  // the closest pair, 2 and 5
+    if (LabelsFit(fig, a.labels, spacing, horizontal)) return a;
+  }
   for (int k = 1; k <= e1 - e0; ++k) {
     a.ticks.clear();
     a.labels.clear();

@@ -86,6 +86,8 @@ void DrawMarkerShape(Figure& fig, int kind, double x, double y, const Rgb& colou
 std::string FormatTick(double v, double step);
 // 10^e as "0.01", "1", "1000" or "10⁻⁵".
 std::string FormatDecade(int e);
+// m x 10^e (m in 2..9) as "0.02", "500" or "2×10⁻⁵".
+std::string FormatDecadeMultiple(int m, int e);
 
 // A linear axis over [lo, hi] (pad: widen by 5 % each side; a degenerate or
 // non-finite range becomes a finite one). Ticks are the finest 1-2-5 step
@@ -93,8 +95,9 @@ std::string FormatDecade(int e);
 // a gap, vertical ones about two text heights. integer: steps >= 1.
 AxisScale LinearAxis(Figure& fig, double lo, double hi, bool pad, bool integer, double length,
                      bool horizontal);
-// A log axis over whole decades covering [lo, hi] (> 0), labelled every
-// k-th decade so labels fit.
+// A log axis over whole decades covering [lo, hi] (> 0), labelled at 1, 2
+// and 5 times each decade over at most two decades where they fit, else
+// every k-th decade so labels fit.
 AxisScale LogAxis(Figure& fig, double lo, double hi, double length, bool horizontal);
 
 // Position of v along [start, start + length] (y axes: start at the bottom

@@ -446,12 +446,17 @@ int main(int argc, char** argv) {
   auto plot = [&](const char* file, const char* title, const char* ylabel, std::function<double(const Agg&)> y, bool logy, bool metric_only) {
     std::vector<plot::PlotSeries> series;
     std::map<std::string, int> index;
+    std::vector<std::string> knobs;  // every knob in order: one colour each, the same in every plot
+    for (const Agg& a : aggs) {
+      if (a.knob != "defaults" && std::find(knobs.begin(), knobs.end(), a.knob) == knobs.end()) knobs.push_back(a.knob);
+    }
     for (const Agg& a : aggs) {
       if (a.knob == "defaults") continue;
       if (metric_only && !a.metric) continue;
       if (!index.count(a.knob)) {
         index[a.knob] = static_cast<int>(series.size());
-        series.push_back({a.knob, {}, {}, plot::PlotColour(static_cast<int>(series.size()))});
+        const auto k = std::find(knobs.begin(), knobs.end(), a.knob) - knobs.begin();
+        series.push_back({a.knob, {}, {}, plot::PlotColour(static_cast<int>(k))});
       }
       auto& sr = series[index[a.knob]];
       sr.x.push_back(a.best_ms);

@@ -53,7 +53,8 @@ struct PlotStyle {
   int width = 720;   // logical pixels (at least 240)
   int height = 440;  // logical pixels (at least 180)
   int scale = 2;     // device pixels per logical pixel, 1..8
-  // Log axes: decade ticks (1, 10, 100 or 10ⁿ) over whole decades.
+  // Log axes over whole decades: ticks at each decade (1, 10, 100 or 10ⁿ),
+  // and at 2 and 5 times each where the axis spans at most two decades.
   bool log_x = false;
   bool log_y = false;
   std::string title, x_label, y_label;
