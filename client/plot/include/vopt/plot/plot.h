@@ -136,7 +136,8 @@ Frame SphereMapFrame(const SphereMapStyle& style = {});
 std::pair<int, int> SphereMapPixel(double theta, double phi, const SphereMapStyle& style = {});
 
 // Each map pixel takes the value of the nearest view by great-circle angle
-// (grid or scattered view sets); colours span the finite values' range.
+// (grid or scattered view sets); colours span the finite values' range (a
+// constant map takes the middle colour), as the colour bar's ticks show.
 // `path` is the optimiser's path of (theta, phi), a polyline that wraps
 // across the theta = +-180 degree seam. No views: a grey map, markers and
 // path still drawn.
