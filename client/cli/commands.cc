@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <fstream>
 
-#include "sphere_map.h"
+#include "vopt/plot/plot.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 
@@ -37,21 +37,32 @@ std::string StepSuffix(const CallMeta& meta) {
 
 }  // namespace
 
+std::string FactsTitle(const SceneFacts& facts) {
+  std::string t = facts.name;
+  if (facts.step) t += " · step " + std::to_string(*facts.step);
+  t += " · " + std::to_string(facts.width) + "×" + std::to_string(facts.height) + " · " +
+       engine::ToString(facts.estimator);
+  return t;
+}
+
 engine::Image MapPicture(const MapReply& map, const engine::BestViewResult* search, const SceneFacts& facts) {
+  using plot::MarkerRole;
   const auto& views = map.map.views;
   const auto& r = map.map.ranking;
-  std::vector<MapPoint> pts;
+  std::vector<plot::MapPoint> pts;
   for (const auto& v : views) pts.push_back({v.pose.theta, v.pose.phi, v.mi.mi_bits});
-  std::vector<MapMarker> marks = {{views[r.best].pose.theta, views[r.best].pose.phi, {255, 255, 255}, kMarkerCircle},
-                                  {views[r.worst].pose.theta, views[r.worst].pose.phi, {255, 64, 64}, kMarkerCross},
-                                  {views[r.median].pose.theta, views[r.median].pose.phi, {64, 200, 255}, kMarkerSquare}};
+  std::vector<plot::MapMarker> marks = {
+      plot::RoleMarker(MarkerRole::kBestOfMap, views[r.best].pose.theta, views[r.best].pose.phi),
+      plot::RoleMarker(MarkerRole::kMedian, views[r.median].pose.theta, views[r.median].pose.phi),
+      plot::RoleMarker(MarkerRole::kWorst, views[r.worst].pose.theta, views[r.worst].pose.phi)};
   std::vector<std::pair<double, double>> path;
   if (search != nullptr) {
-    marks.push_back({search->pose.theta, search->pose.phi, {255, 220, 0}, kMarkerCircle});
+    marks.push_back(plot::RoleMarker(MarkerRole::kSearchAnswer, search->pose.theta, search->pose.phi));
     for (const Pose& p : engine::SearchPath(*search)) path.emplace_back(p.theta, p.phi);
   }
-  (void)facts;
-  return DrawSphereMap(pts, marks, path, {});
+  plot::SphereMapStyle style;
+  style.title = "MI sphere map (" + map.set_name + " " + map.label + ") · " + FactsTitle(facts);
+  return plot::DrawSphereMap(pts, marks, path, style);
 }
 
 int RunEval(Backend& backend, const Output& out, Pose pose) {

@@ -27,6 +27,9 @@ int RunRender(Backend& backend, const Output& out, engine::Pose pose, int width,
 
 // The sphere map picture of a map answer, with the search's answer and path
 // when given; titled with the scene's facts.
+// "NAME · step N · W×H · ESTIMATOR".
+std::string FactsTitle(const SceneFacts& facts);
+
 engine::Image MapPicture(const MapReply& map, const engine::BestViewResult* search, const SceneFacts& facts);
 
 }  // namespace vopt::cli

@@ -5,7 +5,7 @@
 #include <fstream>
 
 #include "commands.h"
-#include "options.h"
+#include "vopt/plot/plot.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 
@@ -75,17 +75,20 @@ int RunReport(LocalBackend& backend, const Output& out, const VolumeFlags& volum
   }
   const bool series = steps.size() > 1;
   if (series) {
-    PlotSeries ps;
+    plot::PlotSeries ps;
     ps.label = "best-view MI";
     for (size_t i = 0; i < steps.size(); ++i) {
       ps.x.push_back(static_cast<double>(i));
       ps.y.push_back(steps[i].best.best.mi.mi_bits);
     }
-    PlotStyle style;
-    style.title = "best-view MI over time: " + volumes.files[0] + " (+" + std::to_string(steps.size() - 1) + ")";
+    plot::PlotStyle style;
+    auto facts = backend.Facts();
+    if (!facts.ok()) return out.Fail(facts.status());
+    facts->name = volumes.files[0] + " … " + volumes.files.back();
+    style.title = "best-view MI over " + std::to_string(steps.size()) + " timesteps · " + FactsTitle(*facts);
     style.x_label = "timestep";
     style.y_label = "MI (bits)";
-    if (auto st = write("mi_over_time.png", DrawLinePlot({ps}, style)); !st.ok()) return out.Fail(st);
+    if (auto st = write("mi_over_time.png", plot::DrawLinePlot({ps}, style)); !st.ok()) return out.Fail(st);
   }
   const engine::ViewConfig& config = scene.config;
   std::ofstream md(dir / "index.md");
