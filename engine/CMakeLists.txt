@@ -34,9 +34,16 @@ if(VOPT_HAVE_CUDA)
 endif()
 
 # File formats: volumes, transfer functions, PNG.
+find_package(BZip2 REQUIRED)
 add_library(vopt_io
   src/io/volume_io.cc
+  src/io/io_common.cc
+  src/io/nrrd_io.cc
+  src/io/vtk_legacy_io.cc
+  src/io/vti_io.cc
+  src/io/metaimage_io.cc
   src/io/transfer_function_io.cc
   src/io/png_io.cc)
-target_link_libraries(vopt_io PUBLIC vopt_engine PRIVATE ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
+target_include_directories(vopt_io PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)  # "io/io_detail.h"
+target_link_libraries(vopt_io PUBLIC vopt_engine PRIVATE ZLIB::ZLIB BZip2::BZip2 PNG::PNG nlohmann_json::nlohmann_json)
 target_compile_options(vopt_io PRIVATE -Wall -Wextra)

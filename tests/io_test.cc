@@ -506,7 +506,7 @@ TEST_F(IoTest, VolumeErrors) {
        StatusCode::kInvalidArgument, "'encoding' missing"},
       {"bzip.nrrd", NrrdHeader(
                         "type: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: bzip2\n") + eight,
-       StatusCode::kUnimplemented, "bzip2"},
+       StatusCode::kDataLoss, "bzip2 stream corrupt"},  // bzip2 is read now; these bytes are not bzip2
       {"unknown.nrrd", NrrdHeader(ok_fields + "colour: red\n") + eight,
        StatusCode::kInvalidArgument, "unknown field 'colour'"},
       {"malformed.nrrd", NrrdHeader(ok_fields + "this is not a field\n") + eight,
@@ -520,7 +520,7 @@ TEST_F(IoTest, VolumeErrors) {
        NrrdHeader(ok_fields + "space directions: none (1,0,0) (0,1,0)\n") + eight,
        StatusCode::kInvalidArgument, "none"},
       {"detached.nrrd", NrrdHeader(ok_fields + "data file: detached.raw\n"),
-       StatusCode::kUnimplemented, "detached"},
+       StatusCode::kNotFound, "data file"},  // detached data is read now; this one is missing
       {"gzshort.nrrd",
        NrrdHeader("type: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: gzip\n") +
            Gzip(std::string(10, 'a')),

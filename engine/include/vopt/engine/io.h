@@ -32,13 +32,52 @@ struct RawVolumeSpec {
   bool big_endian = false;
 };
 
-// NRRD (raw and gzip; uchar, ushort, short, int, float, double; spacings or
-// space directions), VTK legacy structured points (binary big-endian and
-// ASCII). Chosen by magic bytes, not by extension.
+// How ReadVolume picks what to read from a file.
+struct VolumeReadOptions {
+  // The point-data array to read, by its exact name (VTK XML .vti, legacy
+  // VTK). Empty: the file's active scalars (a .vti's PointData Scalars=, a
+  // legacy file's first SCALARS), else its first array. A name the file does
+  // not have is refused (NOT_FOUND) listing the arrays it has; formats with
+  // one unnamed array (NRRD, MetaImage) refuse any non-empty name.
+  std::string array;
+};
+
+// Reads one 3-D scalar volume, the format chosen by the file's first bytes
+// (never by its extension):
+//  - NRRD (NRRD0001..NRRD0005): attached data or a detached header (.nhdr)
+//    with "data file:" as one file, "LIST [subdim]" or the printf form
+//    "fmt min max step [subdim]" (names relative to the header's folder);
+//    encodings raw, gzip/gz, bzip2/bz2, ascii/text/txt; "line skip" and
+//    "byte skip" (per data file; -1 = the data are the file's last bytes,
+//    raw only); types (u)int8/16/32, float, double; either endian.
+//    "kinds" other than domain/space refuse the file naming the axis; so
+//    does dimension != 3, and, without kinds, spacings or space
+//    directions, an axis 0 of 2 to 4 samples beside two axes of 16 or more
+//    (an unlabelled RGB or vector image; add "kinds: domain domain domain"
+//    if it is a volume).
+//  - Legacy VTK STRUCTURED_POINTS, BINARY (big-endian) or ASCII: SCALARS,
+//    FIELD arrays, VECTORS/NORMALS (read past; refused if chosen).
+//  - VTK XML ImageData (.vti): ascii, inline binary (base64), appended raw
+//    or base64, each optionally vtkZLibDataCompressor blocks; UInt32 or
+//    UInt64 headers; either byte order; one Piece.
+//  - MetaImage (.mha with LOCAL data, .mhd with a data file beside it):
+//    MET_(U)CHAR/SHORT/INT/FLOAT/DOUBLE, either byte order, raw or zlib
+//    (CompressedData), HeaderSize (-1 = the file's last bytes), one channel.
+// Axis orientation (NRRD space directions, VTI Direction, MetaImage
+// TransformMatrix) is not applied: voxels keep their index order (x
+// fastest), each spacing is its axis vector's length, and the origin is the
+// world position of node (0,0,0) as the file states it (for a .vti,
+// Origin + extent start * Spacing). Errors are one line naming the file (and
+// for detached data the data file), the field, its value and what is
+// accepted.
+StatusOr<Volume> ReadVolume(const std::string& path, const VolumeReadOptions& options);
+// ReadVolume(path, {}).
 StatusOr<Volume> ReadVolume(const std::string& path);
 StatusOr<Volume> ReadRawVolume(const std::string& path, const RawVolumeSpec& spec);
 
-// Writers, for demo data, examples and tests.
+// Writers, for demo data, examples and tests. NRRD0004, little-endian
+// float; "spacings" for a volume whose origin is (0,0,0), else "space
+// dimension: 3", "space directions" and "space origin".
 Status WriteNrrd(const std::string& path, const Volume& volume, bool gzip);
 
 // The project's JSON ({"table_size", "density", "points": [{"x", "rgba"}]})

@@ -31,6 +31,9 @@ const char* ToString(Objective m);
 struct Volume {
   int nx = 0, ny = 0, nz = 0;
   float sx = 1.0f, sy = 1.0f, sz = 1.0f;
+  // World position of node (0,0,0) (the file's origin; not yet used by the
+  // engine).
+  double ox = 0.0, oy = 0.0, oz = 0.0;
   std::vector<float> data;
 
   size_t voxel_count() const {
