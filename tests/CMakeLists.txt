@@ -39,6 +39,20 @@ if(EXISTS /usr/bin/python3)
                    ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected.json --check)
 endif()
 vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
+# Volume formats, from the small files committed under data/formats (see its
+# README.md) and, where python3-vtk9 is installed, files VTK writes at run time.
+if(EXISTS /usr/bin/python3)
+  set(VOPT_TEST_PYTHON /usr/bin/python3)
+else()
+  set(VOPT_TEST_PYTHON python3)
+endif()
+foreach(t io_nrrd_test io_vti_test io_metaimage_test)
+  vopt_add_test(${t} SOURCES ${t}.cc LIBS vopt_io ZLIB::ZLIB)
+  if(TARGET ${t})
+    target_compile_definitions(${t} PRIVATE VOPT_TEST_FILES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+                               VOPT_TEST_PYTHON="${VOPT_TEST_PYTHON}")
+  endif()
+endforeach()
 vopt_add_test(sphere_map_test SOURCES sphere_map_test.cc LIBS vopt_cli_lib)
 # The conformance suite: CPU instantiation for CI, CUDA instantiation (label gpu).
 vopt_add_test(conformance_test SOURCES conformance_test.cc LIBS vopt_engine vopt_io)
