@@ -38,6 +38,7 @@ find_package(BZip2 REQUIRED)
 add_library(vopt_io
   src/io/volume_io.cc
   src/io/io_common.cc
+  src/io/data_io.cc
   src/io/nrrd_io.cc
   src/io/vtk_legacy_io.cc
   src/io/vti_io.cc
