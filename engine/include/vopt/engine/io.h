@@ -36,7 +36,8 @@ struct RawVolumeSpec {
 struct VolumeReadOptions {
   // The point-data array to read, by its exact name (VTK XML .vti, legacy
   // VTK). Empty: the file's active scalars (a .vti's PointData Scalars=, a
-  // legacy file's first SCALARS), else its first array. A name the file does
+  // legacy file's first SCALARS), else its first array (for a legacy file,
+  // its first one-component point array). A name the file does
   // not have is refused (NOT_FOUND) listing the arrays it has; formats with
   // one unnamed array (NRRD, MetaImage) refuse any non-empty name.
   std::string array;
@@ -55,8 +56,10 @@ struct VolumeReadOptions {
 //    directions, an axis 0 of 2 to 4 samples beside two axes of 16 or more
 //    (an unlabelled RGB or vector image; add "kinds: domain domain domain"
 //    if it is a volume).
-//  - Legacy VTK STRUCTURED_POINTS, BINARY (big-endian) or ASCII: SCALARS,
-//    FIELD arrays, VECTORS/NORMALS (read past; refused if chosen).
+//  - Legacy VTK STRUCTURED_POINTS, BINARY (big-endian) or ASCII: SCALARS
+//    and FIELD arrays of (unsigned) char, (unsigned) short, int, float,
+//    double; VECTORS, NORMALS, TENSORS, METADATA and lookup tables are read
+//    past (an array of several components is refused if chosen).
 //  - VTK XML ImageData (.vti): ascii, inline binary (base64), appended raw
 //    or base64, each optionally vtkZLibDataCompressor blocks; UInt32 or
 //    UInt64 headers; either byte order; one Piece.
