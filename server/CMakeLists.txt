@@ -16,5 +16,6 @@ target_link_libraries(vopt_server_lib
 target_compile_options(vopt_server_lib PRIVATE -Wall -Wextra)
 
 add_executable(vopt-server src/main.cc)
-target_link_libraries(vopt-server PRIVATE vopt_server_lib spdlog::spdlog Threads::Threads)
+find_package(CLI11 CONFIG REQUIRED)
+target_link_libraries(vopt-server PRIVATE vopt_server_lib spdlog::spdlog CLI11::CLI11 Threads::Threads)
 install(TARGETS vopt-server RUNTIME DESTINATION bin)

@@ -1,9 +1,11 @@
 // vopt-server: flags (docs/interface.md), logging, signals; the rest is
 // vopt_server_lib.
 #include <signal.h>
+#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
 #include <charconv>
+#include <limits>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -15,15 +17,6 @@
 #include "vopt/server/server.h"
 
 namespace {
-
-const char* kUsage =
-    "usage: vopt-server [--listen ADDR] [--engine auto|cpu|cuda] [--engine-threads N]\n"
-    "                   [--max-volume-bytes N] [--max-scenes N] [--max-concurrent-queries N]\n"
-    "                   [--auth-token-file FILE] [--tls-cert FILE --tls-key FILE]\n"
-    "                   [--drain-timeout-s S] [--log-level trace|debug|info|warn|error|off]\n"
-    "  --listen ADDR   HOST:PORT (default 127.0.0.1:50051; port 0 picks one) or unix:PATH\n"
-    "  --port-file F   write the address actually bound to F once serving\n"
-    "SIGTERM/SIGINT: health NOT_SERVING, in-flight work finished, then stop.\n";
 
 bool ReadFile(const std::string& path, std::string* out) {
   std::ifstream in(path, std::ios::binary);
@@ -47,13 +40,9 @@ bool ParseBytes(const std::string& s, uint64_t* out) {
   else if (suffix == "M" || suffix == "MI" || suffix == "MIB" || suffix == "MB") mul = 1ull << 20;
   else if (suffix == "G" || suffix == "GI" || suffix == "GIB" || suffix == "GB") mul = 1ull << 30;
   else return false;
+  if (mul > 1 && v > UINT64_MAX / mul) return false;
   *out = v * mul;
   return true;
-}
-
-bool ParseInt(const std::string& s, int* out) {
-  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
-  return ec == std::errc() && p == s.data() + s.size();
 }
 
 int Fail(const std::string& m) {
@@ -65,58 +54,48 @@ int Fail(const std::string& m) {
 
 int main(int argc, char** argv) {
   vopt::server::ServerOptions opt;
-  std::string token_file, tls_cert, tls_key, log_level = "info", port_file;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i], v;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    if (a.rfind("--", 0) != 0) return Fail("unexpected argument '" + a + "'\n" + kUsage);
-    const auto eq = a.find('=');
-    if (eq != std::string::npos) {
-      v = a.substr(eq + 1);
-      a = a.substr(0, eq);
-    } else {
-      if (i + 1 >= argc) return Fail("option " + a + " needs a value");
-      v = argv[++i];
-    }
-    if (a == "--listen") {
-      opt.listen = v;
-    } else if (a == "--engine") {
-      auto k = vopt::engine::ParseEngineKind(v);
-      if (!k.ok()) return Fail("--engine: " + k.status().message());
-      opt.engine = *k;
-    } else if (a == "--engine-threads") {
-      if (!ParseInt(v, &opt.engine_options.threads) || opt.engine_options.threads < 0) {
-        return Fail("--engine-threads value '" + v + "' invalid: expected an integer >= 0");
-      }
-    } else if (a == "--max-volume-bytes") {
-      if (!ParseBytes(v, &opt.max_volume_bytes)) return Fail("--max-volume-bytes value '" + v + "' invalid: expected bytes, e.g. 4294967296 or 4G");
-    } else if (a == "--max-scenes") {
-      if (!ParseInt(v, &opt.max_scenes) || opt.max_scenes < 1) return Fail("--max-scenes value '" + v + "' invalid: expected an integer >= 1");
-    } else if (a == "--max-concurrent-queries") {
-      if (!ParseInt(v, &opt.max_concurrent_queries) || opt.max_concurrent_queries < 1) {
-        return Fail("--max-concurrent-queries value '" + v + "' invalid: expected an integer >= 1");
-      }
-    } else if (a == "--auth-token-file") {
-      token_file = v;
-    } else if (a == "--tls-cert") {
-      tls_cert = v;
-    } else if (a == "--tls-key") {
-      tls_key = v;
-    } else if (a == "--log-level") {
-      log_level = v;
-    } else if (a == "--port-file") {
-      port_file = v;
-    } else if (a == "--drain-timeout-s") {
-      int s = 0;
-      if (!ParseInt(v, &s) || s < 0) return Fail("--drain-timeout-s value '" + v + "' invalid");
-      opt.drain_timeout = std::chrono::seconds(s);
-    } else {
-      return Fail("unknown option " + a + "\n" + kUsage);
-    }
+  std::string token_file, tls_cert, tls_key, log_level = "info", port_file, engine_name = "auto";
+  std::string max_volume_bytes = std::to_string(opt.max_volume_bytes);
+  int drain_timeout_s = static_cast<int>(opt.drain_timeout.count() / 1000);
+  CLI::App app{"vopt-server: keeps each scene's current timestep resident (on the GPU when there is one) and "
+               "answers best-view queries over gRPC (vopt.v1). SIGTERM/SIGINT: health NOT_SERVING, in-flight work "
+               "finished, then stop."};
+  app.name("vopt-server");
+  app.option_defaults()->always_capture_default();
+  app.set_version_flag("--version", std::string("vopt-server ") + VOPT_VERSION + " (cuda engine " +
+                                        (vopt::engine::CudaCompiledIn() ? "built in" : "not built") + ")");
+  app.add_option("--listen", opt.listen, "HOST:PORT (port 0 picks one) or unix:PATH");
+  app.add_option("--port-file", port_file, "write the address actually bound to this file once serving");
+  app.add_option("--engine", engine_name, "engine (auto: CUDA if a device is present, else CPU)")
+      ->check(CLI::IsMember({"auto", "cpu", "cuda"}));
+  app.add_option("--engine-threads", opt.engine_options.threads, "CPU engine threads (0: one per core)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  app.add_option("--max-volume-bytes", max_volume_bytes, "largest pushed timestep, raw and as float (e.g. 4G, 512M)");
+  app.add_option("--max-scenes", opt.max_scenes, "scenes held at once")->check(CLI::Range(1, std::numeric_limits<int>::max()));
+  app.add_option("--max-concurrent-queries", opt.max_concurrent_queries,
+                 "queries waiting or running at once; beyond it RESOURCE_EXHAUSTED")
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()));
+  app.add_option("--auth-token-file", token_file, "bearer token every call must carry");
+  app.add_option("--tls-cert", tls_cert, "TLS certificate (PEM), with --tls-key");
+  app.add_option("--tls-key", tls_key, "TLS private key (PEM), with --tls-cert");
+  app.add_option("--drain-timeout-s", drain_timeout_s, "how long a drain waits for in-flight work (seconds)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  app.add_option("--log-level", log_level, "log level")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    return Fail(std::string(e.what()) + " (vopt-server --help lists every option)");
   }
+  opt.engine = vopt::engine::ParseEngineKind(engine_name).value();
+  if (!ParseBytes(max_volume_bytes, &opt.max_volume_bytes)) {
+    return Fail("--max-volume-bytes value '" + max_volume_bytes + "' invalid: expected bytes, e.g. 4294967296 or 4G");
+  }
+  opt.drain_timeout = std::chrono::seconds(drain_timeout_s);
   const auto level = spdlog::level::from_str(log_level);
   if (level == spdlog::level::off && log_level != "off") return Fail("--log-level value '" + log_level + "' unknown");
   spdlog::set_level(level);

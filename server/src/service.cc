@@ -10,6 +10,7 @@
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
+#include "vopt/engine/queries.h"
 #include "vopt/engine/reference.h"
 #include "vopt/engine/view_sets.h"
 
@@ -646,18 +647,19 @@ StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
     }
     return r;
   };
-  VOPT_ASSIGN_OR_RETURN(out.result, engine::FindBestView(evaluate, opt));
+  std::optional<engine::ReferenceOptions> reference;
   if (req.reference()) {
-    engine::ReferenceOptions ro;
-    ro.objective = opt.objective;
-    if (req.reference_views() > 0) ro.scan_views = req.reference_views();
-    VOPT_ASSIGN_OR_RETURN(engine::ReferenceResult ref, engine::ReferenceScan(evaluate, ro));
-    const engine::Regret g =
-        engine::ComputeRegret(ref, out.result.pose, out.result.best.mi.mi_bits, opt.objective);
+    reference.emplace();
+    if (req.reference_views() > 0) reference->scan_views = req.reference_views();
+  }
+  VOPT_ASSIGN_OR_RETURN(engine::BestViewAnswer answer, engine::AnswerBestView(evaluate, opt, reference));
+  out.result = std::move(answer.search);
+  if (answer.reference) {
+    const engine::ReferenceResult& ref = *answer.reference;
     out.has_regret = true;
-    out.regret.set_regret_bits(g.bits);
-    out.regret.set_regret_fraction(g.fraction);
-    out.regret.set_angle_deg(g.angle_deg);
+    out.regret.set_regret_bits(answer.regret.bits);
+    out.regret.set_regret_fraction(answer.regret.fraction);
+    out.regret.set_angle_deg(answer.regret.angle_deg);
     wire::ToProto(ref.best_pose, out.regret.mutable_reference_pose());
     out.regret.set_reference_mi_bits(ref.best_bits);
     out.regret.set_min_bits(ref.min_bits);
@@ -825,27 +827,21 @@ Status ServiceImpl::RunMap(const Snapshot& snap, const pb::MapViewsRequest& req,
     resp->set_set_name("grid");
     resp->set_label(std::to_string(nt) + "x" + std::to_string(np));
   }
-  constexpr size_t kBatch = 64;  // progress and cancellation between batches
   double engine_ms = 0;
-  int best = -1, worst = -1;
-  double best_mi = 0, worst_mi = 0;
-  for (size_t i = 0; i < poses.size(); i += kBatch) {
+  engine::BatchEvaluator evaluate = [&](std::span<const engine::Pose> batch)
+      -> StatusOr<std::vector<engine::ViewResult>> {
     if (control.cancelled && control.cancelled()) return engine::Cancelled("map cancelled");
-    const size_t n = std::min(kBatch, poses.size() - i);
     const auto e0 = Clock::now();
-    VOPT_ASSIGN_OR_RETURN(auto views, engine_->EvaluateViews(*snap.volume, snap.settings.view,
-                                                             std::span<const engine::Pose>(poses.data() + i, n), control));
+    auto views = engine_->EvaluateViews(*snap.volume, snap.settings.view, batch, control);
     engine_ms += MsSince(e0);
-    stats_.evaluations += views.size();
-    for (size_t k = 0; k < views.size(); ++k) {
-      const int idx = static_cast<int>(i + k);
-      const double mi = views[k].mi.mi_bits;
-      if (best < 0 || mi > best_mi) best = idx, best_mi = mi;
-      if (worst < 0 || mi < worst_mi) worst = idx, worst_mi = mi;
-      wire::ToProto(views[k], resp->add_views());
-    }
-    if (progress) progress(static_cast<int64_t>(i + n), static_cast<int64_t>(poses.size()));
-  }
+    if (views.ok()) stats_.evaluations += views->size();
+    return views;
+  };
+  std::function<void(size_t, size_t)> on_batch;
+  if (progress) on_batch = [&](size_t d, size_t n) { progress(static_cast<int64_t>(d), static_cast<int64_t>(n)); };
+  VOPT_ASSIGN_OR_RETURN(engine::MapAnswer map, engine::AnswerMap(evaluate, poses, on_batch));
+  for (const auto& v : map.views) wire::ToProto(v, resp->add_views());
+  const int best = map.ranking.best, worst = map.ranking.worst;
   resp->set_best_index(best);
   resp->set_worst_index(worst);
   resp->set_step(snap.step);
