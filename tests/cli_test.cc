@@ -5,11 +5,13 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "test_util.h"
 #include "vopt/engine/io.h"
+#include "vopt/engine/presets.h"
 
 namespace vopt {
 namespace {
@@ -91,14 +93,140 @@ TEST(Cli, ErrorsAreOneLineAndNonZero) {
         "eval " + Iron() + " --theta 0 --phi 0 --bins 1", "eval " + Iron() + " --theta x --phi 0",
         "map " + Iron() + " --grid 36by36", "eval " + Iron() + " --theta 0 --phi 0 --estimator magic",
         "eval " + Iron() + " --theta 0 --phi 0 --frobnicate 2", std::string("frob"),
-        "best " + Iron() + " --max-evals 0", "eval " + Iron() + " --theta 0 --phi 0 --tf /no/tf.json"}) {
+        "best " + Iron() + " --max-evals 0", "eval " + Iron() + " --theta 0 --phi 0 --tf /no/tf.json",
+        "best " + Iron() + " --no-warm-start", "eval " + Iron() + " " + Iron() + " --theta 0 --phi 0"}) {
+    // Plain: nothing on stdout, one line on stderr.
+    const auto plain = Vopt(args);
+    EXPECT_NE(plain.code, 0) << args;
+    EXPECT_TRUE(plain.out.empty()) << args << ": stdout " << plain.out;
+    ASSERT_FALSE(plain.err.empty()) << args;
+    EXPECT_EQ(plain.err.find('\n'), plain.err.size() - 1) << args << ": " << plain.err;  // one line
+    EXPECT_EQ(plain.err.rfind("vopt: ", 0), 0u) << plain.err;
+    // --json: the same line on stderr, and one error object on stdout.
     const auto r = Vopt(args + " --json");
     EXPECT_NE(r.code, 0) << args;
-    EXPECT_TRUE(r.out.empty()) << args << ": stdout " << r.out;
-    ASSERT_FALSE(r.err.empty()) << args;
-    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << args << ": " << r.err;  // one line
-    EXPECT_EQ(r.err.rfind("vopt: ", 0), 0u) << r.err;
+    EXPECT_EQ(r.err, plain.err) << args;
+    ASSERT_EQ(r.out.find('\n'), r.out.size() - 1) << args << ": stdout " << r.out;
+    const auto j = nlohmann::json::parse(r.out);
+    ASSERT_TRUE(j.contains("error")) << r.out;
+    EXPECT_EQ(j["error"]["message"].get<std::string>(), plain.err.substr(6, plain.err.size() - 7)) << r.out;
+    const std::string code = j["error"]["code"];
+    EXPECT_TRUE(code == "INVALID_ARGUMENT" || code == "NOT_FOUND") << args << ": " << code;
   }
+}
+
+TEST(Cli, UnknownOptionNamesItAndTheCommandsUsage) {
+  const auto r = Vopt("best " + Iron() + " --frobnicate 2");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("--frobnicate"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("usage: vopt best"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("vopt best --help"), std::string::npos) << r.err;
+}
+
+TEST(Cli, EveryCommandHasHelpWithDefaults) {
+  for (const char* cmd : {"eval", "best", "map", "render", "report"}) {
+    const auto r = Vopt(std::string(cmd) + " --help");
+    EXPECT_EQ(r.code, 0) << cmd << ": " << r.err;
+    EXPECT_NE(r.out.find("--json"), std::string::npos) << cmd;
+    EXPECT_NE(r.out.find("--width INT=256"), std::string::npos) << cmd << ": " << r.out;
+    EXPECT_NE(r.out.find("--estimator"), std::string::npos) << cmd;
+  }
+  const auto best = Vopt("best --help");
+  EXPECT_NE(best.out.find("--max-evals INT=68"), std::string::npos) << best.out;
+  EXPECT_NE(best.out.find("--coarse INT=32"), std::string::npos) << best.out;
+  const auto top = Vopt("--help");
+  EXPECT_EQ(top.code, 0);
+  for (const char* cmd : {"eval", "best", "map", "render", "report"}) EXPECT_NE(top.out.find(cmd), std::string::npos);
+}
+
+TEST(Cli, VersionNamesTheProjectVersion) {
+  const auto r = Vopt("--version");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind(std::string("vopt ") + VOPT_VERSION, 0), 0u) << r.out;
+}
+
+TEST(Cli, CoarseScanIsNeverCutByTheBudget) {
+  const auto r = Vopt("best " + Iron() + " --width 24 --height 24 --coarse 128 --max-evals 20 --engine cpu --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["scan_evaluations"].get<int>(), 128);
+  EXPECT_GT(j["evaluations"].get<int>(), 128);  // Nelder-Mead ran after the scan
+  EXPECT_LE(j["evaluations"].get<int>(), 128 + 20);
+}
+
+TEST(Cli, PresetThenExplicitFlags) {
+  const auto r = Vopt("best " + Iron() + " --preset fast --width 20 --height 20 --max-evals 5 --engine cpu --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto fast = engine::FindPreset("fast").value();
+  EXPECT_EQ(j["scan_evaluations"].get<int>(), fast.coarse_views);
+  EXPECT_LE(j["evaluations"].get<int>(), fast.coarse_views + 5);
+}
+
+double EvalMi(const std::string& file_and_flags) {
+  const auto r = Vopt("eval " + file_and_flags + " --theta 0.4 --phi 0.3 --width 40 --height 40 --engine cpu --json");
+  EXPECT_EQ(r.code, 0) << file_and_flags << ": " << r.err;
+  if (r.code != 0) return -1;
+  return nlohmann::json::parse(r.out)["mi_bits"].get<double>();
+}
+
+TEST(Cli, EveryFormatGivesTheMiOfTheSameVolumeInNrrd) {
+  const std::string dir = VOPT_TEST_FILES_DIR;
+  const double ref = EvalMi(dir + "/ref.nrrd");
+  ASSERT_GT(ref, 0.0);
+  // .vti and .mha/.mhd written by VTK (make_files.py), detached NRRD headers
+  // written beside raw data.
+  for (const char* f : {"ascii.vti", "binary.vti", "appended_raw.vti", "zlib_appended.vti", "zlib_base64.vti",
+                        "big_endian.vti", "raw.mha", "zlib.mha", "raw.mhd", "zlib.mhd", "single.nhdr", "list.nhdr",
+                        "printf.nhdr", "bzip2.nrrd"}) {
+    EXPECT_EQ(EvalMi(dir + "/" + f), ref) << f;
+  }
+}
+
+TEST(Cli, ArrayPicksAPointDataArrayByName) {
+  const std::string file = std::string(VOPT_TEST_FILES_DIR) + "/arrays.vtk";
+  const auto names = Vopt("eval " + file + " --array no_such_array --theta 0 --phi 0");
+  ASSERT_NE(names.code, 0);
+  EXPECT_NE(names.err.find("no_such_array"), std::string::npos) << names.err;
+}
+
+// A ParaView ColorMaps.json as ParaView ships it: several presets, trailing
+// commas. --tf-name picks one; the file's first preset is another.
+TEST(Cli, ParaViewColorMapsFileAndPresetByName) {
+  const auto dir = std::filesystem::temp_directory_path() / ("vopt_cli_tf_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string cool =
+      R"({"Name": "Cool to Warm", "ColorSpace": "Diverging", "RGBPoints": [0, 0.23137254902, 0.298039215686, )"
+      R"(0.752941176471, 0.5, 0.865, 0.865, 0.865, 1, 0.705882352941, 0.0156862745098, 0.149019607843],})";
+  const std::string rainbow = R"({"Name": "Blue to Red Rainbow", "ColorSpace": "HSV", "RGBPoints": [0,0,0,1, 1,1,0,0],})";
+  const std::string many = (dir / "ColorMaps.json").string(), one = (dir / "cool.json").string();
+  std::ofstream(many) << "[\n " << rainbow << ",\n " << cool << ",\n]\n";
+  std::ofstream(one) << "[\n " << cool << ",\n]\n";
+  const double picked = EvalMi(Iron() + " --tf " + many + " --tf-name \"Cool to Warm\"");
+  const double picked_nocase = EvalMi(Iron() + " --tf " + many + " --tf-name \"cool to warm\"");
+  const double alone = EvalMi(Iron() + " --tf " + one);
+  const double first = EvalMi(Iron() + " --tf " + many);
+  EXPECT_EQ(picked, alone);
+  EXPECT_EQ(picked_nocase, alone);
+  EXPECT_NE(first, alone);  // without a name: the file's first preset
+  const auto unknown = Vopt("eval " + Iron() + " --theta 0 --phi 0 --tf " + many + " --tf-name \"cool warm\"");
+  EXPECT_NE(unknown.code, 0);
+  EXPECT_NE(unknown.err.find("Cool to Warm"), std::string::npos) << unknown.err;  // a close match
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Cli, FullyTransparentTransferFunctionIsWarnedAbout) {
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string tf = (dir / ("vopt_clear_" + std::to_string(::getpid()) + ".json")).string();
+  std::ofstream(tf) << R"({"table_size": 256, "density": 1.0, "points": [{"x": 0.0, "rgba": [1,0,0,0]}, )"
+                    << R"({"x": 1.0, "rgba": [0,1,0,0]}]})";
+  const auto r = Vopt("eval " + Iron() + " --theta 0 --phi 0 --width 16 --height 16 --tf " + tf + " --json");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("fully transparent"), std::string::npos) << r.err;
+  const auto quiet = Vopt("eval " + Iron() + " --theta 0 --phi 0 --width 16 --height 16 --quiet --tf " + tf);
+  EXPECT_TRUE(quiet.err.empty()) << quiet.err;
+  std::filesystem::remove(tf);
 }
 
 TEST(Cli, RawVolumesNeedTheirHeader) {

@@ -61,11 +61,12 @@ void OutputFlags::Add(CLI::App* parent) {
   app->add_flag("--verbose", verbose, "say which engine runs and why (e.g. the CUDA fallback)");
 }
 
-void VolumeFlags::Add(CLI::App* parent, bool many) {
+void VolumeFlags::Add(CLI::App* parent) {
   auto* f = parent->add_option("FILE", files,
                             "volume: NRRD (.nrrd/.nhdr), VTK legacy (.vtk), VTK XML image data (.vti), "
                             "MetaImage (.mha/.mhd), or raw with --dims");
-  if (!many) f->expected(0, 1);
+  // Any count: a command that takes one refuses more with its own message,
+  // and an unknown option's value is not mistaken for a second FILE.
   f->always_capture_default(false)->default_str("");
   CLI::App* app = parent->add_option_group("Volume file");
   dims_ = app->add_option("--dims", dims, "raw volume: NXxNYxNZ");

@@ -30,12 +30,12 @@ struct OutputFlags {
   void Add(CLI::App* app);
 };
 
-// A volume file and how to read it: FILE (one, or several with `many`),
+// A volume file and how to read it: FILE (one; several for report),
 // --dims --dtype --spacing for raw files, --array NAME.
 struct VolumeFlags {
   std::vector<std::string> files;
   std::string dims, dtype, spacing, array;
-  void Add(CLI::App* app, bool many = false);
+  void Add(CLI::App* app);
   // Reads files[i] (raw when --dims was given).
   StatusOr<engine::Volume> Read(size_t i) const;
   bool given() const { return !files.empty(); }

@@ -57,7 +57,7 @@ QueryCommand* AddQuery(CLI::App& app, std::vector<std::unique_ptr<QueryCommand>>
   c->synopsis = synopsis;
   c->app->footer("usage: " + synopsis);
   c->output.Add(c->app);
-  c->volume.Add(c->app, name == "report");
+  c->volume.Add(c->app);
   if (name != "report") c->remote.Add(c->app, true);
   c->scene.Add(c->app);
   all.push_back(std::move(c));

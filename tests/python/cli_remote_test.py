@@ -43,7 +43,16 @@ def main():
             failures.append("%s: exit %d: %s" % (" ".join(args), p.returncode, p.stderr.strip()))
             return None
         if not ok:
-            if p.returncode == 0 or p.stdout.strip() or len(p.stderr.strip().splitlines()) != 1:
+            one_line = p.returncode != 0 and len(p.stderr.strip().splitlines()) == 1
+            if "--json" in args:  # the same message as one error object on stdout
+                try:
+                    e = json.loads(p.stdout)["error"]
+                    one_line = one_line and "vopt: " + e["message"] == p.stderr.strip() and e["code"].isupper()
+                except (ValueError, KeyError, TypeError):
+                    one_line = False
+            elif p.stdout.strip():
+                one_line = False
+            if not one_line:
                 failures.append("%s: expected one-line failure, got exit %d stdout %r stderr %r" %
                                 (" ".join(args), p.returncode, p.stdout, p.stderr))
             return p.stderr
@@ -63,7 +72,10 @@ def main():
         tok = ["--token-file", token_file]
 
         err = run("scenes", "--json", ok=False)
-        check(err is not None and "authorization" in err, "no token: one-line error (%s)" % (err or "").strip())
+        check(err is not None and "token" in err and address in err, "no token: one-line error naming the server and the token (%s)" % (err or "").strip())
+        err = run("scenes", "--server", "127.0.0.1:1", "--timeout", "5", ok=False)
+        check(err is not None and "127.0.0.1:1" in err and "running" in err and "failed to connect" not in err,
+              "unreachable server: the address and what to check, not gRPC's words (%s)" % (err or "").strip())
 
         out = run("push", a.volume, "--scene", "cli", "--width", "40", "--height", "40", "--max-evals", "16",
                   "--coarse", "6", "--starts", "1", "--json", *tok)
@@ -104,7 +116,7 @@ def main():
         w = subprocess.Popen([a.vopt, "watch", "--scene", "cli", "--count", "1", "--json", *tok],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         time.sleep(0.5)
-        run("push", a.volume, "--scene", "cli", "--step", "9", "--quiet", *tok)
+        run("push", a.volume, "--scene", "cli", "--timestep", "9", "--quiet", *tok)
         try:
             wout, werr = w.communicate(timeout=60)
         except subprocess.TimeoutExpired:
@@ -114,6 +126,22 @@ def main():
         check(w.returncode == 0 and len(lines) == 1 and json.loads(lines[0])["step"] == 9,
               "watch --count 1 prints the steering pose of step 9")
 
+        # --timestep numbers the step and leaves the ray step alone: the scene
+        # still marches at the default step, as local eval does.
+        remote = json.loads(run("eval", "--scene", "cli", "--theta", "0.3", "--phi", "0.1", "--json", *tok) or "{}")
+        local = json.loads(run("eval", a.volume, "--width", "40", "--height", "40", "--theta", "0.3", "--phi", "0.1",
+                               "--engine", "cpu", "--json") or "{}")
+        check(remote.get("step") == 9 and remote.get("samples") == local.get("samples")
+              and remote.get("mi_bits") == local.get("mi_bits"),
+              "push --timestep 9: step 9, same samples and MI as local eval at the default ray step")
+        p = subprocess.run([a.vopt, "push", a.volume, "--scene", "cli", "--step", "3", "--timestep", "10",
+                            *tok], capture_output=True, text=True, env=dict(os.environ, VOPT_SERVER=address))
+        check(p.returncode == 0 and "warning" in p.stderr and "--step" in p.stderr,
+              "push to an existing scene with a scene option: pushed, with a warning that it does not apply")
+        err = run("eval", a.volume, "--scene", "cli", "--theta", "0", "--phi", "0", *tok, ok=False)
+        check(err is not None and "not both" in err, "a FILE and --scene: one-line error")
+        err = run("eval", "--scene", "nope", "--theta", "0", "--phi", "0", "--json", *tok, ok=False)
+        check(err is not None and "not found" in err, "unknown scene under --json: error object and one line")
         err = run("eval", "--scene", "nope", "--theta", "0", "--phi", "0", *tok, ok=False)
         check(err is not None and "not found" in err, "unknown scene: one-line error")
         err = run("eval", "--scene", "cli", "--theta", "0", "--phi", "0", "--bins", "3", *tok, ok=False)
