@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <limits>
 
 #include "remote_backend.h"
 #include "vopt/client/client.h"
@@ -69,7 +70,13 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
                (given.size() > 1 ? " and the other scene options" : "") +
                " apply only when a scene is created; its configuration is unchanged");
     }
-    if (scene->has_timestep) step = scene->current.step + 1;
+    if (scene->has_timestep) {
+      if (scene->current.step == std::numeric_limits<int64_t>::max() && !push.timestep) {
+        return out.Fail(engine::InvalidArgument("scene " + remote.scene + " is at the last timestep number " +
+                                                std::to_string(scene->current.step) + ": give --timestep N"));
+      }
+      if (scene->current.step < std::numeric_limits<int64_t>::max()) step = scene->current.step + 1;
+    }
   }
   if (push.timestep) step = *push.timestep;
   ProgressBar bar("push " + remote.scene, out);
