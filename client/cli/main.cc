@@ -255,6 +255,13 @@ int Main(int argc, char** argv) {
   scenes_out.Add(scenes);
   scenes_remote.Add(scenes, false);
 
+  // follow lives in the Python package (it reads HDF5 and NetCDF through
+  // h5py and netCDF4): the arguments go to `python3 -m vopt.follow`.
+  auto* follow = app.add_subcommand("follow", "steer a simulation that writes a file per timestep (Python package)");
+  follow->prefix_command();
+  follow->footer("usage: vopt follow DIR --pattern 'out_*.h5' [--dataset /T] --server ADDR --scene NAME "
+                 "(vopt follow --help lists every option)");
+
   auto* watch = app.add_subcommand("watch", "print a steering pose each time a timestep of the scene lands");
   OutputFlags watch_out;
   RemoteFlags watch_remote;
@@ -297,6 +304,7 @@ int Main(int argc, char** argv) {
     return RunPush(push_remote, Output(push_out.json, push_out.quiet), push_volume, push_scene, push_optimiser,
                    push_flags);
   }
+  if (follow->parsed()) return RunFollow(argv[0], follow->remaining());
   if (scenes->parsed()) return RunScenes(scenes_remote, Output(scenes_out.json, scenes_out.quiet));
   if (watch->parsed()) return RunWatch(watch_remote, Output(watch_out.json, watch_out.quiet), watch_count, watch_latest);
 #endif

@@ -1,7 +1,12 @@
 #include "remote_commands.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
 
 #include "remote_backend.h"
@@ -104,6 +109,30 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
                 static_cast<unsigned long long>(pushed->timestep.bytes), pushed->elapsed_ms, mb_s);
   }
   return 0;
+}
+
+int RunFollow(const char* self, const std::vector<std::string>& args) {
+  const Output out(false, false);
+  const char* env = std::getenv("VOPT_PYTHON");
+  const std::string python = env != nullptr && *env != '\0' ? env : "python3";
+  const std::string probe = "'" + python + "' -c 'import vopt.follow' >/dev/null 2>&1";
+  if (std::system(probe.c_str()) != 0) {
+    return out.Fail(engine::FailedPrecondition(
+        "vopt follow needs the Python package: pip install ./client/python (see client/python/README.md), "
+        "or name an interpreter that has it in $VOPT_PYTHON"));
+  }
+  char resolved[4096];
+  const ssize_t n = readlink("/proc/self/exe", resolved, sizeof resolved - 1);
+  const std::string cli = n > 0 ? std::string(resolved, static_cast<size_t>(n)) : std::string(self);
+  std::vector<std::string> words = {python, "-m", "vopt.follow"};
+  words.insert(words.end(), args.begin(), args.end());
+  words.push_back("--vopt");
+  words.push_back(cli);
+  std::vector<char*> argv;
+  for (auto& w : words) argv.push_back(w.data());
+  argv.push_back(nullptr);
+  execvp(argv[0], argv.data());
+  return out.Fail(engine::Internal("cannot run " + python + ": " + std::strerror(errno)));
 }
 
 int RunScenes(const RemoteFlags& remote, const Output& out) {

@@ -5,6 +5,8 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "flags.h"
 #include "output.h"
@@ -22,5 +24,10 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
 int RunScenes(const RemoteFlags& remote, const Output& out);
 // count 0: until the stream ends; latest: start with the scene's latest pose.
 int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool latest);
+
+// vopt follow ARGS: runs `python3 -m vopt.follow ARGS --vopt SELF` ($VOPT_PYTHON
+// names another interpreter); the Python package must be importable. Returns
+// only on failure.
+int RunFollow(const char* self, const std::vector<std::string>& args);
 
 }  // namespace vopt::cli
