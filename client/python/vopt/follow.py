@@ -154,6 +154,7 @@ class Follower:
         self.done: set = set()
         self.seen: Dict[str, Tuple[int, float, float]] = {}  # path: (size, mtime, first time seen so)
         self.counter = 0
+        self.attempts: Dict[str, int] = {}
 
     def candidates(self) -> List[str]:
         names = [n for n in os.listdir(self.a.directory) if fnmatch.fnmatch(n, self.a.pattern)]
@@ -231,7 +232,19 @@ class Follower:
                         break  # in order: a later file waits for this one
                     try:
                         self.steer(path)
-                    except (Error, OSError, ValueError) as e:
+                    except OSError as e:
+                        # A file that looked complete but does not read
+                        # (an HDF5 file still open for writing): look again
+                        # after another settle time, three times at most.
+                        tries = self.attempts.get(path, 0) + 1
+                        self.attempts[path] = tries
+                        if tries < 3:
+                            self.seen.pop(path, None)
+                            break
+                        print("vopt follow: %s: %s" % (path, e), file=sys.stderr)
+                        if self.a.stop_on_error:
+                            return 1
+                    except (Error, ValueError) as e:
                         msg = "%s: %s" % (path, e.message if isinstance(e, Error) else e)
                         print("vopt follow: " + msg.replace("\n", "; "), file=sys.stderr)
                         if self.a.stop_on_error:

@@ -1,0 +1,95 @@
+"""vopt follow against a real server: a writer script produces HDF5,
+NetCDF and NRRD timesteps while follow watches the folder; every step is
+pushed in order, once complete, and its pose written beside it."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+import vopt
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+WRITER = os.path.join(HERE, "..", "examples", "write_series.py")
+STEPS = 4
+
+
+def run_follow(server, directory, pattern, scene, extra=(), writer_args=None, timeout=120):
+    env = dict(os.environ)
+    follow = subprocess.Popen([sys.executable, "-m", "vopt.follow", str(directory), "--pattern", pattern,
+                               "--server", server.address, "--scene", scene, "--poll", "0.1", "--settle", "0.4",
+                               "--count", str(STEPS), "--stream", "-", *extra],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    if writer_args is not None:
+        subprocess.run([sys.executable, WRITER, str(directory), *writer_args], check=True, timeout=timeout)
+    out, err = follow.communicate(timeout=timeout)
+    return follow.returncode, out, err
+
+
+@pytest.mark.parametrize("fmt", ["h5", "nc"])
+def test_follow_steers_a_series_as_it_is_written(server, tmp_path, fmt):
+    scene = "follow-" + fmt
+    rc, out, err = run_follow(server, tmp_path, "out_*." + fmt, scene,
+                              writer_args=["--format", fmt, "--steps", str(STEPS), "--first", "40",
+                                           "--interval", "0.3"])
+    assert rc == 0, err
+    assert "vopt follow:" not in err, err  # no file read half-done, none failed
+    lines = [json.loads(l) for l in out.splitlines() if l.strip()]
+    assert [l["step"] for l in lines] == [40, 41, 42, 43]  # every step, in order
+    for rec in lines:
+        pose_file = os.path.join(str(tmp_path), "out_%04d.pose.json" % rec["step"])
+        assert os.path.exists(pose_file)
+        with open(pose_file) as f:
+            on_disk = json.load(f)
+        assert on_disk["theta"] == rec["theta"] and on_disk["step"] == rec["step"]
+        assert len(on_disk["eye"]) == 3 and len(on_disk["view_up"]) == 3 and on_disk["view_angle_deg"] > 0
+        assert on_disk["mi_bits"] > 0
+    c = vopt.Client(server.address)
+    info = c.get_scene(scene)
+    assert info.current.step == 43
+    # The file's spacing and origin attributes reached the server.
+    assert tuple(info.current.spacing) == (1.0, 1.5, 0.5)
+    assert tuple(info.current.origin) == (-3.0, 2.0, 10.0)
+    # The pose written for the last step is the server's answer for it.
+    best = c.best_view(scene, include_views=False)
+    assert abs(best.mi_bits - lines[-1]["mi_bits"]) < 0.05 * max(1e-9, lines[-1]["mi_bits"])
+
+
+def test_follow_with_a_marker_and_files_already_there(server, tmp_path, vopt_cli):
+    # NRRD files, read by the vopt CLI's own reader; written before follow
+    # starts; complete only once FILE.done exists.
+    subprocess.run([sys.executable, WRITER, str(tmp_path), "--format", "nrrd", "--steps", str(STEPS),
+                    "--interval", "0"], check=True)
+    for k in range(STEPS - 1):
+        open(os.path.join(str(tmp_path), "out_%04d.nrrd.done" % k), "w").close()
+    follow = subprocess.Popen([sys.executable, "-m", "vopt.follow", str(tmp_path), "--pattern", "out_*.nrrd",
+                               "--server", server.address, "--scene", "follow-nrrd", "--marker", ".done",
+                               "--poll", "0.1", "--count", str(STEPS), "--stream", "-", "--vopt", vopt_cli],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    import time
+    time.sleep(1.5)
+    c = vopt.Client(server.address)
+    assert c.get_scene("follow-nrrd").current.step == STEPS - 2  # the last file has no marker yet
+    open(os.path.join(str(tmp_path), "out_%04d.nrrd.done" % (STEPS - 1)), "w").close()
+    out, err = follow.communicate(timeout=60)
+    assert follow.returncode == 0, err
+    steps = [json.loads(l)["step"] for l in out.splitlines() if l.strip()]
+    assert steps == list(range(STEPS))
+    assert tuple(c.get_scene("follow-nrrd").current.origin) == (-3.0, 2.0, 10.0)
+
+
+def test_follow_refuses_bad_arguments(server, tmp_path):
+    p = subprocess.run([sys.executable, "-m", "vopt.follow", str(tmp_path / "missing"), "--server", server.address,
+                        "--scene", "x"], capture_output=True, text=True)
+    assert p.returncode != 0 and "missing" in p.stderr
+    (tmp_path / "two.h5").write_bytes(b"")
+    import h5py
+    import numpy as np
+    with h5py.File(str(tmp_path / "out_0001.h5"), "w") as f:
+        f["a"] = np.zeros((4, 4, 4), np.float32)
+        f["b"] = np.ones((4, 4, 4), np.float32)
+    p = subprocess.run([sys.executable, "-m", "vopt.follow", str(tmp_path), "--pattern", "out_*.h5",
+                        "--server", server.address, "--scene", "bad", "--settle", "0.2", "--poll", "0.1",
+                        "--count", "1"], capture_output=True, text=True, timeout=60)
+    assert "2 3-D datasets" in p.stderr and "--dataset" in p.stderr, p.stderr
