@@ -4,7 +4,8 @@ find_package(gRPC CONFIG REQUIRED)
 
 add_library(vopt_proto
   ${CMAKE_CURRENT_SOURCE_DIR}/vopt/v1/view_optimiser.proto
-  ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/health.proto)
+  ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/health.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/grpc/reflection/v1/reflection.proto)
 set(VOPT_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${VOPT_PROTO_OUT})
 protobuf_generate(TARGET vopt_proto LANGUAGE cpp

@@ -1,9 +1,12 @@
 # vopt-server: transport and lifecycle around the engine.
 find_package(spdlog REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
+find_package(prometheus-cpp CONFIG REQUIRED)
 
 add_library(vopt_server_lib
   src/executor.cc
+  src/metrics.cc
+  src/reflection_v1.cc
   src/server.cc
   src/service.cc
   src/status_map.cc
@@ -12,7 +15,8 @@ target_include_directories(vopt_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
                                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(vopt_server_lib
   PUBLIC vopt_engine gRPC::grpc++
-  PRIVATE vopt_wire vopt_io gRPC::grpc++_reflection spdlog::spdlog Threads::Threads)
+  PRIVATE vopt_wire vopt_io gRPC::grpc++_reflection prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog
+          Threads::Threads)
 target_compile_options(vopt_server_lib PRIVATE -Wall -Wextra)
 
 add_executable(vopt-server src/main.cc)

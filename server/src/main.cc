@@ -66,6 +66,9 @@ int main(int argc, char** argv) {
                                         (vopt::engine::CudaCompiledIn() ? "built in" : "not built") + ")");
   app.add_option("--listen", opt.listen, "HOST:PORT (port 0 picks one) or unix:PATH");
   app.add_option("--port-file", port_file, "write the address actually bound to this file once serving");
+  app.add_option("--metrics-listen", opt.metrics_listen,
+                 "serve Prometheus /metrics over plain HTTP, no auth, on HOST:PORT (e.g. 127.0.0.1:9464; "
+                 "empty: off)");
   app.add_option("--engine", engine_name, "engine (auto: CUDA if a device is present, else CPU)")
       ->check(CLI::IsMember({"auto", "cpu", "cuda"}));
   app.add_option("--engine-threads", opt.engine_options.threads, "CPU engine threads (0: one per core)")

@@ -6,6 +6,8 @@
 #include <malloc.h>
 #include <spdlog/spdlog.h>
 
+#include "metrics.h"
+#include "reflection_v1.h"
 #include "service.h"
 #include "vopt/wire/convert.h"
 
@@ -42,6 +44,9 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   }
   std::unique_ptr<Server> server(new Server());
   server->service_ = std::make_unique<ServiceImpl>(options);
+  if (!options.metrics_listen.empty()) {
+    if (engine::Status s = server->service_->metrics().Listen(options.metrics_listen); !s.ok()) return s;
+  }
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -57,6 +62,13 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   int port = 0;
   builder.AddListeningPort(options.listen, creds, &port);
   builder.RegisterService(server->service_.get());
+  server->reflection_v1_ = std::make_unique<ReflectionV1>();
+  AddReflectionV1(&builder, server->reflection_v1_.get());  // v1 beside the plugin's v1alpha
+  {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+    interceptors.push_back(server->service_->metrics().InterceptorFactory());
+    builder.experimental().SetInterceptorCreators(std::move(interceptors));
+  }
   // A chunk is at most 4 MiB of data plus framing.
   builder.SetMaxReceiveMessageSize(static_cast<int>(wire::kMaxChunkBytes + (64 << 10)));
   builder.SetMaxSendMessageSize(-1);
@@ -83,10 +95,16 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   spdlog::info("event=serving address={} tls={} auth={} max_volume_bytes={} max_scenes={} max_concurrent_queries={}",
                server->address_, !options.tls_cert_pem.empty(), !options.auth_token.empty(),
                options.max_volume_bytes, options.max_scenes, options.max_concurrent_queries);
+  if (!options.metrics_listen.empty()) {
+    spdlog::info("event=metrics_serving listen={} port={} path=/metrics", options.metrics_listen,
+                 server->service_->metrics().port());
+  }
   return server;
 }
 
 Server::~Server() { Drain(); }
+
+int Server::metrics_port() const { return service_ ? service_->metrics().port() : 0; }
 
 std::string Server::engine_description() const { return service_ ? service_->engine_description() : ""; }
 

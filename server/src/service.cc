@@ -116,6 +116,7 @@ Status ServiceImpl::Init() {
   engine_desc_ = engine_->description();
   if (!note.empty()) spdlog::warn("event=engine_fallback requested={} note=\"{}\"", engine::ToString(options_.engine), note);
   spdlog::info("event=engine_ready engine=\"{}\"", engine_desc_);
+  metrics_.SetGaugeSource([this] { return SampleGauges(); });
   ready_ = true;
   return Status::Ok();
 }
@@ -295,6 +296,7 @@ grpc::ServerUnaryReactor* ServiceImpl::CreateScene(grpc::CallbackServerContext* 
                                                       std::to_string(options_.max_scenes) + ")"));
     }
     scenes_[req->name()] = scene;
+    metrics_.OnSceneCreated(req->name());
   }
   {
     std::lock_guard<std::mutex> lock(scene->mu);
@@ -357,6 +359,7 @@ grpc::ServerUnaryReactor* ServiceImpl::DeleteScene(grpc::CallbackServerContext* 
   {
     std::lock_guard<std::mutex> lock(scenes_mu_);
     scenes_.erase(req->name());
+    metrics_.OnSceneDeleted(req->name());
   }
   std::vector<std::shared_ptr<WriteStream<pb::SteeringPose>>> w;
   {
@@ -481,6 +484,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
             ++svc_->stats_.pushes;
             svc_->stats_.push_bytes += bytes;
             svc_->stats_.push.Add(ms);
+            svc_->metrics_.OnTimestepLanded(header.scene(), bytes, ms, land_ms);
             spdlog::info("event=push scene={} step={} bytes={} ms={:.1f} receive_ms={:.1f} land_ms={:.1f} mb_per_s={:.0f}",
                          header.scene(), header.step(), bytes, ms, receive_ms, land_ms, bytes / 1e3 / std::max(ms, 1e-3));
             Finish(grpc::Status::OK);
@@ -555,7 +559,8 @@ Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engin
     if (!scene->deleted && scene->spare.empty()) scene->spare = std::move(reclaimed);
   }
   if (auto_best) {
-    executor_.Submit([this, scene, generation] { AutoBestView(scene, generation); }, false);
+    executor_.Submit([this, scene, generation, work = metrics_.BeginWork(scene->name)] { AutoBestView(scene, generation); },
+                     false);
   }
   return Status::Ok();
 }
@@ -586,7 +591,7 @@ grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext*
            for (const auto& p : req->poses()) poses.push_back(wire::FromProto(p));
            const auto e0 = Clock::now();
            VOPT_ASSIGN_OR_RETURN(auto views, engine_->EvaluateViews(*snap.volume, snap.settings.view, poses, control));
-           resp->set_engine_ms(MsSince(e0));
+           resp->set_engine_ms(metrics_.EngineTime(Metrics::kEvaluate, MsSince(e0)));
            stats_.evaluations += views.size();
            for (const auto& v : views) wire::ToProto(v, resp->add_views());
            resp->set_step(snap.step);
@@ -628,7 +633,7 @@ StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
     if (control.cancelled && control.cancelled()) return engine::Cancelled("best-view search cancelled");
     const auto e0 = Clock::now();
     auto r = engine_->EvaluateViews(*snap.volume, snap.settings.view, poses, control);
-    out.engine_ms += MsSince(e0);
+    out.engine_ms += metrics_.EngineTime(Metrics::kBestView, MsSince(e0));
     if (r.ok()) {
       evaluations += static_cast<int>(r->size());
       stats_.evaluations += r->size();
@@ -833,7 +838,7 @@ Status ServiceImpl::RunMap(const Snapshot& snap, const pb::MapViewsRequest& req,
     if (control.cancelled && control.cancelled()) return engine::Cancelled("map cancelled");
     const auto e0 = Clock::now();
     auto views = engine_->EvaluateViews(*snap.volume, snap.settings.view, batch, control);
-    engine_ms += MsSince(e0);
+    engine_ms += metrics_.EngineTime(Metrics::kMap, MsSince(e0));
     if (views.ok()) stats_.evaluations += views->size();
     return views;
   };
@@ -943,7 +948,7 @@ grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* c
            }
            const auto e0 = Clock::now();
            VOPT_ASSIGN_OR_RETURN(engine::Image img, engine_->Render(*snap.volume, view, pose));
-           resp->set_engine_ms(MsSince(e0));
+           resp->set_engine_ms(metrics_.EngineTime(Metrics::kRender, MsSince(e0)));
            VOPT_ASSIGN_OR_RETURN(auto png, engine::EncodePng(img));
            resp->set_png(png.data(), png.size());
            resp->set_width(img.width);
@@ -1031,6 +1036,30 @@ grpc::ServerUnaryReactor* ServiceImpl::GetStats(grpc::CallbackServerContext* ctx
   resp->set_queue_depth(static_cast<int>(executor_.depth()));
   resp->set_uptime_s(std::chrono::duration<double>(Clock::now() - started_).count());
   return FinishNow(ctx, Status::Ok());
+}
+
+// ------------------------------------------------------------ metrics
+
+// Read at each /metrics scrape (on the exposer's thread), as GetStats reads
+// them.
+Metrics::Gauges ServiceImpl::SampleGauges() const {
+  Metrics::Gauges g;
+  const engine::MemoryInfo mem = engine_->Memory();
+  g.device_total_bytes = mem.total_bytes;
+  g.device_free_bytes = mem.free_bytes;
+  uint64_t held = 0;
+  {
+    std::lock_guard<std::mutex> lock(scenes_mu_);
+    g.scenes = static_cast<int64_t>(scenes_.size());
+    for (auto& [k, s] : scenes_) {
+      std::lock_guard<std::mutex> l2(s->mu);
+      if (s->volume) held += s->volume->device_bytes;
+    }
+  }
+  g.resident_bytes = std::max<uint64_t>(mem.resident_bytes, held);
+  g.staging_bytes = staging_.bytes.load();
+  g.executor_depth = static_cast<int64_t>(executor_.depth());
+  return g;
 }
 
 }  // namespace vopt::server

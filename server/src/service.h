@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "executor.h"
+#include "metrics.h"
 #include "streams.h"
 #include "volume_store.h"
 #include "vopt/engine/engine.h"
@@ -78,6 +79,7 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   void BeginDrain();
   bool WaitInFlight(std::chrono::milliseconds timeout);
   void StopExecutor() { executor_.Stop(); }
+  Metrics& metrics() { return metrics_; }
 
   grpc::ServerUnaryReactor* CreateScene(grpc::CallbackServerContext*, const pb::CreateSceneRequest*,
                                         pb::Scene*) override;
@@ -170,6 +172,10 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
     std::atomic<uint64_t> queries{0}, queries_failed{0}, queries_rejected{0}, evaluations{0};
     LatencyRecorder push, evaluate, best, map, render;
   } stats_;
+
+  // Last: the /metrics exposer stops before anything its scrapes read goes.
+  Metrics::Gauges SampleGauges() const;
+  Metrics metrics_;
 };
 
 }  // namespace vopt::server

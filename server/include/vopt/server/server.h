@@ -40,9 +40,13 @@ struct ServerOptions {
   bool tune_malloc = true;
   // How long Drain() waits for in-flight work before stopping anyway.
   std::chrono::milliseconds drain_timeout{30000};
+  // Non-empty: serve Prometheus /metrics (plain HTTP, no auth) on
+  // "HOST:PORT" (port 0 picks one); docs/service.md "Metrics".
+  std::string metrics_listen;
 };
 
 class ServiceImpl;
+class ReflectionV1;
 
 class Server {
  public:
@@ -53,6 +57,8 @@ class Server {
   // "127.0.0.1:PORT" (the port actually bound) or "unix:PATH".
   const std::string& address() const { return address_; }
   int port() const { return port_; }
+  // The port /metrics is served on (0: --metrics-listen not given).
+  int metrics_port() const;
   std::string engine_description() const;
 
   // Health NOT_SERVING, new calls refused with UNAVAILABLE, in-flight work
@@ -65,6 +71,7 @@ class Server {
  private:
   Server() = default;
   std::unique_ptr<ServiceImpl> service_;
+  std::unique_ptr<ReflectionV1> reflection_v1_;
   std::unique_ptr<grpc::Server> grpc_server_;
   std::string address_;
   int port_ = 0;
