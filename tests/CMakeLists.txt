@@ -82,6 +82,13 @@ if(TARGET cli_test AND TARGET vopt)
 endif()
 if(VOPT_BUILD_SERVICE)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
+  # /metrics (--metrics-listen) and reflection v1; runs the vopt-server
+  # executable for the exit on a taken metrics port.
+  vopt_add_test(metrics_test SOURCES metrics_test.cc LIBS vopt_server_lib vopt_client vopt_proto)
+  if(TARGET metrics_test AND TARGET vopt-server)
+    target_compile_definitions(metrics_test PRIVATE VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>")
+    add_dependencies(metrics_test vopt-server)
+  endif()
   # The C API compiled as C, and the Python interop test, each against a
   # vopt-server started by tests/python/run_with_server.py.
   # Debian's python3 carries python3-grpcio; a python3 earlier on PATH (pyenv)

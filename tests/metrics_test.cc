@@ -1,0 +1,474 @@
+// Prometheus /metrics (--metrics-listen) and grpc.reflection.v1, against an
+// in-process server on loopback (CPU engine, small volumes). /metrics is
+// fetched with a plain HTTP/1.0 GET over a socket and its text format parsed.
+#include <arpa/inet.h>
+#include <google/protobuf/descriptor.pb.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "grpc/reflection/v1/reflection.grpc.pb.h"
+#include "vopt/client/client.h"
+#include "vopt/server/server.h"
+#include "vopt/v1/view_optimiser.grpc.pb.h"
+
+namespace {
+
+using namespace std::chrono_literals;
+using vopt::client::Client;
+using vopt::client::ClientOptions;
+using vopt::client::SceneSettings;
+using vopt::engine::DataType;
+using vopt::engine::Pose;
+using vopt::server::Server;
+using vopt::server::ServerOptions;
+namespace pb = vopt::v1;
+namespace rpb = grpc::reflection::v1;
+
+// ------------------------------------------------------------ /metrics
+
+std::string HttpGet(int port, const std::string& path) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return "";
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::string out;
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+    const std::string req = "GET " + path + " HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n";
+    if (write(fd, req.data(), req.size()) == static_cast<ssize_t>(req.size())) {
+      char buf[65536];
+      ssize_t n;
+      while ((n = read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<size_t>(n));
+    }
+  }
+  close(fd);
+  return out;
+}
+
+struct Sample {
+  std::string name;
+  std::map<std::string, std::string> labels;
+  double value = 0;
+};
+
+// The Prometheus text format (0.0.4): `name{k="v",...} value` lines.
+std::vector<Sample> Parse(const std::string& body) {
+  std::vector<Sample> out;
+  std::istringstream in(body);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    Sample s;
+    size_t i = line.find_first_of("{ ");
+    if (i == std::string::npos) continue;
+    s.name = line.substr(0, i);
+    if (line[i] == '{') {
+      ++i;
+      while (i < line.size() && line[i] != '}') {
+        const size_t eq = line.find('=', i);
+        const std::string key = line.substr(i, eq - i);
+        std::string value;
+        size_t j = eq + 2;  // past ="
+        for (; j < line.size() && line[j] != '"'; ++j) {
+          if (line[j] == '\\' && j + 1 < line.size()) ++j;
+          value += line[j];
+        }
+        s.labels[key] = value;
+        i = j + 1;
+        if (i < line.size() && line[i] == ',') ++i;
+      }
+      ++i;  // past }
+    }
+    s.value = std::strtod(line.c_str() + i, nullptr);
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+class Scrape {
+ public:
+  explicit Scrape(int port) {
+    raw_ = HttpGet(port, "/metrics");
+    const size_t body = raw_.find("\r\n\r\n");
+    ok_ = raw_.rfind("HTTP/1.", 0) == 0 && raw_.find(" 200 ") != std::string::npos && body != std::string::npos;
+    if (ok_) samples_ = Parse(raw_.substr(body + 4));
+  }
+  bool ok() const { return ok_; }
+  const std::string& raw() const { return raw_; }
+  // The sample with exactly these labels.
+  std::optional<double> Get(const std::string& name, const std::map<std::string, std::string>& labels = {}) const {
+    for (const auto& s : samples_) {
+      if (s.name == name && s.labels == labels) return s.value;
+    }
+    return std::nullopt;
+  }
+  double Value(const std::string& name, const std::map<std::string, std::string>& labels = {}) const {
+    return Get(name, labels).value_or(-1);
+  }
+  // Any series (of any name) carrying label=value.
+  bool AnyWithLabel(const std::string& label, const std::string& value) const {
+    for (const auto& s : samples_) {
+      auto it = s.labels.find(label);
+      if (it != s.labels.end() && it->second == value) return true;
+    }
+    return false;
+  }
+
+ private:
+  std::string raw_;
+  bool ok_ = false;
+  std::vector<Sample> samples_;
+};
+
+// ------------------------------------------------------------ fixtures
+
+vopt::engine::Volume TestVolume(int n) {
+  vopt::engine::Volume v;
+  v.nx = n;
+  v.ny = n - 2;
+  v.nz = n + 2;
+  v.data.resize(v.voxel_count());
+  for (int k = 0; k < v.nz; ++k)
+    for (int j = 0; j < v.ny; ++j)
+      for (int i = 0; i < v.nx; ++i) {
+        const float x = (i - 0.5f * v.nx) / v.nx, y = (j - 0.5f * v.ny) / v.ny, z = (k - 0.5f * v.nz) / v.nz;
+        v.data[i + v.nx * (j + v.ny * static_cast<size_t>(k))] = std::exp(-20.0f * (x * x + 2 * y * y + 0.5f * z * z)) + 0.1f * x;
+      }
+  return v;
+}
+
+SceneSettings SmallScene() {
+  SceneSettings s;
+  s.camera.width = 32;
+  s.camera.height = 32;
+  s.metric.value_bins = 64;
+  s.optimiser.max_evals = 16;
+  s.optimiser.coarse_views = 8;
+  s.optimiser.starts = 1;
+  s.auto_best_view = false;  // counts below are the calls made, nothing more
+  return s;
+}
+
+ServerOptions MetricsOptions() {
+  ServerOptions o;
+  o.listen = "127.0.0.1:0";
+  o.metrics_listen = "127.0.0.1:0";
+  o.engine = vopt::engine::EngineKind::kCpu;
+  o.engine_options.threads = 2;
+  return o;
+}
+
+std::unique_ptr<Client> Connect(const Server& s) {
+  ClientOptions o;
+  o.address = s.address();
+  o.deadline = 30s;
+  auto c = Client::Connect(o);
+  EXPECT_TRUE(c.ok()) << c.status().ToString();
+  return std::move(c).value();
+}
+
+using L = std::map<std::string, std::string>;
+
+TEST(MetricsTest, CountersMoveAndDeletedScenesGo) {
+  auto started = Server::Start(MetricsOptions());
+  ASSERT_TRUE(started.ok()) << started.status().ToString();
+  auto& server = *started;
+  ASSERT_GT(server->metrics_port(), 0);
+  const int port = server->metrics_port();
+
+  Scrape before(port);
+  ASSERT_TRUE(before.ok()) << before.raw().substr(0, 300);
+  // Every vopt RPC's OK series exists (at 0) before any call.
+  EXPECT_EQ(before.Value("vopt_rpc_requests_total", {{"rpc", "BestView"}, {"code", "OK"}}), 0);
+  EXPECT_EQ(before.Value("vopt_rpc_duration_seconds_count", {{"rpc", "PushTimestep"}}), 0);
+  EXPECT_EQ(before.Value("vopt_push_bytes_total"), 0);
+  EXPECT_EQ(before.Value("vopt_scenes"), 0);
+  for (const char* kind : {"evaluate", "best_view", "map", "render", "upload"}) {
+    EXPECT_EQ(before.Value("vopt_engine_seconds_total", {{"kind", kind}}), 0) << kind;
+  }
+
+  auto c = Connect(*server);
+  ASSERT_TRUE(c->CheckHealth().ok());
+  ASSERT_TRUE(c->CreateScene("m1", SmallScene()).ok());
+  const auto v = TestVolume(20);
+  const double bytes = static_cast<double>(v.data.size() * 4);
+  ASSERT_TRUE(c->PushTimestep("m1", 0, v.data.data(), DataType::kF32, {v.nx, v.ny, v.nz}).ok());
+  ASSERT_TRUE(c->EvaluateView("m1", Pose{0.3, 0.2}).ok());
+  ASSERT_TRUE(c->EvaluateView("m1", Pose{0.5, 0.1}).ok());
+  ASSERT_TRUE(c->BestView("m1").ok());
+  ASSERT_TRUE(c->RenderView("m1", Pose{0.3, 0.2}).ok());
+  {
+    // No poses: INVALID_ARGUMENT before any engine work.
+    auto ch = grpc::CreateChannel(server->address(), grpc::InsecureChannelCredentials());
+    auto stub = pb::ViewOptimiser::NewStub(ch);
+    grpc::ClientContext ctx;
+    pb::EvaluateViewRequest req;
+    req.set_scene("m1");
+    pb::EvaluateViewResponse resp;
+    ASSERT_EQ(stub->EvaluateView(&ctx, req, &resp).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    // A scene that does not exist: NOT_FOUND, and no series for that name.
+    grpc::ClientContext ctx2;
+    req.set_scene("nosuch");
+    req.add_poses()->set_theta(0.1);
+    ASSERT_EQ(stub->EvaluateView(&ctx2, req, &resp).error_code(), grpc::StatusCode::NOT_FOUND);
+  }
+
+  Scrape after(port);
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after.Value("vopt_rpc_requests_total", {{"rpc", "CreateScene"}, {"code", "OK"}}), 1);
+  EXPECT_EQ(after.Value("vopt_rpc_requests_total", {{"rpc", "PushTimestep"}, {"code", "OK"}}), 1);
+  EXPECT_EQ(after.Value("vopt_rpc_requests_total", {{"rpc", "EvaluateView"}, {"code", "OK"}}), 2);
+  EXPECT_EQ(after.Value("vopt_rpc_requests_total", {{"rpc", "EvaluateView"}, {"code", "INVALID_ARGUMENT"}}), 1);
+  EXPECT_EQ(after.Value("vopt_rpc_requests_total", {{"rpc", "EvaluateView"}, {"code", "NOT_FOUND"}}), 1);
+  EXPECT_EQ(after.Value("vopt_rpc_requests_total", {{"rpc", "BestView"}, {"code", "OK"}}), 1);
+  EXPECT_EQ(after.Value("vopt_rpc_requests_total", {{"rpc", "RenderView"}, {"code", "OK"}}), 1);
+  EXPECT_EQ(after.Value("vopt_rpc_requests_total", {{"rpc", "grpc.health.v1.Health/Check"}, {"code", "OK"}}), 1);
+  EXPECT_EQ(after.Value("vopt_rpc_duration_seconds_count", {{"rpc", "EvaluateView"}}), 4);
+  EXPECT_GT(after.Value("vopt_rpc_duration_seconds_sum", {{"rpc", "BestView"}}), 0);
+  EXPECT_EQ(after.Value("vopt_rpc_duration_seconds_bucket", {{"rpc", "EvaluateView"}, {"le", "+Inf"}}), 4);
+  EXPECT_EQ(after.Value("vopt_rpc_duration_seconds_bucket", {{"rpc", "EvaluateView"}, {"le", "60"}}), 4)
+      << "buckets up to 60 s";
+  EXPECT_TRUE(after.Get("vopt_rpc_duration_seconds_bucket", {{"rpc", "EvaluateView"}, {"le", "0.0005"}}))
+      << "buckets from 0.5 ms";
+  EXPECT_EQ(after.Value("vopt_push_bytes_total"), bytes);
+  EXPECT_EQ(after.Value("vopt_push_throughput_bytes_per_second_count"), 1);
+  EXPECT_GT(after.Value("vopt_push_throughput_bytes_per_second_sum"), 0);
+  EXPECT_EQ(after.Value("vopt_timesteps_landed_total", {{"scene", "m1"}}), 1);
+  EXPECT_EQ(after.Value("vopt_queue_depth", {{"scene", "m1"}}), 0);
+  EXPECT_FALSE(after.AnyWithLabel("scene", "nosuch"));
+  for (const char* kind : {"evaluate", "best_view", "render", "upload"}) {
+    EXPECT_GT(after.Value("vopt_engine_seconds_total", {{"kind", kind}}), 0) << kind;
+  }
+  EXPECT_EQ(after.Value("vopt_engine_seconds_total", {{"kind", "map"}}), 0);
+  EXPECT_EQ(after.Value("vopt_scenes"), 1);
+  EXPECT_GE(after.Value("vopt_resident_bytes"), bytes);
+  EXPECT_EQ(after.Value("vopt_device_total_bytes"), 0);  // CPU engine
+  EXPECT_EQ(after.Value("vopt_device_free_bytes"), 0);
+  EXPECT_EQ(after.Value("vopt_staging_bytes"), 0);
+  EXPECT_EQ(after.Value("vopt_executor_queue_depth"), 0);
+
+  // Queue depth while a long map runs, then back to 0 once it is cancelled.
+  {
+    auto ch = grpc::CreateChannel(server->address(), grpc::InsecureChannelCredentials());
+    auto stub = pb::ViewOptimiser::NewStub(ch);
+    grpc::ClientContext ctx;
+    pb::MapViewsRequest req;
+    req.set_scene("m1");
+    req.mutable_grid()->set_n_theta(1000);
+    req.mutable_grid()->set_n_phi(1000);
+    pb::MapViewsResponse resp;
+    grpc::Status status;
+    std::thread t([&] { status = stub->MapViews(&ctx, req, &resp); });
+    // Until its first batches have run (engine time counts per batch).
+    double depth = 0, exec = 0, map_s = 0;
+    for (int i = 0; i < 1000 && !(depth >= 1 && map_s > 0); ++i) {
+      Scrape s(port);
+      depth = s.Value("vopt_queue_depth", {{"scene", "m1"}});
+      exec = s.Value("vopt_executor_queue_depth");
+      map_s = s.Value("vopt_engine_seconds_total", {{"kind", "map"}});
+      std::this_thread::sleep_for(10ms);
+    }
+    ctx.TryCancel();
+    t.join();
+    EXPECT_EQ(depth, 1);
+    EXPECT_EQ(exec, 1);
+    EXPECT_GT(map_s, 0);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::CANCELLED);
+    double left = -1;
+    for (int i = 0; i < 500; ++i) {  // the server side ends after the client's cancel
+      left = Scrape(port).Value("vopt_queue_depth", {{"scene", "m1"}});
+      if (left == 0) break;
+      std::this_thread::sleep_for(10ms);
+    }
+    EXPECT_EQ(left, 0);
+    EXPECT_EQ(Scrape(port).Value("vopt_rpc_requests_total", {{"rpc", "MapViews"}, {"code", "CANCELLED"}}), 1);
+  }
+
+  ASSERT_TRUE(c->DeleteScene("m1").ok());
+  Scrape gone(port);
+  ASSERT_TRUE(gone.ok());
+  EXPECT_FALSE(gone.AnyWithLabel("scene", "m1")) << "a deleted scene's series are removed";
+  EXPECT_EQ(gone.Value("vopt_scenes"), 0);
+  EXPECT_EQ(gone.Value("vopt_resident_bytes"), 0);
+  EXPECT_EQ(gone.Value("vopt_rpc_requests_total", {{"rpc", "DeleteScene"}, {"code", "OK"}}), 1);
+
+  // A scene created again under the name starts from 0.
+  ASSERT_TRUE(c->CreateScene("m1", SmallScene()).ok());
+  Scrape again(port);
+  EXPECT_EQ(again.Value("vopt_timesteps_landed_total", {{"scene", "m1"}}), 0);
+  EXPECT_EQ(again.Value("vopt_queue_depth", {{"scene", "m1"}}), 0);
+  server->Drain();
+}
+
+TEST(MetricsTest, AutoBestViewCountsAsSceneWork) {
+  auto started = Server::Start(MetricsOptions());
+  ASSERT_TRUE(started.ok()) << started.status().ToString();
+  auto& server = *started;
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = true;
+  ASSERT_TRUE(c->CreateScene("auto", s).ok());
+  const auto v = TestVolume(16);
+  ASSERT_TRUE(c->PushTimestep("auto", 3, v.data.data(), DataType::kF32, {v.nx, v.ny, v.nz}).ok());
+  double best = 0, depth = -1;
+  for (int i = 0; i < 500; ++i) {  // the search after the push ends on its own
+    Scrape sc(server->metrics_port());
+    best = sc.Value("vopt_engine_seconds_total", {{"kind", "best_view"}});
+    depth = sc.Value("vopt_queue_depth", {{"scene", "auto"}});
+    if (best > 0 && depth == 0) break;
+    std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_GT(best, 0);
+  EXPECT_EQ(depth, 0);
+  server->Drain();
+}
+
+TEST(MetricsTest, NoMetricsWithoutTheFlag) {
+  ServerOptions o = MetricsOptions();
+  o.metrics_listen.clear();
+  auto server = Server::Start(o);
+  ASSERT_TRUE(server.ok());
+  EXPECT_EQ((*server)->metrics_port(), 0);
+}
+
+// A socket listening on a loopback port; its port.
+struct TakenPort {
+  int fd = -1, port = 0;
+  TakenPort() {
+    fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof a;
+    if (bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && listen(fd, 1) == 0 &&
+        getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0) {
+      port = ntohs(a.sin_port);
+    }
+  }
+  ~TakenPort() { close(fd); }
+};
+
+TEST(MetricsTest, TakenPortFailsNamingIt) {
+  TakenPort taken;
+  ASSERT_GT(taken.port, 0);
+  const std::string address = "127.0.0.1:" + std::to_string(taken.port);
+  ServerOptions o = MetricsOptions();
+  o.metrics_listen = address;
+  auto server = Server::Start(o);
+  ASSERT_FALSE(server.ok());
+  EXPECT_NE(server.status().message().find("'" + address + "'"), std::string::npos) << server.status().ToString();
+  EXPECT_NE(server.status().message().find("--metrics-listen"), std::string::npos);
+#ifdef VOPT_SERVER_PATH
+  // The executable: exits non-zero with the address on stderr.
+  const std::string cmd = std::string(VOPT_SERVER_PATH) + " --engine cpu --listen 127.0.0.1:0 --metrics-listen " +
+                          address + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int rc = pclose(p);
+  ASSERT_TRUE(WIFEXITED(rc)) << out;
+  EXPECT_NE(WEXITSTATUS(rc), 0) << out;
+  EXPECT_NE(out.find("cannot serve metrics on '" + address + "'"), std::string::npos) << out;
+#endif
+}
+
+// ------------------------------------------------------------ reflection v1
+
+TEST(ReflectionV1Test, ListServicesAndFileContainingSymbol) {
+  ServerOptions o = MetricsOptions();
+  o.metrics_listen.clear();
+  auto started = Server::Start(o);
+  ASSERT_TRUE(started.ok());
+  auto& server = *started;
+  auto ch = grpc::CreateChannel(server->address(), grpc::InsecureChannelCredentials());
+  auto stub = rpb::ServerReflection::NewStub(ch);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+  auto stream = stub->ServerReflectionInfo(&ctx);
+
+  rpb::ServerReflectionRequest req;
+  req.set_list_services("");
+  ASSERT_TRUE(stream->Write(req));
+  rpb::ServerReflectionResponse resp;
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_TRUE(resp.has_list_services_response()) << resp.DebugString();
+  std::set<std::string> names;
+  for (const auto& s : resp.list_services_response().service()) names.insert(s.name());
+  for (const char* want : {"vopt.v1.ViewOptimiser", "grpc.health.v1.Health", "grpc.reflection.v1.ServerReflection",
+                           "grpc.reflection.v1alpha.ServerReflection"}) {
+    EXPECT_TRUE(names.count(want)) << want << " missing from " << resp.DebugString();
+  }
+
+  req.set_file_containing_symbol("vopt.v1.ViewOptimiser");
+  ASSERT_TRUE(stream->Write(req));
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_TRUE(resp.has_file_descriptor_response()) << resp.DebugString();
+  ASSERT_GE(resp.file_descriptor_response().file_descriptor_proto_size(), 1);
+  google::protobuf::FileDescriptorProto file;
+  ASSERT_TRUE(file.ParseFromString(resp.file_descriptor_response().file_descriptor_proto(0)));
+  EXPECT_EQ(file.name(), "vopt/v1/view_optimiser.proto");
+  EXPECT_EQ(file.package(), "vopt.v1");
+  bool has_service = false;
+  for (const auto& s : file.service()) has_service |= s.name() == "ViewOptimiser" && s.method_size() > 10;
+  EXPECT_TRUE(has_service);
+  std::set<std::string> files;  // the file and its imports (wrappers.proto)
+  for (const auto& bytes : resp.file_descriptor_response().file_descriptor_proto()) {
+    google::protobuf::FileDescriptorProto f;
+    ASSERT_TRUE(f.ParseFromString(bytes));
+    files.insert(f.name());
+  }
+  EXPECT_TRUE(files.count("google/protobuf/wrappers.proto"));
+
+  // A method name works as a symbol too; a file by name; errors are
+  // NOT_FOUND in the response, the stream stays open.
+  req.set_file_containing_symbol("vopt.v1.ViewOptimiser.BestView");
+  ASSERT_TRUE(stream->Write(req));
+  ASSERT_TRUE(stream->Read(&resp));
+  EXPECT_TRUE(resp.has_file_descriptor_response()) << resp.DebugString();
+  req.set_file_by_filename("grpc/health/v1/health.proto");
+  ASSERT_TRUE(stream->Write(req));
+  ASSERT_TRUE(stream->Read(&resp));
+  EXPECT_TRUE(resp.has_file_descriptor_response()) << resp.DebugString();
+  req.set_file_containing_symbol("no.such.Symbol");
+  ASSERT_TRUE(stream->Write(req));
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_TRUE(resp.has_error_response());
+  EXPECT_EQ(resp.error_response().error_code(), static_cast<int>(grpc::StatusCode::NOT_FOUND));
+  req.set_all_extension_numbers_of_type("vopt.v1.Pose");
+  ASSERT_TRUE(stream->Write(req));
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_TRUE(resp.has_all_extension_numbers_response()) << resp.DebugString();
+  EXPECT_EQ(resp.all_extension_numbers_response().base_type_name(), "vopt.v1.Pose");
+  EXPECT_EQ(resp.all_extension_numbers_response().extension_number_size(), 0);
+  auto* ext = req.mutable_file_containing_extension();
+  ext->set_containing_type("vopt.v1.Pose");
+  ext->set_extension_number(100);
+  ASSERT_TRUE(stream->Write(req));
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_TRUE(resp.has_error_response());
+  EXPECT_EQ(resp.error_response().error_code(), static_cast<int>(grpc::StatusCode::NOT_FOUND));
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+  server->Drain();
+}
+
+}  // namespace
