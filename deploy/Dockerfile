@@ -28,7 +28,7 @@ RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DVOPT_ENABLE_CUDA=
 FROM nvidia/cuda:${CUDA_VERSION}-runtime-${UBUNTU}
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libgrpc++1.51t64 libgrpc29t64 libprotobuf32t64 libspdlog1.12 libfmt9 libpng16-16t64 zlib1g libbz2-1.0 \
-      libcairo2 fonts-dejavu-core ca-certificates \
+      libcairo2 libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 fonts-dejavu-core ca-certificates \
     && rm -rf /var/lib/apt/lists/* \
     && groupadd --system --gid 10001 vopt \
     && useradd --system --uid 10001 --gid vopt --home-dir /var/lib/vopt --create-home --shell /usr/sbin/nologin vopt
@@ -36,6 +36,8 @@ COPY --from=build /opt/vopt/bin/ /usr/local/bin/
 USER 10001:10001
 WORKDIR /var/lib/vopt
 EXPOSE 50051
+# Prometheus /metrics when started with --metrics-listen 0.0.0.0:9464.
+EXPOSE 9464
 # Health: grpc.health.v1 on the same port (Kubernetes grpc probes, or
 # grpc_health_probe). SIGTERM drains in-flight work, then stops.
 STOPSIGNAL SIGTERM

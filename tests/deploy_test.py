@@ -28,6 +28,8 @@ RUNTIME = {
     "zlib1g-dev": [r"zlib1g"],
     "libbz2-dev": [r"libbz2-1\.0"],
     "libcairo2-dev": [r"libcairo2"],
+    # vopt-server's /metrics (libcivetweb comes in as their dependency).
+    "prometheus-cpp-dev": [r"libprometheus-cpp-core[\w.]*", r"libprometheus-cpp-pull[\w.]*"],
 }
 # -dev packages with nothing to load at run time: header-only, or static and
 # only linked into the tests (which the container does not build).

@@ -1,5 +1,8 @@
 # vopt-server on Kubernetes: one GPU per pod, gRPC health probes
-# (Kubernetes >= 1.24), a bearer token from a Secret, a ClusterIP Service.
+# (Kubernetes >= 1.24), a bearer token from a Secret, a ClusterIP Service,
+# Prometheus /metrics on port 9464 (plain HTTP, no auth: for the cluster
+# network only; the prometheus.io/* annotations are the convention of
+# Prometheus' kubernetes_sd example configs, not a Kubernetes API).
 #
 #   kubectl create secret generic vopt-token --from-literal=token="$(openssl rand -hex 24)"
 #   kubectl apply -f deploy/kubernetes/vopt-server.yaml
@@ -15,6 +18,10 @@ spec:
   template:
     metadata:
       labels: {app: vopt-server}
+      annotations:   # pod-level discovery (role: pod)
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "9464"
+        prometheus.io/path: /metrics
     spec:
       terminationGracePeriodSeconds: 45   # SIGTERM drains in-flight work first
       securityContext:
@@ -32,8 +39,10 @@ spec:
             - --max-concurrent-queries=32
             - --auth-token-file=/etc/vopt/token
             - --log-level=info
+            - --metrics-listen=0.0.0.0:9464
           ports:
             - {name: grpc, containerPort: 50051}
+            - {name: metrics, containerPort: 9464}
           resources:
             limits:
               nvidia.com/gpu: 1
@@ -70,7 +79,12 @@ kind: Service
 metadata:
   name: vopt-server
   labels: {app: vopt-server}
+  annotations:   # endpoint discovery (role: endpoints)
+    prometheus.io/scrape: "true"
+    prometheus.io/port: "9464"
+    prometheus.io/path: /metrics
 spec:
   selector: {app: vopt-server}
   ports:
     - {name: grpc, port: 50051, targetPort: grpc, appProtocol: grpc}
+    - {name: metrics, port: 9464, targetPort: metrics, appProtocol: http}

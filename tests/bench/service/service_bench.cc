@@ -3,7 +3,12 @@
 // BestView against the engine's own time. Medians. Results go to
 // docs/benchmarks.md "## Service" and docs/service.md.
 //
-//   service_bench [--quick] [--no-512] [--json]
+//   service_bench [--quick] [--no-512] [--json] [--metrics-listen HOST:PORT [--hold-s N]]
+//
+// --metrics-listen serves the in-process server's Prometheus /metrics there
+// (docs/service.md "Metrics"); --hold-s N waits N seconds before the run and
+// N after it, so that a scraper (curl HOST:PORT/metrics) sees the counters
+// before and after.
 //
 // The server runs in-process (CPU engine) on 127.0.0.1; the client is the
 // C++ client library with 4 MiB chunks. The 512 MiB run holds about 2.5 GiB
@@ -15,6 +20,7 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "vopt/client/client.h"
@@ -52,19 +58,33 @@ std::vector<float> Field(int n) {
 int main(int argc, char** argv) {
   bool quick = false, with_512 = true, json = false;
   size_t chunk = size_t{4} << 20;
+  std::string metrics_listen;
+  int hold_s = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick")) quick = true;
     else if (!std::strcmp(argv[i], "--no-512")) with_512 = false;
     else if (!std::strcmp(argv[i], "--json")) json = true;
     else if (!std::strcmp(argv[i], "--chunk-kib") && i + 1 < argc) chunk = size_t(std::atoi(argv[++i])) << 10;
+    else if (!std::strcmp(argv[i], "--metrics-listen") && i + 1 < argc) metrics_listen = argv[++i];
+    else if (!std::strcmp(argv[i], "--hold-s") && i + 1 < argc) hold_s = std::atoi(argv[++i]);
     else Die(std::string("unknown option ") + argv[i]);
   }
   vopt::server::ServerOptions so;
   so.listen = "127.0.0.1:0";
   so.engine = vopt::engine::EngineKind::kCpu;
   so.max_volume_bytes = uint64_t{1} << 30;
+  so.metrics_listen = metrics_listen;
   auto server = vopt::server::Server::Start(so);
   if (!server.ok()) Die(server.status().ToString());
+  if (!metrics_listen.empty()) {
+    std::fprintf(stderr, "service_bench: /metrics on port %d\n", (*server)->metrics_port());
+  }
+  const auto hold = [&](const char* when) {
+    if (hold_s <= 0) return;
+    std::fprintf(stderr, "service_bench: holding %d s %s the run\n", hold_s, when);
+    std::this_thread::sleep_for(std::chrono::seconds(hold_s));
+  };
+  hold("before");
   vopt::client::ClientOptions co;
   co.address = (*server)->address();
   co.chunk_bytes = chunk;
@@ -182,6 +202,7 @@ int main(int argc, char** argv) {
                   l.engine_ms, l.overhead_ms);
     }
   }
+  hold("after");
   (*server)->Drain();
   return 0;
 }
