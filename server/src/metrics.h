@@ -1,7 +1,8 @@
 // Prometheus metrics of vopt-server (docs/service.md "Metrics"): one
 // prometheus-cpp Registry, and an Exposer serving it as /metrics once
-// Listen() is called (--metrics-listen). Without Listen the counters still
-// count (cheaply) and nothing listens.
+// Listen() is called (--metrics-listen). Without it the server installs no
+// interceptor (RPC series stay at 0), the service's hooks still count
+// (cheaply) and nothing listens.
 //
 // Threads: the service's handlers, the executor thread and gRPC's
 // interceptor all call the On* methods; prometheus-cpp's counters, gauges,

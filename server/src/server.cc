@@ -64,7 +64,7 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   builder.RegisterService(server->service_.get());
   server->reflection_v1_ = std::make_unique<ReflectionV1>();
   AddReflectionV1(&builder, server->reflection_v1_.get());  // v1 beside the plugin's v1alpha
-  {
+  if (!options.metrics_listen.empty()) {  // no per-call cost with metrics off
     std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
     interceptors.push_back(server->service_->metrics().InterceptorFactory());
     builder.experimental().SetInterceptorCreators(std::move(interceptors));
