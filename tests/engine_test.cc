@@ -7,6 +7,7 @@
 
 #include "kernels/march.h"
 #include "synthetic.h"
+#include "vopt/engine/camera_terms.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/view_sets.h"
@@ -32,6 +33,98 @@ ViewConfig SmallConfig(int size = 48) {
 
 const std::vector<Pose> kPoses = {{0.0, 0.0},       {0.7, 0.3},  {-2.0, -1.1},
                                   {0.0, kPi / 2},   {1.0, -kPi / 2}, {-kPi, 0.2}};
+
+// docs/spec.md §2's camera terms against hand-computed values: a non-cubic
+// 5x3x9 grid, spacing (2, 0.5, 0.25), origin (-10, 5, 100). The box is
+// 8 x 1 x 2, its centre (4, 0.5, 1), R = sqrt(69)/2, so at d = 4 the eye is
+// 2*sqrt(69) from the centre.
+void ExpectNear3(const std::array<double, 3>& got, const std::array<double, 3>& want, const char* what) {
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(got[k], want[k], 1e-12) << what << "[" << k << "]";
+}
+
+TEST(CameraTerms, HandComputedNonCubicSpacingOrigin) {
+  CameraOptions cam;  // d = 4, fov 30
+  cam.fov_y_deg = 25.0;
+  const std::array<double, 3> sp{2.0, 0.5, 0.25}, o{-10.0, 5.0, 100.0};
+  const double dr = 2.0 * std::sqrt(69.0);
+  const std::array<double, 3> focal{-6.0, 5.5, 101.0};
+  struct Case {
+    Pose pose;
+    std::array<double, 3> eye, up;
+  };
+  const double s3 = std::sin(0.3), c3 = std::cos(0.3), s4 = std::sin(0.4), c4 = std::cos(0.4);
+  const Case cases[] = {
+      // theta = phi = 0: on +z looking down -z, +y up.
+      {{0.0, 0.0}, {-6.0, 5.5, 101.0 + dr}, {0.0, 1.0, 0.0}},
+      // North pole: above, looking down -y; right = +x, so up = -z.
+      {{0.0, kPi / 2}, {-6.0, 5.5 + dr, 101.0}, {0.0, 0.0, -1.0}},
+      // South pole at theta = pi/2: right = -z, fwd = +y, up = +x.
+      {{kPi / 2, -kPi / 2}, {-6.0, 5.5 - dr, 101.0}, {1.0, 0.0, 0.0}},
+      // Canonical (0.3, 0.4): up = (-sin(phi) sin(theta), cos(phi), -sin(phi) cos(theta)).
+      {{0.3, 0.4}, {-6.0 + dr * c4 * s3, 5.5 + dr * s4, 101.0 + dr * c4 * c3}, {-s4 * s3, c4, -s4 * c3}},
+      // Non-canonical (0.3, pi - 0.4) = canonical (0.3 + pi, 0.4): the same
+      // eye, and the up of the view the engine renders (+y side), not the
+      // raw formula's flipped one.
+      {{0.3, kPi - 0.4}, {-6.0 - dr * c4 * s3, 5.5 + dr * s4, 101.0 - dr * c4 * c3}, {s4 * s3, c4, s4 * c3}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(::testing::Message() << "pose " << c.pose.theta << " " << c.pose.phi);
+    const CameraTerms t = ComputeCameraTerms(cam, 5, 3, 9, sp, o, c.pose);
+    ExpectNear3(t.eye, c.eye, "eye");
+    ExpectNear3(t.focal_point, focal, "focal_point");
+    ExpectNear3(t.view_up, c.up, "view_up");
+    EXPECT_EQ(t.view_angle_deg, 25.0);
+    // view_up is unit and at right angles to the line of sight.
+    double dot = 0, len = 0;
+    for (int k = 0; k < 3; ++k) {
+      dot += t.view_up[k] * (t.focal_point[k] - t.eye[k]);
+      len += t.view_up[k] * t.view_up[k];
+    }
+    EXPECT_NEAR(dot, 0.0, 1e-9);
+    EXPECT_NEAR(len, 1.0, 1e-12);
+  }
+  // The non-canonical pose gives exactly the canonical pose's terms.
+  const CameraTerms a = ComputeCameraTerms(cam, 5, 3, 9, sp, o, {0.3, kPi - 0.4});
+  const CameraTerms b = ComputeCameraTerms(cam, 5, 3, 9, sp, o, CanonicalPose({0.3, kPi - 0.4}));
+  EXPECT_EQ(a.eye, b.eye);
+  EXPECT_EQ(a.view_up, b.view_up);
+}
+
+// One definition: the terms minus the origin are the engines' float frame.
+TEST(CameraTerms, MatchTheEnginesFrameAndTheVolumeOverloads) {
+  Volume vol;
+  vol.nx = 5;
+  vol.ny = 3;
+  vol.nz = 9;
+  vol.sx = 2.0f;
+  vol.sy = 0.5f;
+  vol.sz = 0.3f;  // not exact in float: the overloads widen the float
+  vol.ox = -10;
+  vol.oy = 5;
+  vol.oz = 100;
+  vol.data.assign(vol.voxel_count(), 0.0f);
+  vol.data[7] = 1.0f;
+  auto e = Cpu(1);
+  auto v = e->Upload(vol, NanPolicy::kReject).value();
+  CameraOptions cam;
+  cam.distance = 2.5;
+  for (const Pose& p : kPoses) {
+    const CameraTerms t = ComputeCameraTerms(cam, vol, p);
+    const CameraTerms r = ComputeCameraTerms(cam, *v, {vol.ox, vol.oy, vol.oz}, p);
+    EXPECT_EQ(t.eye, r.eye);
+    EXPECT_EQ(t.view_up, r.view_up);
+    const auto f = MakeCameraFrame(*v, cam, CanonicalPose(p));
+    EXPECT_EQ(static_cast<float>(t.eye[0] - vol.ox), f.eye.x);
+    EXPECT_EQ(static_cast<float>(t.eye[1] - vol.oy), f.eye.y);
+    EXPECT_EQ(static_cast<float>(t.eye[2] - vol.oz), f.eye.z);
+    EXPECT_EQ(static_cast<float>(t.view_up[0]), f.up.x);
+    EXPECT_EQ(static_cast<float>(t.view_up[1]), f.up.y);
+    EXPECT_EQ(static_cast<float>(t.view_up[2]), f.up.z);
+    EXPECT_NEAR(t.focal_point[0], -10 + 4.0, 1e-12);
+    EXPECT_NEAR(t.focal_point[1], 5 + 0.5, 1e-12);
+    EXPECT_NEAR(t.focal_point[2], 100 + 0.5 * 8 * double(0.3f), 1e-12);
+  }
+}
 
 TEST(CpuEngine, SkippingChangesNoCount) {
   auto e = Cpu();

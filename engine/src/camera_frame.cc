@@ -1,12 +1,14 @@
 // Host-side set-up shared by both engines: config validation, the camera
 // frame (double, rounded once), the march parameters and brick visibility.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <glm/glm.hpp>
 #include <numbers>
 #include <string>
 
 #include "kernels/march.h"
+#include "vopt/engine/camera_terms.h"
 #include "vopt/engine/metric.h"
 
 namespace vopt::engine {
@@ -16,10 +18,35 @@ kernels::Vec3 ToVec3(const glm::dvec3& v) {
   return {static_cast<float>(v.x), static_cast<float>(v.y), static_cast<float>(v.z)};
 }
 
-glm::dvec3 BoxExtent(const ResidentVolume& v) {
-  return {(v.nx - 1) * static_cast<double>(v.sx), (v.ny - 1) * static_cast<double>(v.sy),
-          (v.nz - 1) * static_cast<double>(v.sz)};
+glm::dvec3 BoxExtent(int nx, int ny, int nz, double sx, double sy, double sz) {
+  return {(nx - 1) * sx, (ny - 1) * sy, (nz - 1) * sz};
 }
+
+glm::dvec3 BoxExtent(const ResidentVolume& v) {
+  return BoxExtent(v.nx, v.ny, v.nz, v.sx, v.sy, v.sz);
+}
+
+// docs/spec.md §2's frame in double, in box coordinates (node (0,0,0) at 0):
+// the one definition behind both the engines' float frame and the camera
+// terms reported for other tools.
+struct FrameD {
+  glm::dvec3 centre, eye, fwd, right, up;
+};
+
+FrameD MakeFrameD(const glm::dvec3& extent, const CameraOptions& cam, Pose pose) {
+  FrameD f;
+  f.centre = 0.5 * extent;
+  const double radius = 0.5 * glm::length(extent);
+  const double ct = std::cos(pose.theta), st = std::sin(pose.theta);
+  const double cp = std::cos(pose.phi), sp = std::sin(pose.phi);
+  f.eye = f.centre + cam.distance * radius * glm::dvec3(cp * st, sp, cp * ct);
+  f.fwd = glm::normalize(f.centre - f.eye);
+  f.right = glm::dvec3(ct, 0.0, -st);
+  f.up = glm::cross(f.right, f.fwd);
+  return f;
+}
+
+std::array<double, 3> Arr(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
 
 Status OutOfRange(const std::string& name, double value, const std::string& rule) {
   return InvalidArgument(name + " " + std::to_string(value) + " invalid: " + rule);
@@ -79,25 +106,40 @@ ValueRange RangeInUse(const ResidentVolume& v, const MetricOptions& m) {
 }
 
 kernels::CameraFrame MakeCameraFrame(const ResidentVolume& v, const CameraOptions& cam, Pose pose) {
-  const glm::dvec3 extent = BoxExtent(v);
-  const glm::dvec3 centre = 0.5 * extent;
-  const double radius = 0.5 * glm::length(extent);
-  const double ct = std::cos(pose.theta), st = std::sin(pose.theta);
-  const double cp = std::cos(pose.phi), sp = std::sin(pose.phi);
-  const glm::dvec3 eye = centre + cam.distance * radius * glm::dvec3(cp * st, sp, cp * ct);
-  const glm::dvec3 fwd = glm::normalize(centre - eye);
-  const glm::dvec3 right(ct, 0.0, -st);
-  const glm::dvec3 up = glm::cross(right, fwd);
+  const FrameD d = MakeFrameD(BoxExtent(v), cam, pose);
   kernels::CameraFrame f;
-  f.eye = ToVec3(eye);
-  f.fwd = ToVec3(fwd);
-  f.right = ToVec3(right);
-  f.up = ToVec3(up);
+  f.eye = ToVec3(d.eye);
+  f.fwd = ToVec3(d.fwd);
+  f.right = ToVec3(d.right);
+  f.up = ToVec3(d.up);
   f.tan_half_fov = static_cast<float>(std::tan(cam.fov_y_deg * std::numbers::pi / 360.0));
   f.aspect = static_cast<float>(static_cast<double>(cam.width) / cam.height);
   f.width = cam.width;
   f.height = cam.height;
   return f;
+}
+
+CameraTerms ComputeCameraTerms(const CameraOptions& camera, int nx, int ny, int nz,
+                               const std::array<double, 3>& spacing, const std::array<double, 3>& origin,
+                               Pose pose) {
+  const FrameD d =
+      MakeFrameD(BoxExtent(nx, ny, nz, spacing[0], spacing[1], spacing[2]), camera, CanonicalPose(pose));
+  const glm::dvec3 o(origin[0], origin[1], origin[2]);
+  CameraTerms t;
+  t.eye = Arr(o + d.eye);
+  t.focal_point = Arr(o + d.centre);
+  t.view_up = Arr(d.up);
+  t.view_angle_deg = camera.fov_y_deg;
+  return t;
+}
+
+CameraTerms ComputeCameraTerms(const CameraOptions& camera, const Volume& v, Pose pose) {
+  return ComputeCameraTerms(camera, v.nx, v.ny, v.nz, {v.sx, v.sy, v.sz}, {v.ox, v.oy, v.oz}, pose);
+}
+
+CameraTerms ComputeCameraTerms(const CameraOptions& camera, const ResidentVolume& v,
+                               const std::array<double, 3>& origin, Pose pose) {
+  return ComputeCameraTerms(camera, v.nx, v.ny, v.nz, {v.sx, v.sy, v.sz}, origin, pose);
 }
 
 std::vector<uint8_t> BrickVisibility(const BrickGrid& bricks, const TransferFunction& tf,

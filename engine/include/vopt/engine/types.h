@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,8 +32,9 @@ const char* ToString(Objective m);
 struct Volume {
   int nx = 0, ny = 0, nz = 0;
   float sx = 1.0f, sy = 1.0f, sz = 1.0f;
-  // World position of node (0,0,0) (the file's origin; not yet used by the
-  // engine).
+  // World position of node (0,0,0) (the file's origin). The engine works in
+  // box coordinates (node (0,0,0) at 0); the origin only shifts the camera
+  // terms reported for other tools (CameraTerms).
   double ox = 0.0, oy = 0.0, oz = 0.0;
   std::vector<float> data;
 
@@ -103,6 +105,17 @@ Pose CanonicalPose(Pose p);
 // Great-circle angle (radians) between the view directions of two poses.
 double GreatCircleAngle(Pose a, Pose b);
 
+// docs/spec.md §2's camera terms for other tools (VTK, ParaView), in world
+// coordinates (origin + index x spacing): position, focal point (the box
+// centre), view-up (unit) and the vertical view angle in degrees. Computed
+// by ComputeCameraTerms (vopt/engine/camera_terms.h).
+struct CameraTerms {
+  std::array<double, 3> eye{};
+  std::array<double, 3> focal_point{};
+  std::array<double, 3> view_up{};
+  double view_angle_deg = 0.0;
+};
+
 // A joint histogram: value_bins x colour_bins exact counts, row-major by
 // value bin (J[x][y] at x * colour_bins + y).
 struct JointHistogram {
@@ -131,6 +144,9 @@ struct ViewResult {
   uint64_t samples_marched = 0; // samples whose value was computed
   uint64_t samples_skipped = 0; // skipped by empty space or termination
   double elapsed_ms = 0.0;      // this view's share of the batch's time
+  // The pose's camera terms, where the caller knows the volume's origin
+  // (the service's replies, the CLI); engines leave it unset.
+  std::optional<CameraTerms> camera;
 };
 
 // An RGBA8 image, rows from the top.
