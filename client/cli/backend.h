@@ -31,6 +31,9 @@ struct CallMeta {
   double elapsed_ms = 0;             // the whole call, as the CLI saw it
   std::optional<double> engine_ms;   // engine time, where the backend knows it
   std::optional<int64_t> step;       // the timestep it ran on (remote)
+  // A render's camera terms (docs/spec.md §2): local mode computes them from
+  // the file's volume, remote mode has the server's.
+  std::optional<engine::CameraTerms> camera;
 };
 
 // For titles and reports: what the scene is and how it is measured.
@@ -84,6 +87,7 @@ class Backend {
   // The scene's name on the server (remote); empty in local mode.
   virtual std::string scene() const = 0;
   virtual StatusOr<SceneFacts> Facts() = 0;
+  // Views come back with their camera terms (ViewResult::camera) set.
   virtual StatusOr<std::vector<engine::ViewResult>> Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) = 0;
   virtual StatusOr<BestReply> BestView(const BestQuery& query) = 0;
   virtual StatusOr<MapReply> Map(const ViewSetSpec& set, const std::function<void(size_t, size_t)>& progress) = 0;

@@ -103,6 +103,7 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
     nlohmann::json j = {{"theta", s.pose.theta},   {"phi", s.pose.phi},         {"mi_bits", s.best.mi.mi_bits},
                         {"evaluations", s.evaluations}, {"scan_evaluations", s.scan_evaluations},
                         {"starts", s.starts},      {"converged", s.converged}, {"views", views}};
+    AddCameraJson(s.best.camera, &j);
     if (backend.remote()) j["warm_started"] = b->warm_started;
     AddMeta(backend, b->meta, &j);
     if (b->regret) {
@@ -158,12 +159,12 @@ int RunMap(Backend& backend, const Output& out, const ViewSetSpec& set, const Be
     for (const auto& v : views) js.push_back(PoseMiJson(v));
     nlohmann::json j = {{m->set_name, m->label},
                         {"views", js},
-                        {"best", PoseMiJson(views[r.best])},
-                        {"worst", PoseMiJson(views[r.worst])},
-                        {"median", PoseMiJson(views[r.median])}};
+                        {"best", PoseMiCameraJson(views[r.best])},
+                        {"worst", PoseMiCameraJson(views[r.worst])},
+                        {"median", PoseMiCameraJson(views[r.median])}};
     AddMeta(backend, m->meta, &j);
     if (optimised) {
-      j["optimiser_best"] = PoseMiJson(optimised->search.best);
+      j["optimiser_best"] = PoseMiCameraJson(optimised->search.best);
       nlohmann::json path = nlohmann::json::array();
       for (const Pose& p : engine::SearchPath(optimised->search)) path.push_back({p.theta, p.phi});
       j["optimiser_path"] = path;
@@ -188,6 +189,7 @@ int RunRender(Backend& backend, const Output& out, Pose pose, int width, int hei
   if (auto st = WriteBytes(png, *bytes); !st.ok()) return out.Fail(st);
   if (out.json()) {
     nlohmann::json j = {{"theta", pose.theta}, {"phi", pose.phi}, {"png", png}};
+    AddCameraJson(meta.camera, &j);
     AddMeta(backend, meta, &j);
     out.Print(j);
   } else {

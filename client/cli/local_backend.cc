@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "vopt/engine/camera_terms.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 
@@ -26,6 +27,7 @@ Status LocalBackend::Load(const engine::Volume& volume, const std::string& name)
   if (!up.ok()) return up.status().WithContext(name);
   volume_ = std::move(up).value();
   name_ = name;
+  origin_ = {volume.ox, volume.oy, volume.oz};
   return Status::Ok();
 }
 
@@ -38,9 +40,17 @@ StatusOr<SceneFacts> LocalBackend::Facts() {
   return f;
 }
 
+StatusOr<std::vector<engine::ViewResult>> LocalBackend::EvaluateWithCameras(std::span<const engine::Pose> poses) {
+  auto r = engine_->EvaluateViews(*volume_, scene_.config, poses);
+  if (r.ok()) {
+    for (auto& v : *r) v.camera = engine::ComputeCameraTerms(scene_.config.camera, *volume_, origin_, v.pose);
+  }
+  return r;
+}
+
 engine::BatchEvaluator LocalBackend::Evaluator(const std::function<void(size_t)>& on_batch) {
   return [this, on_batch](std::span<const engine::Pose> poses) -> StatusOr<std::vector<engine::ViewResult>> {
-    auto r = engine_->EvaluateViews(*volume_, scene_.config, poses);
+    auto r = EvaluateWithCameras(poses);
     if (r.ok() && on_batch) on_batch(poses.size());
     return r;
   };
@@ -48,7 +58,7 @@ engine::BatchEvaluator LocalBackend::Evaluator(const std::function<void(size_t)>
 
 StatusOr<std::vector<engine::ViewResult>> LocalBackend::Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) {
   const auto t = Clock::now();
-  auto r = engine_->EvaluateViews(*volume_, scene_.config, poses);
+  auto r = EvaluateWithCameras(poses);
   meta->engine = engine_->description();
   meta->elapsed_ms = meta->engine_ms.emplace(MsSince(t));
   return r;
@@ -108,6 +118,7 @@ StatusOr<std::vector<uint8_t>> LocalBackend::RenderPng(engine::Pose* pose, int w
   const auto t = Clock::now();
   VOPT_ASSIGN_OR_RETURN(engine::Image img, engine_->Render(*volume_, config, *pose));
   *pose = engine::CanonicalPose(*pose);
+  meta->camera = engine::ComputeCameraTerms(config.camera, *volume_, origin_, *pose);
   meta->engine = engine_->description();
   meta->elapsed_ms = meta->engine_ms.emplace(MsSince(t));
   return engine::EncodePng(img);

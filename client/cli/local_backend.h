@@ -2,6 +2,7 @@
 // answers the server gives (vopt/engine/queries.h).
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 
@@ -33,11 +34,14 @@ class LocalBackend : public Backend {
  private:
   LocalBackend() = default;
   engine::BatchEvaluator Evaluator(const std::function<void(size_t)>& on_batch);
+  // Evaluates poses and sets every view's camera terms.
+  StatusOr<std::vector<engine::ViewResult>> EvaluateWithCameras(std::span<const engine::Pose> poses);
 
   std::unique_ptr<engine::Engine> engine_;
   std::shared_ptr<const engine::ResidentVolume> volume_;
   SceneArgs scene_;
   std::string name_;
+  std::array<double, 3> origin_{};  // the file's origin, for the camera terms
 };
 
 }  // namespace vopt::cli

@@ -52,8 +52,16 @@ void Output::Warn(const std::string& line) const {
   if (!quiet_) std::cerr << "vopt: warning: " << OneLine(line) << std::endl;
 }
 
+void AddCameraJson(const std::optional<engine::CameraTerms>& camera, nlohmann::json* j) {
+  if (!camera) return;
+  (*j)["eye"] = camera->eye;
+  (*j)["focal_point"] = camera->focal_point;
+  (*j)["view_up"] = camera->view_up;
+  (*j)["view_angle_deg"] = camera->view_angle_deg;
+}
+
 nlohmann::json ViewJson(const engine::ViewResult& v) {
-  return {{"theta", v.pose.theta},
+  nlohmann::json j = {{"theta", v.pose.theta},
           {"phi", v.pose.phi},
           {"mi_bits", v.mi.mi_bits},
           {"mi_plugin_bits", v.mi.mi_plugin_bits},
@@ -65,10 +73,18 @@ nlohmann::json ViewJson(const engine::ViewResult& v) {
           {"samples_marched", v.samples_marched},
           {"samples_skipped", v.samples_skipped},
           {"empty", v.mi.empty}};
+  AddCameraJson(v.camera, &j);
+  return j;
 }
 
 nlohmann::json PoseMiJson(const engine::ViewResult& v) {
   return {{"theta", v.pose.theta}, {"phi", v.pose.phi}, {"mi_bits", v.mi.mi_bits}};
+}
+
+nlohmann::json PoseMiCameraJson(const engine::ViewResult& v) {
+  nlohmann::json j = PoseMiJson(v);
+  AddCameraJson(v.camera, &j);
+  return j;
 }
 
 ProgressBar::ProgressBar(std::string label, const Output& out)

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "vopt/engine/status.h"
@@ -28,8 +29,12 @@ class Output {
 };
 
 // The metric fields of docs/interface.md "eval".
-nlohmann::json ViewJson(const engine::ViewResult& v);
+// docs/spec.md §2's camera terms as "eye", "focal_point", "view_up" (arrays
+// of 3) and "view_angle_deg", added to *j when camera is set.
+void AddCameraJson(const std::optional<engine::CameraTerms>& camera, nlohmann::json* j);
+nlohmann::json ViewJson(const engine::ViewResult& v);    // every metric field and the camera terms
 nlohmann::json PoseMiJson(const engine::ViewResult& v);  // theta, phi, mi_bits
+nlohmann::json PoseMiCameraJson(const engine::ViewResult& v);  // the same and the camera terms
 
 // A progress bar on stderr for work that takes more than a second; silent
 // when stderr is not a terminal, or under --quiet or --json.

@@ -157,6 +157,7 @@ StatusOr<std::vector<uint8_t>> RemoteBackend::RenderPng(engine::Pose* pose, int 
   if (!img.ok()) return Explain(img.status());
   *pose = img->pose;
   Fill(img->info, meta);
+  meta->camera = img->camera;
   return std::move(img->png);
 }
 

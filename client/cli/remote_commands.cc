@@ -12,8 +12,10 @@ namespace {
 using engine::StatusCode;
 
 nlohmann::json StepJson(const client::StepResult& h) {
-  return {{"step", h.step}, {"theta", h.pose.theta}, {"phi", h.pose.phi}, {"mi_bits", h.mi_bits},
-          {"evaluations", h.evaluations}, {"converged", h.converged}, {"elapsed_ms", h.elapsed_ms}};
+  nlohmann::json j = {{"step", h.step}, {"theta", h.pose.theta}, {"phi", h.pose.phi}, {"mi_bits", h.mi_bits},
+                      {"evaluations", h.evaluations}, {"converged", h.converged}, {"elapsed_ms", h.elapsed_ms}};
+  AddCameraJson(h.camera, &j);
+  return j;
 }
 
 }  // namespace
@@ -74,7 +76,7 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
   if (push.timestep) step = *push.timestep;
   ProgressBar bar("push " + remote.scene, out);
   auto pushed = cl.PushTimestep(remote.scene, step, v->data.data(), engine::DataType::kF32, {v->nx, v->ny, v->nz},
-                                {v->sx, v->sy, v->sz}, [&](uint64_t done, uint64_t total) { bar.Update(done, total); });
+                                {v->sx, v->sy, v->sz}, {v->ox, v->oy, v->oz}, [&](uint64_t done, uint64_t total) { bar.Update(done, total); });
   if (!pushed.ok()) return explain(pushed.status());
   const double mb_s = static_cast<double>(pushed->timestep.bytes) / 1e3 / std::max(1e-3, pushed->elapsed_ms);
   if (out.json()) {
@@ -84,6 +86,7 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
                {"nx", v->nx},
                {"ny", v->ny},
                {"nz", v->nz},
+               {"origin", {pushed->timestep.origin.ox, pushed->timestep.origin.oy, pushed->timestep.origin.oz}},
                {"bytes", pushed->timestep.bytes},
                {"value_min", pushed->timestep.value_min},
                {"value_max", pushed->timestep.value_max},
@@ -151,9 +154,12 @@ int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool lates
       remote.scene,
       [&](const client::SteeringPose& p) {
         if (out.json()) {
-          out.Print({{"scene", p.scene}, {"step", p.step}, {"theta", p.pose.theta}, {"phi", p.pose.phi},
-                     {"mi_bits", p.mi_bits}, {"evaluations", p.evaluations}, {"converged", p.converged},
-                     {"elapsed_ms", p.elapsed_ms}});
+          nlohmann::json j = {{"scene", p.scene},         {"step", p.step},
+                              {"theta", p.pose.theta},    {"phi", p.pose.phi},
+                              {"mi_bits", p.mi_bits},     {"evaluations", p.evaluations},
+                              {"converged", p.converged}, {"elapsed_ms", p.elapsed_ms}};
+          AddCameraJson(p.camera, &j);
+          out.Print(j);
         } else {
           std::printf("step %lld  theta %.6f phi %.6f  mi %.6f bits  (%d evaluations, %.0f ms)\n",
                       static_cast<long long>(p.step), p.pose.theta, p.pose.phi, p.mi_bits, p.evaluations,

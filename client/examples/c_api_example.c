@@ -38,7 +38,8 @@ int main(int argc, char** argv) {
           const double x = (i - 4.0 - 2.0 * step) / n, y = (j - 8.0) / n, z = (k - 8.0) / n;
           field[i + n * (j + n * k)] = (float)exp(-30.0 * (x * x + 2.0 * y * y + z * z));
         }
-    rc = vopt_async_push(a, step, field, VOPT_F32, n, n, n, 1.0, 1.0, 1.0);
+    /* node (0,0,0) at world (-8, -8, 100): camera terms come back there */
+    rc = vopt_async_push_origin(a, step, field, VOPT_F32, n, n, n, 1.0, 1.0, 1.0, -8.0, -8.0, 100.0);
     if (rc) {
       fprintf(stderr, "c_api_example: push: %s\n", vopt_last_error(c));
       return 1;
@@ -53,7 +54,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   double theta = 0, phi = 0, mi = 0;
-  rc = vopt_best_view(c, "c-example", &theta, &phi, &mi);
+  vopt_camera cam;
+  rc = vopt_best_view_camera(c, "c-example", &theta, &phi, &mi, &cam);
   if (rc) {
     fprintf(stderr, "c_api_example: best view: %s\n", vopt_last_error(c));
     return 1;
@@ -66,6 +68,17 @@ int main(int argc, char** argv) {
   }
   printf("pushed %lld timesteps; best view theta %.4f phi %.4f MI %.4f bits (front view %.4f)\n",
          (long long)pushed, theta, phi, mi, mi0);
+  printf("camera: eye (%.4f, %.4f, %.4f) focal point (%.4f, %.4f, %.4f) view-up (%.4f, %.4f, %.4f) "
+         "view angle %.1f deg\n",
+         cam.eye[0], cam.eye[1], cam.eye[2], cam.focal_point[0], cam.focal_point[1], cam.focal_point[2],
+         cam.view_up[0], cam.view_up[1], cam.view_up[2], cam.view_angle_deg);
+  /* The box of 16^3 nodes at spacing 1 is 15 wide: its centre, the focal
+   * point, is the origin + 7.5 on every axis. */
+  if (fabs(cam.focal_point[0] + 0.5) > 1e-9 || fabs(cam.focal_point[1] + 0.5) > 1e-9 ||
+      fabs(cam.focal_point[2] - 107.5) > 1e-9 || cam.view_angle_deg != 30.0) {
+    fprintf(stderr, "c_api_example: unexpected camera terms\n");
+    return 1;
+  }
   rc = vopt_push(c, "no-such-scene", 0, field, VOPT_F32, n, n, n, 1, 1, 1);
   if (rc != 5) {
     fprintf(stderr, "c_api_example: expected NOT_FOUND (5) for an unknown scene, got %d\n", rc);

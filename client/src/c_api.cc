@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "vopt/client/client.h"
@@ -41,6 +42,18 @@ bool ToDataType(int t, DataType* out) {
     case VOPT_F64: *out = DataType::kF64; return true;
     default: return false;
   }
+}
+
+void ToC(const std::optional<vopt::engine::CameraTerms>& t, vopt_camera* out) {
+  if (!out) return;
+  *out = vopt_camera{};
+  if (!t) return;  // a server that sends no camera terms: zeros
+  for (int k = 0; k < 3; ++k) {
+    out->eye[k] = t->eye[k];
+    out->focal_point[k] = t->focal_point[k];
+    out->view_up[k] = t->view_up[k];
+  }
+  out->view_angle_deg = t->view_angle_deg;
 }
 
 }  // namespace
@@ -119,14 +132,24 @@ int vopt_delete_scene(vopt_client* c, const char* scene) {
 
 int vopt_push(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx, int ny,
               int nz, double sx, double sy, double sz) {
+  return vopt_push_origin(c, scene, step, data, dtype, nx, ny, nz, sx, sy, sz, 0.0, 0.0, 0.0);
+}
+
+int vopt_push_origin(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
+                     int ny, int nz, double sx, double sy, double sz, double ox, double oy, double oz) {
   if (!c || !scene) return 3;
   DataType t;
   if (!ToDataType(dtype, &t)) return Code(c, vopt::engine::InvalidArgument("dtype " + std::to_string(dtype) + " unknown"));
-  auto r = c->client->PushTimestep(scene, step, data, t, {nx, ny, nz}, {sx, sy, sz});
+  auto r = c->client->PushTimestep(scene, step, data, t, {nx, ny, nz}, {sx, sy, sz}, {ox, oy, oz});
   return Code(c, r.status());
 }
 
 int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits) {
+  return vopt_best_view_camera(c, scene, theta, phi, mi_bits, nullptr);
+}
+
+int vopt_best_view_camera(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits,
+                          vopt_camera* camera) {
   if (!c || !scene) return 3;
   vopt::client::BestViewRequest req;
   req.include_views = false;
@@ -135,19 +158,31 @@ int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi
   if (theta) *theta = r->pose.theta;
   if (phi) *phi = r->pose.phi;
   if (mi_bits) *mi_bits = r->best.mi.mi_bits;
+  ToC(r->best.camera, camera);
   return 0;
 }
 
 int vopt_evaluate(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits) {
+  return vopt_evaluate_camera(c, scene, theta, phi, mi_bits, nullptr);
+}
+
+int vopt_evaluate_camera(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits,
+                         vopt_camera* camera) {
   if (!c || !scene) return 3;
   auto r = c->client->EvaluateView(scene, {theta, phi});
   if (!r.ok()) return Code(c, r.status());
   if (mi_bits) *mi_bits = r->mi.mi_bits;
+  ToC(r->camera, camera);
   return 0;
 }
 
 int vopt_latest_pose(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
                      double* mi_bits) {
+  return vopt_latest_pose_camera(c, scene, step, theta, phi, mi_bits, nullptr);
+}
+
+int vopt_latest_pose_camera(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
+                            double* mi_bits, vopt_camera* camera) {
   if (!c || !scene) return 3;
   auto r = c->client->GetScene(scene);
   if (!r.ok()) return Code(c, r.status());
@@ -159,6 +194,7 @@ int vopt_latest_pose(vopt_client* c, const char* scene, int64_t* step, double* t
   if (theta) *theta = h.pose.theta;
   if (phi) *phi = h.pose.phi;
   if (mi_bits) *mi_bits = h.mi_bits;
+  ToC(h.camera, camera);
   return 0;
 }
 
@@ -185,10 +221,15 @@ vopt_async* vopt_async_open(vopt_client* c, const char* scene, int capacity, int
 
 int vopt_async_push(vopt_async* a, int64_t step, const void* data, int dtype, int nx, int ny, int nz, double sx,
                     double sy, double sz) {
+  return vopt_async_push_origin(a, step, data, dtype, nx, ny, nz, sx, sy, sz, 0.0, 0.0, 0.0);
+}
+
+int vopt_async_push_origin(vopt_async* a, int64_t step, const void* data, int dtype, int nx, int ny, int nz,
+                           double sx, double sy, double sz, double ox, double oy, double oz) {
   if (!a) return 3;
   DataType t;
   if (!ToDataType(dtype, &t)) return Code(a->owner, vopt::engine::InvalidArgument("dtype " + std::to_string(dtype) + " unknown"));
-  return Code(a->owner, a->pusher->Push(step, data, t, {nx, ny, nz}, {sx, sy, sz}));
+  return Code(a->owner, a->pusher->Push(step, data, t, {nx, ny, nz}, {sx, sy, sz}, {ox, oy, oz}));
 }
 
 int vopt_async_flush(vopt_async* a) {

@@ -70,6 +70,7 @@ TimestepInfo FromProto(const pb::TimestepInfo& t) {
   r.step = t.step();
   r.dims = {t.nx(), t.ny(), t.nz()};
   r.spacing = {t.sx(), t.sy(), t.sz()};
+  r.origin = {t.origin().x(), t.origin().y(), t.origin().z()};
   auto dt = wire::FromProto(t.dtype(), "dtype");
   if (dt.ok()) r.dtype = *dt;
   r.bytes = t.bytes();
@@ -91,6 +92,7 @@ void CopyStepFields(const Proto& p, StepResult* r) {
   r->converged = p.converged();
   r->elapsed_ms = p.elapsed_ms();
   r->unix_ms = p.unix_ms();
+  if (p.has_camera()) r->camera = wire::FromProto(p.camera());
 }
 
 SceneInfo FromProto(const pb::Scene& s) {
@@ -256,7 +258,7 @@ Status Client::DeleteScene(const std::string& name) {
 }
 
 StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,
-                                          engine::DataType dtype, Dims dims, Spacing spacing,
+                                          engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
                                           const std::function<void(uint64_t, uint64_t)>& progress) {
   const auto t0 = Clock::now();
   if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) {
@@ -281,6 +283,9 @@ StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step
   h->set_sx(spacing.sx);
   h->set_sy(spacing.sy);
   h->set_sz(spacing.sz);
+  h->mutable_origin()->set_x(origin.ox);
+  h->mutable_origin()->set_y(origin.oy);
+  h->mutable_origin()->set_z(origin.oz);
   h->set_total_bytes(total);
   h->set_crc32c(Crc32c(data, total));
   bool ok = writer->Write(msg);
@@ -432,6 +437,7 @@ StatusOr<RenderResult> Client::RenderView(const std::string& scene, engine::Pose
   r.width = resp.width();
   r.height = resp.height();
   r.pose = wire::FromProto(resp.pose());
+  if (resp.has_camera()) r.camera = wire::FromProto(resp.camera());
   r.info.step = resp.step();
   r.info.engine_ms = resp.engine_ms();
   r.info.elapsed_ms = MsSince(t0);
@@ -578,10 +584,11 @@ AsyncPusher::~AsyncPusher() {
   if (thread_.joinable()) thread_.join();
 }
 
-Status AsyncPusher::Push(int64_t step, const void* data, engine::DataType dtype, Dims dims, Spacing spacing) {
+Status AsyncPusher::Push(int64_t step, const void* data, engine::DataType dtype, Dims dims, Spacing spacing,
+                         Origin origin) {
   if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) return engine::InvalidArgument("dims invalid");
   const size_t n = static_cast<size_t>(dims.nx) * dims.ny * dims.nz * engine::DataTypeSize(dtype);
-  Item item{step, std::vector<uint8_t>(n), dtype, dims, spacing};
+  Item item{step, std::vector<uint8_t>(n), dtype, dims, spacing, origin};
   if (n) std::memcpy(item.bytes.data(), data, n);
   std::unique_lock<std::mutex> lock(mu_);
   if (stop_) return engine::Unavailable("async pusher stopped");
@@ -629,7 +636,7 @@ void AsyncPusher::Loop() {
       busy_ = true;
     }
     cv_.notify_all();  // room for a blocked Push
-    auto r = client_->PushTimestep(scene_, item.step, item.bytes.data(), item.dtype, item.dims, item.spacing);
+    auto r = client_->PushTimestep(scene_, item.step, item.bytes.data(), item.dtype, item.dims, item.spacing, item.origin);
     Result res;
     res.step = item.step;
     if (r.ok()) {

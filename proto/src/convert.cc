@@ -278,6 +278,34 @@ pb::SceneConfig ToProto(const SceneSettings& s) {
   return c;
 }
 
+void ToProto(const std::array<double, 3>& v, pb::Vec3* out) {
+  out->set_x(v[0]);
+  out->set_y(v[1]);
+  out->set_z(v[2]);
+}
+
+void ToProto(const engine::CameraTerms& t, pb::CameraTerms* out) {
+  ToProto(t.eye, out->mutable_eye());
+  ToProto(t.focal_point, out->mutable_focal_point());
+  ToProto(t.view_up, out->mutable_view_up());
+  out->set_view_angle_deg(t.view_angle_deg);
+}
+
+engine::CameraTerms FromProto(const pb::CameraTerms& t) {
+  engine::CameraTerms r;
+  r.eye = FromProto(t.eye());
+  r.focal_point = FromProto(t.focal_point());
+  r.view_up = FromProto(t.view_up());
+  r.view_angle_deg = t.view_angle_deg();
+  return r;
+}
+
+Status CheckFinite(const pb::Vec3& v, const std::string& field) {
+  VOPT_RETURN_IF_ERROR(Finite(v.x(), field + ".x"));
+  VOPT_RETURN_IF_ERROR(Finite(v.y(), field + ".y"));
+  return Finite(v.z(), field + ".z");
+}
+
 void ToProto(const engine::ViewResult& v, pb::ViewMetrics* out) {
   ToProto(v.pose, out->mutable_pose());
   out->set_mi_bits(v.mi.mi_bits);
@@ -291,6 +319,7 @@ void ToProto(const engine::ViewResult& v, pb::ViewMetrics* out) {
   out->set_samples_skipped(v.samples_skipped);
   out->set_empty(v.mi.empty);
   out->set_elapsed_ms(v.elapsed_ms);
+  if (v.camera) ToProto(*v.camera, out->mutable_camera());
 }
 
 engine::ViewResult FromProto(const pb::ViewMetrics& m) {
@@ -307,6 +336,7 @@ engine::ViewResult FromProto(const pb::ViewMetrics& m) {
   v.samples_marched = m.samples_marched();
   v.samples_skipped = m.samples_skipped();
   v.elapsed_ms = m.elapsed_ms();
+  if (m.has_camera()) v.camera = FromProto(m.camera());
   return v;
 }
 

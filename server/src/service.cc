@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "status_map.h"
+#include "vopt/engine/camera_terms.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
@@ -21,6 +22,16 @@ using engine::StatusOr;
 using Clock = std::chrono::steady_clock;
 
 namespace {
+
+// docs/spec.md §2's camera terms of a pose on the snapshot's timestep (its
+// dims, spacing and pushed origin) under camera options cam.
+engine::CameraTerms CameraOf(const Snapshot& snap, const engine::CameraOptions& cam, engine::Pose pose) {
+  return engine::ComputeCameraTerms(cam, *snap.volume, snap.origin, pose);
+}
+
+void AttachCameras(const Snapshot& snap, std::vector<engine::ViewResult>* views) {
+  for (auto& v : *views) v.camera = CameraOf(snap, snap.settings.view.camera, v.pose);
+}
 
 double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
@@ -186,6 +197,7 @@ StatusOr<Snapshot> ServiceImpl::Take(const std::shared_ptr<SceneState>& scene) c
   s.volume = scene->volume;
   s.settings = scene->settings;
   s.step = scene->info.step();
+  s.origin = wire::FromProto(scene->info.origin());
   s.generation = scene->generation;
   s.last_best = scene->last_best;
   return s;
@@ -535,6 +547,7 @@ Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engin
   info.set_nan_nodes(r.nan_nodes);
   info.set_device_bytes(r.device_bytes);
   info.set_received_unix_ms(UnixMs());
+  *info.mutable_origin() = header.origin();
   uint64_t generation;
   bool auto_best;
   std::shared_ptr<const engine::ResidentVolume> old;  // released outside the lock
@@ -588,6 +601,7 @@ grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext*
            VOPT_ASSIGN_OR_RETURN(auto views, engine_->EvaluateViews(*snap.volume, snap.settings.view, poses, control));
            resp->set_engine_ms(MsSince(e0));
            stats_.evaluations += views.size();
+           AttachCameras(snap, &views);
            for (const auto& v : views) wire::ToProto(v, resp->add_views());
            resp->set_step(snap.step);
            resp->set_engine(engine_desc_);
@@ -654,6 +668,8 @@ StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
   }
   VOPT_ASSIGN_OR_RETURN(engine::BestViewAnswer answer, engine::AnswerBestView(evaluate, opt, reference));
   out.result = std::move(answer.search);
+  AttachCameras(snap, &out.result.views);
+  out.result.best.camera = CameraOf(snap, snap.settings.view.camera, out.result.best.pose);
   if (answer.reference) {
     const engine::ReferenceResult& ref = *answer.reference;
     out.has_regret = true;
@@ -678,6 +694,9 @@ void ServiceImpl::RecordBest(const Snapshot& snap, const BestViewOut& out, doubl
   r.set_converged(out.result.converged);
   r.set_elapsed_ms(elapsed_ms);
   r.set_unix_ms(UnixMs());
+  wire::ToProto(out.result.best.camera ? *out.result.best.camera
+                                       : CameraOf(snap, snap.settings.view.camera, out.result.pose),
+                r.mutable_camera());
   std::vector<std::shared_ptr<WriteStream<pb::SteeringPose>>> watchers;
   {
     std::lock_guard<std::mutex> lock(snap.scene->mu);
@@ -707,6 +726,7 @@ void ServiceImpl::RecordBest(const Snapshot& snap, const BestViewOut& out, doubl
   pose.set_converged(r.converged());
   pose.set_elapsed_ms(r.elapsed_ms());
   pose.set_unix_ms(r.unix_ms());
+  *pose.mutable_camera() = r.camera();
   for (auto& w : watchers) w->Send(pose);
 }
 
@@ -840,6 +860,7 @@ Status ServiceImpl::RunMap(const Snapshot& snap, const pb::MapViewsRequest& req,
   std::function<void(size_t, size_t)> on_batch;
   if (progress) on_batch = [&](size_t d, size_t n) { progress(static_cast<int64_t>(d), static_cast<int64_t>(n)); };
   VOPT_ASSIGN_OR_RETURN(engine::MapAnswer map, engine::AnswerMap(evaluate, poses, on_batch));
+  AttachCameras(snap, &map.views);
   for (const auto& v : map.views) wire::ToProto(v, resp->add_views());
   const int best = map.ranking.best, worst = map.ranking.worst;
   resp->set_best_index(best);
@@ -949,6 +970,7 @@ grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* c
            resp->set_width(img.width);
            resp->set_height(img.height);
            wire::ToProto(engine::CanonicalPose(pose), resp->mutable_pose());
+           wire::ToProto(CameraOf(snap, view.camera, pose), resp->mutable_camera());
            resp->set_step(snap.step);
            return Status::Ok();
          });
@@ -976,6 +998,7 @@ grpc::ServerWriteReactor<pb::SteeringPose>* ServiceImpl::WatchBestView(grpc::Cal
       p.set_converged(h.converged());
       p.set_elapsed_ms(h.elapsed_ms());
       p.set_unix_ms(h.unix_ms());
+      *p.mutable_camera() = h.camera();
       latest = p;
     }
     (*scene)->watchers.push_back(stream);

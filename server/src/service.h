@@ -62,6 +62,7 @@ struct Snapshot {
   std::shared_ptr<const engine::ResidentVolume> volume;
   wire::SceneSettings settings;
   int64_t step = 0;
+  std::array<double, 3> origin{};  // the timestep's, from its push header
   uint64_t generation = 0;
   std::optional<engine::Pose> last_best;
 };

@@ -40,6 +40,7 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
                              " invalid: spacing must be > 0 (0: default 1)");
     }
   }
+  VOPT_RETURN_IF_ERROR(wire::CheckFinite(h.origin(), "header.origin"));
   const unsigned __int128 voxels = static_cast<unsigned __int128>(h.nx()) * h.ny() * h.nz();
   const unsigned __int128 expected = voxels * engine::DataTypeSize(dtype);
   if (expected != h.total_bytes()) {
@@ -80,6 +81,9 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
   p->volume_.sx = h.sx() > 0 ? static_cast<float>(h.sx()) : 1.0f;
   p->volume_.sy = h.sy() > 0 ? static_cast<float>(h.sy()) : 1.0f;
   p->volume_.sz = h.sz() > 0 ? static_cast<float>(h.sz()) : 1.0f;
+  p->volume_.ox = h.origin().x();
+  p->volume_.oy = h.origin().y();
+  p->volume_.oz = h.origin().z();
   try {
     const bool reuse = recycled != nullptr && recycled->size() == static_cast<size_t>(voxels);
     if (dtype == engine::DataType::kF32) {
@@ -150,6 +154,9 @@ StatusOr<engine::Volume> StagedPush::Finish() {
     out.sx = volume_.sx;
     out.sy = volume_.sy;
     out.sz = volume_.sz;
+    out.ox = volume_.ox;
+    out.oy = volume_.oy;
+    out.oz = volume_.oz;
     try {
       if (float_buffer_.size() == out.voxel_count()) {
         out.data = std::move(float_buffer_);

@@ -52,6 +52,16 @@ typedef struct vopt_scene_options {
 
 void vopt_scene_options_init(vopt_scene_options* o);
 
+/* docs/spec.md §2's camera terms of a pose for other tools (VTK, ParaView),
+ * in world coordinates (origin + index x spacing): position, focal point
+ * (the box centre), unit view-up and the vertical view angle in degrees. */
+typedef struct vopt_camera {
+  double eye[3];
+  double focal_point[3];
+  double view_up[3];
+  double view_angle_deg;
+} vopt_camera;
+
 /* address NULL or "": $VOPT_SERVER, else 127.0.0.1:50051; token NULL or "":
  * $VOPT_TOKEN. Returns NULL on failure (message in vopt_last_error(NULL)). */
 vopt_client* vopt_connect(const char* address, const char* token);
@@ -69,17 +79,30 @@ int vopt_delete_scene(vopt_client* c, const char* scene);
 /* Pushes nx*ny*nz elements of dtype (x fastest) and waits until it landed. */
 int vopt_push(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
               int ny, int nz, double sx, double sy, double sz);
+/* The same with node (0,0,0) at world position (ox, oy, oz), finite
+ * (vopt_push puts it at 0, 0, 0). */
+int vopt_push_origin(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
+                     int ny, int nz, double sx, double sy, double sz, double ox, double oy, double oz);
 
 /* Best view of the current timestep (warm-started). Any output may be NULL. */
 int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits);
+/* The same with the best pose's camera terms (camera may be NULL). */
+int vopt_best_view_camera(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits,
+                          vopt_camera* camera);
 
 /* The metric of one pose. */
 int vopt_evaluate(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits);
+/* The same with the pose's camera terms (camera may be NULL). */
+int vopt_evaluate_camera(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits,
+                         vopt_camera* camera);
 
 /* The latest steering pose the server computed after a push (no search
  * here): NOT_FOUND (5) when there is none yet. */
 int vopt_latest_pose(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
                      double* mi_bits);
+/* The same with the steering pose's camera terms (camera may be NULL). */
+int vopt_latest_pose_camera(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
+                            double* mi_bits, vopt_camera* camera);
 
 /* Renders a pose to a PNG file. */
 int vopt_render_png(vopt_client* c, const char* scene, double theta, double phi, int width,
@@ -91,6 +114,8 @@ int vopt_render_png(vopt_client* c, const char* scene, double theta, double phi,
 vopt_async* vopt_async_open(vopt_client* c, const char* scene, int capacity, int policy);
 int vopt_async_push(vopt_async* a, int64_t step, const void* data, int dtype, int nx, int ny,
                     int nz, double sx, double sy, double sz);
+int vopt_async_push_origin(vopt_async* a, int64_t step, const void* data, int dtype, int nx, int ny,
+                           int nz, double sx, double sy, double sz, double ox, double oy, double oz);
 int vopt_async_flush(vopt_async* a); /* 0, or the code of the last failed push */
 void vopt_async_counts(const vopt_async* a, int64_t* pushed, int64_t* dropped, int64_t* failed);
 void vopt_async_close(vopt_async* a);

@@ -63,11 +63,16 @@ struct Dims {
 struct Spacing {
   double sx = 1, sy = 1, sz = 1;
 };
+// World position of node (0,0,0); must be finite.
+struct Origin {
+  double ox = 0, oy = 0, oz = 0;
+};
 
 struct TimestepInfo {
   int64_t step = 0;
   Dims dims;
   Spacing spacing;
+  Origin origin;
   engine::DataType dtype = engine::DataType::kF32;
   uint64_t bytes = 0;
   double value_min = 0, value_max = 0;
@@ -84,6 +89,9 @@ struct StepResult {
   bool converged = false;
   double elapsed_ms = 0;
   int64_t unix_ms = 0;
+  // The pose's camera terms (docs/spec.md §2, world coordinates); unset
+  // only from a server that does not send them.
+  std::optional<engine::CameraTerms> camera;
 };
 
 struct SceneInfo {
@@ -169,6 +177,7 @@ struct RenderResult {
   std::vector<uint8_t> png;
   int width = 0, height = 0;
   engine::Pose pose;
+  std::optional<engine::CameraTerms> camera;  // of pose, as for StepResult
   CallInfo info;
 };
 
@@ -202,11 +211,18 @@ class Client {
   StatusOr<SceneInfo> UpdateScene(const std::string& name, const SceneSettings& settings);
   Status DeleteScene(const std::string& name);
 
-  // Pushes nx*ny*nz elements of dtype (little-endian, x fastest) from data.
-  // progress(bytes sent, total) after each chunk.
+  // Pushes nx*ny*nz elements of dtype (little-endian, x fastest) from data,
+  // node (0,0,0) at origin in world coordinates (camera terms are reported
+  // there). progress(bytes sent, total) after each chunk.
+  StatusOr<PushResult> PushTimestep(const std::string& scene, int64_t step, const void* data,
+                                    engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
+                                    const std::function<void(uint64_t, uint64_t)>& progress = nullptr);
+  // The same at origin (0, 0, 0).
   StatusOr<PushResult> PushTimestep(const std::string& scene, int64_t step, const void* data,
                                     engine::DataType dtype, Dims dims, Spacing spacing = {},
-                                    const std::function<void(uint64_t, uint64_t)>& progress = nullptr);
+                                    const std::function<void(uint64_t, uint64_t)>& progress = nullptr) {
+    return PushTimestep(scene, step, data, dtype, dims, spacing, Origin{}, progress);
+  }
 
   StatusOr<std::vector<engine::ViewResult>> EvaluateViews(const std::string& scene,
                                                           const std::vector<engine::Pose>& poses,
@@ -276,7 +292,8 @@ class AsyncPusher {
   ~AsyncPusher();  // Flush(), then stop
 
   // Copies the data, queues it and returns.
-  Status Push(int64_t step, const void* data, engine::DataType dtype, Dims dims, Spacing spacing = {});
+  Status Push(int64_t step, const void* data, engine::DataType dtype, Dims dims, Spacing spacing = {},
+              Origin origin = {});
   // Waits until every queued timestep was sent (or failed).
   void Flush();
   Counters counters() const;
@@ -290,6 +307,7 @@ class AsyncPusher {
     engine::DataType dtype;
     Dims dims;
     Spacing spacing;
+    Origin origin;
   };
   void Loop();
 

@@ -3,6 +3,7 @@
 // INVALID_ARGUMENT naming the field and the value.
 #pragma once
 
+#include <array>
 #include <string>
 
 #include "vopt/engine/io.h"
@@ -56,6 +57,15 @@ inline void ToProto(engine::Pose p, pb::Pose* out) {
 // INVALID_ARGUMENT when theta or phi is not finite.
 Status CheckPose(const pb::Pose& p, const std::string& field);
 
+// Camera terms (docs/spec.md §2, world coordinates).
+void ToProto(const std::array<double, 3>& v, pb::Vec3* out);
+inline std::array<double, 3> FromProto(const pb::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+void ToProto(const engine::CameraTerms& t, pb::CameraTerms* out);
+engine::CameraTerms FromProto(const pb::CameraTerms& t);
+// INVALID_ARGUMENT naming field.x, .y or .z when a component is not finite.
+Status CheckFinite(const pb::Vec3& v, const std::string& field);
+
+// ViewMetrics.camera is written when v.camera is set, and read back when present.
 void ToProto(const engine::ViewResult& v, pb::ViewMetrics* out);
 engine::ViewResult FromProto(const pb::ViewMetrics& m);
 
