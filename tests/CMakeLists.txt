@@ -80,6 +80,21 @@ if(TARGET cli_test AND TARGET vopt)
   target_compile_definitions(cli_test PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>")
   add_dependencies(cli_test vopt)
 endif()
+# docs/spec.md §2's camera terms checked with a real VTK: vopt render's
+# eye/focal point/view-up/view angle given to a vtkCamera, the silhouettes
+# compared. Needs python3-vtk9 and numpy (exit 77 = skipped, with the reason)
+# and a display: run under xvfb-run -a where it exists.
+if(TARGET vopt)
+  find_program(VOPT_XVFB_RUN xvfb-run)
+  if(VOPT_XVFB_RUN)
+    set(vopt_vtk_camera_cmd ${VOPT_XVFB_RUN} -a ${VOPT_TEST_PYTHON})
+  else()
+    set(vopt_vtk_camera_cmd ${VOPT_TEST_PYTHON})
+  endif()
+  add_test(NAME vtk_camera_test COMMAND ${vopt_vtk_camera_cmd} ${CMAKE_CURRENT_SOURCE_DIR}/python/vtk_camera_test.py
+           $<TARGET_FILE:vopt>)
+  set_tests_properties(vtk_camera_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+endif()
 if(VOPT_BUILD_SERVICE)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
   # The C API compiled as C, and the Python interop test, each against a
