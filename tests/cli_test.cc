@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -49,6 +50,82 @@ TEST(Cli, EvalJsonHasTheInterfaceFields) {
   }
   EXPECT_GT(j["mi_bits"].get<double>(), 0.0);
   EXPECT_FALSE(j["empty"].get<bool>());
+}
+
+// docs/spec.md §2's camera terms in the JSON, in world coordinates: the same
+// volume at two origins gives the same view-up and angle, and eye and focal
+// point moved by the origin.
+std::string WriteShifted(const std::string& name, double ox, double oy, double oz) {
+  engine::Volume v;
+  v.nx = 12;
+  v.ny = 9;
+  v.nz = 7;
+  v.sx = 1.5f;
+  v.sy = 0.5f;
+  v.sz = 2.0f;
+  v.ox = ox;
+  v.oy = oy;
+  v.oz = oz;
+  v.data.resize(v.voxel_count());
+  for (size_t i = 0; i < v.data.size(); ++i) v.data[i] = static_cast<float>((i * 7919) % 101) / 100.0f;
+  const std::string path = (std::filesystem::temp_directory_path() / name).string();
+  EXPECT_TRUE(engine::WriteNrrd(path, v, false).ok());
+  return path;
+}
+
+TEST(Cli, CameraTermsMoveWithTheFilesOrigin) {
+  const std::string at0 = WriteShifted("vopt_cli_cam0.nrrd", 0, 0, 0);
+  const std::string moved = WriteShifted("vopt_cli_cam1.nrrd", -10, 5, 100);
+  const std::string args = " --theta 0.4 --phi 1.2 --width 16 --height 12 --fov 25 --engine cpu --json";
+  const auto a = Vopt("eval " + at0 + args), b = Vopt("eval " + moved + args);
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  for (const char* f : {"eye", "focal_point", "view_up", "view_angle_deg"}) {
+    ASSERT_TRUE(ja.contains(f)) << f;
+    ASSERT_TRUE(jb.contains(f)) << f;
+  }
+  const double o[3] = {-10, 5, 100}, centre[3] = {0.5 * 11 * 1.5, 0.5 * 8 * 0.5, 0.5 * 6 * 2.0};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_DOUBLE_EQ(ja["focal_point"][k].get<double>(), centre[k]) << k;
+    EXPECT_DOUBLE_EQ(jb["focal_point"][k].get<double>(), o[k] + centre[k]) << k;
+    EXPECT_NEAR(jb["eye"][k].get<double>() - ja["eye"][k].get<double>(), o[k], 1e-9) << k;
+    EXPECT_EQ(jb["view_up"][k].get<double>(), ja["view_up"][k].get<double>()) << k;
+  }
+  EXPECT_EQ(ja["view_angle_deg"].get<double>(), 25.0);
+  EXPECT_EQ(jb["view_angle_deg"].get<double>(), 25.0);
+  // The eye is d = 4 bounding radii from the focal point.
+  double dist2 = 0, r2 = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double d = jb["eye"][k].get<double>() - jb["focal_point"][k].get<double>();
+    dist2 += d * d;
+    r2 += centre[k] * centre[k];
+  }
+  EXPECT_NEAR(std::sqrt(dist2), 4.0 * std::sqrt(r2), 1e-9);
+
+  // render, best and map's best/worst/median carry them too.
+  const std::string png = (std::filesystem::temp_directory_path() / "vopt_cli_cam.png").string();
+  auto r = Vopt("render " + moved + args + " --png " + png);
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["eye"], jb["eye"]);
+  EXPECT_EQ(j["view_up"], jb["view_up"]);
+  r = Vopt("best " + moved + " --width 12 --height 12 --max-evals 8 --engine cpu --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  for (const char* f : {"eye", "focal_point", "view_up", "view_angle_deg"}) EXPECT_TRUE(j.contains(f)) << f;
+  r = Vopt("map " + moved + " --grid 4x3 --width 12 --height 12 --engine cpu --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  for (const char* which : {"best", "worst", "median"}) {
+    for (const char* f : {"eye", "focal_point", "view_up", "view_angle_deg"}) {
+      EXPECT_TRUE(j[which].contains(f)) << which << "." << f;
+    }
+    EXPECT_DOUBLE_EQ(j[which]["focal_point"][2].get<double>(), 100 + centre[2]);
+  }
+  std::filesystem::remove(png);
+  std::filesystem::remove(at0);
+  std::filesystem::remove(moved);
 }
 
 TEST(Cli, BestAndMapJson) {

@@ -5,6 +5,9 @@
 
 #include <atomic>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +16,7 @@
 
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "vopt/client/client.h"
+#include "vopt/engine/camera_terms.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
@@ -247,6 +251,140 @@ TEST(ServiceTest, EveryRpc) {
   ASSERT_TRUE(c->DeleteScene("s1").ok());
   EXPECT_TRUE(watch->Join().ok());  // the watch stream ends with the scene
   EXPECT_EQ(c->GetScene("s1").status().code(), StatusCode::kNotFound);
+}
+
+// docs/spec.md §2's camera terms on every reply kind, in world coordinates:
+// the pushed origin lands in TimestepInfo and every pose's terms equal the
+// engine's ComputeCameraTerms under the scene's camera and the timestep's
+// dims, spacing and origin.
+void ExpectTerms(const std::optional<vopt::engine::CameraTerms>& got, const vopt::engine::CameraTerms& want,
+                 const std::string& what) {
+  ASSERT_TRUE(got.has_value()) << what << ": no camera terms";
+  EXPECT_EQ(got->eye, want.eye) << what;
+  EXPECT_EQ(got->focal_point, want.focal_point) << what;
+  EXPECT_EQ(got->view_up, want.view_up) << what;
+  EXPECT_EQ(got->view_angle_deg, want.view_angle_deg) << what;
+}
+
+TEST(ServiceTest, CameraTermsFromThePushedOriginOnEveryReply) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings settings = SmallScene();
+  settings.camera.distance = 3.0;
+  settings.camera.fov_y_deg = 20.0;
+  ASSERT_TRUE(c->CreateScene("cam", settings).ok());
+  const Volume v = TestVolume(12);
+  const vopt::client::Spacing sp{1.5, 0.5, 2.0};
+  const vopt::client::Origin o{-10.0, 5.0, 100.0};
+  auto pushed = c->PushTimestep("cam", 7, v.data.data(), DataType::kF32, DimsOf(v), sp, o);
+  ASSERT_TRUE(pushed.ok()) << pushed.status().ToString();
+  EXPECT_EQ(pushed->timestep.origin.ox, -10.0);
+  EXPECT_EQ(pushed->timestep.origin.oy, 5.0);
+  EXPECT_EQ(pushed->timestep.origin.oz, 100.0);
+  const auto terms = [&](Pose p, const vopt::engine::CameraOptions& cam) {
+    return vopt::engine::ComputeCameraTerms(cam, v.nx, v.ny, v.nz, {sp.sx, sp.sy, sp.sz}, {o.ox, o.oy, o.oz}, p);
+  };
+  // The terms sit in world coordinates: the focal point is origin + centre.
+  const auto t0 = terms({0.0, 0.0}, settings.camera);
+  EXPECT_DOUBLE_EQ(t0.focal_point[0], -10.0 + 0.5 * 11 * 1.5);
+  EXPECT_DOUBLE_EQ(t0.focal_point[1], 5.0 + 0.5 * 9 * 0.5);
+  EXPECT_DOUBLE_EQ(t0.focal_point[2], 100.0 + 0.5 * 13 * 2.0);
+  EXPECT_EQ(t0.view_angle_deg, 20.0);
+
+  // EvaluateView, a non-canonical pose and a pole among them.
+  const std::vector<Pose> poses = {{0.3, 0.2}, {0.5, 2.8}, {-1.0, M_PI / 2}};
+  auto views = c->EvaluateViews("cam", poses);
+  ASSERT_TRUE(views.ok()) << views.status().ToString();
+  for (size_t i = 0; i < poses.size(); ++i) {
+    ExpectTerms((*views)[i].camera, terms(poses[i], settings.camera), "EvaluateView " + std::to_string(i));
+  }
+  // Non-canonical (0.5, 2.8) reports the canonical pose's terms.
+  ExpectTerms((*views)[1].camera, terms((*views)[1].pose, settings.camera), "canonical");
+
+  // BestView: the answer and every view.
+  auto best = c->BestView("cam");
+  ASSERT_TRUE(best.ok()) << best.status().ToString();
+  ExpectTerms(best->best.camera, terms(best->pose, settings.camera), "BestView best");
+  ASSERT_FALSE(best->views.empty());
+  for (const auto& x : best->views) ExpectTerms(x.camera, terms(x.pose, settings.camera), "BestView views");
+
+  // MapViews.
+  vopt::client::ViewSet set;
+  set.n_theta = 4;
+  set.n_phi = 3;
+  auto map = c->MapViews("cam", set);
+  ASSERT_TRUE(map.ok()) << map.status().ToString();
+  ASSERT_EQ(map->views.size(), 12u);
+  for (const auto& x : map->views) ExpectTerms(x.camera, terms(x.pose, settings.camera), "MapViews");
+
+  // RenderView, at another size (the terms do not depend on it).
+  auto img = c->RenderView("cam", {2.0, -0.4}, 20, 10);
+  ASSERT_TRUE(img.ok()) << img.status().ToString();
+  ExpectTerms(img->camera, terms({2.0, -0.4}, settings.camera), "RenderView");
+
+  // The auto best view's StepResult (history) and its SteeringPose.
+  std::optional<vopt::client::StepResult> last;
+  for (int i = 0; i < 500 && !last; ++i) {
+    auto scene = c->GetScene("cam");
+    ASSERT_TRUE(scene.ok());
+    EXPECT_EQ(scene->current.origin.ox, -10.0);
+    EXPECT_EQ(scene->current.origin.oz, 100.0);
+    for (const auto& h : scene->history) {
+      if (h.step == 7) last = h;
+    }
+    if (!last) std::this_thread::sleep_for(10ms);
+  }
+  ASSERT_TRUE(last.has_value()) << "no steering pose for step 7";
+  ExpectTerms(last->camera, terms(last->pose, settings.camera), "StepResult");
+  std::optional<vopt::client::SteeringPose> steering;
+  auto st = c->WatchBestView(
+      "cam",
+      [&](const vopt::client::SteeringPose& p) {
+        steering = p;
+        return false;
+      },
+      /*send_latest=*/true);
+  ASSERT_TRUE(steering.has_value()) << st.ToString();
+  ExpectTerms(steering->camera, terms(steering->pose, settings.camera), "SteeringPose");
+
+  // A live SteeringPose after a second push, at another origin.
+  std::mutex mu;
+  std::condition_variable cv;
+  std::optional<vopt::client::SteeringPose> live;
+  auto watch = c->StartWatch("cam", [&](const vopt::client::SteeringPose& p) {
+    std::lock_guard<std::mutex> lock(mu);
+    if (p.step == 8) live = p;
+    cv.notify_all();
+  });
+  const vopt::client::Origin o2{1.0, 2.0, 3.0};
+  bool got = false;
+  for (int attempt = 0; attempt < 50 && !got; ++attempt) {  // the watch may start after the push
+    ASSERT_TRUE(c->PushTimestep("cam", 8, v.data.data(), DataType::kF32, DimsOf(v), sp, o2).ok());
+    std::unique_lock<std::mutex> lock(mu);
+    got = cv.wait_for(lock, 2s, [&] { return live.has_value(); });
+  }
+  watch->Stop();
+  ASSERT_TRUE(got);
+  ExpectTerms(live->camera,
+              vopt::engine::ComputeCameraTerms(settings.camera, v.nx, v.ny, v.nz, {sp.sx, sp.sy, sp.sz},
+                                               {o2.ox, o2.oy, o2.oz}, live->pose),
+              "live SteeringPose");
+
+  // A non-finite origin is refused, naming the field.
+  auto bad = c->PushTimestep("cam", 9, v.data.data(), DataType::kF32, DimsOf(v), sp, {0.0, NAN, 0.0});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("header.origin.y"), std::string::npos) << bad.status().message();
+  // A push without an origin puts node (0,0,0) at 0, 0, 0.
+  auto plain = c->PushTimestep("cam", 10, v.data.data(), DataType::kF32, DimsOf(v), sp);
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(plain->timestep.origin.ox, 0.0);
+  auto at0 = c->EvaluateView("cam", {0.3, 0.2});
+  ASSERT_TRUE(at0.ok());
+  ExpectTerms(at0->camera,
+              vopt::engine::ComputeCameraTerms(settings.camera, v.nx, v.ny, v.nz, {sp.sx, sp.sy, sp.sz}, {0, 0, 0},
+                                               {0.3, 0.2}),
+              "origin 0");
 }
 
 TEST(ServiceTest, ChunkedPushEqualsFile) {
