@@ -86,7 +86,10 @@ VOLUMES = [
      [((10, 14, 30), (3, 3, 12), 1.0), ((22, 9, 12), (5, 4, 6), 1.0)], "nrrd"),
 ]
 
-POSES = [(0.7, 0.35), (1.2, 1.45), (-2.0, -1.5)]  # the last two within 0.12 rad of a pole
+# The second and third within 0.12 rad of a pole; the last outside
+# phi in [-pi/2, pi/2] (vopt renders, and reports the terms of, its canonical
+# form (theta + pi, pi - phi)).
+POSES = [(0.7, 0.35), (1.2, 1.45), (-2.0, -1.5), (0.5, 2.0)]
 
 
 def write_nrrd(path, data, spacing, origin):
