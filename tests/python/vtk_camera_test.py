@@ -5,15 +5,16 @@
 
 For three volumes with different dims, spacings and origins (made here; two
 written as NRRD by hand, one as .vti by VTK's own writer), and three poses
-each (one near each pole), runs
+each (one near each pole, one non-canonical), runs
 
     vopt render FILE --theta T --phi P --png OUT --json --width 128 --height 96
 
 takes the camera terms from its JSON (eye, focal_point, view_up,
-view_angle_deg), renders the same volume with VTK (vtkFixedPointVolumeRayCastMapper,
-the image data at the file's origin and spacing, a vtkCamera set from those
-terms, perspective, clipping range reset only), reads the window back and
-compares the silhouettes (luminance > EPS) of the two images: IoU >= 0.97.
+view_angle_deg), renders the same volume with VTK (vtkGPUVolumeRayCastMapper
+on Mesa under Xvfb, else vtkFixedPointVolumeRayCastMapper; the image data at
+the file's origin and spacing, a vtkCamera set from those terms, perspective,
+clipping range reset only), reads the window back and compares the
+silhouettes (luminance > EPS) of the two images: IoU >= 0.97.
 
 Two negative controls per volume show the comparison can fail: the same
 render with the view-up negated, and with the camera placed as if the origin
