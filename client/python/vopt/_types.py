@@ -1,0 +1,296 @@
+"""The results the client returns: poses with the CLI's JSON names as
+attributes, and numpy arrays (with their metadata) for maps and renders."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+Vec3 = Tuple[float, float, float]
+
+
+def _asdict(obj: Any) -> Dict[str, Any]:
+    out: Dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            v = _asdict(v)
+        elif isinstance(v, list):
+            v = [_asdict(x) if dataclasses.is_dataclass(x) else x for x in v]
+        out[f.name] = v
+    return out
+
+
+@dataclass
+class Pose:
+    """A camera pose: yaw ``theta`` about +y and pitch ``phi`` from the
+    xz-plane, in radians (canonical in results: theta in [-pi, pi), phi in
+    [-pi/2, pi/2]). Results also fill ``mi_bits`` and ``step`` (the timestep
+    it was computed on), and, where the server reports them, the camera terms
+    for VTK/ParaView in world coordinates: ``eye`` (position),
+    ``focal_point``, ``view_up`` (unit vector) and ``view_angle_deg`` (the
+    vertical field of view); ``None`` where not reported."""
+
+    theta: float
+    phi: float
+    mi_bits: Optional[float] = None
+    step: Optional[int] = None
+    eye: Optional[Vec3] = None
+    focal_point: Optional[Vec3] = None
+    view_up: Optional[Vec3] = None
+    view_angle_deg: Optional[float] = None
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The fields as a dict (the CLI's JSON names)."""
+        return _asdict(self)
+
+    def __iter__(self):  # theta, phi = pose
+        yield self.theta
+        yield self.phi
+
+
+@dataclass
+class View(Pose):
+    """One evaluated pose (EvaluateView, BestView's path, MapViews): the
+    metric's terms in bits, the sample counts and the time."""
+
+    mi_plugin_bits: float = 0.0
+    h_x_bits: float = 0.0
+    h_y_bits: float = 0.0
+    h_xy_bits: float = 0.0
+    samples: int = 0
+    occupied_cells: int = 0
+    samples_marched: int = 0
+    samples_skipped: int = 0
+    empty: bool = False
+    elapsed_ms: float = 0.0
+
+
+@dataclass
+class SteeringPose(Pose):
+    """A step's best-view result: what ``watch`` yields and ``SceneInfo.history`` holds."""
+
+    scene: str = ""
+    evaluations: int = 0
+    converged: bool = False
+    elapsed_ms: float = 0.0
+    unix_ms: int = 0
+
+
+@dataclass
+class Regret:
+    """The returned pose against the server's dense reference scan."""
+
+    regret_bits: float
+    regret_fraction: float
+    angle_deg: float
+    reference_theta: float
+    reference_phi: float
+    reference_mi_bits: float
+    reference_min_bits: float
+    reference_max_bits: float
+    reference_evaluations: int
+
+
+@dataclass
+class BestView(Pose):
+    """``best_view``'s answer: the pose (with its MI and camera terms) and
+    the search's facts. ``views`` is every evaluation in order (empty with
+    ``include_views=False``); ``effective_options`` the optimiser options the
+    search ran with."""
+
+    best: Optional[View] = None
+    evaluations: int = 0
+    scan_evaluations: int = 0
+    starts: int = 0
+    converged: bool = False
+    warm_started: bool = False
+    views: List[View] = field(default_factory=list)
+    regret: Optional[Regret] = None
+    effective_options: Dict[str, Any] = field(default_factory=dict)
+    engine: str = ""
+    engine_ms: float = 0.0
+    server_ms: float = 0.0
+
+
+@dataclass
+class TimestepInfo:
+    """A scene's resident timestep as the server holds it. ``dims`` is
+    ``(nx, ny, nz)`` (x fastest in memory); ``origin`` is ``None`` where the
+    server does not report it."""
+
+    step: int
+    dims: Tuple[int, int, int]
+    spacing: Vec3
+    dtype: str
+    bytes: int
+    value_min: float
+    value_max: float
+    nan_nodes: int
+    device_bytes: int
+    received_unix_ms: int
+    origin: Optional[Vec3] = None
+
+
+@dataclass
+class SceneInfo:
+    """A scene: its resolved configuration (``config``, the keyword names
+    ``create_scene`` takes, every default filled in), its current timestep
+    (``None`` before the first push) and its result history, oldest first."""
+
+    name: str
+    config: Dict[str, Any]
+    has_timestep: bool
+    current: Optional[TimestepInfo]
+    history: List[SteeringPose]
+    engine: str
+    created_unix_ms: int
+
+
+@dataclass
+class PushResult:
+    """A landed timestep: the server's ``TimestepInfo`` and the times (ms):
+    ``server_ms`` header to swap, ``receive_ms`` transport and CRC,
+    ``land_ms`` conversion and upload, ``elapsed_ms`` the whole call here."""
+
+    timestep: TimestepInfo
+    server_ms: float
+    receive_ms: float
+    land_ms: float
+    elapsed_ms: float
+    chunks: int
+    attempts: int
+
+    @property
+    def step(self) -> int:
+        return self.timestep.step
+
+
+class _Annotated(np.ndarray):
+    """A numpy array carrying a call's metadata as attributes (slices and
+    arithmetic results keep the attributes of the array they came from)."""
+
+    _attrs: Tuple[str, ...] = ()
+
+    def __new__(cls, data, **attrs):
+        obj = np.asarray(data).view(cls)
+        for k in cls._attrs:
+            setattr(obj, k, attrs.get(k))
+        return obj
+
+    def __array_finalize__(self, obj):
+        for k in self._attrs:
+            setattr(self, k, getattr(obj, k, None))
+
+    def __array_wrap__(self, obj, context=None):
+        # Reductions (m.max(), m.sum()) give plain numpy scalars, not 0-d arrays.
+        if obj.shape == ():
+            return obj[()]
+        return super().__array_wrap__(obj, context)
+
+    def __reduce__(self):
+        return (_rebuild, (type(self), np.asarray(self), {k: getattr(self, k) for k in self._attrs}))
+
+
+def _rebuild(cls, data, attrs):
+    return cls(data, **attrs)
+
+
+class Evaluation(_Annotated):
+    """``evaluate``'s answer: a float64 array of MI in bits, one per pose in
+    the order given, with ``views`` (a ``View`` per pose: every term), and
+    ``step``, ``engine``, ``engine_ms``, ``server_ms``."""
+
+    _attrs = ("views", "step", "engine", "engine_ms", "server_ms")
+    views: List[View]
+    step: int
+    engine: str
+    engine_ms: float
+    server_ms: float
+
+
+class ViewMap(_Annotated):
+    """``map``'s answer: MI in bits over the view set, float64. A grid gives
+    shape ``(n_phi, n_theta)`` -- row ``i`` is pitch ``phi[i]`` (from -pi/2
+    up), column ``j`` yaw ``theta[j]`` (from -pi) -- so ``m[i, j]`` is the
+    view ``(theta[j], phi[i])``; a Fibonacci set shape ``(n,)`` with
+    ``theta``/``phi`` of the same shape. ``views`` holds every ``View`` in
+    the server's order (theta fastest), ``best``/``worst`` the extremes."""
+
+    _attrs = ("theta", "phi", "views", "best", "worst", "set_name", "label", "step", "engine",
+              "engine_ms", "server_ms")
+    theta: np.ndarray
+    phi: np.ndarray
+    views: List[View]
+    best: View
+    worst: View
+    set_name: str
+    label: str
+    step: int
+    engine: str
+    engine_ms: float
+    server_ms: float
+
+
+class Image(_Annotated):
+    """``render``'s answer: an ``(height, width, 4)`` uint8 RGBA array (row
+    0 at the top), with ``png`` (the server's PNG bytes), ``pose`` (the
+    ``Pose`` rendered, with its camera terms where reported), ``step`` and
+    ``engine_ms``."""
+
+    _attrs = ("png", "pose", "step", "engine_ms")
+    png: bytes
+    pose: Pose
+    step: int
+    engine_ms: float
+
+    def save(self, path: str) -> None:
+        """Writes the PNG bytes to ``path``."""
+        with open(path, "wb") as f:
+            f.write(self.png)
+
+
+def pose_list(poses: Any, param: str = "poses") -> List[Tuple[float, float]]:
+    """Normalises a pose or a sequence of poses into ``[(theta, phi), ...]``:
+    a ``Pose``, a ``(theta, phi)`` pair, a dict with ``theta``/``phi``, a
+    list of those, or an ``(n, 2)`` array."""
+    from ._errors import invalid
+
+    def one(p: Any, where: str) -> Tuple[float, float]:
+        if isinstance(p, Pose):
+            t, f = p.theta, p.phi
+        elif isinstance(p, dict):
+            if "theta" not in p or "phi" not in p:
+                raise invalid(where, "a pose dict needs 'theta' and 'phi'")
+            t, f = p["theta"], p["phi"]
+        else:
+            try:
+                t, f = p
+            except (TypeError, ValueError):
+                raise invalid(where, "expected a Pose, a (theta, phi) pair or a dict, got %r" % (p,)) from None
+        try:
+            t, f = float(t), float(f)
+        except (TypeError, ValueError):
+            raise invalid(where, "theta and phi must be numbers, got %r" % ((t, f),)) from None
+        if not (np.isfinite(t) and np.isfinite(f)):
+            raise invalid(where, "theta and phi must be finite, got (%r, %r)" % (t, f))
+        return t, f
+
+    if isinstance(poses, (Pose, dict)):
+        return [one(poses, param)]
+    if isinstance(poses, np.ndarray):
+        if poses.ndim == 1 and poses.shape == (2,):
+            return [one(poses, param)]
+        if poses.ndim != 2 or poses.shape[1] != 2:
+            raise invalid(param, "an array of poses must have shape (n, 2), got %s" % (poses.shape,))
+        return [one(p, "%s[%d]" % (param, i)) for i, p in enumerate(poses)]
+    if isinstance(poses, Sequence) and len(poses) == 2 and all(
+            isinstance(x, (int, float, np.floating, np.integer)) for x in poses):
+        return [one(poses, param)]
+    try:
+        items = list(poses)
+    except TypeError:
+        raise invalid(param, "expected a pose or a sequence of poses, got %r" % (poses,)) from None
+    return [one(p, "%s[%d]" % (param, i)) for i, p in enumerate(items)]
