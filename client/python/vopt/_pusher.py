@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Deque, Optional, Sequence, Tuple
 
 from ._client import Client
-from ._errors import Error, invalid
+from ._errors import Error, error, invalid
 from ._types import PushResult
 from ._volume import Volume, integer, name, prepare_volume, vec3
 
@@ -85,7 +85,7 @@ class AsyncPusher:
                      vec3(origin, "origin"))
         with self._cv:
             if self._closed:
-                raise Error("FAILED_PRECONDITION", "AsyncPusher for %r is closed" % self.scene)
+                raise error("FAILED_PRECONDITION", "AsyncPusher for %r is closed" % self.scene)
             if len(self._queue) >= self.capacity:
                 if self.policy == "drop_oldest":
                     while len(self._queue) >= self.capacity:
@@ -94,7 +94,7 @@ class AsyncPusher:
                 elif not self._cv.wait_for(lambda: len(self._queue) < self.capacity or self._closed, timeout):
                     return False
                 if self._closed:
-                    raise Error("FAILED_PRECONDITION", "AsyncPusher for %r is closed" % self.scene)
+                    raise error("FAILED_PRECONDITION", "AsyncPusher for %r is closed" % self.scene)
             self._queue.append(item)
             self._counters.queued += 1
             self._cv.notify_all()
@@ -154,7 +154,7 @@ class AsyncPusher:
             except Error as e:
                 outcome.error = e
             except Exception as e:  # noqa: BLE001 - never let the thread die silently
-                outcome.error = Error("UNKNOWN", "%s: %s" % (type(e).__name__, e))
+                outcome.error = error("UNKNOWN", "%s: %s" % (type(e).__name__, e))
             if self._on_done is not None:
                 try:
                     self._on_done(outcome)
