@@ -104,6 +104,15 @@ if(VOPT_BUILD_SERVICE)
              --server $<TARGET_FILE:vopt-server> --proto-dir ${CMAKE_SOURCE_DIR}/proto)
     set_tests_properties(service_python_interop PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
   endif()
+  # The vopt Python package (client/python): installed into a fresh venv
+  # (--system-site-packages, pip --no-build-isolation --no-deps --no-index)
+  # and its pytest suite run against this vopt-server.
+  if(VOPT_SERVICE_PYTHON AND EXISTS ${CMAKE_SOURCE_DIR}/client/python/setup.py)
+    add_test(NAME service_python_package COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/python_package_test.py
+             --source ${CMAKE_SOURCE_DIR} --server $<TARGET_FILE:vopt-server>
+             --work ${CMAKE_CURRENT_BINARY_DIR}/python_package)
+    set_tests_properties(service_python_package PROPERTIES TIMEOUT 600)
+  endif()
   if(VOPT_SERVICE_PYTHON AND TARGET vopt)
     add_test(NAME service_cli_remote COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/cli_remote_test.py
              --server $<TARGET_FILE:vopt-server> --vopt $<TARGET_FILE:vopt> --volume ${VOPT_DATA_DIR}/hydrogen.nrrd)
