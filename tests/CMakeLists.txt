@@ -130,9 +130,9 @@ if(VOPT_BUILD_SERVICE)
   # The vopt Python package (client/python): installed into a fresh venv
   # (--system-site-packages, pip --no-build-isolation --no-deps --no-index)
   # and its pytest suite run against this vopt-server.
-  if(VOPT_SERVICE_PYTHON AND EXISTS ${CMAKE_SOURCE_DIR}/client/python/setup.py)
+  if(VOPT_SERVICE_PYTHON AND TARGET vopt AND EXISTS ${CMAKE_SOURCE_DIR}/client/python/setup.py)
     add_test(NAME service_python_package COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/python_package_test.py
-             --source ${CMAKE_SOURCE_DIR} --server $<TARGET_FILE:vopt-server>
+             --source ${CMAKE_SOURCE_DIR} --server $<TARGET_FILE:vopt-server> --cli $<TARGET_FILE:vopt>
              --work ${CMAKE_CURRENT_BINARY_DIR}/python_package)
     set_tests_properties(service_python_package PROPERTIES TIMEOUT 600)
   endif()

@@ -26,6 +26,12 @@ import os
 import sys
 from typing import Any, Optional
 
+# ParaView links its own C++ protobuf; the protobuf module's C++ backend in
+# the same process crashes on its first message (SIGSEGV in
+# AssignDescriptors). The pure-Python backend does not touch it. It must be
+# chosen before google.protobuf is first imported, so here, before vopt.
+os.environ.setdefault("PROTOCOL_BUFFERS_PYTHON_IMPLEMENTATION", "python")
+
 
 def _client(server: str, token: Optional[str] = None) -> Any:
     import vopt  # the vopt Python package
@@ -49,6 +55,9 @@ def set_camera(pose: Any, view: Any = None, render: bool = True) -> Any:
     if pose.eye is None:
         raise ValueError("pose of step %s has no camera terms (server older than 0.2?)" % getattr(pose, "step", "?"))
     v = view or simple.GetActiveViewOrCreate("RenderView")
+    # paraview.simple.Render resets the camera to fit the data the first
+    # time a view renders: render once first, so the pose is not undone.
+    simple.Render(v)
     v.CameraPosition = list(pose.eye)
     v.CameraFocalPoint = list(pose.focal_point)
     v.CameraViewUp = list(pose.view_up)

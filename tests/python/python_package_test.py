@@ -19,6 +19,7 @@ def main():
     ap.add_argument("--source", required=True)
     ap.add_argument("--server", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--cli", required=True, help="the vopt CLI (vopt follow pushes the formats it reads)")
     a = ap.parse_args()
     for module, package in (("venv", "python3-venv"), ("ensurepip", "python3-venv"), ("pytest", "python3-pytest"),
                             ("grpc", "python3-grpcio"), ("grpc_tools", "python3-grpc-tools"),
@@ -35,6 +36,7 @@ def main():
     ignore = shutil.ignore_patterns("build", "*.egg-info", "__pycache__", ".pytest_cache", "*_pb2.py", "*_pb2_grpc.py")
     shutil.copytree(os.path.join(a.source, "client", "python"), os.path.join(tree, "client", "python"), ignore=ignore)
     shutil.copytree(os.path.join(a.source, "proto"), os.path.join(tree, "proto"))
+    shutil.copytree(os.path.join(a.source, "client", "paraview"), os.path.join(tree, "client", "paraview"))
     venv = os.path.join(a.work, "venv")
     env = dict(os.environ, PIP_DISABLE_PIP_VERSION_CHECK="1", PIP_NO_CACHE_DIR="1")
     env.pop("VOPT_PROTO_DIR", None)
@@ -54,7 +56,7 @@ def main():
         return 1
     # The suite from a folder outside the tree: `import vopt` must find the installed package.
     rc = run([py, "-m", "pytest", "-v", "-rs", "-p", "no:cacheprovider", os.path.join(tree, "client", "python", "tests"),
-              "--server-bin", a.server], cwd=a.work)
+              "--server-bin", a.server, "--cli-bin", a.cli], cwd=a.work)
     if rc == 5:
         print("FAIL: pytest collected no tests")
         return 1

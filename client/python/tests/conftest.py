@@ -18,6 +18,8 @@ TOKEN = "py-test-token-42"
 def pytest_addoption(parser):
     parser.addoption("--server-bin", default=os.environ.get("VOPT_SERVER_BIN"),
                      help="path of the vopt-server binary (default: $VOPT_SERVER_BIN)")
+    parser.addoption("--cli-bin", default=os.environ.get("VOPT_CLI_BIN"),
+                     help="path of the vopt CLI (default: $VOPT_CLI_BIN), for vopt follow's CLI formats")
 
 
 class Server:
@@ -65,6 +67,16 @@ def server_bin(request):
         raise pytest.UsageError("give --server-bin PATH (or $VOPT_SERVER_BIN): the vopt-server to test against")
     if not os.access(path, os.X_OK):
         raise pytest.UsageError("--server-bin %s: not an executable" % path)
+    return path
+
+
+@pytest.fixture(scope="session")
+def vopt_cli(request):
+    path = request.config.getoption("--cli-bin")
+    if not path:
+        raise pytest.UsageError("give --cli-bin PATH (or $VOPT_CLI_BIN): the vopt CLI")
+    if not os.access(path, os.X_OK):
+        raise pytest.UsageError("--cli-bin %s: not an executable" % path)
     return path
 
 

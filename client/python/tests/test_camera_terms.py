@@ -1,11 +1,7 @@
 """Camera terms (eye, focal_point, view_up, view_angle_deg; proto
 CameraTerms) and the push's origin (TimestepHeader.origin /
-TimestepInfo.origin). These run only once the server fills those fields:
-until the server side merges they skip, saying why. Once it has merged,
-drop the skips (VOPT_REQUIRE_CAMERA_TERMS=1 turns every skip into a failure
-now)."""
+TimestepInfo.origin): every reply that names a pose carries them."""
 import math
-import os
 
 import numpy as np
 import pytest
@@ -13,14 +9,8 @@ import pytest
 import vopt
 from conftest import blobs
 
-REQUIRE = os.environ.get("VOPT_REQUIRE_CAMERA_TERMS") == "1"
-
-
 def need(present, what):
-    if not present:
-        if REQUIRE:
-            pytest.fail("the server does not report %s (VOPT_REQUIRE_CAMERA_TERMS=1)" % what)
-        pytest.skip("the server does not report %s yet" % what)
+    assert present, "the server does not report %s" % what
 
 
 def direction(theta, phi):

@@ -65,12 +65,25 @@ def test_follow_with_a_marker_and_files_already_there(server, tmp_path, vopt_cli
         open(os.path.join(str(tmp_path), "out_%04d.nrrd.done" % k), "w").close()
     follow = subprocess.Popen([sys.executable, "-m", "vopt.follow", str(tmp_path), "--pattern", "out_*.nrrd",
                                "--server", server.address, "--scene", "follow-nrrd", "--marker", ".done",
-                               "--poll", "0.1", "--count", str(STEPS), "--stream", "-", "--vopt", vopt_cli],
+                               "--poll", "0.1", "--count", str(STEPS), "--stream", "-", "--vopt", vopt_cli,
+                               "--create", '{"width": 64, "height": 64}'],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     import time
-    time.sleep(1.5)
     c = vopt.Client(server.address)
-    assert c.get_scene("follow-nrrd").current.step == STEPS - 2  # the last file has no marker yet
+
+    def current():
+        try:
+            info = c.get_scene("follow-nrrd")
+        except vopt.NotFound:
+            return None
+        return info.current.step if info.has_timestep else None
+
+    deadline = time.time() + 60
+    while time.time() < deadline and current() != STEPS - 2:
+        time.sleep(0.1)
+    assert current() == STEPS - 2
+    time.sleep(1.0)
+    assert current() == STEPS - 2  # the last file has no marker yet: not taken
     open(os.path.join(str(tmp_path), "out_%04d.nrrd.done" % (STEPS - 1)), "w").close()
     out, err = follow.communicate(timeout=60)
     assert follow.returncode == 0, err

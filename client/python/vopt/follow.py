@@ -44,7 +44,11 @@ from typing import Any, Dict, List, Optional, Sequence, TextIO, Tuple
 import numpy as np
 
 from ._client import Client
-from ._errors import Error, InvalidArgument
+from ._errors import Error
+
+
+class InvalidArgument(ValueError):
+    """A file or argument follow cannot use (named in the message)."""
 
 NATIVE_SUFFIXES = (".h5", ".hdf5", ".nc", ".nc4", ".npy")
 CLI_SUFFIXES = (".nrrd", ".nhdr", ".vtk", ".vti", ".mha", ".mhd")
