@@ -94,7 +94,8 @@ if(TARGET vopt)
   endif()
   add_test(NAME vtk_camera_test COMMAND ${vopt_vtk_camera_cmd} ${CMAKE_CURRENT_SOURCE_DIR}/python/vtk_camera_test.py
            $<TARGET_FILE:vopt>)
-  set_tests_properties(vtk_camera_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+  # One X server at a time: xvfb-run -a picks its display racily.
+  set_tests_properties(vtk_camera_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK xvfb)
 endif()
 if(VOPT_BUILD_SERVICE)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
@@ -134,7 +135,7 @@ if(VOPT_BUILD_SERVICE)
     add_test(NAME service_python_package COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/python_package_test.py
              --source ${CMAKE_SOURCE_DIR} --server $<TARGET_FILE:vopt-server> --cli $<TARGET_FILE:vopt>
              --work ${CMAKE_CURRENT_BINARY_DIR}/python_package)
-    set_tests_properties(service_python_package PROPERTIES TIMEOUT 600)
+    set_tests_properties(service_python_package PROPERTIES TIMEOUT 600 RESOURCE_LOCK xvfb)
   endif()
   if(VOPT_SERVICE_PYTHON AND TARGET vopt)
     add_test(NAME service_cli_remote COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/cli_remote_test.py

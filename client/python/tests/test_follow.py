@@ -15,9 +15,12 @@ WRITER = os.path.join(HERE, "..", "examples", "write_series.py")
 STEPS = 4
 
 
-def run_follow(server, directory, pattern, scene, extra=(), writer_args=None, timeout=120):
-    env = dict(os.environ)
-    follow = subprocess.Popen([sys.executable, "-m", "vopt.follow", str(directory), "--pattern", pattern,
+def run_follow(server, directory, pattern, scene, extra=(), writer_args=None, timeout=120, cli=None):
+    # Through the vopt CLI (`vopt follow` hands over to this interpreter) or
+    # the module itself.
+    env = dict(os.environ, VOPT_PYTHON=sys.executable)
+    head = [cli, "follow"] if cli else [sys.executable, "-m", "vopt.follow"]
+    follow = subprocess.Popen(head + [str(directory), "--pattern", pattern,
                                "--server", server.address, "--scene", scene, "--poll", "0.1", "--settle", "0.4",
                                "--count", str(STEPS), "--stream", "-", *extra],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
@@ -27,12 +30,12 @@ def run_follow(server, directory, pattern, scene, extra=(), writer_args=None, ti
     return follow.returncode, out, err
 
 
-@pytest.mark.parametrize("fmt", ["h5", "nc"])
-def test_follow_steers_a_series_as_it_is_written(server, tmp_path, fmt):
+@pytest.mark.parametrize("fmt,through_cli", [("h5", True), ("nc", False)])
+def test_follow_steers_a_series_as_it_is_written(server, tmp_path, fmt, through_cli, vopt_cli):
     scene = "follow-" + fmt
     rc, out, err = run_follow(server, tmp_path, "out_*." + fmt, scene,
                               writer_args=["--format", fmt, "--steps", str(STEPS), "--first", "40",
-                                           "--interval", "0.3"])
+                                           "--interval", "0.3"], cli=vopt_cli if through_cli else None)
     assert rc == 0, err
     assert "vopt follow:" not in err, err  # no file read half-done, none failed
     lines = [json.loads(l) for l in out.splitlines() if l.strip()]

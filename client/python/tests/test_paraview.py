@@ -6,6 +6,7 @@ same pose. Skipped, with the reason, where ParaView or Xvfb is missing."""
 import json
 import math
 import os
+import random
 import shutil
 import subprocess
 import sys
@@ -114,7 +115,9 @@ def test_paraview_camera_matches_vopts_render(server, tmp_path):
     shot = str(tmp_path / "paraview.png")
     vopt_pkg = os.path.dirname(os.path.dirname(os.path.abspath(vopt.__file__)))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([SCRIPT_DIR, vopt_pkg]))
-    p = subprocess.run([xvfb, "-a", pvbatch, str(driver), server.address, "pv", vti, shot, str(W), str(H),
+    # -a with a random first display: another xvfb-run starting at the same
+    # time (the VTK camera test) must not take the same one.
+    p = subprocess.run([xvfb, "-a", "-n", str(random.randint(100, 20000)), pvbatch, str(driver), server.address, "pv", vti, shot, str(W), str(H),
                         str(min(spacing))], capture_output=True, text=True, env=env, timeout=180)
     assert p.returncode == 0, p.stdout + p.stderr
     pose = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
