@@ -56,7 +56,7 @@ if(EXISTS /usr/bin/python3)
 endif()
 vopt_add_test(plot_test SOURCES plot_test.cc LIBS vopt_plot vopt_io)
 # Volume formats, from the small files committed under data/formats (see its
-# README.md) and, where python3-vtk9 is installed, files VTK writes at run time.
+# README.md) and, where VTK's Python module is installed (python3-paraview or python3-vtk9), files VTK writes at run time.
 if(EXISTS /usr/bin/python3)
   set(VOPT_TEST_PYTHON /usr/bin/python3)
 else()
@@ -83,7 +83,7 @@ if(TARGET cli_test AND TARGET vopt)
 endif()
 # docs/spec.md §2's camera terms checked with a real VTK: vopt render's
 # eye/focal point/view-up/view angle given to a vtkCamera, the silhouettes
-# compared. Needs python3-vtk9 and numpy (exit 77 = skipped, with the reason)
+# compared. Needs VTK's Python module (python3-paraview or python3-vtk9) and numpy (exit 77 = skipped, with the reason)
 # and a display: run under xvfb-run -a where it exists.
 if(TARGET vopt)
   find_program(VOPT_XVFB_RUN xvfb-run)

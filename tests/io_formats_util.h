@@ -102,7 +102,7 @@ inline bool VtkPythonWorks(std::string* why) {
   const std::string cmd = std::string(VOPT_TEST_PYTHON) + " -c 'import vtk' >/dev/null 2>&1";
   if (std::system(cmd.c_str()) != 0) {
     *why = std::string(VOPT_TEST_PYTHON) +
-           " -c 'import vtk' failed: install python3-vtk9 to generate files with VTK";
+           " -c 'import vtk' failed: install python3-paraview (or python3-vtk9) to generate files with VTK";
     return false;
   }
   return true;

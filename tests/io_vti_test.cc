@@ -1,5 +1,5 @@
 // VTK XML ImageData (.vti) and legacy VTK files with several arrays, from
-// VTK's own writers: the committed files, and (when python3-vtk9 is there)
+// VTK's own writers: the committed files, and (when VTK's Python module is there)
 // files generated now by tests/data/formats/make_files.py.
 #include <gtest/gtest.h>
 

@@ -44,7 +44,7 @@ try:
     import vtk
     from vtk.util import numpy_support
 except ImportError as e:
-    print(f"SKIP: python vtk not available ({e}); install python3-vtk9 and run with /usr/bin/python3")
+    print(f"SKIP: python vtk not available ({e}); install python3-paraview (or python3-vtk9) and run with /usr/bin/python3")
     sys.exit(SKIP)
 
 # The transfer function, the same for both renderers: value range pinned to

@@ -69,7 +69,7 @@ def blob_field(shape):
 
 
 def write_vti(path, data, spacing, origin):
-    vtk = pytest.importorskip("vtk", reason="python3-vtk9 writes the .vti ParaView reads")
+    vtk = pytest.importorskip("vtk", reason="VTK (python3-paraview or python3-vtk9) writes the .vti ParaView reads")
     from vtk.util import numpy_support
     nz, ny, nx = data.shape
     img = vtk.vtkImageData()

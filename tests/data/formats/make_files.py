@@ -8,7 +8,7 @@ arrays: "density" (float32, the active scalars), "label" (int16) and
 "velocity" (3 x float32). The reference files ref.nrrd (density) and
 ref_label.nrrd (label) and the detached NRRD headers are written here by
 hand; the .vti, .mha/.mhd and legacy .vtk files by VTK's own writers
-(Debian's python3-vtk9). Without the vtk module only the NRRD files are
+(Debian's python3-paraview, or python3-vtk9). Without the vtk module only the NRRD files are
 written and the exit status is 77.
 """
 import bz2
