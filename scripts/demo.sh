@@ -6,7 +6,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${1:-$root/demo-out}
 mkdir -p "$out"
-"$root/scripts/install_deps.sh"
+"$root/scripts/install_deps.sh" --build
 "$root/scripts/build.sh"
 vopt="${VOPT_BUILD_DIR:-$root/build}/client/cli/vopt"
 data="$root/data/ironprot.nrrd"

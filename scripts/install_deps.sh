@@ -5,8 +5,12 @@
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
+# --build: only what building and running vopt needs (packages.txt), not the
+# tests' packages (packages-test.txt: Python, VTK, ParaView, Xvfb).
+lists=("$here/packages.txt" "$here/packages-test.txt")
+if [ "${1:-}" = "--build" ]; then lists=("$here/packages.txt"); fi
 # One package a line; '#' starts a comment.
-mapfile -t packages < <(sed -e 's/#.*//' -e '/^[[:space:]]*$/d' "$here/packages.txt" "$here/packages-test.txt")
+mapfile -t packages < <(sed -e 's/#.*//' -e '/^[[:space:]]*$/d' "${lists[@]}")
 
 missing=()
 for p in "${packages[@]}"; do
