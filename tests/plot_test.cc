@@ -4,11 +4,15 @@
 #include "vopt/plot/plot.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
 
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -405,10 +409,16 @@ TEST(Figures, DeterministicAndUnicodeText) {
 }
 
 // Sample pictures for a person to look at (not a check).
+// Every kind of figure, written as PNG and read back at its documented size
+// (into $VOPT_PLOT_SAMPLES to keep them for a look, else a temporary folder).
 TEST(Figures, WriteSamples) {
   const char* dir = std::getenv("VOPT_PLOT_SAMPLES");
-  if (dir == nullptr) GTEST_SKIP() << "VOPT_PLOT_SAMPLES not set";
-  const std::string d = dir;
+  const bool keep = dir != nullptr && *dir != '\0';
+  const std::string d = keep ? std::string(dir)
+                             : (std::filesystem::temp_directory_path() /
+                                ("vopt_plot_samples_" + std::to_string(::getpid())))
+                                   .string();
+  std::filesystem::create_directories(d);
   const auto views = Fibonacci(1296, true);
   std::vector<std::pair<double, double>> path;
   for (int i = 0; i <= 24; ++i) path.emplace_back(2.6 + 0.05 * i + 0.1 * std::sin(i), -0.6 + 0.05 * i);
@@ -470,6 +480,16 @@ TEST(Figures, WriteSamples) {
                                                                             "constant", 1)},
                                                                     flat))
                   .ok());
+  const std::pair<const char*, std::pair<int, int>> sizes[] = {
+      {"sphere_map.png", {1440, 800}},   {"sphere_map_scale1.png", {720, 400}}, {"mi_over_time.png", {1440, 880}},
+      {"log_plot.png", {1440, 880}},     {"bent_tube_mi.png", {1440, 880}},     {"degenerate.png", {1440, 880}}};
+  for (const auto& [name, wh] : sizes) {
+    auto img = engine::ReadPng(d + "/" + name);
+    ASSERT_TRUE(img.ok()) << name << ": " << img.status().ToString();
+    EXPECT_EQ(img->width, wh.first) << name;
+    EXPECT_EQ(img->height, wh.second) << name;
+  }
+  if (!keep) std::filesystem::remove_all(d);
 }
 
 }  // namespace
