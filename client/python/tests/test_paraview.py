@@ -52,7 +52,12 @@ otf = simple.GetOpacityTransferFunction("f")
 otf.Points = [0.0, 0, 0.5, 0, 0.30, 0, 0.5, 0, 0.32, 1, 0.5, 0, 1.0, 1, 0.5, 0]
 d.ScalarOpacityUnitDistance = float(sys.argv[7])
 d.ScalarOpacityFunction = otf
-pose = vopt_camera.apply(server, scene, view)
+if len(sys.argv) > 8 and sys.argv[8] == "follow":
+    got = []
+    vopt_camera.follow(server, scene, view, count=1, on_pose=lambda p, v: got.append(p))
+    pose = got[0]
+else:
+    pose = vopt_camera.apply(server, scene, view)
 simple.SaveScreenshot(out, view, ImageResolution=[w, h])
 print(json.dumps({"step": pose.step, "theta": pose.theta, "phi": pose.phi, "eye": list(pose.eye)}))
 '''
@@ -94,7 +99,8 @@ def read_png(path):
         return np.asarray(vopt.decode_png(f.read()))
 
 
-def test_paraview_camera_matches_vopts_render(server, tmp_path):
+@pytest.mark.parametrize("mode", ["apply", "follow"])
+def test_paraview_camera_matches_vopts_render(server, tmp_path, mode):
     pvbatch, xvfb = shutil.which("pvbatch"), shutil.which("xvfb-run")
     if not pvbatch or not xvfb:
         pytest.skip("ParaView's pvbatch (Debian: paraview, python3-paraview) or xvfb-run (xvfb) not installed")
@@ -103,13 +109,14 @@ def test_paraview_camera_matches_vopts_render(server, tmp_path):
     vti = str(tmp_path / "blob.vti")
     write_vti(vti, data, spacing, origin)
     c = vopt.Client(server.address)
-    c.create_scene("pv", tf=TF, width=W, height=H, fixed_range=(0.0, 1.0),
+    scene = "pv-" + mode
+    c.create_scene(scene, tf=TF, width=W, height=H, fixed_range=(0.0, 1.0),
                    step_factor=0.25, auto_best_view=True)
-    c.push("pv", data, 0, spacing=spacing, origin=origin)
+    c.push(scene, data, 0, spacing=spacing, origin=origin)
     deadline = time.time() + 60
-    while time.time() < deadline and not c.get_scene("pv").history:
+    while time.time() < deadline and not c.get_scene(scene).history:
         time.sleep(0.1)
-    assert c.get_scene("pv").history, "the server's search after the push did not finish"
+    assert c.get_scene(scene).history, "the server's search after the push did not finish"
     driver = tmp_path / "driver.py"
     driver.write_text(DRIVER)
     shot = str(tmp_path / "paraview.png")
@@ -117,13 +124,13 @@ def test_paraview_camera_matches_vopts_render(server, tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([SCRIPT_DIR, vopt_pkg]))
     # -a with a random first display: another xvfb-run starting at the same
     # time (the VTK camera test) must not take the same one.
-    p = subprocess.run([xvfb, "-a", "-n", str(random.randint(100, 20000)), pvbatch, str(driver), server.address, "pv", vti, shot, str(W), str(H),
-                        str(min(spacing))], capture_output=True, text=True, env=env, timeout=180)
+    p = subprocess.run([xvfb, "-a", "-n", str(random.randint(100, 20000)), pvbatch, str(driver), server.address, scene, vti, shot, str(W), str(H),
+                        str(min(spacing)), mode], capture_output=True, text=True, env=env, timeout=180)
     assert p.returncode == 0, p.stdout + p.stderr
     pose = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
-    latest = c.get_scene("pv").history[-1]
+    latest = c.get_scene(scene).history[-1]
     assert pose["theta"] == latest.theta and pose["phi"] == latest.phi  # the steering pose, not another
-    ours = c.render("pv", (pose["theta"], pose["phi"]))
+    ours = c.render(scene, (pose["theta"], pose["phi"]))
     theirs = read_png(shot)
     assert theirs.shape[:2] == (H, W)
     a, b = silhouette(np.asarray(ours)), silhouette(theirs)
