@@ -259,6 +259,7 @@ int Main(int argc, char** argv) {
   // h5py and netCDF4): the arguments go to `python3 -m vopt.follow`.
   auto* follow = app.add_subcommand("follow", "steer a simulation that writes a file per timestep (Python package)");
   follow->prefix_command();
+  follow->set_help_flag();  // --help goes to the Python side, which lists every option
   follow->footer("usage: vopt follow DIR --pattern 'out_*.h5' [--dataset /T] --server ADDR --scene NAME "
                  "(vopt follow --help lists every option)");
 
