@@ -10,15 +10,23 @@
 # VARIANTS=1     also the conformance tests and the table (no maps or searches)
 #                under kernel variants other than the default run/64/centre
 #                (block shape, tile order, shared table); $OUT/variants.log
-# SKIP_TESTS=1, SKIP_BENCH=1
+# SERVICE=1      also the service: service_bench --engine cuda starts the carried
+#                vopt-server in another process (unix socket, then TCP loopback)
+#                and measures push, BestView, MapViews, EvaluateView over gRPC,
+#                then the engine in-process on the same volume; $OUT/service.log.
+#                The server's shared libraries (gRPC, protobuf, abseil, ...)
+#                are carried in $LIB (default $BIN/../lib, see docs/gpu.md).
+# SKIP_TESTS=1, SKIP_BENCH=1, BENCH_ARGS="..." (gpu_bench's, default "$@")
 # At most 8 files come back from $OUT: keep to card, tests, cli, bench,
-# bench_base, ncu, variants.
+# bench_base, ncu, variants, service.
 set -u
 OUT=${OUT:-gpu-out}
 mkdir -p "$OUT"
 root=$(cd "$(dirname "$0")/../.." && pwd)
 export VOPT_TEST_DATA=${VOPT_TEST_DATA:-$root/data}
 BIN=${BIN:-.carry/bin}
+LIB=${LIB:-$BIN/../lib}
+[ -d "$LIB" ] && export LD_LIBRARY_PATH=$(cd "$LIB" && pwd)${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
 D=$VOPT_TEST_DATA
 {
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm,clocks.sm,power.limit --format=csv
@@ -49,8 +57,18 @@ if [ "${SKIP_TESTS:-0}" != 1 ]; then
     done
   fi
 fi
+if [ "${SERVICE:-0}" = 1 ]; then
+  {
+    echo "ldd vopt-server (not found = missing on this machine):"
+    ldd "$BIN/vopt-server" | grep -E 'not found' || echo "  none missing"
+    "$BIN/vopt-server" --version
+    timeout 300 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" ${SERVICE_ARGS:-}
+    echo "service_bench rc=$?"
+  } > "$OUT/service.log" 2>&1
+  grep -E '^(\||##|service_bench|first push)' "$OUT/service.log"
+fi
 if [ "${SKIP_BENCH:-0}" != 1 ]; then
-  timeout 330 "$BIN/gpu_bench" "$@" > "$OUT/bench.log" 2>&1
+  timeout 330 "$BIN/gpu_bench" ${BENCH_ARGS:-"$@"} > "$OUT/bench.log" 2>&1
   echo "gpu_bench rc=$?" | tee -a "$OUT/bench.log"
   tail -32 "$OUT/bench.log"
 fi

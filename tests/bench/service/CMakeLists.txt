@@ -1,3 +1,8 @@
 # Service benchmark: push throughput and per-call overhead over loopback.
 add_executable(service_bench service_bench.cc)
 target_link_libraries(service_bench PRIVATE vopt_server_lib vopt_client Threads::Threads)
+# --engine cuda|cpu starts this build's vopt-server in another process
+# (--server-bin overrides the path, e.g. on the device machine).
+target_link_libraries(service_bench PRIVATE vopt_engine vopt_wire)
+target_compile_definitions(service_bench PRIVATE VOPT_SERVER_BIN="$<TARGET_FILE:vopt-server>")
+add_dependencies(service_bench vopt-server)

@@ -4,6 +4,17 @@
 // docs/benchmarks.md "## Service" and docs/service.md.
 //
 //   service_bench [--quick] [--no-512] [--json] [--metrics-listen HOST:PORT [--hold-s N]]
+//   service_bench --engine cuda|cpu [--server-bin PATH] [--transport unix|tcp|both]
+//                 [--size N] [--image N] [--pushes N] [--calls N] [--maps N] [--no-inproc]
+//
+// --engine starts the vopt-server binary (--server-bin, default the one this
+// build made) in another process with that engine, once per transport (unix
+// socket, TCP loopback), and measures over gRPC: the push of an N^3 f32
+// timestep until resident and swapped in (p50), BestView cold and warm-
+// started (p50/p99), MapViews 36x36, EvaluateView of one pose (p50). Then,
+// unless --no-inproc, the same engine in this process (no gRPC) on the same
+// volume and settings: Upload p50 and the best-view search p50 (docs/gpu.md,
+// "The service on the device machine").
 //
 // --metrics-listen serves the in-process server's Prometheus /metrics there
 // (docs/service.md "Metrics"); --hold-s N waits N seconds before the run and
@@ -23,7 +34,19 @@
 #include <thread>
 #include <vector>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <sstream>
+
 #include "vopt/client/client.h"
+#include "vopt/engine/engine.h"
+#include "vopt/engine/metric.h"
+#include "vopt/engine/optimiser.h"
+#include "vopt/wire/crc32c.h"
 #include "vopt/server/server.h"
 
 namespace {
@@ -53,6 +76,254 @@ std::vector<float> Field(int n) {
   std::exit(1);
 }
 
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+// Nearest-rank percentile (p in [0, 100]).
+double Pct(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  size_t k = static_cast<size_t>(std::ceil(p / 100.0 * v.size()));
+  return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
+}
+
+struct RemoteArgs {
+  std::string engine = "cuda", server_bin, transport = "both";
+  int size = 256, image = 512, pushes = 7, calls = 25, maps = 2, evals = 200;
+  bool inproc = true;
+};
+
+// A vopt-server child process; killed (SIGTERM, then SIGKILL) on destruction.
+class ServerProcess {
+ public:
+  ServerProcess(const RemoteArgs& a, const std::string& listen) {
+    port_file_ = "/tmp/vopt-service-bench-" + std::to_string(getpid()) + ".port";
+    std::remove(port_file_.c_str());
+    std::vector<std::string> args = {a.server_bin, "--engine", a.engine, "--listen", listen, "--port-file", port_file_,
+                                     "--max-volume-bytes", "2G", "--log-level", "warn"};
+    pid_ = fork();
+    if (pid_ < 0) Die("fork failed");
+    if (pid_ == 0) {
+      std::vector<char*> av;
+      for (auto& x : args) av.push_back(x.data());
+      av.push_back(nullptr);
+      execv(av[0], av.data());
+      std::fprintf(stderr, "service_bench: exec %s failed\n", av[0]);
+      _exit(127);
+    }
+    const auto t0 = Clock::now();
+    for (;;) {
+      std::ifstream in(port_file_);
+      if (in && std::getline(in, address_) && !address_.empty()) break;
+      int st = 0;
+      if (waitpid(pid_, &st, WNOHANG) == pid_) Die("vopt-server exited before serving (status " + std::to_string(st) + ")");
+      if (MsSince(t0) > 120000) Die("vopt-server did not serve within 120 s");
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    start_ms_ = MsSince(t0);
+  }
+  ~ServerProcess() {
+    kill(pid_, SIGTERM);
+    for (int i = 0; i < 200; ++i) {
+      int st = 0;
+      if (waitpid(pid_, &st, WNOHANG) == pid_) {
+        std::remove(port_file_.c_str());
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    }
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    std::remove(port_file_.c_str());
+  }
+  const std::string& address() const { return address_; }
+  double start_ms() const { return start_ms_; }
+
+ private:
+  pid_t pid_ = -1;
+  std::string port_file_, address_;
+  double start_ms_ = 0;
+};
+
+struct Dist {
+  std::vector<double> e2e, engine, server;
+};
+void PrintDist(const char* what, const std::string& transport, const Dist& d, const char* extra = "") {
+  std::vector<double> over;
+  for (size_t i = 0; i < d.e2e.size(); ++i) over.push_back(d.e2e[i] - d.engine[i]);
+  std::printf("| %s | %s | %zu | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |%s\n", what, transport.c_str(), d.e2e.size(),
+              Median(d.e2e), Pct(d.e2e, 99), Median(d.engine), Pct(d.engine, 99), Median(d.server), Median(over), extra);
+}
+
+void RunTransport(const RemoteArgs& a, const std::string& transport, const std::vector<float>& field) {
+  const std::string listen = transport == "unix" ? "unix:/tmp/vopt-service-bench-" + std::to_string(getpid()) + ".sock"
+                                                 : "127.0.0.1:0";
+  ServerProcess server(a, listen);
+  vopt::client::ClientOptions co;
+  co.address = server.address();
+  auto connected = Client::Connect(co);
+  if (!connected.ok()) Die(connected.status().ToString());
+  auto client = std::move(connected).value();
+  auto stats = client->GetStats();
+  std::printf("\n## %s (%s), server %s up in %.0f ms\n", transport.c_str(), server.address().c_str(),
+              stats.ok() ? stats->engine.c_str() : "?", server.start_ms());
+  const int n = a.size;
+  vopt::client::SceneSettings s;
+  s.camera.width = s.camera.height = a.image;
+  s.auto_best_view = false;  // the push alone
+  if (!client->CreateScene("b", s).ok()) Die("create scene");
+  // Push: the first is a warm-up (allocations, the engine's first upload).
+  std::vector<double> pe, ps, pr, pl;
+  for (int r = 0; r < a.pushes + 1; ++r) {
+    auto p = client->PushTimestep("b", r, field.data(), DataType::kF32, {n, n, n});
+    if (!p.ok()) Die(p.status().ToString());
+    if (r == 0) {
+      std::printf("first push (warm-up): %.1f ms end-to-end, land %.1f ms\n", p->elapsed_ms, p->land_ms);
+      continue;
+    }
+    pe.push_back(p->elapsed_ms), ps.push_back(p->server_ms), pr.push_back(p->receive_ms), pl.push_back(p->land_ms);
+  }
+  const double mib = field.size() * 4.0 / (1 << 20);
+  std::printf("\n| push %d^3 f32 (%.0f MiB) | transport | reps | p50 end-to-end ms | p99 | p50 server ms | p50 receive "
+              "(transport+staging+CRC) ms | p50 land (engine upload+swap) ms | GB/s end-to-end |\n|---|---|---|---|---|---|---|---|---|\n",
+              n, mib);
+  std::printf("| push | %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.2f |\n", transport.c_str(), pe.size(), Median(pe),
+              Pct(pe, 99), Median(ps), Median(pr), Median(pl), field.size() * 4.0 / (Median(pe) * 1e6));
+
+  std::printf("\n| call (%d^3, %dx%d) | transport | calls | p50 end-to-end ms | p99 | p50 engine ms | p99 engine | p50 server ms | "
+              "p50 end-to-end - engine ms |\n|---|---|---|---|---|---|---|---|---|\n", n, a.image, a.image);
+  // EvaluateView, one pose.
+  {
+    Dist d;
+    for (int i = 0; i < a.evals + 5; ++i) {
+      vopt::client::CallInfo info;
+      auto r = client->EvaluateView("b", Pose{0.01 * (i % 50), 0.3}, &info);
+      if (!r.ok()) Die(r.status().ToString());
+      if (i < 5) continue;
+      d.e2e.push_back(info.elapsed_ms), d.engine.push_back(info.engine_ms), d.server.push_back(info.server_ms);
+    }
+    PrintDist("EvaluateView (1 pose)", transport, d);
+  }
+  // BestView, cold (no warm start) then warm-started from the previous best.
+  for (bool warm : {false, true}) {
+    Dist d;
+    int evals = 0;
+    for (int i = 0; i < a.calls + 1; ++i) {
+      vopt::client::BestViewRequest req;
+      req.warm_start = warm;
+      req.include_views = false;
+      auto b = client->BestView("b", req);
+      if (!b.ok()) Die(b.status().ToString());
+      if (i == 0) continue;
+      evals = b->evaluations;
+      d.e2e.push_back(b->info.elapsed_ms), d.engine.push_back(b->info.engine_ms), d.server.push_back(b->info.server_ms);
+    }
+    char extra[64];
+    std::snprintf(extra, sizeof extra, " %d evaluations", evals);
+    PrintDist(warm ? "BestView warm-started" : "BestView cold", transport, d, extra);
+  }
+  // MapViews 36x36.
+  {
+    Dist d;
+    for (int i = 0; i < a.maps; ++i) {
+      auto m = client->MapViews("b", vopt::client::ViewSet{});
+      if (!m.ok()) Die(m.status().ToString());
+      d.e2e.push_back(m->info.elapsed_ms), d.engine.push_back(m->info.engine_ms), d.server.push_back(m->info.server_ms);
+    }
+    PrintDist("MapViews 36x36", transport, d);
+  }
+  (void)client->DeleteScene("b");
+  std::fflush(stdout);
+}
+
+// The engine alone, in this process, on the same volume and settings.
+void RunInProcess(const RemoteArgs& a, std::vector<float> field) {
+  using namespace vopt::engine;
+  auto made = CreateEngine(a.engine == "cuda" ? EngineKind::kCuda : EngineKind::kCpu);
+  if (!made.ok()) {
+    std::printf("\nin-process engine: %s\n", made.status().ToString().c_str());
+    return;
+  }
+  Engine& e = *made.value();
+  // Host-side pieces of a push, on this machine: the CRC-32C (the client
+  // computes it once before sending, the server once while receiving) and a
+  // plain copy of the timestep (the staging buffer's write).
+  std::vector<double> crc, cpy;
+  {
+    std::vector<float> dst(field.size());
+    for (int r = 0; r < 6; ++r) {
+      auto t = Clock::now();
+      volatile uint32_t c = vopt::Crc32cExtend(0, field.data(), field.size() * 4);
+      (void)c;
+      if (r) crc.push_back(MsSince(t));
+      t = Clock::now();
+      std::memcpy(dst.data(), field.data(), field.size() * 4);
+      if (r) cpy.push_back(MsSince(t));
+    }
+  }
+  Volume v;
+  v.nx = v.ny = v.nz = a.size;
+  v.data = std::move(field);
+  std::vector<double> up;
+  std::shared_ptr<const ResidentVolume> res;
+  for (int r = 0; r < a.pushes + 1; ++r) {
+    res.reset();
+    const auto t = Clock::now();
+    auto u = e.Upload(v, NanPolicy::kReject);
+    const double ms = MsSince(t);
+    if (!u.ok()) Die(u.status().ToString());
+    res = std::move(u).value();
+    if (r) up.push_back(ms);
+  }
+  ViewConfig c;
+  c.camera.width = c.camera.height = a.image;
+  c.tf = BuildTransferFunction(DefaultTransferFunctionSpec()).value();
+  BatchEvaluator eval = [&](std::span<const Pose> ps) { return e.EvaluateViews(*res, c, ps); };
+  std::vector<double> bv, one;
+  int evals = 0;
+  for (int r = 0; r < a.calls + 1; ++r) {
+    const auto t = Clock::now();
+    auto b = FindBestView(eval, OptimiserOptions{});
+    const double ms = MsSince(t);
+    if (!b.ok()) Die(b.status().ToString());
+    evals = b->evaluations;
+    if (r) bv.push_back(ms);
+  }
+  for (int r = 0; r < a.evals + 5; ++r) {
+    const Pose p{0.01 * (r % 50), 0.3};
+    const auto t = Clock::now();
+    auto x = e.EvaluateViews(*res, c, std::span<const Pose>(&p, 1));
+    const double ms = MsSince(t);
+    if (!x.ok()) Die(x.status().ToString());
+    if (r >= 5) one.push_back(ms);
+  }
+  std::printf("\n## in-process engine (no gRPC): %s\n\n| what | reps | p50 ms | p99 ms |\n|---|---|---|---|\n",
+              e.description().c_str());
+  std::printf("| Upload %d^3 f32 (validate, describe, copy to device) | %zu | %.1f | %.1f |\n", a.size, up.size(),
+              Median(up), Pct(up, 99));
+  std::printf("| CRC-32C of the %.0f MiB timestep (host) | %zu | %.1f | %.1f |\n", v.data.size() * 4.0 / (1 << 20),
+              crc.size(), Median(crc), Pct(crc, 99));
+  std::printf("| memcpy of the timestep (host) | %zu | %.1f | %.1f |\n", cpy.size(), Median(cpy), Pct(cpy, 99));
+  std::printf("| best-view search (FindBestView, default options, %dx%d, %d evaluations) | %zu | %.3f | %.3f |\n",
+              a.image, a.image, evals, bv.size(), Median(bv), Pct(bv, 99));
+  std::printf("| EvaluateViews, 1 pose | %zu | %.3f | %.3f |\n", one.size(), Median(one), Pct(one, 99));
+}
+
+int RunRemote(const RemoteArgs& a) {
+  if (a.engine != "cuda" && a.engine != "cpu") Die("--engine takes cuda or cpu");
+  if (access(a.server_bin.c_str(), X_OK) != 0) Die("no executable vopt-server at " + a.server_bin + " (--server-bin)");
+  std::printf("service_bench --engine %s: server %s in another process, %d^3 f32, %dx%d image\n", a.engine.c_str(),
+              a.server_bin.c_str(), a.size, a.size, a.image);
+  const std::vector<float> field = Field(a.size);
+  std::vector<std::string> ts;
+  if (a.transport == "both") ts = {"unix", "tcp"};
+  else if (a.transport == "unix" || a.transport == "tcp") ts = {a.transport};
+  else Die("--transport takes unix, tcp or both");
+  for (const auto& t : ts) RunTransport(a, t, field);
+  if (a.inproc) RunInProcess(a, field);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -60,14 +331,32 @@ int main(int argc, char** argv) {
   size_t chunk = size_t{4} << 20;
   std::string metrics_listen;
   int hold_s = 0;
+  RemoteArgs remote;
+  remote.server_bin = VOPT_SERVER_BIN;
+  bool remote_mode = false;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--quick")) quick = true;
+    const bool has = i + 1 < argc;
+    if (!std::strcmp(argv[i], "--engine") && has) remote_mode = true, remote.engine = argv[++i];
+    else if (!std::strcmp(argv[i], "--server-bin") && has) remote.server_bin = argv[++i];
+    else if (!std::strcmp(argv[i], "--transport") && has) remote.transport = argv[++i];
+    else if (!std::strcmp(argv[i], "--size") && has) remote.size = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--image") && has) remote.image = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--pushes") && has) remote.pushes = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--calls") && has) remote.calls = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--maps") && has) remote.maps = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--evals") && has) remote.evals = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--no-inproc")) remote.inproc = false;
+    else if (!std::strcmp(argv[i], "--quick")) quick = true;
     else if (!std::strcmp(argv[i], "--no-512")) with_512 = false;
     else if (!std::strcmp(argv[i], "--json")) json = true;
     else if (!std::strcmp(argv[i], "--chunk-kib") && i + 1 < argc) chunk = size_t(std::atoi(argv[++i])) << 10;
     else if (!std::strcmp(argv[i], "--metrics-listen") && i + 1 < argc) metrics_listen = argv[++i];
     else if (!std::strcmp(argv[i], "--hold-s") && i + 1 < argc) hold_s = std::atoi(argv[++i]);
     else Die(std::string("unknown option ") + argv[i]);
+  }
+  if (remote_mode) {
+    std::setvbuf(stdout, nullptr, _IOLBF, 0);
+    return RunRemote(remote);
   }
   vopt::server::ServerOptions so;
   so.listen = "127.0.0.1:0";
