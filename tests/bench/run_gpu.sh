@@ -13,7 +13,8 @@
 # SERVICE=1      also the service: service_bench --engine cuda starts the carried
 #                vopt-server in another process (unix socket, then TCP loopback)
 #                and measures push, BestView, MapViews, EvaluateView over gRPC,
-#                then the engine in-process on the same volume; $OUT/service.log.
+#                then the engine in-process on the same volume, then the pushes
+#                again with --client-mallopt; $OUT/service.log.
 #                The server's shared libraries (gRPC, protobuf, abseil, ...)
 #                are carried in $LIB (default $BIN/../lib, see docs/gpu.md).
 # SKIP_TESTS=1, SKIP_BENCH=1, BENCH_ARGS="..." (gpu_bench's, default "$@")
@@ -62,10 +63,14 @@ if [ "${SERVICE:-0}" = 1 ]; then
     echo "ldd vopt-server (not found = missing on this machine):"
     ldd "$BIN/vopt-server" | grep -E 'not found' || echo "  none missing"
     "$BIN/vopt-server" --version
-    timeout 300 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" ${SERVICE_ARGS:-}
+    timeout 240 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" ${SERVICE_ARGS:-}
     echo "service_bench rc=$?"
+    # The pushes again with the client's malloc tuned as the server's is.
+    timeout 120 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" --client-mallopt --no-inproc \
+      --calls 1 --maps 0 --evals 5
+    echo "service_bench --client-mallopt rc=$?"
   } > "$OUT/service.log" 2>&1
-  grep -E '^(\||##|service_bench|first push)' "$OUT/service.log"
+  grep -E '^(\||##|service_bench|first push|client mallopt)' "$OUT/service.log"
 fi
 if [ "${SKIP_BENCH:-0}" != 1 ]; then
   timeout 330 "$BIN/gpu_bench" ${BENCH_ARGS:-"$@"} > "$OUT/bench.log" 2>&1

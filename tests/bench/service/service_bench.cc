@@ -5,7 +5,8 @@
 //
 //   service_bench [--quick] [--no-512] [--json] [--metrics-listen HOST:PORT [--hold-s N]]
 //   service_bench --engine cuda|cpu [--server-bin PATH] [--transport unix|tcp|both]
-//                 [--size N] [--image N] [--pushes N] [--calls N] [--maps N] [--no-inproc]
+//                 [--size N] [--image N] [--pushes N] [--calls N] [--maps N] [--evals N]
+//                 [--no-inproc] [--client-mallopt]
 //
 // --engine starts the vopt-server binary (--server-bin, default the one this
 // build made) in another process with that engine, once per transport (unix
@@ -14,7 +15,9 @@
 // started (p50/p99), MapViews 36x36, EvaluateView of one pose (p50). Then,
 // unless --no-inproc, the same engine in this process (no gRPC) on the same
 // volume and settings: Upload p50 and the best-view search p50 (docs/gpu.md,
-// "The service on the device machine").
+// "The service on the device machine"). --client-mallopt tunes this client
+// process's malloc as the server tunes its own (large freed blocks stay in
+// the heap), to show what the client side's page faults cost a push.
 //
 // --metrics-listen serves the in-process server's Prometheus /metrics there
 // (docs/service.md "Metrics"); --hold-s N waits N seconds before the run and
@@ -35,6 +38,7 @@
 #include <vector>
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -91,6 +95,7 @@ struct RemoteArgs {
   std::string engine = "cuda", server_bin, transport = "both";
   int size = 256, image = 512, pushes = 7, calls = 25, maps = 2, evals = 200;
   bool inproc = true;
+  bool client_mallopt = false;
 };
 
 // A vopt-server child process; killed (SIGTERM, then SIGKILL) on destruction.
@@ -312,6 +317,11 @@ void RunInProcess(const RemoteArgs& a, std::vector<float> field) {
 int RunRemote(const RemoteArgs& a) {
   if (a.engine != "cuda" && a.engine != "cpu") Die("--engine takes cuda or cpu");
   if (access(a.server_bin.c_str(), X_OK) != 0) Die("no executable vopt-server at " + a.server_bin + " (--server-bin)");
+  if (a.client_mallopt) {  // as the server does (ServerOptions::tune_malloc), here for the client's buffers
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  }
+  std::printf("client mallopt: %s\n", a.client_mallopt ? "on (M_MMAP_THRESHOLD 32 MiB, M_TRIM_THRESHOLD 1 GiB)" : "off (glibc defaults)");
   std::printf("service_bench --engine %s: server %s in another process, %d^3 f32, %dx%d image\n", a.engine.c_str(),
               a.server_bin.c_str(), a.size, a.size, a.image);
   const std::vector<float> field = Field(a.size);
@@ -346,6 +356,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--maps") && has) remote.maps = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--evals") && has) remote.evals = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-inproc")) remote.inproc = false;
+    else if (!std::strcmp(argv[i], "--client-mallopt")) remote.client_mallopt = true;
     else if (!std::strcmp(argv[i], "--quick")) quick = true;
     else if (!std::strcmp(argv[i], "--no-512")) with_512 = false;
     else if (!std::strcmp(argv[i], "--json")) json = true;
