@@ -323,7 +323,7 @@ int RunRemote(const RemoteArgs& a) {
   }
   std::printf("client mallopt: %s\n", a.client_mallopt ? "on (M_MMAP_THRESHOLD 32 MiB, M_TRIM_THRESHOLD 1 GiB)" : "off (glibc defaults)");
   std::printf("service_bench --engine %s: server %s in another process, %d^3 f32, %dx%d image\n", a.engine.c_str(),
-              a.server_bin.c_str(), a.size, a.size, a.image);
+              a.server_bin.c_str(), a.size, a.image, a.image);
   const std::vector<float> field = Field(a.size);
   std::vector<std::string> ts;
   if (a.transport == "both") ts = {"unix", "tcp"};
