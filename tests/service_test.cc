@@ -1028,3 +1028,59 @@ TEST(ServiceTest, UnixSocket) {
 }
 
 }  // namespace
+
+// Review finding 1: a stream cancelled after its first message must not leave
+// the executor task touching the freed call (an ASan build aborted on the
+// 2nd-3rd cancel). Cancels each stream kind 20 times, then the server must
+// still answer.
+TEST(ServiceTest, CancelledStreamsAfterFirstMessageLeaveTheServerWhole) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  s.camera.width = s.camera.height = 64;
+  ASSERT_TRUE(c->CreateScene("cx", s).ok());
+  Push(*c, "cx", 1, TestVolume(24));
+  RawStub raw(server->address());
+  int best_first = 0, map_first = 0;
+  for (int i = 0; i < 20; ++i) {
+    {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + 30s);
+      pb::BestViewRequest req;
+      req.set_scene("cx");
+      req.mutable_optimiser()->mutable_max_evals()->set_value(400);
+      req.mutable_optimiser()->mutable_tol_deg()->set_value(1e-6);
+      req.mutable_optimiser()->mutable_coarse_views()->set_value(64);
+      auto reader = raw.stub->BestViewStream(&ctx, req);
+      pb::BestViewEvent e;
+      if (reader->Read(&e)) ++best_first;
+      ctx.TryCancel();
+      while (reader->Read(&e)) {
+      }
+      reader->Finish();
+    }
+    {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + 30s);
+      pb::MapViewsRequest req;
+      req.set_scene("cx");
+      req.mutable_grid()->set_n_theta(60);
+      req.mutable_grid()->set_n_phi(60);
+      auto reader = raw.stub->MapViewsStream(&ctx, req);
+      pb::MapViewsEvent e;
+      if (reader->Read(&e)) ++map_first;
+      ctx.TryCancel();
+      while (reader->Read(&e)) {
+      }
+      reader->Finish();
+    }
+  }
+  EXPECT_GE(best_first, 15);
+  EXPECT_GE(map_first, 15);
+  // Still answering, from a fresh connection too.
+  EXPECT_TRUE(c->EvaluateView("cx", {0.3, 0.2}).ok());
+  auto c2 = Connect(*server);
+  EXPECT_TRUE(c2->EvaluateView("cx", {0.1, 0.4}).ok());
+  EXPECT_TRUE(c2->GetStats().ok());
+}

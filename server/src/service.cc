@@ -69,12 +69,13 @@ engine::EvalControl MakeControl(grpc::CallbackServerContext* ctx) {
 
 // A CANCELLED from the engine becomes DEADLINE_EXCEEDED when the deadline
 // was the reason.
-Status Explain(grpc::CallbackServerContext* ctx, Status s) {
-  if (s.code() == engine::StatusCode::kCancelled && std::chrono::system_clock::now() > ctx->deadline()) {
+Status Explain(std::chrono::system_clock::time_point deadline, Status s) {
+  if (s.code() == engine::StatusCode::kCancelled && std::chrono::system_clock::now() > deadline) {
     return engine::DeadlineExceeded("deadline exceeded: " + s.message());
   }
   return s;
 }
+Status Explain(grpc::CallbackServerContext* ctx, Status s) { return Explain(ctx->deadline(), std::move(s)); }
 
 }  // namespace
 
@@ -254,17 +255,23 @@ void ServiceImpl::SubmitStream(grpc::CallbackServerContext* ctx, std::shared_ptr
   const auto t0 = Clock::now();
   ++in_flight_;
   ++stats_.queries;
-  auto task = [this, ctx, stream, lat, what, t0, work = std::move(work)] {
+  // gRPC frees ctx (and the request) once the reactor's OnDone runs, which a
+  // client's cancel brings on while this task may still be queued or
+  // running: the task never touches ctx. The deadline is taken now; a cancel
+  // is seen through the stream, which lives as long as the task holds it.
+  const auto deadline = ctx->deadline();
+  auto task = [this, deadline, stream, lat, what, t0, work = std::move(work)] {
     Status s;
-    if (stream->closed() || ctx->IsCancelled()) {
+    if (stream->closed()) {
       s = engine::Cancelled("cancelled while queued");
-    } else if (std::chrono::system_clock::now() > ctx->deadline()) {
+    } else if (std::chrono::system_clock::now() > deadline) {
       s = engine::DeadlineExceeded("deadline exceeded while queued");
     } else {
-      engine::EvalControl c = MakeControl(ctx);
-      auto inner = c.cancelled;
-      c.cancelled = [inner, stream] { return stream->closed() || inner(); };
-      s = Explain(ctx, work(c));
+      engine::EvalControl c;
+      c.cancelled = [stream, deadline] {
+        return stream->closed() || std::chrono::system_clock::now() > deadline;
+      };
+      s = Explain(deadline, work(c));
     }
     if (s.ok()) {
       lat->Add(MsSince(t0));
@@ -817,7 +824,9 @@ grpc::ServerWriteReactor<pb::BestViewEvent>* ServiceImpl::BestViewStream(grpc::C
   const auto t0 = Clock::now();
   SubmitStream<pb::BestViewEvent>(
       ctx, stream, &stats_.best, "BestViewStream",
-      [this, req, stream, scene = *scene, t0](const engine::EvalControl& control) -> Status {
+      // A copy: *req goes with the call, which a cancel may end mid-search.
+      [this, req = std::make_shared<const pb::BestViewRequest>(*req), stream, scene = *scene,
+       t0](const engine::EvalControl& control) -> Status {
         VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
         auto progress = [&](const pb::BestViewProgress& p) {
           pb::BestViewEvent e;
@@ -924,7 +933,8 @@ grpc::ServerWriteReactor<pb::MapViewsEvent>* ServiceImpl::MapViewsStream(grpc::C
   const auto t0 = Clock::now();
   SubmitStream<pb::MapViewsEvent>(
       ctx, stream, &stats_.map, "MapViewsStream",
-      [this, req, stream, scene = *scene, t0](const engine::EvalControl& control) -> Status {
+      [this, req = std::make_shared<const pb::MapViewsRequest>(*req), stream, scene = *scene,
+       t0](const engine::EvalControl& control) -> Status {
         VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
         pb::MapViewsEvent e;
         auto* resp = e.mutable_result();
