@@ -1084,3 +1084,43 @@ TEST(ServiceTest, CancelledStreamsAfterFirstMessageLeaveTheServerWhole) {
   EXPECT_TRUE(c2->EvaluateView("cx", {0.1, 0.4}).ok());
   EXPECT_TRUE(c2->GetStats().ok());
 }
+
+// Review finding 2: a render past its deadline ran on and held the one engine
+// thread (the next EvaluateView waited 207 s). The render must stop soon
+// after its deadline and give the engine back.
+TEST(ServiceTest, RenderPastItsDeadlineGivesTheEngineBack) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  ASSERT_TRUE(c->CreateScene("rd", s).ok());
+  Push(*c, "rd", 1, TestVolume(24));
+  RawStub raw(server->address());
+  grpc::ClientContext ctx;
+  const auto deadline = std::chrono::system_clock::now() + 300ms;
+  ctx.set_deadline(deadline);
+  pb::RenderViewRequest req;
+  req.set_scene("rd");
+  req.mutable_pose()->set_theta(0.4);
+  req.mutable_pose()->set_phi(0.3);
+  req.set_width(8192);  // tens of seconds on two CPU threads
+  req.set_height(8192);
+  pb::RenderViewResponse resp;
+  const grpc::Status st = raw.stub->RenderView(&ctx, req, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << st.error_message();
+  ClientOptions co;
+  co.address = server->address();
+  co.deadline = 1s;  // counted from the render's deadline below
+  auto quick = std::move(Client::Connect(co)).value();
+  auto r = quick->EvaluateView("rd", {0.1, 0.2});
+  const auto answered = std::chrono::system_clock::now();
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_LT(answered - deadline, 1s);
+  // The server's own account: the render ended as DEADLINE_EXCEEDED.
+  grpc::ClientContext ctx2;
+  pb::RenderViewRequest small = req;
+  small.set_width(16);
+  small.set_height(16);
+  pb::RenderViewResponse resp2;
+  EXPECT_TRUE(raw.stub->RenderView(&ctx2, small, &resp2).ok());
+}

@@ -965,7 +965,7 @@ grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* c
   if (auto snap = Take(*scene); !snap.ok()) return FinishNow(ctx, snap.status());
   auto* reactor = ctx->DefaultReactor();
   Submit(ctx, reactor, &stats_.render, "RenderView",
-         [this, req, resp, scene = *scene](const engine::EvalControl&) -> Status {
+         [this, req, resp, scene = *scene](const engine::EvalControl& control) -> Status {
            VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
            engine::ViewConfig view = snap.settings.view;
            if (req->width() > 0) view.camera.width = req->width();
@@ -978,7 +978,7 @@ grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* c
              pose = *snap.last_best;
            }
            const auto e0 = Clock::now();
-           VOPT_ASSIGN_OR_RETURN(engine::Image img, engine_->Render(*snap.volume, view, pose));
+           VOPT_ASSIGN_OR_RETURN(engine::Image img, engine_->Render(*snap.volume, view, pose, control));
            resp->set_engine_ms(metrics_.EngineTime(Metrics::kRender, MsSince(e0)));
            VOPT_ASSIGN_OR_RETURN(auto png, engine::EncodePng(img));
            resp->set_png(png.data(), png.size());

@@ -227,29 +227,62 @@ class CpuEngine : public Engine {
   }
 
   StatusOr<Image> Render(const ResidentVolume& volume, const ViewConfig& config,
-                         Pose pose) override {
+                         Pose pose, const EvalControl& control) override {
     VOPT_ASSIGN_OR_RETURN(const CpuVolume* v, AsCpu(volume));
     VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
     const Prepared p = Prepare(*v, config);
+    if (control.cancelled && control.cancelled()) return Cancelled("render cancelled before it started");
     const auto frame = MakeCameraFrame(*v, config.camera, CanonicalPose(pose));
     Image img;
     img.width = frame.width;
     img.height = frame.height;
-    img.rgba.assign(static_cast<size_t>(img.width) * img.height * 4, 255);
-    std::atomic<int> next_row{0};
-    RunWorkers([&](int) {
-      kernels::NullSink sink;
-      for (int j; (j = next_row.fetch_add(1)) < frame.height;) {
-        for (int i = 0; i < frame.width; ++i) {
-          const auto o = kernels::MarchRay(p.params, p.sampler, kernels::PixelRay(frame, i, j), sink);
-          uint8_t* px = &img.rgba[(static_cast<size_t>(j) * frame.width + i) * 4];
-          const float c[3] = {o.r, o.g, o.b};
-          for (int k = 0; k < 3; ++k) {
-            px[k] = static_cast<uint8_t>(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
+    // The image is made in slabs of rows (~1M pixels): each slab's memory is
+    // touched only when it is reached (first-touch page faults of a 1 GiB
+    // 16384^2 image take about a second), and within a slab rows go one at a
+    // time to the workers, which poll cancellation every band of ~16k
+    // pixels. A render past its deadline stops within milliseconds.
+    const size_t total = static_cast<size_t>(img.width) * img.height * 4;
+    img.rgba.reserve(total);
+    const int slab = std::max(1, (1 << 20) / std::max(1, frame.width));
+    const int band = std::max(1, 16384 / std::max(1, frame.width));
+    std::atomic<bool> stop{false};
+    std::atomic<int> rows_done{0};
+    std::mutex poll_mu;  // the control's callback is not assumed thread-safe
+    auto poll = [&] {
+      if (!control.cancelled) return false;
+      std::lock_guard<std::mutex> lock(poll_mu);
+      if (control.cancelled()) stop = true;
+      return stop.load();
+    };
+    for (int j0 = 0; j0 < frame.height && !stop; j0 += slab) {
+      const int j1 = std::min(frame.height, j0 + slab);
+      if (poll()) break;
+      img.rgba.resize(static_cast<size_t>(j1) * frame.width * 4, 255);
+      std::atomic<int> next_row{j0};
+      RunWorkers([&](int) {
+        kernels::NullSink sink;
+        int since_poll = 0;
+        for (int j; !stop.load(std::memory_order_relaxed) && (j = next_row.fetch_add(1)) < j1;) {
+          if (++since_poll >= band) {
+            since_poll = 0;
+            if (poll()) break;
           }
+          for (int i = 0; i < frame.width; ++i) {
+            const auto o = kernels::MarchRay(p.params, p.sampler, kernels::PixelRay(frame, i, j), sink);
+            uint8_t* px = &img.rgba[(static_cast<size_t>(j) * frame.width + i) * 4];
+            const float c[3] = {o.r, o.g, o.b};
+            for (int k = 0; k < 3; ++k) {
+              px[k] = static_cast<uint8_t>(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
+            }
+          }
+          rows_done.fetch_add(1, std::memory_order_relaxed);
         }
-      }
-    });
+      });
+    }
+    if (stop) {
+      return Cancelled("render cancelled after " + std::to_string(rows_done.load()) + " of " +
+                       std::to_string(frame.height) + " rows");
+    }
     return img;
   }
 

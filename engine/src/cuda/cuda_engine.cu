@@ -612,10 +612,13 @@ class CudaEngine : public Engine {
     return h;
   }
 
+  // One launch for the whole image: cancellation is checked before it and
+  // after it (a 16384^2 image is one kernel of ~1 s on a current GPU).
   StatusOr<Image> Render(const ResidentVolume& volume, const ViewConfig& config,
-                         Pose pose) override {
+                         Pose pose, const EvalControl& control) override {
     VOPT_ASSIGN_OR_RETURN(const CudaVolume* v, AsCuda(volume));
     VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
+    if (control.cancelled && control.cancelled()) return Cancelled("render cancelled before the launch");
     std::lock_guard<std::mutex> lock(mu_);
     VOPT_CUDA(cudaSetDevice(ctx_->device));
     Prepared p;
@@ -629,6 +632,7 @@ class CudaEngine : public Engine {
     VOPT_CUDA(cudaMemcpyAsync(px.data(), image_.ptr, pixels * sizeof(float4),
                               cudaMemcpyDeviceToHost, stream_));
     VOPT_CUDA(cudaStreamSynchronize(stream_));
+    if (control.cancelled && control.cancelled()) return Cancelled("render cancelled after the launch");
     Image img;
     img.width = config.camera.width;
     img.height = config.camera.height;

@@ -128,8 +128,11 @@ class Engine {
                                                  ViewResult* result) = 0;
 
   // The rendered image of one pose (premultiplied colour over black).
+  // control.cancelled is polled as the image is made (CPU: every band of
+  // rows, a few ms of work; CUDA: before the launch and after it); true
+  // gives CANCELLED. control.progress is not called.
   virtual StatusOr<Image> Render(const ResidentVolume& volume, const ViewConfig& config,
-                                 Pose pose) = 0;
+                                 Pose pose, const EvalControl& control = {}) = 0;
 
   virtual MemoryInfo Memory() const = 0;
 };
