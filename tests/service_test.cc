@@ -1124,3 +1124,46 @@ TEST(ServiceTest, RenderPastItsDeadlineGivesTheEngineBack) {
   pb::RenderViewResponse resp2;
   EXPECT_TRUE(raw.stub->RenderView(&ctx2, small, &resp2).ok());
 }
+
+namespace {
+// The status of a push that sends only header h.
+grpc::Status PushHeaderOnly(const Server& server, const pb::TimestepHeader& h) {
+  RawStub raw(server.address());
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+  pb::PushTimestepResponse resp;
+  auto w = raw.stub->PushTimestep(&ctx, &resp);
+  pb::PushTimestepRequest m;
+  *m.mutable_header() = h;
+  w->Write(m);
+  w->WritesDone();
+  return w->Finish();
+}
+}  // namespace
+
+// Review finding 4: dims 2^30 x 2^30 x 4 said "(0 bytes as float)" (the
+// product wrapped at 2^64).
+TEST(ServiceTest, HugeDimsNameTheRealSize) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  ASSERT_TRUE(c->CreateScene("big", SmallScene()).ok());
+  pb::TimestepHeader h;
+  h.set_scene("big");
+  h.set_step(1);
+  h.set_nx(1 << 30);
+  h.set_ny(1 << 30);
+  h.set_nz(4);
+  h.set_dtype(pb::DATA_TYPE_U8);
+  h.set_total_bytes(uint64_t{1} << 62);
+  grpc::Status st = PushHeaderOnly(*server, h);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message();
+  EXPECT_EQ(st.error_message().find("(0 bytes"), std::string::npos) << st.error_message();
+  EXPECT_NE(st.error_message().find("18446744073709551616 bytes as float"), std::string::npos) << st.error_message();
+  EXPECT_EQ(st.error_message().find('\n'), std::string::npos);
+  // f32: the size itself is past 2^64, so total_bytes can never match.
+  h.set_dtype(pb::DATA_TYPE_F32);
+  st = PushHeaderOnly(*server, h);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("needs 18446744073709551616 bytes"), std::string::npos) << st.error_message();
+}
+

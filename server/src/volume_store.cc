@@ -1,6 +1,7 @@
 #include "volume_store.h"
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <new>
 
@@ -14,6 +15,17 @@ using engine::StatusOr;
 
 namespace {
 std::string Bytes(uint64_t n) { return std::to_string(n) + " bytes"; }
+// Sizes from header dims are products of three int32s and a type size: up to
+// 2^95, past uint64 (a cast wrapped 2^64 to "0 bytes").
+std::string Bytes128(unsigned __int128 n) {
+  if (n <= UINT64_MAX) return Bytes(static_cast<uint64_t>(n));
+  std::string d;
+  while (n > 0) {
+    d.insert(d.begin(), static_cast<char>('0' + static_cast<int>(n % 10)));
+    n /= 10;
+  }
+  return d + " bytes";
+}
 }  // namespace
 
 StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::TimestepHeader& h,
@@ -47,14 +59,14 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
     return InvalidArgument("header.total_bytes " + std::to_string(h.total_bytes()) +
                            " invalid: " + std::to_string(h.nx()) + "x" + std::to_string(h.ny()) +
                            "x" + std::to_string(h.nz()) + " " + engine::DataTypeName(dtype) +
-                           " needs " + std::to_string(static_cast<uint64_t>(expected)) + " bytes");
+                           " needs " + Bytes128(expected));
   }
   const unsigned __int128 float_bytes = voxels * sizeof(float);
   const uint64_t limit = limits.max_volume_bytes;
   if (expected > limit || float_bytes > limit) {
     return engine::ResourceExhausted(
         "timestep of " + Bytes(h.total_bytes()) + " (" +
-        Bytes(static_cast<uint64_t>(float_bytes)) + " as float) exceeds --max-volume-bytes " +
+        Bytes128(float_bytes) + " as float) exceeds --max-volume-bytes " +
         std::to_string(limit));
   }
   // What this push holds while staging: the raw bytes plus, for types other
