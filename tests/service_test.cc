@@ -1167,3 +1167,19 @@ TEST(ServiceTest, HugeDimsNameTheRealSize) {
   EXPECT_NE(st.error_message().find("needs 18446744073709551616 bytes"), std::string::npos) << st.error_message();
 }
 
+// Review finding 3: a second server on the same port started (gRPC's
+// SO_REUSEPORT) and took half the new connections.
+TEST(ServiceTest, SecondServerOnTheSamePortIsRefused) {
+  auto first = StartServer();
+  ASSERT_NE(first, nullptr);
+  ServerOptions o = LoopbackOptions();
+  o.listen = first->address();
+  auto second = Server::Start(o);
+  ASSERT_FALSE(second.ok()) << "a second server started on " << first->address();
+  EXPECT_EQ(second.status().code(), StatusCode::kUnavailable);
+  EXPECT_NE(second.status().message().find("'" + first->address() + "'"), std::string::npos)
+      << second.status().message();
+  EXPECT_EQ(second.status().message().find('\n'), std::string::npos);
+  auto c = Connect(*first);  // the first still serves
+  EXPECT_TRUE(c->ListScenes().ok());
+}

@@ -61,6 +61,9 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   }
   int port = 0;
   builder.AddListeningPort(options.listen, creds, &port);
+  // gRPC sets SO_REUSEPORT by default: a second server on the same port
+  // would start and take half the new connections. Off, the bind fails.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(server->service_.get());
   server->reflection_v1_ = std::make_unique<ReflectionV1>();
   AddReflectionV1(&builder, server->reflection_v1_.get());  // v1 beside the plugin's v1alpha
@@ -76,7 +79,8 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   server->grpc_server_ = builder.BuildAndStart();
   const bool is_unix = options.listen.rfind("unix:", 0) == 0;
   if (!server->grpc_server_ || (!is_unix && port == 0)) {
-    return engine::Unavailable("cannot listen on '" + options.listen + "' (address in use or invalid)");
+    return engine::Unavailable("cannot listen on '" + options.listen +
+                               "': the address is in use (another server?) or invalid");
   }
   SetHealth(server->grpc_server_.get(), false);  // starting
   server->port_ = port;
