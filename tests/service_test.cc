@@ -1183,3 +1183,31 @@ TEST(ServiceTest, SecondServerOnTheSamePortIsRefused) {
   auto c = Connect(*first);  // the first still serves
   EXPECT_TRUE(c->ListScenes().ok());
 }
+
+// Review finding 5: f64 +-1e308 was refused as "-inf" (the cast to float
+// overflowed); the refusal names the value and float's range.
+TEST(ServiceTest, F64BeyondFloatRangeIsNamed) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  ASSERT_TRUE(c->CreateScene("f64", SmallScene()).ok());
+  const Volume v = TestVolume(8);
+  for (double bad : {1e308, -1e308, 3.5e38}) {
+    std::vector<double> d(v.data.begin(), v.data.end());
+    d[3 + v.nx * (2 + v.ny * static_cast<size_t>(1))] = bad;  // node (3,2,1)
+    auto r = c->PushTimestep("f64", 1, d.data(), DataType::kF64, DimsOf(v));
+    ASSERT_FALSE(r.ok());
+    const std::string m = r.status().message();
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << m;
+    EXPECT_EQ(m.find("inf"), std::string::npos) << m;
+    EXPECT_NE(m.find("node (3,2,1)"), std::string::npos) << m;
+    char want[64];
+    std::snprintf(want, sizeof want, "is %.17g", bad);
+    EXPECT_NE(m.find(want), std::string::npos) << m;
+    EXPECT_NE(m.find("exceeds float's range"), std::string::npos) << m;
+    EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+  }
+  // In range: accepted.
+  std::vector<double> d(v.data.begin(), v.data.end());
+  d[0] = 3.0e38;
+  EXPECT_TRUE(c->PushTimestep("f64", 2, d.data(), DataType::kF64, DimsOf(v)).ok());
+}

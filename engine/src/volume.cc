@@ -81,7 +81,8 @@ Status ValidateVolume(const Volume& v, NanPolicy nan_policy) {
                               std::to_string(k) + ")";
     if (std::isinf(x)) {
       return InvalidArgument("volume value at node " + where + " is " + (x > 0 ? "+inf" : "-inf") +
-                             ": infinite values are refused under every NaN policy");
+                             " (or, in f64 data, beyond float's range of +-3.4e38): infinite values are "
+                             "refused under every NaN policy");
     }
     return InvalidArgument("volume value at node " + where +
                            " is NaN: refused under nan policy reject (use nan policy empty to "

@@ -179,6 +179,10 @@ StatusOr<engine::Volume> StagedPush::Finish() {
       Release();
       return engine::ResourceExhausted("cannot allocate the float copy of the timestep");
     }
+    if (Status s = engine::CheckFloatRange(raw_.get(), dtype_, out.voxel_count(), out.nx, out.ny); !s.ok()) {
+      Release();
+      return s;
+    }
     engine::ConvertToFloat(raw_.get(), dtype_, out.voxel_count(), out.data.data());
   } else {
     // Little-endian f32 is already float: ConvertToFloat would be a copy.

@@ -13,7 +13,9 @@
 #include <charconv>
 #include <cstring>
 #include <memory>
+#include <limits>
 #include <system_error>
+#include <type_traits>
 
 #include "io/io_detail.h"
 
@@ -72,6 +74,18 @@ void ConvertTyped(const uint8_t* src, size_t count, float* dst) {
   for (size_t i = 0; i < count; ++i) {
     T v;
     std::memcpy(&v, src + i * sizeof(T), sizeof(T));
+    if constexpr (std::is_same_v<T, double>) {
+      // Out of float's range the cast is undefined: +-inf, refused later.
+      constexpr double kMax = std::numeric_limits<float>::max();
+      if (v > kMax) {
+        dst[i] = std::numeric_limits<float>::infinity();
+        continue;
+      }
+      if (v < -kMax) {
+        dst[i] = -std::numeric_limits<float>::infinity();
+        continue;
+      }
+    }
     dst[i] = static_cast<float>(v);
   }
 }

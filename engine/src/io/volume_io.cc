@@ -4,6 +4,9 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
 #include <bit>
 #include <cerrno>
 #include <charconv>
@@ -74,6 +77,25 @@ void ConvertToFloat(const void* src, DataType t, size_t count, float* dst) {
     ConvertElements(buf.data(), fmt, n, dst + done);
     done += n;
   }
+}
+
+Status CheckFloatRange(const void* src, DataType t, size_t count, int nx, int ny) {
+  if (t != DataType::kF64) return Status::Ok();
+  constexpr double kMax = std::numeric_limits<float>::max();
+  const auto* s = static_cast<const uint8_t*>(src);
+  for (size_t idx = 0; idx < count; ++idx) {
+    double x;
+    std::memcpy(&x, s + idx * sizeof(double), sizeof(double));
+    if (std::isfinite(x) && std::fabs(x) > kMax) {
+      const size_t i = idx % nx, j = (idx / nx) % ny, k = idx / (static_cast<size_t>(nx) * ny);
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "volume value at node (%zu,%zu,%zu) is %.17g: exceeds float's range (magnitude at most %.9g)",
+                    i, j, k, x, kMax);
+      return InvalidArgument(buf);
+    }
+  }
+  return Status::Ok();
 }
 
 namespace {

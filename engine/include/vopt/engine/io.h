@@ -21,8 +21,15 @@ StatusOr<DataType> ParseDataType(const std::string& name);
 const char* DataTypeName(DataType t);  // "u8", ...
 size_t DataTypeSize(DataType t);
 
-// Converts count little-endian elements of type t to float.
+// Converts count little-endian elements of type t to float. f64 values
+// beyond float's range become +-inf (which the upload refuses): check them
+// first with CheckFloatRange to name the value.
 void ConvertToFloat(const void* src, DataType t, size_t count, float* dst);
+
+// INVALID_ARGUMENT naming the first finite element (node (i,j,k) of an
+// nx x ny x .. volume) whose magnitude exceeds float's range; OK for every
+// type but f64.
+Status CheckFloatRange(const void* src, DataType t, size_t count, int nx, int ny);
 
 // For raw files, whose header lives on the command line.
 struct RawVolumeSpec {
