@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <cstdio>
@@ -1210,4 +1211,65 @@ TEST(ServiceTest, F64BeyondFloatRangeIsNamed) {
   std::vector<double> d(v.data.begin(), v.data.end());
   d[0] = 3.0e38;
   EXPECT_TRUE(c->PushTimestep("f64", 2, d.data(), DataType::kF64, DimsOf(v)).ok());
+}
+
+// Review finding 6: calls arriving during a drain got CANCELLED where
+// docs/service.md promises UNAVAILABLE. NOT FIXED, disabled: it fails (about
+// one CANCELLED per busy client). Calls the service sees during the drain
+// are refused UNAVAILABLE by Admit; the CANCELLED ones never reach it: at
+// grpc::Server::Shutdown gRPC core kills the calls still waiting for a
+// callback request (KillPendingWork) and those arriving before its GOAWAY
+// lands, with RST_STREAM(CANCEL). See docs/reliability.md.
+TEST(ServiceTest, DISABLED_CallsDuringDrainAreUnavailable) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_best_view = false;
+  s.camera.width = s.camera.height = 64;
+  ASSERT_TRUE(c->CreateScene("dr", s).ok());
+  Push(*c, "dr", 1, TestVolume(24));
+  vopt::client::BestViewRequest slow;
+  slow.options.max_evals = 112;
+  slow.options.tol_deg = 1e-6;
+  std::atomic<bool> finished{false};
+  std::thread query([&] {
+    (void)c->BestView("dr", slow);
+    finished = true;
+  });
+  for (int i = 0; i < 200; ++i) {
+    auto st = c->GetStats();
+    if (st.ok() && st->queue_depth > 0) break;
+    std::this_thread::sleep_for(5ms);
+  }
+  std::atomic<bool> drained{false};
+  std::thread drain([&] {
+    server->Drain();
+    drained = true;
+  });
+  std::map<StatusCode, int> codes;
+  std::mutex mu;
+  std::vector<std::thread> callers;
+  for (int t = 0; t < 4; ++t) {
+    callers.emplace_back([&] {
+      auto cc = Connect(*server);
+      while (!drained) {
+        auto r = cc->EvaluateView("dr", {0, 0});
+        std::lock_guard<std::mutex> lock(mu);
+        ++codes[r.status().code()];
+        if (r.status().code() == StatusCode::kCancelled) ADD_FAILURE() << r.status().ToString();
+      }
+      for (int i = 0; i < 5; ++i) {  // after the drain: refused, never CANCELLED
+        auto r = cc->EvaluateView("dr", {0, 0});
+        std::lock_guard<std::mutex> lock(mu);
+        ++codes[r.status().code()];
+        if (r.status().code() == StatusCode::kCancelled) ADD_FAILURE() << r.status().ToString();
+      }
+    });
+  }
+  query.join();
+  drain.join();
+  for (auto& t : callers) t.join();
+  EXPECT_GT(codes[StatusCode::kUnavailable], 0);
+  EXPECT_EQ(codes[StatusCode::kCancelled], 0);
+  for (auto& [code, n] : codes) std::printf("code %d: %d calls\n", static_cast<int>(code), n);
 }
