@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -390,6 +391,33 @@ TEST(MetricsTest, TakenPortFailsNamingIt) {
   EXPECT_NE(out.find("cannot serve metrics on '" + address + "'"), std::string::npos) << out;
 #endif
 }
+
+#ifdef VOPT_SERVER_PATH
+// Review finding 3, the executable: a second vopt-server on a port a server
+// holds exits non-zero with one line naming the address (gRPC set
+// SO_REUSEPORT, so it used to start and take half the connections).
+TEST(MetricsTest, SecondServerOnTheSamePortExitsNamingIt) {
+  ServerOptions o = MetricsOptions();
+  o.metrics_listen.clear();
+  auto first = Server::Start(o);
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  const std::string address = (*first)->address();
+  // timeout: before the fix the second server served on.
+  const std::string cmd = "GRPC_VERBOSITY=NONE timeout 10 " + std::string(VOPT_SERVER_PATH) +
+                          " --engine cpu --listen " + address + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int rc = pclose(p);
+  ASSERT_TRUE(WIFEXITED(rc)) << out;
+  EXPECT_NE(WEXITSTATUS(rc), 0) << out;
+  EXPECT_NE(out.find("cannot listen on '" + address + "'"), std::string::npos) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+}
+#endif
 
 // ------------------------------------------------------------ reflection v1
 
