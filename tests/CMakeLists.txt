@@ -84,18 +84,11 @@ endif()
 # docs/spec.md §2's camera terms checked with a real VTK: vopt render's
 # eye/focal point/view-up/view angle given to a vtkCamera, the silhouettes
 # compared. Needs VTK's Python module (python3-paraview or python3-vtk9) and numpy (exit 77 = skipped, with the reason)
-# and a display: run under xvfb-run -a where it exists.
+# and a display: without $DISPLAY it starts an Xvfb of its own (-displayfd).
 if(TARGET vopt)
-  find_program(VOPT_XVFB_RUN xvfb-run)
-  if(VOPT_XVFB_RUN)
-    set(vopt_vtk_camera_cmd ${VOPT_XVFB_RUN} -a ${VOPT_TEST_PYTHON})
-  else()
-    set(vopt_vtk_camera_cmd ${VOPT_TEST_PYTHON})
-  endif()
-  add_test(NAME vtk_camera_test COMMAND ${vopt_vtk_camera_cmd} ${CMAKE_CURRENT_SOURCE_DIR}/python/vtk_camera_test.py
+  add_test(NAME vtk_camera_test COMMAND ${VOPT_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/vtk_camera_test.py
            $<TARGET_FILE:vopt>)
-  # One X server at a time: xvfb-run -a picks its display racily.
-  set_tests_properties(vtk_camera_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK xvfb)
+  set_tests_properties(vtk_camera_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()
 if(VOPT_BUILD_SERVICE)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
@@ -135,7 +128,7 @@ if(VOPT_BUILD_SERVICE)
     add_test(NAME service_python_package COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/python_package_test.py
              --source ${CMAKE_SOURCE_DIR} --server $<TARGET_FILE:vopt-server> --cli $<TARGET_FILE:vopt>
              --work ${CMAKE_CURRENT_BINARY_DIR}/python_package)
-    set_tests_properties(service_python_package PROPERTIES TIMEOUT 600 RESOURCE_LOCK xvfb)
+    set_tests_properties(service_python_package PROPERTIES TIMEOUT 600)
   endif()
   if(VOPT_SERVICE_PYTHON AND TARGET vopt)
     add_test(NAME service_cli_remote COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/cli_remote_test.py

@@ -21,7 +21,7 @@ render with the view-up negated, and with the camera placed as if the origin
 were ignored, must both stay far below the bound.
 
 Exit 77 (ctest SKIP_RETURN_CODE) with the reason when vtk cannot be imported
-or no display is available (run it under `xvfb-run -a`).
+or no display is available (without $DISPLAY it starts an Xvfb of its own).
 """
 import json
 import os
@@ -226,9 +226,48 @@ def main():
         print("usage: vtk_camera_test.py VOPT [WORKDIR]")
         return 2
     vopt = sys.argv[1]
+    xvfb = None
     if not os.environ.get("DISPLAY"):
-        print("SKIP: no X display for VTK's render window: run under xvfb-run -a (package xvfb)")
-        return SKIP
+        xvfb = start_xvfb()
+        if xvfb is None:
+            print("SKIP: no X display for VTK's render window and no Xvfb to start one (package xvfb)")
+            return SKIP
+        os.environ["DISPLAY"] = xvfb[1]
+    try:
+        return run_cases(vopt)
+    finally:
+        if xvfb is not None:
+            xvfb[0].terminate()
+            xvfb[0].wait(10)
+
+
+def start_xvfb():
+    """An Xvfb of our own, which picks a free display and names it once it
+    accepts connections (-displayfd): no race with another X server starting
+    beside it. (process, ":N"), or None without Xvfb."""
+    import shutil
+    binary = shutil.which("Xvfb")
+    if binary is None:
+        return None
+    r, w = os.pipe()
+    proc = subprocess.Popen([binary, "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(w)
+    number = b""
+    with os.fdopen(r, "rb") as f:
+        while not number.endswith(b"\n"):
+            chunk = f.read(1)
+            if not chunk:
+                break
+            number += chunk
+    if not number.strip().isdigit():
+        proc.kill()
+        return None
+    os.environ.pop("XAUTHORITY", None)
+    return proc, ":" + number.strip().decode()
+
+
+def run_cases(vopt):
     work = sys.argv[2] if len(sys.argv) > 2 else tempfile.mkdtemp(prefix="vopt_vtk_camera_")
     os.makedirs(work, exist_ok=True)
     tf_path = os.path.join(work, "tf_step.json")

@@ -1,12 +1,11 @@
-"""client/paraview/vopt_camera.py in a real ParaView (Debian's pvbatch under
-xvfb-run): it fetches the scene's steering pose from the server and sets the
+"""client/paraview/vopt_camera.py in a real ParaView (Debian's pvbatch on an
+Xvfb display): it fetches the scene's steering pose from the server and sets the
 view's camera; ParaView's image of the volume (loaded from a .vti with its
 own spacing and origin) must have the silhouette of vopt's RenderView at the
 same pose. Skipped, with the reason, where ParaView or Xvfb is missing."""
 import json
 import math
 import os
-import random
 import shutil
 import subprocess
 import sys
@@ -99,11 +98,38 @@ def read_png(path):
         return np.asarray(vopt.decode_png(f.read()))
 
 
+@pytest.fixture(scope="module")
+def x_display():
+    """An Xvfb of our own: it picks a free display and names it on a pipe once
+    it accepts connections (-displayfd), so there is no race with another X
+    server starting at the same time (xvfb-run -a has one)."""
+    xvfb = shutil.which("Xvfb")
+    if not xvfb:
+        pytest.skip("Xvfb (Debian: xvfb) not installed")
+    r, w = os.pipe()
+    proc = subprocess.Popen([xvfb, "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(w)
+    number = b""
+    with os.fdopen(r, "rb") as f:
+        while not number.endswith(b"\n"):
+            chunk = f.read(1)
+            if not chunk:
+                break
+            number += chunk
+    if not number.strip().isdigit():
+        proc.kill()
+        pytest.fail("Xvfb did not start (exit %s)" % proc.poll())
+    yield ":" + number.strip().decode()
+    proc.terminate()
+    proc.wait(10)
+
+
 @pytest.mark.parametrize("mode", ["apply", "follow"])
-def test_paraview_camera_matches_vopts_render(server, tmp_path, mode):
-    pvbatch, xvfb = shutil.which("pvbatch"), shutil.which("xvfb-run")
-    if not pvbatch or not xvfb:
-        pytest.skip("ParaView's pvbatch (Debian: paraview, python3-paraview) or xvfb-run (xvfb) not installed")
+def test_paraview_camera_matches_vopts_render(server, tmp_path, mode, x_display):
+    pvbatch = shutil.which("pvbatch")
+    if not pvbatch:
+        pytest.skip("ParaView's pvbatch (Debian: paraview, python3-paraview) not installed")
     spacing, origin = (1.0, 2.0, 0.5), (-10.0, 5.0, 100.0)
     data = blob_field((20, 30, 40))
     vti = str(tmp_path / "blob.vti")
@@ -121,10 +147,9 @@ def test_paraview_camera_matches_vopts_render(server, tmp_path, mode):
     driver.write_text(DRIVER)
     shot = str(tmp_path / "paraview.png")
     vopt_pkg = os.path.dirname(os.path.dirname(os.path.abspath(vopt.__file__)))
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([SCRIPT_DIR, vopt_pkg]))
-    # -a with a random first display: another xvfb-run starting at the same
-    # time (the VTK camera test) must not take the same one.
-    p = subprocess.run([xvfb, "-a", "-n", str(random.randint(100, 20000)), pvbatch, str(driver), server.address, scene, vti, shot, str(W), str(H),
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([SCRIPT_DIR, vopt_pkg]), DISPLAY=x_display)
+    env.pop("XAUTHORITY", None)
+    p = subprocess.run([pvbatch, str(driver), server.address, scene, vti, shot, str(W), str(H),
                         str(min(spacing)), mode], capture_output=True, text=True, env=env, timeout=180)
     assert p.returncode == 0, p.stdout + p.stderr
     pose = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
