@@ -251,7 +251,18 @@ TEST(MetricsTest, CountersMoveAndDeletedScenesGo) {
   EXPECT_EQ(after.Value("vopt_push_throughput_bytes_per_second_count"), 1);
   EXPECT_GT(after.Value("vopt_push_throughput_bytes_per_second_sum"), 0);
   EXPECT_EQ(after.Value("vopt_timesteps_landed_total", {{"scene", "m1"}}), 1);
-  EXPECT_EQ(after.Value("vopt_queue_depth", {{"scene", "m1"}}), 0);
+  // A task's depth token goes just after its reply reached the client: the
+  // depth gauges settle at 0 shortly after the last reply, not at once.
+  auto settled = [&](const char* name, const std::map<std::string, std::string>& labels) {
+    double v = -1;
+    for (int i = 0; i < 500; ++i) {
+      v = Scrape(port).Value(name, labels);
+      if (v == 0) break;
+      std::this_thread::sleep_for(10ms);
+    }
+    return v;
+  };
+  EXPECT_EQ(settled("vopt_queue_depth", {{"scene", "m1"}}), 0);
   EXPECT_FALSE(after.AnyWithLabel("scene", "nosuch"));
   for (const char* kind : {"evaluate", "best_view", "render", "upload"}) {
     EXPECT_GT(after.Value("vopt_engine_seconds_total", {{"kind", kind}}), 0) << kind;
@@ -262,7 +273,7 @@ TEST(MetricsTest, CountersMoveAndDeletedScenesGo) {
   EXPECT_EQ(after.Value("vopt_device_total_bytes"), 0);  // CPU engine
   EXPECT_EQ(after.Value("vopt_device_free_bytes"), 0);
   EXPECT_EQ(after.Value("vopt_staging_bytes"), 0);
-  EXPECT_EQ(after.Value("vopt_executor_queue_depth"), 0);
+  EXPECT_EQ(settled("vopt_executor_queue_depth", {}), 0);
 
   // Queue depth while a long map runs, then back to 0 once it is cancelled.
   {
