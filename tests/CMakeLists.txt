@@ -88,7 +88,8 @@ endif()
 if(TARGET vopt)
   add_test(NAME vtk_camera_test COMMAND ${VOPT_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/vtk_camera_test.py
            $<TARGET_FILE:vopt>)
-  set_tests_properties(vtk_camera_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+  # One X test at a time (each starts its own Xvfb; a loaded CI run refused X connections when two overlapped).
+  set_tests_properties(vtk_camera_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK x_display)
 endif()
 if(VOPT_BUILD_SERVICE)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
@@ -128,7 +129,7 @@ if(VOPT_BUILD_SERVICE)
     add_test(NAME service_python_package COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/python_package_test.py
              --source ${CMAKE_SOURCE_DIR} --server $<TARGET_FILE:vopt-server> --cli $<TARGET_FILE:vopt>
              --work ${CMAKE_CURRENT_BINARY_DIR}/python_package)
-    set_tests_properties(service_python_package PROPERTIES TIMEOUT 600)
+    set_tests_properties(service_python_package PROPERTIES TIMEOUT 600 RESOURCE_LOCK x_display)
   endif()
   if(VOPT_SERVICE_PYTHON AND TARGET vopt)
     add_test(NAME service_cli_remote COMMAND ${VOPT_SERVICE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/cli_remote_test.py

@@ -98,17 +98,13 @@ def read_png(path):
         return np.asarray(vopt.decode_png(f.read()))
 
 
-@pytest.fixture(scope="module")
-def x_display():
+def start_xvfb():
     """An Xvfb of our own: it picks a free display and names it on a pipe once
-    it accepts connections (-displayfd), so there is no race with another X
-    server starting at the same time (xvfb-run -a has one)."""
-    xvfb = shutil.which("Xvfb")
-    if not xvfb:
-        pytest.skip("Xvfb (Debian: xvfb) not installed")
+    it accepts connections (-displayfd). Returns (process, ":N")."""
     r, w = os.pipe()
-    proc = subprocess.Popen([xvfb, "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
-                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen([shutil.which("Xvfb"), "-displayfd", str(w), "-screen", "0", "1024x768x24",
+                             "-nolisten", "tcp"], pass_fds=(w,), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
     os.close(w)
     number = b""
     with os.fdopen(r, "rb") as f:
@@ -120,16 +116,31 @@ def x_display():
     if not number.strip().isdigit():
         proc.kill()
         pytest.fail("Xvfb did not start (exit %s)" % proc.poll())
-    yield ":" + number.strip().decode()
-    proc.terminate()
-    proc.wait(10)
+    return proc, ":" + number.strip().decode()
+
+
+def run_on_xvfb(cmd, env, timeout):
+    """Runs cmd on a fresh Xvfb. A loaded machine has been seen to refuse the
+    first X connection ("bad X server connection") now and then: that, and
+    only that, is tried again on a new display, three times at most."""
+    for attempt in range(3):
+        proc, display = start_xvfb()
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True, env=dict(env, DISPLAY=display), timeout=timeout)
+        finally:
+            proc.terminate()
+            proc.wait(10)
+        if p.returncode == 0 or "bad X server connection" not in p.stdout + p.stderr:
+            return p
+        print("X connection to %s refused (attempt %d): new display" % (display, attempt + 1))
+    return p
 
 
 @pytest.mark.parametrize("mode", ["apply", "follow"])
-def test_paraview_camera_matches_vopts_render(server, tmp_path, mode, x_display):
+def test_paraview_camera_matches_vopts_render(server, tmp_path, mode):
     pvbatch = shutil.which("pvbatch")
-    if not pvbatch:
-        pytest.skip("ParaView's pvbatch (Debian: paraview, python3-paraview) not installed")
+    if not pvbatch or not shutil.which("Xvfb"):
+        pytest.skip("ParaView's pvbatch (Debian: paraview, python3-paraview) or Xvfb (xvfb) not installed")
     spacing, origin = (1.0, 2.0, 0.5), (-10.0, 5.0, 100.0)
     data = blob_field((20, 30, 40))
     vti = str(tmp_path / "blob.vti")
@@ -147,10 +158,10 @@ def test_paraview_camera_matches_vopts_render(server, tmp_path, mode, x_display)
     driver.write_text(DRIVER)
     shot = str(tmp_path / "paraview.png")
     vopt_pkg = os.path.dirname(os.path.dirname(os.path.abspath(vopt.__file__)))
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([SCRIPT_DIR, vopt_pkg]), DISPLAY=x_display)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([SCRIPT_DIR, vopt_pkg]))
     env.pop("XAUTHORITY", None)
-    p = subprocess.run([pvbatch, str(driver), server.address, scene, vti, shot, str(W), str(H),
-                        str(min(spacing)), mode], capture_output=True, text=True, env=env, timeout=180)
+    p = run_on_xvfb([pvbatch, str(driver), server.address, scene, vti, shot, str(W), str(H),
+                     str(min(spacing)), mode], env, timeout=180)
     assert p.returncode == 0, p.stdout + p.stderr
     pose = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
     latest = c.get_scene(scene).history[-1]
