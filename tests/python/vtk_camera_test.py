@@ -239,32 +239,35 @@ def main():
         if xvfb is not None:
             xvfb[0].terminate()
             xvfb[0].wait(10)
+            os.close(xvfb[2])
 
 
 def start_xvfb():
-    """An Xvfb of our own, which picks a free display and names it once it
-    accepts connections (-displayfd): no race with another X server starting
-    beside it. (process, ":N"), or None without Xvfb."""
+    """An Xvfb of our own, which picks a free display and names it on a pipe
+    once it accepts connections (-displayfd): no race with another X server
+    starting beside it. The pipe stays open while Xvfb runs (it writes the
+    number again on a reset and dies if it cannot; -noreset avoids resets).
+    (process, ":N", pipe fd), or None without Xvfb."""
     import shutil
     binary = shutil.which("Xvfb")
     if binary is None:
         return None
     r, w = os.pipe()
-    proc = subprocess.Popen([binary, "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
-                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen([binary, "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp",
+                             "-noreset"], pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.close(w)
     number = b""
-    with os.fdopen(r, "rb") as f:
-        while not number.endswith(b"\n"):
-            chunk = f.read(1)
-            if not chunk:
-                break
-            number += chunk
+    while not number.endswith(b"\n"):
+        chunk = os.read(r, 16)
+        if not chunk:
+            break
+        number += chunk
     if not number.strip().isdigit():
         proc.kill()
+        os.close(r)
         return None
     os.environ.pop("XAUTHORITY", None)
-    return proc, ":" + number.strip().decode()
+    return proc, ":" + number.strip().decode(), r
 
 
 def run_cases(vopt):

@@ -98,42 +98,31 @@ def read_png(path):
         return np.asarray(vopt.decode_png(f.read()))
 
 
-def start_xvfb():
-    """An Xvfb of our own: it picks a free display and names it on a pipe once
-    it accepts connections (-displayfd). Returns (process, ":N")."""
+def run_on_xvfb(cmd, env, timeout):
+    """Runs cmd on an Xvfb of our own. Xvfb picks a free display and names it
+    on a pipe once it accepts connections (-displayfd); the pipe stays open
+    while it runs (Xvfb writes the number again when it resets, and dies if
+    it cannot), and -noreset keeps it from resetting when a client leaves."""
     r, w = os.pipe()
     proc = subprocess.Popen([shutil.which("Xvfb"), "-displayfd", str(w), "-screen", "0", "1024x768x24",
-                             "-nolisten", "tcp"], pass_fds=(w,), stdout=subprocess.DEVNULL,
+                             "-nolisten", "tcp", "-noreset"], pass_fds=(w,), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     os.close(w)
-    number = b""
-    with os.fdopen(r, "rb") as f:
+    try:
+        number = b""
         while not number.endswith(b"\n"):
-            chunk = f.read(1)
+            chunk = os.read(r, 16)
             if not chunk:
                 break
             number += chunk
-    if not number.strip().isdigit():
-        proc.kill()
-        pytest.fail("Xvfb did not start (exit %s)" % proc.poll())
-    return proc, ":" + number.strip().decode()
-
-
-def run_on_xvfb(cmd, env, timeout):
-    """Runs cmd on a fresh Xvfb. A loaded machine has been seen to refuse the
-    first X connection ("bad X server connection") now and then: that, and
-    only that, is tried again on a new display, three times at most."""
-    for attempt in range(3):
-        proc, display = start_xvfb()
-        try:
-            p = subprocess.run(cmd, capture_output=True, text=True, env=dict(env, DISPLAY=display), timeout=timeout)
-        finally:
-            proc.terminate()
-            proc.wait(10)
-        if p.returncode == 0 or "bad X server connection" not in p.stdout + p.stderr:
-            return p
-        print("X connection to %s refused (attempt %d): new display" % (display, attempt + 1))
-    return p
+        if not number.strip().isdigit():
+            pytest.fail("Xvfb did not start (exit %s)" % proc.poll())
+        return subprocess.run(cmd, capture_output=True, text=True,
+                              env=dict(env, DISPLAY=":" + number.strip().decode()), timeout=timeout)
+    finally:
+        proc.terminate()
+        proc.wait(10)
+        os.close(r)
 
 
 @pytest.mark.parametrize("mode", ["apply", "follow"])
