@@ -20,6 +20,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "grpc/reflection/v1/reflection.grpc.pb.h"
@@ -39,6 +40,20 @@ using vopt::server::Server;
 using vopt::server::ServerOptions;
 namespace pb = vopt::v1;
 namespace rpb = grpc::reflection::v1;
+
+#ifdef VOPT_SERVER_PATH
+// Runs a shell command; its wait status and its stdout (with stderr when the
+// command redirects it).
+std::pair<int, std::string> RunCommand(const std::string& cmd) {
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return {-1, "popen failed: " + cmd};
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  return {pclose(p), out};
+}
+#endif
 
 // ------------------------------------------------------------ /metrics
 
@@ -390,13 +405,7 @@ TEST(MetricsTest, TakenPortFailsNamingIt) {
   // The executable: exits non-zero with the address on stderr.
   const std::string cmd = std::string(VOPT_SERVER_PATH) + " --engine cpu --listen 127.0.0.1:0 --metrics-listen " +
                           address + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int rc = pclose(p);
+  const auto [rc, out] = RunCommand(cmd);
   ASSERT_TRUE(WIFEXITED(rc)) << out;
   EXPECT_NE(WEXITSTATUS(rc), 0) << out;
   EXPECT_NE(out.find("cannot serve metrics on '" + address + "'"), std::string::npos) << out;
@@ -416,13 +425,7 @@ TEST(MetricsTest, SecondServerOnTheSamePortExitsNamingIt) {
   // timeout: before the fix the second server served on.
   const std::string cmd = "GRPC_VERBOSITY=NONE timeout 10 " + std::string(VOPT_SERVER_PATH) +
                           " --engine cpu --listen " + address + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int rc = pclose(p);
+  const auto [rc, out] = RunCommand(cmd);
   ASSERT_TRUE(WIFEXITED(rc)) << out;
   EXPECT_NE(WEXITSTATUS(rc), 0) << out;
   EXPECT_NE(out.find("cannot listen on '" + address + "'"), std::string::npos) << out;
