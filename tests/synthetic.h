@@ -61,4 +61,30 @@ inline void MaskBelowX(engine::Volume* v, int mask_below) {
         v->data[i + static_cast<size_t>(v->nx) * (j + static_cast<size_t>(v->ny) * k)] = std::nanf("");
 }
 
+// Two Gaussian blobs orbiting the box's vertical axis: at `step` they have
+// turned step * deg_per_step degrees about +y (the steering benchmark's
+// field). The second is smaller and higher, so no view is exactly
+// symmetric, but the front and back views are close in MI.
+inline engine::Volume MakeOrbitingBlobs(int n, int step, double deg_per_step = 36.0) {
+  engine::Volume v;
+  v.nx = v.ny = v.nz = n;
+  v.data.resize(v.voxel_count());
+  const double a = step * deg_per_step * 3.14159265358979323846 / 180.0;
+  struct Blob { double x, y, z, r, h; };
+  const Blob blobs[] = {{0.5 + 0.25 * std::cos(a), 0.45, 0.5 + 0.25 * std::sin(a), 0.11, 1.0},
+                        {0.5 - 0.25 * std::cos(a), 0.58, 0.5 - 0.25 * std::sin(a), 0.08, 0.8}};
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double x = double(i) / (n - 1), y = double(j) / (n - 1), z = double(k) / (n - 1);
+        double f = 0;
+        for (const auto& b : blobs) {
+          const double d2 = (x - b.x) * (x - b.x) + (y - b.y) * (y - b.y) + (z - b.z) * (z - b.z);
+          f += b.h * std::exp(-d2 / (2 * b.r * b.r));
+        }
+        v.data[i + static_cast<size_t>(n) * (j + static_cast<size_t>(n) * k)] = static_cast<float>(f);
+      }
+  return v;
+}
+
 }  // namespace vopt::testing

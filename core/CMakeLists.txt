@@ -1,0 +1,16 @@
+# The scene core: scenes, timesteps, steering and fair scheduling over one
+# engine; no transport (docs/design.md "Scene core").
+add_library(vopt_core
+  src/scene_core.cc
+  src/scene_land.cc
+  src/scene_queries.cc
+  src/scene_settings.cc
+  src/steering.cc
+  src/detail/engine_turns.cc
+  src/detail/strand.cc
+  src/detail/value_histogram.cc
+  src/detail/view_cache.cc)
+target_include_directories(vopt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(vopt_core PUBLIC vopt_engine PRIVATE Threads::Threads)
+target_compile_options(vopt_core PRIVATE -Wall -Wextra)

@@ -1,0 +1,259 @@
+// The scene core: scenes, their timesteps and per-step results, the
+// steering pose, the automatic search, and the queries (evaluate, best view,
+// map, render), over one engine shared fairly by every scene. It knows no
+// transport: the gRPC service and the CLI's local mode both run on it.
+//
+// Scheduling (docs/design.md "Scheduling"):
+// - Each scene has its own queue and worker; explicit queries run in arrival
+//   order, the automatic after-push search only when no explicit query of
+//   the scene waits (an explicit query cancels a running automatic search at
+//   its next batch; the search is then run again, from the start, after it).
+// - The engine is taken one batch at a time, in arrival order across
+//   scenes (round-robin by batch); a landing push goes before any query. A
+//   long map on one scene therefore delays another scene's push or query by
+//   at most one batch.
+// - Cancellation and deadlines take effect between batches (the CPU engine
+//   also polls within a render); cancellation granularity is one batch.
+//
+// Thread safety: every method may be called from any thread. Completion
+// callbacks (`Done`) run on the scene's worker thread, or on the caller's
+// thread for a request refused before it was queued; they must not block.
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "vopt/core/scene_settings.h"
+#include "vopt/core/steering.h"
+#include "vopt/engine/engine.h"
+#include "vopt/engine/io.h"
+#include "vopt/engine/queries.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::core {
+
+template <class T>
+using Done = std::function<void(engine::StatusOr<T>)>;
+
+struct CoreOptions {
+  int max_scenes = engine::kDefaultMaxScenes;
+  // Explicit queries waiting or running, all scenes together; beyond it
+  // RESOURCE_EXHAUSTED.
+  int max_queued_queries = 16;
+  size_t view_cache_entries = engine::kViewCacheEntries;  // per scene; 0: no cache
+  // Called after every engine call with its kind and time (for metrics).
+  enum Call { kEvaluate, kBestView, kMap, kRender, kUpload };
+  std::function<void(Call, double ms, size_t views)> on_engine_call;
+  // Called when an automatic search of `scene` is queued; the token it
+  // returns is held until the search ends (for per-scene work gauges).
+  std::function<std::shared_ptr<void>(const std::string& scene)> begin_work;
+};
+
+// What the caller can stop: polled between batches.
+struct QueryControl {
+  std::function<bool()> cancelled;  // may be empty
+  std::chrono::system_clock::time_point deadline = std::chrono::system_clock::time_point::max();
+};
+
+// A timestep as pushed: what the transport knows besides the values.
+struct TimestepMeta {
+  int64_t step = 0;
+  engine::DataType dtype = engine::DataType::kF32;
+  uint64_t bytes = 0;                   // raw bytes received
+  std::optional<uint32_t> crc32c;       // of the raw bytes (pushes carry it)
+};
+
+struct TimestepInfo {
+  TimestepMeta meta;
+  int nx = 0, ny = 0, nz = 0;
+  double sx = 1, sy = 1, sz = 1;
+  std::array<double, 3> origin{};
+  double value_min = 0, value_max = 0;
+  uint64_t nan_nodes = 0;
+  uint64_t device_bytes = 0;
+  int64_t received_unix_ms = 0;
+};
+
+// A step's steering answer, as the history keeps it and watchers get it.
+struct StepResult {
+  int64_t step = 0;
+  engine::Pose pose;
+  double mi_bits = 0;
+  int evaluations = 0;
+  bool converged = false;
+  double elapsed_ms = 0;
+  int64_t unix_ms = 0;
+  engine::CameraTerms camera;
+  SteeringMove move;
+  std::vector<engine::CameraTerms> path_cameras;  // of move.path
+};
+
+struct SceneView {
+  std::string name;
+  int64_t created_unix_ms = 0;
+  SceneSettings settings;
+  bool has_timestep = false;
+  TimestepInfo current;
+  std::vector<StepResult> history;  // oldest first
+  int watchers = 0;
+};
+
+struct LandReply {
+  TimestepInfo info;
+  bool identical = false;  // same data and config as the current timestep: kept, no upload
+  double land_ms = 0;      // waiting for the engine, upload and swap
+};
+
+struct EvaluateReply {
+  std::vector<engine::ViewResult> views;  // with camera terms
+  int64_t step = 0;
+  double engine_ms = 0;
+  int cached = 0;  // views answered from the scene's cache
+};
+
+struct BestViewProgress {
+  int evaluations = 0;
+  int max_evals = 0;
+  int scan_views = 0;
+  bool have_best = false;
+  engine::Pose best_pose;
+  double best_bits = 0;
+};
+
+struct BestViewQuery {
+  engine::OptimiserOverrides overrides;  // over the scene's options
+  std::vector<engine::Pose> seeds;
+  bool warm_start = true;  // steer from the scene's last pose (else the global best)
+  std::optional<engine::ReferenceOptions> reference;
+  std::function<void(const BestViewProgress&)> progress;  // on the worker
+};
+
+struct BestViewReply {
+  engine::BestViewAnswer answer;        // the global search (+ reference)
+  engine::ViewResult best;              // the answer's view, with camera terms
+  engine::Pose pose;
+  engine::OptimiserOptions effective;   // seeds cleared
+  bool warm_started = false;
+  SteeringMove move;
+  std::vector<engine::CameraTerms> path_cameras;
+  int evaluations = 0;                  // the local refinement's included
+  int64_t step = 0;
+  double engine_ms = 0;
+};
+
+struct MapReply {
+  engine::MapAnswer map;  // views with camera terms
+  int64_t step = 0;
+  double engine_ms = 0;
+};
+
+struct RenderQuery {
+  engine::Pose pose;
+  bool use_best = false;  // the scene's latest steering pose instead
+  int width = 0, height = 0;  // 0: the scene's
+};
+
+struct RenderReply {
+  engine::Image image;
+  engine::Pose pose;  // canonical
+  engine::CameraTerms camera;
+  int64_t step = 0;
+  double engine_ms = 0;
+};
+
+// Where a scene's steering poses go (WatchBestView). Called on the scene's
+// worker; must not block.
+class SteeringSink {
+ public:
+  virtual ~SteeringSink() = default;
+  virtual void OnPose(const std::string& scene, const StepResult& result) = 0;
+  // The scene went (OK) or the core is draining (UNAVAILABLE).
+  virtual void OnEnd(const engine::Status& status) = 0;
+  // A closed sink is dropped at the next pose.
+  virtual bool closed() const = 0;
+};
+
+class SceneCore {
+ public:
+  SceneCore(std::unique_ptr<engine::Engine> engine, CoreOptions options);
+  ~SceneCore();  // Stop()
+  SceneCore(const SceneCore&) = delete;
+  SceneCore& operator=(const SceneCore&) = delete;
+
+  std::string engine_description() const;
+  engine::MemoryInfo Memory() const;
+
+  // Scenes. Errors: INVALID_ARGUMENT (name), ALREADY_EXISTS, NOT_FOUND,
+  // RESOURCE_EXHAUSTED (max_scenes). Settings are validated by the caller.
+  engine::StatusOr<SceneView> CreateScene(const std::string& name, SceneSettings settings);
+  engine::StatusOr<SceneView> GetScene(const std::string& name) const;
+  std::vector<SceneView> ListScenes() const;
+  engine::StatusOr<SceneView> UpdateScene(const std::string& name, SceneSettings settings);
+  // Queued work ends NOT_FOUND; watchers get OnEnd(OK).
+  engine::Status DeleteScene(const std::string& name);
+
+  // Makes `volume` the scene's current timestep: uploads it (before any
+  // query's next batch) and swaps it in; queries running on the old one
+  // finish on it. Then, if the scene searches on its own, queues the
+  // automatic search.
+  void Land(const std::string& name, engine::Volume volume, TimestepMeta meta, Done<LandReply> done);
+  // A float buffer the scene's last landing left over (empty if none).
+  std::vector<float> TakeSpare(const std::string& name);
+  void GiveSpare(const std::string& name, std::vector<float> spare);
+
+  void Evaluate(const std::string& name, std::vector<engine::Pose> poses, QueryControl control,
+                Done<EvaluateReply> done);
+  void BestView(const std::string& name, BestViewQuery query, QueryControl control, Done<BestViewReply> done);
+  void Map(const std::string& name, std::vector<engine::Pose> poses, std::function<void(size_t, size_t)> progress,
+           QueryControl control, Done<MapReply> done);
+  void Render(const std::string& name, RenderQuery query, QueryControl control, Done<RenderReply> done);
+
+  // Adds a sink; with send_latest the latest step result (if any) first.
+  engine::Status Watch(const std::string& name, std::shared_ptr<SteeringSink> sink, bool send_latest);
+
+  // Refuses new work (UNAVAILABLE), cancels automatic searches, ends the
+  // watchers (UNAVAILABLE). Queued explicit queries still run.
+  void BeginDrain();
+  // Blocks until every queue is empty (false on timeout).
+  bool WaitIdle(std::chrono::milliseconds timeout);
+  // BeginDrain(), runs what is queued, joins the workers; later work is
+  // refused UNAVAILABLE. Idempotent.
+  void Stop();
+
+  // For stats.
+  struct Counters {
+    uint64_t queries = 0, queries_failed = 0, queries_rejected = 0, evaluations = 0, cached_views = 0;
+    uint64_t auto_searches = 0, skipped_searches = 0;
+    int scenes = 0, watchers = 0, queued = 0;
+    uint64_t resident_bytes = 0, spare_bytes = 0;
+  };
+  Counters counters() const;
+
+  class Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// Blocking forms for single-threaded callers (the CLI's local mode, tests).
+engine::StatusOr<LandReply> LandNow(SceneCore& core, const std::string& name, engine::Volume volume,
+                                    TimestepMeta meta);
+engine::StatusOr<EvaluateReply> EvaluateNow(SceneCore& core, const std::string& name,
+                                            std::vector<engine::Pose> poses, QueryControl control = {});
+engine::StatusOr<BestViewReply> BestViewNow(SceneCore& core, const std::string& name, BestViewQuery query,
+                                            QueryControl control = {});
+engine::StatusOr<MapReply> MapNow(SceneCore& core, const std::string& name, std::vector<engine::Pose> poses,
+                                  std::function<void(size_t, size_t)> progress = nullptr,
+                                  QueryControl control = {});
+engine::StatusOr<RenderReply> RenderNow(SceneCore& core, const std::string& name, RenderQuery query,
+                                        QueryControl control = {});
+
+}  // namespace vopt::core

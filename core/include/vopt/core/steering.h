@@ -1,0 +1,64 @@
+// The steering pose: a best view a camera can follow from one timestep to
+// the next (docs/design.md "Steering"). Warm-started from the previous pose,
+// it refines that pose's basin, runs the global search too, and moves to the
+// global answer's basin only when it beats the current one by a margin; an
+// optional turn limit and a great-circle path for cameras that animate.
+//
+// Thread safety: stateless; `evaluate` is called from the calling thread.
+// Cancellation is the evaluator's (a CANCELLED batch ends the search).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vopt/core/scene_settings.h"
+#include "vopt/engine/queries.h"
+
+namespace vopt::core {
+
+// Two poses closer than this are one basin.
+inline constexpr double kSameBasinDeg = 10.0;
+
+// How a steering answer moved from the previous pose.
+struct SteeringMove {
+  bool warm = false;             // there was a previous pose (else the global best)
+  engine::Pose previous;         // when warm
+  double moved_deg = 0.0;        // great circle, previous pose to the answer
+  bool switched_basin = false;   // the answer left the previous pose's basin
+  bool turn_limited = false;     // max_turn_deg held the answer back
+  bool searched = true;          // false: kept without a search (identical or unchanged data)
+  std::string reason;            // one line: why it moved (or not)
+  double local_bits = 0.0;       // the refined previous basin's best MI
+  double global_bits = 0.0;      // the global search's best MI
+  double range_bits = 0.0;       // max - min MI over the views the search saw
+  std::vector<engine::Pose> path;  // path_points poses strictly between previous and the answer
+};
+
+struct SteeringAnswer {
+  engine::BestViewAnswer global;  // the global search (and its reference scan, if asked)
+  engine::ViewResult chosen;      // the steering pose's view
+  engine::Pose pose;              // canonical
+  SteeringMove move;
+  int evaluations = 0;            // all views evaluated, the local refinement's included
+};
+
+// With a reference, global.regret is the returned pose's.
+// Without a previous pose: the global search alone (its answer, move.warm
+// false). With one: a local Nelder-Mead from `previous` (no scan, budget
+// min(max_evals, 40)), then the global search with the local answer as a
+// seed, then the choice above. Preconditions: options valid
+// (ValidateOptimiserOptions), steering valid (ValidateSteeringOptions).
+engine::StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
+                                               const engine::OptimiserOptions& options,
+                                               const std::optional<engine::Pose>& previous,
+                                               const SteeringOptions& steering,
+                                               const std::optional<engine::ReferenceOptions>& reference = std::nullopt);
+
+// The pose a fraction t in [0, 1] of the way from a to b along the great
+// circle (canonical); a when a and b are antipodal-free equal.
+engine::Pose Slerp(engine::Pose a, engine::Pose b, double t);
+// n poses strictly between a and b, evenly spaced on the great circle.
+std::vector<engine::Pose> GreatCirclePath(engine::Pose a, engine::Pose b, int n);
+
+}  // namespace vopt::core

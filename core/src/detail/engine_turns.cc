@@ -1,0 +1,28 @@
+#include "detail/engine_turns.h"
+
+namespace vopt::core::detail {
+
+EngineTurns::Turn EngineTurns::Take(bool priority) {
+  std::unique_lock<std::mutex> lock(mu_);
+  const uint64_t ticket = next_ticket_++;
+  auto& queue = priority ? priority_ : ordinary_;
+  queue.push_back(ticket);
+  cv_.wait(lock, [&] {
+    if (busy_) return false;
+    if (!priority_.empty()) return priority_.front() == ticket;
+    return ordinary_.front() == ticket;
+  });
+  queue.pop_front();
+  busy_ = true;
+  return Turn(this);
+}
+
+void EngineTurns::Release() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    busy_ = false;
+  }
+  cv_.notify_all();
+}
+
+}  // namespace vopt::core::detail

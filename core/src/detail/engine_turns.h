@@ -1,0 +1,43 @@
+// The engine, one holder at a time: a caller takes a turn per batch, in
+// arrival order (which, with each scene's worker asking for one batch at a
+// time, is round-robin across scenes); priority turns (landing pushes) go
+// before every ordinary one.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+
+namespace vopt::core::detail {
+
+class EngineTurns {
+ public:
+  class Turn {
+   public:
+    explicit Turn(EngineTurns* owner) : owner_(owner) {}
+    Turn(Turn&& o) noexcept : owner_(o.owner_) { o.owner_ = nullptr; }
+    Turn(const Turn&) = delete;
+    Turn& operator=(const Turn&) = delete;
+    ~Turn() {
+      if (owner_) owner_->Release();
+    }
+
+   private:
+    EngineTurns* owner_;
+  };
+
+  // Blocks until the engine is the caller's.
+  Turn Take(bool priority);
+
+ private:
+  void Release();
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool busy_ = false;
+  uint64_t next_ticket_ = 0;
+  std::deque<uint64_t> priority_, ordinary_;
+};
+
+}  // namespace vopt::core::detail

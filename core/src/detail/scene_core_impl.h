@@ -1,0 +1,155 @@
+// The scene core's state: scenes, their strands, the engine's turns.
+#pragma once
+
+#include <atomic>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "detail/engine_turns.h"
+#include "detail/strand.h"
+#include "detail/value_histogram.h"
+#include "detail/view_cache.h"
+#include "vopt/core/scene_core.h"
+
+namespace vopt::core {
+
+struct Scene {
+  Scene(std::string n, size_t cache_entries) : name(std::move(n)), cache(cache_entries) {}
+  const std::string name;
+  int64_t created_unix_ms = 0;
+
+  mutable std::mutex mu;  // guards everything down to `spare`
+  SceneSettings settings;
+  uint64_t config_version = 0;   // bumped by UpdateScene
+  std::shared_ptr<const engine::ResidentVolume> volume;
+  TimestepInfo info;
+  uint64_t generation = 0;       // timesteps landed
+  std::deque<StepResult> history;
+  std::optional<engine::Pose> last_pose;  // the steering pose
+  uint64_t last_pose_generation = 0;      // the timestep it was found on
+  uint64_t last_pose_config = ~0ull;      // and under which config
+  detail::ValueHistogram histogram;       // the current timestep's (min_change only)
+  std::vector<std::shared_ptr<SteeringSink>> watchers;
+  bool deleted = false;
+  std::vector<float> spare;
+
+  // The scene's worker, and what only it touches.
+  detail::Strand strand;
+  detail::ViewCache cache;
+};
+
+// What a query works on: taken under the scene's lock, used without it.
+struct Snap {
+  std::shared_ptr<const engine::ResidentVolume> volume;
+  SceneSettings settings;
+  uint64_t config_version = 0;
+  uint64_t generation = 0;
+  int64_t step = 0;
+  std::array<double, 3> origin{};
+  std::optional<engine::Pose> last_pose;
+};
+
+class SceneCore::Impl {
+ public:
+  Impl(std::unique_ptr<engine::Engine> e, CoreOptions o) : engine(std::move(e)), options(std::move(o)) {}
+
+  engine::StatusOr<std::shared_ptr<Scene>> Find(const std::string& name) const;
+  static engine::StatusOr<Snap> Take(const Scene& s);
+  static SceneView ViewOf(const Scene& s);  // s.mu held
+  engine::CameraTerms CameraOf(const Snap& snap, const engine::CameraOptions& cam, engine::Pose p) const;
+
+  // A batch evaluator over the scene's cache and the engine's turns, for
+  // the scene's worker. *engine_ms accumulates engine time.
+  engine::BatchEvaluator Evaluator(Scene& s, const Snap& snap, const engine::EvalControl& control,
+                                   CoreOptions::Call kind, double* engine_ms, int* cached);
+
+  // Queues an explicit query on the scene's strand.
+  template <class R>
+  void Submit(const std::string& name, const char* what, QueryControl control, Done<R> done,
+              std::function<engine::StatusOr<R>(Scene&, const Snap&, const engine::EvalControl&)> work);
+
+  void DoLand(const std::shared_ptr<Scene>& s, engine::Volume volume, TimestepMeta meta, const Done<LandReply>& done);
+  // The automatic search of timestep `generation`, on the scene's strand.
+  void AutoSearch(const std::shared_ptr<Scene>& s, uint64_t generation);
+  // The steering pose kept without a search (min_change): measured at the new timestep.
+  void KeepPose(const std::shared_ptr<Scene>& s, uint64_t generation, std::string reason);
+  // Adds r to the history; when `steer` the scene's steering pose becomes
+  // r.pose (if the timestep is still current); notify: to the watchers.
+  void Record(Scene& s, const Snap& snap, StepResult r, bool steer, bool notify);
+  int LiveWatchers(Scene& s);  // s.mu held; drops closed sinks
+
+  const std::unique_ptr<engine::Engine> engine;
+  const CoreOptions options;
+  detail::EngineTurns turns;
+  detail::Strand lander;  // landings, in arrival order
+
+  mutable std::mutex mu;  // guards scenes and retired
+  std::map<std::string, std::shared_ptr<Scene>> scenes;
+  std::vector<std::shared_ptr<Scene>> retired;  // deleted, strands still to join
+
+  std::atomic<bool> draining{false};
+  std::atomic<int> queued{0};
+  struct {
+    std::atomic<uint64_t> queries{0}, queries_failed{0}, queries_rejected{0}, evaluations{0}, cached_views{0};
+    std::atomic<uint64_t> auto_searches{0}, skipped_searches{0};
+  } counters;
+};
+
+// CANCELLED becomes DEADLINE_EXCEEDED when the deadline was the reason.
+engine::Status Explain(const QueryControl& control, engine::Status s);
+engine::EvalControl ToEvalControl(const QueryControl& control);
+int64_t UnixMs();
+double MsSince(std::chrono::steady_clock::time_point t0);
+
+template <class R>
+void SceneCore::Impl::Submit(const std::string& name, const char* what, QueryControl control, Done<R> done,
+                             std::function<engine::StatusOr<R>(Scene&, const Snap&, const engine::EvalControl&)> work) {
+  ++counters.queries;
+  auto found = Find(name);
+  if (!found.ok()) {
+    ++counters.queries_failed;
+    return done(found.status());
+  }
+  std::shared_ptr<Scene> s = std::move(found).value();
+  if (draining) return done(engine::Unavailable("server is draining"));
+  if (auto snap = Take(*s); !snap.ok()) {
+    ++counters.queries_failed;
+    return done(snap.status());
+  }
+  if (queued.fetch_add(1) >= options.max_queued_queries) {
+    --queued;
+    ++counters.queries_rejected;
+    return done(engine::ResourceExhausted(std::string(what) + " refused: " +
+                                          std::to_string(options.max_queued_queries) +
+                                          " queries already waiting or running (--max-concurrent-queries)"));
+  }
+  auto task = [this, s, what, control, done, work = std::move(work)] {
+    auto run = [&]() -> engine::StatusOr<R> {
+      if (control.cancelled && control.cancelled()) {
+        return engine::Cancelled(std::string(what) + " cancelled while queued");
+      }
+      if (std::chrono::system_clock::now() > control.deadline) {
+        return engine::DeadlineExceeded(std::string(what) + ": deadline exceeded while queued");
+      }
+      VOPT_ASSIGN_OR_RETURN(Snap snap, Take(*s));
+      engine::StatusOr<R> r = work(*s, snap, ToEvalControl(control));
+      if (!r.ok()) return Explain(control, r.status());
+      return r;
+    };
+    engine::StatusOr<R> r = run();
+    if (!r.ok()) ++counters.queries_failed;
+    --queued;
+    done(std::move(r));
+  };
+  if (!s->strand.Post(std::move(task))) {
+    --queued;
+    done(engine::Unavailable("server is stopping"));
+  }
+}
+
+}  // namespace vopt::core

@@ -1,0 +1,192 @@
+// The explicit queries: evaluate, best view (the steering pose when warm),
+// map and render, each on its scene's strand, batch by batch through the
+// engine's turns and the scene's view cache.
+#include <algorithm>
+
+#include "detail/scene_core_impl.h"
+#include "vopt/core/scene_core.h"
+
+namespace vopt::core {
+
+using engine::Pose;
+using engine::Status;
+using engine::StatusOr;
+using engine::ViewResult;
+using Clock = std::chrono::steady_clock;
+
+engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, const engine::EvalControl& control,
+                                                  CoreOptions::Call kind, double* engine_ms, int* cached) {
+  return [this, &s, &snap, control, kind, engine_ms, cached](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+    if (control.cancelled && control.cancelled()) return engine::Cancelled("cancelled between batches");
+    const auto& view = snap.settings.view;
+    s.cache.Key(snap.generation, snap.config_version, view.camera.width, view.camera.height);
+    std::vector<ViewResult> out(poses.size());
+    std::vector<Pose> miss;
+    std::vector<size_t> where;
+    for (size_t i = 0; i < poses.size(); ++i) {
+      if (const ViewResult* v = s.cache.Find(poses[i])) {
+        out[i] = *v;
+      } else {
+        miss.push_back(poses[i]);
+        where.push_back(i);
+      }
+    }
+    const int hits = static_cast<int>(poses.size() - miss.size());
+    *cached += hits;
+    counters.cached_views += static_cast<uint64_t>(hits);
+    if (!miss.empty()) {
+      StatusOr<std::vector<ViewResult>> r = engine::Internal("not evaluated");
+      double ms = 0;
+      {
+        auto turn = turns.Take(/*priority=*/false);
+        const auto e0 = Clock::now();
+        r = engine->EvaluateViews(*snap.volume, view, miss, control);
+        ms = MsSince(e0);
+      }
+      *engine_ms += ms;
+      if (options.on_engine_call) options.on_engine_call(kind, ms, miss.size());
+      if (!r.ok()) return r.status();
+      if (r->size() != miss.size()) return engine::Internal("the engine returned a batch of the wrong size");
+      counters.evaluations += miss.size();
+      for (size_t j = 0; j < miss.size(); ++j) {
+        s.cache.Put((*r)[j]);
+        out[where[j]] = std::move((*r)[j]);
+      }
+    }
+    for (auto& v : out) v.camera = CameraOf(snap, view.camera, v.pose);
+    return out;
+  };
+}
+
+void SceneCore::Evaluate(const std::string& name, std::vector<Pose> poses, QueryControl control,
+                         Done<EvaluateReply> done) {
+  Impl* impl = impl_.get();
+  impl->Submit<EvaluateReply>(
+      name, "EvaluateView", std::move(control), std::move(done),
+      [impl, poses = std::move(poses)](Scene& s, const Snap& snap, const engine::EvalControl& c)
+          -> StatusOr<EvaluateReply> {
+        EvaluateReply reply;
+        auto evaluate = impl->Evaluator(s, snap, c, CoreOptions::kEvaluate, &reply.engine_ms, &reply.cached);
+        VOPT_ASSIGN_OR_RETURN(reply.views, evaluate(poses));
+        reply.step = snap.step;
+        return reply;
+      });
+}
+
+void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryControl control,
+                         Done<BestViewReply> done) {
+  Impl* impl = impl_.get();
+  impl->Submit<BestViewReply>(
+      name, "BestView", std::move(control), std::move(done),
+      [impl, query = std::move(query)](Scene& s, const Snap& snap, const engine::EvalControl& c)
+          -> StatusOr<BestViewReply> {
+        const auto t0 = Clock::now();
+        BestViewReply reply;
+        engine::OptimiserOptions opt = engine::ApplyOverrides(snap.settings.optimiser, query.overrides);
+        reply.effective = opt;
+        reply.effective.seeds.clear();
+        opt.seeds = query.seeds;
+        VOPT_RETURN_IF_ERROR(engine::ValidateOptimiserOptions(opt).WithContext("optimiser"));
+        if (query.reference) VOPT_RETURN_IF_ERROR(engine::ValidateReferenceOptions(*query.reference));
+        std::optional<Pose> previous;
+        if (query.warm_start && snap.last_pose) previous = snap.last_pose;
+        reply.warm_started = previous.has_value();
+
+        int cached = 0;
+        auto inner = impl->Evaluator(s, snap, c, CoreOptions::kBestView, &reply.engine_ms, &cached);
+        BestViewProgress prog;
+        prog.max_evals = opt.max_evals;
+        prog.scan_views = opt.starts > 0 ? opt.coarse_views : 0;
+        const bool maximise = opt.objective == engine::Objective::kMaximize;
+        engine::BatchEvaluator evaluate = inner;
+        if (query.progress) {
+          evaluate = [&](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+            auto r = inner(poses);
+            if (!r.ok()) return r;
+            for (const auto& v : *r) {
+              const bool better = maximise ? v.mi.mi_bits > prog.best_bits : v.mi.mi_bits < prog.best_bits;
+              if (!prog.have_best || better) {
+                prog.have_best = true;
+                prog.best_bits = v.mi.mi_bits;
+                prog.best_pose = v.pose;
+              }
+            }
+            prog.evaluations += static_cast<int>(r->size());
+            query.progress(prog);
+            return r;
+          };
+        }
+        VOPT_ASSIGN_OR_RETURN(SteeringAnswer a, SteerBestView(evaluate, opt, previous, snap.settings.steering,
+                                                              query.reference));
+        reply.answer = std::move(a.global);
+        reply.best = a.chosen;
+        reply.best.camera = impl->CameraOf(snap, snap.settings.view.camera, a.pose);
+        reply.pose = a.pose;
+        reply.move = a.move;
+        for (const auto& p : reply.move.path) {
+          reply.path_cameras.push_back(impl->CameraOf(snap, snap.settings.view.camera, p));
+        }
+        reply.evaluations = a.evaluations;
+        reply.step = snap.step;
+
+        StepResult r;
+        r.step = snap.step;
+        r.pose = reply.pose;
+        r.mi_bits = reply.best.mi.mi_bits;
+        r.evaluations = reply.evaluations;
+        r.converged = reply.answer.search.converged;
+        r.elapsed_ms = MsSince(t0);
+        r.unix_ms = UnixMs();
+        r.camera = *reply.best.camera;
+        r.move = reply.move;
+        r.path_cameras = reply.path_cameras;
+        impl->Record(s, snap, std::move(r), /*steer=*/true, /*notify=*/false);
+        return reply;
+      });
+}
+
+void SceneCore::Map(const std::string& name, std::vector<Pose> poses, std::function<void(size_t, size_t)> progress,
+                    QueryControl control, Done<MapReply> done) {
+  Impl* impl = impl_.get();
+  impl->Submit<MapReply>(name, "MapViews", std::move(control), std::move(done),
+                         [impl, poses = std::move(poses), progress = std::move(progress)](
+                             Scene& s, const Snap& snap, const engine::EvalControl& c) -> StatusOr<MapReply> {
+                           if (poses.empty()) return engine::InvalidArgument("map: the view set is empty");
+                           MapReply reply;
+                           int cached = 0;
+                           auto evaluate = impl->Evaluator(s, snap, c, CoreOptions::kMap, &reply.engine_ms, &cached);
+                           VOPT_ASSIGN_OR_RETURN(reply.map, engine::AnswerMap(evaluate, poses, progress));
+                           reply.step = snap.step;
+                           return reply;
+                         });
+}
+
+void SceneCore::Render(const std::string& name, RenderQuery query, QueryControl control, Done<RenderReply> done) {
+  Impl* impl = impl_.get();
+  impl->Submit<RenderReply>(
+      name, "RenderView", std::move(control), std::move(done),
+      [impl, query, name](Scene&, const Snap& snap, const engine::EvalControl& c) -> StatusOr<RenderReply> {
+        engine::ViewConfig view = snap.settings.view;
+        if (query.width > 0) view.camera.width = query.width;
+        if (query.height > 0) view.camera.height = query.height;
+        Pose pose = query.pose;
+        if (query.use_best) {
+          if (!snap.last_pose) return engine::FailedPrecondition("use_best_pose: scene '" + name + "' has no best pose yet");
+          pose = *snap.last_pose;
+        }
+        RenderReply reply;
+        {
+          auto turn = impl->turns.Take(false);
+          const auto e0 = Clock::now();
+          VOPT_ASSIGN_OR_RETURN(reply.image, impl->engine->Render(*snap.volume, view, pose, c));
+          reply.engine_ms = MsSince(e0);
+        }
+        if (impl->options.on_engine_call) impl->options.on_engine_call(CoreOptions::kRender, reply.engine_ms, 1);
+        reply.pose = engine::CanonicalPose(pose);
+        reply.camera = impl->CameraOf(snap, view.camera, pose);
+        reply.step = snap.step;
+        return reply;
+      });
+}
+
+}  // namespace vopt::core

@@ -1,0 +1,62 @@
+#include "vopt/core/scene_settings.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "vopt/engine/metric.h"
+
+namespace vopt::core {
+
+const char* ToString(AutoSearch a) {
+  switch (a) {
+    case AutoSearch::kWhenWatched: return "watched";
+    case AutoSearch::kAlways: return "always";
+    case AutoSearch::kNever: return "never";
+  }
+  return "?";
+}
+
+engine::StatusOr<AutoSearch> ParseAutoSearch(const std::string& s, const std::string& field) {
+  if (s == "watched") return AutoSearch::kWhenWatched;
+  if (s == "always") return AutoSearch::kAlways;
+  if (s == "never") return AutoSearch::kNever;
+  return engine::InvalidArgument(field + " '" + s + "' invalid: expected watched, always or never");
+}
+
+SceneSettings DefaultSceneSettings() {
+  SceneSettings s;
+  auto tf = engine::BuildTransferFunction(s.tf_spec);
+  if (tf.ok()) s.view.tf = std::move(tf).value();
+  return s;
+}
+
+namespace {
+std::string Num(double v) {
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  return o.str();
+}
+}  // namespace
+
+engine::Status ValidateSteeringOptions(const SteeringOptions& s, const std::string& field) {
+  if (!std::isfinite(s.switch_margin) || s.switch_margin < 0 || s.switch_margin > 1) {
+    return engine::InvalidArgument(field + ".switch_margin " + Num(s.switch_margin) +
+                                   " invalid: must be in [0, 1] (a fraction of the MI range)");
+  }
+  if (!std::isfinite(s.max_turn_deg) || s.max_turn_deg < 0 || s.max_turn_deg > 180) {
+    return engine::InvalidArgument(field + ".max_turn_deg " + Num(s.max_turn_deg) +
+                                   " invalid: must be in [0, 180] (0: no limit)");
+  }
+  if (s.path_points < 0 || s.path_points > 64) {
+    return engine::InvalidArgument(field + ".path_points " + std::to_string(s.path_points) +
+                                   " invalid: must be in [0, 64]");
+  }
+  if (!std::isfinite(s.min_change) || s.min_change < 0 || s.min_change > 1) {
+    return engine::InvalidArgument(field + ".min_change " + Num(s.min_change) +
+                                   " invalid: must be in [0, 1] (a total-variation distance; 0: always search)");
+  }
+  return engine::Status::Ok();
+}
+
+}  // namespace vopt::core

@@ -1,0 +1,413 @@
+// The scene core on its own (no transport): scenes and timesteps, identical
+// pushes, the automatic search only while watched, the min_change trigger,
+// the view cache, steering continuity, and the scheduling order across
+// scenes (checked by the order of engine calls, not by timing).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <numbers>
+#include <thread>
+
+#include "status_matchers.h"
+#include "synthetic.h"
+#include "vopt/core/scene_core.h"
+#include "vopt/core/steering.h"
+#include "vopt/engine/engine.h"
+#include "vopt/engine/view_sets.h"
+
+namespace vopt::core {
+namespace {
+
+using engine::Pose;
+using engine::StatusCode;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// The CPU engine, with each call logged (and optionally slowed) so tests can
+// check what ran and in which order.
+class LoggingEngine : public engine::Engine {
+ public:
+  explicit LoggingEngine(std::chrono::milliseconds delay = std::chrono::milliseconds(0)) : delay_(delay) {
+    inner_ = std::move(engine::CreateEngine(engine::EngineKind::kCpu)).value();
+  }
+  engine::EngineKind kind() const override { return inner_->kind(); }
+  std::string description() const override { return "logged " + inner_->description(); }
+  engine::StatusOr<std::shared_ptr<const engine::ResidentVolume>> Upload(const engine::Volume& v,
+                                                                         engine::NanPolicy nan) override {
+    Log("upload");
+    return inner_->Upload(v, nan);
+  }
+  engine::StatusOr<std::vector<engine::ViewResult>> EvaluateViews(const engine::ResidentVolume& v,
+                                                                  const engine::ViewConfig& c,
+                                                                  std::span<const Pose> poses,
+                                                                  const engine::EvalControl& control) override {
+    Log("eval:" + std::to_string(v.nx) + ":" + std::to_string(poses.size()));
+    std::this_thread::sleep_for(delay_);
+    views_ += poses.size();
+    return inner_->EvaluateViews(v, c, poses, control);
+  }
+  engine::StatusOr<engine::JointHistogram> ViewHistogram(const engine::ResidentVolume& v, const engine::ViewConfig& c,
+                                                         Pose p, engine::ViewResult* r) override {
+    return inner_->ViewHistogram(v, c, p, r);
+  }
+  engine::StatusOr<engine::Image> Render(const engine::ResidentVolume& v, const engine::ViewConfig& c, Pose p,
+                                         const engine::EvalControl& control) override {
+    Log("render");
+    return inner_->Render(v, c, p, control);
+  }
+  engine::MemoryInfo Memory() const override { return inner_->Memory(); }
+
+  std::vector<std::string> log() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return log_;
+  }
+  size_t views() const { return views_; }
+
+ private:
+  void Log(std::string s) {
+    std::lock_guard<std::mutex> lock(mu_);
+    log_.push_back(std::move(s));
+  }
+  std::unique_ptr<engine::Engine> inner_;
+  std::chrono::milliseconds delay_;
+  mutable std::mutex mu_;
+  std::vector<std::string> log_;
+  std::atomic<size_t> views_{0};
+};
+
+SceneSettings Small(AutoSearch a = AutoSearch::kNever) {
+  SceneSettings s = DefaultSceneSettings();
+  s.view.camera.width = s.view.camera.height = 32;
+  s.view.metric.value_bins = 64;
+  s.optimiser.coarse_views = 16;
+  s.optimiser.max_evals = 30;
+  s.auto_search = a;
+  return s;
+}
+
+TimestepMeta Meta(int64_t step, uint32_t crc) {
+  TimestepMeta m;
+  m.step = step;
+  m.bytes = 4;
+  m.crc32c = crc;
+  return m;
+}
+
+// Collects the poses a scene streams.
+class Collect : public SteeringSink {
+ public:
+  void OnPose(const std::string&, const StepResult& r) override {
+    std::lock_guard<std::mutex> lock(mu);
+    got.push_back(r);
+    cv.notify_all();
+  }
+  void OnEnd(const engine::Status& s) override {
+    std::lock_guard<std::mutex> lock(mu);
+    ended = true;
+    end_code = s.code();
+    cv.notify_all();
+  }
+  bool closed() const override { return false; }
+  bool WaitFor(size_t n) {
+    std::unique_lock<std::mutex> lock(mu);
+    return cv.wait_for(lock, std::chrono::seconds(60), [&] { return got.size() >= n; });
+  }
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<StepResult> got;
+  bool ended = false;
+  StatusCode end_code = StatusCode::kOk;
+};
+
+struct Fixture {
+  explicit Fixture(std::chrono::milliseconds delay = std::chrono::milliseconds(0)) {
+    auto e = std::make_unique<LoggingEngine>(delay);
+    engine = e.get();
+    core = std::make_unique<SceneCore>(std::move(e), CoreOptions{});
+  }
+  LoggingEngine* engine;
+  std::unique_ptr<SceneCore> core;
+};
+
+TEST(SceneCoreTest, ScenesTimestepsAndQueries) {
+  Fixture f;
+  ASSERT_OK(f.core->CreateScene("a", Small()).status());
+  EXPECT_EQ(f.core->CreateScene("a", Small()).status().code(), StatusCode::kAlreadyExists);
+  EXPECT_EQ(EvaluateNow(*f.core, "a", {{0, 0}}).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(EvaluateNow(*f.core, "zz", {{0, 0}}).status().code(), StatusCode::kNotFound);
+  engine::Volume v = testing::MakeBlobs(16);
+  v.ox = 5;
+  ASSERT_OK_AND_ASSIGN(LandReply land, LandNow(*f.core, "a", v, Meta(3, 1)));
+  EXPECT_FALSE(land.identical);
+  EXPECT_EQ(land.info.meta.step, 3);
+  EXPECT_EQ(land.info.origin[0], 5);
+  ASSERT_OK_AND_ASSIGN(EvaluateReply ev, EvaluateNow(*f.core, "a", {{0.1, 0.2}, {1, -0.3}}));
+  ASSERT_EQ(ev.views.size(), 2u);
+  ASSERT_TRUE(ev.views[0].camera.has_value());
+  EXPECT_EQ(ev.step, 3);
+  ASSERT_OK_AND_ASSIGN(BestViewReply best, BestViewNow(*f.core, "a", {}));
+  EXPECT_FALSE(best.warm_started);
+  EXPECT_GT(best.evaluations, 0);
+  ASSERT_OK_AND_ASSIGN(SceneView view, f.core->GetScene("a"));
+  ASSERT_EQ(view.history.size(), 1u);
+  EXPECT_EQ(view.history[0].step, 3);
+  EXPECT_DOUBLE_EQ(view.history[0].mi_bits, best.best.mi.mi_bits);
+  ASSERT_OK(f.core->DeleteScene("a"));
+  EXPECT_EQ(f.core->GetScene("a").status().code(), StatusCode::kNotFound);
+}
+
+TEST(SceneCoreTest, IdenticalPushKeepsTheResultWithoutUploadOrSearch) {
+  Fixture f;
+  ASSERT_OK(f.core->CreateScene("a", Small(AutoSearch::kAlways)).status());
+  auto sink = std::make_shared<Collect>();
+  ASSERT_OK(f.core->Watch("a", sink, false));
+  const engine::Volume v = testing::MakeBlobs(16);
+  ASSERT_OK(LandNow(*f.core, "a", v, Meta(0, 77)).status());
+  ASSERT_TRUE(sink->WaitFor(1));
+  const size_t views_before = f.engine->views();
+  ASSERT_OK_AND_ASSIGN(LandReply again, LandNow(*f.core, "a", v, Meta(1, 77)));
+  EXPECT_TRUE(again.identical);
+  EXPECT_EQ(again.info.meta.step, 1);
+  ASSERT_TRUE(sink->WaitFor(2));
+  EXPECT_FALSE(sink->got[1].move.searched);
+  EXPECT_EQ(sink->got[1].step, 1);
+  EXPECT_EQ(sink->got[1].pose.theta, sink->got[0].pose.theta);
+  EXPECT_EQ(f.engine->views(), views_before);
+  const auto log = f.engine->log();
+  EXPECT_EQ(std::count(log.begin(), log.end(), "upload"), 1);
+  // A different checksum is a new timestep.
+  ASSERT_OK_AND_ASSIGN(LandReply other, LandNow(*f.core, "a", v, Meta(2, 78)));
+  EXPECT_FALSE(other.identical);
+}
+
+TEST(SceneCoreTest, AutomaticSearchRunsOnlyWhileWatched) {
+  Fixture f;
+  ASSERT_OK(f.core->CreateScene("a", Small(AutoSearch::kWhenWatched)).status());
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(0, 1)).status());
+  ASSERT_TRUE(f.core->WaitIdle(std::chrono::seconds(60)));
+  EXPECT_EQ(f.core->counters().auto_searches, 0u);
+  EXPECT_EQ(f.engine->views(), 0u);
+  auto sink = std::make_shared<Collect>();
+  ASSERT_OK(f.core->Watch("a", sink, false));
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(1, 2)).status());
+  ASSERT_TRUE(sink->WaitFor(1));
+  EXPECT_EQ(sink->got[0].step, 1);
+  EXPECT_TRUE(sink->got[0].move.searched);
+  EXPECT_EQ(f.core->counters().auto_searches, 1u);
+  ASSERT_OK(f.core->DeleteScene("a"));
+  EXPECT_TRUE(sink->ended);
+}
+
+TEST(SceneCoreTest, MinChangeKeepsThePoseWhenTheDataBarelyMoved) {
+  Fixture f;
+  SceneSettings s = Small(AutoSearch::kAlways);
+  s.steering.min_change = 0.05;
+  ASSERT_OK(f.core->CreateScene("a", s).status());
+  auto sink = std::make_shared<Collect>();
+  ASSERT_OK(f.core->Watch("a", sink, false));
+  engine::Volume v = testing::MakeBlobs(16);
+  ASSERT_OK(LandNow(*f.core, "a", v, Meta(0, 1)).status());
+  ASSERT_TRUE(sink->WaitFor(1));
+  for (size_t i = 0; i < v.data.size(); i += 97) v.data[i] *= 1.001f;  // a tiny change
+  ASSERT_OK(LandNow(*f.core, "a", v, Meta(1, 2)).status());
+  ASSERT_TRUE(sink->WaitFor(2));
+  EXPECT_FALSE(sink->got[1].move.searched);
+  EXPECT_NE(sink->got[1].move.reason.find("unchanged"), std::string::npos) << sink->got[1].move.reason;
+  EXPECT_EQ(sink->got[1].evaluations, 1);
+  // A real change searches again.
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeNoisy(16), Meta(2, 3)).status());
+  ASSERT_TRUE(sink->WaitFor(3));
+  EXPECT_TRUE(sink->got[2].move.searched);
+}
+
+TEST(SceneCoreTest, RepeatedQueriesComeFromTheCache) {
+  Fixture f;
+  ASSERT_OK(f.core->CreateScene("a", Small()).status());
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(0, 1)).status());
+  const auto poses = engine::FibonacciViews(40);
+  ASSERT_OK_AND_ASSIGN(MapReply first, MapNow(*f.core, "a", poses));
+  const size_t views = f.engine->views();
+  ASSERT_OK_AND_ASSIGN(MapReply second, MapNow(*f.core, "a", poses));
+  EXPECT_EQ(f.engine->views(), views);
+  ASSERT_EQ(second.map.views.size(), first.map.views.size());
+  for (size_t i = 0; i < poses.size(); ++i) EXPECT_EQ(second.map.views[i].mi.mi_bits, first.map.views[i].mi.mi_bits);
+  ASSERT_OK_AND_ASSIGN(EvaluateReply ev, EvaluateNow(*f.core, "a", {poses[3], {0.123, 0.456}}));
+  EXPECT_EQ(ev.cached, 1);
+  EXPECT_EQ(f.engine->views(), views + 1);
+  // A config change is a new key.
+  SceneSettings s = Small();
+  s.view.metric.value_bins = 32;
+  ASSERT_OK(f.core->UpdateScene("a", s).status());
+  ASSERT_OK_AND_ASSIGN(EvaluateReply after, EvaluateNow(*f.core, "a", {poses[3]}));
+  EXPECT_EQ(after.cached, 0);
+}
+
+TEST(SceneCoreTest, APushToOneSceneLandsWithinOneBatchOfAnotherScenesMap) {
+  Fixture f(std::chrono::milliseconds(30));
+  ASSERT_OK(f.core->CreateScene("big", Small()).status());
+  ASSERT_OK(f.core->CreateScene("small", Small()).status());
+  ASSERT_OK(LandNow(*f.core, "big", testing::MakeBlobs(20), Meta(0, 1)).status());
+  std::atomic<bool> map_done{false};
+  f.core->Map("big", engine::FibonacciViews(64 * 8), nullptr, {}, [&](engine::StatusOr<MapReply> r) {
+    EXPECT_TRUE(r.ok());
+    map_done = true;
+  });
+  // Wait for the map's first batch, then push to the other scene.
+  while (f.engine->log().size() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ASSERT_OK(LandNow(*f.core, "small", testing::MakeBlobs(12), Meta(0, 2)).status());
+  ASSERT_OK(EvaluateNow(*f.core, "small", {{0, 0}}).status());
+  EXPECT_FALSE(map_done.load());
+  const auto log = f.engine->log();
+  // upload(big), map batch 1, at most one more batch, then upload(small), then small's query
+  // before the map ends.
+  auto up = std::find(log.begin() + 1, log.end(), "upload");
+  ASSERT_NE(up, log.end());
+  EXPECT_LE(up - log.begin(), 3) << "the push waited more than one batch";
+  auto ev = std::find(up, log.end(), "eval:12:1");
+  ASSERT_NE(ev, log.end());
+  EXPECT_LE(ev - up, 2) << "the small scene's query waited more than one batch";
+  ASSERT_TRUE(f.core->WaitIdle(std::chrono::seconds(60)));
+  EXPECT_TRUE(map_done.load());
+}
+
+TEST(SceneCoreTest, AnExplicitQueryPreemptsTheAutomaticSearch) {
+  Fixture f(std::chrono::milliseconds(20));
+  ASSERT_OK(f.core->CreateScene("a", Small(AutoSearch::kAlways)).status());
+  auto sink = std::make_shared<Collect>();
+  ASSERT_OK(f.core->Watch("a", sink, false));
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(0, 1)).status());
+  while (f.engine->log().size() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const size_t before = f.engine->log().size();
+  ASSERT_OK(EvaluateNow(*f.core, "a", {{0.777, 0.1}}).status());
+  // The query ran after at most the batch in progress (and no search ran
+  // to the end first: the sink has nothing yet).
+  EXPECT_LE(f.engine->log().size(), before + 2);
+  EXPECT_TRUE(sink->got.empty());
+  ASSERT_TRUE(sink->WaitFor(1));  // the search ran again afterwards
+  EXPECT_EQ(sink->got[0].step, 0);
+}
+
+TEST(SceneCoreTest, DeletingASceneEndsItsQueuedWork) {
+  Fixture f(std::chrono::milliseconds(20));
+  ASSERT_OK(f.core->CreateScene("a", Small()).status());
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(0, 1)).status());
+  std::atomic<int> not_found{0}, done{0};
+  for (int i = 0; i < 4; ++i) {
+    f.core->Map("a", engine::FibonacciViews(128), nullptr, {}, [&](engine::StatusOr<MapReply> r) {
+      if (!r.ok() && r.status().code() == StatusCode::kNotFound) ++not_found;
+      ++done;
+    });
+  }
+  ASSERT_OK(f.core->DeleteScene("a"));
+  while (done < 4) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  EXPECT_GE(not_found.load(), 3);
+}
+
+TEST(SceneCoreTest, DeadlineAndCancelEndAQueryBetweenBatches) {
+  Fixture f(std::chrono::milliseconds(20));
+  ASSERT_OK(f.core->CreateScene("a", Small()).status());
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(0, 1)).status());
+  QueryControl c;
+  c.deadline = std::chrono::system_clock::now() + std::chrono::milliseconds(50);
+  auto r = MapNow(*f.core, "a", engine::FibonacciViews(64 * 20), nullptr, c);
+  EXPECT_EQ(r.status().code(), StatusCode::kDeadlineExceeded) << r.status().message();
+  QueryControl stop;
+  stop.cancelled = [] { return true; };
+  EXPECT_EQ(EvaluateNow(*f.core, "a", {{0, 0}}, stop).status().code(), StatusCode::kCancelled);
+}
+
+TEST(SceneCoreTest, QueueBoundIsResourceExhausted) {
+  auto e = std::make_unique<LoggingEngine>(std::chrono::milliseconds(30));
+  CoreOptions o;
+  o.max_queued_queries = 2;
+  SceneCore core(std::move(e), o);
+  ASSERT_OK(core.CreateScene("a", Small()).status());
+  ASSERT_OK(LandNow(core, "a", testing::MakeBlobs(12), Meta(0, 1)).status());
+  std::atomic<int> exhausted{0}, done{0};
+  for (int i = 0; i < 5; ++i) {
+    core.Map("a", engine::FibonacciViews(64 + i), nullptr, {}, [&](engine::StatusOr<MapReply> r) {
+      if (!r.ok() && r.status().code() == StatusCode::kResourceExhausted) ++exhausted;
+      ++done;
+    });
+  }
+  while (done < 5) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  EXPECT_EQ(exhausted.load(), 3);
+}
+
+// ------------------------------------------------------------ steering
+
+TEST(SteeringTest, SlerpAndPathStayOnTheGreatCircle) {
+  const Pose a{0.2, 0.1}, b{2.0, -0.4};
+  const double total = engine::GreatCircleAngle(a, b);
+  const Pose mid = Slerp(a, b, 0.5);
+  EXPECT_NEAR(engine::GreatCircleAngle(a, mid), total / 2, 1e-9);
+  EXPECT_NEAR(engine::GreatCircleAngle(mid, b), total / 2, 1e-9);
+  const auto path = GreatCirclePath(a, b, 3);
+  ASSERT_EQ(path.size(), 3u);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(engine::GreatCircleAngle(a, path[i]), total * (i + 1) / 4, 1e-9);
+  // Antipodal poses still get a path of the right length.
+  const Pose c{0.3, 0.0}, d{0.3 + std::numbers::pi, 0.0};
+  EXPECT_NEAR(engine::GreatCircleAngle(c, Slerp(c, d, 0.5)), std::numbers::pi / 2, 1e-6);
+}
+
+TEST(SteeringTest, ValidationNamesTheField) {
+  SteeringOptions s;
+  s.switch_margin = -0.1;
+  auto st = ValidateSteeringOptions(s, "config.steering");
+  EXPECT_NE(st.message().find("config.steering.switch_margin -0.1"), std::string::npos) << st.message();
+  s = {};
+  s.path_points = 65;
+  EXPECT_NE(ValidateSteeringOptions(s, "x").message().find("x.path_points 65"), std::string::npos);
+  s = {};
+  s.max_turn_deg = 200;
+  EXPECT_FALSE(ValidateSteeringOptions(s, "x").ok());
+}
+
+// A synthetic objective with two equal peaks, front (theta 0) and back
+// (theta pi): the steering pose stays on the side it started from, and
+// switches only for a clearly better basin.
+engine::BatchEvaluator TwoPeaks(double back_height) {
+  return [back_height](std::span<const Pose> poses) -> engine::StatusOr<std::vector<engine::ViewResult>> {
+    std::vector<engine::ViewResult> out;
+    for (Pose p : poses) {
+      engine::ViewResult v;
+      v.pose = engine::CanonicalPose(p);
+      const double front = engine::GreatCircleAngle(p, {0, 0}), back = engine::GreatCircleAngle(p, {std::numbers::pi, 0});
+      v.mi.mi_bits = 0.5 + 0.2 * std::exp(-front * front / 0.2) + back_height * std::exp(-back * back / 0.2);
+      out.push_back(v);
+    }
+    return out;
+  };
+}
+
+TEST(SteeringTest, KeepsTheBasinAmongEqualPeaksAndSwitchesForABetterOne) {
+  engine::OptimiserOptions o;
+  SteeringOptions s;
+  s.switch_margin = 0.05;
+  // Equal peaks: from near the back, the back is kept.
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer kept, SteerBestView(TwoPeaks(0.2), o, Pose{3.0, 0.1}, s));
+  EXPECT_FALSE(kept.move.switched_basin) << kept.move.reason;
+  EXPECT_LT(engine::GreatCircleAngle(kept.pose, {std::numbers::pi, 0}), 3 * kDeg);
+  EXPECT_LT(kept.move.moved_deg, 15);
+  // A back peak clearly lower: from near the back, it switches to the front.
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer moved, SteerBestView(TwoPeaks(0.1), o, Pose{3.0, 0.1}, s));
+  EXPECT_TRUE(moved.move.switched_basin) << moved.move.reason;
+  EXPECT_LT(engine::GreatCircleAngle(moved.pose, {0, 0}), 3 * kDeg);
+  // The turn limit holds it back, on the great circle.
+  s.max_turn_deg = 30;
+  s.path_points = 2;
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer held, SteerBestView(TwoPeaks(0.1), o, Pose{3.0, 0.1}, s));
+  EXPECT_TRUE(held.move.turn_limited);
+  EXPECT_NEAR(held.move.moved_deg, 30, 0.5);
+  EXPECT_EQ(held.move.path.size(), 2u);
+  // Without a previous pose: the global best.
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer cold, SteerBestView(TwoPeaks(0.1), o, std::nullopt, s));
+  EXPECT_FALSE(cold.move.warm);
+  EXPECT_LT(engine::GreatCircleAngle(cold.pose, {0, 0}), 3 * kDeg);
+}
+
+}  // namespace
+}  // namespace vopt::core
