@@ -27,5 +27,5 @@ set(VOPT_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "vopt .proto root"
 # conversion and the CRC-32C of PushTimestep.
 add_library(vopt_wire src/convert.cc src/crc32c.cc)
 target_include_directories(vopt_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(vopt_wire PUBLIC vopt_proto vopt_engine vopt_io)
+target_link_libraries(vopt_wire PUBLIC vopt_proto vopt_core vopt_engine vopt_io)
 target_compile_options(vopt_wire PRIVATE -Wall -Wextra)

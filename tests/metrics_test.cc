@@ -177,7 +177,7 @@ SceneSettings SmallScene() {
   s.optimiser.max_evals = 16;
   s.optimiser.coarse_views = 8;
   s.optimiser.starts = 1;
-  s.auto_best_view = false;  // counts below are the calls made, nothing more
+  s.auto_search = vopt::core::AutoSearch::kNever;  // counts below are the calls made, nothing more
   return s;
 }
 
@@ -349,7 +349,7 @@ TEST(MetricsTest, AutoBestViewCountsAsSceneWork) {
   auto& server = *started;
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = true;
+  s.auto_search = vopt::core::AutoSearch::kAlways;
   ASSERT_TRUE(c->CreateScene("auto", s).ok());
   const auto v = TestVolume(16);
   ASSERT_TRUE(c->PushTimestep("auto", 3, v.data.data(), DataType::kF32, {v.nx, v.ny, v.nz}).ok());

@@ -416,7 +416,7 @@ TEST(ServiceTest, ChunkedPushEqualsFile) {
   co.chunk_bytes = 1000;  // ~24 chunks
   auto c = std::move(Client::Connect(co)).value();
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   ASSERT_TRUE(c->CreateScene("f", s).ok());
   uint64_t progress_calls = 0;
   auto r = c->PushTimestep("f", 1, raw.data(), DataType::kU16, DimsOf(v), {}, [&](uint64_t, uint64_t) { ++progress_calls; });
@@ -448,7 +448,7 @@ TEST(ServiceTest, CutOffPushLeavesOldTimestep) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   ASSERT_TRUE(c->CreateScene("cut", s).ok());
   const Volume a = TestVolume(20), b = TestVolume(20, 0.2f);
   Push(*c, "cut", 1, a);
@@ -655,7 +655,7 @@ TEST_P(OptimiserFieldTest, QuerySettingOneFieldKeepsTheScenesOthers) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   s.optimiser = SceneOptimiser();
   ASSERT_TRUE(c->CreateScene("f", s).ok());
   Push(*c, "f", 1, TestVolume(16));
@@ -708,7 +708,7 @@ TEST(ServiceTest, QuerySettingNothingUsesTheScenesOptionsExactly) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   s.optimiser = SceneOptimiser();
   ASSERT_TRUE(c->CreateScene("n", s).ok());
   Push(*c, "n", 1, TestVolume(16));
@@ -742,7 +742,7 @@ TEST(ServiceTest, CoarseScanIsMadeInFullAndNelderMeadStillRuns) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   s.optimiser = OptimiserOptions{};  // docs/spec.md defaults: 32 + 68
   ASSERT_TRUE(c->CreateScene("c", s).ok());
   Push(*c, "c", 1, TestVolume(16));
@@ -809,7 +809,7 @@ TEST(ServiceTest, FullQueueAndDeadline) {
   auto server = StartServer(o);
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   s.camera.width = s.camera.height = 64;
   ASSERT_TRUE(c->CreateScene("q", s).ok());
   Push(*c, "q", 1, TestVolume(24));
@@ -850,7 +850,7 @@ TEST(ServiceTest, ConcurrentQueriesDuringPushSeeWholeTimesteps) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   ASSERT_TRUE(c->CreateScene("cc", s).ok());
   const Volume a = TestVolume(22), b = TestVolume(22, 0.25f);
   Push(*c, "cc", 0, a);
@@ -891,7 +891,7 @@ TEST(ServiceTest, HealthFlipsDuringDrain) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   s.camera.width = s.camera.height = 64;
   ASSERT_TRUE(c->CreateScene("d", s).ok());
   Push(*c, "d", 1, TestVolume(24));
@@ -953,7 +953,7 @@ TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   ASSERT_TRUE(c->CreateScene("async", s).ok());
   const Volume v = TestVolume(20);
   {
@@ -1038,7 +1038,7 @@ TEST(ServiceTest, CancelledStreamsAfterFirstMessageLeaveTheServerWhole) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   s.camera.width = s.camera.height = 64;
   ASSERT_TRUE(c->CreateScene("cx", s).ok());
   Push(*c, "cx", 1, TestVolume(24));
@@ -1093,7 +1093,7 @@ TEST(ServiceTest, RenderPastItsDeadlineGivesTheEngineBack) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   ASSERT_TRUE(c->CreateScene("rd", s).ok());
   Push(*c, "rd", 1, TestVolume(24));
   RawStub raw(server->address());
@@ -1224,7 +1224,7 @@ TEST(ServiceTest, DISABLED_CallsDuringDrainAreUnavailable) {
   auto server = StartServer();
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
-  s.auto_best_view = false;
+  s.auto_search = vopt::core::AutoSearch::kNever;
   s.camera.width = s.camera.height = 64;
   ASSERT_TRUE(c->CreateScene("dr", s).ok());
   Push(*c, "dr", 1, TestVolume(24));

@@ -8,7 +8,7 @@ add_library(vopt_cli_lib
   commands.cc
   report.cc)
 target_include_directories(vopt_cli_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(vopt_cli_lib PUBLIC vopt_engine vopt_io vopt_plot CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(vopt_cli_lib PUBLIC vopt_core vopt_engine vopt_io vopt_plot CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(vopt_cli_lib PRIVATE -Wall -Wextra)
 
 add_executable(vopt main.cc)

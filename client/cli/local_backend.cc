@@ -2,9 +2,7 @@
 
 #include <chrono>
 
-#include "vopt/engine/camera_terms.h"
 #include "vopt/engine/io.h"
-#include "vopt/engine/metric.h"
 
 namespace vopt::cli {
 namespace {
@@ -13,21 +11,28 @@ using Clock = std::chrono::steady_clock;
 
 double MsSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
+// The core's one scene.
+constexpr const char* kScene = "local";
+
 }  // namespace
 
 StatusOr<std::unique_ptr<LocalBackend>> LocalBackend::Create(const SceneArgs& scene, std::string* engine_note) {
   std::unique_ptr<LocalBackend> b(new LocalBackend());
   b->scene_ = scene;
-  VOPT_ASSIGN_OR_RETURN(b->engine_, engine::CreateEngine(scene.engine_kind, {}, engine_note));
+  VOPT_ASSIGN_OR_RETURN(auto engine, engine::CreateEngine(scene.engine_kind, {}, engine_note));
+  b->core_ = std::make_unique<core::SceneCore>(std::move(engine), core::CoreOptions{});
+  core::SceneSettings s = core::DefaultSceneSettings();
+  s.tf_spec = scene.tf_spec;
+  s.view = scene.config;
+  s.auto_search = core::AutoSearch::kNever;
+  VOPT_RETURN_IF_ERROR(b->core_->CreateScene(kScene, std::move(s)).status());
   return b;
 }
 
 Status LocalBackend::Load(const engine::Volume& volume, const std::string& name) {
-  auto up = engine_->Upload(volume, scene_.config.metric.nan_policy);
-  if (!up.ok()) return up.status().WithContext(name);
-  volume_ = std::move(up).value();
+  auto landed = core::LandNow(*core_, kScene, volume, core::TimestepMeta{});
+  if (!landed.ok()) return landed.status().WithContext(name);
   name_ = name;
-  origin_ = {volume.ox, volume.oy, volume.oz};
   return Status::Ok();
 }
 
@@ -40,58 +45,46 @@ StatusOr<SceneFacts> LocalBackend::Facts() {
   return f;
 }
 
-StatusOr<std::vector<engine::ViewResult>> LocalBackend::EvaluateWithCameras(std::span<const engine::Pose> poses) {
-  auto r = engine_->EvaluateViews(*volume_, scene_.config, poses);
-  if (r.ok()) {
-    for (auto& v : *r) v.camera = engine::ComputeCameraTerms(scene_.config.camera, *volume_, origin_, v.pose);
-  }
-  return r;
-}
-
-engine::BatchEvaluator LocalBackend::Evaluator(const std::function<void(size_t)>& on_batch) {
-  return [this, on_batch](std::span<const engine::Pose> poses) -> StatusOr<std::vector<engine::ViewResult>> {
-    auto r = EvaluateWithCameras(poses);
-    if (r.ok() && on_batch) on_batch(poses.size());
-    return r;
-  };
-}
-
 StatusOr<std::vector<engine::ViewResult>> LocalBackend::Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) {
   const auto t = Clock::now();
-  auto r = EvaluateWithCameras(poses);
-  meta->engine = engine_->description();
-  meta->elapsed_ms = meta->engine_ms.emplace(MsSince(t));
-  return r;
+  VOPT_ASSIGN_OR_RETURN(core::EvaluateReply r,
+                        core::EvaluateNow(*core_, kScene, std::vector<engine::Pose>(poses.begin(), poses.end())));
+  meta->engine = core_->engine_description();
+  meta->elapsed_ms = MsSince(t);
+  meta->engine_ms = r.engine_ms;
+  return std::move(r.views);
 }
 
 StatusOr<BestReply> LocalBackend::BestView(const BestQuery& query) {
-  engine::OptimiserOptions options = engine::ApplyOverrides(engine::OptimiserOptions{}, query.overrides);
-  options.seeds = query.seeds;
-  VOPT_RETURN_IF_ERROR(engine::ValidateOptimiserOptions(options).WithContext("optimiser"));
-  size_t done = 0;
+  const engine::OptimiserOptions options = engine::ApplyOverrides(engine::OptimiserOptions{}, query.overrides);
   size_t expected = static_cast<size_t>(options.coarse_views) + static_cast<size_t>(options.max_evals);
   if (query.reference) {
     expected += static_cast<size_t>(query.reference->scan_views) +
                 static_cast<size_t>(query.reference->refine_starts) * (query.reference->refine_max_evals + 1);
   }
-  auto evaluate = Evaluator([&](size_t n) {
-    done += n;
-    if (query.progress) query.progress(done, expected);
-  });
+  core::BestViewQuery q;
+  q.overrides = query.overrides;
+  q.seeds = query.seeds;
+  q.warm_start = false;  // a file has no previous pose: always the global best
+  q.reference = query.reference;
+  if (query.progress) {
+    q.progress = [&](const core::BestViewProgress& p) { query.progress(static_cast<size_t>(p.evaluations), expected); };
+  }
   const auto t = Clock::now();
-  VOPT_ASSIGN_OR_RETURN(engine::BestViewAnswer a, engine::AnswerBestView(evaluate, options, query.reference));
+  VOPT_ASSIGN_OR_RETURN(core::BestViewReply a, core::BestViewNow(*core_, kScene, std::move(q)));
   BestReply reply;
-  reply.meta.engine = engine_->description();
+  reply.meta.engine = core_->engine_description();
   reply.meta.elapsed_ms = MsSince(t);
-  reply.search = std::move(a.search);
-  if (a.reference) {
+  reply.meta.engine_ms = a.engine_ms;
+  reply.search = std::move(a.answer.search);
+  if (a.answer.reference) {
     RegretReport g;
-    g.regret = a.regret;
-    g.reference_pose = a.reference->best_pose;
-    g.reference_bits = a.reference->best_bits;
-    g.min_bits = a.reference->min_bits;
-    g.max_bits = a.reference->max_bits;
-    g.evaluations = a.reference->evaluations;
+    g.regret = a.answer.regret;
+    g.reference_pose = a.answer.reference->best_pose;
+    g.reference_bits = a.answer.reference->best_bits;
+    g.min_bits = a.answer.reference->min_bits;
+    g.max_bits = a.answer.reference->max_bits;
+    g.evaluations = a.answer.reference->evaluations;
     g.scan_views = query.reference->scan_views;
     reply.regret = g;
   }
@@ -101,27 +94,31 @@ StatusOr<BestReply> LocalBackend::BestView(const BestQuery& query) {
 StatusOr<MapReply> LocalBackend::Map(const ViewSetSpec& set, const std::function<void(size_t, size_t)>& progress) {
   const auto t = Clock::now();
   MapReply reply;
-  VOPT_ASSIGN_OR_RETURN(reply.map, engine::AnswerMap(Evaluator(nullptr), set.poses, progress));
+  VOPT_ASSIGN_OR_RETURN(core::MapReply m, core::MapNow(*core_, kScene, set.poses, progress));
+  reply.map = std::move(m.map);
   reply.set_name = set.name;
   reply.label = set.name == "fibonacci" ? std::to_string(set.n) : std::to_string(set.n_theta) + "x" + std::to_string(set.n_phi);
-  reply.meta.engine = engine_->description();
+  reply.meta.engine = core_->engine_description();
   reply.meta.elapsed_ms = MsSince(t);
+  reply.meta.engine_ms = m.engine_ms;
   return reply;
 }
 
 StatusOr<std::vector<uint8_t>> LocalBackend::RenderPng(engine::Pose* pose, int width, int height, bool use_best,
                                                        CallMeta* meta) {
   if (use_best) return engine::InvalidArgument("option --best applies to remote render only (a scene's latest best pose)");
-  engine::ViewConfig config = scene_.config;
-  if (width > 0) config.camera.width = width;
-  if (height > 0) config.camera.height = height;
+  core::RenderQuery q;
+  q.pose = *pose;
+  q.width = width;
+  q.height = height;
   const auto t = Clock::now();
-  VOPT_ASSIGN_OR_RETURN(engine::Image img, engine_->Render(*volume_, config, *pose));
-  *pose = engine::CanonicalPose(*pose);
-  meta->camera = engine::ComputeCameraTerms(config.camera, *volume_, origin_, *pose);
-  meta->engine = engine_->description();
-  meta->elapsed_ms = meta->engine_ms.emplace(MsSince(t));
-  return engine::EncodePng(img);
+  VOPT_ASSIGN_OR_RETURN(core::RenderReply r, core::RenderNow(*core_, kScene, q));
+  *pose = r.pose;
+  meta->camera = r.camera;
+  meta->engine = core_->engine_description();
+  meta->elapsed_ms = MsSince(t);
+  meta->engine_ms = r.engine_ms;
+  return engine::EncodePng(r.image);
 }
 
 }  // namespace vopt::cli

@@ -1,13 +1,14 @@
-// Local mode's backend: a volume file, the engine in-process, and the same
-// answers the server gives (vopt/engine/queries.h).
+// Local mode's backend: a volume file as the one scene of an in-process
+// scene core (vopt/core/scene_core.h), so local and remote answers are the
+// same code.
 #pragma once
 
-#include <array>
 #include <memory>
 #include <string>
 
 #include "backend.h"
 #include "flags.h"
+#include "vopt/core/scene_core.h"
 #include "vopt/engine/engine.h"
 
 namespace vopt::cli {
@@ -33,15 +34,10 @@ class LocalBackend : public Backend {
 
  private:
   LocalBackend() = default;
-  engine::BatchEvaluator Evaluator(const std::function<void(size_t)>& on_batch);
-  // Evaluates poses and sets every view's camera terms.
-  StatusOr<std::vector<engine::ViewResult>> EvaluateWithCameras(std::span<const engine::Pose> poses);
 
-  std::unique_ptr<engine::Engine> engine_;
-  std::shared_ptr<const engine::ResidentVolume> volume_;
+  std::unique_ptr<core::SceneCore> core_;
   SceneArgs scene_;
   std::string name_;
-  std::array<double, 3> origin_{};  // the file's origin, for the camera terms
 };
 
 }  // namespace vopt::cli

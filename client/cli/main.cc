@@ -247,7 +247,12 @@ int Main(int argc, char** argv) {
   auto* timestep_opt = push->add_option("--timestep", timestep, "the timestep's number (default: the scene's next)");
   timestep_opt->default_str("next");
   push->add_option("--history", push_flags.history, "per-timestep results the scene keeps (when created)");
-  push->add_flag("--no-auto-best", push_flags.no_auto_best, "no best-view search after each push (when created)");
+  push->add_option("--auto-search", push_flags.auto_search,
+                   "when the server searches after a push: watched (while a watcher is connected), always or never "
+                   "(when created)")
+      ->check(CLI::IsMember({"watched", "always", "never"}))
+      ->default_str("watched");
+  push->add_flag("--no-auto-best", push_flags.no_auto_best, "no best-view search after a push (--auto-search never)");
 
   auto* scenes = app.add_subcommand("scenes", "list a server's scenes");
   OutputFlags scenes_out;

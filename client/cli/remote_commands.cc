@@ -60,7 +60,9 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
     s.metric = scene_args->config.metric;
     s.optimiser = options;
     s.history_size = push.history;
-    s.auto_best_view = !push.no_auto_best;
+    auto when = core::ParseAutoSearch(push.no_auto_best ? "never" : push.auto_search, "--auto-search");
+    if (!when.ok()) return explain(when.status());
+    s.auto_search = *when;
     auto made = cl.CreateScene(remote.scene, s);
     if (!made.ok() && made.status().code() != StatusCode::kAlreadyExists) return explain(made.status());
     created = made.ok();

@@ -9,14 +9,16 @@
 #include <vector>
 
 #include "flags.h"
+#include "vopt/engine/limits.h"
 #include "output.h"
 
 namespace vopt::cli {
 
 struct PushFlags {
   std::optional<int64_t> timestep;  // --timestep N; none: the scene's next step (or 0)
-  int history = 64;
-  bool no_auto_best = false;
+  int history = engine::kDefaultHistorySize;
+  std::string auto_search = "watched";  // --auto-search (when created)
+  bool no_auto_best = false;            // --no-auto-best: auto_search never
 };
 
 int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& volume, const SceneFlags& scene,

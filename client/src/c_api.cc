@@ -118,7 +118,9 @@ int vopt_create_scene(vopt_client* c, const char* scene, const vopt_scene_option
     s.optimiser.max_evals = o->max_evals;
     s.optimiser.coarse_views = o->coarse_views;
     s.optimiser.starts = o->starts;
-    s.auto_best_view = o->auto_best_view != 0;
+    s.auto_search = o->auto_best_view == 0   ? vopt::core::AutoSearch::kNever
+                    : o->auto_best_view == 2 ? vopt::core::AutoSearch::kAlways
+                                             : vopt::core::AutoSearch::kWhenWatched;
   }
   auto r = c->client->CreateScene(scene, s);
   if (!r.ok() && exist_ok && r.status().code() == vopt::engine::StatusCode::kAlreadyExists) return 0;

@@ -48,7 +48,8 @@ wire::SceneSettings ToWire(const SceneSettings& s) {
   w.optimiser = s.optimiser;
   w.optimiser.seeds.clear();
   w.history_size = s.history_size;
-  w.auto_best_view = s.auto_best_view;
+  w.auto_search = s.auto_search;
+  w.steering = s.steering;
   return w;
 }
 
@@ -61,7 +62,8 @@ SceneSettings FromWire(const pb::SceneConfig& c) {
   s.metric = w->view.metric;
   s.optimiser = w->optimiser;
   s.history_size = w->history_size;
-  s.auto_best_view = w->auto_best_view;
+  s.auto_search = w->auto_search;
+  s.steering = w->steering;
   return s;
 }
 
@@ -93,6 +95,7 @@ void CopyStepFields(const Proto& p, StepResult* r) {
   r->elapsed_ms = p.elapsed_ms();
   r->unix_ms = p.unix_ms();
   if (p.has_camera()) r->camera = wire::FromProto(p.camera());
+  if (p.has_move()) r->move = wire::FromProto(p.move(), &r->path_cameras);
 }
 
 SceneInfo FromProto(const pb::Scene& s) {
@@ -135,6 +138,8 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
     b.regret = RegretInfo{g.regret_bits(), g.regret_fraction(), g.angle_deg(), wire::FromProto(g.reference_pose()),
                           g.reference_mi_bits(), g.min_bits(), g.max_bits(), g.reference_evaluations()};
   }
+  if (r.has_move()) b.move = wire::FromProto(r.move(), &b.path_cameras);
+  b.total_evaluations = r.total_evaluations();
   b.info.step = r.step();
   b.info.engine = r.engine();
   b.info.engine_ms = r.engine_ms();

@@ -9,6 +9,7 @@
 
 #include "kernels/march.h"
 #include "vopt/engine/camera_terms.h"
+#include "vopt/engine/limits.h"
 #include "vopt/engine/metric.h"
 
 namespace vopt::engine {
@@ -57,8 +58,8 @@ Status OutOfRange(const std::string& name, double value, const std::string& rule
 Status ValidateViewConfig(const ViewConfig& c) {
   const auto& cam = c.camera;
   const auto& m = c.metric;
-  if (cam.width < 1 || cam.width > 16384) return OutOfRange("width", cam.width, "must be in [1, 16384]");
-  if (cam.height < 1 || cam.height > 16384) return OutOfRange("height", cam.height, "must be in [1, 16384]");
+  if (cam.width < 1 || cam.width > kMaxImageSide) return OutOfRange("width", cam.width, "must be in [1, " + std::to_string(kMaxImageSide) + "]");
+  if (cam.height < 1 || cam.height > kMaxImageSide) return OutOfRange("height", cam.height, "must be in [1, " + std::to_string(kMaxImageSide) + "]");
   if (!(std::isfinite(cam.distance) && cam.distance > 0.0 && cam.distance <= 1e6)) {
     return OutOfRange("distance", cam.distance, "must be in (0, 1e6] bounding radii");
   }

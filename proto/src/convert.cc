@@ -39,13 +39,6 @@ Status KnownEnum(int v, int max, const std::string& field) {
 
 }  // namespace
 
-SceneSettings DefaultSceneSettings() {
-  SceneSettings s;
-  auto tf = engine::BuildTransferFunction(s.tf_spec);
-  if (tf.ok()) s.view.tf = std::move(tf).value();
-  return s;
-}
-
 Status CheckPose(const pb::Pose& p, const std::string& field) {
   VOPT_RETURN_IF_ERROR(Finite(p.theta(), field + ".theta"));
   return Finite(p.phi(), field + ".phi");
@@ -169,13 +162,13 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
   const std::string cf = field + ".camera";
   VOPT_RETURN_IF_ERROR(NonNegative(cam.distance(), cf + ".distance"));
   VOPT_RETURN_IF_ERROR(NonNegative(cam.fov_y_deg(), cf + ".fov_y_deg"));
-  if (cam.width() < 0 || cam.width() > 16384) {
+  if (cam.width() < 0 || cam.width() > engine::kMaxImageSide) {
     return InvalidArgument(cf + ".width " + std::to_string(cam.width()) +
-                           " invalid: must be in [1, 16384] (0: default 256)");
+                           " invalid: must be in [1, " + std::to_string(engine::kMaxImageSide) + "] (0: default 256)");
   }
-  if (cam.height() < 0 || cam.height() > 16384) {
+  if (cam.height() < 0 || cam.height() > engine::kMaxImageSide) {
     return InvalidArgument(cf + ".height " + std::to_string(cam.height()) +
-                           " invalid: must be in [1, 16384] (0: default 256)");
+                           " invalid: must be in [1, " + std::to_string(engine::kMaxImageSide) + "] (0: default 256)");
   }
   if (cam.distance() > 0) s.view.camera.distance = cam.distance();
   if (cam.fov_y_deg() > 0) s.view.camera.fov_y_deg = cam.fov_y_deg();
@@ -229,12 +222,24 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
     Status st = engine::ValidateOptimiserOptions(s.optimiser);
     if (!st.ok()) return st.WithContext(field + ".optimiser");
   }
-  if (c.history_size() < 0 || c.history_size() > 100000) {
-    return InvalidArgument(field + ".history_size " + std::to_string(c.history_size()) +
-                           " invalid: must be in [1, 100000] (0: default 64)");
+  if (c.history_size() < 0 || c.history_size() > engine::kMaxHistorySize) {
+    return InvalidArgument(field + ".history_size " + std::to_string(c.history_size()) + " invalid: must be in [1, " +
+                           std::to_string(engine::kMaxHistorySize) + "] (0: default " +
+                           std::to_string(engine::kDefaultHistorySize) + ")");
   }
   if (c.history_size() > 0) s.history_size = c.history_size();
-  s.auto_best_view = !c.disable_auto_best_view();
+  VOPT_RETURN_IF_ERROR(KnownEnum<int>(c.auto_search(), 2, field + ".auto_search"));
+  s.auto_search = c.auto_search() == pb::AUTO_SEARCH_ALWAYS  ? core::AutoSearch::kAlways
+                  : c.auto_search() == pb::AUTO_SEARCH_NEVER ? core::AutoSearch::kNever
+                                                             : core::AutoSearch::kWhenWatched;
+  if (c.disable_auto_best_view()) s.auto_search = core::AutoSearch::kNever;
+  const auto& st = c.steering();
+  const std::string sf = field + ".steering";
+  if (st.has_switch_margin()) s.steering.switch_margin = st.switch_margin().value();
+  s.steering.max_turn_deg = st.max_turn_deg();
+  s.steering.path_points = st.path_points();
+  s.steering.min_change = st.min_change();
+  VOPT_RETURN_IF_ERROR(core::ValidateSteeringOptions(s.steering, sf));
   return s;
 }
 
@@ -274,7 +279,15 @@ pb::SceneConfig ToProto(const SceneSettings& s) {
   m->set_disable_empty_space_skipping(!e.empty_space_skipping);
   *c.mutable_optimiser() = ToProto(s.optimiser);
   c.set_history_size(s.history_size);
-  c.set_disable_auto_best_view(!s.auto_best_view);
+  c.set_auto_search(s.auto_search == core::AutoSearch::kAlways  ? pb::AUTO_SEARCH_ALWAYS
+                    : s.auto_search == core::AutoSearch::kNever ? pb::AUTO_SEARCH_NEVER
+                                                                : pb::AUTO_SEARCH_WHEN_WATCHED);
+  c.set_disable_auto_best_view(s.auto_search == core::AutoSearch::kNever);
+  auto* st = c.mutable_steering();
+  st->mutable_switch_margin()->set_value(s.steering.switch_margin);
+  st->set_max_turn_deg(s.steering.max_turn_deg);
+  st->set_path_points(s.steering.path_points);
+  st->set_min_change(s.steering.min_change);
   return c;
 }
 
@@ -379,6 +392,40 @@ Status CheckSceneName(const std::string& name, const std::string& field) {
     }
   }
   return Status::Ok();
+}
+
+void ToProto(const core::SteeringMove& m, const std::vector<engine::CameraTerms>& path_cameras, pb::SteeringMove* out) {
+  out->set_warm(m.warm);
+  if (m.warm) ToProto(m.previous, out->mutable_previous());
+  out->set_moved_deg(m.moved_deg);
+  out->set_switched_basin(m.switched_basin);
+  out->set_turn_limited(m.turn_limited);
+  out->set_searched(m.searched);
+  out->set_reason(m.reason);
+  out->set_local_mi_bits(m.local_bits);
+  out->set_global_mi_bits(m.global_bits);
+  out->set_range_bits(m.range_bits);
+  for (const auto& p : m.path) ToProto(p, out->add_path());
+  for (const auto& c : path_cameras) ToProto(c, out->add_path_cameras());
+}
+
+core::SteeringMove FromProto(const pb::SteeringMove& m, std::vector<engine::CameraTerms>* path_cameras) {
+  core::SteeringMove r;
+  r.warm = m.warm();
+  r.previous = FromProto(m.previous());
+  r.moved_deg = m.moved_deg();
+  r.switched_basin = m.switched_basin();
+  r.turn_limited = m.turn_limited();
+  r.searched = m.searched();
+  r.reason = m.reason();
+  r.local_bits = m.local_mi_bits();
+  r.global_bits = m.global_mi_bits();
+  r.range_bits = m.range_bits();
+  for (const auto& p : m.path()) r.path.push_back(FromProto(p));
+  if (path_cameras) {
+    for (const auto& c : m.path_cameras()) path_cameras->push_back(FromProto(c));
+  }
+  return r;
 }
 
 }  // namespace vopt::wire

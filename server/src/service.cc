@@ -3,16 +3,12 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <cmath>
 #include <thread>
 
+#include "core_convert.h"
 #include "status_map.h"
-#include "vopt/engine/camera_terms.h"
 #include "vopt/engine/io.h"
-#include "vopt/engine/metric.h"
-#include "vopt/engine/optimiser.h"
-#include "vopt/engine/queries.h"
-#include "vopt/engine/reference.h"
+#include "vopt/engine/limits.h"
 #include "vopt/engine/view_sets.h"
 
 namespace vopt::server {
@@ -23,24 +19,8 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-// docs/spec.md §2's camera terms of a pose on the snapshot's timestep (its
-// dims, spacing and pushed origin) under camera options cam.
-engine::CameraTerms CameraOf(const Snapshot& snap, const engine::CameraOptions& cam, engine::Pose pose) {
-  return engine::ComputeCameraTerms(cam, *snap.volume, snap.origin, pose);
-}
-
-void AttachCameras(const Snapshot& snap, std::vector<engine::ViewResult>* views) {
-  for (auto& v : *views) v.camera = CameraOf(snap, snap.settings.view.camera, v.pose);
-}
-
 double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-int64_t UnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 // Constant-time comparison of the bearer token.
@@ -57,25 +37,98 @@ grpc::ServerUnaryReactor* FinishNow(grpc::CallbackServerContext* ctx, const Stat
   return r;
 }
 
-// Cancellation and deadline, polled by the engine between evaluations.
-engine::EvalControl MakeControl(grpc::CallbackServerContext* ctx) {
-  engine::EvalControl c;
-  const auto deadline = ctx->deadline();
-  c.cancelled = [ctx, deadline] {
-    return ctx->IsCancelled() || std::chrono::system_clock::now() > deadline;
-  };
+// A unary call's cancellation and deadline (ctx lives until Finish).
+core::QueryControl ControlOf(grpc::CallbackServerContext* ctx) {
+  core::QueryControl c;
+  c.cancelled = [ctx] { return ctx->IsCancelled(); };
+  c.deadline = ctx->deadline();
   return c;
 }
 
-// A CANCELLED from the engine becomes DEADLINE_EXCEEDED when the deadline
-// was the reason.
-Status Explain(std::chrono::system_clock::time_point deadline, Status s) {
-  if (s.code() == engine::StatusCode::kCancelled && std::chrono::system_clock::now() > deadline) {
-    return engine::DeadlineExceeded("deadline exceeded: " + s.message());
-  }
-  return s;
+// A streaming call's: gRPC frees ctx once the reactor's OnDone runs, which a
+// client's cancel brings on while the query may still be queued or running,
+// so the query never touches ctx: the deadline is taken now, a cancel is
+// seen through the stream (kept alive by the query).
+template <class T>
+core::QueryControl ControlOf(grpc::CallbackServerContext* ctx, const std::shared_ptr<WriteStream<T>>& stream) {
+  core::QueryControl c;
+  c.cancelled = [stream] { return stream->closed(); };
+  c.deadline = ctx->deadline();
+  return c;
 }
-Status Explain(grpc::CallbackServerContext* ctx, Status s) { return Explain(ctx->deadline(), std::move(s)); }
+
+Status CheckSeeds(const pb::BestViewRequest& req) {
+  for (int i = 0; i < req.seeds_size(); ++i) {
+    VOPT_RETURN_IF_ERROR(wire::CheckPose(req.seeds(i), "seeds[" + std::to_string(i) + "]"));
+  }
+  return Status::Ok();
+}
+
+// The request's query: its optimiser fields over the scene's, its seeds,
+// warm start and reference scan.
+StatusOr<core::BestViewQuery> QueryOf(const pb::BestViewRequest& req) {
+  VOPT_RETURN_IF_ERROR(CheckSeeds(req));
+  if (req.reference_views() < 0 || req.reference_views() > engine::kMaxReferenceViews) {
+    return engine::InvalidArgument("reference_views " + std::to_string(req.reference_views()) + " invalid: must be in [0, " +
+                                   std::to_string(engine::kMaxReferenceViews) + "] (0: 2000)");
+  }
+  core::BestViewQuery q;
+  VOPT_ASSIGN_OR_RETURN(q.overrides, wire::FromProto(req.optimiser(), "optimiser"));
+  for (const auto& p : req.seeds()) q.seeds.push_back(wire::FromProto(p));
+  q.warm_start = !req.no_warm_start();
+  if (req.reference()) {
+    q.reference.emplace();
+    if (req.reference_views() > 0) q.reference->scan_views = req.reference_views();
+  }
+  return q;
+}
+
+// The map request's view set, checked.
+StatusOr<std::vector<engine::Pose>> PosesOf(const pb::MapViewsRequest& req, pb::MapViewsResponse* resp) {
+  const std::string most = std::to_string(engine::kMaxMapViews);
+  if (req.view_set_case() == pb::MapViewsRequest::kFibonacci) {
+    if (req.fibonacci() < 1 || req.fibonacci() > engine::kMaxMapViews) {
+      return engine::InvalidArgument("fibonacci " + std::to_string(req.fibonacci()) + " invalid: must be in [1, " + most + "]");
+    }
+    resp->set_set_name("fibonacci");
+    resp->set_label(std::to_string(req.fibonacci()));
+    return engine::FibonacciViews(req.fibonacci());
+  }
+  const int nt = req.has_grid() ? req.grid().n_theta() : 36;
+  const int np = req.has_grid() ? req.grid().n_phi() : 36;
+  if (nt < 1 || np < 1 || static_cast<int64_t>(nt) * np > engine::kMaxMapViews) {
+    return engine::InvalidArgument("grid " + std::to_string(nt) + "x" + std::to_string(np) +
+                                   " invalid: each side >= 1, at most " + most + " views");
+  }
+  resp->set_set_name("grid");
+  resp->set_label(std::to_string(nt) + "x" + std::to_string(np));
+  return engine::GridViews(nt, np);
+}
+
+void FillMap(const core::MapReply& r, const std::string& engine, pb::MapViewsResponse* resp) {
+  for (const auto& v : r.map.views) wire::ToProto(v, resp->add_views());
+  resp->set_best_index(r.map.ranking.best);
+  resp->set_worst_index(r.map.ranking.worst);
+  resp->set_step(r.step);
+  resp->set_engine(engine);
+  resp->set_engine_ms(r.engine_ms);
+}
+
+// WatchBestView's stream as the core's sink.
+class WatchSink : public core::SteeringSink {
+ public:
+  explicit WatchSink(std::shared_ptr<WriteStream<pb::SteeringPose>> s) : stream_(std::move(s)) {}
+  void OnPose(const std::string& scene, const core::StepResult& r) override {
+    pb::SteeringPose p;
+    ToProto(scene, r, &p);
+    stream_->Send(std::move(p));
+  }
+  void OnEnd(const Status& s) override { stream_->Close(ToGrpcStatus(s)); }
+  bool closed() const override { return stream_->closed(); }
+
+ private:
+  std::shared_ptr<WriteStream<pb::SteeringPose>> stream_;
+};
 
 }  // namespace
 
@@ -112,21 +165,32 @@ void LatencyRecorder::Fill(pb::LatencyStats* out) const {
 
 // ------------------------------------------------------------ lifecycle
 
-ServiceImpl::ServiceImpl(const ServerOptions& options)
-    : options_(options), executor_(static_cast<size_t>(std::max(1, options.max_concurrent_queries))) {
+ServiceImpl::ServiceImpl(const ServerOptions& options) : options_(options) {
   staging_limits_.max_volume_bytes = options.max_volume_bytes;
   staging_limits_.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
 }
 
-ServiceImpl::~ServiceImpl() { executor_.Stop(); }
+ServiceImpl::~ServiceImpl() {
+  metrics_.SetGaugeSource(nullptr);  // no scrape reads the core from here on
+  core_.reset();                     // its workers report to metrics_
+}
 
 Status ServiceImpl::Init() {
   std::string note;
   auto e = engine::CreateEngine(options_.engine, options_.engine_options, &note);
   if (!e.ok()) return e.status().WithContext("creating the engine");
-  engine_ = std::move(e).value();
-  engine_desc_ = engine_->description();
+  engine_desc_ = (*e)->description();
   if (!note.empty()) spdlog::warn("event=engine_fallback requested={} note=\"{}\"", engine::ToString(options_.engine), note);
+  core::CoreOptions co;
+  co.max_scenes = options_.max_scenes;
+  co.max_queued_queries = std::max(1, options_.max_concurrent_queries);
+  co.on_engine_call = [this](core::CoreOptions::Call call, double ms, size_t) {
+    static constexpr Metrics::EngineCall kKinds[] = {Metrics::kEvaluate, Metrics::kBestView, Metrics::kMap,
+                                                     Metrics::kRender, Metrics::kUpload};
+    metrics_.EngineTime(kKinds[call], ms);
+  };
+  co.begin_work = [this](const std::string& scene) -> std::shared_ptr<void> { return metrics_.BeginWork(scene); };
+  core_ = std::make_unique<core::SceneCore>(std::move(e).value(), std::move(co));
   spdlog::info("event=engine_ready engine=\"{}\"", engine_desc_);
   metrics_.SetGaugeSource([this] { return SampleGauges(); });
   ready_ = true;
@@ -135,19 +199,7 @@ Status ServiceImpl::Init() {
 
 void ServiceImpl::BeginDrain() {
   draining_ = true;
-  std::vector<std::shared_ptr<SceneState>> scenes;
-  {
-    std::lock_guard<std::mutex> lock(scenes_mu_);
-    for (auto& [k, s] : scenes_) scenes.push_back(s);
-  }
-  for (auto& s : scenes) {
-    std::vector<std::shared_ptr<WriteStream<pb::SteeringPose>>> w;
-    {
-      std::lock_guard<std::mutex> lock(s->mu);
-      w.swap(s->watchers);
-    }
-    for (auto& stream : w) stream->Close(grpc::Status(grpc::StatusCode::UNAVAILABLE, "server is draining"));
-  }
+  if (core_) core_->BeginDrain();
 }
 
 bool ServiceImpl::WaitInFlight(std::chrono::milliseconds timeout) {
@@ -156,8 +208,7 @@ bool ServiceImpl::WaitInFlight(std::chrono::milliseconds timeout) {
     if (Clock::now() > until) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  executor_.WaitIdle();
-  return true;
+  return !core_ || core_->WaitIdle(std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()));
 }
 
 Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx) const {
@@ -179,116 +230,13 @@ Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx) const {
   return Status::Ok();
 }
 
-StatusOr<std::shared_ptr<SceneState>> ServiceImpl::FindScene(const std::string& name,
-                                                             const std::string& field) const {
-  VOPT_RETURN_IF_ERROR(wire::CheckSceneName(name, field));
-  std::lock_guard<std::mutex> lock(scenes_mu_);
-  auto it = scenes_.find(name);
-  if (it == scenes_.end()) return engine::NotFound("scene '" + name + "' not found");
-  return it->second;
-}
-
-StatusOr<Snapshot> ServiceImpl::Take(const std::shared_ptr<SceneState>& scene) const {
-  Snapshot s;
-  std::lock_guard<std::mutex> lock(scene->mu);
-  if (scene->deleted) return engine::NotFound("scene '" + scene->name + "' was deleted");
-  if (!scene->volume) {
-    return engine::FailedPrecondition("scene '" + scene->name + "' has no timestep yet: push one first");
-  }
-  s.scene = scene;
-  s.volume = scene->volume;
-  s.settings = scene->settings;
-  s.step = scene->info.step();
-  s.origin = wire::FromProto(scene->info.origin());
-  s.generation = scene->generation;
-  s.last_best = scene->last_best;
-  return s;
-}
-
-void ServiceImpl::FillScene(SceneState& s, pb::Scene* out) const {
-  out->set_name(s.name);
-  *out->mutable_config() = wire::ToProto(s.settings);
-  out->set_has_timestep(s.volume != nullptr);
-  if (s.volume) *out->mutable_current() = s.info;
-  for (const auto& h : s.history) *out->add_history() = h;
-  out->set_engine(engine_desc_);
-  out->set_created_unix_ms(s.created_unix_ms);
-}
-
-void ServiceImpl::Submit(grpc::CallbackServerContext* ctx, grpc::ServerUnaryReactor* reactor,
-                         LatencyRecorder* lat, const char* what, Work work) {
-  const auto t0 = Clock::now();
-  ++in_flight_;
-  ++stats_.queries;
-  auto task = [this, ctx, reactor, lat, what, t0, work = std::move(work)] {
-    Status s;
-    if (ctx->IsCancelled()) {
-      s = engine::Cancelled("cancelled while queued");
-    } else if (std::chrono::system_clock::now() > ctx->deadline()) {
-      s = engine::DeadlineExceeded("deadline exceeded while queued");
-    } else {
-      s = Explain(ctx, work(MakeControl(ctx)));
-    }
-    const double ms = MsSince(t0);
-    if (s.ok()) {
-      lat->Add(ms);
-    } else {
-      ++stats_.queries_failed;
-      spdlog::info("event=query_failed rpc={} code={} ms={:.2f} message=\"{}\"", what,
-                   engine::StatusCodeName(s.code()), ms, s.message());
-    }
-    reactor->Finish(ToGrpcStatus(s));
-    --in_flight_;
-  };
-  if (!executor_.Submit(std::move(task), /*bounded=*/true)) {
-    ++stats_.queries_rejected;
-    --in_flight_;
-    reactor->Finish(ToGrpcStatus(engine::ResourceExhausted(
-        std::string(what) + " refused: " + std::to_string(executor_.max_queued()) +
-        " queries already waiting or running (--max-concurrent-queries)")));
-  }
-}
-
-template <class T>
-void ServiceImpl::SubmitStream(grpc::CallbackServerContext* ctx, std::shared_ptr<WriteStream<T>> stream,
-                               LatencyRecorder* lat, const char* what, Work work) {
-  const auto t0 = Clock::now();
-  ++in_flight_;
-  ++stats_.queries;
-  // gRPC frees ctx (and the request) once the reactor's OnDone runs, which a
-  // client's cancel brings on while this task may still be queued or
-  // running: the task never touches ctx. The deadline is taken now; a cancel
-  // is seen through the stream, which lives as long as the task holds it.
-  const auto deadline = ctx->deadline();
-  auto task = [this, deadline, stream, lat, what, t0, work = std::move(work)] {
-    Status s;
-    if (stream->closed()) {
-      s = engine::Cancelled("cancelled while queued");
-    } else if (std::chrono::system_clock::now() > deadline) {
-      s = engine::DeadlineExceeded("deadline exceeded while queued");
-    } else {
-      engine::EvalControl c;
-      c.cancelled = [stream, deadline] {
-        return stream->closed() || std::chrono::system_clock::now() > deadline;
-      };
-      s = Explain(deadline, work(c));
-    }
-    if (s.ok()) {
-      lat->Add(MsSince(t0));
-    } else {
-      ++stats_.queries_failed;
-      spdlog::info("event=query_failed rpc={} code={} message=\"{}\"", what,
-                   engine::StatusCodeName(s.code()), s.message());
-    }
-    stream->Close(ToGrpcStatus(s));
-    --in_flight_;
-  };
-  if (!executor_.Submit(std::move(task), true)) {
-    ++stats_.queries_rejected;
-    --in_flight_;
-    stream->Close(ToGrpcStatus(engine::ResourceExhausted(
-        std::string(what) + " refused: " + std::to_string(executor_.max_queued()) +
-        " queries already waiting or running (--max-concurrent-queries)")));
+void ServiceImpl::Finished(const char* what, const Status& s, Clock::time_point t0, LatencyRecorder* lat) {
+  const double ms = MsSince(t0);
+  if (s.ok()) {
+    lat->Add(ms);
+  } else {
+    spdlog::info("event=query_failed rpc={} code={} ms={:.2f} message=\"{}\"", what, engine::StatusCodeName(s.code()),
+                 ms, s.message());
   }
 }
 
@@ -300,289 +248,56 @@ grpc::ServerUnaryReactor* ServiceImpl::CreateScene(grpc::CallbackServerContext* 
   if (Status s = wire::CheckSceneName(req->name(), "name"); !s.ok()) return FinishNow(ctx, s);
   auto settings = wire::FromProto(req->config(), "config");
   if (!settings.ok()) return FinishNow(ctx, settings.status());
-  auto scene = std::make_shared<SceneState>();
-  scene->name = req->name();
-  scene->created_unix_ms = UnixMs();
-  scene->settings = std::move(settings).value();
-  {
-    std::lock_guard<std::mutex> lock(scenes_mu_);
-    if (scenes_.count(req->name())) {
-      return FinishNow(ctx, Status(engine::StatusCode::kAlreadyExists, "scene '" + req->name() + "' already exists"));
-    }
-    if (static_cast<int>(scenes_.size()) >= options_.max_scenes) {
-      return FinishNow(ctx, engine::ResourceExhausted("scene '" + req->name() + "' refused: the server already holds " +
-                                                      std::to_string(scenes_.size()) + " scenes (--max-scenes " +
-                                                      std::to_string(options_.max_scenes) + ")"));
-    }
-    scenes_[req->name()] = scene;
-    metrics_.OnSceneCreated(req->name());
-  }
-  {
-    std::lock_guard<std::mutex> lock(scene->mu);
-    FillScene(*scene, resp);
-  }
+  auto view = core_->CreateScene(req->name(), std::move(settings).value());
+  if (!view.ok()) return FinishNow(ctx, view.status());
+  metrics_.OnSceneCreated(req->name());
+  ToProto(*view, engine_desc_, resp);
   spdlog::info("event=scene_created scene={}", req->name());
   return FinishNow(ctx, Status::Ok());
 }
 
-grpc::ServerUnaryReactor* ServiceImpl::GetScene(grpc::CallbackServerContext* ctx,
-                                                const pb::GetSceneRequest* req, pb::Scene* resp) {
+grpc::ServerUnaryReactor* ServiceImpl::GetScene(grpc::CallbackServerContext* ctx, const pb::GetSceneRequest* req,
+                                                pb::Scene* resp) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  auto scene = FindScene(req->name(), "name");
-  if (!scene.ok()) return FinishNow(ctx, scene.status());
-  std::lock_guard<std::mutex> lock((*scene)->mu);
-  FillScene(**scene, resp);
+  if (Status s = wire::CheckSceneName(req->name(), "name"); !s.ok()) return FinishNow(ctx, s);
+  auto view = core_->GetScene(req->name());
+  if (!view.ok()) return FinishNow(ctx, view.status());
+  ToProto(*view, engine_desc_, resp);
   return FinishNow(ctx, Status::Ok());
 }
 
-grpc::ServerUnaryReactor* ServiceImpl::ListScenes(grpc::CallbackServerContext* ctx,
-                                                  const pb::ListScenesRequest*, pb::ListScenesResponse* resp) {
+grpc::ServerUnaryReactor* ServiceImpl::ListScenes(grpc::CallbackServerContext* ctx, const pb::ListScenesRequest*,
+                                                  pb::ListScenesResponse* resp) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  std::vector<std::shared_ptr<SceneState>> scenes;
-  {
-    std::lock_guard<std::mutex> lock(scenes_mu_);
-    for (auto& [k, s] : scenes_) scenes.push_back(s);
-  }
-  for (auto& s : scenes) {
-    std::lock_guard<std::mutex> lock(s->mu);
-    FillScene(*s, resp->add_scenes());
-  }
+  for (const auto& v : core_->ListScenes()) ToProto(v, engine_desc_, resp->add_scenes());
   return FinishNow(ctx, Status::Ok());
 }
 
 grpc::ServerUnaryReactor* ServiceImpl::UpdateScene(grpc::CallbackServerContext* ctx,
                                                    const pb::UpdateSceneRequest* req, pb::Scene* resp) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  auto scene = FindScene(req->name(), "name");
-  if (!scene.ok()) return FinishNow(ctx, scene.status());
+  if (Status s = wire::CheckSceneName(req->name(), "name"); !s.ok()) return FinishNow(ctx, s);
+  auto before = core_->GetScene(req->name());
+  if (!before.ok()) return FinishNow(ctx, before.status());
   auto settings = wire::FromProto(req->config(), "config");
   if (!settings.ok()) return FinishNow(ctx, settings.status());
-  std::lock_guard<std::mutex> lock((*scene)->mu);
-  const bool nan_changed = (*scene)->settings.view.metric.nan_policy != settings->view.metric.nan_policy;
-  (*scene)->settings = std::move(settings).value();
-  while (static_cast<int>((*scene)->history.size()) > (*scene)->settings.history_size) (*scene)->history.pop_front();
-  if (nan_changed) {
-    spdlog::info("event=scene_updated scene={} note=\"nan policy applies from the next push\"", req->name());
-  } else {
-    spdlog::info("event=scene_updated scene={}", req->name());
-  }
-  FillScene(**scene, resp);
+  const bool nan_changed = before->settings.view.metric.nan_policy != settings->view.metric.nan_policy;
+  auto view = core_->UpdateScene(req->name(), std::move(settings).value());
+  if (!view.ok()) return FinishNow(ctx, view.status());
+  spdlog::info("event=scene_updated scene={}{}", req->name(),
+               nan_changed ? " note=\"nan policy applies from the next push\"" : "");
+  ToProto(*view, engine_desc_, resp);
   return FinishNow(ctx, Status::Ok());
 }
 
 grpc::ServerUnaryReactor* ServiceImpl::DeleteScene(grpc::CallbackServerContext* ctx,
                                                    const pb::DeleteSceneRequest* req, pb::DeleteSceneResponse*) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  auto scene = FindScene(req->name(), "name");
-  if (!scene.ok()) return FinishNow(ctx, scene.status());
-  {
-    std::lock_guard<std::mutex> lock(scenes_mu_);
-    scenes_.erase(req->name());
-    metrics_.OnSceneDeleted(req->name());
-  }
-  std::vector<std::shared_ptr<WriteStream<pb::SteeringPose>>> w;
-  {
-    std::lock_guard<std::mutex> lock((*scene)->mu);
-    (*scene)->deleted = true;
-    (*scene)->volume.reset();  // freed once the queries holding it finish
-    (*scene)->spare = std::vector<float>();
-    w.swap((*scene)->watchers);
-  }
-  for (auto& stream : w) stream->Close(grpc::Status::OK);
+  if (Status s = wire::CheckSceneName(req->name(), "name"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = core_->DeleteScene(req->name()); !s.ok()) return FinishNow(ctx, s);
+  metrics_.OnSceneDeleted(req->name());
   spdlog::info("event=scene_deleted scene={}", req->name());
   return FinishNow(ctx, Status::Ok());
-}
-
-// ------------------------------------------------------------ push
-
-class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
- public:
-  PushReactor(ServiceImpl* svc, grpc::CallbackServerContext* ctx, pb::PushTimestepResponse* resp)
-      : svc_(svc), ctx_(ctx), resp_(resp), t0_(Clock::now()) {
-    ++svc_->in_flight_;
-    StartRead(&req_);
-  }
-
-  void OnReadDone(bool ok) override {
-    if (!ok) {
-      End();
-      return;
-    }
-    if (!staged_) {
-      if (!req_.has_header()) {
-        Fail(engine::InvalidArgument("the first PushTimestep message must be the header"));
-        return;
-      }
-      auto scene = svc_->FindScene(req_.header().scene(), "header.scene");
-      if (!scene.ok()) {
-        Fail(scene.status());
-        return;
-      }
-      scene_ = std::move(scene).value();
-      std::vector<float> recycled;
-      {
-        std::lock_guard<std::mutex> lock(scene_->mu);
-        recycled.swap(scene_->spare);
-      }
-      auto staged = StagedPush::Begin(req_.header(), svc_->staging_limits_, &svc_->staging_, &recycled);
-      if (!recycled.empty()) {  // not used: give it back
-        std::lock_guard<std::mutex> lock(scene_->mu);
-        if (scene_->spare.empty()) scene_->spare.swap(recycled);
-      }
-      if (!staged.ok()) {
-        Fail(staged.status());
-        return;
-      }
-      staged_ = std::move(staged).value();
-    } else {
-      if (!req_.has_chunk()) {
-        Fail(engine::InvalidArgument("PushTimestep message after the header must be a chunk, got a second header"));
-        return;
-      }
-      if (Status s = staged_->Append(req_.chunk()); !s.ok()) {
-        Fail(s);
-        return;
-      }
-    }
-    req_.Clear();
-    StartRead(&req_);
-  }
-
-  void OnDone() override {
-    staged_.reset();
-    --svc_->in_flight_;
-    delete this;
-  }
-
- private:
-  void Fail(const Status& s) {
-    staged_.reset();  // frees the buffer now
-    ++svc_->stats_.pushes_failed;
-    spdlog::warn("event=push_failed code={} message=\"{}\"", engine::StatusCodeName(s.code()), s.message());
-    Finish(ToGrpcStatus(s));
-  }
-
-  void End() {
-    if (!staged_) {
-      Fail(engine::InvalidArgument("PushTimestep stream ended before its header"));
-      return;
-    }
-    if (ctx_->IsCancelled()) {
-      Fail(engine::Cancelled("push of step " + std::to_string(staged_->header().step()) + " cancelled after " +
-                             std::to_string(staged_->received()) + " of " + std::to_string(staged_->total()) + " bytes"));
-      return;
-    }
-    auto volume = staged_->Finish();
-    const pb::TimestepHeader header = staged_->header();
-    const uint64_t bytes = staged_->received();
-    staged_.reset();
-    if (!volume.ok()) {
-      Fail(volume.status());
-      return;
-    }
-    // Upload and swap on the executor: pushes are never refused for a full
-    // query queue.
-    auto v = std::make_shared<engine::Volume>(std::move(volume).value());
-    const double receive_ms = MsSince(t0_);
-    const bool queued = svc_->executor_.Submit(
-        [this, v, header, bytes, receive_ms] {
-          const auto l0 = Clock::now();
-          Status s = svc_->LandTimestep(scene_, v.get(), header, resp_);
-          const double land_ms = MsSince(l0);
-          if (s.ok()) {  // keep the buffer for the scene's next push
-            std::lock_guard<std::mutex> lock(scene_->mu);
-            // Left here by engines that copy (CUDA); the CPU engine took it.
-            if (!scene_->deleted && !v->data.empty()) scene_->spare = std::move(v->data);
-          }
-          v->data = std::vector<float>();
-          if (s.ok()) {
-            const double ms = MsSince(t0_);
-            resp_->set_elapsed_ms(ms);
-            resp_->set_receive_ms(receive_ms);
-            resp_->set_land_ms(land_ms);
-            ++svc_->stats_.pushes;
-            svc_->stats_.push_bytes += bytes;
-            svc_->stats_.push.Add(ms);
-            svc_->metrics_.OnTimestepLanded(header.scene(), bytes, ms, land_ms);
-            spdlog::info("event=push scene={} step={} bytes={} ms={:.1f} receive_ms={:.1f} land_ms={:.1f} mb_per_s={:.0f}",
-                         header.scene(), header.step(), bytes, ms, receive_ms, land_ms, bytes / 1e3 / std::max(ms, 1e-3));
-            Finish(grpc::Status::OK);
-          } else {
-            Fail(s);
-          }
-        },
-        /*bounded=*/false);
-    if (!queued) Fail(engine::Unavailable("server is stopping"));
-  }
-
-  ServiceImpl* svc_;
-  grpc::CallbackServerContext* ctx_;
-  pb::PushTimestepResponse* resp_;
-  Clock::time_point t0_;
-  pb::PushTimestepRequest req_;
-  std::shared_ptr<SceneState> scene_;
-  std::unique_ptr<StagedPush> staged_;
-};
-
-grpc::ServerReadReactor<pb::PushTimestepRequest>* ServiceImpl::PushTimestep(grpc::CallbackServerContext* ctx,
-                                                                            pb::PushTimestepResponse* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return new RejectedRead<pb::PushTimestepRequest>(ToGrpcStatus(s));
-  return new PushReactor(this, ctx, resp);
-}
-
-Status ServiceImpl::LandTimestep(const std::shared_ptr<SceneState>& scene, engine::Volume* volume,
-                                 const pb::TimestepHeader& header, pb::PushTimestepResponse* resp) {
-  engine::NanPolicy nan;
-  {
-    std::lock_guard<std::mutex> lock(scene->mu);
-    if (scene->deleted) return engine::NotFound("scene '" + scene->name + "' was deleted during the push");
-    nan = scene->settings.view.metric.nan_policy;
-  }
-  // The CPU engine takes the pushed buffer as its resident copy; the CUDA
-  // engine copies it to the device and leaves it for the next push's spare.
-  auto resident = engine_->UploadOwned(std::move(*volume), nan);
-  if (!resident.ok()) return resident.status().WithContext("step " + std::to_string(header.step()));
-  const auto& r = **resident;
-  pb::TimestepInfo info;
-  info.set_step(header.step());
-  info.set_nx(r.nx);
-  info.set_ny(r.ny);
-  info.set_nz(r.nz);
-  info.set_sx(r.sx);
-  info.set_sy(r.sy);
-  info.set_sz(r.sz);
-  info.set_dtype(header.dtype());
-  info.set_bytes(header.total_bytes());
-  info.set_value_min(r.value_min);
-  info.set_value_max(r.value_max);
-  info.set_nan_nodes(r.nan_nodes);
-  info.set_device_bytes(r.device_bytes);
-  info.set_received_unix_ms(UnixMs());
-  *info.mutable_origin() = header.origin();
-  uint64_t generation;
-  bool auto_best;
-  std::shared_ptr<const engine::ResidentVolume> old;  // released outside the lock
-  {
-    std::lock_guard<std::mutex> lock(scene->mu);
-    old = std::move(scene->volume);
-    scene->volume = std::move(resident).value();  // the atomic swap
-    scene->info = info;
-    generation = ++scene->generation;
-    auto_best = scene->settings.auto_best_view;
-  }
-  *resp->mutable_timestep() = info;
-  // The replaced timestep's storage, if no query still holds it, becomes the
-  // next push's staging buffer (no page faults on a steady stream).
-  std::vector<float> reclaimed = engine_->ReclaimStorage(std::move(old));
-  if (!reclaimed.empty()) {
-    std::lock_guard<std::mutex> lock(scene->mu);
-    if (!scene->deleted && scene->spare.empty()) scene->spare = std::move(reclaimed);
-  }
-  if (auto_best) {
-    executor_.Submit([this, scene, generation, work = metrics_.BeginWork(scene->name)] { AutoBestView(scene, generation); },
-                     false);
-  }
-  return Status::Ok();
 }
 
 // ------------------------------------------------------------ queries
@@ -591,222 +306,55 @@ grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext*
                                                     const pb::EvaluateViewRequest* req,
                                                     pb::EvaluateViewResponse* resp) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  auto scene = FindScene(req->scene(), "scene");
-  if (!scene.ok()) return FinishNow(ctx, scene.status());
-  if (req->poses_size() < 1 || req->poses_size() > 100000) {
+  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return FinishNow(ctx, s);
+  if (req->poses_size() < 1 || req->poses_size() > engine::kMaxEvaluatePoses) {
     return FinishNow(ctx, engine::InvalidArgument("poses has " + std::to_string(req->poses_size()) +
-                                                  " entries: expected 1 to 100000"));
+                                                  " entries: expected 1 to " + std::to_string(engine::kMaxEvaluatePoses)));
   }
+  std::vector<engine::Pose> poses;
   for (int i = 0; i < req->poses_size(); ++i) {
     if (Status s = wire::CheckPose(req->poses(i), "poses[" + std::to_string(i) + "]"); !s.ok()) return FinishNow(ctx, s);
+    poses.push_back(wire::FromProto(req->poses(i)));
   }
-  if (auto snap = Take(*scene); !snap.ok()) return FinishNow(ctx, snap.status());
   auto* reactor = ctx->DefaultReactor();
   const auto t0 = Clock::now();
-  Submit(ctx, reactor, &stats_.evaluate, "EvaluateView",
-         [this, req, resp, scene = *scene, t0](const engine::EvalControl& control) -> Status {
-           VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
-           std::vector<engine::Pose> poses;
-           poses.reserve(req->poses_size());
-           for (const auto& p : req->poses()) poses.push_back(wire::FromProto(p));
-           const auto e0 = Clock::now();
-           VOPT_ASSIGN_OR_RETURN(auto views, engine_->EvaluateViews(*snap.volume, snap.settings.view, poses, control));
-           resp->set_engine_ms(metrics_.EngineTime(Metrics::kEvaluate, MsSince(e0)));
-           stats_.evaluations += views.size();
-           AttachCameras(snap, &views);
-           for (const auto& v : views) wire::ToProto(v, resp->add_views());
-           resp->set_step(snap.step);
-           resp->set_engine(engine_desc_);
-           resp->set_server_ms(MsSince(t0));
-           return Status::Ok();
-         });
+  ++in_flight_;
+  core_->Evaluate(req->scene(), std::move(poses), ControlOf(ctx), [=, this](StatusOr<core::EvaluateReply> r) {
+    Finished("EvaluateView", r.status(), t0, &stats_.evaluate);
+    if (r.ok()) {
+      for (const auto& v : r->views) wire::ToProto(v, resp->add_views());
+      resp->set_engine_ms(r->engine_ms);
+      resp->set_step(r->step);
+      resp->set_engine(engine_desc_);
+      resp->set_server_ms(MsSince(t0));
+    }
+    reactor->Finish(ToGrpcStatus(r.status()));
+    --in_flight_;
+  });
   return reactor;
 }
-
-StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
-    const Snapshot& snap, const pb::BestViewRequest& req, const engine::EvalControl& control,
-    const std::function<void(const pb::BestViewProgress&)>& progress) {
-  if (req.reference_views() < 0 || req.reference_views() > 1000000) {
-    return engine::InvalidArgument("reference_views " + std::to_string(req.reference_views()) +
-                                   " invalid: must be in [0, 1000000] (0: 2000)");
-  }
-  // The scene's options with each field the request sets in its place
-  // (field presence); unset fields keep the scene's.
-  VOPT_ASSIGN_OR_RETURN(engine::OptimiserOptions opt,
-                        wire::MergeOptimiser(snap.settings.optimiser, req.optimiser(), "optimiser"));
-  BestViewOut out;
-  out.effective = opt;
-  out.effective.seeds.clear();
-  for (const auto& p : req.seeds()) opt.seeds.push_back(wire::FromProto(p));
-  if (!req.no_warm_start() && snap.last_best) {
-    opt.seeds.push_back(*snap.last_best);
-    out.warm_started = true;
-  }
-  VOPT_RETURN_IF_ERROR(engine::ValidateOptimiserOptions(opt).WithContext("optimiser"));
-  int evaluations = 0;
-  pb::BestViewProgress prog;
-  prog.set_max_evals(opt.max_evals);
-  prog.set_scan_views(opt.starts > 0 ? opt.coarse_views : 0);
-  bool have_best = false;
-  const bool maximise = opt.objective == engine::Objective::kMaximize;
-  engine::BatchEvaluator evaluate = [&](std::span<const engine::Pose> poses)
-      -> StatusOr<std::vector<engine::ViewResult>> {
-    if (control.cancelled && control.cancelled()) return engine::Cancelled("best-view search cancelled");
-    const auto e0 = Clock::now();
-    auto r = engine_->EvaluateViews(*snap.volume, snap.settings.view, poses, control);
-    out.engine_ms += metrics_.EngineTime(Metrics::kBestView, MsSince(e0));
-    if (r.ok()) {
-      evaluations += static_cast<int>(r->size());
-      stats_.evaluations += r->size();
-      if (progress) {
-        for (const auto& v : *r) {
-          const bool better = maximise ? v.mi.mi_bits > prog.best_mi_bits() : v.mi.mi_bits < prog.best_mi_bits();
-          if (!have_best || better) {
-            have_best = true;
-            prog.set_best_mi_bits(v.mi.mi_bits);
-            wire::ToProto(v.pose, prog.mutable_best_pose());
-          }
-        }
-        prog.set_evaluations(evaluations);
-        progress(prog);
-      }
-    }
-    return r;
-  };
-  std::optional<engine::ReferenceOptions> reference;
-  if (req.reference()) {
-    reference.emplace();
-    if (req.reference_views() > 0) reference->scan_views = req.reference_views();
-  }
-  VOPT_ASSIGN_OR_RETURN(engine::BestViewAnswer answer, engine::AnswerBestView(evaluate, opt, reference));
-  out.result = std::move(answer.search);
-  AttachCameras(snap, &out.result.views);
-  out.result.best.camera = CameraOf(snap, snap.settings.view.camera, out.result.best.pose);
-  if (answer.reference) {
-    const engine::ReferenceResult& ref = *answer.reference;
-    out.has_regret = true;
-    out.regret.set_regret_bits(answer.regret.bits);
-    out.regret.set_regret_fraction(answer.regret.fraction);
-    out.regret.set_angle_deg(answer.regret.angle_deg);
-    wire::ToProto(ref.best_pose, out.regret.mutable_reference_pose());
-    out.regret.set_reference_mi_bits(ref.best_bits);
-    out.regret.set_min_bits(ref.min_bits);
-    out.regret.set_max_bits(ref.max_bits);
-    out.regret.set_reference_evaluations(ref.evaluations);
-  }
-  return out;
-}
-
-void ServiceImpl::RecordBest(const Snapshot& snap, const BestViewOut& out, double elapsed_ms, bool notify) {
-  pb::StepResult r;
-  r.set_step(snap.step);
-  wire::ToProto(out.result.pose, r.mutable_pose());
-  r.set_mi_bits(out.result.best.mi.mi_bits);
-  r.set_evaluations(out.result.evaluations);
-  r.set_converged(out.result.converged);
-  r.set_elapsed_ms(elapsed_ms);
-  r.set_unix_ms(UnixMs());
-  wire::ToProto(out.result.best.camera ? *out.result.best.camera
-                                       : CameraOf(snap, snap.settings.view.camera, out.result.pose),
-                r.mutable_camera());
-  std::vector<std::shared_ptr<WriteStream<pb::SteeringPose>>> watchers;
-  {
-    std::lock_guard<std::mutex> lock(snap.scene->mu);
-    if (snap.scene->deleted) return;
-    if (snap.scene->generation == snap.generation) snap.scene->last_best = out.result.pose;
-    auto& h = snap.scene->history;
-    auto it = std::find_if(h.begin(), h.end(), [&](const pb::StepResult& x) { return x.step() == snap.step; });
-    if (it != h.end()) {
-      *it = r;
-    } else {
-      h.push_back(r);
-      while (static_cast<int>(h.size()) > snap.scene->settings.history_size) h.pop_front();
-    }
-    if (notify) {
-      auto& w = snap.scene->watchers;
-      w.erase(std::remove_if(w.begin(), w.end(), [](const auto& s) { return s->closed(); }), w.end());
-      watchers = w;
-    }
-  }
-  if (!notify) return;
-  pb::SteeringPose pose;
-  pose.set_scene(snap.scene->name);
-  pose.set_step(r.step());
-  *pose.mutable_pose() = r.pose();
-  pose.set_mi_bits(r.mi_bits());
-  pose.set_evaluations(r.evaluations());
-  pose.set_converged(r.converged());
-  pose.set_elapsed_ms(r.elapsed_ms());
-  pose.set_unix_ms(r.unix_ms());
-  *pose.mutable_camera() = r.camera();
-  for (auto& w : watchers) w->Send(pose);
-}
-
-void ServiceImpl::AutoBestView(std::shared_ptr<SceneState> scene, uint64_t generation) {
-  auto snap = Take(scene);
-  if (!snap.ok() || snap->generation != generation) return;  // a newer step has its own search
-  const auto t0 = Clock::now();
-  pb::BestViewRequest req;
-  engine::EvalControl control;
-  control.cancelled = [this, scene, generation] {
-    std::lock_guard<std::mutex> lock(scene->mu);
-    return scene->deleted || draining_.load();
-  };
-  auto out = RunBestView(*snap, req, control, nullptr);
-  if (!out.ok()) {
-    spdlog::warn("event=auto_best_view_failed scene={} step={} message=\"{}\"", scene->name, snap->step,
-                 out.status().message());
-    return;
-  }
-  const double ms = MsSince(t0);
-  stats_.best.Add(ms);
-  RecordBest(*snap, *out, ms, /*notify=*/true);
-  spdlog::info("event=steering_pose scene={} step={} theta={:.4f} phi={:.4f} mi_bits={:.4f} evals={} ms={:.1f}",
-               scene->name, snap->step, out->result.pose.theta, out->result.pose.phi, out->result.best.mi.mi_bits,
-               out->result.evaluations, ms);
-}
-
-namespace {
-void FillBestResponse(const ServiceImpl::BestViewOut& out, bool omit_views, pb::BestViewResponse* resp) {
-  const engine::BestViewResult& r = out.result;
-  wire::ToProto(r.pose, resp->mutable_pose());
-  wire::ToProto(r.best, resp->mutable_best());
-  resp->set_evaluations(r.evaluations);
-  resp->set_scan_evaluations(r.scan_evaluations);
-  *resp->mutable_effective_options() = wire::ToProto(out.effective);
-  resp->set_starts(r.starts);
-  resp->set_converged(r.converged);
-  if (!omit_views) {
-    for (const auto& v : r.views) wire::ToProto(v, resp->add_views());
-  }
-  resp->set_engine_ms(out.engine_ms);
-  resp->set_warm_started(out.warm_started);
-  if (out.has_regret) *resp->mutable_regret() = out.regret;
-}
-}  // namespace
 
 grpc::ServerUnaryReactor* ServiceImpl::BestView(grpc::CallbackServerContext* ctx, const pb::BestViewRequest* req,
                                                 pb::BestViewResponse* resp) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  auto scene = FindScene(req->scene(), "scene");
-  if (!scene.ok()) return FinishNow(ctx, scene.status());
-  for (int i = 0; i < req->seeds_size(); ++i) {
-    if (Status s = wire::CheckPose(req->seeds(i), "seeds[" + std::to_string(i) + "]"); !s.ok()) return FinishNow(ctx, s);
-  }
-  if (auto snap = Take(*scene); !snap.ok()) return FinishNow(ctx, snap.status());
+  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return FinishNow(ctx, s);
+  auto query = QueryOf(*req);
+  if (!query.ok()) return FinishNow(ctx, query.status());
   auto* reactor = ctx->DefaultReactor();
   const auto t0 = Clock::now();
-  Submit(ctx, reactor, &stats_.best, "BestView",
-         [this, req, resp, scene = *scene, t0](const engine::EvalControl& control) -> Status {
-           VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
-           VOPT_ASSIGN_OR_RETURN(BestViewOut out, RunBestView(snap, *req, control, nullptr));
-           FillBestResponse(out, req->omit_views(), resp);
-           resp->set_step(snap.step);
-           resp->set_engine(engine_desc_);
-           resp->set_server_ms(MsSince(t0));
-           RecordBest(snap, out, MsSince(t0), false);
-           return Status::Ok();
-         });
+  const bool omit = req->omit_views();
+  ++in_flight_;
+  core_->BestView(req->scene(), std::move(query).value(), ControlOf(ctx),
+                  [=, this](StatusOr<core::BestViewReply> r) {
+                    Finished("BestView", r.status(), t0, &stats_.best);
+                    if (r.ok()) {
+                      ToProto(*r, omit, resp);
+                      resp->set_engine(engine_desc_);
+                      resp->set_server_ms(MsSince(t0));
+                    }
+                    reactor->Finish(ToGrpcStatus(r.status()));
+                    --in_flight_;
+                  });
   return reactor;
 }
 
@@ -814,110 +362,59 @@ grpc::ServerWriteReactor<pb::BestViewEvent>* ServiceImpl::BestViewStream(grpc::C
                                                                          const pb::BestViewRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::BestViewEvent>(ToGrpcStatus(s)); };
   if (Status s = Admit(ctx); !s.ok()) return reject(s);
-  auto scene = FindScene(req->scene(), "scene");
-  if (!scene.ok()) return reject(scene.status());
-  for (int i = 0; i < req->seeds_size(); ++i) {
-    if (Status s = wire::CheckPose(req->seeds(i), "seeds[" + std::to_string(i) + "]"); !s.ok()) return reject(s);
-  }
-  if (auto snap = Take(*scene); !snap.ok()) return reject(snap.status());
+  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return reject(s);
+  auto query = QueryOf(*req);
+  if (!query.ok()) return reject(query.status());
   auto stream = WriteStream<pb::BestViewEvent>::Create(16);
+  query->progress = [stream](const core::BestViewProgress& p) {
+    pb::BestViewEvent e;
+    auto* g = e.mutable_progress();
+    g->set_evaluations(p.evaluations);
+    g->set_max_evals(p.max_evals);
+    g->set_scan_views(p.scan_views);
+    if (p.have_best) {
+      wire::ToProto(p.best_pose, g->mutable_best_pose());
+      g->set_best_mi_bits(p.best_bits);
+    }
+    stream->Send(std::move(e), /*replace_last=*/true);
+  };
   const auto t0 = Clock::now();
-  SubmitStream<pb::BestViewEvent>(
-      ctx, stream, &stats_.best, "BestViewStream",
-      // A copy: *req goes with the call, which a cancel may end mid-search.
-      [this, req = std::make_shared<const pb::BestViewRequest>(*req), stream, scene = *scene,
-       t0](const engine::EvalControl& control) -> Status {
-        VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
-        auto progress = [&](const pb::BestViewProgress& p) {
-          pb::BestViewEvent e;
-          *e.mutable_progress() = p;
-          stream->Send(std::move(e), /*replace_last=*/true);
-        };
-        VOPT_ASSIGN_OR_RETURN(BestViewOut out, RunBestView(snap, *req, control, progress));
-        pb::BestViewEvent e;
-        auto* resp = e.mutable_result();
-        FillBestResponse(out, req->omit_views(), resp);
-        resp->set_step(snap.step);
-        resp->set_engine(engine_desc_);
-        resp->set_server_ms(MsSince(t0));
-        RecordBest(snap, out, MsSince(t0), false);
-        stream->Send(std::move(e));
-        return Status::Ok();
-      });
+  const bool omit = req->omit_views();
+  ++in_flight_;
+  core_->BestView(req->scene(), std::move(query).value(), ControlOf(ctx, stream),
+                  [=, this](StatusOr<core::BestViewReply> r) {
+                    Finished("BestViewStream", r.status(), t0, &stats_.best);
+                    if (r.ok()) {
+                      pb::BestViewEvent e;
+                      ToProto(*r, omit, e.mutable_result());
+                      e.mutable_result()->set_engine(engine_desc_);
+                      e.mutable_result()->set_server_ms(MsSince(t0));
+                      stream->Send(std::move(e));
+                    }
+                    stream->Close(ToGrpcStatus(r.status()));
+                    --in_flight_;
+                  });
   return stream.get();
 }
-
-Status ServiceImpl::RunMap(const Snapshot& snap, const pb::MapViewsRequest& req, const engine::EvalControl& control,
-                           pb::MapViewsResponse* resp, const std::function<void(int64_t, int64_t)>& progress) {
-  std::vector<engine::Pose> poses;
-  if (req.view_set_case() == pb::MapViewsRequest::kFibonacci) {
-    poses = engine::FibonacciViews(req.fibonacci());
-    resp->set_set_name("fibonacci");
-    resp->set_label(std::to_string(req.fibonacci()));
-  } else {
-    const int nt = req.has_grid() ? req.grid().n_theta() : 36;
-    const int np = req.has_grid() ? req.grid().n_phi() : 36;
-    poses = engine::GridViews(nt, np);
-    resp->set_set_name("grid");
-    resp->set_label(std::to_string(nt) + "x" + std::to_string(np));
-  }
-  double engine_ms = 0;
-  engine::BatchEvaluator evaluate = [&](std::span<const engine::Pose> batch)
-      -> StatusOr<std::vector<engine::ViewResult>> {
-    if (control.cancelled && control.cancelled()) return engine::Cancelled("map cancelled");
-    const auto e0 = Clock::now();
-    auto views = engine_->EvaluateViews(*snap.volume, snap.settings.view, batch, control);
-    engine_ms += metrics_.EngineTime(Metrics::kMap, MsSince(e0));
-    if (views.ok()) stats_.evaluations += views->size();
-    return views;
-  };
-  std::function<void(size_t, size_t)> on_batch;
-  if (progress) on_batch = [&](size_t d, size_t n) { progress(static_cast<int64_t>(d), static_cast<int64_t>(n)); };
-  VOPT_ASSIGN_OR_RETURN(engine::MapAnswer map, engine::AnswerMap(evaluate, poses, on_batch));
-  AttachCameras(snap, &map.views);
-  for (const auto& v : map.views) wire::ToProto(v, resp->add_views());
-  const int best = map.ranking.best, worst = map.ranking.worst;
-  resp->set_best_index(best);
-  resp->set_worst_index(worst);
-  resp->set_step(snap.step);
-  resp->set_engine(engine_desc_);
-  resp->set_engine_ms(engine_ms);
-  return Status::Ok();
-}
-
-namespace {
-Status CheckMapRequest(const pb::MapViewsRequest& req) {
-  if (req.view_set_case() == pb::MapViewsRequest::kFibonacci) {
-    if (req.fibonacci() < 1 || req.fibonacci() > 1000000) {
-      return engine::InvalidArgument("fibonacci " + std::to_string(req.fibonacci()) + " invalid: must be in [1, 1000000]");
-    }
-  } else if (req.has_grid()) {
-    const auto& g = req.grid();
-    if (g.n_theta() < 1 || g.n_phi() < 1 || static_cast<int64_t>(g.n_theta()) * g.n_phi() > 1000000) {
-      return engine::InvalidArgument("grid " + std::to_string(g.n_theta()) + "x" + std::to_string(g.n_phi()) +
-                                     " invalid: each side >= 1, at most 1000000 views");
-    }
-  }
-  return Status::Ok();
-}
-}  // namespace
 
 grpc::ServerUnaryReactor* ServiceImpl::MapViews(grpc::CallbackServerContext* ctx, const pb::MapViewsRequest* req,
                                                 pb::MapViewsResponse* resp) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  auto scene = FindScene(req->scene(), "scene");
-  if (!scene.ok()) return FinishNow(ctx, scene.status());
-  if (Status s = CheckMapRequest(*req); !s.ok()) return FinishNow(ctx, s);
-  if (auto snap = Take(*scene); !snap.ok()) return FinishNow(ctx, snap.status());
+  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return FinishNow(ctx, s);
+  auto poses = PosesOf(*req, resp);
+  if (!poses.ok()) return FinishNow(ctx, poses.status());
   auto* reactor = ctx->DefaultReactor();
   const auto t0 = Clock::now();
-  Submit(ctx, reactor, &stats_.map, "MapViews",
-         [this, req, resp, scene = *scene, t0](const engine::EvalControl& control) -> Status {
-           VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
-           VOPT_RETURN_IF_ERROR(RunMap(snap, *req, control, resp, nullptr));
-           resp->set_server_ms(MsSince(t0));
-           return Status::Ok();
-         });
+  ++in_flight_;
+  core_->Map(req->scene(), std::move(poses).value(), nullptr, ControlOf(ctx), [=, this](StatusOr<core::MapReply> r) {
+    Finished("MapViews", r.status(), t0, &stats_.map);
+    if (r.ok()) {
+      FillMap(*r, engine_desc_, resp);
+      resp->set_server_ms(MsSince(t0));
+    }
+    reactor->Finish(ToGrpcStatus(r.status()));
+    --in_flight_;
+  });
   return reactor;
 }
 
@@ -925,70 +422,75 @@ grpc::ServerWriteReactor<pb::MapViewsEvent>* ServiceImpl::MapViewsStream(grpc::C
                                                                          const pb::MapViewsRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::MapViewsEvent>(ToGrpcStatus(s)); };
   if (Status s = Admit(ctx); !s.ok()) return reject(s);
-  auto scene = FindScene(req->scene(), "scene");
-  if (!scene.ok()) return reject(scene.status());
-  if (Status s = CheckMapRequest(*req); !s.ok()) return reject(s);
-  if (auto snap = Take(*scene); !snap.ok()) return reject(snap.status());
+  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return reject(s);
+  auto head = std::make_shared<pb::MapViewsResponse>();  // set name and label
+  auto poses = PosesOf(*req, head.get());
+  if (!poses.ok()) return reject(poses.status());
   auto stream = WriteStream<pb::MapViewsEvent>::Create(16);
+  auto progress = [stream](size_t done, size_t total) {
+    pb::MapViewsEvent p;
+    p.mutable_progress()->set_done(static_cast<int64_t>(done));
+    p.mutable_progress()->set_total(static_cast<int64_t>(total));
+    stream->Send(std::move(p), true);
+  };
   const auto t0 = Clock::now();
-  SubmitStream<pb::MapViewsEvent>(
-      ctx, stream, &stats_.map, "MapViewsStream",
-      [this, req = std::make_shared<const pb::MapViewsRequest>(*req), stream, scene = *scene,
-       t0](const engine::EvalControl& control) -> Status {
-        VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
-        pb::MapViewsEvent e;
-        auto* resp = e.mutable_result();
-        VOPT_RETURN_IF_ERROR(RunMap(snap, *req, control, resp, [&](int64_t done, int64_t total) {
-          pb::MapViewsEvent p;
-          p.mutable_progress()->set_done(done);
-          p.mutable_progress()->set_total(total);
-          stream->Send(std::move(p), true);
-        }));
-        resp->set_server_ms(MsSince(t0));
-        stream->Send(std::move(e));
-        return Status::Ok();
-      });
+  ++in_flight_;
+  core_->Map(req->scene(), std::move(poses).value(), progress, ControlOf(ctx, stream),
+             [=, this](StatusOr<core::MapReply> r) {
+               Finished("MapViewsStream", r.status(), t0, &stats_.map);
+               if (r.ok()) {
+                 pb::MapViewsEvent e;
+                 auto* resp = e.mutable_result();
+                 *resp = *head;
+                 FillMap(*r, engine_desc_, resp);
+                 resp->set_server_ms(MsSince(t0));
+                 stream->Send(std::move(e));
+               }
+               stream->Close(ToGrpcStatus(r.status()));
+               --in_flight_;
+             });
   return stream.get();
 }
 
 grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* ctx, const pb::RenderViewRequest* req,
                                                   pb::RenderViewResponse* resp) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  auto scene = FindScene(req->scene(), "scene");
-  if (!scene.ok()) return FinishNow(ctx, scene.status());
+  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return FinishNow(ctx, s);
   if (Status s = wire::CheckPose(req->pose(), "pose"); !s.ok()) return FinishNow(ctx, s);
-  if (req->width() < 0 || req->width() > 16384 || req->height() < 0 || req->height() > 16384) {
+  const int most = engine::kMaxImageSide;
+  if (req->width() < 0 || req->width() > most || req->height() < 0 || req->height() > most) {
     return FinishNow(ctx, engine::InvalidArgument("width x height " + std::to_string(req->width()) + "x" +
-                                                  std::to_string(req->height()) +
-                                                  " invalid: each in [1, 16384] (0: the scene's)"));
+                                                  std::to_string(req->height()) + " invalid: each in [1, " +
+                                                  std::to_string(most) + "] (0: the scene's)"));
   }
-  if (auto snap = Take(*scene); !snap.ok()) return FinishNow(ctx, snap.status());
+  core::RenderQuery q;
+  q.pose = wire::FromProto(req->pose());
+  q.use_best = req->use_best_pose();
+  q.width = req->width();
+  q.height = req->height();
   auto* reactor = ctx->DefaultReactor();
-  Submit(ctx, reactor, &stats_.render, "RenderView",
-         [this, req, resp, scene = *scene](const engine::EvalControl& control) -> Status {
-           VOPT_ASSIGN_OR_RETURN(Snapshot snap, Take(scene));
-           engine::ViewConfig view = snap.settings.view;
-           if (req->width() > 0) view.camera.width = req->width();
-           if (req->height() > 0) view.camera.height = req->height();
-           engine::Pose pose = wire::FromProto(req->pose());
-           if (req->use_best_pose()) {
-             if (!snap.last_best) {
-               return engine::FailedPrecondition("use_best_pose: scene '" + snap.scene->name + "' has no best pose yet");
-             }
-             pose = *snap.last_best;
-           }
-           const auto e0 = Clock::now();
-           VOPT_ASSIGN_OR_RETURN(engine::Image img, engine_->Render(*snap.volume, view, pose, control));
-           resp->set_engine_ms(metrics_.EngineTime(Metrics::kRender, MsSince(e0)));
-           VOPT_ASSIGN_OR_RETURN(auto png, engine::EncodePng(img));
-           resp->set_png(png.data(), png.size());
-           resp->set_width(img.width);
-           resp->set_height(img.height);
-           wire::ToProto(engine::CanonicalPose(pose), resp->mutable_pose());
-           wire::ToProto(CameraOf(snap, view.camera, pose), resp->mutable_camera());
-           resp->set_step(snap.step);
-           return Status::Ok();
-         });
+  const auto t0 = Clock::now();
+  ++in_flight_;
+  core_->Render(req->scene(), q, ControlOf(ctx), [=, this](StatusOr<core::RenderReply> r) {
+    Status s = r.status();
+    if (r.ok()) {
+      auto png = engine::EncodePng(r->image);
+      if (png.ok()) {
+        resp->set_png(png->data(), png->size());
+        resp->set_width(r->image.width);
+        resp->set_height(r->image.height);
+        resp->set_engine_ms(r->engine_ms);
+        wire::ToProto(r->pose, resp->mutable_pose());
+        wire::ToProto(r->camera, resp->mutable_camera());
+        resp->set_step(r->step);
+      } else {
+        s = png.status();
+      }
+    }
+    Finished("RenderView", s, t0, &stats_.render);
+    reactor->Finish(ToGrpcStatus(s));
+    --in_flight_;
+  });
   return reactor;
 }
 
@@ -996,29 +498,12 @@ grpc::ServerWriteReactor<pb::SteeringPose>* ServiceImpl::WatchBestView(grpc::Cal
                                                                        const pb::WatchBestViewRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::SteeringPose>(ToGrpcStatus(s)); };
   if (Status s = Admit(ctx); !s.ok()) return reject(s);
-  auto scene = FindScene(req->scene(), "scene");
-  if (!scene.ok()) return reject(scene.status());
+  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return reject(s);
   auto stream = WriteStream<pb::SteeringPose>::Create(64);
-  std::optional<pb::SteeringPose> latest;
-  {
-    std::lock_guard<std::mutex> lock((*scene)->mu);
-    if (req->send_latest() && !(*scene)->history.empty()) {
-      const auto& h = (*scene)->history.back();
-      pb::SteeringPose p;
-      p.set_scene((*scene)->name);
-      p.set_step(h.step());
-      *p.mutable_pose() = h.pose();
-      p.set_mi_bits(h.mi_bits());
-      p.set_evaluations(h.evaluations());
-      p.set_converged(h.converged());
-      p.set_elapsed_ms(h.elapsed_ms());
-      p.set_unix_ms(h.unix_ms());
-      *p.mutable_camera() = h.camera();
-      latest = p;
-    }
-    (*scene)->watchers.push_back(stream);
+  if (Status s = core_->Watch(req->scene(), std::make_shared<WatchSink>(stream), req->send_latest()); !s.ok()) {
+    stream->Close(ToGrpcStatus(s));
+    return stream.get();
   }
-  if (latest) stream->Send(*latest);
   spdlog::info("event=watch_started scene={}", req->scene());
   return stream.get();
 }
@@ -1026,72 +511,46 @@ grpc::ServerWriteReactor<pb::SteeringPose>* ServiceImpl::WatchBestView(grpc::Cal
 grpc::ServerUnaryReactor* ServiceImpl::GetStats(grpc::CallbackServerContext* ctx, const pb::GetStatsRequest*,
                                                 pb::Stats* resp) {
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
+  const core::SceneCore::Counters c = core_->counters();
   resp->set_engine(engine_desc_);
   resp->set_pushes(stats_.pushes);
   resp->set_pushes_failed(stats_.pushes_failed);
   resp->set_push_bytes(stats_.push_bytes);
-  resp->set_queries(stats_.queries);
-  resp->set_queries_failed(stats_.queries_failed);
-  resp->set_queries_rejected(stats_.queries_rejected);
-  resp->set_evaluations(stats_.evaluations);
+  resp->set_queries(c.queries);
+  resp->set_queries_failed(c.queries_failed);
+  resp->set_queries_rejected(c.queries_rejected);
+  resp->set_evaluations(c.evaluations);
   stats_.push.Fill(resp->mutable_push_latency());
   stats_.evaluate.Fill(resp->mutable_evaluate_latency());
   stats_.best.Fill(resp->mutable_best_view_latency());
   stats_.map.Fill(resp->mutable_map_latency());
   stats_.render.Fill(resp->mutable_render_latency());
-  const engine::MemoryInfo mem = engine_->Memory();
+  const engine::MemoryInfo mem = core_->Memory();
   resp->set_device_total_bytes(mem.total_bytes);
   resp->set_device_free_bytes(mem.free_bytes);
-  uint64_t held = 0;  // the scenes' current timesteps (the engine may count more)
-  uint64_t spare = 0;
-  {
-    std::lock_guard<std::mutex> lock(scenes_mu_);
-    for (auto& [k, s] : scenes_) {
-      std::lock_guard<std::mutex> l2(s->mu);
-      if (s->volume) held += s->volume->device_bytes;
-      spare += s->spare.size() * sizeof(float);
-    }
-  }
-  resp->set_resident_bytes(std::max<uint64_t>(mem.resident_bytes, held));
-  resp->set_spare_bytes(spare);
+  resp->set_resident_bytes(std::max<uint64_t>(mem.resident_bytes, c.resident_bytes));
+  resp->set_spare_bytes(c.spare_bytes);
   resp->set_staging_bytes(staging_.bytes.load());
   resp->set_pushes_in_progress(staging_.pushes.load());
-  int watchers = 0;
-  {
-    std::lock_guard<std::mutex> lock(scenes_mu_);
-    resp->set_scenes(static_cast<int>(scenes_.size()));
-    for (auto& [k, s] : scenes_) {
-      std::lock_guard<std::mutex> l2(s->mu);
-      for (auto& w : s->watchers) watchers += w->closed() ? 0 : 1;
-    }
-  }
-  resp->set_watchers(watchers);
-  resp->set_queue_depth(static_cast<int>(executor_.depth()));
+  resp->set_scenes(c.scenes);
+  resp->set_watchers(c.watchers);
+  resp->set_queue_depth(c.queued);
   resp->set_uptime_s(std::chrono::duration<double>(Clock::now() - started_).count());
   return FinishNow(ctx, Status::Ok());
 }
 
-// ------------------------------------------------------------ metrics
-
-// Read at each /metrics scrape (on the exposer's thread), as GetStats reads
-// them.
+// Read at each /metrics scrape (on the exposer's thread), as GetStats reads them.
 Metrics::Gauges ServiceImpl::SampleGauges() const {
   Metrics::Gauges g;
-  const engine::MemoryInfo mem = engine_->Memory();
+  if (!core_) return g;
+  const engine::MemoryInfo mem = core_->Memory();
+  const core::SceneCore::Counters c = core_->counters();
   g.device_total_bytes = mem.total_bytes;
   g.device_free_bytes = mem.free_bytes;
-  uint64_t held = 0;
-  {
-    std::lock_guard<std::mutex> lock(scenes_mu_);
-    g.scenes = static_cast<int64_t>(scenes_.size());
-    for (auto& [k, s] : scenes_) {
-      std::lock_guard<std::mutex> l2(s->mu);
-      if (s->volume) held += s->volume->device_bytes;
-    }
-  }
-  g.resident_bytes = std::max<uint64_t>(mem.resident_bytes, held);
+  g.scenes = c.scenes;
+  g.resident_bytes = std::max<uint64_t>(mem.resident_bytes, c.resident_bytes);
   g.staging_bytes = staging_.bytes.load();
-  g.executor_depth = static_cast<int64_t>(executor_.depth());
+  g.executor_depth = c.queued;
   return g;
 }
 

@@ -54,9 +54,11 @@ def test_follow_steers_a_series_as_it_is_written(server, tmp_path, fmt, through_
     # The file's spacing and origin attributes reached the server.
     assert tuple(info.current.spacing) == (1.0, 1.5, 0.5)
     assert tuple(info.current.origin) == (-3.0, 2.0, 10.0)
-    # The pose written for the last step is the server's answer for it.
-    best = c.best_view(scene, include_views=False)
-    assert abs(best.mi_bits - lines[-1]["mi_bits"]) < 0.05 * max(1e-9, lines[-1]["mi_bits"])
+    # The pose written for the last step is the server's answer for it (the
+    # scene's history entry of that step).
+    last = info.history[-1]
+    assert last.step == 43
+    assert last.mi_bits == lines[-1]["mi_bits"] and last.theta == lines[-1]["theta"]
 
 
 def test_follow_with_a_marker_and_files_already_there(server, tmp_path, vopt_cli):

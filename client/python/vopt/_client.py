@@ -16,7 +16,7 @@ from ._errors import Error, from_rpc_error, invalid
 from ._png import decode_png
 from ._proto import view_optimiser_pb2 as pb
 from ._proto import view_optimiser_pb2_grpc as pbg
-from ._types import (BestView, Evaluation, Image, Pose, PushResult, Regret, SceneInfo, SteeringPose,
+from ._types import (BestView, Evaluation, Image, Move, Pose, PushResult, Regret, SceneInfo, SteeringPose,
                      TimestepInfo, View, ViewMap, pose_list)
 from ._volume import DTYPE_NAMES, Volume, boolean, integer, name as _name, number, prepare_volume, sequence, vec3
 
@@ -38,12 +38,15 @@ _ENUMS: Dict[str, Tuple[str, Dict[str, int]]] = {
 _CAMERA_KEYS = {"width": ("width", int), "height": ("height", int), "fov_y_deg": ("fov_y_deg", float),
                 "distance": ("distance", float)}
 _METRIC_KEYS = {"value_bins": int, "colour_levels": int, "step_factor": float, "ert": float}
+_STEERING_KEYS = {"switch_margin": float, "max_turn_deg": float, "path_points": int, "min_change": float}
+_AUTO_SEARCH = {"watched": 0, "always": 1, "never": 2}
 _OPTIMISER_KEYS = {"coarse_views": int, "starts": int, "max_evals": int, "tol_deg": float,
                    "initial_step_deg": float, "speculate": bool}
 #: Every keyword ``create_scene``/``update_scene`` take.
 SCENE_KEYS = (["tf"] + list(_CAMERA_KEYS) + list(_METRIC_KEYS) +
               ["count", "colour", "estimator", "fixed_range", "nan_policy", "sampling", "empty_space_skipping"] +
-              list(_OPTIMISER_KEYS) + ["objective", "history_size", "auto_best_view"])
+              list(_OPTIMISER_KEYS) + ["objective", "history_size", "auto_best_view", "auto_search"] +
+              list(_STEERING_KEYS))
 
 
 def _enum(key: str, value: Any) -> int:
@@ -147,8 +150,21 @@ def _scene_config(config: Dict[str, Any]) -> "pb.SceneConfig":
     c.optimiser.CopyFrom(_optimiser_message(config))
     if config.get("history_size") is not None:
         c.history_size = integer(config["history_size"], "history_size")
-    if config.get("auto_best_view") is not None:
-        c.disable_auto_best_view = not boolean(config["auto_best_view"], "auto_best_view")
+    if config.get("auto_best_view") is not None:  # the older spelling: True is "always", False "never"
+        c.auto_search = _AUTO_SEARCH["always" if boolean(config["auto_best_view"], "auto_best_view") else "never"]
+    if config.get("auto_search") is not None:
+        if config["auto_search"] not in _AUTO_SEARCH:
+            raise invalid("auto_search", "expected watched, always or never, got %r" % (config["auto_search"],))
+        c.auto_search = _AUTO_SEARCH[config["auto_search"]]
+    st = c.steering
+    if config.get("switch_margin") is not None:
+        st.switch_margin.value = number(config["switch_margin"], "switch_margin")
+    if config.get("max_turn_deg") is not None:
+        st.max_turn_deg = number(config["max_turn_deg"], "max_turn_deg")
+    if config.get("path_points") is not None:
+        st.path_points = integer(config["path_points"], "path_points")
+    if config.get("min_change") is not None:
+        st.min_change = number(config["min_change"], "min_change")
     return c
 
 
@@ -177,7 +193,14 @@ def _config_dict(c: "pb.SceneConfig") -> Dict[str, Any]:
     }
     out.update(_optimiser_dict(c.optimiser))
     out["history_size"] = c.history_size
-    out["auto_best_view"] = not c.disable_auto_best_view
+    names = {v: k for k, v in _AUTO_SEARCH.items()}
+    out["auto_search"] = "never" if c.disable_auto_best_view else names.get(c.auto_search, "watched")
+    out["auto_best_view"] = out["auto_search"] == "always"
+    st = c.steering
+    out["switch_margin"] = st.switch_margin.value if st.HasField("switch_margin") else 0.01
+    out["max_turn_deg"] = st.max_turn_deg
+    out["path_points"] = st.path_points
+    out["min_change"] = st.min_change
     return out
 
 
@@ -208,10 +231,18 @@ def _view(v: "pb.ViewMetrics", step: Optional[int]) -> View:
                 samples_skipped=v.samples_skipped, empty=v.empty, elapsed_ms=v.elapsed_ms, **_camera(v))
 
 
+def _move(m: Any) -> Move:
+    return Move(warm=m.warm, moved_deg=m.moved_deg, switched_basin=m.switched_basin, turn_limited=m.turn_limited,
+                searched=m.searched, reason=m.reason, local_mi_bits=m.local_mi_bits,
+                global_mi_bits=m.global_mi_bits, range_bits=m.range_bits,
+                previous=(m.previous.theta, m.previous.phi) if m.warm else None,
+                path=[(p.theta, p.phi) for p in m.path])
+
+
 def _steering(s: Any, scene: str) -> SteeringPose:
     return SteeringPose(theta=s.pose.theta, phi=s.pose.phi, mi_bits=s.mi_bits, step=s.step, scene=scene,
                         evaluations=s.evaluations, converged=s.converged, elapsed_ms=s.elapsed_ms,
-                        unix_ms=s.unix_ms, **_camera(s))
+                        unix_ms=s.unix_ms, move=_move(s.move) if _has(s, "move") else None, **_camera(s))
 
 
 def _timestep(t: "pb.TimestepInfo") -> TimestepInfo:
@@ -396,8 +427,12 @@ class Client:
         ``empty_space_skipping`` (bool), the optimiser defaults
         ``coarse_views``, ``starts``, ``max_evals``, ``tol_deg``,
         ``initial_step_deg``, ``speculate``, ``objective`` ('maximize' |
-        'minimize'), ``history_size`` and ``auto_best_view`` (search after
-        every push and stream to watchers; default True). An unknown keyword
+        'minimize'), ``history_size``, ``auto_search`` (when the server
+        searches after a push and streams the pose to watchers: 'watched',
+        the default, while a watch is open; 'always'; 'never';
+        ``auto_best_view=True``/``False`` is 'always'/'never'), and the
+        steering options ``switch_margin`` (default 0.01 of the MI range),
+        ``max_turn_deg``, ``path_points`` and ``min_change``. An unknown keyword
         raises ``InvalidArgument`` naming it. Raises ``AlreadyExists`` if the
         name is taken."""
         req = pb.CreateSceneRequest(name=_name(name, "name"), config=_scene_config(config))
@@ -547,7 +582,8 @@ class Client:
                         converged=r.converged, warm_started=r.warm_started,
                         views=[_view(v, r.step) for v in r.views], regret=regret,
                         effective_options=_optimiser_dict(r.effective_options), engine=r.engine,
-                        engine_ms=r.engine_ms, server_ms=r.server_ms)
+                        engine_ms=r.engine_ms, server_ms=r.server_ms,
+                        move=_move(r.move) if _has(r, "move") else None)
 
     def map(self, scene: str, grid: Tuple[int, int] = (36, 36), *, fibonacci: Optional[int] = None,
             timeout: Optional[float] = None) -> ViewMap:

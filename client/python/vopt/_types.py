@@ -69,6 +69,27 @@ class View(Pose):
 
 
 @dataclass
+class Move:
+    """How a steering pose moved from the previous one: ``moved_deg`` on the
+    great circle, whether it ``switched_basin`` (and why: ``reason``),
+    whether ``max_turn_deg`` held it back, whether it was ``searched`` at
+    all (an identical or unchanged timestep keeps the pose), and ``path``:
+    the scene's ``path_points`` poses (theta, phi) between the two."""
+
+    warm: bool = False
+    moved_deg: float = 0.0
+    switched_basin: bool = False
+    turn_limited: bool = False
+    searched: bool = True
+    reason: str = ""
+    local_mi_bits: float = 0.0
+    global_mi_bits: float = 0.0
+    range_bits: float = 0.0
+    previous: Optional[Tuple[float, float]] = None
+    path: List[Tuple[float, float]] = field(default_factory=list)
+
+
+@dataclass
 class SteeringPose(Pose):
     """A step's best-view result: what ``watch`` yields and ``SceneInfo.history`` holds."""
 
@@ -77,6 +98,7 @@ class SteeringPose(Pose):
     converged: bool = False
     elapsed_ms: float = 0.0
     unix_ms: int = 0
+    move: Optional[Move] = None
 
 
 @dataclass
@@ -113,6 +135,7 @@ class BestView(Pose):
     engine: str = ""
     engine_ms: float = 0.0
     server_ms: float = 0.0
+    move: Optional[Move] = None  # with warm start: how the steering pose moved
 
 
 @dataclass

@@ -175,7 +175,7 @@ void RunTransport(const RemoteArgs& a, const std::string& transport, const std::
   const int n = a.size;
   vopt::client::SceneSettings s;
   s.camera.width = s.camera.height = a.image;
-  s.auto_best_view = false;  // the push alone
+  s.auto_search = vopt::core::AutoSearch::kNever;  // the push alone
   if (!client->CreateScene("b", s).ok()) Die("create scene");
   // Push: the first is a warm-up (allocations, the engine's first upload).
   std::vector<double> pe, ps, pr, pl;
@@ -391,7 +391,7 @@ int main(int argc, char** argv) {
   auto client = std::move(Client::Connect(co)).value();
 
   vopt::client::SceneSettings push_scene;
-  push_scene.auto_best_view = false;  // measure the push alone
+  push_scene.auto_search = vopt::core::AutoSearch::kNever;  // measure the push alone
   if (!client->CreateScene("push", push_scene).ok()) Die("create scene");
 
   struct PushRow {
@@ -439,7 +439,7 @@ int main(int argc, char** argv) {
   for (int image : {64, 128}) {
     vopt::client::SceneSettings s;
     s.camera.width = s.camera.height = image;
-    s.auto_best_view = false;
+    s.auto_search = vopt::core::AutoSearch::kNever;
     s.optimiser.max_evals = 8;  // after the 32-view scan: 40 in all, as before
     const std::string name = "lat" + std::to_string(image);
     if (!client->CreateScene(name, s).ok()) Die("create scene");

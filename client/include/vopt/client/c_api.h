@@ -47,7 +47,9 @@ typedef struct vopt_scene_options {
   int max_evals;            /* Nelder-Mead budget after the coarse scan, default 68 */
   int coarse_views;         /* coarse scan, always made in full, default 32 */
   int starts;               /* default 1 */
-  int auto_best_view;       /* 1 (default): search after every push */
+  /* When the server searches after a push: 1 (default) while a watcher is
+     connected, 2 after every push, 0 never. */
+  int auto_best_view;
 } vopt_scene_options;
 
 void vopt_scene_options_init(vopt_scene_options* o);

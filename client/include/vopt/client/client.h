@@ -22,6 +22,8 @@
 #include <thread>
 #include <vector>
 
+#include "vopt/core/scene_settings.h"
+#include "vopt/core/steering.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/status.h"
@@ -53,8 +55,10 @@ struct SceneSettings {
   engine::CameraOptions camera;
   engine::MetricOptions metric;
   engine::OptimiserOptions optimiser;  // seeds are ignored
-  int history_size = 64;
-  bool auto_best_view = true;  // search after every push, stream to watchers
+  int history_size = engine::kDefaultHistorySize;
+  // When the server searches after a push and streams the pose to watchers.
+  core::AutoSearch auto_search = core::AutoSearch::kWhenWatched;
+  core::SteeringOptions steering;  // how the steering pose follows the data
 };
 
 struct Dims {
@@ -92,6 +96,10 @@ struct StepResult {
   // The pose's camera terms (docs/spec.md §2, world coordinates); unset
   // only from a server that does not send them.
   std::optional<engine::CameraTerms> camera;
+  // How the steering pose moved from the previous step's (unset from a
+  // server that does not send it).
+  std::optional<core::SteeringMove> move;
+  std::vector<engine::CameraTerms> path_cameras;  // of move->path
 };
 
 struct SceneInfo {
@@ -157,6 +165,11 @@ struct BestViewResult {
   bool converged = false, warm_started = false;
   std::vector<engine::ViewResult> views;
   std::optional<RegretInfo> regret;  // when the request asked for reference
+  // With warm start, pose is the steering pose and this says how it moved
+  // from the scene's previous one (move->warm false: the global best).
+  std::optional<core::SteeringMove> move;
+  std::vector<engine::CameraTerms> path_cameras;
+  int total_evaluations = 0;  // the steering's local refinement included
   CallInfo info;
 };
 

@@ -6,7 +6,10 @@
 #include <array>
 #include <string>
 
+#include "vopt/core/scene_settings.h"
+#include "vopt/core/steering.h"
 #include "vopt/engine/io.h"
+#include "vopt/engine/limits.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/status.h"
 #include "vopt/engine/types.h"
@@ -18,20 +21,12 @@ namespace pb = ::vopt::v1;
 using engine::Status;
 using engine::StatusOr;
 
-constexpr size_t kMaxChunkBytes = size_t{4} << 20;  // 4 MiB per PushTimestep chunk
-constexpr int kDefaultHistorySize = 64;
+using engine::kMaxChunkBytes;
+using engine::kDefaultHistorySize;
 
-// A scene's configuration in engine terms.
-struct SceneSettings {
-  engine::TransferFunctionSpec tf_spec = engine::DefaultTransferFunctionSpec();
-  engine::ViewConfig view;  // view.tf built from tf_spec
-  engine::OptimiserOptions optimiser;
-  int history_size = kDefaultHistorySize;
-  bool auto_best_view = true;
-};
-
-// Defaults of docs/spec.md with the TF built.
-SceneSettings DefaultSceneSettings();
+// A scene's configuration in engine terms (the scene core's).
+using SceneSettings = core::SceneSettings;
+using core::DefaultSceneSettings;
 
 // field: the name of c in messages, e.g. "config".
 StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field = "config");
@@ -71,6 +66,10 @@ engine::ViewResult FromProto(const pb::ViewMetrics& m);
 
 StatusOr<engine::DataType> FromProto(pb::DataType t, const std::string& field);
 pb::DataType ToProto(engine::DataType t);
+
+// A steering answer's move (SteeringMove), with the cameras of its path.
+void ToProto(const core::SteeringMove& m, const std::vector<engine::CameraTerms>& path_cameras, pb::SteeringMove* out);
+core::SteeringMove FromProto(const pb::SteeringMove& m, std::vector<engine::CameraTerms>* path_cameras = nullptr);
 
 // [A-Za-z0-9._-]{1,128}
 Status CheckSceneName(const std::string& name, const std::string& field);
