@@ -14,6 +14,11 @@ using engine::StatusOr;
 using engine::ViewResult;
 using Clock = std::chrono::steady_clock;
 
+size_t SceneCore::Impl::TurnViews() const {
+  if (options.turn_views > 0) return static_cast<size_t>(options.turn_views);
+  return engine->kind() == engine::EngineKind::kCuda ? kCudaTurnViews : kCpuTurnViews;
+}
+
 engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, const engine::EvalControl& control,
                                                   CoreOptions::Call kind, double* engine_ms, int* cached) {
   return [this, &s, &snap, control, kind, engine_ms, cached](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
@@ -34,23 +39,29 @@ engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, co
     const int hits = static_cast<int>(poses.size() - miss.size());
     *cached += hits;
     counters.cached_views += static_cast<uint64_t>(hits);
-    if (!miss.empty()) {
+    // One engine turn per `turn_views` views: another scene's push or query
+    // waits for at most one turn.
+    const size_t per_turn = TurnViews();
+    for (size_t begin = 0; begin < miss.size(); begin += per_turn) {
+      if (begin > 0 && control.cancelled && control.cancelled()) return engine::Cancelled("cancelled between batches");
+      const size_t count = std::min(per_turn, miss.size() - begin);
+      const std::span<const Pose> part(miss.data() + begin, count);
       StatusOr<std::vector<ViewResult>> r = engine::Internal("not evaluated");
       double ms = 0;
       {
         auto turn = turns.Take(/*priority=*/false);
         const auto e0 = Clock::now();
-        r = engine->EvaluateViews(*snap.volume, view, miss, control);
+        r = engine->EvaluateViews(*snap.volume, view, part, control);
         ms = MsSince(e0);
       }
       *engine_ms += ms;
-      if (options.on_engine_call) options.on_engine_call(kind, ms, miss.size());
+      if (options.on_engine_call) options.on_engine_call(kind, ms, count);
       if (!r.ok()) return r.status();
-      if (r->size() != miss.size()) return engine::Internal("the engine returned a batch of the wrong size");
-      counters.evaluations += miss.size();
-      for (size_t j = 0; j < miss.size(); ++j) {
+      if (r->size() != count) return engine::Internal("the engine returned a batch of the wrong size");
+      counters.evaluations += count;
+      for (size_t j = 0; j < count; ++j) {
         s.cache.Put((*r)[j]);
-        out[where[j]] = std::move((*r)[j]);
+        out[where[begin + j]] = std::move((*r)[j]);
       }
     }
     for (auto& v : out) v.camera = CameraOf(snap, view.camera, v.pose);

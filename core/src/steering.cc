@@ -19,7 +19,9 @@ namespace {
 constexpr double kDeg = 180.0 / std::numbers::pi;
 // The local refinement's budget and first step.
 constexpr int kLocalEvals = 40;
-constexpr double kLocalStepDeg = 5.0;
+constexpr double kLocalStepDeg = 10.0;
+// How far the previous pose's basin is looked for among the global search's views.
+constexpr double kNeighbourDeg = 45.0;
 
 std::array<double, 3> Direction(Pose p) {
   return {std::cos(p.phi) * std::sin(p.theta), std::sin(p.phi), std::cos(p.phi) * std::cos(p.theta)};
@@ -82,21 +84,29 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
     return out;
   }
 
-  // 1. The previous pose's basin, refined.
+  // 1. The global search, as without a previous pose.
+  VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference));
+  const engine::BestViewResult& far = out.global.search;
+
+  // 2. The previous pose's basin: its best view near the previous pose (the
+  // previous pose itself, or a view of the global search within
+  // kNeighbourDeg of it: the field may have moved), refined by Nelder-Mead.
+  VOPT_ASSIGN_OR_RETURN(auto at_previous, evaluate(std::span<const Pose>(&*previous, 1)));
+  if (at_previous.size() != 1) return engine::Internal("steering: the evaluator returned no view for the previous pose");
+  ViewResult start = at_previous[0];
+  for (const auto& v : far.views) {
+    if (engine::GreatCircleAngle(*previous, v.pose) * kDeg <= kNeighbourDeg && gain(v.mi.mi_bits, start.mi.mi_bits) > 0) {
+      start = v;
+    }
+  }
   engine::OptimiserOptions local = options;
   local.coarse_views = 0;
   local.starts = 0;
-  local.seeds = {*previous};
+  local.seeds = {start.pose};
   local.max_evals = std::min(options.max_evals, kLocalEvals);
   local.initial_step_deg = kLocalStepDeg;
   VOPT_ASSIGN_OR_RETURN(engine::BestViewResult near, engine::FindBestView(evaluate, local));
-
-  // 2. The global search, the refined pose among its seeds.
-  engine::OptimiserOptions global = options;
-  global.seeds.push_back(near.pose);
-  VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, global, reference));
-  const engine::BestViewResult& far = out.global.search;
-  out.evaluations = near.evaluations + far.evaluations;
+  out.evaluations = far.evaluations + 1 + near.evaluations;
 
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   const std::vector<ViewResult>* seen[] = {&near.views, &far.views};

@@ -82,6 +82,7 @@ class SceneCore::Impl {
   // r.pose (if the timestep is still current); notify: to the watchers.
   void Record(Scene& s, const Snap& snap, StepResult r, bool steer, bool notify);
   int LiveWatchers(Scene& s);  // s.mu held; drops closed sinks
+  size_t TurnViews() const;
 
   const std::unique_ptr<engine::Engine> engine;
   const CoreOptions options;

@@ -8,12 +8,14 @@
 //   order, the automatic after-push search only when no explicit query of
 //   the scene waits (an explicit query cancels a running automatic search at
 //   its next batch; the search is then run again, from the start, after it).
-// - The engine is taken one batch at a time, in arrival order across
-//   scenes (round-robin by batch); a landing push goes before any query. A
-//   long map on one scene therefore delays another scene's push or query by
-//   at most one batch.
-// - Cancellation and deadlines take effect between batches (the CPU engine
-//   also polls within a render); cancellation granularity is one batch.
+// - The engine is taken one turn at a time (one engine call of at most
+//   kCpuTurnViews / kCudaTurnViews views), in arrival order across scenes
+//   (round-robin by turn); a landing push goes before any query. A long map
+//   on one scene therefore delays another scene's push or query by at most
+//   one turn.
+// - Cancellation and deadlines take effect between turns, and within a
+//   turn wherever the engine polls (the CPU engine between views and within
+//   a render); cancellation granularity is one turn.
 //
 // Thread safety: every method may be called from any thread. Completion
 // callbacks (`Done`) run on the scene's worker thread, or on the caller's
@@ -43,12 +45,19 @@ namespace vopt::core {
 template <class T>
 using Done = std::function<void(engine::StatusOr<T>)>;
 
+// Views of one engine turn (docs/design.md "Scheduling"): on the CPU a
+// view takes milliseconds, so a turn is short; on CUDA a turn is one launch
+// of a full batch, where batching pays (docs/benchmarks.md).
+inline constexpr size_t kCpuTurnViews = 8;
+inline constexpr size_t kCudaTurnViews = 64;
+
 struct CoreOptions {
   int max_scenes = engine::kDefaultMaxScenes;
   // Explicit queries waiting or running, all scenes together; beyond it
   // RESOURCE_EXHAUSTED.
   int max_queued_queries = 16;
   size_t view_cache_entries = engine::kViewCacheEntries;  // per scene; 0: no cache
+  int turn_views = 0;  // views per engine turn; 0: kCpuTurnViews or kCudaTurnViews by engine
   // Called after every engine call with its kind and time (for metrics).
   enum Call { kEvaluate, kBestView, kMap, kRender, kUpload };
   std::function<void(Call, double ms, size_t views)> on_engine_call;

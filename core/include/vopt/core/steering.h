@@ -45,9 +45,10 @@ struct SteeringAnswer {
 
 // With a reference, global.regret is the returned pose's.
 // Without a previous pose: the global search alone (its answer, move.warm
-// false). With one: a local Nelder-Mead from `previous` (no scan, budget
-// min(max_evals, 40)), then the global search with the local answer as a
-// seed, then the choice above. Preconditions: options valid
+// false). With one: the global search, then the previous pose's basin (the
+// best of the previous pose and the global search's views within 45 deg of
+// it, refined by Nelder-Mead: no scan, budget min(max_evals, 40), first
+// step 10 deg), then the choice above. Preconditions: options valid
 // (ValidateOptimiserOptions), steering valid (ValidateSteeringOptions).
 engine::StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                                const engine::OptimiserOptions& options,
