@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "vopt/core/steering.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/queries.h"
 #include "vopt/engine/reference.h"
@@ -64,6 +65,7 @@ struct RegretReport {
 struct BestReply {
   engine::BestViewResult search;
   bool warm_started = false;
+  std::optional<core::SteeringMove> move;  // remote, with warm start: how the steering pose moved
   std::optional<RegretReport> regret;
   CallMeta meta;
 };

@@ -105,6 +105,7 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
                         {"starts", s.starts},      {"converged", s.converged}, {"views", views}};
     AddCameraJson(s.best.camera, &j);
     if (backend.remote()) j["warm_started"] = b->warm_started;
+    AddMoveJson(b->move, &j);
     AddMeta(backend, b->meta, &j);
     if (b->regret) {
       const RegretReport& g = *b->regret;

@@ -52,6 +52,19 @@ void Output::Warn(const std::string& line) const {
   if (!quiet_) std::cerr << "vopt: warning: " << OneLine(line) << std::endl;
 }
 
+void AddMoveJson(const std::optional<core::SteeringMove>& move, nlohmann::json* j) {
+  if (!move) return;
+  nlohmann::json path = nlohmann::json::array();
+  for (const auto& p : move->path) path.push_back({{"theta", p.theta}, {"phi", p.phi}});
+  (*j)["move"] = {{"warm", move->warm},
+                  {"moved_deg", move->moved_deg},
+                  {"switched_basin", move->switched_basin},
+                  {"turn_limited", move->turn_limited},
+                  {"searched", move->searched},
+                  {"reason", move->reason},
+                  {"path", path}};
+}
+
 void AddCameraJson(const std::optional<engine::CameraTerms>& camera, nlohmann::json* j) {
   if (!camera) return;
   (*j)["eye"] = camera->eye;

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "vopt/core/steering.h"
 #include "vopt/engine/status.h"
 #include "vopt/engine/types.h"
 
@@ -32,6 +33,8 @@ class Output {
 // docs/spec.md §2's camera terms as "eye", "focal_point", "view_up" (arrays
 // of 3) and "view_angle_deg", added to *j when camera is set.
 void AddCameraJson(const std::optional<engine::CameraTerms>& camera, nlohmann::json* j);
+// "move": how a steering pose moved (docs/interface.md "JSON fields"), when set.
+void AddMoveJson(const std::optional<core::SteeringMove>& move, nlohmann::json* j);
 nlohmann::json ViewJson(const engine::ViewResult& v);    // every metric field and the camera terms
 nlohmann::json PoseMiJson(const engine::ViewResult& v);  // theta, phi, mi_bits
 nlohmann::json PoseMiCameraJson(const engine::ViewResult& v);  // the same and the camera terms

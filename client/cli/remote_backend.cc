@@ -111,6 +111,7 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
   reply.search.converged = b->converged;
   reply.search.views = b->views;
   reply.warm_started = b->warm_started;
+  reply.move = b->move;
   Fill(b->info, &reply.meta);
   if (b->regret) {
     RegretReport g;

@@ -21,6 +21,7 @@ nlohmann::json StepJson(const client::StepResult& h) {
   nlohmann::json j = {{"step", h.step}, {"theta", h.pose.theta}, {"phi", h.pose.phi}, {"mi_bits", h.mi_bits},
                       {"evaluations", h.evaluations}, {"converged", h.converged}, {"elapsed_ms", h.elapsed_ms}};
   AddCameraJson(h.camera, &j);
+  AddMoveJson(h.move, &j);
   return j;
 }
 
@@ -197,6 +198,7 @@ int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool lates
                               {"mi_bits", p.mi_bits},     {"evaluations", p.evaluations},
                               {"converged", p.converged}, {"elapsed_ms", p.elapsed_ms}};
           AddCameraJson(p.camera, &j);
+          AddMoveJson(p.move, &j);
           out.Print(j);
         } else {
           std::printf("step %lld  theta %.6f phi %.6f  mi %.6f bits  (%d evaluations, %.0f ms)\n",

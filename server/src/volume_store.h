@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "vopt/engine/io.h"
+#include "vopt/engine/limits.h"
 #include "vopt/engine/status.h"
 #include "vopt/engine/types.h"
 #include "vopt/wire/convert.h"
@@ -17,7 +18,7 @@
 namespace vopt::server {
 
 struct StagingLimits {
-  uint64_t max_volume_bytes = uint64_t{4} << 30;  // raw and float size of one timestep
+  uint64_t max_volume_bytes = engine::kDefaultMaxVolumeBytes;  // raw and float size of one timestep
   uint64_t max_staging_bytes = uint64_t{8} << 30;  // every push in progress together
 };
 

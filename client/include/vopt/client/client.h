@@ -25,6 +25,7 @@
 #include "vopt/core/scene_settings.h"
 #include "vopt/core/steering.h"
 #include "vopt/engine/io.h"
+#include "vopt/engine/limits.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/status.h"
 #include "vopt/engine/types.h"
@@ -46,7 +47,7 @@ struct ClientOptions {
   std::chrono::milliseconds deadline{60000};
   // Deadline of one push (the whole stream).
   std::chrono::milliseconds push_deadline{600000};
-  size_t chunk_bytes = size_t{4} << 20;  // at most 4 MiB
+  size_t chunk_bytes = engine::kMaxChunkBytes;  // at most that
 };
 
 // A scene's configuration; defaults are docs/spec.md's.

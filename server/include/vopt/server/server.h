@@ -12,6 +12,7 @@
 #include <mutex>
 
 #include "vopt/engine/engine.h"
+#include "vopt/engine/limits.h"
 #include "vopt/engine/status.h"
 
 namespace grpc {
@@ -26,8 +27,8 @@ struct ServerOptions {
   engine::EngineKind engine = engine::EngineKind::kAuto;
   engine::EngineOptions engine_options;
   // Raw bytes of one pushed timestep, and its float form, must fit.
-  uint64_t max_volume_bytes = uint64_t{4} << 30;
-  int max_scenes = 64;
+  uint64_t max_volume_bytes = engine::kDefaultMaxVolumeBytes;
+  int max_scenes = engine::kDefaultMaxScenes;
   // Queries waiting or running at once; beyond it RESOURCE_EXHAUSTED.
   int max_concurrent_queries = 16;
   // Non-empty: every call needs `authorization: Bearer <auth_token>`.
