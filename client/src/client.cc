@@ -310,6 +310,7 @@ StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step
   r.server_ms = resp.elapsed_ms();
   r.receive_ms = resp.receive_ms();
   r.land_ms = resp.land_ms();
+  r.identical = resp.identical();
   r.elapsed_ms = MsSince(t0);
   return r;
 }

@@ -117,6 +117,9 @@ struct PushResult {
   double server_ms = 0;  // header to swap, on the server
   double receive_ms = 0; // header to last chunk checked, on the server
   double land_ms = 0;    // engine upload and swap, on the server
+  // The same data and config as the scene's current timestep: kept, with
+  // its results, without an upload or a search.
+  bool identical = false;
   double elapsed_ms = 0; // the whole call, here
 };
 
