@@ -337,6 +337,27 @@ TEST(SceneCoreTest, QueueBoundIsResourceExhausted) {
   EXPECT_EQ(exhausted.load(), 3);
 }
 
+TEST(SceneCoreTest, ResidentBudgetRefusesAPushAndKeepsWhatWasAccepted) {
+  CoreOptions o;
+  o.max_resident_bytes = 40 * 40 * 40 * 4 + 100;  // one 40^3 timestep, not two
+  SceneCore core(std::make_unique<LoggingEngine>(), o);
+  ASSERT_OK(core.CreateScene("a", Small()).status());
+  ASSERT_OK(core.CreateScene("b", Small()).status());
+  ASSERT_OK(LandNow(core, "a", testing::MakeBlobs(40), Meta(0, 1)).status());
+  // Replacing a's own timestep fits (its current one is not counted twice).
+  ASSERT_OK(LandNow(core, "a", testing::MakeNoisy(40), Meta(1, 2)).status());
+  auto refused = LandNow(core, "b", testing::MakeBlobs(40), Meta(0, 3));
+  ASSERT_EQ(refused.status().code(), StatusCode::kResourceExhausted);
+  EXPECT_NE(refused.status().message().find("--max-resident-bytes"), std::string::npos) << refused.status().message();
+  ASSERT_OK_AND_ASSIGN(SceneView a, core.GetScene("a"));
+  EXPECT_EQ(a.current.meta.step, 1);
+  ASSERT_OK_AND_ASSIGN(SceneView b, core.GetScene("b"));
+  EXPECT_FALSE(b.has_timestep);
+  // Once a is gone, b fits.
+  ASSERT_OK(core.DeleteScene("a"));
+  ASSERT_OK(LandNow(core, "b", testing::MakeBlobs(40), Meta(0, 3)).status());
+}
+
 // ------------------------------------------------------------ steering
 
 TEST(SteeringTest, SlerpAndPathStayOnTheGreatCircle) {

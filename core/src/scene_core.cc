@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <future>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <thread>
 
 #include "detail/scene_core_impl.h"
@@ -74,6 +77,12 @@ SceneView SceneCore::Impl::ViewOf(const Scene& s) {
 engine::CameraTerms SceneCore::Impl::CameraOf(const Snap& snap, const engine::CameraOptions& cam,
                                               engine::Pose p) const {
   return engine::ComputeCameraTerms(cam, *snap.volume, snap.origin, p);
+}
+
+void ReleaseFreedMemory() {
+#if defined(__GLIBC__)
+  malloc_trim(0);  // freed timesteps (kept in the heap by the server's mallopt) back to the system
+#endif
 }
 
 int SceneCore::Impl::LiveWatchers(Scene& s) {
@@ -211,6 +220,7 @@ Status SceneCore::DeleteScene(const std::string& name) {
     w.swap(s->watchers);
   }
   for (auto& sink : w) sink->OnEnd(Status::Ok());
+  ReleaseFreedMemory();
   return Status::Ok();
 }
 

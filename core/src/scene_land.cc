@@ -109,6 +109,26 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
     }
   }
 
+  if (options.max_resident_bytes > 0) {
+    // The other scenes' timesteps, and this one's in place of the scene's current.
+    uint64_t others = 0;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      for (const auto& [n, x] : scenes) {
+        if (x == s) continue;
+        std::lock_guard<std::mutex> l2(x->mu);
+        if (x->volume) others += x->volume->device_bytes;
+      }
+    }
+    const uint64_t needed = static_cast<uint64_t>(volume.voxel_count()) * sizeof(float);
+    if (others + needed > options.max_resident_bytes) {
+      return done(engine::ResourceExhausted(
+          "step " + std::to_string(meta.step) + " of scene '" + s->name + "' refused: its " + std::to_string(needed) +
+          " bytes with the other scenes' " + std::to_string(others) + " would pass --max-resident-bytes " +
+          std::to_string(options.max_resident_bytes) + " (the scene keeps its current timestep)"));
+    }
+  }
+
   TimestepInfo info;
   info.meta = meta;
   info.nx = volume.nx;

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   vopt::server::ServerOptions opt;
   std::string token_file, tls_cert, tls_key, log_level = "info", port_file, engine_name = "auto";
   std::string max_volume_bytes = std::to_string(opt.max_volume_bytes);
+  std::string max_resident_bytes = "0";
   int drain_timeout_s = static_cast<int>(opt.drain_timeout.count() / 1000);
   CLI::App app{"vopt-server: keeps each scene's current timestep resident (on the GPU when there is one) and "
                "answers best-view queries over gRPC (vopt.v1). SIGTERM/SIGINT: health NOT_SERVING, in-flight work "
@@ -74,6 +75,9 @@ int main(int argc, char** argv) {
   app.add_option("--engine-threads", opt.engine_options.threads, "CPU engine threads (0: one per core)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   app.add_option("--max-volume-bytes", max_volume_bytes, "largest pushed timestep, raw and as float (e.g. 4G, 512M)");
+  app.add_option("--max-resident-bytes", max_resident_bytes,
+                 "every scene's resident timesteps together; a push past it is refused (e.g. 64G; 0: 90% of the "
+                 "device's memory on CUDA, 80% of the host's on the CPU)");
   app.add_option("--max-scenes", opt.max_scenes, "scenes held at once")->check(CLI::Range(1, std::numeric_limits<int>::max()));
   app.add_option("--max-concurrent-queries", opt.max_concurrent_queries,
                  "queries waiting or running at once; beyond it RESOURCE_EXHAUSTED")
@@ -97,6 +101,9 @@ int main(int argc, char** argv) {
   opt.engine = vopt::engine::ParseEngineKind(engine_name).value();
   if (!ParseBytes(max_volume_bytes, &opt.max_volume_bytes)) {
     return Fail("--max-volume-bytes value '" + max_volume_bytes + "' invalid: expected bytes, e.g. 4294967296 or 4G");
+  }
+  if (!ParseBytes(max_resident_bytes, &opt.max_resident_bytes)) {
+    return Fail("--max-resident-bytes value '" + max_resident_bytes + "' invalid: expected bytes, e.g. 68719476736 or 64G");
   }
   opt.drain_timeout = std::chrono::seconds(drain_timeout_s);
   const auto level = spdlog::level::from_str(log_level);

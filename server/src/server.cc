@@ -96,9 +96,11 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
     return s;
   }
   SetHealth(server->grpc_server_.get(), true);
-  spdlog::info("event=serving address={} tls={} auth={} max_volume_bytes={} max_scenes={} max_concurrent_queries={}",
-               server->address_, !options.tls_cert_pem.empty(), !options.auth_token.empty(),
-               options.max_volume_bytes, options.max_scenes, options.max_concurrent_queries);
+  spdlog::info(
+      "event=serving address={} tls={} auth={} max_volume_bytes={} max_resident_bytes={} max_scenes={} "
+      "max_concurrent_queries={}",
+      server->address_, !options.tls_cert_pem.empty(), !options.auth_token.empty(), options.max_volume_bytes,
+      server->service_->max_resident_bytes(), options.max_scenes, options.max_concurrent_queries);
   if (!options.metrics_listen.empty()) {
     spdlog::info("event=metrics_serving listen={} port={} path=/metrics", options.metrics_listen,
                  server->service_->metrics().port());

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <thread>
 
@@ -183,6 +185,13 @@ Status ServiceImpl::Init() {
   if (!note.empty()) spdlog::warn("event=engine_fallback requested={} note=\"{}\"", engine::ToString(options_.engine), note);
   core::CoreOptions co;
   co.max_scenes = options_.max_scenes;
+  co.max_resident_bytes = options_.max_resident_bytes;
+  if (co.max_resident_bytes == 0) {
+    const engine::MemoryInfo mem = (*e)->Memory();
+    const uint64_t host = static_cast<uint64_t>(sysconf(_SC_PHYS_PAGES)) * static_cast<uint64_t>(sysconf(_SC_PAGE_SIZE));
+    co.max_resident_bytes = mem.total_bytes > 0 ? mem.total_bytes / 10 * 9 : host / 10 * 8;
+  }
+  max_resident_bytes_ = co.max_resident_bytes;
   co.max_queued_queries = std::max(1, options_.max_concurrent_queries);
   co.on_engine_call = [this](core::CoreOptions::Call call, double ms, size_t) {
     static constexpr Metrics::EngineCall kKinds[] = {Metrics::kEvaluate, Metrics::kBestView, Metrics::kMap,

@@ -46,6 +46,7 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   // Creates the engine and the core; until then calls get UNAVAILABLE.
   engine::Status Init();
   std::string engine_description() const { return engine_desc_; }
+  uint64_t max_resident_bytes() const { return max_resident_bytes_; }  // after Init
   // Refuse new calls, close watchers, wait for in-flight work.
   void BeginDrain();
   bool WaitInFlight(std::chrono::milliseconds timeout);
@@ -94,6 +95,7 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
 
   const ServerOptions options_;
   std::string engine_desc_;
+  uint64_t max_resident_bytes_ = 0;
   std::unique_ptr<core::SceneCore> core_;
   StagingLimits staging_limits_;
   StagingAccount staging_;

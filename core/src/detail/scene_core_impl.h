@@ -105,6 +105,7 @@ class SceneCore::Impl {
 engine::Status Explain(const QueryControl& control, engine::Status s);
 engine::EvalControl ToEvalControl(const QueryControl& control);
 int64_t UnixMs();
+void ReleaseFreedMemory();  // malloc_trim where glibc has it
 double MsSince(std::chrono::steady_clock::time_point t0);
 
 template <class R>
@@ -142,7 +143,13 @@ void SceneCore::Impl::Submit(const std::string& name, const char* what, QueryCon
       if (!r.ok()) return Explain(control, r.status());
       return r;
     };
-    engine::StatusOr<R> r = run();
+    engine::StatusOr<R> r = run();  // its snapshot of the timestep is gone
+    bool deleted;
+    {
+      std::lock_guard<std::mutex> lock(s->mu);
+      deleted = s->deleted;
+    }
+    if (deleted) ReleaseFreedMemory();  // perhaps the last holder of the scene's timestep
     if (!r.ok()) ++counters.queries_failed;
     --queued;
     done(std::move(r));

@@ -58,6 +58,9 @@ struct CoreOptions {
   int max_queued_queries = 16;
   size_t view_cache_entries = engine::kViewCacheEntries;  // per scene; 0: no cache
   int turn_views = 0;  // views per engine turn; 0: kCpuTurnViews or kCudaTurnViews by engine
+  // Every scene's resident timesteps together (engine bytes); a push that
+  // would pass it is refused RESOURCE_EXHAUSTED and changes nothing. 0: no limit.
+  uint64_t max_resident_bytes = 0;
   // Called after every engine call with its kind and time (for metrics).
   enum Call { kEvaluate, kBestView, kMap, kRender, kUpload };
   std::function<void(Call, double ms, size_t views)> on_engine_call;
@@ -206,7 +209,8 @@ class SceneCore {
   engine::StatusOr<SceneView> GetScene(const std::string& name) const;
   std::vector<SceneView> ListScenes() const;
   engine::StatusOr<SceneView> UpdateScene(const std::string& name, SceneSettings settings);
-  // Queued work ends NOT_FOUND; watchers get OnEnd(OK).
+  // Queued work ends NOT_FOUND; watchers get OnEnd(OK). The timestep's
+  // memory goes back to the system (malloc_trim) once no query holds it.
   engine::Status DeleteScene(const std::string& name);
 
   // Makes `volume` the scene's current timestep: uploads it (before any

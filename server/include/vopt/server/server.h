@@ -29,6 +29,10 @@ struct ServerOptions {
   // Raw bytes of one pushed timestep, and its float form, must fit.
   uint64_t max_volume_bytes = engine::kDefaultMaxVolumeBytes;
   int max_scenes = engine::kDefaultMaxScenes;
+  // Every scene's resident timesteps together; a push past it is refused.
+  // 0: from the machine (90% of the device's memory on CUDA, 80% of the
+  // host's on the CPU engine).
+  uint64_t max_resident_bytes = 0;
   // Queries waiting or running at once; beyond it RESOURCE_EXHAUSTED.
   int max_concurrent_queries = 16;
   // Non-empty: every call needs `authorization: Bearer <auth_token>`.
