@@ -10,6 +10,7 @@ add_library(vopt_engine
   src/mi.cc
   src/view_sets.cc
   src/optimiser.cc
+  src/search_strategy.cc
   src/reference.cc
   src/queries.cc
   src/presets.cc

@@ -275,8 +275,13 @@ StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string
     auto p = engine::FindPreset(preset);
     if (!p.ok()) return p.status().WithContext("option --preset");
     o.coarse_views = p->coarse_views;
+    o.scan_width = p->scan_width;
+    o.scan_height = p->scan_height;
     o.starts = p->starts;
     o.max_evals = p->max_evals;
+    o.evals_per_start = p->evals_per_start;
+    o.prune_rounds = p->prune_rounds;
+    o.polish_evals = p->polish_evals;
     o.tol_deg = p->tol_deg;
   }
   if (Given(starts_)) o.starts = starts;

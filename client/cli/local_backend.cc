@@ -40,17 +40,24 @@ StatusOr<SceneFacts> LocalBackend::Facts() {
   return f;
 }
 
-StatusOr<std::vector<engine::ViewResult>> LocalBackend::EvaluateWithCameras(std::span<const engine::Pose> poses) {
-  auto r = engine_->EvaluateViews(*volume_, scene_.config, poses);
+StatusOr<std::vector<engine::ViewResult>> LocalBackend::EvaluateWithCameras(std::span<const engine::Pose> poses,
+                                                                            int width, int height) {
+  engine::ViewConfig config = scene_.config;
+  if (width > 0 && height > 0) {
+    config.camera.width = width;
+    config.camera.height = height;
+  }
+  auto r = engine_->EvaluateViews(*volume_, config, poses);
   if (r.ok()) {
-    for (auto& v : *r) v.camera = engine::ComputeCameraTerms(scene_.config.camera, *volume_, origin_, v.pose);
+    for (auto& v : *r) v.camera = engine::ComputeCameraTerms(config.camera, *volume_, origin_, v.pose);
   }
   return r;
 }
 
-engine::BatchEvaluator LocalBackend::Evaluator(const std::function<void(size_t)>& on_batch) {
-  return [this, on_batch](std::span<const engine::Pose> poses) -> StatusOr<std::vector<engine::ViewResult>> {
-    auto r = EvaluateWithCameras(poses);
+engine::BatchEvaluator LocalBackend::Evaluator(const std::function<void(size_t)>& on_batch, int width, int height) {
+  return [this, on_batch, width, height](std::span<const engine::Pose> poses)
+             -> StatusOr<std::vector<engine::ViewResult>> {
+    auto r = EvaluateWithCameras(poses, width, height);
     if (r.ok() && on_batch) on_batch(poses.size());
     return r;
   };
@@ -74,12 +81,15 @@ StatusOr<BestReply> LocalBackend::BestView(const BestQuery& query) {
     expected += static_cast<size_t>(query.reference->scan_views) +
                 static_cast<size_t>(query.reference->refine_starts) * (query.reference->refine_max_evals + 1);
   }
-  auto evaluate = Evaluator([&](size_t n) {
+  auto on_batch = [&](size_t n) {
     done += n;
     if (query.progress) query.progress(done, expected);
-  });
+  };
+  auto evaluate = Evaluator(on_batch);
+  auto scan_evaluate = Evaluator(on_batch, options.scan_width, options.scan_height);
   const auto t = Clock::now();
-  VOPT_ASSIGN_OR_RETURN(engine::BestViewAnswer a, engine::AnswerBestView(evaluate, options, query.reference));
+  VOPT_ASSIGN_OR_RETURN(engine::BestViewAnswer a,
+                        engine::AnswerBestView(evaluate, options, query.reference, scan_evaluate));
   BestReply reply;
   reply.meta.engine = engine_->description();
   reply.meta.elapsed_ms = MsSince(t);

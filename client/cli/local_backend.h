@@ -33,9 +33,12 @@ class LocalBackend : public Backend {
 
  private:
   LocalBackend() = default;
-  engine::BatchEvaluator Evaluator(const std::function<void(size_t)>& on_batch);
+  // width x height > 0: at that image size instead of the scene's (a
+  // lower-resolution scan).
+  engine::BatchEvaluator Evaluator(const std::function<void(size_t)>& on_batch, int width = 0, int height = 0);
   // Evaluates poses and sets every view's camera terms.
-  StatusOr<std::vector<engine::ViewResult>> EvaluateWithCameras(std::span<const engine::Pose> poses);
+  StatusOr<std::vector<engine::ViewResult>> EvaluateWithCameras(std::span<const engine::Pose> poses,
+                                                                int width = 0, int height = 0);
 
   std::unique_ptr<engine::Engine> engine_;
   std::shared_ptr<const engine::ResidentVolume> volume_;

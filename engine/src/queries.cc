@@ -6,14 +6,15 @@
 namespace vopt::engine {
 
 StatusOr<BestViewAnswer> AnswerBestView(const BatchEvaluator& evaluate, const OptimiserOptions& options,
-                                        const std::optional<ReferenceOptions>& reference) {
+                                        const std::optional<ReferenceOptions>& reference,
+                                        const BatchEvaluator& scan_evaluate) {
   std::optional<ReferenceOptions> ro = reference;
   if (ro) {
     ro->objective = options.objective;
     VOPT_RETURN_IF_ERROR(ValidateReferenceOptions(*ro).WithContext("reference"));
   }
   BestViewAnswer answer;
-  VOPT_ASSIGN_OR_RETURN(answer.search, FindBestView(evaluate, options));
+  VOPT_ASSIGN_OR_RETURN(answer.search, FindBestView(evaluate, options, scan_evaluate));
   if (ro) {
     auto scan = ReferenceScan(evaluate, *ro);
     if (!scan.ok()) return scan.status().WithContext("reference scan");

@@ -649,36 +649,49 @@ StatusOr<ServiceImpl::BestViewOut> ServiceImpl::RunBestView(
   prog.set_scan_views(opt.starts > 0 ? opt.coarse_views : 0);
   bool have_best = false;
   const bool maximise = opt.objective == engine::Objective::kMaximize;
-  engine::BatchEvaluator evaluate = [&](std::span<const engine::Pose> poses)
-      -> StatusOr<std::vector<engine::ViewResult>> {
-    if (control.cancelled && control.cancelled()) return engine::Cancelled("best-view search cancelled");
-    const auto e0 = Clock::now();
-    auto r = engine_->EvaluateViews(*snap.volume, snap.settings.view, poses, control);
-    out.engine_ms += metrics_.EngineTime(Metrics::kBestView, MsSince(e0));
-    if (r.ok()) {
-      evaluations += static_cast<int>(r->size());
-      stats_.evaluations += r->size();
-      if (progress) {
-        for (const auto& v : *r) {
-          const bool better = maximise ? v.mi.mi_bits > prog.best_mi_bits() : v.mi.mi_bits < prog.best_mi_bits();
-          if (!have_best || better) {
-            have_best = true;
-            prog.set_best_mi_bits(v.mi.mi_bits);
-            wire::ToProto(v.pose, prog.mutable_best_pose());
+  // The scan may run at its own image size (optimiser scan_width x scan_height).
+  // A lower-resolution scan's values are not the query's: they count as
+  // evaluations but never as the progress's best.
+  auto make_evaluator = [&](const engine::ViewConfig& view, bool comparable) -> engine::BatchEvaluator {
+    return [&, view, comparable](std::span<const engine::Pose> poses)
+               -> StatusOr<std::vector<engine::ViewResult>> {
+      if (control.cancelled && control.cancelled()) return engine::Cancelled("best-view search cancelled");
+      const auto e0 = Clock::now();
+      auto r = engine_->EvaluateViews(*snap.volume, view, poses, control);
+      out.engine_ms += metrics_.EngineTime(Metrics::kBestView, MsSince(e0));
+      if (r.ok()) {
+        evaluations += static_cast<int>(r->size());
+        stats_.evaluations += r->size();
+        if (progress) {
+          for (const auto& v : *r) {
+            if (!comparable) break;
+            const bool better = maximise ? v.mi.mi_bits > prog.best_mi_bits() : v.mi.mi_bits < prog.best_mi_bits();
+            if (!have_best || better) {
+              have_best = true;
+              prog.set_best_mi_bits(v.mi.mi_bits);
+              wire::ToProto(v.pose, prog.mutable_best_pose());
+            }
           }
+          prog.set_evaluations(evaluations);
+          progress(prog);
         }
-        prog.set_evaluations(evaluations);
-        progress(prog);
       }
-    }
-    return r;
+      return r;
+    };
   };
+  const engine::BatchEvaluator evaluate = make_evaluator(snap.settings.view, true);
+  engine::ViewConfig scan_view = snap.settings.view;
+  if (opt.scan_width > 0 && opt.scan_height > 0) {
+    scan_view.camera.width = opt.scan_width;
+    scan_view.camera.height = opt.scan_height;
+  }
+  const engine::BatchEvaluator scan_evaluate = make_evaluator(scan_view, false);
   std::optional<engine::ReferenceOptions> reference;
   if (req.reference()) {
     reference.emplace();
     if (req.reference_views() > 0) reference->scan_views = req.reference_views();
   }
-  VOPT_ASSIGN_OR_RETURN(engine::BestViewAnswer answer, engine::AnswerBestView(evaluate, opt, reference));
+  VOPT_ASSIGN_OR_RETURN(engine::BestViewAnswer answer, engine::AnswerBestView(evaluate, opt, reference, scan_evaluate));
   out.result = std::move(answer.search);
   AttachCameras(snap, &out.result.views);
   out.result.best.camera = CameraOf(snap, snap.settings.view.camera, out.result.best.pose);

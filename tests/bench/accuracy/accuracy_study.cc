@@ -4,7 +4,10 @@
 // docs/accuracy/README.md (tables), results.csv and PNG plots (time against
 // error, one curve per knob), stamped with the git commit.
 //
-//   accuracy_study [--quick] [--out DIR] [--engine cpu|cuda|auto]
+//   accuracy_study [--quick] [--no-strategies|--strategies-only] [--out DIR] [--engine cpu|cuda|auto]
+//
+// The search strategies (issue 12, strategy_study.cc) run per case after the
+// knobs: --no-strategies skips them, --strategies-only skips the knobs.
 //
 // Errors, all against a high-accuracy reference configuration R of the same
 // volume (R = the defaults with a 384^2 image and step factor 0.25):
@@ -41,6 +44,8 @@
 #include <string>
 #include <vector>
 
+#include "strategy_study.h"
+#include "study_util.h"
 #include "synthetic.h"
 #include "test_util.h"
 #include "vopt/engine/engine.h"
@@ -56,20 +61,11 @@ namespace {
 
 using namespace engine;
 using Clock = std::chrono::steady_clock;
+using study::Check;
+using study::Evaluator;
+using study::Take;
 
 double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-void Check(const Status& s, const std::string& what) {
-  if (!s.ok()) {
-    std::cerr << "accuracy_study: " << what << ": " << s.message() << "\n";
-    std::exit(1);
-  }
-}
-template <class T>
-T Take(StatusOr<T> r, const std::string& what) {
-  Check(r.status(), what);
-  return std::move(r).value();
-}
 
 struct Scale {
   bool quick = false;
@@ -82,61 +78,6 @@ struct Scale {
   int ref_scan_size = 128;
   int ref_refine_starts = 3;
   int ref_refine_evals = 25;
-};
-
-// Memoised evaluations: key = metric configuration without the estimator.
-class Evaluator {
- public:
-  Evaluator(Engine* e, const ResidentVolume* v) : engine_(e), volume_(v) {}
-
-  // Results in order; *ms += the measured time of every view (cached or not).
-  std::vector<ViewResult> Eval(const ViewConfig& c, std::span<const Pose> poses, double* ms) {
-    auto& cache = cache_[Key(c)];
-    std::vector<Pose> missing;
-    for (const Pose& p : poses) {
-      if (!cache.count(PoseKey(p))) missing.push_back(p);
-    }
-    if (!missing.empty()) {
-      ViewConfig mm = c;
-      mm.metric.estimator = Estimator::kMillerMadow;
-      auto rs = Take(engine_->EvaluateViews(*volume_, mm, missing), "evaluate");
-      for (size_t i = 0; i < missing.size(); ++i) cache[PoseKey(missing[i])] = rs[i];
-      evaluated_ += missing.size();
-    }
-    std::vector<ViewResult> out;
-    for (const Pose& p : poses) {
-      ViewResult r = cache.at(PoseKey(p));
-      r.mi.mi_bits = c.metric.estimator == Estimator::kPlugin ? r.mi.mi_plugin_bits : r.mi.mi_mm_bits;
-      if (ms) *ms += r.elapsed_ms;
-      out.push_back(r);
-    }
-    return out;
-  }
-  BatchEvaluator Batch(const ViewConfig& c, double* ms) {
-    return [this, c, ms](std::span<const Pose> p) -> StatusOr<std::vector<ViewResult>> { return Eval(c, p, ms); };
-  }
-  double Mi(const ViewConfig& c, Pose p) { return Eval(c, std::span(&p, 1), nullptr)[0].mi.mi_bits; }
-  size_t evaluated() const { return evaluated_; }
-
- private:
-  static std::string Key(const ViewConfig& c) {
-    char b[256];
-    std::snprintf(b, sizeof b, "%dx%d b%d l%d s%.17g e%.17g c%d k%d d%.17g f%.17g", c.camera.width, c.camera.height,
-                  c.metric.value_bins, c.metric.colour_levels, c.metric.step_factor, c.metric.ert,
-                  static_cast<int>(c.metric.count), static_cast<int>(c.metric.colour), c.camera.distance,
-                  c.camera.fov_y_deg);
-    return b;
-  }
-  static std::pair<uint64_t, uint64_t> PoseKey(Pose p) {
-    uint64_t a, b;
-    std::memcpy(&a, &p.theta, 8);
-    std::memcpy(&b, &p.phi, 8);
-    return {a, b};
-  }
-  Engine* engine_;
-  const ResidentVolume* volume_;
-  std::map<std::string, std::map<std::pair<uint64_t, uint64_t>, ViewResult>> cache_;
-  size_t evaluated_ = 0;
 };
 
 double Spearman(const std::vector<double>& a, const std::vector<double>& b) {
@@ -255,16 +196,21 @@ int main(int argc, char** argv) {
   Scale s;
   std::string out_dir = VOPT_SOURCE_DIR "/docs/accuracy";
   EngineKind kind = EngineKind::kCpu;
+  bool skip_strategies = false, strategies_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") {
       s.quick = true;
+    } else if (a == "--no-strategies") {
+      skip_strategies = true;
+    } else if (a == "--strategies-only") {
+      strategies_only = true;
     } else if (a == "--out" && i + 1 < argc) {
       out_dir = argv[++i];
     } else if (a == "--engine" && i + 1 < argc) {
       kind = Take(ParseEngineKind(argv[++i]), "option --engine");
     } else {
-      std::cerr << "usage: accuracy_study [--quick] [--out DIR] [--engine cpu|cuda|auto]\n";
+      std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--out DIR] [--engine cpu|cuda|auto]\n";
       return 2;
     }
   }
@@ -300,6 +246,7 @@ int main(int argc, char** argv) {
   base.tf = Take(BuildTransferFunction(DefaultTransferFunctionSpec()), "default tf");
   base.camera.width = base.camera.height = s.base_size;
   std::vector<Point> points = MakePoints(base, s);
+  if (strategies_only) points.resize(1);  // the defaults alone: for trying strategies, not for docs/
   if (cuda) {
     Point p{"sampling", "fast", base, {}, true};
     p.config.metric.sampling = Sampling::kFast;
@@ -316,6 +263,22 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   struct RefInfo { std::string volume; double best, min, max; Pose pose; double seconds; };
   std::vector<RefInfo> refs;
+  // Issue 12: the search strategies, per case (volume x TF x image size).
+  const auto strategies = study::Strategies(s.quick);
+  std::vector<study::StrategyRow> strategy_rows;
+  std::vector<study::DenseInfo> dense_infos;
+  ReferenceOptions dense;
+  if (s.quick) {
+    dense.scan_views = 200;
+    dense.refine_max_evals = 15;
+  }
+  const std::vector<int> strategy_sizes = s.quick ? std::vector<int>{32} : std::vector<int>{64, 128};
+  TransferFunction rainbow;
+  const bool with_rainbow = !s.quick && !skip_strategies;
+  if (with_rainbow) {
+    rainbow = Take(BuildTransferFunction(Take(ReadTransferFunction(testing::DataPath("tf_rainbow.json")), "tf_rainbow")),
+                   "tf_rainbow");
+  }
   for (auto& vol : volumes) {
     const auto tv = Clock::now();
     auto resident = Take(engine->Upload(vol.v, NanPolicy::kReject), vol.name);
@@ -390,6 +353,38 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  %-10s %-9s best %8.1f ms (%3d evals)  mi err %.4f  rho %.3f  regret %.4f bits\n",
                    p.knob.c_str(), p.value.c_str(), row.best_ms, row.evaluations, row.mi_err_bits, row.rho,
                    row.regret_bits);
+    }
+    // The strategies: the default TF (setting error under R) and, on the
+    // real volumes, tf_rainbow (search regret only: no R reference for it).
+    const size_t first_strategy_row = strategy_rows.size();
+    for (int pass = 0; pass < (skip_strategies ? 0 : 2); ++pass) {
+      const bool real = vol.name.find(".nrrd") != std::string::npos;
+      if (pass == 1 && !(with_rainbow && real)) continue;
+      Evaluator rainbow_ev(engine.get(), resident.get());
+      for (int size : strategy_sizes) {
+        ViewConfig q = base;
+        q.camera.width = q.camera.height = size;
+        if (pass == 1) q.tf = rainbow;
+        const std::string name = vol.name + (pass == 1 ? " tf_rainbow" : " default-tf") + " " + std::to_string(size) + "^2";
+        study::DenseInfo di;
+        auto rs = study::RunStrategies(pass == 1 ? rainbow_ev : ev, q, strategies, dense, name, &di);
+        std::fprintf(stderr, "%s: dense reference %.0f ms, %d evaluations\n", name.c_str(), di.ms, di.evaluations);
+        dense_infos.push_back(di);
+        for (auto& r : rs) {
+          r.setting_error = NAN;
+          if (pass == 0) {
+            r.at_r_bits = ev.Mi(ref, r.pose);
+            if (r.at_r_bits > info.best) { info.best = r.at_r_bits; info.pose = r.pose; }
+            info.min = std::min(info.min, r.at_r_bits);
+          }
+          strategy_rows.push_back(r);
+        }
+      }
+    }
+    for (size_t i = first_strategy_row; i < strategy_rows.size(); ++i) {
+      auto& r = strategy_rows[i];
+      if (r.case_name.find("default-tf") == std::string::npos) continue;
+      r.setting_error = (info.best - r.at_r_bits) / (std::max(info.max, info.best) - info.min);
     }
     // Regret fractions against the final reference (best of every R evaluation).
     const double final_range = info.max - info.min;
@@ -551,6 +546,12 @@ int main(int argc, char** argv) {
          << " | " << Fmt(a.rho, "%.3f") << " | " << Fmt(100 * a.regret_frac, "%.2f%%") << " | "
          << Fmt(100 * a.regret_max, "%.2f%%") << " |\n";
     }
+  }
+  if (!skip_strategies) {
+    md << study::StrategySection(strategies, strategy_rows, dense_infos, dense,
+                                 std::to_string(s.ref_size) + "^2, step " + Fmt(s.ref_step, "%g") +
+                                     ", the default TF only: no R reference for tf_rainbow");
+    std::ofstream(dir / "strategies.csv") << study::StrategyCsv(strategy_rows);
   }
   md << "\n## Plots\n\n![regret against time](regret_vs_time.png)\n\n![MI error against time](mi_error_vs_time.png)\n\n"
         "![map rank error against time](rank_error_vs_time.png)\n\n"

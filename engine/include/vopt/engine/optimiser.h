@@ -14,18 +14,36 @@ namespace vopt::engine {
 
 struct OptimiserOptions {
   Objective objective = Objective::kMaximize;
-  // Starts from the best views of a coarse Fibonacci scan (0 views: no scan).
-  // One start is the "balanced" preset, the default since the accuracy study
-  // (docs/accuracy) found it better than three on both time and regret.
+  // The scan: coarse_views Fibonacci views (0: no scan) in one batch, at
+  // scan_width x scan_height (0 x 0: the query's image; a lower resolution
+  // needs FindBestView's scan_evaluate, and its values only pick the basins:
+  // each start is evaluated again at the query's resolution).
   int coarse_views = 32;
+  int scan_width = 0, scan_height = 0;
+  // Basins: the best scan view, then the next best at least basin_sep_deg
+  // (great-circle; 0: 1.5 scan spacings) from every start already taken,
+  // seeds included, until `starts` are taken.
   int starts = 1;
+  double basin_sep_deg = 0;
   // Extra starts: a given pose and/or the previous best pose (warm start).
   std::vector<Pose> seeds;
-  // The Nelder-Mead budget: evaluations after the coarse scan (the seeds,
-  // every start's simplex and steps), summed over all starts. The scan's
-  // coarse_views evaluations are always made in full and never count here;
-  // 68 + the default 32-view scan = the 100 evaluations of the accuracy study.
+  // The Nelder-Mead budget: evaluations after the scan (the seeds, every
+  // start's simplex and steps, the re-evaluated starts of a lower-resolution
+  // scan, and the polish), summed over all starts. The scan's coarse_views
+  // evaluations are always made in full and never count here.
   int max_evals = 68;
+  // Per start: at most this many evaluations (its simplex included; 0: only
+  // max_evals binds). A start stops when its next round would exceed it.
+  int evals_per_start = 0;
+  // Pruning: after prune_rounds rounds (0: never), a start whose best is
+  // worse than the best view so far by more than prune_margin times the
+  // scan's range (max - min over the scan) stops.
+  int prune_rounds = 0;
+  double prune_margin = 0.05;
+  // Polish: once every start has stopped, one more Nelder-Mead run from the
+  // best view found, initial step a quarter of the starts', with at most
+  // polish_evals evaluations (0: none; within max_evals).
+  int polish_evals = 0;
   double tol_deg = 0.5;         // simplex span, great-circle
   double initial_step_deg = 0;  // 0: half the coarse scan's spacing (or 10 deg without a scan)
   // Evaluate a reflection's possible follow-ups (expansion, both
@@ -46,6 +64,8 @@ struct OptimiserOverrides {
   std::optional<Objective> objective;
   std::optional<int> coarse_views, starts, max_evals;
   std::optional<double> tol_deg, initial_step_deg;
+  std::optional<int> scan_width, scan_height, evals_per_start, prune_rounds, polish_evals;
+  std::optional<double> basin_sep_deg, prune_margin;
   std::optional<bool> speculate;
 
   bool empty() const;
@@ -56,25 +76,36 @@ OptimiserOptions ApplyOverrides(OptimiserOptions base, const OptimiserOverrides&
 
 struct BestViewResult {
   Pose pose;                    // canonical
-  ViewResult best;              // the best evaluated view
+  ViewResult best;              // the best evaluated view (at the query's resolution)
   int evaluations = 0;          // all of them: scan_evaluations + the Nelder-Mead budget's
   int scan_evaluations = 0;     // the coarse scan's (coarse_views, or 0 without a scan)
   int speculative_unused = 0;   // extra evaluations of speculate = true never used
-  int batches = 0;              // evaluator calls
-  int starts = 0;               // Nelder-Mead runs
+  int batches = 0;              // evaluator calls (scan_evaluate's included): launches
+  int rounds = 0;               // lock-step rounds (each one batch at most)
+  int starts = 0;               // Nelder-Mead runs from seeds and basins (the polish not counted)
+  int pruned = 0;               // starts stopped because they could not beat the best
+  int polish_evaluations = 0;   // the polish run's
   bool converged = false;       // the best view's run met tol
   std::vector<ViewResult> views;  // every evaluation, in order
-  std::vector<int> start_of_view;  // per view: -1 scan, else the start it belongs to
+  // Per view: -1 seed or scan at the query's resolution, -2 scan at
+  // scan_width x scan_height (never the answer), else the run it belongs to
+  // (the polish is run `starts`).
+  std::vector<int> start_of_view;
 };
 
 // Preconditions: max_evals >= 1, tol_deg > 0, starts >= 0, coarse_views >= 0,
-// and at least one start (a seed or coarse_views >= 1 with starts >= 1).
+// and at least one start (a seed or coarse_views >= 1 with starts >= 1);
+// scan_width and scan_height both 0 or both in [1, 16384]; evals_per_start
+// 0 or >= 3; prune_rounds >= 0, prune_margin >= 0; polish_evals >= 0;
+// basin_sep_deg in [0, 180]. Messages name the field and its value.
 // The scan runs when coarse_views >= 1 and starts >= 1, always in full;
 // then the seeds, starts and steps share max_evals (seeds beyond it are
 // dropped; a run stops when its next step would exceed it).
 Status ValidateOptimiserOptions(const OptimiserOptions& options);
 
-StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate,
-                                      const OptimiserOptions& options);
+// scan_evaluate evaluates the scan at scan_width x scan_height; required
+// when those are set (a scan at the query's resolution uses `evaluate`).
+StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const OptimiserOptions& options,
+                                      const BatchEvaluator& scan_evaluate = nullptr);
 
 }  // namespace vopt::engine

@@ -25,8 +25,12 @@ struct Preset {
   double ert = 0.0;
   // OptimiserOptions fields.
   int coarse_views = 32;
+  int scan_width = 0, scan_height = 0;  // 0: the query's image
   int starts = 1;
   int max_evals = 68;  // the Nelder-Mead budget, after the scan (OptimiserOptions)
+  int evals_per_start = 0;
+  int prune_rounds = 0;
+  int polish_evals = 0;
   double tol_deg = 0.5;
   // One line: what the study measured for it.
   std::string summary;

@@ -34,8 +34,11 @@ struct BestViewAnswer {
 // ReferenceScan under the same evaluator (so the same metric) with its
 // objective forced to options.objective. Preconditions: as FindBestView and
 // ValidateReferenceOptions.
+// scan_evaluate: FindBestView's, for a scan at options.scan_width x
+// scan_height (the reference always uses `evaluate`).
 StatusOr<BestViewAnswer> AnswerBestView(const BatchEvaluator& evaluate, const OptimiserOptions& options,
-                                        const std::optional<ReferenceOptions>& reference = std::nullopt);
+                                        const std::optional<ReferenceOptions>& reference = std::nullopt,
+                                        const BatchEvaluator& scan_evaluate = nullptr);
 
 // Indices into a list of views; -1 for an empty list.
 struct ViewRanking {

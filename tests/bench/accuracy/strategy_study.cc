@@ -1,0 +1,212 @@
+#include "strategy_study.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <sstream>
+
+#include "vopt/engine/presets.h"
+
+namespace vopt::study {
+namespace {
+
+std::string F(double v, const char* f) {
+  if (!std::isfinite(v)) return "–";
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+// scan views, scan scale, basins, evaluations per start, polish, prune rounds.
+Strategy Make(int scan, double scale, int basins, int per_start, int polish, int prune, bool spec = false,
+              double tol = 0.5) {
+  Strategy s;
+  OptimiserOptions& o = s.options;
+  o.coarse_views = scan;
+  o.starts = basins;
+  o.evals_per_start = per_start;
+  o.polish_evals = polish;
+  o.prune_rounds = prune;
+  o.max_evals = basins * per_start + polish;
+  o.speculate = spec;
+  o.tol_deg = tol;
+  s.scan_scale = scale;
+  s.name = "F" + std::to_string(scan) + (scale > 0 ? "@" + F(scale, "%g") + "x" : "") + " b" +
+           std::to_string(basins) + " " + std::to_string(per_start) + "/start" +
+           (polish ? " +polish " + std::to_string(polish) : "") + (prune ? " prune@" + std::to_string(prune) : "") +
+           (tol != 0.5 ? " tol " + F(tol, "%g") : "") + (spec ? " spec" : "");
+  return s;
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double x = q * (v.size() - 1);
+  const size_t i = static_cast<size_t>(std::floor(x));
+  const size_t j = std::min(i + 1, v.size() - 1);
+  return v[i] + (x - i) * (v[j] - v[i]);
+}
+
+}  // namespace
+
+std::vector<Strategy> Strategies(bool quick) {
+  std::vector<Strategy> s;
+  Strategy legacy;
+  legacy.name = "old default: F32 b1, 68 NM evals";
+  legacy.options.coarse_views = 32;
+  legacy.options.starts = 1;
+  legacy.options.max_evals = 68;
+  s.push_back(legacy);
+  Strategy now;
+  now.name = "default (this commit)";
+  s.push_back(now);
+  for (const Preset& p : Presets()) {
+    Strategy pr;
+    pr.name = "preset " + p.name + " (search only)";
+    ApplyPreset(p, &pr.options);
+    pr.scan_scale = p.scan_width > 0 ? -p.scan_width : 0;  // negative: an absolute scan side
+    s.push_back(pr);
+  }
+  if (quick) {
+    s.push_back(Make(64, 0.5, 3, 20, 10, 3));
+    return s;
+  }
+  s.push_back(Make(32, 0, 3, 25, 0, 0));
+  s.push_back(Make(64, 0, 3, 25, 10, 0));
+  s.push_back(Make(128, 0, 3, 25, 10, 0));
+  s.push_back(Make(128, 0.5, 3, 25, 10, 0));
+  s.push_back(Make(128, 0.5, 4, 25, 10, 3));
+  s.push_back(Make(256, 0.5, 4, 25, 10, 3));
+  s.push_back(Make(256, 0.25, 4, 25, 10, 3));
+  s.push_back(Make(128, 0, 1, 60, 10, 0));
+  s.push_back(Make(128, 0.5, 5, 30, 15, 3, false, 0.25));
+  s.push_back(Make(128, 0.5, 3, 25, 10, 0, true));
+  return s;
+}
+
+std::vector<StrategyRow> RunStrategies(Evaluator& ev, const ViewConfig& query, const std::vector<Strategy>& strategies,
+                                       const ReferenceOptions& dense, const std::string& case_name,
+                                       DenseInfo* info) {
+  const int size = query.camera.width;
+  double dense_ms = 0;
+  const ReferenceResult ref = Take(ReferenceScan(ev.Batch(query, &dense_ms), dense), "dense reference " + case_name);
+  *info = {case_name, size, ref.best_bits, ref.range_bits(), dense_ms, ref.evaluations};
+  std::vector<StrategyRow> rows;
+  for (const Strategy& s : strategies) {
+    OptimiserOptions o = s.options;
+    ViewConfig scan = query;
+    if (s.scan_scale != 0) {
+      const int side = s.scan_scale < 0 ? static_cast<int>(-s.scan_scale)
+                                        : std::max(8, static_cast<int>(std::lround(size * s.scan_scale)));
+      o.scan_width = o.scan_height = side;
+    }
+    if (o.scan_width > 0) {
+      scan.camera.width = o.scan_width;
+      scan.camera.height = o.scan_height;
+    }
+    double ms = 0;
+    const auto r = Take(FindBestView(ev.Batch(query, &ms), o, ev.Batch(scan, &ms)), s.name + " " + case_name);
+    const Regret g = ComputeRegret(ref, r.pose, r.best.mi.mi_bits);
+    StrategyRow row;
+    row.case_name = case_name;
+    row.strategy = s.name;
+    row.size = size;
+    row.search_regret = g.fraction;
+    row.search_regret_bits = g.bits;
+    row.ms = ms;
+    row.evaluations = r.evaluations;
+    row.batches = r.batches;
+    row.rounds = r.rounds;
+    row.pruned = r.pruned;
+    row.pose = r.pose;
+    rows.push_back(row);
+    std::fprintf(stderr, "  %-44s %4d^2 regret %6.2f%%  %7.1f ms  %3d evals  %3d batches\n", s.name.c_str(), size,
+                 100 * g.fraction, ms, r.evaluations, r.batches);
+  }
+  return rows;
+}
+
+std::string StrategySection(const std::vector<Strategy>& strategies, const std::vector<StrategyRow>& rows,
+                            const std::vector<DenseInfo>& dense, const ReferenceOptions& d, const std::string& r_label) {
+  std::ostringstream md;
+  std::vector<int> sizes;
+  for (const auto& r : rows) {
+    if (std::find(sizes.begin(), sizes.end(), r.size) == sizes.end()) sizes.push_back(r.size);
+  }
+  std::map<int, int> cases;
+  for (const auto& x : dense) ++cases[x.size];
+  md << "## Search strategies side by side (issue 12)\n\n"
+     << "- Cases: every volume × transfer function above at ";
+  for (size_t i = 0; i < sizes.size(); ++i) md << (i ? ", " : "") << sizes[i] << "^2 (" << cases[sizes[i]] << " cases)";
+  md << "; the other settings at the defaults.\n"
+     << "- **Search regret**: the dense reference under the *same* settings (F(" << d.scan_views << ") refined by "
+     << "Nelder–Mead from its best " << d.refine_starts << " distinct views, " << d.refine_max_evals
+     << " evaluations each, tol " << d.refine_tol_deg
+     << "°) minus the MI at the returned pose, as a fraction of that scan's range (negative: the search beat it).\n"
+     << "- **Setting error**: the same at the returned pose but under the reference configuration R (" << r_label
+     << "), as a fraction of R's range: what the settings themselves cost.\n"
+     << "- ms: the engine's per-view times summed over the views the query evaluated (its scan at the scan's "
+     << "resolution), the mean over cases; evals: every evaluation, the scan's included; batches: evaluator calls "
+     << "(launches on a GPU).\n"
+     << "- Strategy names: F*n*[@*s*x] = a Fibonacci scan of *n* views [at *s* times the query's side], b*k* = *k* "
+     << "basins (distinct by 1.5 scan spacings), *m*/start = evaluations per start, +polish *p* = a final "
+     << "Nelder–Mead run of at most *p* evaluations from the best, prune@*r* = a start behind the best by more than "
+     << "5% of the scan's range after *r* rounds stops, spec = speculation.\n\n";
+  for (int size : sizes) {
+    md << "### " << size << "^2\n\n"
+       << "| strategy | search regret mean | p95 | worst | cases > 1% | setting error mean | worst | ms mean | evals | "
+          "batches | pruned |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const Strategy& s : strategies) {
+      std::vector<double> reg, set;
+      double ms = 0, ev = 0, b = 0, pr = 0;
+      int over = 0;
+      for (const auto& r : rows) {
+        if (r.size != size || r.strategy != s.name) continue;
+        reg.push_back(r.search_regret);
+        set.push_back(r.setting_error);
+        ms += r.ms;
+        ev += r.evaluations;
+        b += r.batches;
+        pr += r.pruned;
+        over += r.search_regret > 0.01;
+      }
+      if (reg.empty()) continue;
+      const double n = reg.size();
+      double mean = 0, smean = 0;
+      for (double x : reg) mean += x;
+      for (double x : set) smean += x;
+      md << "| " << s.name << " | " << F(100 * mean / n, "%.2f%%") << " | " << F(100 * Percentile(reg, 0.95), "%.2f%%")
+         << " | " << F(100 * *std::max_element(reg.begin(), reg.end()), "%.2f%%") << " | " << over << "/" << reg.size()
+         << " | " << F(100 * smean / n, "%.2f%%") << " | " << F(100 * *std::max_element(set.begin(), set.end()), "%.2f%%")
+         << " | " << F(ms / n, "%.0f") << " | " << F(ev / n, "%.0f") << " | " << F(b / n, "%.1f") << " | "
+         << F(pr / n, "%.1f") << " |\n";
+    }
+    double dms = 0, dev = 0;
+    int dn = 0;
+    for (const auto& x : dense) {
+      if (x.size != size) continue;
+      dms += x.ms;
+      dev += x.evaluations;
+      ++dn;
+    }
+    md << "\nThe dense reference itself: " << F(dms / std::max(dn, 1), "%.0f") << " ms, "
+       << F(dev / std::max(dn, 1), "%.0f") << " evaluations per case.\n\n";
+  }
+  return md.str();
+}
+
+std::string StrategyCsv(const std::vector<StrategyRow>& rows) {
+  std::ostringstream csv;
+  csv << "case,size,strategy,search_regret_frac,search_regret_bits,setting_error_frac,ms,evaluations,batches,rounds,"
+         "pruned,theta,phi\n";
+  for (const auto& r : rows) {
+    csv << '"' << r.case_name << "\"," << r.size << ",\"" << r.strategy << "\"," << F(r.search_regret, "%.6f") << ','
+        << F(r.search_regret_bits, "%.6f") << ',' << F(r.setting_error, "%.6f") << ',' << F(r.ms, "%.1f") << ','
+        << r.evaluations << ',' << r.batches << ',' << r.rounds << ',' << r.pruned << ',' << F(r.pose.theta, "%.6f")
+        << ',' << F(r.pose.phi, "%.6f") << "\n";
+  }
+  return csv.str();
+}
+
+}  // namespace vopt::study

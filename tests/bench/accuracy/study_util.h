@@ -1,0 +1,91 @@
+// The accuracy study's shared pieces: error exits and the memoised
+// evaluator (key = metric configuration without the estimator, and pose).
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <map>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "vopt/engine/engine.h"
+#include "vopt/engine/optimiser.h"
+
+namespace vopt::study {
+
+using namespace engine;
+
+inline void Check(const Status& s, const std::string& what) {
+  if (!s.ok()) {
+    std::cerr << "accuracy_study: " << what << ": " << s.message() << "\n";
+    std::exit(1);
+  }
+}
+template <class T>
+inline T Take(StatusOr<T> r, const std::string& what) {
+  Check(r.status(), what);
+  return std::move(r).value();
+}
+
+// Memoised evaluations: key = metric configuration without the estimator.
+class Evaluator {
+ public:
+  Evaluator(Engine* e, const ResidentVolume* v) : engine_(e), volume_(v) {}
+
+  // Results in order; *ms += the measured time of every view (cached or not).
+  std::vector<ViewResult> Eval(const ViewConfig& c, std::span<const Pose> poses, double* ms) {
+    auto& cache = cache_[Key(c)];
+    std::vector<Pose> missing;
+    for (const Pose& p : poses) {
+      if (!cache.count(PoseKey(p))) missing.push_back(p);
+    }
+    if (!missing.empty()) {
+      ViewConfig mm = c;
+      mm.metric.estimator = Estimator::kMillerMadow;
+      auto rs = Take(engine_->EvaluateViews(*volume_, mm, missing), "evaluate");
+      for (size_t i = 0; i < missing.size(); ++i) cache[PoseKey(missing[i])] = rs[i];
+      evaluated_ += missing.size();
+    }
+    std::vector<ViewResult> out;
+    for (const Pose& p : poses) {
+      ViewResult r = cache.at(PoseKey(p));
+      r.mi.mi_bits = c.metric.estimator == Estimator::kPlugin ? r.mi.mi_plugin_bits : r.mi.mi_mm_bits;
+      if (ms) *ms += r.elapsed_ms;
+      out.push_back(r);
+    }
+    return out;
+  }
+  BatchEvaluator Batch(const ViewConfig& c, double* ms) {
+    return [this, c, ms](std::span<const Pose> p) -> StatusOr<std::vector<ViewResult>> { return Eval(c, p, ms); };
+  }
+  double Mi(const ViewConfig& c, Pose p) { return Eval(c, std::span(&p, 1), nullptr)[0].mi.mi_bits; }
+  size_t evaluated() const { return evaluated_; }
+
+ private:
+  static std::string Key(const ViewConfig& c) {
+    char b[256];
+    std::snprintf(b, sizeof b, "%dx%d b%d l%d s%.17g e%.17g c%d k%d d%.17g f%.17g", c.camera.width, c.camera.height,
+                  c.metric.value_bins, c.metric.colour_levels, c.metric.step_factor, c.metric.ert,
+                  static_cast<int>(c.metric.count), static_cast<int>(c.metric.colour), c.camera.distance,
+                  c.camera.fov_y_deg);
+    return b;
+  }
+  static std::pair<uint64_t, uint64_t> PoseKey(Pose p) {
+    uint64_t a, b;
+    std::memcpy(&a, &p.theta, 8);
+    std::memcpy(&b, &p.phi, 8);
+    return {a, b};
+  }
+  Engine* engine_;
+  const ResidentVolume* volume_;
+  std::map<std::string, std::map<std::pair<uint64_t, uint64_t>, ViewResult>> cache_;
+  size_t evaluated_ = 0;
+};
+
+
+}  // namespace vopt::study
