@@ -255,6 +255,10 @@ OptimiserFlags::OptimiserFlags() {
   starts = d.starts;
   coarse = d.coarse_views;
   max_evals = d.max_evals;
+  evals_per_start = d.evals_per_start;
+  polish = d.polish_evals;
+  prune_rounds = d.prune_rounds;
+  plane_views = d.plane_views;
   tol = d.tol_deg;
 }
 
@@ -263,6 +267,11 @@ void OptimiserFlags::Add(CLI::App* parent, bool with_from) {
   starts_ = app->add_option("--starts", starts, "Nelder-Mead starts from the best views of the coarse scan");
   coarse_ = app->add_option("--coarse", coarse, "views of the coarse Fibonacci scan (0: none; never cut by --max-evals)");
   max_evals_ = app->add_option("--max-evals", max_evals, "Nelder-Mead evaluations after the coarse scan, all starts together");
+  plane_views_ = app->add_option("--plane-views", plane_views, "views per coordinate great circle added to the coarse scan (a multiple of 4; 0: none)");
+  scan_res_ = app->add_option("--scan-res", scan_res, "the coarse scan's image WxH (0x0: the query's; lower only picks the basins)");
+  evals_per_start_ = app->add_option("--evals-per-start", evals_per_start, "at most this many evaluations per start (0: no cap)");
+  polish_ = app->add_option("--polish", polish, "a final Nelder-Mead run from the best view, at most this many evaluations (0: none)");
+  prune_rounds_ = app->add_option("--prune-rounds", prune_rounds, "stop a start that cannot beat the best after this many rounds (0: never)");
   tol_ = app->add_option("--tol", tol, "stop when the simplex spans less than this (degrees, great-circle)");
   minimize_ = app->add_flag("--minimize", minimize, "take the lowest MI as best");
   speculate_ = app->add_flag("--speculate", speculate, "evaluate a reflection's follow-ups in its batch (same search, fewer batches)");
@@ -277,6 +286,7 @@ StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string
     o.coarse_views = p->coarse_views;
     o.scan_width = p->scan_width;
     o.scan_height = p->scan_height;
+    o.plane_views = p->plane_views;
     o.starts = p->starts;
     o.max_evals = p->max_evals;
     o.evals_per_start = p->evals_per_start;
@@ -287,6 +297,19 @@ StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string
   if (Given(starts_)) o.starts = starts;
   if (Given(coarse_)) o.coarse_views = coarse;
   if (Given(max_evals_)) o.max_evals = max_evals;
+  if (Given(evals_per_start_)) o.evals_per_start = evals_per_start;
+  if (Given(polish_)) o.polish_evals = polish;
+  if (Given(plane_views_)) o.plane_views = plane_views;
+  if (Given(prune_rounds_)) o.prune_rounds = prune_rounds;
+  if (Given(scan_res_)) {
+    int w = 0, h = 0;
+    char x = 0, extra = 0;
+    if (std::sscanf(scan_res.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X')) {
+      return engine::InvalidArgument("option --scan-res '" + scan_res + "' invalid: expected WxH, e.g. 64x64 (0x0: the query's image)");
+    }
+    o.scan_width = w;
+    o.scan_height = h;
+  }
   if (Given(tol_)) {
     VOPT_RETURN_IF_ERROR(Finite(tol, "--tol"));
     o.tol_deg = tol;

@@ -80,10 +80,10 @@ struct SceneFlags {
 // --preset's optimiser part and --starts --coarse --max-evals --tol
 // --minimize --speculate [--from THETA,PHI].
 struct OptimiserFlags {
-  int starts, coarse, max_evals;
+  int starts, coarse, max_evals, evals_per_start, polish, prune_rounds, plane_views;
   double tol;
   bool minimize = false, speculate = false;
-  std::string from;
+  std::string from, scan_res;
   OptimiserFlags();
   void Add(CLI::App* app, bool with_from);
   // The fields given, as overrides of a base (the preset's fields first when
@@ -95,6 +95,7 @@ struct OptimiserFlags {
  private:
   CLI::Option *starts_ = nullptr, *coarse_ = nullptr, *max_evals_ = nullptr, *tol_ = nullptr;
   CLI::Option *minimize_ = nullptr, *speculate_ = nullptr;
+  CLI::Option *plane_views_ = nullptr, *scan_res_ = nullptr, *evals_per_start_ = nullptr, *polish_ = nullptr, *prune_rounds_ = nullptr;
 };
 
 // --reference [--reference-views N --reference-starts K].

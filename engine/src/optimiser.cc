@@ -11,7 +11,7 @@
 namespace vopt::engine {
 bool OptimiserOverrides::empty() const {
   return !objective && !coarse_views && !starts && !max_evals && !tol_deg && !initial_step_deg && !speculate &&
-         !scan_width && !scan_height && !evals_per_start && !prune_rounds && !polish_evals && !basin_sep_deg &&
+         !scan_width && !scan_height && !plane_views && !evals_per_start && !prune_rounds && !polish_evals && !basin_sep_deg &&
          !prune_margin;
 }
 
@@ -25,6 +25,7 @@ OptimiserOptions ApplyOverrides(OptimiserOptions base, const OptimiserOverrides&
   if (v.speculate) base.speculate = *v.speculate;
   if (v.scan_width) base.scan_width = *v.scan_width;
   if (v.scan_height) base.scan_height = *v.scan_height;
+  if (v.plane_views) base.plane_views = *v.plane_views;
   if (v.evals_per_start) base.evals_per_start = *v.evals_per_start;
   if (v.prune_rounds) base.prune_rounds = *v.prune_rounds;
   if (v.polish_evals) base.polish_evals = *v.polish_evals;
@@ -53,6 +54,10 @@ Status ValidateOptimiserOptions(const OptimiserOptions& o) {
     return InvalidArgument("scan_width x scan_height " + std::to_string(o.scan_width) + "x" +
                            std::to_string(o.scan_height) +
                            " invalid: both 0 (the query's image) or both in [1, 16384]");
+  }
+  if (o.plane_views < 0 || o.plane_views > 100000 || o.plane_views % 4 != 0) {
+    return InvalidArgument("plane_views " + std::to_string(o.plane_views) +
+                           " invalid: must be a multiple of 4 in [0, 100000] (views per coordinate great circle)");
   }
   if (o.evals_per_start != 0 && (o.evals_per_start < 3 || o.evals_per_start > 1000000)) {
     return InvalidArgument("evals_per_start " + std::to_string(o.evals_per_start) +

@@ -69,6 +69,7 @@ void ApplyPreset(const Preset& p, OptimiserOptions* o) {
   o->coarse_views = p.coarse_views;
   o->scan_width = p.scan_width;
   o->scan_height = p.scan_height;
+  o->plane_views = p.plane_views;
   o->starts = p.starts;
   o->max_evals = p.max_evals;
   o->evals_per_start = p.evals_per_start;

@@ -22,6 +22,29 @@ using internal::kDeg;
 using internal::NelderMead;
 using internal::Vertex;
 
+namespace {
+
+// n views on each of the three coordinate great circles (the equator and the
+// meridians theta = 0 / pi and theta = +-pi/2), every direction once.
+std::vector<Pose> PlaneViews(int n) {
+  std::vector<Pose> out;
+  auto add = [&](Pose p) {
+    for (const Pose& q : out) {
+      if (GreatCircleAngle(p, q) < 1e-9) return;
+    }
+    out.push_back(CanonicalPose(p));
+  };
+  for (int k = 0; k < n; ++k) {
+    const double a = -std::numbers::pi + 2.0 * std::numbers::pi * k / n;
+    add({a, 0.0});
+    add({0.0, a});
+    add({0.5 * std::numbers::pi, a});
+  }
+  return out;
+}
+
+}  // namespace
+
 StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const OptimiserOptions& o,
                                       const BatchEvaluator& scan_evaluate) {
   VOPT_RETURN_IF_ERROR(ValidateOptimiserOptions(o));
@@ -84,7 +107,8 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
   double scan_range = 0.0;
   if (scan_runs) {
     const int n = o.coarse_views;  // in full, whatever the budget
-    const auto scan = FibonacciViews(n);
+    auto scan = FibonacciViews(n);
+    for (const Pose& p : PlaneViews(o.plane_views)) scan.push_back(p);
     VOPT_ASSIGN_OR_RETURN(auto rs, call(low_res_scan ? scan_evaluate : evaluate, scan));
     const auto f = record(rs, std::vector<int>(scan.size(), low_res_scan ? -2 : -1), !low_res_scan);
     out.scan_evaluations = static_cast<int>(scan.size());

@@ -97,6 +97,54 @@ StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, co
     r.initial_step_deg = v;
   }
   if (o.has_speculate()) r.speculate = o.speculate().value();
+  auto int_in = [&](bool has, int v, const char* name, int lo, int hi, const char* note,
+                    std::optional<int>* to) -> Status {
+    if (!has) return Status::Ok();
+    if (v < lo || v > hi) {
+      return InvalidArgument(field + "." + name + " " + std::to_string(v) + " invalid: must be in [" +
+                             std::to_string(lo) + ", " + std::to_string(hi) + "]" + note);
+    }
+    *to = v;
+    return Status::Ok();
+  };
+  VOPT_RETURN_IF_ERROR(int_in(o.has_scan_width(), o.scan_width().value(), "scan_width", 0, 16384,
+                              " (0: the query's image)", &r.scan_width));
+  VOPT_RETURN_IF_ERROR(int_in(o.has_scan_height(), o.scan_height().value(), "scan_height", 0, 16384,
+                              " (0: the query's image)", &r.scan_height));
+  VOPT_RETURN_IF_ERROR(int_in(o.has_plane_views(), o.plane_views().value(), "plane_views", 0, 100000,
+                              " (a multiple of 4)", &r.plane_views));
+  if (r.plane_views && *r.plane_views % 4 != 0) {
+    return InvalidArgument(field + ".plane_views " + std::to_string(*r.plane_views) +
+                           " invalid: must be a multiple of 4");
+  }
+  VOPT_RETURN_IF_ERROR(int_in(o.has_evals_per_start(), o.evals_per_start().value(), "evals_per_start", 0, 1000000,
+                              " (0: no cap; else at least 3)", &r.evals_per_start));
+  if (r.evals_per_start && *r.evals_per_start > 0 && *r.evals_per_start < 3) {
+    return InvalidArgument(field + ".evals_per_start " + std::to_string(*r.evals_per_start) +
+                           " invalid: must be 0 (no cap) or at least 3 (a simplex)");
+  }
+  VOPT_RETURN_IF_ERROR(int_in(o.has_prune_rounds(), o.prune_rounds().value(), "prune_rounds", 0, 1000000,
+                              " (0: never prune)", &r.prune_rounds));
+  VOPT_RETURN_IF_ERROR(int_in(o.has_polish_evals(), o.polish_evals().value(), "polish_evals", 0, 1000000,
+                              " (0: no polish)", &r.polish_evals));
+  if (o.has_basin_sep_deg()) {
+    const double v = o.basin_sep_deg().value();
+    VOPT_RETURN_IF_ERROR(Finite(v, field + ".basin_sep_deg"));
+    if (!(v >= 0.0 && v <= 180.0)) {
+      return InvalidArgument(field + ".basin_sep_deg " + Num(v) +
+                             " invalid: must be in [0, 180] degrees (0: 1.5 scan spacings)");
+    }
+    r.basin_sep_deg = v;
+  }
+  if (o.has_prune_margin()) {
+    const double v = o.prune_margin().value();
+    VOPT_RETURN_IF_ERROR(Finite(v, field + ".prune_margin"));
+    if (!(v >= 0.0 && v <= 1000.0)) {
+      return InvalidArgument(field + ".prune_margin " + Num(v) +
+                             " invalid: must be in [0, 1000] (a fraction of the scan's MI range)");
+    }
+    r.prune_margin = v;
+  }
   return r;
 }
 
@@ -111,6 +159,14 @@ pb::OptimiserOptions ToProto(const engine::OptimiserOverrides& o) {
   if (o.tol_deg) r.mutable_tol_deg()->set_value(*o.tol_deg);
   if (o.initial_step_deg) r.mutable_initial_step_deg()->set_value(*o.initial_step_deg);
   if (o.speculate) r.mutable_speculate()->set_value(*o.speculate);
+  if (o.scan_width) r.mutable_scan_width()->set_value(*o.scan_width);
+  if (o.scan_height) r.mutable_scan_height()->set_value(*o.scan_height);
+  if (o.plane_views) r.mutable_plane_views()->set_value(*o.plane_views);
+  if (o.basin_sep_deg) r.mutable_basin_sep_deg()->set_value(*o.basin_sep_deg);
+  if (o.evals_per_start) r.mutable_evals_per_start()->set_value(*o.evals_per_start);
+  if (o.prune_rounds) r.mutable_prune_rounds()->set_value(*o.prune_rounds);
+  if (o.prune_margin) r.mutable_prune_margin()->set_value(*o.prune_margin);
+  if (o.polish_evals) r.mutable_polish_evals()->set_value(*o.polish_evals);
   return r;
 }
 
@@ -130,6 +186,14 @@ pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o) {
   all.tol_deg = o.tol_deg;
   all.initial_step_deg = o.initial_step_deg;
   all.speculate = o.speculate;
+  all.scan_width = o.scan_width;
+  all.scan_height = o.scan_height;
+  all.plane_views = o.plane_views;
+  all.basin_sep_deg = o.basin_sep_deg;
+  all.evals_per_start = o.evals_per_start;
+  all.prune_rounds = o.prune_rounds;
+  all.prune_margin = o.prune_margin;
+  all.polish_evals = o.polish_evals;
   return ToProto(all);
 }
 

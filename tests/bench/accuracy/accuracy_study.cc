@@ -197,6 +197,7 @@ int main(int argc, char** argv) {
   std::string out_dir = VOPT_SOURCE_DIR "/docs/accuracy";
   EngineKind kind = EngineKind::kCpu;
   bool skip_strategies = false, strategies_only = false;
+  std::string only_volumes, only_sizes;  // comma-separated names (a substring each): a subset, for trying strategies
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") {
@@ -205,12 +206,16 @@ int main(int argc, char** argv) {
       skip_strategies = true;
     } else if (a == "--strategies-only") {
       strategies_only = true;
+    } else if (a == "--sizes" && i + 1 < argc) {
+      only_sizes = argv[++i];
+    } else if (a == "--volumes" && i + 1 < argc) {
+      only_volumes = argv[++i];
     } else if (a == "--out" && i + 1 < argc) {
       out_dir = argv[++i];
     } else if (a == "--engine" && i + 1 < argc) {
       kind = Take(ParseEngineKind(argv[++i]), "option --engine");
     } else {
-      std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--out DIR] [--engine cpu|cuda|auto]\n";
+      std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--volumes A,B] [--sizes 64,128] [--out DIR] [--engine cpu|cuda|auto]\n";
       return 2;
     }
   }
@@ -240,6 +245,15 @@ int main(int argc, char** argv) {
     }
     volumes.push_back({"blobs 64^3", testing::MakeBlobs(64)});
     volumes.push_back({"noisy 64^3", testing::MakeNoisy(64)});
+  }
+  if (!only_volumes.empty()) {
+    std::erase_if(volumes, [&](const auto& v) {
+      std::stringstream names(only_volumes);
+      for (std::string n; std::getline(names, n, ',');) {
+        if (v.name.find(n) != std::string::npos) return false;
+      }
+      return true;
+    });
   }
 
   ViewConfig base;
@@ -272,17 +286,61 @@ int main(int argc, char** argv) {
     dense.scan_views = 200;
     dense.refine_max_evals = 15;
   }
-  const std::vector<int> strategy_sizes = s.quick ? std::vector<int>{32} : std::vector<int>{64, 128};
+  std::vector<int> strategy_sizes = s.quick ? std::vector<int>{32} : std::vector<int>{64, 128};
+  if (!only_sizes.empty()) {
+    strategy_sizes.clear();
+    std::stringstream names(only_sizes);
+    for (std::string n; std::getline(names, n, ',');) strategy_sizes.push_back(std::stoi(n));
+  }
   TransferFunction rainbow;
-  const bool with_rainbow = !s.quick && !skip_strategies;
+  const bool with_rainbow = false;  // tf_rainbow is the default TF: the same cases again
   if (with_rainbow) {
     rainbow = Take(BuildTransferFunction(Take(ReadTransferFunction(testing::DataPath("tf_rainbow.json")), "tf_rainbow")),
                    "tf_rainbow");
   }
+  // info: the volume's R reference (null: no setting error).
+  auto run_strategies = [&](const std::string& vol_name, Evaluator& ev, const ResidentVolume* resident, RefInfo* info) {
+    // The strategies: the default TF (setting error under R) and, on the
+    // real volumes, tf_rainbow (search regret only: no R reference for it).
+    const size_t first_strategy_row = strategy_rows.size();
+    for (int pass = 0; pass < (skip_strategies ? 0 : 2); ++pass) {
+      const bool real = vol_name.find(".nrrd") != std::string::npos;
+      if (pass == 1 && !(with_rainbow && real)) continue;
+      Evaluator rainbow_ev(engine.get(), resident);
+      for (int size : strategy_sizes) {
+        ViewConfig q = base;
+        q.camera.width = q.camera.height = size;
+        if (pass == 1) q.tf = rainbow;
+        const std::string name = vol_name + (pass == 1 ? " tf_rainbow" : " default-tf") + " " + std::to_string(size) + "^2";
+        study::DenseInfo di;
+        auto rs = study::RunStrategies(pass == 1 ? rainbow_ev : ev, q, strategies, dense, name, &di);
+        std::fprintf(stderr, "%s: dense reference %.0f ms, %d evaluations\n", name.c_str(), di.ms, di.evaluations);
+        dense_infos.push_back(di);
+        for (auto& r : rs) {
+          r.setting_error = NAN;
+          if (pass == 0 && info) {
+            r.at_r_bits = ev.Mi(ref, r.pose);
+            if (r.at_r_bits > info->best) { info->best = r.at_r_bits; info->pose = r.pose; }
+            info->min = std::min(info->min, r.at_r_bits);
+          }
+          strategy_rows.push_back(r);
+        }
+      }
+    }
+    for (size_t i = first_strategy_row; i < strategy_rows.size(); ++i) {
+      auto& r = strategy_rows[i];
+      if (!info || r.case_name.find("default-tf") == std::string::npos) continue;
+      r.setting_error = (info->best - r.at_r_bits) / (std::max(info->max, info->best) - info->min);
+    }
+  };
   for (auto& vol : volumes) {
     const auto tv = Clock::now();
     auto resident = Take(engine->Upload(vol.v, NanPolicy::kReject), vol.name);
     Evaluator ev(engine.get(), resident.get());
+    if (strategies_only) {
+      run_strategies(vol.name, ev, resident.get(), nullptr);
+      continue;
+    }
     // The reference.
     const auto ref_map = ev.Eval(ref, map_poses, nullptr);
     std::vector<double> ref_map_mi;
@@ -354,38 +412,7 @@ int main(int argc, char** argv) {
                    p.knob.c_str(), p.value.c_str(), row.best_ms, row.evaluations, row.mi_err_bits, row.rho,
                    row.regret_bits);
     }
-    // The strategies: the default TF (setting error under R) and, on the
-    // real volumes, tf_rainbow (search regret only: no R reference for it).
-    const size_t first_strategy_row = strategy_rows.size();
-    for (int pass = 0; pass < (skip_strategies ? 0 : 2); ++pass) {
-      const bool real = vol.name.find(".nrrd") != std::string::npos;
-      if (pass == 1 && !(with_rainbow && real)) continue;
-      Evaluator rainbow_ev(engine.get(), resident.get());
-      for (int size : strategy_sizes) {
-        ViewConfig q = base;
-        q.camera.width = q.camera.height = size;
-        if (pass == 1) q.tf = rainbow;
-        const std::string name = vol.name + (pass == 1 ? " tf_rainbow" : " default-tf") + " " + std::to_string(size) + "^2";
-        study::DenseInfo di;
-        auto rs = study::RunStrategies(pass == 1 ? rainbow_ev : ev, q, strategies, dense, name, &di);
-        std::fprintf(stderr, "%s: dense reference %.0f ms, %d evaluations\n", name.c_str(), di.ms, di.evaluations);
-        dense_infos.push_back(di);
-        for (auto& r : rs) {
-          r.setting_error = NAN;
-          if (pass == 0) {
-            r.at_r_bits = ev.Mi(ref, r.pose);
-            if (r.at_r_bits > info.best) { info.best = r.at_r_bits; info.pose = r.pose; }
-            info.min = std::min(info.min, r.at_r_bits);
-          }
-          strategy_rows.push_back(r);
-        }
-      }
-    }
-    for (size_t i = first_strategy_row; i < strategy_rows.size(); ++i) {
-      auto& r = strategy_rows[i];
-      if (r.case_name.find("default-tf") == std::string::npos) continue;
-      r.setting_error = (info.best - r.at_r_bits) / (std::max(info.max, info.best) - info.min);
-    }
+    run_strategies(vol.name, ev, resident.get(), &info);
     // Regret fractions against the final reference (best of every R evaluation).
     const double final_range = info.max - info.min;
     info.max = std::max(info.max, info.best);
@@ -401,6 +428,14 @@ int main(int argc, char** argv) {
   // (Rows measured before a later point improved the reference are raised.)
   // Not needed for correctness of the ordering, but keeps one reference.
   const double total_s = SecondsSince(t_start);
+  if (strategies_only) {
+    std::filesystem::create_directories(out_dir);
+    std::ofstream(std::filesystem::path(out_dir) / "strategies.md")
+        << study::StrategySection(strategies, strategy_rows, dense_infos, dense, "not measured (--strategies-only)");
+    std::ofstream(std::filesystem::path(out_dir) / "strategies.csv") << study::StrategyCsv(strategy_rows);
+    std::fprintf(stderr, "accuracy_study: wrote %s/strategies.md in %.0f s\n", out_dir.c_str(), total_s);
+    return 0;
+  }
 
   // Aggregate over volumes: mean of each figure, and the worst regret.
   struct Agg { std::string knob, value; double best_ms = 0, view_ms = 0, mi_err_frac = 0, rho = 0, regret_frac = 0, regret_max = -INFINITY; int n = 0; bool metric = false; int evals = 0; };

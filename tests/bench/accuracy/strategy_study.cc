@@ -20,10 +20,11 @@ std::string F(double v, const char* f) {
 
 // scan views, scan scale, basins, evaluations per start, polish, prune rounds.
 Strategy Make(int scan, double scale, int basins, int per_start, int polish, int prune, bool spec = false,
-              double tol = 0.5) {
+              double tol = 0.5, int planes = 0) {
   Strategy s;
   OptimiserOptions& o = s.options;
   o.coarse_views = scan;
+  o.plane_views = planes;
   o.starts = basins;
   o.evals_per_start = per_start;
   o.polish_evals = polish;
@@ -32,7 +33,8 @@ Strategy Make(int scan, double scale, int basins, int per_start, int polish, int
   o.speculate = spec;
   o.tol_deg = tol;
   s.scan_scale = scale;
-  s.name = "F" + std::to_string(scan) + (scale > 0 ? "@" + F(scale, "%g") + "x" : "") + " b" +
+  s.name = "F" + std::to_string(scan) + (planes ? "+P" + std::to_string(planes) : "") +
+           (scale > 0 ? "@" + F(scale, "%g") + "x" : "") + " b" +
            std::to_string(basins) + " " + std::to_string(per_start) + "/start" +
            (polish ? " +polish " + std::to_string(polish) : "") + (prune ? " prune@" + std::to_string(prune) : "") +
            (tol != 0.5 ? " tol " + F(tol, "%g") : "") + (spec ? " spec" : "");
@@ -72,16 +74,17 @@ std::vector<Strategy> Strategies(bool quick) {
     s.push_back(Make(64, 0.5, 3, 20, 10, 3));
     return s;
   }
-  s.push_back(Make(32, 0, 3, 25, 0, 0));
-  s.push_back(Make(64, 0, 3, 25, 10, 0));
   s.push_back(Make(128, 0, 3, 25, 10, 0));
-  s.push_back(Make(128, 0.5, 3, 25, 10, 0));
-  s.push_back(Make(128, 0.5, 4, 25, 10, 3));
-  s.push_back(Make(256, 0.5, 4, 25, 10, 3));
-  s.push_back(Make(256, 0.25, 4, 25, 10, 3));
-  s.push_back(Make(128, 0, 1, 60, 10, 0));
-  s.push_back(Make(128, 0.5, 5, 30, 15, 3, false, 0.25));
-  s.push_back(Make(128, 0.5, 3, 25, 10, 0, true));
+  s.push_back(Make(256, 0, 8, 20, 10, 3));
+  s.push_back(Make(256, 0.5, 8, 20, 10, 3));
+  s.push_back(Make(64, 0, 4, 25, 10, 3, false, 0.5, 24));
+  s.push_back(Make(64, 0, 4, 25, 10, 3, false, 0.5, 48));
+  s.push_back(Make(128, 0, 4, 25, 10, 3, false, 0.5, 48));
+  s.push_back(Make(128, 0, 6, 25, 10, 3, false, 0.5, 96));
+  s.push_back(Make(256, 0, 8, 20, 10, 3, false, 0.5, 96));
+  s.push_back(Make(128, 0, 6, 25, 10, 3, false, 0.5, 192));
+  s.push_back(Make(128, 0.5, 6, 25, 10, 3, false, 0.5, 96));
+  s.push_back(Make(128, 0, 6, 25, 10, 3, true, 0.5, 96));
   return s;
 }
 
@@ -150,7 +153,8 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
      << "resolution), the mean over cases; evals: every evaluation, the scan's included; batches: evaluator calls "
      << "(launches on a GPU).\n"
      << "- Strategy names: F*n*[@*s*x] = a Fibonacci scan of *n* views [at *s* times the query's side], b*k* = *k* "
-     << "basins (distinct by 1.5 scan spacings), *m*/start = evaluations per start, +polish *p* = a final "
+     << "basins (distinct by 1.5 scan spacings), +P*q* = *q* views on each coordinate great circle added to the scan, "
+     << "*m*/start = evaluations per start, +polish *p* = a final "
      << "Nelder–Mead run of at most *p* evaluations from the best, prune@*r* = a start behind the best by more than "
      << "5% of the scan's range after *r* rounds stops, spec = speculation.\n\n";
   for (int size : sizes) {

@@ -20,6 +20,11 @@ struct OptimiserOptions {
   // each start is evaluated again at the query's resolution).
   int coarse_views = 32;
   int scan_width = 0, scan_height = 0;
+  // Views along the volume's three coordinate great circles added to the
+  // scan (plane_views per circle, the shared axis views once; 0: none; the
+  // scan must run). Rays parallel to a voxel plane make thin ridges of high
+  // MI there that a Fibonacci scan steps over (docs/accuracy).
+  int plane_views = 0;
   // Basins: the best scan view, then the next best at least basin_sep_deg
   // (great-circle; 0: 1.5 scan spacings) from every start already taken,
   // seeds included, until `starts` are taken.
@@ -64,7 +69,7 @@ struct OptimiserOverrides {
   std::optional<Objective> objective;
   std::optional<int> coarse_views, starts, max_evals;
   std::optional<double> tol_deg, initial_step_deg;
-  std::optional<int> scan_width, scan_height, evals_per_start, prune_rounds, polish_evals;
+  std::optional<int> scan_width, scan_height, plane_views, evals_per_start, prune_rounds, polish_evals;
   std::optional<double> basin_sep_deg, prune_margin;
   std::optional<bool> speculate;
 
@@ -78,7 +83,7 @@ struct BestViewResult {
   Pose pose;                    // canonical
   ViewResult best;              // the best evaluated view (at the query's resolution)
   int evaluations = 0;          // all of them: scan_evaluations + the Nelder-Mead budget's
-  int scan_evaluations = 0;     // the coarse scan's (coarse_views, or 0 without a scan)
+  int scan_evaluations = 0;     // the scan's (coarse_views + the plane views, or 0 without a scan)
   int speculative_unused = 0;   // extra evaluations of speculate = true never used
   int batches = 0;              // evaluator calls (scan_evaluate's included): launches
   int rounds = 0;               // lock-step rounds (each one batch at most)
@@ -97,7 +102,7 @@ struct BestViewResult {
 // and at least one start (a seed or coarse_views >= 1 with starts >= 1);
 // scan_width and scan_height both 0 or both in [1, 16384]; evals_per_start
 // 0 or >= 3; prune_rounds >= 0, prune_margin >= 0; polish_evals >= 0;
-// basin_sep_deg in [0, 180]. Messages name the field and its value.
+// basin_sep_deg in [0, 180]; plane_views in [0, 100000], a multiple of 4. Messages name the field and its value.
 // The scan runs when coarse_views >= 1 and starts >= 1, always in full;
 // then the seeds, starts and steps share max_evals (seeds beyond it are
 // dropped; a run stops when its next step would exceed it).

@@ -26,6 +26,7 @@ struct Preset {
   // OptimiserOptions fields.
   int coarse_views = 32;
   int scan_width = 0, scan_height = 0;  // 0: the query's image
+  int plane_views = 0;
   int starts = 1;
   int max_evals = 68;  // the Nelder-Mead budget, after the scan (OptimiserOptions)
   int evals_per_start = 0;
