@@ -76,7 +76,8 @@ StatusOr<BestReply> LocalBackend::BestView(const BestQuery& query) {
   options.seeds = query.seeds;
   VOPT_RETURN_IF_ERROR(engine::ValidateOptimiserOptions(options).WithContext("optimiser"));
   size_t done = 0;
-  size_t expected = static_cast<size_t>(options.coarse_views) + static_cast<size_t>(options.max_evals);
+  size_t expected = static_cast<size_t>(options.coarse_views) + 3 * static_cast<size_t>(options.plane_views) +
+                    static_cast<size_t>(options.max_evals);
   if (query.reference) {
     expected += static_cast<size_t>(query.reference->scan_views) +
                 static_cast<size_t>(query.reference->refine_starts) * (query.reference->refine_max_evals + 1);

@@ -4,38 +4,46 @@ namespace vopt::engine {
 
 namespace {
 
-// The study measured each preset's budget as a total that counted the coarse
-// scan; max_evals now counts the Nelder-Mead evaluations after the scan only,
-// so each preset keeps its measured search with its old total minus its
-// scan (at least 12: a start's simplex and a few steps).
-constexpr int NelderMeadBudget(int old_total, int coarse_views) {
-  return old_total - coarse_views > 12 ? old_total - coarse_views : 12;
-}
-
 std::vector<Preset> MakePresets() {
   std::vector<Preset> p(3);
-  // Chosen from the accuracy study's single-knob fronts (docs/accuracy):
-  // one Nelder-Mead start beat three on both time and regret; 128 value bins
-  // ranked views better than 512 at small images; 384^2 was the image knob's
-  // most accurate point that stays affordable.
+  // The ViewConfig fields from the accuracy study's single-knob fronts
+  // (docs/accuracy): 128 value bins ranked views better than 512 at small
+  // images; 384^2 was the image knob's most accurate affordable point. The
+  // search fields from issue 12's strategy comparison (same section).
   p[0].name = "fast";
   p[0].width = p[0].height = 128;
   p[0].value_bins = 128;
   p[0].step_factor = 1.0;
-  p[0].starts = 1;
-  p[0].max_evals = NelderMeadBudget(60, p[0].coarse_views);  // 28
-  p[0].tol_deg = 1.0;
-  p[0].summary = "128^2, 128 bins, step 1, 1 start, 60 evaluations (32 scan + 28)";
-  p[1].name = "balanced";
-  p[1].starts = 1;
-  p[1].max_evals = NelderMeadBudget(100, p[1].coarse_views);  // 68, the default
-  p[1].summary = "256^2, 512 bins, step 0.5, 1 start, 100 evaluations (32 scan + 68)";
+  p[0].coarse_views = 64;
+  p[0].plane_views = 48;
+  p[0].starts = 4;
+  p[0].evals_per_start = 20;
+  p[0].prune_rounds = 3;
+  p[0].polish_evals = 10;
+  p[0].max_evals = 4 * 20 + 10;
+  p[0].tol_deg = 0.5;
+  p[0].summary = "128^2, 128 bins, step 1; scan F(64) + 48 per plane, 4 basins x 20, polish 10, tol 0.5";
+  p[1].name = "balanced";  // the defaults
+  p[1].coarse_views = 128;
+  p[1].plane_views = 96;
+  p[1].starts = 6;
+  p[1].evals_per_start = 25;
+  p[1].prune_rounds = 3;
+  p[1].polish_evals = 20;
+  p[1].max_evals = 6 * 25 + 20;
+  p[1].tol_deg = 0.25;
+  p[1].summary = "256^2, 512 bins, step 0.5; scan F(128) + 96 per plane, 6 basins x 25, polish 20, tol 0.25";
   p[2].name = "accurate";
   p[2].width = p[2].height = 384;
-  p[2].starts = 2;
-  p[2].max_evals = NelderMeadBudget(150, p[2].coarse_views);  // 118
+  p[2].coarse_views = 256;
+  p[2].plane_views = 96;
+  p[2].starts = 8;
+  p[2].evals_per_start = 30;
+  p[2].prune_rounds = 3;
+  p[2].polish_evals = 20;
+  p[2].max_evals = 8 * 30 + 20;
   p[2].tol_deg = 0.25;
-  p[2].summary = "384^2, 512 bins, step 0.5, 2 starts, 150 evaluations (32 scan + 118)";
+  p[2].summary = "384^2, 512 bins, step 0.5; scan F(256) + 96 per plane, 8 basins x 30, polish 20, tol 0.25";
   return p;
 }
 

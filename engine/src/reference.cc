@@ -65,7 +65,11 @@ StatusOr<ReferenceResult> ReferenceScan(const BatchEvaluator& evaluate, const Re
     OptimiserOptions nm;
     nm.objective = o.objective;
     nm.coarse_views = 0;
+    nm.plane_views = 0;
     nm.starts = 0;
+    nm.evals_per_start = 0;  // plain local searches: only the total budget
+    nm.prune_rounds = 0;
+    nm.polish_evals = 0;
     nm.tol_deg = o.refine_tol_deg;
     nm.initial_step_deg = std::min(90.0, 0.5 * spacing * 180.0 / std::numbers::pi);
     for (size_t idx : order) {

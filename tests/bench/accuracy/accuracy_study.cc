@@ -152,14 +152,13 @@ std::vector<Point> MakePoints(const ViewConfig& base, const Scale& s) {
   add("estimator", "plugin", [](ViewConfig& c, OptimiserOptions&) { c.metric.estimator = Estimator::kPlugin; }, true);
   for (double e : s.quick ? std::vector<double>{0.95} : std::vector<double>{0.99, 0.95, 0.9})
     add("ert", Fmt(e, "%g"), [e](ViewConfig& c, OptimiserOptions&) { c.metric.ert = e; }, true);
-  for (int k : s.quick ? std::vector<int>{1} : std::vector<int>{1, 2, 5, 8})
-    add("starts", std::to_string(k), [k](ViewConfig&, OptimiserOptions& o) { o.starts = k; o.max_evals = std::max(o.max_evals, 25 * k); }, false);
-  for (double t : s.quick ? std::vector<double>{2.0} : std::vector<double>{0.1, 1.0, 2.0, 5.0})
+  for (int k : s.quick ? std::vector<int>{1} : std::vector<int>{1, 3, 10})
+    add("starts", std::to_string(k), [k](ViewConfig&, OptimiserOptions& o) { o.starts = k; o.max_evals = o.evals_per_start * k + o.polish_evals; }, false);
+  for (double t : s.quick ? std::vector<double>{2.0} : std::vector<double>{0.1, 1.0, 5.0})
     add("tol", Fmt(t, "%g") + "deg", [t](ViewConfig&, OptimiserOptions& o) { o.tol_deg = t; }, false);
-  // The knob's values are totals, the scan's included, as the study measured
-  // them; max_evals itself counts only the Nelder-Mead evaluations after it.
-  for (int m : s.quick ? std::vector<int>{40} : std::vector<int>{40, 60, 150, 250})
-    add("max_evals", std::to_string(m), [m](ViewConfig&, OptimiserOptions& o) { o.max_evals = m - o.coarse_views; }, false);
+  // The Nelder-Mead budget after the scan (the scan's views not counted).
+  for (int m : s.quick ? std::vector<int>{40} : std::vector<int>{60, 100, 300})
+    add("max_evals", std::to_string(m), [m](ViewConfig&, OptimiserOptions& o) { o.max_evals = m; }, false);
   for (const Preset& pr : Presets()) {
     Point p{"preset", pr.name, base, opt, true};
     ApplyPreset(pr, &p.config);
@@ -305,6 +304,9 @@ int main(int argc, char** argv) {
     const size_t first_strategy_row = strategy_rows.size();
     for (int pass = 0; pass < (skip_strategies ? 0 : 2); ++pass) {
       const bool real = vol_name.find(".nrrd") != std::string::npos;
+      // The noisy volume's dense references cost more than the rest together
+      // on 2 shared cores: left out of the strategy cases.
+      if (!s.quick && vol_name.find("noisy") != std::string::npos) continue;
       if (pass == 1 && !(with_rainbow && real)) continue;
       Evaluator rainbow_ev(engine.get(), resident);
       for (int size : strategy_sizes) {
@@ -353,7 +355,11 @@ int main(int argc, char** argv) {
     std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return scanned[a].mi.mi_bits > scanned[b].mi.mi_bits; });
     OptimiserOptions nm;
     nm.coarse_views = 0;
+    nm.plane_views = 0;
     nm.starts = 0;
+    nm.evals_per_start = 0;
+    nm.prune_rounds = 0;
+    nm.polish_evals = 0;
     nm.tol_deg = 0.2;
     const double spacing = std::sqrt(4.0 * std::numbers::pi / s.ref_scan_views);
     nm.initial_step_deg = 0.5 * spacing * 180.0 / std::numbers::pi;
@@ -526,10 +532,12 @@ int main(int argc, char** argv) {
      << "- Volumes: ";
   for (size_t i = 0; i < volumes.size(); ++i) md << (i ? ", " : "") << volumes[i].name;
   md << ". Default TF, docs/spec.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
-     << "Miller-Madow, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") coarse scan, "
-     << OptimiserOptions{}.starts << " start(s), " << OptimiserOptions{}.coarse_views + OptimiserOptions{}.max_evals
-     << " evaluations (the scan + max_evals " << OptimiserOptions{}.max_evals << "), tol " << OptimiserOptions{}.tol_deg
-     << " deg; the max_evals knob's values are such totals).\n"
+     << "Miller-Madow, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") scan plus "
+     << OptimiserOptions{}.plane_views << " views per coordinate circle, " << OptimiserOptions{}.starts
+     << " basins of at most " << OptimiserOptions{}.evals_per_start << " evaluations, pruned after "
+     << OptimiserOptions{}.prune_rounds << " rounds, a polish of " << OptimiserOptions{}.polish_evals
+     << ", max_evals " << OptimiserOptions{}.max_evals << " after the scan, tol " << OptimiserOptions{}.tol_deg
+     << " deg; the max_evals knob sets that budget).\n"
      << "- Each knob swept with every other at its default. Reference configuration R: the defaults with a "
      << s.ref_size << "^2 image and step " << s.ref_step << ".\n"
      << "- MI error: mean |MI(setting) − MI(R)| over F(" << s.error_poses << ") poses, as a fraction of the reference sphere's MI range.\n"
@@ -570,14 +578,14 @@ int main(int argc, char** argv) {
   } else {
     md << "- No setting kept the best-view regret under 1% of the range on every volume.\n";
   }
-  md << "\n## Presets\n\n| preset | image | bins | levels | step | estimator | ert | starts | evaluations (scan + max_evals) | tol | best-view ms | MI error | map ρ | regret mean | regret worst |\n"
+  md << "\n## Presets\n\n| preset | image | bins | levels | step | estimator | ert | starts | evaluations (scan F + planes + max_evals) | tol | best-view ms | MI error | map ρ | regret mean | regret worst |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Preset& pr : Presets()) {
     for (const Agg& a : aggs) {
       if (a.knob != "preset" || a.value != pr.name) continue;
       md << "| " << pr.name << " | " << pr.width << "^2 | " << pr.value_bins << " | " << pr.colour_levels << " | "
          << pr.step_factor << " | " << ToString(pr.estimator) << " | " << pr.ert << " | " << pr.starts << " | "
-         << pr.coarse_views + pr.max_evals << " | " << pr.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
+         << pr.coarse_views << "+" << (pr.plane_views ? 3 * pr.plane_views - 6 : 0) << " + " << pr.max_evals << " | " << pr.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
          << " | " << Fmt(a.rho, "%.3f") << " | " << Fmt(100 * a.regret_frac, "%.2f%%") << " | "
          << Fmt(100 * a.regret_max, "%.2f%%") << " |\n";
     }

@@ -23,6 +23,7 @@ Strategy Make(int scan, double scale, int basins, int per_start, int polish, int
               double tol = 0.5, int planes = 0) {
   Strategy s;
   OptimiserOptions& o = s.options;
+  o = OptimiserOptions{};
   o.coarse_views = scan;
   o.plane_views = planes;
   o.starts = basins;
@@ -57,8 +58,13 @@ std::vector<Strategy> Strategies(bool quick) {
   Strategy legacy;
   legacy.name = "old default: F32 b1, 68 NM evals";
   legacy.options.coarse_views = 32;
+  legacy.options.plane_views = 0;
   legacy.options.starts = 1;
   legacy.options.max_evals = 68;
+  legacy.options.evals_per_start = 0;
+  legacy.options.prune_rounds = 0;
+  legacy.options.polish_evals = 0;
+  legacy.options.tol_deg = 0.5;
   s.push_back(legacy);
   Strategy now;
   now.name = "default (this commit)";
@@ -74,17 +80,13 @@ std::vector<Strategy> Strategies(bool quick) {
     s.push_back(Make(64, 0.5, 3, 20, 10, 3));
     return s;
   }
-  s.push_back(Make(128, 0, 3, 25, 10, 0));
+  s.push_back(Make(32, 0, 3, 25, 0, 0));
   s.push_back(Make(256, 0, 8, 20, 10, 3));
-  s.push_back(Make(256, 0.5, 8, 20, 10, 3));
-  s.push_back(Make(64, 0, 4, 25, 10, 3, false, 0.5, 24));
-  s.push_back(Make(64, 0, 4, 25, 10, 3, false, 0.5, 48));
-  s.push_back(Make(128, 0, 4, 25, 10, 3, false, 0.5, 48));
   s.push_back(Make(128, 0, 6, 25, 10, 3, false, 0.5, 96));
-  s.push_back(Make(256, 0, 8, 20, 10, 3, false, 0.5, 96));
-  s.push_back(Make(128, 0, 6, 25, 10, 3, false, 0.5, 192));
-  s.push_back(Make(128, 0.5, 6, 25, 10, 3, false, 0.5, 96));
-  s.push_back(Make(128, 0, 6, 25, 10, 3, true, 0.5, 96));
+  s.push_back(Make(128, 0, 6, 25, 20, 3, false, 0.25, 24));
+  s.push_back(Make(64, 0, 6, 30, 20, 3, false, 0.25, 96));
+  s.push_back(Make(128, 0.5, 6, 25, 20, 3, false, 0.25, 96));
+  s.push_back(Make(128, 0, 6, 25, 20, 3, true, 0.25, 96));
   return s;
 }
 

@@ -18,17 +18,20 @@ struct OptimiserOptions {
   // scan_width x scan_height (0 x 0: the query's image; a lower resolution
   // needs FindBestView's scan_evaluate, and its values only pick the basins:
   // each start is evaluated again at the query's resolution).
-  int coarse_views = 32;
+  // The defaults (issue 12's CPU study, docs/accuracy): F(128) plus 96 views
+  // per coordinate circle, 6 basins of at most 25 evaluations, pruned after
+  // 3 rounds, a polish of 20, tol 0.25 deg: 170 Nelder-Mead evaluations.
+  int coarse_views = 128;
   int scan_width = 0, scan_height = 0;
   // Views along the volume's three coordinate great circles added to the
   // scan (plane_views per circle, the shared axis views once; 0: none; the
   // scan must run). Rays parallel to a voxel plane make thin ridges of high
   // MI there that a Fibonacci scan steps over (docs/accuracy).
-  int plane_views = 0;
+  int plane_views = 96;
   // Basins: the best scan view, then the next best at least basin_sep_deg
   // (great-circle; 0: 1.5 scan spacings) from every start already taken,
   // seeds included, until `starts` are taken.
-  int starts = 1;
+  int starts = 6;
   double basin_sep_deg = 0;
   // Extra starts: a given pose and/or the previous best pose (warm start).
   std::vector<Pose> seeds;
@@ -36,20 +39,20 @@ struct OptimiserOptions {
   // start's simplex and steps, the re-evaluated starts of a lower-resolution
   // scan, and the polish), summed over all starts. The scan's coarse_views
   // evaluations are always made in full and never count here.
-  int max_evals = 68;
+  int max_evals = 170;
   // Per start: at most this many evaluations (its simplex included; 0: only
   // max_evals binds). A start stops when its next round would exceed it.
-  int evals_per_start = 0;
+  int evals_per_start = 25;
   // Pruning: after prune_rounds rounds (0: never), a start whose best is
   // worse than the best view so far by more than prune_margin times the
   // scan's range (max - min over the scan) stops.
-  int prune_rounds = 0;
+  int prune_rounds = 3;
   double prune_margin = 0.05;
   // Polish: once every start has stopped, one more Nelder-Mead run from the
   // best view found, initial step a quarter of the starts', with at most
   // polish_evals evaluations (0: none; within max_evals).
-  int polish_evals = 0;
-  double tol_deg = 0.5;         // simplex span, great-circle
+  int polish_evals = 20;
+  double tol_deg = 0.25;        // simplex span, great-circle
   double initial_step_deg = 0;  // 0: half the coarse scan's spacing (or 10 deg without a scan)
   // Evaluate a reflection's possible follow-ups (expansion, both
   // contractions) in the reflection's batch: fewer, wider batches, the same

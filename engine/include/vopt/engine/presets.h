@@ -24,15 +24,15 @@ struct Preset {
   Estimator estimator = Estimator::kMillerMadow;
   double ert = 0.0;
   // OptimiserOptions fields.
-  int coarse_views = 32;
+  int coarse_views = 128;
   int scan_width = 0, scan_height = 0;  // 0: the query's image
-  int plane_views = 0;
-  int starts = 1;
-  int max_evals = 68;  // the Nelder-Mead budget, after the scan (OptimiserOptions)
-  int evals_per_start = 0;
-  int prune_rounds = 0;
-  int polish_evals = 0;
-  double tol_deg = 0.5;
+  int plane_views = 96;
+  int starts = 6;
+  int max_evals = 170;  // the Nelder-Mead budget, after the scan (OptimiserOptions)
+  int evals_per_start = 25;
+  int prune_rounds = 3;
+  int polish_evals = 20;
+  double tol_deg = 0.25;
   // One line: what the study measured for it.
   std::string summary;
 };
