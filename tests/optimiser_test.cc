@@ -21,6 +21,23 @@ using namespace engine;
 constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180.0;
 
+// The options of the search before issue 12 (one start from F(32), 68
+// Nelder-Mead evaluations, no per-start cap, pruning or polish).
+OptimiserOptions OldDefault() {
+  OptimiserOptions o;
+  o.coarse_views = 32;
+  o.plane_views = 0;
+  o.scan_width = o.scan_height = 0;
+  o.starts = 1;
+  o.max_evals = 68;
+  o.evals_per_start = 0;
+  o.prune_rounds = 0;
+  o.polish_evals = 0;
+  o.basin_sep_deg = 0;
+  o.tol_deg = 0.5;
+  return o;
+}
+
 // metric = cos(angle to a target direction): one maximum, at the target.
 BatchEvaluator Bump(Pose target, int* calls = nullptr) {
   return [=](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
@@ -38,11 +55,15 @@ BatchEvaluator Bump(Pose target, int* calls = nullptr) {
 
 TEST(Optimiser, FindsAnalyticMaximaIncludingPoleAndSeam) {
   for (const Pose target : std::vector<Pose>{{2.0, 0.6}, {-0.4, -1.45}, {kPi - 0.03, 0.1}, {0.0, kPi / 2}}) {
-    OptimiserOptions o;
+    // The defaults find it; their starts stop on their per-start budget
+    // (25) as often as on tol, so `converged` is checked on the plain search.
+    const auto d = FindBestView(Bump(target), OptimiserOptions{}).value();
+    EXPECT_LT(GreatCircleAngle(d.pose, target), 1.0 * kDeg) << target.theta << "," << target.phi;
+    OptimiserOptions o = OldDefault();
     o.max_evals = 200;
     const auto r = FindBestView(Bump(target), o).value();
     EXPECT_LT(GreatCircleAngle(r.pose, target), 1.0 * kDeg) << target.theta << "," << target.phi;
-    EXPECT_TRUE(r.converged);
+    EXPECT_TRUE(r.converged) << target.theta << "," << target.phi;
     EXPECT_GE(r.pose.theta, -kPi);
     EXPECT_LT(r.pose.theta, kPi);
     EXPECT_LE(std::fabs(r.pose.phi), kPi / 2);
@@ -60,7 +81,7 @@ TEST(Optimiser, MinimiseFindsTheAntipode) {
 }
 
 TEST(Optimiser, RespectsTheBudgetAndBatches) {
-  OptimiserOptions o;
+  OptimiserOptions o = OldDefault();
   o.max_evals = 8;  // after the 32-view scan
   o.starts = 3;
   int calls = 0;
@@ -129,7 +150,7 @@ TEST(Optimiser, SpeculationGivesTheSameSearchInFewerBatches) {
     for (int max_evals : {12, 40, 45, 100, 300}) {
       for (Objective objective : {Objective::kMaximize, Objective::kMinimize}) {
         for (double tol : {0.5, 0.05}) {
-          OptimiserOptions o;
+          OptimiserOptions o = OldDefault();
           o.starts = starts;
           o.max_evals = max_evals;
           o.objective = objective;
@@ -187,23 +208,24 @@ TEST(Optimiser, DefaultSearchUnchangedByTheBudgetsNewMeaning) {
     double theta, phi, mi;
   };
   const Case cases[] = {
-      // OptimiserOptions{}: old max_evals 100.
-      {"default", {}, 1, Objective::kMaximize, 0.5, OptimiserOptions{}.max_evals, 62, 30, 1, true,
+      // OldDefault(): old max_evals 100.
+      {"default", {}, 1, Objective::kMaximize, 0.5, OldDefault().max_evals, 62, 30, 1, true,
        0x1.5f66b2fdf2178p+0, 0x1.3bb43ade26ae8p-2, 0x1.35c16e83e51f6p+0},
-      {"seeded", {{-1.9, -0.6}}, 1, Objective::kMaximize, 0.5, OptimiserOptions{}.max_evals, 92, 31, 2, true,
+      {"seeded", {{-1.9, -0.6}}, 1, Objective::kMaximize, 0.5, OldDefault().max_evals, 92, 31, 2, true,
        0x1.5f66b2fdf2178p+0, 0x1.3bb43ade26ae8p-2, 0x1.35c16e83e51f6p+0},
       // The budget binds: old totals 100 and 150.
-      {"tight", {}, 1, Objective::kMaximize, 0.001, OptimiserOptions{}.max_evals, 100, 68, 1, false,
+      {"tight", {}, 1, Objective::kMaximize, 0.001, OldDefault().max_evals, 100, 68, 1, false,
        0x1.5f8dfd5ecf478p+0, 0x1.3d0e2bdc16e4dp-2, 0x1.35c1f08af7658p+0},
       {"min3", {}, 3, Objective::kMinimize, 0.5, 150 - 32, 150, 41, 3, false,
        -0x1.404c5d705a454p+1, -0x1.b78438fb954a5p-2, -0x1.43abe7b22a53cp+0},
   };
-  EXPECT_EQ(OptimiserOptions{}.max_evals, 68);
-  EXPECT_EQ(OptimiserOptions{}.coarse_views, 32);
+  // The search before issue 12 (OldDefault; the defaults changed since).
+  EXPECT_EQ(OldDefault().max_evals, 68);
+  EXPECT_EQ(OldDefault().coarse_views, 32);
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
     int calls = 0, views = 0;
-    OptimiserOptions o;
+    OptimiserOptions o = OldDefault();
     o.seeds = c.seeds;
     o.starts = c.starts;
     o.objective = c.objective;
@@ -227,7 +249,7 @@ TEST(Optimiser, DefaultSearchUnchangedByTheBudgetsNewMeaning) {
 TEST(Optimiser, CoarseScanIsNeverCutByTheBudget) {
   for (int max_evals : {1, 10, 68}) {
     SCOPED_TRACE(max_evals);
-    OptimiserOptions o;
+    OptimiserOptions o = OldDefault();
     o.coarse_views = 128;
     o.max_evals = max_evals;
     int calls = 0, views = 0;
@@ -251,7 +273,7 @@ TEST(Optimiser, CoarseScanIsNeverCutByTheBudget) {
 }
 
 TEST(Optimiser, SeedsShareTheNelderMeadBudget) {
-  OptimiserOptions o;
+  OptimiserOptions o = OldDefault();
   o.max_evals = 3;
   o.seeds = {{0.1, 0.1}, {0.2, 0.2}, {0.3, 0.3}, {0.4, 0.4}, {0.5, 0.5}};
   const auto r = FindBestView(Bump({1.0, 0.3}), o).value();
@@ -358,7 +380,7 @@ TEST(Optimiser, PropagatesEvaluatorErrors) {
 
 // Issue 2's acceptance: the default strategy finds the best view of a 36x18
 // grid scan's landscape (refined) on ironprot within 1% of the sphere's MI
-// range using at most 100 evaluations.
+// range (issue 12's defaults: the scan's 410 views and at most 170 more).
 TEST(Optimiser, DefaultStrategyOnIronprot) {
   auto vol = ReadVolume(vopt::testing::DataPath("ironprot.nrrd"));
   ASSERT_TRUE(vol.ok()) << vol.status().ToString();
@@ -396,8 +418,8 @@ TEST(Optimiser, DefaultStrategyOnIronprot) {
   ASSERT_GT(range, 0.0);
 
   const auto best = FindBestView(eval, OptimiserOptions{}).value();
-  EXPECT_LE(best.evaluations, 100);  // 32 scan + at most 68
-  EXPECT_EQ(best.scan_evaluations, 32);
+  EXPECT_EQ(best.scan_evaluations, 128 + 3 * 96 - 6);
+  EXPECT_LE(best.evaluations - best.scan_evaluations, 170);
   const double regret = reference - best.best.mi.mi_bits;
   std::printf("ironprot: reference %.5f, range %.5f, default found %.5f in %d evaluations: regret %.3f%% of range\n",
               reference, range, best.best.mi.mi_bits, best.evaluations, 100 * regret / range);
@@ -411,23 +433,6 @@ namespace vopt {
 namespace {
 
 // Issue 12's search: scan, basins, lock-step rounds, pruning, polish.
-
-// The options of the search before issue 12 (one start from F(32), 68
-// Nelder-Mead evaluations, no per-start cap, pruning or polish).
-OptimiserOptions OldDefault() {
-  OptimiserOptions o;
-  o.coarse_views = 32;
-  o.plane_views = 0;
-  o.scan_width = o.scan_height = 0;
-  o.starts = 1;
-  o.max_evals = 68;
-  o.evals_per_start = 0;
-  o.prune_rounds = 0;
-  o.polish_evals = 0;
-  o.basin_sep_deg = 0;
-  o.tol_deg = 0.5;
-  return o;
-}
 
 // Records every call's poses.
 struct Recorder {

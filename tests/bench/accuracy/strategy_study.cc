@@ -70,6 +70,7 @@ std::vector<Strategy> Strategies(bool quick) {
   now.name = "default (this commit)";
   s.push_back(now);
   for (const Preset& p : Presets()) {
+    if (p.name == "balanced") continue;  // the default's search
     Strategy pr;
     pr.name = "preset " + p.name + " (search only)";
     ApplyPreset(p, &pr.options);
@@ -84,7 +85,6 @@ std::vector<Strategy> Strategies(bool quick) {
   s.push_back(Make(256, 0, 8, 20, 10, 3));
   s.push_back(Make(128, 0, 6, 25, 10, 3, false, 0.5, 96));
   s.push_back(Make(128, 0, 6, 25, 20, 3, false, 0.25, 24));
-  s.push_back(Make(64, 0, 6, 30, 20, 3, false, 0.25, 96));
   s.push_back(Make(128, 0.5, 6, 25, 20, 3, false, 0.25, 96));
   s.push_back(Make(128, 0, 6, 25, 20, 3, true, 0.25, 96));
   return s;
