@@ -134,7 +134,11 @@ TEST(Cli, BestAndMapJson) {
   auto r = Vopt("best " + Iron() + " --width 24 --height 24 --max-evals 30 --engine cpu --json");
   ASSERT_EQ(r.code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
-  EXPECT_LE(j["evaluations"].get<int>(), 32 + 30);  // the 32-view scan, then at most 30 Nelder-Mead
+  // The default scan (F(128) and 96 views per coordinate circle, issue 12),
+  // then at most 30 Nelder-Mead evaluations.
+  const engine::OptimiserOptions d;
+  EXPECT_EQ(j["scan_evaluations"].get<int>(), d.coarse_views + 3 * d.plane_views - 6);
+  EXPECT_LE(j["evaluations"].get<int>(), d.coarse_views + 3 * d.plane_views - 6 + 30);
   EXPECT_EQ(j["views"].size(), j["evaluations"].get<size_t>());
   EXPECT_GE(j["theta"].get<double>(), -M_PI);
   EXPECT_LT(j["theta"].get<double>(), M_PI);
@@ -209,8 +213,9 @@ TEST(Cli, EveryCommandHasHelpWithDefaults) {
     EXPECT_NE(r.out.find("--estimator"), std::string::npos) << cmd;
   }
   const auto best = Vopt("best --help");
-  EXPECT_NE(best.out.find("--max-evals INT=68"), std::string::npos) << best.out;
-  EXPECT_NE(best.out.find("--coarse INT=32"), std::string::npos) << best.out;
+  EXPECT_NE(best.out.find("--max-evals INT=170"), std::string::npos) << best.out;
+  EXPECT_NE(best.out.find("--coarse INT=128"), std::string::npos) << best.out;
+  EXPECT_NE(best.out.find("--plane-views INT=96"), std::string::npos) << best.out;
   const auto top = Vopt("--help");
   EXPECT_EQ(top.code, 0);
   for (const char* cmd : {"eval", "best", "map", "render", "report"}) EXPECT_NE(top.out.find(cmd), std::string::npos);
@@ -223,12 +228,13 @@ TEST(Cli, VersionNamesTheProjectVersion) {
 }
 
 TEST(Cli, CoarseScanIsNeverCutByTheBudget) {
-  const auto r = Vopt("best " + Iron() + " --width 24 --height 24 --coarse 128 --max-evals 20 --engine cpu --json");
+  const auto r = Vopt("best " + Iron() +
+                      " --width 24 --height 24 --coarse 200 --plane-views 0 --max-evals 20 --engine cpu --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["scan_evaluations"].get<int>(), 128);
-  EXPECT_GT(j["evaluations"].get<int>(), 128);  // Nelder-Mead ran after the scan
-  EXPECT_LE(j["evaluations"].get<int>(), 128 + 20);
+  EXPECT_EQ(j["scan_evaluations"].get<int>(), 200);
+  EXPECT_GT(j["evaluations"].get<int>(), 200);  // Nelder-Mead ran after the scan
+  EXPECT_LE(j["evaluations"].get<int>(), 200 + 20);
 }
 
 TEST(Cli, PresetThenExplicitFlags) {
@@ -236,8 +242,9 @@ TEST(Cli, PresetThenExplicitFlags) {
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   const auto fast = engine::FindPreset("fast").value();
-  EXPECT_EQ(j["scan_evaluations"].get<int>(), fast.coarse_views);
-  EXPECT_LE(j["evaluations"].get<int>(), fast.coarse_views + 5);
+  const int scan = fast.coarse_views + 3 * fast.plane_views - 6;  // F(64) and 48 per coordinate circle
+  EXPECT_EQ(j["scan_evaluations"].get<int>(), scan);
+  EXPECT_LE(j["evaluations"].get<int>(), scan + 5);
 }
 
 double EvalMi(const std::string& file_and_flags) {
