@@ -176,7 +176,11 @@ SceneSettings SmallScene() {
   s.metric.value_bins = 64;
   s.optimiser.max_evals = 16;
   s.optimiser.coarse_views = 8;
+  s.optimiser.plane_views = 0;  // a small search: none of issue 12's additions
   s.optimiser.starts = 1;
+  s.optimiser.evals_per_start = 0;
+  s.optimiser.prune_rounds = 0;
+  s.optimiser.polish_evals = 0;
   s.auto_best_view = false;  // counts below are the calls made, nothing more
   return s;
 }

@@ -67,7 +67,11 @@ SceneSettings SmallScene() {
   s.metric.value_bins = 64;
   s.optimiser.max_evals = 16;  // after the 8-view scan: 24 in all
   s.optimiser.coarse_views = 8;
+  s.optimiser.plane_views = 0;  // a small search: none of issue 12's additions
   s.optimiser.starts = 1;
+  s.optimiser.evals_per_start = 0;
+  s.optimiser.prune_rounds = 0;
+  s.optimiser.polish_evals = 0;
   return s;
 }
 
@@ -638,7 +642,7 @@ void ExpectSameOptions(const OptimiserOptions& a, const OptimiserOptions& b) {
 
 // What the reply says about the search matches the options it reports.
 void ExpectSearchFollows(const vopt::client::BestViewResult& r, const OptimiserOptions& o) {
-  EXPECT_EQ(r.scan_evaluations, o.starts > 0 ? o.coarse_views : 0);
+  EXPECT_EQ(r.scan_evaluations, o.starts > 0 ? o.coarse_views + (o.plane_views ? 3 * o.plane_views - 6 : 0) : 0);
   EXPECT_GT(r.evaluations, r.scan_evaluations);
   EXPECT_LE(r.evaluations - r.scan_evaluations, o.max_evals);
   EXPECT_GE(r.starts, 1);  // a scan start near one already taken is skipped
@@ -752,14 +756,15 @@ TEST(ServiceTest, CoarseScanIsMadeInFullAndNelderMeadStillRuns) {
   req.options.coarse_views = 128;
   auto r = c->BestView("c", req);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  EXPECT_EQ(r->scan_evaluations, 128);
+  const int planes = 3 * OptimiserOptions{}.plane_views - 6;  // the default scan's plane views (issue 12)
+  EXPECT_EQ(r->scan_evaluations, 128 + planes);
   EXPECT_GT(r->evaluations - r->scan_evaluations, 0);
-  EXPECT_LE(r->evaluations - r->scan_evaluations, 68);
-  EXPECT_EQ(r->effective_options.max_evals, 68);
+  EXPECT_LE(r->evaluations - r->scan_evaluations, 170);
+  EXPECT_EQ(r->effective_options.max_evals, 170);
   req.options.max_evals = 10;
   auto small = c->BestView("c", req);
   ASSERT_TRUE(small.ok()) << small.status().ToString();
-  EXPECT_EQ(small->scan_evaluations, 128);
+  EXPECT_EQ(small->scan_evaluations, 128 + planes);
   EXPECT_GT(small->evaluations - small->scan_evaluations, 0);
   EXPECT_LE(small->evaluations - small->scan_evaluations, 10);
   EXPECT_TRUE(small->converged || small->evaluations - small->scan_evaluations > 10 - 2);
@@ -787,7 +792,7 @@ TEST(ServiceTest, UpdateSceneReplacesTheOptimiserOptions) {
   EXPECT_EQ(scene.config().optimiser().starts().value(), 2);
   EXPECT_EQ(scene.config().optimiser().max_evals().value(), 13);
   EXPECT_EQ(scene.config().optimiser().initial_step_deg().value(), 7.0);
-  EXPECT_EQ(scene.config().optimiser().coarse_views().value(), 32);
+  EXPECT_EQ(scene.config().optimiser().coarse_views().value(), 128);
   pb::UpdateSceneRequest ureq;
   ureq.set_name("u");
   *ureq.mutable_config() = creq.config();
