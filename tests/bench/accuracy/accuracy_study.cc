@@ -4,7 +4,12 @@
 // docs/accuracy/README.md (tables), results.csv and PNG plots (time against
 // error, one curve per knob), stamped with the git commit.
 //
-//   accuracy_study [--quick] [--out DIR] [--engine cpu|cuda|auto]
+//   accuracy_study [--quick] [--no-strategies|--strategies-only] [--out DIR] [--engine cpu|cuda|auto]
+//
+// The search strategies (issue 12, strategy_study.cc) run per case after the
+// knobs: --no-strategies skips them, --strategies-only skips the knobs (and R).
+// --knobs, --volumes and --sizes (strategy image sizes) select a subset; the
+// README's command line says which ran.
 //
 // Errors, all against a high-accuracy reference configuration R of the same
 // volume (R = the defaults with a 384^2 image and step factor 0.25):
@@ -41,6 +46,8 @@
 #include <string>
 #include <vector>
 
+#include "strategy_study.h"
+#include "study_util.h"
 #include "synthetic.h"
 #include "test_util.h"
 #include "vopt/engine/engine.h"
@@ -56,20 +63,11 @@ namespace {
 
 using namespace engine;
 using Clock = std::chrono::steady_clock;
+using study::Check;
+using study::Evaluator;
+using study::Take;
 
 double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-void Check(const Status& s, const std::string& what) {
-  if (!s.ok()) {
-    std::cerr << "accuracy_study: " << what << ": " << s.message() << "\n";
-    std::exit(1);
-  }
-}
-template <class T>
-T Take(StatusOr<T> r, const std::string& what) {
-  Check(r.status(), what);
-  return std::move(r).value();
-}
 
 struct Scale {
   bool quick = false;
@@ -82,61 +80,6 @@ struct Scale {
   int ref_scan_size = 128;
   int ref_refine_starts = 3;
   int ref_refine_evals = 25;
-};
-
-// Memoised evaluations: key = metric configuration without the estimator.
-class Evaluator {
- public:
-  Evaluator(Engine* e, const ResidentVolume* v) : engine_(e), volume_(v) {}
-
-  // Results in order; *ms += the measured time of every view (cached or not).
-  std::vector<ViewResult> Eval(const ViewConfig& c, std::span<const Pose> poses, double* ms) {
-    auto& cache = cache_[Key(c)];
-    std::vector<Pose> missing;
-    for (const Pose& p : poses) {
-      if (!cache.count(PoseKey(p))) missing.push_back(p);
-    }
-    if (!missing.empty()) {
-      ViewConfig mm = c;
-      mm.metric.estimator = Estimator::kMillerMadow;
-      auto rs = Take(engine_->EvaluateViews(*volume_, mm, missing), "evaluate");
-      for (size_t i = 0; i < missing.size(); ++i) cache[PoseKey(missing[i])] = rs[i];
-      evaluated_ += missing.size();
-    }
-    std::vector<ViewResult> out;
-    for (const Pose& p : poses) {
-      ViewResult r = cache.at(PoseKey(p));
-      r.mi.mi_bits = c.metric.estimator == Estimator::kPlugin ? r.mi.mi_plugin_bits : r.mi.mi_mm_bits;
-      if (ms) *ms += r.elapsed_ms;
-      out.push_back(r);
-    }
-    return out;
-  }
-  BatchEvaluator Batch(const ViewConfig& c, double* ms) {
-    return [this, c, ms](std::span<const Pose> p) -> StatusOr<std::vector<ViewResult>> { return Eval(c, p, ms); };
-  }
-  double Mi(const ViewConfig& c, Pose p) { return Eval(c, std::span(&p, 1), nullptr)[0].mi.mi_bits; }
-  size_t evaluated() const { return evaluated_; }
-
- private:
-  static std::string Key(const ViewConfig& c) {
-    char b[256];
-    std::snprintf(b, sizeof b, "%dx%d b%d l%d s%.17g e%.17g c%d k%d d%.17g f%.17g", c.camera.width, c.camera.height,
-                  c.metric.value_bins, c.metric.colour_levels, c.metric.step_factor, c.metric.ert,
-                  static_cast<int>(c.metric.count), static_cast<int>(c.metric.colour), c.camera.distance,
-                  c.camera.fov_y_deg);
-    return b;
-  }
-  static std::pair<uint64_t, uint64_t> PoseKey(Pose p) {
-    uint64_t a, b;
-    std::memcpy(&a, &p.theta, 8);
-    std::memcpy(&b, &p.phi, 8);
-    return {a, b};
-  }
-  Engine* engine_;
-  const ResidentVolume* volume_;
-  std::map<std::string, std::map<std::pair<uint64_t, uint64_t>, ViewResult>> cache_;
-  size_t evaluated_ = 0;
 };
 
 double Spearman(const std::vector<double>& a, const std::vector<double>& b) {
@@ -211,14 +154,13 @@ std::vector<Point> MakePoints(const ViewConfig& base, const Scale& s) {
   add("estimator", "plugin", [](ViewConfig& c, OptimiserOptions&) { c.metric.estimator = Estimator::kPlugin; }, true);
   for (double e : s.quick ? std::vector<double>{0.95} : std::vector<double>{0.99, 0.95, 0.9})
     add("ert", Fmt(e, "%g"), [e](ViewConfig& c, OptimiserOptions&) { c.metric.ert = e; }, true);
-  for (int k : s.quick ? std::vector<int>{1} : std::vector<int>{1, 2, 5, 8})
-    add("starts", std::to_string(k), [k](ViewConfig&, OptimiserOptions& o) { o.starts = k; o.max_evals = std::max(o.max_evals, 25 * k); }, false);
-  for (double t : s.quick ? std::vector<double>{2.0} : std::vector<double>{0.1, 1.0, 2.0, 5.0})
+  for (int k : s.quick ? std::vector<int>{1} : std::vector<int>{1, 3, 10})
+    add("starts", std::to_string(k), [k](ViewConfig&, OptimiserOptions& o) { o.starts = k; o.max_evals = o.evals_per_start * k + o.polish_evals; }, false);
+  for (double t : s.quick ? std::vector<double>{2.0} : std::vector<double>{0.1, 1.0, 5.0})
     add("tol", Fmt(t, "%g") + "deg", [t](ViewConfig&, OptimiserOptions& o) { o.tol_deg = t; }, false);
-  // The knob's values are totals, the scan's included, as the study measured
-  // them; max_evals itself counts only the Nelder-Mead evaluations after it.
-  for (int m : s.quick ? std::vector<int>{40} : std::vector<int>{40, 60, 150, 250})
-    add("max_evals", std::to_string(m), [m](ViewConfig&, OptimiserOptions& o) { o.max_evals = m - o.coarse_views; }, false);
+  // The Nelder-Mead budget after the scan (the scan's views not counted).
+  for (int m : s.quick ? std::vector<int>{40} : std::vector<int>{60, 100, 300})
+    add("max_evals", std::to_string(m), [m](ViewConfig&, OptimiserOptions& o) { o.max_evals = m; }, false);
   for (const Preset& pr : Presets()) {
     Point p{"preset", pr.name, base, opt, true};
     ApplyPreset(pr, &p.config);
@@ -255,16 +197,30 @@ int main(int argc, char** argv) {
   Scale s;
   std::string out_dir = VOPT_SOURCE_DIR "/docs/accuracy";
   EngineKind kind = EngineKind::kCpu;
+  bool skip_strategies = false, strategies_only = false;
+  std::string args;
+  for (int i = 1; i < argc; ++i) args += std::string(" ") + argv[i];
+  std::string only_volumes, only_sizes, only_knobs;  // comma-separated names (a substring each): a subset, for trying strategies
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") {
       s.quick = true;
+    } else if (a == "--no-strategies") {
+      skip_strategies = true;
+    } else if (a == "--strategies-only") {
+      strategies_only = true;
+    } else if (a == "--knobs" && i + 1 < argc) {
+      only_knobs = argv[++i];
+    } else if (a == "--sizes" && i + 1 < argc) {
+      only_sizes = argv[++i];
+    } else if (a == "--volumes" && i + 1 < argc) {
+      only_volumes = argv[++i];
     } else if (a == "--out" && i + 1 < argc) {
       out_dir = argv[++i];
     } else if (a == "--engine" && i + 1 < argc) {
       kind = Take(ParseEngineKind(argv[++i]), "option --engine");
     } else {
-      std::cerr << "usage: accuracy_study [--quick] [--out DIR] [--engine cpu|cuda|auto]\n";
+      std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--knobs K,..] [--volumes A,B] [--sizes 64,128] [--out DIR] [--engine cpu|cuda|auto]\n";
       return 2;
     }
   }
@@ -295,11 +251,30 @@ int main(int argc, char** argv) {
     volumes.push_back({"blobs 64^3", testing::MakeBlobs(64)});
     volumes.push_back({"noisy 64^3", testing::MakeNoisy(64)});
   }
+  if (!only_volumes.empty()) {
+    std::erase_if(volumes, [&](const auto& v) {
+      std::stringstream names(only_volumes);
+      for (std::string n; std::getline(names, n, ',');) {
+        if (v.name.find(n) != std::string::npos) return false;
+      }
+      return true;
+    });
+  }
 
   ViewConfig base;
   base.tf = Take(BuildTransferFunction(DefaultTransferFunctionSpec()), "default tf");
   base.camera.width = base.camera.height = s.base_size;
   std::vector<Point> points = MakePoints(base, s);
+  if (strategies_only) points.resize(1);  // the defaults alone: for trying strategies, not for docs/
+  if (!only_knobs.empty()) {
+    std::erase_if(points, [&](const Point& p) {
+      std::stringstream names(only_knobs);
+      for (std::string n; std::getline(names, n, ',');) {
+        if (p.knob == n) return false;
+      }
+      return p.knob != "defaults";  // always kept: the tables' first row
+    });
+  }
   if (cuda) {
     Point p{"sampling", "fast", base, {}, true};
     p.config.metric.sampling = Sampling::kFast;
@@ -316,10 +291,73 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   struct RefInfo { std::string volume; double best, min, max; Pose pose; double seconds; };
   std::vector<RefInfo> refs;
+  // Issue 12: the search strategies, per case (volume x TF x image size).
+  const auto strategies = study::Strategies(s.quick);
+  std::vector<study::StrategyRow> strategy_rows;
+  std::vector<study::DenseInfo> dense_infos;
+  ReferenceOptions dense;
+  if (s.quick) {
+    dense.scan_views = 200;
+    dense.refine_max_evals = 15;
+  }
+  std::vector<int> strategy_sizes = s.quick ? std::vector<int>{32} : std::vector<int>{64, 128};
+  if (!only_sizes.empty()) {
+    strategy_sizes.clear();
+    std::stringstream names(only_sizes);
+    for (std::string n; std::getline(names, n, ',');) strategy_sizes.push_back(std::stoi(n));
+  }
+  TransferFunction rainbow;
+  const bool with_rainbow = false;  // tf_rainbow is the default TF: the same cases again
+  if (with_rainbow) {
+    rainbow = Take(BuildTransferFunction(Take(ReadTransferFunction(testing::DataPath("tf_rainbow.json")), "tf_rainbow")),
+                   "tf_rainbow");
+  }
+  // info: the volume's R reference (null: no setting error).
+  auto run_strategies = [&](const std::string& vol_name, Evaluator& ev, const ResidentVolume* resident, RefInfo* info) {
+    // The strategies: the default TF (setting error under R) and, on the
+    // real volumes, tf_rainbow (search regret only: no R reference for it).
+    const size_t first_strategy_row = strategy_rows.size();
+    for (int pass = 0; pass < (skip_strategies ? 0 : 2); ++pass) {
+      const bool real = vol_name.find(".nrrd") != std::string::npos;
+      // The noisy volume's dense references cost more than the rest together
+      // on 2 shared cores: left out of the strategy cases.
+      if (!s.quick && vol_name.find("noisy") != std::string::npos) continue;
+      if (pass == 1 && !(with_rainbow && real)) continue;
+      Evaluator rainbow_ev(engine.get(), resident);
+      for (int size : strategy_sizes) {
+        ViewConfig q = base;
+        q.camera.width = q.camera.height = size;
+        if (pass == 1) q.tf = rainbow;
+        const std::string name = vol_name + (pass == 1 ? " tf_rainbow" : " default-tf") + " " + std::to_string(size) + "^2";
+        study::DenseInfo di;
+        auto rs = study::RunStrategies(pass == 1 ? rainbow_ev : ev, q, strategies, dense, name, &di);
+        std::fprintf(stderr, "%s: dense reference %.0f ms, %d evaluations\n", name.c_str(), di.ms, di.evaluations);
+        dense_infos.push_back(di);
+        for (auto& r : rs) {
+          r.setting_error = NAN;
+          if (pass == 0 && info) {
+            r.at_r_bits = ev.Mi(ref, r.pose);
+            if (r.at_r_bits > info->best) { info->best = r.at_r_bits; info->pose = r.pose; }
+            info->min = std::min(info->min, r.at_r_bits);
+          }
+          strategy_rows.push_back(r);
+        }
+      }
+    }
+    for (size_t i = first_strategy_row; i < strategy_rows.size(); ++i) {
+      auto& r = strategy_rows[i];
+      if (!info || r.case_name.find("default-tf") == std::string::npos) continue;
+      r.setting_error = (info->best - r.at_r_bits) / (std::max(info->max, info->best) - info->min);
+    }
+  };
   for (auto& vol : volumes) {
     const auto tv = Clock::now();
     auto resident = Take(engine->Upload(vol.v, NanPolicy::kReject), vol.name);
     Evaluator ev(engine.get(), resident.get());
+    if (strategies_only) {
+      run_strategies(vol.name, ev, resident.get(), nullptr);
+      continue;
+    }
     // The reference.
     const auto ref_map = ev.Eval(ref, map_poses, nullptr);
     std::vector<double> ref_map_mi;
@@ -332,7 +370,11 @@ int main(int argc, char** argv) {
     std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return scanned[a].mi.mi_bits > scanned[b].mi.mi_bits; });
     OptimiserOptions nm;
     nm.coarse_views = 0;
+    nm.plane_views = 0;
     nm.starts = 0;
+    nm.evals_per_start = 0;
+    nm.prune_rounds = 0;
+    nm.polish_evals = 0;
     nm.tol_deg = 0.2;
     const double spacing = std::sqrt(4.0 * std::numbers::pi / s.ref_scan_views);
     nm.initial_step_deg = 0.5 * spacing * 180.0 / std::numbers::pi;
@@ -391,6 +433,7 @@ int main(int argc, char** argv) {
                    p.knob.c_str(), p.value.c_str(), row.best_ms, row.evaluations, row.mi_err_bits, row.rho,
                    row.regret_bits);
     }
+    run_strategies(vol.name, ev, resident.get(), &info);
     // Regret fractions against the final reference (best of every R evaluation).
     const double final_range = info.max - info.min;
     info.max = std::max(info.max, info.best);
@@ -406,6 +449,14 @@ int main(int argc, char** argv) {
   // (Rows measured before a later point improved the reference are raised.)
   // Not needed for correctness of the ordering, but keeps one reference.
   const double total_s = SecondsSince(t_start);
+  if (strategies_only) {
+    std::filesystem::create_directories(out_dir);
+    std::ofstream(std::filesystem::path(out_dir) / "strategies.md")
+        << study::StrategySection(strategies, strategy_rows, dense_infos, dense, "not measured (--strategies-only)");
+    std::ofstream(std::filesystem::path(out_dir) / "strategies.csv") << study::StrategyCsv(strategy_rows);
+    std::fprintf(stderr, "accuracy_study: wrote %s/strategies.md in %.0f s\n", out_dir.c_str(), total_s);
+    return 0;
+  }
 
   // Aggregate over volumes: mean of each figure, and the worst regret.
   struct Agg { std::string knob, value; double best_ms = 0, view_ms = 0, mi_err_frac = 0, rho = 0, regret_frac = 0, regret_max = -INFINITY; int n = 0; bool metric = false; int evals = 0; };
@@ -489,17 +540,19 @@ int main(int argc, char** argv) {
   }
   std::ofstream md(dir / "README.md");
   md << "# Accuracy study: run time against error\n\n"
-     << "Generated by `tests/bench/accuracy/accuracy_study" << (s.quick ? " --quick" : "") << "` from commit `"
+     << "Generated by `tests/bench/accuracy/accuracy_study" << args << "` from commit `"
      << GitCommit() << "` on engine `" << engine->description() << "` in " << Fmt(total_s / 60, "%.1f")
      << " minutes. Do not edit by hand: rerun the study (`ninja accuracy_study && build/tests/bench/accuracy/accuracy_study`).\n\n";
   md << "## Setup\n\n"
      << "- Volumes: ";
   for (size_t i = 0; i < volumes.size(); ++i) md << (i ? ", " : "") << volumes[i].name;
   md << ". Default TF, docs/spec.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
-     << "Miller-Madow, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") coarse scan, "
-     << OptimiserOptions{}.starts << " start(s), " << OptimiserOptions{}.coarse_views + OptimiserOptions{}.max_evals
-     << " evaluations (the scan + max_evals " << OptimiserOptions{}.max_evals << "), tol " << OptimiserOptions{}.tol_deg
-     << " deg; the max_evals knob's values are such totals).\n"
+     << "Miller-Madow, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") scan plus "
+     << OptimiserOptions{}.plane_views << " views per coordinate circle, " << OptimiserOptions{}.starts
+     << " basins of at most " << OptimiserOptions{}.evals_per_start << " evaluations, pruned after "
+     << OptimiserOptions{}.prune_rounds << " rounds, a polish of " << OptimiserOptions{}.polish_evals
+     << ", max_evals " << OptimiserOptions{}.max_evals << " after the scan, tol " << OptimiserOptions{}.tol_deg
+     << " deg; the max_evals knob sets that budget).\n"
      << "- Each knob swept with every other at its default. Reference configuration R: the defaults with a "
      << s.ref_size << "^2 image and step " << s.ref_step << ".\n"
      << "- MI error: mean |MI(setting) − MI(R)| over F(" << s.error_poses << ") poses, as a fraction of the reference sphere's MI range.\n"
@@ -540,17 +593,23 @@ int main(int argc, char** argv) {
   } else {
     md << "- No setting kept the best-view regret under 1% of the range on every volume.\n";
   }
-  md << "\n## Presets\n\n| preset | image | bins | levels | step | estimator | ert | starts | evaluations (scan + max_evals) | tol | best-view ms | MI error | map ρ | regret mean | regret worst |\n"
+  md << "\n## Presets\n\n| preset | image | bins | levels | step | estimator | ert | starts | evaluations (scan F + planes + max_evals) | tol | best-view ms | MI error | map ρ | regret mean | regret worst |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Preset& pr : Presets()) {
     for (const Agg& a : aggs) {
       if (a.knob != "preset" || a.value != pr.name) continue;
       md << "| " << pr.name << " | " << pr.width << "^2 | " << pr.value_bins << " | " << pr.colour_levels << " | "
          << pr.step_factor << " | " << ToString(pr.estimator) << " | " << pr.ert << " | " << pr.starts << " | "
-         << pr.coarse_views + pr.max_evals << " | " << pr.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
+         << pr.coarse_views << "+" << (pr.plane_views ? 3 * pr.plane_views - 6 : 0) << " + " << pr.max_evals << " | " << pr.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
          << " | " << Fmt(a.rho, "%.3f") << " | " << Fmt(100 * a.regret_frac, "%.2f%%") << " | "
          << Fmt(100 * a.regret_max, "%.2f%%") << " |\n";
     }
+  }
+  if (!skip_strategies) {
+    md << study::StrategySection(strategies, strategy_rows, dense_infos, dense,
+                                 std::to_string(s.ref_size) + "^2, step " + Fmt(s.ref_step, "%g") +
+                                     ", the default TF only: no R reference for tf_rainbow");
+    std::ofstream(dir / "strategies.csv") << study::StrategyCsv(strategy_rows);
   }
   md << "\n## Plots\n\n![regret against time](regret_vs_time.png)\n\n![MI error against time](mi_error_vs_time.png)\n\n"
         "![map rank error against time](rank_error_vs_time.png)\n\n"
