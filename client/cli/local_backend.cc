@@ -57,7 +57,8 @@ StatusOr<std::vector<engine::ViewResult>> LocalBackend::Evaluate(std::span<const
 
 StatusOr<BestReply> LocalBackend::BestView(const BestQuery& query) {
   const engine::OptimiserOptions options = engine::ApplyOverrides(engine::OptimiserOptions{}, query.overrides);
-  size_t expected = static_cast<size_t>(options.coarse_views) + static_cast<size_t>(options.max_evals);
+  size_t expected = static_cast<size_t>(options.coarse_views) + 3 * static_cast<size_t>(options.plane_views) +
+                    static_cast<size_t>(options.max_evals);
   if (query.reference) {
     expected += static_cast<size_t>(query.reference->scan_views) +
                 static_cast<size_t>(query.reference->refine_starts) * (query.reference->refine_max_evals + 1);

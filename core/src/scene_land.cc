@@ -221,8 +221,10 @@ void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t gener
   };
   double engine_ms = 0;
   int cached = 0;
-  auto evaluate = Evaluator(*s, *snap, control, CoreOptions::kBestView, &engine_ms, &cached);
-  auto answer = SteerBestView(evaluate, snap->settings.optimiser, snap->last_pose, snap->settings.steering);
+  auto evaluate = Evaluator(*s, *snap, snap->settings.view, control, CoreOptions::kBestView, &engine_ms, &cached);
+  auto scan = ScanEvaluator(*s, *snap, snap->settings.optimiser, control, &engine_ms, &cached);
+  auto answer = SteerBestView(evaluate, snap->settings.optimiser, snap->last_pose, snap->settings.steering,
+                              std::nullopt, scan);
   if (!answer.ok()) {
     const bool preempted = answer.status().code() == engine::StatusCode::kCancelled && s->strand.waiting() > 0 &&
                            !draining.load();
@@ -251,7 +253,7 @@ void SceneCore::Impl::KeepPose(const std::shared_ptr<Scene>& s, uint64_t generat
   control.cancelled = [this, s] { return draining.load(); };
   double engine_ms = 0;
   int cached = 0;
-  auto evaluate = Evaluator(*s, *snap, control, CoreOptions::kBestView, &engine_ms, &cached);
+  auto evaluate = Evaluator(*s, *snap, snap->settings.view, control, CoreOptions::kBestView, &engine_ms, &cached);
   const engine::Pose pose = *snap->last_pose;
   auto views = evaluate(std::span<const engine::Pose>(&pose, 1));
   if (!views.ok() || views->empty()) return;

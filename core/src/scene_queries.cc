@@ -19,17 +19,29 @@ size_t SceneCore::Impl::TurnViews() const {
   return engine->kind() == engine::EngineKind::kCuda ? kCudaTurnViews : kCpuTurnViews;
 }
 
-engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, const engine::EvalControl& control,
-                                                  CoreOptions::Call kind, double* engine_ms, int* cached) {
-  return [this, &s, &snap, control, kind, engine_ms, cached](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+engine::BatchEvaluator SceneCore::Impl::ScanEvaluator(Scene& s, const Snap& snap, const engine::OptimiserOptions& opt,
+                                                      const engine::EvalControl& control, double* engine_ms,
+                                                      int* cached) {
+  if (opt.scan_width <= 0 || opt.scan_height <= 0) return nullptr;
+  engine::ViewConfig view = snap.settings.view;
+  view.camera.width = opt.scan_width;
+  view.camera.height = opt.scan_height;
+  return Evaluator(s, snap, view, control, CoreOptions::kBestView, engine_ms, cached);
+}
+
+engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, const engine::ViewConfig& view,
+                                                  const engine::EvalControl& control, CoreOptions::Call kind,
+                                                  double* engine_ms, int* cached) {
+  return [this, &s, &snap, view, control, kind, engine_ms, cached](std::span<const Pose> poses)
+             -> StatusOr<std::vector<ViewResult>> {
     if (control.cancelled && control.cancelled()) return engine::Cancelled("cancelled between batches");
-    const auto& view = snap.settings.view;
-    s.cache.Key(snap.generation, snap.config_version, view.camera.width, view.camera.height);
+    const int w = view.camera.width, h = view.camera.height;
+    s.cache.Key(snap.generation, snap.config_version);
     std::vector<ViewResult> out(poses.size());
     std::vector<Pose> miss;
     std::vector<size_t> where;
     for (size_t i = 0; i < poses.size(); ++i) {
-      if (const ViewResult* v = s.cache.Find(poses[i])) {
+      if (const ViewResult* v = s.cache.Find(w, h, poses[i])) {
         out[i] = *v;
       } else {
         miss.push_back(poses[i]);
@@ -60,7 +72,7 @@ engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, co
       if (r->size() != count) return engine::Internal("the engine returned a batch of the wrong size");
       counters.evaluations += count;
       for (size_t j = 0; j < count; ++j) {
-        s.cache.Put((*r)[j]);
+        s.cache.Put(w, h, (*r)[j]);
         out[where[begin + j]] = std::move((*r)[j]);
       }
     }
@@ -77,7 +89,8 @@ void SceneCore::Evaluate(const std::string& name, std::vector<Pose> poses, Query
       [impl, poses = std::move(poses)](Scene& s, const Snap& snap, const engine::EvalControl& c)
           -> StatusOr<EvaluateReply> {
         EvaluateReply reply;
-        auto evaluate = impl->Evaluator(s, snap, c, CoreOptions::kEvaluate, &reply.engine_ms, &reply.cached);
+        auto evaluate =
+            impl->Evaluator(s, snap, snap.settings.view, c, CoreOptions::kEvaluate, &reply.engine_ms, &reply.cached);
         VOPT_ASSIGN_OR_RETURN(reply.views, evaluate(poses));
         reply.step = snap.step;
         return reply;
@@ -104,7 +117,8 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         reply.warm_started = previous.has_value();
 
         int cached = 0;
-        auto inner = impl->Evaluator(s, snap, c, CoreOptions::kBestView, &reply.engine_ms, &cached);
+        auto inner = impl->Evaluator(s, snap, snap.settings.view, c, CoreOptions::kBestView, &reply.engine_ms, &cached);
+        engine::BatchEvaluator scan = impl->ScanEvaluator(s, snap, opt, c, &reply.engine_ms, &cached);
         BestViewProgress prog;
         prog.max_evals = opt.max_evals;
         prog.scan_views = opt.starts > 0 ? opt.coarse_views : 0;
@@ -126,9 +140,18 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
             query.progress(prog);
             return r;
           };
+          if (scan) {  // a scan at another image size counts, but its values are not the query's
+            scan = [&, inner_scan = scan](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+              auto r = inner_scan(poses);
+              if (!r.ok()) return r;
+              prog.evaluations += static_cast<int>(r->size());
+              query.progress(prog);
+              return r;
+            };
+          }
         }
         VOPT_ASSIGN_OR_RETURN(SteeringAnswer a, SteerBestView(evaluate, opt, previous, snap.settings.steering,
-                                                              query.reference));
+                                                              query.reference, scan));
         reply.answer = std::move(a.global);
         reply.best = a.chosen;
         reply.best.camera = impl->CameraOf(snap, snap.settings.view.camera, a.pose);
@@ -165,7 +188,8 @@ void SceneCore::Map(const std::string& name, std::vector<Pose> poses, std::funct
                            if (poses.empty()) return engine::InvalidArgument("map: the view set is empty");
                            MapReply reply;
                            int cached = 0;
-                           auto evaluate = impl->Evaluator(s, snap, c, CoreOptions::kMap, &reply.engine_ms, &cached);
+                           auto evaluate = impl->Evaluator(s, snap, snap.settings.view, c, CoreOptions::kMap,
+                                                           &reply.engine_ms, &cached);
                            VOPT_ASSIGN_OR_RETURN(reply.map, engine::AnswerMap(evaluate, poses, progress));
                            reply.step = snap.step;
                            return reply;

@@ -68,14 +68,15 @@ std::vector<Pose> GreatCirclePath(Pose a, Pose b, int n) {
 StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                        const engine::OptimiserOptions& options,
                                        const std::optional<Pose>& previous, const SteeringOptions& steering,
-                                       const std::optional<engine::ReferenceOptions>& reference) {
+                                       const std::optional<engine::ReferenceOptions>& reference,
+                                       const engine::BatchEvaluator& scan_evaluate) {
   SteeringAnswer out;
   const bool maximise = options.objective == engine::Objective::kMaximize;
   // gain(a, b): how much better a is than b under the objective.
   auto gain = [maximise](double a, double b) { return maximise ? a - b : b - a; };
 
   if (!previous) {
-    VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference));
+    VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference, scan_evaluate));
     out.chosen = out.global.search.best;
     out.pose = out.global.search.pose;
     out.evaluations = out.global.search.evaluations;
@@ -85,7 +86,7 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   }
 
   // 1. The global search, as without a previous pose.
-  VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference));
+  VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference, scan_evaluate));
   const engine::BestViewResult& far = out.global.search;
 
   // 2. The previous pose's basin: its best view near the previous pose (the
@@ -94,8 +95,12 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   VOPT_ASSIGN_OR_RETURN(auto at_previous, evaluate(std::span<const Pose>(&*previous, 1)));
   if (at_previous.size() != 1) return engine::Internal("steering: the evaluator returned no view for the previous pose");
   ViewResult start = at_previous[0];
-  for (const auto& v : far.views) {
-    if (engine::GreatCircleAngle(*previous, v.pose) * kDeg <= kNeighbourDeg && gain(v.mi.mi_bits, start.mi.mi_bits) > 0) {
+  // A scan at another image size (start_of_view -2) measures another metric.
+  auto comparable = [&](size_t i) { return i >= far.start_of_view.size() || far.start_of_view[i] != -2; };
+  for (size_t i = 0; i < far.views.size(); ++i) {
+    const ViewResult& v = far.views[i];
+    if (comparable(i) && engine::GreatCircleAngle(*previous, v.pose) * kDeg <= kNeighbourDeg &&
+        gain(v.mi.mi_bits, start.mi.mi_bits) > 0) {
       start = v;
     }
   }
@@ -105,16 +110,23 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   local.seeds = {start.pose};
   local.max_evals = std::min(options.max_evals, kLocalEvals);
   local.initial_step_deg = kLocalStepDeg;
+  local.plane_views = 0;  // one plain Nelder-Mead run: none of the global search's additions
+  local.evals_per_start = 0;
+  local.prune_rounds = 0;
+  local.polish_evals = 0;
+  local.scan_width = local.scan_height = 0;
   VOPT_ASSIGN_OR_RETURN(engine::BestViewResult near, engine::FindBestView(evaluate, local));
   out.evaluations = far.evaluations + 1 + near.evaluations;
 
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  const std::vector<ViewResult>* seen[] = {&near.views, &far.views};
-  for (const auto* views : seen) {
-    for (const auto& v : *views) {
-      lo = std::min(lo, v.mi.mi_bits);
-      hi = std::max(hi, v.mi.mi_bits);
-    }
+  for (const auto& v : near.views) {
+    lo = std::min(lo, v.mi.mi_bits);
+    hi = std::max(hi, v.mi.mi_bits);
+  }
+  for (size_t i = 0; i < far.views.size(); ++i) {
+    if (!comparable(i)) continue;
+    lo = std::min(lo, far.views[i].mi.mi_bits);
+    hi = std::max(hi, far.views[i].mi.mi_bits);
   }
   const double range = hi > lo ? hi - lo : 0.0;
   SteeringMove& m = out.move;

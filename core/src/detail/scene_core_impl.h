@@ -64,9 +64,14 @@ class SceneCore::Impl {
   engine::CameraTerms CameraOf(const Snap& snap, const engine::CameraOptions& cam, engine::Pose p) const;
 
   // A batch evaluator over the scene's cache and the engine's turns, for
-  // the scene's worker. *engine_ms accumulates engine time.
-  engine::BatchEvaluator Evaluator(Scene& s, const Snap& snap, const engine::EvalControl& control,
-                                   CoreOptions::Call kind, double* engine_ms, int* cached);
+  // the scene's worker, under `view` (the scene's, or a scan's at its own
+  // image size). *engine_ms accumulates engine time.
+  engine::BatchEvaluator Evaluator(Scene& s, const Snap& snap, const engine::ViewConfig& view,
+                                   const engine::EvalControl& control, CoreOptions::Call kind, double* engine_ms,
+                                   int* cached);
+  // The scan's evaluator when the options scan at another image size (else null).
+  engine::BatchEvaluator ScanEvaluator(Scene& s, const Snap& snap, const engine::OptimiserOptions& opt,
+                                       const engine::EvalControl& control, double* engine_ms, int* cached);
 
   // Queues an explicit query on the scene's strand.
   template <class R>

@@ -16,25 +16,29 @@ class ViewCache {
  public:
   explicit ViewCache(size_t capacity) : capacity_(capacity) {}
 
-  // Entries of another key (timestep generation, config version, image
-  // size) are dropped first.
-  void Key(uint64_t generation, uint64_t config_version, int width, int height);
-  const engine::ViewResult* Find(engine::Pose p) const;
-  void Put(const engine::ViewResult& v);  // a full cache starts over
+  // Entries of another key (timestep generation, config version) are
+  // dropped first.
+  void Key(uint64_t generation, uint64_t config_version);
+  // By image size (a scan may run at its own) and exact canonical pose.
+  const engine::ViewResult* Find(int width, int height, engine::Pose p) const;
+  void Put(int width, int height, const engine::ViewResult& v);  // a full cache starts over
   size_t size() const { return map_.size(); }
 
  private:
   struct PoseKey {
+    int width, height;
     uint64_t theta, phi;
     bool operator==(const PoseKey&) const = default;
   };
   struct Hash {
-    size_t operator()(const PoseKey& k) const { return k.theta * 0x9E3779B97F4A7C15ull ^ (k.phi + (k.theta >> 7)); }
+    size_t operator()(const PoseKey& k) const {
+      return (k.theta * 0x9E3779B97F4A7C15ull ^ (k.phi + (k.theta >> 7))) + static_cast<size_t>(k.width) * 31 + k.height;
+    }
   };
-  static PoseKey KeyOf(engine::Pose p);
+  static PoseKey KeyOf(int width, int height, engine::Pose p);
 
   size_t capacity_;
-  std::tuple<uint64_t, uint64_t, int, int> key_{~0ull, ~0ull, 0, 0};
+  std::pair<uint64_t, uint64_t> key_{~0ull, ~0ull};
   std::unordered_map<PoseKey, engine::ViewResult, Hash> map_;
 };
 

@@ -50,11 +50,14 @@ struct SteeringAnswer {
 // it, refined by Nelder-Mead: no scan, budget min(max_evals, 40), first
 // step 10 deg), then the choice above. Preconditions: options valid
 // (ValidateOptimiserOptions), steering valid (ValidateSteeringOptions).
+// scan_evaluate: the global search's scan at options.scan_width x
+// scan_height (FindBestView); its views never start or bound the basin.
 engine::StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                                const engine::OptimiserOptions& options,
                                                const std::optional<engine::Pose>& previous,
                                                const SteeringOptions& steering,
-                                               const std::optional<engine::ReferenceOptions>& reference = std::nullopt);
+                                               const std::optional<engine::ReferenceOptions>& reference = std::nullopt,
+                                               const engine::BatchEvaluator& scan_evaluate = nullptr);
 
 // The pose a fraction t in [0, 1] of the way from a to b along the great
 // circle (canonical); a when a and b are antipodal-free equal.
