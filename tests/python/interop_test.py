@@ -144,7 +144,12 @@ def main():
                              metric=pb.MetricOptions(value_bins=64),
                              optimiser=pb.OptimiserOptions(max_evals=wrappers.Int32Value(value=12),
                                                            coarse_views=wrappers.Int32Value(value=8),
-                                                           starts=wrappers.Int32Value(value=1)))
+                                                           starts=wrappers.Int32Value(value=1),
+                                                           # the plain search: none of issue 12's additions
+                                                           plane_views=wrappers.Int32Value(value=0),
+                                                           evals_per_start=wrappers.Int32Value(value=0),
+                                                           prune_rounds=wrappers.Int32Value(value=0),
+                                                           polish_evals=wrappers.Int32Value(value=0)))
         scene = stub.CreateScene(pb.CreateSceneRequest(name="py", config=cfg), metadata=md, timeout=10)
         check(scene.config.camera.width == 32 and scene.config.camera.distance == 4.0,
               "CreateScene returns the resolved config (docs/spec.md defaults filled in)")

@@ -112,7 +112,9 @@ _names = itertools.count()
 def scene(client):
     """A fresh small scene (32x32 images, a short search); deleted afterwards."""
     name = "t%d" % next(_names)
-    client.create_scene(name, width=32, height=32, value_bins=64, coarse_views=8, max_evals=12)
+    # The plain search (none of issue 12's additions), small and quick.
+    client.create_scene(name, width=32, height=32, value_bins=64, coarse_views=8, max_evals=12, plane_views=0,
+                        evals_per_start=0, prune_rounds=0, polish_evals=0)
     yield name
     try:
         client.delete_scene(name)

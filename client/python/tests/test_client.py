@@ -46,7 +46,7 @@ def test_create_scene_resolves_defaults(client):
         assert s.name == "cfg" and not s.has_timestep and s.current is None and s.history == []
         assert c["width"] == 40 and c["height"] == 256 and c["distance"] == 4.0 and c["fov_y_deg"] == 30.0
         assert c["estimator"] == "plugin" and c["count"] == "visible" and c["fixed_range"] == (0.0, 2.0)
-        assert c["objective"] == "minimize" and c["starts"] == 2 and c["coarse_views"] == 32
+        assert c["objective"] == "minimize" and c["starts"] == 2 and c["coarse_views"] == 128 and c["plane_views"] == 96
         assert c["auto_best_view"] is False and c["history_size"] == 64
         assert len(c["tf"]["points"]) == 2
         assert set(c) == set(vopt.SCENE_KEYS)

@@ -41,7 +41,9 @@ _METRIC_KEYS = {"value_bins": int, "colour_levels": int, "step_factor": float, "
 _STEERING_KEYS = {"switch_margin": float, "max_turn_deg": float, "path_points": int, "min_change": float}
 _AUTO_SEARCH = {"watched": 0, "always": 1, "never": 2}
 _OPTIMISER_KEYS = {"coarse_views": int, "starts": int, "max_evals": int, "tol_deg": float,
-                   "initial_step_deg": float, "speculate": bool}
+                   "initial_step_deg": float, "speculate": bool, "scan_width": int, "scan_height": int,
+                   "basin_sep_deg": float, "evals_per_start": int, "prune_rounds": int, "prune_margin": float,
+                   "polish_evals": int, "plane_views": int}
 #: Every keyword ``create_scene``/``update_scene`` take.
 SCENE_KEYS = (["tf"] + list(_CAMERA_KEYS) + list(_METRIC_KEYS) +
               ["count", "colour", "estimator", "fixed_range", "nan_policy", "sampling", "empty_space_skipping"] +
