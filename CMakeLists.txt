@@ -13,6 +13,13 @@ set(VOPT_ENABLE_CUDA "AUTO" CACHE STRING "Build the CUDA engine: AUTO (when nvcc
 set_property(CACHE VOPT_ENABLE_CUDA PROPERTY STRINGS AUTO ON OFF)
 option(VOPT_BUILD_SERVICE "Build the gRPC server, client library and remote CLI (needs gRPC and Protobuf)" ON)
 option(VOPT_BUILD_TESTS "Build the tests and benchmarks" ON)
+# The benchmark programs (tests/bench: cpu_bench, gpu_bench, launch_model,
+# service_bench); the accuracy study's quick ctest is built either way. The
+# sanitizer trees (scripts/sanitize.sh) turn this off.
+option(VOPT_BUILD_BENCH "Build the benchmark programs (needs VOPT_BUILD_TESTS)" ON)
+# libFuzzer harnesses (tests/fuzz; clang only). Without it (or under gcc)
+# the harnesses build as corpus-replay drivers, run as ctests (label fuzz).
+option(VOPT_FUZZ "Build the libFuzzer harnesses (clang; -fsanitize=fuzzer,address,undefined)" OFF)
 
 # CUDA: AUTO turns it on only when a CUDA compiler is found.
 set(VOPT_HAVE_CUDA OFF)
@@ -37,6 +44,17 @@ if(NOT VOPT_ENABLE_CUDA STREQUAL "OFF")
   endif()
 endif()
 message(STATUS "vopt: CUDA engine ${VOPT_HAVE_CUDA}, service ${VOPT_BUILD_SERVICE}")
+
+if(VOPT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VOPT_FUZZ=ON needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
+  endif()
+  # Coverage for libFuzzer and the sanitizers in every library the harnesses
+  # link; the harnesses add -fsanitize=fuzzer at link (tests/fuzz).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)

@@ -139,6 +139,7 @@ if(VOPT_BUILD_SERVICE)
 endif()
 
 add_subdirectory(bench)
+add_subdirectory(fuzz)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/stress/CMakeLists.txt)
   add_subdirectory(stress)
 endif()

@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Sanitizer runs (docs/reliability.md "Sanitizers"):
+#   asan  build-asan/: AddressSanitizer + UndefinedBehaviorSanitizer
+#         (-fsanitize=address,undefined,float-cast-overflow
+#         -fno-sanitize-recover=all, -O1 -g), no benchmark programs; runs
+#         the whole ctest suite except label gpu.
+#   tsan  build-tsan/: ThreadSanitizer; runs the server concurrency tests
+#         (service_test, metrics_test) with scripts/tsan.supp (only
+#         uninstrumented system gRPC/abseil/protobuf, each justified there).
+# Usage: scripts/sanitize.sh [asan|tsan|all] (default all). Trees go beside
+# the source (VOPT_ASAN_DIR / VOPT_TSAN_DIR override); CUDA is off (the
+# sanitizers do not see device code). Extra cmake arguments: VOPT_CMAKE_ARGS.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+what=${1:-all}
+jobs=${VOPT_JOBS:-$(nproc)}
+launcher=()
+if command -v ccache >/dev/null; then launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+read -r -a extra <<<"${VOPT_CMAKE_ARGS:-}"
+
+configure() {  # dir flags
+  local dir=$1 flags=$2
+  cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
+    -DVOPT_ENABLE_CUDA=OFF -DVOPT_BUILD_BENCH=OFF "${launcher[@]}" \
+    "-DCMAKE_C_FLAGS=$flags" "-DCMAKE_CXX_FLAGS=$flags" \
+    "-DCMAKE_EXE_LINKER_FLAGS=$flags" "-DCMAKE_SHARED_LINKER_FLAGS=$flags" "${extra[@]}"
+}
+
+run_asan() {
+  local dir=${VOPT_ASAN_DIR:-$root/build-asan}
+  local t0=$SECONDS
+  configure "$dir" "-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all"
+  cmake --build "$dir" -j "$jobs"
+  echo "sanitize: asan build $((SECONDS - t0)) s"
+  t0=$SECONDS
+  # detect_leaks: LeakSanitizer too. The gtest discovery at build time ran
+  # with the same options (from the environment of this script).
+  (cd "$dir" && ctest --output-on-failure -j "$jobs" --timeout 3000 -LE gpu)
+  echo "sanitize: asan tests $((SECONDS - t0)) s"
+}
+
+run_tsan() {
+  local dir=${VOPT_TSAN_DIR:-$root/build-tsan}
+  local t0=$SECONDS
+  configure "$dir" "-O1 -g -fno-omit-frame-pointer -fsanitize=thread"
+  cmake --build "$dir" -j "$jobs" --target service_test metrics_test vopt-server
+  echo "sanitize: tsan build $((SECONDS - t0)) s"
+  t0=$SECONDS
+  local rc=0
+  for t in service_test metrics_test; do
+    echo "sanitize: tsan $t"
+    (cd "$dir/tests" && "./$t") || rc=1
+  done
+  echo "sanitize: tsan tests $((SECONDS - t0)) s"
+  return $rc
+}
+
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:check_initialization_order=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+# second_deadlock_stack: both stacks of a lock-order report.
+export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$root/scripts/tsan.supp}
+
+case $what in
+  asan) run_asan ;;
+  tsan) run_tsan ;;
+  all) run_asan; run_tsan ;;
+  *) echo "usage: $0 [asan|tsan|all]" >&2; exit 2 ;;
+esac
