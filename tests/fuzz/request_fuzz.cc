@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
@@ -61,6 +63,8 @@ struct Scene {
 
 Scene& GetScene() {
   static Scene* s = [] {
+    // Parse failures (invalid UTF-8 in a string field) log a line each.
+    google::protobuf::SetLogHandler(nullptr);
     auto* sc = new Scene;
     eng::EngineOptions o;
     o.threads = 1;
@@ -239,6 +243,7 @@ void Push(const pb::PushTimestepRequest& req) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  GetScene();
   if (size < 1) return 0;
   const int kind = data[0] % 9;
   const void* body = data + 1;
