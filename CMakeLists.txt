@@ -51,9 +51,9 @@ if(VOPT_FUZZ)
   endif()
   # Coverage for libFuzzer and the sanitizers in every library the harnesses
   # link; the harnesses add -fsanitize=fuzzer at link (tests/fuzz).
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow -fno-sanitize-recover=undefined,float-cast-overflow
                       -fno-omit-frame-pointer -g)
-  add_link_options(-fsanitize=address,undefined)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 find_package(Threads REQUIRED)
