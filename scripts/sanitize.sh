@@ -3,7 +3,8 @@
 #   asan  build-asan/: AddressSanitizer + UndefinedBehaviorSanitizer
 #         (-fsanitize=address,undefined,float-cast-overflow
 #         -fno-sanitize-recover=all, -O1 -g), no benchmark programs; runs
-#         the whole ctest suite except label gpu.
+#         the whole ctest suite except label gpu (LeakSanitizer too, with
+#         scripts/lsan.supp for system libraries' caches).
 #   tsan  build-tsan/: ThreadSanitizer; runs the server concurrency tests
 #         (service_test, metrics_test) with scripts/tsan.supp (only
 #         uninstrumented system gRPC/abseil/protobuf, each justified there).
@@ -57,6 +58,8 @@ run_tsan() {
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:check_initialization_order=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+# scripts/lsan.supp: fontconfig's process-lifetime caches (justified there).
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/scripts/lsan.supp:print_suppressions=0}
 # second_deadlock_stack: both stacks of a lock-order report.
 export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$root/scripts/tsan.supp}
 
