@@ -11,6 +11,9 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "kernels/march.h"
 #include "synthetic.h"
@@ -223,6 +226,11 @@ TEST(Stress, FullyOpaqueTf) {
     EXPECT_LE(r.mi.samples, 32u * 32u);
   }
 }
+
+// StatusOr::value() on a temporary gives a value, never a reference into
+// the temporary (the range-for loops below used to read a destroyed
+// StatusOr: stack-use-after-scope under AddressSanitizer).
+static_assert(!std::is_reference_v<decltype(std::declval<StatusOr<std::vector<ViewResult>>>().value())>);
 
 // Zero opacity everywhere: with count = VISIBLE no sample counts, the view is
 // empty (N = 0, I = 0, no NaN) and the rendered image is black. With

@@ -102,7 +102,11 @@ class [[nodiscard]] StatusOr {
 
   T& value() & { return *value_; }
   const T& value() const& { return *value_; }
-  T&& value() && { return std::move(*value_); }
+  // By value, not T&&: a reference into a temporary StatusOr dangles once
+  // the full expression ends, e.g. in `for (auto& v : F().value())` (the
+  // range-for keeps the reference, not the StatusOr; AddressSanitizer's
+  // stack-use-after-scope in Stress.ZeroOpacityTf). A prvalue is kept alive.
+  T value() && { return std::move(*value_); }
   T& operator*() & { return *value_; }
   const T& operator*() const& { return *value_; }
   T* operator->() { return &*value_; }
