@@ -3,7 +3,7 @@
 #   asan  build-asan/: AddressSanitizer + UndefinedBehaviorSanitizer
 #         (-fsanitize=address,undefined,float-cast-overflow
 #         -fno-sanitize-recover=all, -O1 -g), no benchmark programs; runs
-#         the whole ctest suite except label gpu (LeakSanitizer too, with
+#         the whole ctest suite except labels gpu and slow (see below) (LeakSanitizer too, with
 #         scripts/lsan.supp for system libraries' caches).
 #   tsan  build-tsan/: ThreadSanitizer; runs the server concurrency tests
 #         (service_test, metrics_test) with scripts/tsan.supp (only
@@ -36,7 +36,12 @@ run_asan() {
   t0=$SECONDS
   # detect_leaks: LeakSanitizer too. The gtest discovery at build time ran
   # with the same options (from the environment of this script).
-  (cd "$dir" && ctest --output-on-failure -j "$jobs" --timeout 3000 -LE gpu)
+  # Label slow (Stress.MoreThanTwoToThe32Samples: 4.5e9 samples of plain
+  # arithmetic on a 3x3x3 volume) is left to
+  # scripts/test.sh: under ASan it ran past 6 minutes on a loaded 2-core machine without
+  # finishing, more than the CI budget allows, and touches no memory the
+  # other stress tests do not.
+  (cd "$dir" && ctest --output-on-failure -j "$jobs" --timeout 3000 -LE 'gpu|slow')
   echo "sanitize: asan tests $((SECONDS - t0)) s"
 }
 
