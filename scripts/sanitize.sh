@@ -39,8 +39,8 @@ run_asan() {
   # Label slow (Stress.MoreThanTwoToThe32Samples: 4.5e9 samples of plain
   # arithmetic on a 3x3x3 volume) is left to
   # scripts/test.sh: under ASan it ran past 6 minutes on a loaded 2-core machine without
-  # finishing, more than the CI budget allows, and touches no memory the
-  # other stress tests do not.
+  # finishing, more than the CI budget allows; it runs the kernels the
+  # other stress tests run under ASan, only for longer.
   (cd "$dir" && ctest --output-on-failure -j "$jobs" --timeout 3000 -LE 'gpu|slow')
   echo "sanitize: asan tests $((SECONDS - t0)) s"
 }
