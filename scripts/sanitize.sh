@@ -49,11 +49,11 @@ run_tsan() {
   local dir=${VOPT_TSAN_DIR:-$root/build-tsan}
   local t0=$SECONDS
   configure "$dir" "-O1 -g -fno-omit-frame-pointer -fsanitize=thread"
-  cmake --build "$dir" -j "$jobs" --target service_test metrics_test vopt-server
+  cmake --build "$dir" -j "$jobs" --target service_test metrics_test scene_core_test steering_service_test vopt-server
   echo "sanitize: tsan build $((SECONDS - t0)) s"
   t0=$SECONDS
   local rc=0
-  for t in service_test metrics_test; do
+  for t in service_test metrics_test scene_core_test steering_service_test; do
     echo "sanitize: tsan $t"
     (cd "$dir/tests" && "./$t") || rc=1
   done
