@@ -246,7 +246,7 @@ TEST(SceneCoreTest, RepeatedQueriesComeFromTheCache) {
 }
 
 TEST(SceneCoreTest, APushToOneSceneLandsWithinOneBatchOfAnotherScenesMap) {
-  Fixture f(std::chrono::milliseconds(30));
+  Fixture f(std::chrono::milliseconds(50));
   ASSERT_OK(f.core->CreateScene("big", Small()).status());
   ASSERT_OK(f.core->CreateScene("small", Small()).status());
   ASSERT_OK(LandNow(*f.core, "big", testing::MakeBlobs(20), Meta(0, 1)).status());
@@ -255,20 +255,22 @@ TEST(SceneCoreTest, APushToOneSceneLandsWithinOneBatchOfAnotherScenesMap) {
     EXPECT_TRUE(r.ok());
     map_done = true;
   });
-  // Wait for the map's first batch, then push to the other scene.
+  // Wait for the map's first turn, then push to the other scene.
   while (f.engine->log().size() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const auto submitted = static_cast<std::ptrdiff_t>(f.engine->log().size());
   ASSERT_OK(LandNow(*f.core, "small", testing::MakeBlobs(12), Meta(0, 2)).status());
   ASSERT_OK(EvaluateNow(*f.core, "small", {{0, 0}}).status());
   EXPECT_FALSE(map_done.load());
   const auto log = f.engine->log();
-  // upload(big), map batch 1, at most one more batch, then upload(small), then small's query
-  // before the map ends.
+  // After the push was submitted: the map's turn in progress, perhaps one
+  // more begun before the landing thread asked (scheduling), then
+  // upload(small); small's query then waits for at most the turn in progress.
   auto up = std::find(log.begin() + 1, log.end(), "upload");
   ASSERT_NE(up, log.end());
-  EXPECT_LE(up - log.begin(), 3) << "the push waited more than one batch";
+  EXPECT_LE(up - log.begin(), submitted + 1) << "the push waited more than one turn";
   auto ev = std::find(up, log.end(), "eval:12:1");
   ASSERT_NE(ev, log.end());
-  EXPECT_LE(ev - up, 2) << "the small scene's query waited more than one batch";
+  EXPECT_LE(ev - up, 3) << "the small scene's query waited more than one turn";
   ASSERT_TRUE(f.core->WaitIdle(std::chrono::seconds(60)));
   EXPECT_TRUE(map_done.load());
 }

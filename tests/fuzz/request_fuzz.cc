@@ -150,6 +150,8 @@ void BestView(const pb::BestViewRequest& req) {
   opt.coarse_views = std::min(opt.coarse_views, 16);
   opt.starts = std::min(opt.starts, 3);
   opt.max_evals = std::min(opt.max_evals, 24);
+  opt.plane_views = std::min(opt.plane_views, 8);   // still a multiple of 4
+  opt.scan_width = opt.scan_height = 0;             // one evaluator: the scan at the query's size
   if (!eng::ValidateOptimiserOptions(opt).ok()) return;  // clamping removed every start
   const eng::ViewConfig c = Small(base.view);
   const eng::BatchEvaluator eval = [&](std::span<const eng::Pose> poses) {
@@ -157,7 +159,9 @@ void BestView(const pb::BestViewRequest& req) {
   };
   auto r = eng::FindBestView(eval, opt);
   if (!r.ok()) return Refused(r.status());
-  if (r.value().evaluations > opt.coarse_views + opt.max_evals) std::abort();
+  // The scan (Fibonacci and the plane views, 3 circles sharing 6 axis views) in full, then max_evals.
+  const int scan = opt.coarse_views + (opt.plane_views > 0 ? 3 * opt.plane_views - 6 : 0);
+  if (r.value().evaluations > scan + opt.max_evals) std::abort();
   if (r.value().views.size() != static_cast<size_t>(r.value().evaluations)) std::abort();
 }
 
