@@ -3,22 +3,23 @@
 
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 #include <random>
 
 #include "vopt/engine/types.h"
 
 namespace vopt::testing {
 
-// A few Gaussian blobs of different heights in an otherwise empty box: a
-// smooth field with one dominant structure and empty space around it.
-inline engine::Volume MakeBlobs(int n, float spacing = 1.0f) {
+struct Blob {
+  double x, y, z, r, h;  // centre (box fractions), radius, height
+};
+
+// The sum of Gaussian blobs over an n^3 box, node (i, j, k) at (i, j, k) / (n - 1).
+inline engine::Volume SumOfBlobs(int n, std::initializer_list<Blob> blobs, float spacing = 1.0f) {
   engine::Volume v;
   v.nx = v.ny = v.nz = n;
   v.sx = v.sy = v.sz = spacing;
   v.data.resize(v.voxel_count());
-  struct Blob { double x, y, z, r, h; };
-  const Blob blobs[] = {{0.35, 0.4, 0.5, 0.12, 1.0}, {0.65, 0.6, 0.45, 0.08, 0.7},
-                        {0.5, 0.3, 0.7, 0.06, 0.5}};
   for (int k = 0; k < n; ++k) {
     for (int j = 0; j < n; ++j) {
       for (int i = 0; i < n; ++i) {
@@ -33,6 +34,13 @@ inline engine::Volume MakeBlobs(int n, float spacing = 1.0f) {
     }
   }
   return v;
+}
+
+// A few Gaussian blobs of different heights in an otherwise empty box: a
+// smooth field with one dominant structure and empty space around it.
+inline engine::Volume MakeBlobs(int n, float spacing = 1.0f) {
+  return SumOfBlobs(n, {{0.35, 0.4, 0.5, 0.12, 1.0}, {0.65, 0.6, 0.45, 0.08, 0.7}, {0.5, 0.3, 0.7, 0.06, 0.5}},
+                    spacing);
 }
 
 // A noisy multimodal field: sum of sines plus uniform noise.
@@ -66,25 +74,9 @@ inline void MaskBelowX(engine::Volume* v, int mask_below) {
 // field). The second is smaller and higher, so no view is exactly
 // symmetric, but the front and back views are close in MI.
 inline engine::Volume MakeOrbitingBlobs(int n, int step, double deg_per_step = 36.0) {
-  engine::Volume v;
-  v.nx = v.ny = v.nz = n;
-  v.data.resize(v.voxel_count());
   const double a = step * deg_per_step * 3.14159265358979323846 / 180.0;
-  struct Blob { double x, y, z, r, h; };
-  const Blob blobs[] = {{0.5 + 0.25 * std::cos(a), 0.45, 0.5 + 0.25 * std::sin(a), 0.11, 1.0},
-                        {0.5 - 0.25 * std::cos(a), 0.58, 0.5 - 0.25 * std::sin(a), 0.08, 0.8}};
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) {
-        const double x = double(i) / (n - 1), y = double(j) / (n - 1), z = double(k) / (n - 1);
-        double f = 0;
-        for (const auto& b : blobs) {
-          const double d2 = (x - b.x) * (x - b.x) + (y - b.y) * (y - b.y) + (z - b.z) * (z - b.z);
-          f += b.h * std::exp(-d2 / (2 * b.r * b.r));
-        }
-        v.data[i + static_cast<size_t>(n) * (j + static_cast<size_t>(n) * k)] = static_cast<float>(f);
-      }
-  return v;
+  return SumOfBlobs(n, {{0.5 + 0.25 * std::cos(a), 0.45, 0.5 + 0.25 * std::sin(a), 0.11, 1.0},
+                        {0.5 - 0.25 * std::cos(a), 0.58, 0.5 - 0.25 * std::sin(a), 0.08, 0.8}});
 }
 
 }  // namespace vopt::testing

@@ -22,7 +22,10 @@ void ToProto(const core::TimestepInfo& info, pb::TimestepInfo* out) {
   wire::ToProto(info.origin, out->mutable_origin());
 }
 
-void ToProto(const core::StepResult& r, pb::StepResult* out) {
+namespace {
+// pb::StepResult and pb::SteeringPose carry the same step fields.
+template <class Proto>
+void StepFields(const core::StepResult& r, Proto* out) {
   out->set_step(r.step);
   wire::ToProto(r.pose, out->mutable_pose());
   out->set_mi_bits(r.mi_bits);
@@ -33,18 +36,13 @@ void ToProto(const core::StepResult& r, pb::StepResult* out) {
   wire::ToProto(r.camera, out->mutable_camera());
   wire::ToProto(r.move, r.path_cameras, out->mutable_move());
 }
+}  // namespace
+
+void ToProto(const core::StepResult& r, pb::StepResult* out) { StepFields(r, out); }
 
 void ToProto(const std::string& scene, const core::StepResult& r, pb::SteeringPose* out) {
   out->set_scene(scene);
-  out->set_step(r.step);
-  wire::ToProto(r.pose, out->mutable_pose());
-  out->set_mi_bits(r.mi_bits);
-  out->set_evaluations(r.evaluations);
-  out->set_converged(r.converged);
-  out->set_elapsed_ms(r.elapsed_ms);
-  out->set_unix_ms(r.unix_ms);
-  wire::ToProto(r.camera, out->mutable_camera());
-  wire::ToProto(r.move, r.path_cameras, out->mutable_move());
+  StepFields(r, out);
 }
 
 void ToProto(const core::SceneView& v, const std::string& engine, pb::Scene* out) {
