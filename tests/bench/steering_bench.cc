@@ -100,11 +100,12 @@ int main(int argc, char** argv) {
       // One scene per margin, one for the cold global best, one for the map.
       std::vector<Series> series;
       std::vector<std::string> names;
-      auto make = [&](const std::string& name, double margin) {
+      auto make = [&](const std::string& name, double margin, double max_turn = 0) {
         core::SceneSettings s = core::DefaultSceneSettings();
         s.view.camera.width = s.view.camera.height = img;
         s.auto_search = core::AutoSearch::kNever;
         s.steering.switch_margin = margin;
+        s.steering.max_turn_deg = max_turn;
         (void)core.DeleteScene(name);
         if (auto r = core.CreateScene(name, s); !r.ok()) std::abort();
         names.push_back(name);
@@ -115,6 +116,8 @@ int main(int argc, char** argv) {
         std::snprintf(b, sizeof b, "margin %.3g", m);
         series.push_back({b, {}, {}, 0, 0});
       }
+      make("held", 0.01, 60);
+      series.push_back({"margin 0.01, max turn 60", {}, {}, 0, 0});
       make("cold", 0.01);
       series.push_back({"none (global best)", {}, {}, 0, 0});
       std::vector<engine::Pose> previous(series.size());
