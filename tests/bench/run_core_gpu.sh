@@ -28,7 +28,7 @@ tail -3 "$OUT/tests.log"
   timeout 60 "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5
 } > "$OUT/scheduling.log" 2>&1
 cat "$OUT/scheduling.log"
-timeout 150 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.003,0.01,0.03 \
+timeout 150 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 \
   > "$OUT/steering.log" 2>&1
 cat "$OUT/steering.log"
 {
