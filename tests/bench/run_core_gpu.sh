@@ -28,7 +28,7 @@ tail -3 "$OUT/tests.log"
   timeout 60 "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5
 } > "$OUT/scheduling.log" 2>&1
 cat "$OUT/scheduling.log"
-timeout 150 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 \
+timeout 120 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 \
   > "$OUT/steering.log" 2>&1
 cat "$OUT/steering.log"
 {
@@ -40,7 +40,7 @@ cat "$OUT/steering.log"
   done
 } > "$OUT/best.log" 2>&1
 cat "$OUT/best.log"
-timeout 240 "$BIN/accuracy_study" --engine cuda --strategies-only --sizes 256,512 --out "$OUT/study" \
+timeout 150 "$BIN/accuracy_study" --engine cuda --strategies-only --sizes 256,512 --out "$OUT/study" \
   > "$OUT/study.log" 2>&1
 echo "accuracy_study rc=$?" >> "$OUT/study.log"
 tail -40 "$OUT/study.log"
