@@ -6,7 +6,7 @@
 # (default search, time and search regret), and the accuracy study's
 # strategy tables on the CUDA engine. Binaries from .carry/bin
 # (tests/bench/carry_gpu.sh build-cuda); logs in $OUT.
-#   tests/bench/run_core_gpu.sh
+#   tests/bench/run_core_gpu.sh        (QUICK=1: no steering benchmark or study)
 set -u
 OUT=${OUT:-gpu-out}
 mkdir -p "$OUT"
@@ -28,7 +28,7 @@ tail -3 "$OUT/tests.log"
   timeout 60 "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5
 } > "$OUT/scheduling.log" 2>&1
 cat "$OUT/scheduling.log"
-timeout 120 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 \
+[ "${QUICK:-0}" = 1 ] || timeout 120 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 \
   > "$OUT/steering.log" 2>&1
 cat "$OUT/steering.log"
 {
@@ -40,7 +40,7 @@ cat "$OUT/steering.log"
   done
 } > "$OUT/best.log" 2>&1
 cat "$OUT/best.log"
-timeout 150 "$BIN/accuracy_study" --engine cuda --strategies-only --sizes 256,512 --out "$OUT/study" \
+[ "${QUICK:-0}" = 1 ] || timeout 150 "$BIN/accuracy_study" --engine cuda --strategies-only --sizes 256,512 --out "$OUT/study" \
   > "$OUT/study.log" 2>&1
 echo "accuracy_study rc=$?" >> "$OUT/study.log"
 tail -40 "$OUT/study.log"
