@@ -411,25 +411,80 @@ TEST(SteeringTest, KeepsTheBasinAmongEqualPeaksAndSwitchesForABetterOne) {
   SteeringOptions s;
   s.switch_margin = 0.05;
   // Equal peaks: from near the back, the back is kept.
-  ASSERT_OK_AND_ASSIGN(SteeringAnswer kept, SteerBestView(TwoPeaks(0.2), o, Pose{3.0, 0.1}, s));
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer kept, SteerBestView(TwoPeaks(0.2), o, Pose{3.0, 0.1}, true, s));
   EXPECT_FALSE(kept.move.switched_basin) << kept.move.reason;
-  EXPECT_LT(engine::GreatCircleAngle(kept.pose, {std::numbers::pi, 0}), 3 * kDeg);
+  EXPECT_LT(engine::GreatCircleAngle(kept.pose, {std::numbers::pi, 0}), 5 * kDeg);
   EXPECT_LT(kept.move.moved_deg, 15);
   // A back peak clearly lower: from near the back, it switches to the front.
-  ASSERT_OK_AND_ASSIGN(SteeringAnswer moved, SteerBestView(TwoPeaks(0.1), o, Pose{3.0, 0.1}, s));
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer moved, SteerBestView(TwoPeaks(0.1), o, Pose{3.0, 0.1}, true, s));
   EXPECT_TRUE(moved.move.switched_basin) << moved.move.reason;
   EXPECT_LT(engine::GreatCircleAngle(moved.pose, {0, 0}), 3 * kDeg);
-  // The turn limit holds it back, on the great circle.
+  // The turn limit holds it back: the best view within 30 deg (here the
+  // back peak's, not the point 30 deg along the way to the front).
   s.max_turn_deg = 30;
   s.path_points = 2;
-  ASSERT_OK_AND_ASSIGN(SteeringAnswer held, SteerBestView(TwoPeaks(0.1), o, Pose{3.0, 0.1}, s));
-  EXPECT_TRUE(held.move.turn_limited);
-  EXPECT_NEAR(held.move.moved_deg, 30, 0.5);
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer held, SteerBestView(TwoPeaks(0.1), o, Pose{3.0, 0.1}, true, s));
+  EXPECT_TRUE(held.move.turn_limited) << held.move.reason;
+  EXPECT_LE(held.move.moved_deg, 30.0 + 1e-9);
+  EXPECT_LT(engine::GreatCircleAngle(held.pose, {std::numbers::pi, 0}), 5 * kDeg);
+  const Pose along = Slerp(Pose{3.0, 0.1}, moved.pose, 30.0 / moved.move.moved_deg);
+  ASSERT_OK_AND_ASSIGN(auto at_along, TwoPeaks(0.1)(std::span<const Pose>(&along, 1)));
+  EXPECT_GT(held.chosen.mi.mi_bits, at_along[0].mi.mi_bits);
   EXPECT_EQ(held.move.path.size(), 2u);
   // Without a previous pose: the global best.
-  ASSERT_OK_AND_ASSIGN(SteeringAnswer cold, SteerBestView(TwoPeaks(0.1), o, std::nullopt, s));
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer cold, SteerBestView(TwoPeaks(0.1), o, std::nullopt, true, s));
   EXPECT_FALSE(cold.move.warm);
   EXPECT_LT(engine::GreatCircleAngle(cold.pose, {0, 0}), 3 * kDeg);
+}
+
+
+// A broad basin at theta 0 and, higher, a spike 0.5 deg wide at theta 2 and
+// a ridge 0.5 deg wide along the meridian theta -pi/2 (the estimator's
+// sampling resonances): the steering pose stays in the broad basin, where
+// the global search alone may land on the spike or the ridge.
+engine::BatchEvaluator BasinSpikeAndRidge() {
+  return [](std::span<const Pose> poses) -> engine::StatusOr<std::vector<engine::ViewResult>> {
+    std::vector<engine::ViewResult> out;
+    for (Pose p : poses) {
+      engine::ViewResult v;
+      v.pose = engine::CanonicalPose(p);
+      const double basin = engine::GreatCircleAngle(p, {0, 0}), spike = engine::GreatCircleAngle(p, {2.0, 0.3});
+      const double ridge = std::abs(std::remainder(v.pose.theta + std::numbers::pi / 2, 2 * std::numbers::pi));
+      const double w = 0.5 * kDeg;
+      v.mi.mi_bits = 0.5 + 0.2 * std::exp(-basin * basin / 0.3) + 0.4 * std::exp(-spike * spike / (w * w)) +
+                     0.3 * std::exp(-ridge * ridge / (w * w));
+      out.push_back(v);
+    }
+    return out;
+  };
+}
+
+TEST(SteeringTest, SpikesAndRidgesNarrowerThanTheStencilDoNotMoveThePose) {
+  const auto f = BasinSpikeAndRidge();
+  // The score of the spike's and the ridge's centres is their surroundings'.
+  for (Pose p : {Pose{2.0, 0.3}, Pose{-std::numbers::pi / 2, 0.4}, Pose{0.0, 0.0}}) {
+    const auto stencil = RobustStencil(p);
+    ASSERT_EQ(stencil.size(), 4u);
+    for (Pose q : stencil) EXPECT_NEAR(engine::GreatCircleAngle(p, q), kRobustDeg * kDeg, 1e-6);
+    ASSERT_OK_AND_ASSIGN(auto centre, f(std::span<const Pose>(&p, 1)));
+    ASSERT_OK_AND_ASSIGN(auto around, f(std::span<const Pose>(stencil)));
+    const double score = RobustScore(centre[0].mi.mi_bits, around);
+    EXPECT_LT(score, 0.5 + 0.2 * std::exp(-engine::GreatCircleAngle(p, {0, 0}) * engine::GreatCircleAngle(p, {0, 0}) / 0.3) + 0.01)
+        << p.theta << " " << p.phi;
+  }
+  engine::OptimiserOptions o;
+  SteeringOptions s;
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer a, SteerBestView(f, o, Pose{0.3, 0.1}, true, s));
+  EXPECT_GT(a.move.global_bits, 0.75) << "the global search found neither the spike nor the ridge";
+  EXPECT_FALSE(a.move.switched_basin) << a.move.reason;
+  EXPECT_LT(engine::GreatCircleAngle(a.pose, {0, 0}), 6 * kDeg) << a.move.reason;
+  // Without a previous pose: a camera's first pose is the best-scored basin;
+  // BestView without warm start is the global best, spike or not.
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer first, SteerBestView(f, o, std::nullopt, true, s));
+  EXPECT_LT(engine::GreatCircleAngle(first.pose, {0, 0}), 6 * kDeg) << first.move.reason;
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer cold, SteerBestView(f, o, std::nullopt, false, s));
+  EXPECT_EQ(cold.chosen.mi.mi_bits, cold.global.search.best.mi.mi_bits);
+  EXPECT_GT(cold.chosen.mi.mi_bits, 0.75);
 }
 
 }  // namespace

@@ -223,7 +223,8 @@ void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t gener
   int cached = 0;
   auto evaluate = Evaluator(*s, *snap, snap->settings.view, control, CoreOptions::kBestView, &engine_ms, &cached);
   auto scan = ScanEvaluator(*s, *snap, snap->settings.optimiser, control, &engine_ms, &cached);
-  auto answer = SteerBestView(evaluate, snap->settings.optimiser, snap->last_pose, snap->settings.steering,
+  auto answer = SteerBestView(evaluate, snap->settings.optimiser, snap->last_pose, /*steering_pose=*/true,
+                              snap->settings.steering,
                               std::nullopt, scan);
   if (!answer.ok()) {
     const bool preempted = answer.status().code() == engine::StatusCode::kCancelled && s->strand.waiting() > 0 &&

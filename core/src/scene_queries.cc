@@ -150,7 +150,7 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
             };
           }
         }
-        VOPT_ASSIGN_OR_RETURN(SteeringAnswer a, SteerBestView(evaluate, opt, previous, snap.settings.steering,
+        VOPT_ASSIGN_OR_RETURN(SteeringAnswer a, SteerBestView(evaluate, opt, previous, query.warm_start, snap.settings.steering,
                                                               query.reference, scan));
         reply.answer = std::move(a.global);
         reply.best = a.chosen;

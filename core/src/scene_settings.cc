@@ -1,9 +1,9 @@
 #include "vopt/core/scene_settings.h"
 
 #include <cmath>
-#include <sstream>
 
 #include "vopt/engine/metric.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::core {
 
@@ -30,22 +30,13 @@ SceneSettings DefaultSceneSettings() {
   return s;
 }
 
-namespace {
-std::string Num(double v) {
-  std::ostringstream o;
-  o.precision(17);
-  o << v;
-  return o.str();
-}
-}  // namespace
-
 engine::Status ValidateSteeringOptions(const SteeringOptions& s, const std::string& field) {
   if (!std::isfinite(s.switch_margin) || s.switch_margin < 0 || s.switch_margin > 1) {
-    return engine::InvalidArgument(field + ".switch_margin " + Num(s.switch_margin) +
+    return engine::InvalidArgument(field + ".switch_margin " + engine::NumberText(s.switch_margin) +
                                    " invalid: must be in [0, 1] (a fraction of the MI range)");
   }
   if (!std::isfinite(s.max_turn_deg) || s.max_turn_deg < 0 || s.max_turn_deg > 180) {
-    return engine::InvalidArgument(field + ".max_turn_deg " + Num(s.max_turn_deg) +
+    return engine::InvalidArgument(field + ".max_turn_deg " + engine::NumberText(s.max_turn_deg) +
                                    " invalid: must be in [0, 180] (0: no limit)");
   }
   if (s.path_points < 0 || s.path_points > 64) {
@@ -53,7 +44,7 @@ engine::Status ValidateSteeringOptions(const SteeringOptions& s, const std::stri
                                    " invalid: must be in [0, 64]");
   }
   if (!std::isfinite(s.min_change) || s.min_change < 0 || s.min_change > 1) {
-    return engine::InvalidArgument(field + ".min_change " + Num(s.min_change) +
+    return engine::InvalidArgument(field + ".min_change " + engine::NumberText(s.min_change) +
                                    " invalid: must be in [0, 1] (a total-variation distance; 0: always search)");
   }
   return engine::Status::Ok();

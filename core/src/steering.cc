@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <span>
 
 namespace vopt::core {
 
@@ -22,6 +23,9 @@ constexpr int kLocalEvals = 40;
 constexpr double kLocalStepDeg = 10.0;
 // How far the previous pose's basin is looked for among the global search's views.
 constexpr double kNeighbourDeg = 45.0;
+// Candidates scored robustly: the basin's, the global search's (distinct basins).
+constexpr int kBasinCandidates = 4;
+constexpr int kGlobalCandidates = 8;
 
 std::array<double, 3> Direction(Pose p) {
   return {std::cos(p.phi) * std::sin(p.theta), std::sin(p.phi), std::cos(p.phi) * std::cos(p.theta)};
@@ -65,29 +69,145 @@ std::vector<Pose> GreatCirclePath(Pose a, Pose b, int n) {
   return out;
 }
 
+std::vector<Pose> RobustStencil(Pose p) {
+  const auto d = Direction(engine::CanonicalPose(p));
+  // East (along theta) and north (along phi) at p; at the poles any frame.
+  std::array<double, 3> e{d[2], 0.0, -d[0]};
+  double n = std::sqrt(e[0] * e[0] + e[2] * e[2]);
+  if (n < 1e-9) {
+    e = {1.0, 0.0, 0.0};
+    n = 1.0;
+  }
+  e = {e[0] / n, 0.0, e[2] / n};
+  const std::array<double, 3> north{d[1] * e[2] - d[2] * e[1], d[2] * e[0] - d[0] * e[2], d[0] * e[1] - d[1] * e[0]};
+  const double t = std::tan(kRobustDeg / kDeg) / std::sqrt(2.0);
+  std::vector<Pose> out;
+  for (int se : {-1, 1}) {
+    for (int sn : {-1, 1}) {
+      out.push_back(FromDirection({d[0] + t * (se * e[0] + sn * north[0]), d[1] + t * (se * e[1] + sn * north[1]),
+                                   d[2] + t * (se * e[2] + sn * north[2])}));
+    }
+  }
+  return out;
+}
+
+double RobustScore(double centre_bits, std::span<const ViewResult> stencil) {
+  std::vector<double> v{centre_bits};
+  for (const auto& x : stencil) v.push_back(x.mi.mi_bits);
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+namespace {
+
+// A candidate pose of the choice, with its robust score.
+struct Candidate {
+  ViewResult view;
+  double score = 0.0;
+};
+
+// Scores every candidate (RobustScore) with one evaluator batch.
+Status Score(const engine::BatchEvaluator& evaluate, std::vector<Candidate>* cs, int* evaluations) {
+  std::vector<Pose> poses;
+  for (const auto& c : *cs) {
+    const auto st = RobustStencil(c.view.pose);
+    poses.insert(poses.end(), st.begin(), st.end());
+  }
+  if (poses.empty()) return Status();
+  VOPT_ASSIGN_OR_RETURN(auto views, evaluate(std::span<const Pose>(poses)));
+  if (views.size() != poses.size()) return engine::Internal("steering: the evaluator returned a short batch for the stencils");
+  *evaluations += static_cast<int>(poses.size());
+  for (size_t i = 0; i < cs->size(); ++i) {
+    (*cs)[i].score = RobustScore((*cs)[i].view.mi.mi_bits, std::span<const ViewResult>(views).subspan(4 * i, 4));
+  }
+  return Status();
+}
+
+// Adds up to `count` of `views` (best first under `better`) to `out`, each
+// more than sep_deg from every pose already there, among those `allowed`.
+template <class Better, class Allowed>
+void AddDistinct(std::span<const ViewResult> views, int count, double sep_deg, Better better, Allowed allowed,
+                 std::vector<Candidate>* out) {
+  std::vector<size_t> order;
+  for (size_t i = 0; i < views.size(); ++i) {
+    if (allowed(i)) order.push_back(i);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return better(views[a].mi.mi_bits, views[b].mi.mi_bits); });
+  int added = 0;
+  for (size_t i : order) {
+    if (added == count) break;
+    bool distinct = true;
+    for (const auto& c : *out) distinct = distinct && engine::GreatCircleAngle(c.view.pose, views[i].pose) * kDeg > sep_deg;
+    if (!distinct) continue;
+    out->push_back({views[i], 0.0});
+    ++added;
+  }
+}
+
+// The global search's basins: far.best and the best view of each of its
+// Nelder-Mead runs (and of the views outside any run), the best first, up to
+// kGlobalCandidates more than kSameBasinDeg apart, among those `allowed`.
+template <class Better, class Allowed>
+std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better better, Allowed allowed) {
+  std::vector<ViewResult> run_best;
+  std::vector<int> run_of;
+  for (size_t i = 0; i < far.views.size(); ++i) {
+    if (!allowed(i)) continue;
+    const int run = i < far.start_of_view.size() ? far.start_of_view[i] : -1;
+    size_t k = 0;
+    while (k < run_of.size() && run_of[k] != run) ++k;
+    if (k == run_of.size()) {
+      run_of.push_back(run);
+      run_best.push_back(far.views[i]);
+    } else if (better(far.views[i].mi.mi_bits, run_best[k].mi.mi_bits)) {
+      run_best[k] = far.views[i];
+    }
+  }
+  std::vector<Candidate> out{{far.best, 0.0}};
+  AddDistinct(run_best, kGlobalCandidates - 1, kSameBasinDeg, better, [](size_t) { return true; }, &out);
+  return out;
+}
+
+}  // namespace
+
 StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                        const engine::OptimiserOptions& options,
-                                       const std::optional<Pose>& previous, const SteeringOptions& steering,
+                                       const std::optional<Pose>& previous, bool steering_pose,
+                                       const SteeringOptions& steering,
                                        const std::optional<engine::ReferenceOptions>& reference,
                                        const engine::BatchEvaluator& scan_evaluate) {
   SteeringAnswer out;
   const bool maximise = options.objective == engine::Objective::kMaximize;
   // gain(a, b): how much better a is than b under the objective.
   auto gain = [maximise](double a, double b) { return maximise ? a - b : b - a; };
-
-  if (!previous) {
-    VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference, scan_evaluate));
-    out.chosen = out.global.search.best;
-    out.pose = out.global.search.pose;
-    out.evaluations = out.global.search.evaluations;
-    out.move.global_bits = out.move.local_bits = out.chosen.mi.mi_bits;
-    out.move.reason = "no previous pose: the global best";
-    return out;
-  }
+  auto better = [&](double a, double b) { return gain(a, b) > 0; };
 
   // 1. The global search, as without a previous pose.
   VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference, scan_evaluate));
   const engine::BestViewResult& far = out.global.search;
+  // A scan at another image size (start_of_view -2) measures another metric.
+  auto comparable = [&](size_t i) { return i >= far.start_of_view.size() || far.start_of_view[i] != -2; };
+  if (!previous) {
+    out.chosen = far.best;
+    out.evaluations = far.evaluations;
+    out.move.reason = "no previous pose: the global best";
+    if (steering_pose) {  // the first pose of a camera: the best-scored basin
+      std::vector<Candidate> global = GlobalBasins(far, better, comparable);
+      VOPT_RETURN_IF_ERROR(Score(evaluate, &global, &out.evaluations));
+      const Candidate* pick = &global[0];
+      for (const auto& c : global) pick = better(c.score, pick->score) ? &c : pick;
+      out.chosen = pick->view;
+      out.move.reason = "no previous pose: the best-scored of the global search's basins (robust score " +
+                        Bits(pick->score) + ")";
+    }
+    out.pose = engine::CanonicalPose(out.chosen.pose);
+    out.move.global_bits = far.best.mi.mi_bits;
+    out.move.local_bits = out.chosen.mi.mi_bits;
+    if (out.global.reference) {
+      out.global.regret = engine::ComputeRegret(*out.global.reference, out.pose, out.chosen.mi.mi_bits, options.objective);
+    }
+    return out;
+  }
 
   // 2. The previous pose's basin: its best view near the previous pose (the
   // previous pose itself, or a view of the global search within
@@ -95,12 +215,10 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   VOPT_ASSIGN_OR_RETURN(auto at_previous, evaluate(std::span<const Pose>(&*previous, 1)));
   if (at_previous.size() != 1) return engine::Internal("steering: the evaluator returned no view for the previous pose");
   ViewResult start = at_previous[0];
-  // A scan at another image size (start_of_view -2) measures another metric.
-  auto comparable = [&](size_t i) { return i >= far.start_of_view.size() || far.start_of_view[i] != -2; };
   for (size_t i = 0; i < far.views.size(); ++i) {
     const ViewResult& v = far.views[i];
     if (comparable(i) && engine::GreatCircleAngle(*previous, v.pose) * kDeg <= kNeighbourDeg &&
-        gain(v.mi.mi_bits, start.mi.mi_bits) > 0) {
+        better(v.mi.mi_bits, start.mi.mi_bits)) {
       start = v;
     }
   }
@@ -118,66 +236,95 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   VOPT_ASSIGN_OR_RETURN(engine::BestViewResult near, engine::FindBestView(evaluate, local));
   out.evaluations = far.evaluations + 1 + near.evaluations;
 
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (const auto& v : near.views) {
-    lo = std::min(lo, v.mi.mi_bits);
-    hi = std::max(hi, v.mi.mi_bits);
-  }
+  // 3. The candidates, scored robustly (RobustScore): the basin's (its
+  // refined best, the previous pose, its next best views) and the global
+  // search's distinct basins.
+  std::vector<Candidate> basin{{near.best, 0.0}, {at_previous[0], 0.0}};
+  AddDistinct(near.views, kBasinCandidates - 2, kRobustDeg, better, [](size_t) { return true; }, &basin);
+  std::vector<Candidate> global = GlobalBasins(far, better, comparable);
+  std::vector<Candidate> all = basin;
+  all.insert(all.end(), global.begin(), global.end());
+  VOPT_RETURN_IF_ERROR(Score(evaluate, &all, &out.evaluations));
+  std::copy(all.begin(), all.begin() + basin.size(), basin.begin());
+  std::copy(all.begin() + basin.size(), all.end(), global.begin());
+
+  // The range the margin is a fraction of: the best score to the worst view seen.
+  double worst = all[0].score, best_score = all[0].score;
+  for (const auto& c : all) best_score = better(c.score, best_score) ? c.score : best_score;
+  for (const auto& v : near.views) worst = better(worst, v.mi.mi_bits) ? v.mi.mi_bits : worst;
   for (size_t i = 0; i < far.views.size(); ++i) {
-    if (!comparable(i)) continue;
-    lo = std::min(lo, far.views[i].mi.mi_bits);
-    hi = std::max(hi, far.views[i].mi.mi_bits);
+    if (comparable(i)) worst = better(worst, far.views[i].mi.mi_bits) ? far.views[i].mi.mi_bits : worst;
   }
-  const double range = hi > lo ? hi - lo : 0.0;
+  const double range = std::max(0.0, gain(best_score, worst));
+
+  // Among the basin's candidates within the noise of its best score, the
+  // one nearest the previous pose (a quarter of the margin is taken as noise).
+  const double noise = 0.25 * steering.switch_margin * range;
+  const Candidate* top = &basin[0];
+  for (const auto& c : basin) top = better(c.score, top->score) ? &c : top;
+  const Candidate* kept = top;
+  for (const auto& c : basin) {
+    if (gain(top->score, c.score) <= noise &&
+        engine::GreatCircleAngle(*previous, c.view.pose) < engine::GreatCircleAngle(*previous, kept->view.pose)) {
+      kept = &c;
+    }
+  }
+  const Candidate* other = &global[0];
+  for (const auto& c : global) other = better(c.score, other->score) ? &c : other;
+
   SteeringMove& m = out.move;
   m.warm = true;
   m.previous = engine::CanonicalPose(*previous);
-  m.local_bits = near.best.mi.mi_bits;
+  m.local_bits = kept->view.mi.mi_bits;
   m.global_bits = far.best.mi.mi_bits;
   m.range_bits = range;
 
-  // 3. Among the basin's views within the noise of its best, the one
-  // nearest the previous pose (a quarter of the margin is taken as noise).
-  const double noise = 0.25 * steering.switch_margin * range;
-  ViewResult kept = near.best;
-  double kept_angle = engine::GreatCircleAngle(*previous, kept.pose);
-  for (const auto& v : near.views) {
-    if (gain(near.best.mi.mi_bits, v.mi.mi_bits) > noise) continue;
-    const double a = engine::GreatCircleAngle(*previous, v.pose);
-    if (a < kept_angle) {
-      kept = v;
-      kept_angle = a;
-    }
-  }
-
-  const double g = gain(far.best.mi.mi_bits, kept.mi.mi_bits);
-  const bool other_basin = engine::GreatCircleAngle(far.best.pose, kept.pose) * kDeg > kSameBasinDeg;
+  const double g = gain(other->score, kept->score);
+  const bool other_basin = engine::GreatCircleAngle(other->view.pose, kept->view.pose) * kDeg > kSameBasinDeg;
   const double fraction = range > 0 ? g / range : 0.0;
+  const std::string scores = " (robust scores " + Bits(other->score) + " against " + Bits(kept->score) + ")";
   if (g > steering.switch_margin * range && g > 0) {
-    out.chosen = far.best;
+    out.chosen = other->view;
     m.switched_basin = other_basin;
-    m.reason = other_basin ? "switched basin: the global best is " + Bits(g) + " (" + Percent(fraction) +
+    m.reason = other_basin ? "switched basin: the best other is " + Bits(g) + " (" + Percent(fraction) +
                                  " of the range) over the current one, above the margin " +
-                                 Percent(steering.switch_margin)
+                                 Percent(steering.switch_margin) + scores
                            : "refined in the current basin";
   } else {
-    out.chosen = kept;
+    out.chosen = kept->view;
     m.reason = other_basin ? "kept basin: the best other is " + Bits(g) + " (" + Percent(fraction) +
-                                 " of the range), within the margin " + Percent(steering.switch_margin)
-                           : "kept basin: it holds the global best";
+                                 " of the range), within the margin " + Percent(steering.switch_margin) + scores
+                           : "kept basin: it holds the best";
   }
 
-  // 4. The turn limit: stop short on the great circle and measure there.
+  // 4. The turn limit: the best-scored view within max_turn_deg of the
+  // previous pose (the views seen there, and the point that far along the
+  // great circle towards the answer).
   const double angle = engine::GreatCircleAngle(*previous, out.chosen.pose) * kDeg;
   if (steering.max_turn_deg > 0 && angle > steering.max_turn_deg) {
     const Pose held = Slerp(*previous, out.chosen.pose, steering.max_turn_deg / angle);
     VOPT_ASSIGN_OR_RETURN(auto views, evaluate(std::span<const Pose>(&held, 1)));
     if (views.size() != 1) return engine::Internal("steering: the evaluator returned no view for the held pose");
-    out.chosen = views[0];
     ++out.evaluations;
+    auto within = [&](const ViewResult& v) {
+      return engine::GreatCircleAngle(*previous, v.pose) * kDeg <= steering.max_turn_deg;
+    };
+    std::vector<Candidate> cone{{views[0], 0.0}};
+    AddDistinct(far.views, kGlobalCandidates, kSameBasinDeg, better,
+                [&](size_t i) { return comparable(i) && within(far.views[i]); }, &cone);
+    std::vector<Candidate> scored_within;
+    for (const auto& c : all) {
+      if (within(c.view)) scored_within.push_back(c);
+    }
+    VOPT_RETURN_IF_ERROR(Score(evaluate, &cone, &out.evaluations));
+    cone.insert(cone.end(), scored_within.begin(), scored_within.end());
+    const Candidate* pick = &cone[0];
+    for (const auto& c : cone) pick = better(c.score, pick->score) ? &c : pick;
+    out.chosen = pick->view;
     m.turn_limited = true;
-    char b[96];
-    std::snprintf(b, sizeof b, "; turn held to %.1f deg of %.1f", steering.max_turn_deg, angle);
+    char b[128];
+    std::snprintf(b, sizeof b, "; turn held to %.1f deg of %.1f: the best view within it, %.1f deg away",
+                  steering.max_turn_deg, angle, engine::GreatCircleAngle(*previous, pick->view.pose) * kDeg);
     m.reason += b;
   }
   out.pose = engine::CanonicalPose(out.chosen.pose);

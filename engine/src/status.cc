@@ -1,5 +1,9 @@
 #include "vopt/engine/status.h"
 
+#include <sstream>
+
+#include "vopt/engine/number_text.h"
+
 namespace vopt::engine {
 
 const char* StatusCodeName(StatusCode code) {
@@ -28,6 +32,13 @@ const char* StatusCodeName(StatusCode code) {
 std::string Status::ToString() const {
   if (ok()) return "OK";
   return std::string(StatusCodeName(code_)) + ": " + message_;
+}
+
+std::string NumberText(double v) {
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  return o.str();
 }
 
 }  // namespace vopt::engine

@@ -1,9 +1,9 @@
 #include "vopt/wire/convert.h"
 
 #include <cmath>
-#include <sstream>
 
 #include "vopt/engine/metric.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::wire {
 
@@ -11,21 +11,14 @@ using engine::InvalidArgument;
 
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
-
 Status Finite(double v, const std::string& field) {
-  if (!std::isfinite(v)) return InvalidArgument(field + " " + Num(v) + " invalid: must be finite");
+  if (!std::isfinite(v)) return InvalidArgument(field + " " + engine::NumberText(v) + " invalid: must be finite");
   return Status::Ok();
 }
 
 Status NonNegative(double v, const std::string& field) {
   VOPT_RETURN_IF_ERROR(Finite(v, field));
-  if (v < 0) return InvalidArgument(field + " " + Num(v) + " invalid: must be >= 0 (0: default)");
+  if (v < 0) return InvalidArgument(field + " " + engine::NumberText(v) + " invalid: must be >= 0 (0: default)");
   return Status::Ok();
 }
 
@@ -76,7 +69,7 @@ StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, co
     const double v = o.tol_deg().value();
     VOPT_RETURN_IF_ERROR(Finite(v, field + ".tol_deg"));
     if (!(v > 0.0 && v <= 180.0)) {
-      return InvalidArgument(field + ".tol_deg " + Num(v) + " invalid: must be in (0, 180] degrees");
+      return InvalidArgument(field + ".tol_deg " + engine::NumberText(v) + " invalid: must be in (0, 180] degrees");
     }
     r.tol_deg = v;
   }
@@ -84,7 +77,7 @@ StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, co
     const double v = o.initial_step_deg().value();
     VOPT_RETURN_IF_ERROR(Finite(v, field + ".initial_step_deg"));
     if (!(v >= 0.0 && v <= 90.0)) {
-      return InvalidArgument(field + ".initial_step_deg " + Num(v) +
+      return InvalidArgument(field + ".initial_step_deg " + engine::NumberText(v) +
                              " invalid: must be in [0, 90] degrees (0: automatic)");
     }
     r.initial_step_deg = v;
@@ -124,7 +117,7 @@ StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, co
     const double v = o.basin_sep_deg().value();
     VOPT_RETURN_IF_ERROR(Finite(v, field + ".basin_sep_deg"));
     if (!(v >= 0.0 && v <= 180.0)) {
-      return InvalidArgument(field + ".basin_sep_deg " + Num(v) +
+      return InvalidArgument(field + ".basin_sep_deg " + engine::NumberText(v) +
                              " invalid: must be in [0, 180] degrees (0: 1.5 scan spacings)");
     }
     r.basin_sep_deg = v;
@@ -133,7 +126,7 @@ StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, co
     const double v = o.prune_margin().value();
     VOPT_RETURN_IF_ERROR(Finite(v, field + ".prune_margin"));
     if (!(v >= 0.0 && v <= 1000.0)) {
-      return InvalidArgument(field + ".prune_margin " + Num(v) +
+      return InvalidArgument(field + ".prune_margin " + engine::NumberText(v) +
                              " invalid: must be in [0, 1000] (a fraction of the scan's MI range)");
     }
     r.prune_margin = v;

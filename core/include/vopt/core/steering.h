@@ -9,6 +9,7 @@
 #pragma once
 
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,18 @@ namespace vopt::core {
 
 // Two poses closer than this are one basin.
 inline constexpr double kSameBasinDeg = 10.0;
+// The robust score's stencil: four views this far (great circle) from the
+// pose, on its diagonals (north-east, ...), off the meridians and the
+// equator along which views parallel to a voxel plane make thin ridges.
+inline constexpr double kRobustDeg = 3.0;
+
+// The four stencil poses of p (canonical).
+std::vector<engine::Pose> RobustStencil(engine::Pose p);
+// The median of the pose's MI and its four stencil views' (RobustStencil):
+// a view whose MI is a spike or ridge narrower than the stencil (sampling
+// resonances of the estimator; docs/design.md "Steering") scores as its
+// surroundings, a broad basin as its own MI.
+double RobustScore(double centre_bits, std::span<const engine::ViewResult> stencil);
 
 // How a steering answer moved from the previous pose.
 struct SteeringMove {
@@ -44,18 +57,24 @@ struct SteeringAnswer {
 };
 
 // With a reference, global.regret is the returned pose's.
-// Without a previous pose: the global search alone (its answer, move.warm
-// false). With one: the global search, then the previous pose's basin (the
+// Without a previous pose (move.warm false): the global search; its answer
+// when steering_pose is false (BestView without warm start), else the
+// best-scored (RobustScore) of its basins (below), the first
+// pose of a camera. With one: the global search, then the previous pose's basin (the
 // best of the previous pose and the global search's views within 45 deg of
 // it, refined by Nelder-Mead: no scan, budget min(max_evals, 40), first
-// step 10 deg), then the choice above. Preconditions: options valid
+// step 10 deg), then the choice on robust scores (RobustScore) between the
+// basin's candidates (its best, the previous pose, its next two distinct
+// views) and the global search's basins (its best and each Nelder-Mead
+// run's best, up to eight more than kSameBasinDeg apart); the reported
+// MI is the chosen pose's own. Preconditions: options valid
 // (ValidateOptimiserOptions), steering valid (ValidateSteeringOptions).
 // scan_evaluate: the global search's scan at options.scan_width x
 // scan_height (FindBestView); its views never start or bound the basin.
 engine::StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                                const engine::OptimiserOptions& options,
                                                const std::optional<engine::Pose>& previous,
-                                               const SteeringOptions& steering,
+                                               bool steering_pose, const SteeringOptions& steering,
                                                const std::optional<engine::ReferenceOptions>& reference = std::nullopt,
                                                const engine::BatchEvaluator& scan_evaluate = nullptr);
 
