@@ -27,15 +27,36 @@ target_compile_definitions(vopt_engine PUBLIC VOPT_VERSION="${PROJECT_VERSION}")
 target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off -Wall -Wextra>)
 
 if(VOPT_HAVE_CUDA)
-  target_sources(vopt_engine PRIVATE src/cuda/cuda_engine.cu)
-  # CMake 3.25 does not know nvcc 13's C++20 flag: pass it ourselves.
-  set_property(TARGET vopt_engine PROPERTY CUDA_STANDARD)
-  set_property(TARGET vopt_engine PROPERTY CUDA_STANDARD_REQUIRED OFF)
-  target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-std=c++20>)
+  # The CUDA engine (docs/gpu.md): the Engine class, the march kernel, the
+  # MI kernels, device memory. Internals in src/cuda/detail/.
+  set(VOPT_CUDA_SOURCES
+    src/cuda/cuda_engine.cu
+    src/cuda/march_kernel.cu
+    src/cuda/mi_kernels.cu
+    src/cuda/device_buffers.cu)
+  function(vopt_cuda_options target)
+    # CMake 3.25 does not know nvcc 13's C++20 flag: pass it ourselves.
+    set_property(TARGET ${target} PROPERTY CUDA_STANDARD)
+    set_property(TARGET ${target} PROPERTY CUDA_STANDARD_REQUIRED OFF)
+    target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-std=c++20>)
+    # --fmad=false keeps the exact path's arithmetic equal to the CPU engine's.
+    target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -lineinfo --expt-relaxed-constexpr>)
+  endfunction()
+  target_sources(vopt_engine PRIVATE ${VOPT_CUDA_SOURCES})
+  vopt_cuda_options(vopt_engine)
   set_source_files_properties(src/factory.cc PROPERTIES COMPILE_DEFINITIONS VOPT_HAVE_CUDA=1)
-  # --fmad=false keeps the exact path's arithmetic equal to the CPU engine's.
-  target_compile_options(vopt_engine PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -lineinfo --expt-relaxed-constexpr>)
   target_link_libraries(vopt_engine PUBLIC CUDA::cudart_static)
+
+  # gpu_bench's build of the same sources (src/cuda/cuda_variants.h): the
+  # kernel variants by environment (VOPT_CUDA_HIST/BLOCK/ORDER) and the kernel
+  # timer. Benchmark-only: the production engine above has neither.
+  if(VOPT_BUILD_TESTS)
+    add_library(vopt_engine_cuda_variants STATIC ${VOPT_CUDA_SOURCES} src/cuda/variants.cu)
+    vopt_cuda_options(vopt_engine_cuda_variants)
+    target_compile_definitions(vopt_engine_cuda_variants PRIVATE VOPT_CUDA_VARIANTS=1)
+    target_include_directories(vopt_engine_cuda_variants PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)  # "cuda/cuda_variants.h"
+    target_link_libraries(vopt_engine_cuda_variants PUBLIC vopt_engine CUDA::cudart_static)
+  endif()
 endif()
 
 # File formats: volumes, transfer functions, PNG.

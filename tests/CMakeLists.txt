@@ -76,6 +76,14 @@ vopt_add_test(conformance_gpu_test SOURCES conformance_test.cc LIBS vopt_engine 
 if(TARGET conformance_gpu_test)
   target_compile_definitions(conformance_gpu_test PRIVATE VOPT_CONFORMANCE_GPU=1)
 endif()
+# The same suite on gpu_bench's build of the CUDA engine, whose kernel variant
+# VOPT_CUDA_HIST/BLOCK/ORDER choose (tests/bench/run_gpu.sh VARIANTS=1).
+if(TARGET vopt_engine_cuda_variants)
+  vopt_add_test(conformance_gpu_variants_test SOURCES conformance_test.cc
+                LIBS vopt_engine_cuda_variants vopt_engine vopt_io LABELS gpu)
+  target_compile_definitions(conformance_gpu_variants_test PRIVATE VOPT_CONFORMANCE_GPU=1
+                             VOPT_CONFORMANCE_CUDA_VARIANTS=1)
+endif()
 vopt_add_test(cli_test SOURCES cli_test.cc LIBS vopt_io nlohmann_json::nlohmann_json)
 if(TARGET cli_test AND TARGET vopt)
   target_compile_definitions(cli_test PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>"

@@ -20,6 +20,9 @@
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/types.h"
+#ifdef VOPT_CONFORMANCE_CUDA_VARIANTS
+#include "cuda/cuda_variants.h"
+#endif
 
 namespace vopt::engine {
 namespace {
@@ -119,10 +122,19 @@ std::vector<NamedVolume> RealVolumes() {
 
 double g_max_fast_error = 0.0;
 
+// The engine under test: conformance_gpu_variants_test tests gpu_bench's
+// build of the CUDA engine (kernel variant by environment).
+StatusOr<std::unique_ptr<Engine>> EngineUnderTest(EngineKind kind) {
+#ifdef VOPT_CONFORMANCE_CUDA_VARIANTS
+  if (kind == EngineKind::kCuda) return cuda_variants::MakeCudaEngine();
+#endif
+  return CreateEngine(kind);
+}
+
 class Conformance : public ::testing::TestWithParam<EngineKind> {
  protected:
   void SetUp() override {
-    auto e = CreateEngine(GetParam());
+    auto e = EngineUnderTest(GetParam());
     if (!e.ok()) {
       if (GetParam() == EngineKind::kCuda) {
         GTEST_SKIP() << "no CUDA device: " << e.status().ToString();
@@ -398,31 +410,41 @@ TEST_P(Conformance, TooLargeVolumeIsRefused) {
   EXPECT_NE(r.status().message().find("needs"), std::string::npos) << r.status().message();
 }
 
-// The CUDA engine's kernel-variant variables refuse values they do not know
-// (a typo would otherwise measure the default under another name); the
-// volume already uploaded stays usable.
-TEST_P(Conformance, UnknownKernelVariantIsRefused) {
+// The kernel-variant variables (VOPT_CUDA_HIST, _BLOCK, _ORDER): the
+// variants build refuses a value it does not know (a typo would otherwise
+// measure the default under another name) and the volume already uploaded
+// stays usable; the production engine reads none of them, so they change
+// nothing.
+TEST_P(Conformance, KernelVariantVariables) {
   if (GetParam() == EngineKind::kCpu) GTEST_SKIP() << "the cpu engine has no kernel variants";
   auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
   ASSERT_TRUE(vol);
   const ViewConfig c = BaseConfig();
   const std::vector<Pose> pose = {{0.3, 0.2}};
+  auto plain = engine_->EvaluateViews(*vol, c, pose);
+  ASSERT_TRUE(plain.ok()) << plain.status().ToString();
   for (const char* name : {"VOPT_CUDA_HIST", "VOPT_CUDA_BLOCK", "VOPT_CUDA_ORDER"}) {
     const char* was = std::getenv(name);
     const std::string saved = was ? was : "";
     setenv(name, "128", 1);
-    auto bad = engine_->EvaluateViews(*vol, c, pose);
+    auto set = engine_->EvaluateViews(*vol, c, pose);
     if (was) {
       setenv(name, saved.c_str(), 1);
     } else {
       unsetenv(name);
     }
-    ASSERT_FALSE(bad.ok()) << name;
-    EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument) << bad.status().ToString();
-    EXPECT_NE(bad.status().message().find(std::string(name) + "=128 invalid"), std::string::npos)
-        << bad.status().message();
+#ifdef VOPT_CONFORMANCE_CUDA_VARIANTS
+    ASSERT_FALSE(set.ok()) << name;
+    EXPECT_EQ(set.status().code(), StatusCode::kInvalidArgument) << set.status().ToString();
+    EXPECT_NE(set.status().message().find(std::string(name) + "=128 invalid"), std::string::npos)
+        << set.status().message();
     auto good = engine_->EvaluateViews(*vol, c, pose);
     ASSERT_TRUE(good.ok()) << name << ": " << good.status().ToString();
+#else
+    ASSERT_TRUE(set.ok()) << name << ": " << set.status().ToString();
+    EXPECT_EQ(set.value()[0].mi.mi_bits, plain.value()[0].mi.mi_bits) << name;
+    EXPECT_EQ(set.value()[0].samples_marched, plain.value()[0].samples_marched) << name;
+#endif
   }
 }
 

@@ -7,6 +7,12 @@ foreach(bench cpu_bench gpu_bench launch_model)
     target_compile_definitions(${bench} PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}")
   endif()
 endforeach()
+# gpu_bench measures the CUDA engine's variants build (kernel variants by
+# environment, kernel timer); without CUDA it says so and exits.
+if(TARGET gpu_bench AND TARGET vopt_engine_cuda_variants)
+  target_link_libraries(gpu_bench PRIVATE vopt_engine_cuda_variants)
+  target_compile_definitions(gpu_bench PRIVATE VOPT_GPU_BENCH_CUDA=1)
+endif()
 # Benchmarks of the scene core (steering, scheduling).
 foreach(bench steering_bench scheduling_bench)
   add_executable(${bench} ${bench}.cc)

@@ -10,7 +10,8 @@ set -euo pipefail
 B=${1:-build-cuda}
 DEST=${2:-.carry}
 mkdir -p "$DEST/bin" "$DEST/lib"
-for f in server/vopt-server tests/bench/service/service_bench tests/bench/gpu_bench tests/conformance_gpu_test client/cli/vopt \
+for f in server/vopt-server tests/bench/service/service_bench tests/bench/gpu_bench tests/conformance_gpu_test \
+         tests/conformance_gpu_variants_test client/cli/vopt \
          tests/bench/steering_bench tests/bench/scheduling_bench tests/bench/accuracy/accuracy_study; do
   if [ -x "$B/$f" ]; then cp "$B/$f" "$DEST/bin/"; strip --strip-debug "$DEST/bin/$(basename "$f")" 2>/dev/null || true
   else echo "carry_gpu: no $B/$f (not built)" >&2; fi

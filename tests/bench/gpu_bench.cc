@@ -1,5 +1,7 @@
 // CUDA engine benchmarks (docs/benchmarks.md, "CUDA engine"). No gRPC or
-// protobuf: links vopt_engine and vopt_io only, runs on a bare GPU machine.
+// protobuf: links vopt_engine, vopt_io and the CUDA engine's variants build
+// (vopt_engine_cuda_variants: kernel variants by environment, kernel timer;
+// docs/gpu.md), runs on a bare GPU machine.
 //
 //   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile] [--no-search]
 //             [--hist run|shared|global] [--block 256|64|32] [--order row|centre]
@@ -28,11 +30,9 @@
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/view_sets.h"
-
-// Defined by the CUDA engine (engine/src/cuda/cuda_engine.cu); null when the
-// engine is not linked in.
-extern "C" double vopt_cuda_last_kernel_ms() __attribute__((weak));
-extern "C" const char* vopt_cuda_last_variant() __attribute__((weak));
+#ifdef VOPT_GPU_BENCH_CUDA
+#include "cuda/cuda_variants.h"  // the engine's variants build
+#endif
 
 namespace {
 
@@ -58,8 +58,17 @@ struct Timing {
   std::vector<ViewResult> results;
 };
 
-// The kernel variant the engine launches (VOPT_CUDA_HIST, VOPT_CUDA_BLOCK,
-// VOPT_CUDA_ORDER).
+// Kernel time of the last EvaluateViews batch (all chunks).
+double LastKernelMs() {
+#ifdef VOPT_GPU_BENCH_CUDA
+  return vopt::engine::cuda_variants::LastKernelMs();
+#else
+  return 0.0;
+#endif
+}
+
+// The kernel variant the engine (its variants build, cuda_variants.h)
+// launches: VOPT_CUDA_HIST, VOPT_CUDA_BLOCK, VOPT_CUDA_ORDER.
 struct Kernel {
   std::string hist = "run";  // the engine's defaults
   std::string block = "64";
@@ -91,7 +100,7 @@ Timing TimeBatch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
       std::exit(1);
     }
     if (r == 0) continue;
-    kms.push_back(vopt_cuda_last_kernel_ms() / poses.size());
+    kms.push_back(LastKernelMs() / poses.size());
     wms.push_back(Ms(a, b) / poses.size());
     marched = 0;
     for (const auto& x : res.value()) marched += x.samples_marched;
@@ -130,7 +139,7 @@ SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
   BatchEvaluator eval = [&](std::span<const Pose> ps) {
     auto r = e.EvaluateViews(v, c, ps);
     ++rounds;
-    round_kernel_ms += vopt_cuda_last_kernel_ms();
+    round_kernel_ms += LastKernelMs();
     return r;
   };
   SearchTiming t;
@@ -177,11 +186,11 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--no-search") == 0) no_search = true;
   }
   UseKernel(g_default_kernel);
-  if (vopt_cuda_last_kernel_ms == nullptr) {
-    std::printf("gpu_bench: the CUDA engine is not compiled in\n");
-    return 0;
-  }
-  auto made = CreateEngine(EngineKind::kCuda);
+#ifdef VOPT_GPU_BENCH_CUDA
+  auto made = vopt::engine::cuda_variants::MakeCudaEngine();
+#else
+  StatusOr<std::unique_ptr<Engine>> made = Unimplemented("the CUDA engine is not compiled in");
+#endif
   if (!made.ok()) {
     std::printf("gpu_bench: %s\n", made.status().ToString().c_str());
     return 0;

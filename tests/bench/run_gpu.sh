@@ -7,9 +7,11 @@
 # BIN=dir        binaries to test (default .carry/bin)
 # BASE_BIN=dir   also run an older build's quick bench (same card, same call)
 # NCU=1          profile a few march kernels of `gpu_bench --profile` with ncu
-# VARIANTS=1     also the conformance tests and the table (no maps or searches)
-#                under kernel variants other than the default run/64/centre
-#                (block shape, tile order, shared table); $OUT/variants.log
+# VARIANTS=1     also the conformance tests (conformance_gpu_variants_test: the
+#                engine's variants build, as gpu_bench) and the table (no maps
+#                or searches) under kernel variants other than the default
+#                run/64/centre (block shape, tile order, shared table);
+#                $OUT/variants.log
 # SERVICE=1      also the service: service_bench --engine cuda starts the carried
 #                vopt-server in another process (unix socket, then TCP loopback)
 #                and measures push, BestView, MapViews, EvaluateView over gRPC,
@@ -53,7 +55,7 @@ if [ "${SKIP_TESTS:-0}" != 1 ]; then
     for k in "shared 256 row" "run 256 row" "run 256 centre" "run 32 centre"; do
       set -- $k
       echo "=== conformance with VOPT_CUDA_HIST=$1 VOPT_CUDA_BLOCK=$2 VOPT_CUDA_ORDER=$3" >> "$OUT/tests.log"
-      VOPT_CUDA_HIST=$1 VOPT_CUDA_BLOCK=$2 VOPT_CUDA_ORDER=$3 timeout 60 "$BIN/conformance_gpu_test" --gtest_brief=1 >> "$OUT/tests.log" 2>&1
+      VOPT_CUDA_HIST=$1 VOPT_CUDA_BLOCK=$2 VOPT_CUDA_ORDER=$3 timeout 60 "$BIN/conformance_gpu_variants_test" --gtest_brief=1 >> "$OUT/tests.log" 2>&1
       echo "[$1/$2/$3] conformance rc=$? $(tail -1 "$OUT/tests.log")"
     done
   fi

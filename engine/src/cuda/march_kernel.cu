@@ -1,0 +1,174 @@
+// The march kernel: docs/spec.md's single pass (ray, box, march, sample, TF,
+// opacity, compositing, joint histogram) over every ray of every view of a
+// chunk, built from the same engine/kernels/ definitions as the CPU engine,
+// with the device samplers and histogram sinks. See docs/gpu.md.
+#include "cuda/detail/march_kernel.h"
+
+#include <string>
+
+#include "cuda/detail/hist_variants.cuh"
+#include "cuda/detail/warp_sum.cuh"
+#include "vopt/engine/metric.h"
+
+namespace vopt::engine::cuda_detail {
+inline namespace VOPT_CUDA_BUILD {
+namespace {
+
+using kernels::CameraFrame;
+using kernels::Ray;
+using kernels::RayOutcome;
+
+// Hardware-filtered sampling (docs/spec.md's fast path): texel centres at g + 0.5,
+// clamp addressing equals docs/spec.md §1's clamp into the box.
+struct TexSampler {
+  cudaTextureObject_t tex;
+  __host__ __device__ float operator()(float gx, float gy, float gz) const {
+#ifdef __CUDA_ARCH__
+    return tex3D<float>(tex, gx + 0.5f, gy + 0.5f, gz + 0.5f);
+#else
+    return 0.0f;
+#endif
+  }
+};
+
+template <int kThreads>
+struct TileShape {
+  static constexpr int w = TileWidth(kThreads);
+  static constexpr int h = kThreads / w;
+};
+constexpr int kThreadsPerSm = 1024;  // 64 registers per thread
+
+// The RunLengthSink target of `run`: the view's global histogram.
+struct GlobalTarget {
+  unsigned long long* counts;
+  __device__ void Add(unsigned cell, unsigned n) {
+    atomicAdd(counts + cell, static_cast<unsigned long long>(n));
+  }
+};
+
+template <class Sampler, Hist kHist, int kThreads>
+__global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
+    MarchKernel(KernelArgs a, Sampler sampler) {
+  static_assert(kHist != Hist::kShared || kThreads == kBlockThreads);
+  using Tile = TileShape<kThreads>;
+  __shared__ unsigned s_keys[kHist == Hist::kShared ? kHashSlots : 1];
+  __shared__ unsigned s_vals[kHist == Hist::kShared ? kHashSlots : 1];
+  // Row order: block (x, y) is tile x of view y. Centre-first: the blocks in
+  // launch order take every view's first tile, then every view's second...
+  int view = blockIdx.y, tile = blockIdx.x;
+  if (a.tile_order != nullptr) {
+    const size_t linear = static_cast<size_t>(blockIdx.y) * gridDim.x + blockIdx.x;
+    view = static_cast<int>(linear % gridDim.y);
+    tile = a.tile_order[linear / gridDim.y];
+  }
+  const CameraFrame& f = a.frames[view];
+  unsigned long long* hist = a.hist + static_cast<size_t>(view) * a.cells;
+  const int tid = threadIdx.x;
+  if constexpr (kHist == Hist::kShared) {
+    for (int s = tid; s < kHashSlots; s += kBlockThreads) {
+      s_keys[s] = 0u;
+      s_vals[s] = 0u;
+    }
+    __syncthreads();
+  }
+  // A warp covers 8 x 4 pixels of the tile.
+  const int warp = tid >> 5, lane = tid & 31;
+  constexpr int kWarpsPerRow = Tile::w / 8;
+  const int tx = tile % a.tiles_x, ty = tile / a.tiles_x;
+  const int i = tx * Tile::w + (warp % kWarpsPerRow) * 8 + (lane & 7);
+  const int j = ty * Tile::h + (warp / kWarpsPerRow) * 4 + (lane >> 3);
+  unsigned marched = 0, skipped = 0;
+  if (i < f.width && j < f.height) {
+    const Ray ray = kernels::PixelRay(f, i, j);
+    RayOutcome o;
+    if constexpr (kHist == Hist::kNone) {
+      kernels::NullSink sink;
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+    } else if constexpr (kHist == Hist::kGlobal) {
+      GlobalSink sink{hist, a.colour_bins};
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+    } else if constexpr (kHist == Hist::kRun) {
+      kernels::RunLengthSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      sink.Flush();
+    } else {
+      kernels::RunLengthSink<SharedTable, unsigned> sink{{s_keys, s_vals, hist}, a.colour_bins};
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      sink.Flush();
+    }
+    marched = o.marched;
+    skipped = o.skipped;
+    if (a.image != nullptr) a.image[static_cast<size_t>(j) * f.width + i] = make_float4(o.r, o.g, o.b, o.a);
+  }
+  if constexpr (kHist == Hist::kShared) {
+    __syncthreads();
+    for (int s = tid; s < kHashSlots; s += kBlockThreads) {
+      const unsigned k = s_keys[s];
+      if (k != 0u) atomicAdd(hist + (k - 1u), static_cast<unsigned long long>(s_vals[s]));
+    }
+  }
+  const unsigned long long m = WarpSum(marched), k = WarpSum(skipped);
+  if (lane == 0 && (m | k) != 0) {
+    atomicAdd(a.stats + 2 * view, m);
+    atomicAdd(a.stats + 2 * view + 1, k);
+  }
+}
+
+// The production engine instantiates kRun and kNone only; the variants
+// build every sink.
+template <class Sampler, int kThreads>
+Status LaunchShape(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s, cudaStream_t stream) {
+  switch (h) {
+    case Hist::kNone:
+      MarchKernel<Sampler, Hist::kNone, kThreads><<<grid, kThreads, 0, stream>>>(a, s);
+      break;
+    case Hist::kRun:
+      MarchKernel<Sampler, Hist::kRun, kThreads><<<grid, kThreads, 0, stream>>>(a, s);
+      break;
+#if VOPT_CUDA_VARIANTS
+    case Hist::kGlobal:
+      MarchKernel<Sampler, Hist::kGlobal, kThreads><<<grid, kThreads, 0, stream>>>(a, s);
+      break;
+    case Hist::kShared:
+      if constexpr (kThreads == kBlockThreads) {
+        MarchKernel<Sampler, Hist::kShared, kThreads><<<grid, kThreads, 0, stream>>>(a, s);
+      } else {
+        return Internal("the shared-table kernel needs blocks of " + std::to_string(kBlockThreads) + " threads");
+      }
+      break;
+#endif
+    default:
+      return Internal("histogram variant " + std::to_string(static_cast<int>(h)) +
+                      " is not in the production engine (gpu_bench's variants build has it)");
+  }
+  VOPT_CUDA(cudaGetLastError());
+  return Status::Ok();
+}
+
+// Block shapes: the production engine's 64 threads; the variants build's 32,
+// 64 or (otherwise) 256.
+template <class Sampler>
+Status LaunchSampler(const MarchShape& shape, dim3 grid, const KernelArgs& a, const Sampler& s,
+                     cudaStream_t stream) {
+  const int threads = shape.threads();
+#if VOPT_CUDA_VARIANTS
+  if (threads == 32) return LaunchShape<Sampler, 32>(shape.hist, grid, a, s, stream);
+  if (threads == 64) return LaunchShape<Sampler, 64>(shape.hist, grid, a, s, stream);
+  return LaunchShape<Sampler, 256>(shape.hist, grid, a, s, stream);
+#else
+  if (threads == 64) return LaunchShape<Sampler, 64>(shape.hist, grid, a, s, stream);
+  return Internal("blocks of " + std::to_string(threads) +
+                  " threads are not in the production engine (gpu_bench's variants build has them)");
+#endif
+}
+
+}  // namespace
+
+Status LaunchMarch(const MarchShape& shape, dim3 grid, const KernelArgs& a, const MarchSampling& s,
+                   cudaStream_t stream) {
+  if (s.fast) return LaunchSampler(shape, grid, a, TexSampler{s.tex}, stream);
+  return LaunchSampler(shape, grid, a, s.exact, stream);
+}
+
+}  // namespace VOPT_CUDA_BUILD
+}  // namespace vopt::engine::cuda_detail
