@@ -185,7 +185,7 @@ TEST(Mi, PairwiseSumIsThePaddedTreeAndSplitsIntoAlignedRuns) {
 }
 
 TEST(Mi, PairwiseSumSplitLikeTheCudaSumsKernel) {
-  // MiSumsKernel (engine/src/cuda/cuda_engine.cu): 256 threads, each sums
+  // MiSumsKernel (engine/src/cuda/mi_kernels.cu): 256 threads, each sums
   // one aligned run of max(1, padded / 256) terms, then a tree across the
   // threads; lengths as in real histograms (tile partials, bins, levels^3).
   constexpr size_t kThreads = 256;
