@@ -93,6 +93,7 @@ if(TARGET vopt)
   set_tests_properties(vtk_camera_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK x_display)
 endif()
 if(VOPT_BUILD_SERVICE)
+  vopt_add_test(crc32c_test SOURCES crc32c_test.cc LIBS vopt_wire)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
   vopt_add_test(steering_service_test SOURCES steering_service_test.cc LIBS vopt_server_lib vopt_client)
   # /metrics (--metrics-listen) and reflection v1; runs the vopt-server
