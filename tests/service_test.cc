@@ -448,6 +448,42 @@ TEST(ServiceTest, ChunkedPushEqualsFile) {
   }
 }
 
+TEST(ServiceTest, OddSizedF32ChunksLandExactly) {
+  // f32 chunks of 4093 bytes (floats split across chunks, unaligned offsets)
+  // are copied and checksummed in one pass: the timestep equals the local
+  // upload of the same volume.
+  const Volume v = TestVolume(20);
+  auto server = StartServer();
+  ClientOptions co;
+  co.address = server->address();
+  co.chunk_bytes = 4093;
+  auto c = std::move(Client::Connect(co)).value();
+  SceneSettings s = SmallScene();
+  s.auto_search = vopt::core::AutoSearch::kNever;
+  ASSERT_TRUE(c->CreateScene("odd", s).ok());
+  auto r = c->PushTimestep("odd", 1, v.data.data(), DataType::kF32, DimsOf(v), {}, nullptr);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+
+  auto eng = std::move(vopt::engine::CreateEngine(vopt::engine::EngineKind::kCpu)).value();
+  auto resident = eng->Upload(v, vopt::engine::NanPolicy::kReject);
+  ASSERT_TRUE(resident.ok());
+  EXPECT_EQ(r->timestep.value_min, (*resident)->value_min);
+  EXPECT_EQ(r->timestep.value_max, (*resident)->value_max);
+  vopt::engine::ViewConfig cfg;
+  cfg.camera = s.camera;
+  cfg.metric = s.metric;
+  cfg.tf = std::move(vopt::engine::BuildTransferFunction(s.tf)).value();
+  const std::vector<Pose> poses = {{0.3, -0.4}, {1.7, 0.9}};
+  auto local = eng->EvaluateViews(**resident, cfg, poses);
+  auto remote = c->EvaluateViews("odd", poses);
+  ASSERT_TRUE(local.ok());
+  ASSERT_TRUE(remote.ok());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_EQ((*local)[i].mi.samples, (*remote)[i].mi.samples);
+    EXPECT_EQ((*local)[i].mi.mi_bits, (*remote)[i].mi.mi_bits);
+  }
+}
+
 TEST(ServiceTest, CutOffPushLeavesOldTimestep) {
   auto server = StartServer();
   auto c = Connect(*server);

@@ -2,7 +2,7 @@
 
 #include <cmath>
 #include <cstdint>
-#include <cstring>
+#include <cstdio>
 #include <new>
 
 #include "vopt/wire/crc32c.h"
@@ -138,8 +138,8 @@ Status StagedPush::Append(std::string_view chunk) {
                            std::to_string(total()));
   }
   uint8_t* base = raw_ ? raw_.get() : reinterpret_cast<uint8_t*>(volume_.data.data());
-  std::memcpy(base + received_, chunk.data(), chunk.size());
-  crc_ = Crc32cExtend(crc_, chunk.data(), chunk.size());
+  // One pass over the chunk: copied into place and checksummed together.
+  crc_ = Crc32cCopy(crc_, base + received_, chunk.data(), chunk.size());
   received_ += chunk.size();
   return Status::Ok();
 }

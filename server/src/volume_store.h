@@ -1,5 +1,6 @@
 // Staging of a chunked push: the declared size is checked against the limits
-// before anything is allocated, chunks are appended with a running CRC-32C,
+// before anything is allocated, chunks are copied into place (f32: the
+// volume's own buffer) with a running CRC-32C computed in the same pass,
 // and only a whole, checked push becomes a Volume. Destroying a StagedPush
 // that never finished frees its buffer and its share of the staging budget.
 #pragma once
