@@ -5,14 +5,23 @@
 //
 //   service_bench [--quick] [--no-512] [--json] [--metrics-listen HOST:PORT [--hold-s N]]
 //   service_bench --engine cuda|cpu [--server-bin PATH] [--transport unix|tcp|both]
-//                 [--size N] [--image N] [--pushes N] [--calls N] [--maps N] [--evals N]
+//                 [--size N] [--push-sizes N,N...] [--image N] [--pushes N] [--calls N]
+//                 [--maps N] [--evals N] [--watch-pushes N] [--watch-interval-ms N]
 //                 [--no-inproc] [--client-mallopt]
 //
 // --engine starts the vopt-server binary (--server-bin, default the one this
 // build made) in another process with that engine, once per transport (unix
 // socket, TCP loopback), and measures over gRPC: the push of an N^3 f32
-// timestep until resident and swapped in (p50), BestView cold and warm-
-// started (p50/p99), MapViews 36x36, EvaluateView of one pose (p50). Then,
+// timestep until resident and swapped in (p50/p99) for each of --push-sizes
+// (default --size; e.g. 256,512 for 64 and 512 MiB; --pushes of each, at
+// most 3 above 256^3), BestView cold and warm-started (p50/p99), MapViews
+// 36x36, EvaluateView of one pose (p50; a new pose every call, a new
+// timestep before every BestView and MapViews call, since the scene's view
+// cache answers a repeat with no engine time), and WatchBestView push-to-pose:
+// --watch-pushes (0: none) pushes of the --size timestep started every
+// --watch-interval-ms on a scene searched after every push, the time from a
+// push's start to its step's steering pose arriving on a watch stream
+// (p50/p99; steps whose pose never came are counted as skipped). Then,
 // unless --no-inproc, the same engine in this process (no gRPC) on the same
 // volume and settings: Upload p50 and the best-view search p50 (docs/gpu.md,
 // "The service on the device machine"). --client-mallopt tunes this client
@@ -32,7 +41,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <condition_variable>
 #include <cstring>
+#include <map>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -64,12 +76,13 @@ double Median(std::vector<double> v) {
   return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
 }
 
-std::vector<float> Field(int n) {
+// shift moves the blob along x by that fraction of the volume.
+std::vector<float> Field(int n, float shift = 0.0f) {
   std::vector<float> f(static_cast<size_t>(n) * n * n);
   for (int k = 0; k < n; ++k)
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < n; ++i) {
-        const float x = (i - 0.5f * n) / n, y = (j - 0.5f * n) / n, z = (k - 0.5f * n) / n;
+        const float x = (i - (0.5f + shift) * n) / n, y = (j - 0.5f * n) / n, z = (k - 0.5f * n) / n;
         f[i + static_cast<size_t>(n) * (j + static_cast<size_t>(n) * k)] = std::exp(-12.0f * (x * x + 2 * y * y + 0.7f * z * z)) + 0.05f * x;
       }
   return f;
@@ -94,6 +107,8 @@ double Pct(std::vector<double> v, double p) {
 struct RemoteArgs {
   std::string engine = "cuda", server_bin, transport = "both";
   int size = 256, image = 512, pushes = 7, calls = 25, maps = 2, evals = 200;
+  std::vector<int> push_sizes;  // empty: {size}
+  int watch_pushes = 30, watch_interval_ms = 100;
   bool inproc = true;
   bool client_mallopt = false;
 };
@@ -160,6 +175,83 @@ void PrintDist(const char* what, const std::string& transport, const Dist& d, co
               Median(d.e2e), Pct(d.e2e, 99), Median(d.engine), Pct(d.engine, 99), Median(d.server), Median(over), extra);
 }
 
+// WatchBestView push-to-pose: pushes started every watch_interval_ms (the
+// next one late when a push takes longer) on a scene searched after every
+// push, alternating two fields so that none is identical to the current one;
+// latency = a push's start here to its step's pose arriving on the watch.
+void RunWatch(const RemoteArgs& a, Client& client, const std::string& transport, vopt::client::SceneSettings s,
+              const std::vector<float>& field, const std::vector<float>& other) {
+  const int n = a.size;
+  s.auto_search = vopt::core::AutoSearch::kAlways;
+  if (!client.CreateScene("w", s).ok()) Die("create scene w");
+  std::mutex mu;
+  std::condition_variable cv;
+  std::map<int64_t, std::pair<Clock::time_point, double>> got;  // step -> arrival, search ms
+  auto watch = client.StartWatch("w", [&](const vopt::client::SteeringPose& p) {
+    const auto now = Clock::now();
+    std::lock_guard<std::mutex> lock(mu);
+    got.emplace(p.step, std::make_pair(now, p.elapsed_ms));
+    cv.notify_all();
+  });
+  int64_t step = 0;
+  const auto push = [&](int64_t st) {
+    const std::vector<float>& f = st % 2 ? other : field;
+    auto p = client.PushTimestep("w", st, f.data(), DataType::kF32, {n, n, n});
+    if (!p.ok()) Die(p.status().ToString());
+    return p->elapsed_ms;
+  };
+  // Warm-up: until a pose arrives (the watch is open and the search warm).
+  bool live = false;
+  for (int i = 0; i < 10 && !live; ++i) {
+    const int64_t st = step++;
+    push(st);
+    std::unique_lock<std::mutex> lock(mu);
+    live = cv.wait_for(lock, std::chrono::seconds(30), [&] { return got.count(st) > 0; });
+  }
+  if (!live) Die("WatchBestView: no steering pose after 10 warm-up pushes");
+  const int64_t first = step;
+  std::map<int64_t, Clock::time_point> started;
+  std::vector<double> push_ms;
+  int late = 0;
+  const auto interval = std::chrono::milliseconds(a.watch_interval_ms);
+  const auto t0 = Clock::now();
+  for (int i = 0; i < a.watch_pushes; ++i) {
+    const auto due = t0 + i * interval;
+    std::this_thread::sleep_until(due);
+    const auto start = Clock::now();
+    if (start - due > std::chrono::milliseconds(5)) ++late;
+    const int64_t st = step++;
+    started[st] = start;
+    push_ms.push_back(push(st));
+  }
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait_for(lock, std::max<Clock::duration>(std::chrono::seconds(10), 20 * interval),
+                [&] { return got.count(step - 1) > 0; });
+  }
+  watch->Stop();
+  std::vector<double> lat, search;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    for (const auto& [st, t] : started) {
+      auto it = got.find(st);
+      if (it == got.end()) continue;
+      lat.push_back(std::chrono::duration<double, std::milli>(it->second.first - t).count());
+      search.push_back(it->second.second);
+    }
+  }
+  (void)client.DeleteScene("w");
+  const size_t skipped = started.size() - lat.size();
+  std::printf("\n| WatchBestView push-to-pose (%d^3, %dx%d, a push every %d ms) | transport | pushes | poses | skipped "
+              "| p50 ms | p99 | max | p50 push ms | p50 search ms | late starts |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|\n",
+              n, a.image, a.image, a.watch_interval_ms);
+  std::printf("| steps %lld..%lld | %s | %zu | %zu | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %d |\n",
+              static_cast<long long>(first), static_cast<long long>(step - 1), transport.c_str(), started.size(),
+              lat.size(), skipped, Median(lat), Pct(lat, 99), lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end()),
+              Median(push_ms), Median(search), late);
+}
+
 void RunTransport(const RemoteArgs& a, const std::string& transport, const std::vector<float>& field) {
   const std::string listen = transport == "unix" ? "unix:/tmp/vopt-service-bench-" + std::to_string(getpid()) + ".sock"
                                                  : "127.0.0.1:0";
@@ -177,23 +269,45 @@ void RunTransport(const RemoteArgs& a, const std::string& transport, const std::
   s.camera.width = s.camera.height = a.image;
   s.auto_search = vopt::core::AutoSearch::kNever;  // the push alone
   if (!client->CreateScene("b", s).ok()) Die("create scene");
-  // Push: the first is a warm-up (allocations, the engine's first upload).
-  std::vector<double> pe, ps, pr, pl;
-  for (int r = 0; r < a.pushes + 1; ++r) {
-    auto p = client->PushTimestep("b", r, field.data(), DataType::kF32, {n, n, n});
-    if (!p.ok()) Die(p.status().ToString());
-    if (r == 0) {
-      std::printf("first push (warm-up): %.1f ms end-to-end, land %.1f ms\n", p->elapsed_ms, p->land_ms);
-      continue;
+  // Push, per size: the first is a warm-up (allocations, the engine's first upload).
+  std::printf("\n| push f32 | transport | reps | p50 end-to-end ms | p99 | p50 server ms | p50 receive "
+              "(transport+copy with CRC) ms | p50 land (engine upload+swap) ms | GB/s end-to-end |\n"
+              "|---|---|---|---|---|---|---|---|---|\n");
+  const std::vector<int> sizes = a.push_sizes.empty() ? std::vector<int>{n} : a.push_sizes;
+  for (int pn : sizes) {
+    std::vector<float> own;
+    if (pn != n) own = Field(pn);
+    const std::vector<float>& f = pn == n ? field : own;
+    const int reps = pn > 256 ? std::min(a.pushes, 3) : a.pushes;
+    if (!client->CreateScene("p", s).ok()) Die("create scene");
+    std::vector<double> pe, ps, pr, pl;
+    for (int r = 0; r < reps + 1; ++r) {
+      auto p = client->PushTimestep("p", r, f.data(), DataType::kF32, {pn, pn, pn});
+      if (!p.ok()) Die(p.status().ToString());
+      if (r == 0) {
+        std::printf("| (warm-up %d^3: %.1f ms end-to-end, land %.1f ms) | | | | | | | | |\n", pn, p->elapsed_ms,
+                    p->land_ms);
+        continue;
+      }
+      pe.push_back(p->elapsed_ms), ps.push_back(p->server_ms), pr.push_back(p->receive_ms), pl.push_back(p->land_ms);
     }
-    pe.push_back(p->elapsed_ms), ps.push_back(p->server_ms), pr.push_back(p->receive_ms), pl.push_back(p->land_ms);
+    (void)client->DeleteScene("p");  // the timestep goes before the next size
+    std::printf("| %d^3 (%.0f MiB) | %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.2f |\n", pn,
+                f.size() * 4.0 / (1 << 20), transport.c_str(), pe.size(), Median(pe), Pct(pe, 99), Median(ps),
+                Median(pr), Median(pl), f.size() * 4.0 / (Median(pe) * 1e6));
   }
-  const double mib = field.size() * 4.0 / (1 << 20);
-  std::printf("\n| push %d^3 f32 (%.0f MiB) | transport | reps | p50 end-to-end ms | p99 | p50 server ms | p50 receive "
-              "(transport+staging+CRC) ms | p50 land (engine upload+swap) ms | GB/s end-to-end |\n|---|---|---|---|---|---|---|---|---|\n",
-              n, mib);
-  std::printf("| push | %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.2f |\n", transport.c_str(), pe.size(), Median(pe),
-              Pct(pe, 99), Median(ps), Median(pr), Median(pl), field.size() * 4.0 / (Median(pe) * 1e6));
+  // The scene caches evaluated views per timestep, so a repeated query would
+  // cost no engine time: EvaluateView takes a new pose every call, and every
+  // BestView and MapViews call gets a new timestep first (the two fields in
+  // turn, never identical to the current one; not timed).
+  const std::vector<float> shifted = Field(n, 0.02f);
+  int64_t b_step = -1;
+  const auto fresh = [&] {
+    ++b_step;
+    auto p = client->PushTimestep("b", b_step, (b_step % 2 ? shifted : field).data(), DataType::kF32, {n, n, n});
+    if (!p.ok()) Die(p.status().ToString());
+  };
+  fresh();
 
   std::printf("\n| call (%d^3, %dx%d) | transport | calls | p50 end-to-end ms | p99 | p50 engine ms | p99 engine | p50 server ms | "
               "p50 end-to-end - engine ms |\n|---|---|---|---|---|---|---|---|---|\n", n, a.image, a.image);
@@ -202,7 +316,7 @@ void RunTransport(const RemoteArgs& a, const std::string& transport, const std::
     Dist d;
     for (int i = 0; i < a.evals + 5; ++i) {
       vopt::client::CallInfo info;
-      auto r = client->EvaluateView("b", Pose{0.01 * (i % 50), 0.3}, &info);
+      auto r = client->EvaluateView("b", Pose{-3.0 + 0.0011 * i, 0.3}, &info);
       if (!r.ok()) Die(r.status().ToString());
       if (i < 5) continue;
       d.e2e.push_back(info.elapsed_ms), d.engine.push_back(info.engine_ms), d.server.push_back(info.server_ms);
@@ -217,6 +331,7 @@ void RunTransport(const RemoteArgs& a, const std::string& transport, const std::
       vopt::client::BestViewRequest req;
       req.warm_start = warm;
       req.include_views = false;
+      fresh();
       auto b = client->BestView("b", req);
       if (!b.ok()) Die(b.status().ToString());
       if (i == 0) continue;
@@ -231,6 +346,7 @@ void RunTransport(const RemoteArgs& a, const std::string& transport, const std::
   {
     Dist d;
     for (int i = 0; i < a.maps; ++i) {
+      fresh();
       auto m = client->MapViews("b", vopt::client::ViewSet{});
       if (!m.ok()) Die(m.status().ToString());
       d.e2e.push_back(m->info.elapsed_ms), d.engine.push_back(m->info.engine_ms), d.server.push_back(m->info.server_ms);
@@ -238,6 +354,7 @@ void RunTransport(const RemoteArgs& a, const std::string& transport, const std::
     PrintDist("MapViews 36x36", transport, d);
   }
   (void)client->DeleteScene("b");
+  if (a.watch_pushes > 0) RunWatch(a, *client, transport, s, field, shifted);
   std::fflush(stdout);
 }
 
@@ -350,6 +467,16 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--server-bin") && has) remote.server_bin = argv[++i];
     else if (!std::strcmp(argv[i], "--transport") && has) remote.transport = argv[++i];
     else if (!std::strcmp(argv[i], "--size") && has) remote.size = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--push-sizes") && has) {
+      std::stringstream list(argv[++i]);
+      for (std::string item; std::getline(list, item, ',');) {
+        const int v = std::atoi(item.c_str());
+        if (v < 2) Die("--push-sizes takes sizes >= 2, comma-separated (e.g. 256,512)");
+        remote.push_sizes.push_back(v);
+      }
+    }
+    else if (!std::strcmp(argv[i], "--watch-pushes") && has) remote.watch_pushes = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--watch-interval-ms") && has) remote.watch_interval_ms = std::max(1, std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--image") && has) remote.image = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--pushes") && has) remote.pushes = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--calls") && has) remote.calls = std::atoi(argv[++i]);
@@ -422,10 +549,10 @@ int main(int argc, char** argv) {
       rows.push_back({n, bytes / (1 << 20), Median(gbs), Median(ms), Median(sms), Median(rgbs), Median(rms), Median(lms), reps});
     }
     // Let the big timestep go before the next size.
-    client->DeleteScene("push");
-    client->CreateScene("push", push_scene);
+    (void)client->DeleteScene("push");
+    (void)client->CreateScene("push", push_scene);
   }
-  client->DeleteScene("push");
+  (void)client->DeleteScene("push");
 
   // Latency: a 64^3 scene at 64x64 (engine time ~1 ms) and at 128x128.
   struct LatRow {
