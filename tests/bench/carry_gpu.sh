@@ -11,7 +11,7 @@ B=${1:-build-cuda}
 DEST=${2:-.carry}
 mkdir -p "$DEST/bin" "$DEST/lib"
 for f in server/vopt-server tests/bench/service/service_bench tests/bench/gpu_bench tests/conformance_gpu_test client/cli/vopt \
-         tests/bench/steering_bench tests/bench/scheduling_bench tests/bench/accuracy/accuracy_study; do
+         tests/bench/steering_bench tests/bench/scheduling_bench tests/bench/accuracy/accuracy_study tests/bench/crc32c_bench; do
   if [ -x "$B/$f" ]; then cp "$B/$f" "$DEST/bin/"; strip --strip-debug "$DEST/bin/$(basename "$f")" 2>/dev/null || true
   else echo "carry_gpu: no $B/$f (not built)" >&2; fi
 done

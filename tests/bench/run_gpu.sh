@@ -12,9 +12,12 @@
 #                (block shape, tile order, shared table); $OUT/variants.log
 # SERVICE=1      also the service: service_bench --engine cuda starts the carried
 #                vopt-server in another process (unix socket, then TCP loopback)
-#                and measures push, BestView, MapViews, EvaluateView over gRPC,
-#                then the engine in-process on the same volume, then the pushes
-#                again with --client-mallopt; $OUT/service.log.
+#                and measures push (256^3 and 512^3), BestView, MapViews,
+#                EvaluateView and WatchBestView push-to-pose (a push every
+#                100 ms) over gRPC, then the engine in-process on the same
+#                volume, then the pushes and the watch again with
+#                --client-mallopt; before them crc32c_bench (the host's
+#                CRC-32C paths); $OUT/service.log.
 #                The server's shared libraries (gRPC, protobuf, abseil, ...)
 #                are carried in $LIB (default $BIN/../lib, see docs/gpu.md).
 # SKIP_TESTS=1, SKIP_BENCH=1, BENCH_ARGS="..." (gpu_bench's, default "$@")
@@ -63,14 +66,16 @@ if [ "${SERVICE:-0}" = 1 ]; then
     echo "ldd vopt-server (not found = missing on this machine):"
     ldd "$BIN/vopt-server" | grep -E 'not found' || echo "  none missing"
     "$BIN/vopt-server" --version
-    timeout 240 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" ${SERVICE_ARGS:-}
+    timeout 30 "$BIN/crc32c_bench"
+    echo "crc32c_bench rc=$?"
+    timeout 300 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" --push-sizes 256,512 ${SERVICE_ARGS:-}
     echo "service_bench rc=$?"
-    # The pushes again with the client's malloc tuned as the server's is.
-    timeout 120 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" --client-mallopt --no-inproc \
-      --calls 1 --maps 0 --evals 5
+    # The pushes and the watch again with the client's malloc tuned as the server's is.
+    timeout 150 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" --client-mallopt --no-inproc \
+      --push-sizes 256,512 --calls 1 --maps 0 --evals 5
     echo "service_bench --client-mallopt rc=$?"
   } > "$OUT/service.log" 2>&1
-  grep -E '^(\||##|service_bench|first push|client mallopt)' "$OUT/service.log"
+  grep -E '^(\||##|service_bench|crc32c_bench|CRC-32C|client mallopt)' "$OUT/service.log"
 fi
 if [ "${SKIP_BENCH:-0}" != 1 ]; then
   timeout 330 "$BIN/gpu_bench" ${BENCH_ARGS:-"$@"} > "$OUT/bench.log" 2>&1
