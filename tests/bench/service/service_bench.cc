@@ -562,23 +562,25 @@ int main(int argc, char** argv) {
     int calls;
   };
   std::vector<LatRow> lat;
-  const std::vector<float> small = Field(64);
+  // As in --engine mode: a new pose every EvaluateView and a new timestep
+  // (two fields in turn, untimed) before every BestView, or the scene's view
+  // cache answers with no engine time.
+  const std::vector<float> small = Field(64), small_shifted = Field(64, 0.02f);
   for (int image : {64, 128}) {
     vopt::client::SceneSettings s;
     s.camera.width = s.camera.height = image;
     s.auto_search = vopt::core::AutoSearch::kNever;
-    s.optimiser.max_evals = 8;  // after the 32-view scan: 40 in all, as before
+    s.optimiser.max_evals = 8;  // after the scan
     const std::string name = "lat" + std::to_string(image);
     if (!client->CreateScene(name, s).ok()) Die("create scene");
-    if (!client->PushTimestep(name, 0, small.data(), DataType::kF32, {64, 64, 64}).ok()) Die("push");
+    int64_t step = 0;
+    if (!client->PushTimestep(name, step, small.data(), DataType::kF32, {64, 64, 64}).ok()) Die("push");
     const int calls = quick ? 20 : 200;
     std::vector<double> e2e, eng, over;
     for (int i = 0; i < calls + 5; ++i) {
       vopt::client::CallInfo info;
-      auto r = client->EvaluateView(name, Pose{0.01 * i, 0.3});
-      (void)r;
-      auto r2 = client->EvaluateView(name, Pose{0.01 * i, 0.3}, &info);
-      if (!r2.ok()) Die(r2.status().ToString());
+      auto r = client->EvaluateView(name, Pose{-3.0 + 0.0011 * i, 0.3}, &info);
+      if (!r.ok()) Die(r.status().ToString());
       if (i < 5) continue;
       e2e.push_back(info.elapsed_ms);
       eng.push_back(info.engine_ms);
@@ -587,18 +589,24 @@ int main(int argc, char** argv) {
     lat.push_back({"EvaluateView", image, Median(e2e), Median(eng), Median(over), calls});
     const int bcalls = quick ? 3 : 15;
     e2e.clear(), eng.clear(), over.clear();
+    int evals = 0;
     for (int i = 0; i < bcalls + 1; ++i) {
+      ++step;
+      if (!client->PushTimestep(name, step, (step % 2 ? small_shifted : small).data(), DataType::kF32, {64, 64, 64}).ok()) {
+        Die("push");
+      }
       vopt::client::BestViewRequest req;
       req.warm_start = false;
       req.include_views = false;
       auto b = client->BestView(name, req);
       if (!b.ok()) Die(b.status().ToString());
       if (i == 0) continue;
+      evals = b->evaluations;
       e2e.push_back(b->info.elapsed_ms);
       eng.push_back(b->info.engine_ms);
       over.push_back(b->info.elapsed_ms - b->info.engine_ms);
     }
-    lat.push_back({"BestView (40 evals)", image, Median(e2e), Median(eng), Median(over), bcalls});
+    lat.push_back({"BestView (" + std::to_string(evals) + " evals)", image, Median(e2e), Median(eng), Median(over), bcalls});
   }
 
   if (json) {
