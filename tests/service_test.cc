@@ -392,6 +392,29 @@ TEST(ServiceTest, CameraTermsFromThePushedOriginOnEveryReply) {
               "origin 0");
 }
 
+// The scene's timestep (value range, views at poses) equals the CPU
+// engine's local upload of v.
+void ExpectServedAsLocal(vopt::client::Client& c, const std::string& scene, const Volume& v, const SceneSettings& s,
+                         const vopt::client::TimestepInfo& pushed, const std::vector<Pose>& poses) {
+  auto eng = std::move(vopt::engine::CreateEngine(vopt::engine::EngineKind::kCpu)).value();
+  auto resident = eng->Upload(v, vopt::engine::NanPolicy::kReject);
+  ASSERT_TRUE(resident.ok());
+  EXPECT_EQ(pushed.value_min, (*resident)->value_min);
+  EXPECT_EQ(pushed.value_max, (*resident)->value_max);
+  vopt::engine::ViewConfig cfg;
+  cfg.camera = s.camera;
+  cfg.metric = s.metric;
+  cfg.tf = std::move(vopt::engine::BuildTransferFunction(s.tf)).value();
+  auto local = eng->EvaluateViews(**resident, cfg, poses);
+  auto remote = c.EvaluateViews(scene, poses);
+  ASSERT_TRUE(local.ok());
+  ASSERT_TRUE(remote.ok());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_EQ((*local)[i].mi.samples, (*remote)[i].mi.samples);
+    EXPECT_EQ((*local)[i].mi.mi_bits, (*remote)[i].mi.mi_bits);
+  }
+}
+
 TEST(ServiceTest, ChunkedPushEqualsFile) {
   // u16 data written to a file, read back by the local reader, and pushed in
   // many small chunks: the server's timestep equals the file's.
@@ -427,25 +450,7 @@ TEST(ServiceTest, ChunkedPushEqualsFile) {
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(progress_calls, (raw.size() * 2 + 999) / 1000);
 
-  auto eng = std::move(vopt::engine::CreateEngine(vopt::engine::EngineKind::kCpu)).value();
-  auto resident = eng->Upload(*file, vopt::engine::NanPolicy::kReject);
-  ASSERT_TRUE(resident.ok());
-  EXPECT_EQ(r->timestep.value_min, (*resident)->value_min);
-  EXPECT_EQ(r->timestep.value_max, (*resident)->value_max);
-
-  vopt::engine::ViewConfig cfg;
-  cfg.camera = s.camera;
-  cfg.metric = s.metric;
-  cfg.tf = std::move(vopt::engine::BuildTransferFunction(s.tf)).value();
-  const std::vector<Pose> poses = {{0.1, 0.2}, {2.0, -0.7}, {-1.3, 1.1}};
-  auto local = eng->EvaluateViews(**resident, cfg, poses);
-  auto remote = c->EvaluateViews("f", poses);
-  ASSERT_TRUE(local.ok());
-  ASSERT_TRUE(remote.ok());
-  for (size_t i = 0; i < poses.size(); ++i) {
-    EXPECT_EQ((*local)[i].mi.samples, (*remote)[i].mi.samples);
-    EXPECT_EQ((*local)[i].mi.mi_bits, (*remote)[i].mi.mi_bits);
-  }
+  ExpectServedAsLocal(*c, "f", *file, s, r->timestep, {{0.1, 0.2}, {2.0, -0.7}, {-1.3, 1.1}});
 }
 
 TEST(ServiceTest, OddSizedF32ChunksLandExactly) {
@@ -464,24 +469,7 @@ TEST(ServiceTest, OddSizedF32ChunksLandExactly) {
   auto r = c->PushTimestep("odd", 1, v.data.data(), DataType::kF32, DimsOf(v), {}, nullptr);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
 
-  auto eng = std::move(vopt::engine::CreateEngine(vopt::engine::EngineKind::kCpu)).value();
-  auto resident = eng->Upload(v, vopt::engine::NanPolicy::kReject);
-  ASSERT_TRUE(resident.ok());
-  EXPECT_EQ(r->timestep.value_min, (*resident)->value_min);
-  EXPECT_EQ(r->timestep.value_max, (*resident)->value_max);
-  vopt::engine::ViewConfig cfg;
-  cfg.camera = s.camera;
-  cfg.metric = s.metric;
-  cfg.tf = std::move(vopt::engine::BuildTransferFunction(s.tf)).value();
-  const std::vector<Pose> poses = {{0.3, -0.4}, {1.7, 0.9}};
-  auto local = eng->EvaluateViews(**resident, cfg, poses);
-  auto remote = c->EvaluateViews("odd", poses);
-  ASSERT_TRUE(local.ok());
-  ASSERT_TRUE(remote.ok());
-  for (size_t i = 0; i < poses.size(); ++i) {
-    EXPECT_EQ((*local)[i].mi.samples, (*remote)[i].mi.samples);
-    EXPECT_EQ((*local)[i].mi.mi_bits, (*remote)[i].mi.mi_bits);
-  }
+  ExpectServedAsLocal(*c, "odd", v, s, r->timestep, {{0.3, -0.4}, {1.7, 0.9}});
 }
 
 TEST(ServiceTest, CutOffPushLeavesOldTimestep) {
