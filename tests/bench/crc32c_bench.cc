@@ -47,7 +47,7 @@ void Report(const char* name, size_t bytes, int runs, const std::function<uint32
   }
   std::sort(ms.begin(), ms.end());
   const double med = ms[ms.size() / 2], best = ms.front();
-  std::printf("| %-34s | %8.2f ms | %6.2f GB/s | %8.2f ms | %6.2f GB/s |\n", name, med, bytes / med / 1e6, best,
+  std::printf("| %-36s | %8.2f ms | %6.2f GB/s | %8.2f ms | %6.2f GB/s |\n", name, med, bytes / med / 1e6, best,
               bytes / best / 1e6);
 }
 
@@ -74,8 +74,8 @@ int main(int argc, char** argv) {
   std::memset(dst.data(), 0, n);
   std::printf("CRC-32C over %zu MiB, %d runs; SSE4.2 %s\n\n", mib, runs,
               d::Crc32cHardwareAvailable() ? "available" : "NOT available (the hardware rows are the tables)");
-  std::printf("| %-34s | %11s | %11s | %11s | %11s |\n", "pass", "median", "", "best", "");
-  std::printf("|%s|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(13, '-').c_str(),
+  std::printf("| %-36s | %11s | %11s | %11s | %11s |\n", "pass", "median", "", "best", "");
+  std::printf("|%s|%s|%s|%s|%s|\n", std::string(38, '-').c_str(), std::string(13, '-').c_str(),
               std::string(13, '-').c_str(), std::string(13, '-').c_str(), std::string(13, '-').c_str());
   Report("CRC, tables (slicing-by-8)", n, runs, [&] { return d::Crc32cExtendTable(0, src.data(), n); });
 #if defined(__x86_64__)
@@ -99,6 +99,19 @@ int main(int argc, char** argv) {
     }
     return c;
   });
+#if defined(__x86_64__)
+  if (d::Crc32cHardwareAvailable()) {  // the server's Append before Crc32cCopy
+    Report("memcpy then one-stream CRC (before)", n, runs, [&] {
+      uint32_t c = 0;
+      for (size_t at = 0; at < n; at += kChunk) {
+        const size_t k = std::min(kChunk, n - at);
+        std::memcpy(dst.data() + at, src.data() + at, k);
+        c = OneStream(c, src.data() + at, k);
+      }
+      return c;
+    });
+  }
+#endif
   Report("Crc32cCopy, 4 MiB chunks", n, runs, [&] {
     uint32_t c = 0;
     for (size_t at = 0; at < n; at += kChunk) {
