@@ -26,6 +26,10 @@ constexpr double kNeighbourDeg = 45.0;
 // Candidates scored robustly: the basin's, the global search's (distinct basins).
 constexpr int kBasinCandidates = 4;
 constexpr int kGlobalCandidates = 8;
+// The winner's climb of the robust score: its budget (points, each with its
+// stencil) and first step.
+constexpr int kPolishEvals = 16;
+constexpr double kPolishStepDeg = 6.0;
 
 std::array<double, 3> Direction(Pose p) {
   return {std::cos(p.phi) * std::sin(p.theta), std::sin(p.phi), std::cos(p.phi) * std::cos(p.theta)};
@@ -168,6 +172,58 @@ std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better be
   return out;
 }
 
+// The options of a plain Nelder-Mead run from `seed` (none of the global
+// search's scan, plane views, pruning or polish).
+engine::OptimiserOptions PlainRun(const engine::OptimiserOptions& options, Pose seed, int evals, double step_deg) {
+  engine::OptimiserOptions run = options;
+  run.coarse_views = 0;
+  run.starts = 0;
+  run.seeds = {seed};
+  run.max_evals = std::min(options.max_evals, evals);
+  run.initial_step_deg = step_deg;
+  run.plane_views = 0;
+  run.evals_per_start = 0;
+  run.prune_rounds = 0;
+  run.polish_evals = 0;
+  run.scan_width = run.scan_height = 0;
+  return run;
+}
+
+// Climbs the robust score from `from` (Nelder-Mead on RobustScore, each
+// point with its stencil in one batch); returns the best-scored point's own
+// view and score, `from` itself when nothing scored better.
+StatusOr<Candidate> PolishScore(const engine::BatchEvaluator& evaluate, const engine::OptimiserOptions& options,
+                                const Candidate& from, int* evaluations) {
+  std::vector<Candidate> seen;
+  engine::BatchEvaluator scored = [&](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+    std::vector<Pose> all;
+    for (Pose p : poses) {
+      all.push_back(p);
+      const auto st = RobustStencil(p);
+      all.insert(all.end(), st.begin(), st.end());
+    }
+    VOPT_ASSIGN_OR_RETURN(auto views, evaluate(std::span<const Pose>(all)));
+    if (views.size() != all.size()) return engine::Internal("steering: the evaluator returned a short batch");
+    *evaluations += static_cast<int>(all.size());
+    std::vector<ViewResult> out;
+    for (size_t i = 0; i < poses.size(); ++i) {
+      Candidate c{views[5 * i], RobustScore(views[5 * i].mi.mi_bits, std::span<const ViewResult>(views).subspan(5 * i + 1, 4))};
+      seen.push_back(c);
+      ViewResult v = c.view;
+      v.mi.mi_bits = c.score;  // the run climbs the score
+      out.push_back(v);
+    }
+    return out;
+  };
+  VOPT_RETURN_IF_ERROR(engine::FindBestView(scored, PlainRun(options, from.view.pose, kPolishEvals, kPolishStepDeg)).status());
+  const bool maximise = options.objective == engine::Objective::kMaximize;
+  Candidate best = from;
+  for (const auto& c : seen) {
+    if (maximise ? c.score > best.score : c.score < best.score) best = c;
+  }
+  return best;
+}
+
 }  // namespace
 
 StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
@@ -196,9 +252,10 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
       VOPT_RETURN_IF_ERROR(Score(evaluate, &global, &out.evaluations));
       const Candidate* pick = &global[0];
       for (const auto& c : global) pick = better(c.score, pick->score) ? &c : pick;
-      out.chosen = pick->view;
+      VOPT_ASSIGN_OR_RETURN(const Candidate top, PolishScore(evaluate, options, *pick, &out.evaluations));
+      out.chosen = top.view;
       out.move.reason = "no previous pose: the best-scored of the global search's basins (robust score " +
-                        Bits(pick->score) + ")";
+                        Bits(top.score) + ")";
     }
     out.pose = engine::CanonicalPose(out.chosen.pose);
     out.move.global_bits = far.best.mi.mi_bits;
@@ -222,17 +279,8 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
       start = v;
     }
   }
-  engine::OptimiserOptions local = options;
-  local.coarse_views = 0;
-  local.starts = 0;
-  local.seeds = {start.pose};
-  local.max_evals = std::min(options.max_evals, kLocalEvals);
-  local.initial_step_deg = kLocalStepDeg;
-  local.plane_views = 0;  // one plain Nelder-Mead run: none of the global search's additions
-  local.evals_per_start = 0;
-  local.prune_rounds = 0;
-  local.polish_evals = 0;
-  local.scan_width = local.scan_height = 0;
+  // One plain Nelder-Mead run: none of the global search's additions.
+  const engine::OptimiserOptions local = PlainRun(options, start.pose, kLocalEvals, kLocalStepDeg);
   VOPT_ASSIGN_OR_RETURN(engine::BestViewResult near, engine::FindBestView(evaluate, local));
   out.evaluations = far.evaluations + 1 + near.evaluations;
 
@@ -283,15 +331,16 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   const bool other_basin = engine::GreatCircleAngle(other->view.pose, kept->view.pose) * kDeg > kSameBasinDeg;
   const double fraction = range > 0 ? g / range : 0.0;
   const std::string scores = " (robust scores " + Bits(other->score) + " against " + Bits(kept->score) + ")";
-  if (g > steering.switch_margin * range && g > 0) {
-    out.chosen = other->view;
+  const bool switching = g > steering.switch_margin * range && g > 0;
+  VOPT_ASSIGN_OR_RETURN(const Candidate win, PolishScore(evaluate, options, switching ? *other : *kept, &out.evaluations));
+  out.chosen = win.view;
+  if (switching) {
     m.switched_basin = other_basin;
     m.reason = other_basin ? "switched basin: the best other is " + Bits(g) + " (" + Percent(fraction) +
                                  " of the range) over the current one, above the margin " +
                                  Percent(steering.switch_margin) + scores
                            : "refined in the current basin";
   } else {
-    out.chosen = kept->view;
     m.reason = other_basin ? "kept basin: the best other is " + Bits(g) + " (" + Percent(fraction) +
                                  " of the range), within the margin " + Percent(steering.switch_margin) + scores
                            : "kept basin: it holds the best";

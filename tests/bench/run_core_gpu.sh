@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
-# The scene core's and the search's targets on the device machine, in one
-# call: the CUDA conformance tests, the scheduling benchmark (push under
-# another scene's map; BestView right after a push), the steering benchmark
-# (orbiting blobs), `vopt best --reference` on the shared volumes at 512^2
-# (default search, time and search regret), and the accuracy study's
-# strategy tables on the CUDA engine. Binaries from .carry/bin
-# (tests/bench/carry_gpu.sh build-cuda); logs in $OUT.
-#   tests/bench/run_core_gpu.sh        (QUICK=1: no steering benchmark or study)
+# The scene core's, the service's and the search's targets on the device
+# machine, in one call (under 10 minutes): the CUDA conformance tests (the
+# production engine and the kernel-variants build), the steering benchmark
+# (orbiting blobs), the scheduling benchmark (push under another scene's map;
+# BestView right after a push), the service (SERVICE=1: crc32c_bench and
+# service_bench --engine cuda with the client's malloc tuned: pushes of 256^3
+# and 512^3, BestView/MapViews/EvaluateView over gRPC against the engine
+# in-process, WatchBestView push-to-pose at 10 Hz), `vopt best --reference`
+# on the shared volumes at 512^2, and the accuracy study's strategy tables
+# on the CUDA engine (STUDY=1). Binaries from .carry/bin
+# (tests/bench/carry_gpu.sh build-cuda), libraries from .carry/lib; logs in $OUT.
+#   SERVICE=1 STUDY=1 tests/bench/run_core_gpu.sh
 set -u
 OUT=${OUT:-gpu-out}
 mkdir -p "$OUT"
@@ -17,30 +21,49 @@ BIN=${BIN:-.carry/bin}
 D=$VOPT_TEST_DATA
 {
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv
+  nproc
   date -u +%FT%TZ
   echo "tested: $(cat "$BIN/COMMIT" 2>/dev/null)"
 } 2>&1 | tee "$OUT/card.txt"
-timeout 200 "$BIN/conformance_gpu_test" --gtest_brief=1 > "$OUT/tests.log" 2>&1
-echo "conformance_gpu_test rc=$?" | tee -a "$OUT/tests.log"
-tail -3 "$OUT/tests.log"
 {
-  timeout 120 "$BIN/scheduling_bench" --engine cuda --size 256 --image 512 --repeats 5
-  timeout 60 "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5
-} > "$OUT/scheduling.log" 2>&1
-cat "$OUT/scheduling.log"
-[ "${QUICK:-0}" = 1 ] || timeout 120 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 \
+  timeout 150 "$BIN/conformance_gpu_test" --gtest_brief=1
+  echo "conformance_gpu_test rc=$?"
+  [ -x "$BIN/conformance_gpu_variants_test" ] && timeout 100 "$BIN/conformance_gpu_variants_test" --gtest_brief=1
+  echo "conformance_gpu_variants_test rc=$?"
+} > "$OUT/tests.log" 2>&1
+grep -E "rc=|PASSED|FAILED" "$OUT/tests.log"
+timeout 100 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 \
   > "$OUT/steering.log" 2>&1
+echo "steering_bench rc=$?" >> "$OUT/steering.log"
 cat "$OUT/steering.log"
 {
+  timeout 60 "$BIN/scheduling_bench" --engine cuda --size 256 --image 512 --repeats 5
+  timeout 40 "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5
+} > "$OUT/scheduling.log" 2>&1
+cat "$OUT/scheduling.log"
+if [ "${SERVICE:-0}" = 1 ]; then
+  {
+    ldd "$BIN/vopt-server" | grep -E 'not found' || echo "ldd: none missing"
+    "$BIN/vopt-server" --version
+    timeout 30 "$BIN/crc32c_bench"
+    echo "crc32c_bench rc=$?"
+    timeout 200 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" --client-mallopt --push-sizes 256,512
+    echo "service_bench rc=$?"
+  } > "$OUT/service.log" 2>&1
+  cat "$OUT/service.log"
+fi
+{
   for v in ironprot neghip hydrogen; do
-    for i in 1 2 3 4 5; do
-      "$BIN/vopt" best "$D/$v.nrrd" --engine cuda --width 512 --height 512 --json --reference 2>/dev/null |
+    for i in 1 2 3; do
+      timeout 20 "$BIN/vopt" best "$D/$v.nrrd" --engine cuda --width 512 --height 512 --json --reference 2>/dev/null |
         python3 -c "import json,sys; d=json.load(sys.stdin); print('$v', round(d['elapsed_ms'],2), d['evaluations'], round(100*d['regret_fraction'],3))"
     done
   done
 } > "$OUT/best.log" 2>&1
 cat "$OUT/best.log"
-[ "${QUICK:-0}" = 1 ] || timeout 150 "$BIN/accuracy_study" --engine cuda --strategies-only --sizes 256,512 --out "$OUT/study" \
-  > "$OUT/study.log" 2>&1
-echo "accuracy_study rc=$?" >> "$OUT/study.log"
-tail -40 "$OUT/study.log"
+if [ "${STUDY:-0}" = 1 ]; then
+  timeout "${STUDY_S:-120}" "$BIN/accuracy_study" --engine cuda --strategies-only --sizes 256,512 --out "$OUT/study" \
+    > "$OUT/study.log" 2>&1
+  echo "accuracy_study rc=$?" >> "$OUT/study.log"
+  tail -40 "$OUT/study.log"
+fi

@@ -11,6 +11,7 @@
 // is measured too (the pose that flips).
 //
 //   steering_bench [--engine cpu|cuda] [--sizes 64,128] [--images 64,128] [--margins 0,0.003,0.01,0.03]
+//                  [--bins B] [--levels L] (the metric's; default the scene's)
 //                  [--verbose 1]  (per step, on stderr)
 #include <algorithm>
 #include <cmath>
@@ -77,6 +78,7 @@ void Report(int n, int img, const Series& s) {
 int main(int argc, char** argv) {
   std::string engine_name = "cpu";
   bool verbose = false;
+  int bins = 0, levels = 0;  // 0: the defaults
   std::vector<double> sizes = {64, 128}, images = {64, 128}, margins = {0, 0.003, 0.01, 0.03};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
@@ -85,6 +87,8 @@ int main(int argc, char** argv) {
     else if (a == "--images") images = List(v);
     else if (a == "--margins") margins = List(v);
     else if (a == "--verbose") verbose = v == "1";
+    else if (a == "--bins") bins = std::atoi(v.c_str());
+    else if (a == "--levels") levels = std::atoi(v.c_str());
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -111,6 +115,8 @@ int main(int argc, char** argv) {
       auto make = [&](const std::string& name, double margin, double max_turn = 0) {
         core::SceneSettings s = core::DefaultSceneSettings();
         s.view.camera.width = s.view.camera.height = img;
+        if (bins > 0) s.view.metric.value_bins = bins;
+        if (levels > 0) s.view.metric.colour_levels = levels;
         s.auto_search = core::AutoSearch::kNever;
         s.steering.switch_margin = margin;
         s.steering.max_turn_deg = max_turn;
