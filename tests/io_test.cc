@@ -616,6 +616,163 @@ TEST_F(IoTest, VolumeErrors) {
                "directory");
 }
 
+// Review finding: gzip NRRD with twice the declared data was accepted
+// silently. Every encoding now refuses data past the declared size, naming
+// both sizes.
+TEST_F(IoTest, NrrdDataLongerThanDeclaredIsRefused) {
+  const std::string u8 = "type: uchar\ndimension: 3\nsizes: 2 2 2\n";
+  const std::string twice(16, '\x05');
+  struct Case {
+    const char* file;
+    std::string contents;
+    std::vector<std::string> keywords;
+  };
+  const std::string big = "type: uchar\ndimension: 3\nsizes: 128 128 64\nencoding: gzip\n";
+  const std::vector<Case> cases = {
+      {"gz2x.nrrd", NrrdHeader(u8 + "encoding: gzip\n") + Gzip(twice),
+       {"gzip data longer than declared", "expected 8 bytes", "holds 16 bytes"}},
+      // Twice a declared size of one chunk and more: inflated past the old
+      // one-chunk look-ahead.
+      {"gz2xbig.nrrd", NrrdHeader(big) + Gzip(std::string(2 * 128 * 128 * 64, 'a')),
+       {"gzip data longer than declared", "expected 1048576 bytes", "holds 2097152 bytes"}},
+      {"gztrail.nrrd", NrrdHeader(u8 + "encoding: gzip\n") + Gzip(twice.substr(8)) + "junk",
+       {"4 bytes follow the end of the gzip stream"}},
+      {"gz2members.nrrd",
+       NrrdHeader(u8 + "encoding: gzip\n") + Gzip(twice.substr(8)) + Gzip(twice.substr(8)),
+       {"follow the end of the gzip stream", "only one gzip stream"}},
+      {"raw2x.nrrd", NrrdHeader(u8 + "encoding: raw\n") + twice,
+       {"data longer than declared", "8 u8 = 8 bytes", "16 bytes follow"}},
+      {"rawskip.nrrd", NrrdHeader(u8 + "encoding: raw\nbyte skip: 4\n") + twice,
+       {"data longer than declared", "8 u8 = 8 bytes", "12 bytes follow"}},
+      {"ascii9.nrrd", NrrdHeader(u8 + "encoding: ascii\n") + "1 2 3 4 5 6 7 8 9\n",
+       {"more ascii values than declared", "declares 8", "'9'"}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.file);
+    const std::string path = Write(c.file, c.contents);
+    const Status s = ReadVolume(path).status();
+    for (const std::string& k : c.keywords) EXPECT_ERROR(s, StatusCode::kInvalidArgument, path, k);
+    EXPECT_EQ(s.message().find('\n'), std::string::npos) << s.message();
+  }
+  // Detached raw data: the data file is named.
+  Write("d.raw", twice);
+  const std::string nhdr = Write("d.nhdr", "NRRD0004\n" + u8 + "encoding: raw\ndata file: d.raw\n");
+  EXPECT_ERROR(ReadVolume(nhdr).status(), StatusCode::kInvalidArgument, "d.raw",
+               "data longer than declared");
+  // Exactly the declared size still reads; trailing whitespace after ascii is fine; byte
+  // skip -1 takes the last bytes of a longer file.
+  EXPECT_TRUE(ReadVolume(Write("ok.nrrd", NrrdHeader(u8 + "encoding: gzip\n") + Gzip(twice.substr(8))))
+                  .ok());
+  EXPECT_TRUE(ReadVolume(Write("ok.txt.nrrd", NrrdHeader(u8 + "encoding: ascii\n") + "1 2 3 4 5 6 7 8\n\n  "))
+                  .ok());
+  EXPECT_TRUE(ReadVolume(Write("end.nrrd", NrrdHeader(u8 + "encoding: raw\nbyte skip: -1\n") + twice))
+                  .ok());
+}
+
+// Review finding: a malformed 'space directions' was accepted silently.
+TEST_F(IoTest, NrrdMalformedSpaceDirectionsAreRefused) {
+  const std::string u8 = "type: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n";
+  const std::string eight(8, '\x01');
+  struct Case {
+    const char* file;
+    std::string fields;
+    std::vector<std::string> keywords;
+  };
+  const std::vector<Case> cases = {
+      {"two.nrrd", "space directions: (1,0,0) (0,1) (0,0,1)\n",
+       {"space directions '(1,0,0) (0,1) (0,0,1)'", "vector '(0,1)' has 2 components", "expected 3"}},
+      {"one.nrrd", "space directions: (1) (1) (1)\n",
+       {"space directions '(1) (1) (1)'", "vector '(1)' has 1 component"}},
+      {"four.nrrd", "space directions: (1,0,0,0) (0,1,0,0) (0,0,1,0)\n",
+       {"vector '(1,0,0,0)' has 4 components"}},
+      {"ctl.nrrd", "space directions: (1,0,0) (0,1,0) (0,0,1)\x1b[31m\n",
+       {"space directions '(1,0,0) (0,1,0) (0,0,1)\\x1b[31m'", "exactly 3 vectors"}},
+      {"both.nrrd", "spacings: 1 1 1\nspace directions: garbage\n",
+       {"spacings '1 1 1' and space directions 'garbage' both given"}},
+      {"sdim.nrrd", "space dimension: 2\nspace directions: (1,0) (0,1) (1,1)\n",
+       {"space dimension 2 unsupported"}},
+      {"sdimx.nrrd", "space dimension: three\n", {"space dimension 'three'"}},
+      {"space.nrrd", "space: left-posterior-superior-time\n",
+       {"space 'left-posterior-superior-time' unsupported", "3-D space"}},
+      {"origin2.nrrd", "space origin: (1,2)\n",
+       {"space origin '(1,2)'", "vector '(1,2)' has 2 components"}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.file);
+    const std::string path = Write(c.file, NrrdHeader(u8 + c.fields) + eight);
+    const Status s = ReadVolume(path).status();
+    for (const std::string& k : c.keywords) EXPECT_ERROR(s, StatusCode::kInvalidArgument, path, k);
+    EXPECT_EQ(s.message().find('\n'), std::string::npos) << s.message();
+    for (char ch : s.message()) EXPECT_GE(static_cast<unsigned char>(ch), 0x20) << s.message();
+  }
+  // What ITK and Slicer write reads.
+  StatusOr<Volume> v = ReadVolume(Write(
+      "lps.nrrd", NrrdHeader(u8 + "space: LPS\nspace directions: (2,0,0)(0,3,0) (0,0,4)\n"
+                                   "space origin: (1,2,3)\n") + eight));
+  ASSERT_TRUE(v.ok()) << v.status().ToString();
+  EXPECT_EQ(v->sx, 2.0f);
+  EXPECT_EQ(v->sz, 4.0f);
+}
+
+// Review finding: f64 values of +-1e308 were refused later as "-inf"; the
+// readers now name the value itself.
+TEST_F(IoTest, F64BeyondFloatRangeInFilesIsNamed) {
+  std::vector<double> values = {1, 2, 3, -1e308, 5, 1e308, 7, 8};
+  const std::string f64 = "type: double\ndimension: 3\nsizes: 2 2 2\n";
+  const std::string raw = Write("raw.nrrd", NrrdHeader(f64 + "endian: little\nencoding: raw\n") +
+                                                Bytes(values, false));
+  EXPECT_ERROR(ReadVolume(raw).status(), StatusCode::kInvalidArgument, raw,
+               "f64 value -1e+308 at element 3 exceeds float's range (magnitude at most 3.40282347e+38)");
+  const std::string gz = Write("gz.nrrd", NrrdHeader(f64 + "endian: big\nencoding: gzip\n") +
+                                              Gzip(Bytes(values, true)));
+  EXPECT_ERROR(ReadVolume(gz).status(), StatusCode::kInvalidArgument, gz, "f64 value -1e+308 at element 3");
+  values[3] = 4;
+  const std::string pos = Write("pos.nrrd", NrrdHeader(f64 + "endian: little\nencoding: raw\n") +
+                                                Bytes(values, false));
+  EXPECT_ERROR(ReadVolume(pos).status(), StatusCode::kInvalidArgument, pos, "f64 value 1e+308 at element 5");
+  RawVolumeSpec spec;
+  spec.nx = spec.ny = spec.nz = 2;
+  spec.dtype = DataType::kF64;
+  const std::string headerless = Write("v.raw", Bytes(values, false));
+  EXPECT_ERROR(ReadRawVolume(headerless, spec).status(), StatusCode::kInvalidArgument, headerless,
+               "f64 value 1e+308 at element 5");
+  // Text: the value as written (a float cast of it would be undefined).
+  const std::string ascii = "type: float\ndimension: 3\nsizes: 2 2 2\nencoding: ascii\n";
+  const std::string big = Write("big.nrrd", NrrdHeader(ascii) + "1 2 3 4 5 1e308 7 8\n");
+  EXPECT_ERROR(ReadVolume(big).status(), StatusCode::kInvalidArgument, big,
+               "ascii value 5 '1e308' exceeds float's range");
+  const std::string huge = Write("huge.nrrd", NrrdHeader(ascii) + "1 2 -1e999 4 5 6 7 8\n");
+  EXPECT_ERROR(ReadVolume(huge).status(), StatusCode::kInvalidArgument, huge,
+               "ascii value 2 '-1e999' exceeds float's range");
+  // The largest float and values that underflow to 0 still read.
+  StatusOr<Volume> ok =
+      ReadVolume(Write("ok.nrrd", NrrdHeader(ascii) + "3.4028234e38 1e-999 3 4 5 6 7 8\n"));
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
+  EXPECT_EQ(ok->data[0], std::numeric_limits<float>::max());
+  EXPECT_EQ(ok->data[1], 0.0f);
+}
+
+// Review finding: a voxel count past 2^64 was named only as "overflows";
+// the count itself is said (computed in 128 bits).
+TEST_F(IoTest, HugeDimsNameTheVoxelCount) {
+  const std::string path = Write(
+      "huge.nrrd", NrrdHeader("type: uchar\ndimension: 3\nsizes: 4294967296 4294967296 4\n"
+                              "encoding: raw\n"));
+  EXPECT_ERROR(ReadVolume(path).status(), StatusCode::kInvalidArgument, path,
+               "the voxel count 73786976294838206464 overflows 64 bits");
+  const std::string beyond = Write(
+      "beyond.nrrd",
+      NrrdHeader("type: uchar\ndimension: 3\nsizes: 18446744073709551615 18446744073709551615 "
+                 "18446744073709551615\nencoding: raw\n"));
+  EXPECT_ERROR(ReadVolume(beyond).status(), StatusCode::kInvalidArgument, beyond,
+               "more than 2^128");
+  const std::string wrap = Write(
+      "wrap.nrrd", NrrdHeader("type: uchar\ndimension: 3\nsizes: 1073741824 1073741824 4\n"
+                              "encoding: raw\n"));
+  EXPECT_ERROR(ReadVolume(wrap).status(), StatusCode::kInvalidArgument, wrap,
+               "4611686018427387904 voxels");
+}
+
 TEST_F(IoTest, WriteNrrdErrors) {
   Volume v = TestVolume();
   v.data.pop_back();

@@ -11,6 +11,8 @@
 #include <bit>
 #include <cctype>
 #include <charconv>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <limits>
@@ -69,42 +71,44 @@ void SwapBytes(uint8_t* data, size_t elem_size, size_t count) {
 }
 
 namespace {
+// Returns the index of the first finite value beyond float's range, or count.
 template <typename T>
-void ConvertTyped(const uint8_t* src, size_t count, float* dst) {
+size_t ConvertTyped(const uint8_t* src, size_t count, float* dst) {
+  size_t first = count;
   for (size_t i = 0; i < count; ++i) {
     T v;
     std::memcpy(&v, src + i * sizeof(T), sizeof(T));
     if constexpr (std::is_same_v<T, double>) {
-      // Out of float's range the cast is undefined: +-inf, refused later.
+      // Out of float's range the cast is undefined: +-inf, and the index kept.
       constexpr double kMax = std::numeric_limits<float>::max();
-      if (v > kMax) {
-        dst[i] = std::numeric_limits<float>::infinity();
-        continue;
-      }
-      if (v < -kMax) {
-        dst[i] = -std::numeric_limits<float>::infinity();
+      if (v > kMax || v < -kMax) {
+        dst[i] = v > 0 ? std::numeric_limits<float>::infinity()
+                       : -std::numeric_limits<float>::infinity();
+        if (std::isfinite(v) && first == count) first = i;
         continue;
       }
     }
     dst[i] = static_cast<float>(v);
   }
+  return first;
 }
 }  // namespace
 
-void ConvertElements(uint8_t* src, const ElementFormat& fmt, size_t count, float* dst) {
+size_t ConvertElements(uint8_t* src, const ElementFormat& fmt, size_t count, float* dst) {
   // Stored order to the host's.
   const bool stored_big = fmt.big_endian;
   if (stored_big != (std::endian::native == std::endian::big)) SwapBytes(src, fmt.size(), count);
   switch (fmt.type) {
-    case Elem::kI8: ConvertTyped<int8_t>(src, count, dst); break;
-    case Elem::kU8: ConvertTyped<uint8_t>(src, count, dst); break;
-    case Elem::kI16: ConvertTyped<int16_t>(src, count, dst); break;
-    case Elem::kU16: ConvertTyped<uint16_t>(src, count, dst); break;
-    case Elem::kI32: ConvertTyped<int32_t>(src, count, dst); break;
-    case Elem::kU32: ConvertTyped<uint32_t>(src, count, dst); break;
-    case Elem::kF32: ConvertTyped<float>(src, count, dst); break;
-    case Elem::kF64: ConvertTyped<double>(src, count, dst); break;
+    case Elem::kI8: return ConvertTyped<int8_t>(src, count, dst);
+    case Elem::kU8: return ConvertTyped<uint8_t>(src, count, dst);
+    case Elem::kI16: return ConvertTyped<int16_t>(src, count, dst);
+    case Elem::kU16: return ConvertTyped<uint16_t>(src, count, dst);
+    case Elem::kI32: return ConvertTyped<int32_t>(src, count, dst);
+    case Elem::kU32: return ConvertTyped<uint32_t>(src, count, dst);
+    case Elem::kF32: return ConvertTyped<float>(src, count, dst);
+    case Elem::kF64: return ConvertTyped<double>(src, count, dst);
   }
+  return count;
 }
 
 ElementSink::ElementSink(const ElementFormat& fmt, size_t count, std::vector<float>* out)
@@ -125,7 +129,7 @@ void ElementSink::Add(const uint8_t* data, size_t n) {
     --n;
     if (partial_fill_ == esize) {
       std::memcpy(tmp, partial_.data(), esize);
-      ConvertElements(tmp, fmt_, 1, &f);
+      if (ConvertElements(tmp, fmt_, 1, &f) == 0) NoteOutOfRange(out_->size(), tmp);
       out_->push_back(f);
       partial_fill_ = 0;
     }
@@ -135,9 +139,27 @@ void ElementSink::Add(const uint8_t* data, size_t n) {
     std::vector<uint8_t> copy(data, data + whole * esize);  // converted in place
     const size_t at = out_->size();
     out_->resize(at + whole);
-    ConvertElements(copy.data(), fmt_, whole, out_->data() + at);
+    const size_t bad = ConvertElements(copy.data(), fmt_, whole, out_->data() + at);
+    if (bad < whole) NoteOutOfRange(at + bad, copy.data() + bad * esize);
   }
   for (size_t i = whole * esize; i < n; ++i) partial_[partial_fill_++] = data[i];
+}
+
+void ElementSink::NoteOutOfRange(uint64_t index, const uint8_t* host_order) {
+  if (out_of_range_) return;
+  out_of_range_ = true;
+  out_of_range_index_ = index;
+  std::memcpy(&out_of_range_value_, host_order, sizeof(double));
+}
+
+Status ElementSink::RangeStatus(const std::string& where) const {
+  if (!out_of_range_) return Status::Ok();
+  char value[64], limit[64];
+  std::snprintf(value, sizeof value, "%.17g", out_of_range_value_);
+  std::snprintf(limit, sizeof limit, "%.9g", static_cast<double>(std::numeric_limits<float>::max()));
+  return InvalidArgument(where + ": " + fmt_.name() + " value " + value + " at element " +
+                         std::to_string(out_of_range_index_) +
+                         " exceeds float's range (magnitude at most " + limit + ")");
 }
 
 // --------------------------------------------------------- sources ----
@@ -156,7 +178,7 @@ Status ReadRaw(std::istream& in, const std::string& where, ElementSink* sink) {
     }
     sink->Add(buf.data(), n);
   }
-  return Status::Ok();
+  return sink->RangeStatus(where);
 }
 
 const char* CodecName(Codec c, bool gzip_word) {
@@ -297,11 +319,14 @@ Status ReadCompressed(std::istream& in, const std::string& where, Codec codec,
   }
   // Read on to the stream's end so that its checksum is checked (gzip's
   // CRC-32, zlib's Adler-32, bzip2's CRCs): a flipped bit in the data must not
-  // load silently. More than a chunk past the declared size is ignored.
+  // load silently. Data past the declared size is refused, counted up to
+  // kMaxBeyond (inflated a chunk at a time, nothing kept).
+  constexpr uint64_t kMaxBeyond = uint64_t{64} * kChunkBytes;
   uint64_t beyond = 0;
-  while (!ended && beyond <= kChunkBytes) {
+  while (!ended && beyond <= kMaxBeyond) {
     refill();
     if (avail_in == 0 && input_eof) {
+      if (beyond > 0) break;  // refused below as too long
       return DataLoss(where + ": " + word +
                       " data truncated: the compressed stream is cut off before its checksum "
                       "trailer (all " + HumanBytes(expected) + " of data were read)");
@@ -312,7 +337,29 @@ Status ReadCompressed(std::istream& in, const std::string& where, Codec codec,
     if (r == Decoder::kError) return DataLoss(where + ": " + word + " stream corrupt: " + error);
     ended = r == Decoder::kEnd;
   }
-  return Status::Ok();
+  if (beyond > 0) {
+    const uint64_t found = produced + beyond;
+    return InvalidArgument(where + ": " + word + " data longer than declared: expected " +
+                           HumanBytes(expected + skip) + " of " + sink->format().name() +
+                           " data but the stream holds " + (ended ? "" : "more than ") +
+                           HumanBytes(found));
+  }
+  // Nothing may follow the stream (a second gzip member is not read).
+  uint64_t trailing = avail_in;
+  if (!input_eof) {
+    in.clear();
+    const std::streamoff pos = in.tellg();
+    in.seekg(0, std::ios::end);
+    const std::streamoff end = in.tellg();
+    if (pos >= 0 && end > pos) trailing += static_cast<uint64_t>(end - pos);
+  }
+  if (trailing > 0) {
+    return InvalidArgument(where + ": " + HumanBytes(trailing) + " follow the end of the " + word +
+                           " stream (" + HumanBytes(expected + skip) + " of " +
+                           sink->format().name() + " data, as declared): only one " + word +
+                           " stream is read");
+  }
+  return sink->RangeStatus(where);
 }
 
 namespace {
@@ -357,15 +404,37 @@ Status ReadAscii(std::istream& in, const std::string& where, size_t count, uint6
     double v = 0.0;
     auto [q, ec] = std::from_chars(p, end, v);
     if (ec == std::errc::result_out_of_range) {
-      v = std::strtod(token.c_str(), nullptr);  // +-inf or 0, as strtod would
+      v = std::strtod(token.c_str(), nullptr);  // +-HUGE_VAL or about 0, as strtod would
     } else if (ec != std::errc() || q != end) {
       out->clear();
       return InvalidArgument(where + ": ascii value " + std::to_string(i) + " '" +
                              Printable(token, 32) + "' is not a number");
     }
+    constexpr double kMax = std::numeric_limits<float>::max();
+    if (v > kMax || v < -kMax) {
+      if (std::isfinite(v) || ec == std::errc::result_out_of_range) {
+        out->clear();
+        char limit[64];
+        std::snprintf(limit, sizeof limit, "%.9g", kMax);
+        return InvalidArgument(where + ": ascii value " + std::to_string(i) + " '" +
+                               Printable(token, 32) +
+                               "' exceeds float's range (magnitude at most " + limit + ")");
+      }
+      (*out)[i] = v > 0 ? std::numeric_limits<float>::infinity()
+                        : -std::numeric_limits<float>::infinity();  // "inf" as written
+      continue;
+    }
     (*out)[i] = static_cast<float>(v);
   }
   return Status::Ok();
+}
+
+Status ExpectAsciiEnd(std::istream& in, const std::string& where, size_t count) {
+  std::string token;
+  if (!NextToken(in.rdbuf(), &token)) return Status::Ok();
+  return InvalidArgument(where + ": more ascii values than declared: the header declares " +
+                         std::to_string(count) + " but '" + Printable(token, 32) +
+                         "' follows the last of them");
 }
 
 Status SkipAscii(std::istream& in, const std::string& where, uint64_t count) {

@@ -135,16 +135,20 @@ Status CheckDims(const std::string& path, uint64_t nx, uint64_t ny, uint64_t nz,
     return InvalidArgument(path + ": volume dims " + dims +
                            " invalid: every dimension must be >= 2");
   }
-  size_t a = 0, b = 0;
-  if (nx > std::numeric_limits<size_t>::max() || ny > std::numeric_limits<size_t>::max() ||
-      nz > std::numeric_limits<size_t>::max() ||
-      __builtin_mul_overflow(static_cast<size_t>(nx), static_cast<size_t>(ny), &a) ||
-      __builtin_mul_overflow(a, static_cast<size_t>(nz), &b)) {
-    return InvalidArgument(path + ": volume dims " + dims +
-                           " invalid: the voxel count overflows size_t");
+  // The product in 128 bits, so that what is too large is named, not wrapped.
+  unsigned __int128 a = 0, b = 0;
+  const bool past128 = __builtin_mul_overflow(static_cast<unsigned __int128>(nx), ny, &a) ||
+                       __builtin_mul_overflow(a, nz, &b);
+  if (past128 || b > std::numeric_limits<size_t>::max()) {
+    std::string count;
+    for (unsigned __int128 x = b; x != 0; x /= 10) count.insert(count.begin(), char('0' + x % 10));
+    return InvalidArgument(path + ": volume dims " + dims + " invalid: the voxel count " +
+                           (past128 ? "(more than 2^128)" : count) +
+                           " overflows 64 bits (the limit is 2^34 voxels)");
   }
   if (b > kMaxVoxels) {
-    return InvalidArgument(path + ": volume dims " + dims + " invalid: " + std::to_string(b) +
+    return InvalidArgument(path + ": volume dims " + dims + " invalid: " +
+                           std::to_string(static_cast<uint64_t>(b)) +
                            " voxels is absurd (the limit is 2^34)");
   }
   const uint64_t int_max = static_cast<uint64_t>(std::numeric_limits<int>::max());
@@ -152,7 +156,7 @@ Status CheckDims(const std::string& path, uint64_t nx, uint64_t ny, uint64_t nz,
     return InvalidArgument(path + ": volume dims " + dims +
                            " invalid: every dimension must fit a 32-bit int");
   }
-  *voxels = b;
+  *voxels = static_cast<size_t>(b);
   return Status::Ok();
 }
 

@@ -76,8 +76,9 @@ struct ElementFormat {
 Elem ElemOf(DataType t);
 
 // Converts count elements stored as fmt (byte order included) to float. May
-// byte-swap src in place.
-void ConvertElements(uint8_t* src, const ElementFormat& fmt, size_t count, float* dst);
+// byte-swap src in place. An f64 beyond float's range becomes +-inf; the
+// index of the first such finite value is returned (count if none).
+size_t ConvertElements(uint8_t* src, const ElementFormat& fmt, size_t count, float* dst);
 void SwapBytes(uint8_t* data, size_t elem_size, size_t count);
 
 // Collects bytes of a known number of elements from any source (raw reads,
@@ -93,29 +94,39 @@ class ElementSink {
   uint64_t received() const { return received_; }
   bool full() const { return received_ == expected_; }
   const ElementFormat& format() const { return fmt_; }
+  // INVALID_ARGUMENT naming the first finite f64 beyond float's range that
+  // was added (its value and element index), else OK.
+  Status RangeStatus(const std::string& where) const;
 
  private:
+  void NoteOutOfRange(uint64_t index, const uint8_t* host_order);
+
   ElementFormat fmt_;
   uint64_t expected_;
   uint64_t received_ = 0;
   std::vector<float>* out_;
   std::array<uint8_t, 8> partial_{};
   size_t partial_fill_ = 0;
+  bool out_of_range_ = false;
+  uint64_t out_of_range_index_ = 0;
+  double out_of_range_value_ = 0.0;
 };
 
 // --------------------------------------------------------- sources ----
 
-// Raw data: reads sink->remaining() bytes from in (refusing a short file,
-// naming where).
+// Raw data: reads sink->remaining() bytes from in (refusing a short file and
+// f64 values beyond float's range, naming where).
 Status ReadRaw(std::istream& in, const std::string& where, ElementSink* sink);
 
 enum class Codec { kZlib /* gzip or zlib, detected */, kBzip2 };
 const char* CodecName(Codec c, bool gzip_word);
 
 // Decompresses from in: discards the first skip bytes of the decompressed
-// data, then gives the sink the next length bytes (at most what it lacks). The stream's checksum is checked; data past the
-// sink's size is ignored (a chunk at most is inflated unchecked). A codec
-// word ("gzip", "zlib", "bzip2") starts the messages.
+// data, then gives the sink the next length bytes (at most what it lacks).
+// The stream's checksum is checked; a stream holding more than skip + length
+// bytes, or input left after the stream's end, is refused (INVALID_ARGUMENT,
+// naming both sizes). A codec word ("gzip", "zlib", "bzip2") starts the
+// messages.
 Status ReadCompressed(std::istream& in, const std::string& where, Codec codec,
                       const std::string& codec_word, uint64_t skip, uint64_t length,
                       ElementSink* sink);
@@ -125,6 +136,8 @@ Status ReadCompressed(std::istream& in, const std::string& where, Codec codec,
 // the stream is left just past the last value.
 Status ReadAscii(std::istream& in, const std::string& where, size_t count, uint64_t remaining,
                  std::vector<float>* out);
+// Refuses a value after the count read (whitespace may follow).
+Status ExpectAsciiEnd(std::istream& in, const std::string& where, size_t count);
 // Skips count whitespace-separated tokens.
 Status SkipAscii(std::istream& in, const std::string& where, uint64_t count);
 

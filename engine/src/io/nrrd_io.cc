@@ -19,7 +19,7 @@ constexpr uint64_t kMaxDataFiles = 1 << 20;
 
 struct NrrdFields {
   std::string type_name, encoding, endian, sizes_text, spacings_text, directions_text;
-  std::string kinds_text, origin_text, data_file_text;
+  std::string kinds_text, origin_text, data_file_text, space_text, space_dimension_text;
   std::string dimension_text;
   int64_t dimension = -1;
   int64_t byte_skip = 0;
@@ -47,7 +47,8 @@ StatusOr<ElementFormat> ParseNrrdType(const std::string& path, const std::string
   return fmt;
 }
 
-// "(a,b,c)" at the front of *rest, consumed; 1 to 3 components.
+// "(a,b,c)" at the front of *rest, consumed; exactly 3 components (a volume's
+// three axes span 3-D space).
 Status ParseVector(const std::string& bad, std::string_view* rest, std::vector<double>* v) {
   *rest = Trim(*rest);
   if (rest->empty() || rest->front() != '(') {
@@ -55,6 +56,7 @@ Status ParseVector(const std::string& bad, std::string_view* rest, std::vector<d
   }
   const size_t close = rest->find(')');
   if (close == std::string_view::npos) return InvalidArgument(bad + "unbalanced '('");
+  const std::string_view vector = rest->substr(0, close + 1);
   std::string_view inner = rest->substr(1, close - 1);
   rest->remove_prefix(close + 1);
   v->clear();
@@ -69,7 +71,11 @@ Status ParseVector(const std::string& bad, std::string_view* rest, std::vector<d
     if (comma == std::string_view::npos) break;
     inner.remove_prefix(comma + 1);
   }
-  if (v->size() > 3) return InvalidArgument(bad + "vectors must have 1 to 3 components");
+  if (v->size() != 3) {
+    return InvalidArgument(bad + "vector '" + Printable(vector, 40) + "' has " +
+                           std::to_string(v->size()) + (v->size() == 1 ? " component" : " components") +
+                           ": expected 3 (3-D space)");
+  }
   return Status::Ok();
 }
 
@@ -173,6 +179,10 @@ Status ParseHeader(std::ifstream& in, const std::string& path, NrrdFields* f) {
       f->directions_text = value;
     } else if (field == "space origin") {
       f->origin_text = value;
+    } else if (field == "space") {
+      f->space_text = value;
+    } else if (field == "space dimension") {
+      f->space_dimension_text = value;
     } else if (field == "kinds") {
       f->kinds_text = value;
     } else if (field == "endian") {
@@ -200,7 +210,7 @@ Status ParseHeader(std::ifstream& in, const std::string& path, NrrdFields* f) {
       }
     } else if (field == "block size" || field == "blocksize") {
       // Only used by type "block", which is refused.
-    } else if (field == "space" || field == "space dimension" || field == "content" ||
+    } else if (field == "content" ||
                field == "min" || field == "max" || field == "old min" || field == "oldmin" ||
                field == "old max" || field == "oldmax" || field == "number" ||
                field == "sample units" || field == "sampleunits" || field == "thicknesses" ||
@@ -216,6 +226,35 @@ Status ParseHeader(std::ifstream& in, const std::string& path, NrrdFields* f) {
   if (!status.ok()) return status;
   if (!blank_seen && !f->detached) {
     return InvalidArgument(path + ": header never ends: expected a blank line before the data");
+  }
+  return Status::Ok();
+}
+
+// "space" and "space dimension", where given, must name 3-D space (the
+// vectors of "space directions" and "space origin" have 3 components).
+Status CheckSpace(const std::string& path, const NrrdFields& f) {
+  if (!f.space_dimension_text.empty()) {
+    int64_t n = 0;
+    if (!ParseI64(f.space_dimension_text, &n) || n < 1) {
+      return InvalidArgument(path + ": space dimension '" + Printable(f.space_dimension_text) +
+                             "' is not a positive number");
+    }
+    if (n != 3) {
+      return InvalidArgument(path + ": space dimension " + std::to_string(n) +
+                             " unsupported: only volumes in 3-D space are read");
+    }
+  }
+  if (!f.space_text.empty()) {
+    static const char* const k3d[] = {"right-anterior-superior", "ras", "left-anterior-superior",
+                                      "las", "left-posterior-superior", "lps", "scanner-xyz",
+                                      "3d-right-handed", "3d-left-handed"};
+    const std::string space = Lower(f.space_text);
+    if (std::find(std::begin(k3d), std::end(k3d), space) == std::end(k3d)) {
+      return InvalidArgument(path + ": space '" + Printable(f.space_text) +
+                             "' unsupported: expected a 3-D space (right-anterior-superior, "
+                             "left-anterior-superior, left-posterior-superior, scanner-xyz, "
+                             "3D-right-handed, 3D-left-handed or RAS, LAS, LPS)");
+    }
   }
   return Status::Ok();
 }
@@ -303,11 +342,20 @@ Status ReadDataFile(std::ifstream& in, uint64_t file_size, const std::string& wh
     in.seekg(f.byte_skip, std::ios::cur);
   }
   const uint64_t left = BytesLeft(in, file_size);
-  if (ascii) return ReadAscii(in, where, count, left, out);
+  if (ascii) {
+    VOPT_RETURN_IF_ERROR(ReadAscii(in, where, count, left, out));
+    return ExpectAsciiEnd(in, where, count);
+  }
   if (left < data_bytes) {
     return DataLoss(where + ": data truncated: header declares " + std::to_string(count) + " " +
                     fmt.name() + " = " + HumanBytes(data_bytes) + " but only " +
                     HumanBytes(left) + " follow the header and skips");
+  }
+  if (left > data_bytes) {
+    return InvalidArgument(where + ": data longer than declared: header declares " +
+                           std::to_string(count) + " " + fmt.name() + " = " +
+                           HumanBytes(data_bytes) + " but " + HumanBytes(left) +
+                           " follow the header and skips (check sizes and type)");
   }
   ElementSink sink(fmt, count, out);
   return ReadRaw(in, where, &sink);
@@ -349,7 +397,14 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
   size_t voxels = 0;
   VOPT_RETURN_IF_ERROR(CheckDims(path, dims[0], dims[1], dims[2], &voxels));
 
+  VOPT_RETURN_IF_ERROR(CheckSpace(path, f));
   std::array<double, 3> spacing = {1.0, 1.0, 1.0};
+  if (!f.spacings_text.empty() && !f.directions_text.empty()) {
+    return InvalidArgument(path + ": spacings '" + Printable(f.spacings_text) +
+                           "' and space directions '" + Printable(f.directions_text) +
+                           "' both given: give one (each axis' spacing is its direction's "
+                           "length)");
+  }
   if (!f.spacings_text.empty()) {
     const std::vector<std::string> w = SplitWords(f.spacings_text);
     if (w.size() != 3) {

@@ -432,6 +432,7 @@ StatusOr<Volume> ReadVti(const std::string& path, const VolumeReadOptions& optio
     }
     VOPT_RETURN_IF_ERROR(need(word + n, "data"));
     sink.Add(p + word, static_cast<size_t>(n));
+    VOPT_RETURN_IF_ERROR(sink.RangeStatus(what));
     return volume;
   }
   // [blocks][block size][last block size][compressed size of each block].
