@@ -138,6 +138,14 @@ def main():
                             *tok], capture_output=True, text=True, env=dict(os.environ, VOPT_SERVER=address))
         check(p.returncode == 0 and "warning" in p.stderr and "--step" in p.stderr,
               "push to an existing scene with a scene option: pushed, with a warning that it does not apply")
+        # The step after INT64_MAX: refused with a message, not a signed overflow.
+        last = 9223372036854775807
+        out = run("push", a.volume, "--scene", "cli", "--timestep", str(last), "--json", *tok)
+        j = json.loads(out) if out else {}
+        check(j.get("step") == last, "push --timestep INT64_MAX")
+        err = run("push", a.volume, "--scene", "cli", *tok, ok=False)
+        check(err is not None and "last timestep number %d" % last in err and "--timestep" in err,
+              "push after INT64_MAX without --timestep: one-line error asking for --timestep (%s)" % (err or "").strip())
         err = run("eval", a.volume, "--scene", "cli", "--theta", "0", "--phi", "0", *tok, ok=False)
         check(err is not None and "not both" in err, "a FILE and --scene: one-line error")
         err = run("eval", "--scene", "nope", "--theta", "0", "--phi", "0", "--json", *tok, ok=False)
