@@ -43,6 +43,15 @@ class IoTest : public ::testing::Test {
     return path;
   }
 
+  // A file that must be refused INVALID_ARGUMENT with a one-line message
+  // naming it and containing every keyword, control bytes escaped.
+  struct Refusal {
+    const char* file;
+    std::string contents;
+    std::vector<std::string> keywords;
+  };
+  void ExpectRefused(const std::vector<Refusal>& cases) const;
+
   fs::path dir_;
 };
 
@@ -616,19 +625,24 @@ TEST_F(IoTest, VolumeErrors) {
                "directory");
 }
 
+void IoTest::ExpectRefused(const std::vector<Refusal>& cases) const {
+  for (const Refusal& c : cases) {
+    SCOPED_TRACE(c.file);
+    const std::string path = Write(c.file, c.contents);
+    const Status s = ReadVolume(path).status();
+    for (const std::string& k : c.keywords) EXPECT_ERROR(s, StatusCode::kInvalidArgument, path, k);
+    for (char ch : s.message()) EXPECT_GE(static_cast<unsigned char>(ch), 0x20) << s.message();
+  }
+}
+
 // Review finding: gzip NRRD with twice the declared data was accepted
 // silently. Every encoding now refuses data past the declared size, naming
 // both sizes.
 TEST_F(IoTest, NrrdDataLongerThanDeclaredIsRefused) {
   const std::string u8 = "type: uchar\ndimension: 3\nsizes: 2 2 2\n";
   const std::string twice(16, '\x05');
-  struct Case {
-    const char* file;
-    std::string contents;
-    std::vector<std::string> keywords;
-  };
   const std::string big = "type: uchar\ndimension: 3\nsizes: 128 128 64\nencoding: gzip\n";
-  const std::vector<Case> cases = {
+  ExpectRefused({
       {"gz2x.nrrd", NrrdHeader(u8 + "encoding: gzip\n") + Gzip(twice),
        {"gzip data longer than declared", "expected 8 bytes", "holds 16 bytes"}},
       // Twice a declared size of one chunk and more: inflated past the old
@@ -646,14 +660,7 @@ TEST_F(IoTest, NrrdDataLongerThanDeclaredIsRefused) {
        {"data longer than declared", "8 u8 = 8 bytes", "12 bytes follow"}},
       {"ascii9.nrrd", NrrdHeader(u8 + "encoding: ascii\n") + "1 2 3 4 5 6 7 8 9\n",
        {"more ascii values than declared", "declares 8", "'9'"}},
-  };
-  for (const Case& c : cases) {
-    SCOPED_TRACE(c.file);
-    const std::string path = Write(c.file, c.contents);
-    const Status s = ReadVolume(path).status();
-    for (const std::string& k : c.keywords) EXPECT_ERROR(s, StatusCode::kInvalidArgument, path, k);
-    EXPECT_EQ(s.message().find('\n'), std::string::npos) << s.message();
-  }
+  });
   // Detached raw data: the data file is named.
   Write("d.raw", twice);
   const std::string nhdr = Write("d.nhdr", "NRRD0004\n" + u8 + "encoding: raw\ndata file: d.raw\n");
@@ -673,38 +680,26 @@ TEST_F(IoTest, NrrdDataLongerThanDeclaredIsRefused) {
 TEST_F(IoTest, NrrdMalformedSpaceDirectionsAreRefused) {
   const std::string u8 = "type: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n";
   const std::string eight(8, '\x01');
-  struct Case {
-    const char* file;
-    std::string fields;
-    std::vector<std::string> keywords;
-  };
-  const std::vector<Case> cases = {
-      {"two.nrrd", "space directions: (1,0,0) (0,1) (0,0,1)\n",
+  const auto file = [&](const std::string& fields) { return NrrdHeader(u8 + fields) + eight; };
+  ExpectRefused({
+      {"two.nrrd", file("space directions: (1,0,0) (0,1) (0,0,1)\n"),
        {"space directions '(1,0,0) (0,1) (0,0,1)'", "vector '(0,1)' has 2 components", "expected 3"}},
-      {"one.nrrd", "space directions: (1) (1) (1)\n",
+      {"one.nrrd", file("space directions: (1) (1) (1)\n"),
        {"space directions '(1) (1) (1)'", "vector '(1)' has 1 component"}},
-      {"four.nrrd", "space directions: (1,0,0,0) (0,1,0,0) (0,0,1,0)\n",
+      {"four.nrrd", file("space directions: (1,0,0,0) (0,1,0,0) (0,0,1,0)\n"),
        {"vector '(1,0,0,0)' has 4 components"}},
-      {"ctl.nrrd", "space directions: (1,0,0) (0,1,0) (0,0,1)\x1b[31m\n",
+      {"ctl.nrrd", file("space directions: (1,0,0) (0,1,0) (0,0,1)\x1b[31m\n"),
        {"space directions '(1,0,0) (0,1,0) (0,0,1)\\x1b[31m'", "exactly 3 vectors"}},
-      {"both.nrrd", "spacings: 1 1 1\nspace directions: garbage\n",
+      {"both.nrrd", file("spacings: 1 1 1\nspace directions: garbage\n"),
        {"spacings '1 1 1' and space directions 'garbage' both given"}},
-      {"sdim.nrrd", "space dimension: 2\nspace directions: (1,0) (0,1) (1,1)\n",
+      {"sdim.nrrd", file("space dimension: 2\nspace directions: (1,0) (0,1) (1,1)\n"),
        {"space dimension 2 unsupported"}},
-      {"sdimx.nrrd", "space dimension: three\n", {"space dimension 'three'"}},
-      {"space.nrrd", "space: left-posterior-superior-time\n",
+      {"sdimx.nrrd", file("space dimension: three\n"), {"space dimension 'three'"}},
+      {"space.nrrd", file("space: left-posterior-superior-time\n"),
        {"space 'left-posterior-superior-time' unsupported", "3-D space"}},
-      {"origin2.nrrd", "space origin: (1,2)\n",
+      {"origin2.nrrd", file("space origin: (1,2)\n"),
        {"space origin '(1,2)'", "vector '(1,2)' has 2 components"}},
-  };
-  for (const Case& c : cases) {
-    SCOPED_TRACE(c.file);
-    const std::string path = Write(c.file, NrrdHeader(u8 + c.fields) + eight);
-    const Status s = ReadVolume(path).status();
-    for (const std::string& k : c.keywords) EXPECT_ERROR(s, StatusCode::kInvalidArgument, path, k);
-    EXPECT_EQ(s.message().find('\n'), std::string::npos) << s.message();
-    for (char ch : s.message()) EXPECT_GE(static_cast<unsigned char>(ch), 0x20) << s.message();
-  }
+  });
   // What ITK and Slicer write reads.
   StatusOr<Volume> v = ReadVolume(Write(
       "lps.nrrd", NrrdHeader(u8 + "space: LPS\nspace directions: (2,0,0)(0,3,0) (0,0,4)\n"
