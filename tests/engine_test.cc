@@ -376,6 +376,13 @@ TEST(CpuEngine, ValidationMessages) {
   shortv.nx = shortv.ny = shortv.nz = 4;
   shortv.data.resize(10);
   EXPECT_FALSE(e->Upload(shortv, NanPolicy::kReject).ok());
+  // A voxel count past 2^64 is named, not just "overflows".
+  Volume huge;
+  huge.nx = huge.ny = huge.nz = 1 << 30;
+  r = e->Upload(huge, NanPolicy::kReject);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().message(), "volume dims 1073741824x1073741824x1073741824 invalid: the voxel "
+                                  "count 1237940039285380274899124224 overflows 64 bits");
 
   auto v = e->Upload(testing::MakeBlobs(8), NanPolicy::kReject).value();
   ViewConfig c = SmallConfig();

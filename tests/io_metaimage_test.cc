@@ -62,6 +62,9 @@ TEST_F(FormatsTest, MetaImageRefusals) {
        StatusCode::kDataLoss, "zlib data truncated"},
       {Edited("raw.mha", "DimSize = 8 6 5", "DimSize = 8 6 50"), StatusCode::kDataLoss,
        "truncated"},
+      // A zlib stream holding more than DimSize declares (it was read silently).
+      {Edited("zlib.mha", "DimSize = 8 6 5", "DimSize = 8 6 4"), StatusCode::kInvalidArgument,
+       "zlib data longer than declared: expected 768 bytes of f32 data but the stream holds 960 bytes"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.path);

@@ -773,6 +773,13 @@ TEST_F(IoTest, WriteNrrdErrors) {
   v.data.pop_back();
   const std::string path = Path("w.nrrd");
   EXPECT_ERROR(WriteNrrd(path, v, false), StatusCode::kInvalidArgument, path, "samples");
+  // Dims whose product wraps to 0 at 2^64 with no data: refused naming the
+  // count (a header without data was written).
+  Volume wrap;
+  wrap.nx = wrap.ny = 1 << 30;
+  wrap.nz = 16;
+  EXPECT_ERROR(WriteNrrd(path, wrap, false), StatusCode::kInvalidArgument, path,
+               "the voxel count 18446744073709551616 overflows 64 bits");
   const std::string nodir = Path("no/such/dir/w.nrrd");
   EXPECT_ERROR(WriteNrrd(nodir, TestVolume(), false), StatusCode::kNotFound, nodir, "writing");
 }

@@ -46,7 +46,13 @@ Status ValidateVolume(const Volume& v, NanPolicy nan_policy) {
   size_t count = 0;
   if (__builtin_mul_overflow(static_cast<size_t>(v.nx), static_cast<size_t>(v.ny), &count) ||
       __builtin_mul_overflow(count, static_cast<size_t>(v.nz), &count)) {
-    return InvalidArgument("volume dims " + Dims(v) + " invalid: voxel count overflows");
+    // Named in full: three int dims multiply to at most 93 bits.
+    std::string n;
+    for (unsigned __int128 x = static_cast<unsigned __int128>(v.nx) * v.ny * v.nz; x != 0; x /= 10) {
+      n.insert(n.begin(), static_cast<char>('0' + static_cast<int>(x % 10)));
+    }
+    return InvalidArgument("volume dims " + Dims(v) + " invalid: the voxel count " + n +
+                           " overflows 64 bits");
   }
   if (v.data.size() != count) {
     return InvalidArgument("volume dims " + Dims(v) + " need " + std::to_string(count) +

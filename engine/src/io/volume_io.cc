@@ -88,7 +88,7 @@ Status CheckFloatRange(const void* src, DataType t, size_t count, int nx, int ny
     std::memcpy(&x, s + idx * sizeof(double), sizeof(double));
     if (std::isfinite(x) && std::fabs(x) > kMax) {
       const size_t i = idx % nx, j = (idx / nx) % ny, k = idx / (static_cast<size_t>(nx) * ny);
-      char buf[160];
+      char buf[256];
       std::snprintf(buf, sizeof buf,
                     "volume value at node (%zu,%zu,%zu) is %.17g: exceeds float's range (magnitude at most %.9g)",
                     i, j, k, x, kMax);
@@ -195,9 +195,13 @@ Status WriteNrrd(const std::string& path, const Volume& volume, bool gzip) {
                            std::to_string(volume.ny) + "x" + std::to_string(volume.nz) +
                            " invalid: every dimension must be >= 2");
   }
-  if (volume.data.size() != volume.voxel_count()) {
+  size_t voxels = 0;
+  VOPT_RETURN_IF_ERROR(CheckDims(path, static_cast<uint64_t>(volume.nx),
+                                 static_cast<uint64_t>(volume.ny), static_cast<uint64_t>(volume.nz),
+                                 &voxels));
+  if (volume.data.size() != voxels) {
     return InvalidArgument(path + ": volume has " + std::to_string(volume.data.size()) +
-                           " samples but its dims need " + std::to_string(volume.voxel_count()));
+                           " samples but its dims need " + std::to_string(voxels));
   }
   VOPT_RETURN_IF_ERROR(CheckSpacing(path, {volume.sx, volume.sy, volume.sz}));
   VOPT_RETURN_IF_ERROR(CheckOrigin(path, {volume.ox, volume.oy, volume.oz}));
