@@ -274,7 +274,8 @@ def test_evaluate_bad_poses(poses, match):
 
 def test_best_view(client, scene):
     client.push(scene, blobs(), 2)
-    b = client.best_view(scene)
+    # Without warm start: the global search's answer, the best of its views.
+    b = client.best_view(scene, warm_start=False)
     assert isinstance(b, vopt.Pose) and b.step == 2 and b.mi_bits == b.best.mi_bits > 0
     assert b.scan_evaluations == 8 and 0 < b.evaluations <= 8 + 12 and len(b.views) == b.evaluations
     assert b.effective_options["max_evals"] == 12 and b.effective_options["coarse_views"] == 8
