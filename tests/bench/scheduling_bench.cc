@@ -4,7 +4,8 @@
 //    A's batches (the map's engine time over its batches).
 // 2. An explicit BestView right after a push to a watched scene (whose
 //    automatic search is then queued): wall time (submit to answer) against
-//    the query's own engine time; target <= 1.2x.
+//    the query's own engine time; target <= 1.2x. Also the same query on a
+//    scene with no automatic search (its wall: the delay the search adds).
 // Medians of --repeats runs.
 //
 //   scheduling_bench [--engine cpu|cuda] [--size 128] [--image 128] [--repeats 5]
@@ -123,28 +124,41 @@ int main(int argc, char** argv) {
               "%.2f ms, longest %.2f ms; target solo + one turn = %.2f ms (longest turn): %s\n",
               s, l, per_turn, b, w, s + w, l <= s + w ? "met" : "MISSED");
 
-  // 2. BestView right after a push to a watched scene.
+  // 2. BestView right after a push to a watched scene, and the same on a
+  // scene with no automatic search (what the query costs with nothing to
+  // preempt: it then does the new timestep's first-use work itself).
   auto sink = std::make_shared<NullSink>();
   if (!core.Watch("A", sink, false).ok()) return 1;
-  std::vector<double> ratio, wall_ms, engine_ms;
+  core::SceneSettings quiet = Settings(img);
+  quiet.auto_search = core::AutoSearch::kNever;
+  if (!core.CreateScene("C", quiet).ok()) return 1;
+  std::vector<double> ratio, wall_ms, engine_ms, alone_wall, alone_engine;
   for (int r = 0; r < repeats; ++r) {
     core::TimestepMeta m;
     m.step = 100 + r;
-    engine::Volume v = testing::MakeOrbitingBlobs(size, r);
-    if (!core::LandNow(core, "A", v, m).ok()) return 1;
-    core::BestViewQuery q;
-    q.warm_start = false;
-    const auto t0 = Clock::now();
-    auto rep = core::BestViewNow(core, "A", q);
-    const double wall = Ms(t0, Clock::now());
-    if (!rep.ok()) return 1;
-    wall_ms.push_back(wall);
-    engine_ms.push_back(rep->engine_ms);
-    ratio.push_back(wall / rep->engine_ms);
-    core.WaitIdle(std::chrono::seconds(600));  // the automatic search, resumed after it
+    for (const char* name : {"A", "C"}) {
+      engine::Volume v = testing::MakeOrbitingBlobs(size, r);
+      if (!core::LandNow(core, name, v, m).ok()) return 1;
+      core::BestViewQuery q;
+      q.warm_start = false;
+      const auto t0 = Clock::now();
+      auto rep = core::BestViewNow(core, name, q);
+      const double wall = Ms(t0, Clock::now());
+      if (!rep.ok()) return 1;
+      if (name[0] == 'A') {
+        wall_ms.push_back(wall);
+        engine_ms.push_back(rep->engine_ms);
+        ratio.push_back(wall / rep->engine_ms);
+      } else {
+        alone_wall.push_back(wall);
+        alone_engine.push_back(rep->engine_ms);
+      }
+      core.WaitIdle(std::chrono::seconds(600));  // the automatic search, resumed after it
+    }
   }
   std::printf("BestView right after a push (watched scene, automatic search queued): wall %.1f ms, engine %.1f ms, "
-              "ratio %.3f (target <= 1.2: %s)\n",
-              Median(wall_ms), Median(engine_ms), Median(ratio), Median(ratio) <= 1.2 ? "met" : "MISSED");
+              "ratio %.3f (target <= 1.2: %s); with no automatic search: wall %.1f ms, engine %.1f ms (delay %+.1f ms)\n",
+              Median(wall_ms), Median(engine_ms), Median(ratio), Median(ratio) <= 1.2 ? "met" : "MISSED",
+              Median(alone_wall), Median(alone_engine), Median(wall_ms) - Median(alone_wall));
   return 0;
 }
