@@ -864,5 +864,49 @@ TEST_F(IoTest, PngErrors) {
   EXPECT_ERROR(WritePng(nodir, TestImage(2, 2)), StatusCode::kNotFound, nodir, "writing");
 }
 
+// Every reader's message quotes file bytes escaped: ESC, CR, VT, DEL and TAB
+// spliced in at each offset of every seed file's first 256 bytes (TF JSON:
+// the same as \u escapes, first 1000 bytes) never reach the message raw
+// (they would drive the terminal that prints it).
+bool HasControlBytes(const std::string& m) {
+  for (unsigned char c : m) {
+    if (c < 0x20 || c == 0x7f) return true;
+  }
+  return false;
+}
+
+TEST_F(IoTest, ControlBytesInFilesEscapedInMessages) {
+  const std::string splice = "\x1b[31m\r\x0b\x7f\t";
+  // In JSON the same bytes as escapes, which decode inside strings (keys,
+  // names, colour spaces).
+  const std::string json_splice = R"(\u001b[31m\r\u000b\u007f)";
+  int refusals = 0;
+  for (const char* format : {"nrrd", "vtk_legacy", "vti", "metaimage", "tf"}) {
+    const fs::path seeds = fs::path(VOPT_FUZZ_CORPUS_DIR) / format;
+    ASSERT_TRUE(fs::is_directory(seeds)) << seeds;
+    for (const auto& entry : fs::directory_iterator(seeds)) {
+      std::ifstream in(entry.path(), std::ios::binary);
+      const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      const std::string name = entry.path().filename().string();
+      const bool tf = std::string(format) == "tf";
+      const size_t end = std::min<size_t>(bytes.size(), tf ? 1000 : 256);
+      for (size_t at = 0; at <= end; ++at) {
+        const std::string mutated = bytes.substr(0, at) + (tf ? json_splice : splice) + bytes.substr(at);
+        const Status s = tf ? LoadTransferFunctionJson(mutated, name).status() : ReadVolume(Write(name, mutated)).status();
+        if (s.ok()) continue;
+        ++refusals;
+        ASSERT_FALSE(HasControlBytes(s.message())) << format << "/" << name << " at " << at << ": " << s.message();
+      }
+    }
+  }
+  EXPECT_GT(refusals, 1000);
+  // Names the caller gives (a preset, an array) are quoted the same way.
+  const std::string tf = Write("tf.json", R"([{"Name": "a", "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]}])");
+  auto preset = LoadTransferFunction(tf, "b\x1b]0;x\a");
+  ASSERT_FALSE(preset.ok());
+  EXPECT_FALSE(HasControlBytes(preset.status().message())) << preset.status().message();
+  EXPECT_NE(preset.status().message().find("\\x1b"), std::string::npos) << preset.status().message();
+}
+
 }  // namespace
 }  // namespace vopt::engine

@@ -1,4 +1,5 @@
 #include "output.h"
+#include "vopt/engine/number_text.h"
 
 #include <unistd.h>
 
@@ -14,21 +15,17 @@ double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// One line: newlines and other control characters of a message are escaped.
+// One line: newlines as "; ", other control characters escaped.
 std::string OneLine(const std::string& s) {
-  std::string out;
-  for (unsigned char c : s) {
+  std::string lines;
+  for (char c : s) {
     if (c == '\n') {
-      out += "; ";
-    } else if (c < 0x20 || c == 0x7f) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\x%02x", c);
-      out += b;
+      lines += "; ";
     } else {
-      out += static_cast<char>(c);
+      lines += c;
     }
   }
-  return out;
+  return engine::WithoutControlBytes(lines);
 }
 
 }  // namespace

@@ -20,7 +20,7 @@ engine::StatusOr<AutoSearch> ParseAutoSearch(const std::string& s, const std::st
   if (s == "watched") return AutoSearch::kWhenWatched;
   if (s == "always") return AutoSearch::kAlways;
   if (s == "never") return AutoSearch::kNever;
-  return engine::InvalidArgument(field + " '" + s + "' invalid: expected watched, always or never");
+  return engine::InvalidArgument(field + " '" + engine::Printable(s) + "' invalid: expected watched, always or never");
 }
 
 SceneSettings DefaultSceneSettings() {

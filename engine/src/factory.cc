@@ -1,5 +1,6 @@
 // The only source that knows whether CUDA was compiled in.
 #include "cpu/cpu_engine.h"
+#include "vopt/engine/number_text.h"
 #include "vopt/engine/engine.h"
 #ifdef VOPT_HAVE_CUDA
 #include "cuda/cuda_engine.h"
@@ -20,7 +21,7 @@ StatusOr<EngineKind> ParseEngineKind(const std::string& s) {
   if (s == "auto") return EngineKind::kAuto;
   if (s == "cpu") return EngineKind::kCpu;
   if (s == "cuda") return EngineKind::kCuda;
-  return InvalidArgument("engine '" + s + "' unknown: expected auto, cpu or cuda");
+  return InvalidArgument("engine '" + Printable(s) + "' unknown: expected auto, cpu or cuda");
 }
 
 bool CudaCompiledIn() {

@@ -1,4 +1,5 @@
 #include "vopt/engine/presets.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::engine {
 
@@ -60,7 +61,7 @@ StatusOr<Preset> FindPreset(const std::string& name) {
     if (p.name == name) return p;
     names += (names.empty() ? "" : ", ") + p.name;
   }
-  return InvalidArgument("preset '" + name + "' unknown: expected " + names);
+  return InvalidArgument("preset '" + Printable(name) + "' unknown: expected " + names);
 }
 
 void ApplyPreset(const Preset& p, ViewConfig* c) {

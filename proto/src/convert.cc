@@ -439,13 +439,13 @@ pb::DataType ToProto(engine::DataType t) {
 Status CheckSceneName(const std::string& name, const std::string& field) {
   if (name.empty()) return InvalidArgument(field + " is empty: a scene name is required");
   if (name.size() > 128) {
-    return InvalidArgument(field + " '" + name.substr(0, 32) + "...' invalid: longer than 128 characters");
+    return InvalidArgument(field + " '" + engine::Printable(name, 32) + "' invalid: longer than 128 characters");
   }
   for (char ch : name) {
     const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
                     ch == '.' || ch == '_' || ch == '-';
     if (!ok) {
-      return InvalidArgument(field + " '" + name + "' invalid: use letters, digits, '.', '_' and '-'");
+      return InvalidArgument(field + " '" + engine::Printable(name) + "' invalid: use letters, digits, '.', '_' and '-'");
     }
   }
   return Status::Ok();

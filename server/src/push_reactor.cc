@@ -6,6 +6,7 @@
 #include "core_convert.h"
 #include "service.h"
 #include "status_map.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::server {
 
@@ -64,7 +65,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   void Fail(const Status& s) {
     staged_.reset();  // frees the buffer now
     ++svc_->stats_.pushes_failed;
-    spdlog::warn("event=push_failed code={} message=\"{}\"", engine::StatusCodeName(s.code()), s.message());
+    spdlog::warn("event=push_failed code={} message=\"{}\"", engine::StatusCodeName(s.code()), engine::WithoutControlBytes(s.message()));
     Finish(ToGrpcStatus(s));
   }
 

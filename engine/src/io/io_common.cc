@@ -94,26 +94,6 @@ std::string DimsString(uint64_t nx, uint64_t ny, uint64_t nz) {
 
 std::string HumanBytes(uint64_t n) { return std::to_string(n) + " bytes"; }
 
-std::string Printable(std::string_view s, size_t max_chars) {
-  std::string out;
-  for (size_t i = 0; i < s.size(); ++i) {
-    if (out.size() >= max_chars) {
-      out += "...";
-      break;
-    }
-    const auto c = static_cast<unsigned char>(s[i]);
-    if (c < 0x20 || c >= 0x7f) {
-      static const char* kHex = "0123456789abcdef";
-      out += "\\x";
-      out.push_back(kHex[c >> 4]);
-      out.push_back(kHex[c & 15]);
-    } else {
-      out.push_back(static_cast<char>(c));
-    }
-  }
-  return out;
-}
-
 std::string QuotedList(const std::vector<std::string>& names) {
   if (names.empty()) return "none";
   std::string out;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "vopt/engine/io.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::engine::io_detail {
 
@@ -41,9 +42,9 @@ bool ParseDouble(std::string_view s, double* out);
 std::string FormatDouble(double v);  // 9 significant digits
 std::string DimsString(uint64_t nx, uint64_t ny, uint64_t nz);
 std::string HumanBytes(uint64_t n);
-// Text from a file made safe for a one-line message: control and non-ASCII
-// bytes as \xNN, at most max_chars characters (then "...").
-std::string Printable(std::string_view s, size_t max_chars = 80);
+// Text from a file made safe for a one-line message: engine::Printable
+// (vopt/engine/number_text.h).
+using engine::Printable;
 // "'a', 'b', 'c'" (names escaped with Printable), or "none".
 std::string QuotedList(const std::vector<std::string>& names);
 

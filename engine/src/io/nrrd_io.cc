@@ -401,7 +401,7 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
                          "' unsupported: expected raw, gzip, bzip2 or ascii");
   }
   if (f.byte_skip == -1 && f.encoding != "raw") {
-    return InvalidArgument(path + ": byte skip -1 with encoding '" + f.encoding +
+    return InvalidArgument(path + ": byte skip -1 with encoding '" + Printable(f.encoding) +
                            "' unsupported: -1 (the data end the file) needs raw encoding");
   }
   if (!ascii && fmt.size() > 1) {

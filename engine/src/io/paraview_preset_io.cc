@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "io/colour_space.h"
+#include "vopt/engine/number_text.h"
 #include "io/tf_json.h"
 #include "vopt/engine/io.h"
 
@@ -30,7 +31,7 @@ std::string Lower(const std::string& s) {
   return out;
 }
 
-std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
+std::string Quoted(const std::string& s) { return "\"" + Printable(s) + "\""; }
 
 struct Knot {
   double x;

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "io/tf_json.h"
+#include "vopt/engine/number_text.h"
 #include "vopt/engine/io.h"
 
 namespace vopt::engine {
@@ -134,7 +135,7 @@ StatusOr<TransferFunctionSpec> ParseProjectFormat(const json& root, const std::s
     const std::string& key = it.key();
     if (key != "table_size" && key != "density" && key != "points" && key != "name" &&
         key != "description" && key != "comment") {
-      return InvalidArgument(source + ": unknown key '" + key +
+      return InvalidArgument(source + ": unknown key '" + Printable(key) +
                              "': expected table_size, density, points (and optionally name, "
                              "description, comment)");
     }
@@ -180,7 +181,7 @@ StatusOr<TransferFunctionSpec> ParseProjectFormat(const json& root, const std::s
     }
     for (auto it = p.begin(); it != p.end(); ++it) {
       if (it.key() != "x" && it.key() != "rgba") {
-        return InvalidArgument(source + ": " + where + " has unknown key '" + it.key() +
+        return InvalidArgument(source + ": " + where + " has unknown key '" + Printable(it.key()) +
                                "': expected x and rgba");
       }
     }
@@ -226,7 +227,7 @@ StatusOr<LoadedTransferFunction> LoadTransferFunctionJson(const std::string& tex
   }
   if (paraview::LooksLikePreset(root)) return paraview::LoadPreset(root, source_name, preset_name);
   if (!preset_name.empty()) {
-    return InvalidArgument(source_name + ": preset \"" + preset_name +
+    return InvalidArgument(source_name + ": preset \"" + Printable(preset_name) +
                            "\" asked for, but the file is in the project's format (points), "
                            "which holds one transfer function and no named presets");
   }

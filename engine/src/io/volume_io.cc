@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "io/io_detail.h"
+#include "vopt/engine/number_text.h"
 #include "vopt/engine/io.h"
 
 namespace vopt::engine {
@@ -42,7 +43,7 @@ StatusOr<DataType> ParseDataType(const std::string& name) {
   }
   if (n == "f32" || n == "float" || n == "float32") return DataType::kF32;
   if (n == "f64" || n == "double" || n == "float64") return DataType::kF64;
-  return InvalidArgument("data type '" + name +
+  return InvalidArgument("data type '" + Printable(name) +
                          "' unknown: expected u8, u16, i16, i32, f32 or f64");
 }
 
