@@ -4,7 +4,9 @@ find_package(gRPC CONFIG REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
 
 add_library(vopt_server_lib
+  src/auth.cc
   src/core_convert.cc
+  src/health.cc
   src/metrics.cc
   src/push_reactor.cc
   src/reflection_v1.cc
@@ -16,7 +18,7 @@ target_include_directories(vopt_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
                                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(vopt_server_lib
   PUBLIC vopt_core vopt_engine gRPC::grpc++
-  PRIVATE vopt_wire vopt_io gRPC::grpc++_reflection prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog
+  PRIVATE vopt_wire vopt_io prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog
           Threads::Threads)
 target_compile_options(vopt_server_lib PRIVATE -Wall -Wextra)
 

@@ -517,4 +517,70 @@ TEST(ReflectionV1Test, ListServicesAndFileContainingSymbol) {
   server->Drain();
 }
 
+// One list_services over `method` (v1 or v1alpha: the same messages on the
+// wire), with `token` unless empty: the services listed, or the status the
+// stream ended with.
+struct Listed {
+  grpc::Status status;
+  std::set<std::string> services;
+};
+
+Listed ListServices(const std::shared_ptr<grpc::Channel>& ch, const char* method, const std::string& token) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+  if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
+  auto stream = std::unique_ptr<grpc::ClientReaderWriter<rpb::ServerReflectionRequest, rpb::ServerReflectionResponse>>(
+      grpc::internal::ClientReaderWriterFactory<rpb::ServerReflectionRequest, rpb::ServerReflectionResponse>::Create(
+          ch.get(), grpc::internal::RpcMethod(method, grpc::internal::RpcMethod::BIDI_STREAMING), &ctx));
+  rpb::ServerReflectionRequest req;
+  req.set_list_services("");
+  Listed out;
+  rpb::ServerReflectionResponse resp;
+  if (stream->Write(req) && stream->Read(&resp)) {
+    for (const auto& s : resp.list_services_response().service()) out.services.insert(s.name());
+  }
+  stream->WritesDone();
+  out.status = stream->Finish();
+  return out;
+}
+
+constexpr const char* kReflectV1 = "/grpc.reflection.v1.ServerReflection/ServerReflectionInfo";
+constexpr const char* kReflectV1Alpha = "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo";
+
+TEST(ReflectionV1Test, BothVersionsListWithoutTokenConfigured) {
+  ServerOptions o = MetricsOptions();
+  o.metrics_listen.clear();
+  auto started = Server::Start(o);
+  ASSERT_TRUE(started.ok());
+  auto ch = grpc::CreateChannel((*started)->address(), grpc::InsecureChannelCredentials());
+  for (const char* method : {kReflectV1, kReflectV1Alpha}) {
+    const Listed l = ListServices(ch, method, "");
+    EXPECT_TRUE(l.status.ok()) << method << ": " << l.status.error_message();
+    EXPECT_TRUE(l.services.count("vopt.v1.ViewOptimiser")) << method;
+    EXPECT_TRUE(l.services.count("grpc.reflection.v1alpha.ServerReflection")) << method;
+  }
+  (*started)->Drain();
+}
+
+TEST(ReflectionV1Test, NeedsTheTokenWhenOneIsSet) {
+  ServerOptions o = MetricsOptions();
+  o.metrics_listen.clear();
+  o.auth_token = "reflect-s3cret";
+  auto started = Server::Start(o);
+  ASSERT_TRUE(started.ok());
+  auto ch = grpc::CreateChannel((*started)->address(), grpc::InsecureChannelCredentials());
+  for (const char* method : {kReflectV1, kReflectV1Alpha}) {
+    const Listed none = ListServices(ch, method, "");
+    EXPECT_EQ(none.status.error_code(), grpc::StatusCode::UNAUTHENTICATED) << method;
+    EXPECT_TRUE(none.services.empty()) << method;  // nothing listed before the refusal
+    const Listed wrong = ListServices(ch, method, "reflect-s3creX");
+    EXPECT_EQ(wrong.status.error_code(), grpc::StatusCode::UNAUTHENTICATED) << method;
+    EXPECT_EQ(wrong.status.error_message().find("reflect-s3cre"), std::string::npos);  // never echoed
+    const Listed right = ListServices(ch, method, "reflect-s3cret");
+    EXPECT_TRUE(right.status.ok()) << method << ": " << right.status.error_message();
+    EXPECT_TRUE(right.services.count("vopt.v1.ViewOptimiser")) << method;
+  }
+  (*started)->Drain();
+}
+
 }  // namespace

@@ -3,6 +3,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
@@ -978,6 +979,94 @@ TEST(ServiceTest, TokenEnforced) {
   EXPECT_TRUE(none->CheckHealth().ok());  // probes need no token
 }
 
+// A health call with `token` (none when empty): Check's status and, OK, the
+// serving status.
+std::pair<grpc::Status, int> CheckHealthRaw(const Server& server, const std::string& token,
+                                            const std::string& service = "") {
+  auto stub = grpc::health::v1::Health::NewStub(grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+  if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
+  grpc::health::v1::HealthCheckRequest req;
+  req.set_service(service);
+  grpc::health::v1::HealthCheckResponse resp;
+  grpc::Status s = stub->Check(&ctx, req, &resp);
+  return {s, static_cast<int>(resp.status())};
+}
+
+TEST(ServiceTest, HealthOpenByDefaultWithToken) {
+  ServerOptions o = LoopbackOptions();
+  o.auth_token = "s3cret-token";
+  auto server = StartServer(o);
+  const auto [status, serving] = CheckHealthRaw(*server, "");
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(serving, grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_TRUE(CheckHealthRaw(*server, "", "vopt.v1.ViewOptimiser").first.ok());
+}
+
+TEST(ServiceTest, HealthBehindTokenWithoutOpenHealth) {
+  ServerOptions o = LoopbackOptions();
+  o.auth_token = "s3cret-token";
+  o.open_health = false;
+  auto server = StartServer(o);
+  EXPECT_EQ(CheckHealthRaw(*server, "").first.error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(CheckHealthRaw(*server, "wrong").first.error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  auto [status, serving] = CheckHealthRaw(*server, "s3cret-token");
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(serving, grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_TRUE(CheckHealthRaw(*server, "s3cret-token", "vopt.v1.ViewOptimiser").first.ok());
+  EXPECT_EQ(CheckHealthRaw(*server, "s3cret-token", "no.Such").first.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_TRUE(Connect(*server, "s3cret-token")->CheckHealth().ok());  // the client library sends its token
+  EXPECT_FALSE(Connect(*server, "")->CheckHealth().ok());
+
+  // Watch: refused without the token; with it, SERVING then NOT_SERVING on
+  // drain, then the stream ends.
+  auto stub = grpc::health::v1::Health::NewStub(grpc::CreateChannel(server->address(), grpc::InsecureChannelCredentials()));
+  grpc::health::v1::HealthCheckRequest req;
+  grpc::health::v1::HealthCheckResponse resp;
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+    auto w = stub->Watch(&ctx, req);
+    EXPECT_FALSE(w->Read(&resp));
+    EXPECT_EQ(w->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  }
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 20s);
+  ctx.AddMetadata("authorization", "Bearer s3cret-token");
+  auto w = stub->Watch(&ctx, req);
+  ASSERT_TRUE(w->Read(&resp));
+  EXPECT_EQ(resp.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  std::thread drain([&] { server->Drain(); });
+  std::vector<int> seen;
+  while (w->Read(&resp)) seen.push_back(resp.status());
+  drain.join();
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.front(), grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+  EXPECT_NE(w->Finish().error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);  // ended by the drain
+}
+
+TEST(ServiceTest, ControlBytesInNamesEscaped) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  auto raw = [](const std::string& m) {
+    return std::any_of(m.begin(), m.end(), [](char ch) {
+      const auto u = static_cast<unsigned char>(ch);
+      return u < 0x20 || u == 0x7f;
+    });
+  };
+  for (const std::string name : {std::string("a\x1b[2Jb\r\x0b"), std::string(200, '\x1b')}) {
+    auto created = c->CreateScene(name, SmallScene());
+    ASSERT_FALSE(created.ok());
+    EXPECT_EQ(created.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_FALSE(raw(created.status().message())) << created.status().message();
+    EXPECT_NE(created.status().message().find("\\x1b"), std::string::npos) << created.status().message();
+    auto got = c->GetScene(name);
+    ASSERT_FALSE(got.ok());
+    EXPECT_FALSE(raw(got.status().message())) << got.status().message();
+  }
+}
+
 TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
   auto server = StartServer();
   auto c = Connect(*server);
@@ -1011,37 +1100,147 @@ TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
   EXPECT_EQ(c->GetScene("async")->current.step, 13);
 }
 
-TEST(ServiceTest, Tls) {
-  const auto dir = std::filesystem::temp_directory_path() / ("vopt_tls_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string cert = (dir / "cert.pem").string(), key = (dir / "key.pem").string();
-  const std::string cmd = "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
-                          "-addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " + key + " -out " + cert +
-                          " > /dev/null 2>&1";
-  if (std::system(cmd.c_str()) != 0) GTEST_SKIP() << "openssl not available";
-  auto slurp = [](const std::string& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
+// Certificates made at run time with the openssl CLI in a fresh directory:
+// ca (a CA), server (signed by ca, for localhost and 127.0.0.1), client
+// (signed by ca), other-ca and other-client (signed by other-ca). Each as
+// NAME.pem and NAME.key. Empty when openssl is missing.
+struct TestCerts {
+  std::filesystem::path dir;
+  std::string Pem(const std::string& name) const { return (dir / (name + ".pem")).string(); }
+  std::string Key(const std::string& name) const { return (dir / (name + ".key")).string(); }
+  ~TestCerts() {
+    if (!dir.empty()) std::filesystem::remove_all(dir);
+  }
+};
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::unique_ptr<TestCerts> MakeTestCerts() {
+  auto certs = std::make_unique<TestCerts>();
+  certs->dir = std::filesystem::temp_directory_path() / ("vopt_tls_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(certs->dir);
+  const std::string d = certs->dir.string() + "/";
+  {
+    std::ofstream ext(d + "server.ext");
+    ext << "subjectAltName=DNS:localhost,IP:127.0.0.1\n";
+  }
+  const std::string q = " > /dev/null 2>&1";
+  const std::string ec = " -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes";
+  auto ca = [&](const std::string& n) {
+    return "openssl req -x509" + ec + " -days 1 -subj /CN=" + n + " -keyout " + d + n + ".key -out " + d + n + ".pem" + q;
   };
+  auto leaf = [&](const std::string& n, const std::string& cn, const std::string& by, const std::string& extra,
+                  int serial) {
+    return "openssl req" + ec + " -subj /CN=" + cn + " -keyout " + d + n + ".key -out " + d + n + ".csr" + q +
+           " && openssl x509 -req -days 1 -in " + d + n + ".csr -CA " + d + by + ".pem -CAkey " + d + by +
+           ".key -set_serial " + std::to_string(serial) + extra + " -out " + d + n + ".pem" + q;
+  };
+  const std::string cmd = ca("ca") + " && " + ca("other-ca") + " && " +
+                          leaf("server", "localhost", "ca", " -extfile " + d + "server.ext", 2) + " && " +
+                          leaf("client", "vopt-test-client", "ca", "", 3) + " && " +
+                          leaf("other-client", "vopt-test-client", "other-ca", "", 4);
+  if (std::system(cmd.c_str()) != 0) return nullptr;
+  return certs;
+}
+
+ServerOptions TlsOptions(const TestCerts& certs) {
   ServerOptions o = LoopbackOptions();
-  o.tls_cert_pem = slurp(cert);
-  o.tls_key_pem = slurp(key);
-  auto server = StartServer(o);
+  o.tls_cert_pem = Slurp(certs.Pem("server"));
+  o.tls_key_pem = Slurp(certs.Key("server"));
+  return o;
+}
+
+// A client of `server` over TLS trusting `certs`' ca; presenting
+// `client_cert` (NAME.pem/NAME.key) unless empty.
+std::unique_ptr<Client> ConnectTls(const Server& server, const TestCerts& certs, const std::string& client_cert,
+                                   std::chrono::milliseconds deadline = 10s) {
+  ClientOptions co;
+  co.address = server.address();
+  co.tls_root_cert_file = certs.Pem("ca");
+  if (!client_cert.empty()) {
+    co.tls_cert_file = certs.Pem(client_cert);
+    co.tls_key_file = certs.Key(client_cert);
+  }
+  co.deadline = deadline;
+  auto c = Client::Connect(co);
+  EXPECT_TRUE(c.ok()) << c.status().ToString();
+  return c.ok() ? std::move(c).value() : nullptr;
+}
+
+TEST(ServiceTest, Tls) {
+  auto certs = MakeTestCerts();
+  if (!certs) GTEST_SKIP() << "openssl not available";
+  auto server = StartServer(TlsOptions(*certs));
   ASSERT_TRUE(server);
+  auto secure = ConnectTls(*server, *certs, "");
+  EXPECT_TRUE(secure->ListScenes().ok()) << secure->ListScenes().status().ToString();
+  auto with_cert = ConnectTls(*server, *certs, "client");  // not asked for, not in the way
+  EXPECT_TRUE(with_cert->ListScenes().ok()) << with_cert->ListScenes().status().ToString();
   ClientOptions co;
   co.address = server->address();
-  co.tls_root_cert_file = cert;
-  co.deadline = 10s;
-  auto secure = std::move(Client::Connect(co)).value();
-  EXPECT_TRUE(secure->ListScenes().ok()) << secure->ListScenes().status().ToString();
-  co.tls_root_cert_file.clear();
   co.deadline = 2s;
   auto plain = std::move(Client::Connect(co)).value();
   EXPECT_FALSE(plain->ListScenes().ok());  // plaintext against TLS
   server->Drain();
-  std::filesystem::remove_all(dir);
+}
+
+TEST(ServiceTest, MutualTls) {
+  auto certs = MakeTestCerts();
+  if (!certs) GTEST_SKIP() << "openssl not available";
+  ServerOptions o = TlsOptions(*certs);
+  o.tls_client_ca_pem = Slurp(certs->Pem("ca"));
+  auto server = StartServer(o);
+  ASSERT_TRUE(server);
+  auto good = ConnectTls(*server, *certs, "client");
+  auto listed = good->ListScenes();
+  EXPECT_TRUE(listed.ok()) << listed.status().ToString();
+  EXPECT_TRUE(good->CheckHealth().ok());
+  // No certificate, and one from another CA: the handshake fails.
+  auto none = ConnectTls(*server, *certs, "", 3s);
+  EXPECT_EQ(none->ListScenes().status().code(), StatusCode::kUnavailable);
+  EXPECT_FALSE(none->CheckHealth().ok());
+  auto other = ConnectTls(*server, *certs, "other-client", 3s);
+  EXPECT_EQ(other->ListScenes().status().code(), StatusCode::kUnavailable);
+  // A self-signed server-side certificate presented as a client's.
+  auto self = ConnectTls(*server, *certs, "other-ca", 3s);
+  EXPECT_EQ(self->ListScenes().status().code(), StatusCode::kUnavailable);
+  EXPECT_TRUE(good->ListScenes().ok());  // refusals leave the server serving
+  server->Drain();
+}
+
+TEST(ServiceTest, MutualTlsNeedsTls) {
+  ServerOptions o = LoopbackOptions();
+  o.tls_client_ca_pem = "-----BEGIN CERTIFICATE-----\n";
+  auto server = Server::Start(o);
+  ASSERT_FALSE(server.ok());
+  EXPECT_EQ(server.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(server.status().message().find("--tls-client-ca"), std::string::npos) << server.status().ToString();
+}
+
+TEST(ServiceTest, ClientCertificateOptionsChecked) {
+  ClientOptions co;
+  co.address = "127.0.0.1:1";
+  co.tls_cert_file = "/nonexistent/client.pem";
+  co.tls_key_file = "/nonexistent/client.key";
+  auto no_tls = Client::Connect(co);  // a client certificate without TLS
+  ASSERT_FALSE(no_tls.ok());
+  EXPECT_NE(no_tls.status().message().find("--tls-ca"), std::string::npos) << no_tls.status().ToString();
+  auto certs = MakeTestCerts();
+  if (!certs) GTEST_SKIP() << "openssl not available";
+  co.tls_root_cert_file = certs->Pem("ca");
+  co.tls_key_file.clear();
+  auto half = Client::Connect(co);
+  ASSERT_FALSE(half.ok());
+  EXPECT_NE(half.status().message().find("--tls-key"), std::string::npos) << half.status().ToString();
+  co.tls_key_file = certs->Key("client");
+  auto unreadable = Client::Connect(co);
+  ASSERT_FALSE(unreadable.ok());
+  EXPECT_NE(unreadable.status().message().find("/nonexistent/client.pem"), std::string::npos);
 }
 
 TEST(ServiceTest, UnixSocket) {

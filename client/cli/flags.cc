@@ -1,4 +1,5 @@
 #include "flags.h"
+#include "vopt/engine/number_text.h"
 
 #include <charconv>
 #include <cmath>
@@ -30,7 +31,7 @@ StatusOr<E> Choice(const std::string& value, const char* option,
     if (value == k) return e;
     names += (names.empty() ? "" : ", ") + k;
   }
-  return InvalidArgument(std::string("option ") + option + " value '" + value + "' unknown: expected " + names);
+  return InvalidArgument(std::string("option ") + option + " value '" + engine::Printable(value) + "' unknown: expected " + names);
 }
 
 }  // namespace
@@ -40,7 +41,7 @@ bool Given(const CLI::Option* o) { return o != nullptr && o->count() > 0; }
 StatusOr<std::pair<double, double>> ParsePair(const std::string& text, const std::string& option) {
   const auto comma = text.find_first_of(",:");
   auto bad = [&] {
-    return InvalidArgument("option " + option + " value '" + text + "' invalid: expected two numbers, A,B");
+    return InvalidArgument("option " + option + " value '" + engine::Printable(text) + "' invalid: expected two numbers, A,B");
   };
   if (comma == std::string::npos) return bad();
   double a = 0, b = 0;
@@ -97,14 +98,14 @@ StatusOr<engine::Volume> VolumeFlags::Read(size_t i) const {
   char x1 = 0, x2 = 0, extra = 0;
   if (std::sscanf(dims.c_str(), "%d%c%d%c%d%c", &spec.nx, &x1, &spec.ny, &x2, &spec.nz, &extra) != 5 || x1 != 'x' ||
       x2 != 'x') {
-    return InvalidArgument("option --dims value '" + dims + "' invalid: expected NXxNYxNZ");
+    return InvalidArgument("option --dims value '" + engine::Printable(dims) + "' invalid: expected NXxNYxNZ");
   }
   if (!cli::Given(dtype_)) return InvalidArgument("raw volume needs --dtype u8|u16|i16|i32|f32|f64 with --dims");
   VOPT_ASSIGN_OR_RETURN(spec.dtype, engine::ParseDataType(dtype));
   if (cli::Given(spacing_)) {
     double sx = 0, sy = 0, sz = 0;
     if (std::sscanf(spacing.c_str(), "%lf,%lf,%lf%c", &sx, &sy, &sz, &extra) != 3) {
-      return InvalidArgument("option --spacing value '" + spacing + "' invalid: expected SX,SY,SZ");
+      return InvalidArgument("option --spacing value '" + engine::Printable(spacing) + "' invalid: expected SX,SY,SZ");
     }
     spec.sx = static_cast<float>(sx);
     spec.sy = static_cast<float>(sy);
@@ -179,7 +180,7 @@ StatusOr<SceneArgs> SceneFlags::Resolve() const {
     VOPT_ASSIGN_OR_RETURN(LoadedTransferFunction loaded, LoadTransferFunction(tf, tf_name));
     s.tf_spec = std::move(loaded.spec);
     s.tf_source = tf;
-    if (!loaded.preset_name.empty()) s.tf_source += " (preset \"" + loaded.preset_name + "\")";
+    if (!loaded.preset_name.empty()) s.tf_source += " (preset \"" + engine::Printable(loaded.preset_name) + "\")";
   } else if (!tf_name.empty()) {
     return InvalidArgument("option --tf-name needs --tf FILE (a ParaView preset file)");
   } else {
@@ -305,7 +306,7 @@ StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string
     int w = 0, h = 0;
     char x = 0, extra = 0;
     if (std::sscanf(scan_res.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X')) {
-      return engine::InvalidArgument("option --scan-res '" + scan_res + "' invalid: expected WxH, e.g. 64x64 (0x0: the query's image)");
+      return engine::InvalidArgument("option --scan-res '" + engine::Printable(scan_res) + "' invalid: expected WxH, e.g. 64x64 (0x0: the query's image)");
     }
     o.scan_width = w;
     o.scan_height = h;
@@ -372,7 +373,7 @@ StatusOr<ViewSetFlags::Set> ViewSetFlags::Resolve() const {
   char x = 0, extra = 0;
   if (std::sscanf(grid.c_str(), "%d%c%d%c", &s.n_theta, &x, &s.n_phi, &extra) != 3 || (x != 'x' && x != 'X') ||
       s.n_theta < 1 || s.n_phi < 1 || static_cast<long long>(s.n_theta) * s.n_phi > 1000000) {
-    return InvalidArgument("option --grid value '" + grid +
+    return InvalidArgument("option --grid value '" + engine::Printable(grid) +
                            "' invalid: expected NTHETAxNPHI, e.g. 36x36, at most 1000000 views");
   }
   s.name = "grid";
@@ -401,6 +402,8 @@ void RemoteFlags::Add(CLI::App* parent, bool with_scene) {
   if (with_scene) app->add_option("--scene", scene, "the scene on the server (remote mode)");
   app->add_option("--token-file", token_file, "bearer token file (default $VOPT_TOKEN)");
   app->add_option("--tls-ca", tls_ca, "the server's root certificate (PEM) for TLS");
+  app->add_option("--tls-cert", tls_cert, "this client's certificate (PEM), with --tls-key, for a server that asks one (--tls-client-ca)");
+  app->add_option("--tls-key", tls_key, "this client's private key (PEM), with --tls-cert");
   app->add_option("--timeout", timeout, "deadline of each call (seconds)");
 }
 

@@ -134,9 +134,9 @@ struct PoseFlags {
 };
 
 // --server ADDR (default $VOPT_SERVER) --scene NAME --token-file FILE
-// --tls-ca FILE --timeout S.
+// --tls-ca FILE --tls-cert FILE --tls-key FILE --timeout S.
 struct RemoteFlags {
-  std::string server, scene, token_file, tls_ca;
+  std::string server, scene, token_file, tls_ca, tls_cert, tls_key;
   double timeout = 600;
   void Add(CLI::App* app, bool with_scene);
   bool given() const { return !server.empty() || !scene.empty(); }

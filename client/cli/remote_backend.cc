@@ -26,6 +26,8 @@ StatusOr<std::unique_ptr<client::Client>> ConnectRemote(const RemoteFlags& flags
   VOPT_ASSIGN_OR_RETURN(o.address, flags.Address());
   o.token_file = flags.token_file;
   o.tls_root_cert_file = flags.tls_ca;
+  o.tls_cert_file = flags.tls_cert;
+  o.tls_key_file = flags.tls_key;
   if (!(flags.timeout > 0) || flags.timeout > 1e6) {
     return engine::InvalidArgument("option --timeout value " + Seconds(flags.timeout) +
                                    " invalid: must be in (0, 1e6] seconds");
@@ -44,7 +46,7 @@ Status ExplainRemote(const Status& s, const std::string& address, double timeout
     case StatusCode::kUnavailable:
       return Status(s.code(), "cannot reach " + where +
                                   ": check that it is running and listening there (--server ADDR or $VOPT_SERVER; "
-                                  "unix:PATH for a socket) and that TLS matches (--tls-ca)");
+                                  "unix:PATH for a socket) and that TLS matches (--tls-ca; --tls-cert/--tls-key when it asks a client certificate)");
     case StatusCode::kUnauthenticated:
       return Status(s.code(), where + " refused the call: check the token (--token-file FILE or $VOPT_TOKEN)");
     case StatusCode::kDeadlineExceeded:

@@ -1,4 +1,5 @@
 #include "vopt/client/client.h"
+#include "vopt/engine/number_text.h"
 
 #include <grpcpp/grpcpp.h>
 
@@ -24,7 +25,9 @@ Status FromGrpc(const grpc::Status& s, const std::string& what) {
   if (s.ok()) return Status::Ok();
   std::string m = s.error_message();
   if (m.empty()) m = "(no message)";
-  return Status(static_cast<engine::StatusCode>(s.error_code()), what + ": " + m);
+  // `what` may quote the caller's scene name, `m` comes from the server:
+  // no raw control bytes either way.
+  return Status(static_cast<engine::StatusCode>(s.error_code()), engine::WithoutControlBytes(what + ": " + m));
 }
 
 double MsSince(Clock::time_point t0) {
@@ -207,7 +210,20 @@ StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& options) 
     if (!ReadFile(options.tls_root_cert_file, &ssl.pem_root_certs)) {
       return engine::InvalidArgument("cannot read TLS root certificate " + options.tls_root_cert_file);
     }
+    if (options.tls_cert_file.empty() != options.tls_key_file.empty()) {
+      return engine::InvalidArgument("a client certificate needs both its certificate and its key (--tls-cert and --tls-key)");
+    }
+    if (!options.tls_cert_file.empty()) {
+      if (!ReadFile(options.tls_cert_file, &ssl.pem_cert_chain)) {
+        return engine::InvalidArgument("cannot read TLS client certificate " + options.tls_cert_file);
+      }
+      if (!ReadFile(options.tls_key_file, &ssl.pem_private_key)) {
+        return engine::InvalidArgument("cannot read TLS client key " + options.tls_key_file);
+      }
+    }
     creds = grpc::SslCredentials(ssl);
+  } else if (!options.tls_cert_file.empty() || !options.tls_key_file.empty()) {
+    return engine::InvalidArgument("a client certificate (--tls-cert/--tls-key) needs TLS: give the server's root certificate too (--tls-ca)");
   } else {
     creds = grpc::InsecureChannelCredentials();
   }

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "vopt/server/server.h"
+#include "vopt/engine/number_text.h"
 
 namespace {
 
@@ -46,7 +47,7 @@ bool ParseBytes(const std::string& s, uint64_t* out) {
 }
 
 int Fail(const std::string& m) {
-  std::fprintf(stderr, "vopt-server: %s\n", m.c_str());
+  std::fprintf(stderr, "vopt-server: %s\n", vopt::engine::WithoutControlBytes(m).c_str());
   return 2;
 }
 
@@ -54,7 +55,7 @@ int Fail(const std::string& m) {
 
 int main(int argc, char** argv) {
   vopt::server::ServerOptions opt;
-  std::string token_file, tls_cert, tls_key, log_level = "info", port_file, engine_name = "auto";
+  std::string token_file, tls_cert, tls_key, tls_client_ca, log_level = "info", port_file, engine_name = "auto";
   std::string max_volume_bytes = std::to_string(opt.max_volume_bytes);
   std::string max_resident_bytes = "0";
   int drain_timeout_s = static_cast<int>(opt.drain_timeout.count() / 1000);
@@ -85,6 +86,11 @@ int main(int argc, char** argv) {
   app.add_option("--auth-token-file", token_file, "bearer token every call must carry");
   app.add_option("--tls-cert", tls_cert, "TLS certificate (PEM), with --tls-key");
   app.add_option("--tls-key", tls_key, "TLS private key (PEM), with --tls-cert");
+  app.add_option("--tls-client-ca", tls_client_ca,
+                 "mutual TLS: every client must present a certificate signed by this CA (PEM); needs --tls-cert");
+  app.add_flag("--open-health,!--no-open-health", opt.open_health,
+               "grpc.health.v1 answers without the token (for probes); --no-open-health: it needs the token too "
+               "(reflection always does when a token is set)");
   app.add_option("--drain-timeout-s", drain_timeout_s, "how long a drain waits for in-flight work (seconds)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   app.add_option("--log-level", log_level, "log level")
@@ -100,14 +106,14 @@ int main(int argc, char** argv) {
   }
   opt.engine = vopt::engine::ParseEngineKind(engine_name).value();
   if (!ParseBytes(max_volume_bytes, &opt.max_volume_bytes)) {
-    return Fail("--max-volume-bytes value '" + max_volume_bytes + "' invalid: expected bytes, e.g. 4294967296 or 4G");
+    return Fail("--max-volume-bytes value '" + vopt::engine::Printable(max_volume_bytes) + "' invalid: expected bytes, e.g. 4294967296 or 4G");
   }
   if (!ParseBytes(max_resident_bytes, &opt.max_resident_bytes)) {
-    return Fail("--max-resident-bytes value '" + max_resident_bytes + "' invalid: expected bytes, e.g. 68719476736 or 64G");
+    return Fail("--max-resident-bytes value '" + vopt::engine::Printable(max_resident_bytes) + "' invalid: expected bytes, e.g. 68719476736 or 64G");
   }
   opt.drain_timeout = std::chrono::seconds(drain_timeout_s);
   const auto level = spdlog::level::from_str(log_level);
-  if (level == spdlog::level::off && log_level != "off") return Fail("--log-level value '" + log_level + "' unknown");
+  if (level == spdlog::level::off && log_level != "off") return Fail("--log-level value '" + vopt::engine::Printable(log_level) + "' unknown");
   spdlog::set_level(level);
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e%z level=%l %v");
   if (!token_file.empty()) {
@@ -119,6 +125,12 @@ int main(int argc, char** argv) {
     if (tls_cert.empty() || tls_key.empty()) return Fail("--tls-cert and --tls-key go together");
     if (!ReadFile(tls_cert, &opt.tls_cert_pem)) return Fail("cannot read --tls-cert " + tls_cert);
     if (!ReadFile(tls_key, &opt.tls_key_pem)) return Fail("cannot read --tls-key " + tls_key);
+  }
+  if (!tls_client_ca.empty()) {
+    if (tls_cert.empty()) return Fail("--tls-client-ca needs TLS: give --tls-cert and --tls-key too");
+    if (!ReadFile(tls_client_ca, &opt.tls_client_ca_pem) || opt.tls_client_ca_pem.empty()) {
+      return Fail("cannot read --tls-client-ca " + tls_client_ca);
+    }
   }
 
   // Signals go to one thread (blocked everywhere else, before gRPC starts

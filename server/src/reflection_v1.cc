@@ -8,6 +8,9 @@
 
 #include <unordered_set>
 
+#include "auth.h"
+#include "status_map.h"
+
 namespace vopt::server {
 
 namespace rpb = ::grpc::reflection::v1;
@@ -38,8 +41,9 @@ void FillFile(const FileDescriptor* file, std::unordered_set<std::string>* sent,
 }  // namespace
 
 grpc::Status ReflectionV1::ServerReflectionInfo(
-    grpc::ServerContext*,
+    grpc::ServerContext* ctx,
     grpc::ServerReaderWriter<rpb::ServerReflectionResponse, rpb::ServerReflectionRequest>* stream) {
+  if (engine::Status s = CheckBearer(ctx->client_metadata(), token_); !s.ok()) return ToGrpcStatus(s);
   const DescriptorPool* pool = DescriptorPool::generated_pool();
   std::unordered_set<std::string> sent;
   rpb::ServerReflectionRequest req;
@@ -137,8 +141,21 @@ class ListOption final : public grpc::ServerBuilderOption {
 
 }  // namespace
 
-void AddReflectionV1(grpc::ServerBuilder* builder, ReflectionV1* service) {
+ReflectionV1Alpha::ReflectionV1Alpha(ReflectionV1* v1) {
+  AddMethod(new grpc::internal::RpcServiceMethod(
+      "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", grpc::internal::RpcMethod::BIDI_STREAMING,
+      new grpc::internal::BidiStreamingHandler<ReflectionV1, rpb::ServerReflectionRequest,
+                                               rpb::ServerReflectionResponse>(
+          [](ReflectionV1* service, grpc::ServerContext* ctx,
+             grpc::ServerReaderWriter<rpb::ServerReflectionResponse, rpb::ServerReflectionRequest>* stream) {
+            return service->ServerReflectionInfo(ctx, stream);
+          },
+          v1)));
+}
+
+void AddReflection(grpc::ServerBuilder* builder, ReflectionV1* service, ReflectionV1Alpha* alpha) {
   builder->RegisterService(service);
+  builder->RegisterService(alpha);
   builder->SetOption(std::make_unique<ListOption>(service));
 }
 

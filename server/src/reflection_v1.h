@@ -1,6 +1,9 @@
-// grpc.reflection.v1.ServerReflection beside gRPC's v1alpha plugin (gRPC 1.51
-// ships only v1alpha; the protocol is the same under another package name).
-// Answers from the generated descriptor pool, as the v1alpha service does.
+// Server reflection, grpc.reflection.v1 and v1alpha (the same protocol under
+// two package names; gRPC 1.51's plugin serves only v1alpha and cannot check
+// a token, so both are answered here, v1alpha with v1's messages, which are
+// the same on the wire). Answers from the generated descriptor pool, as
+// gRPC's plugin does. With a token set, a stream without it is refused
+// UNAUTHENTICATED before any answer.
 #pragma once
 
 #include <grpcpp/grpcpp.h>
@@ -15,6 +18,9 @@ namespace vopt::server {
 
 class ReflectionV1 final : public ::grpc::reflection::v1::ServerReflection::Service {
  public:
+  // Empty: no token needed.
+  explicit ReflectionV1(std::string token) : token_(std::move(token)) {}
+
   // The names of the services the server registers (the server's own list;
   // read at each ListServices, set once the server is built).
   void SetServiceList(const std::vector<std::string>* services) { services_ = services; }
@@ -25,12 +31,19 @@ class ReflectionV1 final : public ::grpc::reflection::v1::ServerReflection::Serv
                                ::grpc::reflection::v1::ServerReflectionRequest>* stream) override;
 
  private:
+  const std::string token_;
   const std::vector<std::string>* services_ = nullptr;
 };
 
-// Registers `service` on the builder and hands it the server's service list
-// once built (through a ServerBuilderPlugin, the way the v1alpha plugin
-// learns it). `service` must outlive the server.
-void AddReflectionV1(grpc::ServerBuilder* builder, ReflectionV1* service);
+// grpc.reflection.v1alpha.ServerReflection, answered by a ReflectionV1.
+class ReflectionV1Alpha final : public grpc::Service {
+ public:
+  explicit ReflectionV1Alpha(ReflectionV1* v1);
+};
+
+// Registers `service` and `alpha` on the builder and hands `service` the
+// server's service list once built (through a ServerBuilderPlugin, the way
+// gRPC's plugin learns it). Both must outlive the server.
+void AddReflection(grpc::ServerBuilder* builder, ReflectionV1* service, ReflectionV1Alpha* alpha);
 
 }  // namespace vopt::server

@@ -1,11 +1,11 @@
 #include "vopt/server/server.h"
 
-#include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <malloc.h>
 #include <spdlog/spdlog.h>
 
+#include "health.h"
 #include "metrics.h"
 #include "reflection_v1.h"
 #include "service.h"
@@ -16,13 +16,15 @@ namespace vopt::server {
 namespace {
 constexpr const char* kServiceName = "vopt.v1.ViewOptimiser";
 
-void SetHealth(grpc::Server* s, bool serving) {
-  auto* h = s->GetHealthCheckService();
+}  // namespace
+
+void Server::SetHealth(bool serving) {
+  if (token_health_) token_health_->SetServing(serving);
+  auto* h = grpc_server_->GetHealthCheckService();
   if (h == nullptr) return;
   h->SetServingStatus(serving);                 // every service, and ""
   h->SetServingStatus(kServiceName, serving);
 }
-}  // namespace
 
 engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   if (options.max_scenes < 1) {
@@ -38,6 +40,11 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   if (options.tls_cert_pem.empty() != options.tls_key_pem.empty()) {
     return engine::InvalidArgument("--tls-cert and --tls-key go together");
   }
+  if (!options.tls_client_ca_pem.empty() && options.tls_cert_pem.empty()) {
+    return engine::InvalidArgument(
+        "--tls-client-ca needs TLS: give --tls-cert and --tls-key too (client certificates are checked in the TLS "
+        "handshake)");
+  }
   if (options.tune_malloc) {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
@@ -48,13 +55,19 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
     if (engine::Status s = server->service_->metrics().Listen(options.metrics_listen); !s.ok()) return s;
   }
 
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  // Health: gRPC's default service, open to all (probes carry no token);
+  // behind the token, ours. Process-wide, read when the server is built.
+  const bool health_needs_token = !options.auth_token.empty() && !options.open_health;
+  grpc::EnableDefaultHealthCheckService(!health_needs_token);
   grpc::ServerBuilder builder;
   std::shared_ptr<grpc::ServerCredentials> creds;
   if (!options.tls_cert_pem.empty()) {
     grpc::SslServerCredentialsOptions ssl;
     ssl.pem_key_cert_pairs.push_back({options.tls_key_pem, options.tls_cert_pem});
+    if (!options.tls_client_ca_pem.empty()) {  // mutual TLS
+      ssl.pem_root_certs = options.tls_client_ca_pem;
+      ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+    }
     creds = grpc::SslServerCredentials(ssl);
   } else {
     creds = grpc::InsecureServerCredentials();
@@ -65,8 +78,13 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   // would start and take half the new connections. Off, the bind fails.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(server->service_.get());
-  server->reflection_v1_ = std::make_unique<ReflectionV1>();
-  AddReflectionV1(&builder, server->reflection_v1_.get());  // v1 beside the plugin's v1alpha
+  if (health_needs_token) {
+    server->token_health_ = std::make_unique<TokenHealth>(options.auth_token, kServiceName);
+    builder.RegisterService(server->token_health_.get());
+  }
+  server->reflection_v1_ = std::make_unique<ReflectionV1>(options.auth_token);
+  server->reflection_v1alpha_ = std::make_unique<ReflectionV1Alpha>(server->reflection_v1_.get());
+  AddReflection(&builder, server->reflection_v1_.get(), server->reflection_v1alpha_.get());
   if (!options.metrics_listen.empty()) {  // no per-call cost with metrics off
     std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
     interceptors.push_back(server->service_->metrics().InterceptorFactory());
@@ -82,7 +100,7 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
     return engine::Unavailable("cannot listen on '" + options.listen +
                                "': the address is in use (another server?) or invalid");
   }
-  SetHealth(server->grpc_server_.get(), false);  // starting
+  server->SetHealth(false);  // starting
   server->port_ = port;
   server->drain_timeout_ = options.drain_timeout;
   if (is_unix) {
@@ -95,11 +113,12 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
     server->grpc_server_->Shutdown();
     return s;
   }
-  SetHealth(server->grpc_server_.get(), true);
+  server->SetHealth(true);
   spdlog::info(
-      "event=serving address={} tls={} auth={} max_volume_bytes={} max_resident_bytes={} max_scenes={} "
+      "event=serving address={} tls={} mtls={} auth={} open_health={} max_volume_bytes={} max_resident_bytes={} max_scenes={} "
       "max_concurrent_queries={}",
-      server->address_, !options.tls_cert_pem.empty(), !options.auth_token.empty(), options.max_volume_bytes,
+      server->address_, !options.tls_cert_pem.empty(), !options.tls_client_ca_pem.empty(), !options.auth_token.empty(),
+      options.open_health, options.max_volume_bytes,
       server->service_->max_resident_bytes(), options.max_scenes, options.max_concurrent_queries);
   if (!options.metrics_listen.empty()) {
     spdlog::info("event=metrics_serving listen={} port={} path=/metrics", options.metrics_listen,
@@ -118,10 +137,11 @@ void Server::Drain() {
   std::lock_guard<std::mutex> lock(drain_mu_);
   if (stopped_ || !grpc_server_) return;
   spdlog::info("event=draining");
-  SetHealth(grpc_server_.get(), false);
+  SetHealth(false);
   service_->BeginDrain();
   const auto t0 = std::chrono::steady_clock::now();
   const bool clean = service_->WaitInFlight(drain_timeout_);
+  if (token_health_) token_health_->Shutdown();  // health watches end
   grpc_server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
   service_->StopExecutor();
   stopped_ = true;

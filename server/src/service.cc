@@ -1,4 +1,5 @@
 #include "service.h"
+#include "vopt/engine/number_text.h"
 
 #include <spdlog/spdlog.h>
 
@@ -7,6 +8,7 @@
 #include <algorithm>
 #include <thread>
 
+#include "auth.h"
 #include "core_convert.h"
 #include "status_map.h"
 #include "vopt/engine/io.h"
@@ -23,14 +25,6 @@ namespace {
 
 double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-// Constant-time comparison of the bearer token.
-bool SameToken(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  unsigned char d = 0;
-  for (size_t i = 0; i < a.size(); ++i) d |= static_cast<unsigned char>(a[i] ^ b[i]);
-  return d == 0;
 }
 
 grpc::ServerUnaryReactor* FinishNow(grpc::CallbackServerContext* ctx, const Status& s) {
@@ -221,19 +215,7 @@ bool ServiceImpl::WaitInFlight(std::chrono::milliseconds timeout) {
 }
 
 Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx) const {
-  if (!options_.auth_token.empty()) {
-    const auto& md = ctx->client_metadata();
-    auto it = md.find("authorization");
-    if (it == md.end()) {
-      return Status(engine::StatusCode::kUnauthenticated,
-                    "missing 'authorization: Bearer <token>' metadata (the server was started with --auth-token-file)");
-    }
-    std::string_view v(it->second.data(), it->second.size());
-    constexpr std::string_view kBearer = "Bearer ";
-    if (v.substr(0, kBearer.size()) != kBearer || !SameToken(v.substr(kBearer.size()), options_.auth_token)) {
-      return Status(engine::StatusCode::kUnauthenticated, "bearer token rejected");
-    }
-  }
+  if (Status s = CheckBearer(ctx->client_metadata(), options_.auth_token); !s.ok()) return s;
   if (!ready_) return engine::Unavailable("server is starting");
   if (draining_) return engine::Unavailable("server is draining");
   return Status::Ok();
@@ -245,7 +227,7 @@ void ServiceImpl::Finished(const char* what, const Status& s, Clock::time_point 
     lat->Add(ms);
   } else {
     spdlog::info("event=query_failed rpc={} code={} ms={:.2f} message=\"{}\"", what, engine::StatusCodeName(s.code()),
-                 ms, s.message());
+                 ms, engine::WithoutControlBytes(s.message()));
   }
 }
 

@@ -17,6 +17,79 @@ import threading
 import time
 
 
+def wait_for_address(port_file):
+    """The address a starting server writes to its --port-file (up to 20 s)."""
+    for _ in range(400):
+        if os.path.exists(port_file) and os.path.getsize(port_file) > 0:
+            break
+        time.sleep(0.05)
+    return open(port_file).read().strip()
+
+
+def make_certs(d):
+    """ca, server (for 127.0.0.1, signed by ca), client (signed by ca),
+    other-ca and other-client (signed by other-ca): NAME.pem, NAME.key in d.
+    False when openssl is missing."""
+    ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
+    with open(os.path.join(d, "server.ext"), "w") as f:
+        f.write("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
+
+    def sh(*args):
+        return subprocess.run(["openssl"] + list(args), capture_output=True).returncode == 0
+
+    def path(n, ext):
+        return os.path.join(d, n + "." + ext)
+
+    def leaf(n, by, serial, extra=()):
+        return (sh("req", *ec, "-subj", "/CN=" + n, "-keyout", path(n, "key"), "-out", path(n, "csr")) and
+                sh("x509", "-req", "-days", "1", "-in", path(n, "csr"), "-CA", path(by, "pem"), "-CAkey",
+                   path(by, "key"), "-set_serial", str(serial), *extra, "-out", path(n, "pem")))
+    try:
+        return (all(sh("req", "-x509", *ec, "-days", "1", "-subj", "/CN=" + n, "-keyout", path(n, "key"),
+                       "-out", path(n, "pem")) for n in ("ca", "other-ca")) and
+                leaf("server", "ca", 2, ("-extfile", os.path.join(d, "server.ext"))) and
+                leaf("client", "ca", 3) and leaf("other-client", "other-ca", 4))
+    except FileNotFoundError:
+        return False
+
+
+def mutual_tls(a, tmp, token_file, run, check):
+    """--tls-client-ca: the CLI with --tls-cert/--tls-key signed by the CA is
+    served; without a certificate, or with another CA's, one-line refusal;
+    --tls-client-ca without TLS stops the server naming the flag."""
+    d = os.path.join(tmp, "certs")
+    os.makedirs(d)
+    if not make_certs(d):
+        print("skip: openssl not available, mutual TLS not tested")
+        return
+    pem = lambda n: os.path.join(d, n + ".pem")
+    key = lambda n: os.path.join(d, n + ".key")
+    p = subprocess.run([a.server, "--engine", "cpu", "--listen", "127.0.0.1:0", "--tls-client-ca", pem("ca")],
+                       capture_output=True, text=True, timeout=30)
+    check(p.returncode == 2 and "--tls-client-ca" in p.stderr and len(p.stderr.strip().splitlines()) == 1,
+          "--tls-client-ca without TLS: exit 2, one line naming it (%s)" % p.stderr.strip())
+    port_file = os.path.join(tmp, "mtls-address")
+    log = open(os.path.join(tmp, "mtls-server.log"), "w+")
+    proc = subprocess.Popen([a.server, "--engine", "cpu", "--listen", "127.0.0.1:0", "--port-file", port_file,
+                             "--auth-token-file", token_file, "--tls-cert", pem("server"), "--tls-key",
+                             key("server"), "--tls-client-ca", pem("ca")], stdout=log, stderr=subprocess.STDOUT)
+    try:
+        address = wait_for_address(port_file)
+        base = ["scenes", "--server", address, "--token-file", token_file, "--tls-ca", pem("ca"), "--timeout", "5"]
+        out = run(*base, "--tls-cert", pem("client"), "--tls-key", key("client"), "--json")
+        check(out is not None and "scenes" in json.loads(out or "{}"), "mutual TLS: a client certificate the CA signed is served")
+        err = run(*base, ok=False)
+        check(err is not None and address in err, "mutual TLS: no client certificate, one-line refusal (%s)" % (err or "").strip())
+        err = run(*base, "--tls-cert", pem("other-client"), "--tls-key", key("other-client"), ok=False)
+        check(err is not None and address in err, "mutual TLS: another CA's certificate, one-line refusal (%s)" % (err or "").strip())
+        err = run("scenes", "--server", address, "--tls-cert", pem("client"), "--tls-key", key("client"), ok=False)
+        check(err is not None and "--tls-ca" in err, "--tls-cert without --tls-ca: one line naming --tls-ca (%s)" % (err or "").strip())
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(30)
+    check(rc == 0, "mutual TLS server drained and exited 0")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--server", required=True)
@@ -64,11 +137,7 @@ def main():
             failures.append(what)
 
     try:
-        for _ in range(400):
-            if os.path.exists(port_file) and os.path.getsize(port_file) > 0:
-                break
-            time.sleep(0.05)
-        address = open(port_file).read().strip()
+        address = wait_for_address(port_file)
         tok = ["--token-file", token_file]
 
         err = run("scenes", "--json", ok=False)
@@ -150,6 +219,7 @@ def main():
         proc.send_signal(signal.SIGTERM)
         rc = proc.wait(30)
     check(rc == 0, "server drained and exited 0")
+    mutual_tls(a, tmp.name, token_file, run, check)
     if failures:
         print("\n".join(failures), file=sys.stderr)
         return 1

@@ -131,7 +131,12 @@ def main():
         # package needed): ServerReflectionRequest{list_services: ""}.
         reflect = channel.stream_stream("/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
                                         request_serializer=None, response_deserializer=None)
-        replies = list(reflect(iter([b"\x3a\x00"]), timeout=10))
+        try:
+            list(reflect(iter([b"\x3a\x00"]), timeout=10))
+            raise Failure("server reflection without a token answered")
+        except grpc.RpcError as e:
+            check(e.code() == grpc.StatusCode.UNAUTHENTICATED, "server reflection without a token: UNAUTHENTICATED")
+        replies = list(reflect(iter([b"\x3a\x00"]), metadata=md, timeout=10))
         check(replies and b"vopt.v1.ViewOptimiser" in replies[0], "server reflection lists vopt.v1.ViewOptimiser")
 
         try:

@@ -43,6 +43,10 @@ struct ClientOptions {
   std::string token_file;
   // TLS: the server's root certificate (PEM file); empty: plaintext.
   std::string tls_root_cert_file;
+  // Mutual TLS (a server started with --tls-client-ca): this client's
+  // certificate chain and private key (PEM files), both or neither; need
+  // tls_root_cert_file.
+  std::string tls_cert_file, tls_key_file;
   // Deadline of every call but pushes and watches.
   std::chrono::milliseconds deadline{60000};
   // Deadline of one push (the whole stream).

@@ -39,6 +39,13 @@ struct ServerOptions {
   std::string auth_token;
   // PEM contents (not paths); both set: TLS.
   std::string tls_cert_pem, tls_key_pem;
+  // Non-empty (PEM; needs TLS): mutual TLS, every client must present a
+  // certificate that this CA signed, else the handshake fails.
+  std::string tls_client_ca_pem;
+  // Health (grpc.health.v1) answers without the token (for probes); false:
+  // it needs the token as every other call does. Reflection always needs
+  // the token when one is set.
+  bool open_health = true;
   // Keep large freed blocks in the heap (glibc mallopt) so that the 4 MiB
   // message buffers of a push reuse memory instead of faulting in fresh
   // pages for every chunk. Process-wide; on by default.
@@ -52,6 +59,8 @@ struct ServerOptions {
 
 class ServiceImpl;
 class ReflectionV1;
+class ReflectionV1Alpha;
+class TokenHealth;
 
 class Server {
  public:
@@ -75,8 +84,11 @@ class Server {
 
  private:
   Server() = default;
+  void SetHealth(bool serving);
   std::unique_ptr<ServiceImpl> service_;
   std::unique_ptr<ReflectionV1> reflection_v1_;
+  std::unique_ptr<ReflectionV1Alpha> reflection_v1alpha_;
+  std::unique_ptr<TokenHealth> token_health_;  // health behind the token
   std::unique_ptr<grpc::Server> grpc_server_;
   std::string address_;
   int port_ = 0;
