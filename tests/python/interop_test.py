@@ -78,6 +78,17 @@ class Failure(Exception):
     pass
 
 
+def wait_for_address(proc, port_file):
+    """The address a starting server writes to its --port-file (up to 20 s)."""
+    for _ in range(400):
+        if os.path.exists(port_file) and os.path.getsize(port_file) > 0:
+            break
+        if proc.poll() is not None:
+            raise Failure("server exited during start-up")
+        time.sleep(0.05)
+    return open(port_file).read().strip()
+
+
 def check(cond, what):
     if not cond:
         raise Failure(what)
@@ -112,13 +123,7 @@ def main():
                              "--auth-token-file", token_file, "--log-level", "info"],
                             stdout=log, stderr=subprocess.STDOUT)
     try:
-        for _ in range(400):
-            if os.path.exists(port_file) and os.path.getsize(port_file) > 0:
-                break
-            if proc.poll() is not None:
-                raise Failure("server exited during start-up")
-            time.sleep(0.05)
-        address = open(port_file).read().strip()
+        address = wait_for_address(proc, port_file)
         channel = grpc.insecure_channel(address)
         stub = pbg.ViewOptimiserStub(channel)
         health = health_pb2_grpc.HealthStub(channel)
@@ -266,7 +271,31 @@ def main():
     log.seek(0)
     text = log.read()
     check(rc == 0 and "event=stopped clean=true" in text, "SIGTERM: drained and exited 0")
+    closed_health(a.server, tmp.name, token_file, health_pb2, health_pb2_grpc)
     return 0
+
+
+def closed_health(server, tmp, token_file, health_pb2, health_pb2_grpc):
+    """--no-open-health: health needs the token (the executable's flag)."""
+    import grpc
+    port_file = os.path.join(tmp, "closed-health-address")
+    proc = subprocess.Popen([server, "--engine", "cpu", "--listen", "127.0.0.1:0", "--port-file", port_file,
+                             "--auth-token-file", token_file, "--no-open-health"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        channel = grpc.insecure_channel(wait_for_address(proc, port_file))
+        health = health_pb2_grpc.HealthStub(channel)
+        try:
+            health.Check(health_pb2.HealthCheckRequest(), timeout=10)
+            raise Failure("--no-open-health: health without a token answered")
+        except grpc.RpcError as e:
+            check(e.code() == grpc.StatusCode.UNAUTHENTICATED, "--no-open-health: health without a token UNAUTHENTICATED")
+        h = health.Check(health_pb2.HealthCheckRequest(), metadata=[("authorization", "Bearer " + TOKEN)], timeout=10)
+        check(h.status == health_pb2.HealthCheckResponse.SERVING, "--no-open-health: health with the token SERVING")
+        channel.close()
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        check(proc.wait(30) == 0, "--no-open-health server: SIGTERM, exit 0")
 
 
 if __name__ == "__main__":
