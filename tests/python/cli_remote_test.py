@@ -16,6 +16,9 @@ import tempfile
 import threading
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "client", "python", "tests"))
+from tls_certs import make_certs  # noqa: E402
+
 
 def wait_for_address(port_file):
     """The address a starting server writes to its --port-file (up to 20 s)."""
@@ -24,33 +27,6 @@ def wait_for_address(port_file):
             break
         time.sleep(0.05)
     return open(port_file).read().strip()
-
-
-def make_certs(d):
-    """ca, server (for 127.0.0.1, signed by ca), client (signed by ca),
-    other-ca and other-client (signed by other-ca): NAME.pem, NAME.key in d.
-    False when openssl is missing."""
-    ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
-    with open(os.path.join(d, "server.ext"), "w") as f:
-        f.write("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
-
-    def sh(*args):
-        return subprocess.run(["openssl"] + list(args), capture_output=True).returncode == 0
-
-    def path(n, ext):
-        return os.path.join(d, n + "." + ext)
-
-    def leaf(n, by, serial, extra=()):
-        return (sh("req", *ec, "-subj", "/CN=" + n, "-keyout", path(n, "key"), "-out", path(n, "csr")) and
-                sh("x509", "-req", "-days", "1", "-in", path(n, "csr"), "-CA", path(by, "pem"), "-CAkey",
-                   path(by, "key"), "-set_serial", str(serial), *extra, "-out", path(n, "pem")))
-    try:
-        return (all(sh("req", "-x509", *ec, "-days", "1", "-subj", "/CN=" + n, "-keyout", path(n, "key"),
-                       "-out", path(n, "pem")) for n in ("ca", "other-ca")) and
-                leaf("server", "ca", 2, ("-extfile", os.path.join(d, "server.ext"))) and
-                leaf("client", "ca", 3) and leaf("other-client", "other-ca", 4))
-    except FileNotFoundError:
-        return False
 
 
 def mutual_tls(a, tmp, token_file, run, check):

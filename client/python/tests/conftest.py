@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import vopt
+from tls_certs import make_certs
 
 TOKEN = "py-test-token-42"
 
@@ -94,6 +95,21 @@ def token_server(server_bin, tmp_path_factory):
     token_file.write_text(TOKEN + "\n")
     s = Server(server_bin, ["--auth-token-file", str(token_file)])
     s.token_file = str(token_file)
+    yield s
+    rc, log = s.stop()
+    assert rc == 0, "vopt-server exited %d: %s" % (rc, log)
+
+
+@pytest.fixture(scope="class")
+def mtls_server(server_bin, tmp_path_factory):
+    """A server asking client certificates (--tls-client-ca); .certs is the
+    directory of tls_certs.make_certs's files."""
+    d = str(tmp_path_factory.mktemp("certs"))
+    if not make_certs(d):
+        pytest.skip("openssl not available")
+    s = Server(server_bin, ["--tls-cert", os.path.join(d, "server.pem"), "--tls-key", os.path.join(d, "server.key"),
+                            "--tls-client-ca", os.path.join(d, "ca.pem")])
+    s.certs = d
     yield s
     rc, log = s.stop()
     assert rc == 0, "vopt-server exited %d: %s" % (rc, log)

@@ -445,6 +445,39 @@ class TestToken:
             vopt.Client(token_server.address, token_file="/nonexistent/token")
 
 
+# ------------------------------------------------------------ mutual TLS
+
+
+class TestMutualTls:
+    def test_client_certificate_signed_by_the_ca(self, mtls_server):
+        d = mtls_server.certs
+        pem = lambda n: os.path.join(d, n + ".pem")
+        key = lambda n: os.path.join(d, n + ".key")
+        c = vopt.Client(mtls_server.address, tls=pem("ca"), tls_cert=pem("client"), tls_key=key("client"))
+        assert c.scenes() == [] and c.health() == "SERVING"
+        with open(pem("client"), "rb") as f, open(key("client"), "rb") as k:  # PEM bytes work too
+            assert vopt.Client(mtls_server.address, tls=pem("ca"), tls_cert=f.read(), tls_key=k.read()).scenes() == []
+
+    def test_no_certificate_or_another_cas_refused(self, mtls_server):
+        d = mtls_server.certs
+        pem = lambda n: os.path.join(d, n + ".pem")
+        key = lambda n: os.path.join(d, n + ".key")
+        with pytest.raises(vopt.Unavailable):
+            vopt.Client(mtls_server.address, tls=pem("ca"), timeout=3, retries=0).scenes()
+        with pytest.raises(vopt.Unavailable):
+            vopt.Client(mtls_server.address, tls=pem("ca"), tls_cert=pem("other-client"), tls_key=key("other-client"),
+                        timeout=3, retries=0).scenes()
+
+    def test_arguments_checked(self, mtls_server):
+        pem = os.path.join(mtls_server.certs, "client.pem")
+        with pytest.raises(vopt.InvalidArgument, match="tls_key"):
+            vopt.Client(mtls_server.address, tls=True, tls_cert=pem)
+        with pytest.raises(vopt.InvalidArgument, match="needs TLS"):
+            vopt.Client(mtls_server.address, tls_cert=pem, tls_key=pem)
+        with pytest.raises(vopt.InvalidArgument, match="tls_cert"):
+            vopt.Client(mtls_server.address, tls=True, tls_cert="/nonexistent.pem", tls_key=pem)
+
+
 # ------------------------------------------------------------ AsyncPusher
 
 

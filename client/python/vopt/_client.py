@@ -322,6 +322,19 @@ class Watch(Iterator[SteeringPose]):
         self.cancel()
 
 
+def _pem(value: Any, param: str) -> bytes:
+    """PEM bytes, or the contents of the PEM file a path names."""
+    if isinstance(value, (bytes, bytearray)):
+        return bytes(value)
+    if isinstance(value, (str, os.PathLike)):
+        try:
+            with open(value, "rb") as f:
+                return f.read()
+        except OSError as e:
+            raise invalid(param, "cannot read %s: %s" % (value, e)) from None
+    raise invalid(param, "expected a PEM path or PEM bytes%s, got %r" % (" (or None, True)" if param == "tls" else "", value))
+
+
 class Client:
     """A connection to a ``vopt-server``.
 
@@ -330,6 +343,9 @@ class Client:
     contents of ``token_file``, else ``$VOPT_TOKEN``, else none). ``tls``:
     ``None``/``False`` plaintext, ``True`` TLS with the system's roots, a
     path (str) to the server's root certificate (PEM), or the PEM bytes.
+    ``tls_cert``, ``tls_key``: this client's certificate chain and private
+    key (each a PEM path or PEM bytes; both or neither; they need ``tls``),
+    for a server started with ``--tls-client-ca`` (mutual TLS).
 
     ``timeout`` is the deadline in seconds of every call but pushes
     (``push_timeout``) and watches (none). Calls that change nothing
@@ -344,6 +360,7 @@ class Client:
 
     def __init__(self, address: Optional[str] = None, token: Optional[str] = None,
                  tls: Union[None, bool, str, bytes] = None, *, token_file: Optional[str] = None,
+                 tls_cert: Union[None, str, bytes] = None, tls_key: Union[None, str, bytes] = None,
                  timeout: float = 60.0, push_timeout: float = 600.0, chunk_bytes: int = MAX_CHUNK_BYTES,
                  retries: int = 3, backoff: float = 0.1) -> None:
         address = address or os.environ.get("VOPT_SERVER") or DEFAULT_ADDRESS
@@ -365,21 +382,18 @@ class Client:
         self.backoff = number(backoff, "backoff")
         self._metadata = [("authorization", "Bearer " + token)] if token else []
         options = [("grpc.max_receive_message_length", 1 << 30), ("grpc.max_send_message_length", 64 << 20)]
+        if (tls_cert is None) != (tls_key is None):
+            raise invalid("tls_cert" if tls_cert is None else "tls_key",
+                          "a client certificate needs both tls_cert and tls_key")
         if tls is None or tls is False:
+            if tls_cert is not None:
+                raise invalid("tls_cert", "a client certificate needs TLS: give tls (the server's root certificate)")
             self._channel = grpc.insecure_channel(self.address, options=options)
         else:
-            root: Optional[bytes] = None
-            if isinstance(tls, (bytes, bytearray)):
-                root = bytes(tls)
-            elif isinstance(tls, (str, os.PathLike)):
-                try:
-                    with open(tls, "rb") as f:
-                        root = f.read()
-                except OSError as e:
-                    raise invalid("tls", "cannot read %s: %s" % (tls, e)) from None
-            elif tls is not True:
-                raise invalid("tls", "expected None, True, a PEM path or PEM bytes, got %r" % (tls,))
-            creds = grpc.ssl_channel_credentials(root_certificates=root)
+            root = None if tls is True else _pem(tls, "tls")
+            cert = None if tls_cert is None else _pem(tls_cert, "tls_cert")
+            key = None if tls_key is None else _pem(tls_key, "tls_key")
+            creds = grpc.ssl_channel_credentials(root_certificates=root, private_key=key, certificate_chain=cert)
             self._channel = grpc.secure_channel(self.address, creds, options=options)
         self._stub = pbg.ViewOptimiserStub(self._channel)
 
