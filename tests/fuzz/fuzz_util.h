@@ -63,4 +63,13 @@ class Scratch {
   std::string dir_, path_;
 };
 
+// A refusal's message must quote input escaped (engine::Printable): a byte
+// below 0x20 or DEL in it is a bug (it would reach a terminal raw).
+inline bool HasControlBytes(const std::string& message) {
+  for (unsigned char c : message) {
+    if (c < 0x20 || c == 0x7f) return true;
+  }
+  return false;
+}
+
 }  // namespace vopt::fuzz

@@ -20,6 +20,7 @@
 
 #include <google/protobuf/stubs/logging.h>
 
+#include "fuzz_util.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
@@ -33,8 +34,9 @@ namespace pb = ::vopt::v1;
 namespace eng = ::vopt::engine;
 namespace wire = ::vopt::wire;
 
+// A refusal says why, with what the request held escaped.
 void Refused(const eng::Status& s) {
-  if (s.ok() || s.message().empty()) std::abort();
+  if (s.ok() || s.message().empty() || vopt::fuzz::HasControlBytes(s.message())) std::abort();
 }
 
 eng::Volume TinyVolume(bool with_nan) {

@@ -2,7 +2,8 @@
 // and ParaView colour-map presets (engine/src/io/transfer_function_io.cc,
 // paraview_preset_io.cc, colour_space.cc), through the in-memory entry
 // point. An input whose first line is "#preset NAME" asks for that preset
-// (the rest is the file). A spec that parses must build into a table.
+// (the rest is the file). A spec that parses must build into a table; a
+// refusal's message has no raw control bytes.
 #include <cstdlib>
 #include <string>
 
@@ -21,7 +22,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   auto loaded = vopt::engine::LoadTransferFunctionJson(text, "fuzz.json", preset);
   if (!loaded.ok()) {
-    if (loaded.status().message().empty()) std::abort();
+    if (loaded.status().message().empty() || vopt::fuzz::HasControlBytes(loaded.status().message())) std::abort();
     return 0;
   }
   // The parser validated it: it must build.

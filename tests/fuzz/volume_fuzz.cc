@@ -4,7 +4,8 @@
 // scratch folder's data.raw / data.raw.gz) and given to that reader
 // directly, past the magic-byte dispatch. Any result is fine; a crash,
 // sanitizer report, hang or huge allocation is a bug. A volume read must be
-// self-consistent (its data as many floats as its dims say).
+// self-consistent (its data as many floats as its dims say); a refusal's
+// message has no raw control bytes.
 #include <cstdlib>
 #include <fstream>
 
@@ -47,8 +48,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (v.ok()) {
     const vopt::engine::Volume& vol = v.value();
     if (vol.nx < 2 || vol.ny < 2 || vol.nz < 2 || vol.data.size() != vol.voxel_count()) std::abort();
-  } else if (v.status().message().empty()) {
-    std::abort();  // every refusal says why
+  } else if (v.status().message().empty() || vopt::fuzz::HasControlBytes(v.status().message())) {
+    std::abort();  // every refusal says why, with the file's bytes escaped
   }
   return 0;
 }
