@@ -23,6 +23,7 @@
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 #include "vopt/server/server.h"
+#include "../server/src/auth.h"
 #include "vopt/v1/view_optimiser.grpc.pb.h"
 #include "vopt/wire/convert.h"
 #include "vopt/wire/crc32c.h"
@@ -1065,6 +1066,30 @@ TEST(ServiceTest, ControlBytesInNamesEscaped) {
     ASSERT_FALSE(got.ok());
     EXPECT_FALSE(raw(got.status().message())) << got.status().message();
   }
+}
+
+TEST(AuthTest, SameTokenAndBearer) {
+  using vopt::server::SameToken;
+  EXPECT_TRUE(SameToken("s3cret", "s3cret"));
+  EXPECT_FALSE(SameToken("s3creX", "s3cret"));
+  EXPECT_FALSE(SameToken("s3cre", "s3cret"));     // a prefix
+  EXPECT_FALSE(SameToken("s3cret!", "s3cret"));   // longer
+  EXPECT_FALSE(SameToken("", "s3cret"));
+  EXPECT_FALSE(SameToken(std::string("s3cret\0", 7), "s3cret"));  // not cut at a NUL
+  std::multimap<grpc::string_ref, grpc::string_ref> md;
+  EXPECT_TRUE(vopt::server::CheckBearer(md, "").ok());  // no token configured
+  EXPECT_EQ(vopt::server::CheckBearer(md, "s3cret").code(), StatusCode::kUnauthenticated);
+  const std::string ok = "Bearer s3cret", no_scheme = "s3cret", wrong = "Bearer s3cre";
+  md.emplace("authorization", no_scheme);
+  EXPECT_EQ(vopt::server::CheckBearer(md, "s3cret").code(), StatusCode::kUnauthenticated);
+  md.clear();
+  md.emplace("authorization", wrong);
+  const auto refused = vopt::server::CheckBearer(md, "s3cret");
+  EXPECT_EQ(refused.code(), StatusCode::kUnauthenticated);
+  EXPECT_EQ(refused.message().find("s3cre"), std::string::npos);  // never echoed
+  md.clear();
+  md.emplace("authorization", ok);
+  EXPECT_TRUE(vopt::server::CheckBearer(md, "s3cret").ok());
 }
 
 TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {

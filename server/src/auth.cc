@@ -2,10 +2,14 @@
 
 namespace vopt::server {
 
-bool SameToken(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  unsigned char d = 0;
-  for (size_t i = 0; i < a.size(); ++i) d |= static_cast<unsigned char>(a[i] ^ b[i]);
+bool SameToken(std::string_view given, std::string_view token) {
+  // Every byte of the token is looked at whatever `given` holds: the time
+  // tells neither where they differ nor how long `given` is.
+  unsigned char d = given.size() == token.size() ? 0 : 1;
+  for (size_t i = 0; i < token.size(); ++i) {
+    const unsigned char g = i < given.size() ? static_cast<unsigned char>(given[i]) : 0;
+    d |= static_cast<unsigned char>(g ^ static_cast<unsigned char>(token[i]));
+  }
   return d == 0;
 }
 

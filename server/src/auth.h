@@ -14,8 +14,9 @@
 
 namespace vopt::server {
 
-// a == b, in time that depends on their lengths only.
-bool SameToken(std::string_view a, std::string_view b);
+// given == token, in time that depends on token's length only (not on
+// given's length or where they differ).
+bool SameToken(std::string_view given, std::string_view token);
 
 // OK when `token` is empty or the metadata carries it; else UNAUTHENTICATED
 // (the message never quotes what the client sent).
