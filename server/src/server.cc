@@ -15,7 +15,6 @@ namespace vopt::server {
 
 namespace {
 constexpr const char* kServiceName = "vopt.v1.ViewOptimiser";
-
 }  // namespace
 
 void Server::SetHealth(bool serving) {
