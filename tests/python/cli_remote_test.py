@@ -16,6 +16,55 @@ import tempfile
 import threading
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "client", "python", "tests"))
+from tls_certs import make_certs  # noqa: E402
+
+
+def wait_for_address(port_file):
+    """The address a starting server writes to its --port-file (up to 20 s)."""
+    for _ in range(400):
+        if os.path.exists(port_file) and os.path.getsize(port_file) > 0:
+            break
+        time.sleep(0.05)
+    return open(port_file).read().strip()
+
+
+def mutual_tls(a, tmp, token_file, run, check):
+    """--tls-client-ca: the CLI with --tls-cert/--tls-key signed by the CA is
+    served; without a certificate, or with another CA's, one-line refusal;
+    --tls-client-ca without TLS stops the server naming the flag."""
+    d = os.path.join(tmp, "certs")
+    os.makedirs(d)
+    if not make_certs(d):
+        print("skip: openssl not available, mutual TLS not tested")
+        return
+    pem = lambda n: os.path.join(d, n + ".pem")
+    key = lambda n: os.path.join(d, n + ".key")
+    p = subprocess.run([a.server, "--engine", "cpu", "--listen", "127.0.0.1:0", "--tls-client-ca", pem("ca")],
+                       capture_output=True, text=True, timeout=30)
+    check(p.returncode == 2 and "--tls-client-ca" in p.stderr and len(p.stderr.strip().splitlines()) == 1,
+          "--tls-client-ca without TLS: exit 2, one line naming it (%s)" % p.stderr.strip())
+    port_file = os.path.join(tmp, "mtls-address")
+    log = open(os.path.join(tmp, "mtls-server.log"), "w+")
+    proc = subprocess.Popen([a.server, "--engine", "cpu", "--listen", "127.0.0.1:0", "--port-file", port_file,
+                             "--auth-token-file", token_file, "--tls-cert", pem("server"), "--tls-key",
+                             key("server"), "--tls-client-ca", pem("ca")], stdout=log, stderr=subprocess.STDOUT)
+    try:
+        address = wait_for_address(port_file)
+        base = ["scenes", "--server", address, "--token-file", token_file, "--tls-ca", pem("ca"), "--timeout", "5"]
+        out = run(*base, "--tls-cert", pem("client"), "--tls-key", key("client"), "--json")
+        check(out is not None and "scenes" in json.loads(out or "{}"), "mutual TLS: a client certificate the CA signed is served")
+        err = run(*base, ok=False)
+        check(err is not None and address in err, "mutual TLS: no client certificate, one-line refusal (%s)" % (err or "").strip())
+        err = run(*base, "--tls-cert", pem("other-client"), "--tls-key", key("other-client"), ok=False)
+        check(err is not None and address in err, "mutual TLS: another CA's certificate, one-line refusal (%s)" % (err or "").strip())
+        err = run("scenes", "--server", address, "--tls-cert", pem("client"), "--tls-key", key("client"), ok=False)
+        check(err is not None and "--tls-ca" in err, "--tls-cert without --tls-ca: one line naming --tls-ca (%s)" % (err or "").strip())
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(30)
+    check(rc == 0, "mutual TLS server drained and exited 0")
+
 
 def main():
     ap = argparse.ArgumentParser()
@@ -64,11 +113,7 @@ def main():
             failures.append(what)
 
     try:
-        for _ in range(400):
-            if os.path.exists(port_file) and os.path.getsize(port_file) > 0:
-                break
-            time.sleep(0.05)
-        address = open(port_file).read().strip()
+        address = wait_for_address(port_file)
         tok = ["--token-file", token_file]
 
         err = run("scenes", "--json", ok=False)
@@ -158,6 +203,7 @@ def main():
         proc.send_signal(signal.SIGTERM)
         rc = proc.wait(30)
     check(rc == 0, "server drained and exited 0")
+    mutual_tls(a, tmp.name, token_file, run, check)
     if failures:
         print("\n".join(failures), file=sys.stderr)
         return 1
