@@ -2,6 +2,7 @@
 find_package(spdlog REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)  # libcrypto: SHA-256 of --acl tokens
 
 add_library(vopt_server_lib
   src/auth.cc
@@ -19,7 +20,7 @@ target_include_directories(vopt_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_link_libraries(vopt_server_lib
   PUBLIC vopt_core vopt_engine gRPC::grpc++
   PRIVATE vopt_wire vopt_io prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog
-          Threads::Threads)
+          OpenSSL::Crypto Threads::Threads)
 target_compile_options(vopt_server_lib PRIVATE -Wall -Wextra)
 
 add_executable(vopt-server src/main.cc)

@@ -14,12 +14,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <set>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -434,6 +436,29 @@ TEST(MetricsTest, SecondServerOnTheSamePortExitsNamingIt) {
   EXPECT_NE(WEXITSTATUS(rc), 0) << out;
   EXPECT_NE(out.find("cannot listen on '" + address + "'"), std::string::npos) << out;
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+}
+
+// --acl, the executable: a bad line stops it at start, exit 2, one line
+// naming the file and the line; so does --acl with --auth-token-file.
+TEST(MetricsTest, BadAclLineExitsNamingFileAndLine) {
+  const std::string dir = ::testing::TempDir();
+  const std::string acl = dir + "/bad-" + std::to_string(getpid()) + ".acl";
+  {
+    std::ofstream f(acl);
+    f << "# comment\n" << std::string(64, 'a') << " run-* push,query\n" << std::string(64, 'b') << " * push,erase\n";
+  }
+  const std::string server = "GRPC_VERBOSITY=NONE timeout 10 " + std::string(VOPT_SERVER_PATH) +
+                             " --engine cpu --listen 127.0.0.1:0 --acl " + acl;
+  auto [rc, out] = RunCommand(server + " 2>&1");
+  ASSERT_TRUE(WIFEXITED(rc)) << out;
+  EXPECT_EQ(WEXITSTATUS(rc), 2) << out;
+  EXPECT_NE(out.find(acl + ":3: action 'erase' unknown"), std::string::npos) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+  std::tie(rc, out) = RunCommand(server + " --auth-token-file " + acl + " 2>&1");
+  ASSERT_TRUE(WIFEXITED(rc)) << out;
+  EXPECT_EQ(WEXITSTATUS(rc), 2) << out;
+  EXPECT_NE(out.find("--acl and --auth-token-file"), std::string::npos) << out;
+  std::remove(acl.c_str());
 }
 #endif
 

@@ -1092,6 +1092,152 @@ TEST(AuthTest, SameTokenAndBearer) {
   EXPECT_TRUE(vopt::server::CheckBearer(md, "s3cret").ok());
 }
 
+// ------------------------------------------------------------ --acl
+
+// An ACL line granting `token` (hashed as the file holds it).
+std::string AclLine(const std::string& token, const std::string& pattern, const std::string& actions) {
+  return vopt::server::Sha256Hex(token) + " " + pattern + " " + actions + "\n";
+}
+
+ServerOptions AclOptions() {
+  ServerOptions o = LoopbackOptions();
+  o.acl_source = "test.acl";
+  o.acl_text = "# runs: push and query, no delete\n" + AclLine("runner", "run-*", "push,query") +
+               "\n" + AclLine("admin", "*", "all") +  // blank line and comments skipped
+               AclLine("viewer", "other-1", "query") + AclLine("viewer", "run-2", "query  # a second grant");
+  return o;
+}
+
+TEST(AclTest, Sha256Hex) {
+  EXPECT_EQ(vopt::server::Sha256Hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(vopt::server::Sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+TEST(AclTest, PushQueryDeletePerScene) {
+  auto server = StartServer(AclOptions());
+  ASSERT_TRUE(server);
+  auto runner = Connect(*server, "runner");
+  auto admin = Connect(*server, "admin");
+  auto viewer = Connect(*server, "viewer");
+  const Volume v = TestVolume(12);
+
+  // run-*: create, push, query, update; never delete.
+  ASSERT_TRUE(runner->CreateScene("run-1", SmallScene()).ok());
+  Push(*runner, "run-1", 0, v);
+  EXPECT_TRUE(runner->EvaluateView("run-1", {30, 20}).ok());
+  EXPECT_TRUE(runner->GetScene("run-1").ok());
+  EXPECT_TRUE(runner->UpdateScene("run-1", SmallScene()).ok());
+  const auto no_delete = runner->DeleteScene("run-1");
+  EXPECT_EQ(no_delete.code(), StatusCode::kPermissionDenied) << no_delete.ToString();
+  EXPECT_NE(no_delete.message().find("delete scene 'run-1'"), std::string::npos) << no_delete.message();
+  EXPECT_EQ(no_delete.message().find("runner"), std::string::npos);  // never the token
+
+  // other-1: the admin makes it; the runner may do nothing there.
+  ASSERT_TRUE(admin->CreateScene("other-1", SmallScene()).ok());
+  Push(*admin, "other-1", 0, v);
+  const auto no_create = runner->CreateScene("other-2", SmallScene());
+  EXPECT_EQ(no_create.status().code(), StatusCode::kPermissionDenied);
+  EXPECT_NE(no_create.status().message().find("push scene 'other-2'"), std::string::npos) << no_create.status().message();
+  const auto no_push = runner->PushTimestep("other-1", 1, v.data.data(), DataType::kF32, DimsOf(v));
+  EXPECT_EQ(no_push.status().code(), StatusCode::kPermissionDenied) << no_push.status().ToString();
+  EXPECT_NE(no_push.status().message().find("push scene 'other-1'"), std::string::npos);
+  const auto no_query = runner->EvaluateView("other-1", {30, 20});
+  EXPECT_EQ(no_query.status().code(), StatusCode::kPermissionDenied);
+  EXPECT_NE(no_query.status().message().find("query scene 'other-1'"), std::string::npos) << no_query.status().message();
+  EXPECT_EQ(runner->GetScene("other-1").status().code(), StatusCode::kPermissionDenied);
+  EXPECT_EQ(runner->BestView("other-1").status().code(), StatusCode::kPermissionDenied);
+  EXPECT_EQ(runner->RenderView("other-1", {30, 20}).status().code(), StatusCode::kPermissionDenied);
+  EXPECT_EQ(runner->WatchBestView("other-1", [](const auto&) { return false; }).code(), StatusCode::kPermissionDenied);
+  // Denied before the scene is looked up: no telling whether it exists.
+  EXPECT_EQ(runner->DeleteScene("no-such").code(), StatusCode::kPermissionDenied);
+
+  // Query only: no push, no update.
+  EXPECT_TRUE(viewer->EvaluateView("other-1", {30, 20}).ok());
+  EXPECT_EQ(viewer->PushTimestep("other-1", 2, v.data.data(), DataType::kF32, DimsOf(v)).status().code(),
+            StatusCode::kPermissionDenied);
+  EXPECT_EQ(viewer->UpdateScene("other-1", SmallScene()).status().code(), StatusCode::kPermissionDenied);
+
+  // ListScenes: only the scenes the token may query.
+  auto names = [](Client& c) {
+    std::vector<std::string> out;
+    auto list = c.ListScenes();
+    EXPECT_TRUE(list.ok()) << list.status().ToString();
+    if (list.ok()) {
+      for (const auto& s : *list) out.push_back(s.name);
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  EXPECT_EQ(names(*runner), std::vector<std::string>{"run-1"});
+  EXPECT_EQ(names(*viewer), std::vector<std::string>{"other-1"});
+  EXPECT_EQ(names(*admin), (std::vector<std::string>{"other-1", "run-1"}));
+  EXPECT_TRUE(runner->GetStats().ok());  // server-wide: any known token
+
+  // `*` with all: delete anything.
+  EXPECT_TRUE(admin->DeleteScene("run-1").ok());
+  EXPECT_TRUE(admin->DeleteScene("other-1").ok());
+}
+
+TEST(AclTest, UnknownTokenUnauthenticated) {
+  ServerOptions o = AclOptions();
+  o.open_health = false;
+  auto server = StartServer(o);
+  ASSERT_TRUE(server);
+  for (const std::string& token : std::vector<std::string>{"", "runneR", "runner2", "unner", vopt::server::Sha256Hex("runner")}) {
+    auto c = Connect(*server, token);
+    EXPECT_EQ(c->ListScenes().status().code(), StatusCode::kUnauthenticated) << token;
+    EXPECT_EQ(c->CreateScene("run-9", SmallScene()).status().code(), StatusCode::kUnauthenticated) << token;
+    EXPECT_EQ(CheckHealthRaw(*server, token).first.error_code(), grpc::StatusCode::UNAUTHENTICATED) << token;
+  }
+  // The hash in the file is not itself a token (asserted above); any ACL
+  // token passes health behind the token.
+  EXPECT_TRUE(CheckHealthRaw(*server, "viewer").first.ok());
+}
+
+TEST(AclTest, BadLinesRefusedWithTheLineNumber) {
+  const std::string good = AclLine("t", "*", "all");
+  const std::string hash = vopt::server::Sha256Hex("t");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {good + "\n" + hash + " run-*\n", "test.acl:3: expected 3 fields"},
+      {good + "plain-token-here run-* push\n", "test.acl:2: first field is not a SHA-256"},
+      {hash.substr(1) + " run-* push\n", "test.acl:1: first field is not a SHA-256"},
+      {hash.substr(0, 63) + "g run-* push\n", "test.acl:1: first field is not a SHA-256"},
+      {"# c\n" + hash + " r*n push\n", "test.acl:2: scene pattern 'r*n' invalid"},
+      {hash + " bad/name query\n", "test.acl:1: scene pattern 'bad/name' invalid"},
+      {hash + " run-* push,write\n", "test.acl:1: action 'write' unknown"},
+      {hash + " run-* push,\n", "test.acl:1: action '' unknown"},
+      {"# only comments\n\n", "test.acl: no grants"},
+  };
+  for (const auto& [text, want] : cases) {
+    auto acl = vopt::server::Acl::Parse(text, "test.acl");
+    ASSERT_FALSE(acl.ok()) << text;
+    EXPECT_EQ(acl.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(acl.status().message().find(want), std::string::npos) << acl.status().message();
+    EXPECT_EQ(acl.status().message().find("plain-token-here"), std::string::npos);  // never quoted
+  }
+  // The server refuses to start on one, and with a token file too.
+  ServerOptions o = LoopbackOptions();
+  o.acl_source = "test.acl";
+  o.acl_text = good + hash + " run-* push,write\n";
+  auto s = Server::Start(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("test.acl:2: action 'write' unknown"), std::string::npos) << s.status().ToString();
+  o.acl_text = good;
+  o.auth_token = "t";
+  s = Server::Start(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("--acl and --auth-token-file"), std::string::npos) << s.status().ToString();
+  // Upper-case hex is the same hash.
+  std::string upper = hash;
+  std::transform(upper.begin(), upper.end(), upper.begin(), [](unsigned char ch) { return std::toupper(ch); });
+  auto acl = vopt::server::Acl::Parse(upper + " * query\n", "test.acl");
+  ASSERT_TRUE(acl.ok()) << acl.status().ToString();
+  ASSERT_NE((*acl)->Find("t"), nullptr);
+  EXPECT_TRUE((*acl)->Find("t")->May("anything", vopt::server::kAclQuery));
+  EXPECT_FALSE((*acl)->Find("t")->May("anything", vopt::server::kAclPush));
+  EXPECT_EQ((*acl)->Find("u"), nullptr);
+}
+
 TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
   auto server = StartServer();
   auto c = Connect(*server);

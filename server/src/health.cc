@@ -33,7 +33,7 @@ hpb::HealthCheckResponse::ServingStatus TokenHealth::StatusOf(const std::string&
 
 grpc::Status TokenHealth::Check(grpc::ServerContext* ctx, const hpb::HealthCheckRequest* req,
                                 hpb::HealthCheckResponse* resp) {
-  if (engine::Status s = CheckBearer(ctx->client_metadata(), token_); !s.ok()) return ToGrpcStatus(s);
+  if (engine::Status s = gate_.Check(ctx->client_metadata()); !s.ok()) return ToGrpcStatus(s);
   std::lock_guard<std::mutex> lock(mu_);
   const auto status = StatusOf(req->service());
   if (status == hpb::HealthCheckResponse::SERVICE_UNKNOWN) {
@@ -45,7 +45,7 @@ grpc::Status TokenHealth::Check(grpc::ServerContext* ctx, const hpb::HealthCheck
 
 grpc::Status TokenHealth::Watch(grpc::ServerContext* ctx, const hpb::HealthCheckRequest* req,
                                 grpc::ServerWriter<hpb::HealthCheckResponse>* writer) {
-  if (engine::Status s = CheckBearer(ctx->client_metadata(), token_); !s.ok()) return ToGrpcStatus(s);
+  if (engine::Status s = gate_.Check(ctx->client_metadata()); !s.ok()) return ToGrpcStatus(s);
   std::unique_lock<std::mutex> lock(mu_);
   bool first = true;
   auto last = hpb::HealthCheckResponse::UNKNOWN;

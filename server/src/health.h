@@ -10,14 +10,14 @@
 #include <mutex>
 #include <string>
 
+#include "auth.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
 namespace vopt::server {
 
 class TokenHealth final : public grpc::health::v1::Health::Service {
  public:
-  TokenHealth(std::string token, std::string service_name)
-      : token_(std::move(token)), service_name_(std::move(service_name)) {}
+  TokenHealth(Gate gate, std::string service_name) : gate_(std::move(gate)), service_name_(std::move(service_name)) {}
 
   // Every known name at once, as the server's SetHealth does.
   void SetServing(bool serving);
@@ -32,7 +32,8 @@ class TokenHealth final : public grpc::health::v1::Health::Service {
  private:
   grpc::health::v1::HealthCheckResponse::ServingStatus StatusOf(const std::string& service) const;
 
-  const std::string token_, service_name_;
+  const Gate gate_;
+  const std::string service_name_;
   mutable std::mutex mu_;
   std::condition_variable changed_;
   bool serving_ = false, shutdown_ = false;

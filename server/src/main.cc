@@ -55,7 +55,7 @@ int Fail(const std::string& m) {
 
 int main(int argc, char** argv) {
   vopt::server::ServerOptions opt;
-  std::string token_file, tls_cert, tls_key, tls_client_ca, log_level = "info", port_file, engine_name = "auto";
+  std::string token_file, acl_file, tls_cert, tls_key, tls_client_ca, log_level = "info", port_file, engine_name = "auto";
   std::string max_volume_bytes = std::to_string(opt.max_volume_bytes);
   std::string max_resident_bytes = "0";
   int drain_timeout_s = static_cast<int>(opt.drain_timeout.count() / 1000);
@@ -84,6 +84,9 @@ int main(int argc, char** argv) {
                  "queries waiting or running at once; beyond it RESOURCE_EXHAUSTED")
       ->check(CLI::Range(1, std::numeric_limits<int>::max()));
   app.add_option("--auth-token-file", token_file, "bearer token every call must carry");
+  app.add_option("--acl", acl_file,
+                 "per-scene access: lines 'SHA256-OF-TOKEN SCENE-PATTERN ACTIONS' (pattern NAME, PREFIX* or *; "
+                 "actions push,query,delete or all); its tokens are the accepted ones (not with --auth-token-file)");
   app.add_option("--tls-cert", tls_cert, "TLS certificate (PEM), with --tls-key");
   app.add_option("--tls-key", tls_key, "TLS private key (PEM), with --tls-cert");
   app.add_option("--tls-client-ca", tls_client_ca,
@@ -120,6 +123,15 @@ int main(int argc, char** argv) {
     if (!ReadFile(token_file, &opt.auth_token)) return Fail("cannot read --auth-token-file " + token_file);
     while (!opt.auth_token.empty() && std::isspace(static_cast<unsigned char>(opt.auth_token.back()))) opt.auth_token.pop_back();
     if (opt.auth_token.empty()) return Fail("--auth-token-file " + token_file + " is empty");
+  }
+  if (!acl_file.empty()) {
+    if (!token_file.empty()) {
+      return Fail("--acl and --auth-token-file: give one (the ACL lists every accepted token; give an admin token a "
+                  "'* all' line)");
+    }
+    if (!ReadFile(acl_file, &opt.acl_text)) return Fail("cannot read --acl " + acl_file);
+    opt.acl_source = acl_file;
+    if (opt.acl_text.empty()) return Fail("--acl " + acl_file + " is empty");
   }
   if (!tls_cert.empty() || !tls_key.empty()) {
     if (tls_cert.empty() || tls_key.empty()) return Fail("--tls-cert and --tls-key go together");

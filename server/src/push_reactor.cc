@@ -19,8 +19,10 @@ double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std:
 
 class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
  public:
-  PushReactor(ServiceImpl* svc, grpc::CallbackServerContext* ctx, pb::PushTimestepResponse* resp)
-      : svc_(svc), ctx_(ctx), resp_(resp), t0_(Clock::now()) {
+  // caller: the ACL's entry for the caller's token (null: no ACL).
+  PushReactor(ServiceImpl* svc, grpc::CallbackServerContext* ctx, pb::PushTimestepResponse* resp,
+              const Acl::Caller* caller)
+      : svc_(svc), ctx_(ctx), resp_(resp), caller_(caller), t0_(Clock::now()) {
     ++svc_->in_flight_;
     StartRead(&req_);
   }
@@ -53,6 +55,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     if (!req_.has_header()) return engine::InvalidArgument("the first PushTimestep message must be the header");
     const std::string& name = req_.header().scene();
     VOPT_RETURN_IF_ERROR(wire::CheckSceneName(name, "header.scene"));
+    VOPT_RETURN_IF_ERROR(Permit(caller_, name, kAclPush));
     VOPT_RETURN_IF_ERROR(svc_->core_->GetScene(name).status());
     std::vector<float> recycled = svc_->core_->TakeSpare(name);
     auto staged = StagedPush::Begin(req_.header(), svc_->staging_limits_, &svc_->staging_, &recycled);
@@ -112,6 +115,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   ServiceImpl* svc_;
   grpc::CallbackServerContext* ctx_;
   pb::PushTimestepResponse* resp_;
+  const Acl::Caller* caller_;  // the ACL's; lives as long as the server
   Clock::time_point t0_;
   pb::PushTimestepRequest req_;
   std::unique_ptr<StagedPush> staged_;
@@ -119,8 +123,9 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
 
 grpc::ServerReadReactor<pb::PushTimestepRequest>* ServiceImpl::PushTimestep(grpc::CallbackServerContext* ctx,
                                                                             pb::PushTimestepResponse* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return new RejectedRead<pb::PushTimestepRequest>(ToGrpcStatus(s));
-  return new PushReactor(this, ctx, resp);
+  const Acl::Caller* caller = nullptr;
+  if (Status s = Admit(ctx, &caller); !s.ok()) return new RejectedRead<pb::PushTimestepRequest>(ToGrpcStatus(s));
+  return new PushReactor(this, ctx, resp, caller);
 }
 
 }  // namespace vopt::server

@@ -43,7 +43,7 @@ void FillFile(const FileDescriptor* file, std::unordered_set<std::string>* sent,
 grpc::Status ReflectionV1::ServerReflectionInfo(
     grpc::ServerContext* ctx,
     grpc::ServerReaderWriter<rpb::ServerReflectionResponse, rpb::ServerReflectionRequest>* stream) {
-  if (engine::Status s = CheckBearer(ctx->client_metadata(), token_); !s.ok()) return ToGrpcStatus(s);
+  if (engine::Status s = gate_.Check(ctx->client_metadata()); !s.ok()) return ToGrpcStatus(s);
   const DescriptorPool* pool = DescriptorPool::generated_pool();
   std::unordered_set<std::string> sent;
   rpb::ServerReflectionRequest req;

@@ -12,14 +12,15 @@
 #include <string>
 #include <vector>
 
+#include "auth.h"
 #include "grpc/reflection/v1/reflection.grpc.pb.h"
 
 namespace vopt::server {
 
 class ReflectionV1 final : public ::grpc::reflection::v1::ServerReflection::Service {
  public:
-  // Empty: no token needed.
-  explicit ReflectionV1(std::string token) : token_(std::move(token)) {}
+  // gate.needed() false: no token needed.
+  explicit ReflectionV1(Gate gate) : gate_(std::move(gate)) {}
 
   // The names of the services the server registers (the server's own list;
   // read at each ListServices, set once the server is built).
@@ -31,7 +32,7 @@ class ReflectionV1 final : public ::grpc::reflection::v1::ServerReflection::Serv
                                ::grpc::reflection::v1::ServerReflectionRequest>* stream) override;
 
  private:
-  const std::string token_;
+  const Gate gate_;
   const std::vector<std::string>* services_ = nullptr;
 };
 

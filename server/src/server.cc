@@ -5,6 +5,7 @@
 #include <malloc.h>
 #include <spdlog/spdlog.h>
 
+#include "auth.h"
 #include "health.h"
 #include "metrics.h"
 #include "reflection_v1.h"
@@ -48,15 +49,25 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
     mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
   }
+  Gate gate{options.auth_token, nullptr};
+  if (!options.acl_text.empty()) {
+    if (!options.auth_token.empty()) {
+      return engine::InvalidArgument("--acl and --auth-token-file: give one (the ACL lists every accepted token; "
+                                     "give an admin token a '* all' line)");
+    }
+    auto acl = Acl::Parse(options.acl_text, options.acl_source);
+    if (!acl.ok()) return acl.status();
+    gate.acl = std::move(acl).value();
+  }
   std::unique_ptr<Server> server(new Server());
-  server->service_ = std::make_unique<ServiceImpl>(options);
+  server->service_ = std::make_unique<ServiceImpl>(options, gate);
   if (!options.metrics_listen.empty()) {
     if (engine::Status s = server->service_->metrics().Listen(options.metrics_listen); !s.ok()) return s;
   }
 
   // Health: gRPC's default service, open to all (probes carry no token);
   // behind the token, ours. Process-wide, read when the server is built.
-  const bool health_needs_token = !options.auth_token.empty() && !options.open_health;
+  const bool health_needs_token = gate.needed() && !options.open_health;
   grpc::EnableDefaultHealthCheckService(!health_needs_token);
   grpc::ServerBuilder builder;
   std::shared_ptr<grpc::ServerCredentials> creds;
@@ -78,10 +89,10 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(server->service_.get());
   if (health_needs_token) {
-    server->token_health_ = std::make_unique<TokenHealth>(options.auth_token, kServiceName);
+    server->token_health_ = std::make_unique<TokenHealth>(gate, kServiceName);
     builder.RegisterService(server->token_health_.get());
   }
-  server->reflection_v1_ = std::make_unique<ReflectionV1>(options.auth_token);
+  server->reflection_v1_ = std::make_unique<ReflectionV1>(gate);
   server->reflection_v1alpha_ = std::make_unique<ReflectionV1Alpha>(server->reflection_v1_.get());
   AddReflection(&builder, server->reflection_v1_.get(), server->reflection_v1alpha_.get());
   if (!options.metrics_listen.empty()) {  // no per-call cost with metrics off
@@ -114,10 +125,10 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   }
   server->SetHealth(true);
   spdlog::info(
-      "event=serving address={} tls={} mtls={} auth={} open_health={} max_volume_bytes={} max_resident_bytes={} max_scenes={} "
+      "event=serving address={} tls={} mtls={} auth={} acl_tokens={} open_health={} max_volume_bytes={} max_resident_bytes={} max_scenes={} "
       "max_concurrent_queries={}",
-      server->address_, !options.tls_cert_pem.empty(), !options.tls_client_ca_pem.empty(), !options.auth_token.empty(),
-      options.open_health, options.max_volume_bytes,
+      server->address_, !options.tls_cert_pem.empty(), !options.tls_client_ca_pem.empty(), gate.needed(),
+      gate.acl ? gate.acl->callers() : 0, options.open_health, options.max_volume_bytes,
       server->service_->max_resident_bytes(), options.max_scenes, options.max_concurrent_queries);
   if (!options.metrics_listen.empty()) {
     spdlog::info("event=metrics_serving listen={} port={} path=/metrics", options.metrics_listen,

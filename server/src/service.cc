@@ -161,7 +161,7 @@ void LatencyRecorder::Fill(pb::LatencyStats* out) const {
 
 // ------------------------------------------------------------ lifecycle
 
-ServiceImpl::ServiceImpl(const ServerOptions& options) : options_(options) {
+ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate) : options_(options), gate_(std::move(gate)) {
   staging_limits_.max_volume_bytes = options.max_volume_bytes;
   staging_limits_.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
 }
@@ -214,11 +214,19 @@ bool ServiceImpl::WaitInFlight(std::chrono::milliseconds timeout) {
   return !core_ || core_->WaitIdle(std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()));
 }
 
-Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx) const {
-  if (Status s = CheckBearer(ctx->client_metadata(), options_.auth_token); !s.ok()) return s;
+Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx, const Acl::Caller** caller) const {
+  if (Status s = gate_.Check(ctx->client_metadata(), caller); !s.ok()) return s;
   if (!ready_) return engine::Unavailable("server is starting");
   if (draining_) return engine::Unavailable("server is draining");
   return Status::Ok();
+}
+
+Status ServiceImpl::AdmitScene(grpc::CallbackServerContext* ctx, const std::string& scene, const char* field,
+                               AclAction action) const {
+  const Acl::Caller* caller = nullptr;
+  VOPT_RETURN_IF_ERROR(Admit(ctx, &caller));
+  VOPT_RETURN_IF_ERROR(wire::CheckSceneName(scene, field));
+  return Permit(caller, scene, action);
 }
 
 void ServiceImpl::Finished(const char* what, const Status& s, Clock::time_point t0, LatencyRecorder* lat) {
@@ -235,8 +243,7 @@ void ServiceImpl::Finished(const char* what, const Status& s, Clock::time_point 
 
 grpc::ServerUnaryReactor* ServiceImpl::CreateScene(grpc::CallbackServerContext* ctx,
                                                    const pb::CreateSceneRequest* req, pb::Scene* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  if (Status s = wire::CheckSceneName(req->name(), "name"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = AdmitScene(ctx, req->name(), "name", kAclPush); !s.ok()) return FinishNow(ctx, s);
   auto settings = wire::FromProto(req->config(), "config");
   if (!settings.ok()) return FinishNow(ctx, settings.status());
   auto view = core_->CreateScene(req->name(), std::move(settings).value());
@@ -249,8 +256,7 @@ grpc::ServerUnaryReactor* ServiceImpl::CreateScene(grpc::CallbackServerContext* 
 
 grpc::ServerUnaryReactor* ServiceImpl::GetScene(grpc::CallbackServerContext* ctx, const pb::GetSceneRequest* req,
                                                 pb::Scene* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  if (Status s = wire::CheckSceneName(req->name(), "name"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = AdmitScene(ctx, req->name(), "name", kAclQuery); !s.ok()) return FinishNow(ctx, s);
   auto view = core_->GetScene(req->name());
   if (!view.ok()) return FinishNow(ctx, view.status());
   ToProto(*view, engine_desc_, resp);
@@ -259,15 +265,17 @@ grpc::ServerUnaryReactor* ServiceImpl::GetScene(grpc::CallbackServerContext* ctx
 
 grpc::ServerUnaryReactor* ServiceImpl::ListScenes(grpc::CallbackServerContext* ctx, const pb::ListScenesRequest*,
                                                   pb::ListScenesResponse* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  for (const auto& v : core_->ListScenes()) ToProto(v, engine_desc_, resp->add_scenes());
+  const Acl::Caller* caller = nullptr;
+  if (Status s = Admit(ctx, &caller); !s.ok()) return FinishNow(ctx, s);
+  for (const auto& v : core_->ListScenes()) {
+    if (!caller || caller->May(v.name, kAclQuery)) ToProto(v, engine_desc_, resp->add_scenes());  // only the ones it may query
+  }
   return FinishNow(ctx, Status::Ok());
 }
 
 grpc::ServerUnaryReactor* ServiceImpl::UpdateScene(grpc::CallbackServerContext* ctx,
                                                    const pb::UpdateSceneRequest* req, pb::Scene* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  if (Status s = wire::CheckSceneName(req->name(), "name"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = AdmitScene(ctx, req->name(), "name", kAclPush); !s.ok()) return FinishNow(ctx, s);
   auto before = core_->GetScene(req->name());
   if (!before.ok()) return FinishNow(ctx, before.status());
   auto settings = wire::FromProto(req->config(), "config");
@@ -283,8 +291,7 @@ grpc::ServerUnaryReactor* ServiceImpl::UpdateScene(grpc::CallbackServerContext* 
 
 grpc::ServerUnaryReactor* ServiceImpl::DeleteScene(grpc::CallbackServerContext* ctx,
                                                    const pb::DeleteSceneRequest* req, pb::DeleteSceneResponse*) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  if (Status s = wire::CheckSceneName(req->name(), "name"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = AdmitScene(ctx, req->name(), "name", kAclDelete); !s.ok()) return FinishNow(ctx, s);
   if (Status s = core_->DeleteScene(req->name()); !s.ok()) return FinishNow(ctx, s);
   metrics_.OnSceneDeleted(req->name());
   spdlog::info("event=scene_deleted scene={}", req->name());
@@ -296,8 +303,7 @@ grpc::ServerUnaryReactor* ServiceImpl::DeleteScene(grpc::CallbackServerContext* 
 grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext* ctx,
                                                     const pb::EvaluateViewRequest* req,
                                                     pb::EvaluateViewResponse* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return FinishNow(ctx, s);
   if (req->poses_size() < 1 || req->poses_size() > engine::kMaxEvaluatePoses) {
     return FinishNow(ctx, engine::InvalidArgument("poses has " + std::to_string(req->poses_size()) +
                                                   " entries: expected 1 to " + std::to_string(engine::kMaxEvaluatePoses)));
@@ -327,8 +333,7 @@ grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext*
 
 grpc::ServerUnaryReactor* ServiceImpl::BestView(grpc::CallbackServerContext* ctx, const pb::BestViewRequest* req,
                                                 pb::BestViewResponse* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return FinishNow(ctx, s);
   auto query = QueryOf(*req);
   if (!query.ok()) return FinishNow(ctx, query.status());
   auto* reactor = ctx->DefaultReactor();
@@ -352,8 +357,7 @@ grpc::ServerUnaryReactor* ServiceImpl::BestView(grpc::CallbackServerContext* ctx
 grpc::ServerWriteReactor<pb::BestViewEvent>* ServiceImpl::BestViewStream(grpc::CallbackServerContext* ctx,
                                                                          const pb::BestViewRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::BestViewEvent>(ToGrpcStatus(s)); };
-  if (Status s = Admit(ctx); !s.ok()) return reject(s);
-  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return reject(s);
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return reject(s);
   auto query = QueryOf(*req);
   if (!query.ok()) return reject(query.status());
   auto stream = WriteStream<pb::BestViewEvent>::Create(16);
@@ -390,8 +394,7 @@ grpc::ServerWriteReactor<pb::BestViewEvent>* ServiceImpl::BestViewStream(grpc::C
 
 grpc::ServerUnaryReactor* ServiceImpl::MapViews(grpc::CallbackServerContext* ctx, const pb::MapViewsRequest* req,
                                                 pb::MapViewsResponse* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return FinishNow(ctx, s);
   auto poses = PosesOf(*req, resp);
   if (!poses.ok()) return FinishNow(ctx, poses.status());
   auto* reactor = ctx->DefaultReactor();
@@ -412,8 +415,7 @@ grpc::ServerUnaryReactor* ServiceImpl::MapViews(grpc::CallbackServerContext* ctx
 grpc::ServerWriteReactor<pb::MapViewsEvent>* ServiceImpl::MapViewsStream(grpc::CallbackServerContext* ctx,
                                                                          const pb::MapViewsRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::MapViewsEvent>(ToGrpcStatus(s)); };
-  if (Status s = Admit(ctx); !s.ok()) return reject(s);
-  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return reject(s);
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return reject(s);
   auto head = std::make_shared<pb::MapViewsResponse>();  // set name and label
   auto poses = PosesOf(*req, head.get());
   if (!poses.ok()) return reject(poses.status());
@@ -445,8 +447,7 @@ grpc::ServerWriteReactor<pb::MapViewsEvent>* ServiceImpl::MapViewsStream(grpc::C
 
 grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* ctx, const pb::RenderViewRequest* req,
                                                   pb::RenderViewResponse* resp) {
-  if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
-  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return FinishNow(ctx, s);
   if (Status s = wire::CheckPose(req->pose(), "pose"); !s.ok()) return FinishNow(ctx, s);
   const int most = engine::kMaxImageSide;
   if (req->width() < 0 || req->width() > most || req->height() < 0 || req->height() > most) {
@@ -488,8 +489,7 @@ grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* c
 grpc::ServerWriteReactor<pb::SteeringPose>* ServiceImpl::WatchBestView(grpc::CallbackServerContext* ctx,
                                                                        const pb::WatchBestViewRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::SteeringPose>(ToGrpcStatus(s)); };
-  if (Status s = Admit(ctx); !s.ok()) return reject(s);
-  if (Status s = wire::CheckSceneName(req->scene(), "scene"); !s.ok()) return reject(s);
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return reject(s);
   auto stream = WriteStream<pb::SteeringPose>::Create(64);
   if (Status s = core_->Watch(req->scene(), std::make_shared<WatchSink>(stream), req->send_latest()); !s.ok()) {
     stream->Close(ToGrpcStatus(s));

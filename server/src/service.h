@@ -12,6 +12,7 @@
 #include <mutex>
 #include <vector>
 
+#include "auth.h"
 #include "metrics.h"
 #include "streams.h"
 #include "volume_store.h"
@@ -40,7 +41,7 @@ class LatencyRecorder {
 
 class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
  public:
-  explicit ServiceImpl(const ServerOptions& options);
+  ServiceImpl(const ServerOptions& options, Gate gate);
   ~ServiceImpl() override;
 
   // Creates the engine and the core; until then calls get UNAVAILABLE.
@@ -87,13 +88,19 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
  private:
   friend class PushReactor;
 
-  // Auth, readiness and drain: the status every call checks first.
-  engine::Status Admit(grpc::CallbackServerContext* ctx) const;
+  // Auth, readiness and drain: the status every call checks first. With an
+  // ACL, *caller (when given) is the caller's entry (else null: anything).
+  engine::Status Admit(grpc::CallbackServerContext* ctx, const Acl::Caller** caller = nullptr) const;
+  // Admit, the scene name checked (`field` names it), then the ACL: may the
+  // caller do `action` to it.
+  engine::Status AdmitScene(grpc::CallbackServerContext* ctx, const std::string& scene, const char* field,
+                            AclAction action) const;
   // A finished query: counted, logged when it failed, timed.
   void Finished(const char* what, const engine::Status& s, std::chrono::steady_clock::time_point t0,
                 LatencyRecorder* lat);
 
   const ServerOptions options_;
+  const Gate gate_;
   std::string engine_desc_;
   uint64_t max_resident_bytes_ = 0;
   std::unique_ptr<core::SceneCore> core_;

@@ -37,6 +37,11 @@ struct ServerOptions {
   int max_concurrent_queries = 16;
   // Non-empty: every call needs `authorization: Bearer <auth_token>`.
   std::string auth_token;
+  // Non-empty: the --acl file's text (docs/service.md "Security"): the
+  // tokens accepted, each with the scenes it may push to, query or delete.
+  // Not with auth_token. acl_source names it in errors ("FILE:LINE: ...").
+  std::string acl_text;
+  std::string acl_source = "--acl";
   // PEM contents (not paths); both set: TLS.
   std::string tls_cert_pem, tls_key_pem;
   // Non-empty (PEM; needs TLS): mutual TLS, every client must present a
