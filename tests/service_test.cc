@@ -12,6 +12,7 @@
 #include <optional>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -1147,7 +1148,17 @@ TEST(AclTest, PushQueryDeletePerScene) {
   EXPECT_EQ(runner->GetScene("other-1").status().code(), StatusCode::kPermissionDenied);
   EXPECT_EQ(runner->BestView("other-1").status().code(), StatusCode::kPermissionDenied);
   EXPECT_EQ(runner->RenderView("other-1", {30, 20}).status().code(), StatusCode::kPermissionDenied);
-  EXPECT_EQ(runner->WatchBestView("other-1", [](const auto&) { return false; }).code(), StatusCode::kPermissionDenied);
+  {  // on a thread: were it let in, the watch would wait for a pose
+    auto watch = std::async(std::launch::async, [&] {
+      return runner->WatchBestView("other-1", [](const auto&) { return false; });
+    });
+    if (watch.wait_for(10s) == std::future_status::ready) {
+      EXPECT_EQ(watch.get().code(), StatusCode::kPermissionDenied);
+    } else {
+      ADD_FAILURE() << "WatchBestView on other-1 was let in";
+      server->Drain();  // ends the watch
+    }
+  }
   // Denied before the scene is looked up: no telling whether it exists.
   EXPECT_EQ(runner->DeleteScene("no-such").code(), StatusCode::kPermissionDenied);
 
