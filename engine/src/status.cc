@@ -34,9 +34,9 @@ std::string Status::ToString() const {
   return std::string(StatusCodeName(code_)) + ": " + message_;
 }
 
-std::string NumberText(double v) {
+std::string NumberText(double v, int digits) {
   std::ostringstream o;
-  o.precision(17);
+  o.precision(digits);
   o << v;
   return o.str();
 }

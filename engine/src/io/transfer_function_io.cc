@@ -23,12 +23,7 @@
 namespace vopt::engine {
 namespace tf_json {
 
-std::string FormatNumber(double v) {
-  std::ostringstream os;
-  os.precision(9);
-  os << v;
-  return os.str();
-}
+std::string FormatNumber(double v) { return NumberText(v, 9); }
 
 namespace {
 std::string TypeOf(const json& j) { return j.type_name(); }

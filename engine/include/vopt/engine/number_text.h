@@ -7,9 +7,9 @@
 
 namespace vopt::engine {
 
-// 17 significant digits, as std::ostream prints them (the value round-trips:
-// 0.1 is "0.10000000000000001"). Thread safe.
-std::string NumberText(double v);
+// `digits` significant digits, as std::ostream prints them; the default 17
+// round-trips the value (0.1 is "0.10000000000000001"). Thread safe.
+std::string NumberText(double v, int digits = 17);
 
 // Input (file bytes, names, option and field values) made safe to quote in a
 // one-line message: every byte below 0x20 (tab, CR and LF included), DEL and
