@@ -98,7 +98,10 @@ class [[nodiscard]] StatusOr {
   StatusOr(T value) : value_(std::move(value)) {}  // NOLINT
 
   bool ok() const { return status_.ok(); }
-  const Status& status() const { return status_; }
+  // By value on a temporary (as abseil's), so `const auto& s = F().status();`
+  // does not dangle.
+  const Status& status() const& { return status_; }
+  Status status() && { return std::move(status_); }
 
   T& value() & { return *value_; }
   const T& value() const& { return *value_; }
