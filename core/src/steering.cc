@@ -110,21 +110,41 @@ struct Candidate {
   double score = 0.0;
 };
 
-// Scores every candidate (RobustScore) with one evaluator batch.
-Status Score(const engine::BatchEvaluator& evaluate, std::vector<Candidate>* cs, int* evaluations) {
+// Evaluates, in one batch, each of `centres` (when with_centres) followed by
+// its four stencil poses (RobustStencil).
+StatusOr<std::vector<ViewResult>> EvaluateStencils(const engine::BatchEvaluator& evaluate,
+                                                   std::span<const Pose> centres, bool with_centres,
+                                                   int* evaluations) {
   std::vector<Pose> poses;
-  for (const auto& c : *cs) {
-    const auto st = RobustStencil(c.view.pose);
+  for (Pose p : centres) {
+    if (with_centres) poses.push_back(p);
+    const auto st = RobustStencil(p);
     poses.insert(poses.end(), st.begin(), st.end());
   }
-  if (poses.empty()) return Status();
+  if (poses.empty()) return std::vector<ViewResult>{};
   VOPT_ASSIGN_OR_RETURN(auto views, evaluate(std::span<const Pose>(poses)));
   if (views.size() != poses.size()) return engine::Internal("steering: the evaluator returned a short batch for the stencils");
   *evaluations += static_cast<int>(poses.size());
-  for (size_t i = 0; i < cs->size(); ++i) {
-    (*cs)[i].score = RobustScore((*cs)[i].view.mi.mi_bits, std::span<const ViewResult>(views).subspan(4 * i, 4));
+  return views;
+}
+
+// Scores every candidate (RobustScore) with one evaluator batch.
+Status Score(const engine::BatchEvaluator& evaluate, std::span<Candidate> cs, int* evaluations) {
+  std::vector<Pose> centres;
+  for (const auto& c : cs) centres.push_back(c.view.pose);
+  VOPT_ASSIGN_OR_RETURN(auto views, EvaluateStencils(evaluate, centres, /*with_centres=*/false, evaluations));
+  for (size_t i = 0; i < cs.size(); ++i) {
+    cs[i].score = RobustScore(cs[i].view.mi.mi_bits, std::span<const ViewResult>(views).subspan(4 * i, 4));
   }
   return Status();
+}
+
+// The candidate of best score under `better` (the first of equals); cs not empty.
+template <class Better>
+const Candidate& BestScored(std::span<const Candidate> cs, Better better) {
+  const Candidate* pick = &cs[0];
+  for (const auto& c : cs) pick = better(c.score, pick->score) ? &c : pick;
+  return *pick;
 }
 
 // Adds up to `count` of `views` (best first under `better`) to `out`, each
@@ -192,19 +212,12 @@ engine::OptimiserOptions PlainRun(const engine::OptimiserOptions& options, Pose 
 // Climbs the robust score from `from` (Nelder-Mead on RobustScore, each
 // point with its stencil in one batch); returns the best-scored point's own
 // view and score, `from` itself when nothing scored better.
+template <class Better>
 StatusOr<Candidate> PolishScore(const engine::BatchEvaluator& evaluate, const engine::OptimiserOptions& options,
-                                const Candidate& from, int* evaluations) {
-  std::vector<Candidate> seen;
+                                const Candidate& from, Better better, int* evaluations) {
+  std::vector<Candidate> seen{from};
   engine::BatchEvaluator scored = [&](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
-    std::vector<Pose> all;
-    for (Pose p : poses) {
-      all.push_back(p);
-      const auto st = RobustStencil(p);
-      all.insert(all.end(), st.begin(), st.end());
-    }
-    VOPT_ASSIGN_OR_RETURN(auto views, evaluate(std::span<const Pose>(all)));
-    if (views.size() != all.size()) return engine::Internal("steering: the evaluator returned a short batch");
-    *evaluations += static_cast<int>(all.size());
+    VOPT_ASSIGN_OR_RETURN(auto views, EvaluateStencils(evaluate, poses, /*with_centres=*/true, evaluations));
     std::vector<ViewResult> out;
     for (size_t i = 0; i < poses.size(); ++i) {
       Candidate c{views[5 * i], RobustScore(views[5 * i].mi.mi_bits, std::span<const ViewResult>(views).subspan(5 * i + 1, 4))};
@@ -216,12 +229,7 @@ StatusOr<Candidate> PolishScore(const engine::BatchEvaluator& evaluate, const en
     return out;
   };
   VOPT_RETURN_IF_ERROR(engine::FindBestView(scored, PlainRun(options, from.view.pose, kPolishEvals, kPolishStepDeg)).status());
-  const bool maximise = options.objective == engine::Objective::kMaximize;
-  Candidate best = from;
-  for (const auto& c : seen) {
-    if (maximise ? c.score > best.score : c.score < best.score) best = c;
-  }
-  return best;
+  return BestScored(seen, better);
 }
 
 }  // namespace
@@ -249,10 +257,9 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
     out.move.reason = "no previous pose: the global best";
     if (steering_pose) {  // the first pose of a camera: the best-scored basin
       std::vector<Candidate> global = GlobalBasins(far, better, comparable);
-      VOPT_RETURN_IF_ERROR(Score(evaluate, &global, &out.evaluations));
-      const Candidate* pick = &global[0];
-      for (const auto& c : global) pick = better(c.score, pick->score) ? &c : pick;
-      VOPT_ASSIGN_OR_RETURN(const Candidate top, PolishScore(evaluate, options, *pick, &out.evaluations));
+      VOPT_RETURN_IF_ERROR(Score(evaluate, global, &out.evaluations));
+      VOPT_ASSIGN_OR_RETURN(const Candidate top,
+                            PolishScore(evaluate, options, BestScored(global, better), better, &out.evaluations));
       out.chosen = top.view;
       out.move.reason = "no previous pose: the best-scored of the global search's basins (robust score " +
                         Bits(top.score) + ")";
@@ -287,14 +294,14 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   // 3. The candidates, scored robustly (RobustScore): the basin's (its
   // refined best, the previous pose, its next best views) and the global
   // search's distinct basins.
-  std::vector<Candidate> basin{{near.best, 0.0}, {at_previous[0], 0.0}};
-  AddDistinct(near.views, kBasinCandidates - 2, kRobustDeg, better, [](size_t) { return true; }, &basin);
-  std::vector<Candidate> global = GlobalBasins(far, better, comparable);
-  std::vector<Candidate> all = basin;
-  all.insert(all.end(), global.begin(), global.end());
-  VOPT_RETURN_IF_ERROR(Score(evaluate, &all, &out.evaluations));
-  std::copy(all.begin(), all.begin() + basin.size(), basin.begin());
-  std::copy(all.begin() + basin.size(), all.end(), global.begin());
+  std::vector<Candidate> all{{near.best, 0.0}, {at_previous[0], 0.0}};
+  AddDistinct(near.views, kBasinCandidates - 2, kRobustDeg, better, [](size_t) { return true; }, &all);
+  const size_t basin_size = all.size();
+  const std::vector<Candidate> global_basins = GlobalBasins(far, better, comparable);
+  all.insert(all.end(), global_basins.begin(), global_basins.end());
+  VOPT_RETURN_IF_ERROR(Score(evaluate, all, &out.evaluations));
+  const std::span<const Candidate> basin = std::span<const Candidate>(all).first(basin_size);
+  const std::span<const Candidate> global = std::span<const Candidate>(all).subspan(basin_size);
 
   // The range the margin is a fraction of: the best score to the worst view seen.
   double worst = all[0].score, best_score = all[0].score;
@@ -308,8 +315,7 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   // Among the basin's candidates within the noise of its best score, the
   // one nearest the previous pose (a quarter of the margin is taken as noise).
   const double noise = 0.25 * steering.switch_margin * range;
-  const Candidate* top = &basin[0];
-  for (const auto& c : basin) top = better(c.score, top->score) ? &c : top;
+  const Candidate* top = &BestScored(basin, better);
   const Candidate* kept = top;
   for (const auto& c : basin) {
     if (gain(top->score, c.score) <= noise &&
@@ -317,8 +323,7 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
       kept = &c;
     }
   }
-  const Candidate* other = &global[0];
-  for (const auto& c : global) other = better(c.score, other->score) ? &c : other;
+  const Candidate* other = &BestScored(global, better);
 
   SteeringMove& m = out.move;
   m.warm = true;
@@ -332,7 +337,7 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   const double fraction = range > 0 ? g / range : 0.0;
   const std::string scores = " (robust scores " + Bits(other->score) + " against " + Bits(kept->score) + ")";
   const bool switching = g > steering.switch_margin * range && g > 0;
-  VOPT_ASSIGN_OR_RETURN(const Candidate win, PolishScore(evaluate, options, switching ? *other : *kept, &out.evaluations));
+  VOPT_ASSIGN_OR_RETURN(const Candidate win, PolishScore(evaluate, options, switching ? *other : *kept, better, &out.evaluations));
   out.chosen = win.view;
   if (switching) {
     m.switched_basin = other_basin;
@@ -365,10 +370,9 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
     for (const auto& c : all) {
       if (within(c.view)) scored_within.push_back(c);
     }
-    VOPT_RETURN_IF_ERROR(Score(evaluate, &cone, &out.evaluations));
+    VOPT_RETURN_IF_ERROR(Score(evaluate, cone, &out.evaluations));
     cone.insert(cone.end(), scored_within.begin(), scored_within.end());
-    const Candidate* pick = &cone[0];
-    for (const auto& c : cone) pick = better(c.score, pick->score) ? &c : pick;
+    const Candidate* pick = &BestScored(cone, better);
     out.chosen = pick->view;
     m.turn_limited = true;
     char b[128];
