@@ -73,6 +73,13 @@ void Report(int n, int img, const Series& s) {
   std::fflush(stdout);
 }
 
+// Ends the run with the status's message (exit 1) when it is not OK.
+void Check(const engine::Status& st, const std::string& what) {
+  if (st.ok()) return;
+  std::fprintf(stderr, "steering_bench: %s: %s\n", what.c_str(), st.ToString().c_str());
+  std::exit(1);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -121,7 +128,7 @@ int main(int argc, char** argv) {
         s.steering.switch_margin = margin;
         s.steering.max_turn_deg = max_turn;
         (void)core.DeleteScene(name);
-        if (auto r = core.CreateScene(name, s); !r.ok()) std::abort();
+        Check(core.CreateScene(name, s).status(), "scene " + name);
         names.push_back(name);
       };
       for (double m : margins) {
@@ -140,10 +147,10 @@ int main(int argc, char** argv) {
         for (const auto& name : names) {
           core::TimestepMeta meta;
           meta.step = step;
-          if (!core::LandNow(core, name, v, meta).ok()) std::abort();
+          Check(core::LandNow(core, name, v, meta).status(), "push to " + name);
         }
         auto map = core::MapNow(core, names.back(), map_poses);
-        if (!map.ok()) std::abort();
+        Check(map.status(), "map");
         double lo = 1e300, raw_best = -1e300;
         for (const auto& x : map->map.views) {
           lo = std::min(lo, x.mi.mi_bits);
@@ -172,7 +179,7 @@ int main(int argc, char** argv) {
           stencils.insert(stencils.end(), st.begin(), st.end());
         }
         auto around = core::EvaluateNow(core, names.back(), stencils);
-        if (!around.ok()) std::abort();
+        Check(around.status(), "stencils");
         std::vector<double> score(centres.size());
         double robust_best = -1e300;
         for (size_t i = 0; i < centres.size(); ++i) {
