@@ -24,6 +24,9 @@ strategies=(
   "scan 128^2, P48, b4 15/start, polish 10|--scan-res 128x128 --plane-views 48 --starts 4 --evals-per-start 15 --polish 10 --max-evals 70"
   "scan 128^2, b3 20/start, polish 10, spec|--scan-res 128x128 --starts 3 --evals-per-start 20 --polish 10 --max-evals 70 --speculate"
   "scan 128^2, b6 25/start, polish 20, spec|--scan-res 128x128 --speculate"
+  "scan 128^2, b4 15/start, polish 10, spec|--scan-res 128x128 --starts 4 --evals-per-start 15 --polish 10 --max-evals 70 --speculate"
+  "scan 64^2 F256 P48, b3 12/start, polish 8, spec|--scan-res 64x64 --coarse 256 --plane-views 48 --starts 3 --evals-per-start 12 --polish 8 --max-evals 44 --speculate"
+  "scan 128^2 F256, b4 15/start, polish 10, spec|--scan-res 128x128 --coarse 256 --starts 4 --evals-per-start 15 --polish 10 --max-evals 70 --speculate"
   ${EXTRA_STRATEGIES:-}
 )
 {
@@ -35,12 +38,14 @@ strategies=(
     for s in "${strategies[@]}"; do
       name=${s%%|*}; flags=${s#*|}
       reg=$(timeout 60 "$BIN/vopt" best "$f" --engine cuda --width 512 --height 512 --json --reference $flags 2>/dev/null |
-            python3 -c "import json,sys; d=json.load(sys.stdin); print(round(100*d['regret_fraction'],3), d['evaluations'])")
+            python3 -c "import json,sys; d=json.load(sys.stdin); print(round(100*d['regret_fraction'],3), d['evaluations'], d['mi_bits'], d['reference_mi_bits'], d['reference_min_bits'], d['reference_max_bits'])")
       ms=$(for i in $(seq "$REPS"); do
              timeout 30 "$BIN/vopt" best "$f" --engine cuda --width 512 --height 512 --json $flags 2>/dev/null |
                python3 -c "import json,sys; print(json.load(sys.stdin)['elapsed_ms'])"
            done | sort -n | awk '{a[NR]=$1} END{print a[int((NR+1)/2)]}')
-      echo "| $(basename "$f" .nrrd) | $name | ${reg% *}% | $ms | ${reg#* } |"
+      set -- $reg
+      echo "| $(basename "$f" .nrrd) | $name | ${1:-?}% | $ms | ${2:-?} |"
+      echo "$(basename "$f" .nrrd)	$name	$ms	$reg" >> "$OUT/sweep.tsv"
     done
   done
 } > "$OUT/sweep.log" 2>&1
