@@ -140,6 +140,10 @@ TEST(Cli, BestAndMapJson) {
   EXPECT_EQ(j["scan_evaluations"].get<int>(), d.coarse_views + 3 * d.plane_views - 6);
   EXPECT_LE(j["evaluations"].get<int>(), d.coarse_views + 3 * d.plane_views - 6 + 30);
   EXPECT_EQ(j["views"].size(), j["evaluations"].get<size_t>());
+  // One launch for the scan, then at least one per Nelder-Mead round; never
+  // more than the views.
+  EXPECT_GE(j["launches"].get<int>(), 2);
+  EXPECT_LT(j["launches"].get<int>(), j["evaluations"].get<int>());
   EXPECT_GE(j["theta"].get<double>(), -M_PI);
   EXPECT_LT(j["theta"].get<double>(), M_PI);
   for (const char* f : {"phi", "mi_bits", "starts", "converged", "engine", "elapsed_ms"}) EXPECT_TRUE(j.contains(f)) << f;

@@ -730,6 +730,9 @@ TEST_P(OptimiserFieldTest, QuerySettingOneFieldKeepsTheScenesOthers) {
   ExpectSameOptions(*echoed, want);
   EXPECT_EQ(presp.scan_evaluations(), r->scan_evaluations);
   EXPECT_EQ(presp.evaluations(), r->evaluations);  // deterministic: the same search
+  EXPECT_EQ(presp.launches(), r->launches);
+  EXPECT_GE(presp.launches(), 1);
+  EXPECT_LE(presp.launches(), presp.evaluations());
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryField, OptimiserFieldTest, ::testing::ValuesIn(kOptimiserFields),

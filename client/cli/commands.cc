@@ -102,7 +102,7 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
     for (const auto& v : s.views) views.push_back(PoseMiJson(v));
     nlohmann::json j = {{"theta", s.pose.theta},   {"phi", s.pose.phi},         {"mi_bits", s.best.mi.mi_bits},
                         {"evaluations", s.evaluations}, {"scan_evaluations", s.scan_evaluations},
-                        {"starts", s.starts},      {"converged", s.converged}, {"views", views}};
+                        {"launches", s.batches},   {"starts", s.starts},      {"converged", s.converged}, {"views", views}};
     AddCameraJson(s.best.camera, &j);
     if (backend.remote()) j["warm_started"] = b->warm_started;
     AddMoveJson(b->move, &j);

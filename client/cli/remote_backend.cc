@@ -109,6 +109,7 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
   reply.search.best = b->best;
   reply.search.evaluations = b->evaluations;
   reply.search.scan_evaluations = b->scan_evaluations;
+  reply.search.batches = b->launches;
   reply.search.starts = b->starts;
   reply.search.converged = b->converged;
   reply.search.views = b->views;

@@ -129,6 +129,7 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
   b.best = wire::FromProto(r.best());
   b.evaluations = r.evaluations();
   b.scan_evaluations = r.scan_evaluations();
+  b.launches = r.launches();
   b.starts = r.starts();
   if (auto e = wire::MergeOptimiser(engine::OptimiserOptions{}, r.effective_options(), "effective_options"); e.ok()) {
     b.effective_options = *e;

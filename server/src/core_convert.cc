@@ -62,6 +62,7 @@ void ToProto(const core::BestViewReply& r, bool omit_views, pb::BestViewResponse
   out->set_evaluations(s.evaluations);
   out->set_total_evaluations(r.evaluations);
   out->set_scan_evaluations(s.scan_evaluations);
+  out->set_launches(s.batches);
   *out->mutable_effective_options() = wire::ToProto(r.effective);
   out->set_starts(s.starts);
   out->set_converged(s.converged);

@@ -594,7 +594,8 @@ class Client:
                             reference_max_bits=g.max_bits, reference_evaluations=g.reference_evaluations)
         return BestView(theta=r.pose.theta, phi=r.pose.phi, mi_bits=best.mi_bits, step=r.step, eye=best.eye,
                         focal_point=best.focal_point, view_up=best.view_up, view_angle_deg=best.view_angle_deg,
-                        best=best, evaluations=r.evaluations, scan_evaluations=r.scan_evaluations, starts=r.starts,
+                        best=best, evaluations=r.evaluations, scan_evaluations=r.scan_evaluations, launches=r.launches,
+                        starts=r.starts,
                         converged=r.converged, warm_started=r.warm_started,
                         views=[_view(v, r.step) for v in r.views], regret=regret,
                         effective_options=_optimiser_dict(r.effective_options), engine=r.engine,

@@ -126,6 +126,7 @@ class BestView(Pose):
     best: Optional[View] = None
     evaluations: int = 0
     scan_evaluations: int = 0
+    launches: int = 0  # engine calls (batches of views), the scan's included
     starts: int = 0
     converged: bool = False
     warm_started: bool = False

@@ -166,6 +166,7 @@ struct BestViewResult {
   engine::ViewResult best;
   int evaluations = 0;       // all, the scan's included
   int scan_evaluations = 0;  // the coarse scan's (never limited by max_evals)
+  int launches = 0;          // engine calls (batches of views), the scan's included
   int starts = 0;
   // The options the server ran: the scene's with the request's set fields
   // (seeds empty; the request's seeds and the warm start are not in it).
