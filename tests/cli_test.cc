@@ -130,6 +130,32 @@ TEST(Cli, CameraTermsMoveWithTheFilesOrigin) {
   std::filesystem::remove(moved);
 }
 
+// The setting error in local mode: under the query's own configuration it
+// is the search regret again; under a finer one its numbers hang together.
+TEST(Cli, BestSettingError) {
+  const std::string base = "best " + Iron() + " --width 24 --height 24 --max-evals 20 --engine cpu --json --reference "
+                           "--reference-views 60 --setting-error";
+  auto same = Vopt(base + " --setting-res 24x24 --setting-step 0.5");
+  ASSERT_EQ(same.code, 0) << same.err;
+  auto j = nlohmann::json::parse(same.out);
+  ASSERT_TRUE(j.contains("setting_error")) << same.out;
+  EXPECT_DOUBLE_EQ(j["setting_error"]["fraction"].get<double>(), j["regret_fraction"].get<double>());
+  EXPECT_DOUBLE_EQ(j["setting_error"]["returned_mi_bits"].get<double>(), j["mi_bits"].get<double>());
+  auto fine = Vopt(base + " --setting-res 40x40 --setting-step 0.25");
+  ASSERT_EQ(fine.code, 0) << fine.err;
+  auto f = nlohmann::json::parse(fine.out)["setting_error"];
+  EXPECT_EQ(f["width"].get<int>(), 40);
+  EXPECT_EQ(f["step_factor"].get<double>(), 0.25);
+  EXPECT_NEAR(f["bits"].get<double>(), f["reference_mi_bits"].get<double>() - f["returned_mi_bits"].get<double>(), 1e-12);
+  EXPECT_GE(f["reference_max_bits"].get<double>(), f["reference_mi_bits"].get<double>());
+  auto alone = Vopt("best " + Iron() + " --width 24 --height 24 --engine cpu --setting-error");
+  EXPECT_EQ(alone.code, 1) << alone.err;
+  EXPECT_NE(alone.err.find("--setting-error needs --reference"), std::string::npos) << alone.err;
+  auto bad = Vopt(base + " --setting-res 40by40");
+  EXPECT_EQ(bad.code, 1) << bad.err;
+  EXPECT_NE(bad.err.find("option --setting-res '40by40' invalid"), std::string::npos) << bad.err;
+}
+
 TEST(Cli, BestAndMapJson) {
   auto r = Vopt("best " + Iron() + " --width 24 --height 24 --max-evals 30 --engine cpu --json");
   ASSERT_EQ(r.code, 0) << r.err;

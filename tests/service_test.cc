@@ -210,6 +210,36 @@ TEST(ServiceTest, EveryRpc) {
   EXPECT_GE(reg->regret->max_bits, reg->regret->reference_mi_bits - 1e-12);
   EXPECT_GT(reg->regret->reference_evaluations, 40);
   EXPECT_GE(reg->regret->angle_deg, 0.0);
+  EXPECT_FALSE(reg->setting_error.has_value());
+  // The setting error under the scene's own image size and ray step is the
+  // search regret again (the same metric; the setting reference reads no
+  // cached view), and under a finer one it is its own measurement.
+  rreq.setting_width = rreq.setting_height = created->settings.camera.width;
+  rreq.setting_step_factor = created->settings.metric.step_factor;
+  auto same = c->BestView("s1", rreq);
+  ASSERT_TRUE(same.ok()) << same.status().ToString();
+  ASSERT_TRUE(same->regret && same->setting_error);
+  EXPECT_DOUBLE_EQ(same->setting_error->reference_mi_bits, same->regret->reference_mi_bits);
+  EXPECT_DOUBLE_EQ(same->setting_error->returned_mi_bits, same->best.mi.mi_bits);
+  EXPECT_DOUBLE_EQ(same->setting_error->fraction, same->regret->fraction);
+  rreq.setting_width = rreq.setting_height = 48;
+  rreq.setting_step_factor = 0.25;
+  auto fine = c->BestView("s1", rreq);
+  ASSERT_TRUE(fine.ok()) << fine.status().ToString();
+  ASSERT_TRUE(fine->setting_error.has_value());
+  EXPECT_NE(fine->setting_error->returned_mi_bits, fine->best.mi.mi_bits);
+  EXPECT_NEAR(fine->setting_error->bits,
+              fine->setting_error->reference_mi_bits - fine->setting_error->returned_mi_bits, 1e-12);
+  EXPECT_GT(fine->setting_error->reference_evaluations, 40);
+  rreq.setting_height = 0;
+  auto half = c->BestView("s1", rreq);
+  EXPECT_EQ(half.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(half.status().message().find("setting reference image 48x0"), std::string::npos) << half.status().message();
+  rreq.reference = false;
+  rreq.setting_height = 48;
+  EXPECT_EQ(c->BestView("s1", rreq).status().code(), StatusCode::kInvalidArgument);
+  rreq.reference = true;
+  rreq.setting_width = rreq.setting_height = 0;
   rreq.reference_views = -1;
   EXPECT_EQ(c->BestView("s1", rreq).status().code(), StatusCode::kInvalidArgument);
 

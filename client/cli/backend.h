@@ -60,6 +60,7 @@ struct RegretReport {
   double reference_bits = 0, min_bits = 0, max_bits = 0;
   int evaluations = 0;
   int scan_views = 0;
+  double returned_bits = 0;  // the returned pose under the reference's configuration
 };
 
 struct BestReply {
@@ -67,6 +68,7 @@ struct BestReply {
   bool warm_started = false;
   std::optional<core::SteeringMove> move;  // remote, with warm start: how the steering pose moved
   std::optional<RegretReport> regret;
+  std::optional<RegretReport> setting;  // the setting error (--setting-error)
   CallMeta meta;
 };
 

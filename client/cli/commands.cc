@@ -121,6 +121,24 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
       j["reference_views"] = g.scan_views;
       j["reference_evaluations"] = g.evaluations;
     }
+    if (b->setting) {
+      const RegretReport& g = *b->setting;
+      const engine::ReferenceOptions& r = *query.reference;
+      j["setting_error"] = {
+          {"bits", g.regret.bits},
+          {"fraction", std::isfinite(g.regret.fraction) ? nlohmann::json(g.regret.fraction) : nlohmann::json()},
+          {"angle_deg", g.regret.angle_deg},
+          {"returned_mi_bits", g.returned_bits},
+          {"reference_theta", g.reference_pose.theta},
+          {"reference_phi", g.reference_pose.phi},
+          {"reference_mi_bits", g.reference_bits},
+          {"reference_min_bits", g.min_bits},
+          {"reference_max_bits", g.max_bits},
+          {"reference_evaluations", g.evaluations},
+          {"width", r.setting_width},
+          {"height", r.setting_height},
+          {"step_factor", r.setting_step_factor}};
+    }
     out.Print(j);
   } else {
     std::printf("best view theta %.6f phi %.6f  mi %.6f bits  (%d evaluations: %d scan + %d search, %d starts, %s%s, "
@@ -134,6 +152,15 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
                   "regret %.6f bits = %.4f%% of the sphere's range %.6f bits, %.2f deg from the reference best\n",
                   g.reference_pose.theta, g.reference_pose.phi, g.reference_bits, g.scan_views, g.evaluations,
                   g.regret.bits, 100.0 * g.regret.fraction, g.max_bits - g.min_bits, g.regret.angle_deg);
+    }
+    if (b->setting) {
+      const RegretReport& g = *b->setting;
+      const engine::ReferenceOptions& r = *query.reference;
+      std::printf("setting error at %dx%d, step %g: the answer has %.6f bits, the reference best %.6f bits "
+                  "(theta %.6f phi %.6f): %.6f bits = %.4f%% of that sphere's range %.6f bits\n",
+                  r.setting_width, r.setting_height, r.setting_step_factor, g.returned_bits, g.reference_bits,
+                  g.reference_pose.theta, g.reference_pose.phi, g.regret.bits, 100.0 * g.regret.fraction,
+                  g.max_bits - g.min_bits);
     }
   }
   return 0;

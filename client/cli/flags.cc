@@ -34,6 +34,16 @@ StatusOr<E> Choice(const std::string& value, const char* option,
   return InvalidArgument(std::string("option ") + option + " value '" + engine::Printable(value) + "' unknown: expected " + names);
 }
 
+// "WxH" into *w and *h; the message names the option and an example.
+Status ParseImageSize(const std::string& text, const char* option, const char* example, int* w, int* h) {
+  char x = 0, extra = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d%c", w, &x, h, &extra) != 3 || (x != 'x' && x != 'X')) {
+    return engine::InvalidArgument(std::string("option ") + option + " '" + engine::Printable(text) +
+                                   "' invalid: expected WxH, e.g. " + example);
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 bool Given(const CLI::Option* o) { return o != nullptr && o->count() > 0; }
@@ -304,10 +314,7 @@ StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string
   if (Given(prune_rounds_)) o.prune_rounds = prune_rounds;
   if (Given(scan_res_)) {
     int w = 0, h = 0;
-    char x = 0, extra = 0;
-    if (std::sscanf(scan_res.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X')) {
-      return engine::InvalidArgument("option --scan-res '" + engine::Printable(scan_res) + "' invalid: expected WxH, e.g. 64x64 (0x0: the query's image)");
-    }
+    VOPT_RETURN_IF_ERROR(ParseImageSize(scan_res, "--scan-res", "64x64 (0x0: the query's image)", &w, &h));
     o.scan_width = w;
     o.scan_height = h;
   }
@@ -333,6 +340,8 @@ ReferenceFlags::ReferenceFlags() {
   const engine::ReferenceOptions d;
   views = d.scan_views;
   starts = d.refine_starts;
+  setting_res = std::to_string(engine::kSettingReferenceSide) + "x" + std::to_string(engine::kSettingReferenceSide);
+  setting_step = d.setting_step_factor;
 }
 
 void ReferenceFlags::Add(CLI::App* parent) {
@@ -340,13 +349,24 @@ void ReferenceFlags::Add(CLI::App* parent) {
   app->add_flag("--reference", on, "also run a dense reference scan and report the answer's regret");
   app->add_option("--reference-views", views, "views of the reference Fibonacci scan");
   app->add_option("--reference-starts", starts, "local searches refining the reference scan's best views");
+  app->add_flag("--setting-error", setting,
+                "with the reference: the same scan under a finer configuration (--setting-res, --setting-step) "
+                "and the answer's regret against it");
+  app->add_option("--setting-res", setting_res, "the setting error's image WxH");
+  app->add_option("--setting-step", setting_step, "the setting error's ray step (units of the smallest spacing)");
 }
 
 StatusOr<std::optional<engine::ReferenceOptions>> ReferenceFlags::Options() const {
+  if (setting && !on) return engine::InvalidArgument("option --setting-error needs --reference");
   if (!on) return std::optional<engine::ReferenceOptions>();
   engine::ReferenceOptions r;
   r.scan_views = views;
   r.refine_starts = starts;
+  if (setting) {
+    VOPT_RETURN_IF_ERROR(ParseImageSize(setting_res, "--setting-res", "1024x1024", &r.setting_width, &r.setting_height));
+    VOPT_RETURN_IF_ERROR(Finite(setting_step, "--setting-step"));
+    r.setting_step_factor = setting_step;
+  }
   VOPT_RETURN_IF_ERROR(engine::ValidateReferenceOptions(r).WithContext("option --reference"));
   return std::optional<engine::ReferenceOptions>(r);
 }

@@ -102,6 +102,9 @@ struct OptimiserFlags {
 struct ReferenceFlags {
   bool on = false;
   int views, starts;
+  bool setting = false;  // --setting-error
+  std::string setting_res;
+  double setting_step;
   ReferenceFlags();
   void Add(CLI::App* app);
   StatusOr<std::optional<engine::ReferenceOptions>> Options() const;

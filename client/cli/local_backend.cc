@@ -78,16 +78,21 @@ StatusOr<BestReply> LocalBackend::BestView(const BestQuery& query) {
   reply.meta.elapsed_ms = MsSince(t);
   reply.meta.engine_ms = a.engine_ms;
   reply.search = std::move(a.answer.search);
-  if (a.answer.reference) {
+  auto report = [&](const engine::ReferenceResult& ref, const engine::Regret& regret, double returned) {
     RegretReport g;
-    g.regret = a.answer.regret;
-    g.reference_pose = a.answer.reference->best_pose;
-    g.reference_bits = a.answer.reference->best_bits;
-    g.min_bits = a.answer.reference->min_bits;
-    g.max_bits = a.answer.reference->max_bits;
-    g.evaluations = a.answer.reference->evaluations;
+    g.regret = regret;
+    g.reference_pose = ref.best_pose;
+    g.reference_bits = ref.best_bits;
+    g.min_bits = ref.min_bits;
+    g.max_bits = ref.max_bits;
+    g.evaluations = ref.evaluations;
     g.scan_views = query.reference->scan_views;
-    reply.regret = g;
+    g.returned_bits = returned;
+    return g;
+  };
+  if (a.answer.reference) reply.regret = report(*a.answer.reference, a.answer.regret, a.best.mi.mi_bits);
+  if (a.answer.setting) {
+    reply.setting = report(a.answer.setting->reference, a.answer.setting->regret, a.answer.setting->returned_bits);
   }
   return reply;
 }

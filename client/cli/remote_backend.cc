@@ -96,6 +96,9 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
     }
     req.reference = true;
     req.reference_views = query.reference->scan_views;
+    req.setting_width = query.reference->setting_width;
+    req.setting_height = query.reference->setting_height;
+    req.setting_step_factor = query.reference->setting_step_factor;
   }
   if (query.progress) {
     req.progress = [&](int done, int total, engine::Pose, double) {
@@ -116,19 +119,22 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
   reply.warm_started = b->warm_started;
   reply.move = b->move;
   Fill(b->info, &reply.meta);
-  if (b->regret) {
+  auto report = [&](const client::RegretInfo& r) {
     RegretReport g;
-    g.regret.bits = b->regret->bits;
-    g.regret.fraction = b->regret->fraction;
-    g.regret.angle_deg = b->regret->angle_deg;
-    g.reference_pose = b->regret->reference_pose;
-    g.reference_bits = b->regret->reference_mi_bits;
-    g.min_bits = b->regret->min_bits;
-    g.max_bits = b->regret->max_bits;
-    g.evaluations = b->regret->reference_evaluations;
+    g.regret.bits = r.bits;
+    g.regret.fraction = r.fraction;
+    g.regret.angle_deg = r.angle_deg;
+    g.reference_pose = r.reference_pose;
+    g.reference_bits = r.reference_mi_bits;
+    g.min_bits = r.min_bits;
+    g.max_bits = r.max_bits;
+    g.evaluations = r.reference_evaluations;
     g.scan_views = query.reference->scan_views;
-    reply.regret = g;
-  }
+    g.returned_bits = r.returned_mi_bits;
+    return g;
+  };
+  if (b->regret) reply.regret = report(*b->regret);
+  if (b->setting_error) reply.setting = report(*b->setting_error);
   return reply;
 }
 

@@ -137,11 +137,13 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
   b.converged = r.converged();
   b.warm_started = r.warm_started();
   for (const auto& v : r.views()) b.views.push_back(wire::FromProto(v));
-  if (r.has_regret()) {
-    const auto& g = r.regret();
-    b.regret = RegretInfo{g.regret_bits(), g.regret_fraction(), g.angle_deg(), wire::FromProto(g.reference_pose()),
-                          g.reference_mi_bits(), g.min_bits(), g.max_bits(), g.reference_evaluations()};
-  }
+  auto regret = [](const pb::Regret& g) {
+    return RegretInfo{g.regret_bits(), g.regret_fraction(), g.angle_deg(),      wire::FromProto(g.reference_pose()),
+                      g.reference_mi_bits(), g.min_bits(), g.max_bits(), g.reference_evaluations(),
+                      g.returned_mi_bits()};
+  };
+  if (r.has_regret()) b.regret = regret(r.regret());
+  if (r.has_setting_error()) b.setting_error = regret(r.setting_error());
   if (r.has_move()) b.move = wire::FromProto(r.move(), &b.path_cameras);
   b.total_evaluations = r.total_evaluations();
   b.info.step = r.step();
@@ -371,6 +373,9 @@ StatusOr<BestViewResult> Client::BestView(const std::string& scene, const BestVi
   req.set_omit_views(!request.include_views);
   req.set_reference(request.reference);
   req.set_reference_views(request.reference_views);
+  req.set_setting_width(request.setting_width);
+  req.set_setting_height(request.setting_height);
+  req.set_setting_step_factor(request.setting_step_factor);
   grpc::ClientContext ctx;
   impl_->Prepare(&ctx, impl_->options.deadline);
   BestViewResult out;

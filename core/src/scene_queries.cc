@@ -31,8 +31,8 @@ engine::BatchEvaluator SceneCore::Impl::ScanEvaluator(Scene& s, const Snap& snap
 
 engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, const engine::ViewConfig& view,
                                                   const engine::EvalControl& control, CoreOptions::Call kind,
-                                                  double* engine_ms, int* cached) {
-  return [this, &s, &snap, view, control, kind, engine_ms, cached](std::span<const Pose> poses)
+                                                  double* engine_ms, int* cached, bool use_cache) {
+  return [this, &s, &snap, view, control, kind, engine_ms, cached, use_cache](std::span<const Pose> poses)
              -> StatusOr<std::vector<ViewResult>> {
     if (control.cancelled && control.cancelled()) return engine::Cancelled("cancelled between batches");
     const int w = view.camera.width, h = view.camera.height;
@@ -41,7 +41,7 @@ engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, co
     std::vector<Pose> miss;
     std::vector<size_t> where;
     for (size_t i = 0; i < poses.size(); ++i) {
-      if (const ViewResult* v = s.cache.Find(w, h, poses[i])) {
+      if (const ViewResult* v = use_cache ? s.cache.Find(w, h, poses[i]) : nullptr) {
         out[i] = *v;
       } else {
         miss.push_back(poses[i]);
@@ -72,7 +72,7 @@ engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, co
       if (r->size() != count) return engine::Internal("the engine returned a batch of the wrong size");
       counters.evaluations += count;
       for (size_t j = 0; j < count; ++j) {
-        s.cache.Put(w, h, (*r)[j]);
+        if (use_cache) s.cache.Put(w, h, (*r)[j]);
         out[where[begin + j]] = std::move((*r)[j]);
       }
     }
@@ -157,6 +157,13 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         reply.best.camera = impl->CameraOf(snap, snap.settings.view.camera, a.pose);
         reply.pose = a.pose;
         reply.move = a.move;
+        if (query.reference && query.reference->setting_width > 0) {
+          engine::ReferenceOptions ro = *query.reference;
+          ro.objective = opt.objective;
+          auto fine = impl->Evaluator(s, snap, engine::SettingReferenceConfig(snap.settings.view, ro), c,
+                                      CoreOptions::kBestView, &reply.engine_ms, &cached, /*use_cache=*/false);
+          VOPT_ASSIGN_OR_RETURN(reply.answer.setting, engine::MeasureSettingError(fine, a.pose, ro));
+        }
         for (const auto& p : reply.move.path) {
           reply.path_cameras.push_back(impl->CameraOf(snap, snap.settings.view.camera, p));
         }

@@ -6,6 +6,8 @@
 #include <numbers>
 #include <string>
 
+#include "vopt/engine/limits.h"
+#include "vopt/engine/number_text.h"
 #include "vopt/engine/view_sets.h"
 
 namespace vopt::engine {
@@ -26,6 +28,17 @@ Status ValidateReferenceOptions(const ReferenceOptions& o) {
   if (!(o.refine_tol_deg > 0.0 && o.refine_tol_deg <= 180.0)) {
     return InvalidArgument("reference refine tol " + std::to_string(o.refine_tol_deg) +
                            " invalid: must be in (0, 180] degrees");
+  }
+  const bool w = o.setting_width != 0, h = o.setting_height != 0;
+  if (w != h || o.setting_width < 0 || o.setting_width > kMaxImageSide || o.setting_height < 0 ||
+      o.setting_height > kMaxImageSide) {
+    return InvalidArgument("setting reference image " + std::to_string(o.setting_width) + "x" +
+                           std::to_string(o.setting_height) + " invalid: both 0 (off) or both in [1, " +
+                           std::to_string(kMaxImageSide) + "]");
+  }
+  if (w && !(o.setting_step_factor > 0.0 && o.setting_step_factor <= 16.0)) {
+    return InvalidArgument("setting reference step factor " + NumberText(o.setting_step_factor, 6) +
+                           " invalid: must be in (0, 16]");
   }
   return Status::Ok();
 }
@@ -108,6 +121,28 @@ Regret ComputeRegret(const ReferenceResult& ref, Pose returned, double returned_
   }
   r.angle_deg = GreatCircleAngle(CanonicalPose(returned), ref.best_pose) * 180.0 / std::numbers::pi;
   return r;
+}
+
+ViewConfig SettingReferenceConfig(const ViewConfig& query, const ReferenceOptions& o) {
+  ViewConfig c = query;
+  c.camera.width = o.setting_width;
+  c.camera.height = o.setting_height;
+  c.metric.step_factor = o.setting_step_factor;
+  return c;
+}
+
+StatusOr<SettingError> MeasureSettingError(const BatchEvaluator& setting_evaluate, Pose returned,
+                                           const ReferenceOptions& o) {
+  SettingError out;
+  auto scan = ReferenceScan(setting_evaluate, o);
+  if (!scan.ok()) return scan.status().WithContext("setting reference scan");
+  out.reference = std::move(scan).value();
+  const Pose one[] = {returned};
+  VOPT_ASSIGN_OR_RETURN(auto at, setting_evaluate(one));
+  if (at.size() != 1) return Internal("setting reference: " + std::to_string(at.size()) + " views for 1 pose");
+  out.returned_bits = at[0].mi.mi_bits;
+  out.regret = ComputeRegret(out.reference, returned, out.returned_bits, o.objective);
+  return out;
 }
 
 }  // namespace vopt::engine

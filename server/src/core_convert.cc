@@ -55,6 +55,22 @@ void ToProto(const core::SceneView& v, const std::string& engine, pb::Scene* out
   out->set_created_unix_ms(v.created_unix_ms);
 }
 
+namespace {
+
+void ToProto(const engine::ReferenceResult& ref, const engine::Regret& regret, double returned_bits, pb::Regret* g) {
+  g->set_regret_bits(regret.bits);
+  g->set_regret_fraction(regret.fraction);
+  g->set_angle_deg(regret.angle_deg);
+  wire::ToProto(ref.best_pose, g->mutable_reference_pose());
+  g->set_reference_mi_bits(ref.best_bits);
+  g->set_min_bits(ref.min_bits);
+  g->set_max_bits(ref.max_bits);
+  g->set_reference_evaluations(ref.evaluations);
+  g->set_returned_mi_bits(returned_bits);
+}
+
+}  // namespace
+
 void ToProto(const core::BestViewReply& r, bool omit_views, pb::BestViewResponse* out) {
   const engine::BestViewResult& s = r.answer.search;
   wire::ToProto(r.pose, out->mutable_pose());
@@ -73,17 +89,10 @@ void ToProto(const core::BestViewReply& r, bool omit_views, pb::BestViewResponse
   out->set_warm_started(r.warm_started);
   out->set_step(r.step);
   wire::ToProto(r.move, r.path_cameras, out->mutable_move());
-  if (r.answer.reference) {
-    const engine::ReferenceResult& ref = *r.answer.reference;
-    auto* g = out->mutable_regret();
-    g->set_regret_bits(r.answer.regret.bits);
-    g->set_regret_fraction(r.answer.regret.fraction);
-    g->set_angle_deg(r.answer.regret.angle_deg);
-    wire::ToProto(ref.best_pose, g->mutable_reference_pose());
-    g->set_reference_mi_bits(ref.best_bits);
-    g->set_min_bits(ref.min_bits);
-    g->set_max_bits(ref.max_bits);
-    g->set_reference_evaluations(ref.evaluations);
+  if (r.answer.reference) ToProto(*r.answer.reference, r.answer.regret, r.best.mi.mi_bits, out->mutable_regret());
+  if (r.answer.setting) {
+    const engine::SettingError& e = *r.answer.setting;
+    ToProto(e.reference, e.regret, e.returned_bits, out->mutable_setting_error());
   }
 }
 

@@ -75,6 +75,14 @@ StatusOr<core::BestViewQuery> QueryOf(const pb::BestViewRequest& req) {
   if (req.reference()) {
     q.reference.emplace();
     if (req.reference_views() > 0) q.reference->scan_views = req.reference_views();
+    q.reference->setting_width = req.setting_width();
+    q.reference->setting_height = req.setting_height();
+    if (req.setting_step_factor() != 0) q.reference->setting_step_factor = req.setting_step_factor();
+    VOPT_RETURN_IF_ERROR(engine::ValidateReferenceOptions(*q.reference));
+  } else if (req.setting_width() != 0 || req.setting_height() != 0) {
+    return engine::InvalidArgument("setting_width " + std::to_string(req.setting_width()) + " x setting_height " +
+                                   std::to_string(req.setting_height()) + " needs reference: the setting error is "
+                                   "measured with the reference scan");
   }
   return q;
 }

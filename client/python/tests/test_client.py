@@ -288,7 +288,14 @@ def test_best_view(client, scene):
     assert low.mi_bits < b.mi_bits
     ref = client.best_view(scene, reference=True, reference_views=50, include_views=False)
     assert ref.regret is not None and ref.regret.reference_evaluations >= 50
-    assert ref.regret.reference_max_bits >= ref.regret.reference_min_bits
+    assert ref.regret.reference_max_bits >= ref.regret.reference_min_bits and ref.setting_error is None
+    fine = client.best_view(scene, reference=True, reference_views=50, include_views=False, setting_error=True,
+                            setting_size=(40, 40), setting_step=0.25)
+    s = fine.setting_error
+    assert s is not None and s.reference_evaluations >= 50 and s.returned_mi_bits != fine.mi_bits
+    assert abs(s.regret_bits - (s.reference_mi_bits - s.returned_mi_bits)) < 1e-12
+    with pytest.raises(vopt.InvalidArgument, match="setting_error"):
+        client.best_view(scene, setting_error=True)
     with pytest.raises(vopt.InvalidArgument):
         client.best_view(scene, max_evals=0)  # the server's range check
     with pytest.raises(vopt.InvalidArgument, match="max_evals: expected an integer"):

@@ -561,7 +561,8 @@ class Client:
                   initial_step_deg: Optional[float] = None, speculate: Optional[bool] = None,
                   objective: Optional[str] = None, seeds: Iterable[PoseLike] = (), warm_start: bool = True,
                   include_views: bool = True, reference: bool = False, reference_views: int = 0,
-                  timeout: Optional[float] = None) -> BestView:
+                  setting_error: bool = False, setting_size: Tuple[int, int] = (1024, 1024),
+                  setting_step: float = 0.25, timeout: Optional[float] = None) -> BestView:
         """The server's best-view search (Nelder-Mead after a coarse scan) on
         the current timestep; returns a ``BestView`` (a ``Pose``: ``theta``,
         ``phi`` in radians, ``mi_bits``, ``step``, the camera terms, and the
@@ -574,7 +575,14 @@ class Client:
         ``objective``. ``seeds``: extra starting poses. ``warm_start``: seed
         with the scene's previous best. ``include_views``: return every
         evaluation. ``reference``: also run the dense reference scan and
-        fill ``regret``."""
+        fill ``regret``. ``setting_error`` (with ``reference``): the same
+        scan again at ``setting_size`` (width, height) and ray step
+        ``setting_step``, and the returned pose under it, in
+        ``setting_error``."""
+        if boolean(setting_error, "setting_error") and not reference:
+            raise invalid("setting_error", "needs reference=True: it is measured with the reference scan")
+        sw, sh = (integer(setting_size[0], "setting_size[0]", 1), integer(setting_size[1], "setting_size[1]", 1)) \
+            if setting_error else (0, 0)
         opts = {"coarse_views": coarse_views, "starts": starts, "max_evals": max_evals, "tol_deg": tol_deg,
                 "initial_step_deg": initial_step_deg, "speculate": speculate, "objective": objective}
         req = pb.BestViewRequest(scene=_name(scene, "scene"), optimiser=_optimiser_message(opts),
@@ -582,22 +590,25 @@ class Client:
                                  no_warm_start=not boolean(warm_start, "warm_start"),
                                  omit_views=not boolean(include_views, "include_views"),
                                  reference=boolean(reference, "reference"),
-                                 reference_views=integer(reference_views, "reference_views", 0))
+                                 reference_views=integer(reference_views, "reference_views", 0),
+                                 setting_width=sw, setting_height=sh,
+                                 setting_step_factor=number(setting_step, "setting_step") if setting_error else 0.0)
         r = self._call(self._stub.BestView, req, timeout, retry=True)
         best = _view(r.best, r.step)
-        regret = None
-        if r.HasField("regret"):
-            g = r.regret
-            regret = Regret(regret_bits=g.regret_bits, regret_fraction=g.regret_fraction, angle_deg=g.angle_deg,
-                            reference_theta=g.reference_pose.theta, reference_phi=g.reference_pose.phi,
-                            reference_mi_bits=g.reference_mi_bits, reference_min_bits=g.min_bits,
-                            reference_max_bits=g.max_bits, reference_evaluations=g.reference_evaluations)
+        def regret_of(g):
+            return Regret(regret_bits=g.regret_bits, regret_fraction=g.regret_fraction, angle_deg=g.angle_deg,
+                          reference_theta=g.reference_pose.theta, reference_phi=g.reference_pose.phi,
+                          reference_mi_bits=g.reference_mi_bits, reference_min_bits=g.min_bits,
+                          reference_max_bits=g.max_bits, reference_evaluations=g.reference_evaluations,
+                          returned_mi_bits=g.returned_mi_bits)
+        regret = regret_of(r.regret) if r.HasField("regret") else None
+        setting = regret_of(r.setting_error) if r.HasField("setting_error") else None
         return BestView(theta=r.pose.theta, phi=r.pose.phi, mi_bits=best.mi_bits, step=r.step, eye=best.eye,
                         focal_point=best.focal_point, view_up=best.view_up, view_angle_deg=best.view_angle_deg,
                         best=best, evaluations=r.evaluations, scan_evaluations=r.scan_evaluations, launches=r.launches,
                         starts=r.starts,
                         converged=r.converged, warm_started=r.warm_started,
-                        views=[_view(v, r.step) for v in r.views], regret=regret,
+                        views=[_view(v, r.step) for v in r.views], regret=regret, setting_error=setting,
                         effective_options=_optimiser_dict(r.effective_options), engine=r.engine,
                         engine_ms=r.engine_ms, server_ms=r.server_ms,
                         move=_move(r.move) if _has(r, "move") else None)

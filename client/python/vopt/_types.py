@@ -114,6 +114,7 @@ class Regret:
     reference_min_bits: float
     reference_max_bits: float
     reference_evaluations: int
+    returned_mi_bits: float = 0.0  # the returned pose under the reference's configuration
 
 
 @dataclass
@@ -132,6 +133,7 @@ class BestView(Pose):
     warm_started: bool = False
     views: List[View] = field(default_factory=list)
     regret: Optional[Regret] = None
+    setting_error: Optional[Regret] = None  # with setting_error=True: against the finer configuration
     effective_options: Dict[str, Any] = field(default_factory=dict)
     engine: str = ""
     engine_ms: float = 0.0

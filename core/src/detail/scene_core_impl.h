@@ -65,10 +65,12 @@ class SceneCore::Impl {
 
   // A batch evaluator over the scene's cache and the engine's turns, for
   // the scene's worker, under `view` (the scene's, or a scan's at its own
-  // image size). *engine_ms accumulates engine time.
+  // image size). *engine_ms accumulates engine time. The cache is keyed by
+  // image size only: a `view` that differs from the scene's in anything else
+  // (the setting reference's ray step) passes use_cache = false.
   engine::BatchEvaluator Evaluator(Scene& s, const Snap& snap, const engine::ViewConfig& view,
                                    const engine::EvalControl& control, CoreOptions::Call kind, double* engine_ms,
-                                   int* cached);
+                                   int* cached, bool use_cache = true);
   // The scan's evaluator when the options scan at another image size (else null).
   engine::BatchEvaluator ScanEvaluator(Scene& s, const Snap& snap, const engine::OptimiserOptions& opt,
                                        const engine::EvalControl& control, double* engine_ms, int* cached);

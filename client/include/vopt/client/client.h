@@ -149,6 +149,10 @@ struct BestViewRequest {
   // Also run a dense reference scan server-side and report the regret.
   bool reference = false;
   int reference_views = 0;  // 0: the server's default (2000)
+  // With reference: the setting error under the scene's configuration at
+  // this image size and ray step (both sides 0: off; step 0: 0.25).
+  int setting_width = 0, setting_height = 0;
+  double setting_step_factor = 0;
 };
 
 // The regret of a best-view answer against the server's reference scan.
@@ -159,6 +163,7 @@ struct RegretInfo {
   engine::Pose reference_pose;
   double reference_mi_bits = 0.0, min_bits = 0.0, max_bits = 0.0;
   int reference_evaluations = 0;
+  double returned_mi_bits = 0.0;  // the returned pose under the reference's configuration
 };
 
 struct BestViewResult {
@@ -174,6 +179,7 @@ struct BestViewResult {
   bool converged = false, warm_started = false;
   std::vector<engine::ViewResult> views;
   std::optional<RegretInfo> regret;  // when the request asked for reference
+  std::optional<RegretInfo> setting_error;  // when it asked for a setting error
   // With warm start, pose is the steering pose and this says how it moved
   // from the scene's previous one (move->warm false: the global best).
   std::optional<core::SteeringMove> move;

@@ -28,6 +28,10 @@ struct BestViewAnswer {
   // search's answer against it (docs/spec.md §6).
   std::optional<ReferenceResult> reference;
   Regret regret;
+  // Set when the reference asked for a setting error (setting_width > 0):
+  // filled by the caller that knows the returned pose and can evaluate
+  // under SettingReferenceConfig (the scene core), never by AnswerBestView.
+  std::optional<SettingError> setting;
 };
 
 // Runs FindBestView(evaluate, options) and, when `reference` is given, a

@@ -11,12 +11,25 @@
 
 namespace vopt::engine {
 
+// The setting error's high-resolution configuration (issue 12): the
+// query's view configuration at this image size and ray step.
+inline constexpr int kSettingReferenceSide = 1024;
+inline constexpr double kSettingReferenceStep = 0.25;
+
 struct ReferenceOptions {
   Objective objective = Objective::kMaximize;
   int scan_views = 2000;       // F(scan_views)
   int refine_starts = 3;       // local searches from the best few (distinct) scan views
   int refine_max_evals = 40;   // per local search
   double refine_tol_deg = 0.1;
+  // Setting error (off while setting_width is 0): the same reference scan
+  // again under the query's configuration at setting_width x setting_height
+  // and ray step setting_step_factor, and the returned pose evaluated under
+  // it. Search regret says how far the search fell short under the query's
+  // own metric; setting error how far the answer is from the best view the
+  // finer metric sees.
+  int setting_width = 0, setting_height = 0;
+  double setting_step_factor = kSettingReferenceStep;
 };
 
 struct ReferenceResult {
@@ -31,7 +44,9 @@ struct ReferenceResult {
 };
 
 // Preconditions: scan_views in [1, 1000000], refine_starts >= 0,
-// refine_max_evals >= 3 when refine_starts > 0, refine_tol_deg > 0.
+// refine_max_evals >= 3 when refine_starts > 0, refine_tol_deg > 0;
+// setting_width and setting_height both 0 or both in [1, kMaxImageSide],
+// setting_step_factor in (0, 16] when they are set.
 Status ValidateReferenceOptions(const ReferenceOptions& options);
 
 StatusOr<ReferenceResult> ReferenceScan(const BatchEvaluator& evaluate,
@@ -52,5 +67,20 @@ struct Regret {
 // the reference (same ViewConfig), or the regret mixes two metrics.
 Regret ComputeRegret(const ReferenceResult& reference, Pose returned, double returned_bits,
                      Objective objective = Objective::kMaximize);
+
+// The query's configuration with the setting reference's image size and ray
+// step. Precondition: options.setting_width > 0.
+ViewConfig SettingReferenceConfig(const ViewConfig& query, const ReferenceOptions& options);
+
+struct SettingError {
+  ReferenceResult reference;  // the scan under SettingReferenceConfig
+  double returned_bits = 0;   // the returned pose under that configuration
+  Regret regret;              // of the returned pose against that scan
+};
+
+// setting_evaluate must evaluate under SettingReferenceConfig(query config,
+// options). Runs the reference scan and evaluates `returned` (one view).
+StatusOr<SettingError> MeasureSettingError(const BatchEvaluator& setting_evaluate, Pose returned,
+                                           const ReferenceOptions& options);
 
 }  // namespace vopt::engine
