@@ -38,7 +38,7 @@ strategies=(
     for s in "${strategies[@]}"; do
       name=${s%%|*}; flags=${s#*|}
       reg=$(timeout 60 "$BIN/vopt" best "$f" --engine cuda --width 512 --height 512 --json --reference $flags 2>/dev/null |
-            python3 -c "import json,sys; d=json.load(sys.stdin); print(round(100*d['regret_fraction'],3), d['evaluations'], d['mi_bits'], d['reference_mi_bits'], d['reference_min_bits'], d['reference_max_bits'])")
+            python3 -c "import json,sys; d=json.load(sys.stdin); print(round(100*d['regret_fraction'],3), d['evaluations'], d['mi_bits'], d['reference_mi_bits'], d['reference_min_bits'], d['reference_max_bits'], d.get('launches', -1))")
       ms=$(for i in $(seq "$REPS"); do
              timeout 30 "$BIN/vopt" best "$f" --engine cuda --width 512 --height 512 --json $flags 2>/dev/null |
                python3 -c "import json,sys; print(json.load(sys.stdin)['elapsed_ms'])"
