@@ -1,12 +1,18 @@
 # The accuracy study (issue 5): `accuracy_study` regenerates docs/accuracy/;
 # `accuracy_study --quick` (about a minute) is registered as a ctest.
 if(TARGET vopt_plot)
-  add_executable(accuracy_study accuracy_study.cc strategy_study.cc)
+  add_executable(accuracy_study accuracy_study.cc strategy_study.cc gpu_cases.cc issue12_study.cc)
   target_link_libraries(accuracy_study PRIVATE vopt_plot vopt_engine vopt_io Threads::Threads)
-  target_include_directories(accuracy_study PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+  target_include_directories(accuracy_study PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/client/examples)
   target_compile_definitions(accuracy_study PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}"
                                                     VOPT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_test(NAME accuracy_study_quick
            COMMAND accuracy_study --quick --out ${CMAKE_CURRENT_BINARY_DIR}/quick)
   set_tests_properties(accuracy_study_quick PROPERTIES LABELS "stress" TIMEOUT 300)
+  # Issue 12's case set at smoke scale (32^3, 32^2 and 48^2): two volumes, two
+  # strategies, one timed run; under 30 s.
+  add_test(NAME accuracy_study_issue12_smoke
+           COMMAND accuracy_study --cases issue12 --quick --volumes "hydrogen,bent" --sizes 32
+                   --strategies "default (this,F256+P48@64^2" --reps 1 --out ${CMAKE_CURRENT_BINARY_DIR}/issue12-quick)
+  set_tests_properties(accuracy_study_issue12_smoke PROPERTIES TIMEOUT 60)
 endif()

@@ -5,6 +5,9 @@
 // error, one curve per knob), stamped with the git commit.
 //
 //   accuracy_study [--quick] [--no-strategies|--strategies-only] [--out DIR] [--engine cpu|cuda|auto]
+//   accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B]
+//                  [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--out DIR] [--engine cuda]
+//     (issue12_study.h: the study on the GPU's case set, gpu_cases.h)
 //
 // The search strategies (issue 12, strategy_study.cc) run per case after the
 // knobs: --no-strategies skips them, --strategies-only skips the knobs (and R).
@@ -46,6 +49,7 @@
 #include <string>
 #include <vector>
 
+#include "issue12_study.h"
 #include "strategy_study.h"
 #include "study_util.h"
 #include "synthetic.h"
@@ -171,23 +175,6 @@ std::vector<Point> MakePoints(const ViewConfig& base, const Scale& s) {
   return pts;
 }
 
-std::string GitCommit() {
-  std::string out;
-  if (FILE* f = popen("git -C " VOPT_SOURCE_DIR " rev-parse --short HEAD 2>/dev/null", "r")) {
-    char b[64];
-    if (std::fgets(b, sizeof b, f)) out = b;
-    pclose(f);
-  }
-  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-  if (out.empty()) return "unknown";
-  if (FILE* f = popen("git -C " VOPT_SOURCE_DIR " status --porcelain --untracked-files=no -- engine tests/bench/accuracy 2>/dev/null", "r")) {
-    char b[8];
-    if (std::fgets(b, sizeof b, f)) out += " (engine or study sources modified)";
-    pclose(f);
-  }
-  return out;
-}
-
 }  // namespace
 }  // namespace vopt
 
@@ -201,6 +188,8 @@ int main(int argc, char** argv) {
   std::string args;
   for (int i = 1; i < argc; ++i) args += std::string(" ") + argv[i];
   std::string only_volumes, only_sizes, only_knobs;  // comma-separated names (a substring each): a subset, for trying strategies
+  std::string cases = "knobs";
+  study::Issue12Options i12;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") {
@@ -215,12 +204,16 @@ int main(int argc, char** argv) {
       only_sizes = argv[++i];
     } else if (a == "--volumes" && i + 1 < argc) {
       only_volumes = argv[++i];
+    } else if (a == "--cases" && i + 1 < argc && (std::string(argv[i + 1]) == "issue12" || std::string(argv[i + 1]) == "knobs")) {
+      cases = argv[++i];
+    } else if (study::ParseIssue12Flag(argc, argv, &i, &i12)) {
     } else if (a == "--out" && i + 1 < argc) {
       out_dir = argv[++i];
     } else if (a == "--engine" && i + 1 < argc) {
       kind = Take(ParseEngineKind(argv[++i]), "option --engine");
     } else {
-      std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--knobs K,..] [--volumes A,B] [--sizes 64,128] [--out DIR] [--engine cpu|cuda|auto]\n";
+      std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--knobs K,..] [--volumes A,B] [--sizes 64,128] [--out DIR] [--engine cpu|cuda|auto]\n"
+                   "       accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B] [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--out DIR] [--engine cpu|cuda|auto]\n";
       return 2;
     }
   }
@@ -237,6 +230,15 @@ int main(int argc, char** argv) {
   }
   const auto t_start = Clock::now();
   auto engine = Take(CreateEngine(kind), "creating the engine");
+  if (cases == "issue12") {
+    i12.quick = s.quick;
+    i12.volumes = only_volumes;
+    i12.sizes = only_sizes;
+    i12.out_dir = out_dir;
+    i12.args = args;
+    i12.binary_dir = std::filesystem::path(argv[0]).parent_path().string();
+    return study::RunIssue12(engine.get(), i12);
+  }
   // Fast vs exact sampling is a CUDA knob: measured only on a CUDA engine.
   const bool cuda = engine->kind() == EngineKind::kCuda;
 
@@ -306,42 +308,29 @@ int main(int argc, char** argv) {
     std::stringstream names(only_sizes);
     for (std::string n; std::getline(names, n, ',');) strategy_sizes.push_back(std::stoi(n));
   }
-  TransferFunction rainbow;
-  const bool with_rainbow = false;  // tf_rainbow is the default TF: the same cases again
-  if (with_rainbow) {
-    rainbow = Take(BuildTransferFunction(Take(ReadTransferFunction(testing::DataPath("tf_rainbow.json")), "tf_rainbow")),
-                   "tf_rainbow");
-  }
-  // info: the volume's R reference (null: no setting error).
-  auto run_strategies = [&](const std::string& vol_name, Evaluator& ev, const ResidentVolume* resident, RefInfo* info) {
-    // The strategies: the default TF (setting error under R) and, on the
-    // real volumes, tf_rainbow (search regret only: no R reference for it).
+  // info: the volume's R reference (null: no setting error). The default TF
+  // only (tf_rainbow is the default TF: the same cases again).
+  auto run_strategies = [&](const std::string& vol_name, Evaluator& ev, const ResidentVolume*, RefInfo* info) {
     const size_t first_strategy_row = strategy_rows.size();
-    for (int pass = 0; pass < (skip_strategies ? 0 : 2); ++pass) {
-      const bool real = vol_name.find(".nrrd") != std::string::npos;
-      // The noisy volume's dense references cost more than the rest together
-      // on 2 shared cores: left out of the strategy cases.
-      if (!s.quick && vol_name.find("noisy") != std::string::npos) continue;
-      if (pass == 1 && !(with_rainbow && real)) continue;
-      Evaluator rainbow_ev(engine.get(), resident);
-      for (int size : strategy_sizes) {
-        ViewConfig q = base;
-        q.camera.width = q.camera.height = size;
-        if (pass == 1) q.tf = rainbow;
-        const std::string name = vol_name + (pass == 1 ? " tf_rainbow" : " default-tf") + " " + std::to_string(size) + "^2";
-        study::DenseInfo di;
-        auto rs = study::RunStrategies(pass == 1 ? rainbow_ev : ev, q, strategies, dense, name, &di);
-        std::fprintf(stderr, "%s: dense reference %.0f ms, %d evaluations\n", name.c_str(), di.ms, di.evaluations);
-        dense_infos.push_back(di);
-        for (auto& r : rs) {
-          r.setting_error = NAN;
-          if (pass == 0 && info) {
-            r.at_r_bits = ev.Mi(ref, r.pose);
-            if (r.at_r_bits > info->best) { info->best = r.at_r_bits; info->pose = r.pose; }
-            info->min = std::min(info->min, r.at_r_bits);
-          }
-          strategy_rows.push_back(r);
+    // The noisy volume's dense references cost more than the rest together
+    // on 2 shared cores: left out of the strategy cases.
+    const bool skip = skip_strategies || (!s.quick && vol_name.find("noisy") != std::string::npos);
+    for (int size : skip ? std::vector<int>{} : strategy_sizes) {
+      ViewConfig q = base;
+      q.camera.width = q.camera.height = size;
+      const std::string name = vol_name + " default-tf " + std::to_string(size) + "^2";
+      study::DenseInfo di;
+      auto rs = study::RunStrategies(ev, q, strategies, dense, name, &di);
+      std::fprintf(stderr, "%s: dense reference %.0f ms, %d evaluations\n", name.c_str(), di.ms, di.evaluations);
+      dense_infos.push_back(di);
+      for (auto& r : rs) {
+        r.setting_error = NAN;
+        if (info) {
+          r.at_r_bits = ev.Mi(ref, r.pose);
+          if (r.at_r_bits > info->best) { info->best = r.at_r_bits; info->pose = r.pose; }
+          info->min = std::min(info->min, r.at_r_bits);
         }
+        strategy_rows.push_back(r);
       }
     }
     for (size_t i = first_strategy_row; i < strategy_rows.size(); ++i) {
@@ -434,20 +423,14 @@ int main(int argc, char** argv) {
                    row.regret_bits);
     }
     run_strategies(vol.name, ev, resident.get(), &info);
-    // Regret fractions against the final reference (best of every R evaluation).
-    const double final_range = info.max - info.min;
+    // Regret fractions against the final range (each row's bits measured
+    // against the best known at its time).
     info.max = std::max(info.max, info.best);
     for (Row& r : rows) {
-      if (r.volume != vol.name) continue;
-      r.regret_bits = r.regret_bits;  // measured against the best known at its time: <= final
-      r.regret_frac = r.regret_bits / (info.max - info.min);
+      if (r.volume == vol.name) r.regret_frac = r.regret_bits / (info.max - info.min);
     }
-    (void)final_range;
     refs.push_back(info);
   }
-  // Recompute each row's regret against the final reference best.
-  // (Rows measured before a later point improved the reference are raised.)
-  // Not needed for correctness of the ordering, but keeps one reference.
   const double total_s = SecondsSince(t_start);
   if (strategies_only) {
     std::filesystem::create_directories(out_dir);
@@ -541,7 +524,7 @@ int main(int argc, char** argv) {
   std::ofstream md(dir / "README.md");
   md << "# Accuracy study: run time against error\n\n"
      << "Generated by `tests/bench/accuracy/accuracy_study" << args << "` from commit `"
-     << GitCommit() << "` on engine `" << engine->description() << "` in " << Fmt(total_s / 60, "%.1f")
+     << study::GitCommit() << "` on engine `" << engine->description() << "` in " << Fmt(total_s / 60, "%.1f")
      << " minutes. Do not edit by hand: rerun the study (`ninja accuracy_study && build/tests/bench/accuracy/accuracy_study`).\n\n";
   md << "## Setup\n\n"
      << "- Volumes: ";

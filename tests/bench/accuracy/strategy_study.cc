@@ -1,6 +1,7 @@
 #include "strategy_study.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -18,7 +19,7 @@ std::string F(double v, const char* f) {
   return b;
 }
 
-// scan views, scan scale, basins, evaluations per start, polish, prune rounds.
+// scan views, scan scale (negative: an absolute scan side), basins, evaluations per start, polish, prune rounds.
 Strategy Make(int scan, double scale, int basins, int per_start, int polish, int prune, bool spec = false,
               double tol = 0.5, int planes = 0) {
   Strategy s;
@@ -35,12 +36,32 @@ Strategy Make(int scan, double scale, int basins, int per_start, int polish, int
   o.tol_deg = tol;
   s.scan_scale = scale;
   s.name = "F" + std::to_string(scan) + (planes ? "+P" + std::to_string(planes) : "") +
-           (scale > 0 ? "@" + F(scale, "%g") + "x" : "") + " b" +
+           (scale > 0 ? "@" + F(scale, "%g") + "x" : scale < 0 ? "@" + F(-scale, "%g") + "^2" : "") + " b" +
            std::to_string(basins) + " " + std::to_string(per_start) + "/start" +
            (polish ? " +polish " + std::to_string(polish) : "") + (prune ? " prune@" + std::to_string(prune) : "") +
            (tol != 0.5 ? " tol " + F(tol, "%g") : "") + (spec ? " spec" : "");
   return s;
 }
+
+// tests/bench/search_sweep_gpu.sh's candidates (the CLI's defaults: 96 plane
+// views, prune after 3 rounds, tol 0.25 deg), the scan at an absolute side.
+void AddGpuCandidates(std::vector<Strategy>* s, bool quick) {
+  if (!quick) {
+    s->push_back(Make(128, -128, 6, 25, 20, 3, false, 0.25, 96));
+    s->push_back(Make(128, -128, 4, 15, 10, 3, false, 0.25, 96));
+  }
+  s->push_back(Make(128, -64, 4, 15, 10, 3, false, 0.25, 96));
+  if (!quick) {
+    s->push_back(Make(128, -128, 4, 15, 10, 3, false, 0.25, 48));
+    s->push_back(Make(128, -128, 3, 20, 10, 3, true, 0.25, 96));
+    s->push_back(Make(128, -128, 6, 25, 20, 3, true, 0.25, 96));
+    s->push_back(Make(128, -128, 4, 15, 10, 3, true, 0.25, 96));
+  }
+  s->push_back(Make(256, -64, 3, 12, 8, 3, true, 0.25, 48));
+  if (!quick) s->push_back(Make(256, -128, 4, 15, 10, 3, true, 0.25, 96));
+}
+
+}  // namespace
 
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return NAN;
@@ -51,9 +72,9 @@ double Percentile(std::vector<double> v, double q) {
   return v[i] + (x - i) * (v[j] - v[i]);
 }
 
-}  // namespace
+std::string Format(double v, const char* f) { return F(v, f); }
 
-std::vector<Strategy> Strategies(bool quick) {
+std::vector<Strategy> Strategies(bool quick, bool gpu_candidates) {
   std::vector<Strategy> s;
   Strategy legacy;
   legacy.name = "old default: F32 b1, 68 NM evals";
@@ -79,6 +100,7 @@ std::vector<Strategy> Strategies(bool quick) {
   }
   if (quick) {
     s.push_back(Make(64, 0.5, 3, 20, 10, 3));
+    if (gpu_candidates) AddGpuCandidates(&s, quick);
     return s;
   }
   s.push_back(Make(32, 0, 3, 25, 0, 0));
@@ -87,12 +109,13 @@ std::vector<Strategy> Strategies(bool quick) {
   s.push_back(Make(128, 0, 6, 25, 20, 3, false, 0.25, 24));
   s.push_back(Make(128, 0.5, 6, 25, 20, 3, false, 0.25, 96));
   s.push_back(Make(128, 0, 6, 25, 20, 3, true, 0.25, 96));
+  if (gpu_candidates) AddGpuCandidates(&s, quick);
   return s;
 }
 
 std::vector<StrategyRow> RunStrategies(Evaluator& ev, const ViewConfig& query, const std::vector<Strategy>& strategies,
                                        const ReferenceOptions& dense, const std::string& case_name,
-                                       DenseInfo* info) {
+                                       DenseInfo* info, const WallTiming* timing) {
   const int size = query.camera.width;
   double dense_ms = 0;
   const ReferenceResult ref = Take(ReferenceScan(ev.Batch(query, &dense_ms), dense), "dense reference " + case_name);
@@ -110,8 +133,33 @@ std::vector<StrategyRow> RunStrategies(Evaluator& ev, const ViewConfig& query, c
       scan.camera.width = o.scan_width;
       scan.camera.height = o.scan_height;
     }
-    double ms = 0;
-    const auto r = Take(FindBestView(ev.Batch(query, &ms), o, ev.Batch(scan, &ms)), s.name + " " + case_name);
+    double ms = 0, wall_ms = -1;
+    BestViewResult r;
+    if (timing) {
+      std::vector<double> walls;
+      for (int rep = 0; rep < std::max(1, timing->reps); ++rep) {
+        double rep_ms = 0;
+        auto direct = [&](const ViewConfig& c) -> BatchEvaluator {
+          return [&, c](std::span<const Pose> p) {
+            auto views = timing->engine->EvaluateViews(*timing->volume, c, p);
+            if (views.ok()) {
+              for (const auto& v : *views) rep_ms += v.elapsed_ms;
+            }
+            return views;
+          };
+        };
+        const auto t0 = std::chrono::steady_clock::now();
+        auto found = Take(FindBestView(direct(query), o, direct(scan)), s.name + " " + case_name);
+        walls.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        if (rep == 0) {
+          r = std::move(found);
+          ms = rep_ms;
+        }
+      }
+      wall_ms = Percentile(walls, 0.5);
+    } else {
+      r = Take(FindBestView(ev.Batch(query, &ms), o, ev.Batch(scan, &ms)), s.name + " " + case_name);
+    }
     const Regret g = ComputeRegret(ref, r.pose, r.best.mi.mi_bits);
     StrategyRow row;
     row.case_name = case_name;
@@ -120,20 +168,23 @@ std::vector<StrategyRow> RunStrategies(Evaluator& ev, const ViewConfig& query, c
     row.search_regret = g.fraction;
     row.search_regret_bits = g.bits;
     row.ms = ms;
+    row.wall_ms = wall_ms;
     row.evaluations = r.evaluations;
     row.batches = r.batches;
     row.rounds = r.rounds;
     row.pruned = r.pruned;
     row.pose = r.pose;
     rows.push_back(row);
-    std::fprintf(stderr, "  %-44s %4d^2 regret %6.2f%%  %7.1f ms  %3d evals  %3d batches\n", s.name.c_str(), size,
-                 100 * g.fraction, ms, r.evaluations, r.batches);
+    std::fprintf(stderr, "  %-44s %4d^2 regret %6.2f%%  %7.1f ms  %3d evals  %3d batches%s\n", s.name.c_str(), size,
+                 100 * g.fraction, ms, r.evaluations, r.batches,
+                 wall_ms >= 0 ? ("  wall " + F(wall_ms, "%.1f") + " ms").c_str() : "");
   }
   return rows;
 }
 
 std::string StrategySection(const std::vector<Strategy>& strategies, const std::vector<StrategyRow>& rows,
-                            const std::vector<DenseInfo>& dense, const ReferenceOptions& d, const std::string& r_label) {
+                            const std::vector<DenseInfo>& dense, const ReferenceOptions& d, const std::string& r_label,
+                            const std::string& cases_label) {
   std::ostringstream md;
   std::vector<int> sizes;
   for (const auto& r : rows) {
@@ -142,7 +193,7 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
   std::map<int, int> cases;
   for (const auto& x : dense) ++cases[x.size];
   md << "## Search strategies side by side (issue 12)\n\n"
-     << "- Cases: every volume × transfer function above at ";
+     << "- Cases: " << (cases_label.empty() ? "every volume × transfer function above" : cases_label) << " at ";
   for (size_t i = 0; i < sizes.size(); ++i) md << (i ? ", " : "") << sizes[i] << "^2 (" << cases[sizes[i]] << " cases)";
   md << "; the other settings at the defaults.\n"
      << "- **Search regret**: the dense reference under the *same* settings (F(" << d.scan_views << ") refined by "
@@ -153,7 +204,8 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
      << "), as a fraction of R's range: what the settings themselves cost.\n"
      << "- ms: the engine's per-view times summed over the views the query evaluated (its scan at the scan's "
      << "resolution), the mean over cases; evals: every evaluation, the scan's included; batches: evaluator calls "
-     << "(launches on a GPU).\n"
+     << "(launches on a GPU); wall ms: the median over cases of each case's median wall time of the query over the "
+     << "engine API (FindBestView with an unmemoised evaluator; – where not measured).\n"
      << "- Strategy names: F*n*[@*s*x] = a Fibonacci scan of *n* views [at *s* times the query's side], b*k* = *k* "
      << "basins (distinct by 1.5 scan spacings), +P*q* = *q* views on each coordinate great circle added to the scan, "
      << "*m*/start = evaluations per start, +polish *p* = a final "
@@ -162,15 +214,16 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
   for (int size : sizes) {
     md << "### " << size << "^2\n\n"
        << "| strategy | search regret mean | p95 | worst | cases > 1% | setting error mean | worst | ms mean | evals | "
-          "batches | pruned |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+          "batches | pruned | wall ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const Strategy& s : strategies) {
-      std::vector<double> reg, set;
+      std::vector<double> reg, set, wall;
       double ms = 0, ev = 0, b = 0, pr = 0;
       int over = 0;
       for (const auto& r : rows) {
         if (r.size != size || r.strategy != s.name) continue;
         reg.push_back(r.search_regret);
         set.push_back(r.setting_error);
+        if (r.wall_ms >= 0) wall.push_back(r.wall_ms);
         ms += r.ms;
         ev += r.evaluations;
         b += r.batches;
@@ -186,7 +239,7 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
          << " | " << F(100 * *std::max_element(reg.begin(), reg.end()), "%.2f%%") << " | " << over << "/" << reg.size()
          << " | " << F(100 * smean / n, "%.2f%%") << " | " << F(100 * *std::max_element(set.begin(), set.end()), "%.2f%%")
          << " | " << F(ms / n, "%.0f") << " | " << F(ev / n, "%.0f") << " | " << F(b / n, "%.1f") << " | "
-         << F(pr / n, "%.1f") << " |\n";
+         << F(pr / n, "%.1f") << " | " << F(Percentile(wall, 0.5), "%.1f") << " |\n";
     }
     double dms = 0, dev = 0;
     int dn = 0;
@@ -204,11 +257,12 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
 
 std::string StrategyCsv(const std::vector<StrategyRow>& rows) {
   std::ostringstream csv;
-  csv << "case,size,strategy,search_regret_frac,search_regret_bits,setting_error_frac,ms,evaluations,batches,rounds,"
-         "pruned,theta,phi\n";
+  csv << "case,size,strategy,search_regret_frac,search_regret_bits,setting_error_frac,ms,wall_ms,evaluations,batches,"
+         "rounds,pruned,theta,phi\n";
   for (const auto& r : rows) {
     csv << '"' << r.case_name << "\"," << r.size << ",\"" << r.strategy << "\"," << F(r.search_regret, "%.6f") << ','
         << F(r.search_regret_bits, "%.6f") << ',' << F(r.setting_error, "%.6f") << ',' << F(r.ms, "%.1f") << ','
+        << (r.wall_ms >= 0 ? F(r.wall_ms, "%.2f") : "") << ','
         << r.evaluations << ',' << r.batches << ',' << r.rounds << ',' << r.pruned << ',' << F(r.pose.theta, "%.6f")
         << ',' << F(r.pose.phi, "%.6f") << "\n";
   }

@@ -22,8 +22,14 @@ struct Strategy {
   double scan_scale = 0;
 };
 
-// The strategies compared: the old default first.
-std::vector<Strategy> Strategies(bool quick);
+// The strategies compared: the old default first; gpu_candidates adds those
+// of tests/bench/search_sweep_gpu.sh (a scan at 128^2 or 64^2 absolute).
+std::vector<Strategy> Strategies(bool quick, bool gpu_candidates = false);
+
+// The q-quantile (linear interpolation; NaN for none) and printf formatting
+// ("–" for a non-finite value).
+double Percentile(std::vector<double> v, double q);
+std::string Format(double v, const char* f);
 
 struct StrategyRow {
   std::string case_name, strategy;
@@ -31,6 +37,7 @@ struct StrategyRow {
   double search_regret = 0;   // fraction of the dense reference's range
   double search_regret_bits = 0;
   double ms = 0;              // summed engine time of the views evaluated
+  double wall_ms = -1;        // median wall time of the query over the engine API (< 0: not measured)
   int evaluations = 0, batches = 0, rounds = 0, pruned = 0;
   Pose pose;
   double at_r_bits = 0;       // MI under R at the returned pose (caller)
@@ -44,15 +51,24 @@ struct DenseInfo {
   int evaluations = 0;
 };
 
-// One case: the dense reference under `query`, then each strategy.
+// Wall timing of each strategy: `reps` runs with evaluators straight to the
+// engine (no memo), the median kept; the first run's answer is the row's.
+struct WallTiming {
+  Engine* engine = nullptr;
+  const ResidentVolume* volume = nullptr;
+  int reps = 3;
+};
+
+// One case: the dense reference under `query`, then each strategy (through
+// `ev`, its memo shared with the reference, unless `timing` is given).
 std::vector<StrategyRow> RunStrategies(Evaluator& ev, const ViewConfig& query, const std::vector<Strategy>& strategies,
                                        const ReferenceOptions& dense, const std::string& case_name,
-                                       DenseInfo* info);
+                                       DenseInfo* info, const WallTiming* timing = nullptr);
 
 // The README section (markdown) and the CSV of every row.
 std::string StrategySection(const std::vector<Strategy>& strategies, const std::vector<StrategyRow>& rows,
                             const std::vector<DenseInfo>& dense, const ReferenceOptions& dense_options,
-                            const std::string& r_label);
+                            const std::string& r_label, const std::string& cases_label = "");
 std::string StrategyCsv(const std::vector<StrategyRow>& rows);
 
 }  // namespace vopt::study
