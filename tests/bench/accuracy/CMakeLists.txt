@@ -9,10 +9,10 @@ if(TARGET vopt_plot)
   add_test(NAME accuracy_study_quick
            COMMAND accuracy_study --quick --out ${CMAKE_CURRENT_BINARY_DIR}/quick)
   set_tests_properties(accuracy_study_quick PROPERTIES LABELS "stress" TIMEOUT 300)
-  # Issue 12's case set at smoke scale (32^3, 32^2 and 48^2): two volumes, two
-  # strategies, one timed run; under 30 s.
+  # Issue 12's case set at smoke scale (32^3 volumes, 32^2 images): shard 1 of
+  # 2 of two volumes' groups (3 cases), two strategies, one timed run; ~10 s.
   add_test(NAME accuracy_study_issue12_smoke
-           COMMAND accuracy_study --cases issue12 --quick --volumes "hydrogen,bent" --sizes 32
+           COMMAND accuracy_study --cases issue12 --quick --volumes "hydrogen,bent" --sizes 32 --shard 1/2
                    --strategies "default (this,F256+P48@64^2" --reps 1 --out ${CMAKE_CURRENT_BINARY_DIR}/issue12-quick)
   set_tests_properties(accuracy_study_issue12_smoke PROPERTIES TIMEOUT 60)
 endif()

@@ -160,7 +160,7 @@ TransferFunction NarrowPeak() {
 CaseSet Issue12Cases(bool quick) {
   CaseSet set;
   const int up = quick ? 32 : 256;
-  const std::string tag = " up" + std::to_string(up);
+  const std::string tag = " up" + std::to_string(up), side = " " + std::to_string(up) + "^3";
   for (const char* f : {"ironprot", "neghip", "hydrogen"}) {
     const std::string file = std::string(f) + ".nrrd";
     set.volumes.push_back({f + tag, [file, up] {
@@ -183,10 +183,10 @@ CaseSet Issue12Cases(bool quick) {
                            NanPolicy::kEmpty, tube});
   }
   for (uint64_t seed : quick ? std::vector<uint64_t>{1} : std::vector<uint64_t>{1, 2}) {
-    set.volumes.push_back({"blobs seed " + std::to_string(seed) + tag.substr(3), [up, seed] { return RandomBlobs(up, seed); }});
+    set.volumes.push_back({"blobs seed " + std::to_string(seed) + side, [up, seed] { return RandomBlobs(up, seed); }});
   }
   for (uint64_t seed : quick ? std::vector<uint64_t>{1} : std::vector<uint64_t>{1, 2}) {
-    set.volumes.push_back({"shells seed " + std::to_string(seed) + tag.substr(3), [up, seed] { return RandomShells(up, seed); }});
+    set.volumes.push_back({"shells seed " + std::to_string(seed) + side, [up, seed] { return RandomShells(up, seed); }});
   }
   const auto rainbow = Take(engine::ReadTransferFunction(testing::DataPath("tf_rainbow.json")), "tf_rainbow.json");
   set.tfs = {{"tf_rainbow", Build(rainbow, "tf_rainbow")}, {"paraview ramp", ParaviewRamp()}, {"narrow peak", NarrowPeak()}};

@@ -65,6 +65,7 @@ struct CaseInfo {
 
 bool ParseIssue12Flag(int argc, char** argv, int* i, Issue12Options* o) {
   const std::string a = argv[*i];
+  if (a == "--list") return o->list = true;
   if (*i + 1 >= argc) return false;
   const char* v = argv[*i + 1];
   if (a == "--shard") {
@@ -101,6 +102,16 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
   ReferenceOptions setting_options;
   setting_options.scan_views = o.setting_scan_views > 0 ? o.setting_scan_views : sr.scan_views;
   if (o.quick) dense.scan_views = 200, dense.refine_max_evals = 15, setting_options.refine_max_evals = 15;
+  if (o.list) {
+    for (const CaseGroup& g : set.groups) {
+      for (int size : g.sizes) {
+        std::printf("%s · %s · %d^2\n", set.volumes[g.volume].name.c_str(), set.tfs[g.tf].name.c_str(), size);
+      }
+    }
+    for (const Strategy& s : strategies) std::printf("strategy: %s\n", s.name.c_str());
+    std::printf("%d of %d cases, %zu strategies\n", selected, total_cases, strategies.size());
+    return 0;
+  }
   std::fprintf(stderr, "issue12: %d of %d cases (shard %d/%d), %zu strategies, %d timed runs each, on %s\n", selected,
                total_cases, o.shard, o.shards, strategies.size(), o.reps, engine->description().c_str());
 
@@ -195,7 +206,8 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
      << " of the " << total_cases << " in the set)"
      << (stopped ? ", **stopped by --max-seconds " + Format(o.max_seconds, "%g") + "**: the tables cover the cases done" : "")
      << "; " << Format(total_s / 60, "%.1f") << " minutes.\n"
-     << "- Wall times: the median of " << o.reps << " runs of each query over the engine API.\n\n";
+     << "- Wall times: the median of " << o.reps << " runs of each query over the engine API. Presets: `preset fast` "
+     << "and `preset accurate` are their search options at the case's image (search only); balanced is the default.\n\n";
   md << StrategySection(strategies, rows, dense_infos, dense, r_label,
                         "the volumes × transfer functions below (gpu_cases.h)");
   md << "### Cases\n\n| case | dense best (bits) | dense range | setting-reference best | setting range | "
@@ -210,7 +222,8 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
   std::ofstream csv(dir / (stem + ".csv"));
   std::stringstream lines(StrategyCsv(rows));
   const std::string stamp = ",\"" + Card(*engine) + "\"," + GitCommit(o.binary_dir) + "," + UtcNow();
-  for (std::string line; std::getline(lines, line);) csv << line << (csv.tellp() == 0 ? ",card,commit,date" : stamp) << "\n";
+  bool header = true;
+  for (std::string line; std::getline(lines, line); header = false) csv << line << (header ? ",card,commit,date" : stamp) << "\n";
   std::fprintf(stderr, "accuracy_study: %zu of %d cases%s; wrote %s.md and .csv in %.0f s\n", cases.size(), selected,
                stopped ? " (stopped by --max-seconds)" : "", (dir / stem).string().c_str(), total_s);
   return 0;

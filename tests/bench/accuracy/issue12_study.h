@@ -22,10 +22,11 @@ struct Issue12Options {
   double max_seconds = 0;      // > 0: no case starts after this many seconds
   int reps = 3;                // timed runs per strategy and case (median)
   int setting_scan_views = 0;  // > 0: the setting reference's scan (cheaper than the constant's)
+  bool list = false;           // --list: print the selected cases and stop
   std::string out_dir, args, binary_dir;
 };
 
-// --shard I/N, --max-seconds S, --reps R, --setting-scan N, --strategies A,B
+// --shard I/N, --max-seconds S, --reps R, --setting-scan N, --strategies A,B, --list
 // at argv[*i]: true when taken (*i then at its last argument).
 bool ParseIssue12Flag(int argc, char** argv, int* i, Issue12Options* options);
 
