@@ -18,7 +18,8 @@ for f in server/vopt-server tests/bench/service/service_bench tests/bench/gpu_be
 done
 git rev-parse HEAD > "$DEST/bin/COMMIT"
 git status --porcelain --untracked-files=no | grep -q . && echo "+uncommitted" >> "$DEST/bin/COMMIT"
-for f in "$DEST"/bin/vopt-server "$DEST"/bin/service_bench "$DEST"/bin/vopt "$DEST"/bin/conformance_gpu_test; do
+for f in "$DEST"/bin/vopt-server "$DEST"/bin/service_bench "$DEST"/bin/vopt "$DEST"/bin/conformance_gpu_test \
+         "$DEST"/bin/accuracy_study; do
   [ -x "$f" ] || continue
   ldd "$f" | awk '/=> \//{print $3}'
 done | sort -u | grep -v -E '/(libc|libm|libdl|libpthread|librt|libstdc\+\+|libgcc_s|ld-linux[^/]*|libcuda|libnvidia[^/]*)\.so' \
