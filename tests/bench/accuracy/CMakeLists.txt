@@ -14,5 +14,9 @@ if(TARGET vopt_plot)
   add_test(NAME accuracy_study_issue12_smoke
            COMMAND accuracy_study --cases issue12 --quick --volumes "hydrogen,bent" --sizes 32 --shard 1/2
                    --strategies "default (this,F256+P48@64^2" --reps 1 --out ${CMAKE_CURRENT_BINARY_DIR}/issue12-quick)
-  set_tests_properties(accuracy_study_issue12_smoke PROPERTIES TIMEOUT 60)
+  set_tests_properties(accuracy_study_issue12_smoke PROPERTIES TIMEOUT 60 FIXTURES_SETUP issue12_csv)
+  add_test(NAME accuracy_study_issue12_merge
+           COMMAND accuracy_study --merge ${CMAKE_CURRENT_BINARY_DIR}/issue12-quick/issue12-cpu-shard1of2.csv
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/issue12-quick)
+  set_tests_properties(accuracy_study_issue12_merge PROPERTIES TIMEOUT 30 FIXTURES_REQUIRED issue12_csv)
 endif()

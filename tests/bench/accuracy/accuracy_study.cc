@@ -6,7 +6,8 @@
 //
 //   accuracy_study [--quick] [--no-strategies|--strategies-only] [--out DIR] [--engine cpu|cuda|auto]
 //   accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B]
-//                  [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--out DIR] [--engine cuda]
+//                  [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--list] [--out DIR] [--engine cuda]
+//   accuracy_study --merge A.csv,B.csv [--out DIR]   (the shards' CSVs as one section)
 //     (issue12_study.h: the study on the GPU's case set, gpu_cases.h)
 //
 // The search strategies (issue 12, strategy_study.cc) run per case after the
@@ -213,7 +214,8 @@ int main(int argc, char** argv) {
       kind = Take(ParseEngineKind(argv[++i]), "option --engine");
     } else {
       std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--knobs K,..] [--volumes A,B] [--sizes 64,128] [--out DIR] [--engine cpu|cuda|auto]\n"
-                   "       accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B] [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--out DIR] [--engine cpu|cuda|auto]\n";
+                   "       accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B] [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--list] [--out DIR] [--engine cpu|cuda|auto]\n"
+                   "       accuracy_study --merge A.csv,B.csv [--out DIR]\n";
       return 2;
     }
   }
@@ -229,6 +231,7 @@ int main(int argc, char** argv) {
     s.ref_refine_evals = 10;
   }
   const auto t_start = Clock::now();
+  if (!i12.merge.empty()) return i12.out_dir = out_dir, study::MergeIssue12(i12);
   auto engine = Take(CreateEngine(kind), "creating the engine");
   if (cases == "issue12") {
     i12.quick = s.quick;

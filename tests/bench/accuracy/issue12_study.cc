@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <cstdio>
 #include <ctime>
@@ -61,6 +62,22 @@ struct CaseInfo {
   double seconds = 0;     // the case's wall time, the setting reference included
 };
 
+// One CSV line's fields ("..." quoted, no embedded quotes: StrategyCsv's).
+std::vector<std::string> CsvFields(const std::string& line) {
+  std::vector<std::string> f(1);
+  bool quoted = false;
+  for (char c : line) {
+    if (c == '"') {
+      quoted = !quoted;
+    } else if (c == ',' && !quoted) {
+      f.emplace_back();
+    } else {
+      f.back() += c;
+    }
+  }
+  return f;
+}
+
 }  // namespace
 
 bool ParseIssue12Flag(int argc, char** argv, int* i, Issue12Options* o) {
@@ -78,6 +95,8 @@ bool ParseIssue12Flag(int argc, char** argv, int* i, Issue12Options* o) {
     o->setting_scan_views = std::atoi(v);
   } else if (a == "--strategies") {
     o->strategies = v;
+  } else if (a == "--merge") {
+    o->merge = v;
   } else {
     return false;
   }
@@ -226,6 +245,73 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
   for (std::string line; std::getline(lines, line); header = false) csv << line << (header ? ",card,commit,date" : stamp) << "\n";
   std::fprintf(stderr, "accuracy_study: %zu of %d cases%s; wrote %s.md and .csv in %.0f s\n", cases.size(), selected,
                stopped ? " (stopped by --max-seconds)" : "", (dir / stem).string().c_str(), total_s);
+  return 0;
+}
+
+int MergeIssue12(const Issue12Options& o) {
+  std::vector<StrategyRow> rows;
+  std::vector<Strategy> strategies;
+  std::vector<std::string> stamps, files, lines;
+  std::vector<std::string> case_names;
+  std::string header;
+  std::stringstream list(o.merge);
+  for (std::string file; std::getline(list, file, ',');) {
+    std::ifstream in(file);
+    if (!in || !std::getline(in, header)) {
+      std::cerr << "accuracy_study: --merge: cannot read " << file << "\n";
+      return 1;
+    }
+    const auto names = CsvFields(header);
+    auto col = [&](const char* n) { return static_cast<size_t>(std::find(names.begin(), names.end(), n) - names.begin()); };
+    const size_t c_case = col("case"), c_size = col("size"), c_strategy = col("strategy"), c_reg = col("search_regret_frac"),
+                 c_bits = col("search_regret_bits"), c_set = col("setting_error_frac"), c_ms = col("ms"), c_wall = col("wall_ms"),
+                 c_evals = col("evaluations"), c_batches = col("batches"), c_rounds = col("rounds"), c_pruned = col("pruned"),
+                 c_card = col("card"), c_commit = col("commit"), c_date = col("date");
+    files.push_back(file);
+    for (std::string line; std::getline(in, line);) {
+      const auto f = CsvFields(line);
+      if (f.size() < names.size()) continue;
+      auto num = [&](size_t c) { return c < f.size() && !f[c].empty() && f[c] != "–" ? std::stod(f[c]) : NAN; };
+      StrategyRow r;
+      r.case_name = f[c_case];
+      r.size = std::stoi(f[c_size]);
+      r.strategy = f[c_strategy];
+      r.search_regret = num(c_reg);
+      r.search_regret_bits = num(c_bits);
+      r.setting_error = num(c_set);
+      r.ms = num(c_ms);
+      r.wall_ms = std::isfinite(num(c_wall)) ? num(c_wall) : -1;
+      r.evaluations = static_cast<int>(num(c_evals));
+      r.batches = static_cast<int>(num(c_batches));
+      r.rounds = static_cast<int>(num(c_rounds));
+      r.pruned = static_cast<int>(num(c_pruned));
+      rows.push_back(r);
+      lines.push_back(line);
+      if (std::none_of(strategies.begin(), strategies.end(), [&](const Strategy& s) { return s.name == r.strategy; })) {
+        strategies.push_back({r.strategy, {}, 0});
+      }
+      if (std::find(case_names.begin(), case_names.end(), r.case_name) == case_names.end()) case_names.push_back(r.case_name);
+      if (c_date < f.size()) {
+        const std::string stamp = f[c_card] + " · commit `" + f[c_commit] + "` · " + f[c_date].substr(0, 10);
+        if (std::find(stamps.begin(), stamps.end(), stamp) == stamps.end()) stamps.push_back(stamp);
+      }
+    }
+  }
+  std::filesystem::create_directories(o.out_dir);
+  const std::filesystem::path dir(o.out_dir);
+  std::ofstream md(dir / "issue12-merged.md");
+  md << "## The study on the GPU: issue 12's case set (merged)\n\n- " << case_names.size() << " cases from";
+  for (const auto& f : files) md << " `" << std::filesystem::path(f).filename().string() << "`";
+  md << "; ";
+  for (size_t i = 0; i < stamps.size(); ++i) md << (i ? "; " : "") << stamps[i];
+  md << ". Each shard's own section has its cases, references and timings.\n\n";
+  md << StrategySection(strategies, rows, {}, ReferenceOptions{}, "as in each shard's section",
+                        "issue 12's volumes × transfer functions (gpu_cases.h)");
+  std::ofstream csv(dir / "issue12-merged.csv");
+  csv << header << "\n";
+  for (const auto& l : lines) csv << l << "\n";
+  std::fprintf(stderr, "accuracy_study: merged %zu rows (%zu cases) into %s\n", rows.size(), case_names.size(),
+               (dir / "issue12-merged.md").string().c_str());
   return 0;
 }
 

@@ -23,14 +23,19 @@ struct Issue12Options {
   int reps = 3;                // timed runs per strategy and case (median)
   int setting_scan_views = 0;  // > 0: the setting reference's scan (cheaper than the constant's)
   bool list = false;           // --list: print the selected cases and stop
+  std::string merge;           // --merge A.csv,B.csv: one section from shards' CSVs (no engine run)
   std::string out_dir, args, binary_dir;
 };
 
-// --shard I/N, --max-seconds S, --reps R, --setting-scan N, --strategies A,B, --list
+// --shard I/N, --max-seconds S, --reps R, --setting-scan N, --strategies A,B, --list, --merge A,B
 // at argv[*i]: true when taken (*i then at its last argument).
 bool ParseIssue12Flag(int argc, char** argv, int* i, Issue12Options* options);
 
 // 0 on success; the tables cover the cases done.
 int RunIssue12(engine::Engine* engine, const Issue12Options& options);
+
+// --merge: the shards' CSVs (issue12-*.csv) as one section and one CSV,
+// issue12-merged.md and .csv in the output folder.
+int MergeIssue12(const Issue12Options& options);
 
 }  // namespace vopt::study

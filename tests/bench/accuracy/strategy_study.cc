@@ -190,8 +190,12 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
   for (const auto& r : rows) {
     if (std::find(sizes.begin(), sizes.end(), r.size) == sizes.end()) sizes.push_back(r.size);
   }
-  std::map<int, int> cases;
-  for (const auto& x : dense) ++cases[x.size];
+  std::map<int, int> cases;  // distinct case names per size
+  std::map<int, std::vector<std::string>> names;
+  for (const auto& r : rows) {
+    auto& n = names[r.size];
+    if (std::find(n.begin(), n.end(), r.case_name) == n.end()) n.push_back(r.case_name), ++cases[r.size];
+  }
   md << "## Search strategies side by side (issue 12)\n\n"
      << "- Cases: " << (cases_label.empty() ? "every volume × transfer function above" : cases_label) << " at ";
   for (size_t i = 0; i < sizes.size(); ++i) md << (i ? ", " : "") << sizes[i] << "^2 (" << cases[sizes[i]] << " cases)";
@@ -248,6 +252,10 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
       dms += x.ms;
       dev += x.evaluations;
       ++dn;
+    }
+    if (dn == 0) {
+      md << "\n";  // merged from CSVs: the dense reference's cost is in each shard's own section
+      continue;
     }
     md << "\nThe dense reference itself: " << F(dms / std::max(dn, 1), "%.0f") << " ms, "
        << F(dev / std::max(dn, 1), "%.0f") << " evaluations per case.\n\n";
