@@ -187,7 +187,10 @@ int main(int argc, char** argv) {
   EngineKind kind = EngineKind::kCpu;
   bool skip_strategies = false, strategies_only = false;
   std::string args;
-  for (int i = 1; i < argc; ++i) args += std::string(" ") + argv[i];
+  for (int i = 1; i < argc; ++i) {  // quoted where a shell would split it: the line reruns as written
+    const std::string a = argv[i];
+    args += a.find_first_of(" ()'") == std::string::npos ? " " + a : " '" + a + "'";
+  }
   std::string only_volumes, only_sizes, only_knobs;  // comma-separated names (a substring each): a subset, for trying strategies
   std::string cases = "knobs";
   study::Issue12Options i12;
