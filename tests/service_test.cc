@@ -717,7 +717,7 @@ TEST_P(OptimiserFieldTest, QuerySettingOneFieldKeepsTheScenesOthers) {
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
   s.auto_search = vopt::core::AutoSearch::kNever;
-  s.optimiser = SceneOptimiser();
+  s.optimiser = vopt::engine::OverridesOf(SceneOptimiser());
   ASSERT_TRUE(c->CreateScene("f", s).ok());
   Push(*c, "f", 1, TestVolume(16));
 
@@ -773,12 +773,12 @@ TEST(ServiceTest, QuerySettingNothingUsesTheScenesOptionsExactly) {
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
   s.auto_search = vopt::core::AutoSearch::kNever;
-  s.optimiser = SceneOptimiser();
+  s.optimiser = vopt::engine::OverridesOf(SceneOptimiser());
   ASSERT_TRUE(c->CreateScene("n", s).ok());
   Push(*c, "n", 1, TestVolume(16));
   auto info = c->GetScene("n");
   ASSERT_TRUE(info.ok());
-  ExpectSameOptions(info->settings.optimiser, SceneOptimiser());
+  ExpectSameOptions(vopt::engine::ApplyOverrides(OptimiserOptions{}, info->settings.optimiser), SceneOptimiser());
 
   vopt::client::BestViewRequest req;
   req.warm_start = false;
@@ -807,7 +807,7 @@ TEST(ServiceTest, CoarseScanIsMadeInFullAndNelderMeadStillRuns) {
   auto c = Connect(*server);
   SceneSettings s = SmallScene();
   s.auto_search = vopt::core::AutoSearch::kNever;
-  s.optimiser = OptimiserOptions{};  // docs/spec.md defaults: 32 + 68
+  s.optimiser = {};  // the engine's default search
   ASSERT_TRUE(c->CreateScene("c", s).ok());
   Push(*c, "c", 1, TestVolume(16));
   vopt::client::BestViewRequest req;

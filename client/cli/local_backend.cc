@@ -24,6 +24,7 @@ StatusOr<std::unique_ptr<LocalBackend>> LocalBackend::Create(const SceneArgs& sc
   core::SceneSettings s = core::DefaultSceneSettings();
   s.tf_spec = scene.tf_spec;
   s.view = scene.config;
+  s.optimiser = b->core_->DefaultSearch();
   s.auto_search = core::AutoSearch::kNever;
   VOPT_RETURN_IF_ERROR(b->core_->CreateScene(kScene, std::move(s)).status());
   return b;
@@ -56,7 +57,7 @@ StatusOr<std::vector<engine::ViewResult>> LocalBackend::Evaluate(std::span<const
 }
 
 StatusOr<BestReply> LocalBackend::BestView(const BestQuery& query) {
-  const engine::OptimiserOptions options = engine::ApplyOverrides(engine::OptimiserOptions{}, query.overrides);
+  const engine::OptimiserOptions options = engine::ApplyOverrides(core_->DefaultSearch(), query.overrides);
   size_t expected = static_cast<size_t>(options.coarse_views) + 3 * static_cast<size_t>(options.plane_views) +
                     static_cast<size_t>(options.max_evals);
   if (query.reference) {

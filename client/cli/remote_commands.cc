@@ -59,7 +59,7 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
     s.tf = scene_args->tf_spec;
     s.camera = scene_args->config.camera;
     s.metric = scene_args->config.metric;
-    s.optimiser = options;
+    s.optimiser = *overrides;  // unset: the server engine's default search
     s.history_size = push.history;
     auto when = core::ParseAutoSearch(push.no_auto_best ? "never" : push.auto_search, "--auto-search");
     if (!when.ok()) return explain(when.status());

@@ -74,9 +74,9 @@ void vopt_scene_options_init(vopt_scene_options* o) {
   o->fixed_range = 0;
   o->range_lo = 0;
   o->range_hi = 1;
-  o->max_evals = d.optimiser.max_evals;
-  o->coarse_views = d.optimiser.coarse_views;
-  o->starts = d.optimiser.starts;
+  o->max_evals = -1;  // the server engine's default search
+  o->coarse_views = -1;
+  o->starts = -1;
   o->auto_best_view = 1;
 }
 
@@ -115,9 +115,9 @@ int vopt_create_scene(vopt_client* c, const char* scene, const vopt_scene_option
     s.metric.fixed_range = o->fixed_range != 0;
     s.metric.range_lo = o->range_lo;
     s.metric.range_hi = o->range_hi;
-    s.optimiser.max_evals = o->max_evals;
-    s.optimiser.coarse_views = o->coarse_views;
-    s.optimiser.starts = o->starts;
+    if (o->max_evals != -1) s.optimiser.max_evals = o->max_evals;
+    if (o->coarse_views != -1) s.optimiser.coarse_views = o->coarse_views;
+    if (o->starts != -1) s.optimiser.starts = o->starts;
     s.auto_search = o->auto_best_view == 0   ? vopt::core::AutoSearch::kNever
                     : o->auto_best_view == 2 ? vopt::core::AutoSearch::kAlways
                                              : vopt::core::AutoSearch::kWhenWatched;

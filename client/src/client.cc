@@ -48,12 +48,19 @@ wire::SceneSettings ToWire(const SceneSettings& s) {
   w.tf_spec = s.tf;
   w.view.camera = s.camera;
   w.view.metric = s.metric;
-  w.optimiser = s.optimiser;
-  w.optimiser.seeds.clear();
+  w.optimiser = engine::ApplyOverrides(engine::OptimiserOptions{}, s.optimiser);  // replaced by ConfigOf's
   w.history_size = s.history_size;
   w.auto_search = s.auto_search;
   w.steering = s.steering;
   return w;
+}
+
+// The wire form of s, its search holding only the fields s sets (the server
+// fills the rest from its engine's default search).
+pb::SceneConfig ConfigOf(const SceneSettings& s) {
+  pb::SceneConfig c = wire::ToProto(ToWire(s));
+  *c.mutable_optimiser() = wire::ToProto(s.optimiser);
+  return c;
 }
 
 SceneSettings FromWire(const pb::SceneConfig& c) {
@@ -63,7 +70,7 @@ SceneSettings FromWire(const pb::SceneConfig& c) {
   s.tf = w->tf_spec;
   s.camera = w->view.camera;
   s.metric = w->view.metric;
-  s.optimiser = w->optimiser;
+  s.optimiser = engine::OverridesOf(w->optimiser);
   s.history_size = w->history_size;
   s.auto_search = w->auto_search;
   s.steering = w->steering;
@@ -242,7 +249,7 @@ StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& options) 
 StatusOr<SceneInfo> Client::CreateScene(const std::string& name, const SceneSettings& settings) {
   pb::CreateSceneRequest req;
   req.set_name(name);
-  *req.mutable_config() = wire::ToProto(ToWire(settings));
+  *req.mutable_config() = ConfigOf(settings);
   pb::Scene resp;
   VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::CreateScene, req, &resp, "CreateScene " + name));
   return FromProto(resp);
@@ -268,7 +275,7 @@ StatusOr<std::vector<SceneInfo>> Client::ListScenes() {
 StatusOr<SceneInfo> Client::UpdateScene(const std::string& name, const SceneSettings& settings) {
   pb::UpdateSceneRequest req;
   req.set_name(name);
-  *req.mutable_config() = wire::ToProto(ToWire(settings));
+  *req.mutable_config() = ConfigOf(settings);
   pb::Scene resp;
   VOPT_RETURN_IF_ERROR(impl_->Call(&pb::ViewOptimiser::Stub::UpdateScene, req, &resp, "UpdateScene " + name));
   return FromProto(resp);

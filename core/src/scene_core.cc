@@ -9,6 +9,7 @@
 
 #include "detail/scene_core_impl.h"
 #include "vopt/engine/camera_terms.h"
+#include "vopt/engine/presets.h"
 
 namespace vopt::core {
 
@@ -111,6 +112,8 @@ void SceneCore::Stop() {
 }
 
 std::string SceneCore::engine_description() const { return impl_->engine->description(); }
+
+engine::OptimiserOptions SceneCore::DefaultSearch() const { return engine::DefaultSearch(impl_->engine->kind()); }
 engine::MemoryInfo SceneCore::Memory() const { return impl_->engine->Memory(); }
 
 void SceneCore::BeginDrain() {

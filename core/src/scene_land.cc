@@ -222,8 +222,10 @@ void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t gener
   double engine_ms = 0;
   int cached = 0;
   auto evaluate = Evaluator(*s, *snap, snap->settings.view, control, CoreOptions::kBestView, &engine_ms, &cached);
-  auto scan = ScanEvaluator(*s, *snap, snap->settings.optimiser, control, &engine_ms, &cached);
-  auto answer = SteerBestView(evaluate, snap->settings.optimiser, snap->last_pose, /*steering_pose=*/true,
+  const engine::CameraOptions& cam = snap->settings.view.camera;
+  const engine::OptimiserOptions opt = engine::ForImage(snap->settings.optimiser, cam.width, cam.height);
+  auto scan = ScanEvaluator(*s, *snap, opt, control, &engine_ms, &cached);
+  auto answer = SteerBestView(evaluate, opt, snap->last_pose, /*steering_pose=*/true,
                               snap->settings.steering,
                               std::nullopt, scan);
   if (!answer.ok()) {

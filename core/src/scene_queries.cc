@@ -110,6 +110,7 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         reply.effective = opt;
         reply.effective.seeds.clear();
         opt.seeds = query.seeds;
+        opt = engine::ForImage(std::move(opt), snap.settings.view.camera.width, snap.settings.view.camera.height);
         VOPT_RETURN_IF_ERROR(engine::ValidateOptimiserOptions(opt).WithContext("optimiser"));
         if (query.reference) VOPT_RETURN_IF_ERROR(engine::ValidateReferenceOptions(*query.reference));
         std::optional<Pose> previous;

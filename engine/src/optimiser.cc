@@ -34,6 +34,31 @@ OptimiserOptions ApplyOverrides(OptimiserOptions base, const OptimiserOverrides&
   return base;
 }
 
+OptimiserOptions ForImage(OptimiserOptions o, int width, int height) {
+  if (o.scan_width >= width && o.scan_height >= height) o.scan_width = o.scan_height = 0;
+  return o;
+}
+
+OptimiserOverrides OverridesOf(const OptimiserOptions& o) {
+  OptimiserOverrides all;
+  all.objective = o.objective;
+  all.coarse_views = o.coarse_views;
+  all.starts = o.starts;
+  all.max_evals = o.max_evals;
+  all.tol_deg = o.tol_deg;
+  all.initial_step_deg = o.initial_step_deg;
+  all.speculate = o.speculate;
+  all.scan_width = o.scan_width;
+  all.scan_height = o.scan_height;
+  all.plane_views = o.plane_views;
+  all.basin_sep_deg = o.basin_sep_deg;
+  all.evals_per_start = o.evals_per_start;
+  all.prune_rounds = o.prune_rounds;
+  all.prune_margin = o.prune_margin;
+  all.polish_evals = o.polish_evals;
+  return all;
+}
+
 Status ValidateOptimiserOptions(const OptimiserOptions& o) {
   if (o.max_evals < 1) {
     return InvalidArgument("max_evals " + std::to_string(o.max_evals) +

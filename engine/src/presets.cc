@@ -1,4 +1,6 @@
 #include "vopt/engine/presets.h"
+
+#include "vopt/engine/engine.h"
 #include "vopt/engine/number_text.h"
 
 namespace vopt::engine {
@@ -49,6 +51,12 @@ std::vector<Preset> MakePresets() {
 }
 
 }  // namespace
+
+OptimiserOptions DefaultSearch(EngineKind kind) {
+  OptimiserOptions o;
+  if (kind != EngineKind::kCuda) return o;
+  return o;
+}
 
 const std::vector<Preset>& Presets() {
   static const std::vector<Preset> presets = MakePresets();

@@ -163,27 +163,10 @@ StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions
   return engine::ApplyOverrides(base, v);
 }
 
-pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o) {
-  engine::OptimiserOverrides all;
-  all.objective = o.objective;
-  all.coarse_views = o.coarse_views;
-  all.starts = o.starts;
-  all.max_evals = o.max_evals;
-  all.tol_deg = o.tol_deg;
-  all.initial_step_deg = o.initial_step_deg;
-  all.speculate = o.speculate;
-  all.scan_width = o.scan_width;
-  all.scan_height = o.scan_height;
-  all.plane_views = o.plane_views;
-  all.basin_sep_deg = o.basin_sep_deg;
-  all.evals_per_start = o.evals_per_start;
-  all.prune_rounds = o.prune_rounds;
-  all.prune_margin = o.prune_margin;
-  all.polish_evals = o.polish_evals;
-  return ToProto(all);
-}
+pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o) { return ToProto(engine::OverridesOf(o)); }
 
-StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field) {
+StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field,
+                                  const engine::OptimiserOptions& search_defaults) {
   SceneSettings s;
   // Transfer function.
   const auto& tf = c.tf();
@@ -274,7 +257,7 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
 
   // Optimiser and the rest.
   VOPT_ASSIGN_OR_RETURN(s.optimiser,
-                        MergeOptimiser(engine::OptimiserOptions{}, c.optimiser(), field + ".optimiser"));
+                        MergeOptimiser(search_defaults, c.optimiser(), field + ".optimiser"));
   {
     Status st = engine::ValidateOptimiserOptions(s.optimiser);
     if (!st.ok()) return st.WithContext(field + ".optimiser");

@@ -44,9 +44,12 @@ typedef struct vopt_scene_options {
   int nan_empty;            /* 1: NaN marks empty space (NaN policy EMPTY) */
   int fixed_range;          /* 1: use range_lo..range_hi for every timestep */
   double range_lo, range_hi;
-  int max_evals;            /* Nelder-Mead budget after the coarse scan, default 68 */
-  int coarse_views;         /* coarse scan, always made in full, default 32 */
-  int starts;               /* default 1 */
+  /* The search: -1 (the defaults) leaves the field to the server engine's
+     default search (docs/accuracy: it differs between the CPU and CUDA
+     engines). */
+  int max_evals;            /* Nelder-Mead budget after the coarse scan */
+  int coarse_views;         /* coarse scan views, always made in full (0: none) */
+  int starts;               /* Nelder-Mead starts from the scan's basins */
   /* When the server searches after a push: 1 (default) while a watcher is
      connected, 2 after every push, 0 never. */
   int auto_best_view;

@@ -59,7 +59,10 @@ struct SceneSettings {
   engine::TransferFunctionSpec tf = engine::DefaultTransferFunctionSpec();
   engine::CameraOptions camera;
   engine::MetricOptions metric;
-  engine::OptimiserOptions optimiser;  // seeds are ignored
+  // The search: each field set replaces the server engine's default search
+  // (engine::DefaultSearch: the CPU and CUDA engines' differ); unset fields
+  // keep it. A SceneInfo from the server has every field set.
+  engine::OptimiserOverrides optimiser;
   int history_size = engine::kDefaultHistorySize;
   // When the server searches after a push and streams the pose to watchers.
   core::AutoSearch auto_search = core::AutoSearch::kWhenWatched;

@@ -202,6 +202,9 @@ class SceneCore {
 
   std::string engine_description() const;
   engine::MemoryInfo Memory() const;
+  // engine::DefaultSearch of this core's engine: the base of every scene's
+  // search options that the caller does not set.
+  engine::OptimiserOptions DefaultSearch() const;
 
   // Scenes. Errors: INVALID_ARGUMENT (name), ALREADY_EXISTS, NOT_FOUND,
   // RESOURCE_EXHAUSTED (max_scenes). Settings are validated by the caller.

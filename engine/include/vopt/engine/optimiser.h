@@ -81,6 +81,13 @@ struct OptimiserOverrides {
 
 // base with every field set in overrides replaced (no validation).
 OptimiserOptions ApplyOverrides(OptimiserOptions base, const OptimiserOverrides& overrides);
+// The options as run for a query image of width x height: a scan whose
+// image is at least that large on both sides runs at the query's own
+// (scan_width = scan_height = 0), so one scan size serves every image size.
+OptimiserOptions ForImage(OptimiserOptions o, int width, int height);
+
+// Every field of o set (seeds are not in overrides).
+OptimiserOverrides OverridesOf(const OptimiserOptions& o);
 
 struct BestViewResult {
   Pose pose;                    // canonical

@@ -37,6 +37,15 @@ struct Preset {
   std::string summary;
 };
 
+enum class EngineKind;  // vopt/engine/engine.h
+
+// The default search of an engine, chosen from the accuracy study
+// (docs/accuracy/README.md): OptimiserOptions' initialisers are the CPU
+// engine's (and kAuto's); the CUDA engine's, where a view in a batch costs
+// far less than a launch, differ. Every layer that fills unset search
+// options takes them from here.
+OptimiserOptions DefaultSearch(EngineKind kind);
+
 // fast, balanced, accurate (in that order).
 const std::vector<Preset>& Presets();
 

@@ -28,8 +28,11 @@ using engine::kDefaultHistorySize;
 using SceneSettings = core::SceneSettings;
 using core::DefaultSceneSettings;
 
-// field: the name of c in messages, e.g. "config".
-StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field = "config");
+// field: the name of c in messages, e.g. "config". search_defaults: the
+// search options unset fields of c.optimiser take (the engine's
+// engine::DefaultSearch).
+StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field = "config",
+                                  const engine::OptimiserOptions& search_defaults = {});
 // Every field explicit (the resolved form).
 pb::SceneConfig ToProto(const SceneSettings& s);
 
