@@ -12,6 +12,7 @@
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
+#include "vopt/engine/presets.h"
 #include "vopt/engine/view_sets.h"
 
 namespace vopt {
@@ -103,6 +104,43 @@ TEST(Optimiser, WarmStartWithoutScan) {
   EXPECT_EQ(r.starts, 1);
   EXPECT_LT(GreatCircleAngle(r.pose, target), 1.0 * kDeg);
   EXPECT_LT(r.evaluations, 60);
+}
+
+// A scan image at least the query's on both sides runs at the query's; a
+// smaller one (on either side) is kept.
+TEST(Optimiser, ForImageDropsAScanNoSmallerThanTheQuery) {
+  OptimiserOptions o;
+  o.scan_width = o.scan_height = 128;
+  EXPECT_EQ(ForImage(o, 64, 64).scan_width, 0);
+  EXPECT_EQ(ForImage(o, 128, 128).scan_height, 0);
+  EXPECT_EQ(ForImage(o, 512, 512).scan_width, 128);
+  EXPECT_EQ(ForImage(o, 64, 256).scan_height, 128);  // smaller than the query's height: kept
+  o.scan_width = o.scan_height = 0;
+  EXPECT_EQ(ForImage(o, 16, 16).scan_width, 0);
+  EXPECT_EQ(ForImage(o, 16, 16).coarse_views, o.coarse_views);
+}
+
+// Each engine's default search is valid, the CPU's is the struct's, and
+// OverridesOf sets every field (applied to anything, it gives o back).
+TEST(Optimiser, DefaultSearchPerEngine) {
+  const OptimiserOptions cpu = DefaultSearch(EngineKind::kCpu);
+  EXPECT_EQ(cpu.coarse_views, OptimiserOptions{}.coarse_views);
+  EXPECT_EQ(cpu.max_evals, OptimiserOptions{}.max_evals);
+  for (EngineKind k : {EngineKind::kAuto, EngineKind::kCpu, EngineKind::kCuda}) {
+    const OptimiserOptions d = DefaultSearch(k);
+    EXPECT_TRUE(ValidateOptimiserOptions(d).ok()) << ToString(k) << ": " << ValidateOptimiserOptions(d).ToString();
+    OptimiserOptions other;
+    other.coarse_views = 7;
+    other.scan_width = other.scan_height = 5;
+    other.speculate = !d.speculate;
+    other.tol_deg = 3;
+    const OptimiserOptions back = ApplyOverrides(other, OverridesOf(d));
+    EXPECT_EQ(back.coarse_views, d.coarse_views);
+    EXPECT_EQ(back.scan_width, d.scan_width);
+    EXPECT_EQ(back.speculate, d.speculate);
+    EXPECT_EQ(back.tol_deg, d.tol_deg);
+    EXPECT_EQ(back.polish_evals, d.polish_evals);
+  }
 }
 
 TEST(Optimiser, RefusesBadOptions) {
