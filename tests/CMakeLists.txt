@@ -105,6 +105,7 @@ if(VOPT_BUILD_SERVICE)
   vopt_add_test(crc32c_test SOURCES crc32c_test.cc LIBS vopt_wire)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
   vopt_add_test(steering_service_test SOURCES steering_service_test.cc LIBS vopt_server_lib vopt_client)
+  vopt_add_test(load_test SOURCES load_test.cc LIBS vopt_server_lib vopt_client)
   # /metrics (--metrics-listen) and reflection v1; runs the vopt-server
   # executable for the exit on a taken metrics port.
   vopt_add_test(metrics_test SOURCES metrics_test.cc LIBS vopt_server_lib vopt_client vopt_proto)
