@@ -106,6 +106,11 @@ if(VOPT_BUILD_SERVICE)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
   vopt_add_test(steering_service_test SOURCES steering_service_test.cc LIBS vopt_server_lib vopt_client)
   vopt_add_test(load_test SOURCES load_test.cc LIBS vopt_server_lib vopt_client)
+  if(TARGET vopt)
+    vopt_add_test(push_kill_test SOURCES push_kill_test.cc LIBS vopt_server_lib vopt_client vopt_io)
+    target_compile_definitions(push_kill_test PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>")
+    add_dependencies(push_kill_test vopt)
+  endif()
   # /metrics (--metrics-listen) and reflection v1; runs the vopt-server
   # executable for the exit on a taken metrics port.
   vopt_add_test(metrics_test SOURCES metrics_test.cc LIBS vopt_server_lib vopt_client vopt_proto)

@@ -1,0 +1,153 @@
+// Clients killed mid-push (issue 15, item 4): `vopt push` processes are
+// SIGKILLed while the server holds part of their upload, 100 times. After
+// each kill the staging memory returns to 0, the scene still serves the
+// timestep it had (the last completed push), and over all the kills the
+// server's resident memory grows by a bounded amount.
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "vopt/client/client.h"
+#include "vopt/engine/engine.h"
+#include "vopt/engine/io.h"
+#include "vopt/server/server.h"
+
+extern char** environ;
+
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+using vopt::client::Client;
+
+// Resident set size of this process (the server runs in it), bytes.
+uint64_t RssBytes() {
+  std::ifstream f("/proc/self/statm");
+  uint64_t pages = 0, resident = 0;
+  f >> pages >> resident;
+  return resident * static_cast<uint64_t>(sysconf(_SC_PAGESIZE));
+}
+
+pid_t Spawn(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  return rc == 0 ? pid : -1;
+}
+
+vopt::engine::Volume Field(int n, float shift) {
+  vopt::engine::Volume v;
+  v.nx = v.ny = v.nz = n;
+  v.data.resize(v.voxel_count());
+  for (size_t i = 0; i < v.data.size(); ++i) v.data[i] = static_cast<float>((i * 2654435761u) % 1000) * 1e-3f + shift;
+  return v;
+}
+
+TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
+  vopt::server::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.engine = vopt::engine::EngineKind::kCpu;
+  so.engine_options.threads = 1;
+  auto server = vopt::server::Server::Start(so);
+  ASSERT_TRUE(server.ok()) << server.status().ToString();
+  vopt::client::ClientOptions co;
+  co.address = (*server)->address();
+  co.deadline = 30s;
+  auto c = Client::Connect(co);
+  ASSERT_TRUE(c.ok());
+
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("vopt-kill-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string big = (dir / "big.nrrd").string();
+  constexpr int n = 160;  // 16 MiB of f32: a push long enough to be caught in the middle
+  ASSERT_TRUE(vopt::engine::WriteNrrd(big, Field(n, 0.5f), /*gzip=*/false).ok());
+
+  vopt::client::SceneSettings s;
+  s.camera.width = s.camera.height = 16;
+  s.auto_search = vopt::core::AutoSearch::kNever;
+  ASSERT_TRUE((*c)->CreateScene("k", s).ok());
+  const auto first = Field(n, 0.0f);
+  ASSERT_TRUE((*c)->PushTimestep("k", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+  auto before = (*c)->EvaluateView("k", {0.4, 0.3});
+  ASSERT_TRUE(before.ok());
+
+  const uint64_t rss0 = RssBytes();
+  std::mt19937 rng(7);
+  int killed_mid_push = 0, attempts = 0;
+  while (killed_mid_push < 100 && attempts < 400) {
+    ++attempts;
+    const pid_t pid = Spawn({VOPT_CLI_PATH, "push", big, "--server", co.address, "--scene", "k", "--timestep",
+                             std::to_string(1000 + attempts), "--quiet"});
+    ASSERT_GT(pid, 0);
+    // Kill once the server holds part of this upload (after a random few
+    // more ms), or give up on this one if it completed first.
+    bool caught = false;
+    const auto give_up = Clock::now() + 10s;
+    while (Clock::now() < give_up) {
+      auto st = (*c)->GetStats();
+      ASSERT_TRUE(st.ok());
+      if (st->staging_bytes > 0) {
+        std::this_thread::sleep_for(std::chrono::microseconds(rng() % 3000));
+        caught = true;
+        break;
+      }
+      int status = 0;
+      if (waitpid(pid, &status, WNOHANG) == pid) break;  // completed (or failed) before it was seen
+      std::this_thread::sleep_for(200us);
+    }
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    const bool was_killed = WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
+    // The staging memory of a broken upload goes back.
+    vopt::client::ServerStats st;
+    const auto until = Clock::now() + 10s;
+    do {
+      auto got = (*c)->GetStats();
+      ASSERT_TRUE(got.ok());
+      st = *got;
+      if (st.staging_bytes == 0 && st.pushes_in_progress == 0) break;
+      std::this_thread::sleep_for(2ms);
+    } while (Clock::now() < until);
+    ASSERT_EQ(st.staging_bytes, 0u) << "after attempt " << attempts;
+    ASSERT_EQ(st.pushes_in_progress, 0) << "after attempt " << attempts;
+    auto scene = (*c)->GetScene("k");
+    ASSERT_TRUE(scene.ok());
+    if (caught && was_killed && scene->current.step == 1) ++killed_mid_push;
+    if (scene->current.step != 1) {
+      // The push completed before the kill: put the first timestep back.
+      ASSERT_TRUE((*c)->PushTimestep("k", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+    }
+  }
+  EXPECT_EQ(killed_mid_push, 100) << "in " << attempts << " attempts";
+  auto after = (*c)->EvaluateView("k", {0.4, 0.3});
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after->mi.mi_bits, before->mi.mi_bits);  // the same timestep, whole
+  const uint64_t rss1 = RssBytes();
+  std::printf("push kills: %d mid-push in %d attempts; RSS %.1f -> %.1f MiB\n", killed_mid_push, attempts,
+              rss0 / 1048576.0, rss1 / 1048576.0);
+  // 100 broken 16 MiB uploads: the growth stays under what four of them hold.
+  EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss0) + 64.0 * 1048576.0);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
