@@ -147,6 +147,7 @@ bool SceneCore::WaitIdle(std::chrono::milliseconds timeout) {
 // ------------------------------------------------------------ scenes
 
 StatusOr<SceneView> SceneCore::CreateScene(const std::string& name, SceneSettings settings) {
+  VOPT_RETURN_IF_ERROR(ValidateSceneSettings(settings));
   auto s = std::make_shared<Scene>(name, impl_->options.view_cache_entries);
   s->created_unix_ms = UnixMs();
   s->settings = std::move(settings);
@@ -194,6 +195,7 @@ std::vector<SceneView> SceneCore::ListScenes() const {
 
 StatusOr<SceneView> SceneCore::UpdateScene(const std::string& name, SceneSettings settings) {
   VOPT_ASSIGN_OR_RETURN(auto s, impl_->Find(name));
+  VOPT_RETURN_IF_ERROR(ValidateSceneSettings(settings));
   std::lock_guard<std::mutex> lock(s->mu);
   s->settings = std::move(settings);
   ++s->config_version;

@@ -50,4 +50,14 @@ engine::Status ValidateSteeringOptions(const SteeringOptions& s, const std::stri
   return engine::Status::Ok();
 }
 
+engine::Status ValidateSceneSettings(const SceneSettings& s, const std::string& field) {
+  VOPT_RETURN_IF_ERROR(engine::ValidateViewConfig(s.view).WithContext(field));
+  VOPT_RETURN_IF_ERROR(engine::ValidateOptimiserOptions(s.optimiser).WithContext(field + ".optimiser"));
+  if (s.history_size < 1 || s.history_size > engine::kMaxHistorySize) {
+    return engine::InvalidArgument(field + ".history_size " + std::to_string(s.history_size) +
+                                   " invalid: must be in [1, " + std::to_string(engine::kMaxHistorySize) + "]");
+  }
+  return ValidateSteeringOptions(s.steering, field + ".steering");
+}
+
 }  // namespace vopt::core

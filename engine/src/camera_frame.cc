@@ -11,6 +11,7 @@
 #include "vopt/engine/camera_terms.h"
 #include "vopt/engine/limits.h"
 #include "vopt/engine/metric.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::engine {
 namespace {
@@ -50,7 +51,7 @@ FrameD MakeFrameD(const glm::dvec3& extent, const CameraOptions& cam, Pose pose)
 std::array<double, 3> Arr(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
 
 Status OutOfRange(const std::string& name, double value, const std::string& rule) {
-  return InvalidArgument(name + " " + std::to_string(value) + " invalid: " + rule);
+  return InvalidArgument(name + " " + NumberText(value) + " invalid: " + rule);  // "bins 1", not "1.000000"
 }
 
 }  // namespace

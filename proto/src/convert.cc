@@ -267,36 +267,23 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
     e.range_hi = m.fixed_range().hi();
   }
   e.empty_space_skipping = !m.disable_empty_space_skipping();
-  {
-    Status st = engine::ValidateViewConfig(s.view);
-    if (!st.ok()) return st.WithContext(field);
-  }
 
   // Optimiser and the rest.
   VOPT_ASSIGN_OR_RETURN(s.optimiser,
                         MergeOptimiser(engine::OptimiserOptions{}, c.optimiser(), field + ".optimiser"));
-  {
-    Status st = engine::ValidateOptimiserOptions(s.optimiser);
-    if (!st.ok()) return st.WithContext(field + ".optimiser");
-  }
-  if (c.history_size() < 0 || c.history_size() > engine::kMaxHistorySize) {
-    return InvalidArgument(field + ".history_size " + std::to_string(c.history_size()) + " invalid: must be in [1, " +
-                           std::to_string(engine::kMaxHistorySize) + "] (0: default " +
-                           std::to_string(engine::kDefaultHistorySize) + ")");
-  }
-  if (c.history_size() > 0) s.history_size = c.history_size();
+  if (c.history_size() != 0) s.history_size = c.history_size();  // 0: the default
   VOPT_RETURN_IF_ERROR(KnownEnum<int>(c.auto_search(), 2, field + ".auto_search"));
   s.auto_search = c.auto_search() == pb::AUTO_SEARCH_ALWAYS  ? core::AutoSearch::kAlways
                   : c.auto_search() == pb::AUTO_SEARCH_NEVER ? core::AutoSearch::kNever
                                                              : core::AutoSearch::kWhenWatched;
   if (c.disable_auto_best_view()) s.auto_search = core::AutoSearch::kNever;
   const auto& st = c.steering();
-  const std::string sf = field + ".steering";
   if (st.has_switch_margin()) s.steering.switch_margin = st.switch_margin().value();
   s.steering.max_turn_deg = st.max_turn_deg();
   s.steering.path_points = st.path_points();
   s.steering.min_change = st.min_change();
-  VOPT_RETURN_IF_ERROR(core::ValidateSteeringOptions(s.steering, sf));
+  // The ranges of the settings (view, optimiser, history, steering) are the
+  // scene core's to check (core::ValidateSceneSettings, at create and update).
   return s;
 }
 

@@ -119,6 +119,10 @@ bool Settings(const pb::SceneConfig& config, wire::SceneSettings* out) {
     Refused(s.status());
     return false;
   }
+  if (eng::Status st = vopt::core::ValidateSceneSettings(s.value()); !st.ok()) {  // the scene core's check
+    Refused(st);
+    return false;
+  }
   // The resolved form is accepted again and resolves to itself.
   const pb::SceneConfig resolved = wire::ToProto(s.value());
   auto again = wire::FromProto(resolved, "config");

@@ -203,8 +203,10 @@ class SceneCore {
   std::string engine_description() const;
   engine::MemoryInfo Memory() const;
 
-  // Scenes. Errors: INVALID_ARGUMENT (name), ALREADY_EXISTS, NOT_FOUND,
-  // RESOURCE_EXHAUSTED (max_scenes). Settings are validated by the caller.
+  // Scenes. Errors: INVALID_ARGUMENT (settings: ValidateSceneSettings,
+  // naming "config.<field>" and the value), ALREADY_EXISTS, NOT_FOUND,
+  // RESOURCE_EXHAUSTED (max_scenes). A refused create or update changes
+  // nothing (no scene, or the scene's settings as they were).
   engine::StatusOr<SceneView> CreateScene(const std::string& name, SceneSettings settings);
   engine::StatusOr<SceneView> GetScene(const std::string& name) const;
   std::vector<SceneView> ListScenes() const;

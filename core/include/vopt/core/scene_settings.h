@@ -55,4 +55,11 @@ SceneSettings DefaultSceneSettings();
 // INVALID_ARGUMENT naming `field`.member and the value.
 engine::Status ValidateSteeringOptions(const SteeringOptions& s, const std::string& field);
 
+// Every check a scene's settings must pass (the view configuration, the
+// optimiser options, the steering options, the history size): the one place
+// they are checked, by SceneCore::CreateScene and UpdateScene. OK or the
+// first INVALID_ARGUMENT, naming `field`.member and the value (e.g.
+// "config.optimiser: max_evals 0 invalid: ..."). Thread safety: pure.
+engine::Status ValidateSceneSettings(const SceneSettings& s, const std::string& field = "config");
+
 }  // namespace vopt::core

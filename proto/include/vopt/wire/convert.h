@@ -28,7 +28,10 @@ using engine::kDefaultHistorySize;
 using SceneSettings = core::SceneSettings;
 using core::DefaultSceneSettings;
 
-// field: the name of c in messages, e.g. "config".
+// field: the name of c in messages, e.g. "config". Checks what the wire
+// form alone can get wrong (negative sizes, unknown enums, non-finite
+// numbers, the TF); the settings' ranges are core::ValidateSceneSettings's,
+// applied by the scene core at create and update.
 StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field = "config");
 // Every field explicit (the resolved form).
 pb::SceneConfig ToProto(const SceneSettings& s);
