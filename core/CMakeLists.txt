@@ -5,8 +5,11 @@ add_library(vopt_core
   src/scene_land.cc
   src/scene_queries.cc
   src/scene_settings.cc
+  src/scene_state.cc
   src/steering.cc
   src/detail/engine_turns.cc
+  src/detail/state_codec.cc
+  src/detail/state_dir.cc
   src/detail/strand.cc
   src/detail/value_histogram.cc
   src/detail/view_cache.cc)

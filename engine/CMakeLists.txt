@@ -2,6 +2,7 @@
 # here and run on a bare GPU machine.
 add_library(vopt_engine
   src/status.cc
+  src/crc32c.cc
   src/types.cc
   src/volume.cc
   src/transfer_function.cc

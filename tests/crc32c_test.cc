@@ -1,7 +1,7 @@
 // CRC-32C: the SSE4.2 path (three interleaved streams) against the tables and
 // a bitwise reference, at every small length and alignment, large odd
 // sizes, streamed use and the copying variant.
-#include "vopt/wire/crc32c.h"
+#include "vopt/engine/crc32c.h"
 
 #include <gtest/gtest.h>
 

@@ -27,7 +27,7 @@
 #include "../server/src/auth.h"
 #include "vopt/v1/view_optimiser.grpc.pb.h"
 #include "vopt/wire/convert.h"
-#include "vopt/wire/crc32c.h"
+#include "vopt/engine/crc32c.h"
 
 namespace {
 

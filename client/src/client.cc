@@ -12,7 +12,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "vopt/v1/view_optimiser.grpc.pb.h"
 #include "vopt/wire/convert.h"
-#include "vopt/wire/crc32c.h"
+#include "vopt/engine/crc32c.h"
 
 namespace vopt::client {
 

@@ -148,6 +148,7 @@ bool SceneCore::WaitIdle(std::chrono::milliseconds timeout) {
 
 StatusOr<SceneView> SceneCore::CreateScene(const std::string& name, SceneSettings settings) {
   VOPT_RETURN_IF_ERROR(ValidateSceneSettings(settings));
+  VOPT_RETURN_IF_ERROR(impl_->CheckDurable(name));
   auto s = std::make_shared<Scene>(name, impl_->options.view_cache_entries);
   s->created_unix_ms = UnixMs();
   s->settings = std::move(settings);
@@ -162,6 +163,8 @@ StatusOr<SceneView> SceneCore::CreateScene(const std::string& name, SceneSetting
                                        std::to_string(impl_->scenes.size()) + " scenes (--max-scenes " +
                                        std::to_string(impl_->options.max_scenes) + ")");
     }
+    // Kept before it exists: a crash after this serves it at the next start.
+    VOPT_RETURN_IF_ERROR(impl_->KeepScene(name, s->created_unix_ms, s->settings, /*fresh=*/true));
     impl_->scenes[name] = s;
     auto& r = impl_->retired;
     auto idle_end = std::partition(r.begin(), r.end(), [](const auto& x) { return !x->strand.idle(); });
@@ -196,6 +199,8 @@ std::vector<SceneView> SceneCore::ListScenes() const {
 StatusOr<SceneView> SceneCore::UpdateScene(const std::string& name, SceneSettings settings) {
   VOPT_ASSIGN_OR_RETURN(auto s, impl_->Find(name));
   VOPT_RETURN_IF_ERROR(ValidateSceneSettings(settings));
+  std::lock_guard<std::mutex> update(s->update_mu);
+  VOPT_RETURN_IF_ERROR(impl_->KeepSettings(*s, settings));
   std::lock_guard<std::mutex> lock(s->mu);
   s->settings = std::move(settings);
   ++s->config_version;
@@ -205,6 +210,7 @@ StatusOr<SceneView> SceneCore::UpdateScene(const std::string& name, SceneSetting
 
 Status SceneCore::DeleteScene(const std::string& name) {
   std::shared_ptr<Scene> s;
+  Status deleted_with_error = Status::Ok();
   {
     std::lock_guard<std::mutex> lock(impl_->mu);
     auto it = impl_->scenes.find(name);
@@ -212,18 +218,24 @@ Status SceneCore::DeleteScene(const std::string& name) {
     s = it->second;
     impl_->scenes.erase(it);
     impl_->retired.push_back(s);
+    {
+      std::lock_guard<std::mutex> l2(s->mu);
+      s->deleted = true;  // before the files go: a landing in flight commits nothing after this
+    }
+    // Under the map's lock: a CreateScene of the same name comes after.
+    // A failure is reported (the scene is gone from memory either way).
+    deleted_with_error = impl_->ForgetScene(name).WithContext("scene '" + name + "' deleted, but its files stay");
   }
   std::vector<std::shared_ptr<SteeringSink>> w;
   {
     std::lock_guard<std::mutex> lock(s->mu);
-    s->deleted = true;
     s->volume.reset();  // freed once the queries holding it finish
     s->spare = std::vector<float>();
     w.swap(s->watchers);
   }
   for (auto& sink : w) sink->OnEnd(Status::Ok());
   ReleaseFreedMemory();
-  return Status::Ok();
+  return deleted_with_error;
 }
 
 std::vector<float> SceneCore::TakeSpare(const std::string& name) {

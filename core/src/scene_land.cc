@@ -35,6 +35,7 @@ std::pair<double, double> FiniteRange(const engine::Volume& v) {
 
 void SceneCore::Land(const std::string& name, engine::Volume volume, TimestepMeta meta, Done<LandReply> done) {
   if (impl_->draining) return done(engine::Unavailable("server is draining"));
+  if (impl_->durable() && !impl_->store) return done(impl_->CheckDurable(name));
   auto s = impl_->Find(name);
   if (!s.ok()) return done(s.status());
   auto v = std::make_shared<engine::Volume>(std::move(volume));
@@ -50,6 +51,7 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
   engine::NanPolicy nan;
   SteeringOptions steering;
   std::optional<StepResult> kept;  // an identical push's result
+  bool identical = false;
   {
     std::lock_guard<std::mutex> lock(s->mu);
     if (s->deleted) return done(engine::NotFound("scene '" + s->name + "' was deleted during the push"));
@@ -57,12 +59,22 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
     steering = s->settings.steering;
     // Same bytes, geometry and config as the current timestep, whose
     // steering pose is known: keep it, without an upload or a search.
-    if (s->volume && SameData(s->info, meta, volume) && s->last_pose &&
-        s->last_pose_generation == s->generation && s->last_pose_config == s->config_version &&
-        !s->history.empty()) {
+    identical = s->volume && SameData(s->info, meta, volume) && s->last_pose &&
+                s->last_pose_generation == s->generation && s->last_pose_config == s->config_version &&
+                !s->history.empty();
+  }
+  const int64_t received_unix_ms = UnixMs();
+  // Durable: on disk (not yet visible) before anything changes; visible
+  // (renamed) before the scene's timestep does.
+  if (Status st = StageTimestep(*s, meta, received_unix_ms, volume); !st.ok()) return done(st);
+  if (identical) {
+    if (Status st = CommitTimestep(*s); !st.ok()) return done(st);
+    std::lock_guard<std::mutex> lock(s->mu);
+    // Landings are one at a time (the lander): the current timestep is still the identical one.
+    if (!s->deleted && !s->history.empty()) {
       const int64_t previous = s->info.meta.step;
       s->info.meta.step = meta.step;
-      s->info.received_unix_ms = UnixMs();
+      s->info.received_unix_ms = received_unix_ms;
       StepResult r = s->history.back();
       r.step = meta.step;
       r.evaluations = 0;
@@ -77,6 +89,7 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
       kept = r;
     }
   }
+  if (identical && !kept) return done(engine::NotFound("scene '" + s->name + "' was deleted during the push"));
   if (kept) {
     ++counters.skipped_searches;
     Snap snap;
@@ -122,6 +135,7 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
     }
     const uint64_t needed = static_cast<uint64_t>(volume.voxel_count()) * sizeof(float);
     if (others + needed > options.max_resident_bytes) {
+      DropTimestep(*s);
       return done(engine::ResourceExhausted(
           "step " + std::to_string(meta.step) + " of scene '" + s->name + "' refused: its " + std::to_string(needed) +
           " bytes with the other scenes' " + std::to_string(others) + " would pass --max-resident-bytes " +
@@ -147,7 +161,10 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
     resident = engine->UploadOwned(std::move(volume), nan);
     if (options.on_engine_call) options.on_engine_call(CoreOptions::kUpload, MsSince(u0), 0);
   }
-  if (!resident.ok()) return done(resident.status().WithContext("step " + std::to_string(meta.step)));
+  if (!resident.ok()) {
+    DropTimestep(*s);
+    return done(resident.status().WithContext("step " + std::to_string(meta.step)));
+  }
   if (!volume.data.empty()) {  // an engine that copied (CUDA) left it: the next push's buffer
     std::lock_guard<std::mutex> lock(s->mu);
     if (!s->deleted && s->spare.empty()) s->spare = std::move(volume.data);
@@ -157,7 +174,9 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
   info.value_max = r.value_max;
   info.nan_nodes = r.nan_nodes;
   info.device_bytes = r.device_bytes;
-  info.received_unix_ms = UnixMs();
+  info.received_unix_ms = received_unix_ms;
+  // The commit point: from here a restart serves this timestep.
+  if (Status st = CommitTimestep(*s); !st.ok()) return done(st);
 
   uint64_t generation = 0;
   bool search = false, keep = false;

@@ -79,6 +79,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-resident-bytes", max_resident_bytes,
                  "every scene's resident timesteps together; a push past it is refused (e.g. 64G; 0: 90% of the "
                  "device's memory on CUDA, 80% of the host's on the CPU)");
+  app.add_option("--state-dir", opt.state_dir,
+                 "keep every scene's config and current timestep in DIR (created if missing): each written, "
+                 "fsynced and renamed before the call is acknowledged, reloaded and CRC-checked at start (health "
+                 "NOT_SERVING until done); a push not yet acknowledged is lost (docs/service.md \"Durable state\")");
   app.add_option("--max-scenes", opt.max_scenes, "scenes held at once")->check(CLI::Range(1, std::numeric_limits<int>::max()));
   app.add_option("--max-concurrent-queries", opt.max_concurrent_queries,
                  "queries waiting or running at once; beyond it RESOURCE_EXHAUSTED")

@@ -193,8 +193,19 @@ Status ServiceImpl::Init() {
     metrics_.EngineTime(kKinds[call], ms);
   };
   co.begin_work = [this](const std::string& scene) -> std::shared_ptr<void> { return metrics_.BeginWork(scene); };
+  co.state_dir = options_.state_dir;
   core_ = std::make_unique<core::SceneCore>(std::move(e).value(), std::move(co));
   spdlog::info("event=engine_ready engine=\"{}\"", engine_desc_);
+  auto state = core_->LoadState();
+  if (!state.ok()) return state.status().WithContext("--state-dir");
+  for (const auto& f : state->removed) spdlog::info("event=state_removed file=\"{}\"", engine::WithoutControlBytes(f));
+  for (const auto& f : state->skipped) spdlog::warn("event=state_skipped reason=\"{}\"", engine::WithoutControlBytes(f));
+  if (!options_.state_dir.empty()) {
+    for (const auto& v : core_->ListScenes()) metrics_.OnSceneCreated(v.name);
+    spdlog::info("event=state_loaded dir=\"{}\" scenes={} timesteps={} skipped={} ms={:.0f}",
+                 engine::WithoutControlBytes(options_.state_dir), state->scenes, state->timesteps,
+                 state->skipped.size(), state->ms);
+  }
   metrics_.SetGaugeSource([this] { return SampleGauges(); });
   ready_ = true;
   return Status::Ok();

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <new>
 
-#include "vopt/wire/crc32c.h"
+#include "vopt/engine/crc32c.h"
 
 namespace vopt::server {
 

@@ -19,9 +19,9 @@ foreach(bench steering_bench scheduling_bench)
   target_link_libraries(${bench} PRIVATE vopt_core vopt_engine Threads::Threads)
   target_include_directories(${bench} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 endforeach()
-# CRC-32C of PushTimestep: built from its source, so it needs no gRPC.
-add_executable(crc32c_bench crc32c_bench.cc ${CMAKE_SOURCE_DIR}/proto/src/crc32c.cc)
-target_include_directories(crc32c_bench PRIVATE ${CMAKE_SOURCE_DIR}/proto/include)
+# CRC-32C of PushTimestep (the engine's; no gRPC needed).
+add_executable(crc32c_bench crc32c_bench.cc)
+target_link_libraries(crc32c_bench PRIVATE vopt_engine)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/accuracy/CMakeLists.txt)
   add_subdirectory(accuracy)
 endif()

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "vopt/wire/crc32c.h"
+#include "vopt/engine/crc32c.h"
 
 namespace {
 

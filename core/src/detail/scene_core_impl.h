@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "detail/engine_turns.h"
+#include "detail/state_dir.h"
 #include "detail/strand.h"
 #include "detail/value_histogram.h"
 #include "detail/view_cache.h"
@@ -23,6 +24,7 @@ struct Scene {
   const std::string name;
   int64_t created_unix_ms = 0;
 
+  std::mutex update_mu;   // UpdateScene's, whole: its file and its settings in one order
   mutable std::mutex mu;  // guards everything down to `spare`
   SceneSettings settings;
   uint64_t config_version = 0;   // bumped by UpdateScene
@@ -89,6 +91,27 @@ class SceneCore::Impl {
   int LiveWatchers(Scene& s);  // s.mu held; drops closed sinks
   size_t TurnViews() const;
 
+  // Durable state (scene_state.cc); each is OK at once without state_dir.
+  bool durable() const { return !options.state_dir.empty(); }
+  // FAILED_PRECONDITION before LoadState, INVALID_ARGUMENT for a name that
+  // cannot be a file name.
+  engine::Status CheckDurable(const std::string& name) const;
+  // Writes the scene's settings file; `fresh`: a new scene, whose stale
+  // timestep file (if any) goes. Caller holds mu (the scene map's lock).
+  engine::Status KeepScene(const std::string& name, int64_t created_unix_ms, const SceneSettings& settings,
+                           bool fresh);
+  // UpdateScene's: the new settings kept, unless the scene was deleted.
+  engine::Status KeepSettings(Scene& s, const SceneSettings& settings);
+  // The timestep written (not yet visible) to its temporary file ...
+  engine::Status StageTimestep(const Scene& s, const TimestepMeta& meta, int64_t received_unix_ms,
+                               const engine::Volume& v) const;
+  // ... then made the scene's (NOT_FOUND, and dropped, if it was deleted
+  // meanwhile), or dropped.
+  engine::Status CommitTimestep(Scene& s);
+  void DropTimestep(const Scene& s) const;
+  // The scene's files removed (DeleteScene, after s.deleted was set).
+  engine::Status ForgetScene(const std::string& name);
+
   const std::unique_ptr<engine::Engine> engine;
   const CoreOptions options;
   detail::EngineTurns turns;
@@ -97,6 +120,8 @@ class SceneCore::Impl {
   mutable std::mutex mu;  // guards scenes and retired
   std::map<std::string, std::shared_ptr<Scene>> scenes;
   std::vector<std::shared_ptr<Scene>> retired;  // deleted, strands still to join
+
+  std::optional<detail::StateDir> store;  // with state_dir, from LoadState
 
   std::atomic<bool> draining{false};
   std::atomic<int> queued{0};

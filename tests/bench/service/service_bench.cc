@@ -62,7 +62,7 @@
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
-#include "vopt/wire/crc32c.h"
+#include "vopt/engine/crc32c.h"
 #include "vopt/server/server.h"
 
 namespace {

@@ -61,6 +61,12 @@ struct CoreOptions {
   // Every scene's resident timesteps together (engine bytes); a push that
   // would pass it is refused RESOURCE_EXHAUSTED and changes nothing. 0: no limit.
   uint64_t max_resident_bytes = 0;
+  // Non-empty: durable scenes (docs/service.md "Durable state"). Each
+  // scene's settings and current timestep are kept in this directory, each
+  // written to a temporary file, fsynced, renamed and the directory fsynced
+  // before CreateScene/UpdateScene return or Land's `done` reports success;
+  // DeleteScene removes them. SceneCore::LoadState() must run first.
+  std::string state_dir;
   // Called after every engine call with its kind and time (for metrics).
   enum Call { kEvaluate, kBestView, kMap, kRender, kUpload };
   std::function<void(Call, double ms, size_t views)> on_engine_call;
@@ -203,10 +209,31 @@ class SceneCore {
   std::string engine_description() const;
   engine::MemoryInfo Memory() const;
 
+  // With CoreOptions::state_dir: opens (creates) the directory and loads
+  // every scene kept there with its timestep, each file's CRC-32C and
+  // contents verified first. A damaged or partial file is skipped (its scene
+  // or timestep is not served) and named in the report; leftover temporary
+  // files (a write the crash interrupted, never acknowledged) and timesteps
+  // of no scene (an interrupted delete) are removed. Precondition: called
+  // once, before any other method (until then, with state_dir, CreateScene
+  // and Land are FAILED_PRECONDITION). Errors: INVALID_ARGUMENT when the
+  // directory cannot be created, listed or written. Without state_dir: an
+  // empty report.
+  struct StateReport {
+    int scenes = 0, timesteps = 0;        // loaded
+    std::vector<std::string> skipped;     // "FILE: why", each not served
+    std::vector<std::string> removed;     // leftover temporaries and orphans
+    double ms = 0;
+  };
+  engine::StatusOr<StateReport> LoadState();
+
   // Scenes. Errors: INVALID_ARGUMENT (settings: ValidateSceneSettings,
   // naming "config.<field>" and the value), ALREADY_EXISTS, NOT_FOUND,
-  // RESOURCE_EXHAUSTED (max_scenes). A refused create or update changes
-  // nothing (no scene, or the scene's settings as they were).
+  // RESOURCE_EXHAUSTED (max_scenes), and with state_dir INVALID_ARGUMENT
+  // for a name that is not [A-Za-z0-9._-]{1,128} and INTERNAL or
+  // RESOURCE_EXHAUSTED (disk full) when the settings cannot be written. A
+  // refused create or update changes nothing (no scene, or the scene's
+  // settings as they were).
   engine::StatusOr<SceneView> CreateScene(const std::string& name, SceneSettings settings);
   engine::StatusOr<SceneView> GetScene(const std::string& name) const;
   std::vector<SceneView> ListScenes() const;
@@ -217,7 +244,9 @@ class SceneCore {
 
   // Makes `volume` the scene's current timestep: uploads it (before any
   // query's next batch) and swaps it in; queries running on the old one
-  // finish on it. Then, if the scene searches on its own, queues the
+  // finish on it. With state_dir the timestep is on disk (fsynced, renamed)
+  // before it is swapped in and `done` reports success; a write that fails
+  // fails the landing and leaves the scene's timestep as it was. Then, if the scene searches on its own, queues the
   // automatic search.
   void Land(const std::string& name, engine::Volume volume, TimestepMeta meta, Done<LandReply> done);
   // A float buffer the scene's last landing left over (empty if none).

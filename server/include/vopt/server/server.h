@@ -33,6 +33,10 @@ struct ServerOptions {
   // 0: from the machine (90% of the device's memory on CUDA, 80% of the
   // host's on the CPU engine).
   uint64_t max_resident_bytes = 0;
+  // Non-empty: durable scenes (core::CoreOptions::state_dir): Start()
+  // returns once every scene kept there is loaded; health answers
+  // NOT_SERVING and calls UNAVAILABLE until then.
+  std::string state_dir;
   // Queries waiting or running at once; beyond it RESOURCE_EXHAUSTED.
   int max_concurrent_queries = 16;
   // Non-empty: every call needs `authorization: Bearer <auth_token>`.

@@ -1,4 +1,4 @@
-#include "vopt/wire/crc32c.h"
+#include "vopt/engine/crc32c.h"
 
 #include <cstring>
 

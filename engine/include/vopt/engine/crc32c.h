@@ -1,5 +1,5 @@
 // CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), the checksum of
-// PushTimestep. On x86-64 CPUs with SSE4.2 (checked at run time) the crc32
+// PushTimestep and of the files of --state-dir. On x86-64 CPUs with SSE4.2 (checked at run time) the crc32
 // instruction over three interleaved streams; else slicing-by-8 tables.
 #pragma once
 

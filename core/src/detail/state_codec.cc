@@ -1,0 +1,292 @@
+#include "detail/state_codec.h"
+
+#include <cstring>
+#include <type_traits>
+
+#include "vopt/engine/metric.h"
+
+namespace vopt::core::detail {
+
+using engine::Status;
+using engine::StatusOr;
+
+namespace {
+
+class Writer {
+ public:
+  template <class T>
+  void Put(T v) {
+    static_assert(std::is_arithmetic_v<T>);
+    out_.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void PutEnum(int v) { Put<int32_t>(v); }
+  void PutString(const std::string& s) {
+    Put<uint32_t>(static_cast<uint32_t>(s.size()));
+    out_ += s;
+  }
+  std::string take() { return std::move(out_); }
+
+ private:
+  std::string out_;
+};
+
+class Reader {
+ public:
+  Reader(std::span<const char> in, const std::string& file) : in_(in), file_(file) {}
+  template <class T>
+  T Get() {
+    static_assert(std::is_arithmetic_v<T>);
+    T v{};
+    if (in_.size() - pos_ < sizeof v) {
+      short_ = true;
+      return v;
+    }
+    std::memcpy(&v, in_.data() + pos_, sizeof v);
+    pos_ += sizeof v;
+    return v;
+  }
+  // An enum of `count` values; out of range marks the record bad.
+  template <class E>
+  E GetEnum(int count, const char* what) {
+    const int32_t v = Get<int32_t>();
+    if (v < 0 || v >= count) {
+      if (bad_.empty()) bad_ = std::string(what) + " " + std::to_string(v) + " unknown";
+      return E{};
+    }
+    return static_cast<E>(v);
+  }
+  std::string GetString() {
+    const uint32_t n = Get<uint32_t>();
+    if (in_.size() - pos_ < n) {
+      short_ = true;
+      return {};
+    }
+    std::string s(in_.data() + pos_, n);
+    pos_ += n;
+    return s;
+  }
+  std::span<const char> Rest() const { return in_.subspan(pos_); }
+  // OK, or DATA_LOSS naming the file; with `all`, trailing bytes are damage too.
+  Status Check(bool all) const {
+    if (short_) return engine::DataLoss("'" + file_ + "' damaged: the record ends early");
+    if (!bad_.empty()) return engine::DataLoss("'" + file_ + "' damaged: " + bad_);
+    if (all && pos_ != in_.size()) {
+      return engine::DataLoss("'" + file_ + "' damaged: " + std::to_string(in_.size() - pos_) + " bytes after the record");
+    }
+    return Status::Ok();
+  }
+
+ private:
+  std::span<const char> in_;
+  const std::string& file_;
+  size_t pos_ = 0;
+  bool short_ = false;
+  std::string bad_;
+};
+
+void PutSettings(Writer& w, const SceneSettings& s) {
+  const auto& tf = s.tf_spec;
+  w.Put<int32_t>(tf.table_size);
+  w.Put<double>(tf.density);
+  w.Put<uint32_t>(static_cast<uint32_t>(tf.points.size()));
+  for (const auto& p : tf.points) {
+    w.Put<double>(p.x);
+    for (double c : p.rgba) w.Put<double>(c);
+  }
+  const auto& cam = s.view.camera;
+  w.Put<double>(cam.distance);
+  w.Put<double>(cam.fov_y_deg);
+  w.Put<int32_t>(cam.width);
+  w.Put<int32_t>(cam.height);
+  const auto& m = s.view.metric;
+  w.Put<int32_t>(m.value_bins);
+  w.Put<int32_t>(m.colour_levels);
+  w.Put<double>(m.step_factor);
+  w.PutEnum(static_cast<int>(m.count));
+  w.PutEnum(static_cast<int>(m.colour));
+  w.PutEnum(static_cast<int>(m.estimator));
+  w.Put<double>(m.ert);
+  w.Put<uint8_t>(m.fixed_range);
+  w.Put<double>(m.range_lo);
+  w.Put<double>(m.range_hi);
+  w.PutEnum(static_cast<int>(m.nan_policy));
+  w.Put<uint8_t>(m.empty_space_skipping);
+  w.PutEnum(static_cast<int>(m.sampling));
+  const auto& o = s.optimiser;
+  w.PutEnum(static_cast<int>(o.objective));
+  w.Put<int32_t>(o.coarse_views);
+  w.Put<int32_t>(o.scan_width);
+  w.Put<int32_t>(o.scan_height);
+  w.Put<int32_t>(o.plane_views);
+  w.Put<int32_t>(o.starts);
+  w.Put<double>(o.basin_sep_deg);
+  w.Put<uint32_t>(static_cast<uint32_t>(o.seeds.size()));
+  for (const auto& p : o.seeds) {
+    w.Put<double>(p.theta);
+    w.Put<double>(p.phi);
+  }
+  w.Put<int32_t>(o.max_evals);
+  w.Put<int32_t>(o.evals_per_start);
+  w.Put<int32_t>(o.prune_rounds);
+  w.Put<double>(o.prune_margin);
+  w.Put<int32_t>(o.polish_evals);
+  w.Put<double>(o.tol_deg);
+  w.Put<double>(o.initial_step_deg);
+  w.Put<uint8_t>(o.speculate);
+  const auto& st = s.steering;
+  w.Put<double>(st.switch_margin);
+  w.Put<double>(st.max_turn_deg);
+  w.Put<int32_t>(st.path_points);
+  w.Put<double>(st.min_change);
+  w.Put<int32_t>(s.history_size);
+  w.PutEnum(static_cast<int>(s.auto_search));
+}
+
+void GetSettings(Reader& r, SceneSettings& s) {
+  auto& tf = s.tf_spec;
+  tf.table_size = r.Get<int32_t>();
+  tf.density = r.Get<double>();
+  const uint32_t points = r.Get<uint32_t>();
+  tf.points.clear();
+  for (uint32_t i = 0; i < points && r.Check(false).ok(); ++i) {
+    engine::TfControlPoint p;
+    p.x = r.Get<double>();
+    for (double& c : p.rgba) c = r.Get<double>();
+    tf.points.push_back(p);
+  }
+  auto& cam = s.view.camera;
+  cam.distance = r.Get<double>();
+  cam.fov_y_deg = r.Get<double>();
+  cam.width = r.Get<int32_t>();
+  cam.height = r.Get<int32_t>();
+  auto& m = s.view.metric;
+  m.value_bins = r.Get<int32_t>();
+  m.colour_levels = r.Get<int32_t>();
+  m.step_factor = r.Get<double>();
+  m.count = r.GetEnum<engine::CountMode>(2, "count mode");
+  m.colour = r.GetEnum<engine::ColourMode>(2, "colour mode");
+  m.estimator = r.GetEnum<engine::Estimator>(2, "estimator");
+  m.ert = r.Get<double>();
+  m.fixed_range = r.Get<uint8_t>() != 0;
+  m.range_lo = r.Get<double>();
+  m.range_hi = r.Get<double>();
+  m.nan_policy = r.GetEnum<engine::NanPolicy>(2, "nan policy");
+  m.empty_space_skipping = r.Get<uint8_t>() != 0;
+  m.sampling = r.GetEnum<engine::Sampling>(2, "sampling");
+  auto& o = s.optimiser;
+  o.objective = r.GetEnum<engine::Objective>(2, "objective");
+  o.coarse_views = r.Get<int32_t>();
+  o.scan_width = r.Get<int32_t>();
+  o.scan_height = r.Get<int32_t>();
+  o.plane_views = r.Get<int32_t>();
+  o.starts = r.Get<int32_t>();
+  o.basin_sep_deg = r.Get<double>();
+  const uint32_t seeds = r.Get<uint32_t>();
+  o.seeds.clear();
+  for (uint32_t i = 0; i < seeds && r.Check(false).ok(); ++i) {
+    engine::Pose p;
+    p.theta = r.Get<double>();
+    p.phi = r.Get<double>();
+    o.seeds.push_back(p);
+  }
+  o.max_evals = r.Get<int32_t>();
+  o.evals_per_start = r.Get<int32_t>();
+  o.prune_rounds = r.Get<int32_t>();
+  o.prune_margin = r.Get<double>();
+  o.polish_evals = r.Get<int32_t>();
+  o.tol_deg = r.Get<double>();
+  o.initial_step_deg = r.Get<double>();
+  o.speculate = r.Get<uint8_t>() != 0;
+  auto& st = s.steering;
+  st.switch_margin = r.Get<double>();
+  st.max_turn_deg = r.Get<double>();
+  st.path_points = r.Get<int32_t>();
+  st.min_change = r.Get<double>();
+  s.history_size = r.Get<int32_t>();
+  s.auto_search = r.GetEnum<AutoSearch>(3, "auto search");
+}
+
+}  // namespace
+
+std::string EncodeScene(const SceneRecord& rec) {
+  Writer w;
+  w.PutString(rec.name);
+  w.Put<int64_t>(rec.created_unix_ms);
+  PutSettings(w, rec.settings);
+  return w.take();
+}
+
+StatusOr<SceneRecord> DecodeScene(std::span<const char> payload, const std::string& file) {
+  Reader r(payload, file);
+  SceneRecord rec;
+  rec.name = r.GetString();
+  rec.created_unix_ms = r.Get<int64_t>();
+  GetSettings(r, rec.settings);
+  VOPT_RETURN_IF_ERROR(r.Check(/*all=*/true));
+  auto tf = engine::BuildTransferFunction(rec.settings.tf_spec);
+  if (!tf.ok()) return engine::DataLoss("'" + file + "' damaged: transfer function: " + tf.status().message());
+  rec.settings.view.tf = std::move(tf).value();
+  if (Status s = ValidateSceneSettings(rec.settings); !s.ok()) {
+    return engine::DataLoss("'" + file + "' damaged: " + s.message());
+  }
+  return rec;
+}
+
+std::string EncodeTimestepHeader(const TimestepMeta& meta, int64_t received_unix_ms, const engine::Volume& v) {
+  Writer w;
+  w.Put<int64_t>(meta.step);
+  w.PutEnum(static_cast<int>(meta.dtype));
+  w.Put<uint64_t>(meta.bytes);
+  w.Put<uint8_t>(meta.crc32c.has_value());
+  w.Put<uint32_t>(meta.crc32c.value_or(0));
+  w.Put<int64_t>(received_unix_ms);
+  w.Put<int32_t>(v.nx);
+  w.Put<int32_t>(v.ny);
+  w.Put<int32_t>(v.nz);
+  w.Put<float>(v.sx);
+  w.Put<float>(v.sy);
+  w.Put<float>(v.sz);
+  w.Put<double>(v.ox);
+  w.Put<double>(v.oy);
+  w.Put<double>(v.oz);
+  w.Put<uint64_t>(v.voxel_count());
+  return w.take();
+}
+
+StatusOr<TimestepRecord> DecodeTimestep(std::span<const char> payload, const std::string& file) {
+  Reader r(payload, file);
+  TimestepRecord t;
+  t.meta.step = r.Get<int64_t>();
+  t.meta.dtype = r.GetEnum<engine::DataType>(6, "data type");
+  t.meta.bytes = r.Get<uint64_t>();
+  const bool has_crc = r.Get<uint8_t>() != 0;
+  const uint32_t crc = r.Get<uint32_t>();
+  if (has_crc) t.meta.crc32c = crc;
+  t.received_unix_ms = r.Get<int64_t>();
+  auto& v = t.volume;
+  v.nx = r.Get<int32_t>();
+  v.ny = r.Get<int32_t>();
+  v.nz = r.Get<int32_t>();
+  v.sx = r.Get<float>();
+  v.sy = r.Get<float>();
+  v.sz = r.Get<float>();
+  v.ox = r.Get<double>();
+  v.oy = r.Get<double>();
+  v.oz = r.Get<double>();
+  const uint64_t count = r.Get<uint64_t>();
+  VOPT_RETURN_IF_ERROR(r.Check(/*all=*/false));
+  if (v.nx < 1 || v.ny < 1 || v.nz < 1 || count != v.voxel_count()) {
+    return engine::DataLoss("'" + file + "' damaged: dims " + std::to_string(v.nx) + "x" + std::to_string(v.ny) + "x" +
+                            std::to_string(v.nz) + " and " + std::to_string(count) + " values disagree");
+  }
+  const auto rest = r.Rest();
+  if (rest.size() != count * sizeof(float)) {
+    return engine::DataLoss("'" + file + "' damaged: " + std::to_string(rest.size()) + " value bytes for " +
+                            std::to_string(count) + " values");
+  }
+  v.data.resize(count);
+  std::memcpy(v.data.data(), rest.data(), rest.size());
+  return t;
+}
+
+}  // namespace vopt::core::detail

@@ -1,0 +1,44 @@
+// The payloads of the state files (detail/state_dir.h frames them): a
+// scene's record (name, creation time, settings) and a timestep's (its
+// metadata, geometry and values as the engine holds them). Field by field,
+// fixed-width, host byte order; docs/service.md "Durable state" lists them.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "vopt/core/scene_core.h"
+#include "vopt/core/scene_settings.h"
+#include "vopt/engine/status.h"
+#include "vopt/engine/types.h"
+
+namespace vopt::core::detail {
+
+inline constexpr char kSceneMagic[] = "VOPTSCN1";     // 8 bytes, no NUL written
+inline constexpr char kTimestepMagic[] = "VOPTSTP1";
+inline constexpr char kSceneSuffix[] = ".scene";
+inline constexpr char kTimestepSuffix[] = ".step";
+
+struct SceneRecord {
+  std::string name;
+  int64_t created_unix_ms = 0;
+  SceneSettings settings;
+};
+
+std::string EncodeScene(const SceneRecord& r);
+// DATA_LOSS naming `file` when the payload is short,
+// has trailing bytes, an unknown enum, or settings the core would refuse.
+engine::StatusOr<SceneRecord> DecodeScene(std::span<const char> payload, const std::string& file);
+
+// A timestep's file is its header then the volume's floats.
+std::string EncodeTimestepHeader(const TimestepMeta& meta, int64_t received_unix_ms, const engine::Volume& v);
+struct TimestepRecord {
+  TimestepMeta meta;
+  int64_t received_unix_ms = 0;
+  engine::Volume volume;
+};
+engine::StatusOr<TimestepRecord> DecodeTimestep(std::span<const char> payload, const std::string& file);
+
+}  // namespace vopt::core::detail

@@ -1,0 +1,206 @@
+// The scene core's durable state (CoreOptions::state_dir) on its own: what
+// a second core loads from the files a first one wrote, and what it refuses
+// to serve (a damaged or partial file, a timestep of no scene, a leftover
+// temporary). The crash itself is tests/durable_server_test.cc's.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "status_matchers.h"
+#include "synthetic.h"
+#include "vopt/core/scene_core.h"
+#include "vopt/engine/engine.h"
+
+namespace vopt::core {
+namespace {
+
+namespace fs = std::filesystem;
+using engine::StatusCode;
+
+SceneSettings Small() {
+  SceneSettings s = DefaultSceneSettings();
+  s.view.camera.width = s.view.camera.height = 32;
+  s.view.metric.value_bins = 64;
+  s.optimiser.coarse_views = 16;
+  s.optimiser.max_evals = 30;
+  s.auto_search = AutoSearch::kNever;
+  return s;
+}
+
+TimestepMeta Meta(int64_t step, uint32_t crc) {
+  TimestepMeta m;
+  m.step = step;
+  m.bytes = 4;
+  m.crc32c = crc;
+  return m;
+}
+
+class StateDirTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string t = (fs::temp_directory_path() / "vopt_state_XXXXXX").string();
+    ASSERT_NE(mkdtemp(t.data()), nullptr);
+    dir_ = t;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // A durable core over dir_, its state loaded.
+  std::unique_ptr<SceneCore> Open(SceneCore::StateReport* report = nullptr) {
+    CoreOptions o;
+    o.state_dir = dir_;
+    auto core = std::make_unique<SceneCore>(std::move(engine::CreateEngine(engine::EngineKind::kCpu)).value(), o);
+    auto r = core->LoadState();
+    EXPECT_TRUE(r.ok()) << r.status().message();
+    if (report && r.ok()) *report = *r;
+    return core;
+  }
+  std::string File(const std::string& name) const { return dir_ + "/" + name; }
+
+  std::string dir_;
+};
+
+double MiAt(SceneCore& core, const std::string& scene) {
+  auto ev = EvaluateNow(core, scene, {{0.4, 0.3}});
+  EXPECT_TRUE(ev.ok()) << ev.status().message();
+  return ev.ok() ? ev->views[0].mi.mi_bits : -1;
+}
+
+TEST_F(StateDirTest, ScenesSettingsAndTimestepsComeBack) {
+  double mi_a = 0;
+  {
+    auto core = Open();
+    SceneSettings s = Small();
+    s.history_size = 9;
+    s.steering.path_points = 3;
+    ASSERT_OK(core->CreateScene("a", s).status());
+    ASSERT_OK(core->CreateScene("b", Small()).status());
+    ASSERT_OK(core->CreateScene("gone", Small()).status());
+    engine::Volume v = testing::MakeBlobs(16);
+    v.ox = 2.5;
+    ASSERT_OK(LandNow(*core, "a", testing::MakeBlobs(12), Meta(1, 11)).status());
+    ASSERT_OK(LandNow(*core, "a", v, Meta(2, 22)).status());  // replaces step 1
+    ASSERT_OK(LandNow(*core, "gone", v, Meta(5, 55)).status());
+    ASSERT_OK(core->DeleteScene("gone"));
+    s.view.metric.value_bins = 48;
+    ASSERT_OK(core->UpdateScene("a", s).status());
+    mi_a = MiAt(*core, "a");
+  }
+  EXPECT_FALSE(fs::exists(File("gone.scene")));
+  EXPECT_FALSE(fs::exists(File("gone.step")));
+  SceneCore::StateReport report;
+  auto core = Open(&report);
+  EXPECT_EQ(report.scenes, 2);
+  EXPECT_EQ(report.timesteps, 1);
+  EXPECT_TRUE(report.skipped.empty()) << report.skipped[0];
+  ASSERT_OK_AND_ASSIGN(SceneView a, core->GetScene("a"));
+  EXPECT_EQ(a.settings.history_size, 9);
+  EXPECT_EQ(a.settings.steering.path_points, 3);
+  EXPECT_EQ(a.settings.view.metric.value_bins, 48);
+  ASSERT_TRUE(a.has_timestep);
+  EXPECT_EQ(a.current.meta.step, 2);
+  EXPECT_EQ(a.current.meta.crc32c, 22u);
+  EXPECT_EQ(a.current.nx, 16);
+  EXPECT_EQ(a.current.origin[0], 2.5);
+  EXPECT_EQ(MiAt(*core, "a"), mi_a);  // the same values, bit for bit
+  ASSERT_OK_AND_ASSIGN(SceneView b, core->GetScene("b"));
+  EXPECT_FALSE(b.has_timestep);
+  EXPECT_EQ(core->GetScene("gone").status().code(), StatusCode::kNotFound);
+}
+
+TEST_F(StateDirTest, ARefusedPushLeavesTheKeptTimestep) {
+  {
+    auto core = Open();
+    ASSERT_OK(core->CreateScene("a", Small()).status());
+    ASSERT_OK(LandNow(*core, "a", testing::MakeBlobs(12), Meta(1, 11)).status());
+    engine::Volume nan = testing::MakeBlobs(12);
+    nan.data[5] = std::nanf("");
+    EXPECT_FALSE(LandNow(*core, "a", nan, Meta(2, 22)).ok());  // nan policy reject: refused at upload
+  }
+  auto core = Open();
+  ASSERT_OK_AND_ASSIGN(SceneView a, core->GetScene("a"));
+  EXPECT_EQ(a.current.meta.step, 1);
+  EXPECT_FALSE(fs::exists(File("a.step.tmp")));
+}
+
+TEST_F(StateDirTest, DamagedFilesAreNamedAndNotServed) {
+  {
+    auto core = Open();
+    for (const char* n : {"cut", "flip", "badscene", "ok"}) {
+      ASSERT_OK(core->CreateScene(n, Small()).status());
+      ASSERT_OK(LandNow(*core, n, testing::MakeBlobs(12), Meta(3, 33)).status());
+    }
+  }
+  fs::resize_file(File("cut.step"), fs::file_size(File("cut.step")) - 100);  // a partial write
+  {
+    std::fstream f(File("flip.step"), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(200);
+    f.put('\x5a');  // one byte of the values
+  }
+  {
+    std::fstream f(File("badscene.scene"), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(20);
+    f.put('\x01');
+  }
+  std::ofstream(File("ok.step.tmp")) << "an interrupted write";
+  fs::copy_file(File("ok.step"), File("orphan.step"));
+  SceneCore::StateReport report;
+  auto core = Open(&report);
+  std::string skipped;
+  for (const auto& s : report.skipped) skipped += s + "\n";
+  EXPECT_NE(skipped.find(File("cut.step") + ": "), std::string::npos) << skipped;
+  EXPECT_NE(skipped.find("partial"), std::string::npos) << skipped;
+  EXPECT_NE(skipped.find(File("flip.step") + ": '" + File("flip.step") + "' damaged: CRC-32C"), std::string::npos)
+      << skipped;
+  EXPECT_NE(skipped.find(File("badscene.scene")), std::string::npos) << skipped;
+  EXPECT_EQ(report.removed.size(), 2u);
+  EXPECT_FALSE(fs::exists(File("ok.step.tmp")));
+  EXPECT_FALSE(fs::exists(File("orphan.step")));
+  // The scenes whose timestep is damaged are there, without it; the scene
+  // whose settings are damaged is not.
+  ASSERT_OK_AND_ASSIGN(SceneView cut, core->GetScene("cut"));
+  EXPECT_FALSE(cut.has_timestep);
+  ASSERT_OK_AND_ASSIGN(SceneView flip, core->GetScene("flip"));
+  EXPECT_FALSE(flip.has_timestep);
+  EXPECT_EQ(core->GetScene("badscene").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(core->GetScene("orphan").status().code(), StatusCode::kNotFound);
+  ASSERT_OK_AND_ASSIGN(SceneView ok, core->GetScene("ok"));
+  EXPECT_EQ(ok.current.meta.step, 3);
+  // A new scene of a damaged one's name starts clean: no stale timestep.
+  ASSERT_OK(core->CreateScene("badscene", Small()).status());
+  EXPECT_FALSE(fs::exists(File("badscene.step")));
+}
+
+TEST_F(StateDirTest, NamesThatAreNoFileNameAndCallsBeforeTheLoadAreRefused) {
+  CoreOptions o;
+  o.state_dir = dir_;
+  SceneCore early(std::move(engine::CreateEngine(engine::EngineKind::kCpu)).value(), o);
+  EXPECT_EQ(early.CreateScene("a", Small()).status().code(), StatusCode::kFailedPrecondition);
+  ASSERT_OK(early.LoadState().status());
+  EXPECT_EQ(early.LoadState().status().code(), StatusCode::kFailedPrecondition);
+  for (const char* bad : {"..", ".", "a/b", ""}) {
+    auto r = early.CreateScene(bad, Small());
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << bad;
+  }
+  EXPECT_TRUE(early.ListScenes().empty());
+}
+
+TEST_F(StateDirTest, AStateDirThatIsAFileIsInvalidArgument) {
+  const std::string file = File("plain");
+  std::ofstream(file) << "x";
+  CoreOptions o;
+  o.state_dir = file;
+  SceneCore core(std::move(engine::CreateEngine(engine::EngineKind::kCpu)).value(), o);
+  auto r = core.LoadState();
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find(file), std::string::npos) << r.status().message();
+}
+
+}  // namespace
+}  // namespace vopt::core
