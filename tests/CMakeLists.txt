@@ -114,6 +114,13 @@ if(VOPT_BUILD_SERVICE)
     target_compile_definitions(metrics_test PRIVATE VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>")
     add_dependencies(metrics_test vopt-server)
   endif()
+  # --state-dir through SIGKILLs: a vopt-server process killed at random
+  # points through a series of pushes (docs/service.md "Durable state").
+  vopt_add_test(durable_server_test SOURCES durable_server_test.cc LIBS vopt_client vopt_core vopt_engine)
+  if(TARGET durable_server_test AND TARGET vopt-server)
+    target_compile_definitions(durable_server_test PRIVATE VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>")
+    add_dependencies(durable_server_test vopt-server)
+  endif()
   # The C API compiled as C, and the Python interop test, each against a
   # vopt-server started by tests/python/run_with_server.py.
   # Debian's python3 carries python3-grpcio; a python3 earlier on PATH (pyenv)

@@ -9,7 +9,7 @@ namespace vopt::server {
 
 namespace hpb = grpc::health::v1;
 
-void TokenHealth::SetServing(bool serving) {
+void HealthService::SetServing(bool serving) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     serving_ = serving;
@@ -17,7 +17,7 @@ void TokenHealth::SetServing(bool serving) {
   changed_.notify_all();
 }
 
-void TokenHealth::Shutdown() {
+void HealthService::Shutdown() {
   {
     std::lock_guard<std::mutex> lock(mu_);
     serving_ = false;
@@ -26,12 +26,12 @@ void TokenHealth::Shutdown() {
   changed_.notify_all();
 }
 
-hpb::HealthCheckResponse::ServingStatus TokenHealth::StatusOf(const std::string& service) const {
+hpb::HealthCheckResponse::ServingStatus HealthService::StatusOf(const std::string& service) const {
   if (!service.empty() && service != service_name_) return hpb::HealthCheckResponse::SERVICE_UNKNOWN;
   return serving_ ? hpb::HealthCheckResponse::SERVING : hpb::HealthCheckResponse::NOT_SERVING;
 }
 
-grpc::Status TokenHealth::Check(grpc::ServerContext* ctx, const hpb::HealthCheckRequest* req,
+grpc::Status HealthService::Check(grpc::ServerContext* ctx, const hpb::HealthCheckRequest* req,
                                 hpb::HealthCheckResponse* resp) {
   if (engine::Status s = gate_.Check(ctx->client_metadata()); !s.ok()) return ToGrpcStatus(s);
   std::lock_guard<std::mutex> lock(mu_);
@@ -43,7 +43,7 @@ grpc::Status TokenHealth::Check(grpc::ServerContext* ctx, const hpb::HealthCheck
   return grpc::Status::OK;
 }
 
-grpc::Status TokenHealth::Watch(grpc::ServerContext* ctx, const hpb::HealthCheckRequest* req,
+grpc::Status HealthService::Watch(grpc::ServerContext* ctx, const hpb::HealthCheckRequest* req,
                                 grpc::ServerWriter<hpb::HealthCheckResponse>* writer) {
   if (engine::Status s = gate_.Check(ctx->client_metadata()); !s.ok()) return ToGrpcStatus(s);
   std::unique_lock<std::mutex> lock(mu_);

@@ -1,9 +1,11 @@
-// grpc.health.v1.Health behind the token (--no-open-health with a token):
-// Check and Watch refuse a call without the token UNAUTHENTICATED, else
-// answer as gRPC's default health service does: "" and
-// vopt.v1.ViewOptimiser are known (SERVING or NOT_SERVING), any other name
-// is NOT_FOUND (Check) or SERVICE_UNKNOWN (Watch). With open health the
-// server uses gRPC's default service instead.
+// The server's grpc.health.v1.Health: "" and vopt.v1.ViewOptimiser are
+// known (SERVING or NOT_SERVING), any other name is NOT_FOUND (Check) or
+// SERVICE_UNKNOWN (Watch), as gRPC's default health service answers. Unlike
+// that one it starts NOT_SERVING: the server turns it SERVING only once the
+// engine is up and --state-dir is loaded (gRPC's default service answers
+// SERVING from the moment the port is bound). With --no-open-health and a
+// token, Check and Watch refuse a call without the token UNAUTHENTICATED.
+// Thread safety: every method may be called from any thread.
 #pragma once
 
 #include <condition_variable>
@@ -15,9 +17,9 @@
 
 namespace vopt::server {
 
-class TokenHealth final : public grpc::health::v1::Health::Service {
+class HealthService final : public grpc::health::v1::Health::Service {
  public:
-  TokenHealth(Gate gate, std::string service_name) : gate_(std::move(gate)), service_name_(std::move(service_name)) {}
+  HealthService(Gate gate, std::string service_name) : gate_(std::move(gate)), service_name_(std::move(service_name)) {}
 
   // Every known name at once, as the server's SetHealth does.
   void SetServing(bool serving);

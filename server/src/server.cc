@@ -19,11 +19,7 @@ constexpr const char* kServiceName = "vopt.v1.ViewOptimiser";
 }  // namespace
 
 void Server::SetHealth(bool serving) {
-  if (token_health_) token_health_->SetServing(serving);
-  auto* h = grpc_server_->GetHealthCheckService();
-  if (h == nullptr) return;
-  h->SetServingStatus(serving);                 // every service, and ""
-  h->SetServingStatus(kServiceName, serving);
+  health_->SetServing(serving);  // every service, and ""
 }
 
 engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
@@ -65,10 +61,12 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
     if (engine::Status s = server->service_->metrics().Listen(options.metrics_listen); !s.ok()) return s;
   }
 
-  // Health: gRPC's default service, open to all (probes carry no token);
-  // behind the token, ours. Process-wide, read when the server is built.
+  // Health: ours (NOT_SERVING until Init is done), open to all (probes
+  // carry no token) unless --no-open-health with a token. gRPC's default
+  // service (process-wide, read when a server is built) stays off: it
+  // answers SERVING as soon as the port is bound.
   const bool health_needs_token = gate.needed() && !options.open_health;
-  grpc::EnableDefaultHealthCheckService(!health_needs_token);
+  grpc::EnableDefaultHealthCheckService(false);
   grpc::ServerBuilder builder;
   std::shared_ptr<grpc::ServerCredentials> creds;
   if (!options.tls_cert_pem.empty()) {
@@ -88,10 +86,8 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   // would start and take half the new connections. Off, the bind fails.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(server->service_.get());
-  if (health_needs_token) {
-    server->token_health_ = std::make_unique<TokenHealth>(gate, kServiceName);
-    builder.RegisterService(server->token_health_.get());
-  }
+  server->health_ = std::make_unique<HealthService>(health_needs_token ? gate : Gate{}, kServiceName);
+  builder.RegisterService(server->health_.get());
   server->reflection_v1_ = std::make_unique<ReflectionV1>(gate);
   server->reflection_v1alpha_ = std::make_unique<ReflectionV1Alpha>(server->reflection_v1_.get());
   AddReflection(&builder, server->reflection_v1_.get(), server->reflection_v1alpha_.get());
@@ -151,7 +147,7 @@ void Server::Drain() {
   service_->BeginDrain();
   const auto t0 = std::chrono::steady_clock::now();
   const bool clean = service_->WaitInFlight(drain_timeout_);
-  if (token_health_) token_health_->Shutdown();  // health watches end
+  health_->Shutdown();  // health watches end
   grpc_server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
   service_->StopExecutor();
   stopped_ = true;

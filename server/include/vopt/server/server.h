@@ -69,7 +69,7 @@ struct ServerOptions {
 class ServiceImpl;
 class ReflectionV1;
 class ReflectionV1Alpha;
-class TokenHealth;
+class HealthService;
 
 class Server {
  public:
@@ -97,7 +97,7 @@ class Server {
   std::unique_ptr<ServiceImpl> service_;
   std::unique_ptr<ReflectionV1> reflection_v1_;
   std::unique_ptr<ReflectionV1Alpha> reflection_v1alpha_;
-  std::unique_ptr<TokenHealth> token_health_;  // health behind the token
+  std::unique_ptr<HealthService> health_;  // grpc.health.v1, NOT_SERVING until started
   std::unique_ptr<grpc::Server> grpc_server_;
   std::string address_;
   int port_ = 0;
