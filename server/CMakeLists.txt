@@ -8,6 +8,7 @@ add_library(vopt_server_lib
   src/auth.cc
   src/core_convert.cc
   src/health.cc
+  src/held_uploads.cc
   src/metrics.cc
   src/push_reactor.cc
   src/reflection_v1.cc

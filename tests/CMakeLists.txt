@@ -114,6 +114,9 @@ if(VOPT_BUILD_SERVICE)
     target_compile_definitions(metrics_test PRIVATE VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>")
     add_dependencies(metrics_test vopt-server)
   endif()
+  # Resumable pushes: a push broken by a cutting proxy continues from the
+  # offset the server holds.
+  vopt_add_test(push_resume_test SOURCES push_resume_test.cc LIBS vopt_server_lib vopt_client vopt_proto)
   # --state-dir through SIGKILLs: a vopt-server process killed at random
   # points through a series of pushes (docs/service.md "Durable state").
   vopt_add_test(durable_server_test SOURCES durable_server_test.cc LIBS vopt_client vopt_core vopt_engine)

@@ -28,10 +28,14 @@
 #include "vopt/v1/view_optimiser.grpc.pb.h"
 #include "vopt/wire/convert.h"
 #include "vopt/engine/crc32c.h"
+#include "service_util.h"
 
 namespace {
 
 using namespace std::chrono_literals;
+using vopt::testing::HeaderFor;
+using vopt::testing::RawStub;
+using vopt::testing::WaitForNoStaging;
 using vopt::client::Client;
 using vopt::client::ClientOptions;
 using vopt::client::SceneSettings;
@@ -110,39 +114,6 @@ void Push(Client& c, const std::string& scene, int64_t step, const Volume& v) {
 }
 
 // A raw stub for what the client library would never send.
-struct RawStub {
-  std::shared_ptr<grpc::Channel> channel;
-  std::unique_ptr<pb::ViewOptimiser::Stub> stub;
-  explicit RawStub(const std::string& address)
-      : channel(grpc::CreateChannel(address, grpc::InsecureChannelCredentials())),
-        stub(pb::ViewOptimiser::NewStub(channel)) {}
-};
-
-pb::TimestepHeader HeaderFor(const std::string& scene, int64_t step, const Volume& v) {
-  pb::TimestepHeader h;
-  h.set_scene(scene);
-  h.set_step(step);
-  h.set_nx(v.nx);
-  h.set_ny(v.ny);
-  h.set_nz(v.nz);
-  h.set_dtype(pb::DATA_TYPE_F32);
-  h.set_total_bytes(v.data.size() * 4);
-  h.set_crc32c(vopt::Crc32c(v.data.data(), v.data.size() * 4));
-  return h;
-}
-
-vopt::client::ServerStats WaitForNoStaging(Client& c) {
-  vopt::client::ServerStats st;
-  for (int i = 0; i < 200; ++i) {
-    auto s = c.GetStats();
-    EXPECT_TRUE(s.ok());
-    st = *s;
-    if (st.staging_bytes == 0 && st.pushes_in_progress == 0) break;
-    std::this_thread::sleep_for(10ms);
-  }
-  return st;
-}
-
 TEST(ServiceTest, EveryRpc) {
   auto server = StartServer();
   auto c = Connect(*server);

@@ -1,4 +1,5 @@
 #include "vopt/client/client.h"
+#include "detail/client_impl.h"
 #include "vopt/engine/number_text.h"
 
 #include <grpcpp/grpcpp.h>
@@ -16,23 +17,7 @@
 
 namespace vopt::client {
 
-namespace pb = ::vopt::v1;
-using Clock = std::chrono::steady_clock;
-
 namespace {
-
-Status FromGrpc(const grpc::Status& s, const std::string& what) {
-  if (s.ok()) return Status::Ok();
-  std::string m = s.error_message();
-  if (m.empty()) m = "(no message)";
-  // `what` may quote the caller's scene name, `m` comes from the server:
-  // no raw control bytes either way.
-  return Status(static_cast<engine::StatusCode>(s.error_code()), engine::WithoutControlBytes(what + ": " + m));
-}
-
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 bool ReadFile(const std::string& path, std::string* out) {
   std::ifstream in(path, std::ios::binary);
@@ -70,6 +55,8 @@ SceneSettings FromWire(const pb::SceneConfig& c) {
   return s;
 }
 
+}  // namespace
+
 TimestepInfo FromProto(const pb::TimestepInfo& t) {
   TimestepInfo r;
   r.step = t.step();
@@ -86,6 +73,10 @@ TimestepInfo FromProto(const pb::TimestepInfo& t) {
   r.received_unix_ms = t.received_unix_ms();
   return r;
 }
+
+namespace {
+
+using ::vopt::client::FromProto;  // the TimestepInfo one (shared with push.cc), beside the overloads here
 
 // pb::StepResult and pb::SteeringPose carry the same step fields.
 template <class Proto>
@@ -152,29 +143,6 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
 
 }  // namespace
 
-struct Client::Impl {
-  ClientOptions options;
-  std::string address;
-  std::string token;
-  std::shared_ptr<grpc::Channel> channel;
-  std::unique_ptr<pb::ViewOptimiser::Stub> stub;
-  std::unique_ptr<grpc::health::v1::Health::Stub> health;
-
-  void Prepare(grpc::ClientContext* ctx, std::chrono::milliseconds deadline) const {
-    if (deadline.count() > 0) ctx->set_deadline(std::chrono::system_clock::now() + deadline);
-    if (!token.empty()) ctx->AddMetadata("authorization", "Bearer " + token);
-  }
-
-  // One unary RPC of the service with the default deadline and the token;
-  // `what` names the call in the error.
-  template <class Request, class Response>
-  Status Call(grpc::Status (pb::ViewOptimiser::Stub::*method)(grpc::ClientContext*, const Request&, Response*),
-              const Request& req, Response* resp, const std::string& what) const {
-    grpc::ClientContext ctx;
-    Prepare(&ctx, options.deadline);
-    return FromGrpc((stub.get()->*method)(&ctx, req, resp), what);
-  }
-};
 
 Client::Client(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Client::~Client() = default;
@@ -276,59 +244,6 @@ Status Client::DeleteScene(const std::string& name) {
   req.set_name(name);
   pb::DeleteSceneResponse resp;
   return impl_->Call(&pb::ViewOptimiser::Stub::DeleteScene, req, &resp, "DeleteScene " + name);
-}
-
-StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,
-                                          engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
-                                          const std::function<void(uint64_t, uint64_t)>& progress) {
-  const auto t0 = Clock::now();
-  if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) {
-    return engine::InvalidArgument("dims " + std::to_string(dims.nx) + "x" + std::to_string(dims.ny) + "x" +
-                                   std::to_string(dims.nz) + " invalid");
-  }
-  const uint64_t total = static_cast<uint64_t>(dims.nx) * dims.ny * dims.nz * engine::DataTypeSize(dtype);
-  if (data == nullptr && total > 0) return engine::InvalidArgument("push data is null");
-  const std::string what = "PushTimestep " + scene + " step " + std::to_string(step);
-  grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.push_deadline);
-  pb::PushTimestepResponse resp;
-  auto writer = impl_->stub->PushTimestep(&ctx, &resp);
-  pb::PushTimestepRequest msg;
-  auto* h = msg.mutable_header();
-  h->set_scene(scene);
-  h->set_step(step);
-  h->set_nx(dims.nx);
-  h->set_ny(dims.ny);
-  h->set_nz(dims.nz);
-  h->set_dtype(wire::ToProto(dtype));
-  h->set_sx(spacing.sx);
-  h->set_sy(spacing.sy);
-  h->set_sz(spacing.sz);
-  h->mutable_origin()->set_x(origin.ox);
-  h->mutable_origin()->set_y(origin.oy);
-  h->mutable_origin()->set_z(origin.oz);
-  h->set_total_bytes(total);
-  h->set_crc32c(Crc32c(data, total));
-  bool ok = writer->Write(msg);
-  const auto* bytes = static_cast<const char*>(data);
-  const size_t chunk = impl_->options.chunk_bytes;
-  for (uint64_t off = 0; ok && off < total; off += chunk) {
-    const size_t n = static_cast<size_t>(std::min<uint64_t>(chunk, total - off));
-    msg.Clear();
-    msg.set_chunk(bytes + off, n);
-    ok = writer->Write(msg);
-    if (ok && progress) progress(off + n, total);
-  }
-  if (ok) writer->WritesDone();
-  VOPT_RETURN_IF_ERROR(FromGrpc(writer->Finish(), what));
-  PushResult r;
-  r.timestep = FromProto(resp.timestep());
-  r.server_ms = resp.elapsed_ms();
-  r.receive_ms = resp.receive_ms();
-  r.land_ms = resp.land_ms();
-  r.identical = resp.identical();
-  r.elapsed_ms = MsSince(t0);
-  return r;
 }
 
 StatusOr<std::vector<engine::ViewResult>> Client::EvaluateViews(const std::string& scene,

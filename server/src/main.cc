@@ -59,6 +59,7 @@ int main(int argc, char** argv) {
   std::string max_volume_bytes = std::to_string(opt.max_volume_bytes);
   std::string max_resident_bytes = "0";
   int drain_timeout_s = static_cast<int>(opt.drain_timeout.count() / 1000);
+  int resume_hold_s = static_cast<int>(opt.resume_hold.count() / 1000);
   CLI::App app{"vopt-server: keeps each scene's current timestep resident (on the GPU when there is one) and "
                "answers best-view queries over gRPC (vopt.v1). SIGTERM/SIGINT: health NOT_SERVING, in-flight work "
                "finished, then stop."};
@@ -100,6 +101,10 @@ int main(int argc, char** argv) {
                "(reflection always does when a token is set)");
   app.add_option("--drain-timeout-s", drain_timeout_s, "how long a drain waits for in-flight work (seconds)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  app.add_option("--resume-hold-s", resume_hold_s,
+                 "hold the bytes of a broken push that has an upload_id this long, for the client to resume it "
+                 "(0: not held; docs/service.md \"Resumable pushes\")")
+      ->check(CLI::Range(0, 86400));
   app.add_option("--log-level", log_level, "log level")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   try {
@@ -119,6 +124,7 @@ int main(int argc, char** argv) {
     return Fail("--max-resident-bytes value '" + vopt::engine::Printable(max_resident_bytes) + "' invalid: expected bytes, e.g. 68719476736 or 64G");
   }
   opt.drain_timeout = std::chrono::seconds(drain_timeout_s);
+  opt.resume_hold = std::chrono::seconds(resume_hold_s);
   const auto level = spdlog::level::from_str(log_level);
   if (level == spdlog::level::off && log_level != "off") return Fail("--log-level value '" + vopt::engine::Printable(log_level) + "' unknown");
   spdlog::set_level(level);

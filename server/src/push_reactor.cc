@@ -57,11 +57,49 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     VOPT_RETURN_IF_ERROR(wire::CheckSceneName(name, "header.scene"));
     VOPT_RETURN_IF_ERROR(Permit(caller_, name, kAclPush));
     VOPT_RETURN_IF_ERROR(svc_->core_->GetScene(name).status());
+    const pb::TimestepHeader& h = req_.header();
+    if (!h.upload_id().empty()) VOPT_RETURN_IF_ERROR(wire::CheckSceneName(h.upload_id(), "header.upload_id"));
+    std::unique_ptr<StagedPush> held = h.upload_id().empty() ? nullptr : svc_->held_.Take(name, h.upload_id());
+    if (h.resume_offset() > 0) return Resume(std::move(held));
+    held.reset();  // a fresh start of that upload: what was held goes
     std::vector<float> recycled = svc_->core_->TakeSpare(name);
     auto staged = StagedPush::Begin(req_.header(), svc_->staging_limits_, &svc_->staging_, &recycled);
     if (!recycled.empty()) svc_->core_->GiveSpare(name, std::move(recycled));  // not used: give it back
     if (!staged.ok()) return staged.status();
     staged_ = std::move(staged).value();
+    return Status::Ok();
+  }
+
+  // Continues a held push from header.resume_offset: the header must be the
+  // first one's and the offset what is held (else the held push stays).
+  Status Resume(std::unique_ptr<StagedPush> held) {
+    const pb::TimestepHeader& h = req_.header();
+    const std::string id = "upload '" + engine::Printable(h.upload_id()) + "' of scene '" + h.scene() + "'";
+    if (h.upload_id().empty()) {
+      return engine::InvalidArgument("header.resume_offset " + std::to_string(h.resume_offset()) +
+                                     " invalid without header.upload_id");
+    }
+    if (!held) {
+      return engine::FailedPrecondition("header.resume_offset " + std::to_string(h.resume_offset()) + ": " + id +
+                                        " is not held (never broken, finished, expired or the server restarted): "
+                                        "push it from offset 0");
+    }
+    pb::TimestepHeader first = held->header(), again = h;
+    first.clear_resume_offset();
+    again.clear_resume_offset();
+    Status s = Status::Ok();
+    if (first.SerializeAsString() != again.SerializeAsString()) {
+      s = engine::InvalidArgument("header of " + id + " differs from the one it began with (only resume_offset may)");
+    } else if (held->received() != h.resume_offset()) {
+      s = engine::FailedPrecondition("header.resume_offset " + std::to_string(h.resume_offset()) + ": the server holds " +
+                                     std::to_string(held->received()) + " bytes of " + id + " (GetUploadOffset)");
+    }
+    if (!s.ok()) {
+      svc_->held_.Hold(std::move(held));
+      return s;
+    }
+    resumed_offset_ = h.resume_offset();
+    staged_ = std::move(held);
     return Status::Ok();
   }
 
@@ -75,6 +113,16 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   void End() {
     if (!staged_) return Fail(engine::InvalidArgument("PushTimestep stream ended before its header"));
     if (ctx_->IsCancelled()) {
+      const bool resumable = !staged_->header().upload_id().empty() && staged_->received() < staged_->total();
+      if (resumable) {
+        spdlog::info("event=push_held scene={} step={} upload_id={} received={} total={}", staged_->header().scene(),
+                     staged_->header().step(), staged_->header().upload_id(), staged_->received(), staged_->total());
+        const Status s = engine::Cancelled("push of step " + std::to_string(staged_->header().step()) +
+                                           " broken after " + std::to_string(staged_->received()) + " of " +
+                                           std::to_string(staged_->total()) + " bytes (held for a resume)");
+        svc_->held_.Hold(std::move(staged_));
+        return Fail(s);
+      }
       return Fail(engine::Cancelled("push of step " + std::to_string(staged_->header().step()) + " cancelled after " +
                                     std::to_string(staged_->received()) + " of " + std::to_string(staged_->total()) +
                                     " bytes"));
@@ -99,6 +147,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
                         resp_->set_receive_ms(receive_ms);
                         resp_->set_land_ms(r->land_ms);
                         resp_->set_identical(r->identical);
+                        resp_->set_resumed_offset(resumed_offset_);
                         ++svc_->stats_.pushes;
                         svc_->stats_.push_bytes += r->info.meta.bytes;
                         svc_->stats_.push.Add(ms);
@@ -119,6 +168,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   Clock::time_point t0_;
   pb::PushTimestepRequest req_;
   std::unique_ptr<StagedPush> staged_;
+  uint64_t resumed_offset_ = 0;
 };
 
 grpc::ServerReadReactor<pb::PushTimestepRequest>* ServiceImpl::PushTimestep(grpc::CallbackServerContext* ctx,

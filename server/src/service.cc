@@ -161,7 +161,8 @@ void LatencyRecorder::Fill(pb::LatencyStats* out) const {
 
 // ------------------------------------------------------------ lifecycle
 
-ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate) : options_(options), gate_(std::move(gate)) {
+ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate)
+    : options_(options), gate_(std::move(gate)), held_(options.resume_hold, options.max_held_uploads) {
   staging_limits_.max_volume_bytes = options.max_volume_bytes;
   staging_limits_.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
 }
@@ -297,6 +298,17 @@ grpc::ServerUnaryReactor* ServiceImpl::UpdateScene(grpc::CallbackServerContext* 
   spdlog::info("event=scene_updated scene={}{}", req->name(),
                nan_changed ? " note=\"nan policy applies from the next push\"" : "");
   ToProto(*view, engine_desc_, resp);
+  return FinishNow(ctx, Status::Ok());
+}
+
+grpc::ServerUnaryReactor* ServiceImpl::GetUploadOffset(grpc::CallbackServerContext* ctx,
+                                                       const pb::GetUploadOffsetRequest* req,
+                                                       pb::GetUploadOffsetResponse* resp) {
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclPush); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = wire::CheckSceneName(req->upload_id(), "upload_id"); !s.ok()) return FinishNow(ctx, s);
+  const auto held = held_.OffsetOf(req->scene(), req->upload_id());
+  resp->set_offset(held.received);
+  resp->set_total_bytes(held.total);
   return FinishNow(ctx, Status::Ok());
 }
 

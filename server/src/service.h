@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "auth.h"
+#include "held_uploads.h"
 #include "metrics.h"
 #include "streams.h"
 #include "volume_store.h"
@@ -68,6 +69,8 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
                                         pb::DeleteSceneResponse*) override;
   grpc::ServerReadReactor<pb::PushTimestepRequest>* PushTimestep(
       grpc::CallbackServerContext*, pb::PushTimestepResponse*) override;
+  grpc::ServerUnaryReactor* GetUploadOffset(grpc::CallbackServerContext*, const pb::GetUploadOffsetRequest*,
+                                            pb::GetUploadOffsetResponse*) override;
   grpc::ServerUnaryReactor* EvaluateView(grpc::CallbackServerContext*, const pb::EvaluateViewRequest*,
                                          pb::EvaluateViewResponse*) override;
   grpc::ServerUnaryReactor* BestView(grpc::CallbackServerContext*, const pb::BestViewRequest*,
@@ -106,6 +109,7 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   std::unique_ptr<core::SceneCore> core_;
   StagingLimits staging_limits_;
   StagingAccount staging_;
+  HeldUploads held_;  // after staging_: a held push gives its share back as it goes
   std::atomic<bool> ready_{false}, draining_{false};
   std::atomic<int> in_flight_{0};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();

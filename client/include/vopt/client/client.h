@@ -52,6 +52,11 @@ struct ClientOptions {
   // Deadline of one push (the whole stream).
   std::chrono::milliseconds push_deadline{600000};
   size_t chunk_bytes = engine::kMaxChunkBytes;  // at most that
+  // A push whose stream breaks (UNAVAILABLE: the connection went) asks the
+  // server how much of it arrived (GetUploadOffset) and continues from there,
+  // up to this many times; 0: a broken push fails at once. Each push carries
+  // a fresh random upload_id. Each attempt has its own push_deadline.
+  int push_resumes = 3;
 };
 
 // A scene's configuration; defaults are docs/spec.md's.
@@ -125,6 +130,14 @@ struct PushResult {
   // its results, without an upload or a search.
   bool identical = false;
   double elapsed_ms = 0; // the whole call, here
+  int resumes = 0;              // broken streams continued (ClientOptions::push_resumes)
+  uint64_t resumed_offset = 0;  // where the last stream began (0: from the start)
+};
+
+// How much of a broken resumable push the server holds.
+struct UploadOffset {
+  uint64_t offset = 0;       // bytes, checked in order; 0: nothing held
+  uint64_t total_bytes = 0;  // of the push held (0: nothing held)
 };
 
 struct CallInfo {
@@ -238,12 +251,18 @@ class Client {
   StatusOr<PushResult> PushTimestep(const std::string& scene, int64_t step, const void* data,
                                     engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
                                     const std::function<void(uint64_t, uint64_t)>& progress = nullptr);
+  // A push that breaks is resumed (ClientOptions::push_resumes); another
+  // error ends it, as does a resume the server refuses (its bytes expired:
+  // then the push starts over once, from offset 0, within the same budget).
   // The same at origin (0, 0, 0).
   StatusOr<PushResult> PushTimestep(const std::string& scene, int64_t step, const void* data,
                                     engine::DataType dtype, Dims dims, Spacing spacing = {},
                                     const std::function<void(uint64_t, uint64_t)>& progress = nullptr) {
     return PushTimestep(scene, step, data, dtype, dims, spacing, Origin{}, progress);
   }
+
+  // The bytes of upload `upload_id` (a broken push to `scene`) the server holds.
+  StatusOr<UploadOffset> GetUploadOffset(const std::string& scene, const std::string& upload_id);
 
   StatusOr<std::vector<engine::ViewResult>> EvaluateViews(const std::string& scene,
                                                           const std::vector<engine::Pose>& poses,

@@ -37,6 +37,11 @@ struct ServerOptions {
   // returns once every scene kept there is loaded; health answers
   // NOT_SERVING and calls UNAVAILABLE until then.
   std::string state_dir;
+  // A broken push with an upload_id is held this long for the client to
+  // resume (GetUploadOffset, then a header with resume_offset); at most
+  // max_held_uploads at once (the oldest goes). 0: not held.
+  std::chrono::milliseconds resume_hold{60000};
+  size_t max_held_uploads = 16;
   // Queries waiting or running at once; beyond it RESOURCE_EXHAUSTED.
   int max_concurrent_queries = 16;
   // Non-empty: every call needs `authorization: Bearer <auth_token>`.

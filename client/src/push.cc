@@ -1,0 +1,111 @@
+// Client::PushTimestep: the header, the chunks, and (with
+// ClientOptions::push_resumes) a broken stream resumed from the offset the
+// server holds (GetUploadOffset) instead of started over.
+#include <algorithm>
+#include <cstdio>
+#include <random>
+
+#include "detail/client_impl.h"
+#include "vopt/engine/crc32c.h"
+#include "vopt/wire/convert.h"
+
+namespace vopt::client {
+
+namespace {
+
+// A fresh id per push: 16 random hex digits.
+std::string NewUploadId() {
+  static thread_local std::mt19937_64 rng{std::random_device{}() ^
+                                          static_cast<uint64_t>(Clock::now().time_since_epoch().count())};
+  char b[17];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(rng()));
+  return b;
+}
+
+}  // namespace
+
+StatusOr<UploadOffset> Client::GetUploadOffset(const std::string& scene, const std::string& upload_id) {
+  pb::GetUploadOffsetRequest req;
+  req.set_scene(scene);
+  req.set_upload_id(upload_id);
+  pb::GetUploadOffsetResponse resp;
+  grpc::ClientContext ctx;
+  impl_->Prepare(&ctx, impl_->options.deadline);
+  ctx.set_wait_for_ready(true);  // after a broken stream: the channel reconnects first
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetUploadOffset(&ctx, req, &resp), "GetUploadOffset " + scene));
+  return UploadOffset{resp.offset(), resp.total_bytes()};
+}
+
+StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,
+                                          engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
+                                          const std::function<void(uint64_t, uint64_t)>& progress) {
+  const auto t0 = Clock::now();
+  if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) {
+    return engine::InvalidArgument("dims " + std::to_string(dims.nx) + "x" + std::to_string(dims.ny) + "x" +
+                                   std::to_string(dims.nz) + " invalid");
+  }
+  const uint64_t total = static_cast<uint64_t>(dims.nx) * dims.ny * dims.nz * engine::DataTypeSize(dtype);
+  if (data == nullptr && total > 0) return engine::InvalidArgument("push data is null");
+  const std::string what = "PushTimestep " + scene + " step " + std::to_string(step);
+  pb::PushTimestepRequest head;
+  auto* h = head.mutable_header();
+  h->set_scene(scene);
+  h->set_step(step);
+  h->set_nx(dims.nx);
+  h->set_ny(dims.ny);
+  h->set_nz(dims.nz);
+  h->set_dtype(wire::ToProto(dtype));
+  h->set_sx(spacing.sx);
+  h->set_sy(spacing.sy);
+  h->set_sz(spacing.sz);
+  h->mutable_origin()->set_x(origin.ox);
+  h->mutable_origin()->set_y(origin.oy);
+  h->mutable_origin()->set_z(origin.oz);
+  h->set_total_bytes(total);
+  h->set_crc32c(Crc32c(data, total));
+  if (impl_->options.push_resumes > 0) h->set_upload_id(NewUploadId());
+  const auto* bytes = static_cast<const char*>(data);
+  const size_t chunk = impl_->options.chunk_bytes;
+
+  PushResult r;
+  uint64_t from = 0;
+  for (;;) {
+    h->set_resume_offset(from);
+    grpc::ClientContext ctx;
+    impl_->Prepare(&ctx, impl_->options.push_deadline);
+    pb::PushTimestepResponse resp;
+    auto writer = impl_->stub->PushTimestep(&ctx, &resp);
+    bool ok = writer->Write(head);
+    pb::PushTimestepRequest msg;
+    for (uint64_t off = from; ok && off < total; off += chunk) {
+      const size_t n = static_cast<size_t>(std::min<uint64_t>(chunk, total - off));
+      msg.Clear();
+      msg.set_chunk(bytes + off, n);
+      ok = writer->Write(msg);
+      if (ok && progress) progress(off + n, total);
+    }
+    if (ok) writer->WritesDone();
+    Status s = FromGrpc(writer->Finish(), what);
+    if (s.ok()) {
+      r.timestep = FromProto(resp.timestep());
+      r.server_ms = resp.elapsed_ms();
+      r.receive_ms = resp.receive_ms();
+      r.land_ms = resp.land_ms();
+      r.identical = resp.identical();
+      r.resumed_offset = resp.resumed_offset();
+      r.elapsed_ms = MsSince(t0);
+      return r;
+    }
+    // A broken stream (the connection went: UNAVAILABLE), or a resume the
+    // server no longer holds (FAILED_PRECONDITION): ask what it holds.
+    const bool broken = s.code() == engine::StatusCode::kUnavailable;
+    const bool stale = from > 0 && s.code() == engine::StatusCode::kFailedPrecondition;
+    if ((!broken && !stale) || r.resumes >= impl_->options.push_resumes) return s;
+    ++r.resumes;
+    auto held = GetUploadOffset(scene, h->upload_id());
+    if (!held.ok()) return s;  // the push's own error says more
+    from = held->total_bytes == total ? std::min(held->offset, total) : 0;
+  }
+}
+
+}  // namespace vopt::client
