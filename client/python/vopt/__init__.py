@@ -18,14 +18,14 @@ from ._errors import (Aborted, AlreadyExists, Cancelled, DataLoss, DeadlineExcee
 from ._png import decode_png
 from ._pusher import AsyncPusher, Counters, PushOutcome
 from ._types import (BestView, Evaluation, Image, Move, Pose, PushResult, Regret, SceneInfo, SteeringPose, TimestepInfo,
-                     View, ViewMap)
+                     UploadOffset, View, ViewMap)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Client", "Watch", "AsyncPusher", "Counters", "PushOutcome",
     "Pose", "View", "SteeringPose", "Move", "BestView", "Regret", "Evaluation", "ViewMap", "Image",
-    "SceneInfo", "TimestepInfo", "PushResult",
+    "SceneInfo", "TimestepInfo", "PushResult", "UploadOffset",
     "Error", "Cancelled", "Unknown", "InvalidArgument", "DeadlineExceeded", "NotFound", "AlreadyExists",
     "PermissionDenied", "ResourceExhausted", "FailedPrecondition", "Aborted", "OutOfRange", "Unimplemented",
     "Internal", "Unavailable", "DataLoss", "Unauthenticated",

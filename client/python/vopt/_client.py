@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import time
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
@@ -17,7 +18,7 @@ from ._png import decode_png
 from ._proto import view_optimiser_pb2 as pb
 from ._proto import view_optimiser_pb2_grpc as pbg
 from ._types import (BestView, Evaluation, Image, Move, Pose, PushResult, Regret, SceneInfo, SteeringPose,
-                     TimestepInfo, View, ViewMap, pose_list)
+                     TimestepInfo, UploadOffset, View, ViewMap, pose_list)
 from ._volume import DTYPE_NAMES, Volume, boolean, integer, name as _name, number, prepare_volume, sequence, vec3
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
@@ -352,7 +353,8 @@ class Client:
     (``get_scene``, ``scenes``, ``evaluate``, ``best_view``, ``map``,
     ``render``, ``stats``, ``health``) are retried on UNAVAILABLE
     ``retries`` times with exponential backoff from ``backoff`` seconds; a
-    push is retried once, the whole stream again; ``create_scene``,
+    broken push resumes from what the server holds, up to ``push_resumes``
+    times (docs/service.md "Resumable pushes"); ``create_scene``,
     ``update_scene`` and ``delete_scene`` are never retried. Pushes are sent
     in chunks of ``chunk_bytes`` (at most 4 MiB, the server's limit) with
     the CRC-32C the server checks.
@@ -362,7 +364,7 @@ class Client:
                  tls: Union[None, bool, str, bytes] = None, *, token_file: Optional[str] = None,
                  tls_cert: Union[None, str, bytes] = None, tls_key: Union[None, str, bytes] = None,
                  timeout: float = 60.0, push_timeout: float = 600.0, chunk_bytes: int = MAX_CHUNK_BYTES,
-                 retries: int = 3, backoff: float = 0.1) -> None:
+                 retries: int = 3, backoff: float = 0.1, push_resumes: int = 3) -> None:
         address = address or os.environ.get("VOPT_SERVER") or DEFAULT_ADDRESS
         self.address = _name(address, "address")
         if token is None and token_file is not None:
@@ -380,6 +382,7 @@ class Client:
         self.push_timeout = number(push_timeout, "push_timeout")
         self.retries = integer(retries, "retries", 0)
         self.backoff = number(backoff, "backoff")
+        self.push_resumes = integer(push_resumes, "push_resumes", 0)
         self._metadata = [("authorization", "Bearer " + token)] if token else []
         options = [("grpc.max_receive_message_length", 1 << 30), ("grpc.max_send_message_length", 64 << 20)]
         if (tls_cert is None) != (tls_key is None):
@@ -490,9 +493,12 @@ class Client:
         ``InvalidArgument`` (convert with ``.astype(numpy.float32)``).
         ``spacing`` (positive) and ``origin`` are ``(x, y, z)`` in world
         units. ``progress(bytes_sent, total)`` is called after each chunk
-        (on gRPC's thread). A push that fails with UNAVAILABLE is sent once
-        more, whole. Bad inputs raise ``InvalidArgument`` naming the
-        parameter before anything is sent."""
+        (on gRPC's thread). A push whose stream breaks (UNAVAILABLE) asks
+        the server how much of it arrived and sends the rest, up to
+        ``push_resumes`` times (``PushResult.resumed_offset``: where the
+        last stream began); with ``push_resumes=0`` it is sent once more,
+        whole. Bad inputs raise ``InvalidArgument`` naming the parameter
+        before anything is sent."""
         vol = prepare_volume(array)
         return self._push_volume(_name(scene, "scene"), integer(step, "step", -2 ** 63, 2 ** 63 - 1), vol,
                                  vec3(spacing, "spacing", positive=True), vec3(origin, "origin"),
@@ -514,27 +520,58 @@ class Client:
         total = vol.nbytes
         chunks = max(1, -(-total // chunk))
 
-        def messages() -> Iterator[Any]:
+        def messages(first: int) -> Iterator[Any]:
             yield pb.PushTimestepRequest(header=header)
-            for off in range(0, total, chunk):
+            for off in range(first, total, chunk):
                 yield pb.PushTimestepRequest(chunk=data[off:off + chunk].tobytes())
                 if progress is not None:
                     progress(min(off + chunk, total), total)
 
+        resumable = self.push_resumes > 0 and "upload_id" in pb.TimestepHeader.DESCRIPTOR.fields_by_name
+        if resumable:
+            header.upload_id = secrets.token_hex(8)  # a fresh id per push
         start = time.monotonic()
-        for attempt in (1, 2):
+        attempt, offset = 0, 0
+        while True:
+            attempt += 1
+            if resumable:
+                header.resume_offset = offset
             try:
-                r = self._stub.PushTimestep(messages(), metadata=self._metadata,
+                r = self._stub.PushTimestep(messages(offset), metadata=self._metadata,
                                             timeout=self.push_timeout if timeout is None else timeout)
                 break
             except grpc.RpcError as e:
-                if e.code() == grpc.StatusCode.UNAVAILABLE and attempt == 1:
+                # A broken stream (UNAVAILABLE), or a resume the server no
+                # longer holds (FAILED_PRECONDITION): ask what it holds, go on
+                # from there (0: the whole stream again).
+                broken = e.code() == grpc.StatusCode.UNAVAILABLE
+                stale = offset > 0 and e.code() == grpc.StatusCode.FAILED_PRECONDITION
+                budget = self.push_resumes if resumable else 1
+                if not (broken or stale) or attempt > budget:
+                    raise from_rpc_error(e) from None
+                if not resumable:
                     time.sleep(self.backoff)
                     continue
-                raise from_rpc_error(e) from None
+                try:
+                    held = self.upload_offset(scene, header.upload_id)
+                except Error:
+                    raise from_rpc_error(e) from None  # the push's own error says more
+                offset = held.offset if held.total_bytes == total else 0
         return PushResult(timestep=_timestep(r.timestep), server_ms=r.elapsed_ms, receive_ms=r.receive_ms,
                           land_ms=r.land_ms, elapsed_ms=(time.monotonic() - start) * 1e3, chunks=chunks,
-                          attempts=attempt)
+                          attempts=attempt, resumed_offset=getattr(r, "resumed_offset", 0))
+
+    def upload_offset(self, scene: str, upload_id: str, *, timeout: Optional[float] = None) -> UploadOffset:
+        """How many bytes of the broken resumable push ``upload_id`` to
+        ``scene`` the server holds (``offset`` 0: none). Waits for the
+        connection to come back (a broken push just lost it)."""
+        req = pb.GetUploadOffsetRequest(scene=_name(scene, "scene"), upload_id=_name(upload_id, "upload_id"))
+        try:
+            r = self._stub.GetUploadOffset(req, metadata=self._metadata, wait_for_ready=True,
+                                           timeout=self.timeout if timeout is None else timeout)
+        except grpc.RpcError as e:
+            raise from_rpc_error(e) from None
+        return UploadOffset(offset=r.offset, total_bytes=r.total_bytes)
 
     # -------------------------------------------------------- queries
 

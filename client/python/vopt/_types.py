@@ -184,11 +184,20 @@ class PushResult:
     land_ms: float
     elapsed_ms: float
     chunks: int
-    attempts: int
+    attempts: int  # streams sent: 1, or more after a broken stream
+    resumed_offset: int = 0  # where the last stream began (0: from the start)
 
     @property
     def step(self) -> int:
         return self.timestep.step
+
+
+@dataclass
+class UploadOffset:
+    """The bytes of a broken resumable push the server holds (0: none)."""
+
+    offset: int
+    total_bytes: int
 
 
 class _Annotated(np.ndarray):
