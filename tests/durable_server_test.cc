@@ -22,6 +22,7 @@
 #include <random>
 #include <thread>
 
+#include "scene_fixtures.h"
 #include "server_process.h"
 #include "status_matchers.h"
 #include "synthetic.h"
@@ -78,11 +79,7 @@ class Reference {
     eo.threads = 1;  // as the server's --engine-threads 1
     core_ = std::make_unique<core::SceneCore>(std::move(engine::CreateEngine(engine::EngineKind::kCpu, eo)).value(),
                                               core::CoreOptions{});
-    core::SceneSettings s = core::DefaultSceneSettings();
-    s.view.camera.width = s.view.camera.height = 32;
-    s.view.metric.value_bins = 64;
-    s.auto_search = core::AutoSearch::kNever;
-    EXPECT_TRUE(core_->CreateScene("ref", s).ok());
+    EXPECT_TRUE(core_->CreateScene("ref", testing::SmallSettings()).ok());  // ClientSettings' view
   }
   const Expected& Of(int64_t step) {
     auto it = cache_.find(step);
@@ -151,9 +148,8 @@ struct Tally {
 class DurableServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    std::string t = (fs::temp_directory_path() / "vopt_durable_XXXXXX").string();
-    ASSERT_NE(mkdtemp(t.data()), nullptr);
-    work_ = t;
+    work_ = testing::MakeTempDir("vopt_durable_");
+    ASSERT_NE(work_, "");
     state_ = work_ + "/state";
     log_ = work_ + "/server.log";
   }

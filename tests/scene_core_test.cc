@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "status_matchers.h"
+#include "scene_fixtures.h"
 #include "synthetic.h"
 #include "vopt/core/scene_core.h"
 #include "vopt/core/steering.h"
@@ -78,23 +79,8 @@ class LoggingEngine : public engine::Engine {
   std::atomic<size_t> views_{0};
 };
 
-SceneSettings Small(AutoSearch a = AutoSearch::kNever) {
-  SceneSettings s = DefaultSceneSettings();
-  s.view.camera.width = s.view.camera.height = 32;
-  s.view.metric.value_bins = 64;
-  s.optimiser.coarse_views = 16;
-  s.optimiser.max_evals = 30;
-  s.auto_search = a;
-  return s;
-}
-
-TimestepMeta Meta(int64_t step, uint32_t crc) {
-  TimestepMeta m;
-  m.step = step;
-  m.bytes = 4;
-  m.crc32c = crc;
-  return m;
-}
+SceneSettings Small(AutoSearch a = AutoSearch::kNever) { return testing::SmallSettings(a); }
+TimestepMeta Meta(int64_t step, uint32_t crc) { return testing::MetaOf(step, crc); }
 
 // Collects the poses a scene streams.
 class Collect : public SteeringSink {

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "status_matchers.h"
+#include "scene_fixtures.h"
 #include "synthetic.h"
 #include "vopt/core/scene_core.h"
 #include "vopt/engine/engine.h"
@@ -18,15 +19,7 @@ namespace {
 
 using engine::StatusCode;
 
-SceneSettings Small() {
-  SceneSettings s = DefaultSceneSettings();
-  s.view.camera.width = s.view.camera.height = 32;
-  s.view.metric.value_bins = 64;
-  s.optimiser.coarse_views = 16;
-  s.optimiser.max_evals = 30;
-  s.auto_search = AutoSearch::kNever;
-  return s;
-}
+SceneSettings Small() { return testing::SmallSettings(); }
 
 std::unique_ptr<SceneCore> MakeCore() {
   return std::make_unique<SceneCore>(std::move(engine::CreateEngine(engine::EngineKind::kCpu)).value(),

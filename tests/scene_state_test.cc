@@ -14,6 +14,7 @@
 #include <string>
 
 #include "status_matchers.h"
+#include "scene_fixtures.h"
 #include "synthetic.h"
 #include "vopt/core/scene_core.h"
 #include "vopt/engine/engine.h"
@@ -24,30 +25,15 @@ namespace {
 namespace fs = std::filesystem;
 using engine::StatusCode;
 
-SceneSettings Small() {
-  SceneSettings s = DefaultSceneSettings();
-  s.view.camera.width = s.view.camera.height = 32;
-  s.view.metric.value_bins = 64;
-  s.optimiser.coarse_views = 16;
-  s.optimiser.max_evals = 30;
-  s.auto_search = AutoSearch::kNever;
-  return s;
-}
+SceneSettings Small() { return testing::SmallSettings(); }
 
-TimestepMeta Meta(int64_t step, uint32_t crc) {
-  TimestepMeta m;
-  m.step = step;
-  m.bytes = 4;
-  m.crc32c = crc;
-  return m;
-}
+TimestepMeta Meta(int64_t step, uint32_t crc) { return testing::MetaOf(step, crc); }
 
 class StateDirTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    std::string t = (fs::temp_directory_path() / "vopt_state_XXXXXX").string();
-    ASSERT_NE(mkdtemp(t.data()), nullptr);
-    dir_ = t;
+    dir_ = testing::MakeTempDir("vopt_state_");
+    ASSERT_NE(dir_, "");
   }
   void TearDown() override { fs::remove_all(dir_); }
 

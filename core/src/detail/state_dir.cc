@@ -114,17 +114,6 @@ Status StateDir::CommitLocked(const std::string& name) {
   return SyncDir();
 }
 
-Status StateDir::Commit(const std::string& name) {
-  std::lock_guard<std::mutex> lock(mu_);
-  return CommitLocked(name);
-}
-
-Status StateDir::WriteAndCommit(const std::string& name, std::string_view magic,
-                                std::span<const std::span<const char>> parts) {
-  VOPT_RETURN_IF_ERROR(WriteTemp(name, magic, parts));
-  return Commit(name);
-}
-
 void StateDir::DropTemp(const std::string& name) const { ::unlink(PathOf(name + ".tmp").c_str()); }
 
 Status StateDir::RemoveLocked(std::span<const std::string> names) {

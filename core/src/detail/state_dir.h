@@ -8,10 +8,10 @@
 // (little-endian on the machines vopt runs on). A file whose size, magic or
 // CRC does not match is damaged.
 //
-// Thread safety: every method may be called from any thread; Commit,
-// WriteAndCommit and Remove take the directory's lock (renames, unlinks and
-// directory fsyncs one at a time). Two writers of one NAME must not overlap
-// (the core's landing strand and its locks see to it).
+// Thread safety: every method may be called from any thread; Remove takes
+// the directory's lock, CommitLocked and RemoveLocked need it held (renames,
+// unlinks and directory fsyncs one at a time). Two writers of one NAME must
+// not overlap (the core's landing strand and its locks see to it).
 #pragma once
 
 #include <cstdint>
@@ -43,10 +43,6 @@ class StateDir {
   // else INTERNAL) name the file and leave no temporary behind.
   engine::Status WriteTemp(const std::string& name, std::string_view magic,
                            std::span<const std::span<const char>> parts) const;
-  // Renames NAME.tmp over NAME and fsyncs the directory: the commit point.
-  engine::Status Commit(const std::string& name);
-  engine::Status WriteAndCommit(const std::string& name, std::string_view magic,
-                                std::span<const std::span<const char>> parts);
   void DropTemp(const std::string& name) const;  // best effort
   // Unlinks each (missing ones are fine), then fsyncs the directory.
   engine::Status Remove(std::span<const std::string> names);
@@ -60,8 +56,10 @@ class StateDir {
   // Held by callers that must order a check of their own with a commit or
   // removal (the core: "is the scene deleted?" then commit).
   std::mutex& mutex() { return mu_; }
-  // Commit and Remove with mutex() already held by the caller.
+  // Renames NAME.tmp over NAME and fsyncs the directory: the commit point.
+  // The caller holds mutex().
   engine::Status CommitLocked(const std::string& name);
+  // Remove with mutex() already held by the caller.
   engine::Status RemoveLocked(std::span<const std::string> names);
 
  private:
