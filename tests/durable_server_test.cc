@@ -208,6 +208,7 @@ TEST_F(DurableServerTest, AcknowledgedTimestepsSurviveSigkillAtRandomPoints) {
     co.address = "127.0.0.1:" + std::to_string(port);
     co.deadline = std::chrono::milliseconds(5000);
     co.push_deadline = std::chrono::milliseconds(10000);
+    co.push_resumes = 0;  // a killed server's held bytes die with it: the push just fails
     ASSERT_OK_AND_ASSIGN(auto c, client::Client::Connect(co));
 
     // Health: SERVING only once everything is loaded; checked the moment it says so.

@@ -13,6 +13,8 @@ namespace vopt::client {
 
 namespace {
 
+constexpr std::chrono::milliseconds kOffsetWait{5000};
+
 // A fresh id per push: 16 random hex digits.
 std::string NewUploadId() {
   static thread_local std::mt19937_64 rng{std::random_device{}() ^
@@ -30,8 +32,10 @@ StatusOr<UploadOffset> Client::GetUploadOffset(const std::string& scene, const s
   req.set_upload_id(upload_id);
   pb::GetUploadOffsetResponse resp;
   grpc::ClientContext ctx;
-  impl_->Prepare(&ctx, impl_->options.deadline);
-  ctx.set_wait_for_ready(true);  // after a broken stream: the channel reconnects first
+  // After a broken stream the channel reconnects first; a server that is
+  // gone answers UNAVAILABLE after kOffsetWait (or the call deadline if shorter).
+  impl_->Prepare(&ctx, std::min(impl_->options.deadline, kOffsetWait));
+  ctx.set_wait_for_ready(true);
   VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetUploadOffset(&ctx, req, &resp), "GetUploadOffset " + scene));
   return UploadOffset{resp.offset(), resp.total_bytes()};
 }

@@ -564,11 +564,12 @@ class Client:
     def upload_offset(self, scene: str, upload_id: str, *, timeout: Optional[float] = None) -> UploadOffset:
         """How many bytes of the broken resumable push ``upload_id`` to
         ``scene`` the server holds (``offset`` 0: none). Waits for the
-        connection to come back (a broken push just lost it)."""
+        connection to come back (a broken push just lost it), up to
+        ``timeout`` (default: 5 s, or the client's ``timeout`` if shorter)."""
         req = pb.GetUploadOffsetRequest(scene=_name(scene, "scene"), upload_id=_name(upload_id, "upload_id"))
         try:
             r = self._stub.GetUploadOffset(req, metadata=self._metadata, wait_for_ready=True,
-                                           timeout=self.timeout if timeout is None else timeout)
+                                           timeout=min(self.timeout, 5.0) if timeout is None else timeout)
         except grpc.RpcError as e:
             raise from_rpc_error(e) from None
         return UploadOffset(offset=r.offset, total_bytes=r.total_bytes)

@@ -55,7 +55,8 @@ struct ClientOptions {
   // A push whose stream breaks (UNAVAILABLE: the connection went) asks the
   // server how much of it arrived (GetUploadOffset) and continues from there,
   // up to this many times; 0: a broken push fails at once. Each push carries
-  // a fresh random upload_id. Each attempt has its own push_deadline.
+  // a fresh random upload_id. Each attempt has its own push_deadline; the
+  // question waits up to 5 s for the connection to come back.
   int push_resumes = 3;
 };
 
@@ -261,7 +262,8 @@ class Client {
     return PushTimestep(scene, step, data, dtype, dims, spacing, Origin{}, progress);
   }
 
-  // The bytes of upload `upload_id` (a broken push to `scene`) the server holds.
+  // The bytes of upload `upload_id` (a broken push to `scene`) the server
+  // holds; waits (up to 5 s, or the call deadline) for a connection.
   StatusOr<UploadOffset> GetUploadOffset(const std::string& scene, const std::string& upload_id);
 
   StatusOr<std::vector<engine::ViewResult>> EvaluateViews(const std::string& scene,
