@@ -115,8 +115,10 @@ TEST(PushResumeTest, WithoutResumesABrokenPushFails) {
   EXPECT_FALSE(scene.has_timestep);
 }
 
-// Half a push with an upload_id, then the client cancels: held.
-void PushHalf(testing::RawStub& raw, const pb::TimestepHeader& h, const engine::Volume& v, size_t chunk) {
+// Half a push with an upload_id, then the client cancels (once the server
+// has taken the header: its staging is counted): held.
+void PushHalf(testing::RawStub& raw, client::Client& c, const pb::TimestepHeader& h, const engine::Volume& v,
+              size_t chunk) {
   grpc::ClientContext ctx;
   pb::PushTimestepResponse resp;
   auto w = raw.stub->PushTimestep(&ctx, &resp);
@@ -127,6 +129,12 @@ void PushHalf(testing::RawStub& raw, const pb::TimestepHeader& h, const engine::
     m.Clear();
     m.set_chunk(reinterpret_cast<const char*>(v.data.data()) + off, chunk);
     ASSERT_TRUE(w->Write(m));
+  }
+  for (int i = 0; i < 1000; ++i) {
+    auto st = c.GetStats();
+    ASSERT_TRUE(st.ok()) << st.status().message();
+    if (st->pushes_in_progress > 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));  // polling the server's count
   }
   ctx.TryCancel();
   EXPECT_FALSE(w->Finish().ok());
@@ -160,11 +168,16 @@ TEST(PushResumeTest, TheServerRefusesAResumeItCannotContinue) {
   EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
   EXPECT_NE(st.error_message().find("is not held"), std::string::npos) << st.error_message();
 
-  PushHalf(raw, h, v, 4096);
+  // What is held is what the server's reader had taken off the stream at
+  // the cancel (it can lag what was written): again until that is past 0.
   client::UploadOffset held;
-  for (int i = 0; i < 500 && held.offset == 0; ++i) {  // the server sees the cancel after the client does
-    ASSERT_OK_AND_ASSIGN(held, c->GetUploadOffset("s", "up-1"));
-    if (held.offset == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  for (int attempt = 0; attempt < 5 && held.offset == 0; ++attempt) {
+    PushHalf(raw, *c, h, v, 4096);
+    for (int i = 0; i < 500; ++i) {  // the server sees the cancel after the client does
+      ASSERT_OK_AND_ASSIGN(held, c->GetUploadOffset("s", "up-1"));
+      if (held.total_bytes > 0) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
   }
   ASSERT_GT(held.offset, 0u);
   EXPECT_EQ(held.total_bytes, v.data.size() * 4);
