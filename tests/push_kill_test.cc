@@ -67,6 +67,9 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
   so.listen = "127.0.0.1:0";
   so.engine = vopt::engine::EngineKind::kCpu;
   so.engine_options.threads = 1;
+  // A killed push is dropped, not held for a resume (a held one keeps its
+  // staging for resume_hold: docs/service.md "Resumable pushes").
+  so.resume_hold = std::chrono::milliseconds(0);
   auto server = vopt::server::Server::Start(so);
   ASSERT_TRUE(server.ok()) << server.status().ToString();
   vopt::client::ClientOptions co;

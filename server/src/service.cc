@@ -169,7 +169,8 @@ void LatencyRecorder::Fill(pb::LatencyStats* out) const {
 
 // ------------------------------------------------------------ lifecycle
 
-ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate) : options_(options), gate_(std::move(gate)) {
+ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate)
+    : options_(options), gate_(std::move(gate)), held_(options.resume_hold, options.max_held_uploads) {
   staging_limits_.max_volume_bytes = options.max_volume_bytes;
   staging_limits_.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
 }
@@ -201,8 +202,19 @@ Status ServiceImpl::Init() {
     metrics_.EngineTime(kKinds[call], ms);
   };
   co.begin_work = [this](const std::string& scene) -> std::shared_ptr<void> { return metrics_.BeginWork(scene); };
+  co.state_dir = options_.state_dir;
   core_ = std::make_unique<core::SceneCore>(std::move(e).value(), std::move(co));
   spdlog::info("event=engine_ready engine=\"{}\"", engine_desc_);
+  auto state = core_->LoadState();
+  if (!state.ok()) return state.status().WithContext("--state-dir");
+  for (const auto& f : state->removed) spdlog::info("event=state_removed file=\"{}\"", engine::WithoutControlBytes(f));
+  for (const auto& f : state->skipped) spdlog::warn("event=state_skipped reason=\"{}\"", engine::WithoutControlBytes(f));
+  if (!options_.state_dir.empty()) {
+    for (const auto& v : core_->ListScenes()) metrics_.OnSceneCreated(v.name);
+    spdlog::info("event=state_loaded dir=\"{}\" scenes={} timesteps={} skipped={} ms={:.0f}",
+                 engine::WithoutControlBytes(options_.state_dir), state->scenes, state->timesteps,
+                 state->skipped.size(), state->ms);
+  }
   metrics_.SetGaugeSource([this] { return SampleGauges(); });
   ready_ = true;
   return Status::Ok();
@@ -294,6 +306,17 @@ grpc::ServerUnaryReactor* ServiceImpl::UpdateScene(grpc::CallbackServerContext* 
   spdlog::info("event=scene_updated scene={}{}", req->name(),
                nan_changed ? " note=\"nan policy applies from the next push\"" : "");
   ToProto(*view, engine_desc_, resp);
+  return FinishNow(ctx, Status::Ok());
+}
+
+grpc::ServerUnaryReactor* ServiceImpl::GetUploadOffset(grpc::CallbackServerContext* ctx,
+                                                       const pb::GetUploadOffsetRequest* req,
+                                                       pb::GetUploadOffsetResponse* resp) {
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclPush); !s.ok()) return FinishNow(ctx, s);
+  if (Status s = wire::CheckSceneName(req->upload_id(), "upload_id"); !s.ok()) return FinishNow(ctx, s);
+  const auto held = held_.OffsetOf(req->scene(), req->upload_id());
+  resp->set_offset(held.received);
+  resp->set_total_bytes(held.total);
   return FinishNow(ctx, Status::Ok());
 }
 

@@ -5,20 +5,20 @@ from __future__ import annotations
 import json
 import os
 import time
-from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Tuple, Union
 
 import grpc
 import numpy as np
 from google.protobuf import wrappers_pb2
 
-from . import _crc32c
 from ._errors import Error, from_rpc_error, invalid
 from ._png import decode_png
 from ._proto import view_optimiser_pb2 as pb
 from ._proto import view_optimiser_pb2_grpc as pbg
-from ._types import (BestView, Evaluation, Image, Move, Pose, PushResult, Regret, SceneInfo, SteeringPose,
-                     TimestepInfo, View, ViewMap, pose_list)
-from ._volume import DTYPE_NAMES, Volume, boolean, integer, name as _name, number, prepare_volume, sequence, vec3
+from ._push import PushCalls
+from ._types import (BestView, Evaluation, Image, Move, Pose, Regret, SceneInfo, SteeringPose, TimestepInfo, View,
+                     ViewMap, pose_list)
+from ._volume import DTYPE_NAMES, boolean, integer, name as _name, number, sequence
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 MAX_CHUNK_BYTES = 4 << 20  # the server's limit per PushTimestep chunk
@@ -335,7 +335,7 @@ def _pem(value: Any, param: str) -> bytes:
     raise invalid(param, "expected a PEM path or PEM bytes%s, got %r" % (" (or None, True)" if param == "tls" else "", value))
 
 
-class Client:
+class Client(PushCalls):
     """A connection to a ``vopt-server``.
 
     ``address``: ``"HOST:PORT"`` or ``"unix:PATH"``; ``None``: ``$VOPT_SERVER``,
@@ -352,7 +352,8 @@ class Client:
     (``get_scene``, ``scenes``, ``evaluate``, ``best_view``, ``map``,
     ``render``, ``stats``, ``health``) are retried on UNAVAILABLE
     ``retries`` times with exponential backoff from ``backoff`` seconds; a
-    push is retried once, the whole stream again; ``create_scene``,
+    broken push resumes from what the server holds, up to ``push_resumes``
+    times (docs/service.md "Resumable pushes"); ``create_scene``,
     ``update_scene`` and ``delete_scene`` are never retried. Pushes are sent
     in chunks of ``chunk_bytes`` (at most 4 MiB, the server's limit) with
     the CRC-32C the server checks.
@@ -362,7 +363,7 @@ class Client:
                  tls: Union[None, bool, str, bytes] = None, *, token_file: Optional[str] = None,
                  tls_cert: Union[None, str, bytes] = None, tls_key: Union[None, str, bytes] = None,
                  timeout: float = 60.0, push_timeout: float = 600.0, chunk_bytes: int = MAX_CHUNK_BYTES,
-                 retries: int = 3, backoff: float = 0.1) -> None:
+                 retries: int = 3, backoff: float = 0.1, push_resumes: int = 3) -> None:
         address = address or os.environ.get("VOPT_SERVER") or DEFAULT_ADDRESS
         self.address = _name(address, "address")
         if token is None and token_file is not None:
@@ -380,6 +381,7 @@ class Client:
         self.push_timeout = number(push_timeout, "push_timeout")
         self.retries = integer(retries, "retries", 0)
         self.backoff = number(backoff, "backoff")
+        self.push_resumes = integer(push_resumes, "push_resumes", 0)
         self._metadata = [("authorization", "Bearer " + token)] if token else []
         options = [("grpc.max_receive_message_length", 1 << 30), ("grpc.max_send_message_length", 64 << 20)]
         if (tls_cert is None) != (tls_key is None):
@@ -472,69 +474,6 @@ class Client:
     def scenes(self) -> List[SceneInfo]:
         """Every scene on the server."""
         return [_scene(s) for s in self._call(self._stub.ListScenes, pb.ListScenesRequest(), None, retry=True).scenes]
-
-    # -------------------------------------------------------- pushes
-
-    def push(self, scene: str, array: Any, step: int, spacing: Sequence[float] = (1.0, 1.0, 1.0),
-             origin: Sequence[float] = (0.0, 0.0, 0.0), *,
-             progress: Optional[Callable[[int, int], None]] = None,
-             timeout: Optional[float] = None) -> PushResult:
-        """Sends ``array`` as timestep ``step`` of ``scene`` and returns once it landed.
-
-        ``array``: a 3-D numpy array indexed ``[z, y, x]`` in C order
-        (numpy's default: x varies fastest), or a Fortran-ordered array
-        indexed ``[x, y, z]`` (detected from its flags: the same memory
-        layout, sent as it is). A non-contiguous array is copied in C order
-        and read as ``[z, y, x]``. dtype uint8, uint16, int16, int32, float32
-        or float64, either byte order; any other dtype raises
-        ``InvalidArgument`` (convert with ``.astype(numpy.float32)``).
-        ``spacing`` (positive) and ``origin`` are ``(x, y, z)`` in world
-        units. ``progress(bytes_sent, total)`` is called after each chunk
-        (on gRPC's thread). A push that fails with UNAVAILABLE is sent once
-        more, whole. Bad inputs raise ``InvalidArgument`` naming the
-        parameter before anything is sent."""
-        vol = prepare_volume(array)
-        return self._push_volume(_name(scene, "scene"), integer(step, "step", -2 ** 63, 2 ** 63 - 1), vol,
-                                 vec3(spacing, "spacing", positive=True), vec3(origin, "origin"),
-                                 progress, timeout)
-
-    def _push_volume(self, scene: str, step: int, vol: Volume, spacing: Tuple[float, float, float],
-                     origin: Tuple[float, float, float], progress: Optional[Callable[[int, int], None]],
-                     timeout: Optional[float]) -> PushResult:
-        nx, ny, nz = vol.dims
-        header = pb.TimestepHeader(scene=scene, step=step, nx=nx, ny=ny, nz=nz, dtype=pb.DataType.Value(vol.dtype),
-                                   sx=spacing[0], sy=spacing[1], sz=spacing[2], total_bytes=vol.nbytes,
-                                   crc32c=_crc32c.crc32c(vol.data))
-        if origin != (0.0, 0.0, 0.0):
-            if "origin" not in pb.TimestepHeader.DESCRIPTOR.fields_by_name:
-                raise invalid("origin", "this build's proto has no TimestepHeader.origin")
-            header.origin.x, header.origin.y, header.origin.z = origin
-        chunk = self.chunk_bytes
-        data = vol.data
-        total = vol.nbytes
-        chunks = max(1, -(-total // chunk))
-
-        def messages() -> Iterator[Any]:
-            yield pb.PushTimestepRequest(header=header)
-            for off in range(0, total, chunk):
-                yield pb.PushTimestepRequest(chunk=data[off:off + chunk].tobytes())
-                if progress is not None:
-                    progress(min(off + chunk, total), total)
-
-        start = time.monotonic()
-        for attempt in (1, 2):
-            try:
-                r = self._stub.PushTimestep(messages(), metadata=self._metadata,
-                                            timeout=self.push_timeout if timeout is None else timeout)
-                break
-            except grpc.RpcError as e:
-                if e.code() == grpc.StatusCode.UNAVAILABLE and attempt == 1:
-                    time.sleep(self.backoff)
-                    continue
-                raise from_rpc_error(e) from None
-        return PushResult(timestep=_timestep(r.timestep), server_ms=r.elapsed_ms, receive_ms=r.receive_ms,
-                          land_ms=r.land_ms, elapsed_ms=(time.monotonic() - start) * 1e3, chunks=chunks,
-                          attempts=attempt)
 
     # -------------------------------------------------------- queries
 

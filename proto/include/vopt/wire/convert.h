@@ -28,9 +28,11 @@ using engine::kDefaultHistorySize;
 using SceneSettings = core::SceneSettings;
 using core::DefaultSceneSettings;
 
-// field: the name of c in messages, e.g. "config". search_defaults: the
-// search options unset fields of c.optimiser take (the engine's
-// engine::DefaultSearch).
+// field: the name of c in messages, e.g. "config". Checks what the wire
+// form alone can get wrong (negative sizes, unknown enums, non-finite
+// numbers, the TF); the settings' ranges are core::ValidateSceneSettings's,
+// applied by the scene core at create and update. search_defaults: what
+// unset fields of c.optimiser take (the engine's engine::DefaultSearch).
 StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field = "config",
                                   const engine::OptimiserOptions& search_defaults = {});
 // Every field explicit (the resolved form).

@@ -33,6 +33,15 @@ struct ServerOptions {
   // 0: from the machine (90% of the device's memory on CUDA, 80% of the
   // host's on the CPU engine).
   uint64_t max_resident_bytes = 0;
+  // Non-empty: durable scenes (core::CoreOptions::state_dir): Start()
+  // returns once every scene kept there is loaded; health answers
+  // NOT_SERVING and calls UNAVAILABLE until then.
+  std::string state_dir;
+  // A broken push with an upload_id is held this long for the client to
+  // resume (GetUploadOffset, then a header with resume_offset); at most
+  // max_held_uploads at once (the oldest goes). 0: not held.
+  std::chrono::milliseconds resume_hold{60000};
+  size_t max_held_uploads = 16;
   // Queries waiting or running at once; beyond it RESOURCE_EXHAUSTED.
   int max_concurrent_queries = 16;
   // Non-empty: every call needs `authorization: Bearer <auth_token>`.
@@ -65,7 +74,7 @@ struct ServerOptions {
 class ServiceImpl;
 class ReflectionV1;
 class ReflectionV1Alpha;
-class TokenHealth;
+class HealthService;
 
 class Server {
  public:
@@ -93,7 +102,7 @@ class Server {
   std::unique_ptr<ServiceImpl> service_;
   std::unique_ptr<ReflectionV1> reflection_v1_;
   std::unique_ptr<ReflectionV1Alpha> reflection_v1alpha_;
-  std::unique_ptr<TokenHealth> token_health_;  // health behind the token
+  std::unique_ptr<HealthService> health_;  // grpc.health.v1, NOT_SERVING until started
   std::unique_ptr<grpc::Server> grpc_server_;
   std::string address_;
   int port_ = 0;
