@@ -59,6 +59,21 @@ if(VOPT_HAVE_CUDA)
   endif()
 endif()
 
+if(VOPT_HAVE_MPI)
+  # The MPI engine (vopt/engine/mpi.h; docs/design.md): internals in
+  # src/mpi/detail/.
+  add_library(vopt_engine_mpi
+    src/mpi/decomposition.cc
+    src/mpi/collectives.cc
+    src/mpi/brick_volume.cc
+    src/mpi/ray_chain.cc
+    src/mpi/mpi_engine.cc
+    src/mpi/best_view.cc)
+  target_include_directories(vopt_engine_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(vopt_engine_mpi PUBLIC vopt_engine MPI::MPI_CXX MPI::MPI_C)
+  target_compile_options(vopt_engine_mpi PRIVATE -ffp-contract=off -Wall -Wextra)
+endif()
+
 # File formats: volumes, transfer functions, PNG.
 find_package(BZip2 REQUIRED)
 add_library(vopt_io

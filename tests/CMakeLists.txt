@@ -155,3 +155,25 @@ add_subdirectory(fuzz)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/stress/CMakeLists.txt)
   add_subdirectory(stress)
 endif()
+
+# The MPI engine's suites (label mpi), each run under mpirun with 1, 2, 3, 4
+# and 8 ranks, oversubscribed (CI has 2 cores). As root OpenMPI refuses to
+# start without the two ALLOW_RUN_AS_ROOT variables.
+if(VOPT_HAVE_MPI)
+  # vopt_add_mpi_test(NAME SOURCE RANKS n... [LIBS libs...])
+  function(vopt_add_mpi_test name source)
+    cmake_parse_arguments(T "" "" "RANKS;LIBS" ${ARGN})
+    add_executable(${name} ${source})
+    target_link_libraries(${name} PRIVATE vopt_engine_mpi ${T_LIBS} GTest::gtest Threads::Threads)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${name} PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}")
+    foreach(n IN LISTS T_RANKS)
+      add_test(NAME ${name}_np${n}
+               COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} --oversubscribe
+                       ${MPIEXEC_PREFLAGS} $<TARGET_FILE:${name}> ${MPIEXEC_POSTFLAGS})
+      set_tests_properties(${name}_np${n} PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
+                           ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_mpi_yield_when_idle=1")
+    endforeach()
+  endfunction()
+  vopt_add_mpi_test(mpi_equality_test mpi/mpi_equality_test.cc RANKS 1 2 3 4 8)
+endif()

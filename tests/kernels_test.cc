@@ -380,5 +380,63 @@ TEST(March, ConstantColumnByHand) {
   EXPECT_EQ(o.skipped, 4u);
 }
 
+
+// The MPI engine's premise: a ray marched as a chain of segments, each from
+// the exact state the one in front ended with, gives the whole march's
+// floats bit for bit and the same counted cells, wherever the ray is cut.
+TEST(March, SegmentChainEqualsTheWholeRay) {
+  const int n = 9;
+  std::vector<float> d(n * n * n);
+  for (size_t i = 0; i < d.size(); ++i) d[i] = static_cast<float>((i * 37) % 101) / 100.0f;
+  kernels::MarchParams p{};
+  p.nx = p.ny = p.nz = n;
+  p.spacing = {1, 1, 1};
+  p.inv_spacing = {1, 1, 1};
+  p.box_hi = {n - 1.0f, n - 1.0f, n - 1.0f};
+  p.step = 0.37f;
+  p.range = kernels::MakeValueScale(0.0, 1.0);
+  std::vector<kernels::Rgba> tf = {{0.1f, 0.2f, 0.9f, 0.0f}, {0.8f, 0.6f, 0.1f, 0.3f}, {0.9f, 0.1f, 0.3f, 0.2f}};
+  p.tf = tf.data();
+  p.tf_size = 3;
+  p.density = 1.0f;
+  p.exponent = 0.37f;
+  p.exponent_form = kernels::ExponentForm::kGeneral;
+  p.value_bins = 16;
+  p.colour_levels = 16;
+  kernels::TrilinearSampler s{{d.data(), n, n, n}};
+  const kernels::Ray ray{{-3.0f, 2.3f, 1.7f}, kernels::Normalize(Vec3{1.0f, 0.21f, 0.33f})};
+  float t0, t1;
+  ASSERT_TRUE(kernels::IntersectBox(ray, {0, 0, 0}, p.box_hi, &t0, &t1));
+  const int samples = kernels::SampleCount(t0, t1, p.step);
+  ASSERT_GT(samples, 12);
+  for (float ert : {2.0f, 0.8f}) {
+    for (bool all : {false, true}) {
+      p.ert = ert;
+      p.count_all = all;
+      RecordingSink whole_sink;
+      const auto whole = kernels::MarchRay(p, s, ray, whole_sink);
+      for (int cut1 = 1; cut1 < samples; cut1 += 3) {
+        const int cut2 = std::min(samples, cut1 + 5);
+        RecordingSink chain_sink;
+        kernels::RayOutcome state{0, 0, 0, 0, 0u, 0u};
+        uint32_t marched = 0, skipped = 0;
+        for (auto [kb, ke] : {std::pair{0, cut1}, std::pair{cut1, cut2}, std::pair{cut2, samples}}) {
+          state = kernels::MarchSegment(p, s, ray, t0, kb, ke, state, chain_sink);
+          marched += state.marched;
+          skipped += state.skipped;
+        }
+        EXPECT_EQ(kernels::FloatToBits(state.r), kernels::FloatToBits(whole.r)) << cut1;
+        EXPECT_EQ(kernels::FloatToBits(state.g), kernels::FloatToBits(whole.g)) << cut1;
+        EXPECT_EQ(kernels::FloatToBits(state.b), kernels::FloatToBits(whole.b)) << cut1;
+        EXPECT_EQ(kernels::FloatToBits(state.a), kernels::FloatToBits(whole.a)) << cut1;
+        EXPECT_EQ(chain_sink.cells, whole_sink.cells) << cut1;
+        EXPECT_EQ(marched, whole.marched) << cut1;
+        EXPECT_EQ(skipped, whole.skipped) << cut1;
+      }
+      EXPECT_GT(whole_sink.cells.size(), 4u);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace vopt

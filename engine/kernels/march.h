@@ -40,6 +40,9 @@ struct MarchParams {
   const uint8_t* brick_skip;
   int brick_shift;
   int bnx, bny, bnz;
+  // Index of the table's first brick in the volume's brick grid (0 for a
+  // whole volume; an MPI rank's table covers only the bricks of its part).
+  int bx0, by0, bz0;
   float skip_margin;   // in t, keeps a jump clear of the brick's far face
 };
 
@@ -129,30 +132,45 @@ VOPT_HD int CeilToInt(float x) {
   return i + (static_cast<float>(i) < x ? 1 : 0);
 }
 
+// Continuous index (docs/spec.md §1) of sample k of a ray entering the box
+// at t0: the one expression both the march and an MPI rank's ownership test
+// (engine/src/mpi) evaluate, so both see the same cell.
+VOPT_HD Vec3 SampleIndex(const MarchParams& p, const Ray& ray, float t0, int k) {
+  const float t = t0 + (static_cast<float>(k) + 0.5f) * p.step;
+  const Vec3 pos = ray.origin + t * ray.dir;
+  return {pos.x * p.inv_spacing.x, pos.y * p.inv_spacing.y, pos.z * p.inv_spacing.z};
+}
+
+// Samples [k_begin, k_end) of a ray entering the box at t0,
+// composited on top of `in` (the state after sample k_begin - 1; zero at the
+// front). MarchRay is the whole ray; an MPI rank marches the segment inside
+// its brick from the exact state the rank in front hands it, so the chain
+// of segments performs the same float operations in the same order.
+// Returns the state after the segment (r, g, b, a) and its sample counts.
 template <class Sampler, class Sink>
-VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const Ray& ray,
-                            Sink& sink) {
-  RayOutcome out{0.0f, 0.0f, 0.0f, 0.0f, 0u, 0u};
-  float t0, t1;
-  const Vec3 zero{0.0f, 0.0f, 0.0f};
-  if (!IntersectBox(ray, zero, p.box_hi, &t0, &t1)) return out;
-  const int n = SampleCount(t0, t1, p.step);
-  float cr = 0.0f, cg = 0.0f, cb = 0.0f, ca = 0.0f;
+VOPT_HD RayOutcome MarchSegment(const MarchParams& p, const Sampler& sample, const Ray& ray,
+                                float t0, int k_begin, int k_end, RayOutcome in,
+                                Sink& sink) {
+  RayOutcome out{in.r, in.g, in.b, in.a, 0u, 0u};
+  if (in.a >= p.ert) {  // terminated in front: the sequential march stopped there
+    out.skipped = static_cast<uint32_t>(k_end - k_begin);
+    return out;
+  }
+  float cr = in.r, cg = in.g, cb = in.b, ca = in.a;
   const Vec3 inv_dir{1.0f / ray.dir.x, 1.0f / ray.dir.y, 1.0f / ray.dir.z};
   // Samples before this t lie in a brick already found visible: no lookup.
   float visible_until = -1.0f;
-  int k = 0;
-  while (k < n) {
+  int k = k_begin;
+  while (k < k_end) {
     const float t = t0 + (static_cast<float>(k) + 0.5f) * p.step;
-    const Vec3 pos = ray.origin + t * ray.dir;
-    const float gx = pos.x * p.inv_spacing.x;
-    const float gy = pos.y * p.inv_spacing.y;
-    const float gz = pos.z * p.inv_spacing.z;
+    const Vec3 g = SampleIndex(p, ray, t0, k);
+    const float gx = g.x, gy = g.y, gz = g.z;
     if (p.brick_skip != nullptr && !(t < visible_until)) {
       const int bx = CellIndex(gx, p.nx) >> p.brick_shift;
       const int by = CellIndex(gy, p.ny) >> p.brick_shift;
       const int bz = CellIndex(gz, p.nz) >> p.brick_shift;
-      const int skip = p.brick_skip[(static_cast<size_t>(bz) * p.bny + by) * p.bnx + bx];
+      const int skip = p.brick_skip[(static_cast<size_t>(bz - p.bz0) * p.bny + (by - p.by0)) * p.bnx +
+                                    (bx - p.bx0)];
       if (skip != 0) {
         // Every sample before the exit of the empty cube of bricks (less a
         // margin for rounding) has its cell in that cube, so it is invisible
@@ -160,7 +178,7 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
         const float exit = BrickExit(p, ray, inv_dir, bx, by, bz, skip - 1) - p.skip_margin;
         int next = CeilToInt((exit - t0) / p.step - 0.5f);
         next = MaxI(next, k + 1);
-        next = MinI(next, n);
+        next = MinI(next, k_end);
         out.skipped += static_cast<uint32_t>(next - k);
         k = next;
         continue;
@@ -191,7 +209,9 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
                       : ColourBin(cr, cg, cb, p.colour_levels);
     sink.Count(x, y);
     if (ca >= p.ert) {
-      out.skipped += static_cast<uint32_t>(n - k);
+      // The rest of the ray is skipped: this segment's here, the segments
+      // behind it see a >= ert and skip theirs.
+      out.skipped += static_cast<uint32_t>(k_end - k);
       break;
     }
   }
@@ -200,6 +220,17 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
   out.b = cb;
   out.a = ca;
   return out;
+}
+
+template <class Sampler, class Sink>
+VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const Ray& ray,
+                            Sink& sink) {
+  const RayOutcome zero_state{0.0f, 0.0f, 0.0f, 0.0f, 0u, 0u};
+  float t0, t1;
+  const Vec3 zero{0.0f, 0.0f, 0.0f};
+  if (!IntersectBox(ray, zero, p.box_hi, &t0, &t1)) return zero_state;
+  const int n = SampleCount(t0, t1, p.step);
+  return MarchSegment(p, sample, ray, t0, 0, n, zero_state, sink);
 }
 
 // The exact sampler: software trilinear, identical in both engines.

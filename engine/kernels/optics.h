@@ -31,6 +31,19 @@ VOPT_HD void CellAndWeight(float g, int n, int* i0, float* w) {
   *w = g - static_cast<float>(i);
 }
 
+// The trilinear blend of the cell whose node (i0, j0, k0) is at p, with
+// row stride sy and slice stride sz, at weights (wx, wy, wz).
+VOPT_HD float BlendCell(const float* p, size_t sy, size_t sz, float wx, float wy, float wz) {
+  const size_t sx = 1;
+  const float c00 = Lerp(p[0], p[sx], wx);
+  const float c10 = Lerp(p[sy], p[sy + sx], wx);
+  const float c01 = Lerp(p[sz], p[sz + sx], wx);
+  const float c11 = Lerp(p[sz + sy], p[sz + sy + sx], wx);
+  const float c0 = Lerp(c00, c10, wy);
+  const float c1 = Lerp(c01, c11, wy);
+  return Lerp(c0, c1, wz);
+}
+
 // Software trilinear at continuous index (gx, gy, gz). NaN when any of the
 // eight nodes is NaN (IEEE propagation: NaN * 0 is NaN), which is how the
 // EMPTY policy's masked samples are recognised.
@@ -40,16 +53,8 @@ VOPT_HD float SampleTrilinear(const VolumeView& v, float gx, float gy, float gz)
   CellAndWeight(gx, v.nx, &i, &wx);
   CellAndWeight(gy, v.ny, &j, &wy);
   CellAndWeight(gz, v.nz, &k, &wz);
-  const size_t sx = 1, sy = static_cast<size_t>(v.nx),
-               sz = static_cast<size_t>(v.nx) * static_cast<size_t>(v.ny);
-  const float* p = v.data + i * sx + j * sy + k * sz;
-  const float c00 = Lerp(p[0], p[sx], wx);
-  const float c10 = Lerp(p[sy], p[sy + sx], wx);
-  const float c01 = Lerp(p[sz], p[sz + sx], wx);
-  const float c11 = Lerp(p[sz + sy], p[sz + sy + sx], wx);
-  const float c0 = Lerp(c00, c10, wy);
-  const float c1 = Lerp(c01, c11, wy);
-  return Lerp(c0, c1, wz);
+  const size_t sy = static_cast<size_t>(v.nx), sz = static_cast<size_t>(v.nx) * static_cast<size_t>(v.ny);
+  return BlendCell(v.data + i + j * sy + k * sz, sy, sz, wx, wy, wz);
 }
 
 // Normalised value v = clamp((value - lo) / (hi - lo), 0, 1), written as
