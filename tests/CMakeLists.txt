@@ -176,4 +176,7 @@ if(VOPT_HAVE_MPI)
     endforeach()
   endfunction()
   vopt_add_mpi_test(mpi_equality_test mpi/mpi_equality_test.cc RANKS 1 2 3 4 8)
+  vopt_add_mpi_test(mpi_errors_test mpi/mpi_errors_test.cc RANKS 1 3)
+  # The in situ call on data/ split 2 x 2 x 1.
+  vopt_add_mpi_test(mpi_in_situ_test mpi/mpi_in_situ_test.cc RANKS 4 LIBS vopt_io)
 endif()

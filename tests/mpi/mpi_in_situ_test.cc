@@ -1,0 +1,98 @@
+// The in situ call on the shared volumes (data/) split 2 x 2 x 1 over 4
+// ranks: each rank passes only its own nodes, and the pose (C++ and C
+// forms) is the single CPU engine's on the whole volume, bit for bit.
+#include <cstring>
+
+#include "mpi/mpi_test_util.h"
+#include "status_matchers.h"
+#include "test_util.h"
+#include "vopt/engine/engine.h"
+#include "vopt/engine/io.h"
+#include "vopt/engine/mpi_best_view.h"
+#include "vopt/engine/vopt_mpi.h"
+
+namespace vopt::testing {
+namespace {
+
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+engine::OptimiserOptions Search() {
+  engine::OptimiserOptions o;
+  o.coarse_views = 32;
+  o.plane_views = 8;
+  o.starts = 2;
+  o.max_evals = 36;
+  return o;
+}
+
+engine::BestViewResult SingleEngineBest(const engine::Volume& v, const engine::ViewConfig& c,
+                                        const engine::OptimiserOptions& o) {
+  auto e = engine::CreateEngine(engine::EngineKind::kCpu, {.threads = 1});
+  auto sv = (*e)->Upload(v, engine::NanPolicy::kReject);
+  auto r = engine::FindBestView([&](std::span<const engine::Pose> p) { return (*e)->EvaluateViews(**sv, c, p); }, o);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  return *r;
+}
+
+class InSitu : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(InSitu, TwoByTwoByOneGivesTheSingleEnginePose) {
+  ASSERT_EQ(MpiSize(), 4) << "this suite splits the volumes 2 x 2 x 1";
+  ASSERT_OK_AND_ASSIGN(engine::Volume v, engine::ReadVolume(DataPath(GetParam())));
+  const engine::mpi::GlobalGrid grid = GridOf(v);
+  ASSERT_OK_AND_ASSIGN(auto boxes, engine::mpi::EvenDecomposition(grid, 2, 2, 1));
+  const std::vector<float> mine = OwnedNodes(v, boxes[MpiRank()]);
+  const engine::ViewConfig c = SmallConfig(32, 32);
+  const engine::BestViewResult want = SingleEngineBest(v, c, Search());
+  ASSERT_OK_AND_ASSIGN(auto got, engine::mpi::BestView(MPI_COMM_WORLD, {grid, boxes[MpiRank()], mine}, c, Search()));
+  EXPECT_TRUE(SameBits(want.pose.theta, got.pose.theta)) << want.pose.theta << " vs " << got.pose.theta;
+  EXPECT_TRUE(SameBits(want.pose.phi, got.pose.phi)) << want.pose.phi << " vs " << got.pose.phi;
+  EXPECT_TRUE(SameBits(want.best.mi.mi_bits, got.best.mi.mi_bits));
+  EXPECT_EQ(want.evaluations, got.evaluations);
+  ASSERT_EQ(want.views.size(), got.views.size());
+  for (size_t i = 0; i < want.views.size(); ++i) {
+    EXPECT_TRUE(SameBits(want.views[i].mi.mi_bits, got.views[i].mi.mi_bits)) << "view " << i;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(SharedVolumes, InSitu, ::testing::Values("hydrogen.nrrd", "ironprot.nrrd", "neghip.nrrd"));
+
+// The C form: the same call through vopt_mpi_best_view.
+TEST(InSituC, SameAsTheSingleEngine) {
+  ASSERT_EQ(MpiSize(), 4);
+  ASSERT_OK_AND_ASSIGN(engine::Volume v, engine::ReadVolume(DataPath("hydrogen.nrrd")));
+  ASSERT_OK_AND_ASSIGN(auto boxes, engine::mpi::EvenDecomposition(GridOf(v), 2, 2, 1));
+  const auto& b = boxes[MpiRank()];
+  const std::vector<float> mine = OwnedNodes(v, b);
+  vopt_mpi_config config = vopt_mpi_default_config();
+  config.width = config.height = 32;
+  config.value_bins = 64;
+  config.colour_levels = 8;
+  config.coarse_views = 32;
+  config.plane_views = 8;
+  config.starts = 2;
+  config.max_evals = 36;
+  vopt_mpi_pose pose{};
+  char error[256] = "";
+  const int rc = vopt_mpi_best_view(MPI_COMM_WORLD, mine.data(), {b.x0, b.y0, b.z0, b.nx, b.ny, b.nz},
+                                    {v.nx, v.ny, v.nz, v.sx, v.sy, v.sz}, &config, &pose, error, sizeof error);
+  ASSERT_EQ(rc, 0) << error;
+  const engine::BestViewResult want = SingleEngineBest(v, SmallConfig(32, 32), Search());
+  EXPECT_TRUE(SameBits(want.pose.theta, pose.theta));
+  EXPECT_TRUE(SameBits(want.pose.phi, pose.phi));
+  EXPECT_TRUE(SameBits(want.best.mi.mi_bits, pose.mi_bits));
+  EXPECT_EQ(want.evaluations, pose.evaluations);
+
+  // An error comes back as its code and message on every rank.
+  vopt_mpi_box bad{b.x0, b.y0, b.z0, b.nx + (MpiRank() == 2 ? 1 : 0), b.ny, b.nz};
+  std::vector<float> more(static_cast<size_t>(bad.nx) * bad.ny * bad.nz, 0.0f);
+  const int rc2 = vopt_mpi_best_view(MPI_COMM_WORLD, more.data(), bad, {v.nx, v.ny, v.nz, v.sx, v.sy, v.sz},
+                                     &config, &pose, error, sizeof error);
+  EXPECT_EQ(rc2, static_cast<int>(engine::StatusCode::kInvalidArgument));
+  EXPECT_NE(std::string(error).find("overlap"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace vopt::testing
+
+VOPT_MPI_TEST_MAIN()
