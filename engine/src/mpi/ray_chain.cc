@@ -36,16 +36,20 @@ struct RecordTarget {
   void Add(uint32_t cell, uint64_t n) { records->push_back({cell, n}); }
 };
 
-SparseHistogram Merge(std::vector<std::pair<uint32_t, uint64_t>>* records) {
-  std::sort(records->begin(), records->end());
+// A view's runs summed per cell in a dense scratch of every cell (zero on
+// entry and on return), then listed in ascending cell order: linear in the
+// runs, sorting only the distinct cells.
+SparseHistogram Merge(const std::vector<std::pair<uint32_t, uint64_t>>& records, std::vector<uint64_t>* scratch) {
   SparseHistogram h;
-  for (const auto& [cell, n] : *records) {
-    if (!h.cells.empty() && h.cells.back() == cell) {
-      h.counts.back() += n;
-    } else {
-      h.cells.push_back(cell);
-      h.counts.push_back(n);
-    }
+  for (const auto& [cell, n] : records) {
+    if ((*scratch)[cell] == 0) h.cells.push_back(cell);
+    (*scratch)[cell] += n;
+  }
+  std::sort(h.cells.begin(), h.cells.end());
+  h.counts.reserve(h.cells.size());
+  for (uint32_t cell : h.cells) {
+    h.counts.push_back((*scratch)[cell]);
+    (*scratch)[cell] = 0;
   }
   return h;
 }
@@ -178,7 +182,8 @@ void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::March
   exchange_ms += MsSince(t_wait);
 
   out->hist.resize(nv);
-  for (size_t view = 0; view < nv; ++view) out->hist[view] = Merge(&records[view]);
+  std::vector<uint64_t> scratch(static_cast<size_t>(p.value_bins) * colour_bins, 0);
+  for (size_t view = 0; view < nv; ++view) out->hist[view] = Merge(records[view], &scratch);
   out->stats.march_ms = march_ms;
   out->stats.exchange_ms = exchange_ms;
 }
