@@ -126,7 +126,7 @@ void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::March
   };
 
   size_t expected = 0;  // states this rank waits for
-  std::vector<std::pair<int32_t, kernels::RayOutcome>> ready;
+  std::vector<std::pair<int32_t, kernels::RayOutcome>> ready;  // segments with their incoming state
   for (size_t idx = 0; idx < segments.size(); ++idx) {
     if (!chained || segments[idx].k_begin == 0) {
       ready.push_back({static_cast<int32_t>(idx), zero_state});
@@ -137,10 +137,29 @@ void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::March
   size_t received = 0;
   std::vector<StateMessage> inbox;
   double exchange_ms = 0.0;
+  // Takes one arrived message of states into `ready`.
+  auto take = [&](const MPI_Status& st) {
+    int bytes = 0;
+    MPI_Get_count(&st, MPI_BYTE, &bytes);
+    inbox.resize(static_cast<size_t>(bytes) / sizeof(StateMessage));
+    MPI_Recv(inbox.data(), bytes, MPI_BYTE, st.MPI_SOURCE, tag, comm, MPI_STATUS_IGNORE);
+    for (const StateMessage& m : inbox) ready.push_back({segment_of_ray[m.ray], {m.r, m.g, m.b, m.a, 0u, 0u}});
+    received += inbox.size();
+  };
+  // Segments are marched kChunk at a time and their states sent after each
+  // chunk, so the ranks behind start while this one still marches: a view
+  // seen along a column of p bricks then costs about one brick's march plus
+  // p - 1 chunks, not p bricks' marches one after the other.
+  constexpr size_t kChunk = 2048;
+  size_t head = 0;  // ready[head, end) are still to march
   while (true) {
     const auto t_march = Clock::now();
-    for (const auto& [idx, in] : ready) march(segments[idx], in);
-    ready.clear();
+    const size_t end = std::min(ready.size(), head + kChunk);
+    for (; head < end; ++head) march(segments[ready[head].first], ready[head].second);
+    if (head == ready.size()) {
+      ready.clear();
+      head = 0;
+    }
     march_ms += MsSince(t_march);
     const auto t_exchange = Clock::now();
     for (size_t dest = 0; dest < outbox.size(); ++dest) {
@@ -154,26 +173,23 @@ void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::March
       out->stats.state_messages += 1;
       out->stats.state_bytes += msg.size() * sizeof(StateMessage);
     }
-    if (received == expected) {
+    const bool idle = ready.empty();
+    if (idle && received == expected) {
       exchange_ms += MsSince(t_exchange);
       break;
     }
-    // Wait for one message, then take every other one already here.
-    ++out->stats.rounds;
-    int arrived = 1;
-    while (arrived) {
+    if (idle) {  // nothing to march: wait for one message
+      ++out->stats.rounds;
       MPI_Status st;
       MPI_Probe(MPI_ANY_SOURCE, tag, comm, &st);
-      int bytes = 0;
-      MPI_Get_count(&st, MPI_BYTE, &bytes);
-      inbox.resize(static_cast<size_t>(bytes) / sizeof(StateMessage));
-      MPI_Recv(inbox.data(), bytes, MPI_BYTE, st.MPI_SOURCE, tag, comm, MPI_STATUS_IGNORE);
-      for (const StateMessage& m : inbox) {
-        ready.push_back({segment_of_ray[m.ray], {m.r, m.g, m.b, m.a, 0u, 0u}});
-      }
-      received += inbox.size();
-      if (received == expected) break;
-      MPI_Iprobe(MPI_ANY_SOURCE, tag, comm, &arrived, MPI_STATUS_IGNORE);
+      take(st);
+    }
+    // Then take every message already here.
+    for (int arrived = 1; received < expected;) {
+      MPI_Status st;
+      MPI_Iprobe(MPI_ANY_SOURCE, tag, comm, &arrived, &st);
+      if (!arrived) break;
+      take(st);
     }
     exchange_ms += MsSince(t_exchange);
   }
