@@ -179,4 +179,15 @@ if(VOPT_HAVE_MPI)
   vopt_add_mpi_test(mpi_errors_test mpi/mpi_errors_test.cc RANKS 1 3)
   # The in situ call on data/ split 2 x 2 x 1.
   vopt_add_mpi_test(mpi_in_situ_test mpi/mpi_in_situ_test.cc RANKS 4 LIBS vopt_io)
+  # The MPI example: each rank steps its own box of the bent tube (halo
+  # exchange) and steers in situ; --check compares every pose with the
+  # single engine's on the gathered field.
+  if(TARGET bent_tube_sim_mpi)
+    add_test(NAME bent_tube_sim_mpi_np4
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 4 --oversubscribe ${MPIEXEC_PREFLAGS}
+                     $<TARGET_FILE:bent_tube_sim_mpi> --size 24 --frames 2 --every 6 --width 24 --height 24
+                     --max-evals 12 --check)
+    set_tests_properties(bent_tube_sim_mpi_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
+                         ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_mpi_yield_when_idle=1")
+  endif()
 endif()

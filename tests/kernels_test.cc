@@ -323,29 +323,38 @@ struct RecordingSink {
   void Count(int x, int y) { cells.emplace_back(x, y); }
 };
 
+// March parameters over an nx x ny x nz box of unit spacing: value range
+// [0, hi], density 1, the opacity exponent equal to the step, `levels` value
+// bins and colour levels, ERT off, no skipping.
+kernels::MarchParams UnitSpacingParams(int nx, int ny, int nz, float step, double hi,
+                                       const std::vector<kernels::Rgba>& tf, kernels::ExponentForm form,
+                                       int levels) {
+  kernels::MarchParams p{};
+  p.nx = nx;
+  p.ny = ny;
+  p.nz = nz;
+  p.spacing = {1, 1, 1};
+  p.inv_spacing = {1, 1, 1};
+  p.box_hi = {nx - 1.0f, ny - 1.0f, nz - 1.0f};
+  p.step = step;
+  p.range = kernels::MakeValueScale(0.0, hi);
+  p.tf = tf.data();
+  p.tf_size = static_cast<int>(tf.size());
+  p.density = 1.0f;
+  p.exponent = step;
+  p.exponent_form = form;
+  p.value_bins = p.colour_levels = levels;
+  p.ert = 2.0f;
+  return p;
+}
+
 TEST(March, ConstantColumnByHand) {
   // 3x3x5 nodes (box [0,2]x[0,2]x[0,4]), value 1 everywhere, range [0, 2]
   // so v = 0.5. TF: constant rgba (0.9, 0.3, 0, 0.5) so alpha per step of 0.5
   // is 1 - sqrt(0.5). Colours keep clear of quantisation boundaries.
   std::vector<float> d(3 * 3 * 5, 1.0f);
-  kernels::MarchParams p{};
-  p.nx = 3;
-  p.ny = 3;
-  p.nz = 5;
-  p.spacing = {1, 1, 1};
-  p.inv_spacing = {1, 1, 1};
-  p.box_hi = {2, 2, 4};
-  p.step = 0.5f;
-  p.range = kernels::MakeValueScale(0.0, 2.0);
   std::vector<kernels::Rgba> tf = {{0.9f, 0.3f, 0, 0.5f}, {0.9f, 0.3f, 0, 0.5f}};
-  p.tf = tf.data();
-  p.tf_size = 2;
-  p.density = 1.0f;
-  p.exponent = 0.5f;
-  p.exponent_form = kernels::ExponentForm::kHalf;
-  p.value_bins = 4;
-  p.colour_levels = 4;
-  p.ert = 2.0f;
+  kernels::MarchParams p = UnitSpacingParams(3, 3, 5, 0.5f, 2.0, tf, kernels::ExponentForm::kHalf, 4);
   kernels::TrilinearSampler s{{d.data(), 3, 3, 5}};
   kernels::Ray ray{{1, 1, 10}, {0, 0, -1}};
   RecordingSink sink;
@@ -388,21 +397,8 @@ TEST(March, SegmentChainEqualsTheWholeRay) {
   const int n = 9;
   std::vector<float> d(n * n * n);
   for (size_t i = 0; i < d.size(); ++i) d[i] = static_cast<float>((i * 37) % 101) / 100.0f;
-  kernels::MarchParams p{};
-  p.nx = p.ny = p.nz = n;
-  p.spacing = {1, 1, 1};
-  p.inv_spacing = {1, 1, 1};
-  p.box_hi = {n - 1.0f, n - 1.0f, n - 1.0f};
-  p.step = 0.37f;
-  p.range = kernels::MakeValueScale(0.0, 1.0);
   std::vector<kernels::Rgba> tf = {{0.1f, 0.2f, 0.9f, 0.0f}, {0.8f, 0.6f, 0.1f, 0.3f}, {0.9f, 0.1f, 0.3f, 0.2f}};
-  p.tf = tf.data();
-  p.tf_size = 3;
-  p.density = 1.0f;
-  p.exponent = 0.37f;
-  p.exponent_form = kernels::ExponentForm::kGeneral;
-  p.value_bins = 16;
-  p.colour_levels = 16;
+  kernels::MarchParams p = UnitSpacingParams(n, n, n, 0.37f, 1.0, tf, kernels::ExponentForm::kGeneral, 16);
   kernels::TrilinearSampler s{{d.data(), n, n, n}};
   const kernels::Ray ray{{-3.0f, 2.3f, 1.7f}, kernels::Normalize(Vec3{1.0f, 0.21f, 0.33f})};
   float t0, t1;

@@ -23,13 +23,7 @@ using engine::Pose;
 // A non-cubic, anisotropic field with empty space (23 x 19 x 17 nodes).
 engine::Volume TestVolume() {
   const engine::Volume cube = MakeBlobs(24);
-  engine::Volume v;
-  v.nx = 23;
-  v.ny = 19;
-  v.nz = 17;
-  v.sx = 1.0f;
-  v.sy = 1.25f;
-  v.sz = 0.8f;
+  engine::Volume v{.nx = 23, .ny = 19, .nz = 17, .sx = 1.0f, .sy = 1.25f, .sz = 0.8f};
   for (int k = 0; k < v.nz; ++k)
     for (int j = 0; j < v.ny; ++j)
       for (int i = 0; i < v.nx; ++i) v.data.push_back(cube.data[i + 24 * (j + 24 * k)]);
@@ -92,8 +86,6 @@ void ExpectSameHistogram(const engine::JointHistogram& want, const engine::Joint
                         << got.counts[first] << ")";
   EXPECT_GT(total, 0u) << what << ": an empty histogram proves nothing";
 }
-
-bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 // Every mode, every pose, every decomposition of this rank count.
 void ExpectEqualEverywhere(const engine::Volume& v, engine::NanPolicy policy, const std::vector<Mode>& modes,
@@ -218,17 +210,6 @@ TEST(MpiEquality, RenderedImageEqual) {
       EXPECT_GT(lit, 0u);
     }
   }
-}
-
-engine::OptimiserOptions SmallSearch() {
-  engine::OptimiserOptions o;
-  o.coarse_views = 24;
-  o.plane_views = 8;
-  o.starts = 2;
-  o.max_evals = 30;
-  o.evals_per_start = 12;
-  o.polish_evals = 6;
-  return o;
 }
 
 TEST(MpiEquality, SameBestPose) {

@@ -14,16 +14,9 @@
 namespace vopt::testing {
 namespace {
 
-bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-
-engine::OptimiserOptions Search() {
-  engine::OptimiserOptions o;
-  o.coarse_views = 32;
-  o.plane_views = 8;
-  o.starts = 2;
-  o.max_evals = 36;
-  return o;
-}
+// The search the C form runs: the C config's four optimiser fields set,
+// every other option at its default.
+engine::OptimiserOptions Search() { return {.coarse_views = 32, .plane_views = 8, .starts = 2, .max_evals = 36}; }
 
 engine::BestViewResult SingleEngineBest(const engine::Volume& v, const engine::ViewConfig& c,
                                         const engine::OptimiserOptions& o) {
@@ -64,14 +57,11 @@ TEST(InSituC, SameAsTheSingleEngine) {
   ASSERT_OK_AND_ASSIGN(auto boxes, engine::mpi::EvenDecomposition(GridOf(v), 2, 2, 1));
   const auto& b = boxes[MpiRank()];
   const std::vector<float> mine = OwnedNodes(v, b);
-  vopt_mpi_config config = vopt_mpi_default_config();
-  config.width = config.height = 32;
-  config.value_bins = 64;
-  config.colour_levels = 8;
-  config.coarse_views = 32;
-  config.plane_views = 8;
-  config.starts = 2;
-  config.max_evals = 36;
+  const vopt_mpi_config d = vopt_mpi_default_config();
+  const engine::OptimiserOptions o = Search();
+  const vopt_mpi_config config{.width = 32, .height = 32, .value_bins = 64, .colour_levels = 8,
+                               .step_factor = d.step_factor, .ert = d.ert, .coarse_views = o.coarse_views,
+                               .plane_views = o.plane_views, .starts = o.starts, .max_evals = o.max_evals};
   vopt_mpi_pose pose{};
   char error[256] = "";
   const int rc = vopt_mpi_best_view(MPI_COMM_WORLD, mine.data(), {b.x0, b.y0, b.z0, b.nx, b.ny, b.nz},

@@ -7,12 +7,14 @@
 #include <gtest/gtest.h>
 #include <mpi.h>
 
+#include <cstring>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "vopt/engine/metric.h"
 #include "vopt/engine/mpi.h"
+#include "vopt/engine/optimiser.h"
 #include "vopt/engine/types.h"
 
 namespace vopt::testing {
@@ -42,6 +44,14 @@ inline engine::ViewConfig SmallConfig(int width = 24, int height = 20) {
   auto tf = engine::BuildTransferFunction(engine::DefaultTransferFunctionSpec());
   c.tf = *tf;
   return c;
+}
+
+inline bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// A short search: a small scan, two starts, a small budget.
+inline engine::OptimiserOptions SmallSearch() {
+  return {.coarse_views = 24, .plane_views = 8, .starts = 2, .max_evals = 30, .evals_per_start = 12,
+          .polish_evals = 6};
 }
 
 struct NamedDecomposition {

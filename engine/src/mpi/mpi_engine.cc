@@ -234,18 +234,39 @@ class MpiEngineImpl : public MpiEngine {
     std::vector<kernels::CameraFrame> frames;
     frames.reserve(poses.size());
     for (const Pose& p : poses) frames.push_back(MakeCameraFrame(*v, config.camera, CanonicalPose(p)));
-    detail::ChainOutput out;
-    detail::RunChain(comm_, NextTag(), *v, params, frames, /*keep_final=*/false, &out);
-    const auto t_reduce = Clock::now();
-    counters->assign(2 * poses.size(), 0);
-    for (size_t i = 0; i < poses.size(); ++i) {
-      (*counters)[2 * i] = out.marched[i];
-      (*counters)[2 * i + 1] = out.skipped[i];
+    // Rays are numbered view * pixels + pixel in 32 bits, and each rank
+    // indexes its segments by ray: at most 2^26 rays (256 MiB of index) go
+    // in one exchange, larger batches in several.
+    const size_t pixels = static_cast<size_t>(config.camera.width) * config.camera.height;
+    const size_t per_exchange = std::max<size_t>(1, (size_t{1} << 26) / std::max<size_t>(1, pixels));
+    hist->clear();
+    counters->clear();
+    ExchangeStats total;
+    for (size_t first = 0; first < frames.size(); first += per_exchange) {
+      const size_t count = std::min(per_exchange, frames.size() - first);
+      detail::ChainOutput out;
+      detail::RunChain(comm_, NextTag(), *v, params, std::span(frames).subspan(first, count), /*keep_final=*/false,
+                       &out);
+      const auto t_reduce = Clock::now();
+      std::vector<uint64_t> part(2 * count);
+      for (size_t i = 0; i < count; ++i) {
+        part[2 * i] = out.marched[i];
+        part[2 * i + 1] = out.skipped[i];
+      }
+      detail::AllreduceHistograms(comm_, &out.hist, &part, 2, &out.stats.reduce_bytes);
+      out.stats.reduce_ms = MsSince(t_reduce);
+      for (auto& h : out.hist) hist->push_back(std::move(h));
+      counters->insert(counters->end(), part.begin(), part.end());
+      total.segments += out.stats.segments;
+      total.state_messages += out.stats.state_messages;
+      total.state_bytes += out.stats.state_bytes;
+      total.reduce_bytes += out.stats.reduce_bytes;
+      total.rounds += out.stats.rounds;
+      total.march_ms += out.stats.march_ms;
+      total.exchange_ms += out.stats.exchange_ms;
+      total.reduce_ms += out.stats.reduce_ms;
     }
-    *hist = std::move(out.hist);
-    detail::AllreduceHistograms(comm_, hist, counters, 2, &out.stats.reduce_bytes);
-    out.stats.reduce_ms = MsSince(t_reduce);
-    last_ = out.stats;
+    last_ = total;
     return Status::Ok();
   }
 
