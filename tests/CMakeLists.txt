@@ -160,6 +160,9 @@ endif()
 # and 8 ranks, oversubscribed (CI has 2 cores). As root OpenMPI refuses to
 # start without the two ALLOW_RUN_AS_ROOT variables.
 if(VOPT_HAVE_MPI)
+  # Root in CI containers; ranks yield while they wait (oversubscribed); no
+  # cross-memory attach between ranks (containers often forbid ptrace).
+  set(VOPT_MPI_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_mpi_yield_when_idle=1;OMPI_MCA_btl_vader_single_copy_mechanism=none")
   # vopt_add_mpi_test(NAME SOURCE RANKS n... [LIBS libs...])
   function(vopt_add_mpi_test name source)
     cmake_parse_arguments(T "" "" "RANKS;LIBS" ${ARGN})
@@ -172,7 +175,7 @@ if(VOPT_HAVE_MPI)
                COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} --oversubscribe
                        ${MPIEXEC_PREFLAGS} $<TARGET_FILE:${name}> ${MPIEXEC_POSTFLAGS})
       set_tests_properties(${name}_np${n} PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
-                           ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_mpi_yield_when_idle=1")
+                           ENVIRONMENT "${VOPT_MPI_TEST_ENV}")
     endforeach()
   endfunction()
   vopt_add_mpi_test(mpi_equality_test mpi/mpi_equality_test.cc RANKS 1 2 3 4 8)
@@ -188,6 +191,6 @@ if(VOPT_HAVE_MPI)
                      $<TARGET_FILE:bent_tube_sim_mpi> --size 24 --frames 2 --every 6 --width 24 --height 24
                      --max-evals 12 --check)
     set_tests_properties(bent_tube_sim_mpi_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
-                         ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_mpi_yield_when_idle=1")
+                         ENVIRONMENT "${VOPT_MPI_TEST_ENV}")
   endif()
 endif()

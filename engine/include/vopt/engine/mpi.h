@@ -97,7 +97,11 @@ class MpiEngine : public Engine {
 
 // Upload(volume) is collective: every rank passes the same whole volume and
 // keeps its box of options.decomposition (plus the ghost layer).
-// EvaluateViews, ViewHistogram and Render are collective. The communicator
+// EvaluateViews, ViewHistogram and Render are collective; each holds per
+// rank about 4 bytes per ray of the batch (views x pixels, at most 2^26 rays
+// per exchange: larger batches go in several) plus its segments, and Render
+// 12 bytes per pixel more. EvalControl::cancelled is polled once, before a
+// batch (every rank's answer is agreed); progress is reported at its end. The communicator
 // is duplicated (the caller's traffic never mixes with the engine's) and
 // must outlive the engine. Create is collective too.
 StatusOr<std::unique_ptr<MpiEngine>> CreateMpiEngine(MPI_Comm comm,
