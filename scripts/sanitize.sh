@@ -4,7 +4,7 @@
 #         (-fsanitize=address,undefined,float-cast-overflow
 #         -fno-sanitize-recover=all, -O1 -g), no benchmark programs; runs
 #         the whole ctest suite except labels gpu and slow (see below) (LeakSanitizer too, with
-#         scripts/lsan.supp for system libraries' caches).
+#         scripts/lsan.supp for system libraries' caches; label mpi without it).
 #   tsan  build-tsan/: ThreadSanitizer; runs the server concurrency tests
 #         (service_test, metrics_test) with scripts/tsan.supp (only
 #         uninstrumented system gRPC/abseil/protobuf, each justified there).
@@ -41,7 +41,12 @@ run_asan() {
   # scripts/test.sh: under ASan it ran past 6 minutes on a loaded 2-core machine without
   # finishing, more than the CI budget allows; it runs the kernels the
   # other stress tests run under ASan, only for longer.
-  (cd "$dir" && ctest --output-on-failure -j "$jobs" --timeout 3000 -LE 'gpu|slow')
+  (cd "$dir" && ctest --output-on-failure -j "$jobs" --timeout 3000 -LE 'gpu|slow|mpi')
+  # Label mpi runs without LeakSanitizer: OpenMPI keeps MPI_Init's tables
+  # past MPI_Finalize, some allocated by components it has unloaded (their
+  # stacks read "<unknown module>", so no suppression can name them).
+  (cd "$dir" && ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0" \
+     ctest --output-on-failure --timeout 3000 -L mpi)
   echo "sanitize: asan tests $((SECONDS - t0)) s"
 }
 
