@@ -173,3 +173,42 @@ add_subdirectory(fuzz)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/stress/CMakeLists.txt)
   add_subdirectory(stress)
 endif()
+
+# The MPI engine's suites (label mpi), each run under mpirun with 1, 2, 3, 4
+# and 8 ranks, oversubscribed (CI has 2 cores). As root OpenMPI refuses to
+# start without the two ALLOW_RUN_AS_ROOT variables.
+if(VOPT_HAVE_MPI)
+  # Root in CI containers; ranks yield while they wait (oversubscribed); no
+  # cross-memory attach between ranks (containers often forbid ptrace).
+  set(VOPT_MPI_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_mpi_yield_when_idle=1;OMPI_MCA_btl_vader_single_copy_mechanism=none")
+  # vopt_add_mpi_test(NAME SOURCE RANKS n... [LIBS libs...])
+  function(vopt_add_mpi_test name source)
+    cmake_parse_arguments(T "" "" "RANKS;LIBS" ${ARGN})
+    add_executable(${name} ${source})
+    target_link_libraries(${name} PRIVATE vopt_engine_mpi ${T_LIBS} GTest::gtest Threads::Threads)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${name} PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}")
+    foreach(n IN LISTS T_RANKS)
+      add_test(NAME ${name}_np${n}
+               COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} --oversubscribe
+                       ${MPIEXEC_PREFLAGS} $<TARGET_FILE:${name}> ${MPIEXEC_POSTFLAGS})
+      set_tests_properties(${name}_np${n} PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
+                           ENVIRONMENT "${VOPT_MPI_TEST_ENV}")
+    endforeach()
+  endfunction()
+  vopt_add_mpi_test(mpi_equality_test mpi/mpi_equality_test.cc RANKS 1 2 3 4 8)
+  vopt_add_mpi_test(mpi_errors_test mpi/mpi_errors_test.cc RANKS 1 3)
+  # The in situ call on data/ split 2 x 2 x 1.
+  vopt_add_mpi_test(mpi_in_situ_test mpi/mpi_in_situ_test.cc RANKS 4 LIBS vopt_io)
+  # The MPI example: each rank steps its own box of the bent tube (halo
+  # exchange) and steers in situ; --check compares every pose with the
+  # single engine's on the gathered field.
+  if(TARGET bent_tube_sim_mpi)
+    add_test(NAME bent_tube_sim_mpi_np4
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 4 --oversubscribe ${MPIEXEC_PREFLAGS}
+                     $<TARGET_FILE:bent_tube_sim_mpi> --size 24 --frames 2 --every 6 --width 24 --height 24
+                     --max-evals 12 --check)
+    set_tests_properties(bent_tube_sim_mpi_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
+                         ENVIRONMENT "${VOPT_MPI_TEST_ENV}")
+  endif()
+endif()

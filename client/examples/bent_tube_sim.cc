@@ -27,7 +27,7 @@
 #include <thread>
 #include <vector>
 
-#include "bent_tube_field.h"
+#include "bent_tube.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/io.h"
 #include "vopt/plot/plot.h"

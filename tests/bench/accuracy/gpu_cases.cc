@@ -5,7 +5,7 @@
 #include <random>
 #include <sstream>
 
-#include "bent_tube_field.h"
+#include "bent_tube.h"
 #include "study_util.h"
 #include "test_util.h"
 #include "vopt/engine/io.h"
