@@ -9,6 +9,7 @@ add_library(vopt_server_lib
   src/core_convert.cc
   src/health.cc
   src/held_uploads.cc
+  src/idle_watch.cc
   src/metrics.cc
   src/push_reactor.cc
   src/reflection_v1.cc

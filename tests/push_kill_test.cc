@@ -1,4 +1,5 @@
-// Clients killed mid-push (issue 15, item 4): `vopt push` processes are
+// Broken and stalled pushes (issue 15, item 4). Clients killed mid-push:
+// `vopt push` processes are
 // SIGKILLed while the server holds part of their upload, 100 times. After
 // each kill the staging memory returns to 0, the scene still serves the
 // timestep it had (the last completed push), and over all the kills the
@@ -23,6 +24,7 @@
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"
 #include "vopt/server/server.h"
+#include "service_util.h"
 
 extern char** environ;
 
@@ -151,6 +153,66 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
   // 100 broken 16 MiB uploads: the growth stays under what four of them hold.
   EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss0) + 64.0 * 1048576.0);
   std::filesystem::remove_all(dir);
+}
+
+// A stream that sends its header and one chunk, then nothing (its
+// connection alive): cancelled after push_idle_timeout, its staging freed,
+// the scene's timestep untouched.
+TEST(PushIdleTest, AStalledPushIsCancelledAndItsStagingFreed) {
+  vopt::server::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.engine = vopt::engine::EngineKind::kCpu;
+  so.engine_options.threads = 1;
+  so.resume_hold = std::chrono::milliseconds(0);
+  so.push_idle_timeout = std::chrono::milliseconds(300);
+  auto server = vopt::server::Server::Start(so);
+  ASSERT_TRUE(server.ok()) << server.status().ToString();
+  vopt::client::ClientOptions co;
+  co.address = (*server)->address();
+  co.deadline = 30s;
+  auto c = Client::Connect(co);
+  ASSERT_TRUE(c.ok());
+  vopt::client::SceneSettings s;
+  s.camera.width = s.camera.height = 16;
+  s.auto_search = vopt::core::AutoSearch::kNever;
+  ASSERT_TRUE((*c)->CreateScene("i", s).ok());
+  const auto v = Field(32, 0.0f);
+  ASSERT_TRUE((*c)->PushTimestep("i", 1, v.data.data(), vopt::engine::DataType::kF32, {32, 32, 32}).ok());
+
+  vopt::testing::RawStub raw(co.address);
+  grpc::ClientContext ctx;
+  vopt::v1::PushTimestepResponse resp;
+  auto writer = raw.stub->PushTimestep(&ctx, &resp);
+  vopt::v1::PushTimestepRequest header;
+  *header.mutable_header() = vopt::testing::HeaderFor("i", 2, v);
+  ASSERT_TRUE(writer->Write(header));
+  vopt::v1::PushTimestepRequest chunk;
+  chunk.set_chunk(std::string(reinterpret_cast<const char*>(v.data.data()), v.data.size() * 2));  // half
+  ASSERT_TRUE(writer->Write(chunk));
+  const auto last_write = Clock::now();
+  bool held = false;
+  vopt::client::ServerStats st;
+  for (const auto until = Clock::now() + 5s; Clock::now() < until;) {
+    auto got = (*c)->GetStats();
+    ASSERT_TRUE(got.ok());
+    st = *got;
+    held = held || st.staging_bytes > 0;
+    if (held && st.staging_bytes == 0 && st.pushes_in_progress == 0) break;
+    std::this_thread::sleep_for(5ms);
+  }
+  const double freed_after_s = std::chrono::duration<double>(Clock::now() - last_write).count();
+  EXPECT_TRUE(held) << "the server never counted the stalled push's staging";
+  EXPECT_EQ(st.staging_bytes, 0u);
+  EXPECT_EQ(st.pushes_in_progress, 0);
+  EXPECT_GE(freed_after_s, 0.3);  // not before the idle timeout
+  EXPECT_LT(freed_after_s, 3.0);
+  const grpc::Status end = writer->Finish();
+  EXPECT_EQ(end.error_code(), grpc::StatusCode::CANCELLED) << end.error_message();
+  auto scene = (*c)->GetScene("i");
+  ASSERT_TRUE(scene.ok());
+  EXPECT_EQ(scene->current.step, 1);
+  // The server still takes pushes.
+  EXPECT_TRUE((*c)->PushTimestep("i", 3, v.data.data(), vopt::engine::DataType::kF32, {32, 32, 32}).ok());
 }
 
 }  // namespace

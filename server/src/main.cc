@@ -59,6 +59,8 @@ int main(int argc, char** argv) {
   std::string max_volume_bytes = std::to_string(opt.max_volume_bytes);
   std::string max_resident_bytes = "0";
   int drain_timeout_s = static_cast<int>(opt.drain_timeout.count() / 1000);
+  int push_idle_s = static_cast<int>(opt.push_idle_timeout.count() / 1000);
+  int keepalive_s = static_cast<int>(opt.keepalive_time.count() / 1000);
   int resume_hold_s = static_cast<int>(opt.resume_hold.count() / 1000);
   CLI::App app{"vopt-server: keeps each scene's current timestep resident (on the GPU when there is one) and "
                "answers best-view queries over gRPC (vopt.v1). SIGTERM/SIGINT: health NOT_SERVING, in-flight work "
@@ -105,6 +107,12 @@ int main(int argc, char** argv) {
                  "hold the bytes of a broken push that has an upload_id this long, for the client to resume it "
                  "(0: not held; docs/service.md \"Resumable pushes\")")
       ->check(CLI::Range(0, 86400));
+  app.add_option("--push-idle-timeout-s", push_idle_s,
+                 "cancel a push stream that receives nothing this long (seconds; 0: never)")
+      ->check(CLI::Range(0, 86400));
+  app.add_option("--keepalive-s", keepalive_s,
+                 "ping a connection idle this long and close it when no answer comes within 20 s (seconds; 0: no pings)")
+      ->check(CLI::Range(0, 86400));
   app.add_option("--log-level", log_level, "log level")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   try {
@@ -125,6 +133,8 @@ int main(int argc, char** argv) {
   }
   opt.drain_timeout = std::chrono::seconds(drain_timeout_s);
   opt.resume_hold = std::chrono::seconds(resume_hold_s);
+  opt.push_idle_timeout = std::chrono::seconds(push_idle_s);
+  opt.keepalive_time = std::chrono::seconds(keepalive_s);
   const auto level = spdlog::level::from_str(log_level);
   if (level == spdlog::level::off && log_level != "off") return Fail("--log-level value '" + vopt::engine::Printable(log_level) + "' unknown");
   spdlog::set_level(level);

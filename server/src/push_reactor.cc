@@ -22,12 +22,14 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   // caller: the ACL's entry for the caller's token (null: no ACL).
   PushReactor(ServiceImpl* svc, grpc::CallbackServerContext* ctx, pb::PushTimestepResponse* resp,
               const Acl::Caller* caller)
-      : svc_(svc), ctx_(ctx), resp_(resp), caller_(caller), t0_(Clock::now()) {
+      : svc_(svc), ctx_(ctx), resp_(resp), caller_(caller), t0_(Clock::now()),
+        idle_id_(svc_->push_idle_.Watch(ctx)) {
     ++svc_->in_flight_;
     StartRead(&req_);
   }
 
   void OnReadDone(bool ok) override {
+    svc_->push_idle_.Touch(idle_id_);
     if (!ok) {
       End();
       return;
@@ -45,6 +47,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   }
 
   void OnDone() override {
+    svc_->push_idle_.Forget(idle_id_);
     staged_.reset();
     --svc_->in_flight_;
     delete this;
@@ -111,6 +114,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   }
 
   void End() {
+    svc_->push_idle_.Forget(idle_id_);  // nothing more to read: landing is not idleness
     if (!staged_) return Fail(engine::InvalidArgument("PushTimestep stream ended before its header"));
     if (ctx_->IsCancelled()) {
       const bool resumable = !staged_->header().upload_id().empty() && staged_->received() < staged_->total();
@@ -166,6 +170,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   pb::PushTimestepResponse* resp_;
   const Acl::Caller* caller_;  // the ACL's; lives as long as the server
   Clock::time_point t0_;
+  const uint64_t idle_id_;  // in svc_->push_idle_ while the stream reads
   pb::PushTimestepRequest req_;
   std::unique_ptr<StagedPush> staged_;
   uint64_t resumed_offset_ = 0;

@@ -85,6 +85,12 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   // gRPC sets SO_REUSEPORT by default: a second server on the same port
   // would start and take half the new connections. Off, the bind fails.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+  if (options.keepalive_time.count() > 0) {
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, static_cast<int>(options.keepalive_time.count()));
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, static_cast<int>(options.keepalive_timeout.count()));
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+    builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
+  }
   builder.RegisterService(server->service_.get());
   server->health_ = std::make_unique<HealthService>(health_needs_token ? gate : Gate{}, kServiceName);
   builder.RegisterService(server->health_.get());

@@ -170,7 +170,8 @@ void LatencyRecorder::Fill(pb::LatencyStats* out) const {
 // ------------------------------------------------------------ lifecycle
 
 ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate)
-    : options_(options), gate_(std::move(gate)), held_(options.resume_hold, options.max_held_uploads) {
+    : options_(options), gate_(std::move(gate)), held_(options.resume_hold, options.max_held_uploads),
+      push_idle_(options.push_idle_timeout) {
   staging_limits_.max_volume_bytes = options.max_volume_bytes;
   staging_limits_.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
 }

@@ -14,6 +14,7 @@
 
 #include "auth.h"
 #include "held_uploads.h"
+#include "idle_watch.h"
 #include "metrics.h"
 #include "streams.h"
 #include "volume_store.h"
@@ -110,6 +111,7 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   StagingLimits staging_limits_;
   StagingAccount staging_;
   HeldUploads held_;  // after staging_: a held push gives its share back as it goes
+  IdleWatch push_idle_;
   std::atomic<bool> ready_{false}, draining_{false};
   std::atomic<int> in_flight_{0};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();

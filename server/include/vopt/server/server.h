@@ -42,6 +42,14 @@ struct ServerOptions {
   // max_held_uploads at once (the oldest goes). 0: not held.
   std::chrono::milliseconds resume_hold{60000};
   size_t max_held_uploads = 16;
+  // A push stream that receives nothing for this long is cancelled (its
+  // bytes dropped, or held for a resume); 0: never. Dead connections are
+  // found by HTTP/2 keepalive: a ping after keepalive_time without traffic,
+  // the connection closed when no answer comes within keepalive_timeout
+  // (keepalive_time 0: no pings).
+  std::chrono::milliseconds push_idle_timeout{30000};
+  std::chrono::milliseconds keepalive_time{60000};
+  std::chrono::milliseconds keepalive_timeout{20000};
   // Queries waiting or running at once; beyond it RESOURCE_EXHAUSTED.
   int max_concurrent_queries = 16;
   // Non-empty: every call needs `authorization: Bearer <auth_token>`.
