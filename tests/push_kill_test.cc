@@ -64,21 +64,37 @@ vopt::engine::Volume Field(int n, float shift) {
   return v;
 }
 
-TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
-  vopt::server::ServerOptions so;
-  so.listen = "127.0.0.1:0";
-  so.engine = vopt::engine::EngineKind::kCpu;
-  so.engine_options.threads = 1;
-  // A killed push is dropped, not held for a resume (a held one keeps its
-  // staging for resume_hold: docs/service.md "Resumable pushes").
-  so.resume_hold = std::chrono::milliseconds(0);
-  auto server = vopt::server::Server::Start(so);
-  ASSERT_TRUE(server.ok()) << server.status().ToString();
+// A loopback server on the CPU engine whose broken pushes are dropped, not
+// held for a resume (a held one keeps its staging for resume_hold:
+// docs/service.md "Resumable pushes"), and a client of it.
+struct Loopback {
+  std::unique_ptr<vopt::server::Server> server;
   vopt::client::ClientOptions co;
-  co.address = (*server)->address();
-  co.deadline = 30s;
-  auto c = Client::Connect(co);
-  ASSERT_TRUE(c.ok());
+  std::unique_ptr<Client> client;
+  explicit Loopback(std::chrono::milliseconds push_idle = std::chrono::milliseconds(30000)) {
+    vopt::server::ServerOptions so;
+    so.listen = "127.0.0.1:0";
+    so.engine = vopt::engine::EngineKind::kCpu;
+    so.engine_options.threads = 1;
+    so.resume_hold = std::chrono::milliseconds(0);
+    so.push_idle_timeout = push_idle;
+    auto s = vopt::server::Server::Start(so);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    if (!s.ok()) return;
+    server = std::move(s).value();
+    co.address = server->address();
+    co.deadline = 30s;
+    auto c = Client::Connect(co);
+    EXPECT_TRUE(c.ok());
+    if (c.ok()) client = std::move(c).value();
+  }
+};
+
+TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
+  Loopback lo;
+  ASSERT_TRUE(lo.client);
+  Client* c = lo.client.get();
+  const vopt::client::ClientOptions& co = lo.co;
 
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("vopt-kill-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
@@ -89,15 +105,16 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
   vopt::client::SceneSettings s;
   s.camera.width = s.camera.height = 16;
   s.auto_search = vopt::core::AutoSearch::kNever;
-  ASSERT_TRUE((*c)->CreateScene("k", s).ok());
+  ASSERT_TRUE(c->CreateScene("k", s).ok());
   const auto first = Field(n, 0.0f);
-  ASSERT_TRUE((*c)->PushTimestep("k", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
-  auto before = (*c)->EvaluateView("k", {0.4, 0.3});
+  ASSERT_TRUE(c->PushTimestep("k", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+  auto before = c->EvaluateView("k", {0.4, 0.3});
   ASSERT_TRUE(before.ok());
 
   const uint64_t rss0 = RssBytes();
   std::mt19937 rng(7);
   int killed_mid_push = 0, attempts = 0;
+  uint64_t rss_half = 0;  // after 50 kills
   while (killed_mid_push < 100 && attempts < 400) {
     ++attempts;
     const pid_t pid = Spawn({VOPT_CLI_PATH, "push", big, "--server", co.address, "--scene", "k", "--timestep",
@@ -108,7 +125,7 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
     bool caught = false;
     const auto give_up = Clock::now() + 10s;
     while (Clock::now() < give_up) {
-      auto st = (*c)->GetStats();
+      auto st = c->GetStats();
       ASSERT_TRUE(st.ok());
       if (st->staging_bytes > 0) {
         std::this_thread::sleep_for(std::chrono::microseconds(rng() % 3000));
@@ -127,7 +144,7 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
     vopt::client::ServerStats st;
     const auto until = Clock::now() + 10s;
     do {
-      auto got = (*c)->GetStats();
+      auto got = c->GetStats();
       ASSERT_TRUE(got.ok());
       st = *got;
       if (st.staging_bytes == 0 && st.pushes_in_progress == 0) break;
@@ -135,23 +152,27 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
     } while (Clock::now() < until);
     ASSERT_EQ(st.staging_bytes, 0u) << "after attempt " << attempts;
     ASSERT_EQ(st.pushes_in_progress, 0) << "after attempt " << attempts;
-    auto scene = (*c)->GetScene("k");
+    auto scene = c->GetScene("k");
     ASSERT_TRUE(scene.ok());
-    if (caught && was_killed && scene->current.step == 1) ++killed_mid_push;
+    if (caught && was_killed && scene->current.step == 1 && ++killed_mid_push == 50) rss_half = RssBytes();
     if (scene->current.step != 1) {
       // The push completed before the kill: put the first timestep back.
-      ASSERT_TRUE((*c)->PushTimestep("k", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+      ASSERT_TRUE(c->PushTimestep("k", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
     }
   }
   EXPECT_EQ(killed_mid_push, 100) << "in " << attempts << " attempts";
-  auto after = (*c)->EvaluateView("k", {0.4, 0.3});
+  auto after = c->EvaluateView("k", {0.4, 0.3});
   ASSERT_TRUE(after.ok());
   EXPECT_EQ(after->mi.mi_bits, before->mi.mi_bits);  // the same timestep, whole
   const uint64_t rss1 = RssBytes();
-  std::printf("push kills: %d mid-push in %d attempts; RSS %.1f -> %.1f MiB\n", killed_mid_push, attempts,
-              rss0 / 1048576.0, rss1 / 1048576.0);
-  // 100 broken 16 MiB uploads: the growth stays under what four of them hold.
-  EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss0) + 64.0 * 1048576.0);
+  std::printf("push kills: %d mid-push in %d attempts; RSS %.1f -> %.1f (50 kills) -> %.1f MiB\n", killed_mid_push,
+              attempts, rss0 / 1048576.0, rss_half / 1048576.0, rss1 / 1048576.0);
+  // 100 broken 16 MiB uploads (1.6 GB): the allocator keeps some freed
+  // staging blocks, but the growth levels off: under eight uploads' worth in
+  // all, and under two uploads' worth over the second 50 kills.
+  const double MiB = 1048576.0;
+  EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss0) + 128.0 * MiB);
+  EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss_half) + 32.0 * MiB);
   std::filesystem::remove_all(dir);
 }
 
@@ -159,25 +180,16 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
 // connection alive): cancelled after push_idle_timeout, its staging freed,
 // the scene's timestep untouched.
 TEST(PushIdleTest, AStalledPushIsCancelledAndItsStagingFreed) {
-  vopt::server::ServerOptions so;
-  so.listen = "127.0.0.1:0";
-  so.engine = vopt::engine::EngineKind::kCpu;
-  so.engine_options.threads = 1;
-  so.resume_hold = std::chrono::milliseconds(0);
-  so.push_idle_timeout = std::chrono::milliseconds(300);
-  auto server = vopt::server::Server::Start(so);
-  ASSERT_TRUE(server.ok()) << server.status().ToString();
-  vopt::client::ClientOptions co;
-  co.address = (*server)->address();
-  co.deadline = 30s;
-  auto c = Client::Connect(co);
-  ASSERT_TRUE(c.ok());
+  Loopback lo(std::chrono::milliseconds(300));
+  ASSERT_TRUE(lo.client);
+  Client* c = lo.client.get();
+  const vopt::client::ClientOptions& co = lo.co;
   vopt::client::SceneSettings s;
   s.camera.width = s.camera.height = 16;
   s.auto_search = vopt::core::AutoSearch::kNever;
-  ASSERT_TRUE((*c)->CreateScene("i", s).ok());
+  ASSERT_TRUE(c->CreateScene("i", s).ok());
   const auto v = Field(32, 0.0f);
-  ASSERT_TRUE((*c)->PushTimestep("i", 1, v.data.data(), vopt::engine::DataType::kF32, {32, 32, 32}).ok());
+  ASSERT_TRUE(c->PushTimestep("i", 1, v.data.data(), vopt::engine::DataType::kF32, {32, 32, 32}).ok());
 
   vopt::testing::RawStub raw(co.address);
   grpc::ClientContext ctx;
@@ -193,7 +205,7 @@ TEST(PushIdleTest, AStalledPushIsCancelledAndItsStagingFreed) {
   bool held = false;
   vopt::client::ServerStats st;
   for (const auto until = Clock::now() + 5s; Clock::now() < until;) {
-    auto got = (*c)->GetStats();
+    auto got = c->GetStats();
     ASSERT_TRUE(got.ok());
     st = *got;
     held = held || st.staging_bytes > 0;
@@ -208,11 +220,11 @@ TEST(PushIdleTest, AStalledPushIsCancelledAndItsStagingFreed) {
   EXPECT_LT(freed_after_s, 3.0);
   const grpc::Status end = writer->Finish();
   EXPECT_EQ(end.error_code(), grpc::StatusCode::CANCELLED) << end.error_message();
-  auto scene = (*c)->GetScene("i");
+  auto scene = c->GetScene("i");
   ASSERT_TRUE(scene.ok());
   EXPECT_EQ(scene->current.step, 1);
   // The server still takes pushes.
-  EXPECT_TRUE((*c)->PushTimestep("i", 3, v.data.data(), vopt::engine::DataType::kF32, {32, 32, 32}).ok());
+  EXPECT_TRUE(c->PushTimestep("i", 3, v.data.data(), vopt::engine::DataType::kF32, {32, 32, 32}).ok());
 }
 
 }  // namespace
