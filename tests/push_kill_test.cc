@@ -170,8 +170,12 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
   // 100 broken 16 MiB uploads (1.6 GB): the allocator keeps some freed
   // staging blocks, but the growth levels off: under eight uploads' worth in
   // all, and under two uploads' worth over the second 50 kills.
+  // Under AddressSanitizer the quarantine keeps up to 256 MiB of freed
+  // memory on purpose: only the levelling off is checked there.
   const double MiB = 1048576.0;
+#ifndef __SANITIZE_ADDRESS__
   EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss0) + 128.0 * MiB);
+#endif
   EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss_half) + 32.0 * MiB);
   std::filesystem::remove_all(dir);
 }
