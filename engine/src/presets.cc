@@ -1,6 +1,5 @@
 #include "vopt/engine/presets.h"
 
-#include "vopt/engine/engine.h"
 #include "vopt/engine/number_text.h"
 
 namespace vopt::engine {
@@ -52,10 +51,11 @@ std::vector<Preset> MakePresets() {
 
 }  // namespace
 
-OptimiserOptions DefaultSearch(EngineKind kind) {
-  OptimiserOptions o;
-  if (kind != EngineKind::kCuda) return o;
-  return o;
+OptimiserOptions DefaultSearch(EngineKind) {
+  // Every engine's is OptimiserOptions' (the CPU study's) until the GPU
+  // study (accuracy_study --cases issue12) has run on the device and chosen
+  // the CUDA engine's; the layers above already take it from here.
+  return OptimiserOptions{};
 }
 
 const std::vector<Preset>& Presets() {

@@ -41,9 +41,9 @@ enum class EngineKind;  // vopt/engine/engine.h
 
 // The default search of an engine, chosen from the accuracy study
 // (docs/accuracy/README.md): OptimiserOptions' initialisers are the CPU
-// engine's (and kAuto's); the CUDA engine's, where a view in a batch costs
-// far less than a launch, differ. Every layer that fills unset search
-// options takes them from here.
+// engine's (and kAuto's). The CUDA engine's, where a view in a batch costs
+// far less than a launch, is the same until the GPU study chooses its own.
+// Every layer that fills unset search options takes them from here.
 OptimiserOptions DefaultSearch(EngineKind kind);
 
 // fast, balanced, accurate (in that order).
