@@ -75,6 +75,14 @@ TEST_F(FormatsTest, VtiRefusals) {
     StatusCode code;
     std::string keyword;
   };
+  // ascii.vti with its WholeExtent and Piece Extent replaced.
+  const auto WithExtent = [&](const std::string& name, const std::string& extent) {
+    std::string b = vopt::testing::ReadFileBytes(FormatsFile("ascii.vti"));
+    for (size_t at; (at = b.find("\"0 7 0 5 0 4\"")) != std::string::npos;) {
+      b.replace(at, 13, "\"" + extent + "\"");
+    }
+    return Write(name, b);
+  };
   const std::string raw = vopt::testing::ReadFileBytes(FormatsFile("zlib_appended.vti"));
   const size_t data = raw.find("_", raw.find("<AppendedData"));
   ASSERT_NE(data, std::string::npos);
@@ -106,6 +114,11 @@ TEST_F(FormatsTest, VtiRefusals) {
          return b;
        }()),
        StatusCode::kDataLoss, "zlib"},
+      // An extent beyond int's range (found by fuzz_vti: the double to int64
+      // conversion was undefined), and one past int's range.
+      {WithExtent("big.vti", "0 7 0 5 77777777777777777777777777 4"), StatusCode::kInvalidArgument,
+       "WholeExtent invalid on axis z ("},
+      {WithExtent("int.vti", "0 7 0 5 0 3e9"), StatusCode::kInvalidArgument, "within int's range"},
       {Edited("binary.vti", "format=\"binary\"", "format=\"hex\""),
        StatusCode::kInvalidArgument, "format \"hex\" not supported (ascii, binary, appended)"},
   };

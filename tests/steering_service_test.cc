@@ -93,8 +93,10 @@ TEST(SteeringServiceTest, IdenticalPushIsKeptAndWatchersGetTheMove) {
     got.push_back(p);
   });
   std::this_thread::sleep_for(100ms);  // the watch is open before the push
+  // A hang guard, not a timing: 120 s (under ThreadSanitizer on a loaded
+  // 2-core machine one warm search took over 30 s).
   auto wait_for = [&](size_t n) {
-    for (int i = 0; i < 3000; ++i) {
+    for (int i = 0; i < 12000; ++i) {
       {
         std::lock_guard<std::mutex> lock(mu);
         if (got.size() >= n) return true;

@@ -578,6 +578,12 @@ TEST_F(TfIoTest, TrailingCommasAndCommentsOnlyOutsideStrings) {
     ASSERT_FALSE(tf.ok());
     EXPECT_CONTAINS(tf.status().message(), "bad.json: malformed json");
   }
+  // The parser's message quotes what it read: escaped (found by fuzz_tf: an
+  // ill-formed UTF-8 key).
+  tf = LoadTransferFunctionJson("{\"SKp'''\xe7\x7fx", "utf8.json");
+  ASSERT_FALSE(tf.ok());
+  EXPECT_CONTAINS(tf.status().message(), "utf8.json: malformed json");
+  EXPECT_CONTAINS(tf.status().message(), "\\xe7\\x7f");
   tf = LoadTransferFunctionJson("[\n  {\"Name\": \"x\",\n   \"RGBPoints\": [0, 0, 0, 0,],\n  },\n  {\"Name\": oops}\n]",
                                 "lines.json");
   ASSERT_FALSE(tf.ok());

@@ -120,6 +120,16 @@ using tf_json::Number;
 constexpr int kMinTableSize = 2;
 constexpr int kMaxTableSize = 65536;
 
+// The relaxed JSON of a transfer-function file parsed, or INVALID_ARGUMENT
+// quoting the parser's message (which quotes the input: escaped).
+StatusOr<json> ParseTfJson(const std::string& text, const std::string& name) {
+  try {
+    return json::parse(tf_json::RelaxedJsonToStrict(text));
+  } catch (const json::exception& e) {
+    return InvalidArgument(name + ": malformed json: " + Printable(e.what(), 400));
+  }
+}
+
 std::string TypeOf(const json& j) { return j.type_name(); }
 
 // {"table_size": 256, "density": 1.0, "points": [{"x": 0, "rgba": [..]}]}
@@ -209,12 +219,7 @@ StatusOr<TransferFunctionSpec> ParseProjectFormat(const json& root, const std::s
 StatusOr<LoadedTransferFunction> LoadTransferFunctionJson(const std::string& text,
                                                           const std::string& source_name,
                                                           const std::string& preset_name) {
-  json root;
-  try {
-    root = json::parse(tf_json::RelaxedJsonToStrict(text));
-  } catch (const json::exception& e) {
-    return InvalidArgument(source_name + ": malformed json: " + e.what());
-  }
+  VOPT_ASSIGN_OR_RETURN(const json root, ParseTfJson(text, source_name));
   if (root.is_array()) return paraview::LoadPreset(root, source_name, preset_name);
   if (!root.is_object()) {
     return InvalidArgument(source_name + ": top level is " + TypeOf(root) +
@@ -278,12 +283,7 @@ StatusOr<TransferFunctionSpec> ReadTransferFunction(const std::string& path,
 
 StatusOr<std::vector<std::string>> ListTransferFunctionPresets(const std::string& path) {
   VOPT_ASSIGN_OR_RETURN(const std::string text, ReadTfFile(path));
-  json root;
-  try {
-    root = json::parse(tf_json::RelaxedJsonToStrict(text));
-  } catch (const json::exception& e) {
-    return InvalidArgument(path + ": malformed json: " + e.what());
-  }
+  VOPT_ASSIGN_OR_RETURN(const json root, ParseTfJson(text, path));
   if (root.is_array() || (root.is_object() && paraview::LooksLikePreset(root))) {
     return paraview::PresetNames(root);
   }

@@ -4,6 +4,7 @@
 // either byte order. A small tokenizer reads the elements' attributes: no
 // XML library.
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <string>
 #include <string_view>
@@ -324,10 +325,17 @@ StatusOr<Volume> ReadVti(const std::string& path, const VolumeReadOptions& optio
   int64_t lo[3];
   for (int a = 0; a < 3; ++a) {
     const double e0 = extent[2 * a], e1 = extent[2 * a + 1];
-    if (e0 != static_cast<double>(static_cast<int64_t>(e0)) ||
-        e1 != static_cast<double>(static_cast<int64_t>(e1)) || e1 < e0) {
-      return InvalidArgument(path + ": ImageData WholeExtent invalid: expected integers x0 x1 y0 "
-                             "y1 z0 z1 with each end >= its start");
+    // VTK's extents are ints: a value outside int's range (or not finite) is
+    // refused before any conversion.
+    constexpr double kExtentLimit = 2147483647.0;
+    const auto is_int = [](double e) {
+      return std::fabs(e) <= kExtentLimit && e == std::trunc(e);
+    };
+    if (!is_int(e0) || !is_int(e1) || e1 < e0) {
+      return InvalidArgument(path + ": ImageData WholeExtent invalid on axis " + "xyz"[a] + " (" +
+                             NumberText(e0) + " " + NumberText(e1) +
+                             "): expected integers x0 x1 y0 y1 z0 z1 within int's range, each end "
+                             ">= its start");
     }
     lo[a] = static_cast<int64_t>(e0);
     dims[a] = static_cast<uint64_t>(static_cast<int64_t>(e1) - lo[a]) + 1;
