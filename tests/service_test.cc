@@ -28,6 +28,7 @@
 #include "vopt/v1/view_optimiser.grpc.pb.h"
 #include "vopt/wire/convert.h"
 #include "vopt/engine/crc32c.h"
+#include "service_fixtures.h"
 #include "service_util.h"
 
 namespace {
@@ -47,71 +48,13 @@ using vopt::server::Server;
 using vopt::server::ServerOptions;
 namespace pb = vopt::v1;
 
-// A blob with a ring around it: MI depends on the view.
-Volume TestVolume(int n, float shift = 0.0f) {
-  Volume v;
-  v.nx = n;
-  v.ny = n - 2;
-  v.nz = n + 2;
-  v.data.resize(v.voxel_count());
-  for (int k = 0; k < v.nz; ++k) {
-    for (int j = 0; j < v.ny; ++j) {
-      for (int i = 0; i < v.nx; ++i) {
-        const float x = (i - 0.5f * v.nx) / v.nx - shift, y = (j - 0.5f * v.ny) / v.ny, z = (k - 0.5f * v.nz) / v.nz;
-        const float blob = std::exp(-20.0f * (x * x + 2 * y * y + 0.5f * z * z));
-        const float ring = std::exp(-200.0f * std::pow(std::sqrt(x * x + z * z) - 0.35f, 2.0f) - 30.0f * y * y);
-        v.data[i + v.nx * (j + v.ny * static_cast<size_t>(k))] = blob + 0.6f * ring + 0.1f * x;
-      }
-    }
-  }
-  return v;
-}
-
-SceneSettings SmallScene() {
-  SceneSettings s;
-  s.camera.width = 32;
-  s.camera.height = 32;
-  s.metric.value_bins = 64;
-  s.optimiser.max_evals = 16;  // after the 8-view scan: 24 in all
-  s.optimiser.coarse_views = 8;
-  s.optimiser.plane_views = 0;  // a small search: none of issue 12's additions
-  s.optimiser.starts = 1;
-  s.optimiser.evals_per_start = 0;
-  s.optimiser.prune_rounds = 0;
-  s.optimiser.polish_evals = 0;
-  return s;
-}
-
-ServerOptions LoopbackOptions() {
-  ServerOptions o;
-  o.listen = "127.0.0.1:0";
-  o.engine = vopt::engine::EngineKind::kCpu;
-  o.engine_options.threads = 2;
-  return o;
-}
-
-std::unique_ptr<Server> StartServer(const ServerOptions& o = LoopbackOptions()) {
-  auto s = Server::Start(o);
-  EXPECT_TRUE(s.ok()) << s.status().ToString();
-  return s.ok() ? std::move(s).value() : nullptr;
-}
-
-std::unique_ptr<Client> Connect(const Server& s, const std::string& token = "") {
-  ClientOptions o;
-  o.address = s.address();
-  o.token = token;
-  o.deadline = 30s;
-  auto c = Client::Connect(o);
-  EXPECT_TRUE(c.ok()) << c.status().ToString();
-  return std::move(c).value();
-}
-
-vopt::client::Dims DimsOf(const Volume& v) { return {v.nx, v.ny, v.nz}; }
-
-void Push(Client& c, const std::string& scene, int64_t step, const Volume& v) {
-  auto r = c.PushTimestep(scene, step, v.data.data(), DataType::kF32, DimsOf(v));
-  ASSERT_TRUE(r.ok()) << r.status().ToString();
-}
+using vopt::testing::Connect;
+using vopt::testing::DimsOf;
+using vopt::testing::LoopbackOptions;
+using vopt::testing::Push;
+using vopt::testing::SmallScene;
+using vopt::testing::StartServer;
+using vopt::testing::TestVolume;
 
 // A raw stub for what the client library would never send.
 TEST(ServiceTest, EveryRpc) {
@@ -1625,65 +1568,4 @@ TEST(ServiceTest, F64BeyondFloatRangeIsNamed) {
   std::vector<double> d(v.data.begin(), v.data.end());
   d[0] = 3.0e38;
   EXPECT_TRUE(c->PushTimestep("f64", 2, d.data(), DataType::kF64, DimsOf(v)).ok());
-}
-
-// Review finding 6: calls arriving during a drain got CANCELLED where
-// docs/service.md promises UNAVAILABLE. NOT FIXED, disabled: it fails (about
-// one CANCELLED per busy client). Calls the service sees during the drain
-// are refused UNAVAILABLE by Admit; the CANCELLED ones never reach it: at
-// grpc::Server::Shutdown gRPC core kills the calls still waiting for a
-// callback request (KillPendingWork) and those arriving before its GOAWAY
-// lands, with RST_STREAM(CANCEL). See docs/reliability.md.
-TEST(ServiceTest, DISABLED_CallsDuringDrainAreUnavailable) {
-  auto server = StartServer();
-  auto c = Connect(*server);
-  SceneSettings s = SmallScene();
-  s.auto_search = vopt::core::AutoSearch::kNever;
-  s.camera.width = s.camera.height = 64;
-  ASSERT_TRUE(c->CreateScene("dr", s).ok());
-  Push(*c, "dr", 1, TestVolume(24));
-  vopt::client::BestViewRequest slow;
-  slow.options.max_evals = 112;
-  slow.options.tol_deg = 1e-6;
-  std::atomic<bool> finished{false};
-  std::thread query([&] {
-    (void)c->BestView("dr", slow);
-    finished = true;
-  });
-  for (int i = 0; i < 200; ++i) {
-    auto st = c->GetStats();
-    if (st.ok() && st->queue_depth > 0) break;
-    std::this_thread::sleep_for(5ms);
-  }
-  std::atomic<bool> drained{false};
-  std::thread drain([&] {
-    server->Drain();
-    drained = true;
-  });
-  std::map<StatusCode, int> codes;
-  std::mutex mu;
-  std::vector<std::thread> callers;
-  for (int t = 0; t < 4; ++t) {
-    callers.emplace_back([&] {
-      auto cc = Connect(*server);
-      while (!drained) {
-        auto r = cc->EvaluateView("dr", {0, 0});
-        std::lock_guard<std::mutex> lock(mu);
-        ++codes[r.status().code()];
-        if (r.status().code() == StatusCode::kCancelled) ADD_FAILURE() << r.status().ToString();
-      }
-      for (int i = 0; i < 5; ++i) {  // after the drain: refused, never CANCELLED
-        auto r = cc->EvaluateView("dr", {0, 0});
-        std::lock_guard<std::mutex> lock(mu);
-        ++codes[r.status().code()];
-        if (r.status().code() == StatusCode::kCancelled) ADD_FAILURE() << r.status().ToString();
-      }
-    });
-  }
-  query.join();
-  drain.join();
-  for (auto& t : callers) t.join();
-  EXPECT_GT(codes[StatusCode::kUnavailable], 0);
-  EXPECT_EQ(codes[StatusCode::kCancelled], 0);
-  for (auto& [code, n] : codes) std::printf("code %d: %d calls\n", static_cast<int>(code), n);
 }

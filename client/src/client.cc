@@ -303,7 +303,7 @@ StatusOr<BestViewResult> Client::BestView(const std::string& scene, const BestVi
   BestViewResult out;
   if (!request.progress) {
     pb::BestViewResponse resp;
-    VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->BestView(&ctx, req, &resp), "BestView " + scene));
+    VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->BestView(&ctx, req, &resp), "BestView " + scene, ctx));
     out = FromProto(resp);
   } else {
     auto reader = impl_->stub->BestViewStream(&ctx, req);
@@ -319,7 +319,7 @@ StatusOr<BestViewResult> Client::BestView(const std::string& scene, const BestVi
         have = true;
       }
     }
-    VOPT_RETURN_IF_ERROR(FromGrpc(reader->Finish(), "BestView " + scene));
+    VOPT_RETURN_IF_ERROR(FromGrpc(reader->Finish(), "BestView " + scene, ctx));
     if (!have) return engine::Internal("BestView " + scene + ": stream ended without a result");
   }
   out.info.elapsed_ms = MsSince(t0);
@@ -341,7 +341,7 @@ StatusOr<MapResult> Client::MapViews(const std::string& scene, const ViewSet& se
   impl_->Prepare(&ctx, impl_->options.deadline);
   pb::MapViewsResponse resp;
   if (!progress) {
-    VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->MapViews(&ctx, req, &resp), "MapViews " + scene));
+    VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->MapViews(&ctx, req, &resp), "MapViews " + scene, ctx));
   } else {
     auto reader = impl_->stub->MapViewsStream(&ctx, req);
     pb::MapViewsEvent e;
@@ -354,7 +354,7 @@ StatusOr<MapResult> Client::MapViews(const std::string& scene, const ViewSet& se
         have = true;
       }
     }
-    VOPT_RETURN_IF_ERROR(FromGrpc(reader->Finish(), "MapViews " + scene));
+    VOPT_RETURN_IF_ERROR(FromGrpc(reader->Finish(), "MapViews " + scene, ctx));
     if (!have) return engine::Internal("MapViews " + scene + ": stream ended without a result");
   }
   MapResult out;
@@ -428,7 +428,7 @@ Status Client::CheckHealth(const std::string& service) {
   grpc::health::v1::HealthCheckResponse resp;
   grpc::ClientContext ctx;
   impl_->Prepare(&ctx, std::chrono::milliseconds(5000));
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->health->Check(&ctx, req, &resp), "health check"));
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->health->Check(&ctx, req, &resp), "health check", ctx));
   if (resp.status() != grpc::health::v1::HealthCheckResponse::SERVING) {
     return engine::Unavailable("health check: " +
                                grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status()));
@@ -462,7 +462,7 @@ Status Client::WatchBestView(const std::string& scene, const std::function<bool(
       break;
     }
   }
-  Status s = FromGrpc(reader->Finish(), "WatchBestView " + scene);
+  Status s = FromGrpc(reader->Finish(), "WatchBestView " + scene, ctx);
   if (cancelled) return Status::Ok();
   return s;
 }
@@ -490,7 +490,7 @@ std::unique_ptr<Watch> Client::StartWatch(const std::string& scene, std::functio
     grpc::Status s = reader->Finish();
     std::lock_guard<std::mutex> lock(state->mu);
     state->ctx = nullptr;
-    state->final = state->stop ? Status::Ok() : FromGrpc(s, "WatchBestView " + scene);
+    state->final = state->stop ? Status::Ok() : FromGrpc(s, "WatchBestView " + scene, ctx);
   });
   return w;
 }

@@ -36,7 +36,7 @@ StatusOr<UploadOffset> Client::GetUploadOffset(const std::string& scene, const s
   // gone answers UNAVAILABLE after kOffsetWait (or the call deadline if shorter).
   impl_->Prepare(&ctx, std::min(impl_->options.deadline, kOffsetWait));
   ctx.set_wait_for_ready(true);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetUploadOffset(&ctx, req, &resp), "GetUploadOffset " + scene));
+  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetUploadOffset(&ctx, req, &resp), "GetUploadOffset " + scene, ctx));
   return UploadOffset{resp.offset(), resp.total_bytes()};
 }
 
@@ -89,7 +89,7 @@ StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step
       if (ok && progress) progress(off + n, total);
     }
     if (ok) writer->WritesDone();
-    Status s = FromGrpc(writer->Finish(), what);
+    Status s = FromGrpc(writer->Finish(), what, ctx);
     if (s.ok()) {
       r.timestep = FromProto(resp.timestep());
       r.server_ms = resp.elapsed_ms();

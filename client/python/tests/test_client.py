@@ -425,6 +425,29 @@ def test_error_classes():
     assert type(p) is vopt.DataLoss and p.message == "checksum mismatch"
 
 
+def test_cancelled_by_the_server_is_unavailable():
+    # gRPC core's CANCELLED for a call that reached a server shutting down
+    # (this package cancels only a watch it ends, and drops that error).
+    from vopt._errors import effective_code, from_rpc_error
+
+    class Rpc(grpc.RpcError):
+        def __init__(self, code, details):
+            self._code, self._details = code, details
+
+        def code(self):
+            return self._code
+
+        def details(self):
+            return self._details
+
+    e = from_rpc_error(Rpc(grpc.StatusCode.CANCELLED, "Cancelled"))
+    assert type(e) is vopt.Unavailable
+    assert e.message == ("the server ended the call (it is shutting down, or dropped a stalled stream); "
+                         "gRPC said CANCELLED: Cancelled")
+    assert effective_code(Rpc(grpc.StatusCode.CANCELLED, "")) is grpc.StatusCode.UNAVAILABLE
+    assert type(from_rpc_error(Rpc(grpc.StatusCode.NOT_FOUND, "scene 'x' not found"))) is vopt.NotFound
+
+
 # ------------------------------------------------------------ tokens
 
 

@@ -11,7 +11,7 @@ import grpc
 import numpy as np
 from google.protobuf import wrappers_pb2
 
-from ._errors import Error, from_rpc_error, invalid
+from ._errors import Error, effective_code, from_rpc_error, invalid
 from ._png import decode_png
 from ._proto import view_optimiser_pb2 as pb
 from ._proto import view_optimiser_pb2_grpc as pbg
@@ -422,7 +422,7 @@ class Client(PushCalls):
                 return method(request, metadata=self._metadata,
                               timeout=self.timeout if timeout is None else timeout)
             except grpc.RpcError as e:
-                if e.code() == grpc.StatusCode.UNAVAILABLE and attempt + 1 < attempts:
+                if effective_code(e) == grpc.StatusCode.UNAVAILABLE and attempt + 1 < attempts:
                     time.sleep(delay)
                     delay *= 2
                     continue

@@ -107,12 +107,29 @@ def error(code: str, message: str) -> Error:
     return cls(code, message)
 
 
-def from_rpc_error(e: grpc.RpcError) -> Error:
-    """Converts a grpc.RpcError (a grpc.Call) into a vopt.Error."""
+SERVER_ENDED = "the server ended the call (it is shutting down, or dropped a stalled stream); gRPC said CANCELLED: "
+
+
+def effective_code(e: grpc.RpcError) -> Optional[grpc.StatusCode]:
+    """The code a caller should act on: a CANCELLED this package did not
+    cause (it cancels only a watch it ends, and drops that error; a deadline
+    gives DEADLINE_EXCEEDED) comes from the server's side: gRPC core ends
+    with CANCELLED the calls that reach a server after its shutdown began and
+    before the client got its GOAWAY, and the server cancels a push stream
+    that stalled. The server is going or gone: UNAVAILABLE."""
     code: Optional[grpc.StatusCode] = e.code() if hasattr(e, "code") else None
+    return grpc.StatusCode.UNAVAILABLE if code is grpc.StatusCode.CANCELLED else code
+
+
+def from_rpc_error(e: grpc.RpcError) -> Error:
+    """Converts a grpc.RpcError (a grpc.Call) into a vopt.Error (a CANCELLED
+    from the server's side as UNAVAILABLE, see effective_code)."""
+    code: Optional[grpc.StatusCode] = e.code() if hasattr(e, "code") else None
+    details = (e.details() if hasattr(e, "details") else None) or str(e)
+    if code is grpc.StatusCode.CANCELLED:
+        return error("UNAVAILABLE", SERVER_ENDED + details)
     name = code.name if code is not None else "UNKNOWN"
-    details = e.details() if hasattr(e, "details") else None
-    return error(name, details or str(e))
+    return error(name, details)
 
 
 def invalid(param: str, what: str) -> InvalidArgument:

@@ -10,7 +10,7 @@ from typing import Any, Callable, Iterator, Optional, Sequence, Tuple
 import grpc
 
 from . import _crc32c
-from ._errors import Error, from_rpc_error, invalid
+from ._errors import Error, effective_code, from_rpc_error, invalid
 from ._proto import view_optimiser_pb2 as pb
 from ._types import PushResult, UploadOffset
 from ._volume import Volume, integer, name as _name, prepare_volume, vec3
@@ -95,7 +95,7 @@ class PushCalls:
                 # A broken stream (UNAVAILABLE), or a resume the server no
                 # longer holds (FAILED_PRECONDITION): ask what it holds, go on
                 # from there (0: the whole stream again).
-                broken = e.code() == grpc.StatusCode.UNAVAILABLE
+                broken = effective_code(e) == grpc.StatusCode.UNAVAILABLE
                 stale = offset > 0 and e.code() == grpc.StatusCode.FAILED_PRECONDITION
                 budget = self.push_resumes if resumable else 1
                 if not (broken or stale) or attempt > budget:

@@ -18,14 +18,27 @@ namespace vopt::client {
 namespace pb = ::vopt::v1;
 using Clock = std::chrono::steady_clock;
 
-// The server's status, `what` (the call) before its message.
-inline Status FromGrpc(const grpc::Status& s, const std::string& what) {
+// The server's status, `what` (the call) before its message. `ctx` is the
+// call's context: a CANCELLED the caller did not cause (this library cancels
+// only a watch it stops, and drops that status; `ctx`'s deadline not passed)
+// comes from the server's side: gRPC core (1.51) ends with CANCELLED the
+// calls that reach a server after its shutdown began and before the client
+// got its GOAWAY, before any handler sees them (docs/reliability.md), and
+// the server cancels a push stream that stalled (--push-idle-timeout-s).
+// The server is going or gone, so it is reported as UNAVAILABLE, with a
+// message that says so.
+inline Status FromGrpc(const grpc::Status& s, const std::string& what, const grpc::ClientContext& ctx) {
   if (s.ok()) return Status::Ok();
   std::string m = s.error_message();
   if (m.empty()) m = "(no message)";
+  auto code = static_cast<engine::StatusCode>(s.error_code());
+  if (code == engine::StatusCode::kCancelled && ctx.deadline() > std::chrono::system_clock::now()) {
+    code = engine::StatusCode::kUnavailable;
+    m = "the server ended the call (it is shutting down, or dropped a stalled stream); gRPC said CANCELLED: " + m;
+  }
   // `what` may quote the caller's scene name, `m` comes from the server:
   // no raw control bytes either way.
-  return Status(static_cast<engine::StatusCode>(s.error_code()), engine::WithoutControlBytes(what + ": " + m));
+  return Status(code, engine::WithoutControlBytes(what + ": " + m));
 }
 
 inline double MsSince(Clock::time_point t0) {
@@ -54,7 +67,7 @@ struct Client::Impl {
               const Request& req, Response* resp, const std::string& what) const {
     grpc::ClientContext ctx;
     Prepare(&ctx, options.deadline);
-    return FromGrpc((stub.get()->*method)(&ctx, req, resp), what);
+    return FromGrpc((stub.get()->*method)(&ctx, req, resp), what, ctx);
   }
 };
 
