@@ -1,4 +1,5 @@
-// Broken and stalled pushes (issue 15, item 4). Clients killed mid-push:
+// Broken and stalled pushes (issue 15, item 4): clients killed mid-push,
+// a stalled stream, a frozen client found by keepalive. Clients killed mid-push:
 // `vopt push` processes are
 // SIGKILLed while the server holds part of their upload, 100 times. After
 // each kill the staging memory returns to 0, the scene still serves the
@@ -11,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -71,13 +73,16 @@ struct Loopback {
   std::unique_ptr<vopt::server::Server> server;
   vopt::client::ClientOptions co;
   std::unique_ptr<Client> client;
-  explicit Loopback(std::chrono::milliseconds push_idle = std::chrono::milliseconds(30000)) {
+  explicit Loopback(std::chrono::milliseconds push_idle = std::chrono::milliseconds(30000),
+                    std::chrono::milliseconds keepalive = std::chrono::milliseconds(60000)) {
     vopt::server::ServerOptions so;
     so.listen = "127.0.0.1:0";
     so.engine = vopt::engine::EngineKind::kCpu;
     so.engine_options.threads = 1;
     so.resume_hold = std::chrono::milliseconds(0);
     so.push_idle_timeout = push_idle;
+    so.keepalive_time = keepalive;
+    so.keepalive_timeout = std::min(so.keepalive_timeout, keepalive);
     auto s = vopt::server::Server::Start(so);
     EXPECT_TRUE(s.ok()) << s.status().ToString();
     if (!s.ok()) return;
@@ -229,6 +234,92 @@ TEST(PushIdleTest, AStalledPushIsCancelledAndItsStagingFreed) {
   EXPECT_EQ(scene->current.step, 1);
   // The server still takes pushes.
   EXPECT_TRUE(c->PushTimestep("i", 3, v.data.data(), vopt::engine::DataType::kF32, {32, 32, 32}).ok());
+}
+
+// A client frozen mid-push (SIGSTOP: its socket stays open and the kernel
+// still acknowledges TCP, but nothing answers HTTP/2 pings) is a dead peer
+// only keepalive can find: push_idle_timeout is off here. With keepalive
+// 1 s (a ping after 1 s without an answer to the last, the connection closed
+// when none comes within 1 s) the server drops the connection, and with it
+// the stream and its staging, within a few seconds; the scene keeps its step.
+TEST(KeepaliveTest, AFrozenClientsPushIsDroppedByKeepalive) {
+  Loopback lo(/*push_idle=*/std::chrono::milliseconds(0), /*keepalive=*/std::chrono::milliseconds(1000));
+  ASSERT_TRUE(lo.client);
+  Client* c = lo.client.get();
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("vopt-keepalive-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string big = (dir / "big.nrrd").string();
+  constexpr int n = 160;  // 16 MiB of f32
+  ASSERT_TRUE(vopt::engine::WriteNrrd(big, Field(n, 0.5f), /*gzip=*/false).ok());
+  vopt::client::SceneSettings s;
+  s.camera.width = s.camera.height = 16;
+  s.auto_search = vopt::core::AutoSearch::kNever;
+  ASSERT_TRUE(c->CreateScene("ka", s).ok());
+  const auto first = Field(n, 0.0f);
+  ASSERT_TRUE(c->PushTimestep("ka", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+
+  struct Child {  // never left stopped, whatever fails
+    pid_t pid = -1;
+    ~Child() { Reap(); }
+    void Reap() {
+      if (pid <= 0) return;
+      kill(pid, SIGKILL);
+      int status = 0;
+      waitpid(pid, &status, 0);
+      pid = -1;
+    }
+  } child;
+  bool frozen = false;
+  Clock::time_point stopped_at;
+  for (int attempt = 0; attempt < 10 && !frozen; ++attempt) {
+    child.pid = Spawn({VOPT_CLI_PATH, "push", big, "--server", lo.co.address, "--scene", "ka", "--timestep",
+                       std::to_string(100 + attempt), "--quiet"});
+    ASSERT_GT(child.pid, 0);
+    for (const auto give_up = Clock::now() + 10s; Clock::now() < give_up;) {
+      auto st = c->GetStats();
+      ASSERT_TRUE(st.ok());
+      if (st->staging_bytes > 0) {
+        kill(child.pid, SIGSTOP);
+        stopped_at = Clock::now();
+        break;
+      }
+      int status = 0;
+      if (waitpid(child.pid, &status, WNOHANG) == child.pid) {  // done before it was seen
+        child.pid = -1;
+        break;
+      }
+      std::this_thread::sleep_for(200us);
+    }
+    std::this_thread::sleep_for(50ms);
+    auto st = c->GetStats();
+    ASSERT_TRUE(st.ok());
+    frozen = child.pid > 0 && st->pushes_in_progress > 0;
+    if (!frozen) {  // it finished first: put step 1 back and try again
+      child.Reap();
+      ASSERT_TRUE(c->PushTimestep("ka", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+    }
+  }
+  ASSERT_TRUE(frozen) << "no push was caught in the middle in 10 attempts";
+  vopt::client::ServerStats st;
+  for (const auto until = stopped_at + 10s; Clock::now() < until;) {  // a hang guard
+    auto got = c->GetStats();
+    ASSERT_TRUE(got.ok());
+    st = *got;
+    if (st.staging_bytes == 0 && st.pushes_in_progress == 0) break;
+    std::this_thread::sleep_for(10ms);
+  }
+  const double freed_after_s = std::chrono::duration<double>(Clock::now() - stopped_at).count();
+  std::printf("keepalive: the frozen client's push dropped %.2f s after SIGSTOP\n", freed_after_s);
+  EXPECT_EQ(st.staging_bytes, 0u) << "the frozen client's push still held " << freed_after_s << " s after SIGSTOP";
+  EXPECT_EQ(st.pushes_in_progress, 0);
+  EXPECT_LT(freed_after_s, 8.0);  // 1 s + 1 s, with room for a loaded machine
+  auto scene = c->GetScene("ka");
+  ASSERT_TRUE(scene.ok());
+  EXPECT_EQ(scene->current.step, 1);
+  child.Reap();
+  EXPECT_TRUE(c->PushTimestep("ka", 2, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
