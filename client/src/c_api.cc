@@ -81,9 +81,28 @@ void vopt_scene_options_init(vopt_scene_options* o) {
 }
 
 vopt_client* vopt_connect(const char* address, const char* token) {
+  return vopt_connect_tls(address, token, nullptr, nullptr, nullptr);
+}
+
+vopt_client* vopt_connect_tls(const char* address, const char* token, const char* ca_file, const char* cert_file,
+                              const char* key_file) {
   vopt::client::ClientOptions o;
   if (address) o.address = address;
   if (token) o.token = token;
+  if (ca_file) o.tls_root_cert_file = ca_file;
+  if (cert_file) o.tls_cert_file = cert_file;
+  if (key_file) o.tls_key_file = key_file;
+  // The C arguments named here; the library's own messages name the CLI's
+  // flags.
+  if (o.tls_cert_file.empty() != o.tls_key_file.empty()) {
+    g_connect_error = std::string("vopt_connect_tls: cert_file and key_file go together (") +
+                      (o.tls_cert_file.empty() ? "key_file" : "cert_file") + " given alone)";
+    return nullptr;
+  }
+  if (!o.tls_cert_file.empty() && o.tls_root_cert_file.empty()) {
+    g_connect_error = "vopt_connect_tls: cert_file and key_file need ca_file (a client certificate is sent over TLS)";
+    return nullptr;
+  }
   auto c = Client::Connect(o);
   if (!c.ok()) {
     g_connect_error = c.status().message();

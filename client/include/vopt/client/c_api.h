@@ -70,6 +70,15 @@ typedef struct vopt_camera {
 /* address NULL or "": $VOPT_SERVER, else 127.0.0.1:50051; token NULL or "":
  * $VOPT_TOKEN. Returns NULL on failure (message in vopt_last_error(NULL)). */
 vopt_client* vopt_connect(const char* address, const char* token);
+/* The same over TLS: ca_file is the server's root certificate (PEM file;
+ * NULL or "": plaintext, as vopt_connect); cert_file and key_file (PEM
+ * files, both or neither; they need ca_file) are this client's certificate
+ * and key for a server started with --tls-client-ca (mutual TLS). A bad
+ * combination or an unreadable file: NULL, and vopt_last_error(NULL) names
+ * the argument or the file. A server that refuses the certificate refuses
+ * the first call (UNAVAILABLE, 14), not the connect. */
+vopt_client* vopt_connect_tls(const char* address, const char* token, const char* ca_file,
+                              const char* cert_file, const char* key_file);
 void vopt_close(vopt_client* c);
 
 /* The message of the last failure on this client (or of vopt_connect when c
