@@ -106,7 +106,9 @@ endif()
 if(VOPT_BUILD_SERVICE)
   vopt_add_test(crc32c_test SOURCES crc32c_test.cc LIBS vopt_engine)
   vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
-  vopt_add_test(drain_test SOURCES drain_test.cc LIBS vopt_server_lib vopt_client vopt_proto)
+  # remote_backend.cc: the CLI's explanation of a remote failure (built into vopt itself, not vopt_cli_lib).
+  vopt_add_test(drain_test SOURCES drain_test.cc ../client/cli/remote_backend.cc
+                LIBS vopt_server_lib vopt_client vopt_proto vopt_cli_lib)
   vopt_add_test(c_api_tls_test SOURCES c_api_tls_test.cc LIBS vopt_server_lib vopt_client)
   vopt_add_test(scene_memory_test SOURCES scene_memory_test.cc LIBS vopt_server_lib vopt_client)
   vopt_add_test(steering_service_test SOURCES steering_service_test.cc LIBS vopt_server_lib vopt_client)

@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "remote_backend.h"
 #include "service_fixtures.h"
 #include "vopt/client/c_api.h"
 #include "vopt/v1/view_optimiser.grpc.pb.h"
@@ -32,7 +33,7 @@ using vopt::testing::StartServer;
 using vopt::testing::TestVolume;
 namespace pb = vopt::v1;
 
-constexpr const char* kServerEnded = "the server ended the call";
+constexpr const char* kServerEnded = vopt::client::kServerEndedTheCall;
 
 // Review finding: about one call per busy client got CANCELLED from gRPC
 // core during a drain (reproduced 4 of 4 runs before the client's mapping:
@@ -119,7 +120,7 @@ class CancellingService final : public pb::ViewOptimiser::CallbackService {
   }
 };
 
-TEST(DrainTest, CancelledByTheServerIsUnavailableInTheClientAndCApi) {
+TEST(DrainTest, CancelledByTheServerIsUnavailableInTheClientCliAndCApi) {
   CancellingService service;
   grpc::ServerBuilder builder;
   int port = 0;
@@ -140,6 +141,18 @@ TEST(DrainTest, CancelledByTheServerIsUnavailableInTheClientAndCApi) {
   EXPECT_EQ(r.status().message(),
             "EvaluateView sc: the server ended the call (it is shutting down, or dropped a stalled stream); gRPC "
             "said CANCELLED: Cancelled");
+
+  // The CLI keeps the message (not its "cannot reach" hint): the server
+  // answered, and ended the call.
+  const auto explained = vopt::cli::ExplainRemote(r.status(), address, 30);
+  EXPECT_EQ(explained.code(), StatusCode::kUnavailable);
+  EXPECT_EQ(explained.message(), "vopt-server at " + address + ": " + r.status().message());
+  const auto draining = vopt::cli::ExplainRemote(vopt::engine::Unavailable("EvaluateView sc: server is draining"),
+                                                 address, 30);
+  EXPECT_EQ(draining.message(), "vopt-server at " + address + ": EvaluateView sc: server is draining");
+  const auto unreachable =
+      vopt::cli::ExplainRemote(vopt::engine::Unavailable("failed to connect to all addresses"), address, 30);
+  EXPECT_EQ(unreachable.message().rfind("cannot reach vopt-server at " + address, 0), 0u) << unreachable.message();
 
   vopt_client* cc = vopt_connect(address.c_str(), nullptr);
   ASSERT_NE(cc, nullptr) << vopt_last_error(nullptr);

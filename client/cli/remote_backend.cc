@@ -44,6 +44,13 @@ Status ExplainRemote(const Status& s, const std::string& address, double timeout
   const std::string where = "vopt-server at " + address;
   switch (s.code()) {
     case StatusCode::kUnavailable:
+      // A server that answered (starting, draining) or ended the call
+      // (shutting down): its own words, not a hint about reaching it.
+      if (s.message().find(client::kServerEndedTheCall) != std::string::npos ||
+          s.message().find("server is draining") != std::string::npos ||
+          s.message().find("server is starting") != std::string::npos) {
+        return s.WithContext(where);
+      }
       return Status(s.code(), "cannot reach " + where +
                                   ": check that it is running and listening there (--server ADDR or $VOPT_SERVER; "
                                   "unix:PATH for a socket) and that TLS matches (--tls-ca; --tls-cert/--tls-key when it asks a client certificate)");

@@ -35,6 +35,11 @@ namespace vopt::client {
 using engine::Status;
 using engine::StatusOr;
 
+// In the message of an UNAVAILABLE that was a CANCELLED the caller did not
+// cause: the server ended the call (shutting down, or a stalled push
+// stream dropped); docs/service.md "Status codes".
+inline constexpr const char* kServerEndedTheCall = "the server ended the call";
+
 struct ClientOptions {
   // "HOST:PORT" or "unix:PATH"; empty: $VOPT_SERVER, else 127.0.0.1:50051.
   std::string address;
