@@ -34,7 +34,8 @@ inline Status FromGrpc(const grpc::Status& s, const std::string& what, const grp
   auto code = static_cast<engine::StatusCode>(s.error_code());
   if (code == engine::StatusCode::kCancelled && ctx.deadline() > std::chrono::system_clock::now()) {
     code = engine::StatusCode::kUnavailable;
-    m = std::string(kServerEndedTheCall) + " (it is shutting down, or dropped a stalled stream); gRPC said CANCELLED: " + m;
+    m = std::string(kServerEndedTheCall) +
+        " (it is shutting down, or dropped a stalled stream); gRPC said CANCELLED: " + m;
   }
   // `what` may quote the caller's scene name, `m` comes from the server:
   // no raw control bytes either way.
