@@ -427,7 +427,8 @@ def test_error_classes():
 
 def test_cancelled_by_the_server_is_unavailable():
     # gRPC core's CANCELLED for a call that reached a server shutting down
-    # (this package cancels only a watch it ends, and drops that error).
+    # (this package cancels only a watch it ends, and drops that error; a
+    # closed channel's CANCELLED stays CANCELLED).
     from vopt._errors import effective_code, from_rpc_error
 
     class Rpc(grpc.RpcError):
@@ -446,6 +447,10 @@ def test_cancelled_by_the_server_is_unavailable():
                          "gRPC said CANCELLED: Cancelled")
     assert effective_code(Rpc(grpc.StatusCode.CANCELLED, "")) is grpc.StatusCode.UNAVAILABLE
     assert type(from_rpc_error(Rpc(grpc.StatusCode.NOT_FOUND, "scene 'x' not found"))) is vopt.NotFound
+    # Cancelled here (the call, or the channel closed under it): CANCELLED.
+    for local in ("Locally cancelled by application!", "Channel closed!"):
+        assert type(from_rpc_error(Rpc(grpc.StatusCode.CANCELLED, local))) is vopt.Cancelled
+        assert effective_code(Rpc(grpc.StatusCode.CANCELLED, local)) is grpc.StatusCode.CANCELLED
 
 
 # ------------------------------------------------------------ tokens

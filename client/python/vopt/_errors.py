@@ -118,7 +118,19 @@ def effective_code(e: grpc.RpcError) -> Optional[grpc.StatusCode]:
     before the client got its GOAWAY, and the server cancels a push stream
     that stalled. The server is going or gone: UNAVAILABLE."""
     code: Optional[grpc.StatusCode] = e.code() if hasattr(e, "code") else None
-    return grpc.StatusCode.UNAVAILABLE if code is grpc.StatusCode.CANCELLED else code
+    return grpc.StatusCode.UNAVAILABLE if _server_ended(e, code) else code
+
+
+# grpcio's details for a CANCELLED made in this process: the call cancelled,
+# or the channel closed (Client.close) under it.
+_LOCAL_CANCEL_DETAILS = ("Locally cancelled by application!", "Channel closed!")
+
+
+def _server_ended(e: grpc.RpcError, code: Optional[grpc.StatusCode]) -> bool:
+    if code is not grpc.StatusCode.CANCELLED:
+        return False
+    details = e.details() if hasattr(e, "details") else None
+    return details not in _LOCAL_CANCEL_DETAILS
 
 
 def from_rpc_error(e: grpc.RpcError) -> Error:
@@ -126,7 +138,7 @@ def from_rpc_error(e: grpc.RpcError) -> Error:
     from the server's side as UNAVAILABLE, see effective_code)."""
     code: Optional[grpc.StatusCode] = e.code() if hasattr(e, "code") else None
     details = (e.details() if hasattr(e, "details") else None) or str(e)
-    if code is grpc.StatusCode.CANCELLED:
+    if _server_ended(e, code):
         return error("UNAVAILABLE", SERVER_ENDED + details)
     name = code.name if code is not None else "UNKNOWN"
     return error(name, details)
