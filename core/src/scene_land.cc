@@ -45,8 +45,24 @@ void SceneCore::Land(const std::string& name, engine::Volume volume, TimestepMet
   if (!queued) done(engine::Unavailable("server is stopping"));
 }
 
+void SceneCore::LandResident(const std::string& name, engine::Volume geometry, ResidentUpload upload,
+                             TimestepMeta meta, Done<LandReply> done) {
+  if (impl_->draining) return done(engine::Unavailable("server is draining"));
+  if (impl_->durable()) {
+    return done(engine::FailedPrecondition("a timestep made resident elsewhere cannot be kept in the state directory"));
+  }
+  auto s = impl_->Find(name);
+  if (!s.ok()) return done(s.status());
+  geometry.data.clear();
+  auto v = std::make_shared<engine::Volume>(std::move(geometry));
+  const bool queued = impl_->lander.Post([impl = impl_.get(), s = *s, v, upload = std::move(upload), meta, done] {
+    impl->DoLand(s, std::move(*v), meta, done, &upload);
+  });
+  if (!queued) done(engine::Unavailable("server is stopping"));
+}
+
 void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume volume, TimestepMeta meta,
-                             const Done<LandReply>& done) {
+                             const Done<LandReply>& done, const SceneCore::ResidentUpload* upload) {
   const auto t0 = Clock::now();
   engine::NanPolicy nan;
   SteeringOptions steering;
@@ -59,7 +75,7 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
     steering = s->settings.steering;
     // Same bytes, geometry and config as the current timestep, whose
     // steering pose is known: keep it, without an upload or a search.
-    identical = s->volume && SameData(s->info, meta, volume) && s->last_pose &&
+    identical = upload == nullptr && s->volume && SameData(s->info, meta, volume) && s->last_pose &&
                 s->last_pose_generation == s->generation && s->last_pose_config == s->config_version &&
                 !s->history.empty();
   }
@@ -113,7 +129,7 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
   // (to compare) and over this one's (for the next).
   detail::ValueHistogram own;
   double change = 1.0;
-  if (steering.min_change > 0) {
+  if (steering.min_change > 0 && upload == nullptr) {
     const auto [lo, hi] = FiniteRange(volume);
     own = detail::HistogramOf(volume, lo, hi);
     std::lock_guard<std::mutex> lock(s->mu);
@@ -158,7 +174,7 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
     const auto u0 = Clock::now();
     // The CPU engine takes the buffer as its resident copy; the CUDA engine
     // copies it to the device and leaves it for the next push's spare.
-    resident = engine->UploadOwned(std::move(volume), nan);
+    resident = upload ? (*upload)(nan) : engine->UploadOwned(std::move(volume), nan);
     if (options.on_engine_call) options.on_engine_call(CoreOptions::kUpload, MsSince(u0), 0);
   }
   if (!resident.ok()) {

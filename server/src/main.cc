@@ -12,10 +12,14 @@
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <atomic>
 #include <thread>
 
 #include "vopt/server/server.h"
 #include "vopt/engine/number_text.h"
+#ifdef VOPT_HAVE_MPI
+#include "vopt/server/mpi_server.h"
+#endif
 
 namespace {
 
@@ -51,6 +55,59 @@ int Fail(const std::string& m) {
   return 2;
 }
 
+// Writes `text` to path through a temporary file and a rename.
+void WritePortFile(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp);
+    out << text;
+  }
+  std::rename(tmp.c_str(), path.c_str());
+}
+
+#ifdef VOPT_HAVE_MPI
+// `mpirun -n N vopt-server --mpi` (docs/service.md "MPI service"): every
+// rank runs this; signals (blocked, as for the plain server) drain rank 0,
+// which then stops the others.
+int RunMpi(const vopt::server::ServerOptions& opt, const std::string& port_file, int argc, char** argv,
+           sigset_t sigs) {
+  int provided = 0;
+  MPI_Init_thread(&argc, &argv, MPI_THREAD_SERIALIZED, &provided);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  int rc = 0;
+  {
+    auto server = vopt::server::MpiServer::Start(opt, MPI_COMM_WORLD);
+    if (!server.ok()) {
+      rc = rank == 0 ? Fail(server.status().ToString()) : 2;
+    } else {
+      if (rank == 0 && !port_file.empty()) {
+        std::string all;
+        for (const auto& a : (*server)->addresses()) all += a + "\n";
+        WritePortFile(port_file, all);
+      }
+      std::atomic<bool> done{false};
+      std::thread signal_thread([&] {
+        for (;;) {
+          int sig = 0;
+          sigwait(&sigs, &sig);
+          if (done) return;
+          spdlog::info("event=signal signal={} rank={}{}", sig == SIGTERM ? "SIGTERM" : "SIGINT", rank,
+                       rank == 0 ? "" : " note=\"rank 0 stops every rank\"");
+          (*server)->Drain();
+        }
+      });
+      if (vopt::engine::Status s = (*server)->Run(); !s.ok()) rc = Fail(s.ToString());
+      done = true;
+      pthread_kill(signal_thread.native_handle(), SIGTERM);
+      signal_thread.join();
+    }
+  }
+  MPI_Finalize();
+  return rc;
+}
+#endif
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -70,7 +127,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("vopt-server ") + VOPT_VERSION + " (cuda engine " +
                                         (vopt::engine::CudaCompiledIn() ? "built in" : "not built") + ")");
   app.add_option("--listen", opt.listen, "HOST:PORT (port 0 picks one) or unix:PATH");
-  app.add_option("--port-file", port_file, "write the address actually bound to this file once serving");
+  app.add_option("--port-file", port_file, "write the address actually bound to this file once serving (--mpi: every rank's, one a line, in rank order)");
   app.add_option("--metrics-listen", opt.metrics_listen,
                  "serve Prometheus /metrics over plain HTTP, no auth, on HOST:PORT (e.g. 127.0.0.1:9464; "
                  "empty: off)");
@@ -113,6 +170,10 @@ int main(int argc, char** argv) {
   app.add_option("--keepalive-s", keepalive_s,
                  "ping a connection idle this long and close it when no answer comes within 20 s (seconds; 0: no pings)")
       ->check(CLI::Range(0, 86400));
+  bool use_mpi = false;
+  app.add_flag("--mpi", use_mpi,
+               "run as one rank of `mpirun -n N vopt-server --mpi`: rank 0 serves every call over the MPI engine, "
+               "rank r listens on PORT+r and takes pushes of the brick it holds (docs/service.md \"MPI service\")");
   app.add_option("--log-level", log_level, "log level")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   try {
@@ -165,6 +226,16 @@ int main(int argc, char** argv) {
     }
   }
 
+  if (use_mpi) {
+    if (engine_name == "cuda") return Fail("--engine cuda cannot be used with --mpi (the MPI service's ranks march on the CPU)");
+    if (!opt.state_dir.empty()) return Fail("--state-dir cannot be used with --mpi (a timestep's bricks are never whole on one node)");
+    if (opt.engine_options.threads != 0) return Fail("--engine-threads cannot be used with --mpi (one thread marches per rank: ranks are the parallelism)");
+    if (opt.listen.rfind("unix:", 0) == 0) return Fail("--listen unix:PATH cannot be used with --mpi: give HOST:PORT (rank r listens on PORT+r)");
+#ifndef VOPT_HAVE_MPI
+    return Fail("--mpi: this vopt-server was built without MPI (install libopenmpi-dev and configure with -DVOPT_ENABLE_MPI=ON)");
+#endif
+  }
+
   // Signals go to one thread (blocked everywhere else, before gRPC starts
   // its threads).
   sigset_t sigs;
@@ -173,17 +244,13 @@ int main(int argc, char** argv) {
   sigaddset(&sigs, SIGINT);
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
   signal(SIGPIPE, SIG_IGN);
+#ifdef VOPT_HAVE_MPI
+  if (use_mpi) return RunMpi(opt, port_file, argc, argv, sigs);
+#endif
 
   auto server = vopt::server::Server::Start(opt);
   if (!server.ok()) return Fail(server.status().ToString());
-  if (!port_file.empty()) {
-    const std::string tmp = port_file + ".tmp";
-    {
-      std::ofstream out(tmp);
-      out << (*server)->address() << "\n";
-    }
-    std::rename(tmp.c_str(), port_file.c_str());
-  }
+  if (!port_file.empty()) WritePortFile(port_file, (*server)->address() + "\n");
   std::thread signal_thread([&] {
     int sig = 0;
     sigwait(&sigs, &sig);

@@ -59,13 +59,19 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     const std::string& name = req_.header().scene();
     VOPT_RETURN_IF_ERROR(wire::CheckSceneName(name, "header.scene"));
     VOPT_RETURN_IF_ERROR(Permit(caller_, name, kAclPush));
-    VOPT_RETURN_IF_ERROR(svc_->core_->GetScene(name).status());
     const pb::TimestepHeader& h = req_.header();
+    MpiRole* role = svc_->role_;
+    if (h.has_brick() && !role) {
+      return engine::FailedPrecondition("header.brick: this server is not an MPI service (vopt-server --mpi): push "
+                                        "the whole volume, without header.brick");
+    }
+    if (!h.has_brick() && role && role->rank() > 0) return svc_->NotLeader();
+    if (svc_->core_) VOPT_RETURN_IF_ERROR(svc_->core_->GetScene(name).status());
     if (!h.upload_id().empty()) VOPT_RETURN_IF_ERROR(wire::CheckSceneName(h.upload_id(), "header.upload_id"));
     std::unique_ptr<StagedPush> held = h.upload_id().empty() ? nullptr : svc_->held_.Take(name, h.upload_id());
     if (h.resume_offset() > 0) return Resume(std::move(held));
     held.reset();  // a fresh start of that upload: what was held goes
-    std::vector<float> recycled = svc_->core_->TakeSpare(name);
+    std::vector<float> recycled = h.has_brick() ? std::vector<float>() : svc_->core_->TakeSpare(name);
     auto staged = StagedPush::Begin(req_.header(), svc_->staging_limits_, &svc_->staging_, &recycled);
     if (!recycled.empty()) svc_->core_->GiveSpare(name, std::move(recycled));  // not used: give it back
     if (!staged.ok()) return staged.status();
@@ -141,28 +147,38 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     staged_.reset();
     if (!volume.ok()) return Fail(volume.status());
     const double receive_ms = MsSince(t0_);
+    auto landed = [this, header, receive_ms](engine::StatusOr<core::LandReply> r) { Landed(header, receive_ms, r); };
+    if (header.has_brick()) {  // waits for the step's other bricks
+      const pb::BrickPlacement& b = header.brick();
+      BrickPush push{header.scene(), header.step(), b.x0(), b.y0(), b.z0(), b.global_nx(), b.global_ny(),
+                     b.global_nz(), std::move(volume).value(), meta};
+      if (Status s = svc_->role_->AddBrick(std::move(push), landed); !s.ok()) Fail(s);
+      return;
+    }
     // Lands before any query's next batch; never refused for a full query queue.
-    svc_->core_->Land(header.scene(), std::move(volume).value(), meta,
-                      [this, header, receive_ms](engine::StatusOr<core::LandReply> r) {
-                        if (!r.ok()) return Fail(r.status());
-                        const double ms = MsSince(t0_);
-                        ToProto(r->info, resp_->mutable_timestep());
-                        resp_->set_elapsed_ms(ms);
-                        resp_->set_receive_ms(receive_ms);
-                        resp_->set_land_ms(r->land_ms);
-                        resp_->set_identical(r->identical);
-                        resp_->set_resumed_offset(resumed_offset_);
-                        ++svc_->stats_.pushes;
-                        svc_->stats_.push_bytes += r->info.meta.bytes;
-                        svc_->stats_.push.Add(ms);
-                        svc_->metrics_.OnTimestepLanded(header.scene(), r->info.meta.bytes, ms, r->land_ms);
-                        spdlog::info(
-                            "event=push scene={} step={} bytes={} ms={:.1f} receive_ms={:.1f} land_ms={:.1f} "
-                            "identical={} mb_per_s={:.0f}",
-                            header.scene(), header.step(), r->info.meta.bytes, ms, receive_ms, r->land_ms, r->identical,
-                            r->info.meta.bytes / 1e3 / std::max(ms, 1e-3));
-                        Finish(grpc::Status::OK);
-                      });
+    svc_->core_->Land(header.scene(), std::move(volume).value(), meta, landed);
+  }
+
+  // The push's answer once its timestep landed (or was refused).
+  void Landed(const pb::TimestepHeader& header, double receive_ms, const engine::StatusOr<core::LandReply>& r) {
+    if (!r.ok()) return Fail(r.status());
+    const double ms = MsSince(t0_);
+    ToProto(r->info, resp_->mutable_timestep());
+    resp_->set_elapsed_ms(ms);
+    resp_->set_receive_ms(receive_ms);
+    resp_->set_land_ms(r->land_ms);
+    resp_->set_identical(r->identical);
+    resp_->set_resumed_offset(resumed_offset_);
+    ++svc_->stats_.pushes;
+    svc_->stats_.push_bytes += r->info.meta.bytes;
+    svc_->stats_.push.Add(ms);
+    svc_->metrics_.OnTimestepLanded(header.scene(), r->info.meta.bytes, ms, r->land_ms);
+    spdlog::info(
+        "event=push scene={} step={} bytes={} ms={:.1f} receive_ms={:.1f} land_ms={:.1f} "
+        "identical={} mb_per_s={:.0f}",
+        header.scene(), header.step(), r->info.meta.bytes, ms, receive_ms, r->land_ms, r->identical,
+        r->info.meta.bytes / 1e3 / std::max(ms, 1e-3));
+    Finish(grpc::Status::OK);
   }
 
   ServiceImpl* svc_;
@@ -179,7 +195,9 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
 grpc::ServerReadReactor<pb::PushTimestepRequest>* ServiceImpl::PushTimestep(grpc::CallbackServerContext* ctx,
                                                                             pb::PushTimestepResponse* resp) {
   const Acl::Caller* caller = nullptr;
-  if (Status s = Admit(ctx, &caller); !s.ok()) return new RejectedRead<pb::PushTimestepRequest>(ToGrpcStatus(s));
+  if (Status s = Admit(ctx, &caller, /*push=*/true); !s.ok()) {
+    return new RejectedRead<pb::PushTimestepRequest>(ToGrpcStatus(s));
+  }
   return new PushReactor(this, ctx, resp, caller);
 }
 

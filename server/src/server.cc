@@ -22,7 +22,7 @@ void Server::SetHealth(bool serving) {
   health_->SetServing(serving);  // every service, and ""
 }
 
-engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
+engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, MpiRole* role) {
   if (options.max_scenes < 1) {
     return engine::InvalidArgument("--max-scenes " + std::to_string(options.max_scenes) + " invalid: must be >= 1");
   }
@@ -56,7 +56,7 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
     gate.acl = std::move(acl).value();
   }
   std::unique_ptr<Server> server(new Server());
-  server->service_ = std::make_unique<ServiceImpl>(options, gate);
+  server->service_ = std::make_unique<ServiceImpl>(options, gate, role);
   if (!options.metrics_listen.empty()) {
     if (engine::Status s = server->service_->metrics().Listen(options.metrics_listen); !s.ok()) return s;
   }

@@ -169,8 +169,8 @@ void LatencyRecorder::Fill(pb::LatencyStats* out) const {
 
 // ------------------------------------------------------------ lifecycle
 
-ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate)
-    : options_(options), gate_(std::move(gate)), held_(options.resume_hold, options.max_held_uploads),
+ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate, MpiRole* role)
+    : options_(options), gate_(std::move(gate)), role_(role), held_(options.resume_hold, options.max_held_uploads),
       push_idle_(options.push_idle_timeout) {
   staging_limits_.max_volume_bytes = options.max_volume_bytes;
   staging_limits_.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
@@ -182,8 +182,13 @@ ServiceImpl::~ServiceImpl() {
 }
 
 Status ServiceImpl::Init() {
+  if (role_ && role_->rank() > 0) {  // bricks only: no engine calls, no scenes here
+    ready_ = true;
+    return Status::Ok();
+  }
   std::string note;
-  auto e = engine::CreateEngine(options_.engine, options_.engine_options, &note);
+  auto e = role_ ? StatusOr<std::unique_ptr<engine::Engine>>(role_->TakeEngine())
+                 : engine::CreateEngine(options_.engine, options_.engine_options, &note);
   if (!e.ok()) return e.status().WithContext("creating the engine");
   engine_desc_ = (*e)->description();
   if (!note.empty()) spdlog::warn("event=engine_fallback requested={} note=\"{}\"", engine::ToString(options_.engine), note);
@@ -216,6 +221,7 @@ Status ServiceImpl::Init() {
                  engine::WithoutControlBytes(options_.state_dir), state->scenes, state->timesteps,
                  state->skipped.size(), state->ms);
   }
+  if (role_) role_->SetCore(core_.get());
   metrics_.SetGaugeSource([this] { return SampleGauges(); });
   ready_ = true;
   return Status::Ok();
@@ -223,6 +229,7 @@ Status ServiceImpl::Init() {
 
 void ServiceImpl::BeginDrain() {
   draining_ = true;
+  if (role_) role_->Stop(engine::Unavailable("server is draining"));
   if (core_) core_->BeginDrain();
 }
 
@@ -235,8 +242,17 @@ bool ServiceImpl::WaitInFlight(std::chrono::milliseconds timeout) {
   return !core_ || core_->WaitIdle(std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()));
 }
 
-Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx, const Acl::Caller** caller) const {
+Status ServiceImpl::NotLeader() const {
+  const std::string leader = role_->leader_address();
+  return engine::FailedPrecondition("this is rank " + std::to_string(role_->rank()) +
+                                    " of an MPI service (vopt-server --mpi), which takes only brick pushes "
+                                    "(header.brick): send every other call to rank 0 at " +
+                                    (leader.empty() ? std::string("its address") : leader));
+}
+
+Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx, const Acl::Caller** caller, bool push) const {
   if (Status s = gate_.Check(ctx->client_metadata(), caller); !s.ok()) return s;
+  if (!push && role_ && role_->rank() > 0) return NotLeader();
   if (!ready_) return engine::Unavailable("server is starting");
   if (draining_) return engine::Unavailable("server is draining");
   return Status::Ok();

@@ -16,6 +16,7 @@
 #include "held_uploads.h"
 #include "idle_watch.h"
 #include "metrics.h"
+#include "mpi_role.h"
 #include "streams.h"
 #include "volume_store.h"
 #include "vopt/core/scene_core.h"
@@ -43,7 +44,8 @@ class LatencyRecorder {
 
 class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
  public:
-  ServiceImpl(const ServerOptions& options, Gate gate);
+  // role: a rank of an MPI service (null: a plain server).
+  ServiceImpl(const ServerOptions& options, Gate gate, MpiRole* role = nullptr);
   ~ServiceImpl() override;
 
   // Creates the engine and the core; until then calls get UNAVAILABLE.
@@ -94,7 +96,11 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
 
   // Auth, readiness and drain: the status every call checks first. With an
   // ACL, *caller (when given) is the caller's entry (else null: anything).
-  engine::Status Admit(grpc::CallbackServerContext* ctx, const Acl::Caller** caller = nullptr) const;
+  // On ranks > 0 of an MPI service only pushes (of bricks) are admitted.
+  engine::Status Admit(grpc::CallbackServerContext* ctx, const Acl::Caller** caller = nullptr,
+                       bool push = false) const;
+  // FAILED_PRECONDITION on ranks > 0 of an MPI service: what they refuse.
+  engine::Status NotLeader() const;
   // Admit, the scene name checked (`field` names it), then the ACL: may the
   // caller do `action` to it.
   engine::Status AdmitScene(grpc::CallbackServerContext* ctx, const std::string& scene, const char* field,
@@ -105,6 +111,7 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
 
   const ServerOptions options_;
   const Gate gate_;
+  MpiRole* const role_;  // null: not an MPI service
   std::string engine_desc_;
   uint64_t max_resident_bytes_ = 0;
   std::unique_ptr<core::SceneCore> core_;

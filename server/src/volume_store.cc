@@ -28,6 +28,29 @@ std::string Bytes128(unsigned __int128 n) {
 }
 }  // namespace
 
+Status CheckBrick(const wire::pb::TimestepHeader& h) {
+  const wire::pb::BrickPlacement& b = h.brick();
+  const int n[3] = {b.global_nx(), b.global_ny(), b.global_nz()};
+  const int o[3] = {b.x0(), b.y0(), b.z0()};
+  const int d[3] = {h.nx(), h.ny(), h.nz()};
+  const std::string grid = std::to_string(n[0]) + "x" + std::to_string(n[1]) + "x" + std::to_string(n[2]);
+  const std::string box = "[" + std::to_string(o[0]) + "," + std::to_string(int64_t{o[0]} + d[0]) + ")x[" +
+                          std::to_string(o[1]) + "," + std::to_string(int64_t{o[1]} + d[1]) + ")x[" +
+                          std::to_string(o[2]) + "," + std::to_string(int64_t{o[2]} + d[2]) + ")";
+  static const char* kAxes = "xyz";
+  for (int i = 0; i < 3; ++i) {
+    if (n[i] < 2) {
+      return InvalidArgument("header.brick.global_n" + std::string(1, kAxes[i]) + " " + std::to_string(n[i]) +
+                             " invalid: every global dimension must be >= 2 (grid " + grid + ")");
+    }
+    if (d[i] < 1 || o[i] < 0 || int64_t{o[i]} + d[i] > n[i]) {
+      return InvalidArgument("brick " + box + " (header.brick offset, header dims) does not lie inside the global grid " +
+                             grid);
+    }
+  }
+  return Status::Ok();
+}
+
 StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::TimestepHeader& h,
                                                         const StagingLimits& limits,
                                                         StagingAccount* account,
@@ -36,8 +59,9 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
   VOPT_ASSIGN_OR_RETURN(engine::DataType dtype, wire::FromProto(h.dtype(), "header.dtype"));
   const int dims[3] = {h.nx(), h.ny(), h.nz()};
   const char* names[3] = {"header.nx", "header.ny", "header.nz"};
+  if (h.has_brick()) VOPT_RETURN_IF_ERROR(CheckBrick(h));
   for (int i = 0; i < 3; ++i) {
-    if (dims[i] < 2) {
+    if (dims[i] < (h.has_brick() ? 1 : 2)) {
       return InvalidArgument(std::string(names[i]) + " " + std::to_string(dims[i]) +
                              " invalid: every dimension must be >= 2 (volume dims " +
                              std::to_string(h.nx()) + "x" + std::to_string(h.ny()) + "x" +

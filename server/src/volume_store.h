@@ -29,6 +29,11 @@ struct StagingAccount {
   std::atomic<int> pushes{0};
 };
 
+// A brick header's placement (header.brick): global dims >= 2 and the box
+// (header dims at the brick's offset) inside the global grid, else
+// INVALID_ARGUMENT naming the box and the grid.
+engine::Status CheckBrick(const wire::pb::TimestepHeader& header);
+
 class StagedPush {
  public:
   // Validates the header (INVALID_ARGUMENT naming the field), checks the

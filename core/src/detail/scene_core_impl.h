@@ -82,7 +82,9 @@ class SceneCore::Impl {
   void Submit(const std::string& name, const char* what, QueryControl control, Done<R> done,
               std::function<engine::StatusOr<R>(Scene&, const Snap&, const engine::EvalControl&)> work);
 
-  void DoLand(const std::shared_ptr<Scene>& s, engine::Volume volume, TimestepMeta meta, const Done<LandReply>& done);
+  // upload: null for a volume uploaded here (Land), else LandResident's.
+  void DoLand(const std::shared_ptr<Scene>& s, engine::Volume volume, TimestepMeta meta, const Done<LandReply>& done,
+              const SceneCore::ResidentUpload* upload = nullptr);
   // The automatic search of timestep `generation`, on the scene's strand.
   void AutoSearch(const std::shared_ptr<Scene>& s, uint64_t generation);
   // The steering pose kept without a search (min_change): measured at the new timestep.

@@ -303,6 +303,8 @@ class MpiEngineImpl : public MpiEngine {
 
 }  // namespace
 
+Status AgreeStatus(MPI_Comm comm, const Status& local) { return detail::AgreeStatus(comm, local); }
+
 StatusOr<std::unique_ptr<MpiEngine>> CreateMpiEngine(MPI_Comm comm, const MpiEngineOptions& options) {
   int initialised = 0;
   MPI_Initialized(&initialised);

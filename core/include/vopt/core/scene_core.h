@@ -252,6 +252,19 @@ class SceneCore {
   // fails the landing and leaves the scene's timestep as it was. Then, if the scene searches on its own, queues the
   // automatic search.
   void Land(const std::string& name, engine::Volume volume, TimestepMeta meta, Done<LandReply> done);
+  // Lands a timestep that is made resident elsewhere and never lies whole
+  // in this process (the MPI service's bricks, docs/service.md "MPI
+  // service"): `geometry` gives its dims, spacing and origin (its data stays
+  // empty) and `upload` makes it resident, called in the landing's engine
+  // turn in place of the engine's upload with the scene's NaN policy. The
+  // rest is Land's: the resident limit, the swap, counters, the automatic
+  // search and the watchers; never `identical`, and min_change does not
+  // apply (the values are not here to compare: every landing searches when
+  // the scene searches on its own). FAILED_PRECONDITION with state_dir.
+  using ResidentUpload =
+      std::function<engine::StatusOr<std::shared_ptr<const engine::ResidentVolume>>(engine::NanPolicy)>;
+  void LandResident(const std::string& name, engine::Volume geometry, ResidentUpload upload, TimestepMeta meta,
+                    Done<LandReply> done);
   // A float buffer the scene's last landing left over (empty if none).
   std::vector<float> TakeSpare(const std::string& name);
   void GiveSpare(const std::string& name, std::vector<float> spare);

@@ -104,6 +104,11 @@ class MpiEngine : public Engine {
 // batch (every rank's answer is agreed); progress is reported at its end. The communicator
 // is duplicated (the caller's traffic never mixes with the engine's) and
 // must outlive the engine. Create is collective too.
+// Collective: every rank's status -> the lowest failing rank's, message
+// prefixed "rank r: ", on every rank (OK when all are OK). For callers that
+// must fail together (the MPI service's start).
+Status AgreeStatus(MPI_Comm comm, const Status& local);
+
 StatusOr<std::unique_ptr<MpiEngine>> CreateMpiEngine(MPI_Comm comm,
                                                      const MpiEngineOptions& options = {});
 

@@ -80,6 +80,7 @@ struct ServerOptions {
 };
 
 class ServiceImpl;
+class MpiRole;
 class ReflectionV1;
 class ReflectionV1Alpha;
 class HealthService;
@@ -87,7 +88,9 @@ class HealthService;
 class Server {
  public:
   // Listening and SERVING when it returns.
-  static engine::StatusOr<std::unique_ptr<Server>> Start(const ServerOptions& options);
+  // role: one rank of an MPI service (vopt/server/mpi_server.h; null: a
+  // plain server).
+  static engine::StatusOr<std::unique_ptr<Server>> Start(const ServerOptions& options, MpiRole* role = nullptr);
   ~Server();  // drains if still running
 
   // "127.0.0.1:PORT" (the port actually bound) or "unix:PATH".
