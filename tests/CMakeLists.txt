@@ -200,6 +200,23 @@ if(VOPT_HAVE_MPI)
   vopt_add_mpi_test(mpi_errors_test mpi/mpi_errors_test.cc RANKS 1 3)
   # The in situ call on data/ split 2 x 2 x 1.
   vopt_add_mpi_test(mpi_in_situ_test mpi/mpi_in_situ_test.cc RANKS 4 LIBS vopt_io)
+  # `mpirun -n 4 vopt-server --mpi` as a child process: bricks of the shared
+  # volumes pushed to each rank give the plain CPU server's pose.
+  if(TARGET vopt_server_mpi AND TARGET vopt-server)
+    # One test (one mpirun for every case); the environment as a
+    # comma-separated list (a ';' would split the definition).
+    string(REPLACE ";" "," VOPT_MPI_TEST_ENV_LIST "${VOPT_MPI_TEST_ENV}")
+    add_executable(mpi_server_test mpi/mpi_server_test.cc)
+    target_link_libraries(mpi_server_test PRIVATE vopt_server_lib vopt_client vopt_engine_mpi vopt_io
+                          GTest::gtest GTest::gtest_main Threads::Threads)
+    target_include_directories(mpi_server_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(mpi_server_test PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}"
+                               VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>" VOPT_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+                               VOPT_MPI_TEST_ENV="${VOPT_MPI_TEST_ENV_LIST}")
+    add_dependencies(mpi_server_test vopt-server)
+    add_test(NAME mpi_server_test_np4 COMMAND mpi_server_test)
+    set_tests_properties(mpi_server_test_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2)
+  endif()
   # The MPI example: each rank steps its own box of the bent tube (halo
   # exchange) and steers in situ; --check compares every pose with the
   # single engine's on the gathered field.

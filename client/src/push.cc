@@ -43,6 +43,19 @@ StatusOr<UploadOffset> Client::GetUploadOffset(const std::string& scene, const s
 StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,
                                           engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
                                           const std::function<void(uint64_t, uint64_t)>& progress) {
+  return Push(scene, step, data, dtype, dims, spacing, origin, nullptr, progress);
+}
+
+StatusOr<PushResult> Client::PushBrick(const std::string& scene, int64_t step, const void* data,
+                                       engine::DataType dtype, Dims dims, BrickPlacement placement, Spacing spacing,
+                                       Origin origin, const std::function<void(uint64_t, uint64_t)>& progress) {
+  return Push(scene, step, data, dtype, dims, spacing, origin, &placement, progress);
+}
+
+StatusOr<PushResult> Client::Push(const std::string& scene, int64_t step, const void* data,
+                                  engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
+                                  const BrickPlacement* brick,
+                                  const std::function<void(uint64_t, uint64_t)>& progress) {
   const auto t0 = Clock::now();
   if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) {
     return engine::InvalidArgument("dims " + std::to_string(dims.nx) + "x" + std::to_string(dims.ny) + "x" +
@@ -67,6 +80,15 @@ StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step
   h->mutable_origin()->set_z(origin.oz);
   h->set_total_bytes(total);
   h->set_crc32c(Crc32c(data, total));
+  if (brick != nullptr) {
+    auto* b = h->mutable_brick();
+    b->set_x0(brick->x0);
+    b->set_y0(brick->y0);
+    b->set_z0(brick->z0);
+    b->set_global_nx(brick->global.nx);
+    b->set_global_ny(brick->global.ny);
+    b->set_global_nz(brick->global.nz);
+  }
   if (impl_->options.push_resumes > 0) h->set_upload_id(NewUploadId());
   const auto* bytes = static_cast<const char*>(data);
   const size_t chunk = impl_->options.chunk_bytes;

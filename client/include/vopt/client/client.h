@@ -85,6 +85,12 @@ struct Spacing {
 struct Origin {
   double ox = 0, oy = 0, oz = 0;
 };
+// Where a brick lies: the offset of its node (0,0,0) in the global grid,
+// and the global grid's dims (Client::PushBrick).
+struct BrickPlacement {
+  int x0 = 0, y0 = 0, z0 = 0;
+  Dims global;
+};
 
 struct TimestepInfo {
   int64_t step = 0;
@@ -272,6 +278,18 @@ class Client {
     return PushTimestep(scene, step, data, dtype, dims, spacing, Origin{}, progress);
   }
 
+  // One brick of a timestep, to the rank of an MPI service (`vopt-server
+  // --mpi`, docs/service.md "MPI service") that holds it: dims are the
+  // brick's (each >= 1), spacing and origin the global grid's. Returns once
+  // every rank holds its brick of the step and the step landed (timestep:
+  // the global grid), or when the brick is refused (INVALID_ARGUMENT naming
+  // the rank, the box and the grid; ABORTED when a newer step landed first;
+  // ALREADY_EXISTS for a second brick of the step on that rank). Resumes as
+  // PushTimestep does.
+  StatusOr<PushResult> PushBrick(const std::string& scene, int64_t step, const void* data, engine::DataType dtype,
+                                 Dims dims, BrickPlacement placement, Spacing spacing = {}, Origin origin = {},
+                                 const std::function<void(uint64_t, uint64_t)>& progress = nullptr);
+
   // The bytes of upload `upload_id` (a broken push to `scene`) the server
   // holds; waits (up to 5 s, or the call deadline) for a connection.
   StatusOr<UploadOffset> GetUploadOffset(const std::string& scene, const std::string& upload_id);
@@ -302,6 +320,9 @@ class Client {
 
  private:
   explicit Client(std::unique_ptr<Impl> impl);
+  StatusOr<PushResult> Push(const std::string& scene, int64_t step, const void* data, engine::DataType dtype,
+                            Dims dims, Spacing spacing, Origin origin, const BrickPlacement* brick,
+                            const std::function<void(uint64_t, uint64_t)>& progress);
   std::unique_ptr<Impl> impl_;
   friend class Watch;
 };
