@@ -12,5 +12,5 @@ target_link_libraries(c_api_example PRIVATE vopt_client)
 # bent_tube_sim_mpi): built with the MPI engine.
 if(TARGET vopt_engine_mpi)
   add_executable(bent_tube_sim_mpi bent_tube_sim_mpi.cc)
-  target_link_libraries(bent_tube_sim_mpi PRIVATE vopt_engine_mpi)
+  target_link_libraries(bent_tube_sim_mpi PRIVATE vopt_engine_mpi vopt_client)
 endif()

@@ -5,13 +5,21 @@
 // gather of the field. With --check, rank 0 also gathers the field, checks
 // it equals the serial simulation's (bent_tube_sim's, stepped alongside)
 // and that the pose equals the single CPU engine's on it (exit 1 when not).
+// With --servers FILE (the --port-file of `vopt-server --mpi` started with as
+// many ranks), every rank also pushes its brick to the server rank of its
+// number (Client::PushBrick: the co-located one under
+// deploy/slurm/vopt_server_mpi.sbatch) and rank 0 asks the service for the
+// best view of the landed step (with --check: equal to the in situ one).
 //
 //   mpirun -n 4 bent_tube_sim_mpi --frames 4 --check
+//   mpirun -n 4 bent_tube_sim_mpi --frames 4 --servers ports.txt
 #include <mpi.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -19,6 +27,7 @@
 #include "bent_tube.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
+#include "vopt/client/client.h"
 #include "vopt/engine/mpi_best_view.h"
 
 namespace {
@@ -30,6 +39,7 @@ namespace engine = vopt::engine;
 struct Options {
   int n = 40, frames = 4, every = 20, width = 64, height = 64, max_evals = 36;
   bool check = false;
+  std::string servers;  // the MPI service's address file
 };
 
 [[noreturn]] void Die(const std::string& m) {
@@ -53,7 +63,9 @@ Options Parse(int argc, char** argv) {
     else if (a == "--height") o.height = next();
     else if (a == "--max-evals") o.max_evals = next();
     else if (a == "--check") o.check = true;
-    else Die("unknown option " + a + " (--size N --frames F --every K --width W --height H --max-evals E --check)");
+    else if (a == "--servers" && i + 1 < argc) o.servers = argv[++i];
+    else Die("unknown option " + a + " (--size N --frames F --every K --width W --height H --max-evals E --check "
+             "--servers FILE)");
   }
   if (o.n < 16 || o.n > 256) Die("--size must be in [16, 256]");
   if (o.frames < 1 || o.every < 1) Die("--frames and --every must be >= 1");
@@ -120,6 +132,38 @@ std::vector<float> Gather(const Simulation& sim, const std::vector<NodeBox>& own
   return whole;
 }
 
+// --servers: this rank's client of the server rank of its number; rank 0
+// (re)creates the scene with the in situ configuration first.
+constexpr const char* kScene = "bent_tube_mpi";
+
+std::unique_ptr<vopt::client::Client> ConnectService(const Options& o, const engine::ViewConfig& config,
+                                                     const engine::OptimiserOptions& search, int rank, int ranks) {
+  std::ifstream in(o.servers);
+  std::vector<std::string> addresses;
+  for (std::string l; std::getline(in, l);) {
+    if (!l.empty()) addresses.push_back(l);
+  }
+  if (static_cast<int>(addresses.size()) != ranks) {
+    Die("--servers " + o.servers + " lists " + std::to_string(addresses.size()) + " addresses for " +
+        std::to_string(ranks) + " ranks (start vopt-server --mpi with as many ranks)");
+  }
+  auto c = vopt::client::Client::Connect({.address = addresses[rank]});
+  if (!c.ok()) Die(c.status().ToString());
+  if (rank == 0) {
+    vopt::client::SceneSettings s;
+    s.camera = config.camera;
+    s.metric = config.metric;
+    s.optimiser.coarse_views = search.coarse_views;
+    s.optimiser.starts = search.starts;
+    s.optimiser.max_evals = search.max_evals;
+    s.auto_search = vopt::core::AutoSearch::kNever;
+    (void)(*c)->DeleteScene(kScene);
+    if (auto made = (*c)->CreateScene(kScene, s); !made.ok()) Die(made.status().ToString());
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  return std::move(c).value();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -165,6 +209,8 @@ int main(int argc, char** argv) {
     std::printf("simulation: Fisher-KPP front in a bent tube, %dx%dx%d over %d ranks (%dx%dx%d bricks)\n", g.nx,
                 g.ny, g.nz, ranks, dims[0], dims[1], dims[2]);
   }
+  std::unique_ptr<vopt::client::Client> service;
+  if (!o.servers.empty()) service = ConnectService(o, config, search, rank, ranks);
   int64_t step = 0;
   bool all_equal = true;
   for (int frame = 0; frame < o.frames; ++frame) {
@@ -199,6 +245,27 @@ int main(int argc, char** argv) {
                            std::memcmp(&want->best.mi.mi_bits, &best->best.mi.mi_bits, sizeof(double)) == 0;
         all_equal = all_equal && equal;
         verdict = equal ? "  = single engine" : "  DIFFERS from the single engine";
+      }
+    }
+    if (service) {
+      // Returns once every rank's brick of the step landed.
+      const auto& b = (*boxes)[rank];
+      auto pushed = service->PushBrick(kScene, step, field.data(), engine::DataType::kF32, {b.nx, b.ny, b.nz},
+                                       {b.x0, b.y0, b.z0, {g.nx, g.ny, g.nz}});
+      if (!pushed.ok()) Die("rank " + std::to_string(rank) + ": " + pushed.status().ToString());
+      if (rank == 0) {
+        vopt::client::BestViewRequest req;
+        req.warm_start = false;
+        req.include_views = false;
+        auto got = service->BestView(kScene, req);
+        if (!got.ok()) Die(got.status().ToString());
+        const bool equal = std::memcmp(&got->pose, &best->pose, sizeof got->pose) == 0 &&
+                           std::memcmp(&got->best.mi.mi_bits, &best->best.mi.mi_bits, sizeof(double)) == 0;
+        if (o.check) all_equal = all_equal && equal;
+        std::printf("step %4lld: service (%s, step %lld) theta %+.4f phi %+.4f  MI %.4f bits%s\n",
+                    static_cast<long long>(step), got->info.engine.c_str(), static_cast<long long>(got->info.step),
+                    got->pose.theta, got->pose.phi, got->best.mi.mi_bits,
+                    equal ? "  = in situ" : "  DIFFERS from in situ");
       }
     }
     if (rank == 0) {
