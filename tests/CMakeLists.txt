@@ -227,5 +227,17 @@ if(VOPT_HAVE_MPI)
                      --max-evals 12 --check)
     set_tests_properties(bent_tube_sim_mpi_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
                          ENVIRONMENT "${VOPT_MPI_TEST_ENV}")
+    # The same pushing each rank's brick to a 4-rank `vopt-server --mpi`:
+    # the service's pose equals the in situ one every frame.
+    if(TARGET vopt-server AND TARGET vopt_server_mpi AND EXISTS /usr/bin/python3)
+      add_test(NAME bent_tube_sim_mpi_service_np4
+               COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/run_with_server.py
+                       --mpi ${MPIEXEC_EXECUTABLE} 4 $<TARGET_FILE:vopt-server> --
+                       ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 4 --oversubscribe ${MPIEXEC_PREFLAGS}
+                       $<TARGET_FILE:bent_tube_sim_mpi> --size 24 --frames 2 --every 6 --width 24 --height 24
+                       --max-evals 12 --check --servers {servers})
+      set_tests_properties(bent_tube_sim_mpi_service_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
+                           ENVIRONMENT "${VOPT_MPI_TEST_ENV}")
+    endif()
   endif()
 endif()

@@ -65,10 +65,13 @@ class ServerProcess {
     int status = 0;
     if (waitpid(pid_, &status, WNOHANG) == pid_) {
       pid_ = -1;
+      status_ = status;
       return true;
     }
     return false;
   }
+  // The wait status of a child that Exited() reaped (-1: not reaped, or killed by Kill()).
+  int exit_status() const { return status_; }
 
   void Kill() {
     if (pid_ <= 0) return;
@@ -83,6 +86,7 @@ class ServerProcess {
 
  private:
   pid_t pid_ = -1;
+  int status_ = -1;
 };
 
 // The last `bytes` of a log file, for failure messages.

@@ -25,7 +25,8 @@ constexpr std::chrono::milliseconds kPollEvery{5};
 
 class MpiServer::Role : public MpiRole {
  public:
-  Role(int rank, int size, std::unique_ptr<engine::mpi::MpiEngine> engine) : rank_(rank), stage_(rank), ledger_(size) {
+  Role(int rank, int size, uint64_t max_brick_bytes, std::unique_ptr<engine::mpi::MpiEngine> engine)
+      : rank_(rank), stage_(rank, max_brick_bytes), ledger_(size) {
     if (rank == 0) {
       auto leader = std::make_unique<mpi::LeaderEngine>(std::move(engine), &stage_);
       leader_ = leader.get();
@@ -204,7 +205,7 @@ StatusOr<std::unique_ptr<MpiServer>> MpiServer::Start(const ServerOptions& optio
   VOPT_RETURN_IF_ERROR(engine::mpi::AgreeStatus(comm, local));
   auto engine = engine::mpi::CreateMpiEngine(comm);
   if (!engine.ok()) return engine.status();
-  s->role_ = std::make_unique<Role>(s->rank_, s->size_, std::move(engine).value());
+  s->role_ = std::make_unique<Role>(s->rank_, s->size_, 2 * options.max_volume_bytes, std::move(engine).value());
   ServerOptions o = options;
   o.listen = *listen;
   if (s->rank_ > 0) o.metrics_listen.clear();  // rank 0's /metrics only (ranks may share a host)

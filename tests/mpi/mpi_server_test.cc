@@ -54,6 +54,24 @@ std::unique_ptr<Client> Connect(const std::string& address) {
   return c.ok() ? std::move(c).value() : nullptr;
 }
 
+// Rank 0 among the descendants of `pid` (an mpirun): OpenMPI sets
+// OMPI_COMM_WORLD_RANK in each rank's environment. -1 when not found.
+pid_t RankZero(pid_t pid) {
+  std::vector<pid_t> pending = {pid};
+  while (!pending.empty()) {
+    const pid_t p = pending.back();
+    pending.pop_back();
+    std::ifstream children("/proc/" + std::to_string(p) + "/task/" + std::to_string(p) + "/children");
+    for (pid_t c; children >> c;) pending.push_back(c);
+    if (p == pid) continue;
+    std::ifstream env("/proc/" + std::to_string(p) + "/environ", std::ios::binary);
+    for (std::string var; std::getline(env, var, '\0');) {
+      if (var == "OMPI_COMM_WORLD_RANK=0") return p;
+    }
+  }
+  return -1;
+}
+
 // The 4-rank MPI service and a plain CPU server, shared by the tests.
 class MpiService : public ::testing::Test {
  protected:
@@ -97,8 +115,18 @@ class MpiService : public ::testing::Test {
   }
   static void TearDownTestSuite() {
     if (mpirun_ != nullptr) {
-      ::kill(mpirun_->pid(), SIGTERM);  // rank 0 drains, then stops the others
+      // SIGTERM to rank 0: it drains, then stops the others, and every rank
+      // exits 0 (a signal to mpirun itself makes OpenMPI's mpirun exit 1).
+      const pid_t zero = RankZero(mpirun_->pid());
+      EXPECT_GT(zero, 0) << "rank 0 not found under mpirun";
+      ::kill(zero > 0 ? zero : mpirun_->pid(), SIGTERM);
       for (int i = 0; i < 1000 && !mpirun_->Exited(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      EXPECT_TRUE(mpirun_->Exited()) << "vopt-server --mpi did not stop within 10 s";
+      EXPECT_EQ(mpirun_->exit_status(), 0) << LogTail(log_);
+      const std::string log = LogTail(log_, 1 << 20);
+      int clean = 0;
+      for (size_t at = 0; (at = log.find("event=stopped clean=true", at)) != std::string::npos; ++at) ++clean;
+      EXPECT_EQ(clean, kRanks) << "every rank drains and stops cleanly";
       delete mpirun_;  // SIGKILL if still running
     }
     delete plain_;
@@ -171,6 +199,26 @@ TEST_F(MpiService, BricksGiveThePlainServersPoseOnTheSharedVolumes) {
     EXPECT_EQ(we.mi.samples, ge.mi.samples);
     EXPECT_TRUE(Has(got.info.engine, "mpi (4 ranks"));
   }
+}
+
+TEST_F(MpiService, AWholeVolumePushedToRankZeroIsSpreadOverTheRanks) {
+  auto leader = Connect(addresses_[0]);
+  auto plain = Connect(plain_->address());
+  ASSERT_TRUE(leader && plain);
+  ASSERT_OK_AND_ASSIGN(engine::Volume v, engine::ReadVolume(DataPath("neghip.nrrd")));
+  for (Client* c : {leader.get(), plain.get()}) {
+    ASSERT_OK(c->CreateScene("whole", Settings()).status());
+    ASSERT_OK(c->PushTimestep("whole", 7, v.data.data(), engine::DataType::kF32, {v.nx, v.ny, v.nz},
+                              {v.sx, v.sy, v.sz})
+                  .status());
+  }
+  const std::vector<engine::Pose> poses = {{0.4, -0.3}, {-2.0, 1.1}, {3.0, 0.0}};
+  client::CallInfo info;
+  ASSERT_OK_AND_ASSIGN(auto want, plain->EvaluateViews("whole", poses));
+  ASSERT_OK_AND_ASSIGN(auto got, leader->EvaluateViews("whole", poses, &info));
+  EXPECT_EQ(info.step, 7);
+  ASSERT_EQ(want.size(), got.size());
+  for (size_t i = 0; i < want.size(); ++i) EXPECT_TRUE(SameBits(want[i].mi.mi_bits, got[i].mi.mi_bits)) << i;
 }
 
 TEST_F(MpiService, AStepMissingABrickIsNotServedUntilItComes) {

@@ -15,6 +15,15 @@ Status BrickStage::Add(BrickDesc desc, std::vector<float> data, BrickDone done) 
                                  " of scene '" + desc.scene + "' (one brick per rank and step): brick " +
                                  engine::mpi::ToString(desc.box) + " refused");
   }
+  const uint64_t bytes = data.size() * sizeof(float);
+  if (bytes_ + bytes > max_bytes_) {
+    return engine::ResourceExhausted("rank " + std::to_string(rank_) + " holds " + std::to_string(bytes_) +
+                                     " bytes of bricks waiting for their steps' other bricks; brick " +
+                                     engine::mpi::ToString(desc.box) + " of step " + std::to_string(desc.step) +
+                                     " (" + std::to_string(bytes) + " bytes) would pass " +
+                                     std::to_string(max_bytes_) + " (twice --max-volume-bytes)");
+  }
+  bytes_ += bytes;
   held_.emplace(std::move(key), Held{std::move(desc), std::move(data), std::move(done)});
   return Status::Ok();
 }
@@ -33,6 +42,7 @@ std::pair<BrickDesc, std::vector<float>> BrickStage::Take(const std::string& sce
   auto it = held_.find({scene, step});
   if (it == held_.end()) return {};
   it->second.taken = true;
+  bytes_ -= it->second.data.size() * sizeof(float);
   return {it->second.desc, std::move(it->second.data)};
 }
 
@@ -44,6 +54,7 @@ void BrickStage::Resolve(const BrickOutcome& o) {
     auto it = held_.find({o.scene, o.step});
     if (it == held_.end()) return;
     done = std::move(it->second.done);
+    bytes_ -= it->second.data.size() * sizeof(float);  // 0 once taken
     held_.erase(it);
   }
   if (!o.status.ok()) return done(o.status);
@@ -58,6 +69,7 @@ void BrickStage::Stop(const Status& status) {
     std::lock_guard<std::mutex> lock(mu_);
     stopped_ = status;
     held.swap(held_);
+    bytes_ = 0;
   }
   for (auto& [key, h] : held) h.done(status);
 }

@@ -45,10 +45,12 @@ using BrickDone = std::function<void(engine::StatusOr<core::LandReply>)>;
 
 class BrickStage {
  public:
-  explicit BrickStage(int rank) : rank_(rank) {}
+  // max_bytes: the bricks' values this rank holds at once, all steps.
+  BrickStage(int rank, uint64_t max_bytes) : rank_(rank), max_bytes_(max_bytes) {}
 
   // ALREADY_EXISTS when this rank already holds a brick of that step of the
-  // scene (one brick per rank and step); UNAVAILABLE once stopped.
+  // scene (one brick per rank and step); RESOURCE_EXHAUSTED past max_bytes;
+  // UNAVAILABLE once stopped.
   engine::Status Add(BrickDesc desc, std::vector<float> data, BrickDone done);
   // The bricks not yet taken, to report to rank 0.
   std::vector<BrickDesc> Describe() const;
@@ -68,7 +70,9 @@ class BrickStage {
     bool taken = false;
   };
   const int rank_;
+  const uint64_t max_bytes_;
   mutable std::mutex mu_;
+  uint64_t bytes_ = 0;  // of the data held
   std::map<std::pair<std::string, int64_t>, Held> held_;
   engine::Status stopped_;
 };
