@@ -72,21 +72,25 @@ class MpiServer::Role : public MpiRole {
     {
       std::lock_guard<std::mutex> lock(ledger_mu_);
       u = ledger_.Add(all, [this](const std::string& scene) { return core_->GetScene(scene).status(); });
-    }
-    for (auto& o : u.refused) {
-      spdlog::warn("event=brick_refused scene={} step={} rank={} message=\"{}\"", o.scene, o.step, o.rank,
-                   o.status.message());
-      leader_->Queue(std::move(o));
+      for (auto& o : u.refused) {
+        spdlog::warn("event=brick_refused scene={} step={} rank={} message=\"{}\"", o.scene, o.step, o.rank,
+                     o.status.message());
+        leader_->Queue(std::move(o));
+      }
     }
     for (const auto& c : u.complete) Land(c);
   }
 
   engine::Status RunFollower() { return mpi::RunFollower(follower_engine_.get(), &stage_); }
+  // Rank 0, once every rank started: from here the leader engine (the
+  // core's) tells the followers to stop. Before, a failed start may already
+  // have freed it with its server.
   void Following() {
     if (leader_) leader_->Follow();
+    following_ = leader_ != nullptr;
   }
   void StopFollowers() {
-    if (leader_) leader_->Stop();
+    if (following_) leader_->Stop();
   }
 
  private:
@@ -111,15 +115,12 @@ class MpiServer::Role : public MpiRole {
     core_->LandResident(
         scene, geometry, [leader, scene, step](engine::NanPolicy nan) { return leader->UploadBricks(scene, step, nan); },
         meta, [this, scene, step](StatusOr<core::LandReply> r) {
-          std::vector<mpi::BrickOutcome> superseded;
-          {
-            std::lock_guard<std::mutex> lock(ledger_mu_);
-            superseded = ledger_.Landed(scene, step, r.ok());
-          }
-          for (auto& o : superseded) leader_->Queue(std::move(o));
-          mpi::BrickOutcome o{scene, step, -1, r.status(), r.ok() ? r->info : core::TimestepInfo{}};
+          // The record and the outcomes change together (a poll between
+          // them would see the step's bricks as new).
+          std::lock_guard<std::mutex> lock(ledger_mu_);
+          for (auto& o : ledger_.Landed(scene, step, r.ok())) leader_->Queue(std::move(o));
           if (r.ok()) spdlog::info("event=bricks_landed scene={} step={}", scene, step);
-          leader_->Queue(std::move(o));
+          leader_->Queue({scene, step, -1, r.status(), r.ok() ? r->info : core::TimestepInfo{}});
         });
   }
 
@@ -131,6 +132,7 @@ class MpiServer::Role : public MpiRole {
   std::string leader_address_;
   std::unique_ptr<engine::Engine> leader_engine_;  // until TakeEngine
   mpi::LeaderEngine* leader_ = nullptr;            // rank 0 (owned by the core)
+  bool following_ = false;
   std::unique_ptr<engine::mpi::MpiEngine> follower_engine_;
   core::SceneCore* core_ = nullptr;
 };

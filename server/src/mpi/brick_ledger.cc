@@ -38,10 +38,17 @@ std::string StepText(const BrickDesc& d) {
 BrickLedger::Update BrickLedger::Add(const std::vector<BrickDesc>& all,
                                      const std::function<Status(const std::string&)>& scene_ok) {
   Update u;
+  std::set<std::pair<int, uint64_t>> reported;
+  for (const BrickDesc& d : all) reported.insert({d.rank, d.id});
+  std::erase_if(decided_, [&](const auto& k) { return reported.count(k) == 0; });
   for (const BrickDesc& d : all) {
+    if (decided_.count({d.rank, d.id}) > 0) continue;  // its outcome is on its way
     Step& s = steps_[{d.scene, d.step}];
     if (s.accepted.count(d.rank) > 0 || s.landing) continue;  // known, still staged
-    auto refuse = [&](Status st) { u.refused.push_back({d.scene, d.step, d.rank, std::move(st), {}}); };
+    auto refuse = [&](Status st) {
+      decided_.insert({d.rank, d.id});
+      u.refused.push_back({d.scene, d.step, d.rank, std::move(st), {}});
+    };
     if (Status st = scene_ok(d.scene); !st.ok()) {
       refuse(st);
       continue;
@@ -86,6 +93,7 @@ BrickLedger::Update BrickLedger::Add(const std::vector<BrickDesc>& all,
                                                    " do not cover the global grid " + GridText(first) + ": " +
                                                    st.message()),
                            {}});
+      Decided(s);
       it = steps_.erase(it);
       continue;
     }
@@ -96,8 +104,15 @@ BrickLedger::Update BrickLedger::Add(const std::vector<BrickDesc>& all,
   return u;
 }
 
+void BrickLedger::Decided(const Step& s) {
+  for (const auto& [rank, d] : s.accepted) decided_.insert({rank, d.id});
+}
+
 std::vector<BrickOutcome> BrickLedger::Landed(const std::string& scene, int64_t step, bool ok) {
-  steps_.erase({scene, step});
+  if (auto it = steps_.find({scene, step}); it != steps_.end()) {
+    Decided(it->second);
+    steps_.erase(it);
+  }
   std::vector<BrickOutcome> out;
   if (!ok) return out;
   for (auto it = steps_.lower_bound({scene, INT64_MIN}); it != steps_.end() && it->first.first == scene;) {
@@ -107,6 +122,7 @@ std::vector<BrickOutcome> BrickLedger::Landed(const std::string& scene, int64_t 
                                                             scene + "' superseded: step " + std::to_string(step) +
                                                             " landed before all its bricks came"),
                    {}});
+    Decided(it->second);
     it = steps_.erase(it);
   }
   return out;

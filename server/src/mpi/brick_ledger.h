@@ -9,6 +9,7 @@
 
 #include <functional>
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -44,8 +45,13 @@ class BrickLedger {
     std::map<int, BrickDesc> accepted;  // by rank
     bool landing = false;
   };
+  // Bricks whose outcome is decided (refused, landed, superseded) but that
+  // a poll may still report, its gather having come before the outcome
+  // reached their rank: (rank, id), dropped once no poll reports them.
+  void Decided(const Step& s);
   const int ranks_;
   std::map<std::pair<std::string, int64_t>, Step> steps_;
+  std::set<std::pair<int, uint64_t>> decided_;
 };
 
 }  // namespace vopt::server::mpi

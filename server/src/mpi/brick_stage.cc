@@ -8,6 +8,7 @@ Status BrickStage::Add(BrickDesc desc, std::vector<float> data, BrickDone done) 
   std::lock_guard<std::mutex> lock(mu_);
   if (!stopped_.ok()) return stopped_;
   desc.rank = rank_;
+  desc.id = next_id_++;
   auto key = std::make_pair(desc.scene, desc.step);
   if (auto it = held_.find(key); it != held_.end()) {
     return Status(engine::StatusCode::kAlreadyExists, "rank " + std::to_string(rank_) + " already holds brick " +

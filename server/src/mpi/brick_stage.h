@@ -24,6 +24,7 @@ struct BrickDesc {
   std::string scene;
   int64_t step = 0;
   int rank = 0;
+  uint64_t id = 0;  // this rank's number for it (never reused)
   engine::mpi::Box box;
   engine::mpi::GlobalGrid grid;
   double ox = 0, oy = 0, oz = 0;  // the global grid's origin
@@ -73,6 +74,7 @@ class BrickStage {
   const uint64_t max_bytes_;
   mutable std::mutex mu_;
   uint64_t bytes_ = 0;  // of the data held
+  uint64_t next_id_ = 1;
   std::map<std::pair<std::string, int64_t>, Held> held_;
   engine::Status stopped_;
 };

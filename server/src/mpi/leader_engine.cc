@@ -29,6 +29,7 @@ void PutDesc(Packer* p, const BrickDesc& d) {
   p->PutString(d.scene);
   p->Put(d.step);
   p->Put(d.rank);
+  p->Put(d.id);
   p->Put(d.box);
   p->Put(d.grid);
   p->Put(d.ox);
@@ -43,6 +44,7 @@ BrickDesc GetDesc(Unpacker* u) {
   d.scene = u->GetString();
   d.step = u->Get<int64_t>();
   d.rank = u->Get<int>();
+  d.id = u->Get<uint64_t>();
   d.box = u->Get<engine::mpi::Box>();
   d.grid = u->Get<engine::mpi::GlobalGrid>();
   d.ox = u->Get<double>();
