@@ -33,19 +33,19 @@ Status CheckBrick(const wire::pb::TimestepHeader& h) {
   const int n[3] = {b.global_nx(), b.global_ny(), b.global_nz()};
   const int o[3] = {b.x0(), b.y0(), b.z0()};
   const int d[3] = {h.nx(), h.ny(), h.nz()};
-  const std::string grid = std::to_string(n[0]) + "x" + std::to_string(n[1]) + "x" + std::to_string(n[2]);
-  const std::string box = "[" + std::to_string(o[0]) + "," + std::to_string(int64_t{o[0]} + d[0]) + ")x[" +
-                          std::to_string(o[1]) + "," + std::to_string(int64_t{o[1]} + d[1]) + ")x[" +
-                          std::to_string(o[2]) + "," + std::to_string(int64_t{o[2]} + d[2]) + ")";
-  static const char* kAxes = "xyz";
+  char grid[48], box[112];
+  std::snprintf(grid, sizeof grid, "%dx%dx%d", n[0], n[1], n[2]);
+  std::snprintf(box, sizeof box, "[%d,%lld)x[%d,%lld)x[%d,%lld)", o[0], static_cast<long long>(o[0]) + d[0], o[1],
+                static_cast<long long>(o[1]) + d[1], o[2], static_cast<long long>(o[2]) + d[2]);
+  static const char* kNames[3] = {"header.brick.global_nx", "header.brick.global_ny", "header.brick.global_nz"};
   for (int i = 0; i < 3; ++i) {
     if (n[i] < 2) {
-      return InvalidArgument("header.brick.global_n" + std::string(1, kAxes[i]) + " " + std::to_string(n[i]) +
-                             " invalid: every global dimension must be >= 2 (grid " + grid + ")");
+      return InvalidArgument(std::string(kNames[i]) + " " + std::to_string(n[i]) +
+                             " invalid: every global dimension must be >= 2 (grid " + std::string(grid) + ")");
     }
     if (d[i] < 1 || o[i] < 0 || int64_t{o[i]} + d[i] > n[i]) {
-      return InvalidArgument("brick " + box + " (header.brick offset, header dims) does not lie inside the global grid " +
-                             grid);
+      return InvalidArgument("brick " + std::string(box) +
+                             " (header.brick offset, header dims) does not lie inside the global grid " + grid);
     }
   }
   return Status::Ok();
