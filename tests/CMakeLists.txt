@@ -216,6 +216,9 @@ if(VOPT_HAVE_MPI)
     add_dependencies(mpi_server_test vopt-server)
     add_test(NAME mpi_server_test_np4 COMMAND mpi_server_test)
     set_tests_properties(mpi_server_test_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2)
+    # Rank 0's record of the bricks, without an MPI run.
+    vopt_add_test(brick_ledger_test SOURCES mpi/brick_ledger_test.cc LIBS vopt_server_mpi LABELS mpi)
+    target_include_directories(brick_ledger_test PRIVATE ${CMAKE_SOURCE_DIR}/server/src)
   endif()
   # The MPI example: each rank steps its own box of the bent tube (halo
   # exchange) and steers in situ; --check compares every pose with the
