@@ -226,6 +226,21 @@ TEST(Cli, ErrorsAreOneLineAndNonZero) {
   }
 }
 
+// vopt push --brick (a rank of vopt-server --mpi): its options are checked
+// before any connection is made.
+TEST(Cli, BrickPushOptionsAreChecked) {
+  const std::string base = "push " + Iron() + " --scene s --server 127.0.0.1:1 ";
+  for (const auto& [args, want] : std::vector<std::pair<std::string, std::string>>{
+           {"--brick 0,0,0 --timestep 1", "options --brick and --global-dims go together"},
+           {"--brick 0,0 --global-dims 4x4x4 --timestep 1", "option --brick value '0,0' invalid: expected X0,Y0,Z0"},
+           {"--brick 0,0,0 --global-dims 4x4 --timestep 1", "option --global-dims value '4x4' invalid"},
+           {"--brick 0,0,0 --global-dims 4x4x4", "option --brick needs --timestep N"}}) {
+    const auto r = Vopt(base + args);
+    EXPECT_NE(r.code, 0) << args;
+    EXPECT_NE(r.err.find(want), std::string::npos) << args << ": " << r.err;
+  }
+}
+
 TEST(Cli, UnknownOptionNamesItAndTheCommandsUsage) {
   const auto r = Vopt("best " + Iron() + " --frobnicate 2");
   EXPECT_EQ(r.code, 1);

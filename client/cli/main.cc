@@ -253,6 +253,11 @@ int Main(int argc, char** argv) {
       ->check(CLI::IsMember({"watched", "always", "never"}))
       ->default_str("watched");
   push->add_flag("--no-auto-best", push_flags.no_auto_best, "no best-view search after a push (--auto-search never)");
+  push->add_option("--brick", push_flags.brick,
+                   "push FILE as one brick of step --timestep to the rank of vopt-server --mpi at --server: its "
+                   "offset X0,Y0,Z0 in the global grid (with --global-dims; the scene must exist on rank 0); returns "
+                   "once every rank's brick of the step landed");
+  push->add_option("--global-dims", push_flags.global_dims, "with --brick: the global grid's NXxNYxNZ");
 
   auto* scenes = app.add_subcommand("scenes", "list a server's scenes");
   OutputFlags scenes_out;

@@ -11,6 +11,7 @@
 
 #include "remote_backend.h"
 #include "vopt/client/client.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::cli {
 namespace {
@@ -23,6 +24,56 @@ nlohmann::json StepJson(const client::StepResult& h) {
   AddCameraJson(h.camera, &j);
   AddMoveJson(h.move, &j);
   return j;
+}
+
+// vopt push --brick: one brick of step --timestep to the rank at --server
+// (the scene exists on rank 0: scene options do not apply).
+int RunPushBrick(const RemoteFlags& remote, const Output& out, const engine::Volume& v, const std::string& path,
+                 const PushFlags& push) {
+  client::BrickPlacement at;
+  char extra = 0, x1 = 0, x2 = 0;
+  if (push.brick.empty() || push.global_dims.empty()) {
+    return out.Fail(engine::InvalidArgument("options --brick and --global-dims go together"));
+  }
+  if (std::sscanf(push.brick.c_str(), "%d,%d,%d%c", &at.x0, &at.y0, &at.z0, &extra) != 3) {
+    return out.Fail(engine::InvalidArgument("option --brick value '" + engine::Printable(push.brick) +
+                                            "' invalid: expected X0,Y0,Z0 (the brick's offset in the global grid)"));
+  }
+  if (std::sscanf(push.global_dims.c_str(), "%d%c%d%c%d%c", &at.global.nx, &x1, &at.global.ny, &x2, &at.global.nz,
+                  &extra) != 5 ||
+      x1 != 'x' || x2 != 'x') {
+    return out.Fail(engine::InvalidArgument("option --global-dims value '" + engine::Printable(push.global_dims) +
+                                            "' invalid: expected NXxNYxNZ"));
+  }
+  if (!push.timestep) {
+    return out.Fail(engine::InvalidArgument("option --brick needs --timestep N (every rank's brick of a step "
+                                            "carries the same number)"));
+  }
+  auto c = ConnectRemote(remote);
+  if (!c.ok()) return out.Fail(c.status());
+  ProgressBar bar("push " + remote.scene, out);
+  auto pushed = (*c)->PushBrick(remote.scene, *push.timestep, v.data.data(), engine::DataType::kF32,
+                                {v.nx, v.ny, v.nz}, at, {v.sx, v.sy, v.sz}, {v.ox, v.oy, v.oz},
+                                [&](uint64_t done, uint64_t total) { bar.Update(done, total); });
+  if (!pushed.ok()) return out.Fail(ExplainRemote(pushed.status(), (*c)->address(), remote.timeout));
+  const auto& t = pushed->timestep;
+  if (out.json()) {
+    out.Print({{"scene", remote.scene},
+               {"step", *push.timestep},
+               {"brick", {at.x0, at.y0, at.z0, v.nx, v.ny, v.nz}},
+               {"nx", t.dims.nx},
+               {"ny", t.dims.ny},
+               {"nz", t.dims.nz},
+               {"bytes", t.bytes},
+               {"server_ms", pushed->server_ms},
+               {"elapsed_ms", pushed->elapsed_ms}});
+  } else {
+    std::printf("pushed %s as brick %dx%dx%d at %d,%d,%d of step %lld of scene %s: the step landed, %dx%dx%d, in "
+                "%.1f ms\n",
+                path.c_str(), v.nx, v.ny, v.nz, at.x0, at.y0, at.z0, static_cast<long long>(*push.timestep),
+                remote.scene.c_str(), t.dims.nx, t.dims.ny, t.dims.nz, pushed->elapsed_ms);
+  }
+  return 0;
 }
 
 }  // namespace
@@ -46,6 +97,7 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
   const std::string& path = volume.files[0];
   auto v = volume.Read(0);
   if (!v.ok()) return out.Fail(v.status());
+  if (!push.brick.empty() || !push.global_dims.empty()) return RunPushBrick(remote, out, *v, path, push);
   auto c = ConnectRemote(remote);
   if (!c.ok()) return out.Fail(c.status());
   client::Client& cl = **c;

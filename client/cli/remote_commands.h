@@ -19,6 +19,9 @@ struct PushFlags {
   int history = engine::kDefaultHistorySize;
   std::string auto_search = "watched";  // --auto-search (when created)
   bool no_auto_best = false;            // --no-auto-best: auto_search never
+  // --brick X0,Y0,Z0 --global-dims NXxNYxNZ: one brick, to a rank of
+  // `vopt-server --mpi` (empty: a whole timestep).
+  std::string brick, global_dims;
 };
 
 int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& volume, const SceneFlags& scene,
