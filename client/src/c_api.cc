@@ -146,6 +146,17 @@ int vopt_push_origin(vopt_client* c, const char* scene, int64_t step, const void
   return Code(c, r.status());
 }
 
+int vopt_push_brick(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx, int ny,
+                    int nz, int x0, int y0, int z0, int gnx, int gny, int gnz, double sx, double sy, double sz,
+                    double ox, double oy, double oz) {
+  if (!c || !scene) return 3;
+  DataType t;
+  if (!ToDataType(dtype, &t)) return Code(c, vopt::engine::InvalidArgument("dtype " + std::to_string(dtype) + " unknown"));
+  auto r = c->client->PushBrick(scene, step, data, t, {nx, ny, nz}, {x0, y0, z0, {gnx, gny, gnz}}, {sx, sy, sz},
+                                {ox, oy, oz});
+  return Code(c, r.status());
+}
+
 int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits) {
   return vopt_best_view_camera(c, scene, theta, phi, mi_bits, nullptr);
 }

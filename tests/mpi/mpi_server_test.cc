@@ -15,6 +15,7 @@
 #include "server_process.h"
 #include "status_matchers.h"
 #include "test_util.h"
+#include "vopt/client/c_api.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/io.h"
 #include "vopt/server/server.h"
@@ -219,6 +220,32 @@ TEST_F(MpiService, AWholeVolumePushedToRankZeroIsSpreadOverTheRanks) {
   EXPECT_EQ(info.step, 7);
   ASSERT_EQ(want.size(), got.size());
   for (size_t i = 0; i < want.size(); ++i) EXPECT_TRUE(SameBits(want[i].mi.mi_bits, got[i].mi.mi_bits)) << i;
+}
+
+// The C API's vopt_push_brick: the four bricks land as the C++ client's do.
+TEST_F(MpiService, TheCApiPushesBricks) {
+  auto leader = Connect(addresses_[0]);
+  ASSERT_TRUE(leader);
+  ASSERT_OK_AND_ASSIGN(engine::Volume v, engine::ReadVolume(DataPath("ironprot.nrrd")));
+  ASSERT_OK(leader->CreateScene("c-api", Settings()).status());
+  const auto boxes = Boxes(v);
+  std::vector<std::future<int>> pushes;
+  for (int r = 0; r < kRanks; ++r) {
+    pushes.push_back(std::async(std::launch::async, [&, r] {
+      vopt_client* c = vopt_connect(addresses_[r].c_str(), nullptr);
+      if (c == nullptr) return -1;
+      const auto& b = boxes[r];
+      const std::vector<float> mine = OwnedNodes(v, b);
+      const int rc = vopt_push_brick(c, "c-api", 3, mine.data(), VOPT_F32, b.nx, b.ny, b.nz, b.x0, b.y0, b.z0,
+                                     v.nx, v.ny, v.nz, v.sx, v.sy, v.sz, 0, 0, 0);
+      vopt_close(c);
+      return rc;
+    }));
+  }
+  for (auto& f : pushes) EXPECT_EQ(f.get(), 0);
+  client::CallInfo info;
+  ASSERT_OK(leader->EvaluateViews("c-api", {{0.1, 0.2}}, &info).status());
+  EXPECT_EQ(info.step, 3);
 }
 
 TEST_F(MpiService, AStepMissingABrickIsNotServedUntilItComes) {

@@ -89,6 +89,15 @@ int vopt_push(vopt_client* c, const char* scene, int64_t step, const void* data,
 int vopt_push_origin(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
                      int ny, int nz, double sx, double sy, double sz, double ox, double oy, double oz);
 
+/* One brick (nx*ny*nz elements, the brick's; each >= 1) of a timestep, at
+ * offset (x0, y0, z0) of the global grid gnx*gny*gnz, to the rank of an MPI
+ * service (vopt-server --mpi) that holds it; spacing and origin are the
+ * global grid's. Waits until every rank's brick of the step landed, or the
+ * brick is refused (docs/service.md "MPI service"). */
+int vopt_push_brick(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx, int ny,
+                    int nz, int x0, int y0, int z0, int gnx, int gny, int gnz, double sx, double sy, double sz,
+                    double ox, double oy, double oz);
+
 /* Best view of the current timestep (warm-started). Any output may be NULL. */
 int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits);
 /* The same with the best pose's camera terms (camera may be NULL). */
