@@ -205,6 +205,26 @@ if(VOPT_HAVE_MPI)
   vopt_add_mpi_test(mpi_errors_test mpi/mpi_errors_test.cc RANKS 1 3)
   # The in situ call on data/ split 2 x 2 x 1.
   vopt_add_mpi_test(mpi_in_situ_test mpi/mpi_in_situ_test.cc RANKS 4 LIBS vopt_io)
+  # `mpirun -n 4 vopt-server --mpi` as a child process: bricks of the shared
+  # volumes pushed to each rank give the plain CPU server's pose.
+  if(TARGET vopt_server_mpi AND TARGET vopt-server)
+    # One test (one mpirun for every case); the environment as a
+    # comma-separated list (a ';' would split the definition).
+    string(REPLACE ";" "," VOPT_MPI_TEST_ENV_LIST "${VOPT_MPI_TEST_ENV}")
+    add_executable(mpi_server_test mpi/mpi_server_test.cc)
+    target_link_libraries(mpi_server_test PRIVATE vopt_server_lib vopt_client vopt_engine_mpi vopt_io
+                          GTest::gtest GTest::gtest_main Threads::Threads)
+    target_include_directories(mpi_server_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(mpi_server_test PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}"
+                               VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>" VOPT_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+                               VOPT_MPI_TEST_ENV="${VOPT_MPI_TEST_ENV_LIST}")
+    add_dependencies(mpi_server_test vopt-server)
+    add_test(NAME mpi_server_test_np4 COMMAND mpi_server_test)
+    set_tests_properties(mpi_server_test_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2)
+    # Rank 0's record of the bricks, without an MPI run.
+    vopt_add_test(brick_ledger_test SOURCES mpi/brick_ledger_test.cc LIBS vopt_server_mpi LABELS mpi)
+    target_include_directories(brick_ledger_test PRIVATE ${CMAKE_SOURCE_DIR}/server/src)
+  endif()
   # The MPI example: each rank steps its own box of the bent tube (halo
   # exchange) and steers in situ; --check compares every pose with the
   # single engine's on the gathered field.
@@ -215,5 +235,17 @@ if(VOPT_HAVE_MPI)
                      --max-evals 12 --check)
     set_tests_properties(bent_tube_sim_mpi_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
                          ENVIRONMENT "${VOPT_MPI_TEST_ENV}")
+    # The same pushing each rank's brick to a 4-rank `vopt-server --mpi`:
+    # the service's pose equals the in situ one every frame.
+    if(TARGET vopt-server AND TARGET vopt_server_mpi AND EXISTS /usr/bin/python3)
+      add_test(NAME bent_tube_sim_mpi_service_np4
+               COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/run_with_server.py
+                       --mpi ${MPIEXEC_EXECUTABLE} 4 $<TARGET_FILE:vopt-server> --
+                       ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 4 --oversubscribe ${MPIEXEC_PREFLAGS}
+                       $<TARGET_FILE:bent_tube_sim_mpi> --size 24 --frames 2 --every 6 --width 24 --height 24
+                       --max-evals 12 --check --servers {servers})
+      set_tests_properties(bent_tube_sim_mpi_service_np4 PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
+                           ENVIRONMENT "${VOPT_MPI_TEST_ENV}")
+    endif()
   endif()
 endif()
