@@ -5,8 +5,9 @@
 #         -fno-sanitize-recover=all, -O1 -g), no benchmark programs; runs
 #         the whole ctest suite except labels gpu and slow (see below) (LeakSanitizer too, with
 #         scripts/lsan.supp for system libraries' caches; label mpi without it).
-#   tsan  build-tsan/: ThreadSanitizer; runs the server concurrency tests
-#         (service_test, metrics_test) with scripts/tsan.supp (only
+#   tsan  build-tsan/: ThreadSanitizer; runs the server and scene-core
+#         concurrency tests (service_test, metrics_test, scene_core_test,
+#         steering_service_test, drain_test) with scripts/tsan.supp (only
 #         uninstrumented system gRPC/abseil/protobuf, each justified there).
 # Usage: scripts/sanitize.sh [asan|tsan|all] (default all). Trees go beside
 # the source (VOPT_ASAN_DIR / VOPT_TSAN_DIR override); CUDA is off (the
@@ -54,11 +55,11 @@ run_tsan() {
   local dir=${VOPT_TSAN_DIR:-$root/build-tsan}
   local t0=$SECONDS
   configure "$dir" "-O1 -g -fno-omit-frame-pointer -fsanitize=thread"
-  cmake --build "$dir" -j "$jobs" --target service_test metrics_test scene_core_test steering_service_test vopt-server
+  cmake --build "$dir" -j "$jobs" --target service_test metrics_test scene_core_test steering_service_test drain_test vopt-server
   echo "sanitize: tsan build $((SECONDS - t0)) s"
   t0=$SECONDS
   local rc=0
-  for t in service_test metrics_test scene_core_test steering_service_test; do
+  for t in service_test metrics_test scene_core_test steering_service_test drain_test; do
     echo "sanitize: tsan $t"
     (cd "$dir/tests" && "./$t") || rc=1
   done

@@ -1,7 +1,10 @@
 // A loopback TCP proxy for tests that break a connection mid-stream: it
 // forwards every connection to `upstream_port`, counts the bytes sent
 // upstream, and closes its first connection (both ways) once `cut_after`
-// bytes went up on it; later connections pass untouched. Thread safety:
+// bytes went up on it; later connections pass untouched. With
+// `hold_before_cut`, the first connection stays open that long after its
+// last byte went up (the server's reader takes what was sent off the
+// connection, however loaded the machine), then is closed. Thread safety:
 // the counters may be read from any thread.
 #pragma once
 
@@ -10,6 +13,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -20,7 +24,9 @@ namespace vopt::testing {
 
 class CutProxy {
  public:
-  CutProxy(int upstream_port, uint64_t cut_after) : upstream_(upstream_port), cut_after_(cut_after) {
+  CutProxy(int upstream_port, uint64_t cut_after,
+           std::chrono::milliseconds hold_before_cut = std::chrono::milliseconds(0))
+      : upstream_(upstream_port), cut_after_(cut_after), hold_(hold_before_cut) {
     listen_fd_ = socket(AF_INET, SOCK_STREAM, 0);
     sockaddr_in a = Loopback(0);
     socklen_t len = sizeof a;
@@ -86,6 +92,7 @@ class CutProxy {
       if (up && first && cut_after_ > 0 && sent + len >= cut_after_) {
         len = static_cast<size_t>(cut_after_ - sent);
         if (len > 0 && send(to, buf, len, MSG_NOSIGNAL) > 0) up_ += len;
+        std::this_thread::sleep_for(hold_);
         cut_ = true;
         break;
       }
@@ -99,6 +106,7 @@ class CutProxy {
 
   const int upstream_;
   const uint64_t cut_after_;
+  const std::chrono::milliseconds hold_;
   int listen_fd_ = -1, port_ = 0;
   std::atomic<bool> stop_{false}, cut_{false};
   std::atomic<uint64_t> up_{0};

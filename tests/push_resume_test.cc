@@ -62,15 +62,16 @@ TEST(PushResumeTest, ABrokenPushContinuesFromTheHeldOffset) {
   ASSERT_OK_AND_ASSIGN(auto b, direct->GetScene("whole"));
   ASSERT_OK_AND_ASSIGN(auto mb, direct->EvaluateView("whole", {0.4, 0.3}));
   // What the server held at the cut is what its reader had taken off the
-  // connection by then (on a loaded machine it can lag the bytes sent by a
-  // flow-control window): a few tries, each checked, until one resumed
-  // from past 0.
+  // connection by then: on a loaded machine it lagged the bytes sent by a
+  // flow-control window (all four tries held 0 bytes), so the proxy keeps
+  // the connection open 300 ms after its last byte before cutting it; a few
+  // tries, each checked, until one resumed from past 0.
   int resumed_past_zero = 0;
   for (int attempt = 0; attempt < 4 && resumed_past_zero == 0; ++attempt) {
     SCOPED_TRACE("attempt " + std::to_string(attempt));
     const std::string scene = "resumed" + std::to_string(attempt);
     ASSERT_OK(direct->CreateScene(scene, Small()).status());
-    testing::CutProxy proxy(server->port(), cut);
+    testing::CutProxy proxy(server->port(), cut, std::chrono::milliseconds(300));
     auto via = Connect("127.0.0.1:" + std::to_string(proxy.port()));
     ASSERT_OK_AND_ASSIGN(client::PushResult r, via->PushTimestep(scene, 7, v.data.data(), engine::DataType::kF32,
                                                                {v.nx, v.ny, v.nz}));
