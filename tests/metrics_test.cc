@@ -25,6 +25,7 @@
 #include <utility>
 #include <vector>
 
+#include "service_fixtures.h"
 #include "grpc/reflection/v1/reflection.grpc.pb.h"
 #include "vopt/client/client.h"
 #include "vopt/server/server.h"
@@ -171,39 +172,21 @@ vopt::engine::Volume TestVolume(int n) {
   return v;
 }
 
+// The shared small scene, with no automatic search: the counts below are
+// the calls made, nothing more.
 SceneSettings SmallScene() {
-  SceneSettings s;
-  s.camera.width = 32;
-  s.camera.height = 32;
-  s.metric.value_bins = 64;
-  s.optimiser.max_evals = 16;
-  s.optimiser.coarse_views = 8;
-  s.optimiser.plane_views = 0;  // a small search: none of issue 12's additions
-  s.optimiser.starts = 1;
-  s.optimiser.evals_per_start = 0;
-  s.optimiser.prune_rounds = 0;
-  s.optimiser.polish_evals = 0;
-  s.auto_search = vopt::core::AutoSearch::kNever;  // counts below are the calls made, nothing more
+  SceneSettings s = vopt::testing::SmallScene();
+  s.auto_search = vopt::core::AutoSearch::kNever;
   return s;
 }
 
 ServerOptions MetricsOptions() {
-  ServerOptions o;
-  o.listen = "127.0.0.1:0";
+  ServerOptions o = vopt::testing::LoopbackOptions();
   o.metrics_listen = "127.0.0.1:0";
-  o.engine = vopt::engine::EngineKind::kCpu;
-  o.engine_options.threads = 2;
   return o;
 }
 
-std::unique_ptr<Client> Connect(const Server& s) {
-  ClientOptions o;
-  o.address = s.address();
-  o.deadline = 30s;
-  auto c = Client::Connect(o);
-  EXPECT_TRUE(c.ok()) << c.status().ToString();
-  return std::move(c).value();
-}
+using vopt::testing::Connect;
 
 using L = std::map<std::string, std::string>;
 

@@ -66,6 +66,35 @@ vopt::engine::Volume Field(int n, float shift) {
   return v;
 }
 
+// A scene at step 1 (a 160^3 f32 field) and a 16 MiB NRRD of another field
+// for `vopt push` to send: a push long enough to be caught in the middle.
+// The file's folder goes with it.
+struct BigPush {
+  static constexpr int n = 160;
+  std::filesystem::path dir;
+  std::string file;
+  vopt::engine::Volume first = Field(n, 0.0f);
+  ~BigPush() {
+    if (!dir.empty()) std::filesystem::remove_all(dir);
+  }
+  // Puts step 1 (first) on the scene.
+  bool PushFirst(Client& c, const std::string& scene, int64_t step = 1) const {
+    return c.PushTimestep(scene, step, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok();
+  }
+};
+
+// Writes big's file (under a folder named by tag) and creates `scene` at step 1.
+bool PrepareBigPush(Client& c, const std::string& scene, const std::string& tag, BigPush* big) {
+  big->dir = std::filesystem::temp_directory_path() / ("vopt-" + tag + "-" + std::to_string(getpid()));
+  std::filesystem::create_directories(big->dir);
+  big->file = (big->dir / "big.nrrd").string();
+  if (!vopt::engine::WriteNrrd(big->file, Field(BigPush::n, 0.5f), /*gzip=*/false).ok()) return false;
+  vopt::client::SceneSettings s;
+  s.camera.width = s.camera.height = 16;
+  s.auto_search = vopt::core::AutoSearch::kNever;
+  return c.CreateScene(scene, s).ok() && big->PushFirst(c, scene);
+}
+
 // A loopback server on the CPU engine whose broken pushes are dropped, not
 // held for a resume (a held one keeps its staging for resume_hold:
 // docs/service.md "Resumable pushes"), and a client of it.
@@ -101,18 +130,8 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
   Client* c = lo.client.get();
   const vopt::client::ClientOptions& co = lo.co;
 
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("vopt-kill-" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string big = (dir / "big.nrrd").string();
-  constexpr int n = 160;  // 16 MiB of f32: a push long enough to be caught in the middle
-  ASSERT_TRUE(vopt::engine::WriteNrrd(big, Field(n, 0.5f), /*gzip=*/false).ok());
-
-  vopt::client::SceneSettings s;
-  s.camera.width = s.camera.height = 16;
-  s.auto_search = vopt::core::AutoSearch::kNever;
-  ASSERT_TRUE(c->CreateScene("k", s).ok());
-  const auto first = Field(n, 0.0f);
-  ASSERT_TRUE(c->PushTimestep("k", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+  BigPush big;
+  ASSERT_TRUE(PrepareBigPush(*c, "k", "kill", &big));
   auto before = c->EvaluateView("k", {0.4, 0.3});
   ASSERT_TRUE(before.ok());
 
@@ -122,7 +141,7 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
   uint64_t rss_half = 0;  // after 50 kills
   while (killed_mid_push < 100 && attempts < 400) {
     ++attempts;
-    const pid_t pid = Spawn({VOPT_CLI_PATH, "push", big, "--server", co.address, "--scene", "k", "--timestep",
+    const pid_t pid = Spawn({VOPT_CLI_PATH, "push", big.file, "--server", co.address, "--scene", "k", "--timestep",
                              std::to_string(1000 + attempts), "--quiet"});
     ASSERT_GT(pid, 0);
     // Kill once the server holds part of this upload (after a random few
@@ -162,7 +181,7 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
     if (caught && was_killed && scene->current.step == 1 && ++killed_mid_push == 50) rss_half = RssBytes();
     if (scene->current.step != 1) {
       // The push completed before the kill: put the first timestep back.
-      ASSERT_TRUE(c->PushTimestep("k", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+      ASSERT_TRUE(big.PushFirst(*c, "k"));
     }
   }
   EXPECT_EQ(killed_mid_push, 100) << "in " << attempts << " attempts";
@@ -182,7 +201,6 @@ TEST(PushKillTest, ClientsKilledMidPushLeaveTheOldTimestepAndNoStaging) {
   EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss0) + 128.0 * MiB);
 #endif
   EXPECT_LT(static_cast<double>(rss1), static_cast<double>(rss_half) + 32.0 * MiB);
-  std::filesystem::remove_all(dir);
 }
 
 // A stream that sends its header and one chunk, then nothing (its
@@ -246,18 +264,8 @@ TEST(KeepaliveTest, AFrozenClientsPushIsDroppedByKeepalive) {
   Loopback lo(/*push_idle=*/std::chrono::milliseconds(0), /*keepalive=*/std::chrono::milliseconds(1000));
   ASSERT_TRUE(lo.client);
   Client* c = lo.client.get();
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("vopt-keepalive-" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string big = (dir / "big.nrrd").string();
-  constexpr int n = 160;  // 16 MiB of f32
-  ASSERT_TRUE(vopt::engine::WriteNrrd(big, Field(n, 0.5f), /*gzip=*/false).ok());
-  vopt::client::SceneSettings s;
-  s.camera.width = s.camera.height = 16;
-  s.auto_search = vopt::core::AutoSearch::kNever;
-  ASSERT_TRUE(c->CreateScene("ka", s).ok());
-  const auto first = Field(n, 0.0f);
-  ASSERT_TRUE(c->PushTimestep("ka", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+  BigPush big;
+  ASSERT_TRUE(PrepareBigPush(*c, "ka", "keepalive", &big));
 
   struct Child {  // never left stopped, whatever fails
     pid_t pid = -1;
@@ -273,7 +281,7 @@ TEST(KeepaliveTest, AFrozenClientsPushIsDroppedByKeepalive) {
   bool frozen = false;
   Clock::time_point stopped_at;
   for (int attempt = 0; attempt < 10 && !frozen; ++attempt) {
-    child.pid = Spawn({VOPT_CLI_PATH, "push", big, "--server", lo.co.address, "--scene", "ka", "--timestep",
+    child.pid = Spawn({VOPT_CLI_PATH, "push", big.file, "--server", lo.co.address, "--scene", "ka", "--timestep",
                        std::to_string(100 + attempt), "--quiet"});
     ASSERT_GT(child.pid, 0);
     for (const auto give_up = Clock::now() + 10s; Clock::now() < give_up;) {
@@ -297,7 +305,7 @@ TEST(KeepaliveTest, AFrozenClientsPushIsDroppedByKeepalive) {
     frozen = child.pid > 0 && st->pushes_in_progress > 0;
     if (!frozen) {  // it finished first: put step 1 back and try again
       child.Reap();
-      ASSERT_TRUE(c->PushTimestep("ka", 1, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
+      ASSERT_TRUE(big.PushFirst(*c, "ka"));
     }
   }
   ASSERT_TRUE(frozen) << "no push was caught in the middle in 10 attempts";
@@ -318,8 +326,7 @@ TEST(KeepaliveTest, AFrozenClientsPushIsDroppedByKeepalive) {
   ASSERT_TRUE(scene.ok());
   EXPECT_EQ(scene->current.step, 1);
   child.Reap();
-  EXPECT_TRUE(c->PushTimestep("ka", 2, first.data.data(), vopt::engine::DataType::kF32, {n, n, n}).ok());
-  std::filesystem::remove_all(dir);
+  EXPECT_TRUE(big.PushFirst(*c, "ka", /*step=*/2));
 }
 
 }  // namespace
