@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <random>
+#include <thread>
 
 #include "detail/client_impl.h"
 #include "vopt/engine/crc32c.h"
@@ -30,14 +31,26 @@ StatusOr<UploadOffset> Client::GetUploadOffset(const std::string& scene, const s
   pb::GetUploadOffsetRequest req;
   req.set_scene(scene);
   req.set_upload_id(upload_id);
-  pb::GetUploadOffsetResponse resp;
-  grpc::ClientContext ctx;
-  // After a broken stream the channel reconnects first; a server that is
-  // gone answers UNAVAILABLE after kOffsetWait (or the call deadline if shorter).
-  impl_->Prepare(&ctx, std::min(impl_->options.deadline, kOffsetWait));
-  ctx.set_wait_for_ready(true);
-  VOPT_RETURN_IF_ERROR(FromGrpc(impl_->stub->GetUploadOffset(&ctx, req, &resp), "GetUploadOffset " + scene, ctx));
-  return UploadOffset{resp.offset(), resp.total_bytes()};
+  // After a broken stream the channel reconnects first (wait for ready). The
+  // first call can still go out on the connection that is closing and fail
+  // with it ("Socket closed"): an UNAVAILABLE is asked again, on the new
+  // connection, until kOffsetWait (or the call deadline if shorter) has
+  // passed, so a server that is gone answers UNAVAILABLE after that long.
+  const auto give_up = Clock::now() + std::min(impl_->options.deadline, kOffsetWait);
+  for (;;) {
+    pb::GetUploadOffsetResponse resp;
+    grpc::ClientContext ctx;
+    // At least 1 ms: Prepare sets no deadline for 0.
+    impl_->Prepare(&ctx, std::max(std::chrono::milliseconds(1),
+                                  std::chrono::duration_cast<std::chrono::milliseconds>(give_up - Clock::now())));
+    ctx.set_wait_for_ready(true);
+    Status s = FromGrpc(impl_->stub->GetUploadOffset(&ctx, req, &resp), "GetUploadOffset " + scene, ctx);
+    if (s.ok()) return UploadOffset{resp.offset(), resp.total_bytes()};
+    if (s.code() != engine::StatusCode::kUnavailable || Clock::now() + std::chrono::milliseconds(10) >= give_up) {
+      return s;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
 }
 
 StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,

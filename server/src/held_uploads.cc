@@ -39,8 +39,24 @@ std::unique_ptr<StagedPush> HeldUploads::Take(const std::string& scene, const st
   return p;
 }
 
-HeldUploads::Offset HeldUploads::OffsetOf(const std::string& scene, const std::string& id) {
+void HeldUploads::Opened(const std::string& scene, const std::string& id) {
   std::lock_guard<std::mutex> lock(mu_);
+  ++open_[{scene, id}];
+}
+
+void HeldUploads::Closed(const std::string& scene, const std::string& id) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = open_.find({scene, id});
+    if (it != open_.end() && --it->second <= 0) open_.erase(it);
+  }
+  closed_.notify_all();
+}
+
+HeldUploads::Offset HeldUploads::OffsetOf(const std::string& scene, const std::string& id,
+                                          std::chrono::milliseconds wait) {
+  std::unique_lock<std::mutex> lock(mu_);
+  closed_.wait_for(lock, wait, [&] { return !open_.count({scene, id}); });
   ExpireLocked(Clock::now());
   auto it = held_.find({scene, id});
   if (it == held_.end()) return {};

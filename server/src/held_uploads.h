@@ -7,6 +7,7 @@
 #pragma once
 
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -20,6 +21,10 @@ namespace vopt::server {
 
 class HeldUploads {
  public:
+  // How long GetUploadOffset waits for a still-open stream of the upload it
+  // asks about to end.
+  static constexpr std::chrono::milliseconds kCloseWait{1000};
+
   HeldUploads(std::chrono::milliseconds hold, size_t max_held) : hold_(hold), max_held_(max_held) {}
 
   // Holds p under (its scene, its upload_id), replacing one held there.
@@ -29,7 +34,17 @@ class HeldUploads {
   struct Offset {
     uint64_t received = 0, total = 0;  // 0, 0: nothing held
   };
-  Offset OffsetOf(const std::string& scene, const std::string& id);
+  // What is held of (scene, id). A client asks after its stream broke; while
+  // a stream of that upload is still open here (the server has not yet seen
+  // the break) this waits for it to end, at most `wait`, so the answer is
+  // what that stream left held, not "nothing" (which would make the client
+  // start over and leave the hold behind).
+  Offset OffsetOf(const std::string& scene, const std::string& id,
+                  std::chrono::milliseconds wait = std::chrono::milliseconds(0));
+  // A stream of upload (scene, id) is open: from its header until it ends
+  // (after it is held, failed or landed).
+  void Opened(const std::string& scene, const std::string& id);
+  void Closed(const std::string& scene, const std::string& id);
   size_t size();
 
  private:
@@ -43,7 +58,9 @@ class HeldUploads {
   const std::chrono::milliseconds hold_;
   const size_t max_held_;
   std::mutex mu_;
+  std::condition_variable closed_;
   std::map<std::pair<std::string, std::string>, Entry> held_;
+  std::map<std::pair<std::string, std::string>, int> open_;  // streams open per upload
 };
 
 }  // namespace vopt::server

@@ -3,6 +3,10 @@
 // the scene core to land (vopt/core/scene_core.h).
 #include <spdlog/spdlog.h>
 
+#include <optional>
+#include <string>
+#include <utility>
+
 #include "core_convert.h"
 #include "service.h"
 #include "status_map.h"
@@ -49,6 +53,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   void OnDone() override {
     svc_->push_idle_.Forget(idle_id_);
     staged_.reset();
+    if (upload_) svc_->held_.Closed(upload_->first, upload_->second);  // after any Hold
     --svc_->in_flight_;
     delete this;
   }
@@ -68,6 +73,10 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     if (!h.has_brick() && role && role->rank() > 0) return svc_->NotLeader();
     if (svc_->core_) VOPT_RETURN_IF_ERROR(svc_->core_->GetScene(name).status());
     if (!h.upload_id().empty()) VOPT_RETURN_IF_ERROR(wire::CheckSceneName(h.upload_id(), "header.upload_id"));
+    if (!h.upload_id().empty()) {
+      upload_.emplace(name, h.upload_id());
+      svc_->held_.Opened(name, h.upload_id());
+    }
     std::unique_ptr<StagedPush> held = h.upload_id().empty() ? nullptr : svc_->held_.Take(name, h.upload_id());
     if (h.resume_offset() > 0) return Resume(std::move(held));
     held.reset();  // a fresh start of that upload: what was held goes
@@ -190,6 +199,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   pb::PushTimestepRequest req_;
   std::unique_ptr<StagedPush> staged_;
   uint64_t resumed_offset_ = 0;
+  std::optional<std::pair<std::string, std::string>> upload_;  // (scene, upload_id): open in svc_->held_
 };
 
 grpc::ServerReadReactor<pb::PushTimestepRequest>* ServiceImpl::PushTimestep(grpc::CallbackServerContext* ctx,

@@ -331,7 +331,7 @@ grpc::ServerUnaryReactor* ServiceImpl::GetUploadOffset(grpc::CallbackServerConte
                                                        pb::GetUploadOffsetResponse* resp) {
   if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclPush); !s.ok()) return FinishNow(ctx, s);
   if (Status s = wire::CheckSceneName(req->upload_id(), "upload_id"); !s.ok()) return FinishNow(ctx, s);
-  const auto held = held_.OffsetOf(req->scene(), req->upload_id());
+  const auto held = held_.OffsetOf(req->scene(), req->upload_id(), HeldUploads::kCloseWait);
   resp->set_offset(held.received);
   resp->set_total_bytes(held.total);
   return FinishNow(ctx, Status::Ok());
