@@ -119,9 +119,15 @@ class PushCalls:
         connection to come back (a broken push just lost it), up to
         ``timeout`` (default: 5 s, or the client's ``timeout`` if shorter)."""
         req = pb.GetUploadOffsetRequest(scene=_name(scene, "scene"), upload_id=_name(upload_id, "upload_id"))
-        try:
-            r = self._stub.GetUploadOffset(req, metadata=self._metadata, wait_for_ready=True,
-                                           timeout=min(self.timeout, 5.0) if timeout is None else timeout)
-        except grpc.RpcError as e:
-            raise from_rpc_error(e) from None
-        return UploadOffset(offset=r.offset, total_bytes=r.total_bytes)
+        # The first ask can go out on the closing connection and fail with it
+        # ("Socket closed"): UNAVAILABLE is asked again until the time is up.
+        give_up = time.monotonic() + (min(self.timeout, 5.0) if timeout is None else timeout)
+        while True:
+            try:
+                r = self._stub.GetUploadOffset(req, metadata=self._metadata, wait_for_ready=True,
+                                               timeout=max(0.001, give_up - time.monotonic()))
+                return UploadOffset(offset=r.offset, total_bytes=r.total_bytes)
+            except grpc.RpcError as e:
+                if e.code() != grpc.StatusCode.UNAVAILABLE or time.monotonic() + 0.01 >= give_up:
+                    raise from_rpc_error(e) from None
+                time.sleep(0.01)
