@@ -26,6 +26,7 @@
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"
 #include "vopt/server/server.h"
+#include "service_fixtures.h"
 #include "service_util.h"
 
 extern char** environ;
@@ -37,12 +38,7 @@ using Clock = std::chrono::steady_clock;
 using vopt::client::Client;
 
 // Resident set size of this process (the server runs in it), bytes.
-uint64_t RssBytes() {
-  std::ifstream f("/proc/self/statm");
-  uint64_t pages = 0, resident = 0;
-  f >> pages >> resident;
-  return resident * static_cast<uint64_t>(sysconf(_SC_PAGESIZE));
-}
+using vopt::testing::RssBytes;
 
 pid_t Spawn(const std::vector<std::string>& args) {
   std::vector<char*> argv;

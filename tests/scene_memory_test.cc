@@ -25,12 +25,7 @@ using vopt::testing::TestVolume;
 constexpr double kMiB = 1048576.0;
 
 // Resident set size of this process (the server runs in it), bytes.
-double RssBytes() {
-  std::ifstream f("/proc/self/statm");
-  uint64_t pages = 0, resident = 0;
-  f >> pages >> resident;
-  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE));
-}
+double RssBytes() { return static_cast<double>(vopt::testing::RssBytes()); }
 
 int ScenesToMake() {  // VOPT_MEMORY_SCENES=N to run it larger or smaller
   const char* e = std::getenv("VOPT_MEMORY_SCENES");

@@ -4,10 +4,12 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <memory>
 #include <string>
 
@@ -16,6 +18,14 @@
 #include "vopt/server/server.h"
 
 namespace vopt::testing {
+
+// Resident set size of this process (an in-process server runs in it), bytes.
+inline uint64_t RssBytes() {
+  std::ifstream f("/proc/self/statm");
+  uint64_t pages = 0, resident = 0;
+  f >> pages >> resident;
+  return resident * static_cast<uint64_t>(sysconf(_SC_PAGESIZE));
+}
 
 // A blob with a ring around it: MI depends on the view.
 inline vopt::engine::Volume TestVolume(int n, float shift = 0.0f) {
