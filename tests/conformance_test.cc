@@ -400,6 +400,28 @@ TEST_P(Conformance, RenderMatchesReference) {
   }
 }
 
+// A large render polls its cancellation as it goes (the CUDA engine after
+// each band of ~2M pixels, the CPU engine every ~16k pixels a worker), so a
+// render past its deadline gives the engine back part-way: cancelled at the
+// third poll, an 8M-pixel render stops naming the rows it had done.
+TEST_P(Conformance, LargeRenderStopsPartWayWhenCancelled) {
+  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
+  ASSERT_TRUE(vol);
+  ViewConfig c = BaseConfig(2048);
+  c.camera.height = 4096;
+  int polls = 0;
+  EvalControl control;
+  control.cancelled = [&] { return ++polls >= 3; };
+  auto r = engine_->Render(*vol, c, Pose{0.3, 0.2}, control);
+  ASSERT_EQ(r.status().code(), StatusCode::kCancelled) << r.status().ToString();
+  const std::string m(r.status().message());
+  const std::string lead = "render cancelled after ";
+  const size_t at = m.find(lead);
+  ASSERT_NE(at, std::string::npos) << m;
+  EXPECT_LT(std::stoi(m.substr(at + lead.size())), 4096) << m;
+  EXPECT_NE(m.find(" of 4096 rows"), std::string::npos) << m;
+}
+
 TEST_P(Conformance, TooLargeVolumeIsRefused) {
   if (GetParam() == EngineKind::kCpu) GTEST_SKIP() << "the cpu engine holds volumes in host memory";
   Volume huge;

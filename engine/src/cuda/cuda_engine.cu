@@ -44,6 +44,10 @@ using kernels::MarchParams;
 
 std::atomic<uint64_t> g_next_volume_id{1};
 
+// Pixels a render launch marches at most: ~2M, a few ms on a current GPU,
+// so a cancelled render stops well within 50 ms.
+constexpr size_t kRenderBandPixels = size_t{1} << 21;
+
 class CudaEngine : public Engine {
  public:
   CudaEngine(std::shared_ptr<DeviceContext> ctx, std::string name)
@@ -186,27 +190,38 @@ class CudaEngine : public Engine {
     return h;
   }
 
-  // One launch for the whole image: cancellation is checked before it and
-  // after it (a 16384^2 image is one kernel of ~1 s on a current GPU).
+  // The image goes in bands of whole tile rows of about kRenderBandPixels
+  // pixels, one launch each; cancellation is polled before the first and
+  // after each (a 16384^2 image was one kernel of ~1 s on a current GPU).
   StatusOr<Image> Render(const ResidentVolume& volume, const ViewConfig& config,
                          Pose pose, const EvalControl& control) override {
     VOPT_ASSIGN_OR_RETURN(const CudaVolume* v, AsCuda(volume));
     VOPT_RETURN_IF_ERROR(ValidateViewConfig(config));
-    if (control.cancelled && control.cancelled()) return Cancelled("render cancelled before the launch");
+    if (control.cancelled && control.cancelled()) return Cancelled("render cancelled before it started");
     std::lock_guard<std::mutex> lock(mu_);
     VOPT_CUDA(cudaSetDevice(ctx_->device));
     Prepared p;
     VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
     p.shape.hist = Hist::kNone;
     const Pose canon = CanonicalPose(pose);
-    const size_t pixels = static_cast<size_t>(config.camera.width) * config.camera.height;
+    const int width = config.camera.width, height = config.camera.height;
+    const size_t pixels = static_cast<size_t>(width) * height;
     VOPT_RETURN_IF_ERROR(image_.Reserve(pixels));
-    VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), image_.ptr));
+    // Whole rows of 64 (a multiple of every block shape's tile height).
+    const int band = std::max(64, static_cast<int>(kRenderBandPixels / static_cast<size_t>(width)) / 64 * 64);
+    for (int row0 = 0; row0 < height; row0 += band) {
+      const int row1 = std::min(height, row0 + band);
+      VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), image_.ptr, row0, row1));
+      VOPT_CUDA(cudaStreamSynchronize(stream_));
+      if (control.cancelled && control.cancelled()) {
+        return Cancelled("render cancelled after " + std::to_string(row1) + " of " + std::to_string(height) +
+                         " rows");
+      }
+    }
     std::vector<float4> px(pixels);
     VOPT_CUDA(cudaMemcpyAsync(px.data(), image_.ptr, pixels * sizeof(float4),
                               cudaMemcpyDeviceToHost, stream_));
     VOPT_CUDA(cudaStreamSynchronize(stream_));
-    if (control.cancelled && control.cancelled()) return Cancelled("render cancelled after the launch");
     Image img;
     img.width = config.camera.width;
     img.height = config.camera.height;
@@ -310,16 +325,27 @@ class CudaEngine : public Engine {
 
   // The grid covers every view's tiles of the block shape
   // `p.shape.threads()`.
-  Status Launch(const Prepared& p, int width, int height, size_t views, KernelArgs a, const MarchSampling& s) {
+  // Rows [row0, row1) of the image (row1 < 0: to the end); a band that is
+  // not the whole image goes in row order from a whole row of tiles.
+  Status Launch(const Prepared& p, int width, int height, size_t views, KernelArgs a, const MarchSampling& s,
+                int row0 = 0, int row1 = -1) {
     const int threads = p.shape.threads();
     const int tw = TileWidth(threads), th = threads / tw;
+    if (row1 < 0) row1 = height;
     a.tiles_x = (width + tw - 1) / tw;
     const int tiles_y = (height + th - 1) / th;
+    const bool whole = row0 == 0 && row1 == height;
+    if (!whole && (row0 % th != 0 || row0 >= row1 || row1 > height)) {
+      return Internal("render band rows [" + std::to_string(row0) + ", " + std::to_string(row1) +
+                      ") are not whole tile rows of " + std::to_string(th) + " of " + std::to_string(height));
+    }
     a.tile_order = nullptr;
-    if (p.shape.centre_first) {
+    a.first_tile = (row0 / th) * a.tiles_x;
+    if (p.shape.centre_first && whole) {
       VOPT_ASSIGN_OR_RETURN(a.tile_order, CentreFirstOrder(a.tiles_x, tiles_y, tw, th));
     }
-    const dim3 grid(static_cast<unsigned>(a.tiles_x * tiles_y), static_cast<unsigned>(views));
+    const int band_tiles = ((row1 + th - 1) / th - row0 / th) * a.tiles_x;
+    const dim3 grid(static_cast<unsigned>(band_tiles), static_cast<unsigned>(views));
     return LaunchMarch(p.shape, grid, a, s, stream_);
   }
 
@@ -341,7 +367,7 @@ class CudaEngine : public Engine {
   // view of it on the stream (the variants' timer_ gives its time after a
   // sync).
   Status RunChunk(const CudaVolume& v, const ViewConfig& c, const Prepared& p,
-                  std::span<const Pose> poses, float4* image) {
+                  std::span<const Pose> poses, float4* image, int row0 = 0, int row1 = -1) {
     const size_t n = poses.size();
     std::vector<CameraFrame> frames(n);
     for (size_t k = 0; k < n; ++k) frames[k] = MakeCameraFrame(v, c.camera, poses[k]);
@@ -375,7 +401,7 @@ class CudaEngine : public Engine {
 #if VOPT_CUDA_VARIANTS
     VOPT_RETURN_IF_ERROR(timer_.Start(stream_));
 #endif
-    VOPT_RETURN_IF_ERROR(Launch(p, w, h, n, a, s));
+    VOPT_RETURN_IF_ERROR(Launch(p, w, h, n, a, s, row0, row1));
 #if VOPT_CUDA_VARIANTS
     VOPT_RETURN_IF_ERROR(timer_.Stop(stream_));
 #endif

@@ -55,7 +55,7 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
   __shared__ unsigned s_vals[kHist == Hist::kShared ? kHashSlots : 1];
   // Row order: block (x, y) is tile x of view y. Centre-first: the blocks in
   // launch order take every view's first tile, then every view's second...
-  int view = blockIdx.y, tile = blockIdx.x;
+  int view = blockIdx.y, tile = a.first_tile + static_cast<int>(blockIdx.x);
   if (a.tile_order != nullptr) {
     const size_t linear = static_cast<size_t>(blockIdx.y) * gridDim.x + blockIdx.x;
     view = static_cast<int>(linear % gridDim.y);

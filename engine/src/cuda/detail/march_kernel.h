@@ -47,6 +47,7 @@ struct KernelArgs {
   int colour_bins;
   int tiles_x;
   const int* tile_order;         // tiles nearest the centre first; null: row order
+  int first_tile;                // row order only: the launch's first tile (a band of rows)
   unsigned long long* stats;     // per view: marched, skipped
   float4* image;                 // Render only: width x height, else null
 };
