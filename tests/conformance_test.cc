@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -381,6 +382,43 @@ TEST_P(Conformance, RunsAreIdenticalAndConcurrentCallsAgree) {
   }
 }
 
+// Engine::Memory is what GetStats calls from RPC threads: read while
+// batches run and volumes come and go on other threads, it stays coherent
+// (free <= total, resident never below what is held throughout) and the
+// batches' answers do not change.
+TEST_P(Conformance, MemoryReadDuringConcurrentWorkIsCoherent) {
+  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
+  ASSERT_TRUE(vol);
+  const uint64_t held = engine_->Memory().resident_bytes;
+  const ViewConfig c = BaseConfig();
+  const auto poses = TestPoses();
+  auto a = engine_->EvaluateViews(*vol, c, poses);
+  ASSERT_TRUE(a.ok()) << a.status().ToString();
+  std::atomic<bool> done{false};
+  std::atomic<int> readings{0}, incoherent{0};
+  std::thread reader([&] {
+    while (!done) {
+      const MemoryInfo m = engine_->Memory();
+      if (m.free_bytes > m.total_bytes || m.resident_bytes < held) ++incoherent;
+      ++readings;
+    }
+  });
+  std::thread churn([&] {
+    for (int k = 0; k < 5; ++k) Up(*engine_, SyntheticVolume(true), NanPolicy::kEmpty);
+  });
+  for (int k = 0; k < 3; ++k) {
+    auto b = engine_->EvaluateViews(*vol, c, poses);
+    ASSERT_TRUE(b.ok()) << b.status().ToString();
+    for (size_t i = 0; i < poses.size(); ++i) EXPECT_EQ((*b)[i].mi.mi_bits, (*a)[i].mi.mi_bits);
+  }
+  churn.join();
+  done = true;
+  reader.join();
+  EXPECT_GT(readings.load(), 0);
+  EXPECT_EQ(incoherent.load(), 0);
+  EXPECT_EQ(engine_->Memory().resident_bytes, held);
+}
+
 TEST_P(Conformance, RenderMatchesReference) {
   const auto volumes = RealVolumes();
   ASSERT_FALSE(volumes.empty());
@@ -420,6 +458,40 @@ TEST_P(Conformance, LargeRenderStopsPartWayWhenCancelled) {
   ASSERT_NE(at, std::string::npos) << m;
   EXPECT_LT(std::stoi(m.substr(at + lead.size())), 4096) << m;
   EXPECT_NE(m.find(" of 4096 rows"), std::string::npos) << m;
+}
+
+// A view of more pixels than one launch marches goes in bands of rows
+// whose counts add up: the same MI and samples as the whole view's
+// histogram (ViewHistogram: one launch).
+TEST_P(Conformance, ViewsLargerThanALaunchAddUpTheirBands) {
+  if (GetParam() == EngineKind::kCpu) GTEST_SKIP() << "the cpu engine marches a view in tiles, not launches";
+  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
+  ASSERT_TRUE(vol);
+  ViewConfig c = BaseConfig(4096);
+  c.camera.height = 2112;  // 8.65M pixels: bands of 2048 and 64 rows
+  const Pose pose{0.4, -0.3};
+  ViewResult whole;
+  ASSERT_TRUE(engine_->ViewHistogram(*vol, c, pose, &whole).ok());
+  auto banded = engine_->EvaluateViews(*vol, c, std::vector<Pose>{pose});
+  ASSERT_TRUE(banded.ok()) << banded.status().ToString();
+  EXPECT_EQ((*banded)[0].mi.mi_bits, whole.mi.mi_bits);
+  EXPECT_EQ((*banded)[0].samples_marched, whole.samples_marched);
+  EXPECT_EQ((*banded)[0].samples_skipped, whole.samples_skipped);
+}
+
+// A large view polls cancellation as it goes (the CUDA engine between its
+// bands of rows, the CPU engine between tiles): cancelled at the third
+// poll, a 17M-pixel view stops part-way.
+TEST_P(Conformance, LargeViewStopsPartWayWhenCancelled) {
+  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
+  ASSERT_TRUE(vol);
+  ViewConfig c = BaseConfig(4096);
+  c.camera.height = 4160;
+  std::atomic<int> polls{0};  // the cpu engine's workers poll concurrently
+  EvalControl control;
+  control.cancelled = [&] { return ++polls >= 3; };
+  auto r = engine_->EvaluateViews(*vol, c, std::vector<Pose>{Pose{0.3, 0.2}}, control);
+  ASSERT_EQ(r.status().code(), StatusCode::kCancelled) << r.status().ToString();
 }
 
 TEST_P(Conformance, TooLargeVolumeIsRefused) {

@@ -47,6 +47,19 @@ std::atomic<uint64_t> g_next_volume_id{1};
 // Pixels a render launch marches at most: ~2M, a few ms on a current GPU,
 // so a cancelled render stops well within 50 ms.
 constexpr size_t kRenderBandPixels = size_t{1} << 21;
+// EvaluateViews polls cancellation between launches, and sizes them so a
+// launch takes about kChunkTargetMs: the first marches at most
+// kFirstChunkPixels (views of an image larger than that go in bands of
+// rows, their histograms accumulating), each next one as many views as the
+// last one's time per view fits in the target (and the histogram budget).
+constexpr size_t kFirstChunkPixels = size_t{1} << 23;
+constexpr double kChunkTargetMs = 20.0;
+
+// Whole rows of 64 (a multiple of every block shape's tile height) making
+// about `pixels` pixels of an image `width` wide, at least 64.
+int BandRows(int width, size_t pixels) {
+  return std::max(64, static_cast<int>(pixels / static_cast<size_t>(width)) / 64 * 64);
+}
 
 class CudaEngine : public Engine {
  public:
@@ -131,17 +144,39 @@ class CudaEngine : public Engine {
     VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
     std::vector<Pose> canon(poses.size());
     for (size_t k = 0; k < poses.size(); ++k) canon[k] = CanonicalPose(poses[k]);
-    const size_t per_chunk = ViewsPerChunk(p.cells);
+    Clock::time_point chunk_start;
+    const size_t max_views = ViewsPerChunk(p.cells);
+    const int width = config.camera.width, height = config.camera.height;
+    const size_t pixels = static_cast<size_t>(width) * height;
+    // A view larger than kFirstChunkPixels goes alone, in bands of rows.
+    const int band = pixels > kFirstChunkPixels ? BandRows(width, kFirstChunkPixels) : height;
+    size_t per_chunk = std::clamp<size_t>(kFirstChunkPixels / pixels, 1, max_views);
 #if VOPT_CUDA_VARIANTS
     double kernel_ms = 0.0;
 #endif
     for (size_t first = 0; first < poses.size(); first += per_chunk) {
-      if (control.cancelled && control.cancelled()) {
+      auto cancelled = [&](const std::string& where) {
         return Cancelled("evaluation cancelled after " + std::to_string(first) + " of " +
-                         std::to_string(poses.size()) + " views");
+                         std::to_string(poses.size()) + " views" + where);
+      };
+      if (control.cancelled && control.cancelled()) return cancelled("");
+      if (first > 0 && band == height) {
+        // The last chunk's time per view (Collect synchronised) sizes this one.
+        const double per_view_ms = std::max(1e-3, MsSince(chunk_start) / static_cast<double>(per_chunk));
+        per_chunk = std::clamp<size_t>(static_cast<size_t>(kChunkTargetMs / per_view_ms), 1, max_views);
       }
+      chunk_start = Clock::now();
       const size_t n = std::min(per_chunk, poses.size() - first);
-      VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(canon).subspan(first, n), nullptr));
+      for (int row0 = 0; row0 < height; row0 += band) {
+        const int row1 = std::min(height, row0 + band);
+        VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(canon).subspan(first, n), nullptr, row0, row1));
+        if (row1 < height) {
+          VOPT_CUDA(cudaStreamSynchronize(stream_));
+          if (control.cancelled && control.cancelled()) {
+            return cancelled(" (in row " + std::to_string(row1) + " of " + std::to_string(height) + ")");
+          }
+        }
+      }
       VOPT_RETURN_IF_ERROR(Collect(config, p, n, &results[first]));
 #if VOPT_CUDA_VARIANTS
       float ms = 0.0f;
@@ -207,8 +242,7 @@ class CudaEngine : public Engine {
     const int width = config.camera.width, height = config.camera.height;
     const size_t pixels = static_cast<size_t>(width) * height;
     VOPT_RETURN_IF_ERROR(image_.Reserve(pixels));
-    // Whole rows of 64 (a multiple of every block shape's tile height).
-    const int band = std::max(64, static_cast<int>(kRenderBandPixels / static_cast<size_t>(width)) / 64 * 64);
+    const int band = BandRows(width, kRenderBandPixels);
     for (int row0 = 0; row0 < height; row0 += band) {
       const int row1 = std::min(height, row0 + band);
       VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), image_.ptr, row0, row1));
@@ -336,7 +370,7 @@ class CudaEngine : public Engine {
     const int tiles_y = (height + th - 1) / th;
     const bool whole = row0 == 0 && row1 == height;
     if (!whole && (row0 % th != 0 || row0 >= row1 || row1 > height)) {
-      return Internal("render band rows [" + std::to_string(row0) + ", " + std::to_string(row1) +
+      return Internal("band rows [" + std::to_string(row0) + ", " + std::to_string(row1) +
                       ") are not whole tile rows of " + std::to_string(th) + " of " + std::to_string(height));
     }
     a.tile_order = nullptr;
@@ -363,9 +397,9 @@ class CudaEngine : public Engine {
     return static_cast<const int*>(tile_order_.ptr);
   }
 
-  // Zeroes the chunk's histograms and stats and queues the march of every
-  // view of it on the stream (the variants' timer_ gives its time after a
-  // sync).
+  // Zeroes the chunk's histograms and stats (at its first band of rows)
+  // and queues the march of rows [row0, row1) of every view of it on the
+  // stream (the variants' timer_ gives its time after a sync).
   Status RunChunk(const CudaVolume& v, const ViewConfig& c, const Prepared& p,
                   std::span<const Pose> poses, float4* image, int row0 = 0, int row1 = -1) {
     const size_t n = poses.size();
@@ -378,10 +412,12 @@ class CudaEngine : public Engine {
                               cudaMemcpyHostToDevice, stream_));
     VOPT_RETURN_IF_ERROR(hist_.Reserve(n * p.cells));
     VOPT_RETURN_IF_ERROR(stats_.Reserve(2 * n));
-    if (p.shape.hist != Hist::kNone) {
-      VOPT_CUDA(cudaMemsetAsync(hist_.ptr, 0, n * p.cells * sizeof(uint64_t), stream_));
+    if (row0 == 0) {  // a later band of rows adds to the first's counts
+      if (p.shape.hist != Hist::kNone) {
+        VOPT_CUDA(cudaMemsetAsync(hist_.ptr, 0, n * p.cells * sizeof(uint64_t), stream_));
+      }
+      VOPT_CUDA(cudaMemsetAsync(stats_.ptr, 0, 2 * n * sizeof(uint64_t), stream_));
     }
-    VOPT_CUDA(cudaMemsetAsync(stats_.ptr, 0, 2 * n * sizeof(uint64_t), stream_));
     KernelArgs a{};
     a.params = p.params;
     a.frames = frames_.ptr;
