@@ -89,6 +89,10 @@ struct RowStats {
 // same cache lines of the volume.
 constexpr int kTile = 16;
 
+// A worker marching a whole view polls cancellation every this many tiles
+// (16k pixels, well under a millisecond).
+constexpr int kTilesPerPoll = 64;
+
 int TileCount(const kernels::CameraFrame& f) {
   return ((f.width + kTile - 1) / kTile) * ((f.height + kTile - 1) / kTile);
 }
@@ -172,13 +176,17 @@ class CpuEngine : public Engine {
       std::lock_guard<std::mutex> lock(progress_mu);
       control.progress(++done, poses.size());
     };
+    std::mutex poll_mu;  // the control's callback is not assumed thread-safe
     auto cancelled = [&]() {
       if (stop.load(std::memory_order_relaxed)) return true;
-      if (control.cancelled && control.cancelled()) stop = true;
+      if (!control.cancelled) return false;
+      std::lock_guard<std::mutex> lock(poll_mu);
+      if (control.cancelled()) stop = true;
       return stop.load(std::memory_order_relaxed);
     };
     if (poses.size() >= 2 * static_cast<size_t>(threads_)) {
-      // Many views: each worker takes whole views, so nothing is merged.
+      // Many views: each worker takes whole views, so nothing is merged,
+      // and polls cancellation every kTilesPerPoll tiles of its view.
       std::atomic<size_t> next{0};
       RunWorkers([&](int) {
         SparseCounts counts(p.cells);
@@ -188,7 +196,14 @@ class CpuEngine : public Engine {
           counts.Clear();
           const Pose pose = CanonicalPose(poses[idx]);
           const auto frame = MakeCameraFrame(*v, config.camera, pose);
-          const RowStats s = MarchTiles(p, frame, 0, TileCount(frame), &counts);
+          const int tiles = TileCount(frame);
+          RowStats s;
+          for (int t0 = 0; t0 < tiles; t0 += kTilesPerPoll) {
+            if (t0 > 0 && cancelled()) return;
+            const RowStats part = MarchTiles(p, frame, t0, std::min(tiles, t0 + kTilesPerPoll), &counts);
+            s.marched += part.marched;
+            s.skipped += part.skipped;
+          }
           results[idx] = Finish(pose, &counts, config, s, MsSince(t));
           report();
         }
