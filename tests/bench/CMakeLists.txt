@@ -34,3 +34,15 @@ if(VOPT_BUILD_BENCH AND TARGET vopt_engine_mpi)
   target_link_libraries(mpi_bench PRIVATE vopt_engine_mpi Threads::Threads)
   target_include_directories(mpi_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 endif()
+# The outside yardstick for the march: a minimal texture ray caster
+# (docs/benchmarks.md "March against a minimal caster").
+if(VOPT_BUILD_BENCH AND VOPT_HAVE_CUDA)
+  add_executable(texture_caster texture_caster.cu)
+  target_link_libraries(texture_caster PRIVATE vopt_engine vopt_io Threads::Threads)
+  target_include_directories(texture_caster PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/engine/include)
+  target_compile_definitions(texture_caster PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}")
+  # CMake 3.25 does not know nvcc 13's C++20 flag (engine/CMakeLists.txt).
+  set_property(TARGET texture_caster PROPERTY CUDA_STANDARD)
+  set_property(TARGET texture_caster PROPERTY CUDA_STANDARD_REQUIRED OFF)
+  target_compile_options(texture_caster PRIVATE -std=c++20 -lineinfo)
+endif()

@@ -4,7 +4,8 @@
 # ignores): DEST/bin the CUDA build's binaries, DEST/lib every shared library
 # of vopt-server and service_bench that is not glibc, libstdc++, libgcc or
 # the CUDA driver (the device's newer glibc runs binaries built here; cudart
-# is static). Prints the carried size: keep it under the 64 MiB carry limit.
+# is static), and DEST.tgz, the same as one gzip tarball: carry that (the
+# tree alone is over the 64 MiB carry limit) and `tar xzf` it on the device.
 #   tests/bench/carry_gpu.sh [BUILD_DIR (build-cuda)] [DEST (.carry)]
 set -euo pipefail
 B=${1:-build-cuda}
@@ -12,7 +13,7 @@ DEST=${2:-.carry}
 mkdir -p "$DEST/bin" "$DEST/lib"
 for f in server/vopt-server tests/bench/service/service_bench tests/bench/gpu_bench tests/conformance_gpu_test \
          tests/conformance_gpu_variants_test client/cli/vopt \
-         tests/bench/steering_bench tests/bench/scheduling_bench tests/bench/accuracy/accuracy_study tests/bench/crc32c_bench; do
+         tests/bench/steering_bench tests/bench/scheduling_bench tests/bench/accuracy/accuracy_study tests/bench/crc32c_bench tests/bench/texture_caster; do
   if [ -x "$B/$f" ]; then cp "$B/$f" "$DEST/bin/"; strip --strip-debug "$DEST/bin/$(basename "$f")" 2>/dev/null || true
   else echo "carry_gpu: no $B/$f (not built)" >&2; fi
 done
@@ -27,3 +28,7 @@ done | sort -u | grep -v -E '/(libc|libm|libdl|libpthread|librt|libstdc\+\+|libg
 strip --strip-unneeded "$DEST"/lib/*.so* 2>/dev/null || true
 echo "carried libraries: $(ls "$DEST/lib" | tr '\n' ' ')"
 du -sh "$DEST"
+# One gzip tarball of it (about 40 %: the carry limit is 64 MiB), unpacked on
+# the device with `tar xzf DEST.tgz`.
+tar czf "$DEST.tgz" "$DEST"
+du -sh "$DEST.tgz"
