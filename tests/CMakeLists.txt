@@ -105,7 +105,7 @@ if(TARGET vopt)
 endif()
 if(VOPT_BUILD_SERVICE)
   vopt_add_test(crc32c_test SOURCES crc32c_test.cc LIBS vopt_engine)
-  vopt_add_test(service_test SOURCES service_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
+  vopt_add_test(service_test SOURCES service_test.cc service_options_test.cc service_security_test.cc service_faults_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
   # remote_backend.cc: the CLI's explanation of a remote failure (built into vopt itself, not vopt_cli_lib).
   vopt_add_test(drain_test SOURCES drain_test.cc ../client/cli/remote_backend.cc
                 LIBS vopt_server_lib vopt_client vopt_proto vopt_cli_lib)
