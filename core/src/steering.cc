@@ -26,6 +26,7 @@ constexpr double kNeighbourDeg = 45.0;
 // Candidates scored robustly: the basin's, the global search's (distinct basins).
 constexpr int kBasinCandidates = 4;
 constexpr int kGlobalCandidates = 8;
+constexpr int kScanCandidates = 24;
 // The winner's climb of the robust score: its budget (points, each with its
 // stencil) and first step.
 constexpr int kPolishEvals = 16;
@@ -189,6 +190,7 @@ std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better be
   }
   std::vector<Candidate> out{{far.best, 0.0}};
   AddDistinct(run_best, kGlobalCandidates - 1, kSameBasinDeg, better, [](size_t) { return true; }, &out);
+  AddDistinct(far.views, kScanCandidates, kSameBasinDeg, better, allowed, &out);
   return out;
 }
 
