@@ -171,7 +171,9 @@ void AddDistinct(std::span<const ViewResult> views, int count, double sep_deg, B
 
 // The global search's basins: far.best and the best view of each of its
 // Nelder-Mead runs (and of the views outside any run), the best first, up to
-// kGlobalCandidates more than kSameBasinDeg apart, among those `allowed`.
+// kGlobalCandidates, then its kScanCandidates best views of any kind (the
+// scan's: the basin of best score is not always one a run climbed), all
+// more than kSameBasinDeg apart, among those `allowed`.
 template <class Better, class Allowed>
 std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better better, Allowed allowed) {
   std::vector<ViewResult> run_best;

@@ -65,8 +65,9 @@ struct SteeringAnswer {
 // it, refined by Nelder-Mead: no scan, budget min(max_evals, 40), first
 // step 10 deg), then the choice on robust scores (RobustScore) between the
 // basin's candidates (its best, the previous pose, its next two distinct
-// views) and the global search's basins (its best and each Nelder-Mead
-// run's best, up to eight more than kSameBasinDeg apart); the reported
+// views) and the global search's basins (its best, each Nelder-Mead
+// run's best, up to eight, and its 24 best scan views, all more than
+// kSameBasinDeg apart); the reported
 // MI is the chosen pose's own. Preconditions: options valid
 // (ValidateOptimiserOptions), steering valid (ValidateSteeringOptions).
 // scan_evaluate: the global search's scan at options.scan_width x
