@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "vopt/core/steering.h"
+#include "vopt/engine/engine.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/queries.h"
 #include "vopt/engine/reference.h"
@@ -91,6 +92,9 @@ class Backend {
   // The scene's name on the server (remote); empty in local mode.
   virtual std::string scene() const = 0;
   virtual StatusOr<SceneFacts> Facts() = 0;
+  // The kind of the engine that answers (remote: the server's, asked with
+  // GetStats): a preset's search fields are that engine's.
+  virtual StatusOr<engine::EngineKind> engine_kind() = 0;
   // Views come back with their camera terms (ViewResult::camera) set.
   virtual StatusOr<std::vector<engine::ViewResult>> Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) = 0;
   virtual StatusOr<BestReply> BestView(const BestQuery& query) = 0;

@@ -289,10 +289,11 @@ void OptimiserFlags::Add(CLI::App* parent, bool with_from) {
   if (with_from) app->add_option("--from", from, "an extra start THETA,PHI (radians)");
 }
 
-StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string& preset) const {
+StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string& preset,
+                                                               engine::EngineKind kind) const {
   engine::OptimiserOverrides o;
   if (!preset.empty()) {
-    auto p = engine::FindPreset(preset);
+    auto p = engine::FindPreset(preset, kind);
     if (!p.ok()) return p.status().WithContext("option --preset");
     o.coarse_views = p->coarse_views;
     o.scan_width = p->scan_width;

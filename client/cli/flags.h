@@ -88,7 +88,10 @@ struct OptimiserFlags {
   void Add(CLI::App* app, bool with_from);
   // The fields given, as overrides of a base (the preset's fields first when
   // `preset` names one).
-  StatusOr<engine::OptimiserOverrides> Overrides(const std::string& preset) const;
+  // `kind`: the engine whose preset search fields apply (a preset's search
+  // differs per engine: engine::Presets).
+  StatusOr<engine::OptimiserOverrides> Overrides(const std::string& preset,
+                                                 engine::EngineKind kind = engine::EngineKind::kCpu) const;
   // Seeds from --from.
   StatusOr<std::vector<engine::Pose>> Seeds() const;
 

@@ -24,6 +24,7 @@ class LocalBackend : public Backend {
   Status Load(const engine::Volume& volume, const std::string& name);
 
   bool remote() const override { return false; }
+  StatusOr<engine::EngineKind> engine_kind() override { return core_->engine_kind(); }
   std::string scene() const override { return ""; }
   StatusOr<SceneFacts> Facts() override;
   StatusOr<std::vector<engine::ViewResult>> Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) override;

@@ -118,9 +118,14 @@ StatusOr<std::unique_ptr<Backend>> OpenBackend(QueryCommand& c, const Output& ou
 #endif
 }
 
-StatusOr<BestQuery> SearchQuery(QueryCommand& c) {
+// The query's search options; a preset's are those of the backend's engine.
+StatusOr<BestQuery> SearchQuery(QueryCommand& c, Backend& b) {
   BestQuery q;
-  VOPT_ASSIGN_OR_RETURN(q.overrides, c.optimiser.Overrides(c.scene.preset));
+  engine::EngineKind kind = engine::EngineKind::kCpu;
+  if (!c.scene.preset.empty()) {
+    VOPT_ASSIGN_OR_RETURN(kind, b.engine_kind());
+  }
+  VOPT_ASSIGN_OR_RETURN(q.overrides, c.optimiser.Overrides(c.scene.preset, kind));
   VOPT_ASSIGN_OR_RETURN(q.seeds, c.optimiser.Seeds());
   q.warm_start = !c.no_warm_start;
   return q;
@@ -142,8 +147,6 @@ int Run(QueryCommand& c) {
   const std::string name = c.app->get_name();
   if (name == "report") {
     SceneArgs scene;
-    auto search = SearchQuery(c);
-    if (!search.ok()) return out.Fail(search.status());
     auto set = ViewSet(c);
     if (!set.ok()) return out.Fail(set.status());
     auto scene_args = c.scene.Resolve();
@@ -153,6 +156,8 @@ int Run(QueryCommand& c) {
     auto backend = LocalBackend::Create(*scene_args, &note);
     if (!backend.ok()) return out.Fail(backend.status());
     if (c.output.verbose && !note.empty()) std::cerr << "vopt: " << note << std::endl;
+    auto search = SearchQuery(c, **backend);
+    if (!search.ok()) return out.Fail(search.status());
     return RunReport(**backend, out, c.volume, *scene_args, *set, *search, c.out_dir);
   }
   auto backend = OpenBackend(c, out);
@@ -167,7 +172,7 @@ int Run(QueryCommand& c) {
     const int h = c.scene.SizeGiven() ? c.scene.height : 0;
     return RunRender(b, out, {c.pose.theta, c.pose.phi}, b.remote() ? w : 0, b.remote() ? h : 0, c.use_best, c.png);
   }
-  auto search = SearchQuery(c);
+  auto search = SearchQuery(c, b);
   if (!search.ok()) return out.Fail(search.status());
   if (name == "best") {
     auto ref = c.reference.Options();

@@ -21,6 +21,10 @@ std::string Seconds(double s) {
 
 }  // namespace
 
+engine::EngineKind ServerEngineKind(const client::ServerStats& stats) {
+  return stats.engine.rfind("cuda", 0) == 0 ? engine::EngineKind::kCuda : engine::EngineKind::kCpu;
+}
+
 StatusOr<std::unique_ptr<client::Client>> ConnectRemote(const RemoteFlags& flags) {
   client::ClientOptions o;
   VOPT_ASSIGN_OR_RETURN(o.address, flags.Address());
@@ -68,6 +72,12 @@ RemoteBackend::RemoteBackend(std::unique_ptr<client::Client> client, std::string
     : client_(std::move(client)), scene_(std::move(scene)), timeout_s_(timeout_s) {}
 
 Status RemoteBackend::Explain(const Status& s) const { return ExplainRemote(s, client_->address(), timeout_s_); }
+
+StatusOr<engine::EngineKind> RemoteBackend::engine_kind() {
+  auto stats = client_->GetStats();
+  if (!stats.ok()) return Explain(stats.status());
+  return ServerEngineKind(*stats);
+}
 
 StatusOr<SceneFacts> RemoteBackend::Facts() {
   auto info = client_->GetScene(scene_);

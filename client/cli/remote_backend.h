@@ -15,6 +15,10 @@ namespace vopt::cli {
 // --timeout as every call's deadline.
 StatusOr<std::unique_ptr<client::Client>> ConnectRemote(const RemoteFlags& flags);
 
+// The kind of a server's engine, from GetStats' description ("cuda:N ..."
+// is the CUDA engine; anything else takes the CPU engine's presets).
+engine::EngineKind ServerEngineKind(const client::ServerStats& stats);
+
 // A failed call's status, its message saying which server and what to
 // check (reachability, token, deadline) instead of gRPC's own words.
 Status ExplainRemote(const Status& status, const std::string& address, double timeout_s);
@@ -26,6 +30,7 @@ class RemoteBackend : public Backend {
   bool remote() const override { return true; }
   std::string scene() const override { return scene_; }
   StatusOr<SceneFacts> Facts() override;
+  StatusOr<engine::EngineKind> engine_kind() override;
   StatusOr<std::vector<engine::ViewResult>> Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) override;
   StatusOr<BestReply> BestView(const BestQuery& query) override;
   StatusOr<MapReply> Map(const ViewSetSpec& set, const std::function<void(size_t, size_t)>& progress) override;

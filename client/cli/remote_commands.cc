@@ -102,6 +102,12 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
   if (!c.ok()) return out.Fail(c.status());
   client::Client& cl = **c;
   const auto explain = [&](const Status& s) { return out.Fail(ExplainRemote(s, cl.address(), remote.timeout)); };
+  if (!scene_flags.preset.empty()) {  // the preset's search fields are the server engine's
+    auto stats = cl.GetStats();
+    if (!stats.ok()) return explain(stats.status());
+    overrides = optimiser.Overrides(scene_flags.preset, ServerEngineKind(*stats));
+    if (!overrides.ok()) return out.Fail(overrides.status());
+  }
 
   bool created = false;
   int64_t step = 0;

@@ -113,6 +113,8 @@ void SceneCore::Stop() {
 
 std::string SceneCore::engine_description() const { return impl_->engine->description(); }
 
+engine::EngineKind SceneCore::engine_kind() const { return impl_->engine->kind(); }
+
 engine::OptimiserOptions SceneCore::DefaultSearch() const { return engine::DefaultSearch(impl_->engine->kind()); }
 engine::MemoryInfo SceneCore::Memory() const { return impl_->engine->Memory(); }
 

@@ -1,5 +1,6 @@
 #include "vopt/engine/presets.h"
 
+#include "vopt/engine/engine.h"
 #include "vopt/engine/number_text.h"
 
 namespace vopt::engine {
@@ -49,28 +50,40 @@ std::vector<Preset> MakePresets() {
   return p;
 }
 
+// The CUDA engine's search fields: CUDA's own study (accuracy_study --cases
+// issue12 --engine cuda, docs/accuracy/README.md "GPU"); until it has
+// chosen them, the CPU's.
+std::vector<Preset> MakeCudaPresets() {
+  std::vector<Preset> p = MakePresets();
+  return p;
+}
+
 }  // namespace
 
-OptimiserOptions DefaultSearch(EngineKind) {
-  // Every engine's is OptimiserOptions' (the CPU study's) until the GPU
-  // study (accuracy_study --cases issue12) has run on the device and chosen
-  // the CUDA engine's; the layers above already take it from here.
-  return OptimiserOptions{};
+OptimiserOptions DefaultSearch(EngineKind kind) {
+  OptimiserOptions o;
+  ApplyPreset(Presets(kind)[1], &o);
+  return o;
 }
 
-const std::vector<Preset>& Presets() {
-  static const std::vector<Preset> presets = MakePresets();
-  return presets;
+const std::vector<Preset>& Presets(EngineKind kind) {
+  static const std::vector<Preset> cpu = MakePresets();
+  static const std::vector<Preset> cuda = MakeCudaPresets();
+  return kind == EngineKind::kCuda ? cuda : cpu;
 }
 
-StatusOr<Preset> FindPreset(const std::string& name) {
+const std::vector<Preset>& Presets() { return Presets(EngineKind::kCpu); }
+
+StatusOr<Preset> FindPreset(const std::string& name, EngineKind kind) {
   std::string names;
-  for (const Preset& p : Presets()) {
+  for (const Preset& p : Presets(kind)) {
     if (p.name == name) return p;
     names += (names.empty() ? "" : ", ") + p.name;
   }
   return InvalidArgument("preset '" + Printable(name) + "' unknown: expected " + names);
 }
+
+StatusOr<Preset> FindPreset(const std::string& name) { return FindPreset(name, EngineKind::kCpu); }
 
 void ApplyPreset(const Preset& p, ViewConfig* c) {
   c->camera.width = p.width;

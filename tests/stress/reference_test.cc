@@ -7,6 +7,7 @@
 
 #include "flags.h"
 #include "vopt/engine/metric.h"
+#include "vopt/engine/engine.h"
 #include "vopt/engine/presets.h"
 #include "vopt/engine/reference.h"
 
@@ -92,6 +93,36 @@ TEST(Presets, NamesAndUnknown) {
   auto bad = FindPreset("quick");
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("fast, balanced, accurate"), std::string::npos);
+}
+
+// Each engine has the three presets; they share the image, metric and step
+// fields, and the balanced one's search is the engine's default search.
+TEST(Presets, PerEngineShareTheViewFieldsAndBalancedIsTheDefaultSearch) {
+  for (EngineKind k : {EngineKind::kAuto, EngineKind::kCpu, EngineKind::kCuda}) {
+    ASSERT_EQ(Presets(k).size(), 3u) << ToString(k);
+    for (size_t i = 0; i < 3; ++i) {
+      const Preset& p = Presets(k)[i];
+      const Preset& cpu = Presets(EngineKind::kCpu)[i];
+      EXPECT_EQ(p.name, cpu.name);
+      EXPECT_EQ(p.width, cpu.width) << p.name;
+      EXPECT_EQ(p.value_bins, cpu.value_bins) << p.name;
+      EXPECT_EQ(p.step_factor, cpu.step_factor) << p.name;
+      OptimiserOptions o;
+      ApplyPreset(p, &o);
+      EXPECT_TRUE(ValidateOptimiserOptions(o).ok()) << ToString(k) << " " << p.name;
+    }
+    OptimiserOptions balanced;
+    ApplyPreset(FindPreset("balanced", k).value(), &balanced);
+    const OptimiserOptions d = DefaultSearch(k);
+    EXPECT_EQ(balanced.coarse_views, d.coarse_views) << ToString(k);
+    EXPECT_EQ(balanced.scan_width, d.scan_width) << ToString(k);
+    EXPECT_EQ(balanced.plane_views, d.plane_views) << ToString(k);
+    EXPECT_EQ(balanced.starts, d.starts) << ToString(k);
+    EXPECT_EQ(balanced.max_evals, d.max_evals) << ToString(k);
+    EXPECT_EQ(balanced.polish_evals, d.polish_evals) << ToString(k);
+    EXPECT_EQ(balanced.tol_deg, d.tol_deg) << ToString(k);
+  }
+  EXPECT_FALSE(FindPreset("quick", EngineKind::kCuda).ok());
 }
 
 TEST(Presets, ExplicitOptionsOverrideThePreset) {

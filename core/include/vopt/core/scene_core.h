@@ -207,6 +207,7 @@ class SceneCore {
   SceneCore& operator=(const SceneCore&) = delete;
 
   std::string engine_description() const;
+  engine::EngineKind engine_kind() const;
   engine::MemoryInfo Memory() const;
   // engine::DefaultSearch of this core's engine: the base of every scene's
   // search options that the caller does not set.

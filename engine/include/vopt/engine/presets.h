@@ -39,17 +39,23 @@ struct Preset {
 
 enum class EngineKind;  // vopt/engine/engine.h
 
-// The default search of an engine, chosen from the accuracy study
-// (docs/accuracy/README.md): OptimiserOptions' initialisers are the CPU
-// engine's (and kAuto's). The CUDA engine's, where a view in a batch costs
-// far less than a launch, is the same until the GPU study chooses its own.
-// Every layer that fills unset search options takes them from here.
+// The default search of an engine, chosen from its accuracy study
+// (docs/accuracy/README.md): the balanced preset's search fields
+// (Presets(kind)[1]) on OptimiserOptions' other defaults. The CPU engine's
+// (and kAuto's) are OptimiserOptions' initialisers. Every layer that fills
+// unset search options takes them from here.
 OptimiserOptions DefaultSearch(EngineKind kind);
 
-// fast, balanced, accurate (in that order).
-const std::vector<Preset>& Presets();
+// fast, balanced, accurate (in that order) for engine `kind` (kAuto: the
+// CPU's). The image, metric and step fields are every engine's; the search
+// fields come from that engine's study, where a view in a batch costs
+// differently (a launch on the GPU, a worker pool on the CPU).
+const std::vector<Preset>& Presets(EngineKind kind);
+const std::vector<Preset>& Presets();  // the CPU engine's
 
-// "fast|balanced|accurate"; anything else is INVALID_ARGUMENT naming the choices.
+// "fast|balanced|accurate" of engine `kind` (default the CPU's); anything
+// else is INVALID_ARGUMENT naming the choices.
+StatusOr<Preset> FindPreset(const std::string& name, EngineKind kind);
 StatusOr<Preset> FindPreset(const std::string& name);
 
 void ApplyPreset(const Preset& preset, ViewConfig* config);
