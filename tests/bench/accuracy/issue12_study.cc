@@ -110,7 +110,7 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
   const int total_cases = set.case_count();
   SelectCases(&set, o.volumes, o.sizes, o.shard, o.shards);
   const int selected = set.case_count();
-  std::vector<Strategy> strategies = Strategies(o.quick, /*gpu_candidates=*/true);
+  std::vector<Strategy> strategies = Strategies(o.quick, /*gpu_candidates=*/true, engine->kind());
   std::erase_if(strategies, [&](const Strategy& s) { return !Listed(o.strategies, s.name); });
   if (selected == 0 || strategies.empty()) {
     std::cerr << "accuracy_study: no case or no strategy selected\n";

@@ -74,7 +74,7 @@ double Percentile(std::vector<double> v, double q) {
 
 std::string Format(double v, const char* f) { return F(v, f); }
 
-std::vector<Strategy> Strategies(bool quick, bool gpu_candidates) {
+std::vector<Strategy> Strategies(bool quick, bool gpu_candidates, engine::EngineKind kind) {
   std::vector<Strategy> s;
   Strategy legacy;
   legacy.name = "old default: F32 b1, 68 NM evals";
@@ -89,8 +89,9 @@ std::vector<Strategy> Strategies(bool quick, bool gpu_candidates) {
   s.push_back(legacy);
   Strategy now;
   now.name = "default (this commit)";
+  now.options = engine::DefaultSearch(kind);  // the engine's
   s.push_back(now);
-  for (const Preset& p : Presets()) {
+  for (const Preset& p : Presets(kind)) {
     if (p.name == "balanced") continue;  // the default's search
     Strategy pr;
     pr.name = "preset " + p.name + " (search only)";

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "study_util.h"
+#include "vopt/engine/engine.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/reference.h"
 
@@ -24,7 +25,8 @@ struct Strategy {
 
 // The strategies compared: the old default first; gpu_candidates adds those
 // of tests/bench/search_sweep_gpu.sh (a scan at 128^2 or 64^2 absolute).
-std::vector<Strategy> Strategies(bool quick, bool gpu_candidates = false);
+std::vector<Strategy> Strategies(bool quick, bool gpu_candidates = false,
+                                 engine::EngineKind kind = engine::EngineKind::kCpu);
 
 // The q-quantile (linear interpolation; NaN for none) and printf formatting
 // ("–" for a non-finite value).
