@@ -305,6 +305,7 @@ StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string
     o.prune_rounds = p->prune_rounds;
     o.polish_evals = p->polish_evals;
     o.tol_deg = p->tol_deg;
+    o.speculate = p->speculate;
   }
   if (Given(starts_)) o.starts = starts;
   if (Given(coarse_)) o.coarse_views = coarse;

@@ -106,6 +106,7 @@ void ApplyPreset(const Preset& p, OptimiserOptions* o) {
   o->prune_rounds = p.prune_rounds;
   o->polish_evals = p.polish_evals;
   o->tol_deg = p.tol_deg;
+  o->speculate = p.speculate;
 }
 
 }  // namespace vopt::engine

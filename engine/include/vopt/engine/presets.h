@@ -33,6 +33,7 @@ struct Preset {
   int prune_rounds = 3;
   int polish_evals = 20;
   double tol_deg = 0.25;
+  bool speculate = false;  // a reflection's follow-ups in its batch (fewer launches)
   // One line: what the study measured for it.
   std::string summary;
 };
