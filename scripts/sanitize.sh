@@ -3,7 +3,8 @@
 #   asan  build-asan/: AddressSanitizer + UndefinedBehaviorSanitizer
 #         (-fsanitize=address,undefined,float-cast-overflow
 #         -fno-sanitize-recover=all, -O1 -g), no benchmark programs; runs
-#         the whole ctest suite except labels gpu and slow (see below) (LeakSanitizer too, with
+#         the whole ctest suite except labels gpu and slow and the Python
+#         package's test (see below) (LeakSanitizer too, with
 #         scripts/lsan.supp for system libraries' caches; label mpi without it).
 #   tsan  build-tsan/: ThreadSanitizer; runs the server and scene-core
 #         concurrency tests (service_test, metrics_test, scene_core_test,
@@ -41,8 +42,14 @@ run_asan() {
   # arithmetic on a 3x3x3 volume) is left to
   # scripts/test.sh: under ASan it ran past 6 minutes on a loaded 2-core machine without
   # finishing, more than the CI budget allows; it runs the kernels the
-  # other stress tests run under ASan, only for longer.
-  (cd "$dir" && ctest --output-on-failure -j "$jobs" --timeout 3000 -LE 'gpu|slow|mpi')
+  # other stress tests run under ASan, only for longer (650 s when it did run,
+  # before tests/CMakeLists.txt applied its label).
+  # service_python_package is left to scripts/test.sh too: Python drives the
+  # ASan-built CLI and server as subprocesses under its own waits (60 s for
+  # `vopt follow` to steer a series), which ASan's slowdown overruns (3 of 80
+  # failed so, 491 s); the C++ it reaches runs here through the service,
+  # CLI and C API suites.
+  (cd "$dir" && ctest --output-on-failure -j "$jobs" --timeout 3000 -LE 'gpu|slow|mpi' -E '^service_python_package$')
   # Label mpi runs without LeakSanitizer: OpenMPI keeps MPI_Init's tables
   # past MPI_Finalize, some allocated by components it has unloaded (their
   # stacks read "<unknown module>", so no suppression can name them).

@@ -8,4 +8,4 @@ vopt_add_test(reference_test SOURCES reference_test.cc LIBS vopt_engine vopt_cli
 if(TARGET reference_test)
   target_include_directories(reference_test PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 endif()
-vopt_add_test(big_count_test SOURCES big_count_test.cc LIBS vopt_engine LABELS stress slow)
+vopt_add_test(big_count_test SOURCES big_count_test.cc LIBS vopt_engine LABELS slow)
