@@ -140,11 +140,14 @@ class MpiService : public ::testing::Test {
   static std::vector<engine::mpi::Box> Boxes(const engine::Volume& v) {
     return *engine::mpi::EvenDecomposition(GridOf(v), 2, 2, 1);
   }
+  // The brick's nodes are v's inside b, or `nodes` when given (a box
+  // outside v has none to take).
   static engine::StatusOr<client::PushResult> PushBrick(const std::string& scene, int64_t step,
-                                                        const engine::Volume& v, const engine::mpi::Box& b, int rank) {
+                                                        const engine::Volume& v, const engine::mpi::Box& b, int rank,
+                                                        const std::vector<float>* nodes = nullptr) {
     auto c = Connect(addresses_[rank]);
     if (!c) return engine::Unavailable("no client");
-    const std::vector<float> mine = OwnedNodes(v, b);
+    const std::vector<float> mine = nodes ? *nodes : OwnedNodes(v, b);
     return c->PushBrick(scene, step, mine.data(), engine::DataType::kF32, {b.nx, b.ny, b.nz},
                         BrickPlacement{b.x0, b.y0, b.z0, {v.nx, v.ny, v.nz}}, {v.sx, v.sy, v.sz});
   }
@@ -292,7 +295,8 @@ TEST_F(MpiService, AnOverlappingBrickIsRefusedNamingTheRankAndBoxAndLosesNothing
   // A brick outside the grid is refused at once by the rank it reaches.
   engine::mpi::Box outside = boxes[3];
   outside.x0 += 1;
-  auto far = PushBrick("overlap", 1, v, outside, 3);
+  const std::vector<float> nodes = OwnedNodes(v, boxes[3]);  // the shifted box reaches past v
+  auto far = PushBrick("overlap", 1, v, outside, 3, &nodes);
   ASSERT_FALSE(far.ok());
   EXPECT_TRUE(Has(far.status().message(), "does not lie inside the global grid"));
   // The right bricks complete the step; rank 0's was kept.
