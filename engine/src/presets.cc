@@ -1,6 +1,6 @@
 #include "vopt/engine/presets.h"
 
-#include "vopt/engine/engine.h"
+#include "vopt/engine/engine.h"  // EngineKind
 #include "vopt/engine/number_text.h"
 
 namespace vopt::engine {
@@ -50,14 +50,6 @@ std::vector<Preset> MakePresets() {
   return p;
 }
 
-// The CUDA engine's search fields: CUDA's own study (accuracy_study --cases
-// issue12 --engine cuda, docs/accuracy/README.md "GPU"); until it has
-// chosen them, the CPU's.
-std::vector<Preset> MakeCudaPresets() {
-  std::vector<Preset> p = MakePresets();
-  return p;
-}
-
 }  // namespace
 
 OptimiserOptions DefaultSearch(EngineKind kind) {
@@ -66,10 +58,12 @@ OptimiserOptions DefaultSearch(EngineKind kind) {
   return o;
 }
 
-const std::vector<Preset>& Presets(EngineKind kind) {
-  static const std::vector<Preset> cpu = MakePresets();
-  static const std::vector<Preset> cuda = MakeCudaPresets();
-  return kind == EngineKind::kCuda ? cuda : cpu;
+// One table for every engine until the CUDA engine's study (accuracy_study
+// --cases issue12 --engine cuda) has run on a device and chosen its search
+// fields; the callers already pass the engine.
+const std::vector<Preset>& Presets(EngineKind) {
+  static const std::vector<Preset> presets = MakePresets();
+  return presets;
 }
 
 const std::vector<Preset>& Presets() { return Presets(EngineKind::kCpu); }
