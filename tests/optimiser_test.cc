@@ -7,6 +7,7 @@
 #include <string>
 #include <numbers>
 
+#include "status_matchers.h"
 #include "test_util.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"
@@ -141,6 +142,32 @@ TEST(Optimiser, DefaultSearchPerEngine) {
     EXPECT_EQ(back.tol_deg, d.tol_deg);
     EXPECT_EQ(back.polish_evals, d.polish_evals);
   }
+}
+
+// The CUDA engine's presets are its own search (a low-resolution scan,
+// speculation), on the same image and metric fields as the CPU's; each
+// summary names the scan it runs.
+TEST(Optimiser, CudaPresetsShareTheViewFieldsNotTheSearch) {
+  const auto& cpu = Presets(EngineKind::kCpu);
+  const auto& cuda = Presets(EngineKind::kCuda);
+  ASSERT_EQ(cpu.size(), cuda.size());
+  for (size_t i = 0; i < cpu.size(); ++i) {
+    EXPECT_EQ(cpu[i].name, cuda[i].name);
+    EXPECT_EQ(cpu[i].width, cuda[i].width) << cpu[i].name;
+    EXPECT_EQ(cpu[i].value_bins, cuda[i].value_bins) << cpu[i].name;
+    EXPECT_EQ(cpu[i].step_factor, cuda[i].step_factor) << cpu[i].name;
+    EXPECT_EQ(cpu[i].scan_width, 0) << cpu[i].name;
+    EXPECT_GT(cuda[i].scan_width, 0) << cuda[i].name;
+    EXPECT_TRUE(cuda[i].speculate) << cuda[i].name;
+    EXPECT_EQ(cuda[i].max_evals, cuda[i].starts * cuda[i].evals_per_start + cuda[i].polish_evals) << cuda[i].name;
+    EXPECT_NE(cuda[i].summary.find("at " + std::to_string(cuda[i].scan_width) + "^2"), std::string::npos)
+        << cuda[i].summary;
+    EXPECT_EQ(cpu[i].summary.find(" at "), std::string::npos) << cpu[i].summary;
+  }
+  EXPECT_EQ(DefaultSearch(EngineKind::kCuda).scan_width, cuda[1].scan_width);
+  EXPECT_EQ(DefaultSearch(EngineKind::kAuto).scan_width, 0);
+  ASSERT_OK_AND_ASSIGN(const Preset fast, FindPreset("fast", EngineKind::kCuda));
+  EXPECT_EQ(fast.coarse_views, cuda[0].coarse_views);
 }
 
 TEST(Optimiser, RefusesBadOptions) {
