@@ -295,17 +295,7 @@ StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string
   if (!preset.empty()) {
     auto p = engine::FindPreset(preset, kind);
     if (!p.ok()) return p.status().WithContext("option --preset");
-    o.coarse_views = p->coarse_views;
-    o.scan_width = p->scan_width;
-    o.scan_height = p->scan_height;
-    o.plane_views = p->plane_views;
-    o.starts = p->starts;
-    o.max_evals = p->max_evals;
-    o.evals_per_start = p->evals_per_start;
-    o.prune_rounds = p->prune_rounds;
-    o.polish_evals = p->polish_evals;
-    o.tol_deg = p->tol_deg;
-    o.speculate = p->speculate;
+    o = engine::SearchOverrides(*p);
   }
   if (Given(starts_)) o.starts = starts;
   if (Given(coarse_)) o.coarse_views = coarse;

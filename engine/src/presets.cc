@@ -116,18 +116,22 @@ void ApplyPreset(const Preset& p, ViewConfig* c) {
   c->metric.ert = p.ert;
 }
 
-void ApplyPreset(const Preset& p, OptimiserOptions* o) {
-  o->coarse_views = p.coarse_views;
-  o->scan_width = p.scan_width;
-  o->scan_height = p.scan_height;
-  o->plane_views = p.plane_views;
-  o->starts = p.starts;
-  o->max_evals = p.max_evals;
-  o->evals_per_start = p.evals_per_start;
-  o->prune_rounds = p.prune_rounds;
-  o->polish_evals = p.polish_evals;
-  o->tol_deg = p.tol_deg;
-  o->speculate = p.speculate;
+OptimiserOverrides SearchOverrides(const Preset& p) {
+  OptimiserOverrides o;
+  o.coarse_views = p.coarse_views;
+  o.scan_width = p.scan_width;
+  o.scan_height = p.scan_height;
+  o.plane_views = p.plane_views;
+  o.starts = p.starts;
+  o.max_evals = p.max_evals;
+  o.evals_per_start = p.evals_per_start;
+  o.prune_rounds = p.prune_rounds;
+  o.polish_evals = p.polish_evals;
+  o.tol_deg = p.tol_deg;
+  o.speculate = p.speculate;
+  return o;
 }
+
+void ApplyPreset(const Preset& p, OptimiserOptions* o) { *o = ApplyOverrides(*o, SearchOverrides(p)); }
 
 }  // namespace vopt::engine

@@ -60,6 +60,10 @@ StatusOr<Preset> FindPreset(const std::string& name, EngineKind kind);
 StatusOr<Preset> FindPreset(const std::string& name);
 
 void ApplyPreset(const Preset& preset, ViewConfig* config);
+// The search fields a preset sets (the scan, basins, budgets, tolerance,
+// speculation), as overrides: the objective, seeds and the rest are left.
+OptimiserOverrides SearchOverrides(const Preset& preset);
+// *options with SearchOverrides(preset) applied.
 void ApplyPreset(const Preset& preset, OptimiserOptions* options);
 
 }  // namespace vopt::engine
