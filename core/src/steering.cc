@@ -26,7 +26,7 @@ constexpr double kNeighbourDeg = 45.0;
 // Candidates scored robustly: the basin's, the global search's (distinct basins).
 constexpr int kBasinCandidates = 4;
 constexpr int kGlobalCandidates = 8;
-constexpr int kScanCandidates = 24;
+constexpr int kScanCandidates = 48;
 // The winner's climb of the robust score: its budget (points, each with its
 // stencil) and first step.
 constexpr int kPolishEvals = 16;
