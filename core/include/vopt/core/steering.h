@@ -66,7 +66,7 @@ struct SteeringAnswer {
 // step 10 deg), then the choice on robust scores (RobustScore) between the
 // basin's candidates (its best, the previous pose, its next two distinct
 // views) and the global search's basins (its best, each Nelder-Mead
-// run's best, up to eight, and its 24 best scan views, all more than
+// run's best, up to eight, and its 48 best scan views, all more than
 // kSameBasinDeg apart); the reported
 // MI is the chosen pose's own. Preconditions: options valid
 // (ValidateOptimiserOptions), steering valid (ValidateSteeringOptions).
