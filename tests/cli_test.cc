@@ -287,7 +287,7 @@ TEST(Cli, PresetThenExplicitFlags) {
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   const auto fast = engine::FindPreset("fast").value();
-  const int scan = fast.coarse_views + 3 * fast.plane_views - 6;  // F(64) and 48 per coordinate circle
+  const int scan = fast.search.coarse_views + 3 * fast.search.plane_views - 6;  // F(64) and 48 per coordinate circle
   EXPECT_EQ(j["scan_evaluations"].get<int>(), scan);
   EXPECT_LE(j["evaluations"].get<int>(), scan + 5);
 }

@@ -156,18 +156,18 @@ TEST(Optimiser, CudaPresetsShareTheViewFieldsNotTheSearch) {
     EXPECT_EQ(cpu[i].width, cuda[i].width) << cpu[i].name;
     EXPECT_EQ(cpu[i].value_bins, cuda[i].value_bins) << cpu[i].name;
     EXPECT_EQ(cpu[i].step_factor, cuda[i].step_factor) << cpu[i].name;
-    EXPECT_EQ(cpu[i].scan_width, 0) << cpu[i].name;
-    EXPECT_GT(cuda[i].scan_width, 0) << cuda[i].name;
-    EXPECT_TRUE(cuda[i].speculate) << cuda[i].name;
-    EXPECT_EQ(cuda[i].max_evals, cuda[i].starts * cuda[i].evals_per_start + cuda[i].polish_evals) << cuda[i].name;
-    EXPECT_NE(cuda[i].summary.find("at " + std::to_string(cuda[i].scan_width) + "^2"), std::string::npos)
+    EXPECT_EQ(cpu[i].search.scan_width, 0) << cpu[i].name;
+    EXPECT_GT(cuda[i].search.scan_width, 0) << cuda[i].name;
+    EXPECT_TRUE(cuda[i].search.speculate) << cuda[i].name;
+    EXPECT_EQ(cuda[i].search.max_evals, cuda[i].search.starts * cuda[i].search.evals_per_start + cuda[i].search.polish_evals) << cuda[i].name;
+    EXPECT_NE(cuda[i].summary.find("at " + std::to_string(cuda[i].search.scan_width) + "^2"), std::string::npos)
         << cuda[i].summary;
     EXPECT_EQ(cpu[i].summary.find(" at "), std::string::npos) << cpu[i].summary;
   }
-  EXPECT_EQ(DefaultSearch(EngineKind::kCuda).scan_width, cuda[1].scan_width);
+  EXPECT_EQ(DefaultSearch(EngineKind::kCuda).scan_width, cuda[1].search.scan_width);
   EXPECT_EQ(DefaultSearch(EngineKind::kAuto).scan_width, 0);
   ASSERT_OK_AND_ASSIGN(const Preset fast, FindPreset("fast", EngineKind::kCuda));
-  EXPECT_EQ(fast.coarse_views, cuda[0].coarse_views);
+  EXPECT_EQ(fast.search.coarse_views, cuda[0].search.coarse_views);
 }
 
 TEST(Optimiser, RefusesBadOptions) {

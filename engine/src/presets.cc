@@ -1,5 +1,7 @@
 #include "vopt/engine/presets.h"
 
+#include <array>
+
 #include "vopt/engine/engine.h"  // EngineKind
 #include "vopt/engine/number_text.h"
 
@@ -10,30 +12,24 @@ namespace {
 // A preset's search fields (OptimiserOptions): a Fibonacci scan of `coarse`
 // views (at scan_side^2, 0: the query's image) plus `planes` views on each
 // coordinate great circle, `starts` basins climbed in lock-step for
-// `per_start` evaluations each, then a polish of `polish`.
-void SetSearch(Preset* p, int coarse, int scan_side, int planes, int starts, int per_start, int polish, double tol,
-               bool speculate) {
-  p->coarse_views = coarse;
-  p->scan_width = p->scan_height = scan_side;
-  p->plane_views = planes;
-  p->starts = starts;
-  p->evals_per_start = per_start;
-  p->prune_rounds = 3;
-  p->polish_evals = polish;
-  p->max_evals = starts * per_start + polish;
-  p->tol_deg = tol;
-  p->speculate = speculate;
-}
+// `per_start` evaluations each (pruned after 3 rounds), then a polish of
+// `polish` evaluations.
+struct Search {
+  int coarse, scan_side, planes, starts, per_start, polish;
+  double tol;
+  bool speculate;
+};
 
 // The one line a preset is listed with: its fields, in the order above.
 std::string Summary(const Preset& p) {
+  const OptimiserOptions& o = p.search;
   std::string s = std::to_string(p.width) + "^2, " + std::to_string(p.value_bins) + " bins, step " +
-                  NumberText(p.step_factor, 6) + "; scan F(" + std::to_string(p.coarse_views) + ") + " +
-                  std::to_string(p.plane_views) + " per plane";
-  if (p.scan_width > 0) s += " at " + std::to_string(p.scan_width) + "^2";
-  s += ", " + std::to_string(p.starts) + " basins x " + std::to_string(p.evals_per_start) + ", polish " +
-       std::to_string(p.polish_evals) + ", tol " + NumberText(p.tol_deg, 6);
-  if (p.speculate) s += ", speculative";
+                  NumberText(p.step_factor, 6) + "; scan F(" + std::to_string(o.coarse_views) + ") + " +
+                  std::to_string(o.plane_views) + " per plane";
+  if (o.scan_width > 0) s += " at " + std::to_string(o.scan_width) + "^2";
+  s += ", " + std::to_string(o.starts) + " basins x " + std::to_string(o.evals_per_start) + ", polish " +
+       std::to_string(o.polish_evals) + ", tol " + NumberText(o.tol_deg, 6);
+  if (o.speculate) s += ", speculative";
   return s;
 }
 
@@ -53,16 +49,34 @@ std::vector<Preset> ViewFields() {
   return p;
 }
 
-// The CPU engine's search fields: issue 12's strategy comparison on the CPU
-// (docs/accuracy/README.md); the balanced one is OptimiserOptions' defaults.
-std::vector<Preset> MakeCpuPresets() {
+// fast, balanced, accurate: ViewFields() with these searches.
+std::vector<Preset> MakePresets(const std::array<Search, 3>& searches) {
   std::vector<Preset> p = ViewFields();
-  SetSearch(&p[0], 64, 0, 48, 4, 20, 10, 0.5, false);
-  SetSearch(&p[1], 128, 0, 96, 6, 25, 20, 0.25, false);
-  SetSearch(&p[2], 256, 0, 96, 8, 30, 20, 0.25, false);
-  for (Preset& x : p) x.summary = Summary(x);
+  for (size_t i = 0; i < p.size(); ++i) {
+    const Search& x = searches[i];
+    OptimiserOptions& o = p[i].search;
+    o.coarse_views = x.coarse;
+    o.scan_width = o.scan_height = x.scan_side;
+    o.plane_views = x.planes;
+    o.starts = x.starts;
+    o.evals_per_start = x.per_start;
+    o.prune_rounds = 3;
+    o.polish_evals = x.polish;
+    o.max_evals = x.starts * x.per_start + x.polish;
+    o.tol_deg = x.tol;
+    o.speculate = x.speculate;
+    p[i].summary = Summary(p[i]);
+  }
   return p;
 }
+
+// The CPU engine's: issue 12's strategy comparison on the CPU
+// (docs/accuracy/README.md); the balanced one is OptimiserOptions' defaults.
+constexpr std::array<Search, 3> kCpuSearches{{
+    {64, 0, 48, 4, 20, 10, 0.5, false},
+    {128, 0, 96, 6, 25, 20, 0.25, false},
+    {256, 0, 96, 8, 30, 20, 0.25, false},
+}};
 
 // The CUDA engine's: fewer, larger launches. The scan at 128^2 or 64^2 (a
 // view there costs a sixteenth of one at 512^2, and one launch carries the
@@ -70,14 +84,11 @@ std::vector<Preset> MakeCpuPresets() {
 // for every start), fewer basins and rounds than the CPU's. Chosen for
 // issue 12's targets (default <= 30 ms at 256^3, 512^2 on an H100) and
 // measured by accuracy_study --cases issue12 --engine cuda (docs/accuracy).
-std::vector<Preset> MakeCudaPresets() {
-  std::vector<Preset> p = ViewFields();
-  SetSearch(&p[0], 256, 64, 48, 3, 12, 8, 0.25, true);
-  SetSearch(&p[1], 128, 128, 96, 4, 15, 10, 0.25, true);
-  SetSearch(&p[2], 128, 128, 96, 6, 25, 20, 0.25, true);
-  for (Preset& x : p) x.summary = Summary(x);
-  return p;
-}
+constexpr std::array<Search, 3> kCudaSearches{{
+    {256, 64, 48, 3, 12, 8, 0.25, true},
+    {128, 128, 96, 4, 15, 10, 0.25, true},
+    {128, 128, 96, 6, 25, 20, 0.25, true},
+}};
 
 }  // namespace
 
@@ -88,8 +99,8 @@ OptimiserOptions DefaultSearch(EngineKind kind) {
 }
 
 const std::vector<Preset>& Presets(EngineKind kind) {
-  static const std::vector<Preset> cpu = MakeCpuPresets();
-  static const std::vector<Preset> cuda = MakeCudaPresets();
+  static const std::vector<Preset> cpu = MakePresets(kCpuSearches);
+  static const std::vector<Preset> cuda = MakePresets(kCudaSearches);
   return kind == EngineKind::kCuda ? cuda : cpu;
 }
 
@@ -117,18 +128,12 @@ void ApplyPreset(const Preset& p, ViewConfig* c) {
 }
 
 OptimiserOverrides SearchOverrides(const Preset& p) {
-  OptimiserOverrides o;
-  o.coarse_views = p.coarse_views;
-  o.scan_width = p.scan_width;
-  o.scan_height = p.scan_height;
-  o.plane_views = p.plane_views;
-  o.starts = p.starts;
-  o.max_evals = p.max_evals;
-  o.evals_per_start = p.evals_per_start;
-  o.prune_rounds = p.prune_rounds;
-  o.polish_evals = p.polish_evals;
-  o.tol_deg = p.tol_deg;
-  o.speculate = p.speculate;
+  OptimiserOverrides o = OverridesOf(p.search);
+  // Not the preset's: the query's or the defaults' stay.
+  o.objective.reset();
+  o.initial_step_deg.reset();
+  o.basin_sep_deg.reset();
+  o.prune_margin.reset();
   return o;
 }
 

@@ -138,8 +138,8 @@ TEST(Presets, ExplicitOptionsOverrideThePreset) {
   EXPECT_EQ(scene.config.camera.width, fast.width);
   EXPECT_EQ(scene.config.metric.step_factor, fast.step_factor);
   EXPECT_EQ(scene.config.metric.value_bins, 77);
-  EXPECT_EQ(opt.max_evals, fast.max_evals);
-  EXPECT_EQ(opt.coarse_views, fast.coarse_views);
+  EXPECT_EQ(opt.max_evals, fast.search.max_evals);
+  EXPECT_EQ(opt.coarse_views, fast.search.coarse_views);
   EXPECT_EQ(opt.tol_deg, 3.0);
   // A flag given with the default's value still overrides the preset.
   CLI::App app2;

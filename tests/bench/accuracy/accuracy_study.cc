@@ -588,8 +588,8 @@ int main(int argc, char** argv) {
     for (const Agg& a : aggs) {
       if (a.knob != "preset" || a.value != pr.name) continue;
       md << "| " << pr.name << " | " << pr.width << "^2 | " << pr.value_bins << " | " << pr.colour_levels << " | "
-         << pr.step_factor << " | " << ToString(pr.estimator) << " | " << pr.ert << " | " << pr.starts << " | "
-         << pr.coarse_views << "+" << (pr.plane_views ? 3 * pr.plane_views - 6 : 0) << " + " << pr.max_evals << " | " << pr.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
+         << pr.step_factor << " | " << ToString(pr.estimator) << " | " << pr.ert << " | " << pr.search.starts << " | "
+         << pr.search.coarse_views << "+" << (pr.search.plane_views ? 3 * pr.search.plane_views - 6 : 0) << " + " << pr.search.max_evals << " | " << pr.search.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
          << " | " << Fmt(a.rho, "%.3f") << " | " << Fmt(100 * a.regret_frac, "%.2f%%") << " | "
          << Fmt(100 * a.regret_max, "%.2f%%") << " |\n";
     }

@@ -96,7 +96,7 @@ std::vector<Strategy> Strategies(bool quick, bool gpu_candidates, engine::Engine
     Strategy pr;
     pr.name = "preset " + p.name + " (search only)";
     ApplyPreset(p, &pr.options);
-    pr.scan_scale = p.scan_width > 0 ? -p.scan_width : 0;  // negative: an absolute scan side
+    pr.scan_scale = p.search.scan_width > 0 ? -p.search.scan_width : 0;  // negative: an absolute scan side
     s.push_back(pr);
   }
   if (quick) {

@@ -23,17 +23,11 @@ struct Preset {
   double step_factor = 0.5;
   Estimator estimator = Estimator::kMillerMadow;
   double ert = 0.0;
-  // OptimiserOptions fields.
-  int coarse_views = 128;
-  int scan_width = 0, scan_height = 0;  // 0: the query's image
-  int plane_views = 96;
-  int starts = 6;
-  int max_evals = 170;  // the Nelder-Mead budget, after the scan (OptimiserOptions)
-  int evals_per_start = 25;
-  int prune_rounds = 3;
-  int polish_evals = 20;
-  double tol_deg = 0.25;
-  bool speculate = false;  // a reflection's follow-ups in its batch (fewer launches)
+  // The search: the scan (coarse_views, scan_width/height, plane_views),
+  // basins and budgets (starts, evals_per_start, max_evals, prune_rounds,
+  // polish_evals), tol_deg and speculate are the preset's (SearchOverrides);
+  // its other fields are OptimiserOptions' defaults and are not applied.
+  OptimiserOptions search;
   // One line: what the study measured for it.
   std::string summary;
 };
