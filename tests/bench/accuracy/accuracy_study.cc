@@ -602,9 +602,11 @@ int main(int argc, char** argv) {
   }
   md << "\n## Plots\n\n![regret against time](regret_vs_time.png)\n\n![MI error against time](mi_error_vs_time.png)\n\n"
         "![map rank error against time](rank_error_vs_time.png)\n\n"
-        "Per-volume figures: [results.csv](results.csv).\n\n"
-        "## The GPU study\n\nIssue 12's case set on the CUDA engine (`accuracy_study --cases issue12 --engine cuda`, "
-        "run on a device and merged with `--merge`): [gpu.md](gpu.md), rows in [gpu.csv](gpu.csv).\n";
+        "Per-volume figures: [results.csv](results.csv).\n";
+  if (std::filesystem::exists(dir / "gpu.md")) {
+    md << "\n## The GPU study\n\nIssue 12's case set on the CUDA engine (`accuracy_study --cases issue12 --engine cuda`, "
+          "run on a device and merged with `--merge`): [gpu.md](gpu.md), rows in [gpu.csv](gpu.csv).\n";
+  }
   md.close();
   std::fprintf(stderr, "accuracy_study: wrote %s in %.0f s\n", (dir / "README.md").string().c_str(), total_s);
   return 0;
