@@ -81,9 +81,10 @@ constexpr std::array<Search, 3> kCpuSearches{{
 // The CUDA engine's: fewer, larger launches. The scan at 128^2 or 64^2 (a
 // view there costs a sixteenth of one at 512^2, and one launch carries the
 // whole scan), lock-step Nelder-Mead with speculation (one launch a round
-// for every start), fewer basins and rounds than the CPU's. Chosen for
-// issue 12's targets (default <= 30 ms at 256^3, 512^2 on an H100) and
-// measured by accuracy_study --cases issue12 --engine cuda (docs/accuracy).
+// for every start), fewer basins and rounds than the CPU's. Aimed at issue
+// 12's targets (default <= 30 ms at 256^3, 512^2 on an H100) from the
+// launch costs measured so far; accuracy_study --cases issue12 --engine cuda
+// is to confirm or replace them (not yet run on a device).
 constexpr std::array<Search, 3> kCudaSearches{{
     {256, 64, 48, 3, 12, 8, 0.25, true},
     {128, 128, 96, 4, 15, 10, 0.25, true},
