@@ -144,30 +144,36 @@ TEST(Optimiser, DefaultSearchPerEngine) {
   }
 }
 
-// The CUDA engine's presets are its own search (a low-resolution scan,
-// speculation), on the same image and metric fields as the CPU's; each
-// summary names the scan it runs.
-TEST(Optimiser, CudaPresetsShareTheViewFieldsNotTheSearch) {
-  const auto& cpu = Presets(EngineKind::kCpu);
-  const auto& cuda = Presets(EngineKind::kCuda);
-  ASSERT_EQ(cpu.size(), cuda.size());
-  for (size_t i = 0; i < cpu.size(); ++i) {
-    EXPECT_EQ(cpu[i].name, cuda[i].name);
-    EXPECT_EQ(cpu[i].width, cuda[i].width) << cpu[i].name;
-    EXPECT_EQ(cpu[i].value_bins, cuda[i].value_bins) << cpu[i].name;
-    EXPECT_EQ(cpu[i].step_factor, cuda[i].step_factor) << cpu[i].name;
-    EXPECT_EQ(cpu[i].search.scan_width, 0) << cpu[i].name;
-    EXPECT_GT(cuda[i].search.scan_width, 0) << cuda[i].name;
-    EXPECT_TRUE(cuda[i].search.speculate) << cuda[i].name;
-    EXPECT_EQ(cuda[i].search.max_evals, cuda[i].search.starts * cuda[i].search.evals_per_start + cuda[i].search.polish_evals) << cuda[i].name;
-    EXPECT_NE(cuda[i].summary.find("at " + std::to_string(cuda[i].search.scan_width) + "^2"), std::string::npos)
-        << cuda[i].summary;
-    EXPECT_EQ(cpu[i].summary.find(" at "), std::string::npos) << cpu[i].summary;
-  }
-  EXPECT_EQ(DefaultSearch(EngineKind::kCuda).scan_width, cuda[1].search.scan_width);
-  EXPECT_EQ(DefaultSearch(EngineKind::kAuto).scan_width, 0);
+// A preset sets its search fields and nothing else: the objective, the
+// first step, the basin separation and the prune margin stay the base's.
+TEST(Optimiser, PresetSetsOnlyItsSearchFields) {
   ASSERT_OK_AND_ASSIGN(const Preset fast, FindPreset("fast", EngineKind::kCuda));
-  EXPECT_EQ(fast.search.coarse_views, cuda[0].search.coarse_views);
+  OptimiserOptions o;
+  o.objective = Objective::kMinimize;
+  o.initial_step_deg = 7;
+  o.basin_sep_deg = 33;
+  o.prune_margin = 0.5;
+  o.coarse_views = o.scan_width = o.scan_height = 17;  // search fields: the preset's replace them
+  o.speculate = !fast.search.speculate;
+  o.tol_deg = 9;
+  ApplyPreset(fast, &o);
+  EXPECT_EQ(o.objective, Objective::kMinimize);
+  EXPECT_EQ(o.initial_step_deg, 7);
+  EXPECT_EQ(o.basin_sep_deg, 33);
+  EXPECT_EQ(o.prune_margin, 0.5);
+  EXPECT_EQ(o.coarse_views, fast.search.coarse_views);
+  EXPECT_EQ(o.scan_width, fast.search.scan_width);
+  EXPECT_EQ(o.scan_height, fast.search.scan_height);
+  EXPECT_EQ(o.speculate, fast.search.speculate);
+  EXPECT_EQ(o.tol_deg, fast.search.tol_deg);
+  EXPECT_EQ(o.max_evals, fast.search.starts * fast.search.evals_per_start + fast.search.polish_evals);
+  const OptimiserOverrides ov = SearchOverrides(fast);
+  EXPECT_FALSE(ov.objective.has_value());
+  EXPECT_FALSE(ov.initial_step_deg.has_value());
+  EXPECT_FALSE(ov.basin_sep_deg.has_value());
+  EXPECT_FALSE(ov.prune_margin.has_value());
+  EXPECT_EQ(ov.polish_evals, fast.search.polish_evals);
+  EXPECT_NE(fast.summary.find("polish " + std::to_string(fast.search.polish_evals)), std::string::npos) << fast.summary;
 }
 
 TEST(Optimiser, RefusesBadOptions) {

@@ -70,25 +70,12 @@ std::vector<Preset> MakePresets(const std::array<Search, 3>& searches) {
   return p;
 }
 
-// The CPU engine's: issue 12's strategy comparison on the CPU
+// The searches: issue 12's strategy comparison on the CPU
 // (docs/accuracy/README.md); the balanced one is OptimiserOptions' defaults.
-constexpr std::array<Search, 3> kCpuSearches{{
+constexpr std::array<Search, 3> kSearches{{
     {64, 0, 48, 4, 20, 10, 0.5, false},
     {128, 0, 96, 6, 25, 20, 0.25, false},
     {256, 0, 96, 8, 30, 20, 0.25, false},
-}};
-
-// The CUDA engine's: fewer, larger launches. The scan at 128^2 or 64^2 (a
-// view there costs a sixteenth of one at 512^2, and one launch carries the
-// whole scan), lock-step Nelder-Mead with speculation (one launch a round
-// for every start), fewer basins and rounds than the CPU's. Aimed at issue
-// 12's targets (default <= 30 ms at 256^3, 512^2 on an H100) from the
-// launch costs measured so far; accuracy_study --cases issue12 --engine cuda
-// is to confirm or replace them (not yet run on a device).
-constexpr std::array<Search, 3> kCudaSearches{{
-    {256, 64, 48, 3, 12, 8, 0.25, true},
-    {128, 128, 96, 4, 15, 10, 0.25, true},
-    {128, 128, 96, 6, 25, 20, 0.25, true},
 }};
 
 }  // namespace
@@ -99,10 +86,14 @@ OptimiserOptions DefaultSearch(EngineKind kind) {
   return o;
 }
 
-const std::vector<Preset>& Presets(EngineKind kind) {
-  static const std::vector<Preset> cpu = MakePresets(kCpuSearches);
-  static const std::vector<Preset> cuda = MakePresets(kCudaSearches);
-  return kind == EngineKind::kCuda ? cuda : cpu;
+// One table for every engine until the CUDA engine's study (accuracy_study
+// --cases issue12 --engine cuda, whose candidate rows are the GPU-shaped
+// searches: a scan at 128^2 or 64^2, speculative lock-step Nelder-Mead) has
+// run on a device and chosen its searches: the CUDA exact path gives the
+// CPU's MI bit for bit, so this table's regrets (docs/accuracy) hold there.
+const std::vector<Preset>& Presets(EngineKind) {
+  static const std::vector<Preset> presets = MakePresets(kSearches);
+  return presets;
 }
 
 const std::vector<Preset>& Presets() { return Presets(EngineKind::kCpu); }
