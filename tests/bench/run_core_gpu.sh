@@ -10,7 +10,13 @@
 # on the shared volumes at 512^2, and the accuracy study's strategy tables
 # on the CUDA engine (STUDY=1). Binaries from .carry/bin
 # (tests/bench/carry_gpu.sh build-cuda), libraries from .carry/lib; logs in $OUT.
+# ISSUE12=I/N runs shard I of N of issue 12's case set on the CUDA engine
+# instead (accuracy_study --cases issue12, stopped after ISSUE12_S seconds,
+# default 400; ISSUE12_STRATEGIES=A,B picks strategies by name, spaces
+# allowed); merge the shards'
+# $OUT/study/issue12-cuda-shard*.csv here with `accuracy_study --merge`.
 #   SERVICE=1 STUDY=1 tests/bench/run_core_gpu.sh
+#   ISSUE12=1/2 SKIP_CORE=1 tests/bench/run_core_gpu.sh
 set -u
 OUT=${OUT:-gpu-out}
 mkdir -p "$OUT"
@@ -25,6 +31,14 @@ D=$VOPT_TEST_DATA
   date -u +%FT%TZ
   echo "tested: $(cat "$BIN/COMMIT" 2>/dev/null)"
 } 2>&1 | tee "$OUT/card.txt"
+if [ -n "${ISSUE12:-}" ]; then
+  S=${ISSUE12_S:-400}
+  timeout $((S + 40)) "$BIN/accuracy_study" --cases issue12 --engine cuda --shard "$ISSUE12" --reps 3 --setting-scan 300 \
+    --max-seconds "$S" ${ISSUE12_STRATEGIES:+--strategies "$ISSUE12_STRATEGIES"} --out "$OUT/study" > "$OUT/issue12.log" 2>&1
+  echo "issue12 study rc=$?" >> "$OUT/issue12.log"
+  tail -3 "$OUT/issue12.log"
+fi
+[ "${SKIP_CORE:-0}" = 1 ] && exit 0
 {
   timeout 150 "$BIN/conformance_gpu_test" --gtest_brief=1
   echo "conformance_gpu_test rc=$?"
