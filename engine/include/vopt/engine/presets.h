@@ -43,8 +43,9 @@ OptimiserOptions DefaultSearch(EngineKind kind);
 
 // fast, balanced, accurate (in that order) for engine `kind` (kAuto: the
 // CPU's). The image, metric and step fields are every engine's; the search
-// fields come from that engine's study, where a view in a batch costs
-// differently (a launch on the GPU, a worker pool on the CPU).
+// fields are the CPU study's for every engine until the CUDA engine's own
+// study has run on a device (a view in a batch costs differently there: a
+// launch on the GPU, a worker pool on the CPU).
 const std::vector<Preset>& Presets(EngineKind kind);
 const std::vector<Preset>& Presets();  // the CPU engine's
 
