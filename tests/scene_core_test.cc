@@ -424,6 +424,35 @@ TEST(SteeringTest, KeepsTheBasinAmongEqualPeaksAndSwitchesForABetterOne) {
 }
 
 
+// Held by the turn limit where the view within it rises towards neither the
+// answer nor any view the searches saw: a high peak at the front (the answer)
+// and, from the previous pose, a slope rising northwards to a lower peak
+// 60 deg away. The pose returned is climbed to the limit's edge towards the
+// lower peak (on the robust score), not the best of the views already seen.
+TEST(SteeringTest, ATurnLimitedPoseIsClimbedWithinTheLimit) {
+  const Pose previous{3.0, 0.1}, north{3.0, 0.1 + 60 * kDeg};
+  engine::BatchEvaluator field = [&](std::span<const Pose> poses) -> engine::StatusOr<std::vector<engine::ViewResult>> {
+    std::vector<engine::ViewResult> out;
+    for (Pose p : poses) {
+      engine::ViewResult v;
+      v.pose = engine::CanonicalPose(p);
+      const double front = engine::GreatCircleAngle(p, {0, 0}), slope = engine::GreatCircleAngle(p, north);
+      v.mi.mi_bits = 0.5 + 0.4 * std::exp(-front * front / 0.2) + 0.1 * std::exp(-slope * slope / 0.5);
+      out.push_back(v);
+    }
+    return out;
+  };
+  SteeringOptions s;
+  s.max_turn_deg = 30;
+  ASSERT_OK_AND_ASSIGN(SteeringAnswer held, SteerBestView(field, engine::OptimiserOptions{}, previous, true, s));
+  ASSERT_TRUE(held.move.turn_limited) << held.move.reason;
+  EXPECT_LE(held.move.moved_deg, 30.0 + 1e-9);
+  const Pose edge = Slerp(previous, north, 0.5);  // 30 of the 60 deg
+  EXPECT_LT(engine::GreatCircleAngle(held.pose, edge), 2 * kDeg)
+      << "held at theta " << held.pose.theta / kDeg << " phi " << held.pose.phi / kDeg << ": " << held.move.reason;
+}
+
+
 // A broad basin at theta 0 and, higher, a spike 0.5 deg wide at theta 2 and
 // a ridge 0.5 deg wide along the meridian theta -pi/2 (the estimator's
 // sampling resonances): the steering pose stays in the broad basin, where

@@ -213,20 +213,39 @@ engine::OptimiserOptions PlainRun(const engine::OptimiserOptions& options, Pose 
   return run;
 }
 
+// A turn limit: poses at most max_deg from `from`.
+struct Cone {
+  Pose from;
+  double max_deg = 0;
+};
+
+// `p`, or where it is further than the cone allows, the point at the cone's
+// edge on the great circle from the cone's centre towards it.
+Pose IntoCone(Pose p, const std::optional<Cone>& cone) {
+  if (!cone) return p;
+  const double angle = engine::GreatCircleAngle(cone->from, p) * kDeg;
+  return angle <= cone->max_deg ? p : Slerp(cone->from, p, cone->max_deg / angle);
+}
+
 // Climbs the robust score from `from` (Nelder-Mead on RobustScore, each
-// point with its stencil in one batch); returns the best-scored point's own
-// view and score, `from` itself when nothing scored better.
+// point with its stencil in one batch), inside `cone` when given (a point
+// outside is scored at the cone's edge, IntoCone); returns the best-scored
+// point's own view and score, `from` itself when nothing scored better.
 template <class Better>
 StatusOr<Candidate> PolishScore(const engine::BatchEvaluator& evaluate, const engine::OptimiserOptions& options,
-                                const Candidate& from, Better better, int* evaluations) {
+                                const Candidate& from, Better better, int* evaluations,
+                                const std::optional<Cone>& cone = std::nullopt) {
   std::vector<Candidate> seen{from};
-  engine::BatchEvaluator scored = [&](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+  engine::BatchEvaluator scored = [&](std::span<const Pose> asked) -> StatusOr<std::vector<ViewResult>> {
+    std::vector<Pose> poses;
+    for (Pose p : asked) poses.push_back(IntoCone(p, cone));
     VOPT_ASSIGN_OR_RETURN(auto views, EvaluateStencils(evaluate, poses, /*with_centres=*/true, evaluations));
     std::vector<ViewResult> out;
     for (size_t i = 0; i < poses.size(); ++i) {
       Candidate c{views[5 * i], RobustScore(views[5 * i].mi.mi_bits, std::span<const ViewResult>(views).subspan(5 * i + 1, 4))};
       seen.push_back(c);
       ViewResult v = c.view;
+      v.pose = asked[i];       // the run's own point (outside the cone, scored at its edge)
       v.mi.mi_bits = c.score;  // the run climbs the score
       out.push_back(v);
     }
@@ -376,7 +395,10 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
     }
     VOPT_RETURN_IF_ERROR(Score(evaluate, cone, &out.evaluations));
     cone.insert(cone.end(), scored_within.begin(), scored_within.end());
-    const Candidate* pick = &BestScored(cone, better);
+    VOPT_ASSIGN_OR_RETURN(const Candidate pick_polished,
+                          PolishScore(evaluate, options, BestScored(cone, better), better, &out.evaluations,
+                                      Cone{*previous, steering.max_turn_deg}));
+    const Candidate* pick = &pick_polished;
     out.chosen = pick->view;
     m.turn_limited = true;
     char b[128];
