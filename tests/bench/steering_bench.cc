@@ -4,13 +4,16 @@
 // pose (BestView, warm start) is asked for. Per step: how far the pose
 // turned, and its loss as a fraction of the step's range (worst of a 36x18
 // map to the best below) in two measures: "robust", the pose's robust score
-// (core::RobustScore) against the best robust score among the map's 80
-// highest views and every answer of the step; "raw", its MI against the
-// highest MI of the map and of every view the step's searches saw (spikes
-// and ridges of the estimator included). The global best without warm start
-// is measured too (the pose that flips).
+// (core::RobustScore) against the best robust score among the map's views
+// and every answer of the step; "raw", its MI against the highest MI of the
+// map and of every view the step's searches saw (spikes and ridges of the
+// estimator included). The global best without warm start is measured too
+// (the pose that flips), and the frontier: the best any sequence of the
+// map's views can do under each of issue 13's targets (least max loss with
+// no turn over 90 deg; least max turn with no loss over 2 %).
 //
 //   steering_bench [--engine cpu|cuda] [--sizes 64,128] [--images 64,128] [--margins 0,0.003,0.01,0.03]
+//                  [--max-turns 60] (rows at the default margin with max_turn_deg)
 //                  [--bins B] [--levels L] (the metric's; default the scene's)
 //                  [--verbose 1]  (per step, on stderr)
 #include <algorithm>
@@ -33,6 +36,10 @@ namespace {
 
 constexpr int kSteps = 10;
 constexpr double kRad = 180.0 / 3.14159265358979323846;
+// Issue 13's targets: no step turns more than this, and loses at most this
+// fraction of the step's range.
+constexpr double kTargetTurnDeg = 90.0;
+constexpr double kTargetLoss = 0.02;
 
 std::vector<double> List(const std::string& s) {
   std::vector<double> out;
@@ -46,7 +53,59 @@ struct Series {
   std::vector<double> turn, loss, raw_loss;
   int switches = 0;
   double ms = 0;
+  bool steered = true;  // false: a path over the map's views (no query, no switches)
 };
+
+// The best any sequence of the step's seen views can do (the map's and the
+// answers'), the frontier the steering is measured against: pose[k][i] and
+// loss[k][i] are view i of step k and its robust loss. A path of one view a
+// step whose every loss is <= max_loss and every turn <= max_turn degrees, or
+// empty when there is none.
+std::vector<size_t> BestPath(const std::vector<std::vector<engine::Pose>>& pose,
+                             const std::vector<std::vector<double>>& loss, double max_loss, double max_turn) {
+  std::vector<std::vector<size_t>> from(loss.size());
+  std::vector<char> reach(loss[0].size());
+  for (size_t i = 0; i < reach.size(); ++i) reach[i] = loss[0][i] <= max_loss;
+  for (size_t k = 1; k < loss.size(); ++k) {
+    std::vector<char> next(loss[k].size(), 0);
+    from[k].assign(loss[k].size(), SIZE_MAX);
+    for (size_t j = 0; j < next.size(); ++j) {
+      if (loss[k][j] > max_loss) continue;
+      for (size_t i = 0; i < reach.size() && !next[j]; ++i) {
+        if (reach[i] && engine::GreatCircleAngle(pose[k - 1][i], pose[k][j]) * kRad <= max_turn) {
+          next[j] = 1;
+          from[k][j] = i;
+        }
+      }
+    }
+    reach = std::move(next);
+  }
+  size_t end = SIZE_MAX;
+  for (size_t j = 0; j < reach.size() && end == SIZE_MAX; ++j) end = reach[j] ? j : SIZE_MAX;
+  if (end == SIZE_MAX) return {};
+  std::vector<size_t> path(loss.size());
+  path.back() = end;
+  for (size_t k = loss.size() - 1; k > 0; --k) path[k - 1] = from[k][path[k]];
+  return path;
+}
+
+// The least bound in [lo, hi] under which `path(bound)` (BestPath with the
+// bound in its place) finds a path, to 1e-4 of the interval, and that path.
+template <class PathOf>
+std::vector<size_t> LeastBound(double lo, double hi, PathOf path) {
+  std::vector<size_t> best = path(hi);
+  for (int it = 0; it < 14 && !best.empty(); ++it) {
+    const double mid = 0.5 * (lo + hi);
+    auto p = path(mid);
+    if (p.empty()) {
+      lo = mid;
+    } else {
+      hi = mid;
+      best = std::move(p);
+    }
+  }
+  return best;
+}
 
 void Report(int n, int img, const Series& s) {
   double max_turn = 0, max_loss = 0, mean_loss = 0, max_raw = 0;
@@ -67,6 +126,11 @@ void Report(int n, int img, const Series& s) {
     std::snprintf(b, sizeof b, "%s%.1f", i ? " " : "", 100 * s.loss[i]);
     losses += b;
   }
+  if (!s.steered) {
+    std::printf("| %d^3 | %d^2 | %s | %.0f | %.2f%% | %.2f%% | %.2f%% | – | – | %s | %s |\n", n, img, s.label.c_str(),
+                max_turn, 100 * mean_loss, 100 * max_loss, 100 * max_raw, turns.c_str(), losses.c_str());
+    return;
+  }
   std::printf("| %d^3 | %d^2 | %s | %.0f | %.2f%% | %.2f%% | %.2f%% | %d | %.0f | %s | %s |\n", n, img, s.label.c_str(),
               max_turn, 100 * mean_loss, 100 * max_loss, 100 * max_raw, s.switches, s.ms / s.turn.size(), turns.c_str(),
               losses.c_str());
@@ -86,13 +150,15 @@ int main(int argc, char** argv) {
   std::string engine_name = "cpu";
   bool verbose = false;
   int bins = 0, levels = 0;  // 0: the defaults
-  std::vector<double> sizes = {64, 128}, images = {64, 128}, margins = {0, 0.003, 0.01, 0.03};
+  std::vector<double> sizes = {64, 128}, images = {64, 128}, margins = {0, 0.003, 0.01, 0.03},
+                      max_turns = {60};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--engine") engine_name = v;
     else if (a == "--sizes") sizes = List(v);
     else if (a == "--images") images = List(v);
     else if (a == "--margins") margins = List(v);
+    else if (a == "--max-turns") max_turns = List(v);
     else if (a == "--verbose") verbose = v == "1";
     else if (a == "--bins") bins = std::atoi(v.c_str());
     else if (a == "--levels") levels = std::atoi(v.c_str());
@@ -137,11 +203,18 @@ int main(int argc, char** argv) {
         std::snprintf(b, sizeof b, "margin %.3g", m);
         series.push_back({b});
       }
-      make("held", 0.01, 60);
-      series.push_back({"margin 0.01, max turn 60"});
+      for (double t : max_turns) {
+        make("held" + std::to_string(t), core::DefaultSceneSettings().steering.switch_margin, t);
+        char b[64];
+        std::snprintf(b, sizeof b, "margin %.3g, max turn %.3g", core::DefaultSceneSettings().steering.switch_margin, t);
+        series.push_back({b});
+      }
       make("cold", 0.01);
       series.push_back({"none (global best)"});
       std::vector<engine::Pose> previous(series.size());
+      // Per step, the views seen (the map's and the answers') and their robust and raw loss.
+      std::vector<std::vector<engine::Pose>> seen_pose;
+      std::vector<std::vector<double>> seen_loss, seen_raw_loss;
       for (int step = 0; step < kSteps; ++step) {
         const engine::Volume v = testing::MakeOrbitingBlobs(n, step);
         for (const auto& name : names) {
@@ -168,10 +241,8 @@ int main(int argc, char** argv) {
           raw_best = std::max({raw_best, r->best.mi.mi_bits, r->move.global_bits, r->answer.search.best.mi.mi_bits});
           answers.push_back(std::move(r).value());
         }
-        // Robust scores: the map's 80 highest views and every answer.
+        // Robust scores: every view of the map and every answer.
         std::vector<engine::ViewResult> centres = map->map.views;
-        std::sort(centres.begin(), centres.end(), [](const auto& a, const auto& b) { return a.mi.mi_bits > b.mi.mi_bits; });
-        centres.resize(std::min<size_t>(centres.size(), 80));
         for (const auto& r : answers) centres.push_back(r.best);
         std::vector<engine::Pose> stencils;
         for (const auto& c : centres) {
@@ -187,6 +258,14 @@ int main(int argc, char** argv) {
           robust_best = std::max(robust_best, score[i]);
         }
         const double range = std::max(1e-12, robust_best - lo), raw_range = std::max(1e-12, raw_best - lo);
+        seen_pose.emplace_back();
+        seen_loss.emplace_back();
+        seen_raw_loss.emplace_back();
+        for (size_t i = 0; i < centres.size(); ++i) {
+          seen_pose.back().push_back(centres[i].pose);
+          seen_loss.back().push_back(std::max(0.0, robust_best - score[i]) / range);
+          seen_raw_loss.back().push_back((raw_best - centres[i].mi.mi_bits) / raw_range);
+        }
         for (size_t k = 0; k < series.size(); ++k) {
           const auto& r = answers[k];
           Series& s = series[k];
@@ -205,6 +284,24 @@ int main(int argc, char** argv) {
         }
       }
       for (const auto& s : series) Report(n, img, s);
+      // The frontier: the best paths over the views seen, under each target.
+      auto report_path = [&](const std::string& label, const std::vector<size_t>& path) {
+        if (path.empty()) return;  // none: LeastBound's upper bound always has one
+        Series s{label};
+        s.steered = false;
+        for (size_t k = 0; k < path.size(); ++k) {
+          s.turn.push_back(k == 0 ? 0 : engine::GreatCircleAngle(seen_pose[k - 1][path[k - 1]], seen_pose[k][path[k]]) * kRad);
+          s.loss.push_back(seen_loss[k][path[k]]);
+          s.raw_loss.push_back(seen_raw_loss[k][path[k]]);
+        }
+        Report(n, img, s);
+      };
+      char b[96];
+      std::snprintf(b, sizeof b, "best path over the views seen, turns <= %.0f", kTargetTurnDeg);
+      report_path(b, LeastBound(0.0, 2.0, [&](double l) { return BestPath(seen_pose, seen_loss, l, kTargetTurnDeg); }));
+      std::snprintf(b, sizeof b, "best path over the views seen, loss <= %.0f%%", 100 * kTargetLoss);
+      // 181: every turn is at most 180 degrees, rounding included
+      report_path(b, LeastBound(0.0, 181.0, [&](double t) { return BestPath(seen_pose, seen_loss, kTargetLoss, t); }));
     }
   }
   return 0;
