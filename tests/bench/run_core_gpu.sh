@@ -46,13 +46,17 @@ fi
   echo "conformance_gpu_variants_test rc=$?"
 } > "$OUT/tests.log" 2>&1
 grep -E "rc=|PASSED|FAILED" "$OUT/tests.log"
-timeout 100 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 \
+timeout 150 "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 --max-turns 90 \
   > "$OUT/steering.log" 2>&1
 echo "steering_bench rc=$?" >> "$OUT/steering.log"
 cat "$OUT/steering.log"
 {
   timeout 60 "$BIN/scheduling_bench" --engine cuda --size 256 --image 512 --repeats 5
-  timeout 40 "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5
+  # the engine's turn (kCudaTurnViews), then shorter turns: the explicit
+  # query waits for at most one turn of the automatic search it preempts
+  for tv in 0 32 16; do
+    timeout 40 "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5 --turn-views $tv
+  done
 } > "$OUT/scheduling.log" 2>&1
 cat "$OUT/scheduling.log"
 if [ "${SERVICE:-0}" = 1 ]; then

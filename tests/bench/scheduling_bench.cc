@@ -9,6 +9,7 @@
 // Medians of --repeats runs.
 //
 //   scheduling_bench [--engine cpu|cuda] [--size 128] [--image 128] [--repeats 5]
+//                    [--turn-views N]  (CoreOptions::turn_views; default the engine's)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -54,13 +55,14 @@ core::SceneSettings Settings(int img) {
 
 int main(int argc, char** argv) {
   std::string engine_name = "cpu";
-  int size = 128, img = 128, repeats = 5;
+  int size = 128, img = 128, repeats = 5, turn_views = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--engine") engine_name = v;
     else if (a == "--size") size = std::atoi(v.c_str());
     else if (a == "--image") img = std::atoi(v.c_str());
     else if (a == "--repeats") repeats = std::atoi(v.c_str());
+    else if (a == "--turn-views") turn_views = std::atoi(v.c_str());
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -76,13 +78,15 @@ int main(int argc, char** argv) {
   std::mutex turns_mu;
   std::vector<double> map_turns;
   core::CoreOptions options;
+  options.turn_views = turn_views;
   options.on_engine_call = [&](core::CoreOptions::Call call, double ms, size_t) {
     if (call != core::CoreOptions::kMap) return;
     std::lock_guard<std::mutex> lock(turns_mu);
     map_turns.push_back(ms);
   };
   core::SceneCore core(std::move(e).value(), std::move(options));
-  std::printf("engine: %s; scene A %d^3 at %d^2; median of %d\n", desc.c_str(), size, img, repeats);
+  std::printf("engine: %s; scene A %d^3 at %d^2; median of %d; %s views a turn\n", desc.c_str(), size, img, repeats,
+              turn_views > 0 ? std::to_string(turn_views).c_str() : "the engine's");
   if (!core.CreateScene("A", Settings(img)).ok() || !core.CreateScene("B", Settings(img)).ok()) return 1;
   const engine::Volume big = testing::MakeBlobs(size);
   const engine::Volume small = testing::MakeNoisy(32);
@@ -91,7 +95,9 @@ int main(int argc, char** argv) {
   // 1. Push to B, alone and under A's map.
   std::vector<double> solo, loaded, batch, longest;
   const auto grid = engine::GridViews(36, 36);
-  const size_t per_turn = desc.rfind("cuda", 0) == 0 ? core::kCudaTurnViews : core::kCpuTurnViews;
+  const size_t per_turn = turn_views > 0                  ? static_cast<size_t>(turn_views)
+                          : desc.rfind("cuda", 0) == 0 ? core::kCudaTurnViews
+                                                       : core::kCpuTurnViews;
   for (int r = 0; r < repeats; ++r) {
     core::TimestepMeta m;
     m.step = 2 * r;
