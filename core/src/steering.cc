@@ -219,12 +219,13 @@ struct Cone {
   double max_deg = 0;
 };
 
+bool Within(Pose p, const Cone& cone) { return engine::GreatCircleAngle(cone.from, p) * kDeg <= cone.max_deg; }
+
 // `p`, or where it is further than the cone allows, the point at the cone's
 // edge on the great circle from the cone's centre towards it.
 Pose IntoCone(Pose p, const std::optional<Cone>& cone) {
-  if (!cone) return p;
-  const double angle = engine::GreatCircleAngle(cone->from, p) * kDeg;
-  return angle <= cone->max_deg ? p : Slerp(cone->from, p, cone->max_deg / angle);
+  if (!cone || Within(p, *cone)) return p;
+  return Slerp(cone->from, p, cone->max_deg / (engine::GreatCircleAngle(cone->from, p) * kDeg));
 }
 
 // Climbs the robust score from `from` (Nelder-Mead on RobustScore, each
@@ -379,13 +380,12 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
   // great circle towards the answer).
   const double angle = engine::GreatCircleAngle(*previous, out.chosen.pose) * kDeg;
   if (steering.max_turn_deg > 0 && angle > steering.max_turn_deg) {
-    const Pose held = Slerp(*previous, out.chosen.pose, steering.max_turn_deg / angle);
+    const Cone limit{*previous, steering.max_turn_deg};
+    const Pose held = IntoCone(out.chosen.pose, limit);
     VOPT_ASSIGN_OR_RETURN(auto views, evaluate(std::span<const Pose>(&held, 1)));
     if (views.size() != 1) return engine::Internal("steering: the evaluator returned no view for the held pose");
     ++out.evaluations;
-    auto within = [&](const ViewResult& v) {
-      return engine::GreatCircleAngle(*previous, v.pose) * kDeg <= steering.max_turn_deg;
-    };
+    auto within = [&](const ViewResult& v) { return Within(v.pose, limit); };
     std::vector<Candidate> cone{{views[0], 0.0}};
     AddDistinct(far.views, kGlobalCandidates, kSameBasinDeg, better,
                 [&](size_t i) { return comparable(i) && within(far.views[i]); }, &cone);
@@ -395,15 +395,13 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
     }
     VOPT_RETURN_IF_ERROR(Score(evaluate, cone, &out.evaluations));
     cone.insert(cone.end(), scored_within.begin(), scored_within.end());
-    VOPT_ASSIGN_OR_RETURN(const Candidate pick_polished,
-                          PolishScore(evaluate, options, BestScored(cone, better), better, &out.evaluations,
-                                      Cone{*previous, steering.max_turn_deg}));
-    const Candidate* pick = &pick_polished;
-    out.chosen = pick->view;
+    VOPT_ASSIGN_OR_RETURN(const Candidate pick,
+                          PolishScore(evaluate, options, BestScored(cone, better), better, &out.evaluations, limit));
+    out.chosen = pick.view;
     m.turn_limited = true;
     char b[128];
     std::snprintf(b, sizeof b, "; turn held to %.1f deg of %.1f: the best view within it, %.1f deg away",
-                  steering.max_turn_deg, angle, engine::GreatCircleAngle(*previous, pick->view.pose) * kDeg);
+                  steering.max_turn_deg, angle, engine::GreatCircleAngle(*previous, pick.view.pose) * kDeg);
     m.reason += b;
   }
   out.pose = engine::CanonicalPose(out.chosen.pose);

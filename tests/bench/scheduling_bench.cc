@@ -68,6 +68,10 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (turn_views < 0) {
+    std::fprintf(stderr, "--turn-views %d: expected a positive count, or 0 for the engine's\n", turn_views);
+    return 2;
+  }
   auto e = engine::CreateEngine(engine_name == "cuda" ? engine::EngineKind::kCuda : engine::EngineKind::kCpu);
   if (!e.ok()) {
     std::fprintf(stderr, "engine: %s\n", e.status().message().c_str());

@@ -9,8 +9,9 @@
 // map and of every view the step's searches saw (spikes and ridges of the
 // estimator included). The global best without warm start is measured too
 // (the pose that flips), and the frontier: the best any sequence of the
-// map's views can do under each of issue 13's targets (least max loss with
-// no turn over 90 deg; least max turn with no loss over 2 %).
+// views seen (the map's and the answers') can do under each of issue 13's
+// targets (least max loss with no turn over 90 deg; least max turn with no
+// loss over 2 %).
 //
 //   steering_bench [--engine cpu|cuda] [--sizes 64,128] [--images 64,128] [--margins 0,0.003,0.01,0.03]
 //                  [--max-turns 60] (rows at the default margin with max_turn_deg)
@@ -53,7 +54,7 @@ struct Series {
   std::vector<double> turn, loss, raw_loss;
   int switches = 0;
   double ms = 0;
-  bool steered = true;  // false: a path over the map's views (no query, no switches)
+  bool steered = true;  // false: a path over the views seen (no query, no switches)
 };
 
 // The best any sequence of the step's seen views can do (the map's and the
@@ -269,10 +270,11 @@ int main(int argc, char** argv) {
         for (size_t k = 0; k < series.size(); ++k) {
           const auto& r = answers[k];
           Series& s = series[k];
-          const double own = score[centres.size() - series.size() + k];
+          const size_t at = centres.size() - series.size() + k;  // r.best among the views seen
+          const double own = score[at];
           s.turn.push_back(step == 0 ? 0 : engine::GreatCircleAngle(previous[k], r.pose) * kRad);
-          s.loss.push_back(std::max(0.0, robust_best - own) / range);
-          s.raw_loss.push_back((raw_best - r.best.mi.mi_bits) / raw_range);
+          s.loss.push_back(seen_loss.back()[at]);
+          s.raw_loss.push_back(seen_raw_loss.back()[at]);
           s.switches += r.move.switched_basin ? 1 : 0;
           s.ms += r.engine_ms;
           previous[k] = r.pose;
