@@ -15,8 +15,7 @@ using engine::ViewResult;
 using Clock = std::chrono::steady_clock;
 
 size_t SceneCore::Impl::TurnViews() const {
-  if (options.turn_views > 0) return static_cast<size_t>(options.turn_views);
-  return engine->kind() == engine::EngineKind::kCuda ? kCudaTurnViews : kCpuTurnViews;
+  return TurnViewsFor(options.turn_views, engine->kind());
 }
 
 engine::BatchEvaluator SceneCore::Impl::ScanEvaluator(Scene& s, const Snap& snap, const engine::OptimiserOptions& opt,

@@ -78,6 +78,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   const std::string desc = (*e)->description();
+  const size_t per_turn = core::TurnViewsFor(turn_views, (*e)->kind());
   // The map's engine turns, as the core reports them.
   std::mutex turns_mu;
   std::vector<double> map_turns;
@@ -89,8 +90,8 @@ int main(int argc, char** argv) {
     map_turns.push_back(ms);
   };
   core::SceneCore core(std::move(e).value(), std::move(options));
-  std::printf("engine: %s; scene A %d^3 at %d^2; median of %d; %s views a turn\n", desc.c_str(), size, img, repeats,
-              turn_views > 0 ? std::to_string(turn_views).c_str() : "the engine's");
+  std::printf("engine: %s; scene A %d^3 at %d^2; median of %d; %zu views a turn\n", desc.c_str(), size, img, repeats,
+              per_turn);
   if (!core.CreateScene("A", Settings(img)).ok() || !core.CreateScene("B", Settings(img)).ok()) return 1;
   const engine::Volume big = testing::MakeBlobs(size);
   const engine::Volume small = testing::MakeNoisy(32);
@@ -99,9 +100,6 @@ int main(int argc, char** argv) {
   // 1. Push to B, alone and under A's map.
   std::vector<double> solo, loaded, batch, longest;
   const auto grid = engine::GridViews(36, 36);
-  const size_t per_turn = turn_views > 0                  ? static_cast<size_t>(turn_views)
-                          : desc.rfind("cuda", 0) == 0 ? core::kCudaTurnViews
-                                                       : core::kCpuTurnViews;
   for (int r = 0; r < repeats; ++r) {
     core::TimestepMeta m;
     m.step = 2 * r;

@@ -50,6 +50,12 @@ using Done = std::function<void(engine::StatusOr<T>)>;
 // of a full batch, where batching pays (docs/benchmarks.md).
 inline constexpr size_t kCpuTurnViews = 8;
 inline constexpr size_t kCudaTurnViews = 64;
+// The views of one turn: `turn_views` when positive, else the engine's
+// default above.
+inline size_t TurnViewsFor(int turn_views, engine::EngineKind kind) {
+  if (turn_views > 0) return static_cast<size_t>(turn_views);
+  return kind == engine::EngineKind::kCuda ? kCudaTurnViews : kCpuTurnViews;
+}
 
 struct CoreOptions {
   int max_scenes = engine::kDefaultMaxScenes;
