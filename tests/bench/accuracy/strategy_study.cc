@@ -61,6 +61,85 @@ void AddGpuCandidates(std::vector<Strategy>* s, bool quick) {
   if (!quick) s->push_back(Make(256, -128, 4, 15, 10, 3, true, 0.25, 96));
 }
 
+
+// One strategy's figures over the rows of one image size.
+struct Summary {
+  std::string strategy;
+  int cases = 0, over_1pct = 0;
+  double regret_mean = 0, regret_p95 = NAN, regret_worst = NAN, setting_mean = 0, setting_worst = NAN;
+  double ms_mean = 0, evals_mean = 0, batches_mean = 0, pruned_mean = 0, wall_median = NAN;
+  // The query's time the targets are read against: the median wall time
+  // where measured, else the engine's summed view time.
+  double Ms() const { return std::isfinite(wall_median) ? wall_median : ms_mean; }
+};
+
+Summary Summarise(const std::vector<StrategyRow>& rows, const std::string& strategy, int size) {
+  Summary x;
+  x.strategy = strategy;
+  std::vector<double> reg, set, wall;
+  for (const auto& r : rows) {
+    if (r.size != size || r.strategy != strategy) continue;
+    reg.push_back(r.search_regret);
+    set.push_back(r.setting_error);
+    if (r.wall_ms >= 0) wall.push_back(r.wall_ms);
+    x.ms_mean += r.ms;
+    x.evals_mean += r.evaluations;
+    x.batches_mean += r.batches;
+    x.pruned_mean += r.pruned;
+    x.over_1pct += r.search_regret > 0.01;
+  }
+  x.cases = static_cast<int>(reg.size());
+  if (x.cases == 0) return x;
+  const double n = x.cases;
+  for (double v : reg) x.regret_mean += v / n;
+  for (double v : set) x.setting_mean += v / n;
+  x.regret_p95 = Percentile(reg, 0.95);
+  x.regret_worst = *std::max_element(reg.begin(), reg.end());
+  x.setting_worst = *std::max_element(set.begin(), set.end());
+  x.ms_mean /= n;
+  x.evals_mean /= n;
+  x.batches_mean /= n;
+  x.pruned_mean /= n;
+  x.wall_median = Percentile(wall, 0.5);
+  return x;
+}
+
+bool Meets(const Summary& x, const SearchTarget& t) {
+  return x.regret_p95 <= t.regret_p95 && x.regret_worst <= t.regret_worst && x.Ms() <= t.ms;
+}
+
+// For each of issue 12's targets, the cheapest strategy that meets it (or
+// the one nearest to it, and by how much it misses).
+std::string ChoiceLines(const std::vector<Summary>& summaries) {
+  std::ostringstream md;
+  for (const SearchTarget& t : kSearchTargets) {
+    const Summary* best = nullptr;
+    for (const Summary& x : summaries) {
+      if (Meets(x, t) && (!best || x.Ms() < best->Ms())) best = &x;
+    }
+    md << "- Target *" << t.name << "* (search regret p95 <= " << F(100 * t.regret_p95, "%g") << "%";
+    if (t.regret_worst < 1) md << ", worst <= " << F(100 * t.regret_worst, "%g") << "%";
+    md << ", <= " << F(t.ms, "%g") << " ms): ";
+    if (best) {
+      md << "cheapest that meets it **" << best->strategy << "** (p95 " << F(100 * best->regret_p95, "%.2f")
+         << "%, worst " << F(100 * best->regret_worst, "%.2f") << "%, " << F(best->Ms(), "%.1f") << " ms).\n";
+      continue;
+    }
+    const Summary* nearest = nullptr;  // the most accurate within the time
+    for (const Summary& x : summaries) {
+      if (x.Ms() <= t.ms && (!nearest || x.regret_p95 < nearest->regret_p95)) nearest = &x;
+    }
+    md << "**none meets it**";
+    if (nearest) {
+      md << "; the most accurate within " << F(t.ms, "%g") << " ms is " << nearest->strategy << " (p95 "
+         << F(100 * nearest->regret_p95, "%.2f") << "%, worst " << F(100 * nearest->regret_worst, "%.2f") << "%, "
+         << F(nearest->Ms(), "%.1f") << " ms)";
+    }
+    md << ".\n";
+  }
+  return md.str() + "\n";
+}
+
 }  // namespace
 
 double Percentile(std::vector<double> v, double q) {
@@ -220,32 +299,18 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
     md << "### " << size << "^2\n\n"
        << "| strategy | search regret mean | p95 | worst | cases > 1% | setting error mean | worst | ms mean | evals | "
           "batches | pruned | wall ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    std::vector<Summary> summaries;
     for (const Strategy& s : strategies) {
-      std::vector<double> reg, set, wall;
-      double ms = 0, ev = 0, b = 0, pr = 0;
-      int over = 0;
-      for (const auto& r : rows) {
-        if (r.size != size || r.strategy != s.name) continue;
-        reg.push_back(r.search_regret);
-        set.push_back(r.setting_error);
-        if (r.wall_ms >= 0) wall.push_back(r.wall_ms);
-        ms += r.ms;
-        ev += r.evaluations;
-        b += r.batches;
-        pr += r.pruned;
-        over += r.search_regret > 0.01;
-      }
-      if (reg.empty()) continue;
-      const double n = reg.size();
-      double mean = 0, smean = 0;
-      for (double x : reg) mean += x;
-      for (double x : set) smean += x;
-      md << "| " << s.name << " | " << F(100 * mean / n, "%.2f%%") << " | " << F(100 * Percentile(reg, 0.95), "%.2f%%")
-         << " | " << F(100 * *std::max_element(reg.begin(), reg.end()), "%.2f%%") << " | " << over << "/" << reg.size()
-         << " | " << F(100 * smean / n, "%.2f%%") << " | " << F(100 * *std::max_element(set.begin(), set.end()), "%.2f%%")
-         << " | " << F(ms / n, "%.0f") << " | " << F(ev / n, "%.0f") << " | " << F(b / n, "%.1f") << " | "
-         << F(pr / n, "%.1f") << " | " << F(Percentile(wall, 0.5), "%.1f") << " |\n";
+      const Summary x = Summarise(rows, s.name, size);
+      if (x.cases == 0) continue;
+      summaries.push_back(x);
+      md << "| " << s.name << " | " << F(100 * x.regret_mean, "%.2f%%") << " | " << F(100 * x.regret_p95, "%.2f%%")
+         << " | " << F(100 * x.regret_worst, "%.2f%%") << " | " << x.over_1pct << "/" << x.cases << " | "
+         << F(100 * x.setting_mean, "%.2f%%") << " | " << F(100 * x.setting_worst, "%.2f%%") << " | "
+         << F(x.ms_mean, "%.0f") << " | " << F(x.evals_mean, "%.0f") << " | " << F(x.batches_mean, "%.1f") << " | "
+         << F(x.pruned_mean, "%.1f") << " | " << F(x.wall_median, "%.1f") << " |\n";
     }
+    md << "\n" << ChoiceLines(summaries);
     double dms = 0, dev = 0;
     int dn = 0;
     for (const auto& x : dense) {

@@ -16,6 +16,18 @@
 
 namespace vopt::study {
 
+// Issue 12's targets for a preset's search, read on each image size's
+// rows: search regret's 95th percentile and worst (fractions of the dense
+// reference's range; a worst of 1: no bound) and the query's time (median wall where measured).
+struct SearchTarget {
+  const char* name;
+  double regret_p95, regret_worst, ms;
+};
+inline constexpr SearchTarget kSearchTargets[] = {
+    {"default", 0.01, 0.03, 30},
+    {"accurate", 0.005, 1.0, 150},
+};
+
 struct Strategy {
   std::string name;
   OptimiserOptions options;
