@@ -453,6 +453,34 @@ TEST(SteeringTest, ATurnLimitedPoseIsClimbedWithinTheLimit) {
 }
 
 
+// The robust climb on its own: from 15 deg off the front peak it ends within
+// the stencil's radius of it (the median's best lies off the very top), scored higher than where it began; climbed again it never
+// scores lower; minimising, it walks off the peak.
+TEST(SteeringTest, ClimbRobustScoreClimbsUnderTheObjective) {
+  const auto f = TwoPeaks(0.1);
+  auto scored = [&](Pose p) -> ScoredView {
+    std::vector<Pose> poses{p};
+    const auto st = RobustStencil(p);
+    poses.insert(poses.end(), st.begin(), st.end());
+    auto v = f(poses).value();
+    return {v[0], RobustScore(v[0].mi.mi_bits, std::span<const engine::ViewResult>(v).subspan(1))};
+  };
+  engine::OptimiserOptions o;
+  int evaluations = 0;
+  const ScoredView from = scored({15 * kDeg, 0});
+  ASSERT_OK_AND_ASSIGN(ScoredView up, ClimbRobustScore(f, o, from, &evaluations));
+  EXPECT_LT(engine::GreatCircleAngle(up.view.pose, {0, 0}), kRobustDeg * kDeg);
+  EXPECT_GT(up.score, from.score);
+  EXPECT_GT(evaluations, 5);
+  ASSERT_OK_AND_ASSIGN(ScoredView again, ClimbRobustScore(f, o, up, &evaluations));
+  EXPECT_GE(again.score, up.score);
+  EXPECT_LT(engine::GreatCircleAngle(again.view.pose, {0, 0}), kRobustDeg * kDeg);
+  const ScoredView peak = scored({0, 0});
+  o.objective = engine::Objective::kMinimize;
+  ASSERT_OK_AND_ASSIGN(ScoredView down, ClimbRobustScore(f, o, peak, &evaluations));
+  EXPECT_LT(down.score, peak.score);
+}
+
 // A broad basin at theta 0 and, higher, a spike 0.5 deg wide at theta 2 and
 // a ridge 0.5 deg wide along the meridian theta -pi/2 (the estimator's
 // sampling resonances): the steering pose stays in the broad basin, where

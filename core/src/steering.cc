@@ -106,10 +106,7 @@ double RobustScore(double centre_bits, std::span<const ViewResult> stencil) {
 namespace {
 
 // A candidate pose of the choice, with its robust score.
-struct Candidate {
-  ViewResult view;
-  double score = 0.0;
-};
+using Candidate = ScoredView;
 
 // Evaluates, in one batch, each of `centres` (when with_centres) followed by
 // its four stencil poses (RobustStencil).
@@ -257,6 +254,13 @@ StatusOr<Candidate> PolishScore(const engine::BatchEvaluator& evaluate, const en
 }
 
 }  // namespace
+
+StatusOr<ScoredView> ClimbRobustScore(const engine::BatchEvaluator& evaluate, const engine::OptimiserOptions& options,
+                                      const ScoredView& from, int* evaluations) {
+  const bool maximise = options.objective == engine::Objective::kMaximize;
+  return PolishScore(evaluate, options, from, [maximise](double a, double b) { return maximise ? a > b : a < b; },
+                     evaluations);
+}
 
 StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                        const engine::OptimiserOptions& options,

@@ -4,18 +4,21 @@
 // pose (BestView, warm start) is asked for. Per step: how far the pose
 // turned, and its loss as a fraction of the step's range (worst of a 36x18
 // map to the best below) in two measures: "robust", the pose's robust score
-// (core::RobustScore) against the best robust score among the map's views
-// and every answer of the step; "raw", its MI against the highest MI of the
+// (core::RobustScore) against the best robust score among the map's views,
+// the robust score climbed from the 8 best distinct of those and the
+// answers (core::ClimbRobustScore), and every answer of the step; "raw", its MI against the highest MI of the
 // map and of every view the step's searches saw (spikes and ridges of the
 // estimator included). The global best without warm start is measured too
 // (the pose that flips), and the frontier: the best any sequence of the
 // views seen (the map's and the answers') can do under each of issue 13's
 // targets (least max loss with no turn over 90 deg; least max turn with no
-// loss over 2 %).
+// loss over 2 %), and what a camera that saw those views as they came could
+// do: each step the best-scored of them within 90 deg of its last pose.
 //
 //   steering_bench [--engine cpu|cuda] [--sizes 64,128] [--images 64,128] [--margins 0,0.003,0.01,0.03]
 //                  [--max-turns 60] (rows at the default margin with max_turn_deg)
 //                  [--bins B] [--levels L] (the metric's; default the scene's)
+//                  [--coarse N] (the search's scan views; default the scene's)
 //                  [--verbose 1]  (per step, on stderr)
 #include <algorithm>
 #include <cmath>
@@ -41,6 +44,8 @@ constexpr double kRad = 180.0 / 3.14159265358979323846;
 // fraction of the step's range.
 constexpr double kTargetTurnDeg = 90.0;
 constexpr double kTargetLoss = 0.02;
+// The robust reference's climbs per step (ReferenceClimbs).
+constexpr int kReferenceClimbs = 8;
 
 std::vector<double> List(const std::string& s) {
   std::vector<double> out;
@@ -87,6 +92,23 @@ std::vector<size_t> BestPath(const std::vector<std::vector<engine::Pose>>& pose,
   std::vector<size_t> path(loss.size());
   path.back() = end;
   for (size_t k = loss.size() - 1; k > 0; --k) path[k - 1] = from[k][path[k]];
+  return path;
+}
+
+// Online, over the same views: at step 0 the best-scored view, then each
+// step the best-scored view within max_turn of the last one chosen.
+std::vector<size_t> GreedyPath(const std::vector<std::vector<engine::Pose>>& pose,
+                               const std::vector<std::vector<double>>& loss, double max_turn) {
+  std::vector<size_t> path;
+  for (size_t k = 0; k < loss.size(); ++k) {
+    size_t pick = SIZE_MAX;
+    for (size_t j = 0; j < loss[k].size(); ++j) {
+      if (k > 0 && engine::GreatCircleAngle(pose[k - 1][path.back()], pose[k][j]) * kRad > max_turn) continue;
+      if (pick == SIZE_MAX || loss[k][j] < loss[k][pick]) pick = j;
+    }
+    if (pick == SIZE_MAX) return {};  // none within the limit (a step with no views)
+    path.push_back(pick);
+  }
   return path;
 }
 
@@ -145,12 +167,42 @@ void Check(const engine::Status& st, const std::string& what) {
   std::exit(1);
 }
 
+// The reference climbs: the robust score climbed (core::ClimbRobustScore)
+// from each of the kReferenceClimbs best-scored views of `views`, all more
+// than core::kSameBasinDeg apart, on `scene`.
+std::vector<core::ScoredView> ReferenceClimbs(core::SceneCore& core, const std::string& scene,
+                                              const std::vector<engine::ViewResult>& views,
+                                              const std::vector<double>& score) {
+  engine::BatchEvaluator evaluate = [&](std::span<const engine::Pose> poses)
+      -> engine::StatusOr<std::vector<engine::ViewResult>> {
+    VOPT_ASSIGN_OR_RETURN(auto r, core::EvaluateNow(core, scene, std::vector<engine::Pose>(poses.begin(), poses.end())));
+    return std::move(r.views);
+  };
+  std::vector<size_t> order(views.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return score[a] > score[b]; });
+  std::vector<core::ScoredView> out;
+  std::vector<engine::Pose> from;
+  int evaluations = 0;
+  for (size_t i : order) {
+    if (static_cast<int>(from.size()) == kReferenceClimbs) break;
+    bool distinct = true;
+    for (const auto& f : from) distinct = distinct && engine::GreatCircleAngle(f, views[i].pose) * kRad > core::kSameBasinDeg;
+    if (!distinct) continue;
+    from.push_back(views[i].pose);
+    auto c = core::ClimbRobustScore(evaluate, core::DefaultSceneSettings().optimiser, {views[i], score[i]}, &evaluations);
+    Check(c.status(), "reference climb");
+    out.push_back(*c);
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string engine_name = "cpu";
   bool verbose = false;
-  int bins = 0, levels = 0;  // 0: the defaults
+  int bins = 0, levels = 0, coarse = 0;  // 0: the defaults
   std::vector<double> sizes = {64, 128}, images = {64, 128}, margins = {0, 0.003, 0.01, 0.03},
                       max_turns = {60};
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -163,10 +215,15 @@ int main(int argc, char** argv) {
     else if (a == "--verbose") verbose = v == "1";
     else if (a == "--bins") bins = std::atoi(v.c_str());
     else if (a == "--levels") levels = std::atoi(v.c_str());
+    else if (a == "--coarse") coarse = std::atoi(v.c_str());
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
     }
+  }
+  if (coarse < 0) {
+    std::fprintf(stderr, "--coarse %d: expected a positive count of scan views, or 0 for the scene's\n", coarse);
+    return 2;
   }
   auto kind = engine_name == "cuda" ? engine::EngineKind::kCuda : engine::EngineKind::kCpu;
   auto e = engine::CreateEngine(kind);
@@ -176,7 +233,8 @@ int main(int argc, char** argv) {
   }
   const std::string desc = (*e)->description();
   core::SceneCore core(std::move(e).value(), core::CoreOptions{});
-  std::printf("engine: %s; %d steps of 36 deg; loss: of the step's 36x18 map range\n\n", desc.c_str(), kSteps);
+  std::printf("engine: %s; %d steps of 36 deg; search scan F(%d); loss: of the step's 36x18 map range\n\n", desc.c_str(),
+              kSteps, coarse > 0 ? coarse : core::DefaultSceneSettings().optimiser.coarse_views);
   std::printf("| volume | image | steering | max turn (deg) | mean loss (robust) | max loss (robust) | max loss (raw) | basin switches | ms/step | turn per step | robust loss per step (%%) |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   const auto map_poses = engine::GridViews(36, 18);
@@ -191,6 +249,7 @@ int main(int argc, char** argv) {
         s.view.camera.width = s.view.camera.height = img;
         if (bins > 0) s.view.metric.value_bins = bins;
         if (levels > 0) s.view.metric.colour_levels = levels;
+        if (coarse > 0) s.optimiser.coarse_views = coarse;
         s.auto_search = core::AutoSearch::kNever;
         s.steering.switch_margin = margin;
         s.steering.max_turn_deg = max_turn;
@@ -253,11 +312,17 @@ int main(int argc, char** argv) {
         auto around = core::EvaluateNow(core, names.back(), stencils);
         Check(around.status(), "stencils");
         std::vector<double> score(centres.size());
-        double robust_best = -1e300;
         for (size_t i = 0; i < centres.size(); ++i) {
           score[i] = core::RobustScore(centres[i].mi.mi_bits, std::span<const engine::ViewResult>(around->views).subspan(4 * i, 4));
-          robust_best = std::max(robust_best, score[i]);
         }
+        // The reference's own climbs, so that the best is the field's and
+        // not only what the series happened to see (answers stay last).
+        const auto climbed = ReferenceClimbs(core, names.back(), centres, score);
+        for (size_t i = 0; i < climbed.size(); ++i) {
+          centres.insert(centres.begin() + map->map.views.size() + i, climbed[i].view);
+          score.insert(score.begin() + map->map.views.size() + i, climbed[i].score);
+        }
+        const double robust_best = *std::max_element(score.begin(), score.end());
         const double range = std::max(1e-12, robust_best - lo), raw_range = std::max(1e-12, raw_best - lo);
         seen_pose.emplace_back();
         seen_loss.emplace_back();
@@ -299,6 +364,8 @@ int main(int argc, char** argv) {
         Report(n, img, s);
       };
       char b[96];
+      std::snprintf(b, sizeof b, "step by step, the best seen view within %.0f of the last", kTargetTurnDeg);
+      report_path(b, GreedyPath(seen_pose, seen_loss, kTargetTurnDeg));
       std::snprintf(b, sizeof b, "best path over the views seen, turns <= %.0f", kTargetTurnDeg);
       report_path(b, LeastBound(0.0, 2.0, [&](double l) { return BestPath(seen_pose, seen_loss, l, kTargetTurnDeg); }));
       std::snprintf(b, sizeof b, "best path over the views seen, loss <= %.0f%%", 100 * kTargetLoss);

@@ -33,6 +33,23 @@ std::vector<engine::Pose> RobustStencil(engine::Pose p);
 // surroundings, a broad basin as its own MI.
 double RobustScore(double centre_bits, std::span<const engine::ViewResult> stencil);
 
+// A view and its robust score (RobustScore).
+struct ScoredView {
+  engine::ViewResult view;
+  double score = 0.0;
+};
+
+// Climbs the robust score from `from` by Nelder-Mead (16 points from a
+// first step of 6 deg, each point evaluated with its stencil in one batch)
+// under options.objective; returns the best-scored point seen, `from`
+// itself when none scored better. Adds every view evaluated to
+// *evaluations. The steering pose's last step (SteerBestView) is this climb.
+// Preconditions: options valid (ValidateOptimiserOptions); only its
+// objective and max_evals are read. Thread safety: as SteerBestView.
+engine::StatusOr<ScoredView> ClimbRobustScore(const engine::BatchEvaluator& evaluate,
+                                              const engine::OptimiserOptions& options, const ScoredView& from,
+                                              int* evaluations);
+
 // How a steering answer moved from the previous pose.
 struct SteeringMove {
   bool warm = false;             // there was a previous pose (else the global best)
