@@ -454,8 +454,9 @@ TEST(SteeringTest, ATurnLimitedPoseIsClimbedWithinTheLimit) {
 
 
 // The robust climb on its own: from 15 deg off the front peak it ends within
-// the stencil's radius of it (the median's best lies off the very top), scored higher than where it began; climbed again it never
-// scores lower; minimising, it walks off the peak.
+// the stencil's radius of it (the median's best lies off the very top),
+// scored higher than where it began; climbed again it never scores lower;
+// minimising, it walks off the peak.
 TEST(SteeringTest, ClimbRobustScoreClimbsUnderTheObjective) {
   const auto f = TwoPeaks(0.1);
   auto scored = [&](Pose p) -> ScoredView {

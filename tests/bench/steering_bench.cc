@@ -5,12 +5,13 @@
 // turned, and its loss as a fraction of the step's range (worst of a 36x18
 // map to the best below) in two measures: "robust", the pose's robust score
 // (core::RobustScore) against the best robust score among the map's views,
-// the robust score climbed from the 8 best distinct of those and the
-// answers (core::ClimbRobustScore), and every answer of the step; "raw", its MI against the highest MI of the
-// map and of every view the step's searches saw (spikes and ridges of the
-// estimator included). The global best without warm start is measured too
-// (the pose that flips), and the frontier: the best any sequence of the
-// views seen (the map's and the answers') can do under each of issue 13's
+// every answer of the step, and the robust score climbed
+// (core::ClimbRobustScore) from the 8 best distinct of those; "raw", its MI
+// against the highest MI of the map and of every view the step's searches
+// saw (spikes and ridges of the estimator included). The global best
+// without warm start is measured too (the pose that flips), and the
+// frontier: the best any sequence of the views seen (the map's, the
+// climbs' and the answers') can do under each of issue 13's
 // targets (least max loss with no turn over 90 deg; least max turn with no
 // loss over 2 %), and what a camera that saw those views as they came could
 // do: each step the best-scored of them within 90 deg of its last pose.
@@ -317,11 +318,15 @@ int main(int argc, char** argv) {
         }
         // The reference's own climbs, so that the best is the field's and
         // not only what the series happened to see (answers stay last).
-        const auto climbed = ReferenceClimbs(core, names.back(), centres, score);
-        for (size_t i = 0; i < climbed.size(); ++i) {
-          centres.insert(centres.begin() + map->map.views.size() + i, climbed[i].view);
-          score.insert(score.begin() + map->map.views.size() + i, climbed[i].score);
+        std::vector<engine::ViewResult> climbed_views;
+        std::vector<double> climbed_scores;
+        for (const auto& c : ReferenceClimbs(core, names.back(), centres, score)) {
+          climbed_views.push_back(c.view);
+          climbed_scores.push_back(c.score);
         }
+        const size_t after_map = map->map.views.size();
+        centres.insert(centres.begin() + after_map, climbed_views.begin(), climbed_views.end());
+        score.insert(score.begin() + after_map, climbed_scores.begin(), climbed_scores.end());
         const double robust_best = *std::max_element(score.begin(), score.end());
         const double range = std::max(1e-12, robust_best - lo), raw_range = std::max(1e-12, raw_best - lo);
         seen_pose.emplace_back();

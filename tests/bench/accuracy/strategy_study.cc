@@ -61,7 +61,6 @@ void AddGpuCandidates(std::vector<Strategy>* s, bool quick) {
   if (!quick) s->push_back(Make(256, -128, 4, 15, 10, 3, true, 0.25, 96));
 }
 
-
 // One strategy's figures over the rows of one image size.
 struct Summary {
   std::string strategy;
@@ -108,8 +107,8 @@ bool Meets(const Summary& x, const SearchTarget& t) {
   return x.regret_p95 <= t.regret_p95 && x.regret_worst <= t.regret_worst && x.Ms() <= t.ms;
 }
 
-// For each of issue 12's targets, the cheapest strategy that meets it (or
-// the one nearest to it, and by how much it misses).
+// For each of issue 12's targets, the cheapest strategy that meets it, or
+// where none does, the most accurate (by p95) within its time.
 std::string ChoiceLines(const std::vector<Summary>& summaries) {
   std::ostringstream md;
   for (const SearchTarget& t : kSearchTargets) {

@@ -18,7 +18,8 @@ namespace vopt::study {
 
 // Issue 12's targets for a preset's search, read on each image size's
 // rows: search regret's 95th percentile and worst (fractions of the dense
-// reference's range; a worst of 1: no bound) and the query's time (median wall where measured).
+// reference's range; a worst of 1: no bound) and the query's time in ms
+// (the median wall time where measured, else the engine's).
 struct SearchTarget {
   const char* name;
   double regret_p95, regret_worst, ms;
