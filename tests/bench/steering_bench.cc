@@ -323,6 +323,7 @@ int main(int argc, char** argv) {
         for (const auto& c : ReferenceClimbs(core, names.back(), centres, score)) {
           climbed_views.push_back(c.view);
           climbed_scores.push_back(c.score);
+          raw_best = std::max(raw_best, c.view.mi.mi_bits);  // a view seen, so the raw best too
         }
         const size_t after_map = map->map.views.size();
         centres.insert(centres.begin() + after_map, climbed_views.begin(), climbed_views.end());
