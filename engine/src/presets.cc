@@ -70,13 +70,21 @@ std::vector<Preset> MakePresets(const std::array<Search, 3>& searches) {
   return p;
 }
 
+// The search OptimiserOptions' defaults make (their one definition).
+Search DefaultsSearch() {
+  const OptimiserOptions o;
+  return {o.coarse_views, o.scan_width, o.plane_views, o.starts, o.evals_per_start, o.polish_evals, o.tol_deg, o.speculate};
+}
+
 // The searches: issue 12's strategy comparison on the CPU
 // (docs/accuracy/README.md); the balanced one is OptimiserOptions' defaults.
-constexpr std::array<Search, 3> kSearches{{
-    {64, 0, 48, 4, 20, 10, 0.5, false},
-    {128, 0, 96, 6, 25, 20, 0.25, false},
-    {256, 0, 96, 8, 30, 20, 0.25, false},
-}};
+std::array<Search, 3> CpuSearches() {
+  return {{
+      {64, 0, 48, 4, 20, 10, 0.5, false},
+      DefaultsSearch(),
+      {256, 0, 96, 8, 30, 20, 0.25, false},
+  }};
+}
 
 }  // namespace
 
@@ -92,7 +100,7 @@ OptimiserOptions DefaultSearch(EngineKind kind) {
 // run on a device and chosen its searches: the CUDA exact path gives the
 // CPU's MI bit for bit, so this table's regrets (docs/accuracy) hold there.
 const std::vector<Preset>& Presets(EngineKind) {
-  static const std::vector<Preset> presets = MakePresets(kSearches);
+  static const std::vector<Preset> presets = MakePresets(CpuSearches());
   return presets;
 }
 
