@@ -140,9 +140,14 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
   bool stopped = false;
   int current = -1;
   std::shared_ptr<const ResidentVolume> resident;
-  auto out_of_time = [&] { return o.max_seconds > 0 && SecondsSince(t_start) >= o.max_seconds; };
+  // --max-seconds stops before a case (or a group: its volume and setting
+  // reference, then a case) that would end past it, judged by the longest
+  // seen so far, so that a shard's output is written inside a call's limit.
+  double longest_case = 0, longest_group = 0;
+  auto out_of_time = [&](double next) { return o.max_seconds > 0 && SecondsSince(t_start) + next >= o.max_seconds; };
   for (const CaseGroup& g : set.groups) {
-    if ((stopped = out_of_time())) break;
+    if ((stopped = out_of_time(longest_group + longest_case))) break;
+    const auto t_group = Clock::now();
     const CaseVolume& cv = set.volumes[g.volume];
     if (g.volume != current) {
       const auto tv = Clock::now();
@@ -169,9 +174,10 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
     std::fprintf(stderr, "issue12: %s, %s: setting reference %.5f bits (range %.5f), %d evaluations, %.0f ms engine, %.1f s\n",
                  cv.name.c_str(), set.tfs[g.tf].name.c_str(), sref.best_bits, sref.range_bits(), sref.evaluations,
                  setting_ms, SecondsSince(tg));
+    longest_group = std::max(longest_group, SecondsSince(t_group));
     const size_t first_row = rows.size(), first_case = cases.size();
     for (int size : g.sizes) {
-      if (cases.size() > first_case && (stopped = out_of_time())) break;
+      if (cases.size() > first_case && (stopped = out_of_time(longest_case))) break;
       const auto tc = Clock::now();
       ViewConfig q = base;
       q.camera.width = q.camera.height = size;
@@ -190,6 +196,7 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
       dense_infos.push_back(di);
       CaseInfo ci{name, di.best, di.range};
       ci.seconds = SecondsSince(tc);
+      longest_case = std::max(longest_case, ci.seconds);
       if (cases.size() == first_case) {
         ci.setting_ms = setting_ms;
         ci.seconds += std::chrono::duration<double>(tc - tg).count();
