@@ -70,6 +70,7 @@ if [ "${SKIP_CORE:-0}" != 1 ]; then
   {
     for v in ironprot neghip hydrogen; do
       for i in 1 2 3; do
+        [ "$(left)" -gt 25 ] || break 2
         timeout 20 "$BIN/vopt" best "$D/$v.nrrd" --engine cuda --width 512 --height 512 --json --reference 2>/dev/null |
           python3 -c "import json,sys; d=json.load(sys.stdin); print('$v', round(d['elapsed_ms'],2), d['evaluations'], round(100*d['regret_fraction'],3))"
       done
