@@ -35,6 +35,7 @@ T=${T:-560}
 left() { echo $((T - ($(date +%s) - T0))); }
 [ -d "$BIN/../lib" ] && export LD_LIBRARY_PATH=$(cd "$BIN/../lib" && pwd)${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
 D=$VOPT_TEST_DATA
+. "$root/tests/bench/gpu_service.sh"
 {
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv
   nproc
@@ -57,14 +58,7 @@ if [ "${SKIP_CORE:-0}" != 1 ]; then
     grep -E '^\||rc=|G samples' "$OUT/bench.log"
   fi
   if [ "${SERVICE:-0}" = 1 ] && [ "$(left)" -gt 60 ]; then
-    {
-      ldd "$BIN/vopt-server" | grep -E 'not found' || echo "ldd: none missing"
-      "$BIN/vopt-server" --version
-      timeout 30 "$BIN/crc32c_bench"
-      echo "crc32c_bench rc=$?"
-      timeout "$(cap 200 10)" "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" --client-mallopt --push-sizes 256,512
-      echo "service_bench rc=$?"
-    } > "$OUT/service.log" 2>&1
+    service_part "$(cap 200 40)" --client-mallopt --push-sizes 256,512 > "$OUT/service.log" 2>&1
     cat "$OUT/service.log"
   fi
   {

@@ -34,6 +34,7 @@ BIN=${BIN:-.carry/bin}
 LIB=${LIB:-$BIN/../lib}
 [ -d "$LIB" ] && export LD_LIBRARY_PATH=$(cd "$LIB" && pwd)${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
 D=$VOPT_TEST_DATA
+. "$root/tests/bench/gpu_service.sh"
 {
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm,clocks.sm,power.limit --format=csv
   date -u +%FT%TZ
@@ -65,13 +66,7 @@ if [ "${SKIP_TESTS:-0}" != 1 ]; then
 fi
 if [ "${SERVICE:-0}" = 1 ]; then
   {
-    echo "ldd vopt-server (not found = missing on this machine):"
-    ldd "$BIN/vopt-server" | grep -E 'not found' || echo "  none missing"
-    "$BIN/vopt-server" --version
-    timeout 30 "$BIN/crc32c_bench"
-    echo "crc32c_bench rc=$?"
-    timeout 300 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" --push-sizes 256,512 ${SERVICE_ARGS:-}
-    echo "service_bench rc=$?"
+    service_part 300 --push-sizes 256,512 ${SERVICE_ARGS:-}
     # The pushes and the watch again with the client's malloc tuned as the server's is.
     timeout 150 "$BIN/service_bench" --engine cuda --server-bin "$BIN/vopt-server" --client-mallopt --no-inproc \
       --push-sizes 256,512 --calls 1 --maps 0 --evals 5
