@@ -19,7 +19,8 @@
 # `accuracy_study --merge`. T (default 560) is the call's budget in seconds:
 # later parts shrink or are skipped to end inside it. PACK=1 leaves one
 # tarball, $OUT/logs.tgz (a device call returns at most 8 files).
-# Unpacks .carry.tgz when .carry/bin is missing.
+# SKIP_STEERING=1 leaves out `vopt best --reference` and the steering and
+# scheduling benchmarks. Unpacks .carry.tgz when .carry/bin is missing.
 #   SERVICE=1 STUDY=1 tests/bench/run_core_gpu.sh
 #   ISSUE12=1/2 SKIP_CORE=1 tests/bench/run_core_gpu.sh
 #   PACK=1 BENCH=1 SERVICE=1 ISSUE12=1/2 tests/bench/run_core_gpu.sh   (one call)
@@ -61,32 +62,34 @@ if [ "${SKIP_CORE:-0}" != 1 ]; then
     service_part "$(cap 200 40)" --client-mallopt --push-sizes 256,512 > "$OUT/service.log" 2>&1
     cat "$OUT/service.log"
   fi
-  {
-    for v in ironprot neghip hydrogen; do
-      for i in 1 2 3; do
-        [ "$(left)" -gt 25 ] || break 2
-        timeout 20 "$BIN/vopt" best "$D/$v.nrrd" --engine cuda --width 512 --height 512 --json --reference 2>/dev/null |
-          python3 -c "import json,sys; d=json.load(sys.stdin); print('$v', round(d['elapsed_ms'],2), d['evaluations'], round(100*d['regret_fraction'],3))"
-      done
-    done
-  } > "$OUT/best.log" 2>&1
-  cat "$OUT/best.log"
-  if [ "$(left)" -gt 60 ]; then
-    timeout "$(cap 150 30)" "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 --max-turns 90 \
-      > "$OUT/steering.log" 2>&1
-    echo "steering_bench rc=$?" >> "$OUT/steering.log"
-    cat "$OUT/steering.log"
-  fi
-  if [ "$(left)" -gt 60 ]; then
+  if [ "${SKIP_STEERING:-0}" != 1 ]; then
     {
-      timeout "$(cap 60)" "$BIN/scheduling_bench" --engine cuda --size 256 --image 512 --repeats 5
-      # the engine's turn (kCudaTurnViews), then shorter turns: the explicit
-      # query waits for at most one turn of the automatic search it preempts
-      for tv in 0 32 16; do
-        [ "$(left)" -gt 20 ] && timeout "$(cap 40)" "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5 --turn-views $tv
+      for v in ironprot neghip hydrogen; do
+        for i in 1 2 3; do
+          [ "$(left)" -gt 25 ] || break 2
+          timeout 20 "$BIN/vopt" best "$D/$v.nrrd" --engine cuda --width 512 --height 512 --json --reference 2>/dev/null |
+            python3 -c "import json,sys; d=json.load(sys.stdin); print('$v', round(d['elapsed_ms'],2), d['evaluations'], round(100*d['regret_fraction'],3))"
+        done
       done
-    } > "$OUT/scheduling.log" 2>&1
-    cat "$OUT/scheduling.log"
+    } > "$OUT/best.log" 2>&1
+    cat "$OUT/best.log"
+    if [ "$(left)" -gt 60 ]; then
+      timeout "$(cap 150 30)" "$BIN/steering_bench" --engine cuda --sizes 64,128 --images 64,128 --margins 0,0.01,0.03 --max-turns 90 \
+        > "$OUT/steering.log" 2>&1
+      echo "steering_bench rc=$?" >> "$OUT/steering.log"
+      cat "$OUT/steering.log"
+    fi
+    if [ "$(left)" -gt 60 ]; then
+      {
+        timeout "$(cap 60)" "$BIN/scheduling_bench" --engine cuda --size 256 --image 512 --repeats 5
+        # the engine's turn (kCudaTurnViews), then shorter turns: the explicit
+        # query waits for at most one turn of the automatic search it preempts
+        for tv in 0 32 16; do
+          [ "$(left)" -gt 20 ] && timeout "$(cap 40)" "$BIN/scheduling_bench" --engine cuda --size 128 --image 128 --repeats 5 --turn-views $tv
+        done
+      } > "$OUT/scheduling.log" 2>&1
+      cat "$OUT/scheduling.log"
+    fi
   fi
   if [ "${STUDY:-0}" = 1 ] && [ "$(left)" -gt 60 ]; then
     timeout "$(cap "${STUDY_S:-120}" 10)" "$BIN/accuracy_study" --engine cuda --strategies-only --sizes 256,512 --out "$OUT/study" \
