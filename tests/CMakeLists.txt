@@ -55,7 +55,10 @@ if(EXISTS /usr/bin/python3)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py ${CMAKE_SOURCE_DIR})
 endif()
 vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
-target_compile_definitions(io_test PRIVATE VOPT_FUZZ_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
+vopt_add_test(io_errors_test SOURCES io_errors_test.cc LIBS vopt_io)
+target_compile_definitions(io_errors_test PRIVATE VOPT_FUZZ_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
+vopt_add_test(tf_file_test SOURCES tf_file_test.cc LIBS vopt_io)
+vopt_add_test(png_test SOURCES png_test.cc LIBS vopt_io)
 vopt_add_test(tf_io_test SOURCES tf_io_test.cc LIBS vopt_io)
 # tf_io_test's reference colours are what this script computes from
 # ParaView's formulas.
