@@ -55,11 +55,6 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME deploy_lists_in_step
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py ${CMAKE_SOURCE_DIR})
 endif()
-vopt_add_test(io_test SOURCES io_test.cc LIBS vopt_io)
-vopt_add_test(io_errors_test SOURCES io_errors_test.cc LIBS vopt_io)
-target_compile_definitions(io_errors_test PRIVATE VOPT_FUZZ_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
-vopt_add_test(tf_file_test SOURCES tf_file_test.cc LIBS vopt_io)
-vopt_add_test(png_test SOURCES png_test.cc LIBS vopt_io)
 vopt_add_test(tf_io_test SOURCES tf_io_test.cc LIBS vopt_io)
 # tf_io_test's reference colours are what this script computes from
 # ParaView's formulas.
@@ -69,20 +64,21 @@ if(EXISTS /usr/bin/python3)
                    --check ${CMAKE_CURRENT_SOURCE_DIR}/tf_io_test.cc)
 endif()
 vopt_add_test(plot_test SOURCES plot_test.cc LIBS vopt_plot vopt_io)
-# Volume formats, from the small files committed under data/formats (see its
+# File formats (volumes, transfer functions, PNG), from the small files committed under data/formats (see its
 # README.md) and, where VTK's Python module is installed (python3-paraview or python3-vtk9), files VTK writes at run time.
 if(EXISTS /usr/bin/python3)
   set(VOPT_TEST_PYTHON /usr/bin/python3)
 else()
   set(VOPT_TEST_PYTHON python3)
 endif()
-foreach(t io_nrrd_test io_vti_test io_metaimage_test)
+foreach(t io_test io_errors_test tf_file_test png_test io_nrrd_test io_vti_test io_metaimage_test)
   vopt_add_test(${t} SOURCES ${t}.cc LIBS vopt_io ZLIB::ZLIB)
   if(TARGET ${t})
     target_compile_definitions(${t} PRIVATE VOPT_TEST_FILES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                VOPT_TEST_PYTHON="${VOPT_TEST_PYTHON}")
   endif()
 endforeach()
+target_compile_definitions(io_errors_test PRIVATE VOPT_FUZZ_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
 # The conformance suite: CPU instantiation for CI, CUDA instantiation (label gpu).
 vopt_add_test(conformance_test SOURCES conformance_test.cc LIBS vopt_engine vopt_io)
 vopt_add_test(conformance_gpu_test SOURCES conformance_test.cc LIBS vopt_engine vopt_io LABELS gpu)

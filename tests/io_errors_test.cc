@@ -149,11 +149,11 @@ TEST_F(IoTest, VolumeErrors) {
   for (const Case& c : cases) {
     SCOPED_TRACE(c.file);
     const std::string path = Write(c.file, c.contents);
-    EXPECT_ERROR(ReadVolume(path).status(), c.code, path, c.keyword);
+    EXPECT_REFUSED(ReadVolume(path).status(), c.code, path, c.keyword);
   }
   const std::string missing = Path("missing.nrrd");
-  EXPECT_ERROR(ReadVolume(missing).status(), StatusCode::kNotFound, missing, "no such file");
-  EXPECT_ERROR(ReadVolume(dir_.string()).status(), StatusCode::kInvalidArgument, dir_.string(),
+  EXPECT_REFUSED(ReadVolume(missing).status(), StatusCode::kNotFound, missing, "no such file");
+  EXPECT_REFUSED(ReadVolume(dir_.string()).status(), StatusCode::kInvalidArgument, dir_.string(),
                "directory");
 }
 
@@ -186,7 +186,7 @@ TEST_F(IoTest, NrrdDataLongerThanDeclaredIsRefused) {
   // Detached raw data: the data file is named.
   Write("d.raw", twice);
   const std::string nhdr = Write("d.nhdr", "NRRD0004\n" + u8 + "encoding: raw\ndata file: d.raw\n");
-  EXPECT_ERROR(ReadVolume(nhdr).status(), StatusCode::kInvalidArgument, "d.raw",
+  EXPECT_REFUSED(ReadVolume(nhdr).status(), StatusCode::kInvalidArgument, "d.raw",
                "data longer than declared");
   // Exactly the declared size still reads; trailing whitespace after ascii is fine; byte
   // skip -1 takes the last bytes of a longer file.
@@ -238,28 +238,28 @@ TEST_F(IoTest, F64BeyondFloatRangeInFilesIsNamed) {
   const std::string f64 = "type: double\ndimension: 3\nsizes: 2 2 2\n";
   const std::string raw = Write("raw.nrrd", NrrdHeader(f64 + "endian: little\nencoding: raw\n") +
                                                 Bytes(values, false));
-  EXPECT_ERROR(ReadVolume(raw).status(), StatusCode::kInvalidArgument, raw,
+  EXPECT_REFUSED(ReadVolume(raw).status(), StatusCode::kInvalidArgument, raw,
                "f64 value -1e+308 at element 3 exceeds float's range (magnitude at most 3.40282347e+38)");
   const std::string gz = Write("gz.nrrd", NrrdHeader(f64 + "endian: big\nencoding: gzip\n") +
                                               Gzip(Bytes(values, true)));
-  EXPECT_ERROR(ReadVolume(gz).status(), StatusCode::kInvalidArgument, gz, "f64 value -1e+308 at element 3");
+  EXPECT_REFUSED(ReadVolume(gz).status(), StatusCode::kInvalidArgument, gz, "f64 value -1e+308 at element 3");
   values[3] = 4;
   const std::string pos = Write("pos.nrrd", NrrdHeader(f64 + "endian: little\nencoding: raw\n") +
                                                 Bytes(values, false));
-  EXPECT_ERROR(ReadVolume(pos).status(), StatusCode::kInvalidArgument, pos, "f64 value 1e+308 at element 5");
+  EXPECT_REFUSED(ReadVolume(pos).status(), StatusCode::kInvalidArgument, pos, "f64 value 1e+308 at element 5");
   RawVolumeSpec spec;
   spec.nx = spec.ny = spec.nz = 2;
   spec.dtype = DataType::kF64;
   const std::string headerless = Write("v.raw", Bytes(values, false));
-  EXPECT_ERROR(ReadRawVolume(headerless, spec).status(), StatusCode::kInvalidArgument, headerless,
+  EXPECT_REFUSED(ReadRawVolume(headerless, spec).status(), StatusCode::kInvalidArgument, headerless,
                "f64 value 1e+308 at element 5");
   // Text: the value as written (a float cast of it would be undefined).
   const std::string ascii = "type: float\ndimension: 3\nsizes: 2 2 2\nencoding: ascii\n";
   const std::string big = Write("big.nrrd", NrrdHeader(ascii) + "1 2 3 4 5 1e308 7 8\n");
-  EXPECT_ERROR(ReadVolume(big).status(), StatusCode::kInvalidArgument, big,
+  EXPECT_REFUSED(ReadVolume(big).status(), StatusCode::kInvalidArgument, big,
                "ascii value 5 '1e308' exceeds float's range");
   const std::string huge = Write("huge.nrrd", NrrdHeader(ascii) + "1 2 -1e999 4 5 6 7 8\n");
-  EXPECT_ERROR(ReadVolume(huge).status(), StatusCode::kInvalidArgument, huge,
+  EXPECT_REFUSED(ReadVolume(huge).status(), StatusCode::kInvalidArgument, huge,
                "ascii value 2 '-1e999' exceeds float's range");
   // The largest float and values that underflow to 0 still read.
   StatusOr<Volume> ok =
@@ -275,18 +275,18 @@ TEST_F(IoTest, HugeDimsNameTheVoxelCount) {
   const std::string path = Write(
       "huge.nrrd", NrrdHeader("type: uchar\ndimension: 3\nsizes: 4294967296 4294967296 4\n"
                               "encoding: raw\n"));
-  EXPECT_ERROR(ReadVolume(path).status(), StatusCode::kInvalidArgument, path,
+  EXPECT_REFUSED(ReadVolume(path).status(), StatusCode::kInvalidArgument, path,
                "the voxel count 73786976294838206464 overflows 64 bits");
   const std::string beyond = Write(
       "beyond.nrrd",
       NrrdHeader("type: uchar\ndimension: 3\nsizes: 18446744073709551615 18446744073709551615 "
                  "18446744073709551615\nencoding: raw\n"));
-  EXPECT_ERROR(ReadVolume(beyond).status(), StatusCode::kInvalidArgument, beyond,
+  EXPECT_REFUSED(ReadVolume(beyond).status(), StatusCode::kInvalidArgument, beyond,
                "more than 2^128");
   const std::string wrap = Write(
       "wrap.nrrd", NrrdHeader("type: uchar\ndimension: 3\nsizes: 1073741824 1073741824 4\n"
                               "encoding: raw\n"));
-  EXPECT_ERROR(ReadVolume(wrap).status(), StatusCode::kInvalidArgument, wrap,
+  EXPECT_REFUSED(ReadVolume(wrap).status(), StatusCode::kInvalidArgument, wrap,
                "4611686018427387904 voxels");
 }
 
@@ -294,16 +294,16 @@ TEST_F(IoTest, WriteNrrdErrors) {
   Volume v = TestVolume();
   v.data.pop_back();
   const std::string path = Path("w.nrrd");
-  EXPECT_ERROR(WriteNrrd(path, v, false), StatusCode::kInvalidArgument, path, "samples");
+  EXPECT_REFUSED(WriteNrrd(path, v, false), StatusCode::kInvalidArgument, path, "samples");
   // Dims whose product wraps to 0 at 2^64 with no data: refused naming the
   // count (a header without data was written).
   Volume wrap;
   wrap.nx = wrap.ny = 1 << 30;
   wrap.nz = 16;
-  EXPECT_ERROR(WriteNrrd(path, wrap, false), StatusCode::kInvalidArgument, path,
+  EXPECT_REFUSED(WriteNrrd(path, wrap, false), StatusCode::kInvalidArgument, path,
                "the voxel count 18446744073709551616 overflows 64 bits");
   const std::string nodir = Path("no/such/dir/w.nrrd");
-  EXPECT_ERROR(WriteNrrd(nodir, TestVolume(), false), StatusCode::kNotFound, nodir, "writing");
+  EXPECT_REFUSED(WriteNrrd(nodir, TestVolume(), false), StatusCode::kNotFound, nodir, "writing");
 }
 // Every reader's message quotes file bytes escaped: ESC, CR, VT, DEL and TAB
 // spliced in at each offset of every seed file's first 256 bytes (TF JSON:

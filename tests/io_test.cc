@@ -41,7 +41,7 @@ TEST(RealVolumes, MatchTheirRawBytes) {
     ASSERT_EQ(v->data.size(), count);
 
     // The file's own bytes after the header, inflated where the file is gzip.
-    const std::string file = ReadAll(path);
+    const std::string file = ReadFileBytes(path);
     const size_t header_end = file.find("\n\n");
     ASSERT_NE(header_end, std::string::npos);
     std::string body = file.substr(header_end + 2);
@@ -79,7 +79,7 @@ TEST_F(IoTest, NrrdRoundTripRawAndGzip) {
     SCOPED_TRACE(gzip ? "gzip" : "raw");
     const std::string path = Path(gzip ? "v.nrrd.gz" : "v.nrrd");
     ASSERT_TRUE(WriteNrrd(path, v, gzip).ok());
-    const std::string file = ReadAll(path);
+    const std::string file = ReadFileBytes(path);
     EXPECT_EQ(file.rfind("NRRD0004\n", 0), 0u);
     EXPECT_CONTAINS(file, gzip ? "encoding: gzip\n" : "encoding: raw\n");
     EXPECT_CONTAINS(file, "spacings: 0.5 1.25 2\n");
@@ -299,17 +299,17 @@ TEST_F(IoTest, RawWithSpec) {
   }
   const std::string small = Write("small.raw", Bytes(values, false).substr(0, 10));
   spec.big_endian = false;
-  EXPECT_ERROR(ReadRawVolume(small, spec).status(), StatusCode::kDataLoss, small, "truncated");
+  EXPECT_REFUSED(ReadRawVolume(small, spec).status(), StatusCode::kDataLoss, small, "truncated");
   const std::string large = Write("large.raw", Bytes(values, false) + "xx");
-  EXPECT_ERROR(ReadRawVolume(large, spec).status(), StatusCode::kInvalidArgument, large,
+  EXPECT_REFUSED(ReadRawVolume(large, spec).status(), StatusCode::kInvalidArgument, large,
                "mismatch");
   RawVolumeSpec bad = spec;
   bad.nz = 1;
-  EXPECT_ERROR(ReadRawVolume(small, bad).status(), StatusCode::kInvalidArgument, small, ">= 2");
+  EXPECT_REFUSED(ReadRawVolume(small, bad).status(), StatusCode::kInvalidArgument, small, ">= 2");
   bad = spec;
   bad.sy = 0.0f;
-  EXPECT_ERROR(ReadRawVolume(small, bad).status(), StatusCode::kInvalidArgument, small, "spacing");
-  EXPECT_ERROR(ReadRawVolume(Path("none.raw"), spec).status(), StatusCode::kNotFound, "none.raw",
+  EXPECT_REFUSED(ReadRawVolume(small, bad).status(), StatusCode::kInvalidArgument, small, "spacing");
+  EXPECT_REFUSED(ReadRawVolume(Path("none.raw"), spec).status(), StatusCode::kNotFound, "none.raw",
                "no such file");
 }
 

@@ -1,6 +1,6 @@
 // Helpers of the file-format tests (io_test, io_errors_test, tf_file_test,
-// png_test): a fresh directory per test (IoTest), gzip in and out, values
-// as bytes, a small volume, and the error assertions.
+// png_test), on top of io_formats_util.h's: gzip in and out, values as
+// bytes, a small volume, and refusals in bulk.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -17,34 +17,18 @@
 #include <string>
 #include <vector>
 
+#include "io_formats_util.h"
 #include "vopt/engine/io.h"
 
 namespace vopt::engine {
 
+using vopt::testing::ExpectSameVolume;
+using vopt::testing::ReadFileBytes;
 namespace fs = std::filesystem;
 
-
-// A fresh directory per test, removed at the end.
-class IoTest : public ::testing::Test {
+// The formats tests' fresh directory per test, and refusals in bulk.
+class IoTest : public vopt::testing::FormatsTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("vopt_io_test_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-
-  std::string Write(const std::string& name, const std::string& bytes) const {
-    const std::string path = Path(name);
-    std::ofstream out(path, std::ios::binary);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    return path;
-  }
-
   // A file that must be refused INVALID_ARGUMENT with a one-line message
   // naming it and containing every keyword, control bytes escaped.
   struct Refusal {
@@ -53,14 +37,7 @@ class IoTest : public ::testing::Test {
     std::vector<std::string> keywords;
   };
   void ExpectRefused(const std::vector<Refusal>& cases) const;
-
-  fs::path dir_;
 };
-
-inline std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 // gzip-wrapped deflate of bytes.
 inline std::string Gzip(const std::string& bytes) {
@@ -109,22 +86,6 @@ std::string Bytes(const std::vector<T>& values, bool big_endian) {
   return out;
 }
 
-// gmock's HasSubstr without gmock.
-#define EXPECT_CONTAINS(text, part)                                        \
-  EXPECT_NE(std::string(text).find(part), std::string::npos)              \
-      << "\"" << (text) << "\" does not contain \"" << (part) << "\""
-
-// Asserts a failed status with the code whose message names the file and
-// contains the key word.
-#define EXPECT_ERROR(status_expr, want_code, file_path, keyword)                     \
-  do {                                                                              \
-    const Status s_ = (status_expr);                                                \
-    EXPECT_FALSE(s_.ok());                                                          \
-    EXPECT_EQ(s_.code(), (want_code)) << s_.ToString();                             \
-    EXPECT_CONTAINS(s_.message(), fs::path(file_path).filename().string());         \
-    EXPECT_CONTAINS(s_.message(), keyword);                                         \
-  } while (0)
-
 inline Volume TestVolume() {
   Volume v;
   v.nx = 5;
@@ -140,30 +101,12 @@ inline Volume TestVolume() {
   return v;
 }
 
-inline void ExpectSameVolume(const Volume& a, const Volume& b) {
-  EXPECT_EQ(a.nx, b.nx);
-  EXPECT_EQ(a.ny, b.ny);
-  EXPECT_EQ(a.nz, b.nz);
-  EXPECT_EQ(a.sx, b.sx);
-  EXPECT_EQ(a.sy, b.sy);
-  EXPECT_EQ(a.sz, b.sz);
-  ASSERT_EQ(a.data.size(), b.data.size());
-  for (size_t i = 0; i < a.data.size(); ++i) {
-    if (std::isnan(a.data[i])) {
-      EXPECT_TRUE(std::isnan(b.data[i])) << i;
-    } else {
-      EXPECT_EQ(a.data[i], b.data[i]) << i;
-    }
-  }
-}
-
-
 inline void IoTest::ExpectRefused(const std::vector<Refusal>& cases) const {
   for (const Refusal& c : cases) {
     SCOPED_TRACE(c.file);
     const std::string path = Write(c.file, c.contents);
     const Status s = ReadVolume(path).status();
-    for (const std::string& k : c.keywords) EXPECT_ERROR(s, StatusCode::kInvalidArgument, path, k);
+    for (const std::string& k : c.keywords) EXPECT_REFUSED(s, StatusCode::kInvalidArgument, path, k);
     for (char ch : s.message()) EXPECT_GE(static_cast<unsigned char>(ch), 0x20) << s.message();
   }
 }

@@ -35,18 +35,23 @@ inline OptimiserOptions OldDefault() {
   return o;
 }
 
+// The views of `poses` with f as their MI.
+inline std::vector<ViewResult> LandscapeViews(std::span<const Pose> poses, const std::function<double(Pose)>& f) {
+  std::vector<ViewResult> out;
+  for (const Pose& p : poses) {
+    ViewResult r;
+    r.pose = CanonicalPose(p);
+    r.mi.mi_bits = f(p);
+    out.push_back(r);
+  }
+  return out;
+}
+
 // metric = cos(angle to a target direction): one maximum, at the target.
 inline BatchEvaluator Bump(Pose target, int* calls = nullptr) {
   return [=](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
     if (calls) ++*calls;
-    std::vector<ViewResult> out;
-    for (const Pose& p : poses) {
-      ViewResult r;
-      r.pose = CanonicalPose(p);
-      r.mi.mi_bits = std::cos(GreatCircleAngle(p, target));
-      out.push_back(r);
-    }
-    return out;
+    return LandscapeViews(poses, [&](Pose p) { return std::cos(GreatCircleAngle(p, target)); });
   };
 }
 
@@ -62,14 +67,7 @@ inline BatchEvaluator Ripples(int* calls, int* views) {
   return [=](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
     ++*calls;
     *views += static_cast<int>(poses.size());
-    std::vector<ViewResult> out;
-    for (const Pose& p : poses) {
-      ViewResult r;
-      r.pose = CanonicalPose(p);
-      r.mi.mi_bits = Ripples_f(p);
-      out.push_back(r);
-    }
-    return out;
+    return LandscapeViews(poses, Ripples_f);
   };
 }
 
@@ -80,14 +78,7 @@ struct Recorder {
   BatchEvaluator Evaluator() {
     return [this](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
       calls.emplace_back(poses.begin(), poses.end());
-      std::vector<ViewResult> out;
-      for (const Pose& p : poses) {
-        ViewResult r;
-        r.pose = CanonicalPose(p);
-        r.mi.mi_bits = f(p);
-        out.push_back(r);
-      }
-      return out;
+      return LandscapeViews(poses, f);
     };
   }
 };

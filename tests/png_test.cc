@@ -92,23 +92,23 @@ TEST_F(IoTest, PngConvertsGreyAndPalette) {
 
 TEST_F(IoTest, PngErrors) {
   const std::string missing = Path("missing.png");
-  EXPECT_ERROR(ReadPng(missing).status(), StatusCode::kNotFound, missing, "no such file");
+  EXPECT_REFUSED(ReadPng(missing).status(), StatusCode::kNotFound, missing, "no such file");
   const std::string text = Write("text.png", "hello, not a png at all");
-  EXPECT_ERROR(ReadPng(text).status(), StatusCode::kInvalidArgument, text, "not a png");
+  EXPECT_REFUSED(ReadPng(text).status(), StatusCode::kInvalidArgument, text, "not a png");
   StatusOr<std::vector<uint8_t>> bytes = EncodePng(TestImage(16, 16));
   ASSERT_TRUE(bytes.ok());
   const std::string cut = Write("cut.png", std::string(bytes->begin(), bytes->begin() + 60));
-  EXPECT_ERROR(ReadPng(cut).status(), StatusCode::kInvalidArgument, cut, "corrupt");
+  EXPECT_REFUSED(ReadPng(cut).status(), StatusCode::kInvalidArgument, cut, "corrupt");
   std::string flipped(bytes->begin(), bytes->end());
   flipped[20] ^= 0x55;  // inside IHDR: the CRC no longer matches
   const std::string bad = Write("crc.png", flipped);
-  EXPECT_ERROR(ReadPng(bad).status(), StatusCode::kInvalidArgument, bad, "corrupt");
+  EXPECT_REFUSED(ReadPng(bad).status(), StatusCode::kInvalidArgument, bad, "corrupt");
 
   Image wrong = TestImage(4, 4);
   wrong.rgba.pop_back();
   EXPECT_FALSE(EncodePng(wrong).ok());
   const std::string nodir = Path("no/such/dir/out.png");
-  EXPECT_ERROR(WritePng(nodir, TestImage(2, 2)), StatusCode::kNotFound, nodir, "writing");
+  EXPECT_REFUSED(WritePng(nodir, TestImage(2, 2)), StatusCode::kNotFound, nodir, "writing");
 }
 
 }  // namespace

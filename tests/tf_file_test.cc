@@ -144,10 +144,10 @@ TEST(TransferFunctionIo, ValidationErrors) {
 
 TEST_F(IoTest, TransferFunctionFileErrors) {
   const std::string missing = Path("missing_tf.json");
-  EXPECT_ERROR(ReadTransferFunction(missing).status(), StatusCode::kNotFound, missing,
+  EXPECT_REFUSED(ReadTransferFunction(missing).status(), StatusCode::kNotFound, missing,
                "no such file");
   const std::string bad = Write("bad_tf.json", "{\"points\": [");
-  EXPECT_ERROR(ReadTransferFunction(bad).status(), StatusCode::kInvalidArgument, bad,
+  EXPECT_REFUSED(ReadTransferFunction(bad).status(), StatusCode::kInvalidArgument, bad,
                "malformed json");
 }
 
