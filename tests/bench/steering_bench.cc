@@ -15,9 +15,12 @@
 // targets (least max loss with no turn over 90 deg; least max turn with no
 // loss over 2 %), and what a camera that saw those views as they came could
 // do: each step the best-scored of them within 90 deg of its last pose.
+// And the noise floor: how much the step's best view's robust score
+// changes when the camera moves by 0.1 and 0.5 deg (ScoreUnderJitter).
 //
 //   steering_bench [--engine cpu|cuda] [--sizes 64,128] [--images 64,128] [--margins 0,0.003,0.01,0.03]
 //                  [--max-turns 60] (rows at the default margin with max_turn_deg)
+//                  [--jitters 0.1,0.5] (the noise floor's camera moves, degrees)
 //                  [--bins B] [--levels L] (the metric's; default the scene's)
 //                  [--coarse N] (the search's scan views; default the scene's)
 //                  [--verbose 1]  (per step, on stderr)
@@ -198,6 +201,40 @@ std::vector<core::ScoredView> ReferenceClimbs(core::SceneCore& core, const std::
   return out;
 }
 
+// How much the robust score of `best` changes when the camera moves by
+// `deg` (8 directions: along theta, phi and the diagonals), as
+// fractions of `range`: the mean absolute change and the largest drop. A
+// target finer than this asks the search to tell apart views no viewer
+// could, under the estimator's own noise at this image size.
+struct Jitter {
+  double mean_change = 0, max_drop = 0;
+};
+Jitter ScoreUnderJitter(core::SceneCore& core, const std::string& scene, engine::Pose best, double best_score,
+                        double range, double deg) {
+  const double d = deg / kRad, dt = d / std::max(0.05, std::cos(best.phi));
+  std::vector<engine::Pose> poses;
+  for (int a = -1; a <= 1; ++a) {
+    for (int b = -1; b <= 1; ++b) {
+      if (a == 0 && b == 0) continue;
+      const double k = a != 0 && b != 0 ? 1 / std::sqrt(2.0) : 1.0;  // `deg` away on the diagonals too
+      const engine::Pose p = engine::CanonicalPose({best.theta + a * k * dt, best.phi + b * k * d});
+      poses.push_back(p);
+      const auto st = core::RobustStencil(p);
+      poses.insert(poses.end(), st.begin(), st.end());
+    }
+  }
+  auto r = core::EvaluateNow(core, scene, poses);
+  Check(r.status(), "jitter");
+  Jitter j;
+  for (size_t i = 0; i < r->views.size(); i += 5) {
+    const double score =
+        core::RobustScore(r->views[i].mi.mi_bits, std::span<const engine::ViewResult>(r->views).subspan(i + 1, 4));
+    j.mean_change += std::abs(score - best_score) / range / 8;
+    j.max_drop = std::max(j.max_drop, (best_score - score) / range);
+  }
+  return j;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -205,7 +242,7 @@ int main(int argc, char** argv) {
   bool verbose = false;
   int bins = 0, levels = 0, coarse = 0;  // 0: the defaults
   std::vector<double> sizes = {64, 128}, images = {64, 128}, margins = {0, 0.003, 0.01, 0.03},
-                      max_turns = {60};
+                      max_turns = {60}, jitters = {0.1, 0.5};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--engine") engine_name = v;
@@ -213,6 +250,7 @@ int main(int argc, char** argv) {
     else if (a == "--images") images = List(v);
     else if (a == "--margins") margins = List(v);
     else if (a == "--max-turns") max_turns = List(v);
+    else if (a == "--jitters") jitters = List(v);
     else if (a == "--verbose") verbose = v == "1";
     else if (a == "--bins") bins = std::atoi(v.c_str());
     else if (a == "--levels") levels = std::atoi(v.c_str());
@@ -225,6 +263,12 @@ int main(int argc, char** argv) {
   if (coarse < 0) {
     std::fprintf(stderr, "--coarse %d: expected a positive count of scan views, or 0 for the scene's\n", coarse);
     return 2;
+  }
+  for (double j : jitters) {
+    if (!(j >= 0 && j <= 10)) {
+      std::fprintf(stderr, "--jitters %g: expected camera moves in [0, 10] degrees\n", j);
+      return 2;
+    }
   }
   auto kind = engine_name == "cuda" ? engine::EngineKind::kCuda : engine::EngineKind::kCpu;
   auto e = engine::CreateEngine(kind);
@@ -276,6 +320,7 @@ int main(int argc, char** argv) {
       // Per step, the views seen (the map's and the answers') and their robust and raw loss.
       std::vector<std::vector<engine::Pose>> seen_pose;
       std::vector<std::vector<double>> seen_loss, seen_raw_loss;
+      std::vector<std::vector<Jitter>> jitter(jitters.size());  // per jitter, per step, at the step's best
       for (int step = 0; step < kSteps; ++step) {
         const engine::Volume v = testing::MakeOrbitingBlobs(n, step);
         for (const auto& name : names) {
@@ -330,6 +375,10 @@ int main(int argc, char** argv) {
         score.insert(score.begin() + after_map, climbed_scores.begin(), climbed_scores.end());
         const double robust_best = *std::max_element(score.begin(), score.end());
         const double range = std::max(1e-12, robust_best - lo), raw_range = std::max(1e-12, raw_best - lo);
+        const size_t at_best = std::max_element(score.begin(), score.end()) - score.begin();
+        for (size_t k = 0; k < jitters.size(); ++k) {
+          jitter[k].push_back(ScoreUnderJitter(core, names.back(), centres[at_best].pose, robust_best, range, jitters[k]));
+        }
         seen_pose.emplace_back();
         seen_loss.emplace_back();
         seen_raw_loss.emplace_back();
@@ -357,6 +406,19 @@ int main(int argc, char** argv) {
         }
       }
       for (const auto& s : series) Report(n, img, s);
+      for (size_t k = 0; k < jitters.size(); ++k) {
+        double mean = 0, drop = 0;
+        std::string per_step;
+        char b[32];
+        for (const auto& j : jitter[k]) {
+          mean += j.mean_change / jitter[k].size();
+          drop = std::max(drop, j.max_drop);
+          std::snprintf(b, sizeof b, "%s%.1f", per_step.empty() ? "" : " ", 100 * j.max_drop);
+          per_step += b;
+        }
+        std::printf("| %d^3 | %d^2 | the step's best moved %.1f deg (noise floor) | – | %.2f%% (mean change) | %.2f%% (largest drop) | – | – | – | – | %s |\n",
+                    n, img, jitters[k], 100 * mean, 100 * drop, per_step.c_str());
+      }
       // The frontier: the best paths over the views seen, under each target.
       auto report_path = [&](const std::string& label, const std::vector<size_t>& path) {
         if (path.empty()) return;  // none: LeastBound's upper bound always has one
