@@ -51,10 +51,20 @@ constexpr double kTargetLoss = 0.02;
 // The robust reference's climbs per step (ReferenceClimbs).
 constexpr int kReferenceClimbs = 8;
 
-std::vector<double> List(const std::string& s) {
+// The comma-separated numbers of option `name`'s value; a value that is not
+// one ends the run (exit 2) naming the option and the value.
+std::vector<double> List(const std::string& name, const std::string& s) {
   std::vector<double> out;
   std::stringstream in(s);
-  for (std::string x; std::getline(in, x, ',');) out.push_back(std::atof(x.c_str()));
+  for (std::string x; std::getline(in, x, ',');) {
+    char* end = nullptr;
+    const double v = std::strtod(x.c_str(), &end);
+    if (x.empty() || end != x.c_str() + x.size() || !std::isfinite(v)) {
+      std::fprintf(stderr, "%s %s: '%s' is not a number\n", name.c_str(), s.c_str(), x.c_str());
+      std::exit(2);
+    }
+    out.push_back(v);
+  }
   return out;
 }
 
@@ -171,6 +181,24 @@ void Check(const engine::Status& st, const std::string& what) {
   std::exit(1);
 }
 
+// The robust score (core::RobustScore) of each of `centres` (evaluated
+// views), their stencils evaluated in one batch on `scene`.
+std::vector<double> RobustScores(core::SceneCore& core, const std::string& scene,
+                                 const std::vector<engine::ViewResult>& centres) {
+  std::vector<engine::Pose> stencils;
+  for (const auto& c : centres) {
+    const auto st = core::RobustStencil(c.pose);
+    stencils.insert(stencils.end(), st.begin(), st.end());
+  }
+  auto around = core::EvaluateNow(core, scene, stencils);
+  Check(around.status(), "stencils");
+  std::vector<double> score(centres.size());
+  for (size_t i = 0; i < centres.size(); ++i) {
+    score[i] = core::RobustScore(centres[i].mi.mi_bits, std::span<const engine::ViewResult>(around->views).subspan(4 * i, 4));
+  }
+  return score;
+}
+
 // The reference climbs: the robust score climbed (core::ClimbRobustScore)
 // from each of the kReferenceClimbs best-scored views of `views`, all more
 // than core::kSameBasinDeg apart, on `scene`.
@@ -217,19 +245,14 @@ Jitter ScoreUnderJitter(core::SceneCore& core, const std::string& scene, engine:
     for (int b = -1; b <= 1; ++b) {
       if (a == 0 && b == 0) continue;
       const double k = a != 0 && b != 0 ? 1 / std::sqrt(2.0) : 1.0;  // `deg` away on the diagonals too
-      const engine::Pose p = engine::CanonicalPose({best.theta + a * k * dt, best.phi + b * k * d});
-      poses.push_back(p);
-      const auto st = core::RobustStencil(p);
-      poses.insert(poses.end(), st.begin(), st.end());
+      poses.push_back(engine::CanonicalPose({best.theta + a * k * dt, best.phi + b * k * d}));
     }
   }
-  auto r = core::EvaluateNow(core, scene, poses);
-  Check(r.status(), "jitter");
+  auto moved = core::EvaluateNow(core, scene, poses);
+  Check(moved.status(), "jitter");
   Jitter j;
-  for (size_t i = 0; i < r->views.size(); i += 5) {
-    const double score =
-        core::RobustScore(r->views[i].mi.mi_bits, std::span<const engine::ViewResult>(r->views).subspan(i + 1, 4));
-    j.mean_change += std::abs(score - best_score) / range / 8;
+  for (double score : RobustScores(core, scene, moved->views)) {
+    j.mean_change += std::abs(score - best_score) / range / poses.size();
     j.max_drop = std::max(j.max_drop, (best_score - score) / range);
   }
   return j;
@@ -246,11 +269,11 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--engine") engine_name = v;
-    else if (a == "--sizes") sizes = List(v);
-    else if (a == "--images") images = List(v);
-    else if (a == "--margins") margins = List(v);
-    else if (a == "--max-turns") max_turns = List(v);
-    else if (a == "--jitters") jitters = List(v);
+    else if (a == "--sizes") sizes = List(a, v);
+    else if (a == "--images") images = List(a, v);
+    else if (a == "--margins") margins = List(a, v);
+    else if (a == "--max-turns") max_turns = List(a, v);
+    else if (a == "--jitters") jitters = List(a, v);
     else if (a == "--verbose") verbose = v == "1";
     else if (a == "--bins") bins = std::atoi(v.c_str());
     else if (a == "--levels") levels = std::atoi(v.c_str());
@@ -350,17 +373,7 @@ int main(int argc, char** argv) {
         // Robust scores: every view of the map and every answer.
         std::vector<engine::ViewResult> centres = map->map.views;
         for (const auto& r : answers) centres.push_back(r.best);
-        std::vector<engine::Pose> stencils;
-        for (const auto& c : centres) {
-          const auto st = core::RobustStencil(c.pose);
-          stencils.insert(stencils.end(), st.begin(), st.end());
-        }
-        auto around = core::EvaluateNow(core, names.back(), stencils);
-        Check(around.status(), "stencils");
-        std::vector<double> score(centres.size());
-        for (size_t i = 0; i < centres.size(); ++i) {
-          score[i] = core::RobustScore(centres[i].mi.mi_bits, std::span<const engine::ViewResult>(around->views).subspan(4 * i, 4));
-        }
+        std::vector<double> score = RobustScores(core, names.back(), centres);
         // The reference's own climbs, so that the best is the field's and
         // not only what the series happened to see (answers stay last).
         std::vector<engine::ViewResult> climbed_views;
@@ -373,9 +386,9 @@ int main(int argc, char** argv) {
         const size_t after_map = map->map.views.size();
         centres.insert(centres.begin() + after_map, climbed_views.begin(), climbed_views.end());
         score.insert(score.begin() + after_map, climbed_scores.begin(), climbed_scores.end());
-        const double robust_best = *std::max_element(score.begin(), score.end());
-        const double range = std::max(1e-12, robust_best - lo), raw_range = std::max(1e-12, raw_best - lo);
         const size_t at_best = std::max_element(score.begin(), score.end()) - score.begin();
+        const double robust_best = score[at_best];
+        const double range = std::max(1e-12, robust_best - lo), raw_range = std::max(1e-12, raw_best - lo);
         for (size_t k = 0; k < jitters.size(); ++k) {
           jitter[k].push_back(ScoreUnderJitter(core, names.back(), centres[at_best].pose, robust_best, range, jitters[k]));
         }
