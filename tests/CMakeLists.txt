@@ -64,8 +64,10 @@ if(EXISTS /usr/bin/python3)
                    --check ${CMAKE_CURRENT_SOURCE_DIR}/tf_io_test.cc)
 endif()
 vopt_add_test(plot_test SOURCES plot_test.cc LIBS vopt_plot vopt_io)
-# File formats (volumes, transfer functions, PNG), from the small files committed under data/formats (see its
-# README.md) and, where VTK's Python module is installed (python3-paraview or python3-vtk9), files VTK writes at run time.
+# File formats (volumes, transfer functions, PNG): the shipped data, files the
+# tests write, the small files committed under data/formats (see its
+# README.md) and, where VTK's Python module is installed (python3-paraview or
+# python3-vtk9), files VTK writes at run time.
 if(EXISTS /usr/bin/python3)
   set(VOPT_TEST_PYTHON /usr/bin/python3)
 else()
