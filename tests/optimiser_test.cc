@@ -24,7 +24,6 @@ namespace {
 using namespace engine;
 using namespace optimiser_testing;
 
-
 TEST(Optimiser, FindsAnalyticMaximaIncludingPoleAndSeam) {
   for (const Pose target : std::vector<Pose>{{2.0, 0.6}, {-0.4, -1.45}, {kPi - 0.03, 0.1}, {0.0, kPi / 2}}) {
     // The defaults find it; their starts stop on their per-start budget
