@@ -1,5 +1,5 @@
 # Service benchmark: push throughput and per-call overhead over loopback.
-add_executable(service_bench service_bench.cc)
+add_executable(service_bench service_bench.cc remote_bench.cc)
 target_link_libraries(service_bench PRIVATE vopt_server_lib vopt_client Threads::Threads)
 # --engine cuda|cpu starts this build's vopt-server in another process
 # (--server-bin overrides the path, e.g. on the device machine).
