@@ -323,6 +323,45 @@ TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
   EXPECT_EQ(c->GetScene("async")->current.step, 13);
 }
 
+// A pusher refuses what PushTimestep refuses, with the same message, before
+// it copies (null data used to be memcpy'd): nothing is queued, the scene
+// keeps its timestep, and the pusher goes on taking good pushes.
+TEST(ServiceTest, AsyncPusherRefusesBadInputAsPushTimestepDoes) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  SceneSettings s = SmallScene();
+  s.auto_search = vopt::core::AutoSearch::kNever;
+  ASSERT_TRUE(c->CreateScene("async", s).ok());
+  const Volume v = TestVolume(20);
+  vopt::client::AsyncPusher pusher(c.get(), "async", 2, vopt::client::AsyncPusher::Policy::kBlock);
+  ASSERT_TRUE(pusher.Push(1, v.data.data(), DataType::kF32, DimsOf(v)).ok());
+  pusher.Flush();
+  const vopt::client::Dims big{1 << 30, 1 << 30, 1 << 30};  // 2^92 bytes: does not fit 64 bits
+  const struct {
+    const void* data;
+    vopt::client::Dims dims;
+    const char* message;
+  } cases[] = {
+      {nullptr, DimsOf(v), "push data is null"},
+      {v.data.data(), {20, -2, 20}, "dims 20x-2x20 invalid"},
+      {v.data.data(), big, "dims 1073741824x1073741824x1073741824 invalid: the timestep's size does not fit 64 bits"},
+  };
+  for (const auto& k : cases) {
+    const vopt::engine::Status queued = pusher.Push(2, k.data, DataType::kF32, k.dims);
+    EXPECT_EQ(queued.code(), StatusCode::kInvalidArgument) << queued.ToString();
+    EXPECT_EQ(queued.message(), k.message);
+    auto direct = c->PushTimestep("async", 2, k.data, DataType::kF32, k.dims);
+    ASSERT_FALSE(direct.ok());
+    EXPECT_EQ(direct.status().message(), k.message);
+  }
+  EXPECT_EQ(pusher.counters().queued, 1u);
+  EXPECT_EQ(c->GetScene("async")->current.step, 1);
+  ASSERT_TRUE(pusher.Push(3, v.data.data(), DataType::kF32, DimsOf(v)).ok());
+  pusher.Flush();
+  EXPECT_EQ(pusher.counters().pushed, 2u);
+  EXPECT_EQ(c->GetScene("async")->current.step, 3);
+}
+
 // A client of `server` over TLS trusting `certs`' ca; presenting
 // `client_cert` (NAME.pem/NAME.key) unless empty.
 std::unique_ptr<Client> ConnectTls(const Server& server, const TestCerts& certs, const std::string& client_cert,

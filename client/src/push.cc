@@ -27,6 +27,21 @@ std::string NewUploadId() {
 
 }  // namespace
 
+StatusOr<uint64_t> PushBytes(Dims dims, engine::DataType dtype, const void* data) {
+  const auto dims_text = [&] {
+    return std::to_string(dims.nx) + "x" + std::to_string(dims.ny) + "x" + std::to_string(dims.nz);
+  };
+  if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) return engine::InvalidArgument("dims " + dims_text() + " invalid");
+  uint64_t bytes = engine::DataTypeSize(dtype);
+  for (const int n : {dims.nx, dims.ny, dims.nz}) {
+    if (__builtin_mul_overflow(bytes, static_cast<uint64_t>(n), &bytes)) {
+      return engine::InvalidArgument("dims " + dims_text() + " invalid: the timestep's size does not fit 64 bits");
+    }
+  }
+  if (data == nullptr && bytes > 0) return engine::InvalidArgument("push data is null");
+  return bytes;
+}
+
 StatusOr<UploadOffset> Client::GetUploadOffset(const std::string& scene, const std::string& upload_id) {
   pb::GetUploadOffsetRequest req;
   req.set_scene(scene);
@@ -70,12 +85,9 @@ StatusOr<PushResult> Client::Push(const std::string& scene, int64_t step, const 
                                   const BrickPlacement* brick,
                                   const std::function<void(uint64_t, uint64_t)>& progress) {
   const auto t0 = Clock::now();
-  if (dims.nx < 0 || dims.ny < 0 || dims.nz < 0) {
-    return engine::InvalidArgument("dims " + std::to_string(dims.nx) + "x" + std::to_string(dims.ny) + "x" +
-                                   std::to_string(dims.nz) + " invalid");
-  }
-  const uint64_t total = static_cast<uint64_t>(dims.nx) * dims.ny * dims.nz * engine::DataTypeSize(dtype);
-  if (data == nullptr && total > 0) return engine::InvalidArgument("push data is null");
+  StatusOr<uint64_t> checked = PushBytes(dims, dtype, data);
+  if (!checked.ok()) return checked.status();
+  const uint64_t total = *checked;
   const std::string what = "PushTimestep " + scene + " step " + std::to_string(step);
   pb::PushTimestepRequest head;
   auto* h = head.mutable_header();

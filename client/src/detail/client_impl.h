@@ -48,6 +48,12 @@ inline double MsSince(Clock::time_point t0) {
 
 TimestepInfo FromProto(const pb::TimestepInfo& t);
 
+// A push's byte count, dims × the type's size: INVALID_ARGUMENT naming the
+// dims when one is negative or the product does not fit 64 bits, and when
+// `data` is null with bytes to send. PushTimestep, PushBrick and
+// AsyncPusher::Push check their input with it.
+StatusOr<uint64_t> PushBytes(Dims dims, engine::DataType dtype, const void* data);
+
 struct Client::Impl {
   ClientOptions options;
   std::string address;
