@@ -9,12 +9,13 @@ by mutual information).
 
 See README.md for the axis order, units, retries and a steering loop.
 """
-from ._client import DEFAULT_ADDRESS, MAX_CHUNK_BYTES, SCENE_KEYS, Client, Watch
+from ._client import DEFAULT_ADDRESS, MAX_CHUNK_BYTES, Client, Watch
 from ._crc32c import BACKEND as CRC32C_BACKEND
 from ._crc32c import crc32c
 from ._errors import (Aborted, AlreadyExists, Cancelled, DataLoss, DeadlineExceeded, Error, FailedPrecondition,
                       Internal, InvalidArgument, NotFound, OutOfRange, PermissionDenied, ResourceExhausted,
                       Unauthenticated, Unavailable, Unimplemented, Unknown)
+from ._messages import SCENE_KEYS
 from ._png import decode_png
 from ._pusher import AsyncPusher, Counters, PushOutcome
 from ._types import (BestView, Evaluation, Image, Move, Pose, PushResult, Regret, SceneInfo, SteeringPose, TimestepInfo,

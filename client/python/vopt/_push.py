@@ -11,6 +11,7 @@ import grpc
 
 from . import _crc32c
 from ._errors import Error, effective_code, from_rpc_error, invalid
+from ._messages import _timestep
 from ._proto import view_optimiser_pb2 as pb
 from ._types import PushResult, UploadOffset
 from ._volume import Volume, integer, name as _name, prepare_volume, vec3
@@ -108,7 +109,6 @@ class PushCalls:
                 except Error:
                     raise from_rpc_error(e) from None  # the push's own error says more
                 offset = held.offset if held.total_bytes == total else 0
-        from ._client import _timestep  # (here: _client imports this module)
         return PushResult(timestep=_timestep(r.timestep), server_ms=r.elapsed_ms, receive_ms=r.receive_ms,
                           land_ms=r.land_ms, elapsed_ms=(time.monotonic() - start) * 1e3, chunks=chunks,
                           attempts=attempt, resumed_offset=getattr(r, "resumed_offset", 0))
