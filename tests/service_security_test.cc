@@ -290,16 +290,24 @@ TEST(AclTest, BadLinesRefusedWithTheLineNumber) {
   EXPECT_EQ((*acl)->Find("u"), nullptr);
 }
 
+// A server, its client and scene "async", which never searches by itself.
+struct AsyncScene {
+  std::unique_ptr<vopt::server::Server> server = StartServer();
+  std::unique_ptr<Client> c = Connect(*server);
+  AsyncScene() {
+    SceneSettings s = SmallScene();
+    s.auto_search = vopt::core::AutoSearch::kNever;
+    EXPECT_TRUE(c->CreateScene("async", s).ok());
+  }
+};
+
 TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
-  auto server = StartServer();
-  auto c = Connect(*server);
-  SceneSettings s = SmallScene();
-  s.auto_search = vopt::core::AutoSearch::kNever;
-  ASSERT_TRUE(c->CreateScene("async", s).ok());
+  AsyncScene scene;
+  Client* c = scene.c.get();
   const Volume v = TestVolume(20);
   {
     std::atomic<int> done{0};
-    vopt::client::AsyncPusher pusher(c.get(), "async", 1, vopt::client::AsyncPusher::Policy::kDropOldest,
+    vopt::client::AsyncPusher pusher(c, "async", 1, vopt::client::AsyncPusher::Policy::kDropOldest,
                                      [&](const vopt::client::AsyncPusher::Result& r) {
                                        EXPECT_TRUE(r.status.ok()) << r.status.ToString();
                                        ++done;
@@ -314,7 +322,7 @@ TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
   }
   EXPECT_EQ(c->GetScene("async")->current.step, 7);  // the newest always lands
   {
-    vopt::client::AsyncPusher pusher(c.get(), "async", 1, vopt::client::AsyncPusher::Policy::kBlock);
+    vopt::client::AsyncPusher pusher(c, "async", 1, vopt::client::AsyncPusher::Policy::kBlock);
     for (int step = 10; step < 14; ++step) ASSERT_TRUE(pusher.Push(step, v.data.data(), DataType::kF32, DimsOf(v)).ok());
     pusher.Flush();
     EXPECT_EQ(pusher.counters().pushed, 4u);
@@ -327,13 +335,10 @@ TEST(ServiceTest, AsyncPusherDropOldestAndBlock) {
 // it copies (null data used to be memcpy'd): nothing is queued, the scene
 // keeps its timestep, and the pusher goes on taking good pushes.
 TEST(ServiceTest, AsyncPusherRefusesBadInputAsPushTimestepDoes) {
-  auto server = StartServer();
-  auto c = Connect(*server);
-  SceneSettings s = SmallScene();
-  s.auto_search = vopt::core::AutoSearch::kNever;
-  ASSERT_TRUE(c->CreateScene("async", s).ok());
+  AsyncScene scene;
+  Client* c = scene.c.get();
   const Volume v = TestVolume(20);
-  vopt::client::AsyncPusher pusher(c.get(), "async", 2, vopt::client::AsyncPusher::Policy::kBlock);
+  vopt::client::AsyncPusher pusher(c, "async", 2, vopt::client::AsyncPusher::Policy::kBlock);
   ASSERT_TRUE(pusher.Push(1, v.data.data(), DataType::kF32, DimsOf(v)).ok());
   pusher.Flush();
   const vopt::client::Dims big{1 << 30, 1 << 30, 1 << 30};  // 2^92 bytes: does not fit 64 bits
