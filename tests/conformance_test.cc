@@ -6,204 +6,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <mutex>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <memory>
-#include <numbers>
 #include <string>
-#include <thread>
 #include <vector>
 
-#include "test_util.h"
-#include "vopt/engine/engine.h"
-#include "vopt/engine/io.h"
-#include "vopt/engine/metric.h"
-#include "vopt/engine/types.h"
-#ifdef VOPT_CONFORMANCE_CUDA_VARIANTS
-#include "cuda/cuda_variants.h"
-#endif
+#include "conformance_fixture.h"
 
-namespace vopt::engine {
+namespace vopt::engine::conformance {
 namespace {
-
-constexpr double kPi = std::numbers::pi;
-
-// Poses with the awkward ones: both poles, theta = -pi, a non-canonical one.
-std::vector<Pose> TestPoses() {
-  return {{0.0, 0.0},        {0.7, 0.3},   {-kPi, 0.0},         {1.2, kPi / 2},
-          {-2.0, -kPi / 2},  {2.5, -0.8},  {4.0, 2.0} /* non-canonical */};
-}
-
-TransferFunction RainbowTf() {
-  auto spec = ReadTransferFunction(vopt::testing::DataPath("tf_rainbow.json"));
-  TransferFunctionSpec s = spec.ok() ? spec.value() : DefaultTransferFunctionSpec();
-  auto tf = BuildTransferFunction(s);
-  EXPECT_TRUE(tf.ok()) << tf.status().ToString();
-  return tf.value();
-}
-
-ViewConfig BaseConfig(int size = 64) {
-  ViewConfig c;
-  c.camera.width = size;
-  c.camera.height = size;
-  c.tf = RainbowTf();
-  return c;
-}
-
-// A smooth synthetic field (blobs and a shell) with a NaN-masked corner.
-Volume SyntheticVolume(bool with_nan) {
-  Volume v;
-  v.nx = 41;
-  v.ny = 36;
-  v.nz = 33;
-  v.sx = 1.0f;
-  v.sy = 1.5f;
-  v.sz = 0.75f;
-  v.data.resize(v.voxel_count());
-  for (int k = 0; k < v.nz; ++k) {
-    for (int j = 0; j < v.ny; ++j) {
-      for (int i = 0; i < v.nx; ++i) {
-        const double x = i / 40.0 - 0.5, y = j / 35.0 - 0.5, z = k / 32.0 - 0.5;
-        const double r = std::sqrt(x * x + y * y + z * z);
-        double f = std::exp(-40.0 * ((x - 0.15) * (x - 0.15) + y * y + z * z)) +
-                   0.6 * std::exp(-60.0 * (x * x + (y + 0.2) * (y + 0.2) + (z - 0.1) * (z - 0.1))) +
-                   0.4 * std::exp(-200.0 * (r - 0.38) * (r - 0.38));
-        float value = static_cast<float>(10.0 * f - 1.0);
-        if (with_nan && ((i < 12 && j > 20) || (k == 16 && i > 30))) value = NAN;
-        v.data[i + v.nx * (j + v.ny * k)] = value;
-      }
-    }
-  }
-  return v;
-}
-
-struct NamedVolume {
-  std::string name;
-  Volume volume;
-  NanPolicy policy = NanPolicy::kReject;
-};
-
-std::vector<NamedVolume> RealVolumes() {
-  std::vector<NamedVolume> out;
-  for (const char* name : {"ironprot.nrrd", "neghip.nrrd", "hydrogen.nrrd"}) {
-    auto v = ReadVolume(vopt::testing::DataPath(name));
-    EXPECT_TRUE(v.ok()) << name << ": " << v.status().ToString();
-    if (v.ok()) out.push_back({name, std::move(v.value()), NanPolicy::kReject});
-  }
-  return out;
-}
-
-// Counts equal cell by cell; reports the first differences, not 262144 lines.
-::testing::AssertionResult SameCounts(const JointHistogram& a, const JointHistogram& b) {
-  if (a.value_bins != b.value_bins || a.colour_bins != b.colour_bins ||
-      a.counts.size() != b.counts.size()) {
-    return ::testing::AssertionFailure() << "histogram shapes differ";
-  }
-  size_t diff = 0;
-  std::string first;
-  uint64_t na = 0, nb = 0;
-  for (size_t c = 0; c < a.counts.size(); ++c) {
-    na += a.counts[c];
-    nb += b.counts[c];
-    if (a.counts[c] != b.counts[c]) {
-      if (diff < 5) {
-        first += " cell(" + std::to_string(c / a.colour_bins) + "," +
-                 std::to_string(c % a.colour_bins) + ")=" + std::to_string(a.counts[c]) + " vs " +
-                 std::to_string(b.counts[c]) + ";";
-      }
-      ++diff;
-    }
-  }
-  if (diff == 0) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << diff << " cells differ (N " << na << " vs " << nb
-                                       << "):" << first;
-}
-
-double g_max_fast_error = 0.0;
-
-// The engine under test: conformance_gpu_variants_test tests gpu_bench's
-// build of the CUDA engine (kernel variant by environment).
-StatusOr<std::unique_ptr<Engine>> EngineUnderTest(EngineKind kind) {
-#ifdef VOPT_CONFORMANCE_CUDA_VARIANTS
-  if (kind == EngineKind::kCuda) return cuda_variants::MakeCudaEngine();
-#endif
-  return CreateEngine(kind);
-}
-
-class Conformance : public ::testing::TestWithParam<EngineKind> {
- protected:
-  void SetUp() override {
-    auto e = EngineUnderTest(GetParam());
-    if (!e.ok()) {
-      if (GetParam() == EngineKind::kCuda) {
-        GTEST_SKIP() << "no CUDA device: " << e.status().ToString();
-      }
-      FAIL() << e.status().ToString();
-    }
-    engine_ = std::move(e.value());
-    EngineOptions one;
-    one.threads = GetParam() == EngineKind::kCpu ? 1 : 0;
-    auto r = CreateEngine(EngineKind::kCpu, one);
-    ASSERT_TRUE(r.ok());
-    ref_ = std::move(r.value());
-  }
-
-  std::shared_ptr<const ResidentVolume> Up(Engine& e, const Volume& v, NanPolicy p) {
-    auto r = e.Upload(v, p);
-    EXPECT_TRUE(r.ok()) << r.status().ToString();
-    return r.ok() ? r.value() : nullptr;
-  }
-
-  // Histogram of the engine under test equals the reference's, and the
-  // engine's EvaluateViews (one batch of all poses) agrees with both.
-  void ExpectMatchesReference(const std::string& what, const Volume& v, NanPolicy policy,
-                              const ViewConfig& config, const std::vector<Pose>& poses) {
-    auto dut = Up(*engine_, v, policy);
-    auto ref = Up(*ref_, v, policy);
-    ASSERT_TRUE(dut && ref);
-    auto batch = engine_->EvaluateViews(*dut, config, poses);
-    ASSERT_TRUE(batch.ok()) << batch.status().ToString();
-    for (size_t k = 0; k < poses.size(); ++k) {
-      SCOPED_TRACE(what + " pose (" + std::to_string(poses[k].theta) + ", " +
-                   std::to_string(poses[k].phi) + ")");
-      ViewResult rd, rr;
-      auto hd = engine_->ViewHistogram(*dut, config, poses[k], &rd);
-      auto hr = ref_->ViewHistogram(*ref, config, poses[k], &rr);
-      ASSERT_TRUE(hd.ok()) << hd.status().ToString();
-      ASSERT_TRUE(hr.ok()) << hr.status().ToString();
-      EXPECT_TRUE(SameCounts(hd.value(), hr.value()));
-      EXPECT_EQ(rd.mi.mi_bits, rr.mi.mi_bits);
-      EXPECT_EQ(rd.samples_marched, rr.samples_marched);
-      EXPECT_EQ(rd.samples_skipped, rr.samples_skipped);
-      const ViewResult& b = batch.value()[k];
-      // Every sum of the MI, not just the estimate: the CUDA engine computes
-      // them on the device in kernels/mi.h's order.
-      EXPECT_EQ(b.mi.mi_bits, rr.mi.mi_bits);
-      EXPECT_EQ(b.mi.mi_plugin_bits, rr.mi.mi_plugin_bits);
-      EXPECT_EQ(b.mi.mi_mm_bits, rr.mi.mi_mm_bits);
-      EXPECT_EQ(b.mi.h_x_bits, rr.mi.h_x_bits);
-      EXPECT_EQ(b.mi.h_y_bits, rr.mi.h_y_bits);
-      EXPECT_EQ(b.mi.h_xy_bits, rr.mi.h_xy_bits);
-      EXPECT_EQ(b.mi.samples, rr.mi.samples);
-      EXPECT_EQ(b.mi.occupied_cells, rr.mi.occupied_cells);
-      EXPECT_EQ(b.mi.occupied_x, rr.mi.occupied_x);
-      EXPECT_EQ(b.mi.occupied_y, rr.mi.occupied_y);
-      EXPECT_EQ(b.mi.empty, rr.mi.empty);
-      EXPECT_EQ(b.samples_marched, rr.samples_marched);
-      const Pose c = CanonicalPose(poses[k]);
-      EXPECT_EQ(b.pose.theta, c.theta);
-      EXPECT_EQ(b.pose.phi, c.phi);
-      EXPECT_GE(b.mi.mi_bits, 0.0);
-    }
-  }
-
-  std::unique_ptr<Engine> engine_;
-  std::unique_ptr<Engine> ref_;
-};
 
 TEST_P(Conformance, RealVolumesMatchReferenceAllModes) {
   const auto volumes = RealVolumes();
@@ -332,7 +144,6 @@ TEST_P(Conformance, FastPathCloseToExact) {
       }
     }
   }
-  g_max_fast_error = std::max(g_max_fast_error, worst);
   RecordProperty("max_fast_mi_error_bits", std::to_string(worst));
   std::printf("[ info ] %s: max |MI fast - MI exact| = %.3g bits\n", ToString(GetParam()), worst);
 }
@@ -356,71 +167,6 @@ TEST_P(Conformance, BatchesSpanningChunksMatchSingleViews) {
   }
 }
 
-TEST_P(Conformance, RunsAreIdenticalAndConcurrentCallsAgree) {
-  const auto volumes = RealVolumes();
-  ASSERT_FALSE(volumes.empty());
-  auto vol = Up(*engine_, volumes[0].volume, NanPolicy::kReject);
-  ASSERT_TRUE(vol);
-  const ViewConfig c = BaseConfig();
-  const auto poses = TestPoses();
-  auto a = engine_->EvaluateViews(*vol, c, poses);
-  ASSERT_TRUE(a.ok());
-  std::vector<StatusOr<std::vector<ViewResult>>> par(3, Status(StatusCode::kUnknown, "not run"));
-  std::vector<std::thread> threads;
-  for (int t = 0; t < 3; ++t) {
-    threads.emplace_back([&, t] { par[t] = engine_->EvaluateViews(*vol, c, poses); });
-  }
-  for (auto& t : threads) t.join();
-  for (const auto& b : par) {
-    ASSERT_TRUE(b.ok()) << b.status().ToString();
-    for (size_t k = 0; k < poses.size(); ++k) {
-      EXPECT_EQ(a.value()[k].mi.mi_bits, b.value()[k].mi.mi_bits);
-      EXPECT_EQ(a.value()[k].mi.mi_plugin_bits, b.value()[k].mi.mi_plugin_bits);
-      EXPECT_EQ(a.value()[k].mi.samples, b.value()[k].mi.samples);
-      EXPECT_EQ(a.value()[k].samples_marched, b.value()[k].samples_marched);
-      EXPECT_GE(a.value()[k].mi.mi_bits, 0.0);
-      EXPECT_GE(a.value()[k].mi.mi_plugin_bits, a.value()[k].mi.mi_mm_bits);
-    }
-  }
-}
-
-// Engine::Memory is what GetStats calls from RPC threads: read while
-// batches run and volumes come and go on other threads, it stays coherent
-// (free <= total, resident never below what is held throughout) and the
-// batches' answers do not change.
-TEST_P(Conformance, MemoryReadDuringConcurrentWorkIsCoherent) {
-  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
-  ASSERT_TRUE(vol);
-  const uint64_t held = engine_->Memory().resident_bytes;
-  const ViewConfig c = BaseConfig();
-  const auto poses = TestPoses();
-  auto a = engine_->EvaluateViews(*vol, c, poses);
-  ASSERT_TRUE(a.ok()) << a.status().ToString();
-  std::atomic<bool> done{false};
-  std::atomic<int> readings{0}, incoherent{0};
-  std::thread reader([&] {
-    while (!done) {
-      const MemoryInfo m = engine_->Memory();
-      if (m.free_bytes > m.total_bytes || m.resident_bytes < held) ++incoherent;
-      ++readings;
-    }
-  });
-  std::thread churn([&] {
-    for (int k = 0; k < 5; ++k) Up(*engine_, SyntheticVolume(true), NanPolicy::kEmpty);
-  });
-  for (int k = 0; k < 3; ++k) {
-    auto b = engine_->EvaluateViews(*vol, c, poses);
-    ASSERT_TRUE(b.ok()) << b.status().ToString();
-    for (size_t i = 0; i < poses.size(); ++i) EXPECT_EQ((*b)[i].mi.mi_bits, (*a)[i].mi.mi_bits);
-  }
-  churn.join();
-  done = true;
-  reader.join();
-  EXPECT_GT(readings.load(), 0);
-  EXPECT_EQ(incoherent.load(), 0);
-  EXPECT_EQ(engine_->Memory().resident_bytes, held);
-}
-
 TEST_P(Conformance, RenderMatchesReference) {
   const auto volumes = RealVolumes();
   ASSERT_FALSE(volumes.empty());
@@ -438,82 +184,6 @@ TEST_P(Conformance, RenderMatchesReference) {
     EXPECT_EQ(a.value().height, 60);
     EXPECT_TRUE(a.value().rgba == b.value().rgba);
   }
-}
-
-// A large render polls its cancellation as it goes (the CUDA engine after
-// each band of ~2M pixels, the CPU engine every ~16k pixels a worker), so a
-// render past its deadline gives the engine back part-way: cancelled at the
-// third poll, an 8M-pixel render stops naming the rows it had done.
-TEST_P(Conformance, LargeRenderStopsPartWayWhenCancelled) {
-  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
-  ASSERT_TRUE(vol);
-  ViewConfig c = BaseConfig(2048);
-  c.camera.height = 4096;
-  int polls = 0;
-  EvalControl control;
-  control.cancelled = [&] { return ++polls >= 3; };
-  auto r = engine_->Render(*vol, c, Pose{0.3, 0.2}, control);
-  ASSERT_EQ(r.status().code(), StatusCode::kCancelled) << r.status().ToString();
-  const std::string m(r.status().message());
-  const std::string lead = "render cancelled after ";
-  const size_t at = m.find(lead);
-  ASSERT_NE(at, std::string::npos) << m;
-  EXPECT_LT(std::stoi(m.substr(at + lead.size())), 4096) << m;
-  EXPECT_NE(m.find(" of 4096 rows"), std::string::npos) << m;
-}
-
-// A view of more pixels than one launch marches goes in bands of rows
-// whose counts add up: the same MI and samples as the whole view's
-// histogram (ViewHistogram: one launch).
-TEST_P(Conformance, ViewsLargerThanALaunchAddUpTheirBands) {
-  if (GetParam() == EngineKind::kCpu) GTEST_SKIP() << "the cpu engine marches a view in tiles, not launches";
-  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
-  ASSERT_TRUE(vol);
-  ViewConfig c = BaseConfig(4096);
-  c.camera.height = 2112;  // 8.65M pixels: bands of 2048 and 64 rows
-  const Pose pose{0.4, -0.3};
-  ViewResult whole;
-  ASSERT_TRUE(engine_->ViewHistogram(*vol, c, pose, &whole).ok());
-  auto banded = engine_->EvaluateViews(*vol, c, std::vector<Pose>{pose});
-  ASSERT_TRUE(banded.ok()) << banded.status().ToString();
-  EXPECT_EQ((*banded)[0].mi.mi_bits, whole.mi.mi_bits);
-  EXPECT_EQ((*banded)[0].samples_marched, whole.samples_marched);
-  EXPECT_EQ((*banded)[0].samples_skipped, whole.samples_skipped);
-}
-
-// A large view polls cancellation as it goes (the CUDA engine between its
-// bands of rows, the CPU engine between tiles): cancelled at the third
-// poll, a 17M-pixel view stops part-way.
-TEST_P(Conformance, LargeViewStopsPartWayWhenCancelled) {
-  auto vol = Up(*engine_, SyntheticVolume(false), NanPolicy::kReject);
-  ASSERT_TRUE(vol);
-  ViewConfig c = BaseConfig(4096);
-  c.camera.height = 4160;
-  std::atomic<int> polls{0};  // the cpu engine's workers poll concurrently
-  EvalControl control;
-  control.cancelled = [&] { return ++polls >= 3; };
-  auto r = engine_->EvaluateViews(*vol, c, std::vector<Pose>{Pose{0.3, 0.2}}, control);
-  ASSERT_EQ(r.status().code(), StatusCode::kCancelled) << r.status().ToString();
-  // A map of 2048^2 views, cancelled at the eighth poll: the longest time
-  // between polls is printed (the engine's cancellation granularity).
-  c.camera.height = c.camera.width = 2048;
-  std::mutex mu;
-  auto last = std::chrono::steady_clock::now();
-  double longest_ms = 0;
-  int map_polls = 0;
-  control.cancelled = [&] {
-    std::lock_guard<std::mutex> lock(mu);
-    const auto now = std::chrono::steady_clock::now();
-    longest_ms = std::max(longest_ms, std::chrono::duration<double, std::milli>(now - last).count());
-    last = now;
-    return ++map_polls >= 8;
-  };
-  std::vector<Pose> map(64);
-  for (size_t k = 0; k < map.size(); ++k) map[k] = Pose{0.1 * static_cast<double>(k), 0.3};
-  r = engine_->EvaluateViews(*vol, c, map, control);
-  ASSERT_EQ(r.status().code(), StatusCode::kCancelled) << r.status().ToString();
-  std::printf("[ polls    ] 64 views at 2048^2: longest time between polls %.2f ms (%s)\n", longest_ms,
-              std::string(r.status().message()).c_str());
 }
 
 TEST_P(Conformance, TooLargeVolumeIsRefused) {
@@ -604,4 +274,4 @@ INSTANTIATE_TEST_SUITE_P(Cpu, Conformance, ::testing::Values(EngineKind::kCpu), 
 #endif
 
 }  // namespace
-}  // namespace vopt::engine
+}  // namespace vopt::engine::conformance
