@@ -33,24 +33,20 @@
 // so the figure is what the query would cost alone, and the estimators share
 // one histogram (both MI values come from the same counts).
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
-#include <map>
-#include <memory>
 #include <numbers>
-#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "issue12_study.h"
+#include "knob_report.h"
 #include "strategy_study.h"
 #include "study_util.h"
 #include "synthetic.h"
@@ -61,7 +57,6 @@
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/presets.h"
 #include "vopt/engine/view_sets.h"
-#include "vopt/plot/plot.h"
 
 namespace vopt {
 namespace {
@@ -69,23 +64,15 @@ namespace {
 using namespace engine;
 using Clock = std::chrono::steady_clock;
 using study::Check;
+using study::Fmt;
+using study::Point;
+using study::RefInfo;
+using study::Row;
+using study::Scale;
 using study::Evaluator;
 using study::Take;
 
 double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-struct Scale {
-  bool quick = false;
-  int ref_size = 384;
-  double ref_step = 0.25;
-  int base_size = 256;  // the defaults' image
-  int map_nt = 10, map_np = 5;
-  int error_poses = 4;
-  int ref_scan_views = 400;
-  int ref_scan_size = 128;
-  int ref_refine_starts = 3;
-  int ref_refine_evals = 25;
-};
 
 double Spearman(const std::vector<double>& a, const std::vector<double>& b) {
   auto ranks = [](const std::vector<double>& v) {
@@ -113,29 +100,6 @@ double Spearman(const std::vector<double>& a, const std::vector<double>& b) {
     sbb += (rb[i] - mb) * (rb[i] - mb);
   }
   return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : (saa == sbb ? 1.0 : 0.0);
-}
-
-// One point of the sweep: a configuration and optimiser options.
-struct Point {
-  std::string knob, value;
-  ViewConfig config;
-  OptimiserOptions optimiser;
-  bool metric = true;  // false: only the optimiser differs from the defaults
-};
-
-struct Row {
-  std::string volume, knob, value;
-  double view_ms = NAN, best_ms = NAN;
-  int evaluations = 0;
-  double mi_err_bits = NAN, mi_err_frac = NAN, rho = NAN;
-  double regret_bits = NAN, regret_frac = NAN, angle_deg = NAN;
-};
-
-std::string Fmt(double v, const char* f = "%.4f") {
-  if (!std::isfinite(v)) return "–";
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
 }
 
 std::vector<Point> MakePoints(const ViewConfig& base, const Scale& s) {
@@ -297,7 +261,6 @@ int main(int argc, char** argv) {
   const auto map_poses = GridViews(s.map_nt, s.map_np);
   const auto err_poses = FibonacciViews(s.error_poses);
   std::vector<Row> rows;
-  struct RefInfo { std::string volume; double best, min, max; Pose pose; double seconds; };
   std::vector<RefInfo> refs;
   // Issue 12: the search strategies, per case (volume x TF x image size).
   const auto strategies = study::Strategies(s.quick);
@@ -447,167 +410,24 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  // Aggregate over volumes: mean of each figure, and the worst regret.
-  struct Agg { std::string knob, value; double best_ms = 0, view_ms = 0, mi_err_frac = 0, rho = 0, regret_frac = 0, regret_max = -INFINITY; int n = 0; bool metric = false; int evals = 0; };
-  std::vector<Agg> aggs;
-  for (const Point& p : points) {
-    Agg a{p.knob, p.value};
-    a.metric = p.metric;
-    for (const Row& r : rows) {
-      if (r.knob != p.knob || r.value != p.value) continue;
-      a.best_ms += r.best_ms;
-      a.view_ms += r.view_ms;
-      a.mi_err_frac += r.mi_err_frac;
-      a.rho += r.rho;
-      a.regret_frac += r.regret_frac;
-      a.regret_max = std::max(a.regret_max, r.regret_frac);
-      a.evals += r.evaluations;
-      ++a.n;
-    }
-    a.best_ms /= a.n; a.view_ms /= a.n; a.mi_err_frac /= a.n; a.rho /= a.n; a.regret_frac /= a.n; a.evals /= a.n;
-    if (!p.metric) { a.mi_err_frac = NAN; a.rho = NAN; }
-    aggs.push_back(a);
-  }
-
-  // Output.
-  std::filesystem::create_directories(out_dir);
+  study::KnobResults k;
+  k.scale = s;
+  k.args = args;
+  k.engine = engine->description();
+  k.out_dir = out_dir;
+  k.total_s = total_s;
+  k.cuda = cuda;
+  k.with_strategies = !skip_strategies;
+  for (const auto& vol : volumes) k.volumes.push_back(vol.name);
+  k.points = std::move(points);
+  k.rows = std::move(rows);
+  k.refs = std::move(refs);
+  k.strategies = strategies;
+  k.strategy_rows = std::move(strategy_rows);
+  k.dense_infos = std::move(dense_infos);
+  k.dense = dense;
+  study::WriteKnobReport(k);
   const std::filesystem::path dir(out_dir);
-  {
-    std::ofstream csv(dir / "results.csv");
-    csv << "volume,knob,value,view_ms,best_ms,evaluations,mi_err_bits,mi_err_frac,rho,regret_bits,regret_frac,angle_deg\n";
-    for (const Row& r : rows) {
-      csv << '"' << r.volume << "\"," << r.knob << ',' << r.value << ',' << Fmt(r.view_ms, "%.3f") << ','
-          << Fmt(r.best_ms, "%.1f") << ',' << r.evaluations << ',' << Fmt(r.mi_err_bits, "%.6f") << ','
-          << Fmt(r.mi_err_frac, "%.6f") << ',' << Fmt(r.rho, "%.4f") << ',' << Fmt(r.regret_bits, "%.6f") << ','
-          << Fmt(r.regret_frac, "%.6f") << ',' << Fmt(r.angle_deg, "%.2f") << "\n";
-    }
-  }
-  // Plots: one curve per knob (its values in order, the defaults point
-  // included where the knob passes through it), presets as a curve too.
-  auto plot = [&](const char* file, const char* title, const char* ylabel, std::function<double(const Agg&)> y, bool logy, bool metric_only) {
-    std::vector<plot::PlotSeries> series;
-    std::map<std::string, int> index;
-    std::vector<std::string> knobs;  // every knob in order: one colour each, the same in every plot
-    for (const Agg& a : aggs) {
-      if (a.knob != "defaults" && std::find(knobs.begin(), knobs.end(), a.knob) == knobs.end()) knobs.push_back(a.knob);
-    }
-    for (const Agg& a : aggs) {
-      if (a.knob == "defaults") continue;
-      if (metric_only && !a.metric) continue;
-      if (!index.count(a.knob)) {
-        index[a.knob] = static_cast<int>(series.size());
-        const auto k = std::find(knobs.begin(), knobs.end(), a.knob) - knobs.begin();
-        series.push_back({a.knob, {}, {}, plot::PlotColour(static_cast<int>(k))});
-      }
-      auto& sr = series[index[a.knob]];
-      sr.x.push_back(a.best_ms);
-      sr.y.push_back(y(a));
-    }
-    const Agg& d = aggs[0];
-    series.push_back({"defaults", {d.best_ms}, {y(d)}, {0, 0, 0}});
-    plot::PlotStyle st;
-    st.log_x = true;
-    st.log_y = logy;
-    st.title = std::string(title) + " \u00b7 " + std::to_string(volumes.size()) +
-               (volumes.size() == 1 ? " volume \u00b7 " : " volumes \u00b7 ") + std::to_string(s.base_size) +
-               "\u00d7" + std::to_string(s.base_size) + " images at the defaults";
-    st.x_label = "best-view query time (ms, mean over volumes)";
-    st.y_label = ylabel;
-    Check(WritePng((dir / file).string(), plot::DrawLinePlot(series, st)), file);
-  };
-  plot("regret_vs_time.png", "Best-view regret against time", "regret (fraction of MI range)",
-       [](const Agg& a) { return a.regret_frac; }, false, false);
-  plot("mi_error_vs_time.png", "MI error against time", "MI error (fraction of range)",
-       [](const Agg& a) { return a.mi_err_frac; }, true, true);
-  plot("rank_error_vs_time.png", "Map rank error against time", "1 \u2212 Spearman \u03c1",
-       [](const Agg& a) { return 1.0 - a.rho; }, true, true);
-
-  // The cheapest setting whose regret stays under 1% on every volume.
-  const Agg* cheapest = nullptr;
-  for (const Agg& a : aggs) {
-    if (a.regret_max < 0.01 && (!cheapest || a.best_ms < cheapest->best_ms)) cheapest = &a;
-  }
-  std::ofstream md(dir / "README.md");
-  md << "# Accuracy study: run time against error\n\n"
-     << "Generated by `tests/bench/accuracy/accuracy_study" << args << "` from commit `"
-     << study::GitCommit() << "` on engine `" << engine->description() << "` in " << Fmt(total_s / 60, "%.1f")
-     << " minutes. Do not edit by hand: rerun the study (`ninja accuracy_study && build/tests/bench/accuracy/accuracy_study`).\n\n";
-  md << "## Setup\n\n"
-     << "- Volumes: ";
-  for (size_t i = 0; i < volumes.size(); ++i) md << (i ? ", " : "") << volumes[i].name;
-  md << ". Default TF, docs/spec.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
-     << "Miller-Madow, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") scan plus "
-     << OptimiserOptions{}.plane_views << " views per coordinate circle, " << OptimiserOptions{}.starts
-     << " basins of at most " << OptimiserOptions{}.evals_per_start << " evaluations, pruned after "
-     << OptimiserOptions{}.prune_rounds << " rounds, a polish of " << OptimiserOptions{}.polish_evals
-     << ", max_evals " << OptimiserOptions{}.max_evals << " after the scan, tol " << OptimiserOptions{}.tol_deg
-     << " deg; the max_evals knob sets that budget).\n"
-     << "- Each knob swept with every other at its default. Reference configuration R: the defaults with a "
-     << s.ref_size << "^2 image and step " << s.ref_step << ".\n"
-     << "- MI error: mean |MI(setting) − MI(R)| over F(" << s.error_poses << ") poses, as a fraction of the reference sphere's MI range.\n"
-     << "- Map rank correlation: Spearman ρ of the G(" << s.map_nt << "," << s.map_np << ") map at the setting against the same map under R "
-     << "(scaled down from 36×18 to fit the machine: 2 shared cores, ~25 minutes for the whole study).\n"
-     << "- Best-view regret: the reference best minus MI(R) at the returned pose, as a fraction of the reference range. "
-     << "Reference best: F(" << s.ref_scan_views << ") scanned at " << s.ref_scan_size << "^2, its best " << s.ref_refine_starts
-     << " distinct views and the reference map's best refined by Nelder–Mead under R (tol 0.2°, " << s.ref_refine_evals
-     << " evaluations each); the best of every R evaluation made (including the returned poses). Range: max − min over every R evaluation.\n"
-     << "- Time: sum of the engine's per-view times over the views one best-view query evaluates (mean over volumes); "
-     << "`view ms` is the mean time of one view at the setting. The estimator knob reuses the default histogram (same counts, same time).\n"
-     << "- Fast vs exact sampling: " << (cuda ? "measured (CUDA engine)." : "**not measured** — a CUDA-only knob and this run used the CPU engine.")
-     << "\n\n";
-  md << "## Reference per volume\n\n| volume | best MI (bits) | min | max | range | reference time (s) |\n|---|---|---|---|---|---|\n";
-  for (const auto& r : refs) {
-    md << "| " << r.volume << " | " << Fmt(r.best, "%.5f") << " | " << Fmt(r.min, "%.5f") << " | " << Fmt(r.max, "%.5f")
-       << " | " << Fmt(r.max - r.min, "%.5f") << " | " << Fmt(r.seconds, "%.0f") << " |\n";
-  }
-  md << "\n## Every knob (mean over volumes)\n\n"
-     << "| knob | value | view ms | best-view ms | evals | MI error (frac. of range) | map ρ | regret mean | regret worst |\n"
-     << "|---|---|---|---|---|---|---|---|---|\n";
-  for (const Agg& a : aggs) {
-    md << "| " << a.knob << " | " << a.value << " | " << Fmt(a.view_ms, "%.2f") << " | " << Fmt(a.best_ms, "%.0f") << " | "
-       << a.evals << " | " << Fmt(a.mi_err_frac, "%.4f") << " | " << Fmt(a.rho, "%.3f") << " | "
-       << Fmt(100 * a.regret_frac, "%.2f%%") << " | " << Fmt(100 * a.regret_max, "%.2f%%") << " |\n";
-  }
-  md << "\n(regret: a fraction of the sphere's MI range under R; negative regret cannot occur since the reference "
-        "best includes every returned pose.)\n\n";
-  const Agg& def = aggs[0];
-  md << "## Headline figures\n\n"
-     << "- Error of the default setting: MI error " << Fmt(def.mi_err_frac * 100, "%.2f%%") << " of the range, map ρ "
-     << Fmt(def.rho, "%.3f") << ", best-view regret " << Fmt(def.regret_frac * 100, "%.2f%%") << " mean / "
-     << Fmt(def.regret_max * 100, "%.2f%%") << " worst, in " << Fmt(def.best_ms, "%.0f") << " ms per best-view query.\n";
-  if (cheapest) {
-    md << "- Cheapest setting whose best-view regret stays under 1% of the range on every volume: **" << cheapest->knob
-       << " = " << cheapest->value << "**, " << Fmt(cheapest->best_ms, "%.0f") << " ms per query, regret "
-       << Fmt(cheapest->regret_frac * 100, "%.2f%%") << " mean / " << Fmt(cheapest->regret_max * 100, "%.2f%%") << " worst.\n";
-  } else {
-    md << "- No setting kept the best-view regret under 1% of the range on every volume.\n";
-  }
-  md << "\n## Presets\n\n| preset | image | bins | levels | step | estimator | ert | starts | evaluations (scan F + planes + max_evals) | tol | best-view ms | MI error | map ρ | regret mean | regret worst |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-  for (const Preset& pr : Presets()) {
-    for (const Agg& a : aggs) {
-      if (a.knob != "preset" || a.value != pr.name) continue;
-      md << "| " << pr.name << " | " << pr.width << "^2 | " << pr.value_bins << " | " << pr.colour_levels << " | "
-         << pr.step_factor << " | " << ToString(pr.estimator) << " | " << pr.ert << " | " << pr.search.starts << " | "
-         << pr.search.coarse_views << "+" << (pr.search.plane_views ? 3 * pr.search.plane_views - 6 : 0) << " + " << pr.search.max_evals << " | " << pr.search.tol_deg << " | " << Fmt(a.best_ms, "%.0f") << " | " << Fmt(a.mi_err_frac, "%.4f")
-         << " | " << Fmt(a.rho, "%.3f") << " | " << Fmt(100 * a.regret_frac, "%.2f%%") << " | "
-         << Fmt(100 * a.regret_max, "%.2f%%") << " |\n";
-    }
-  }
-  if (!skip_strategies) {
-    md << study::StrategySection(strategies, strategy_rows, dense_infos, dense,
-                                 std::to_string(s.ref_size) + "^2, step " + Fmt(s.ref_step, "%g") +
-                                     ", the default TF only: no R reference for tf_rainbow");
-    std::ofstream(dir / "strategies.csv") << study::StrategyCsv(strategy_rows);
-  }
-  md << "\n## Plots\n\n![regret against time](regret_vs_time.png)\n\n![MI error against time](mi_error_vs_time.png)\n\n"
-        "![map rank error against time](rank_error_vs_time.png)\n\n"
-        "Per-volume figures: [results.csv](results.csv).\n";
-  if (std::filesystem::exists(dir / "gpu.md")) {
-    md << "\n## The GPU study\n\nIssue 12's case set on the CUDA engine (`accuracy_study --cases issue12 --engine cuda`, "
-          "run on a device and merged with `--merge`): [gpu.md](gpu.md), rows in [gpu.csv](gpu.csv).\n";
-  }
-  md.close();
   std::fprintf(stderr, "accuracy_study: wrote %s in %.0f s\n", (dir / "README.md").string().c_str(), total_s);
   return 0;
 }
