@@ -64,7 +64,7 @@ namespace {
 using namespace engine;
 using Clock = std::chrono::steady_clock;
 using study::Check;
-using study::Fmt;
+using study::Format;
 using study::Point;
 using study::RefInfo;
 using study::Row;
@@ -119,14 +119,14 @@ std::vector<Point> MakePoints(const ViewConfig& base, const Scale& s) {
   for (int l : s.quick ? std::vector<int>{4} : std::vector<int>{4, 16})
     add("levels", std::to_string(l), [l](ViewConfig& c, OptimiserOptions&) { c.metric.colour_levels = l; }, true);
   for (double st : s.quick ? std::vector<double>{1.0} : std::vector<double>{0.25, 1.0, 2.0})
-    add("step", Fmt(st, "%g"), [st](ViewConfig& c, OptimiserOptions&) { c.metric.step_factor = st; }, true);
+    add("step", Format(st, "%g"), [st](ViewConfig& c, OptimiserOptions&) { c.metric.step_factor = st; }, true);
   add("estimator", "plugin", [](ViewConfig& c, OptimiserOptions&) { c.metric.estimator = Estimator::kPlugin; }, true);
   for (double e : s.quick ? std::vector<double>{0.95} : std::vector<double>{0.99, 0.95, 0.9})
-    add("ert", Fmt(e, "%g"), [e](ViewConfig& c, OptimiserOptions&) { c.metric.ert = e; }, true);
+    add("ert", Format(e, "%g"), [e](ViewConfig& c, OptimiserOptions&) { c.metric.ert = e; }, true);
   for (int k : s.quick ? std::vector<int>{1} : std::vector<int>{1, 3, 10})
     add("starts", std::to_string(k), [k](ViewConfig&, OptimiserOptions& o) { o.starts = k; o.max_evals = o.evals_per_start * k + o.polish_evals; }, false);
   for (double t : s.quick ? std::vector<double>{2.0} : std::vector<double>{0.1, 1.0, 5.0})
-    add("tol", Fmt(t, "%g") + "deg", [t](ViewConfig&, OptimiserOptions& o) { o.tol_deg = t; }, false);
+    add("tol", Format(t, "%g") + "deg", [t](ViewConfig&, OptimiserOptions& o) { o.tol_deg = t; }, false);
   // The Nelder-Mead budget after the scan (the scan's views not counted).
   for (int m : s.quick ? std::vector<int>{40} : std::vector<int>{60, 100, 300})
     add("max_evals", std::to_string(m), [m](ViewConfig&, OptimiserOptions& o) { o.max_evals = m; }, false);

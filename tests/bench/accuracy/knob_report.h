@@ -4,7 +4,6 @@
 #pragma once
 
 #include <cmath>
-#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -51,13 +50,6 @@ struct RefInfo {
   Pose pose;
   double seconds;
 };
-
-inline std::string Fmt(double v, const char* f = "%.4f") {
-  if (!std::isfinite(v)) return "–";
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 // What one run of the sweep measured (and the strategies run after it).
 struct KnobResults {
