@@ -5,25 +5,27 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
+
 #include <malloc.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <fstream>
-#include <sstream>
+
 #include "vopt/client/client.h"
+#include "vopt/engine/crc32c.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
-#include "vopt/engine/crc32c.h"
+
 #include "service_bench.h"
 
 namespace vopt::service_bench {
