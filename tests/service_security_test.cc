@@ -345,17 +345,22 @@ TEST(ServiceTest, AsyncPusherRefusesBadInputAsPushTimestepDoes) {
   const struct {
     const void* data;
     vopt::client::Dims dims;
+    vopt::client::Spacing spacing;
+    vopt::client::Origin origin;
     const char* message;
   } cases[] = {
-      {nullptr, DimsOf(v), "push data is null"},
-      {v.data.data(), {20, -2, 20}, "dims 20x-2x20 invalid"},
-      {v.data.data(), big, "dims 1073741824x1073741824x1073741824 invalid: the timestep's size does not fit 64 bits"},
+      {nullptr, DimsOf(v), {}, {}, "push data is null"},
+      {v.data.data(), {20, -2, 20}, {}, {}, "dims 20x-2x20 invalid"},
+      {v.data.data(), big, {}, {}, "dims 1073741824x1073741824x1073741824 invalid: the timestep's size does not fit 64 bits"},
+      {v.data.data(), DimsOf(v), {1, -0.5, 1}, {}, "header.sy -0.5 invalid: spacing must be > 0 (0: default 1)"},
+      {v.data.data(), DimsOf(v), {1, 1, INFINITY}, {}, "header.sz inf invalid: spacing must be > 0 (0: default 1)"},
+      {v.data.data(), DimsOf(v), {}, {NAN, 0, 0}, "header.origin.x nan invalid: must be finite"},
   };
   for (const auto& k : cases) {
-    const vopt::engine::Status queued = pusher.Push(2, k.data, DataType::kF32, k.dims);
+    const vopt::engine::Status queued = pusher.Push(2, k.data, DataType::kF32, k.dims, k.spacing, k.origin);
     EXPECT_EQ(queued.code(), StatusCode::kInvalidArgument) << queued.ToString();
     EXPECT_EQ(queued.message(), k.message);
-    auto direct = c->PushTimestep("async", 2, k.data, DataType::kF32, k.dims);
+    auto direct = c->PushTimestep("async", 2, k.data, DataType::kF32, k.dims, k.spacing, k.origin);
     ASSERT_FALSE(direct.ok());
     EXPECT_EQ(direct.status().message(), k.message);
   }

@@ -450,6 +450,44 @@ TEST(ServiceTest, ChecksumMismatchIsDataLoss) {
   EXPECT_EQ(vopt::Crc32c("123456789", 9), 0xE3069283u);
 }
 
+// The server keeps its own geometry rule (wire::CheckGeometry) for clients
+// that are not this library: a raw header with a bad spacing or origin is
+// refused naming the field, and the current timestep stays.
+TEST(ServiceTest, ServerRefusesBadGeometryFromARawClient) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  ASSERT_TRUE(c->CreateScene("geo", SmallScene()).ok());
+  const Volume a = TestVolume(12);
+  Push(*c, "geo", 1, a);
+  RawStub raw(server->address());
+  const struct {
+    void (*spoil)(pb::TimestepHeader*);
+    const char* message;
+  } cases[] = {
+      {[](pb::TimestepHeader* h) { h->set_sx(-2); }, "header.sx -2 invalid: spacing must be > 0 (0: default 1)"},
+      {[](pb::TimestepHeader* h) { h->set_sz(NAN); }, "header.sz nan invalid: spacing must be > 0 (0: default 1)"},
+      {[](pb::TimestepHeader* h) { h->mutable_origin()->set_z(-INFINITY); }, "header.origin.z -inf invalid: must be finite"},
+  };
+  for (const auto& k : cases) {
+    grpc::ClientContext ctx;
+    pb::PushTimestepResponse resp;
+    auto w = raw.stub->PushTimestep(&ctx, &resp);
+    pb::PushTimestepRequest m;
+    *m.mutable_header() = HeaderFor("geo", 2, a);
+    k.spoil(m.mutable_header());
+    w->Write(m);  // the server may answer before the data
+    m.Clear();
+    m.set_chunk(a.data.data(), a.data.size() * 4);
+    w->Write(m);
+    w->WritesDone();
+    const grpc::Status st = w->Finish();
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+    EXPECT_NE(st.error_message().find(k.message), std::string::npos) << st.error_message();
+  }
+  EXPECT_EQ(c->GetScene("geo")->current.step, 1);
+  EXPECT_EQ(WaitForNoStaging(*c).staging_bytes, 0u);
+}
+
 TEST(ServiceTest, LimitsAndCodes) {
   ServerOptions o = LoopbackOptions();
   o.max_volume_bytes = 64 << 10;

@@ -30,7 +30,7 @@ AsyncPusher::~AsyncPusher() {
 
 Status AsyncPusher::Push(int64_t step, const void* data, engine::DataType dtype, Dims dims, Spacing spacing,
                          Origin origin) {
-  StatusOr<uint64_t> bytes = PushBytes(dims, dtype, data);
+  StatusOr<uint64_t> bytes = CheckPush(dims, dtype, data, spacing, origin);
   if (!bytes.ok()) return bytes.status();
   Item item{step, {}, dtype, dims, spacing, origin};
   try {

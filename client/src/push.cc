@@ -27,7 +27,7 @@ std::string NewUploadId() {
 
 }  // namespace
 
-StatusOr<uint64_t> PushBytes(Dims dims, engine::DataType dtype, const void* data) {
+StatusOr<uint64_t> CheckPush(Dims dims, engine::DataType dtype, const void* data, Spacing spacing, Origin origin) {
   const auto dims_text = [&] {
     return std::to_string(dims.nx) + "x" + std::to_string(dims.ny) + "x" + std::to_string(dims.nz);
   };
@@ -39,6 +39,14 @@ StatusOr<uint64_t> PushBytes(Dims dims, engine::DataType dtype, const void* data
     }
   }
   if (data == nullptr && bytes > 0) return engine::InvalidArgument("push data is null");
+  pb::TimestepHeader geometry;
+  geometry.set_sx(spacing.sx);
+  geometry.set_sy(spacing.sy);
+  geometry.set_sz(spacing.sz);
+  geometry.mutable_origin()->set_x(origin.ox);
+  geometry.mutable_origin()->set_y(origin.oy);
+  geometry.mutable_origin()->set_z(origin.oz);
+  VOPT_RETURN_IF_ERROR(wire::CheckGeometry(geometry));
   return bytes;
 }
 
@@ -85,7 +93,7 @@ StatusOr<PushResult> Client::Push(const std::string& scene, int64_t step, const 
                                   const BrickPlacement* brick,
                                   const std::function<void(uint64_t, uint64_t)>& progress) {
   const auto t0 = Clock::now();
-  StatusOr<uint64_t> checked = PushBytes(dims, dtype, data);
+  StatusOr<uint64_t> checked = CheckPush(dims, dtype, data, spacing, origin);
   if (!checked.ok()) return checked.status();
   const uint64_t total = *checked;
   const std::string what = "PushTimestep " + scene + " step " + std::to_string(step);

@@ -346,6 +346,18 @@ Status CheckFinite(const pb::Vec3& v, const std::string& field) {
   return Finite(v.z(), field + ".z");
 }
 
+Status CheckGeometry(const pb::TimestepHeader& h) {
+  const double sp[3] = {h.sx(), h.sy(), h.sz()};
+  const char* names[3] = {"header.sx", "header.sy", "header.sz"};
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(sp[i]) || sp[i] < 0) {
+      return InvalidArgument(std::string(names[i]) + " " + engine::NumberText(sp[i]) +
+                             " invalid: spacing must be > 0 (0: default 1)");
+    }
+  }
+  return CheckFinite(h.origin(), "header.origin");
+}
+
 void ToProto(const engine::ViewResult& v, pb::ViewMetrics* out) {
   ToProto(v.pose, out->mutable_pose());
   out->set_mi_bits(v.mi.mi_bits);

@@ -68,15 +68,7 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
                              std::to_string(h.nz()) + ")");
     }
   }
-  const double sp[3] = {h.sx(), h.sy(), h.sz()};
-  const char* snames[3] = {"header.sx", "header.sy", "header.sz"};
-  for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(sp[i]) || sp[i] < 0) {
-      return InvalidArgument(std::string(snames[i]) + " " + std::to_string(sp[i]) +
-                             " invalid: spacing must be > 0 (0: default 1)");
-    }
-  }
-  VOPT_RETURN_IF_ERROR(wire::CheckFinite(h.origin(), "header.origin"));
+  VOPT_RETURN_IF_ERROR(wire::CheckGeometry(h));
   const unsigned __int128 voxels = static_cast<unsigned __int128>(h.nx()) * h.ny() * h.nz();
   const unsigned __int128 expected = voxels * engine::DataTypeSize(dtype);
   if (expected != h.total_bytes()) {

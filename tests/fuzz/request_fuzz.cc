@@ -215,7 +215,7 @@ void Push(const pb::PushTimestepRequest& req) {
   if (req.has_header()) {
     const auto& h = req.header();
     if (eng::Status st = wire::CheckSceneName(h.scene(), "header.scene"); !st.ok()) Refused(st);
-    if (eng::Status st = wire::CheckFinite(h.origin(), "header.origin"); !st.ok()) Refused(st);
+    if (eng::Status st = wire::CheckGeometry(h); !st.ok()) Refused(st);
     auto t = wire::FromProto(h.dtype(), "header.dtype");
     if (!t.ok()) return Refused(t.status());
     dtype = t.value();

@@ -48,11 +48,14 @@ inline double MsSince(Clock::time_point t0) {
 
 TimestepInfo FromProto(const pb::TimestepInfo& t);
 
-// A push's byte count, dims × the type's size: INVALID_ARGUMENT naming the
-// dims when one is negative or the product does not fit 64 bits, and when
-// `data` is null with bytes to send. PushTimestep, PushBrick and
-// AsyncPusher::Push check their input with it.
-StatusOr<uint64_t> PushBytes(Dims dims, engine::DataType dtype, const void* data);
+// A push's byte count, dims × the type's size, after checking its input:
+// INVALID_ARGUMENT naming the dims when one is negative or the product does
+// not fit 64 bits, when `data` is null with bytes to send, and naming the
+// header field when a spacing or the origin breaks the server's rule
+// (wire::CheckGeometry). PushTimestep, PushBrick and AsyncPusher::Push check
+// their input with it, so a bad push is refused before anything is sent or
+// queued.
+StatusOr<uint64_t> CheckPush(Dims dims, engine::DataType dtype, const void* data, Spacing spacing, Origin origin);
 
 struct Client::Impl {
   ClientOptions options;

@@ -269,7 +269,10 @@ class Client {
 
   // Pushes nx*ny*nz elements of dtype (little-endian, x fastest) from data,
   // node (0,0,0) at origin in world coordinates (camera terms are reported
-  // there). progress(bytes sent, total) after each chunk.
+  // there). progress(bytes sent, total) after each chunk. Bad input (a
+  // negative dim, a size over 64 bits, null `data`, a spacing not finite or
+  // negative, an origin not finite) is INVALID_ARGUMENT naming it, before
+  // anything is sent.
   StatusOr<PushResult> PushTimestep(const std::string& scene, int64_t step, const void* data,
                                     engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
                                     const std::function<void(uint64_t, uint64_t)>& progress = nullptr);
@@ -369,7 +372,9 @@ class AsyncPusher {
               std::function<void(const Result&)> on_done = nullptr);
   ~AsyncPusher();  // Flush(), then stop
 
-  // Copies the data, queues it and returns.
+  // Checks the input as PushTimestep does (INVALID_ARGUMENT naming the dims,
+  // a null `data`, or the spacing or origin field; nothing is queued then),
+  // copies the data, queues it and returns.
   Status Push(int64_t step, const void* data, engine::DataType dtype, Dims dims, Spacing spacing = {},
               Origin origin = {});
   // Waits until every queued timestep was sent (or failed).

@@ -76,6 +76,12 @@ pb::DataType ToProto(engine::DataType t);
 void ToProto(const core::SteeringMove& m, const std::vector<engine::CameraTerms>& path_cameras, pb::SteeringMove* out);
 core::SteeringMove FromProto(const pb::SteeringMove& m, std::vector<engine::CameraTerms>* path_cameras = nullptr);
 
+// A timestep's geometry: INVALID_ARGUMENT naming header.sx, .sy or .sz
+// when a spacing is not finite or is negative (0 means the default, 1), and
+// header.origin.x, .y or .z when the origin is not finite. The server checks
+// every header with it, the client library every push before it sends.
+Status CheckGeometry(const pb::TimestepHeader& h);
+
 // [A-Za-z0-9._-]{1,128}
 Status CheckSceneName(const std::string& name, const std::string& field);
 
