@@ -20,11 +20,15 @@
 #include <thread>
 #include <vector>
 
+#include "sample_stats.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/engine.h"
 #include "vopt/server/server.h"
 
 namespace {
+
+using vopt::testing::Median;
+using vopt::testing::NearestRank;
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
@@ -70,12 +74,6 @@ vopt::client::SceneSettings Settings() {
   s.optimiser.polish_evals = 0;
   s.auto_search = vopt::core::AutoSearch::kNever;
   return s;
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(q * (v.size() - 1))];
 }
 
 TEST(LoadTest, ManyClientsMixingPushesAndQueriesGetTheSingleClientAnswers) {
@@ -200,14 +198,14 @@ TEST(LoadTest, ManyClientsMixingPushesAndQueriesGetTheSingleClientAnswers) {
   // the server's own refusal at 0.04 ms), so there the times are printed,
   // not checked.
 #if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
-  if (!refused_ms.empty()) EXPECT_LE(Percentile(refused_ms, 0.5), 10.0);
+  if (!refused_ms.empty()) EXPECT_LE(Median(refused_ms), 10.0);
 #endif
   const double total = static_cast<double>(query_ms.size() + push_ms.size());
   std::printf("load: %d clients, %d s: %.0f answers/s (%zu queries, %zu pushes, %zu refused); "
               "query p50 %.1f ms p99 %.1f ms; push p50 %.1f ms p99 %.1f ms; refused p50 %.2f ms p99 %.2f ms\n",
               clients, seconds, total / seconds, query_ms.size(), push_ms.size(), refused_ms.size(),
-              Percentile(query_ms, 0.5), Percentile(query_ms, 0.99), Percentile(push_ms, 0.5),
-              Percentile(push_ms, 0.99), Percentile(refused_ms, 0.5), Percentile(refused_ms, 0.99));
+              Median(query_ms), NearestRank(query_ms, 99), Median(push_ms),
+              NearestRank(push_ms, 99), Median(refused_ms), NearestRank(refused_ms, 99));
 }
 
 }  // namespace

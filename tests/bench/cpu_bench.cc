@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "sample_stats.h"
 #include "synthetic.h"
 #include "test_util.h"
 #include "vopt/engine/engine.h"
@@ -22,12 +23,9 @@ using namespace vopt::engine;
 
 namespace {
 
-int g_threads = 1;
+using vopt::testing::Median;
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+int g_threads = 1;
 
 // Process CPU seconds: robust against other load on this shared machine
 // (wall time is reported too; CPU time / threads is what an idle machine

@@ -32,9 +32,12 @@
 #include "vopt/engine/view_sets.h"
 #ifdef VOPT_GPU_BENCH_CUDA
 #include "cuda/cuda_variants.h"  // the engine's variants build
+#include "sample_stats.h"
 #endif
 
 namespace {
+
+using vopt::testing::Median;
 
 using namespace vopt::engine;
 using vopt::bench::Synthetic;
@@ -43,12 +46,6 @@ using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n == 0 ? 0.0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
 }
 
 struct Timing {

@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "sample_stats.h"
 #include "synthetic.h"
 #include "vopt/core/scene_core.h"
 #include "vopt/engine/queries.h"
@@ -30,12 +31,9 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+using vopt::testing::Median;
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
+double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
 
 class NullSink : public core::SteeringSink {
  public:

@@ -23,10 +23,13 @@
 #include <vector>
 
 #include "bench_volumes.h"
+#include "sample_stats.h"
 #include "test_util.h"
 #include "vopt/engine/io.h"
 
 namespace {
+
+using vopt::testing::Median;
 
 #define CHECK(x)                                                                        \
   do {                                                                                  \
@@ -109,11 +112,6 @@ __global__ void Cast(Args a) {
   for (int off = 16; off > 0; off /= 2) marched += __shfl_down_sync(__activemask(), marched, off);
   if ((threadIdx.x + threadIdx.y * blockDim.x) % 32 == 0) atomicAdd(a.samples, static_cast<unsigned long long>(marched));
   if (view == 0) a.image[y * a.width + x] = c;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 }  // namespace

@@ -141,15 +141,6 @@ std::string ChoiceLines(const std::vector<Summary>& summaries) {
 
 }  // namespace
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const double x = q * (v.size() - 1);
-  const size_t i = static_cast<size_t>(std::floor(x));
-  const size_t j = std::min(i + 1, v.size() - 1);
-  return v[i] + (x - i) * (v[j] - v[i]);
-}
-
 std::string Format(double v, const char* f) { return F(v, f); }
 
 std::vector<Strategy> Strategies(bool quick, bool gpu_candidates, engine::EngineKind kind) {

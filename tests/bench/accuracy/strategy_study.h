@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "sample_stats.h"
 #include "study_util.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/optimiser.h"
@@ -41,9 +42,8 @@ struct Strategy {
 std::vector<Strategy> Strategies(bool quick, bool gpu_candidates = false,
                                  engine::EngineKind kind = engine::EngineKind::kCpu);
 
-// The q-quantile (linear interpolation; NaN for none) and printf formatting
-// ("–" for a non-finite value).
-double Percentile(std::vector<double> v, double q);
+using testing::Percentile;  // tests/sample_stats.h
+// printf formatting ("–" for a non-finite value).
 std::string Format(double v, const char* f);
 
 struct StrategyRow {

@@ -6,3 +6,4 @@ target_link_libraries(service_bench PRIVATE vopt_server_lib vopt_client Threads:
 target_link_libraries(service_bench PRIVATE vopt_engine vopt_wire)
 target_compile_definitions(service_bench PRIVATE VOPT_SERVER_BIN="$<TARGET_FILE:vopt-server>")
 add_dependencies(service_bench vopt-server)
+target_include_directories(service_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)

@@ -94,7 +94,7 @@ void PrintDist(const char* what, const std::string& transport, const Dist& d, co
   std::vector<double> over;
   for (size_t i = 0; i < d.e2e.size(); ++i) over.push_back(d.e2e[i] - d.engine[i]);
   std::printf("| %s | %s | %zu | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |%s\n", what, transport.c_str(), d.e2e.size(),
-              Median(d.e2e), Pct(d.e2e, 99), Median(d.engine), Pct(d.engine, 99), Median(d.server), Median(over), extra);
+              Median(d.e2e), NearestRank(d.e2e, 99), Median(d.engine), NearestRank(d.engine, 99), Median(d.server), Median(over), extra);
 }
 
 // WatchBestView push-to-pose: pushes started every watch_interval_ms (the
@@ -170,7 +170,7 @@ void RunWatch(const RemoteArgs& a, Client& client, const std::string& transport,
               n, a.image, a.image, a.watch_interval_ms);
   std::printf("| steps %lld..%lld | %s | %zu | %zu | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %d |\n",
               static_cast<long long>(first), static_cast<long long>(step - 1), transport.c_str(), started.size(),
-              lat.size(), skipped, Median(lat), Pct(lat, 99), lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end()),
+              lat.size(), skipped, Median(lat), NearestRank(lat, 99), lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end()),
               Median(push_ms), Median(search), late);
 }
 
@@ -215,7 +215,7 @@ void RunTransport(const RemoteArgs& a, const std::string& transport, const std::
     }
     (void)client->DeleteScene("p");  // the timestep goes before the next size
     std::printf("| %d^3 (%.0f MiB) | %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.2f |\n", pn,
-                f.size() * 4.0 / (1 << 20), transport.c_str(), pe.size(), Median(pe), Pct(pe, 99), Median(ps),
+                f.size() * 4.0 / (1 << 20), transport.c_str(), pe.size(), Median(pe), NearestRank(pe, 99), Median(ps),
                 Median(pr), Median(pl), f.size() * 4.0 / (Median(pe) * 1e6));
   }
   // The scene caches evaluated views per timestep, so a repeated query would
@@ -344,13 +344,13 @@ void RunInProcess(const RemoteArgs& a, std::vector<float> field) {
   std::printf("\n## in-process engine (no gRPC): %s\n\n| what | reps | p50 ms | p99 ms |\n|---|---|---|---|\n",
               e.description().c_str());
   std::printf("| Upload %d^3 f32 (validate, describe, copy to device) | %zu | %.1f | %.1f |\n", a.size, up.size(),
-              Median(up), Pct(up, 99));
+              Median(up), NearestRank(up, 99));
   std::printf("| CRC-32C of the %.0f MiB timestep (host) | %zu | %.1f | %.1f |\n", v.data.size() * 4.0 / (1 << 20),
-              crc.size(), Median(crc), Pct(crc, 99));
-  std::printf("| memcpy of the timestep (host) | %zu | %.1f | %.1f |\n", cpy.size(), Median(cpy), Pct(cpy, 99));
+              crc.size(), Median(crc), NearestRank(crc, 99));
+  std::printf("| memcpy of the timestep (host) | %zu | %.1f | %.1f |\n", cpy.size(), Median(cpy), NearestRank(cpy, 99));
   std::printf("| best-view search (FindBestView, default options, %dx%d, %d evaluations) | %zu | %.3f | %.3f |\n",
-              a.image, a.image, evals, bv.size(), Median(bv), Pct(bv, 99));
-  std::printf("| EvaluateViews, 1 pose | %zu | %.3f | %.3f |\n", one.size(), Median(one), Pct(one, 99));
+              a.image, a.image, evals, bv.size(), Median(bv), NearestRank(bv, 99));
+  std::printf("| EvaluateViews, 1 pose | %zu | %.3f | %.3f |\n", one.size(), Median(one), NearestRank(one, 99));
 }
 
 }  // namespace

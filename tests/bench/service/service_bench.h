@@ -10,12 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "sample_stats.h"
+
 namespace vopt::service_bench {
 
-inline double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
-}
+using testing::Median;
 
 // shift moves the blob along x by that fraction of the volume.
 inline std::vector<float> Field(int n, float shift = 0.0f) {
@@ -37,13 +36,7 @@ inline std::vector<float> Field(int n, float shift = 0.0f) {
 using Clock = std::chrono::steady_clock;
 inline double MsSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
-// Nearest-rank percentile (p in [0, 100]).
-inline double Pct(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  size_t k = static_cast<size_t>(std::ceil(p / 100.0 * v.size()));
-  return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
-}
+using testing::NearestRank;
 
 struct RemoteArgs {
   std::string engine = "cuda", server_bin, transport = "both";
