@@ -137,24 +137,38 @@ TEST_P(Conformance, LargeViewStopsPartWayWhenCancelled) {
   control.cancelled = [&] { return ++polls >= 3; };
   auto r = engine_->EvaluateViews(*vol, c, std::vector<Pose>{Pose{0.3, 0.2}}, control);
   ASSERT_EQ(r.status().code(), StatusCode::kCancelled) << r.status().ToString();
-  // A map of 2048^2 views, cancelled at the eighth poll: the longest time
-  // between polls is printed (the engine's cancellation granularity).
+  // A map of 2048^2 views, cancelled at the eighth poll or at the first
+  // poll after a view is done, whichever comes first: the CPU engine polls
+  // every few tiles of a view, the CUDA engine between launches of several
+  // views (its first launch marches 2 of them), so both stop part-way. The
+  // longest time between polls is printed (the engine's cancellation
+  // granularity).
   c.camera.height = c.camera.width = 2048;
   std::mutex mu;
   auto last = std::chrono::steady_clock::now();
   double longest_ms = 0;
   int map_polls = 0;
+  size_t views_done = 0;
+  control.progress = [&](size_t done, size_t) {
+    std::lock_guard<std::mutex> lock(mu);
+    views_done = done;
+  };
   control.cancelled = [&] {
     std::lock_guard<std::mutex> lock(mu);
     const auto now = std::chrono::steady_clock::now();
     longest_ms = std::max(longest_ms, std::chrono::duration<double, std::milli>(now - last).count());
     last = now;
-    return ++map_polls >= 8;
+    return ++map_polls >= 8 || views_done > 0;
   };
   std::vector<Pose> map(64);
   for (size_t k = 0; k < map.size(); ++k) map[k] = Pose{0.1 * static_cast<double>(k), 0.3};
   r = engine_->EvaluateViews(*vol, c, map, control);
   ASSERT_EQ(r.status().code(), StatusCode::kCancelled) << r.status().ToString();
+  const std::string m(r.status().message());
+  const std::string lead = "evaluation cancelled after ";
+  ASSERT_EQ(m.rfind(lead, 0), 0u) << m;
+  EXPECT_LT(std::stoi(m.substr(lead.size())), 64) << m;
+  EXPECT_NE(m.find(" of 64 views"), std::string::npos) << m;
   std::printf("[ polls    ] 64 views at 2048^2: longest time between polls %.2f ms (%s)\n", longest_ms,
               std::string(r.status().message()).c_str());
 }
