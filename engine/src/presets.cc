@@ -86,22 +86,36 @@ std::array<Search, 3> CpuSearches() {
   }};
 }
 
+// The CUDA engine's searches: issue 12's study on the GPU (accuracy_study
+// --cases issue12 --engine cuda, an H100, docs/accuracy/gpu.md). At 512^2
+// the CPU's default search (a scan at the query's image) met the accurate
+// target (search regret p95 <= 0.5 %) in 45 ms; the same search with its
+// scan at 128^2 met the default's (p95 <= 1 %, worst <= 3 %, <= 30 ms) in
+// 27 ms; four basins of 15 with a polish of 10, speculative, is the fast one
+// (18 ms, worst 2.5 %).
+std::array<Search, 3> CudaSearches() {
+  const Search cpu_default = DefaultsSearch();
+  Search balanced = cpu_default;
+  balanced.scan_side = 128;
+  return {{
+      {128, 128, 96, 4, 15, 10, 0.25, true},
+      balanced,
+      cpu_default,
+  }};
+}
+
 }  // namespace
+
+const std::vector<Preset>& Presets(EngineKind kind) {
+  static const std::vector<Preset> cpu = MakePresets(CpuSearches());
+  static const std::vector<Preset> cuda = MakePresets(CudaSearches());
+  return kind == EngineKind::kCuda ? cuda : cpu;
+}
 
 OptimiserOptions DefaultSearch(EngineKind kind) {
   OptimiserOptions o;
   ApplyPreset(Presets(kind)[1], &o);
   return o;
-}
-
-// One table for every engine until the CUDA engine's study (accuracy_study
-// --cases issue12 --engine cuda, whose candidate rows are the GPU-shaped
-// searches: a scan at 128^2 or 64^2, speculative lock-step Nelder-Mead) has
-// run on a device and chosen its searches: the CUDA exact path gives the
-// CPU's MI bit for bit, so this table's regrets (docs/accuracy) hold there.
-const std::vector<Preset>& Presets(EngineKind) {
-  static const std::vector<Preset> presets = MakePresets(CpuSearches());
-  return presets;
 }
 
 const std::vector<Preset>& Presets() { return Presets(EngineKind::kCpu); }

@@ -32,23 +32,25 @@ inline T Take(StatusOr<T> r, const std::string& what) {
   return std::move(r).value();
 }
 
-// The commit the sources are at: git in the source tree, else the COMMIT file
-// next to the binary (tests/bench/carry_gpu.sh writes one: a device machine
-// has no source tree), else "unknown".
+// The commit the binary was built from: the COMMIT file next to it where
+// there is one (tests/bench/carry_gpu.sh writes it when it packs a build for
+// a device machine, whose copy of the tree need not be that commit), else
+// git in the source tree (marked when the engine's or the study's sources
+// differ from it), else "unknown".
 inline std::string GitCommit(const std::string& binary_dir = "") {
   std::string out;
-  if (FILE* f = popen("git -C " VOPT_SOURCE_DIR " rev-parse --short HEAD 2>/dev/null", "r")) {
-    char b[64];
-    if (std::fgets(b, sizeof b, f)) out = b;
-    pclose(f);
-  }
-  if (out.empty() && !binary_dir.empty()) {
+  if (!binary_dir.empty()) {
     if (FILE* f = std::fopen((binary_dir + "/COMMIT").c_str(), "r")) {
       char b[128];
       while (std::fgets(b, sizeof b, f)) out += (out.empty() ? "" : " ") + std::string(b, std::strcspn(b, "\n"));
       std::fclose(f);
       return out.empty() ? "unknown" : out + " (COMMIT file)";
     }
+  }
+  if (FILE* f = popen("git -C " VOPT_SOURCE_DIR " rev-parse --short HEAD 2>/dev/null", "r")) {
+    char b[64];
+    if (std::fgets(b, sizeof b, f)) out = b;
+    pclose(f);
   }
   while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
   if (out.empty()) return "unknown";

@@ -37,15 +37,17 @@ enum class EngineKind;  // vopt/engine/engine.h
 // The default search of an engine, chosen from its accuracy study
 // (docs/accuracy/README.md): the balanced preset's search fields
 // (Presets(kind)[1]) on OptimiserOptions' other defaults. The CPU engine's
-// (and kAuto's) are OptimiserOptions' initialisers. Every layer that fills
+// (and kAuto's) are OptimiserOptions' initialisers; the CUDA engine's are
+// the same with the scan at 128^2. Every layer that fills
 // unset search options takes them from here.
 OptimiserOptions DefaultSearch(EngineKind kind);
 
 // fast, balanced, accurate (in that order) for engine `kind` (kAuto: the
 // CPU's). The image, metric and step fields are every engine's; the search
-// fields are the CPU study's for every engine until the CUDA engine's own
-// study has run on a device (a view in a batch costs differently there: a
-// launch on the GPU, a worker pool on the CPU).
+// fields come from each engine's own study (docs/accuracy/README.md for the
+// CPU, docs/accuracy/gpu.md for CUDA: a view in a batch costs differently
+// there, a launch on the GPU, a worker pool on the CPU). Thread-safe: the
+// tables are built once and never change.
 const std::vector<Preset>& Presets(EngineKind kind);
 const std::vector<Preset>& Presets();  // the CPU engine's
 
