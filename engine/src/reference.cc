@@ -17,6 +17,10 @@ Status ValidateReferenceOptions(const ReferenceOptions& o) {
     return InvalidArgument("reference scan views " + std::to_string(o.scan_views) +
                            " invalid: must be in [1, 1000000]");
   }
+  if (o.plane_views < 0 || o.plane_views > 100000 || o.plane_views % 4 != 0) {
+    return InvalidArgument("reference plane views " + std::to_string(o.plane_views) +
+                           " invalid: must be a multiple of 4 in [0, 100000]");
+  }
   if (o.refine_starts < 0) {
     return InvalidArgument("reference refine starts " + std::to_string(o.refine_starts) +
                            " invalid: must be >= 0");
@@ -48,7 +52,8 @@ StatusOr<ReferenceResult> ReferenceScan(const BatchEvaluator& evaluate, const Re
   const bool maximise = o.objective == Objective::kMaximize;
   auto better = [&](double a, double b) { return maximise ? a > b : a < b; };
   ReferenceResult out;
-  const auto poses = FibonacciViews(o.scan_views);
+  std::vector<Pose> poses = FibonacciViews(o.scan_views);
+  for (const Pose& p : PlaneViews(o.plane_views)) poses.push_back(p);
   VOPT_ASSIGN_OR_RETURN(out.scan, evaluate(poses));
   if (out.scan.size() != poses.size()) {
     return Internal("reference scan returned " + std::to_string(out.scan.size()) + " views for " +

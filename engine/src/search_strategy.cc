@@ -22,28 +22,6 @@ using internal::kDeg;
 using internal::NelderMead;
 using internal::Vertex;
 
-namespace {
-
-// n views on each of the three coordinate great circles (the equator and the
-// meridians theta = 0 / pi and theta = +-pi/2), every direction once.
-std::vector<Pose> PlaneViews(int n) {
-  std::vector<Pose> out;
-  auto add = [&](Pose p) {
-    for (const Pose& q : out) {
-      if (GreatCircleAngle(p, q) < 1e-9) return;
-    }
-    out.push_back(CanonicalPose(p));
-  };
-  for (int k = 0; k < n; ++k) {
-    const double a = -std::numbers::pi + 2.0 * std::numbers::pi * k / n;
-    add({a, 0.0});
-    add({0.0, a});
-    add({0.5 * std::numbers::pi, a});
-  }
-  return out;
-}
-
-}  // namespace
 
 StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const OptimiserOptions& o,
                                       const BatchEvaluator& scan_evaluate) {

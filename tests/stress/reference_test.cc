@@ -40,7 +40,7 @@ TEST(Reference, FindsTheAnalyticPeakAndRange) {
   o.scan_views = 500;
   const auto ref = ReferenceScan(Analytic(peak, &evals), o).value();
   EXPECT_EQ(ref.evaluations, evals);
-  EXPECT_EQ(ref.scan.size(), 500u);
+  EXPECT_EQ(ref.scan.size(), 500u + 3 * 360 - 6);  // F(500) and P(360)
   EXPECT_LT(GreatCircleAngle(ref.best_pose, peak) * 180 / kPi, 0.5);
   EXPECT_NEAR(ref.max_bits, 1.0, 1e-4);
   EXPECT_NEAR(ref.min_bits, -1.0, 0.01);
@@ -52,6 +52,39 @@ TEST(Reference, FindsTheAnalyticPeakAndRange) {
   const Regret at_anti = ComputeRegret(ref, anti, -1.0);
   EXPECT_NEAR(at_anti.fraction, 1.0, 0.01);
   EXPECT_NEAR(at_anti.angle_deg, 180.0, 0.5);
+}
+
+// A smooth hill of height 0.5 plus a ridge 0.02 deg wide along the equator
+// phi = 0 (views along a voxel plane) rising to 1 below the hill: the
+// 2000 Fibonacci views (none within 0.028 deg of the equator) and the
+// refinement from them step over it; the plane views land on it, and the
+// reference's best is then the ridge's top, found within a degree.
+TEST(Reference, PlaneViewsFindAVoxelPlaneRidge) {
+  const Pose hill{-1.0, 0.7}, top{-1.0, 0.0};
+  auto ridge = [&](std::span<const Pose> poses) -> StatusOr<std::vector<ViewResult>> {
+    std::vector<ViewResult> out;
+    for (const Pose& p : poses) {
+      ViewResult r;
+      r.pose = CanonicalPose(p);
+      const double off_deg = std::abs(r.pose.phi) * 180 / kPi;
+      const double along = std::cos(GreatCircleAngle(Pose{r.pose.theta, 0.0}, top));
+      r.mi.mi_bits = 0.5 * std::cos(GreatCircleAngle(p, hill)) + (off_deg < 0.01 ? 0.5 + 0.5 * along : 0.0);
+      r.mi.empty = false;
+      out.push_back(r);
+    }
+    return out;
+  };
+  ReferenceOptions o;
+  o.plane_views = 0;
+  const auto without = ReferenceScan(ridge, o).value();
+  EXPECT_LT(without.best_bits, 0.501) << "a Fibonacci view landed on the ridge";
+  o.plane_views = 360;
+  const auto with = ReferenceScan(ridge, o).value();
+  EXPECT_EQ(with.scan.size(), 2000u + 3 * 360 - 6);  // the circles meet at the 6 axis views, each once
+  EXPECT_GT(with.best_bits, 0.5 * std::cos(0.7) + 0.99);
+  EXPECT_LT(GreatCircleAngle(with.best_pose, top) * 180 / kPi, 1.0);
+  o.plane_views = 90;
+  EXPECT_FALSE(ValidateReferenceOptions(o).ok()) << "not a multiple of 4";
 }
 
 TEST(Reference, MinimiseAndValidation) {

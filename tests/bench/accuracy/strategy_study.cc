@@ -270,7 +270,8 @@ std::string StrategySection(const std::vector<Strategy>& strategies, const std::
      << "- Cases: " << (cases_label.empty() ? "every volume × transfer function above" : cases_label) << " at ";
   for (size_t i = 0; i < sizes.size(); ++i) md << (i ? ", " : "") << sizes[i] << "^2 (" << cases[sizes[i]] << " cases)";
   md << "; the other settings at the defaults.\n"
-     << "- **Search regret**: the dense reference under the *same* settings (F(" << d.scan_views << ") refined by "
+     << "- **Search regret**: the dense reference under the *same* settings (F(" << d.scan_views << ") + " << d.plane_views
+     << " views on each coordinate circle, refined by "
      << "Nelder–Mead from its best " << d.refine_starts << " distinct views, " << d.refine_max_evals
      << " evaluations each, tol " << d.refine_tol_deg
      << "°) minus the MI at the returned pose, as a fraction of that scan's range (negative: the search beat it).\n"

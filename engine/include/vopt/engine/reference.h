@@ -19,6 +19,11 @@ inline constexpr double kSettingReferenceStep = 0.25;
 struct ReferenceOptions {
   Objective objective = Objective::kMaximize;
   int scan_views = 2000;       // F(scan_views)
+  // Plus PlaneViews(plane_views): 1 degree along each coordinate great
+  // circle, where the MI's thin voxel-plane ridges lie. The search scans
+  // these circles too (OptimiserOptions::plane_views), so a reference
+  // without them is beaten there and understates the regret.
+  int plane_views = 360;
   int refine_starts = 3;       // local searches from the best few (distinct) scan views
   int refine_max_evals = 40;   // per local search
   double refine_tol_deg = 0.1;
@@ -40,10 +45,11 @@ struct ReferenceResult {
   double min_bits = 0.0;
   double range_bits() const { return max_bits - min_bits; }
   int evaluations = 0;
-  std::vector<ViewResult> scan;  // the Fibonacci scan, in view-set order
+  std::vector<ViewResult> scan;  // F(scan_views) then PlaneViews(plane_views), in that order
 };
 
-// Preconditions: scan_views in [1, 1000000], refine_starts >= 0,
+// Preconditions: scan_views in [1, 1000000], plane_views in [0, 100000] and
+// a multiple of 4, refine_starts >= 0,
 // refine_max_evals >= 3 when refine_starts > 0, refine_tol_deg > 0;
 // setting_width and setting_height both 0 or both in [1, kMaxImageSide],
 // setting_step_factor in (0, 16] when they are set.
