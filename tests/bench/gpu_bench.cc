@@ -29,6 +29,7 @@
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
+#include "vopt/engine/presets.h"
 #include "vopt/engine/view_sets.h"
 #ifdef VOPT_GPU_BENCH_CUDA
 #include "cuda/cuda_variants.h"  // the engine's variants build
@@ -122,9 +123,9 @@ MapTiming TimeMap(Engine& e, const ResidentVolume& v, const ViewConfig& c, int r
   return {t.wall_ms_per_view * n, t.kernel_ms_per_view * n};
 }
 
-// A best-view search with the default OptimiserOptions: median wall and
-// kernel ms of `reps` searches after a warm-up; rounds are EvaluateViews
-// batches.
+// A best-view search with the engine's default search (DefaultSearch: its
+// scan at the scan's resolution where it sets one): median wall and kernel
+// ms of `reps` searches after a warm-up; rounds are EvaluateViews batches.
 struct SearchTiming {
   double wall_ms = 0.0, kernel_ms = 0.0, best_mi = 0.0;
   int evaluations = 0, rounds = 0;
@@ -133,21 +134,29 @@ SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
                         bool speculate = false) {
   int rounds = 0;
   double round_kernel_ms = 0.0;
-  BatchEvaluator eval = [&](std::span<const Pose> ps) {
-    auto r = e.EvaluateViews(v, c, ps);
-    ++rounds;
-    round_kernel_ms += LastKernelMs();
-    return r;
+  OptimiserOptions o = DefaultSearch(e.kind());
+  o.speculate = o.speculate || speculate;
+  ViewConfig scan_c = c;
+  if (o.scan_width > 0) {
+    scan_c.camera.width = o.scan_width;
+    scan_c.camera.height = o.scan_height;
+  }
+  auto counted = [&](const ViewConfig& config) -> BatchEvaluator {
+    return [&, config](std::span<const Pose> ps) {
+      auto r = e.EvaluateViews(v, config, ps);
+      ++rounds;
+      round_kernel_ms += LastKernelMs();
+      return r;
+    };
   };
+  BatchEvaluator eval = counted(c), scan_eval = counted(scan_c);
   SearchTiming t;
   std::vector<double> wall, kernel;
   for (int rep = 0; rep < reps + 1; ++rep) {
     rounds = 0;
     round_kernel_ms = 0.0;
     const auto a = Clock::now();
-    OptimiserOptions o;
-    o.speculate = speculate;
-    auto res = FindBestView(eval, o);
+    auto res = FindBestView(eval, o, scan_eval);
     const auto b = Clock::now();
     if (!res.ok()) {
       std::fprintf(stderr, "best view: %s\n", res.status().ToString().c_str());

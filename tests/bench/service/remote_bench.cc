@@ -25,6 +25,7 @@
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"
+#include "vopt/engine/presets.h"
 
 #include "service_bench.h"
 
@@ -323,11 +324,20 @@ void RunInProcess(const RemoteArgs& a, std::vector<float> field) {
   c.camera.width = c.camera.height = a.image;
   c.tf = BuildTransferFunction(DefaultTransferFunctionSpec()).value();
   BatchEvaluator eval = [&](std::span<const Pose> ps) { return e.EvaluateViews(*res, c, ps); };
+  // The engine's default search, as the server's BestView runs it (its scan
+  // at the scan's resolution where the default sets one).
+  const OptimiserOptions search = DefaultSearch(e.kind());
+  ViewConfig scan_c = c;
+  if (search.scan_width > 0) {
+    scan_c.camera.width = search.scan_width;
+    scan_c.camera.height = search.scan_height;
+  }
+  BatchEvaluator scan_eval = [&](std::span<const Pose> ps) { return e.EvaluateViews(*res, scan_c, ps); };
   std::vector<double> bv, one;
   int evals = 0;
   for (int r = 0; r < a.calls + 1; ++r) {
     const auto t = Clock::now();
-    auto b = FindBestView(eval, OptimiserOptions{});
+    auto b = FindBestView(eval, search, scan_eval);
     const double ms = MsSince(t);
     if (!b.ok()) Die(b.status().ToString());
     evals = b->evaluations;
@@ -348,7 +358,7 @@ void RunInProcess(const RemoteArgs& a, std::vector<float> field) {
   std::printf("| CRC-32C of the %.0f MiB timestep (host) | %zu | %.1f | %.1f |\n", v.data.size() * 4.0 / (1 << 20),
               crc.size(), Median(crc), NearestRank(crc, 99));
   std::printf("| memcpy of the timestep (host) | %zu | %.1f | %.1f |\n", cpy.size(), Median(cpy), NearestRank(cpy, 99));
-  std::printf("| best-view search (FindBestView, default options, %dx%d, %d evaluations) | %zu | %.3f | %.3f |\n",
+  std::printf("| best-view search (FindBestView, the engine's default search, %dx%d, %d evaluations) | %zu | %.3f | %.3f |\n",
               a.image, a.image, evals, bv.size(), Median(bv), NearestRank(bv, 99));
   std::printf("| EvaluateViews, 1 pose | %zu | %.3f | %.3f |\n", one.size(), Median(one), NearestRank(one, 99));
 }
