@@ -1,5 +1,6 @@
 #include "vopt/engine/view_sets.h"
 
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -32,11 +33,20 @@ std::vector<Pose> FibonacciViews(int n) {
 }
 
 std::vector<Pose> PlaneViews(int n) {
+  // A direction already in the set is skipped: the circles meet at the axis
+  // views. Compared as unit vectors (the directions GreatCircleAngle takes;
+  // a chord under 1e-9 is an angle under 1e-9), so the n^2 checks are dot
+  // products, not trigonometry: 3 x 96 views take ~0.1 ms, not 4.
   std::vector<Pose> out;
+  std::vector<std::array<double, 3>> dirs;
   auto add = [&](Pose p) {
-    for (const Pose& q : out) {
-      if (GreatCircleAngle(p, q) < 1e-9) return;
+    const std::array<double, 3> d{std::cos(p.phi) * std::sin(p.theta), std::sin(p.phi),
+                                  std::cos(p.phi) * std::cos(p.theta)};
+    for (const auto& e : dirs) {
+      const double x = d[0] - e[0], y = d[1] - e[1], z = d[2] - e[2];
+      if (x * x + y * y + z * z < 1e-18) return;
     }
+    dirs.push_back(d);
     out.push_back(CanonicalPose(p));
   };
   for (int k = 0; k < n; ++k) {
