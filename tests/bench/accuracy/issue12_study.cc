@@ -120,6 +120,10 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
   const SettingReference sr = o.quick ? kQuickSettingReference : kSettingReference;
   ReferenceOptions setting_options;
   setting_options.scan_views = o.setting_scan_views > 0 ? o.setting_scan_views : sr.scan_views;
+  // The setting reference's own scan stays a cheap one (no plane views:
+  // 1074 more views at 1024^2 would cost more than the rest of a case); its
+  // best also takes every returned pose, the plane views the searches found.
+  setting_options.plane_views = 0;
   if (o.quick) dense.scan_views = 200, dense.refine_max_evals = 15, setting_options.refine_max_evals = 15;
   if (o.list) {
     for (const CaseGroup& g : set.groups) {
@@ -221,7 +225,7 @@ int RunIssue12(Engine* engine, const Issue12Options& o) {
   const std::filesystem::path dir(o.out_dir);
   const bool full_setting = setting_options.scan_views == kSettingReference.scan_views && !o.quick;
   const std::string r_label = std::to_string(sr.side) + "^2, step " + Format(sr.step_factor, "%g") + ", the case's TF; best by F(" +
-                              std::to_string(setting_options.scan_views) + ") refined" +
+                              std::to_string(setting_options.scan_views) + ") without plane views, refined" +
                               (full_setting ? " (the full reference)" : " (a cheaper scan than the search regret's reference)") +
                               " and every returned pose";
   std::ofstream md(dir / (stem + ".md"));
