@@ -193,7 +193,6 @@ int main(int argc, char** argv) {
     s.map_np = 4;
     s.error_poses = 3;
     s.ref_scan_views = 60;
-    s.ref_plane_views = 24;
     s.ref_scan_size = 32;
     s.ref_refine_starts = 2;
     s.ref_refine_evals = 10;
@@ -322,8 +321,7 @@ int main(int argc, char** argv) {
     std::vector<double> ref_map_mi;
     for (const auto& r : ref_map) ref_map_mi.push_back(r.mi.mi_bits);
     const auto ref_err = ev.Eval(ref, err_poses, nullptr);
-    std::vector<Pose> scan_poses = FibonacciViews(s.ref_scan_views);
-    for (const Pose& p : PlaneViews(s.ref_plane_views)) scan_poses.push_back(p);
+    const auto scan_poses = FibonacciViews(s.ref_scan_views);
     const auto scanned = ev.Eval(scan, scan_poses, nullptr);
     std::vector<size_t> order(scanned.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;

@@ -127,8 +127,7 @@ void WriteKnobReport(const KnobResults& k) {
      << "- Map rank correlation: Spearman ρ of the G(" << s.map_nt << "," << s.map_np << ") map at the setting against the same map under R "
      << "(scaled down from 36×18 to fit the machine: 2 shared cores, ~25 minutes for the whole study).\n"
      << "- Best-view regret: the reference best minus MI(R) at the returned pose, as a fraction of the reference range. "
-     << "Reference best: F(" << s.ref_scan_views << ") and " << s.ref_plane_views
-     << " views on each coordinate circle scanned at " << s.ref_scan_size << "^2, its best " << s.ref_refine_starts
+     << "Reference best: F(" << s.ref_scan_views << ") scanned at " << s.ref_scan_size << "^2, its best " << s.ref_refine_starts
      << " distinct views and the reference map's best refined by Nelder–Mead under R (tol 0.2°, " << s.ref_refine_evals
      << " evaluations each); the best of every R evaluation made (including the returned poses). Range: max − min over every R evaluation.\n"
      << "- Time: sum of the engine's per-view times over the views one best-view query evaluates (mean over volumes); "

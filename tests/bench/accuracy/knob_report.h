@@ -22,9 +22,6 @@ struct Scale {
   int map_nt = 10, map_np = 5;
   int error_poses = 4;
   int ref_scan_views = 400;
-  // Plus PlaneViews(ref_plane_views) in the scan (the dense reference's
-  // coordinate-circle views: the voxel-plane ridges lie there).
-  int ref_plane_views = 360;
   int ref_scan_size = 128;
   int ref_refine_starts = 3;
   int ref_refine_evals = 25;
