@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "bench_volumes.h"
+#include "sample_stats.h"
 #include "test_util.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"
@@ -33,7 +34,6 @@
 #include "vopt/engine/view_sets.h"
 #ifdef VOPT_GPU_BENCH_CUDA
 #include "cuda/cuda_variants.h"  // the engine's variants build
-#include "sample_stats.h"
 #endif
 
 namespace {
