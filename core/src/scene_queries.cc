@@ -22,10 +22,7 @@ engine::BatchEvaluator SceneCore::Impl::ScanEvaluator(Scene& s, const Snap& snap
                                                       const engine::EvalControl& control, double* engine_ms,
                                                       int* cached) {
   if (opt.scan_width <= 0 || opt.scan_height <= 0) return nullptr;
-  engine::ViewConfig view = snap.settings.view;
-  view.camera.width = opt.scan_width;
-  view.camera.height = opt.scan_height;
-  return Evaluator(s, snap, view, control, CoreOptions::kBestView, engine_ms, cached);
+  return Evaluator(s, snap, engine::ScanConfig(snap.settings.view, opt), control, CoreOptions::kBestView, engine_ms, cached);
 }
 
 engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, const engine::ViewConfig& view,

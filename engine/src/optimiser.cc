@@ -59,6 +59,15 @@ OptimiserOverrides OverridesOf(const OptimiserOptions& o) {
   return all;
 }
 
+ViewConfig ScanConfig(const ViewConfig& query, const OptimiserOptions& o) {
+  ViewConfig scan = query;
+  if (o.scan_width > 0 && o.scan_height > 0) {
+    scan.camera.width = o.scan_width;
+    scan.camera.height = o.scan_height;
+  }
+  return scan;
+}
+
 Status ValidateOptimiserOptions(const OptimiserOptions& o) {
   if (o.max_evals < 1) {
     return InvalidArgument("max_evals " + std::to_string(o.max_evals) +

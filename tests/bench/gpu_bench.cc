@@ -136,11 +136,6 @@ SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
   double round_kernel_ms = 0.0;
   OptimiserOptions o = DefaultSearch(e.kind());
   o.speculate = o.speculate || speculate;
-  ViewConfig scan_c = c;
-  if (o.scan_width > 0) {
-    scan_c.camera.width = o.scan_width;
-    scan_c.camera.height = o.scan_height;
-  }
   auto counted = [&](const ViewConfig& config) -> BatchEvaluator {
     return [&, config](std::span<const Pose> ps) {
       auto r = e.EvaluateViews(v, config, ps);
@@ -149,7 +144,7 @@ SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
       return r;
     };
   };
-  BatchEvaluator eval = counted(c), scan_eval = counted(scan_c);
+  BatchEvaluator eval = counted(c), scan_eval = counted(ScanConfig(c, o));
   SearchTiming t;
   std::vector<double> wall, kernel;
   for (int rep = 0; rep < reps + 1; ++rep) {

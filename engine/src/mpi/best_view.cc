@@ -14,9 +14,7 @@ StatusOr<BestViewResult> BestView(MPI_Comm comm, const Brick& brick, const ViewC
   VOPT_ASSIGN_OR_RETURN(std::shared_ptr<const ResidentVolume> volume, engine->UploadBrick(brick, nan_policy));
   VOPT_RETURN_IF_ERROR(ValidateOptimiserOptions(options));
   auto evaluate = [&](std::span<const Pose> poses) { return engine->EvaluateViews(*volume, config, poses); };
-  ViewConfig scan_config = config;
-  scan_config.camera.width = options.scan_width;
-  scan_config.camera.height = options.scan_height;
+  const ViewConfig scan_config = ScanConfig(config, options);
   BatchEvaluator scan_evaluate = nullptr;
   if (options.scan_width > 0) {
     scan_evaluate = [&](std::span<const Pose> poses) { return engine->EvaluateViews(*volume, scan_config, poses); };

@@ -193,16 +193,12 @@ std::vector<StrategyRow> RunStrategies(Evaluator& ev, const ViewConfig& query, c
   std::vector<StrategyRow> rows;
   for (const Strategy& s : strategies) {
     OptimiserOptions o = s.options;
-    ViewConfig scan = query;
     if (s.scan_scale != 0) {
       const int side = s.scan_scale < 0 ? static_cast<int>(-s.scan_scale)
                                         : std::max(8, static_cast<int>(std::lround(size * s.scan_scale)));
       o.scan_width = o.scan_height = side;
     }
-    if (o.scan_width > 0) {
-      scan.camera.width = o.scan_width;
-      scan.camera.height = o.scan_height;
-    }
+    const ViewConfig scan = ScanConfig(query, o);
     double ms = 0, wall_ms = -1;
     BestViewResult r;
     if (timing) {

@@ -327,11 +327,7 @@ void RunInProcess(const RemoteArgs& a, std::vector<float> field) {
   // The engine's default search, as the server's BestView runs it (its scan
   // at the scan's resolution where the default sets one).
   const OptimiserOptions search = DefaultSearch(e.kind());
-  ViewConfig scan_c = c;
-  if (search.scan_width > 0) {
-    scan_c.camera.width = search.scan_width;
-    scan_c.camera.height = search.scan_height;
-  }
+  const ViewConfig scan_c = ScanConfig(c, search);
   BatchEvaluator scan_eval = [&](std::span<const Pose> ps) { return e.EvaluateViews(*res, scan_c, ps); };
   std::vector<double> bv, one;
   int evals = 0;

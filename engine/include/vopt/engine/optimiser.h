@@ -120,7 +120,13 @@ Status ValidateOptimiserOptions(const OptimiserOptions& options);
 
 // scan_evaluate evaluates the scan at scan_width x scan_height; required
 // when those are set (a scan at the query's resolution uses `evaluate`).
+// ScanConfig gives the configuration it evaluates under.
 StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const OptimiserOptions& options,
                                       const BatchEvaluator& scan_evaluate = nullptr);
+
+// The configuration of FindBestView's scan: `query` at options.scan_width x
+// scan_height, or `query` itself when those are 0 (the scan then runs
+// through `evaluate`).
+ViewConfig ScanConfig(const ViewConfig& query, const OptimiserOptions& options);
 
 }  // namespace vopt::engine
