@@ -430,18 +430,11 @@ TEST(ServiceTest, ChecksumMismatchIsDataLoss) {
   const Volume a = TestVolume(16);
   Push(*c, "crc", 1, a);
   RawStub raw(server->address());
-  grpc::ClientContext ctx;
-  pb::PushTimestepResponse resp;
-  auto w = raw.stub->PushTimestep(&ctx, &resp);
-  pb::PushTimestepRequest m;
-  *m.mutable_header() = HeaderFor("crc", 2, a);
-  m.mutable_header()->set_crc32c(m.header().crc32c() ^ 1u);
-  ASSERT_TRUE(w->Write(m));
-  m.Clear();
-  m.set_chunk(a.data.data(), a.data.size() * 4);
-  ASSERT_TRUE(w->Write(m));
-  w->WritesDone();
-  grpc::Status st = w->Finish();
+  pb::TimestepHeader h = HeaderFor("crc", 2, a);
+  h.set_crc32c(h.crc32c() ^ 1u);
+  bool written = false;
+  const grpc::Status st = RawPush(raw, h, a, &written);
+  ASSERT_TRUE(written);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::DATA_LOSS);
   EXPECT_NE(st.error_message().find("checksum mismatch"), std::string::npos) << st.error_message();
   EXPECT_EQ(c->GetScene("crc")->current.step, 1);
@@ -469,18 +462,9 @@ TEST(ServiceTest, ServerRefusesBadGeometryFromARawClient) {
       {[](pb::TimestepHeader* h) { h->mutable_origin()->set_z(-INFINITY); }, "header.origin.z -inf invalid: must be finite"},
   };
   for (const auto& k : cases) {
-    grpc::ClientContext ctx;
-    pb::PushTimestepResponse resp;
-    auto w = raw.stub->PushTimestep(&ctx, &resp);
-    pb::PushTimestepRequest m;
-    *m.mutable_header() = HeaderFor("geo", 2, a);
-    k.spoil(m.mutable_header());
-    w->Write(m);  // the server may answer before the data
-    m.Clear();
-    m.set_chunk(a.data.data(), a.data.size() * 4);
-    w->Write(m);
-    w->WritesDone();
-    const grpc::Status st = w->Finish();
+    pb::TimestepHeader h = HeaderFor("geo", 2, a);
+    k.spoil(&h);
+    const grpc::Status st = RawPush(raw, h, a);  // the server may answer before the data
     EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
     EXPECT_NE(st.error_message().find(k.message), std::string::npos) << st.error_message();
   }

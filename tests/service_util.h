@@ -40,6 +40,26 @@ inline pb::TimestepHeader HeaderFor(const std::string& scene, int64_t step, cons
   return h;
 }
 
+// A push over `raw` that bypasses the client library: header h, then v's
+// values in one chunk, then the end of the stream; the server's status.
+// *written (when given): whether both messages were written (the server may
+// end the call after the header).
+inline grpc::Status RawPush(RawStub& raw, const pb::TimestepHeader& h, const vopt::engine::Volume& v,
+                            bool* written = nullptr) {
+  grpc::ClientContext ctx;
+  pb::PushTimestepResponse resp;
+  auto w = raw.stub->PushTimestep(&ctx, &resp);
+  pb::PushTimestepRequest m;
+  *m.mutable_header() = h;
+  bool ok = w->Write(m);
+  m.Clear();
+  m.set_chunk(v.data.data(), v.data.size() * 4);
+  ok = w->Write(m) && ok;
+  if (written) *written = ok;
+  w->WritesDone();
+  return w->Finish();
+}
+
 inline vopt::client::ServerStats WaitForNoStaging(vopt::client::Client& c) {
   vopt::client::ServerStats st;
   for (int i = 0; i < 200; ++i) {
