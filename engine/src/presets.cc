@@ -87,13 +87,12 @@ std::array<Search, 3> CpuSearches() {
 }
 
 // The CUDA engine's searches: issue 12's study on the GPU (accuracy_study
-// --cases issue12 --engine cuda, an H100, docs/accuracy/gpu.md; against the
-// dense reference before it took the plane views). At 512^2
-// the CPU's default search (a scan at the query's image) met the accurate
-// target (search regret p95 <= 0.5 %) in 45 ms; the same search with its
-// scan at 128^2 met the default's (p95 <= 1 %, worst <= 3 %, <= 30 ms) in
-// 27 ms; four basins of 15 with a polish of 10, speculative, is the fast one
-// (18 ms, worst 2.5 %).
+// --cases issue12 --engine cuda, an H100, docs/accuracy/gpu.md). At 512^2
+// the CPU's default search (a scan at the query's image) meets the accurate
+// target (search regret p95 <= 0.5 %) in 42 ms; the same search with its
+// scan at 128^2 meets the default's (p95 <= 1 %, worst <= 3 %, <= 30 ms) in
+// 22 ms; four basins of 15 with a polish of 10, speculative, is the fast one
+// (13 ms, worst 2.5 %).
 std::array<Search, 3> CudaSearches() {
   const Search cpu_default = DefaultsSearch();
   Search balanced = cpu_default;
