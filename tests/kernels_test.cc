@@ -320,7 +320,9 @@ TEST(CanonicalPose, FoldsAndWraps) {
 // slab, checked sample by sample against docs/spec.md §3's compositing.
 struct RecordingSink {
   std::vector<std::pair<int, int>> cells;
+  std::vector<kernels::LinearBins> linear;
   void Count(int x, int y) { cells.emplace_back(x, y); }
+  void CountLinear(const kernels::LinearBins& l) { linear.push_back(l); }
 };
 
 // March parameters over an nx x ny x nz box of unit spacing: value range

@@ -21,7 +21,8 @@ struct CameraFrame {
 
 struct Ray {
   Vec3 origin;
-  Vec3 dir;  // unit length
+  Vec3 dir;             // unit length
+  float offset = 0.5f;  // u of docs/spec.md §3: samples at t0 + (k + u) Delta
 };
 
 // Pixel (i, j): column i from the left, row j from the top.

@@ -31,6 +31,8 @@ struct MarchParams {
   int colour_levels;
   bool count_all;      // count = ALL
   bool colour_sample;  // colour = SAMPLE
+  bool linear_bins;    // binning = LINEAR (sinks' CountLinear), else Count
+  bool r2_offset;      // sample_offset = R2 (SampleOffset), else u = 0.5
   float ert;           // early termination threshold; > 1 when off
 
   // Empty-space skipping, one byte per brick of 2^brick_shift cells a side: 0 when a
@@ -52,9 +54,68 @@ struct RayOutcome {
   uint32_t skipped;    // samples jumped over (empty space or termination)
 };
 
-// Sinks receive every counted sample.
+// docs/spec.md §4's LINEAR binning of one counted sample: the lower bin of
+// each axis (value, r, g, b) and the integer weight a (0..64) of the upper
+// bin; the lower bin gets 64 - a.
+struct LinearBins {
+  int x0, r0, g0, b0;
+  uint32_t ax, ar, ag, ab;
+  int levels;  // L
+};
+
+// Lower bin and upper weight of c in [0, 1] over n bins: f = c n - 0.5
+// clamped to [0, n - 1], x0 = min(floor(f), n - 2), a = floor(64 (f - x0) + 0.5).
+VOPT_HD void LinearBin(float c, int n, int* lower, uint32_t* upper) {
+  const float f = ClampF(c * static_cast<float>(n) - 0.5f, 0.0f, static_cast<float>(n - 1));
+  const int x0 = MinI(FloorNonNegative(f), n - 2);
+  *lower = x0;
+  *upper = static_cast<uint32_t>(FloorNonNegative(64.0f * (f - static_cast<float>(x0)) + 0.5f));
+}
+
+VOPT_HD LinearBins MakeLinearBins(float v, float r, float g, float b, int value_bins, int levels) {
+  LinearBins l;
+  l.levels = levels;
+  LinearBin(v, value_bins, &l.x0, &l.ax);
+  LinearBin(ClampF(r, 0.0f, 1.0f), levels, &l.r0, &l.ar);
+  LinearBin(ClampF(g, 0.0f, 1.0f), levels, &l.g0, &l.ag);
+  LinearBin(ClampF(b, 0.0f, 1.0f), levels, &l.b0, &l.ab);
+  return l;
+}
+
+// Calls f(corner, weight) for the 2 x 8 cells of a LINEAR sample with a
+// non-zero weight, corner = dx * 8 + dr * 4 + dg * 2 + db (the cell is
+// CornerCell(l, corner, ...)). The weights of one sample add up to 2^24.
+template <class F>
+VOPT_HD void ForEachCorner(const LinearBins& l, F&& f) {
+  const uint32_t wx[2] = {64u - l.ax, l.ax}, wr[2] = {64u - l.ar, l.ar};
+  const uint32_t wg[2] = {64u - l.ag, l.ag}, wb[2] = {64u - l.ab, l.ab};
+  for (int dx = 0; dx < 2; ++dx) {
+    for (int dr = 0; dr < 2; ++dr) {
+      const uint32_t xr = wx[dx] * wr[dr];
+      if (xr == 0u) continue;
+      for (int dg = 0; dg < 2; ++dg) {
+        for (int db = 0; db < 2; ++db) {
+          const uint32_t w = xr * wg[dg] * wb[db];
+          if (w != 0u) f(dx * 8 + dr * 4 + dg * 2 + db, w);
+        }
+      }
+    }
+  }
+}
+
+// The histogram cell of corner c of a LINEAR sample whose lower corner is
+// cell (x0, (r0 L + g0) L + b0).
+VOPT_HD uint32_t CornerCell(const LinearBins& l, int c, int colour_bins) {
+  const int x = l.x0 + (c >> 3), r = l.r0 + ((c >> 2) & 1), g = l.g0 + ((c >> 1) & 1),
+            b = l.b0 + (c & 1);
+  return static_cast<uint32_t>(x * colour_bins + (r * l.levels + g) * l.levels + b);
+}
+
+// Sinks receive every counted sample: Count(x, y) under NEAREST binning,
+// CountLinear under LINEAR.
 struct NullSink {
   VOPT_HD void Count(int /*x*/, int /*y*/) {}
+  VOPT_HD void CountLinear(const LinearBins& /*l*/) {}
 };
 
 // Merges consecutive counted samples of one cell into runs handed to
@@ -76,6 +137,14 @@ struct RunLengthSink {
     last = cell;
     run = 1;
   }
+  // LINEAR samples go straight to the target, one Add per weighted cell
+  // (correct; the engines use LinearRunSink for them, which merges runs).
+  VOPT_HD void CountLinear(const LinearBins& l) {
+    Flush();
+    ForEachCorner(l, [&](int c, uint32_t w) {
+      target.Add(CornerCell(l, c, colour_bins), static_cast<Run>(w));
+    });
+  }
   VOPT_HD void Flush() {
     if (run != 0) target.Add(static_cast<uint32_t>(last), run);
     run = 0;
@@ -83,13 +152,65 @@ struct RunLengthSink {
   }
 };
 
-// Number of k >= 0 with t0 + (k + 0.5) * step < t1, evaluated in the same
+// LINEAR binning's sink: consecutive counted samples with the same lower
+// corner (a run along the ray) add their 16 corner weights up in registers;
+// Flush hands target.Add each non-zero sum. Acc holds at most
+// kMaxRun * 2^24 (uint32_t: 255 samples a run; uint64_t: no practical limit).
+template <class Target, class Acc>
+struct LinearRunSink {
+  static constexpr uint32_t kMaxRun = sizeof(Acc) >= 8 ? 0xffffffffu : 255u;
+  Target target;
+  int colour_bins;
+  LinearBins corner{-1, 0, 0, 0, 0u, 0u, 0u, 0u, 0};
+  uint32_t samples = 0;
+  Acc sum[16] = {};
+  VOPT_HD void Count(int x, int y) {  // NEAREST: one cell, weight 1
+    Flush();
+    target.Add(static_cast<uint32_t>(x * colour_bins + y), static_cast<Acc>(1));
+  }
+  VOPT_HD void CountLinear(const LinearBins& l) {
+    if (l.x0 != corner.x0 || l.r0 != corner.r0 || l.g0 != corner.g0 || l.b0 != corner.b0 ||
+        samples == kMaxRun) {
+      Flush();
+      corner = l;
+    }
+    ++samples;
+    ForEachCorner(l, [&](int c, uint32_t w) { sum[c] += static_cast<Acc>(w); });
+  }
+  VOPT_HD void Flush() {
+    if (samples == 0) return;
+    for (int c = 0; c < 16; ++c) {
+      if (sum[c] != 0) target.Add(CornerCell(corner, c, colour_bins), sum[c]);
+      sum[c] = 0;
+    }
+    samples = 0;
+    corner.x0 = -1;
+  }
+};
+
+// docs/spec.md §3's sample offset u of pixel (i, j): 0.5, or under R2
+// h = 2^31 + i 3242174889 + j 2447445414 (mod 2^32) and u = h 2^-32 in float.
+VOPT_HD float SampleOffset(bool r2, int i, int j) {
+  if (!r2) return 0.5f;
+  const uint32_t h = 2147483648u + static_cast<uint32_t>(i) * 3242174889u +
+                     static_cast<uint32_t>(j) * 2447445414u;
+  return static_cast<float>(h) * 2.3283064365386963e-10f;  // 2^-32, exact
+}
+
+// The ray of pixel (i, j) with its sample offset.
+VOPT_HD Ray PixelSampleRay(const CameraFrame& f, const MarchParams& p, int i, int j) {
+  Ray r = PixelRay(f, i, j);
+  r.offset = SampleOffset(p.r2_offset, i, j);
+  return r;
+}
+
+// Number of k >= 0 with t0 + (k + u) * step < t1, evaluated in the same
 // float arithmetic as the sample positions.
-VOPT_HD int SampleCount(float t0, float t1, float step) {
-  int n = static_cast<int>(ceilf((t1 - t0) / step - 0.5f));
+VOPT_HD int SampleCount(float t0, float t1, float step, float u = 0.5f) {
+  int n = static_cast<int>(ceilf((t1 - t0) / step - u));
   if (n < 0) n = 0;
-  while (n > 0 && !(t0 + (static_cast<float>(n - 1) + 0.5f) * step < t1)) --n;
-  while (t0 + (static_cast<float>(n) + 0.5f) * step < t1) ++n;
+  while (n > 0 && !(t0 + (static_cast<float>(n - 1) + u) * step < t1)) --n;
+  while (t0 + (static_cast<float>(n) + u) * step < t1) ++n;
   return n;
 }
 
@@ -136,7 +257,7 @@ VOPT_HD int CeilToInt(float x) {
 // at t0: the one expression both the march and an MPI rank's ownership test
 // (engine/src/mpi) evaluate, so both see the same cell.
 VOPT_HD Vec3 SampleIndex(const MarchParams& p, const Ray& ray, float t0, int k) {
-  const float t = t0 + (static_cast<float>(k) + 0.5f) * p.step;
+  const float t = t0 + (static_cast<float>(k) + ray.offset) * p.step;
   const Vec3 pos = ray.origin + t * ray.dir;
   return {pos.x * p.inv_spacing.x, pos.y * p.inv_spacing.y, pos.z * p.inv_spacing.z};
 }
@@ -162,7 +283,7 @@ VOPT_HD RayOutcome MarchSegment(const MarchParams& p, const Sampler& sample, con
   float visible_until = -1.0f;
   int k = k_begin;
   while (k < k_end) {
-    const float t = t0 + (static_cast<float>(k) + 0.5f) * p.step;
+    const float t = t0 + (static_cast<float>(k) + ray.offset) * p.step;
     const Vec3 g = SampleIndex(p, ray, t0, k);
     const float gx = g.x, gy = g.y, gz = g.z;
     if (p.brick_skip != nullptr && !(t < visible_until)) {
@@ -176,7 +297,7 @@ VOPT_HD RayOutcome MarchSegment(const MarchParams& p, const Sampler& sample, con
         // margin for rounding) has its cell in that cube, so it is invisible
         // or empty and would neither composite nor count.
         const float exit = BrickExit(p, ray, inv_dir, bx, by, bz, skip - 1) - p.skip_margin;
-        int next = CeilToInt((exit - t0) / p.step - 0.5f);
+        int next = CeilToInt((exit - t0) / p.step - ray.offset);
         next = MaxI(next, k + 1);
         next = MinI(next, k_end);
         out.skipped += static_cast<uint32_t>(next - k);
@@ -203,11 +324,14 @@ VOPT_HD RayOutcome MarchSegment(const MarchParams& p, const Sampler& sample, con
       cb += weight * c.b;
       ca += weight;
     }
-    const int x = ValueBin(v, p.value_bins);
-    const int y = p.colour_sample
-                      ? ColourBin(alpha * c.r, alpha * c.g, alpha * c.b, p.colour_levels)
-                      : ColourBin(cr, cg, cb, p.colour_levels);
-    sink.Count(x, y);
+    const float br = p.colour_sample ? alpha * c.r : cr;
+    const float bg = p.colour_sample ? alpha * c.g : cg;
+    const float bb = p.colour_sample ? alpha * c.b : cb;
+    if (p.linear_bins) {
+      sink.CountLinear(MakeLinearBins(v, br, bg, bb, p.value_bins, p.colour_levels));
+    } else {
+      sink.Count(ValueBin(v, p.value_bins), ColourBin(br, bg, bb, p.colour_levels));
+    }
     if (ca >= p.ert) {
       // The rest of the ray is skipped: this segment's here, the segments
       // behind it see a >= ert and skip theirs.
@@ -229,7 +353,7 @@ VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const R
   float t0, t1;
   const Vec3 zero{0.0f, 0.0f, 0.0f};
   if (!IntersectBox(ray, zero, p.box_hi, &t0, &t1)) return zero_state;
-  const int n = SampleCount(t0, t1, p.step);
+  const int n = SampleCount(t0, t1, p.step, ray.offset);
   return MarchSegment(p, sample, ray, t0, 0, n, zero_state, sink);
 }
 

@@ -54,6 +54,26 @@ Status OutOfRange(const std::string& name, double value, const std::string& rule
   return InvalidArgument(name + " " + NumberText(value) + " invalid: " + rule);  // "bins 1", not "1.000000"
 }
 
+// The enum options (each a choice the wire, the CLI and the state codec
+// range-check too) and docs/spec.md §5's rule for LINEAR binning.
+Status ValidateEstimator(const MetricOptions& m) {
+  if (m.binning != Binning::kNearest && m.binning != Binning::kLinear) {
+    return InvalidArgument("binning " + std::to_string(static_cast<int>(m.binning)) +
+                           " invalid: must be nearest or linear");
+  }
+  if (m.sample_offset != SampleOffset::kCentre && m.sample_offset != SampleOffset::kR2) {
+    return InvalidArgument("sample_offset " + std::to_string(static_cast<int>(m.sample_offset)) +
+                           " invalid: must be centre or r2");
+  }
+  if (m.binning == Binning::kLinear && m.estimator == Estimator::kMillerMadow) {
+    return InvalidArgument(
+        "estimator miller-madow invalid with binning linear: linear binning spreads each sample "
+        "over up to 16 cells, so the Miller-Madow correction (occupied cells / 2N ln 2) removes "
+        "most of the MI; use estimator plugin or auto (docs/spec.md section 5)");
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status ValidateViewConfig(const ViewConfig& c) {
@@ -85,6 +105,7 @@ Status ValidateViewConfig(const ViewConfig& c) {
   if (!(m.ert == 0.0 || (m.ert > 0.0 && m.ert <= 1.0))) {
     return OutOfRange("ert", m.ert, "must be 0 (off) or in (0, 1]");
   }
+  VOPT_RETURN_IF_ERROR(ValidateEstimator(m));
   if (m.fixed_range) {
     if (!(std::isfinite(m.range_lo) && std::isfinite(m.range_hi) && m.range_lo <= m.range_hi)) {
       return InvalidArgument("range " + std::to_string(m.range_lo) + ":" +
@@ -251,6 +272,8 @@ kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& 
   p.colour_levels = c.metric.colour_levels;
   p.count_all = c.metric.count == CountMode::kAll;
   p.colour_sample = c.metric.colour == ColourMode::kSample;
+  p.linear_bins = c.metric.binning == Binning::kLinear;
+  p.r2_offset = c.metric.sample_offset == SampleOffset::kR2;
   p.ert = c.metric.ert > 0.0 ? static_cast<float>(c.metric.ert) : 2.0f;
   p.brick_skip = nullptr;
   p.brick_shift = 0;

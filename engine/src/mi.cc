@@ -56,9 +56,12 @@ MiSums SumsFromCells(ForEachCell&& for_each_cell, int value_bins, int colour_bin
 
 }  // namespace
 
-MiResult FinishMi(const kernels::MiSums& s, Estimator estimator) {
+namespace {
+
+// `weight`: what one counted sample adds to N (1, or 2^24 under LINEAR).
+MiResult Finish(const kernels::MiSums& s, Estimator estimator, uint64_t weight) {
   MiResult r;
-  r.samples = s.samples;
+  r.samples = s.samples / weight;
   r.occupied_cells = s.occupied_cells;
   if (s.samples == 0) {
     r.empty = true;
@@ -70,7 +73,7 @@ MiResult FinishMi(const kernels::MiSums& s, Estimator estimator) {
   r.h_x_bits = s.h_x;
   r.h_y_bits = s.h_y;
   r.h_xy_bits = s.h_xy;
-  const double nd = static_cast<double>(s.samples);
+  const double nd = static_cast<double>(r.samples);
   r.mi_plugin_bits = std::max(0.0, s.mi);
   const double bias = (static_cast<double>(s.occupied_cells) - static_cast<double>(s.occupied_x) -
                        static_cast<double>(s.occupied_y) + 1.0) /
@@ -80,8 +83,22 @@ MiResult FinishMi(const kernels::MiSums& s, Estimator estimator) {
   return r;
 }
 
-MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
-                   const std::vector<uint32_t>* cells) {
+uint64_t SampleWeight(const MetricOptions& m) {
+  return m.binning == Binning::kLinear ? kLinearSampleWeight : 1;
+}
+
+}  // namespace
+
+MiResult FinishMi(const kernels::MiSums& s, Estimator estimator) { return Finish(s, estimator, 1); }
+
+MiResult FinishMi(const kernels::MiSums& s, const MetricOptions& m) {
+  return Finish(s, EffectiveEstimator(m), SampleWeight(m));
+}
+
+namespace {
+
+kernels::MiSums SumsOf(const uint64_t* counts, int value_bins, int colour_bins,
+                       const std::vector<uint32_t>* cells) {
   auto for_each_cell = [&](auto&& f) {
     if (cells != nullptr) {
       for (uint32_t cell : *cells) f(cell / colour_bins, cell % colour_bins, counts[cell]);
@@ -94,7 +111,19 @@ MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Esti
       }
     }
   };
-  return FinishMi(SumsFromCells(for_each_cell, value_bins, colour_bins), estimator);
+  return SumsFromCells(for_each_cell, value_bins, colour_bins);
+}
+
+}  // namespace
+
+MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
+                   const std::vector<uint32_t>* cells) {
+  return FinishMi(SumsOf(counts, value_bins, colour_bins, cells), estimator);
+}
+
+MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, const MetricOptions& metric,
+                   const std::vector<uint32_t>* cells) {
+  return FinishMi(SumsOf(counts, value_bins, colour_bins, cells), metric);
 }
 
 MiResult ComputeMi(const JointHistogram& h, Estimator estimator) {

@@ -7,10 +7,19 @@ namespace vopt::engine {
 
 const char* ToString(CountMode m) { return m == CountMode::kAll ? "all" : "visible"; }
 const char* ToString(ColourMode m) { return m == ColourMode::kSample ? "sample" : "composite"; }
-const char* ToString(Estimator m) { return m == Estimator::kPlugin ? "plugin" : "miller-madow"; }
+const char* ToString(Estimator m) {
+  return m == Estimator::kPlugin ? "plugin" : m == Estimator::kAuto ? "auto" : "miller-madow";
+}
 const char* ToString(NanPolicy m) { return m == NanPolicy::kEmpty ? "empty" : "reject"; }
 const char* ToString(Sampling m) { return m == Sampling::kFast ? "fast" : "exact"; }
 const char* ToString(Objective m) { return m == Objective::kMinimize ? "minimize" : "maximize"; }
+const char* ToString(Binning m) { return m == Binning::kLinear ? "linear" : "nearest"; }
+const char* ToString(SampleOffset m) { return m == SampleOffset::kR2 ? "r2" : "centre"; }
+
+Estimator EffectiveEstimator(const MetricOptions& m) {
+  if (m.estimator != Estimator::kAuto) return m.estimator;
+  return m.binning == Binning::kLinear ? Estimator::kPlugin : Estimator::kMillerMadow;
+}
 
 TransferFunctionSpec DefaultTransferFunctionSpec() {
   TransferFunctionSpec s;

@@ -55,6 +55,7 @@ struct CountsTarget {
   void Add(uint32_t cell, uint64_t n) { counts->Add(cell, n); }
 };
 using RunLengthSink = kernels::RunLengthSink<CountsTarget, uint64_t>;
+using LinearRunSink = kernels::LinearRunSink<CountsTarget, uint64_t>;
 
 // Per-view constants: the march parameters with host pointers set.
 struct Prepared {
@@ -97,18 +98,19 @@ int TileCount(const kernels::CameraFrame& f) {
   return ((f.width + kTile - 1) / kTile) * ((f.height + kTile - 1) / kTile);
 }
 
-// Marches tiles [tile0, tile1) of one view (row-major over the image) into counts.
-RowStats MarchTiles(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
-                    SparseCounts* counts) {
+// Marches tiles [tile0, tile1) of one view (row-major over the image) into
+// counts, with the binning's sink.
+template <class Sink>
+RowStats MarchTilesInto(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
+                        Sink& sink) {
   RowStats s;
-  RunLengthSink sink{{counts}, p.colour_bins};
   const int tiles_x = (f.width + kTile - 1) / kTile;
   for (int tile = tile0; tile < tile1; ++tile) {
     const int x0 = (tile % tiles_x) * kTile, y0 = (tile / tiles_x) * kTile;
     const int x1 = std::min(x0 + kTile, f.width), y1 = std::min(y0 + kTile, f.height);
     for (int j = y0; j < y1; ++j) {
       for (int i = x0; i < x1; ++i) {
-        const kernels::Ray ray = kernels::PixelRay(f, i, j);
+        const kernels::Ray ray = kernels::PixelSampleRay(f, p.params, i, j);
         const kernels::RayOutcome o = kernels::MarchRay(p.params, p.sampler, ray, sink);
         s.marched += o.marched;
         s.skipped += o.skipped;
@@ -117,6 +119,16 @@ RowStats MarchTiles(const Prepared& p, const kernels::CameraFrame& f, int tile0,
   }
   sink.Flush();
   return s;
+}
+
+RowStats MarchTiles(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
+                    SparseCounts* counts) {
+  if (p.params.linear_bins) {
+    LinearRunSink sink{{counts}, p.colour_bins};
+    return MarchTilesInto(p, f, tile0, tile1, sink);
+  }
+  RunLengthSink sink{{counts}, p.colour_bins};
+  return MarchTilesInto(p, f, tile0, tile1, sink);
 }
 
 class CpuEngine : public Engine {
@@ -283,7 +295,8 @@ class CpuEngine : public Engine {
             if (poll()) break;
           }
           for (int i = 0; i < frame.width; ++i) {
-            const auto o = kernels::MarchRay(p.params, p.sampler, kernels::PixelRay(frame, i, j), sink);
+            const auto o =
+                kernels::MarchRay(p.params, p.sampler, kernels::PixelSampleRay(frame, p.params, i, j), sink);
             uint8_t* px = &img.rgba[(static_cast<size_t>(j) * frame.width + i) * 4];
             const float c[3] = {o.r, o.g, o.b};
             for (int k = 0; k < 3; ++k) {
@@ -362,7 +375,7 @@ class CpuEngine : public Engine {
     ViewResult r;
     r.pose = pose;
     const int l = c.metric.colour_levels;
-    r.mi = ComputeMi(counts->counts.data(), c.metric.value_bins, l * l * l, c.metric.estimator,
+    r.mi = ComputeMi(counts->counts.data(), c.metric.value_bins, l * l * l, c.metric,
                      &counts->SortedCells());
     r.samples_marched = s.marched;
     r.samples_skipped = s.skipped;

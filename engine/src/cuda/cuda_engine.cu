@@ -217,7 +217,7 @@ class CudaEngine : public Engine {
     VOPT_CUDA(cudaStreamSynchronize(stream_));
     if (result != nullptr) {
       result->pose = canon;
-      result->mi = ComputeMi(h, config.metric.estimator);
+      result->mi = ComputeMi(h.counts.data(), h.value_bins, h.colour_bins, config.metric);
       result->samples_marched = stats[0];
       result->samples_skipped = stats[1];
       result->elapsed_ms = MsSince(t);
@@ -478,7 +478,7 @@ class CudaEngine : public Engine {
     }
     VOPT_CUDA(cudaStreamSynchronize(stream_));
     for (size_t k = 0; k < n; ++k) {
-      out[k].mi = FinishMi(sums_host_.ptr[k], c.metric.estimator);
+      out[k].mi = FinishMi(sums_host_.ptr[k], c.metric);
       out[k].samples_marched = stats_host_.ptr[2 * k];
       out[k].samples_skipped = stats_host_.ptr[2 * k + 1];
     }

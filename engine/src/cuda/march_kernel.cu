@@ -46,7 +46,9 @@ struct GlobalTarget {
   }
 };
 
-template <class Sampler, Hist kHist, int kThreads>
+// kLinear: binning = LINEAR (a.params.linear_bins), a separate instance so
+// the NEAREST kernel keeps its registers.
+template <class Sampler, Hist kHist, int kThreads, bool kLinear>
 __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
     MarchKernel(KernelArgs a, Sampler sampler) {
   static_assert(kHist != Hist::kShared || kThreads == kBlockThreads);
@@ -79,7 +81,7 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
   const int j = ty * Tile::h + (warp / kWarpsPerRow) * 4 + (lane >> 3);
   unsigned marched = 0, skipped = 0;
   if (i < f.width && j < f.height) {
-    const Ray ray = kernels::PixelRay(f, i, j);
+    const Ray ray = kernels::PixelSampleRay(f, a.params, i, j);
     RayOutcome o;
     if constexpr (kHist == Hist::kNone) {
       kernels::NullSink sink;
@@ -87,6 +89,10 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
     } else if constexpr (kHist == Hist::kGlobal) {
       GlobalSink sink{hist, a.colour_bins};
       o = kernels::MarchRay(a.params, sampler, ray, sink);
+    } else if constexpr (kHist == Hist::kRun && kLinear) {
+      kernels::LinearRunSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
+      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      sink.Flush();
     } else if constexpr (kHist == Hist::kRun) {
       kernels::RunLengthSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
       o = kernels::MarchRay(a.params, sampler, ray, sink);
@@ -120,18 +126,24 @@ template <class Sampler, int kThreads>
 Status LaunchShape(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s, cudaStream_t stream) {
   switch (h) {
     case Hist::kNone:
-      MarchKernel<Sampler, Hist::kNone, kThreads><<<grid, kThreads, 0, stream>>>(a, s);
+      MarchKernel<Sampler, Hist::kNone, kThreads, false><<<grid, kThreads, 0, stream>>>(a, s);
       break;
     case Hist::kRun:
-      MarchKernel<Sampler, Hist::kRun, kThreads><<<grid, kThreads, 0, stream>>>(a, s);
+      if (a.params.linear_bins) {
+        MarchKernel<Sampler, Hist::kRun, kThreads, true><<<grid, kThreads, 0, stream>>>(a, s);
+      } else {
+        MarchKernel<Sampler, Hist::kRun, kThreads, false><<<grid, kThreads, 0, stream>>>(a, s);
+      }
       break;
 #if VOPT_CUDA_VARIANTS
     case Hist::kGlobal:
-      MarchKernel<Sampler, Hist::kGlobal, kThreads><<<grid, kThreads, 0, stream>>>(a, s);
+      MarchKernel<Sampler, Hist::kGlobal, kThreads, false><<<grid, kThreads, 0, stream>>>(a, s);
       break;
     case Hist::kShared:
+      // The table's 32-bit counts would overflow with LINEAR's 2^24 a sample.
+      if (a.params.linear_bins) return Internal("the shared-table kernel counts NEAREST binning only");
       if constexpr (kThreads == kBlockThreads) {
-        MarchKernel<Sampler, Hist::kShared, kThreads><<<grid, kThreads, 0, stream>>>(a, s);
+        MarchKernel<Sampler, Hist::kShared, kThreads, false><<<grid, kThreads, 0, stream>>>(a, s);
       } else {
         return Internal("the shared-table kernel needs blocks of " + std::to_string(kBlockThreads) + " threads");
       }

@@ -53,6 +53,8 @@ uint64_t DigestOf(const ViewConfig& c, std::span<const Pose> poses) {
   d.Add(m.range_lo);
   d.Add(m.range_hi);
   d.Add(m.empty_space_skipping);
+  d.Add(static_cast<int>(m.binning));
+  d.Add(static_cast<int>(m.sample_offset));
   d.Add(c.tf.density);
   if (!c.tf.table.empty()) d.Add(c.tf.table.data(), c.tf.table.size() * sizeof(c.tf.table[0]));
   for (const Pose& p : poses) {
@@ -282,7 +284,7 @@ class MpiEngineImpl : public MpiEngine {
       for (size_t c = 0; c < hist[i].cells.size(); ++c) dense[hist[i].cells[c]] = hist[i].counts[c];
       ViewResult& r = results[i];
       r.pose = CanonicalPose(poses[i]);
-      r.mi = ComputeMi(dense.data(), config.metric.value_bins, colour_bins, config.metric.estimator,
+      r.mi = ComputeMi(dense.data(), config.metric.value_bins, colour_bins, config.metric,
                        &hist[i].cells);
       r.samples_marched = counters[2 * i];
       r.samples_skipped = counters[2 * i + 1];

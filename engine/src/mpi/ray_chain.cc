@@ -36,6 +36,23 @@ struct RecordTarget {
   void Add(uint32_t cell, uint64_t n) { records->push_back({cell, n}); }
 };
 
+// One segment's counted samples appended to `records` with the binning's sink.
+template <class Sampler>
+kernels::RayOutcome MarchInto(const kernels::MarchParams& p, const Sampler& sampler, const kernels::Ray& ray,
+                              const Segment& s, const kernels::RayOutcome& in, int colour_bins,
+                              std::vector<std::pair<uint32_t, uint64_t>>* records) {
+  if (p.linear_bins) {
+    kernels::LinearRunSink<RecordTarget, uint64_t> sink{{records}, colour_bins};
+    const kernels::RayOutcome o = kernels::MarchSegment(p, sampler, ray, s.t0, s.k_begin, s.k_end, in, sink);
+    sink.Flush();
+    return o;
+  }
+  kernels::RunLengthSink<RecordTarget, uint64_t> sink{{records}, colour_bins};
+  const kernels::RayOutcome o = kernels::MarchSegment(p, sampler, ray, s.t0, s.k_begin, s.k_end, in, sink);
+  sink.Flush();
+  return o;
+}
+
 // A view's runs summed per cell in a dense scratch of every cell (zero on
 // entry and on return), then listed in ascending cell order: linear in the
 // runs, sorting only the distinct cells.
@@ -81,10 +98,10 @@ void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::March
     const kernels::CameraFrame& f = frames[view];
     for (int j = 0; j < f.height; ++j) {
       for (int i = 0; i < f.width; ++i) {
-        const kernels::Ray ray = kernels::PixelRay(f, i, j);
+        const kernels::Ray ray = kernels::PixelSampleRay(f, p, i, j);
         float t0, t1;
         if (!kernels::IntersectBox(ray, zero, p.box_hi, &t0, &t1)) continue;
-        const int n = kernels::SampleCount(t0, t1, p.step);
+        const int n = kernels::SampleCount(t0, t1, p.step, ray.offset);
         int kb, ke;
         if (!FindSegment(p, ray, t0, n, v.cells, &kb, &ke)) continue;
         const uint32_t id = static_cast<uint32_t>(view * pixels + static_cast<size_t>(j) * f.width + i);
@@ -112,10 +129,8 @@ void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::March
     const size_t view = s.ray / pixels, pixel = s.ray % pixels;
     const kernels::CameraFrame& f = frames[view];
     const kernels::Ray ray =
-        kernels::PixelRay(f, static_cast<int>(pixel % f.width), static_cast<int>(pixel / f.width));
-    kernels::RunLengthSink<RecordTarget, uint64_t> sink{{&records[view]}, colour_bins};
-    const kernels::RayOutcome o = kernels::MarchSegment(p, sampler, ray, s.t0, s.k_begin, s.k_end, in, sink);
-    sink.Flush();
+        kernels::PixelSampleRay(f, p, static_cast<int>(pixel % f.width), static_cast<int>(pixel / f.width));
+    const kernels::RayOutcome o = MarchInto(p, sampler, ray, s, in, colour_bins, &records[view]);
     out->marched[view] += o.marched;
     out->skipped[view] += o.skipped;
     if (s.next >= 0) {

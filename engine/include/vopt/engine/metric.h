@@ -87,7 +87,17 @@ MiResult ComputeMi(const JointHistogram& hist, Estimator estimator);
 MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
                    const std::vector<uint32_t>* cells = nullptr);
 // The estimator's result from the sums of kernels/mi.h (how the CUDA engine,
-// which sums on the device, finishes the same computation).
+// which sums on the device, finishes the same computation). These two read
+// counts of NEAREST binning (kAuto is Miller-Madow there).
 MiResult FinishMi(const kernels::MiSums& sums, Estimator estimator);
+
+// What the engines call: the metric's estimator in effect and its binning
+// (LINEAR counts are 2^24 per sample; `samples` reports samples).
+MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, const MetricOptions& metric,
+                   const std::vector<uint32_t>* cells = nullptr);
+MiResult FinishMi(const kernels::MiSums& sums, const MetricOptions& metric);
+
+// Counts one LINEAR sample adds in all: 64^4 (docs/spec.md §4).
+inline constexpr uint64_t kLinearSampleWeight = uint64_t{1} << 24;
 
 }  // namespace vopt::engine

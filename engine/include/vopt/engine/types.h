@@ -14,12 +14,20 @@ namespace vopt::engine {
 
 enum class CountMode { kVisible, kAll };
 enum class ColourMode { kComposite, kSample };
-enum class Estimator { kMillerMadow, kPlugin };
+// kAuto (the default): kMillerMadow under Binning::kNearest, kPlugin under
+// kLinear (docs/spec.md §5); EffectiveEstimator resolves it.
+enum class Estimator { kMillerMadow, kPlugin, kAuto };
 enum class NanPolicy { kReject, kEmpty };
 // kExact: software trilinear, bit-equal between engines. kFast: the CUDA
 // engine's hardware-filtered texture (the CPU engine treats it as kExact).
 enum class Sampling { kExact, kFast };
 enum class Objective { kMaximize, kMinimize };
+// docs/spec.md §4: the histogram cell a counted sample goes to (kNearest:
+// one cell) or the 2 x 8 cells around it with integer weights (kLinear).
+enum class Binning { kNearest, kLinear };
+// docs/spec.md §3: where along the ray the samples sit, t_k = t0 + (k + u)
+// Delta: u = 0.5 (kCentre) or the pixel's R2 low-discrepancy offset (kR2).
+enum class SampleOffset { kCentre, kR2 };
 
 const char* ToString(CountMode m);
 const char* ToString(ColourMode m);
@@ -27,6 +35,8 @@ const char* ToString(Estimator m);
 const char* ToString(NanPolicy m);
 const char* ToString(Sampling m);
 const char* ToString(Objective m);
+const char* ToString(Binning m);
+const char* ToString(SampleOffset m);
 
 // One timestep on the host: nx*ny*nz floats, x fastest.
 struct Volume {
@@ -79,14 +89,19 @@ struct MetricOptions {
   double step_factor = 0.5;
   CountMode count = CountMode::kVisible;
   ColourMode colour = ColourMode::kComposite;
-  Estimator estimator = Estimator::kMillerMadow;
+  Estimator estimator = Estimator::kAuto;
   double ert = 0.0;        // early ray termination threshold; 0 = off
   bool fixed_range = false;
   double range_lo = 0.0, range_hi = 1.0;
   NanPolicy nan_policy = NanPolicy::kReject;
   bool empty_space_skipping = true;  // never changes a count
   Sampling sampling = Sampling::kExact;
+  Binning binning = Binning::kNearest;
+  SampleOffset sample_offset = SampleOffset::kCentre;
 };
+
+// The estimator in effect: kAuto resolved by the binning (never kAuto).
+Estimator EffectiveEstimator(const MetricOptions& m);
 
 // Everything an evaluation needs besides the volume and the pose.
 struct ViewConfig {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "cuda/detail/cuda_common.h"
+#include "kernels/march.h"
 
 namespace vopt::engine::cuda_detail {
 inline namespace VOPT_CUDA_BUILD {
@@ -18,6 +19,11 @@ struct GlobalSink {
   int colour_bins;
   __device__ void Count(int x, int y) {
     atomicAdd(counts + static_cast<size_t>(x) * colour_bins + y, 1ull);
+  }
+  __device__ void CountLinear(const kernels::LinearBins& l) {
+    kernels::ForEachCorner(l, [&](int c, uint32_t w) {
+      atomicAdd(counts + kernels::CornerCell(l, c, colour_bins), static_cast<unsigned long long>(w));
+    });
   }
 };
 

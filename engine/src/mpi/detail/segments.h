@@ -59,7 +59,7 @@ inline bool FindSegment(const kernels::MarchParams& p, const kernels::Ray& ray, 
                          static_cast<float>(cells.z1 + 1) * p.spacing.z};
   float ta, tb;
   if (!kernels::IntersectBox(ray, lo, hi, &ta, &tb)) return false;
-  const double first = std::floor((static_cast<double>(ta) - t0) / p.step - 0.5) - 1.0;
+  const double first = std::floor((static_cast<double>(ta) - t0) / p.step - ray.offset) - 1.0;
   const double last = std::ceil((static_cast<double>(tb) - t0) / p.step) + 1.0;
   int kb = static_cast<int>(std::clamp(first, 0.0, static_cast<double>(n)));
   int ke = static_cast<int>(std::clamp(last, 0.0, static_cast<double>(n)));
