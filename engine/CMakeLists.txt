@@ -12,6 +12,7 @@ add_library(vopt_engine
   src/view_sets.cc
   src/optimiser.cc
   src/search_strategy.cc
+  src/answer_confidence.cc
   src/reference.cc
   src/queries.cc
   src/presets.cc

@@ -196,7 +196,8 @@ TEST(Optimiser, SpeculationGivesTheSameSearchInFewerBatches) {
           EXPECT_EQ(plain.batches, plain_calls);
           EXPECT_EQ(spec.batches, spec_calls);
           // Every evaluated view is either used or counted as unused.
-          EXPECT_EQ(spec_views, spec.evaluations + spec.speculative_unused);
+          // The noise probes are one batch of their own after the search.
+          EXPECT_EQ(spec_views, spec.evaluations + spec.speculative_unused + spec.noise_evaluations);
           EXPECT_LE(spec.batches, plain.batches);
           ++cases;
           fewer += spec.batches < plain.batches;
@@ -252,7 +253,8 @@ TEST(Optimiser, DefaultSearchUnchangedByTheBudgetsNewMeaning) {
     const auto r = FindBestView(Ripples(&calls, &views), o).value();
     EXPECT_EQ(r.evaluations, c.evaluations);
     EXPECT_EQ(r.scan_evaluations, 32);
-    EXPECT_EQ(r.batches, c.batches);
+    EXPECT_EQ(r.batches, c.batches + 1);  // + the noise probes' batch after the search
+    EXPECT_EQ(r.noise_evaluations, 4);
     EXPECT_EQ(r.starts, c.starts_run);
     EXPECT_EQ(r.converged, c.converged);
     EXPECT_EQ(r.pose.theta, c.theta);
@@ -275,7 +277,7 @@ TEST(Optimiser, CoarseScanIsNeverCutByTheBudget) {
     EXPECT_EQ(r.scan_evaluations, 128);
     const int nm = r.evaluations - r.scan_evaluations;
     EXPECT_LE(nm, max_evals);
-    EXPECT_EQ(views, r.evaluations);
+    EXPECT_EQ(views, r.evaluations + r.noise_evaluations);
     int scan_tagged = 0;
     for (int s : r.start_of_view) scan_tagged += s == -1;
     EXPECT_EQ(scan_tagged, 128);

@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "answer_confidence.h"
 #include "nelder_mead.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/view_sets.h"
@@ -251,6 +252,7 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
       if (GreatCircleAngle(start_points[r].v.p, out.best.pose) < 1e-12) out.converged = runs[r].converged();
     }
   }
+  VOPT_RETURN_IF_ERROR(internal::MeasureConfidence(evaluate, o, &out));
   return out;
 }
 

@@ -101,6 +101,14 @@ struct BestViewResult {
   int pruned = 0;               // starts stopped because they could not beat the best
   int polish_evaluations = 0;   // the polish run's
   bool converged = false;       // the best view's run met tol
+  // How sure the answer is (docs/spec.md §6): the largest MI change under
+  // noise_evaluations moves of 0.1 degree (one batch after the search,
+  // counted in `batches` but not in `views` or `evaluations`, never the
+  // answer), and the answer's lead over the
+  // best view evaluated at least a basin separation away (unset: none was).
+  double noise_bits = 0.0;
+  int noise_evaluations = 0;
+  std::optional<double> margin_bits;
   std::vector<ViewResult> views;  // every evaluation, in order
   // Per view: -1 seed or scan at the query's resolution, -2 scan at
   // scan_width x scan_height (never the answer), else the run it belongs to
