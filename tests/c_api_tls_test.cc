@@ -1,6 +1,7 @@
 // TLS and mutual TLS through the C API (vopt_connect_tls), against an
 // in-process server with certificates made at run time by the openssl CLI
-// (tests/tls_certs.h, as ServiceTest.MutualTls).
+// (tests/tls_certs.h, as ServiceTest.MutualTls); and the scene options'
+// binning and sample offset, over plaintext.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -11,6 +12,7 @@
 
 namespace {
 
+using vopt::testing::Connect;
 using vopt::testing::MakeTestCerts;
 using vopt::testing::Slurp;
 using vopt::testing::StartServer;
@@ -26,6 +28,38 @@ std::string LastError(const vopt_client* c) { return vopt_last_error(c); }
 int Probe(vopt_client* c) {
   double mi = 0;
   return vopt_evaluate(c, "no-such-scene", 0.1, 0.2, &mi);
+}
+
+TEST(CApiTest, SceneOptionsCarryBinningAndSampleOffset) {
+  auto server = StartServer();
+  ASSERT_TRUE(server);
+  const std::string address = server->address();
+  vopt_client* c = vopt_connect(address.c_str(), nullptr);
+  ASSERT_NE(c, nullptr) << LastError(nullptr);
+  vopt_scene_options o;
+  vopt_scene_options_init(&o);
+  EXPECT_EQ(o.binning, VOPT_BINNING_NEAREST);
+  EXPECT_EQ(o.sample_offset, VOPT_SAMPLE_OFFSET_CENTRE);
+  o.width = o.height = 16;
+  o.binning = VOPT_BINNING_LINEAR;
+  o.sample_offset = VOPT_SAMPLE_OFFSET_R2;
+  ASSERT_EQ(vopt_create_scene(c, "lin", &o, 0), 0) << LastError(c);
+  auto info = Connect(*server)->GetScene("lin");
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_EQ(info->settings.metric.binning, vopt::engine::Binning::kLinear);
+  EXPECT_EQ(info->settings.metric.sample_offset, vopt::engine::SampleOffset::kR2);
+  EXPECT_EQ(info->settings.metric.estimator, vopt::engine::Estimator::kPlugin);  // AUTO, as in effect
+  o.binning = 5;
+  EXPECT_EQ(vopt_create_scene(c, "bad", &o, 0), 3);
+  EXPECT_NE(LastError(c).find("binning 5 unknown: expected VOPT_BINNING_NEAREST (0) or VOPT_BINNING_LINEAR (1)"),
+            std::string::npos) << LastError(c);
+  o.binning = VOPT_BINNING_LINEAR;
+  o.sample_offset = -1;
+  EXPECT_EQ(vopt_create_scene(c, "bad", &o, 0), 3);
+  EXPECT_NE(LastError(c).find("sample_offset -1 unknown"), std::string::npos) << LastError(c);
+  EXPECT_NE(LastError(c).find("VOPT_SAMPLE_OFFSET_R2"), std::string::npos) << LastError(c);
+  vopt_close(c);
+  server->Drain();
 }
 
 TEST(CApiTlsTest, ServerTls) {

@@ -203,6 +203,8 @@ TEST(Cli, ErrorsAreOneLineAndNonZero) {
        {std::string("eval /no/such/file.nrrd --theta 0 --phi 0"), "eval " + Iron() + " --theta 0",
         "eval " + Iron() + " --theta 0 --phi 0 --bins 1", "eval " + Iron() + " --theta x --phi 0",
         "map " + Iron() + " --grid 36by36", "eval " + Iron() + " --theta 0 --phi 0 --estimator magic",
+        "eval " + Iron() + " --theta 0 --phi 0 --binning cubic", "eval " + Iron() + " --theta 0 --phi 0 --sample-offset x",
+        "eval " + Iron() + " --theta 0 --phi 0 --estimator miller-madow --binning linear",
         "eval " + Iron() + " --theta 0 --phi 0 --frobnicate 2", std::string("frob"),
         "best " + Iron() + " --max-evals 0", "eval " + Iron() + " --theta 0 --phi 0 --tf /no/tf.json",
         "best " + Iron() + " --no-warm-start", "eval " + Iron() + " " + Iron() + " --theta 0 --phi 0"}) {
@@ -257,6 +259,11 @@ TEST(Cli, EveryCommandHasHelpWithDefaults) {
     EXPECT_NE(r.out.find("--width INT=256"), std::string::npos) << cmd << ": " << r.out;
     EXPECT_NE(r.out.find("--estimator"), std::string::npos) << cmd;
   }
+  const auto eval = Vopt("eval --help");
+  for (const char* f : {"--estimator TEXT:{auto,miller-madow,plugin}=auto", "--binning TEXT:{nearest,linear}=nearest",
+                        "--sample-offset TEXT:{centre,r2}=centre"}) {
+    EXPECT_NE(eval.out.find(f), std::string::npos) << f << ": " << eval.out;
+  }
   const auto best = Vopt("best --help");
   EXPECT_NE(best.out.find("--max-evals INT=170"), std::string::npos) << best.out;
   EXPECT_NE(best.out.find("--coarse INT=128"), std::string::npos) << best.out;
@@ -264,6 +271,51 @@ TEST(Cli, EveryCommandHasHelpWithDefaults) {
   const auto top = Vopt("--help");
   EXPECT_EQ(top.code, 0);
   for (const char* cmd : {"eval", "best", "map", "render", "report"}) EXPECT_NE(top.out.find(cmd), std::string::npos);
+}
+
+// docs/spec.md §3-§5's --binning, --sample-offset and --estimator auto:
+// unknown values name the choices, Miller-Madow with linear binning is the
+// engine's refusal, and AUTO is the estimator of the binning.
+TEST(Cli, BinningSampleOffsetAndTheAutoEstimator) {
+  const std::string pose = " --theta 0.4 --phi 0.3 --width 24 --height 24 --engine cpu";
+  for (const auto& [flag, choices] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"--binning cubic", {"nearest", "linear"}},
+           {"--sample-offset random", {"centre", "r2"}},
+           {"--estimator median", {"auto", "miller-madow", "plugin"}}}) {
+    const auto r = Vopt("eval " + Iron() + pose + " " + flag);
+    EXPECT_NE(r.code, 0) << flag;
+    for (const auto& c : choices) EXPECT_NE(r.err.find(c), std::string::npos) << flag << ": " << r.err;
+  }
+  const auto mm = Vopt("eval " + Iron() + pose + " --estimator miller-madow --binning linear");
+  EXPECT_NE(mm.code, 0);
+  EXPECT_NE(mm.err.find("miller-madow"), std::string::npos) << mm.err;
+  EXPECT_NE(mm.err.find("linear"), std::string::npos) << mm.err;
+  auto eval = [&](const std::string& flags) {
+    const auto r = Vopt("eval " + Iron() + pose + " " + flags + " --json");
+    EXPECT_EQ(r.code, 0) << flags << ": " << r.err;
+    return r.code == 0 ? nlohmann::json::parse(r.out) : nlohmann::json::object();
+  };
+  const auto nearest = eval(""), linear = eval("--binning linear --sample-offset r2");
+  const auto auto_linear = eval("--estimator auto --binning linear --sample-offset r2");
+  ASSERT_TRUE(nearest.contains("mi_bits") && linear.contains("mi_bits") && auto_linear.contains("mi_bits"));
+  EXPECT_LT(nearest["mi_bits"].get<double>(), nearest["mi_plugin_bits"].get<double>());  // AUTO: Miller-Madow
+  EXPECT_EQ(linear["mi_bits"].get<double>(), linear["mi_plugin_bits"].get<double>());    // AUTO: plug-in
+  EXPECT_EQ(auto_linear["mi_bits"], linear["mi_bits"]);
+  EXPECT_NE(linear["mi_plugin_bits"], nearest["mi_plugin_bits"]);  // the options reached the engine
+}
+
+// The report names the estimator in effect (never "auto"), the binning and
+// the sample offset.
+TEST(Cli, ReportNamesTheEstimatorInEffectAndTheBinning) {
+  const auto dir = std::filesystem::temp_directory_path() / ("vopt_cli_report_" + std::to_string(::getpid()));
+  const auto r = Vopt("report " + Iron() + " --out " + dir.string() +
+                      " --grid 6x4 --width 16 --height 16 --coarse 8 --plane-views 0 --max-evals 6 --engine cpu"
+                      " --binning linear --sample-offset r2 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream f(dir / "index.md");
+  const std::string page((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_NE(page.find("estimator plugin, binning linear, sample offset r2"), std::string::npos) << page;
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Cli, VersionNamesTheProjectVersion) {

@@ -17,6 +17,7 @@
 #include "scene_fixtures.h"
 #include "synthetic.h"
 #include "vopt/core/scene_core.h"
+#include "vopt/engine/crc32c.h"
 #include "vopt/engine/engine.h"
 
 namespace vopt::core {
@@ -98,6 +99,71 @@ TEST_F(StateDirTest, ScenesSettingsAndTimestepsComeBack) {
   ASSERT_OK_AND_ASSIGN(SceneView b, core->GetScene("b"));
   EXPECT_FALSE(b.has_timestep);
   EXPECT_EQ(core->GetScene("gone").status().code(), StatusCode::kNotFound);
+}
+
+TEST_F(StateDirTest, BinningSampleOffsetAndTheAutoEstimatorComeBack) {
+  {
+    auto core = Open();
+    SceneSettings s = Small();
+    s.view.metric.binning = engine::Binning::kLinear;
+    s.view.metric.sample_offset = engine::SampleOffset::kR2;
+    ASSERT_OK(core->CreateScene("lin", s).status());
+    ASSERT_OK(core->CreateScene("plain", Small()).status());
+  }
+  SceneCore::StateReport report;
+  auto core = Open(&report);
+  EXPECT_TRUE(report.skipped.empty()) << report.skipped[0];
+  ASSERT_OK_AND_ASSIGN(SceneView lin, core->GetScene("lin"));
+  EXPECT_EQ(lin.settings.view.metric.binning, engine::Binning::kLinear);
+  EXPECT_EQ(lin.settings.view.metric.sample_offset, engine::SampleOffset::kR2);
+  EXPECT_EQ(lin.settings.view.metric.estimator, engine::Estimator::kAuto);  // enum value 2
+  ASSERT_OK_AND_ASSIGN(SceneView plain, core->GetScene("plain"));
+  EXPECT_EQ(plain.settings.view.metric.binning, engine::Binning::kNearest);
+  EXPECT_EQ(plain.settings.view.metric.sample_offset, engine::SampleOffset::kCentre);
+}
+
+// A scene file as the version before binning and sample offset wrote it:
+// magic VOPTSCN1 and the settings without those two trailing enums.
+void RewriteAsVersion1(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(bytes.substr(0, 8), "VOPTSCN2");
+  constexpr size_t kHead = 16, kCrc = 4, kNew = 2 * sizeof(int32_t);
+  const std::string payload = bytes.substr(kHead, bytes.size() - kHead - kCrc - kNew);
+  const uint64_t length = payload.size();
+  std::string out = "VOPTSCN1" + std::string(reinterpret_cast<const char*>(&length), sizeof length) + payload;
+  const uint32_t crc = Crc32c(out.data(), out.size());
+  out.append(reinterpret_cast<const char*>(&crc), sizeof crc);
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << out;
+}
+
+TEST_F(StateDirTest, AVersion1SceneFileLoadsWithTheDefaults) {
+  {
+    auto core = Open();
+    SceneSettings s = Small();
+    s.view.metric.value_bins = 48;
+    s.view.metric.estimator = engine::Estimator::kPlugin;
+    ASSERT_OK(core->CreateScene("old", s).status());
+    ASSERT_OK(LandNow(*core, "old", testing::MakeBlobs(12), Meta(4, 44)).status());
+  }
+  RewriteAsVersion1(File("old.scene"));
+  SceneCore::StateReport report;
+  auto core = Open(&report);
+  EXPECT_EQ(report.scenes, 1);
+  EXPECT_EQ(report.timesteps, 1);
+  EXPECT_TRUE(report.skipped.empty()) << report.skipped[0];
+  ASSERT_OK_AND_ASSIGN(SceneView old, core->GetScene("old"));
+  EXPECT_EQ(old.settings.view.metric.value_bins, 48);
+  EXPECT_EQ(old.settings.view.metric.estimator, engine::Estimator::kPlugin);
+  EXPECT_EQ(old.settings.view.metric.binning, engine::Binning::kNearest);
+  EXPECT_EQ(old.settings.view.metric.sample_offset, engine::SampleOffset::kCentre);
+  EXPECT_EQ(old.current.meta.step, 4);
+  // Written again in the current format.
+  ASSERT_OK(core->UpdateScene("old", old.settings).status());
+  std::ifstream f(File("old.scene"), std::ios::binary);
+  std::string magic(8, '\0');
+  f.read(magic.data(), 8);
+  EXPECT_EQ(magic, "VOPTSCN2");
 }
 
 TEST_F(StateDirTest, ARefusedPushLeavesTheKeptTimestep) {

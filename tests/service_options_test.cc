@@ -348,4 +348,85 @@ TEST(ServiceTest, HealthFlipsDuringDrain) {
   EXPECT_FALSE(c->CheckHealth().ok());
 }
 
+// docs/spec.md §3-§5's binning, sample offset and AUTO estimator on the
+// wire: UNSPECIFIED is the engine default, a reply names the estimator in
+// effect (never AUTO), and an unknown value is refused naming the choices.
+TEST(WireConvert, BinningSampleOffsetAndTheEstimatorInEffect) {
+  using vopt::engine::Binning, vopt::engine::Estimator, vopt::engine::SampleOffset;
+  pb::SceneConfig c;
+  auto d = vopt::wire::FromProto(c);
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  EXPECT_EQ(d->view.metric.binning, Binning::kNearest);
+  EXPECT_EQ(d->view.metric.sample_offset, SampleOffset::kCentre);
+  EXPECT_EQ(d->view.metric.estimator, Estimator::kAuto);
+  pb::MetricOptions back = vopt::wire::ToProto(*d).metric();
+  EXPECT_EQ(back.binning(), pb::BINNING_NEAREST);
+  EXPECT_EQ(back.sample_offset(), pb::SAMPLE_OFFSET_CENTRE);
+  EXPECT_EQ(back.estimator(), pb::ESTIMATOR_MILLER_MADOW);  // AUTO under NEAREST, as before
+
+  c.mutable_metric()->set_binning(pb::BINNING_LINEAR);
+  c.mutable_metric()->set_sample_offset(pb::SAMPLE_OFFSET_R2);
+  auto lin = vopt::wire::FromProto(c);
+  ASSERT_TRUE(lin.ok()) << lin.status().ToString();
+  EXPECT_EQ(lin->view.metric.binning, Binning::kLinear);
+  EXPECT_EQ(lin->view.metric.sample_offset, SampleOffset::kR2);
+  EXPECT_EQ(lin->view.metric.estimator, Estimator::kAuto);
+  back = vopt::wire::ToProto(*lin).metric();
+  EXPECT_EQ(back.binning(), pb::BINNING_LINEAR);
+  EXPECT_EQ(back.sample_offset(), pb::SAMPLE_OFFSET_R2);
+  EXPECT_EQ(back.estimator(), pb::ESTIMATOR_PLUGIN);  // AUTO under LINEAR
+  c.mutable_metric()->set_estimator(pb::ESTIMATOR_MILLER_MADOW);
+  EXPECT_EQ(vopt::wire::FromProto(c)->view.metric.estimator, Estimator::kMillerMadow);  // explicit stays explicit
+
+  for (const auto& [field, choices] : std::vector<std::pair<std::string, std::string>>{
+           {"binning", "BINNING_UNSPECIFIED, BINNING_NEAREST or BINNING_LINEAR"},
+           {"sample_offset", "SAMPLE_OFFSET_UNSPECIFIED, SAMPLE_OFFSET_CENTRE or SAMPLE_OFFSET_R2"},
+           {"estimator", "ESTIMATOR_UNSPECIFIED, ESTIMATOR_MILLER_MADOW or ESTIMATOR_PLUGIN"}}) {
+    pb::SceneConfig bad;
+    auto* m = bad.mutable_metric();
+    m->GetReflection()->SetEnumValue(m, m->GetDescriptor()->FindFieldByName(field), 7);
+    auto r = vopt::wire::FromProto(bad);
+    ASSERT_FALSE(r.ok()) << field;
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(r.status().message().find("config.metric." + field + " 7 invalid"), std::string::npos)
+        << r.status().message();
+    EXPECT_NE(r.status().message().find(choices), std::string::npos) << r.status().message();
+  }
+}
+
+// The same through a server: the reply's config, and the engine's refusal
+// of Miller-Madow on linear weights.
+TEST(ServiceTest, SceneConfigCarriesBinningAndSampleOffset) {
+  auto server = StartServer();
+  RawStub raw(server->address());
+  pb::CreateSceneRequest creq;
+  creq.set_name("lin");
+  creq.mutable_config()->mutable_camera()->set_width(16);
+  creq.mutable_config()->mutable_camera()->set_height(16);
+  creq.mutable_config()->mutable_metric()->set_binning(pb::BINNING_LINEAR);
+  creq.mutable_config()->mutable_metric()->set_sample_offset(pb::SAMPLE_OFFSET_R2);
+  pb::Scene scene;
+  {
+    grpc::ClientContext ctx;
+    auto st = raw.stub->CreateScene(&ctx, creq, &scene);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  EXPECT_EQ(scene.config().metric().binning(), pb::BINNING_LINEAR);
+  EXPECT_EQ(scene.config().metric().sample_offset(), pb::SAMPLE_OFFSET_R2);
+  EXPECT_EQ(scene.config().metric().estimator(), pb::ESTIMATOR_PLUGIN);
+  auto c = Connect(*server);
+  auto info = c->GetScene("lin");
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_EQ(info->settings.metric.binning, vopt::engine::Binning::kLinear);
+  EXPECT_EQ(info->settings.metric.sample_offset, vopt::engine::SampleOffset::kR2);
+
+  creq.set_name("mm");
+  creq.mutable_config()->mutable_metric()->set_estimator(pb::ESTIMATOR_MILLER_MADOW);
+  grpc::ClientContext ctx;
+  const auto st = raw.stub->CreateScene(&ctx, creq, &scene);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("miller-madow"), std::string::npos) << st.error_message();
+  EXPECT_NE(st.error_message().find("linear"), std::string::npos) << st.error_message();
+}
+
 }  // namespace

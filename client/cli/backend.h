@@ -43,7 +43,9 @@ struct SceneFacts {
   std::string name;  // the file name, or "scene NAME"
   std::optional<int64_t> step;
   int width = 0, height = 0;
-  engine::Estimator estimator = engine::Estimator::kMillerMadow;
+  engine::Estimator estimator = engine::Estimator::kMillerMadow;  // the one in effect, never kAuto
+  engine::Binning binning = engine::Binning::kNearest;
+  engine::SampleOffset sample_offset = engine::SampleOffset::kCentre;
 };
 
 struct BestQuery {

@@ -42,6 +42,10 @@ std::string FactsTitle(const SceneFacts& facts) {
   if (facts.step) t += " · step " + std::to_string(*facts.step);
   t += " · " + std::to_string(facts.width) + "×" + std::to_string(facts.height) + " · " +
        engine::ToString(facts.estimator);
+  if (facts.binning != engine::Binning::kNearest) t += std::string(" · ") + engine::ToString(facts.binning) + " binning";
+  if (facts.sample_offset != engine::SampleOffset::kCentre) {
+    t += std::string(" · ") + engine::ToString(facts.sample_offset) + " offsets";
+  }
   return t;
 }
 

@@ -27,7 +27,8 @@ int RunRender(Backend& backend, const Output& out, engine::Pose pose, int width,
 
 // The sphere map picture of a map answer, with the search's answer and path
 // when given; titled with the scene's facts.
-// "NAME · step N · W×H · ESTIMATOR".
+// "NAME · step N · W×H · ESTIMATOR" (the estimator in effect), then
+// " · linear binning" and " · r2 offsets" where those are set.
 std::string FactsTitle(const SceneFacts& facts);
 
 engine::Image MapPicture(const MapReply& map, const engine::BestViewResult* search, const SceneFacts& facts);

@@ -134,11 +134,13 @@ SceneFlags::SceneFlags() {
   bins = d.metric.value_bins;
   levels = d.metric.colour_levels;
   ert = d.metric.ert;
-  estimator = d.metric.estimator == engine::Estimator::kPlugin ? "plugin" : "miller-madow";
+  estimator = engine::ToString(d.metric.estimator);  // "auto"
   count = d.metric.count == engine::CountMode::kAll ? "all" : "visible";
   colour = d.metric.colour == engine::ColourMode::kSample ? "sample" : "composite";
   nan = d.metric.nan_policy == engine::NanPolicy::kEmpty ? "empty" : "reject";
   sampling = d.metric.sampling == engine::Sampling::kFast ? "fast" : "exact";
+  binning = engine::ToString(d.metric.binning);
+  sample_offset = engine::ToString(d.metric.sample_offset);
   engine = "auto";
 }
 
@@ -161,7 +163,12 @@ void SceneFlags::Add(CLI::App* parent) {
   add(app->add_option("--step", step, "ray step in units of the smallest voxel spacing"));
   add(app->add_option("--bins", bins, "value bins of the joint histogram"));
   add(app->add_option("--levels", levels, "colour levels per channel (colour bins = levels^3)"));
-  add(app->add_option("--estimator", estimator, "MI estimator")->check(CLI::IsMember({"miller-madow", "plugin"})));
+  add(app->add_option("--estimator", estimator, "MI estimator (auto: miller-madow, plugin under --binning linear)")
+          ->check(CLI::IsMember({"auto", "miller-madow", "plugin"})));
+  add(app->add_option("--binning", binning, "histogram binning: nearest (one cell) or linear (weights over 2x8 cells)")
+          ->check(CLI::IsMember({"nearest", "linear"})));
+  add(app->add_option("--sample-offset", sample_offset, "samples along the ray: centre (u = 0.5) or r2 (per-pixel offset)")
+          ->check(CLI::IsMember({"centre", "r2"})));
   add(app->add_option("--count", count, "samples counted")->check(CLI::IsMember({"visible", "all"})));
   add(app->add_option("--colour", colour, "colour binned per sample")->check(CLI::IsMember({"composite", "sample"})));
   add(app->add_option("--ert", ert, "early ray termination opacity, in (0, 1); 0 off"));
@@ -207,12 +214,7 @@ StatusOr<SceneArgs> SceneFlags::Resolve() const {
   }
   // Explicit flags after the preset. A flag not given keeps the preset's (or
   // the default's) value, so only given flags are copied.
-  auto given = [&](const char* name) {
-    for (const auto* o : options_) {
-      if (o->get_name() == name) return o->count() > 0;
-    }
-    return false;
-  };
+  auto given = [&](const char* name) { return GivenFlag(name); };
   CameraOptions& c = s.config.camera;
   MetricOptions& m = s.config.metric;
   if (given("--width")) c.width = width;
@@ -227,12 +229,7 @@ StatusOr<SceneArgs> SceneFlags::Resolve() const {
   VOPT_RETURN_IF_ERROR(Finite(distance, "--distance"));
   VOPT_RETURN_IF_ERROR(Finite(step, "--step"));
   VOPT_RETURN_IF_ERROR(Finite(ert, "--ert"));
-  if (given("--estimator")) {
-    VOPT_ASSIGN_OR_RETURN(m.estimator, Choice(estimator, "--estimator",
-                                              std::vector<std::pair<std::string, Estimator>>{
-                                                  {"miller-madow", Estimator::kMillerMadow},
-                                                  {"plugin", Estimator::kPlugin}}));
-  }
+  VOPT_RETURN_IF_ERROR(ResolveBinning(m));
   VOPT_ASSIGN_OR_RETURN(m.count, Choice(count, "--count",
                                         std::vector<std::pair<std::string, CountMode>>{
                                             {"visible", CountMode::kVisible}, {"all", CountMode::kAll}}));
@@ -259,6 +256,35 @@ StatusOr<SceneArgs> SceneFlags::Resolve() const {
   if (no_skip) m.empty_space_skipping = false;
   VOPT_RETURN_IF_ERROR(ValidateViewConfig(s.config));
   return s;
+}
+
+bool SceneFlags::GivenFlag(const char* name) const {
+  for (const auto* o : options_) {
+    if (o->get_name() == name) return o->count() > 0;
+  }
+  return false;
+}
+
+Status SceneFlags::ResolveBinning(engine::MetricOptions& m) const {
+  using engine::Binning, engine::Estimator, engine::SampleOffset;
+  if (GivenFlag("--estimator")) {
+    VOPT_ASSIGN_OR_RETURN(m.estimator, Choice(estimator, "--estimator",
+                                              std::vector<std::pair<std::string, Estimator>>{
+                                                  {"auto", Estimator::kAuto},
+                                                  {"miller-madow", Estimator::kMillerMadow},
+                                                  {"plugin", Estimator::kPlugin}}));
+  }
+  if (GivenFlag("--binning")) {
+    VOPT_ASSIGN_OR_RETURN(m.binning, Choice(binning, "--binning",
+                                            std::vector<std::pair<std::string, Binning>>{
+                                                {"nearest", Binning::kNearest}, {"linear", Binning::kLinear}}));
+  }
+  if (GivenFlag("--sample-offset")) {
+    VOPT_ASSIGN_OR_RETURN(m.sample_offset, Choice(sample_offset, "--sample-offset",
+                                                  std::vector<std::pair<std::string, SampleOffset>>{
+                                                      {"centre", SampleOffset::kCentre}, {"r2", SampleOffset::kR2}}));
+  }
+  return Status::Ok();
 }
 
 OptimiserFlags::OptimiserFlags() {

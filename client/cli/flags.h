@@ -59,7 +59,7 @@ struct SceneArgs {
 };
 
 struct SceneFlags {
-  std::string preset, tf, tf_name, estimator, count, colour, nan, sampling, engine, range;
+  std::string preset, tf, tf_name, estimator, count, colour, nan, sampling, binning, sample_offset, engine, range;
   int width, height, bins, levels;
   double fov, distance, step, ert;
   bool no_skip = false;
@@ -73,6 +73,10 @@ struct SceneFlags {
   bool SizeGiven() const;  // --width or --height
 
  private:
+  // --estimator --binning --sample-offset, where given, into m.
+  Status ResolveBinning(engine::MetricOptions& m) const;
+  bool GivenFlag(const char* name) const;
+
   std::vector<CLI::Option*> options_;
   CLI::Option *width_ = nullptr, *height_ = nullptr;
 };

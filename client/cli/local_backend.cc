@@ -42,7 +42,9 @@ StatusOr<SceneFacts> LocalBackend::Facts() {
   f.name = name_;
   f.width = scene_.config.camera.width;
   f.height = scene_.config.camera.height;
-  f.estimator = scene_.config.metric.estimator;
+  f.estimator = engine::EffectiveEstimator(scene_.config.metric);
+  f.binning = scene_.config.metric.binning;
+  f.sample_offset = scene_.config.metric.sample_offset;
   return f;
 }
 

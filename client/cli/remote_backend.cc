@@ -87,7 +87,9 @@ StatusOr<SceneFacts> RemoteBackend::Facts() {
   if (info->has_timestep) f.step = info->current.step;
   f.width = info->settings.camera.width;
   f.height = info->settings.camera.height;
-  f.estimator = info->settings.metric.estimator;
+  f.estimator = engine::EffectiveEstimator(info->settings.metric);
+  f.binning = info->settings.metric.binning;
+  f.sample_offset = info->settings.metric.sample_offset;
   return f;
 }
 

@@ -97,7 +97,9 @@ int RunReport(LocalBackend& backend, const Output& out, const VolumeFlags& volum
      << (series ? " (+" + std::to_string(steps.size() - 1) + " timesteps)" : "") << "\n\nEngine " << engine_name
      << "; image " << config.camera.width << "x" << config.camera.height << ", " << config.metric.value_bins
      << " value bins, " << config.metric.colour_levels << " colour levels, step " << config.metric.step_factor
-     << ", estimator " << engine::ToString(config.metric.estimator) << ", TF " << scene.tf_source << ".\n\n";
+     << ", estimator " << engine::ToString(engine::EffectiveEstimator(config.metric)) << ", binning "
+     << engine::ToString(config.metric.binning) << ", sample offset " << engine::ToString(config.metric.sample_offset)
+     << ", TF " << scene.tf_source << ".\n\n";
   md << "## Sphere map (" << map->set_name << " " << map->label << ")\n\n![sphere map](map.png)\n\n";
   md << "## Views\n\n| view | theta | phi | MI (bits) | image |\n|---|---|---|---|---|\n";
   for (const Shot& sh : shots) {

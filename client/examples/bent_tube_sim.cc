@@ -211,7 +211,7 @@ int main(int argc, char** argv) {
       csv << h.step << "," << h.pose.theta << "," << h.pose.phi << "," << h.mi_bits << "," << h.evaluations << "\n";
     }
     auto w = vopt::engine::WritePng((std::filesystem::path(o.out) / "mi_over_time.png").string(),
-                                       PlotMi(pts, o, vopt::engine::ToString(s.metric.estimator)));
+                                       PlotMi(pts, o, vopt::engine::ToString(vopt::engine::EffectiveEstimator(s.metric))));
     if (!w.ok()) Die(w.message());
     std::printf("wrote %d best-view pictures, mi_over_time.png and mi_over_time.csv (%zu timesteps) to %s\n",
                 pictures, pts.size(), o.out.c_str());

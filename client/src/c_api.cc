@@ -44,6 +44,22 @@ bool ToDataType(int t, DataType* out) {
   }
 }
 
+// o's binning and sample offset into m; INVALID_ARGUMENT naming the field and its values.
+Status ToBinning(const vopt_scene_options& o, vopt::engine::MetricOptions* m) {
+  if (o.binning != VOPT_BINNING_NEAREST && o.binning != VOPT_BINNING_LINEAR) {
+    return vopt::engine::InvalidArgument("binning " + std::to_string(o.binning) +
+                                         " unknown: expected VOPT_BINNING_NEAREST (0) or VOPT_BINNING_LINEAR (1)");
+  }
+  if (o.sample_offset != VOPT_SAMPLE_OFFSET_CENTRE && o.sample_offset != VOPT_SAMPLE_OFFSET_R2) {
+    return vopt::engine::InvalidArgument("sample_offset " + std::to_string(o.sample_offset) +
+                                         " unknown: expected VOPT_SAMPLE_OFFSET_CENTRE (0) or VOPT_SAMPLE_OFFSET_R2 (1)");
+  }
+  m->binning = o.binning == VOPT_BINNING_LINEAR ? vopt::engine::Binning::kLinear : vopt::engine::Binning::kNearest;
+  m->sample_offset =
+      o.sample_offset == VOPT_SAMPLE_OFFSET_R2 ? vopt::engine::SampleOffset::kR2 : vopt::engine::SampleOffset::kCentre;
+  return Status::Ok();
+}
+
 void ToC(const std::optional<vopt::engine::CameraTerms>& t, vopt_camera* out) {
   if (!out) return;
   *out = vopt_camera{};
@@ -78,6 +94,9 @@ void vopt_scene_options_init(vopt_scene_options* o) {
   o->coarse_views = -1;
   o->starts = -1;
   o->auto_best_view = 1;
+  o->binning = d.metric.binning == vopt::engine::Binning::kLinear ? VOPT_BINNING_LINEAR : VOPT_BINNING_NEAREST;
+  o->sample_offset =
+      d.metric.sample_offset == vopt::engine::SampleOffset::kR2 ? VOPT_SAMPLE_OFFSET_R2 : VOPT_SAMPLE_OFFSET_CENTRE;
 }
 
 vopt_client* vopt_connect(const char* address, const char* token) {
@@ -140,6 +159,7 @@ int vopt_create_scene(vopt_client* c, const char* scene, const vopt_scene_option
     s.auto_search = o->auto_best_view == 0   ? vopt::core::AutoSearch::kNever
                     : o->auto_best_view == 2 ? vopt::core::AutoSearch::kAlways
                                              : vopt::core::AutoSearch::kWhenWatched;
+    if (Status st = ToBinning(*o, &s.metric); !st.ok()) return Code(c, st);
   }
   auto r = c->client->CreateScene(scene, s);
   if (!r.ok() && exist_ok && r.status().code() == vopt::engine::StatusCode::kAlreadyExists) return 0;

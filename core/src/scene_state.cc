@@ -19,6 +19,8 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 constexpr std::string_view kSceneMagic(detail::kSceneMagic, detail::kMagicBytes);
+// The scene formats LoadState reads, version 1 first.
+constexpr std::string_view kSceneMagics[] = {{detail::kSceneMagicV1, detail::kMagicBytes}, kSceneMagic};
 constexpr std::string_view kTimestepMagic(detail::kTimestepMagic, detail::kMagicBytes);
 
 std::string SceneFile(const std::string& name) { return name + detail::kSceneSuffix; }
@@ -148,8 +150,9 @@ StatusOr<SceneCore::StateReport> SceneCore::LoadState() {
       report.skipped.push_back(file + ": not a scene name");
       continue;
     }
-    auto payload = dir.Read(SceneFile(name), kSceneMagic);
-    StatusOr<detail::SceneRecord> rec = payload.ok() ? detail::DecodeScene(*payload, file)
+    size_t format = 0;
+    auto payload = dir.Read(SceneFile(name), kSceneMagics, &format);
+    StatusOr<detail::SceneRecord> rec = payload.ok() ? detail::DecodeScene(*payload, file, static_cast<int>(format) + 1)
                                                      : StatusOr<detail::SceneRecord>(payload.status());
     if (rec.ok() && rec->name != name) rec = engine::DataLoss("'" + file + "' damaged: it names scene '" +
                                                               engine::Printable(rec->name) + "'");

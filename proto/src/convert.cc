@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <google/protobuf/descriptor.h>
+
 #include "vopt/engine/metric.h"
 #include "vopt/engine/number_text.h"
 
@@ -22,10 +24,23 @@ Status NonNegative(double v, const std::string& field) {
   return Status::Ok();
 }
 
+// The names of wire enum E's values, "A, B or C".
 template <class E>
-Status KnownEnum(int v, int max, const std::string& field) {
-  if (v < 0 || v > max) {
-    return InvalidArgument(field + " " + std::to_string(v) + " invalid: unknown enum value");
+std::string EnumChoices() {
+  const auto* d = google::protobuf::GetEnumDescriptor<E>();
+  std::string out;
+  for (int i = 0; i < d->value_count(); ++i) {
+    out += (i == 0 ? "" : i + 1 == d->value_count() ? " or " : ", ") + d->value(i)->name();
+  }
+  return out;
+}
+
+// INVALID_ARGUMENT naming the field and E's values when v is none of them.
+template <class E>
+Status KnownEnum(int v, const std::string& field) {
+  if (google::protobuf::GetEnumDescriptor<E>()->FindValueByNumber(v) == nullptr) {
+    return InvalidArgument(field + " " + std::to_string(v) + " invalid: unknown enum value (expected " +
+                           EnumChoices<E>() + ")");
   }
   return Status::Ok();
 }
@@ -39,7 +54,7 @@ Status CheckPose(const pb::Pose& p, const std::string& field) {
 
 StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, const std::string& field) {
   engine::OptimiserOverrides r;
-  VOPT_RETURN_IF_ERROR(KnownEnum<int>(o.objective(), 2, field + ".objective"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::Objective>(o.objective(), field + ".objective"));
   if (o.objective() == pb::OBJECTIVE_MAXIMIZE) r.objective = engine::Objective::kMaximize;
   if (o.objective() == pb::OBJECTIVE_MINIMIZE) r.objective = engine::Objective::kMinimize;
   if (o.has_coarse_views()) {
@@ -230,16 +245,21 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
   if (m.colour_levels() > 0) e.colour_levels = m.colour_levels();
   VOPT_RETURN_IF_ERROR(NonNegative(m.step_factor(), mf + ".step_factor"));
   if (m.step_factor() > 0) e.step_factor = m.step_factor();
-  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.count(), 2, mf + ".count"));
-  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.colour(), 2, mf + ".colour"));
-  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.estimator(), 2, mf + ".estimator"));
-  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.nan_policy(), 2, mf + ".nan_policy"));
-  VOPT_RETURN_IF_ERROR(KnownEnum<int>(m.sampling(), 2, mf + ".sampling"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::CountMode>(m.count(), mf + ".count"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::ColourMode>(m.colour(), mf + ".colour"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::Estimator>(m.estimator(), mf + ".estimator"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::NanPolicy>(m.nan_policy(), mf + ".nan_policy"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::Sampling>(m.sampling(), mf + ".sampling"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::Binning>(m.binning(), mf + ".binning"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::SampleOffset>(m.sample_offset(), mf + ".sample_offset"));
   if (m.count() == pb::COUNT_MODE_ALL) e.count = engine::CountMode::kAll;
   if (m.colour() == pb::COLOUR_MODE_SAMPLE) e.colour = engine::ColourMode::kSample;
+  if (m.estimator() == pb::ESTIMATOR_MILLER_MADOW) e.estimator = engine::Estimator::kMillerMadow;
   if (m.estimator() == pb::ESTIMATOR_PLUGIN) e.estimator = engine::Estimator::kPlugin;
   if (m.nan_policy() == pb::NAN_POLICY_EMPTY) e.nan_policy = engine::NanPolicy::kEmpty;
   if (m.sampling() == pb::SAMPLING_FAST) e.sampling = engine::Sampling::kFast;
+  if (m.binning() == pb::BINNING_LINEAR) e.binning = engine::Binning::kLinear;
+  if (m.sample_offset() == pb::SAMPLE_OFFSET_R2) e.sample_offset = engine::SampleOffset::kR2;
   VOPT_RETURN_IF_ERROR(Finite(m.ert(), mf + ".ert"));
   e.ert = m.ert();
   if (m.has_fixed_range()) {
@@ -255,7 +275,7 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
   VOPT_ASSIGN_OR_RETURN(s.optimiser,
                         MergeOptimiser(search_defaults, c.optimiser(), field + ".optimiser"));
   if (c.history_size() != 0) s.history_size = c.history_size();  // 0: the default
-  VOPT_RETURN_IF_ERROR(KnownEnum<int>(c.auto_search(), 2, field + ".auto_search"));
+  VOPT_RETURN_IF_ERROR(KnownEnum<pb::AutoSearch>(c.auto_search(), field + ".auto_search"));
   s.auto_search = c.auto_search() == pb::AUTO_SEARCH_ALWAYS  ? core::AutoSearch::kAlways
                   : c.auto_search() == pb::AUTO_SEARCH_NEVER ? core::AutoSearch::kNever
                                                              : core::AutoSearch::kWhenWatched;
@@ -293,8 +313,9 @@ pb::SceneConfig ToProto(const SceneSettings& s) {
   m->set_count(e.count == engine::CountMode::kAll ? pb::COUNT_MODE_ALL : pb::COUNT_MODE_VISIBLE);
   m->set_colour(e.colour == engine::ColourMode::kSample ? pb::COLOUR_MODE_SAMPLE
                                                         : pb::COLOUR_MODE_COMPOSITE);
-  m->set_estimator(e.estimator == engine::Estimator::kPlugin ? pb::ESTIMATOR_PLUGIN
-                                                             : pb::ESTIMATOR_MILLER_MADOW);
+  // The estimator in effect, never AUTO (docs/spec.md §5).
+  m->set_estimator(engine::EffectiveEstimator(e) == engine::Estimator::kPlugin ? pb::ESTIMATOR_PLUGIN
+                                                                               : pb::ESTIMATOR_MILLER_MADOW);
   m->set_ert(e.ert);
   if (e.fixed_range) {
     m->mutable_fixed_range()->set_lo(e.range_lo);
@@ -303,6 +324,9 @@ pb::SceneConfig ToProto(const SceneSettings& s) {
   m->set_nan_policy(e.nan_policy == engine::NanPolicy::kEmpty ? pb::NAN_POLICY_EMPTY
                                                               : pb::NAN_POLICY_REJECT);
   m->set_sampling(e.sampling == engine::Sampling::kFast ? pb::SAMPLING_FAST : pb::SAMPLING_EXACT);
+  m->set_binning(e.binning == engine::Binning::kLinear ? pb::BINNING_LINEAR : pb::BINNING_NEAREST);
+  m->set_sample_offset(e.sample_offset == engine::SampleOffset::kR2 ? pb::SAMPLE_OFFSET_R2
+                                                                     : pb::SAMPLE_OFFSET_CENTRE);
   m->set_disable_empty_space_skipping(!e.empty_space_skipping);
   *c.mutable_optimiser() = ToProto(s.optimiser);
   c.set_history_size(s.history_size);

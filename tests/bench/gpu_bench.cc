@@ -5,6 +5,7 @@
 //
 //   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile] [--no-search]
 //             [--hist run|shared|global] [--block 256|64|32] [--order row|centre]
+//             [--binning nearest|linear] [--sample-offset centre|r2]
 //
 // For each volume (synthetic N^3 float and the ironprot volume upsampled
 // trilinearly to N^3, N = 128, 256, 512, 1024) and image (256^2, 512^2,
@@ -176,6 +177,7 @@ int main(int argc, char** argv) {
   int max_size = 1024, min_size = 128;
   bool profile = false;  // one row (synth256 at 512^2) and exit: for ncu
   bool no_search = false;  // table only: no map or search per row, no target section
+  bool linear = false, r2 = false;  // --binning linear, --sample-offset r2 (docs/spec.md §3-4)
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) quick = true;
     if (std::strcmp(argv[i], "--profile") == 0) profile = quick = true;
@@ -185,6 +187,8 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--block") == 0 && i + 1 < argc) g_default_kernel.block = argv[++i];
     if (std::strcmp(argv[i], "--order") == 0 && i + 1 < argc) g_default_kernel.order = argv[++i];
     if (std::strcmp(argv[i], "--no-search") == 0) no_search = true;
+    if (std::strcmp(argv[i], "--binning") == 0 && i + 1 < argc) linear = std::strcmp(argv[++i], "linear") == 0;
+    if (std::strcmp(argv[i], "--sample-offset") == 0 && i + 1 < argc) r2 = std::strcmp(argv[++i], "r2") == 0;
   }
   UseKernel(g_default_kernel);
 #ifdef VOPT_GPU_BENCH_CUDA
@@ -197,9 +201,12 @@ int main(int argc, char** argv) {
     return 0;
   }
   auto& engine = *made.value();
-  std::printf("# engine: %s; hist kernel %s\n", engine.description().c_str(), g_default_kernel.Name().c_str());
-
   ViewConfig base;
+  base.metric.binning = linear ? Binning::kLinear : Binning::kNearest;
+  base.metric.sample_offset = r2 ? SampleOffset::kR2 : SampleOffset::kCentre;
+  std::printf("# engine: %s; hist kernel %s; binning %s, sample offset %s\n", engine.description().c_str(),
+              g_default_kernel.Name().c_str(), ToString(base.metric.binning), ToString(base.metric.sample_offset));
+
   {
     auto spec = ReadTransferFunction(vopt::testing::DataPath("tf_rainbow.json"));
     auto tf = BuildTransferFunction(spec.ok() ? spec.value() : DefaultTransferFunctionSpec());

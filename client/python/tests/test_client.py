@@ -60,14 +60,35 @@ def test_create_scene_resolves_defaults(client):
         client.delete_scene("cfg")
 
 
+def test_binning_sample_offset_and_the_estimator_in_effect(client):
+    s = client.create_scene("lin", width=24, height=24, binning="linear", sample_offset="r2", auto_best_view=False)
+    try:
+        c = s.config
+        assert c["binning"] == "linear" and c["sample_offset"] == "r2"
+        assert c["estimator"] == "plugin"  # the default AUTO under linear binning, named as in effect
+        assert client.update_scene("lin", **c).config == c  # round-trips
+        d = client.update_scene("lin", width=24, estimator="auto").config  # the rest back to the defaults
+        assert d["binning"] == "nearest" and d["sample_offset"] == "centre" and d["estimator"] == "miller_madow"
+        assert client.get_scene("lin").config == d
+    finally:
+        client.delete_scene("lin")
+
+
 def test_scene_bad_options(client):
     with pytest.raises(vopt.InvalidArgument) as e:
         client.create_scene("bad", width=-3)  # checked by the server, which names field and value
     assert "config.camera.width -3" in e.value.message
     with pytest.raises(vopt.InvalidArgument, match="bogus: unknown scene option"):
         client.create_scene("bad", bogus=1)
-    with pytest.raises(vopt.InvalidArgument, match="estimator"):
+    with pytest.raises(vopt.InvalidArgument, match="estimator: expected one of 'auto', 'miller_madow', 'plugin'"):
         client.create_scene("bad", estimator="median")
+    with pytest.raises(vopt.InvalidArgument, match="binning: expected one of 'nearest', 'linear', got 'cubic'"):
+        client.create_scene("bad", binning="cubic")
+    with pytest.raises(vopt.InvalidArgument, match="sample_offset: expected one of 'centre', 'r2'"):
+        client.create_scene("bad", sample_offset="random")
+    with pytest.raises(vopt.InvalidArgument) as e:  # the server's refusal: Miller-Madow on linear weights
+        client.create_scene("bad", estimator="miller_madow", binning="linear")
+    assert "miller-madow" in e.value.message.lower() and "linear" in e.value.message.lower()
     with pytest.raises(vopt.InvalidArgument, match="width: expected an integer"):
         client.create_scene("bad", width=3.5)
     with pytest.raises(vopt.InvalidArgument, match="name"):

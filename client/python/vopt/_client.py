@@ -190,8 +190,12 @@ class Client(PushCalls):
         ``width``, ``height``, ``fov_y_deg``, ``distance`` (bounding radii),
         ``value_bins``, ``colour_levels``, ``step_factor``, ``ert``,
         ``count`` ('visible' | 'all'), ``colour`` ('composite' | 'sample'),
-        ``estimator`` ('miller_madow' | 'plugin'), ``fixed_range`` ((lo, hi)),
-        ``nan_policy`` ('reject' | 'empty'), ``sampling`` ('exact' | 'fast'),
+        ``estimator`` ('auto', the default: 'miller_madow' under nearest
+        binning, 'plugin' under linear | 'miller_madow' | 'plugin'; the
+        resolved configuration names the one in effect), ``fixed_range``
+        ((lo, hi)), ``nan_policy`` ('reject' | 'empty'), ``sampling``
+        ('exact' | 'fast'), ``binning`` ('nearest' | 'linear'),
+        ``sample_offset`` ('centre' | 'r2'),
         ``empty_space_skipping`` (bool), the optimiser defaults
         ``coarse_views``, ``starts``, ``max_evals``, ``tol_deg``,
         ``initial_step_deg``, ``speculate``, ``objective`` ('maximize' |

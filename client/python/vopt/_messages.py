@@ -16,9 +16,13 @@ from ._volume import DTYPE_NAMES, boolean, integer, number
 _ENUMS: Dict[str, Tuple[str, Dict[str, int]]] = {
     "count": ("COUNT_MODE", {"visible": pb.COUNT_MODE_VISIBLE, "all": pb.COUNT_MODE_ALL}),
     "colour": ("COLOUR_MODE", {"composite": pb.COLOUR_MODE_COMPOSITE, "sample": pb.COLOUR_MODE_SAMPLE}),
-    "estimator": ("ESTIMATOR", {"miller_madow": pb.ESTIMATOR_MILLER_MADOW, "plugin": pb.ESTIMATOR_PLUGIN}),
+    # "auto" (UNSPECIFIED): Miller-Madow under nearest binning, plug-in under linear; replies name the one in effect.
+    "estimator": ("ESTIMATOR", {"auto": pb.ESTIMATOR_UNSPECIFIED, "miller_madow": pb.ESTIMATOR_MILLER_MADOW,
+                                "plugin": pb.ESTIMATOR_PLUGIN}),
     "nan_policy": ("NAN_POLICY", {"reject": pb.NAN_POLICY_REJECT, "empty": pb.NAN_POLICY_EMPTY}),
     "sampling": ("SAMPLING", {"exact": pb.SAMPLING_EXACT, "fast": pb.SAMPLING_FAST}),
+    "binning": ("BINNING", {"nearest": pb.BINNING_NEAREST, "linear": pb.BINNING_LINEAR}),
+    "sample_offset": ("SAMPLE_OFFSET", {"centre": pb.SAMPLE_OFFSET_CENTRE, "r2": pb.SAMPLE_OFFSET_R2}),
     "objective": ("OBJECTIVE", {"maximize": pb.OBJECTIVE_MAXIMIZE, "minimize": pb.OBJECTIVE_MINIMIZE}),
 }
 _CAMERA_KEYS = {"width": ("width", int), "height": ("height", int), "fov_y_deg": ("fov_y_deg", float),
@@ -32,7 +36,8 @@ _OPTIMISER_KEYS = {"coarse_views": int, "starts": int, "max_evals": int, "tol_de
                    "polish_evals": int, "plane_views": int}
 #: Every keyword ``create_scene``/``update_scene`` take.
 SCENE_KEYS = (["tf"] + list(_CAMERA_KEYS) + list(_METRIC_KEYS) +
-              ["count", "colour", "estimator", "fixed_range", "nan_policy", "sampling", "empty_space_skipping"] +
+              ["count", "colour", "estimator", "fixed_range", "nan_policy", "sampling", "binning", "sample_offset",
+               "empty_space_skipping"] +
               list(_OPTIMISER_KEYS) + ["objective", "history_size", "auto_best_view", "auto_search"] +
               list(_STEERING_KEYS))
 
@@ -123,7 +128,7 @@ def _scene_config(config: Dict[str, Any]) -> "pb.SceneConfig":
     for key, kind in _METRIC_KEYS.items():
         if config.get(key) is not None:
             setattr(c.metric, key, _typed(config[key], key, kind))
-    for key in ("count", "colour", "estimator", "nan_policy", "sampling"):
+    for key in ("count", "colour", "estimator", "nan_policy", "sampling", "binning", "sample_offset"):
         if config.get(key) is not None:
             setattr(c.metric, key, _enum(key, config[key]))
     if config.get("fixed_range") is not None:
@@ -177,6 +182,7 @@ def _config_dict(c: "pb.SceneConfig") -> Dict[str, Any]:
         "estimator": _enum_name("estimator", m.estimator),
         "fixed_range": (m.fixed_range.lo, m.fixed_range.hi) if m.HasField("fixed_range") else None,
         "nan_policy": _enum_name("nan_policy", m.nan_policy), "sampling": _enum_name("sampling", m.sampling),
+        "binning": _enum_name("binning", m.binning), "sample_offset": _enum_name("sample_offset", m.sample_offset),
         "empty_space_skipping": not m.disable_empty_space_skipping,
     }
     out.update(_optimiser_dict(c.optimiser))

@@ -140,9 +140,11 @@ void PutSettings(Writer& w, const SceneSettings& s) {
   w.Put<double>(st.min_change);
   w.Put<int32_t>(s.history_size);
   w.PutEnum(static_cast<int>(s.auto_search));
+  w.PutEnum(static_cast<int>(m.binning));  // version 2
+  w.PutEnum(static_cast<int>(m.sample_offset));
 }
 
-void GetSettings(Reader& r, SceneSettings& s) {
+void GetSettings(Reader& r, SceneSettings& s, int version) {
   auto& tf = s.tf_spec;
   tf.table_size = r.Get<int32_t>();
   tf.density = r.Get<double>();
@@ -165,7 +167,7 @@ void GetSettings(Reader& r, SceneSettings& s) {
   m.step_factor = r.Get<double>();
   m.count = r.GetEnum<engine::CountMode>(2, "count mode");
   m.colour = r.GetEnum<engine::ColourMode>(2, "colour mode");
-  m.estimator = r.GetEnum<engine::Estimator>(2, "estimator");
+  m.estimator = r.GetEnum<engine::Estimator>(3, "estimator");
   m.ert = r.Get<double>();
   m.fixed_range = r.Get<uint8_t>() != 0;
   m.range_lo = r.Get<double>();
@@ -204,6 +206,9 @@ void GetSettings(Reader& r, SceneSettings& s) {
   st.min_change = r.Get<double>();
   s.history_size = r.Get<int32_t>();
   s.auto_search = r.GetEnum<AutoSearch>(3, "auto search");
+  if (version < 2) return;  // version 1: binning and sample offset at their defaults
+  m.binning = r.GetEnum<engine::Binning>(2, "binning");
+  m.sample_offset = r.GetEnum<engine::SampleOffset>(2, "sample offset");
 }
 
 }  // namespace
@@ -216,12 +221,12 @@ std::string EncodeScene(const SceneRecord& rec) {
   return w.take();
 }
 
-StatusOr<SceneRecord> DecodeScene(std::span<const char> payload, const std::string& file) {
+StatusOr<SceneRecord> DecodeScene(std::span<const char> payload, const std::string& file, int version) {
   Reader r(payload, file);
   SceneRecord rec;
   rec.name = r.GetString();
   rec.created_unix_ms = r.Get<int64_t>();
-  GetSettings(r, rec.settings);
+  GetSettings(r, rec.settings, version);
   VOPT_RETURN_IF_ERROR(r.Check(/*all=*/true));
   auto tf = engine::BuildTransferFunction(rec.settings.tf_spec);
   if (!tf.ok()) return engine::DataLoss("'" + file + "' damaged: transfer function: " + tf.status().message());

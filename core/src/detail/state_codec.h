@@ -16,7 +16,12 @@
 
 namespace vopt::core::detail {
 
-inline constexpr char kSceneMagic[] = "VOPTSCN1";     // 8 bytes, no NUL written
+// A scene file's magic is its format's version: 2 added the binning and
+// the sample offset (at the end of the settings); a version 1 file still
+// loads, with those at their defaults.
+inline constexpr char kSceneMagic[] = "VOPTSCN2";     // 8 bytes, no NUL written
+inline constexpr char kSceneMagicV1[] = "VOPTSCN1";   // read only
+inline constexpr int kSceneVersion = 2;
 inline constexpr char kTimestepMagic[] = "VOPTSTP1";
 inline constexpr char kSceneSuffix[] = ".scene";
 inline constexpr char kTimestepSuffix[] = ".step";
@@ -30,7 +35,9 @@ struct SceneRecord {
 std::string EncodeScene(const SceneRecord& r);
 // DATA_LOSS naming `file` when the payload is short,
 // has trailing bytes, an unknown enum, or settings the core would refuse.
-engine::StatusOr<SceneRecord> DecodeScene(std::span<const char> payload, const std::string& file);
+// `version`: the file's format (its magic), 1 or kSceneVersion.
+engine::StatusOr<SceneRecord> DecodeScene(std::span<const char> payload, const std::string& file,
+                                          int version = kSceneVersion);
 
 // A timestep's file is its header then the volume's floats.
 std::string EncodeTimestepHeader(const TimestepMeta& meta, int64_t received_unix_ms, const engine::Volume& v);

@@ -130,6 +130,12 @@ Status StateDir::Remove(std::span<const std::string> names) {
 }
 
 StatusOr<std::vector<char>> StateDir::Read(const std::string& name, std::string_view magic) const {
+  size_t which = 0;
+  return Read(name, std::span<const std::string_view>(&magic, 1), &which);
+}
+
+StatusOr<std::vector<char>> StateDir::Read(const std::string& name, std::span<const std::string_view> magics,
+                                           size_t* which) const {
   const std::string p = PathOf(name);
   const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) {
@@ -159,9 +165,11 @@ StatusOr<std::vector<char>> StateDir::Read(const std::string& name, std::string_
   if (bytes.size() < kFrame) {
     return engine::DataLoss("'" + p + "' damaged: " + std::to_string(bytes.size()) + " bytes, shorter than a header");
   }
-  if (std::string_view(bytes.data(), kMagicBytes) != magic) {
+  const auto found = std::find(magics.begin(), magics.end(), std::string_view(bytes.data(), kMagicBytes));
+  if (found == magics.end()) {
     return engine::DataLoss("'" + p + "' damaged: not a vopt state file of this kind (magic)");
   }
+  *which = static_cast<size_t>(found - magics.begin());
   uint64_t length = 0;
   std::memcpy(&length, bytes.data() + kMagicBytes, sizeof length);
   if (length != bytes.size() - kFrame) {

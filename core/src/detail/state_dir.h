@@ -50,6 +50,10 @@ class StateDir {
   // The payload of NAME, verified. NOT_FOUND when there is no such file;
   // DATA_LOSS naming the file and what is wrong when it is damaged.
   engine::StatusOr<std::vector<char>> Read(const std::string& name, std::string_view magic) const;
+  // The same for a file of any of `magics` (its format versions); *which
+  // gets the index of the one found.
+  engine::StatusOr<std::vector<char>> Read(const std::string& name, std::span<const std::string_view> magics,
+                                           size_t* which) const;
   // The names of the regular files in the directory, sorted.
   engine::StatusOr<std::vector<std::string>> List() const;
 

@@ -32,6 +32,13 @@ enum {
 /* Async push policies. */
 enum { VOPT_BLOCK = 0, VOPT_DROP_OLDEST = 1 };
 
+/* vopt_scene_options.binning (docs/spec.md §4): one histogram cell per
+ * counted sample, or integer weights over the 2 x 8 cells around it. */
+enum { VOPT_BINNING_NEAREST = 0, VOPT_BINNING_LINEAR = 1 };
+/* vopt_scene_options.sample_offset (docs/spec.md §3): samples at the step's
+ * centre, or at each pixel's R2 low-discrepancy offset. */
+enum { VOPT_SAMPLE_OFFSET_CENTRE = 0, VOPT_SAMPLE_OFFSET_R2 = 1 };
+
 /* A subset of the scene configuration; vopt_scene_options_init fills in
  * docs/spec.md's defaults. */
 typedef struct vopt_scene_options {
@@ -53,9 +60,17 @@ typedef struct vopt_scene_options {
   /* When the server searches after a push: 1 (default) while a watcher is
      connected, 2 after every push, 0 never. */
   int auto_best_view;
+  /* Appended after the fields above, which keep their offsets (a program
+     built against an older c_api.h, whose struct lacks these, must be
+     rebuilt). The MI estimator is the spec's AUTO: Miller-Madow under
+     nearest binning, plug-in under linear. */
+  int binning;              /* VOPT_BINNING_NEAREST (default) or VOPT_BINNING_LINEAR */
+  int sample_offset;        /* VOPT_SAMPLE_OFFSET_CENTRE (default) or VOPT_SAMPLE_OFFSET_R2 */
 } vopt_scene_options;
 
 void vopt_scene_options_init(vopt_scene_options* o);
+/* vopt_create_scene refuses an unknown binning or sample_offset with
+ * INVALID_ARGUMENT (3), vopt_last_error naming the field and the values. */
 
 /* docs/spec.md §2's camera terms of a pose for other tools (VTK, ParaView),
  * in world coordinates (origin + index x spacing): position, focal point

@@ -21,7 +21,7 @@ struct Preset {
   int value_bins = 512;
   int colour_levels = 8;
   double step_factor = 0.5;
-  Estimator estimator = Estimator::kMillerMadow;
+  Estimator estimator = Estimator::kAuto;  // the binning's (docs/spec.md §5)
   double ert = 0.0;
   // The search: the scan (coarse_views, scan_width/height, plane_views),
   // basins and budgets (starts, evals_per_start, max_evals, prune_rounds,
