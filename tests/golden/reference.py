@@ -4,7 +4,11 @@
 Double precision throughout, numpy vectorised over the rays; it shares no
 code with the engines. Writes expected.json: for each real volume in
 data/ and each pose, the miller-madow and plug-in MI, the entropies
-and the sample counts of a small view. Regenerate with
+and the sample counts of a small view; then the same under the options
+binning (NEAREST | LINEAR, docs/spec.md §4) and sample_offset (CENTRE | R2,
+§3), each case naming its options and the estimator in effect (AUTO: §5);
+then "hand_cases", tiny made-up volumes whose numbers golden_test.cc also
+derives by hand. Regenerate with
     python3 tests/golden/reference.py data tests/golden/expected.json
 or check that the committed file is what this script computes with
     python3 tests/golden/reference.py data tests/golden/expected.json --check
@@ -19,6 +23,26 @@ import numpy as np
 W = H = 48
 POSES = [(0.0, 0.0), (0.9, 0.35), (-2.2, -0.8), (0.4, math.pi / 2)]
 VOLUMES = ["ironprot.nrrd", "neghip.nrrd", "hydrogen.nrrd"]
+# The option cases: every (binning, sample_offset) of §3-§4 on these volumes
+# and poses (an exact axis view, where CENTRE's rays all meet one
+# interpolation phase, and an off-axis one), after the cases above. Their
+# CENTRE marches are the ones above, made once.
+OPTION_VOLUMES = ["neghip.nrrd", "hydrogen.nrrd"]
+OPTION_POSES = [(0.0, 0.0), (0.9, 0.35)]
+OPTIONS = [("nearest", "centre"), ("nearest", "r2"), ("linear", "centre"), ("linear", "r2")]
+ESTIMATOR = {"nearest": "miller-madow", "linear": "plugin"}  # AUTO's choice, §5
+# Hand cases: a z ramp (node (i,j,k) = k) of 3 x 3 x 5 seen down its axis by a
+# single ray through nodes (1,1,k), 4 samples at z = 3.5 .. 0.5, TF r = v with
+# opacity 0.5 (alpha exactly 0.5 at step_factor 1), 2 value bins, 2 levels:
+# every weight and bin lands far from a rounding edge, so golden_test.cc
+# derives the same numbers by hand.
+HAND_TF = {"table_size": 2, "density": 1.0,
+           "points": [{"x": 0.0, "rgba": [0.0, 0.0, 0.0, 0.5]}, {"x": 1.0, "rgba": [1.0, 0.0, 0.0, 0.5]}]}
+HAND_CASES = [{"name": f"z_ramp_3x3x5_{b}", "size": [3, 3, 5], "spacing": [1.0, 1.0, 1.0],
+               "data": [float(k) for k in range(5) for j in range(3) for i in range(3)],
+               "width": 1, "height": 1, "step_factor": 1.0, "value_bins": 2, "colour_levels": 2,
+               "tf": HAND_TF, "theta": 0.0, "phi": 0.0, "binning": b, "sample_offset": "centre"}
+              for b in ("linear", "nearest")]
 TYPES = {"uchar": np.uint8, "unsigned char": np.uint8, "float": np.float32,
          "ushort": np.uint16, "short": np.int16, "double": np.float64}
 
@@ -47,7 +71,10 @@ def read_nrrd(path):
 
 
 def tf_table(path):
-    spec = json.load(open(path))
+    return tf_table_of(json.load(open(path)))
+
+
+def tf_table_of(spec):
     t = spec.get("table_size", 256)
     pts = sorted(spec["points"], key=lambda p: p["x"])
     xs = np.array([p["x"] for p in pts])
@@ -57,24 +84,51 @@ def tf_table(path):
     return table, spec.get("density", 1.0)
 
 
-def mutual_information(J):
+def mutual_information(J, linear=False):
+    """§5 from the exact counts J. The estimator in effect is AUTO's:
+    Miller-Madow under NEAREST, the plug-in under LINEAR, whose samples are
+    N / 2^24 (§4). Products of counts are taken in double: exact for NEAREST
+    counts (each below 2^53), and a LINEAR count times N passes 2^63."""
     n = J.sum()
     jx, jy = J.sum(axis=1), J.sum(axis=0)
     nz = J > 0
     x_idx, y_idx = np.nonzero(nz)
     p = J[nz] / n
-    mi = float(np.sum(p * np.log2(J[nz] * n / (jx[x_idx] * jy[y_idx]))))
+    fn = float(n)
+    mi = float(np.sum(p * np.log2(J[nz].astype(np.float64) * fn /
+                                  (jx[x_idx].astype(np.float64) * jy[y_idx].astype(np.float64)))))
     def entropy(c):
         c = c[c > 0] / n
         return float(-np.sum(c * np.log2(c)))
     kxy, kx, ky = int(nz.sum()), int((jx > 0).sum()), int((jy > 0).sum())
     mm = mi - (kxy - kx - ky + 1) / (2 * n * math.log(2))
+    if linear:
+        assert n % (1 << 24) == 0, "a LINEAR sample adds 2^24 in all"
+        return {"mi_plugin_bits": max(0.0, mi), "mi_bits": max(0.0, mi), "h_x_bits": entropy(jx),
+                "h_y_bits": entropy(jy), "h_xy_bits": entropy(J.ravel()), "samples": int(n) >> 24,
+                "occupied_cells": kxy, "estimator": "plugin"}
     return {"mi_plugin_bits": max(0.0, mi), "mi_bits": max(0.0, mm), "h_x_bits": entropy(jx),
             "h_y_bits": entropy(jy), "h_xy_bits": entropy(J.ravel()), "samples": int(n),
             "occupied_cells": kxy}
 
 
-def view(vol, sp, table, density, theta, phi, bins=512, levels=8, step_factor=0.5):
+def r2_offsets(width, height):
+    """§3's R2 offset of every pixel, row-major from the top-left: h = (2^31 +
+    i*3242174889 + j*2447445414) mod 2^32 in exact unsigned 32-bit integer
+    arithmetic (Python ints), u = h * 2^-32 rounded to the nearest float (h *
+    2^-32 is exact in double; float32 rounds it to nearest, ties to even, so u
+    = 1 when h >= 2^32 - 128), returned as doubles."""
+    h = [(2 ** 31 + i * 3242174889 + j * 2447445414) % 2 ** 32
+         for j in range(height) for i in range(width)]
+    u = (np.array(h, dtype=np.float64) * 2.0 ** -32).astype(np.float32).astype(np.float64)
+    assert ((u >= 0) & (u <= 1)).all()
+    return u
+
+
+def march(vol, sp, table, density, theta, phi, step_factor=0.5, offset="centre", width=W, height=H):
+    """§2-§3: the counted samples of one view, (v, C) with C the ray's
+    composited colour just after the sample (count = VISIBLE, colour =
+    COMPOSITE), in the order they are met (step by step over every ray)."""
     nz_, ny_, nx_ = vol.shape
     n = np.array([nx_, ny_, nz_])
     s = np.array(sp)
@@ -87,9 +141,9 @@ def view(vol, sp, table, density, theta, phi, bins=512, levels=8, step_factor=0.
     right = np.array([math.cos(theta), 0.0, -math.sin(theta)])
     up = np.cross(right, fwd)
     a = math.tan(math.radians(30.0) / 2)
-    i, j = np.meshgrid(np.arange(W), np.arange(H))
-    u = ((2 * (i.ravel() + 0.5) / W) - 1) * a * W / H
-    w = (1 - 2 * (j.ravel() + 0.5) / H) * a
+    i, j = np.meshgrid(np.arange(width), np.arange(height))
+    u = ((2 * (i.ravel() + 0.5) / width) - 1) * a * width / height
+    w = (1 - 2 * (j.ravel() + 0.5) / height) * a
     d = fwd[None, :] + u[:, None] * right[None, :] + w[:, None] * up[None, :]
     d /= np.linalg.norm(d, axis=1)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -98,15 +152,21 @@ def view(vol, sp, table, density, theta, phi, bins=512, levels=8, step_factor=0.
     t0 = np.maximum(np.nanmax(np.minimum(ta, tb), axis=1), 0)
     t1 = np.nanmin(np.maximum(ta, tb), axis=1)
     hit = t0 < t1
+    if offset == "centre":
+        offs = 0.5
+    elif offset == "r2":
+        offs = r2_offsets(width, height)
+    else:
+        raise ValueError(f"sample_offset {offset!r}: expected centre or r2")
     lo, hi = vol.min(), vol.max()
     delta = step_factor * s.min()
-    J = np.zeros((bins, levels ** 3), dtype=np.int64)
     C = np.zeros((len(u), 3))
     A = np.zeros(len(u))
     tsz = len(table)
+    vs, cs = [], []
     k = 0
     while True:
-        t = t0 + (k + 0.5) * delta
+        t = t0 + (k + offs) * delta
         live = hit & (t < t1)
         if not live.any():
             break
@@ -132,12 +192,102 @@ def view(vol, sp, table, density, theta, phi, bins=512, levels=8, step_factor=0.
         wv = (1 - A[idx]) * alpha * visible
         C[idx] += wv[:, None] * rgba[:, :3]
         A[idx] += wv
-        xb = np.minimum(bins - 1, np.floor(v * bins).astype(int))
-        q = np.minimum(levels - 1, np.floor(levels * np.clip(C[idx], 0, 1)).astype(int))
-        yb = (q[:, 0] * levels + q[:, 1]) * levels + q[:, 2]
-        np.add.at(J, (xb[visible], yb[visible]), 1)
+        vs.append(v[visible])
+        cs.append(C[idx[visible]])
         k += 1
-    return mutual_information(J)
+    if not vs:
+        return np.zeros(0), np.zeros((0, 3))
+    return np.concatenate(vs), np.concatenate(cs)
+
+
+def histogram_nearest(v, C, bins=512, levels=8):
+    """§4 NEAREST: one count in cell (x, y) per counted sample."""
+    xb = np.minimum(bins - 1, np.floor(v * bins).astype(int))
+    q = np.minimum(levels - 1, np.floor(levels * np.clip(C, 0, 1)).astype(int))
+    yb = (q[:, 0] * levels + q[:, 1]) * levels + q[:, 2]
+    return np.bincount(xb * levels ** 3 + yb, minlength=bins * levels ** 3).astype(
+        np.int64).reshape(bins, levels ** 3)
+
+
+def linear_bin(c, nb):
+    """§4 LINEAR on one axis of nb bins, for c in [0, 1]: f = c nb - 0.5
+    clamped to [0, nb - 1], lower bin x0 = min(floor(f), nb - 2), fraction w =
+    f - x0, integer weight a = floor(64 w + 0.5) (0..64) of the upper bin."""
+    f = np.clip(c * nb - 0.5, 0, nb - 1)
+    x0 = np.minimum(np.floor(f).astype(np.int64), nb - 2)
+    a = np.floor(64 * (f - x0) + 0.5).astype(np.int64)
+    assert ((a >= 0) & (a <= 64)).all()
+    return x0, a
+
+
+def histogram_linear(v, C, bins=512, levels=8):
+    """§4 LINEAR: each counted sample spreads 64^4 = 2^24 over the 2 x 8 cells
+    around it, the product of its four integer weights (value, r, g, b) in
+    each; a cell whose product is 0 gets nothing (stays unoccupied)."""
+    by = levels ** 3
+    x0, ax = linear_bin(v, bins)
+    cc = np.clip(C, 0, 1)
+    chan = [linear_bin(cc[:, ch], levels) for ch in range(3)]
+    cells, weights = [], []
+    for dx in (0, 1):
+        wx = ax if dx else 64 - ax
+        for dr in (0, 1):
+            wr = chan[0][1] if dr else 64 - chan[0][1]
+            for dg in (0, 1):
+                wg = chan[1][1] if dg else 64 - chan[1][1]
+                for db in (0, 1):
+                    wb = chan[2][1] if db else 64 - chan[2][1]
+                    wt = wx * wr * wg * wb
+                    y = ((chan[0][0] + dr) * levels + chan[1][0] + dg) * levels + chan[2][0] + db
+                    keep = wt > 0
+                    cells.append(((x0 + dx) * by + y)[keep])
+                    weights.append(wt[keep])
+    cells, weights = np.concatenate(cells), np.concatenate(weights)
+    # Float weights, but exact: every weight and every partial sum is an
+    # integer below 2^53 (a view of 48^2 rays adds at most ~2^38).
+    assert len(v) < 1 << 28
+    J = np.bincount(cells, weights=weights.astype(np.float64), minlength=bins * by)
+    J = J.astype(np.int64).reshape(bins, by)
+    assert int(J.sum()) == len(v) << 24
+    return J
+
+
+def view(vol, sp, table, density, theta, phi, bins=512, levels=8, step_factor=0.5,
+         binning="nearest", offset="centre", width=W, height=H, samples=None):
+    """One view's §5 numbers under the given binning and sample offset
+    (estimator AUTO). samples: march()'s result for this view, if already
+    made (the binning does not change what is marched)."""
+    if samples is None:
+        samples = march(vol, sp, table, density, theta, phi, step_factor, offset, width, height)
+    v, C = samples
+    if binning == "nearest":
+        return mutual_information(histogram_nearest(v, C, bins, levels))
+    if binning == "linear":
+        return mutual_information(histogram_linear(v, C, bins, levels), linear=True)
+    raise ValueError(f"binning {binning!r}: expected nearest or linear")
+
+
+def differences(result, committed):
+    """(section, case, key, computed, committed) for every number off by more
+    than 1e-9, every other value not equal, every key on one side only."""
+    bad = []
+    for sec in ("cases", "hand_cases"):
+        got, want = result[sec], committed.get(sec, [])
+        if len(got) != len(want):
+            bad.append((sec, "number of cases", len(got), len(want)))
+        for n, (a, b) in enumerate(zip(got, want)):
+            for k in sorted(set(a) | set(b)):
+                x, y = a.get(k), b.get(k)
+                if isinstance(x, float) and isinstance(y, (int, float)) and not isinstance(y, bool):
+                    off = abs(x - y) > 1e-9
+                else:
+                    off = x != y
+                if off:
+                    bad.append((sec, n, a.get("volume", a.get("name")), k, x, y))
+    for k in ("width", "height", "tf"):
+        if result[k] != committed.get(k):
+            bad.append(("top", k, result[k], committed.get(k)))
+    return bad
 
 
 def main():
@@ -145,22 +295,50 @@ def main():
     check = "--check" in sys.argv[3:]
     table, density = tf_table(f"{data_dir}/tf_rainbow.json")
     cases = []
+    volumes, marches = {}, {}
     for name in VOLUMES:
         vol, sp = read_nrrd(f"{data_dir}/{name}")
+        if name in OPTION_VOLUMES:
+            volumes[name] = vol, sp
         for theta, phi in POSES:
-            r = view(vol, sp, table, density, theta, phi)
+            m = march(vol, sp, table, density, theta, phi)
+            if name in OPTION_VOLUMES and (theta, phi) in OPTION_POSES:
+                marches[name, theta, phi, "centre"] = m
+            r = view(vol, sp, table, density, theta, phi, samples=m)
             r.update({"volume": name, "theta": theta, "phi": phi})
             cases.append(r)
             print(name, theta, phi, r["mi_bits"], r["samples"], flush=True)
-    result = {"width": W, "height": H, "tf": "tf_rainbow.json", "cases": cases}
+    for name in OPTION_VOLUMES:
+        vol, sp = volumes[name]
+        for theta, phi in OPTION_POSES:
+            for binning, offset in OPTIONS:
+                key = name, theta, phi, offset
+                if key not in marches:
+                    marches[key] = march(vol, sp, table, density, theta, phi, offset=offset)
+                r = view(vol, sp, table, density, theta, phi, binning=binning, samples=marches[key])
+                r.update({"volume": name, "theta": theta, "phi": phi, "binning": binning,
+                          "sample_offset": offset, "estimator": ESTIMATOR[binning]})
+                cases.append(r)
+                print(name, theta, phi, binning, offset, r["mi_bits"], r["samples"], flush=True)
+    hand = []
+    for h in HAND_CASES:
+        nx, ny, nz = h["size"]
+        vol = np.array(h["data"], dtype=np.float64).reshape(nz, ny, nx)
+        tab, dens = tf_table_of(h["tf"])
+        r = view(vol, h["spacing"], tab, dens, h["theta"], h["phi"], bins=h["value_bins"],
+                 levels=h["colour_levels"], step_factor=h["step_factor"], binning=h["binning"],
+                 offset=h["sample_offset"], width=h["width"], height=h["height"])
+        r.setdefault("estimator", ESTIMATOR[h["binning"]])
+        hand.append(dict(h, **r))
+        print(h["name"], r["mi_bits"], r["samples"], flush=True)
+    result = {"width": W, "height": H, "tf": "tf_rainbow.json", "cases": cases, "hand_cases": hand}
     if check:
         committed = json.load(open(out))
-        bad = [(a["volume"], a["theta"], a["phi"], k) for a, b in zip(cases, committed["cases"])
-               for k in a if isinstance(a[k], float) and abs(a[k] - b[k]) > 1e-9 or a[k] != b[k] and not isinstance(a[k], float)]
-        if len(committed["cases"]) != len(cases) or bad:
+        bad = differences(result, committed)
+        if bad:
             print("golden file differs from the reference:", bad[:5])
             sys.exit(1)
-        print(f"{len(cases)} golden cases reproduced")
+        print(f"{len(cases)} golden cases and {len(hand)} hand cases reproduced")
         return
     json.dump(result, open(out, "w"), indent=1)
 
