@@ -1,5 +1,7 @@
 # Benchmarks (not timed tests): run by hand, results in docs/benchmarks.md.
-foreach(bench cpu_bench gpu_bench launch_model)
+# stability_bench: the axis spike, roughness and rotation error of the best
+# view per binning x sample_offset (--engine cpu|cuda; --quick about 1.5 min).
+foreach(bench cpu_bench gpu_bench launch_model stability_bench)
   if(VOPT_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${bench}.cc)
     add_executable(${bench} ${bench}.cc)
     target_link_libraries(${bench} PRIVATE vopt_engine vopt_io Threads::Threads)

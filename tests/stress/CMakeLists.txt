@@ -9,3 +9,9 @@ if(TARGET reference_test)
   target_include_directories(reference_test PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 endif()
 vopt_add_test(big_count_test SOURCES big_count_test.cc LIBS vopt_engine LABELS slow)
+# The axis-view spike of nearest binning with centred samples, and its
+# absence under linear binning with R2 offsets (a few seconds).
+vopt_add_test(stability_test SOURCES stability_test.cc LIBS vopt_engine LABELS stress)
+if(TARGET stability_test)
+  target_include_directories(stability_test PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+endif()
