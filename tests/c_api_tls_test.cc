@@ -7,7 +7,9 @@
 #include <string>
 
 #include "service_fixtures.h"
+#include "test_util.h"
 #include "tls_certs.h"
+#include "vopt/engine/io.h"
 #include "vopt/client/c_api.h"
 
 namespace {
@@ -38,8 +40,8 @@ TEST(CApiTest, SceneOptionsCarryBinningAndSampleOffset) {
   ASSERT_NE(c, nullptr) << LastError(nullptr);
   vopt_scene_options o;
   vopt_scene_options_init(&o);
-  EXPECT_EQ(o.binning, VOPT_BINNING_NEAREST);
-  EXPECT_EQ(o.sample_offset, VOPT_SAMPLE_OFFSET_CENTRE);
+  EXPECT_EQ(o.binning, VOPT_BINNING_LINEAR);  // the engine's defaults
+  EXPECT_EQ(o.sample_offset, VOPT_SAMPLE_OFFSET_R2);
   o.width = o.height = 16;
   o.binning = VOPT_BINNING_LINEAR;
   o.sample_offset = VOPT_SAMPLE_OFFSET_R2;
@@ -58,6 +60,60 @@ TEST(CApiTest, SceneOptionsCarryBinningAndSampleOffset) {
   EXPECT_EQ(vopt_create_scene(c, "bad", &o, 0), 3);
   EXPECT_NE(LastError(c).find("sample_offset -1 unknown"), std::string::npos) << LastError(c);
   EXPECT_NE(LastError(c).find("VOPT_SAMPLE_OFFSET_R2"), std::string::npos) << LastError(c);
+  vopt_close(c);
+  server->Drain();
+}
+
+// How sure a best-view answer is (docs/spec.md §6), through the C API:
+// vopt_best_view_confidence fills noise_bits (> 0 on a real volume) and the
+// margin with has_margin 1 after a search with a scan; the scene's latest
+// pose (that search, recorded) carries the same values; NULL outputs are
+// allowed, and the older calls still answer.
+TEST(CApiTest, BestViewSaysHowSureTheAnswerIs) {
+  auto server = StartServer();
+  ASSERT_TRUE(server);
+  const std::string address = server->address();
+  vopt_client* c = vopt_connect(address.c_str(), nullptr);
+  ASSERT_NE(c, nullptr) << LastError(nullptr);
+  vopt_scene_options o;
+  vopt_scene_options_init(&o);
+  o.width = o.height = 24;
+  o.value_bins = 64;
+  o.coarse_views = 16;
+  o.starts = 1;
+  o.max_evals = 12;
+  o.auto_best_view = 0;  // the latest pose is the explicit query's
+  ASSERT_EQ(vopt_create_scene(c, "iron", &o, 0), 0) << LastError(c);
+  auto vol = vopt::engine::ReadVolume(vopt::testing::DataPath("ironprot.nrrd"));
+  ASSERT_TRUE(vol.ok()) << vol.status().ToString();
+  ASSERT_EQ(vopt_push(c, "iron", 5, vol->data.data(), VOPT_F32, vol->nx, vol->ny, vol->nz, vol->sx, vol->sy, vol->sz),
+            0)
+      << LastError(c);
+  double theta = 0, phi = 0, mi = 0;
+  vopt_confidence sure;
+  sure.noise_bits = -1;
+  sure.margin_bits = -1;
+  sure.has_margin = -1;
+  ASSERT_EQ(vopt_best_view_confidence(c, "iron", &theta, &phi, &mi, nullptr, &sure), 0) << LastError(c);
+  EXPECT_GT(mi, 0.0);
+  EXPECT_GT(sure.noise_bits, 0.0);
+  EXPECT_EQ(sure.has_margin, 1);
+  EXPECT_GE(sure.margin_bits, 0.0);  // the answer is the best view evaluated
+  int64_t step = -1;
+  double ltheta = 0, lphi = 0, lmi = 0;
+  vopt_confidence latest;
+  ASSERT_EQ(vopt_latest_pose_confidence(c, "iron", &step, &ltheta, &lphi, &lmi, nullptr, &latest), 0)
+      << LastError(c);
+  EXPECT_EQ(step, 5);
+  EXPECT_EQ(ltheta, theta);
+  EXPECT_EQ(lphi, phi);
+  EXPECT_EQ(latest.noise_bits, sure.noise_bits);
+  EXPECT_EQ(latest.margin_bits, sure.margin_bits);
+  EXPECT_EQ(latest.has_margin, sure.has_margin);
+  EXPECT_EQ(vopt_best_view_confidence(c, "iron", nullptr, nullptr, nullptr, nullptr, nullptr), 0) << LastError(c);
+  EXPECT_EQ(vopt_best_view(c, "iron", &theta, &phi, &mi), 0) << LastError(c);
+  EXPECT_EQ(vopt_best_view_confidence(c, "no-such-scene", &theta, &phi, &mi, nullptr, &sure), 5);
+  EXPECT_EQ(vopt_latest_pose_confidence(nullptr, "iron", &step, &ltheta, &lphi, &lmi, nullptr, &latest), 3);
   vopt_close(c);
   server->Drain();
 }

@@ -9,10 +9,13 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "test_util.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/presets.h"
+#include "vopt/engine/types.h"
 
 namespace vopt {
 namespace {
@@ -260,8 +263,8 @@ TEST(Cli, EveryCommandHasHelpWithDefaults) {
     EXPECT_NE(r.out.find("--estimator"), std::string::npos) << cmd;
   }
   const auto eval = Vopt("eval --help");
-  for (const char* f : {"--estimator TEXT:{auto,miller-madow,plugin}=auto", "--binning TEXT:{nearest,linear}=nearest",
-                        "--sample-offset TEXT:{centre,r2}=centre"}) {
+  for (const char* f : {"--estimator TEXT:{auto,miller-madow,plugin}=auto", "--binning TEXT:{nearest,linear}=linear",
+                        "--sample-offset TEXT:{centre,r2}=r2"}) {
     EXPECT_NE(eval.out.find(f), std::string::npos) << f << ": " << eval.out;
   }
   const auto best = Vopt("best --help");
@@ -295,13 +298,74 @@ TEST(Cli, BinningSampleOffsetAndTheAutoEstimator) {
     EXPECT_EQ(r.code, 0) << flags << ": " << r.err;
     return r.code == 0 ? nlohmann::json::parse(r.out) : nlohmann::json::object();
   };
-  const auto nearest = eval(""), linear = eval("--binning linear --sample-offset r2");
+  const auto nearest = eval("--binning nearest --sample-offset centre"), linear = eval("--binning linear --sample-offset r2");
   const auto auto_linear = eval("--estimator auto --binning linear --sample-offset r2");
+  const auto defaults = eval("");  // linear and r2 (docs/spec.md §3-4)
   ASSERT_TRUE(nearest.contains("mi_bits") && linear.contains("mi_bits") && auto_linear.contains("mi_bits"));
   EXPECT_LT(nearest["mi_bits"].get<double>(), nearest["mi_plugin_bits"].get<double>());  // AUTO: Miller-Madow
   EXPECT_EQ(linear["mi_bits"].get<double>(), linear["mi_plugin_bits"].get<double>());    // AUTO: plug-in
   EXPECT_EQ(auto_linear["mi_bits"], linear["mi_bits"]);
+  EXPECT_EQ(defaults["mi_bits"], linear["mi_bits"]);
   EXPECT_NE(linear["mi_plugin_bits"], nearest["mi_plugin_bits"]);  // the options reached the engine
+}
+
+// docs/spec.md §6 "How sure an answer is" in `best --json`: noise_bits
+// (>= 0) and margin_bits, a number where the search evaluated a view a
+// basin separation (15 degrees without a scan) away, null where it did not;
+// the text output prints both.
+TEST(Cli, BestSaysHowSureTheAnswerIs) {
+  auto r = Vopt("best " + Iron() + " --width 24 --height 24 --max-evals 30 --engine cpu --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.contains("noise_bits") && j["noise_bits"].is_number()) << r.out;
+  EXPECT_GE(j["noise_bits"].get<double>(), 0.0);
+  // The scan covers the sphere, and the answer is the best view evaluated:
+  // its lead over the best view of another basin is a number, >= 0.
+  ASSERT_TRUE(j.contains("margin_bits") && j["margin_bits"].is_number()) << r.out;
+  EXPECT_GE(j["margin_bits"].get<double>(), 0.0);
+  // No scan, one seed and four evaluations: every view within ~10 degrees
+  // of the seed (the automatic first step), none a basin away.
+  r = Vopt("best " + Iron() + " --width 24 --height 24 --coarse 0 --plane-views 0 --from 0.4,0.3 --max-evals 4" +
+           " --polish 0 --engine cpu --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_GE(j["noise_bits"].get<double>(), 0.0);
+  ASSERT_TRUE(j.contains("margin_bits")) << r.out;
+  EXPECT_TRUE(j["margin_bits"].is_null()) << r.out;
+  r = Vopt("best " + Iron() + " --width 24 --height 24 --max-evals 30 --engine cpu");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\nnoise "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" bits, margin "), std::string::npos) << r.out;
+}
+
+// eval, best and map name the metric choices of their answer (docs/interface.md
+// "JSON fields"): "metric": {binning, sample_offset, estimator in effect}.
+TEST(Cli, EvalBestAndMapNameTheirMetric) {
+  const std::string size = " --width 16 --height 16 --engine cpu --json";
+  const std::vector<std::string> commands = {"eval " + Iron() + " --theta 0.4 --phi 0.3",
+                                             "best " + Iron() + " --coarse 16 --plane-views 0 --max-evals 6",
+                                             "map " + Iron() + " --grid 4x3"};
+  const engine::MetricOptions defaults;
+  const nlohmann::json default_metric = {{"binning", engine::ToString(defaults.binning)},
+                                         {"sample_offset", engine::ToString(defaults.sample_offset)},
+                                         {"estimator", engine::ToString(engine::EffectiveEstimator(defaults))}};
+  const nlohmann::json nearest = {{"binning", "nearest"}, {"sample_offset", "centre"}, {"estimator", "miller-madow"}};
+  const nlohmann::json linear = {{"binning", "linear"}, {"sample_offset", "r2"}, {"estimator", "plugin"}};
+  for (const auto& [flags, want] : std::vector<std::pair<std::string, nlohmann::json>>{
+           {"", default_metric},
+           {" --binning nearest --sample-offset centre", nearest},
+           {" --binning linear --sample-offset r2", linear},
+           {" --binning linear --sample-offset r2 --estimator auto", linear},
+           {" --binning nearest --sample-offset centre --estimator plugin",
+            {{"binning", "nearest"}, {"sample_offset", "centre"}, {"estimator", "plugin"}}}}) {
+    for (const auto& c : commands) {
+      const auto r = Vopt(c + size + flags);
+      ASSERT_EQ(r.code, 0) << c << flags << ": " << r.err;
+      const auto j = nlohmann::json::parse(r.out);
+      ASSERT_TRUE(j.contains("metric")) << c << flags << ": " << r.out;
+      EXPECT_EQ(j["metric"], want) << c << flags;
+    }
+  }
 }
 
 // The report names the estimator in effect (never "auto"), the binning and

@@ -249,12 +249,12 @@ TEST(CpuEngine, NanPolicies) {
   uint64_t want = 0, total = 0;
   for (int j = 0; j < frame.height; ++j) {
     for (int i = 0; i < frame.width; ++i) {
-      const auto ray = kernels::PixelRay(frame, i, j);
+      const auto ray = kernels::PixelSampleRay(frame, params, i, j);  // the pixel's sample offset
       float t0, t1;
       if (!kernels::IntersectBox(ray, {0, 0, 0}, params.box_hi, &t0, &t1)) continue;
-      const int n = kernels::SampleCount(t0, t1, params.step);
+      const int n = kernels::SampleCount(t0, t1, params.step, ray.offset);
       for (int k = 0; k < n; ++k) {
-        const float t = t0 + (k + 0.5f) * params.step;
+        const float t = t0 + (k + ray.offset) * params.step;
         const float gx = (ray.origin + t * ray.dir).x;
         ++total;
         if (kernels::CellIndex(gx, 32) >= 12) ++want;

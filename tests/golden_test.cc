@@ -79,7 +79,11 @@ ViewConfig GoldenConfig(const nlohmann::json& golden) {
 TEST(Golden, RealVolumesMatchTheIndependentReference) {
   const auto golden = ReadGolden();
   ASSERT_TRUE(golden.contains("cases"));
-  const ViewConfig c = GoldenConfig(golden);
+  // The cases without option keys are the paper's estimator (nearest bins,
+  // centred samples), as the reference computes them.
+  ViewConfig c = GoldenConfig(golden);
+  c.metric.binning = Binning::kNearest;
+  c.metric.sample_offset = SampleOffset::kCentre;
   auto engine = CreateEngine(EngineKind::kCpu).value();
   Volumes volumes{engine.get(), {}};
   int checked = 0;

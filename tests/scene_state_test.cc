@@ -109,6 +109,10 @@ TEST_F(StateDirTest, BinningSampleOffsetAndTheAutoEstimatorComeBack) {
     s.view.metric.sample_offset = engine::SampleOffset::kR2;
     ASSERT_OK(core->CreateScene("lin", s).status());
     ASSERT_OK(core->CreateScene("plain", Small()).status());
+    SceneSettings paper = Small();
+    paper.view.metric.binning = engine::Binning::kNearest;
+    paper.view.metric.sample_offset = engine::SampleOffset::kCentre;
+    ASSERT_OK(core->CreateScene("paper", paper).status());
   }
   SceneCore::StateReport report;
   auto core = Open(&report);
@@ -118,8 +122,11 @@ TEST_F(StateDirTest, BinningSampleOffsetAndTheAutoEstimatorComeBack) {
   EXPECT_EQ(lin.settings.view.metric.sample_offset, engine::SampleOffset::kR2);
   EXPECT_EQ(lin.settings.view.metric.estimator, engine::Estimator::kAuto);  // enum value 2
   ASSERT_OK_AND_ASSIGN(SceneView plain, core->GetScene("plain"));
-  EXPECT_EQ(plain.settings.view.metric.binning, engine::Binning::kNearest);
-  EXPECT_EQ(plain.settings.view.metric.sample_offset, engine::SampleOffset::kCentre);
+  EXPECT_EQ(plain.settings.view.metric.binning, engine::MetricOptions{}.binning);
+  EXPECT_EQ(plain.settings.view.metric.sample_offset, engine::MetricOptions{}.sample_offset);
+  ASSERT_OK_AND_ASSIGN(SceneView paper, core->GetScene("paper"));
+  EXPECT_EQ(paper.settings.view.metric.binning, engine::Binning::kNearest);
+  EXPECT_EQ(paper.settings.view.metric.sample_offset, engine::SampleOffset::kCentre);
 }
 
 // A scene file as the version before binning and sample offset wrote it:
@@ -137,6 +144,7 @@ void RewriteAsVersion1(const std::string& path) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << out;
 }
 
+// It keeps the estimator it was measured with: nearest bins, centred samples.
 TEST_F(StateDirTest, AVersion1SceneFileLoadsWithTheDefaults) {
   {
     auto core = Open();

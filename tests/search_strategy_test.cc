@@ -69,10 +69,11 @@ TEST(SearchStrategy, LockStepRoundsAreOneCallForEveryStart) {
     ASSERT_EQ(r.starts, 6);
     EXPECT_EQ(static_cast<int>(rec.calls.size()), r.batches);
     // The scan, then at most one call per round (none when speculation
-    // served a whole round).
+    // served a whole round), then the noise probes' one call.
     EXPECT_EQ(rec.calls[0].size(), 256u);
-    EXPECT_LE(r.batches, 1 + r.rounds);
-    if (!speculate) EXPECT_EQ(r.batches, 1 + r.rounds);
+    EXPECT_LE(r.batches, 2 + r.rounds);
+    if (!speculate) EXPECT_EQ(r.batches, 2 + r.rounds);
+    EXPECT_EQ(rec.calls.back().size(), 4u);
     // The first round is every start's simplex, in one call: 2 new vertices each.
     ASSERT_GE(rec.calls.size(), 2u);
     EXPECT_EQ(rec.calls[1].size(), 12u);

@@ -356,13 +356,19 @@ TEST(WireConvert, BinningSampleOffsetAndTheEstimatorInEffect) {
   pb::SceneConfig c;
   auto d = vopt::wire::FromProto(c);
   ASSERT_TRUE(d.ok()) << d.status().ToString();
-  EXPECT_EQ(d->view.metric.binning, Binning::kNearest);
-  EXPECT_EQ(d->view.metric.sample_offset, SampleOffset::kCentre);
+  EXPECT_EQ(d->view.metric.binning, Binning::kLinear);  // the defaults (docs/spec.md §3-4)
+  EXPECT_EQ(d->view.metric.sample_offset, SampleOffset::kR2);
   EXPECT_EQ(d->view.metric.estimator, Estimator::kAuto);
   pb::MetricOptions back = vopt::wire::ToProto(*d).metric();
-  EXPECT_EQ(back.binning(), pb::BINNING_NEAREST);
-  EXPECT_EQ(back.sample_offset(), pb::SAMPLE_OFFSET_CENTRE);
-  EXPECT_EQ(back.estimator(), pb::ESTIMATOR_MILLER_MADOW);  // AUTO under NEAREST, as before
+  EXPECT_EQ(back.binning(), pb::BINNING_LINEAR);
+  EXPECT_EQ(back.sample_offset(), pb::SAMPLE_OFFSET_R2);
+  EXPECT_EQ(back.estimator(), pb::ESTIMATOR_PLUGIN);  // AUTO under LINEAR
+  pb::SceneConfig paper;
+  paper.mutable_metric()->set_binning(pb::BINNING_NEAREST);
+  paper.mutable_metric()->set_sample_offset(pb::SAMPLE_OFFSET_CENTRE);
+  auto p = vopt::wire::FromProto(paper);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_EQ(vopt::wire::ToProto(*p).metric().estimator(), pb::ESTIMATOR_MILLER_MADOW);  // AUTO under NEAREST
 
   c.mutable_metric()->set_binning(pb::BINNING_LINEAR);
   c.mutable_metric()->set_sample_offset(pb::SAMPLE_OFFSET_R2);

@@ -1,6 +1,7 @@
 // Service tests over loopback TCP against the CPU engine (small volumes and
 // images so they are quick): every RPC, camera terms, pushes, limits.
 #include "service_test_prelude.h"
+#include "test_util.h"
 
 namespace {
 
@@ -470,6 +471,82 @@ TEST(ServiceTest, ServerRefusesBadGeometryFromARawClient) {
   }
   EXPECT_EQ(c->GetScene("geo")->current.step, 1);
   EXPECT_EQ(WaitForNoStaging(*c).staging_bytes, 0u);
+}
+
+// docs/spec.md §6 "How sure an answer is" on the wire: a BestView reply on a
+// real volume carries noise_bits (> 0) and margin_bits (set), the scene's
+// history (StepResult) and WatchBestView's SteeringPose the same values; a
+// search that evaluates no view a basin separation away leaves margin_bits
+// unset (the wire's DoubleValue absent), not 0.
+TEST(ServiceTest, BestViewSaysHowSureTheAnswerIs) {
+  auto server = StartServer();
+  auto c = Connect(*server);
+  auto vol = vopt::engine::ReadVolume(vopt::testing::DataPath("ironprot.nrrd"));
+  ASSERT_TRUE(vol.ok()) << vol.status().ToString();
+  SceneSettings s = SmallScene();
+  s.optimiser.coarse_views = 16;
+  s.auto_search = vopt::core::AutoSearch::kNever;  // the history holds the explicit queries only
+  ASSERT_TRUE(c->CreateScene("iron", s).ok());
+  Push(*c, "iron", 3, *vol);
+
+  vopt::client::BestViewRequest req;
+  req.warm_start = false;
+  req.include_views = false;
+  auto best = c->BestView("iron", req);
+  ASSERT_TRUE(best.ok()) << best.status().ToString();
+  EXPECT_GT(best->noise_bits, 0.0);
+  ASSERT_TRUE(best->margin_bits.has_value());
+  // The answer is the best view the search evaluated (maximize): its lead
+  // over the best view of another basin is not negative.
+  EXPECT_GE(*best->margin_bits, 0.0);
+  RawStub raw(server->address());
+  {
+    pb::BestViewRequest r;
+    r.set_scene("iron");
+    r.set_no_warm_start(true);
+    r.set_omit_views(true);
+    pb::BestViewResponse reply;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(raw.stub->BestView(&ctx, r, &reply).ok());
+    EXPECT_GT(reply.noise_bits(), 0.0);
+    EXPECT_TRUE(reply.has_margin_bits());
+  }
+
+  auto scene = c->GetScene("iron");
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  ASSERT_FALSE(scene->history.empty());
+  const vopt::client::StepResult& h = scene->history.back();
+  EXPECT_EQ(h.step, 3);
+  EXPECT_EQ(h.noise_bits, best->noise_bits);
+  EXPECT_EQ(h.margin_bits, best->margin_bits);
+  std::optional<vopt::client::SteeringPose> watched;
+  auto st = c->WatchBestView(
+      "iron",
+      [&](const vopt::client::SteeringPose& p) {
+        watched = p;
+        return false;
+      },
+      /*send_latest=*/true);
+  ASSERT_TRUE(watched.has_value()) << st.ToString();
+  EXPECT_EQ(watched->noise_bits, best->noise_bits);
+  EXPECT_EQ(watched->margin_bits, best->margin_bits);
+
+  // No scan, one seed, four evaluations within ~10 degrees of it: no margin.
+  vopt::client::BestViewRequest near = req;
+  near.options.coarse_views = 0;
+  near.options.max_evals = 4;
+  near.seeds = {{0.4, 0.3}};
+  auto local = c->BestView("iron", near);
+  ASSERT_TRUE(local.ok()) << local.status().ToString();
+  EXPECT_GE(local->noise_bits, 0.0);
+  EXPECT_FALSE(local->margin_bits.has_value()) << *local->margin_bits;
+  pb::GetSceneRequest greq;
+  greq.set_name("iron");
+  pb::Scene wire;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(raw.stub->GetScene(&ctx, greq, &wire).ok());
+  ASSERT_GT(wire.history_size(), 0);
+  EXPECT_FALSE(wire.history(wire.history_size() - 1).has_margin_bits());
 }
 
 TEST(ServiceTest, LimitsAndCodes) {

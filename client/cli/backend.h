@@ -44,8 +44,8 @@ struct SceneFacts {
   std::optional<int64_t> step;
   int width = 0, height = 0;
   engine::Estimator estimator = engine::Estimator::kMillerMadow;  // the one in effect, never kAuto
-  engine::Binning binning = engine::Binning::kNearest;
-  engine::SampleOffset sample_offset = engine::SampleOffset::kCentre;
+  engine::Binning binning = engine::MetricOptions{}.binning;
+  engine::SampleOffset sample_offset = engine::MetricOptions{}.sample_offset;
 };
 
 struct BestQuery {

@@ -31,6 +31,14 @@ void AddMeta(const Backend& backend, const CallMeta& meta, nlohmann::json* j) {
   if (backend.remote()) (*j)["scene"] = backend.scene();
 }
 
+// "metric": the answer's metric choices (binning, sample offset and the
+// estimator in effect, never auto), from the scene's facts.
+void AddMetricJson(const SceneFacts& facts, nlohmann::json* j) {
+  (*j)["metric"] = {{"binning", engine::ToString(facts.binning)},
+                    {"sample_offset", engine::ToString(facts.sample_offset)},
+                    {"estimator", engine::ToString(facts.estimator)}};
+}
+
 std::string StepSuffix(const CallMeta& meta) {
   return meta.step ? "  [step " + std::to_string(*meta.step) + "]" : "";
 }
@@ -42,8 +50,10 @@ std::string FactsTitle(const SceneFacts& facts) {
   if (facts.step) t += " · step " + std::to_string(*facts.step);
   t += " · " + std::to_string(facts.width) + "×" + std::to_string(facts.height) + " · " +
        engine::ToString(facts.estimator);
-  if (facts.binning != engine::Binning::kNearest) t += std::string(" · ") + engine::ToString(facts.binning) + " binning";
-  if (facts.sample_offset != engine::SampleOffset::kCentre) {
+  // The estimator options only where they are not the defaults.
+  const engine::MetricOptions defaults;
+  if (facts.binning != defaults.binning) t += std::string(" · ") + engine::ToString(facts.binning) + " binning";
+  if (facts.sample_offset != defaults.sample_offset) {
     t += std::string(" · ") + engine::ToString(facts.sample_offset) + " offsets";
   }
   return t;
@@ -75,8 +85,11 @@ int RunEval(Backend& backend, const Output& out, Pose pose) {
   if (!r.ok()) return out.Fail(r.status());
   const ViewResult& v = (*r)[0];
   if (out.json()) {
+    auto facts = backend.Facts();
+    if (!facts.ok()) return out.Fail(facts.status());
     auto j = ViewJson(v);
     AddMeta(backend, meta, &j);
+    AddMetricJson(*facts, &j);
     out.Print(j);
   } else {
     std::printf("theta %.6f phi %.6f  mi %.6f bits (plug-in %.6f)  H(X) %.4f H(Y) %.4f  samples %llu%s%s\n",
@@ -102,6 +115,8 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
     if (auto st = WriteBytes(png, *bytes); !st.ok()) return out.Fail(st);
   }
   if (out.json()) {
+    auto facts = backend.Facts();
+    if (!facts.ok()) return out.Fail(facts.status());
     nlohmann::json views = nlohmann::json::array();
     for (const auto& v : s.views) views.push_back(PoseMiJson(v));
     nlohmann::json j = {{"theta", s.pose.theta},   {"phi", s.pose.phi},         {"mi_bits", s.best.mi.mi_bits},
@@ -110,7 +125,9 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
     AddCameraJson(s.best.camera, &j);
     if (backend.remote()) j["warm_started"] = b->warm_started;
     AddMoveJson(b->move, &j);
+    AddConfidenceJson(s.noise_bits, s.margin_bits, &j);
     AddMeta(backend, b->meta, &j);
+    AddMetricJson(*facts, &j);
     if (b->regret) {
       const RegretReport& g = *b->regret;
       j["regret_bits"] = g.regret.bits;
@@ -150,6 +167,15 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
                 s.pose.theta, s.pose.phi, s.best.mi.mi_bits, s.evaluations, s.scan_evaluations,
                 s.evaluations - s.scan_evaluations, s.starts, s.converged ? "converged" : "not converged",
                 b->warm_started ? ", warm-started" : "", b->meta.elapsed_ms, StepSuffix(b->meta).c_str());
+    // How sure the answer is (docs/spec.md §6): views closer in MI than the
+    // noise are a tie at this image; a margin below it leaves the basin open.
+    if (s.margin_bits) {
+      const bool open = *s.margin_bits < s.noise_bits;
+      std::printf("noise %.6f bits, margin %.6f bits over the best view a basin away%s\n", s.noise_bits,
+                  *s.margin_bits, open ? " (below the noise: the best basin is not decided)" : "");
+    } else {
+      std::printf("noise %.6f bits, no margin (no view evaluated a basin away)\n", s.noise_bits);
+    }
     if (b->regret) {
       const RegretReport& g = *b->regret;
       std::printf("reference theta %.6f phi %.6f  mi %.6f bits  (F(%d) refined, %d evaluations)\n"
@@ -195,6 +221,9 @@ int RunMap(Backend& backend, const Output& out, const ViewSetSpec& set, const Be
                         {"worst", PoseMiCameraJson(views[r.worst])},
                         {"median", PoseMiCameraJson(views[r.median])}};
     AddMeta(backend, m->meta, &j);
+    auto facts = backend.Facts();
+    if (!facts.ok()) return out.Fail(facts.status());
+    AddMetricJson(*facts, &j);
     if (optimised) {
       j["optimiser_best"] = PoseMiCameraJson(optimised->search.best);
       nlohmann::json path = nlohmann::json::array();

@@ -62,6 +62,11 @@ void AddMoveJson(const std::optional<core::SteeringMove>& move, nlohmann::json* 
                   {"path", path}};
 }
 
+void AddConfidenceJson(double noise_bits, const std::optional<double>& margin_bits, nlohmann::json* j) {
+  (*j)["noise_bits"] = noise_bits;
+  (*j)["margin_bits"] = margin_bits ? nlohmann::json(*margin_bits) : nlohmann::json();
+}
+
 void AddCameraJson(const std::optional<engine::CameraTerms>& camera, nlohmann::json* j) {
   if (!camera) return;
   (*j)["eye"] = camera->eye;

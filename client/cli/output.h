@@ -35,6 +35,9 @@ class Output {
 void AddCameraJson(const std::optional<engine::CameraTerms>& camera, nlohmann::json* j);
 // "move": how a steering pose moved (docs/interface.md "JSON fields"), when set.
 void AddMoveJson(const std::optional<core::SteeringMove>& move, nlohmann::json* j);
+// "noise_bits" and "margin_bits" (null when unset): how sure a best-view
+// answer is (docs/spec.md §6 "How sure an answer is").
+void AddConfidenceJson(double noise_bits, const std::optional<double>& margin_bits, nlohmann::json* j);
 nlohmann::json ViewJson(const engine::ViewResult& v);    // every metric field and the camera terms
 nlohmann::json PoseMiJson(const engine::ViewResult& v);  // theta, phi, mi_bits
 nlohmann::json PoseMiCameraJson(const engine::ViewResult& v);  // the same and the camera terms

@@ -134,6 +134,8 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
   reply.search.batches = b->launches;
   reply.search.starts = b->starts;
   reply.search.converged = b->converged;
+  reply.search.noise_bits = b->noise_bits;
+  reply.search.margin_bits = b->margin_bits;
   reply.search.views = b->views;
   reply.warm_started = b->warm_started;
   reply.move = b->move;

@@ -23,6 +23,7 @@ nlohmann::json StepJson(const client::StepResult& h) {
                       {"evaluations", h.evaluations}, {"converged", h.converged}, {"elapsed_ms", h.elapsed_ms}};
   AddCameraJson(h.camera, &j);
   AddMoveJson(h.move, &j);
+  AddConfidenceJson(h.noise_bits, h.margin_bits, &j);
   return j;
 }
 
@@ -257,6 +258,7 @@ int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool lates
                               {"converged", p.converged}, {"elapsed_ms", p.elapsed_ms}};
           AddCameraJson(p.camera, &j);
           AddMoveJson(p.move, &j);
+          AddConfidenceJson(p.noise_bits, p.margin_bits, &j);
           out.Print(j);
         } else {
           std::printf("step %lld  theta %.6f phi %.6f  mi %.6f bits  (%d evaluations, %.0f ms)\n",

@@ -55,10 +55,23 @@ int main(int argc, char** argv) {
   }
   double theta = 0, phi = 0, mi = 0;
   vopt_camera cam;
-  rc = vopt_best_view_camera(c, "c-example", &theta, &phi, &mi, &cam);
+  vopt_confidence sure;
+  rc = vopt_best_view_confidence(c, "c-example", &theta, &phi, &mi, &cam, &sure);
   if (rc) {
     fprintf(stderr, "c_api_example: best view: %s\n", vopt_last_error(c));
     return 1;
+  }
+  /* How sure the answer is (docs/spec.md §6): a noise floor, and the lead
+   * over the best view a basin away where the search evaluated one. */
+  if (!(sure.noise_bits >= 0.0) || (sure.has_margin != 0 && sure.has_margin != 1)) {
+    fprintf(stderr, "c_api_example: unexpected confidence (noise %g, has_margin %d)\n", sure.noise_bits,
+            sure.has_margin);
+    return 1;
+  }
+  if (sure.has_margin) {
+    printf("noise %.6f bits, margin %.6f bits\n", sure.noise_bits, sure.margin_bits);
+  } else {
+    printf("noise %.6f bits, no margin\n", sure.noise_bits);
   }
   double mi0 = 0;
   rc = vopt_evaluate(c, "c-example", 0.0, 0.0, &mi0);

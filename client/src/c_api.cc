@@ -72,6 +72,16 @@ void ToC(const std::optional<vopt::engine::CameraTerms>& t, vopt_camera* out) {
   out->view_angle_deg = t->view_angle_deg;
 }
 
+void ToC(double noise_bits, const std::optional<double>& margin_bits, vopt_confidence* out) {
+  if (!out) return;
+  *out = vopt_confidence{};
+  out->noise_bits = noise_bits;
+  if (margin_bits) {
+    out->margin_bits = *margin_bits;
+    out->has_margin = 1;
+  }
+}
+
 }  // namespace
 
 extern "C" {
@@ -202,6 +212,11 @@ int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi
 
 int vopt_best_view_camera(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits,
                           vopt_camera* camera) {
+  return vopt_best_view_confidence(c, scene, theta, phi, mi_bits, camera, nullptr);
+}
+
+int vopt_best_view_confidence(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits,
+                              vopt_camera* camera, vopt_confidence* confidence) {
   if (!c || !scene) return 3;
   vopt::client::BestViewRequest req;
   req.include_views = false;
@@ -211,6 +226,7 @@ int vopt_best_view_camera(vopt_client* c, const char* scene, double* theta, doub
   if (phi) *phi = r->pose.phi;
   if (mi_bits) *mi_bits = r->best.mi.mi_bits;
   ToC(r->best.camera, camera);
+  ToC(r->noise_bits, r->margin_bits, confidence);
   return 0;
 }
 
@@ -235,6 +251,11 @@ int vopt_latest_pose(vopt_client* c, const char* scene, int64_t* step, double* t
 
 int vopt_latest_pose_camera(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
                             double* mi_bits, vopt_camera* camera) {
+  return vopt_latest_pose_confidence(c, scene, step, theta, phi, mi_bits, camera, nullptr);
+}
+
+int vopt_latest_pose_confidence(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
+                                double* mi_bits, vopt_camera* camera, vopt_confidence* confidence) {
   if (!c || !scene) return 3;
   auto r = c->client->GetScene(scene);
   if (!r.ok()) return Code(c, r.status());
@@ -247,6 +268,7 @@ int vopt_latest_pose_camera(vopt_client* c, const char* scene, int64_t* step, do
   if (phi) *phi = h.pose.phi;
   if (mi_bits) *mi_bits = h.mi_bits;
   ToC(h.camera, camera);
+  ToC(h.noise_bits, h.margin_bits, confidence);
   return 0;
 }
 

@@ -97,6 +97,8 @@ void CopyStepFields(const Proto& p, StepResult* r) {
   r->unix_ms = p.unix_ms();
   if (p.has_camera()) r->camera = wire::FromProto(p.camera());
   if (p.has_move()) r->move = wire::FromProto(p.move(), &r->path_cameras);
+  r->noise_bits = p.noise_bits();
+  if (p.has_margin_bits()) r->margin_bits = p.margin_bits().value();
 }
 
 SceneInfo FromProto(const pb::Scene& s) {
@@ -133,6 +135,8 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
     b.effective_options = *e;
   }
   b.converged = r.converged();
+  b.noise_bits = r.noise_bits();
+  if (r.has_margin_bits()) b.margin_bits = r.margin_bits().value();
   b.warm_started = r.warm_started();
   for (const auto& v : r.views()) b.views.push_back(wire::FromProto(v));
   auto regret = [](const pb::Regret& g) {

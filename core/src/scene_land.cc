@@ -275,6 +275,8 @@ void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t gener
   r.mi_bits = answer->chosen.mi.mi_bits;
   r.evaluations = answer->evaluations;
   r.converged = answer->global.search.converged;
+  r.noise_bits = answer->global.search.noise_bits;
+  r.margin_bits = answer->global.search.margin_bits;
   r.elapsed_ms = MsSince(t0);
   r.unix_ms = UnixMs();
   r.camera = CameraOf(*snap, snap->settings.view.camera, r.pose);
@@ -301,6 +303,7 @@ void SceneCore::Impl::KeepPose(const std::shared_ptr<Scene>& s, uint64_t generat
   r.mi_bits = (*views)[0].mi.mi_bits;
   r.evaluations = 1;
   r.converged = true;
+  // No search, no noise probes: noise_bits 0, margin_bits unset (StepResult).
   r.elapsed_ms = MsSince(t0);
   r.unix_ms = UnixMs();
   r.camera = CameraOf(*snap, snap->settings.view.camera, r.pose);

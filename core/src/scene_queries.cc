@@ -173,6 +173,8 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         r.mi_bits = reply.best.mi.mi_bits;
         r.evaluations = reply.evaluations;
         r.converged = reply.answer.search.converged;
+        r.noise_bits = reply.answer.search.noise_bits;
+        r.margin_bits = reply.answer.search.margin_bits;
         r.elapsed_ms = MsSince(t0);
         r.unix_ms = UnixMs();
         r.camera = *reply.best.camera;

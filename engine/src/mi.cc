@@ -74,11 +74,14 @@ MiResult Finish(const kernels::MiSums& s, Estimator estimator, uint64_t weight) 
   r.h_y_bits = s.h_y;
   r.h_xy_bits = s.h_xy;
   const double nd = static_cast<double>(r.samples);
-  r.mi_plugin_bits = std::max(0.0, s.mi);
+  // One non-empty row or column: independent by construction, I = 0 exactly
+  // (the cell terms' ratios need not round to exactly 1).
+  const bool one_line = s.occupied_x <= 1 || s.occupied_y <= 1;
+  r.mi_plugin_bits = one_line ? 0.0 : std::max(0.0, s.mi);
   const double bias = (static_cast<double>(s.occupied_cells) - static_cast<double>(s.occupied_x) -
                        static_cast<double>(s.occupied_y) + 1.0) /
                       (2.0 * nd * std::numbers::ln2);
-  r.mi_mm_bits = std::max(0.0, s.mi - bias);
+  r.mi_mm_bits = one_line ? 0.0 : std::max(0.0, s.mi - bias);
   r.mi_bits = estimator == Estimator::kPlugin ? r.mi_plugin_bits : r.mi_mm_bits;
   return r;
 }

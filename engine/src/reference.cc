@@ -100,7 +100,7 @@ StatusOr<ReferenceResult> ReferenceScan(const BatchEvaluator& evaluate, const Re
     // give the same value); their count is part of the budget.
     nm.max_evals = static_cast<int>(nm.seeds.size()) * (o.refine_max_evals + 1);
     VOPT_ASSIGN_OR_RETURN(auto refined, FindBestView(evaluate, nm));
-    out.evaluations += refined.evaluations;
+    out.evaluations += refined.evaluations + refined.noise_evaluations;  // every view it evaluated
     for (const auto& v : refined.views) {
       out.max_bits = std::max(out.max_bits, v.mi.mi_bits);
       out.min_bits = std::min(out.min_bits, v.mi.mi_bits);

@@ -258,7 +258,10 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
   if (m.estimator() == pb::ESTIMATOR_PLUGIN) e.estimator = engine::Estimator::kPlugin;
   if (m.nan_policy() == pb::NAN_POLICY_EMPTY) e.nan_policy = engine::NanPolicy::kEmpty;
   if (m.sampling() == pb::SAMPLING_FAST) e.sampling = engine::Sampling::kFast;
+  // UNSPECIFIED keeps the engine's default (docs/spec.md §3-4).
+  if (m.binning() == pb::BINNING_NEAREST) e.binning = engine::Binning::kNearest;
   if (m.binning() == pb::BINNING_LINEAR) e.binning = engine::Binning::kLinear;
+  if (m.sample_offset() == pb::SAMPLE_OFFSET_CENTRE) e.sample_offset = engine::SampleOffset::kCentre;
   if (m.sample_offset() == pb::SAMPLE_OFFSET_R2) e.sample_offset = engine::SampleOffset::kR2;
   VOPT_RETURN_IF_ERROR(Finite(m.ert(), mf + ".ert"));
   e.ert = m.ert();

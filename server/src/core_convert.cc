@@ -35,6 +35,8 @@ void StepFields(const core::StepResult& r, Proto* out) {
   out->set_unix_ms(r.unix_ms);
   wire::ToProto(r.camera, out->mutable_camera());
   wire::ToProto(r.move, r.path_cameras, out->mutable_move());
+  out->set_noise_bits(r.noise_bits);
+  if (r.margin_bits) out->mutable_margin_bits()->set_value(*r.margin_bits);
 }
 }  // namespace
 
@@ -82,6 +84,8 @@ void ToProto(const core::BestViewReply& r, bool omit_views, pb::BestViewResponse
   *out->mutable_effective_options() = wire::ToProto(r.effective);
   out->set_starts(s.starts);
   out->set_converged(s.converged);
+  out->set_noise_bits(s.noise_bits);
+  if (s.margin_bits) out->mutable_margin_bits()->set_value(*s.margin_bits);
   if (!omit_views) {
     for (const auto& v : s.views) wire::ToProto(v, out->add_views());
   }

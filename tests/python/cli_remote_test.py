@@ -140,17 +140,24 @@ def main():
         need = ["theta", "phi", "mi_bits", "mi_plugin_bits", "h_x_bits", "h_y_bits", "h_xy_bits", "samples",
                 "occupied_cells", "samples_marched", "samples_skipped", "empty", "engine", "elapsed_ms"]
         check(all(k in j for k in need) and j.get("step") == 1, "eval --json has docs/interface.md's fields")
+        m = j.get("metric", {})
+        check(m.get("binning") in ("nearest", "linear") and m.get("sample_offset") in ("centre", "r2")
+              and m.get("estimator") in ("miller-madow", "plugin"), "eval --json names the scene's metric (%s)" % m)
 
         out = run("best", "--scene", "cli", "--json", *tok)
         j = json.loads(out) if out else {}
         need = ["theta", "phi", "mi_bits", "evaluations", "starts", "converged", "engine", "elapsed_ms", "views"]
         check(all(k in j for k in need) and len(j["views"]) == j["evaluations"], "best --json has docs/interface.md's fields")
+        check(isinstance(j.get("noise_bits"), float) and j["noise_bits"] >= 0 and "margin_bits" in j
+              and (j["margin_bits"] is None or isinstance(j["margin_bits"], float)) and "metric" in j,
+              "remote best --json says how sure the answer is (noise_bits, margin_bits) and names the metric")
 
         png = os.path.join(tmp.name, "map.png")
         out = run("map", "--scene", "cli", "--grid", "6x3", "--png", png, "--json", *tok)
         j = json.loads(out) if out else {}
         check(j.get("grid") == "6x3" and len(j.get("views", [])) == 18 and "best" in j and "worst" in j
               and os.path.getsize(png) > 100, "map --grid 6x3 --png")
+        check(j.get("metric", {}).get("estimator") in ("miller-madow", "plugin"), "map --json names the metric")
 
         png = os.path.join(tmp.name, "view.png")
         out = run("render", "--scene", "cli", "--best", "--png", png, "--json", *tok)
@@ -170,6 +177,9 @@ def main():
         lines = [l for l in wout.splitlines() if l.strip()]
         check(w.returncode == 0 and len(lines) == 1 and json.loads(lines[0])["step"] == 9,
               "watch --count 1 prints the steering pose of step 9")
+        wj = json.loads(lines[0]) if len(lines) == 1 else {}
+        check(isinstance(wj.get("noise_bits"), float) and "margin_bits" in wj,
+              "watch lines carry noise_bits and margin_bits")
 
         # --timestep numbers the step and leaves the ray step alone: the scene
         # still marches at the default step, as local eval does.

@@ -163,7 +163,9 @@ def main():
         scene = stub.CreateScene(pb.CreateSceneRequest(name="py", config=cfg), metadata=md, timeout=10)
         check(scene.config.camera.width == 32 and scene.config.camera.distance == 4.0,
               "CreateScene returns the resolved config (docs/spec.md defaults filled in)")
-        check(scene.config.metric.estimator == pb.ESTIMATOR_MILLER_MADOW, "default estimator MILLER_MADOW")
+        check(scene.config.metric.estimator == pb.ESTIMATOR_PLUGIN and scene.config.metric.binning == pb.BINNING_LINEAR
+              and scene.config.metric.sample_offset == pb.SAMPLE_OFFSET_R2,
+              "default estimator PLUGIN (AUTO under the default LINEAR binning, R2 offsets)")
 
         try:
             stub.CreateScene(pb.CreateSceneRequest(name="bad", config=pb.SceneConfig(camera=pb.Camera(width=-3))),

@@ -49,10 +49,10 @@ TEST(Stress, MoreThanTwoToThe32Samples) {
   uint64_t expected = 0;
   for (int j = 0; j < c.camera.height; ++j) {
     for (int i = 0; i < c.camera.width; ++i) {
-      const kernels::Ray ray = kernels::PixelRay(frame, i, j);
+      const kernels::Ray ray = kernels::PixelSampleRay(frame, params, i, j);  // with the pixel's offset
       float t0, t1;
       if (!kernels::IntersectBox(ray, kernels::Vec3{0, 0, 0}, params.box_hi, &t0, &t1)) continue;
-      expected += static_cast<uint64_t>(kernels::SampleCount(t0, t1, params.step));
+      expected += static_cast<uint64_t>(kernels::SampleCount(t0, t1, params.step, ray.offset));
     }
   }
   ASSERT_TRUE(std::isfinite(r[0].mi.mi_bits));

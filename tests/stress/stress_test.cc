@@ -390,6 +390,9 @@ TEST(Stress, ExtremeBinCounts) {
   ViewConfig c2 = Config(40), c4096 = Config(40);
   c2.metric.value_bins = 2;
   c4096.metric.value_bins = 4096;
+  // The folding holds for one cell a sample (NEAREST); LINEAR's weights are
+  // checked against it by their totals below.
+  c2.metric.binning = c4096.metric.binning = Binning::kNearest;
   for (const Pose& p : kPoses) {
     ViewResult r2, r4096;
     const auto h2 = e->ViewHistogram(*up, c2, p, &r2).value();
@@ -405,6 +408,17 @@ TEST(Stress, ExtremeBinCounts) {
         folded[(x / 2048) * h2.colour_bins + y] += h4096.counts[static_cast<size_t>(x) * h4096.colour_bins + y];
     EXPECT_EQ(folded, h2.counts);
     EXPECT_EQ(r2.mi.samples, r4096.mi.samples);
+    for (ViewConfig c : {c2, c4096}) {
+      c.metric.binning = Binning::kLinear;
+      ViewResult lin;
+      const auto h = e->ViewHistogram(*up, c, p, &lin).value();
+      ExpectSane(lin, "linear");
+      uint64_t total = 0;
+      for (uint64_t n : h.counts) total += n;
+      EXPECT_EQ(total, r2.mi.samples << 24) << c.metric.value_bins << " linear bins";
+      EXPECT_EQ(lin.mi.samples, r2.mi.samples);
+      EXPECT_LE(lin.mi.h_x_bits, std::log2(c.metric.value_bins) + 1e-12);
+    }
   }
 }
 

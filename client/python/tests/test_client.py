@@ -67,8 +67,10 @@ def test_binning_sample_offset_and_the_estimator_in_effect(client):
         assert c["binning"] == "linear" and c["sample_offset"] == "r2"
         assert c["estimator"] == "plugin"  # the default AUTO under linear binning, named as in effect
         assert client.update_scene("lin", **c).config == c  # round-trips
+        n = client.update_scene("lin", width=24, binning="nearest", sample_offset="centre", estimator="auto").config
+        assert n["binning"] == "nearest" and n["sample_offset"] == "centre" and n["estimator"] == "miller_madow"
         d = client.update_scene("lin", width=24, estimator="auto").config  # the rest back to the defaults
-        assert d["binning"] == "nearest" and d["sample_offset"] == "centre" and d["estimator"] == "miller_madow"
+        assert d["binning"] == "linear" and d["sample_offset"] == "r2" and d["estimator"] == "plugin"
         assert client.get_scene("lin").config == d
     finally:
         client.delete_scene("lin")
@@ -323,6 +325,26 @@ def test_best_view(client, scene):
         client.best_view(scene, max_evals="many")
     with pytest.raises(vopt.InvalidArgument, match="objective"):
         client.best_view(scene, objective="best")
+
+
+def test_best_view_says_how_sure_the_answer_is(client, scene):
+    """docs/spec.md §6: noise_bits (a float, > 0 here) and margin_bits (a float
+    after a scan of the sphere; None when the search evaluated no view a
+    basin separation away), on the reply, the scene's history and watch."""
+    client.push(scene, blobs(), 3)
+    b = client.best_view(scene, warm_start=False, include_views=False)
+    assert isinstance(b.noise_bits, float) and b.noise_bits > 0
+    assert isinstance(b.margin_bits, float) and b.margin_bits >= 0  # the answer is the best view evaluated
+    h = client.get_scene(scene).history[-1]
+    assert h.step == 3 and h.noise_bits == b.noise_bits and h.margin_bits == b.margin_bits
+    with client.watch(scene, latest=True) as w:
+        first = next(w)
+        assert first.noise_bits == b.noise_bits and first.margin_bits == b.margin_bits
+    # No scan, one seed, four evaluations within ~10 degrees of it: no margin.
+    near = client.best_view(scene, coarse_views=0, max_evals=4, seeds=[(0.4, 0.3)], warm_start=False,
+                            include_views=False)
+    assert near.noise_bits >= 0 and near.margin_bits is None
+    assert client.get_scene(scene).history[-1].margin_bits is None
 
 
 def test_map_grid_and_fibonacci(client, scene):

@@ -10,8 +10,8 @@ import grpc
 import numpy as np
 
 from ._errors import Error, effective_code, from_rpc_error, invalid
-from ._messages import (_camera, _has, _move, _optimiser_dict, _optimiser_message, _scene, _scene_config,
-                        _steering, _to_dict, _view)
+from ._messages import (_camera, _has, _margin, _move, _optimiser_dict, _optimiser_message, _scene,
+                        _scene_config, _steering, _to_dict, _view)
 from ._png import decode_png
 from ._proto import view_optimiser_pb2 as pb
 from ._proto import view_optimiser_pb2_grpc as pbg
@@ -271,7 +271,9 @@ class Client(PushCalls):
         fill ``regret``. ``setting_error`` (with ``reference``): the same
         scan again at ``setting_size`` (width, height) and ray step
         ``setting_step``, and the returned pose under it, in
-        ``setting_error``."""
+        ``setting_error``. How sure the answer is (docs/spec.md §6):
+        ``noise_bits`` and ``margin_bits`` (``None`` when the search
+        evaluated no view a basin separation away)."""
         if boolean(setting_error, "setting_error") and not reference:
             raise invalid("setting_error", "needs reference=True: it is measured with the reference scan")
         sw, sh = (integer(setting_size[0], "setting_size[0]", 1), integer(setting_size[1], "setting_size[1]", 1)) \
@@ -304,7 +306,8 @@ class Client(PushCalls):
                         views=[_view(v, r.step) for v in r.views], regret=regret, setting_error=setting,
                         effective_options=_optimiser_dict(r.effective_options), engine=r.engine,
                         engine_ms=r.engine_ms, server_ms=r.server_ms,
-                        move=_move(r.move) if _has(r, "move") else None)
+                        move=_move(r.move) if _has(r, "move") else None,
+                        noise_bits=getattr(r, "noise_bits", 0.0), margin_bits=_margin(r))
 
     def map(self, scene: str, grid: Tuple[int, int] = (36, 36), *, fibonacci: Optional[int] = None,
             timeout: Optional[float] = None) -> ViewMap:

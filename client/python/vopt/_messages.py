@@ -233,10 +233,16 @@ def _move(m: Any) -> Move:
                 path=[(p.theta, p.phi) for p in m.path])
 
 
+def _margin(msg: Any) -> Optional[float]:
+    """A reply's margin_bits (a DoubleValue): None when unset or from a server without it."""
+    return msg.margin_bits.value if _has(msg, "margin_bits") else None
+
+
 def _steering(s: Any, scene: str) -> SteeringPose:
     return SteeringPose(theta=s.pose.theta, phi=s.pose.phi, mi_bits=s.mi_bits, step=s.step, scene=scene,
                         evaluations=s.evaluations, converged=s.converged, elapsed_ms=s.elapsed_ms,
-                        unix_ms=s.unix_ms, move=_move(s.move) if _has(s, "move") else None, **_camera(s))
+                        unix_ms=s.unix_ms, move=_move(s.move) if _has(s, "move") else None,
+                        noise_bits=getattr(s, "noise_bits", 0.0), margin_bits=_margin(s), **_camera(s))
 
 
 def _timestep(t: "pb.TimestepInfo") -> TimestepInfo:

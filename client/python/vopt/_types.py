@@ -99,6 +99,10 @@ class SteeringPose(Pose):
     elapsed_ms: float = 0.0
     unix_ms: int = 0
     move: Optional[Move] = None
+    # How sure its search's answer is (docs/spec.md §6), as BestView's; 0.0
+    # and None for a pose kept without a search.
+    noise_bits: float = 0.0
+    margin_bits: Optional[float] = None
 
 
 @dataclass
@@ -139,6 +143,12 @@ class BestView(Pose):
     engine_ms: float = 0.0
     server_ms: float = 0.0
     move: Optional[Move] = None  # with warm start: how the steering pose moved
+    # How sure the search's answer is (docs/spec.md §6 "How sure an answer
+    # is"): the largest MI change under four 0.1-degree moves of it (views
+    # closer in MI are a tie at this image), and its lead over the best view
+    # evaluated a basin separation away (None: the search evaluated none).
+    noise_bits: float = 0.0
+    margin_bits: Optional[float] = None
 
 
 @dataclass

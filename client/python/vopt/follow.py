@@ -203,7 +203,8 @@ class Follower:
                   "focal_point": list(best.focal_point) if best.focal_point is not None else None,
                   "view_up": list(best.view_up) if best.view_up is not None else None,
                   "view_angle_deg": best.view_angle_deg,
-                  "evaluations": best.evaluations, "converged": best.converged}
+                  "evaluations": best.evaluations, "converged": best.converged,
+                  "noise_bits": best.noise_bits, "margin_bits": best.margin_bits}
         if not self.a.no_pose_files:
             stem = path[: -len(os.path.splitext(path)[1])] if os.path.splitext(path)[1] else path
             target = stem + ".pose.json"

@@ -206,7 +206,13 @@ void GetSettings(Reader& r, SceneSettings& s, int version) {
   st.min_change = r.Get<double>();
   s.history_size = r.Get<int32_t>();
   s.auto_search = r.GetEnum<AutoSearch>(3, "auto search");
-  if (version < 2) return;  // version 1: binning and sample offset at their defaults
+  if (version < 2) {
+    // Version 1 scenes were measured with the paper's estimator, the only
+    // one then: they keep it (docs/service.md, "State directory").
+    m.binning = engine::Binning::kNearest;
+    m.sample_offset = engine::SampleOffset::kCentre;
+    return;
+  }
   m.binning = r.GetEnum<engine::Binning>(2, "binning");
   m.sample_offset = r.GetEnum<engine::SampleOffset>(2, "sample offset");
 }

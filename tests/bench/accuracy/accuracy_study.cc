@@ -120,7 +120,13 @@ std::vector<Point> MakePoints(const ViewConfig& base, const Scale& s) {
     add("levels", std::to_string(l), [l](ViewConfig& c, OptimiserOptions&) { c.metric.colour_levels = l; }, true);
   for (double st : s.quick ? std::vector<double>{1.0} : std::vector<double>{0.25, 1.0, 2.0})
     add("step", Format(st, "%g"), [st](ViewConfig& c, OptimiserOptions&) { c.metric.step_factor = st; }, true);
-  add("estimator", "plugin", [](ViewConfig& c, OptimiserOptions&) { c.metric.estimator = Estimator::kPlugin; }, true);
+  // docs/spec.md §3-5's estimator options, one away from the defaults, and the paper's estimator.
+  add("binning", "nearest", [](ViewConfig& c, OptimiserOptions&) { c.metric.binning = Binning::kNearest; }, true);
+  add("sample offset", "centre", [](ViewConfig& c, OptimiserOptions&) { c.metric.sample_offset = SampleOffset::kCentre; }, true);
+  add("estimator", "paper", [](ViewConfig& c, OptimiserOptions&) {
+    c.metric.binning = Binning::kNearest;  // and AUTO: Miller-Madow
+    c.metric.sample_offset = SampleOffset::kCentre;
+  }, true);
   for (double e : s.quick ? std::vector<double>{0.95} : std::vector<double>{0.99, 0.95, 0.9})
     add("ert", Format(e, "%g"), [e](ViewConfig& c, OptimiserOptions&) { c.metric.ert = e; }, true);
   for (int k : s.quick ? std::vector<int>{1} : std::vector<int>{1, 3, 10})

@@ -115,7 +115,8 @@ void WriteKnobReport(const KnobResults& k) {
      << "- Volumes: ";
   for (size_t i = 0; i < k.volumes.size(); ++i) md << (i ? ", " : "") << k.volumes[i];
   md << ". Default TF, docs/spec.md's defaults (" << s.base_size << "^2 image, 512 value bins, 8 colour levels, step 0.5, "
-     << "Miller-Madow, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") scan plus "
+     << ToString(MetricOptions{}.binning) << " binning, " << ToString(MetricOptions{}.sample_offset)
+     << " sample offsets, the " << ToString(EffectiveEstimator(MetricOptions{})) << " estimator, no early termination; optimiser: F(" << OptimiserOptions{}.coarse_views << ") scan plus "
      << OptimiserOptions{}.plane_views << " views per coordinate circle, " << OptimiserOptions{}.starts
      << " basins of at most " << OptimiserOptions{}.evals_per_start << " evaluations, pruned after "
      << OptimiserOptions{}.prune_rounds << " rounds, a polish of " << OptimiserOptions{}.polish_evals
@@ -131,7 +132,7 @@ void WriteKnobReport(const KnobResults& k) {
      << " distinct views and the reference map's best refined by Nelder–Mead under R (tol 0.2°, " << s.ref_refine_evals
      << " evaluations each); the best of every R evaluation made (including the returned poses). Range: max − min over every R evaluation.\n"
      << "- Time: sum of the engine's per-view times over the views one best-view query evaluates (mean over volumes); "
-     << "`view ms` is the mean time of one view at the setting. The estimator knob reuses the default histogram (same counts, same time).\n"
+     << "`view ms` is the mean time of one view at the setting. The estimator knob `paper` is docs/spec.md's nearest binning and centred samples (with Miller-Madow).\n"
      << "- Fast vs exact sampling: " << (cuda ? "measured (CUDA engine)." : "**not measured** — a CUDA-only knob and this run used the CPU engine.")
      << "\n\n";
   md << "## Reference per volume\n\n| volume | best MI (bits) | min | max | range | reference time (s) |\n|---|---|---|---|---|---|\n";

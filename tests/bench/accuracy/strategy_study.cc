@@ -160,6 +160,12 @@ std::vector<Strategy> Strategies(bool quick, bool gpu_candidates, engine::Engine
   now.name = "default (this commit)";
   now.options = engine::DefaultSearch(kind);  // the engine's
   s.push_back(now);
+  // Whether the plane views still pay for themselves (issue 34: they were
+  // added to find the nearest estimate's voxel-plane ridges).
+  Strategy no_planes = now;
+  no_planes.name = "default without plane views";
+  no_planes.options.plane_views = 0;
+  s.push_back(no_planes);
   for (const Preset& p : Presets(kind)) {
     if (p.name == "balanced") continue;  // the default's search
     Strategy pr;

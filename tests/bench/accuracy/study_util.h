@@ -75,16 +75,16 @@ class Evaluator {
       if (!cache.count(PoseKey(p))) missing.push_back(p);
     }
     if (!missing.empty()) {
-      ViewConfig mm = c;
-      mm.metric.estimator = Estimator::kMillerMadow;
-      auto rs = Take(engine_->EvaluateViews(*volume_, mm, missing), "evaluate");
+      ViewConfig both = c;  // either estimator: both values come from the same counts
+      both.metric.estimator = c.metric.binning == Binning::kLinear ? Estimator::kPlugin : Estimator::kMillerMadow;
+      auto rs = Take(engine_->EvaluateViews(*volume_, both, missing), "evaluate");
       for (size_t i = 0; i < missing.size(); ++i) cache[PoseKey(missing[i])] = rs[i];
       evaluated_ += missing.size();
     }
     std::vector<ViewResult> out;
     for (const Pose& p : poses) {
       ViewResult r = cache.at(PoseKey(p));
-      r.mi.mi_bits = c.metric.estimator == Estimator::kPlugin ? r.mi.mi_plugin_bits : r.mi.mi_mm_bits;
+      r.mi.mi_bits = EffectiveEstimator(c.metric) == Estimator::kPlugin ? r.mi.mi_plugin_bits : r.mi.mi_mm_bits;
       if (ms) *ms += r.elapsed_ms;
       out.push_back(r);
     }

@@ -64,8 +64,8 @@ typedef struct vopt_scene_options {
      built against an older c_api.h, whose struct lacks these, must be
      rebuilt). The MI estimator is the spec's AUTO: Miller-Madow under
      nearest binning, plug-in under linear. */
-  int binning;              /* VOPT_BINNING_NEAREST (default) or VOPT_BINNING_LINEAR */
-  int sample_offset;        /* VOPT_SAMPLE_OFFSET_CENTRE (default) or VOPT_SAMPLE_OFFSET_R2 */
+  int binning;              /* VOPT_BINNING_LINEAR (init's default) or VOPT_BINNING_NEAREST */
+  int sample_offset;        /* VOPT_SAMPLE_OFFSET_R2 (init's default) or VOPT_SAMPLE_OFFSET_CENTRE */
 } vopt_scene_options;
 
 void vopt_scene_options_init(vopt_scene_options* o);
@@ -122,11 +122,25 @@ int vopt_push_brick(vopt_client* c, const char* scene, int64_t step, const void*
                     int nz, int x0, int y0, int z0, int gnx, int gny, int gnz, double sx, double sy, double sz,
                     double ox, double oy, double oz);
 
+/* How sure a best-view answer is (docs/spec.md §6 "How sure an answer is"),
+ * of the search that produced it. Fields may be appended at the end. */
+typedef struct vopt_confidence {
+  double noise_bits;   /* the largest MI change under four 0.1-degree moves of the answer:
+                          views whose MIs differ by less are a tie at this image */
+  double margin_bits;  /* the answer's lead over the best view evaluated at least a basin
+                          separation away (positive: the answer is better); 0 when has_margin is 0 */
+  int has_margin;      /* 1: margin_bits is set; 0: no view was evaluated that far away */
+} vopt_confidence;
+
 /* Best view of the current timestep (warm-started). Any output may be NULL. */
 int vopt_best_view(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits);
 /* The same with the best pose's camera terms (camera may be NULL). */
 int vopt_best_view_camera(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits,
                           vopt_camera* camera);
+
+/* The same with how sure the answer is (camera and confidence may be NULL). */
+int vopt_best_view_confidence(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits,
+                              vopt_camera* camera, vopt_confidence* confidence);
 
 /* The metric of one pose. */
 int vopt_evaluate(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits);
@@ -141,6 +155,10 @@ int vopt_latest_pose(vopt_client* c, const char* scene, int64_t* step, double* t
 /* The same with the steering pose's camera terms (camera may be NULL). */
 int vopt_latest_pose_camera(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
                             double* mi_bits, vopt_camera* camera);
+/* The same with how sure its search's answer is (camera and confidence may
+ * be NULL; noise 0 and no margin for a pose kept without a search). */
+int vopt_latest_pose_confidence(vopt_client* c, const char* scene, int64_t* step, double* theta, double* phi,
+                                double* mi_bits, vopt_camera* camera, vopt_confidence* confidence);
 
 /* Renders a pose to a PNG file. */
 int vopt_render_png(vopt_client* c, const char* scene, double theta, double phi, int width,

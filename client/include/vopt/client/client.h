@@ -125,6 +125,11 @@ struct StepResult {
   // server that does not send it).
   std::optional<core::SteeringMove> move;
   std::vector<engine::CameraTerms> path_cameras;  // of move->path
+  // How sure the answer is (docs/spec.md §6; the search's, as converged):
+  // 0 and unset from a server that does not send them, and for a pose kept
+  // without a search.
+  double noise_bits = 0;
+  std::optional<double> margin_bits;
 };
 
 struct SceneInfo {
@@ -213,6 +218,12 @@ struct BestViewResult {
   std::optional<core::SteeringMove> move;
   std::vector<engine::CameraTerms> path_cameras;
   int total_evaluations = 0;  // the steering's local refinement included
+  // How sure the search's answer is (docs/spec.md §6 "How sure an answer
+  // is"): the largest MI change under four 0.1-degree moves of it, and its
+  // lead over the best view evaluated a basin separation away (unset: none
+  // was, or a server that does not send it).
+  double noise_bits = 0;
+  std::optional<double> margin_bits;
   CallInfo info;
 };
 

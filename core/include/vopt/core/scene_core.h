@@ -118,6 +118,11 @@ struct StepResult {
   engine::CameraTerms camera;
   SteeringMove move;
   std::vector<engine::CameraTerms> path_cameras;  // of move.path
+  // How sure the global search's answer is (engine::BestViewResult's, as
+  // `converged`; docs/spec.md §6): 0 and unset for a pose kept without a
+  // search (unchanged data); an identical push keeps the previous step's.
+  double noise_bits = 0;
+  std::optional<double> margin_bits;
 };
 
 struct SceneView {

@@ -96,8 +96,10 @@ struct MetricOptions {
   NanPolicy nan_policy = NanPolicy::kReject;
   bool empty_space_skipping = true;  // never changes a count
   Sampling sampling = Sampling::kExact;
-  Binning binning = Binning::kNearest;
-  SampleOffset sample_offset = SampleOffset::kCentre;
+  // docs/spec.md §3-4: the defaults measure the data, not the sampling grid
+  // (docs/benchmarks.md "Stability"); NEAREST + CENTRE is the paper's.
+  Binning binning = Binning::kLinear;
+  SampleOffset sample_offset = SampleOffset::kR2;
 };
 
 // The estimator in effect: kAuto resolved by the binning (never kAuto).
