@@ -79,4 +79,17 @@ inline engine::Volume MakeOrbitingBlobs(int n, int step, double deg_per_step = 3
                         {0.5 - 0.25 * std::cos(a), 0.58, 0.5 - 0.25 * std::sin(a), 0.08, 0.8}});
 }
 
+// Two Gaussian blobs alone (no background) turning rigidly about the box's
+// vertical axis: at step 0 the line between them runs along x, both at the
+// same height and of the same radius, at the centre +- 0.25 along the x axis
+// turned step * deg_per_step degrees about +y (a point at angle a in the
+// xz-plane, x = cos a, z = sin a, is seen head-on from yaw theta =
+// atan2(x, z) = 90 deg - a, so the field's views turn by -deg_per_step in
+// theta a step). Heights 1.0 and 0.8, so the two ends differ.
+inline engine::Volume MakeRigidBlobs(int n, int step, double deg_per_step = 36.0) {
+  const double a = step * deg_per_step * 3.14159265358979323846 / 180.0;
+  return SumOfBlobs(n, {{0.5 + 0.25 * std::cos(a), 0.5, 0.5 + 0.25 * std::sin(a), 0.1, 1.0},
+                        {0.5 - 0.25 * std::cos(a), 0.5, 0.5 - 0.25 * std::sin(a), 0.1, 0.8}});
+}
+
 }  // namespace vopt::testing

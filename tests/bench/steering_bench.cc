@@ -1,5 +1,6 @@
-// Steering benchmark: the two-blob field orbiting the vertical axis (36 deg
-// a step, 10 steps; tests/synthetic.h MakeOrbitingBlobs), pushed to one
+// Steering benchmark: a two-blob field orbiting the vertical axis (36 deg
+// a step, 10 steps; tests/synthetic.h MakeOrbitingBlobs, and MakeRigidBlobs:
+// two equal blobs of heights 1.0 and 0.8 on the x axis at step 0), pushed to one
 // scene per switch_margin of the same core; after each push the steering
 // pose (BestView, warm start) is asked for. Per step: how far the pose
 // turned, and its loss as a fraction of the step's range (worst of a 36x18
@@ -23,7 +24,17 @@
 //                  [--jitters 0.1,0.5] (the noise floor's camera moves, degrees)
 //                  [--bins B] [--levels L] (the metric's; default the scene's)
 //                  [--coarse N] (the search's scan views; default the scene's)
+//                  [--binning nearest|linear] [--sample-offset centre|r2] (every scene's metric; default the scene's)
+//                  [--fields orbiting,rigid] (MakeOrbitingBlobs, MakeRigidBlobs; default both)
+//                  [--quick] (sizes 64, images 64, margins the default only, unless given; --robust 0)
+//                  [--robust 0|1] (0: no robust reference, climbs, noise floor or frontier: the
+//                   first table's robust columns read "–"; a third of the time)
 //                  [--verbose 1]  (per step, on stderr)
+//
+// Per field, after the table above, a second: the restated targets' simple
+// measures per steering series (steering_follow.h): max turn, the loss
+// against the step's G(36,18) map's MI range, the follow error (the pose
+// against the last pose turned with the field) and the axis views.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -33,6 +44,7 @@
 #include <string>
 #include <vector>
 
+#include "steering_follow.h"
 #include "synthetic.h"
 #include "vopt/core/scene_core.h"
 #include "vopt/core/steering.h"
@@ -74,6 +86,7 @@ struct Series {
   int switches = 0;
   double ms = 0;
   bool steered = true;  // false: a path over the views seen (no query, no switches)
+  bool robust = true;   // false: no robust reference measured (--robust 0)
 };
 
 // The best any sequence of the step's seen views can do (the map's and the
@@ -153,24 +166,31 @@ void Report(int n, int img, const Series& s) {
     mean_loss += l / s.loss.size();
   }
   for (double l : s.raw_loss) max_raw = std::max(max_raw, l);
-  std::string turns, losses;
+  std::string turns, losses, mean_text = "–", max_text = "–";
   char b[32];
+  if (s.robust) {
+    std::snprintf(b, sizeof b, "%.2f%%", 100 * mean_loss);
+    mean_text = b;
+    std::snprintf(b, sizeof b, "%.2f%%", 100 * max_loss);
+    max_text = b;
+  }
   for (size_t i = 1; i < s.turn.size(); ++i) {
     std::snprintf(b, sizeof b, "%s%.0f", i > 1 ? " " : "", s.turn[i]);
     turns += b;
   }
-  for (size_t i = 0; i < s.loss.size(); ++i) {
+  for (size_t i = 0; i < s.loss.size() && s.robust; ++i) {
     std::snprintf(b, sizeof b, "%s%.1f", i ? " " : "", 100 * s.loss[i]);
     losses += b;
   }
+  if (!s.robust) losses = "–";
   if (!s.steered) {
-    std::printf("| %d^3 | %d^2 | %s | %.0f | %.2f%% | %.2f%% | %.2f%% | – | – | %s | %s |\n", n, img, s.label.c_str(),
-                max_turn, 100 * mean_loss, 100 * max_loss, 100 * max_raw, turns.c_str(), losses.c_str());
+    std::printf("| %d^3 | %d^2 | %s | %.0f | %s | %s | %.2f%% | – | – | %s | %s |\n", n, img, s.label.c_str(),
+                max_turn, mean_text.c_str(), max_text.c_str(), 100 * max_raw, turns.c_str(), losses.c_str());
     return;
   }
-  std::printf("| %d^3 | %d^2 | %s | %.0f | %.2f%% | %.2f%% | %.2f%% | %d | %.0f | %s | %s |\n", n, img, s.label.c_str(),
-              max_turn, 100 * mean_loss, 100 * max_loss, 100 * max_raw, s.switches, s.ms / s.turn.size(), turns.c_str(),
-              losses.c_str());
+  std::printf("| %d^3 | %d^2 | %s | %.0f | %s | %s | %.2f%% | %d | %.0f | %s | %s |\n", n, img, s.label.c_str(),
+              max_turn, mean_text.c_str(), max_text.c_str(), 100 * max_raw, s.switches, s.ms / s.turn.size(),
+              turns.c_str(), losses.c_str());
   std::fflush(stdout);
 }
 
@@ -264,14 +284,31 @@ int main(int argc, char** argv) {
   std::string engine_name = "cpu";
   bool verbose = false;
   int bins = 0, levels = 0, coarse = 0;  // 0: the defaults
+  std::string binning_name, offset_name;  // empty: the scene's
+  std::vector<steering_follow::Field> fields = steering_follow::ParseFields("orbiting,rigid");
+  bool quick = false, sizes_given = false, images_given = false, margins_given = false, robust_given = false;
+  bool robust = true;
   std::vector<double> sizes = {64, 128}, images = {64, 128}, margins = {0, 0.003, 0.01, 0.03},
                       max_turns = {60}, jitters = {0.1, 0.5};
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--quick") {
+      quick = true;
+      continue;
+    }
+    if (i + 1 >= argc) {
+      std::fprintf(stderr, "option %s needs a value\n", a.c_str());
+      return 2;
+    }
+    const std::string v = argv[++i];
     if (a == "--engine") engine_name = v;
-    else if (a == "--sizes") sizes = List(a, v);
-    else if (a == "--images") images = List(a, v);
-    else if (a == "--margins") margins = List(a, v);
+    else if (a == "--sizes") sizes = List(a, v), sizes_given = true;
+    else if (a == "--images") images = List(a, v), images_given = true;
+    else if (a == "--margins") margins = List(a, v), margins_given = true;
+    else if (a == "--binning") (void)steering_follow::ParseBinning(v), binning_name = v;
+    else if (a == "--sample-offset") (void)steering_follow::ParseSampleOffset(v), offset_name = v;
+    else if (a == "--fields") fields = steering_follow::ParseFields(v);
+    else if (a == "--robust") robust = v != "0", robust_given = true;
     else if (a == "--max-turns") max_turns = List(a, v);
     else if (a == "--jitters") jitters = List(a, v);
     else if (a == "--verbose") verbose = v == "1";
@@ -283,6 +320,13 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (quick) {
+    if (!sizes_given) sizes = {64};
+    if (!images_given) images = {64};
+    if (!margins_given) margins = {core::DefaultSceneSettings().steering.switch_margin};
+    if (!robust_given) robust = false;
+  }
+  if (!robust) jitters.clear();  // the noise floor is of the robust score
   if (coarse < 0) {
     std::fprintf(stderr, "--coarse %d: expected a positive count of scan views, or 0 for the scene's\n", coarse);
     return 2;
@@ -301,158 +345,181 @@ int main(int argc, char** argv) {
   }
   const std::string desc = (*e)->description();
   core::SceneCore core(std::move(e).value(), core::CoreOptions{});
-  std::printf("engine: %s; %d steps of 36 deg; search scan F(%d); loss: of the step's 36x18 map range\n\n", desc.c_str(),
-              kSteps, coarse > 0 ? coarse : core::DefaultSceneSettings().optimiser.coarse_views);
-  std::printf("| volume | image | steering | max turn (deg) | mean loss (robust) | max loss (robust) | max loss (raw) | basin switches | ms/step | turn per step | robust loss per step (%%) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  engine::MetricOptions metric = core::DefaultSceneSettings().view.metric;
+  if (!binning_name.empty()) metric.binning = steering_follow::ParseBinning(binning_name);
+  if (!offset_name.empty()) metric.sample_offset = steering_follow::ParseSampleOffset(offset_name);
+  std::printf("engine: %s; %d steps of 36 deg; search scan F(%d); binning %s, sample_offset %s (estimator %s); "
+              "loss: of the step's 36x18 map range\n", desc.c_str(), kSteps,
+              coarse > 0 ? coarse : core::DefaultSceneSettings().optimiser.coarse_views, engine::ToString(metric.binning),
+              engine::ToString(metric.sample_offset), engine::ToString(engine::EffectiveEstimator(metric)));
   const auto map_poses = engine::GridViews(36, 18);
-  for (double nd : sizes) {
-    for (double imgd : images) {
-      const int n = static_cast<int>(nd), img = static_cast<int>(imgd);
-      // One scene per margin, one for the cold global best, one for the map.
-      std::vector<Series> series;
-      std::vector<std::string> names;
-      auto make = [&](const std::string& name, double margin, double max_turn = 0) {
-        core::SceneSettings s = core::DefaultSceneSettings();
-        s.view.camera.width = s.view.camera.height = img;
-        if (bins > 0) s.view.metric.value_bins = bins;
-        if (levels > 0) s.view.metric.colour_levels = levels;
-        if (coarse > 0) s.optimiser.coarse_views = coarse;
-        s.auto_search = core::AutoSearch::kNever;
-        s.steering.switch_margin = margin;
-        s.steering.max_turn_deg = max_turn;
-        (void)core.DeleteScene(name);
-        Check(core.CreateScene(name, s).status(), "scene " + name);
-        names.push_back(name);
-      };
-      for (double m : margins) {
-        make("m" + std::to_string(m), m);
-        char b[48];
-        std::snprintf(b, sizeof b, "margin %.3g", m);
-        series.push_back({b});
-      }
-      for (double t : max_turns) {
-        make("held" + std::to_string(t), core::DefaultSceneSettings().steering.switch_margin, t);
-        char b[64];
-        std::snprintf(b, sizeof b, "margin %.3g, max turn %.3g", core::DefaultSceneSettings().steering.switch_margin, t);
-        series.push_back({b});
-      }
-      make("cold", 0.01);
-      series.push_back({"none (global best)"});
-      std::vector<engine::Pose> previous(series.size());
-      // Per step, the views seen (the map's and the answers') and their robust and raw loss.
-      std::vector<std::vector<engine::Pose>> seen_pose;
-      std::vector<std::vector<double>> seen_loss, seen_raw_loss;
-      std::vector<std::vector<Jitter>> jitter(jitters.size());  // per jitter, per step, at the step's best
-      for (int step = 0; step < kSteps; ++step) {
-        const engine::Volume v = testing::MakeOrbitingBlobs(n, step);
-        for (const auto& name : names) {
-          core::TimestepMeta meta;
-          meta.step = step;
-          Check(core::LandNow(core, name, v, meta).status(), "push to " + name);
+  for (const auto& field : fields) {
+    std::printf("\n### field: %s\n\n", field.name.c_str());
+    std::printf("| volume | image | steering | max turn (deg) | mean loss (robust) | max loss (robust) | max loss (raw) | basin switches | ms/step | turn per step | robust loss per step (%%) |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::vector<std::string> follow_rows;  // the second table's, printed after the first
+    for (double nd : sizes) {
+      for (double imgd : images) {
+        const int n = static_cast<int>(nd), img = static_cast<int>(imgd);
+        // One scene per margin, one for the cold global best, one for the map.
+        std::vector<Series> series;
+        std::vector<std::string> names;
+        auto make = [&](const std::string& name, double margin, double max_turn = 0) {
+          core::SceneSettings s = core::DefaultSceneSettings();
+          s.view.camera.width = s.view.camera.height = img;
+          if (bins > 0) s.view.metric.value_bins = bins;
+          if (levels > 0) s.view.metric.colour_levels = levels;
+          if (coarse > 0) s.optimiser.coarse_views = coarse;
+          s.view.metric.binning = metric.binning;
+          s.view.metric.sample_offset = metric.sample_offset;
+          s.auto_search = core::AutoSearch::kNever;
+          s.steering.switch_margin = margin;
+          s.steering.max_turn_deg = max_turn;
+          (void)core.DeleteScene(name);
+          Check(core.CreateScene(name, s).status(), "scene " + name);
+          names.push_back(name);
+        };
+        for (double m : margins) {
+          make("m" + std::to_string(m), m);
+          char b[48];
+          std::snprintf(b, sizeof b, "margin %.3g", m);
+          series.push_back({b});
         }
-        auto map = core::MapNow(core, names.back(), map_poses);
-        Check(map.status(), "map");
-        double lo = 1e300, raw_best = -1e300;
-        for (const auto& x : map->map.views) {
-          lo = std::min(lo, x.mi.mi_bits);
-          raw_best = std::max(raw_best, x.mi.mi_bits);
+        for (double t : max_turns) {
+          make("held" + std::to_string(t), core::DefaultSceneSettings().steering.switch_margin, t);
+          char b[64];
+          std::snprintf(b, sizeof b, "margin %.3g, max turn %.3g", core::DefaultSceneSettings().steering.switch_margin, t);
+          series.push_back({b});
         }
-        std::vector<core::BestViewReply> answers;
-        for (size_t k = 0; k < series.size(); ++k) {
-          core::BestViewQuery q;
-          q.warm_start = k + 1 < series.size();
-          auto r = core::BestViewNow(core, names[k], q);
-          if (!r.ok()) {
-            std::fprintf(stderr, "%s\n", r.status().message().c_str());
-            return 1;
+        make("cold", 0.01);
+        series.push_back({"none (global best)"});
+        std::vector<engine::Pose> previous(series.size());
+        // Per step, the views seen (the map's and the answers') and their robust and raw loss.
+        std::vector<std::vector<engine::Pose>> seen_pose;
+        std::vector<std::vector<double>> seen_loss, seen_raw_loss;
+        std::vector<std::vector<Jitter>> jitter(jitters.size());  // per jitter, per step, at the step's best
+        std::vector<steering_follow::FollowSeries> follow(series.size());
+        for (size_t k = 0; k < series.size(); ++k) follow[k].label = series[k].label;
+        for (int step = 0; step < kSteps; ++step) {
+          const engine::Volume v = field.make(n, step);
+          for (const auto& name : names) {
+            core::TimestepMeta meta;
+            meta.step = step;
+            Check(core::LandNow(core, name, v, meta).status(), "push to " + name);
           }
-          raw_best = std::max({raw_best, r->best.mi.mi_bits, r->move.global_bits, r->answer.search.best.mi.mi_bits});
-          answers.push_back(std::move(r).value());
+          auto map = core::MapNow(core, names.back(), map_poses);
+          Check(map.status(), "map");
+          double lo = 1e300, raw_best = -1e300;
+          for (const auto& x : map->map.views) {
+            lo = std::min(lo, x.mi.mi_bits);
+            raw_best = std::max(raw_best, x.mi.mi_bits);
+          }
+          const double map_hi = raw_best;  // before the answers raise it
+          std::vector<core::BestViewReply> answers;
+          for (size_t k = 0; k < series.size(); ++k) {
+            core::BestViewQuery q;
+            q.warm_start = k + 1 < series.size();
+            auto r = core::BestViewNow(core, names[k], q);
+            if (!r.ok()) {
+              std::fprintf(stderr, "%s\n", r.status().message().c_str());
+              return 1;
+            }
+            raw_best = std::max({raw_best, r->best.mi.mi_bits, r->move.global_bits, r->answer.search.best.mi.mi_bits});
+            answers.push_back(std::move(r).value());
+          }
+          // Robust scores: every view of the map and every answer.
+          std::vector<engine::ViewResult> centres = map->map.views;
+          for (const auto& r : answers) centres.push_back(r.best);
+          std::vector<double> score = robust ? RobustScores(core, names.back(), centres) : std::vector<double>(centres.size(), 0.0);
+          // The reference's own climbs, so that the best is the field's and
+          // not only what the series happened to see (answers stay last).
+          std::vector<engine::ViewResult> climbed_views;
+          std::vector<double> climbed_scores;
+          for (const auto& c : robust ? ReferenceClimbs(core, names.back(), centres, score) : std::vector<core::ScoredView>{}) {
+            climbed_views.push_back(c.view);
+            climbed_scores.push_back(c.score);
+            raw_best = std::max(raw_best, c.view.mi.mi_bits);  // a view seen, so the raw best too
+          }
+          const size_t after_map = map->map.views.size();
+          centres.insert(centres.begin() + after_map, climbed_views.begin(), climbed_views.end());
+          score.insert(score.begin() + after_map, climbed_scores.begin(), climbed_scores.end());
+          const size_t at_best = std::max_element(score.begin(), score.end()) - score.begin();
+          const double robust_best = score[at_best];
+          const double range = std::max(1e-12, robust_best - lo), raw_range = std::max(1e-12, raw_best - lo);
+          for (size_t k = 0; k < jitters.size(); ++k) {
+            jitter[k].push_back(ScoreUnderJitter(core, names.back(), centres[at_best].pose, robust_best, range, jitters[k]));
+          }
+          seen_pose.emplace_back();
+          seen_loss.emplace_back();
+          seen_raw_loss.emplace_back();
+          for (size_t i = 0; i < centres.size(); ++i) {
+            seen_pose.back().push_back(centres[i].pose);
+            seen_loss.back().push_back(std::max(0.0, robust_best - score[i]) / range);
+            seen_raw_loss.back().push_back((raw_best - centres[i].mi.mi_bits) / raw_range);
+          }
+          for (size_t k = 0; k < series.size(); ++k) {
+            const auto& r = answers[k];
+            Series& s = series[k];
+            const size_t at = centres.size() - series.size() + k;  // r.best among the views seen
+            const double own = score[at];
+            s.turn.push_back(step == 0 ? 0 : engine::GreatCircleAngle(previous[k], r.pose) * kRad);
+            s.loss.push_back(seen_loss.back()[at]);
+            s.robust = robust;
+            s.raw_loss.push_back(seen_raw_loss.back()[at]);
+            s.switches += r.move.switched_basin ? 1 : 0;
+            s.ms += r.engine_ms;
+            previous[k] = r.pose;
+            follow[k].Add(r.pose, r.best.mi.mi_bits, map_hi, lo);
+            if (verbose) {
+              std::fprintf(stderr, "%s step %d: theta %.1f phi %.1f mi %.4f score %.4f (best score %.4f, best raw %.4f, lo %.4f) %s\n",
+                           s.label.c_str(), step, r.pose.theta * kRad, r.pose.phi * kRad, r.best.mi.mi_bits, own,
+                           robust_best, raw_best, lo, r.move.reason.c_str());
+            }
+          }
         }
-        // Robust scores: every view of the map and every answer.
-        std::vector<engine::ViewResult> centres = map->map.views;
-        for (const auto& r : answers) centres.push_back(r.best);
-        std::vector<double> score = RobustScores(core, names.back(), centres);
-        // The reference's own climbs, so that the best is the field's and
-        // not only what the series happened to see (answers stay last).
-        std::vector<engine::ViewResult> climbed_views;
-        std::vector<double> climbed_scores;
-        for (const auto& c : ReferenceClimbs(core, names.back(), centres, score)) {
-          climbed_views.push_back(c.view);
-          climbed_scores.push_back(c.score);
-          raw_best = std::max(raw_best, c.view.mi.mi_bits);  // a view seen, so the raw best too
-        }
-        const size_t after_map = map->map.views.size();
-        centres.insert(centres.begin() + after_map, climbed_views.begin(), climbed_views.end());
-        score.insert(score.begin() + after_map, climbed_scores.begin(), climbed_scores.end());
-        const size_t at_best = std::max_element(score.begin(), score.end()) - score.begin();
-        const double robust_best = score[at_best];
-        const double range = std::max(1e-12, robust_best - lo), raw_range = std::max(1e-12, raw_best - lo);
+        for (const auto& s : series) Report(n, img, s);
+        for (const auto& f : follow) follow_rows.push_back(steering_follow::Row(n, img, f, kTargetTurnDeg, kTargetLoss));
         for (size_t k = 0; k < jitters.size(); ++k) {
-          jitter[k].push_back(ScoreUnderJitter(core, names.back(), centres[at_best].pose, robust_best, range, jitters[k]));
-        }
-        seen_pose.emplace_back();
-        seen_loss.emplace_back();
-        seen_raw_loss.emplace_back();
-        for (size_t i = 0; i < centres.size(); ++i) {
-          seen_pose.back().push_back(centres[i].pose);
-          seen_loss.back().push_back(std::max(0.0, robust_best - score[i]) / range);
-          seen_raw_loss.back().push_back((raw_best - centres[i].mi.mi_bits) / raw_range);
-        }
-        for (size_t k = 0; k < series.size(); ++k) {
-          const auto& r = answers[k];
-          Series& s = series[k];
-          const size_t at = centres.size() - series.size() + k;  // r.best among the views seen
-          const double own = score[at];
-          s.turn.push_back(step == 0 ? 0 : engine::GreatCircleAngle(previous[k], r.pose) * kRad);
-          s.loss.push_back(seen_loss.back()[at]);
-          s.raw_loss.push_back(seen_raw_loss.back()[at]);
-          s.switches += r.move.switched_basin ? 1 : 0;
-          s.ms += r.engine_ms;
-          previous[k] = r.pose;
-          if (verbose) {
-            std::fprintf(stderr, "%s step %d: theta %.1f phi %.1f mi %.4f score %.4f (best score %.4f, best raw %.4f, lo %.4f) %s\n",
-                         s.label.c_str(), step, r.pose.theta * kRad, r.pose.phi * kRad, r.best.mi.mi_bits, own,
-                         robust_best, raw_best, lo, r.move.reason.c_str());
+          double mean = 0, drop = 0;
+          std::string per_step;
+          char b[32];
+          for (const auto& j : jitter[k]) {
+            mean += j.mean_change / jitter[k].size();
+            drop = std::max(drop, j.max_drop);
+            std::snprintf(b, sizeof b, "%s%.1f", per_step.empty() ? "" : " ", 100 * j.max_drop);
+            per_step += b;
           }
+          std::printf("| %d^3 | %d^2 | the step's best moved %.1f deg (noise floor) | – | %.2f%% (mean change) | %.2f%% (largest drop) | – | – | – | – | %s |\n",
+                      n, img, jitters[k], 100 * mean, 100 * drop, per_step.c_str());
         }
+        // The frontier: the best paths over the views seen, under each target.
+        auto report_path = [&](const std::string& label, const std::vector<size_t>& path) {
+          if (path.empty()) return;  // none: LeastBound's upper bound always has one
+          Series s{label};
+          s.steered = false;
+          for (size_t k = 0; k < path.size(); ++k) {
+            s.turn.push_back(k == 0 ? 0 : engine::GreatCircleAngle(seen_pose[k - 1][path[k - 1]], seen_pose[k][path[k]]) * kRad);
+            s.loss.push_back(seen_loss[k][path[k]]);
+            s.raw_loss.push_back(seen_raw_loss[k][path[k]]);
+          }
+          Report(n, img, s);
+        };
+        if (!robust) continue;  // the frontier is of the robust loss
+        char b[96];
+        std::snprintf(b, sizeof b, "step by step, the best seen view within %.0f of the last", kTargetTurnDeg);
+        report_path(b, GreedyPath(seen_pose, seen_loss, kTargetTurnDeg));
+        std::snprintf(b, sizeof b, "best path over the views seen, turns <= %.0f", kTargetTurnDeg);
+        report_path(b, LeastBound(0.0, 2.0, [&](double l) { return BestPath(seen_pose, seen_loss, l, kTargetTurnDeg); }));
+        std::snprintf(b, sizeof b, "best path over the views seen, loss <= %.0f%%", 100 * kTargetLoss);
+        // 181: every turn is at most 180 degrees, rounding included
+        report_path(b, LeastBound(0.0, 181.0, [&](double t) { return BestPath(seen_pose, seen_loss, kTargetLoss, t); }));
       }
-      for (const auto& s : series) Report(n, img, s);
-      for (size_t k = 0; k < jitters.size(); ++k) {
-        double mean = 0, drop = 0;
-        std::string per_step;
-        char b[32];
-        for (const auto& j : jitter[k]) {
-          mean += j.mean_change / jitter[k].size();
-          drop = std::max(drop, j.max_drop);
-          std::snprintf(b, sizeof b, "%s%.1f", per_step.empty() ? "" : " ", 100 * j.max_drop);
-          per_step += b;
-        }
-        std::printf("| %d^3 | %d^2 | the step's best moved %.1f deg (noise floor) | – | %.2f%% (mean change) | %.2f%% (largest drop) | – | – | – | – | %s |\n",
-                    n, img, jitters[k], 100 * mean, 100 * drop, per_step.c_str());
-      }
-      // The frontier: the best paths over the views seen, under each target.
-      auto report_path = [&](const std::string& label, const std::vector<size_t>& path) {
-        if (path.empty()) return;  // none: LeastBound's upper bound always has one
-        Series s{label};
-        s.steered = false;
-        for (size_t k = 0; k < path.size(); ++k) {
-          s.turn.push_back(k == 0 ? 0 : engine::GreatCircleAngle(seen_pose[k - 1][path[k - 1]], seen_pose[k][path[k]]) * kRad);
-          s.loss.push_back(seen_loss[k][path[k]]);
-          s.raw_loss.push_back(seen_raw_loss[k][path[k]]);
-        }
-        Report(n, img, s);
-      };
-      char b[96];
-      std::snprintf(b, sizeof b, "step by step, the best seen view within %.0f of the last", kTargetTurnDeg);
-      report_path(b, GreedyPath(seen_pose, seen_loss, kTargetTurnDeg));
-      std::snprintf(b, sizeof b, "best path over the views seen, turns <= %.0f", kTargetTurnDeg);
-      report_path(b, LeastBound(0.0, 2.0, [&](double l) { return BestPath(seen_pose, seen_loss, l, kTargetTurnDeg); }));
-      std::snprintf(b, sizeof b, "best path over the views seen, loss <= %.0f%%", 100 * kTargetLoss);
-      // 181: every turn is at most 180 degrees, rounding included
-      report_path(b, LeastBound(0.0, 181.0, [&](double t) { return BestPath(seen_pose, seen_loss, kTargetLoss, t); }));
     }
+    std::printf("\nfield %s: the restated targets (loss of the G(36,18) map's MI range; follow error: the pose against "
+                "the last pose turned with the field, -36 deg in theta)\n\n", field.name.c_str());
+    steering_follow::PrintHeader();
+    for (const auto& row : follow_rows) std::printf("%s", row.c_str());
+    std::fflush(stdout);
   }
   return 0;
 }
