@@ -62,7 +62,8 @@ inline std::string GitCommit(const std::string& binary_dir = "") {
   return out;
 }
 
-// Memoised evaluations: key = metric configuration without the estimator.
+// Memoised evaluations: key = the configuration without the estimator (both
+// estimates come from the same counts) and the TF (one per evaluator).
 class Evaluator {
  public:
   Evaluator(Engine* e, const ResidentVolume* v) : engine_(e), volume_(v) {}
@@ -98,11 +99,12 @@ class Evaluator {
 
  private:
   static std::string Key(const ViewConfig& c) {
-    char b[256];
-    std::snprintf(b, sizeof b, "%dx%d b%d l%d s%.17g e%.17g c%d k%d d%.17g f%.17g", c.camera.width, c.camera.height,
-                  c.metric.value_bins, c.metric.colour_levels, c.metric.step_factor, c.metric.ert,
-                  static_cast<int>(c.metric.count), static_cast<int>(c.metric.colour), c.camera.distance,
-                  c.camera.fov_y_deg);
+    char b[320];
+    std::snprintf(b, sizeof b, "%dx%d b%d l%d s%.17g e%.17g c%d k%d d%.17g f%.17g n%d o%d x%d r%d:%.17g:%.17g",
+                  c.camera.width, c.camera.height, c.metric.value_bins, c.metric.colour_levels, c.metric.step_factor,
+                  c.metric.ert, static_cast<int>(c.metric.count), static_cast<int>(c.metric.colour), c.camera.distance,
+                  c.camera.fov_y_deg, static_cast<int>(c.metric.binning), static_cast<int>(c.metric.sample_offset),
+                  static_cast<int>(c.metric.sampling), c.metric.fixed_range, c.metric.range_lo, c.metric.range_hi);
     return b;
   }
   static std::pair<uint64_t, uint64_t> PoseKey(Pose p) {
