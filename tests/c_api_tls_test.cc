@@ -43,14 +43,20 @@ TEST(CApiTest, SceneOptionsCarryBinningAndSampleOffset) {
   EXPECT_EQ(o.binning, VOPT_BINNING_LINEAR);  // the engine's defaults
   EXPECT_EQ(o.sample_offset, VOPT_SAMPLE_OFFSET_R2);
   o.width = o.height = 16;
-  o.binning = VOPT_BINNING_LINEAR;
-  o.sample_offset = VOPT_SAMPLE_OFFSET_R2;
   ASSERT_EQ(vopt_create_scene(c, "lin", &o, 0), 0) << LastError(c);
+  o.binning = VOPT_BINNING_NEAREST;  // the paper's, one option away
+  o.sample_offset = VOPT_SAMPLE_OFFSET_CENTRE;
+  ASSERT_EQ(vopt_create_scene(c, "paper", &o, 0), 0) << LastError(c);
   auto info = Connect(*server)->GetScene("lin");
   ASSERT_TRUE(info.ok()) << info.status().ToString();
   EXPECT_EQ(info->settings.metric.binning, vopt::engine::Binning::kLinear);
   EXPECT_EQ(info->settings.metric.sample_offset, vopt::engine::SampleOffset::kR2);
   EXPECT_EQ(info->settings.metric.estimator, vopt::engine::Estimator::kPlugin);  // AUTO, as in effect
+  auto paper = Connect(*server)->GetScene("paper");
+  ASSERT_TRUE(paper.ok()) << paper.status().ToString();
+  EXPECT_EQ(paper->settings.metric.binning, vopt::engine::Binning::kNearest);
+  EXPECT_EQ(paper->settings.metric.sample_offset, vopt::engine::SampleOffset::kCentre);
+  EXPECT_EQ(paper->settings.metric.estimator, vopt::engine::Estimator::kMillerMadow);
   o.binning = 5;
   EXPECT_EQ(vopt_create_scene(c, "bad", &o, 0), 3);
   EXPECT_NE(LastError(c).find("binning 5 unknown: expected VOPT_BINNING_NEAREST (0) or VOPT_BINNING_LINEAR (1)"),
