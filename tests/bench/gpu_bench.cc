@@ -177,7 +177,7 @@ int main(int argc, char** argv) {
   int max_size = 1024, min_size = 128;
   bool profile = false;  // one row (synth256 at 512^2) and exit: for ncu
   bool no_search = false;  // table only: no map or search per row, no target section
-  bool linear = false, r2 = false;  // --binning linear, --sample-offset r2 (docs/spec.md §3-4)
+  MetricOptions metric;  // --binning, --sample-offset (docs/spec.md §3-4); else the defaults
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) quick = true;
     if (std::strcmp(argv[i], "--profile") == 0) profile = quick = true;
@@ -187,8 +187,12 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--block") == 0 && i + 1 < argc) g_default_kernel.block = argv[++i];
     if (std::strcmp(argv[i], "--order") == 0 && i + 1 < argc) g_default_kernel.order = argv[++i];
     if (std::strcmp(argv[i], "--no-search") == 0) no_search = true;
-    if (std::strcmp(argv[i], "--binning") == 0 && i + 1 < argc) linear = std::strcmp(argv[++i], "linear") == 0;
-    if (std::strcmp(argv[i], "--sample-offset") == 0 && i + 1 < argc) r2 = std::strcmp(argv[++i], "r2") == 0;
+    if (std::strcmp(argv[i], "--binning") == 0 && i + 1 < argc) {
+      metric.binning = std::strcmp(argv[++i], "linear") == 0 ? Binning::kLinear : Binning::kNearest;
+    }
+    if (std::strcmp(argv[i], "--sample-offset") == 0 && i + 1 < argc) {
+      metric.sample_offset = std::strcmp(argv[++i], "r2") == 0 ? SampleOffset::kR2 : SampleOffset::kCentre;
+    }
   }
   UseKernel(g_default_kernel);
 #ifdef VOPT_GPU_BENCH_CUDA
@@ -202,8 +206,8 @@ int main(int argc, char** argv) {
   }
   auto& engine = *made.value();
   ViewConfig base;
-  base.metric.binning = linear ? Binning::kLinear : Binning::kNearest;
-  base.metric.sample_offset = r2 ? SampleOffset::kR2 : SampleOffset::kCentre;
+  base.metric.binning = metric.binning;
+  base.metric.sample_offset = metric.sample_offset;
   std::printf("# engine: %s; hist kernel %s; binning %s, sample offset %s\n", engine.description().c_str(),
               g_default_kernel.Name().c_str(), ToString(base.metric.binning), ToString(base.metric.sample_offset));
 
