@@ -5,7 +5,7 @@
 //
 //   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile] [--no-search]
 //             [--hist run|shared|global] [--block 256|64|32] [--order row|centre]
-//             [--binning nearest|linear] [--sample-offset centre|r2]
+//             [--binning nearest|linear] [--sample-offset centre|r2] [--bins B]
 //
 // For each volume (synthetic N^3 float and the ironprot volume upsampled
 // trilinearly to N^3, N = 128, 256, 512, 1024) and image (256^2, 512^2,
@@ -190,6 +190,7 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--binning") == 0 && i + 1 < argc) {
       metric.binning = std::strcmp(argv[++i], "linear") == 0 ? Binning::kLinear : Binning::kNearest;
     }
+    if (std::strcmp(argv[i], "--bins") == 0 && i + 1 < argc) metric.value_bins = std::atoi(argv[++i]);
     if (std::strcmp(argv[i], "--sample-offset") == 0 && i + 1 < argc) {
       metric.sample_offset = std::strcmp(argv[++i], "r2") == 0 ? SampleOffset::kR2 : SampleOffset::kCentre;
     }
@@ -208,8 +209,10 @@ int main(int argc, char** argv) {
   ViewConfig base;
   base.metric.binning = metric.binning;
   base.metric.sample_offset = metric.sample_offset;
-  std::printf("# engine: %s; hist kernel %s; binning %s, sample offset %s\n", engine.description().c_str(),
-              g_default_kernel.Name().c_str(), ToString(base.metric.binning), ToString(base.metric.sample_offset));
+  base.metric.value_bins = metric.value_bins;
+  std::printf("# engine: %s; hist kernel %s; binning %s, sample offset %s, %d value bins\n",
+              engine.description().c_str(), g_default_kernel.Name().c_str(), ToString(base.metric.binning),
+              ToString(base.metric.sample_offset), base.metric.value_bins);
 
   {
     auto spec = ReadTransferFunction(vopt::testing::DataPath("tf_rainbow.json"));
