@@ -194,8 +194,8 @@ class Client(PushCalls):
         binning, 'plugin' under linear | 'miller_madow' | 'plugin'; the
         resolved configuration names the one in effect), ``fixed_range``
         ((lo, hi)), ``nan_policy`` ('reject' | 'empty'), ``sampling``
-        ('exact' | 'fast'), ``binning`` ('nearest' | 'linear'),
-        ``sample_offset`` ('centre' | 'r2'),
+        ('exact' | 'fast'), ``binning`` ('linear', the default, | 'nearest'),
+        ``sample_offset`` ('r2', the default, | 'centre'),
         ``empty_space_skipping`` (bool), the optimiser defaults
         ``coarse_views``, ``starts``, ``max_evals``, ``tol_deg``,
         ``initial_step_deg``, ``speculate``, ``objective`` ('maximize' |
