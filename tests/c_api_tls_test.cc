@@ -32,14 +32,26 @@ int Probe(vopt_client* c) {
   return vopt_evaluate(c, "no-such-scene", 0.1, 0.2, &mi);
 }
 
+// A plaintext client of an in-process server, and the scene options'
+// defaults (vopt_scene_options_init).
+struct Plain {
+  std::unique_ptr<vopt::server::Server> server = StartServer();
+  vopt_client* c = server ? vopt_connect(server->address().c_str(), nullptr) : nullptr;
+  vopt_scene_options o = Defaults();
+  static vopt_scene_options Defaults() {
+    vopt_scene_options d;
+    vopt_scene_options_init(&d);
+    return d;
+  }
+};
+
 TEST(CApiTest, SceneOptionsCarryBinningAndSampleOffset) {
-  auto server = StartServer();
-  ASSERT_TRUE(server);
-  const std::string address = server->address();
-  vopt_client* c = vopt_connect(address.c_str(), nullptr);
-  ASSERT_NE(c, nullptr) << LastError(nullptr);
-  vopt_scene_options o;
-  vopt_scene_options_init(&o);
+  Plain p;
+  ASSERT_TRUE(p.server);
+  ASSERT_NE(p.c, nullptr) << LastError(nullptr);
+  auto& server = p.server;
+  vopt_client* c = p.c;
+  vopt_scene_options& o = p.o;
   EXPECT_EQ(o.binning, VOPT_BINNING_LINEAR);  // the engine's defaults
   EXPECT_EQ(o.sample_offset, VOPT_SAMPLE_OFFSET_R2);
   o.width = o.height = 16;
@@ -76,13 +88,12 @@ TEST(CApiTest, SceneOptionsCarryBinningAndSampleOffset) {
 // pose (that search, recorded) carries the same values; NULL outputs are
 // allowed, and the older calls still answer.
 TEST(CApiTest, BestViewSaysHowSureTheAnswerIs) {
-  auto server = StartServer();
-  ASSERT_TRUE(server);
-  const std::string address = server->address();
-  vopt_client* c = vopt_connect(address.c_str(), nullptr);
-  ASSERT_NE(c, nullptr) << LastError(nullptr);
-  vopt_scene_options o;
-  vopt_scene_options_init(&o);
+  Plain p;
+  ASSERT_TRUE(p.server);
+  ASSERT_NE(p.c, nullptr) << LastError(nullptr);
+  auto& server = p.server;
+  vopt_client* c = p.c;
+  vopt_scene_options& o = p.o;
   o.width = o.height = 24;
   o.value_bins = 64;
   o.coarse_views = 16;
