@@ -214,17 +214,16 @@ StatusOr<SceneArgs> SceneFlags::Resolve() const {
   }
   // Explicit flags after the preset. A flag not given keeps the preset's (or
   // the default's) value, so only given flags are copied.
-  auto given = [&](const char* name) { return GivenFlag(name); };
   CameraOptions& c = s.config.camera;
   MetricOptions& m = s.config.metric;
-  if (given("--width")) c.width = width;
-  if (given("--height")) c.height = height;
-  if (given("--fov")) c.fov_y_deg = fov;
-  if (given("--distance")) c.distance = distance;
-  if (given("--step")) m.step_factor = step;
-  if (given("--bins")) m.value_bins = bins;
-  if (given("--levels")) m.colour_levels = levels;
-  if (given("--ert")) m.ert = ert;
+  if (GivenFlag("--width")) c.width = width;
+  if (GivenFlag("--height")) c.height = height;
+  if (GivenFlag("--fov")) c.fov_y_deg = fov;
+  if (GivenFlag("--distance")) c.distance = distance;
+  if (GivenFlag("--step")) m.step_factor = step;
+  if (GivenFlag("--bins")) m.value_bins = bins;
+  if (GivenFlag("--levels")) m.colour_levels = levels;
+  if (GivenFlag("--ert")) m.ert = ert;
   VOPT_RETURN_IF_ERROR(Finite(fov, "--fov"));
   VOPT_RETURN_IF_ERROR(Finite(distance, "--distance"));
   VOPT_RETURN_IF_ERROR(Finite(step, "--step"));

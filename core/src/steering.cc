@@ -207,6 +207,7 @@ engine::OptimiserOptions PlainRun(const engine::OptimiserOptions& options, Pose 
   run.prune_rounds = 0;
   run.polish_evals = 0;
   run.scan_width = run.scan_height = 0;
+  run.measure_confidence = false;  // a climb, not the query's answer
   return run;
 }
 

@@ -188,6 +188,24 @@ struct LinearRunSink {
   }
 };
 
+// Calls march(sink) with the binning's run-merging sink over `target`
+// (LinearRunSink under LINEAR, RunLengthSink under NEAREST; Acc their run
+// type), flushes it, and returns what march returned. The host engines'
+// one choice of sink; the CUDA kernel makes it at compile time instead.
+template <class Acc, class Target, class March>
+auto WithCountingSink(const MarchParams& p, Target target, int colour_bins, March&& march) {
+  if (p.linear_bins) {
+    LinearRunSink<Target, Acc> sink{target, colour_bins};
+    auto out = march(sink);
+    sink.Flush();
+    return out;
+  }
+  RunLengthSink<Target, Acc> sink{target, colour_bins};
+  auto out = march(sink);
+  sink.Flush();
+  return out;
+}
+
 // docs/spec.md §3's sample offset u of pixel (i, j): 0.5, or under R2
 // h = 2^31 + i 3242174889 + j 2447445414 (mod 2^32) and u = h 2^-32 in float.
 VOPT_HD float SampleOffset(bool r2, int i, int j) {

@@ -26,14 +26,13 @@ Dir Rotate(Dir v, Dir t, double angle) {
   return {c * v.x + s * t.x, c * v.y + s * t.y, c * v.z + s * t.z};
 }
 
-// The basin separation the search used (docs/spec.md §6).
+}  // namespace
+
 double BasinSeparation(const OptimiserOptions& o) {
   if (o.basin_sep_deg > 0.0) return o.basin_sep_deg * kDeg;
   if (o.coarse_views > 0) return 1.5 * std::sqrt(4.0 * std::numbers::pi / o.coarse_views);
   return 15.0 * kDeg;
 }
-
-}  // namespace
 
 std::vector<Pose> NoiseProbes(Pose answer) {
   const Dir v = DirOf(answer);

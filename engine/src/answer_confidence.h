@@ -11,6 +11,11 @@ namespace vopt::engine::internal {
 inline constexpr double kNoiseProbeDeg = 0.1;
 inline constexpr int kNoiseProbes = 4;
 
+// The basins' separation (radians, docs/spec.md §6): basin_sep_deg, or 1.5
+// spacings of F(coarse_views), or 15 degrees without a scan. The search's
+// starts and the margin's other basin both use it.
+double BasinSeparation(const OptimiserOptions& options);
+
 // The kNoiseProbes poses kNoiseProbeDeg from `answer` along its two tangent
 // directions (yaw's and pitch's, both ways), canonical.
 std::vector<Pose> NoiseProbes(Pose answer);

@@ -56,7 +56,7 @@ Status OutOfRange(const std::string& name, double value, const std::string& rule
 
 // The enum options (each a choice the wire, the CLI and the state codec
 // range-check too) and docs/spec.md §5's rule for LINEAR binning.
-Status ValidateEstimator(const MetricOptions& m) {
+Status ValidateEstimatorOptions(const MetricOptions& m) {
   if (m.binning != Binning::kNearest && m.binning != Binning::kLinear) {
     return InvalidArgument("binning " + std::to_string(static_cast<int>(m.binning)) +
                            " invalid: must be nearest or linear");
@@ -105,7 +105,7 @@ Status ValidateViewConfig(const ViewConfig& c) {
   if (!(m.ert == 0.0 || (m.ert > 0.0 && m.ert <= 1.0))) {
     return OutOfRange("ert", m.ert, "must be 0 (off) or in (0, 1]");
   }
-  VOPT_RETURN_IF_ERROR(ValidateEstimator(m));
+  VOPT_RETURN_IF_ERROR(ValidateEstimatorOptions(m));
   if (m.fixed_range) {
     if (!(std::isfinite(m.range_lo) && std::isfinite(m.range_hi) && m.range_lo <= m.range_hi)) {
       return InvalidArgument("range " + std::to_string(m.range_lo) + ":" +

@@ -54,10 +54,6 @@ MiSums SumsFromCells(ForEachCell&& for_each_cell, int value_bins, int colour_bin
   return s;
 }
 
-}  // namespace
-
-namespace {
-
 // `weight`: what one counted sample adds to N (1, or 2^24 under LINEAR).
 MiResult Finish(const kernels::MiSums& s, Estimator estimator, uint64_t weight) {
   MiResult r;
@@ -90,16 +86,6 @@ uint64_t SampleWeight(const MetricOptions& m) {
   return m.binning == Binning::kLinear ? kLinearSampleWeight : 1;
 }
 
-}  // namespace
-
-MiResult FinishMi(const kernels::MiSums& s, Estimator estimator) { return Finish(s, estimator, 1); }
-
-MiResult FinishMi(const kernels::MiSums& s, const MetricOptions& m) {
-  return Finish(s, EffectiveEstimator(m), SampleWeight(m));
-}
-
-namespace {
-
 kernels::MiSums SumsOf(const uint64_t* counts, int value_bins, int colour_bins,
                        const std::vector<uint32_t>* cells) {
   auto for_each_cell = [&](auto&& f) {
@@ -118,6 +104,12 @@ kernels::MiSums SumsOf(const uint64_t* counts, int value_bins, int colour_bins,
 }
 
 }  // namespace
+
+MiResult FinishMi(const kernels::MiSums& s, Estimator estimator) { return Finish(s, estimator, 1); }
+
+MiResult FinishMi(const kernels::MiSums& s, const MetricOptions& m) {
+  return Finish(s, EffectiveEstimator(m), SampleWeight(m));
+}
 
 MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, Estimator estimator,
                    const std::vector<uint32_t>* cells) {

@@ -88,6 +88,7 @@ StatusOr<ReferenceResult> ReferenceScan(const BatchEvaluator& evaluate, const Re
     nm.evals_per_start = 0;  // plain local searches: only the total budget
     nm.prune_rounds = 0;
     nm.polish_evals = 0;
+    nm.measure_confidence = false;  // a refinement, not an answer
     nm.tol_deg = o.refine_tol_deg;
     nm.initial_step_deg = std::min(90.0, 0.5 * spacing * 180.0 / std::numbers::pi);
     for (size_t idx : order) {
@@ -100,7 +101,7 @@ StatusOr<ReferenceResult> ReferenceScan(const BatchEvaluator& evaluate, const Re
     // give the same value); their count is part of the budget.
     nm.max_evals = static_cast<int>(nm.seeds.size()) * (o.refine_max_evals + 1);
     VOPT_ASSIGN_OR_RETURN(auto refined, FindBestView(evaluate, nm));
-    out.evaluations += refined.evaluations + refined.noise_evaluations;  // every view it evaluated
+    out.evaluations += refined.evaluations;
     for (const auto& v : refined.views) {
       out.max_bits = std::max(out.max_bits, v.mi.mi_bits);
       out.min_bits = std::min(out.min_bits, v.mi.mi_bits);

@@ -97,7 +97,7 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return f[a] < f[b]; });
     const double spacing = std::sqrt(4.0 * std::numbers::pi / n);
     if (step == 0.0) step = 0.5 * spacing;
-    const double sep = o.basin_sep_deg > 0.0 ? o.basin_sep_deg * kDeg : 1.5 * spacing;
+    const double sep = internal::BasinSeparation(o);
     // Greedy: the best view, then the next best at least sep from every
     // start already taken (seeds included).
     int taken = 0;
@@ -252,7 +252,7 @@ StatusOr<BestViewResult> FindBestView(const BatchEvaluator& evaluate, const Opti
       if (GreatCircleAngle(start_points[r].v.p, out.best.pose) < 1e-12) out.converged = runs[r].converged();
     }
   }
-  VOPT_RETURN_IF_ERROR(internal::MeasureConfidence(evaluate, o, &out));
+  if (o.measure_confidence) VOPT_RETURN_IF_ERROR(internal::MeasureConfidence(evaluate, o, &out));
   return out;
 }
 

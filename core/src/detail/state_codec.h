@@ -18,7 +18,8 @@ namespace vopt::core::detail {
 
 // A scene file's magic is its format's version: 2 added the binning and
 // the sample offset (at the end of the settings); a version 1 file still
-// loads, with those at their defaults.
+// loads, with the paper's nearest bins and centred samples (what its scene
+// was measured with).
 inline constexpr char kSceneMagic[] = "VOPTSCN2";     // 8 bytes, no NUL written
 inline constexpr char kSceneMagicV1[] = "VOPTSCN1";   // read only
 inline constexpr int kSceneVersion = 2;

@@ -48,14 +48,12 @@ struct SparseCounts {
   }
 };
 
-// Adds runs of equal cells along a ray with one increment each.
-// RunLengthSink's target: a worker's sparse counts (runs may span rays).
+// The counting sinks' target (kernels::WithCountingSink): a worker's sparse
+// counts (runs may span rays).
 struct CountsTarget {
   SparseCounts* counts;
   void Add(uint32_t cell, uint64_t n) { counts->Add(cell, n); }
 };
-using RunLengthSink = kernels::RunLengthSink<CountsTarget, uint64_t>;
-using LinearRunSink = kernels::LinearRunSink<CountsTarget, uint64_t>;
 
 // Per-view constants: the march parameters with host pointers set.
 struct Prepared {
@@ -99,7 +97,7 @@ int TileCount(const kernels::CameraFrame& f) {
 }
 
 // Marches tiles [tile0, tile1) of one view (row-major over the image) into
-// counts, with the binning's sink.
+// the binning's sink.
 template <class Sink>
 RowStats MarchTilesInto(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
                         Sink& sink) {
@@ -117,18 +115,13 @@ RowStats MarchTilesInto(const Prepared& p, const kernels::CameraFrame& f, int ti
       }
     }
   }
-  sink.Flush();
   return s;
 }
 
 RowStats MarchTiles(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
                     SparseCounts* counts) {
-  if (p.params.linear_bins) {
-    LinearRunSink sink{{counts}, p.colour_bins};
-    return MarchTilesInto(p, f, tile0, tile1, sink);
-  }
-  RunLengthSink sink{{counts}, p.colour_bins};
-  return MarchTilesInto(p, f, tile0, tile1, sink);
+  return kernels::WithCountingSink<uint64_t>(p.params, CountsTarget{counts}, p.colour_bins,
+                                             [&](auto& sink) { return MarchTilesInto(p, f, tile0, tile1, sink); });
 }
 
 class CpuEngine : public Engine {

@@ -36,23 +36,6 @@ struct RecordTarget {
   void Add(uint32_t cell, uint64_t n) { records->push_back({cell, n}); }
 };
 
-// One segment's counted samples appended to `records` with the binning's sink.
-template <class Sampler>
-kernels::RayOutcome MarchInto(const kernels::MarchParams& p, const Sampler& sampler, const kernels::Ray& ray,
-                              const Segment& s, const kernels::RayOutcome& in, int colour_bins,
-                              std::vector<std::pair<uint32_t, uint64_t>>* records) {
-  if (p.linear_bins) {
-    kernels::LinearRunSink<RecordTarget, uint64_t> sink{{records}, colour_bins};
-    const kernels::RayOutcome o = kernels::MarchSegment(p, sampler, ray, s.t0, s.k_begin, s.k_end, in, sink);
-    sink.Flush();
-    return o;
-  }
-  kernels::RunLengthSink<RecordTarget, uint64_t> sink{{records}, colour_bins};
-  const kernels::RayOutcome o = kernels::MarchSegment(p, sampler, ray, s.t0, s.k_begin, s.k_end, in, sink);
-  sink.Flush();
-  return o;
-}
-
 // A view's runs summed per cell in a dense scratch of every cell (zero on
 // entry and on return), then listed in ascending cell order: linear in the
 // runs, sorting only the distinct cells.
@@ -130,7 +113,9 @@ void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::March
     const kernels::CameraFrame& f = frames[view];
     const kernels::Ray ray =
         kernels::PixelSampleRay(f, p, static_cast<int>(pixel % f.width), static_cast<int>(pixel / f.width));
-    const kernels::RayOutcome o = MarchInto(p, sampler, ray, s, in, colour_bins, &records[view]);
+    const kernels::RayOutcome o = kernels::WithCountingSink<uint64_t>(
+        p, RecordTarget{&records[view]}, colour_bins,
+        [&](auto& sink) { return kernels::MarchSegment(p, sampler, ray, s.t0, s.k_begin, s.k_end, in, sink); });
     out->marched[view] += o.marched;
     out->skipped[view] += o.skipped;
     if (s.next >= 0) {

@@ -60,6 +60,12 @@ struct OptimiserOptions {
   // not counted, recorded or budgeted); worth it where a batch of four views
   // costs little more than one (a GPU), not on the CPU.
   bool speculate = false;
+  // After the search, say how sure its answer is (BestViewResult's
+  // noise_bits, one more batch, and margin_bits; docs/spec.md §6). Not a
+  // user's option (not on the wire or in OverridesOf): the engine's own
+  // local searches (steering's climbs, the reference's refinement), whose
+  // results are not answers, turn it off.
+  bool measure_confidence = true;
 };
 
 // Evaluates a batch of poses; results in order.
