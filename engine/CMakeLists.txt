@@ -11,6 +11,8 @@ add_library(vopt_engine
   src/mi.cc
   src/view_sets.cc
   src/optimiser.cc
+  src/optimiser_table.cc
+  src/option_spec.cc
   src/search_strategy.cc
   src/answer_confidence.cc
   src/reference.cc

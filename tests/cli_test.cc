@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "cli_run.h"
 #include "test_util.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/presets.h"
@@ -19,28 +20,6 @@
 
 namespace vopt {
 namespace {
-
-struct Run {
-  int code;
-  std::string out, err;
-};
-
-Run Vopt(const std::string& args) {
-  const auto dir = std::filesystem::temp_directory_path();
-  const std::string err_path = (dir / ("vopt_cli_err_" + std::to_string(::getpid()))).string();
-  const std::string cmd = std::string(VOPT_CLI_PATH) + " " + args + " 2>" + err_path;
-  Run r;
-  FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  r.code = WEXITSTATUS(pclose(p));
-  FILE* e = fopen(err_path.c_str(), "r");
-  while (e && (n = fread(buf.data(), 1, buf.size(), e)) > 0) r.err.append(buf.data(), n);
-  if (e) fclose(e);
-  std::filesystem::remove(err_path);
-  return r;
-}
 
 std::string Iron() { return vopt::testing::DataPath("ironprot.nrrd"); }
 

@@ -6,7 +6,8 @@ add_library(vopt_cli_lib
   output.cc
   local_backend.cc
   commands.cc
-  report.cc)
+  report.cc
+  options_doc.cc)
 target_include_directories(vopt_cli_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vopt_cli_lib PUBLIC vopt_core vopt_engine vopt_io vopt_plot CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(vopt_cli_lib PRIVATE -Wall -Wextra)

@@ -286,31 +286,33 @@ Status SceneFlags::ResolveBinning(engine::MetricOptions& m) const {
   return Status::Ok();
 }
 
-OptimiserFlags::OptimiserFlags() {
-  const engine::OptimiserOptions d;
-  starts = d.starts;
-  coarse = d.coarse_views;
-  max_evals = d.max_evals;
-  evals_per_start = d.evals_per_start;
-  polish = d.polish_evals;
-  prune_rounds = d.prune_rounds;
-  plane_views = d.plane_views;
-  tol = d.tol_deg;
+const std::vector<CompositeSearchFlag>& CompositeSearchFlags() {
+  static const std::vector<CompositeSearchFlag> flags = {
+      {"--scan-res WxH", {"scan_width", "scan_height"}, "0x0",
+       "the scan's image (0x0: the query's; another size only picks the starts)"},
+      {"--minimize", {"objective"}, "maximize", "take the lowest MI as best (objective minimize)"},
+  };
+  return flags;
 }
 
 void OptimiserFlags::Add(CLI::App* parent, bool with_from) {
   CLI::App* app = parent->add_option_group("Search");
-  starts_ = app->add_option("--starts", starts, "Nelder-Mead starts from the best views of the coarse scan");
-  coarse_ = app->add_option("--coarse", coarse, "views of the coarse Fibonacci scan (0: none; never cut by --max-evals)");
-  max_evals_ = app->add_option("--max-evals", max_evals, "Nelder-Mead evaluations after the coarse scan, all starts together");
-  plane_views_ = app->add_option("--plane-views", plane_views, "views per coordinate great circle added to the coarse scan (a multiple of 4; 0: none)");
-  scan_res_ = app->add_option("--scan-res", scan_res, "the coarse scan's image WxH (0x0: the query's; lower only picks the basins)");
-  evals_per_start_ = app->add_option("--evals-per-start", evals_per_start, "at most this many evaluations per start (0: no cap)");
-  polish_ = app->add_option("--polish", polish, "a final Nelder-Mead run from the best view, at most this many evaluations (0: none)");
-  prune_rounds_ = app->add_option("--prune-rounds", prune_rounds, "stop a start that cannot beat the best after this many rounds (0: never)");
-  tol_ = app->add_option("--tol", tol, "stop when the simplex spans less than this (degrees, great-circle)");
-  minimize_ = app->add_flag("--minimize", minimize, "take the lowest MI as best");
-  speculate_ = app->add_flag("--speculate", speculate, "evaluate a reflection's follow-ups in its batch (same search, fewer batches)");
+  const engine::OptimiserOptions d;
+  for (const auto& row : engine::OptimiserOptionTable()) {
+    const engine::OptionSpec& s = row.spec;
+    if (s.flag == nullptr) continue;
+    RowFlag& f = rows_.emplace_back();
+    f.row = &row;
+    if (s.type == engine::OptionType::kBool) {
+      f.option = app->add_flag(s.flag, f.on, s.doc);
+    } else {
+      const std::string help =
+          std::string(s.doc) + " (" + engine::DomainText(s) + (*s.note ? std::string("; ") + s.note : "") + ")";
+      f.option = app->add_option(s.flag, f.text, help)->type_name(s.type == engine::OptionType::kInt ? "INT" : "FLOAT")->default_str(engine::ValueText(s, row.get(d)));
+    }
+  }
+  scan_res_ = app->add_option("--scan-res", scan_res, CompositeSearchFlags()[0].doc)->default_str("0x0");
+  minimize_ = app->add_flag("--minimize", minimize, CompositeSearchFlags()[1].doc);
   if (with_from) app->add_option("--from", from, "an extra start THETA,PHI (radians)");
 }
 
@@ -322,25 +324,25 @@ StatusOr<engine::OptimiserOverrides> OptimiserFlags::Overrides(const std::string
     if (!p.ok()) return p.status().WithContext("option --preset");
     o = engine::SearchOverrides(*p);
   }
-  if (Given(starts_)) o.starts = starts;
-  if (Given(coarse_)) o.coarse_views = coarse;
-  if (Given(max_evals_)) o.max_evals = max_evals;
-  if (Given(evals_per_start_)) o.evals_per_start = evals_per_start;
-  if (Given(polish_)) o.polish_evals = polish;
-  if (Given(plane_views_)) o.plane_views = plane_views;
-  if (Given(prune_rounds_)) o.prune_rounds = prune_rounds;
+  for (const RowFlag& f : rows_) {
+    if (!Given(f.option)) continue;
+    if (f.row->spec.type == engine::OptionType::kBool) {
+      f.row->set_override(o, f.on ? 1.0 : 0.0);
+      continue;
+    }
+    VOPT_ASSIGN_OR_RETURN(double v, engine::ParseValue(f.row->spec, f.text, std::string("option ") + f.row->spec.flag));
+    f.row->set_override(o, v);
+  }
   if (Given(scan_res_)) {
     int w = 0, h = 0;
     VOPT_RETURN_IF_ERROR(ParseImageSize(scan_res, "--scan-res", "64x64 (0x0: the query's image)", &w, &h));
-    o.scan_width = w;
-    o.scan_height = h;
-  }
-  if (Given(tol_)) {
-    VOPT_RETURN_IF_ERROR(Finite(tol, "--tol"));
-    o.tol_deg = tol;
+    for (const auto& [name, v] : {std::pair{"scan_width", w}, std::pair{"scan_height", h}}) {
+      const auto* row = engine::FindOptimiserOption(name);
+      VOPT_RETURN_IF_ERROR(engine::CheckValue(row->spec, v, std::string("option --scan-res ") + name));
+      row->set_override(o, v);
+    }
   }
   if (Given(minimize_)) o.objective = engine::Objective::kMinimize;
-  if (Given(speculate_)) o.speculate = true;
   return o;
 }
 

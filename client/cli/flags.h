@@ -6,6 +6,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <deque>
 #include <optional>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/optimiser.h"
+#include "vopt/engine/optimiser_table.h"
 #include "vopt/engine/reference.h"
 #include "vopt/engine/status.h"
 #include "vopt/engine/types.h"
@@ -81,14 +83,24 @@ struct SceneFlags {
   CLI::Option *width_ = nullptr, *height_ = nullptr;
 };
 
-// --preset's optimiser part and --starts --coarse --max-evals --tol
-// --minimize --speculate [--from THETA,PHI].
+// --preset's optimiser part, one flag per row of engine::OptimiserOptionTable()
+// that has one (--coarse, --starts, ...), the composite flags of the rows
+// that have none (CompositeSearchFlags: --scan-res, --minimize) and
+// [--from THETA,PHI]. Not movable once Add has bound its flags.
+struct CompositeSearchFlag {
+  const char* flag;  // "--scan-res WxH"
+  std::vector<const char*> rows;
+  const char* default_text;
+  const char* doc;
+};
+const std::vector<CompositeSearchFlag>& CompositeSearchFlags();
+
 struct OptimiserFlags {
-  int starts, coarse, max_evals, evals_per_start, polish, prune_rounds, plane_views;
-  double tol;
-  bool minimize = false, speculate = false;
+  bool minimize = false;
   std::string from, scan_res;
-  OptimiserFlags();
+  OptimiserFlags() = default;
+  OptimiserFlags(const OptimiserFlags&) = delete;
+  OptimiserFlags& operator=(const OptimiserFlags&) = delete;
   void Add(CLI::App* app, bool with_from);
   // The fields given, as overrides of a base (the preset's fields first when
   // `preset` names one).
@@ -100,9 +112,14 @@ struct OptimiserFlags {
   StatusOr<std::vector<engine::Pose>> Seeds() const;
 
  private:
-  CLI::Option *starts_ = nullptr, *coarse_ = nullptr, *max_evals_ = nullptr, *tol_ = nullptr;
-  CLI::Option *minimize_ = nullptr, *speculate_ = nullptr;
-  CLI::Option *plane_views_ = nullptr, *scan_res_ = nullptr, *evals_per_start_ = nullptr, *polish_ = nullptr, *prune_rounds_ = nullptr;
+  struct RowFlag {
+    const engine::OptimiserOptionRow* row = nullptr;
+    std::string text;
+    bool on = false;  // a boolean row's flag
+    CLI::Option* option = nullptr;
+  };
+  std::deque<RowFlag> rows_;  // stable addresses: CLI11 writes into them
+  CLI::Option *minimize_ = nullptr, *scan_res_ = nullptr;
 };
 
 // --reference [--reference-views N --reference-starts K].

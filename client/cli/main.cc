@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "flags.h"
 #include "local_backend.h"
+#include "options_doc.h"
 #include "output.h"
 #include "report.h"
 #include "vopt/engine/engine.h"
@@ -234,6 +235,11 @@ int Main(int argc, char** argv) {
   report->optimiser.Add(report->app, false);
   report->app->add_option("--out", report->out_dir, "the folder to write index.md and the pictures into")->required();
 
+  auto* options = app.add_subcommand("options", "print every search option: name, CLI flag, default, domain");
+  options->footer("usage: vopt options [--json]");
+  bool options_json = false;
+  options->add_flag("--json", options_json, "as JSON: {\"optimiser\": [{\"name\", \"type\", \"default\", ...}]}");
+
 #ifdef VOPT_WITH_REMOTE
   auto* push = app.add_subcommand("push", "push a volume FILE as a timestep of a scene (created when missing)");
   push->footer("usage: vopt push FILE --scene NAME [--server ADDR] [--timestep N] [scene options]");
@@ -313,6 +319,14 @@ int Main(int argc, char** argv) {
   }
   for (auto& q : queries) {
     if (q->app->parsed()) return Run(*q);
+  }
+  if (options->parsed()) {
+    if (options_json) {
+      Output(true, false).Print(OptimiserOptionsJson());
+    } else {
+      std::cout << OptimiserOptionsMarkdown();
+    }
+    return 0;
   }
 #ifdef VOPT_WITH_REMOTE
   if (push->parsed()) {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "vopt/client/client.h"
+#include "vopt/engine/optimiser_table.h"
 
 using vopt::client::AsyncPusher;
 using vopt::client::Client;
@@ -149,6 +150,11 @@ const char* vopt_last_error(const vopt_client* c) {
 }
 
 int vopt_create_scene(vopt_client* c, const char* scene, const vopt_scene_options* o, int exist_ok) {
+  return vopt_create_scene_with(c, scene, o, nullptr, exist_ok);
+}
+
+int vopt_create_scene_with(vopt_client* c, const char* scene, const vopt_scene_options* o, const char* search,
+                           int exist_ok) {
   if (!c || !scene) return 3;
   vopt::client::SceneSettings s;
   if (o) {
@@ -170,6 +176,9 @@ int vopt_create_scene(vopt_client* c, const char* scene, const vopt_scene_option
                     : o->auto_best_view == 2 ? vopt::core::AutoSearch::kAlways
                                              : vopt::core::AutoSearch::kWhenWatched;
     if (Status st = ToBinning(*o, &s.metric); !st.ok()) return Code(c, st);
+  }
+  if (search != nullptr) {
+    if (Status st = vopt::engine::ParseOptimiserText(search, &s.optimiser, "search"); !st.ok()) return Code(c, st);
   }
   auto r = c->client->CreateScene(scene, s);
   if (!r.ok() && exist_ok && r.status().code() == vopt::engine::StatusCode::kAlreadyExists) return 0;

@@ -1,11 +1,14 @@
 #include "vopt/wire/convert.h"
 
 #include <cmath>
+#include <cstdlib>
+#include <optional>
 
 #include <google/protobuf/descriptor.h>
 
 #include "vopt/engine/metric.h"
 #include "vopt/engine/number_text.h"
+#include "vopt/engine/optimiser_table.h"
 
 namespace vopt::wire {
 
@@ -52,122 +55,74 @@ Status CheckPose(const pb::Pose& p, const std::string& field) {
   return Finite(p.phi(), field + ".phi");
 }
 
+// The optimiser's fields by reflection, one per row of
+// engine::OptimiserOptionTable(): the wire field of the row's name, a
+// wrapper (Int32Value, DoubleValue, BoolValue: unset when absent) or the
+// Objective enum (unset when UNSPECIFIED; OBJECTIVE_<CHOICE> otherwise).
+namespace {
+
+using google::protobuf::FieldDescriptor;
+
+const FieldDescriptor* WireField(const engine::OptimiserOptionRow& row) {
+  const FieldDescriptor* f = pb::OptimiserOptions::descriptor()->FindFieldByName(row.spec.name);
+  if (f == nullptr) std::abort();  // tests/option_table_test.cc: every row has its field
+  return f;
+}
+
+std::optional<double> WireValue(const pb::OptimiserOptions& o, const FieldDescriptor* f) {
+  const auto* refl = o.GetReflection();
+  if (f->type() == FieldDescriptor::TYPE_ENUM) {
+    const int v = refl->GetEnumValue(o, f);
+    if (v == 0) return std::nullopt;
+    return v - 1;  // OBJECTIVE_MAXIMIZE = 1: the row's choice 0
+  }
+  if (!refl->HasField(o, f)) return std::nullopt;
+  const auto& m = refl->GetMessage(o, f);
+  const FieldDescriptor* value = m.GetDescriptor()->FindFieldByName("value");
+  switch (value->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_INT32:
+      return m.GetReflection()->GetInt32(m, value);
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+      return m.GetReflection()->GetDouble(m, value);
+    case FieldDescriptor::CPPTYPE_BOOL:
+      return m.GetReflection()->GetBool(m, value) ? 1.0 : 0.0;
+    default:
+      std::abort();  // tests/option_table_test.cc: no other wrapper
+  }
+}
+
+void SetWireValue(pb::OptimiserOptions* o, const FieldDescriptor* f, double v) {
+  const auto* refl = o->GetReflection();
+  if (f->type() == FieldDescriptor::TYPE_ENUM) {
+    refl->SetEnumValue(o, f, static_cast<int>(v) + 1);
+    return;
+  }
+  auto* m = refl->MutableMessage(o, f);
+  const FieldDescriptor* value = m->GetDescriptor()->FindFieldByName("value");
+  if (value->cpp_type() == FieldDescriptor::CPPTYPE_INT32) m->GetReflection()->SetInt32(m, value, static_cast<int>(v));
+  if (value->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) m->GetReflection()->SetDouble(m, value, v);
+  if (value->cpp_type() == FieldDescriptor::CPPTYPE_BOOL) m->GetReflection()->SetBool(m, value, v != 0.0);
+}
+
+}  // namespace
+
 StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, const std::string& field) {
-  engine::OptimiserOverrides r;
   VOPT_RETURN_IF_ERROR(KnownEnum<pb::Objective>(o.objective(), field + ".objective"));
-  if (o.objective() == pb::OBJECTIVE_MAXIMIZE) r.objective = engine::Objective::kMaximize;
-  if (o.objective() == pb::OBJECTIVE_MINIMIZE) r.objective = engine::Objective::kMinimize;
-  if (o.has_coarse_views()) {
-    const int v = o.coarse_views().value();
-    if (v < 0 || v > 100000) {
-      return InvalidArgument(field + ".coarse_views " + std::to_string(v) + " invalid: must be in [0, 100000]");
-    }
-    r.coarse_views = v;
-  }
-  if (o.has_starts()) {
-    const int v = o.starts().value();
-    if (v < 0 || v > 1000) {
-      return InvalidArgument(field + ".starts " + std::to_string(v) + " invalid: must be in [0, 1000]");
-    }
-    r.starts = v;
-  }
-  if (o.has_max_evals()) {
-    const int v = o.max_evals().value();
-    if (v < 1 || v > 1000000) {
-      return InvalidArgument(field + ".max_evals " + std::to_string(v) +
-                             " invalid: must be in [1, 1000000] (the Nelder-Mead budget; the coarse scan is not "
-                             "counted)");
-    }
-    r.max_evals = v;
-  }
-  if (o.has_tol_deg()) {
-    const double v = o.tol_deg().value();
-    VOPT_RETURN_IF_ERROR(Finite(v, field + ".tol_deg"));
-    if (!(v > 0.0 && v <= 180.0)) {
-      return InvalidArgument(field + ".tol_deg " + engine::NumberText(v) + " invalid: must be in (0, 180] degrees");
-    }
-    r.tol_deg = v;
-  }
-  if (o.has_initial_step_deg()) {
-    const double v = o.initial_step_deg().value();
-    VOPT_RETURN_IF_ERROR(Finite(v, field + ".initial_step_deg"));
-    if (!(v >= 0.0 && v <= 90.0)) {
-      return InvalidArgument(field + ".initial_step_deg " + engine::NumberText(v) +
-                             " invalid: must be in [0, 90] degrees (0: automatic)");
-    }
-    r.initial_step_deg = v;
-  }
-  if (o.has_speculate()) r.speculate = o.speculate().value();
-  auto int_in = [&](bool has, int v, const char* name, int lo, int hi, const char* note,
-                    std::optional<int>* to) -> Status {
-    if (!has) return Status::Ok();
-    if (v < lo || v > hi) {
-      return InvalidArgument(field + "." + name + " " + std::to_string(v) + " invalid: must be in [" +
-                             std::to_string(lo) + ", " + std::to_string(hi) + "]" + note);
-    }
-    *to = v;
-    return Status::Ok();
-  };
-  VOPT_RETURN_IF_ERROR(int_in(o.has_scan_width(), o.scan_width().value(), "scan_width", 0, 16384,
-                              " (0: the query's image)", &r.scan_width));
-  VOPT_RETURN_IF_ERROR(int_in(o.has_scan_height(), o.scan_height().value(), "scan_height", 0, 16384,
-                              " (0: the query's image)", &r.scan_height));
-  VOPT_RETURN_IF_ERROR(int_in(o.has_plane_views(), o.plane_views().value(), "plane_views", 0, 100000,
-                              " (a multiple of 4)", &r.plane_views));
-  if (r.plane_views && *r.plane_views % 4 != 0) {
-    return InvalidArgument(field + ".plane_views " + std::to_string(*r.plane_views) +
-                           " invalid: must be a multiple of 4");
-  }
-  VOPT_RETURN_IF_ERROR(int_in(o.has_evals_per_start(), o.evals_per_start().value(), "evals_per_start", 0, 1000000,
-                              " (0: no cap; else at least 3)", &r.evals_per_start));
-  if (r.evals_per_start && *r.evals_per_start > 0 && *r.evals_per_start < 3) {
-    return InvalidArgument(field + ".evals_per_start " + std::to_string(*r.evals_per_start) +
-                           " invalid: must be 0 (no cap) or at least 3 (a simplex)");
-  }
-  VOPT_RETURN_IF_ERROR(int_in(o.has_prune_rounds(), o.prune_rounds().value(), "prune_rounds", 0, 1000000,
-                              " (0: never prune)", &r.prune_rounds));
-  VOPT_RETURN_IF_ERROR(int_in(o.has_polish_evals(), o.polish_evals().value(), "polish_evals", 0, 1000000,
-                              " (0: no polish)", &r.polish_evals));
-  if (o.has_basin_sep_deg()) {
-    const double v = o.basin_sep_deg().value();
-    VOPT_RETURN_IF_ERROR(Finite(v, field + ".basin_sep_deg"));
-    if (!(v >= 0.0 && v <= 180.0)) {
-      return InvalidArgument(field + ".basin_sep_deg " + engine::NumberText(v) +
-                             " invalid: must be in [0, 180] degrees (0: 1.5 scan spacings)");
-    }
-    r.basin_sep_deg = v;
-  }
-  if (o.has_prune_margin()) {
-    const double v = o.prune_margin().value();
-    VOPT_RETURN_IF_ERROR(Finite(v, field + ".prune_margin"));
-    if (!(v >= 0.0 && v <= 1000.0)) {
-      return InvalidArgument(field + ".prune_margin " + engine::NumberText(v) +
-                             " invalid: must be in [0, 1000] (a fraction of the scan's MI range)");
-    }
-    r.prune_margin = v;
+  engine::OptimiserOverrides r;
+  for (const auto& row : engine::OptimiserOptionTable()) {
+    const std::optional<double> v = WireValue(o, WireField(row));
+    if (!v) continue;
+    VOPT_RETURN_IF_ERROR(engine::CheckValue(row.spec, *v, field + "." + row.spec.name));
+    row.set_override(r, *v);
   }
   return r;
 }
 
 pb::OptimiserOptions ToProto(const engine::OptimiserOverrides& o) {
   pb::OptimiserOptions r;
-  if (o.objective) {
-    r.set_objective(*o.objective == engine::Objective::kMinimize ? pb::OBJECTIVE_MINIMIZE : pb::OBJECTIVE_MAXIMIZE);
+  for (const auto& row : engine::OptimiserOptionTable()) {
+    if (const auto v = row.get_override(o)) SetWireValue(&r, WireField(row), *v);
   }
-  if (o.coarse_views) r.mutable_coarse_views()->set_value(*o.coarse_views);
-  if (o.starts) r.mutable_starts()->set_value(*o.starts);
-  if (o.max_evals) r.mutable_max_evals()->set_value(*o.max_evals);
-  if (o.tol_deg) r.mutable_tol_deg()->set_value(*o.tol_deg);
-  if (o.initial_step_deg) r.mutable_initial_step_deg()->set_value(*o.initial_step_deg);
-  if (o.speculate) r.mutable_speculate()->set_value(*o.speculate);
-  if (o.scan_width) r.mutable_scan_width()->set_value(*o.scan_width);
-  if (o.scan_height) r.mutable_scan_height()->set_value(*o.scan_height);
-  if (o.plane_views) r.mutable_plane_views()->set_value(*o.plane_views);
-  if (o.basin_sep_deg) r.mutable_basin_sep_deg()->set_value(*o.basin_sep_deg);
-  if (o.evals_per_start) r.mutable_evals_per_start()->set_value(*o.evals_per_start);
-  if (o.prune_rounds) r.mutable_prune_rounds()->set_value(*o.prune_rounds);
-  if (o.prune_margin) r.mutable_prune_margin()->set_value(*o.prune_margin);
-  if (o.polish_evals) r.mutable_polish_evals()->set_value(*o.polish_evals);
   return r;
 }
 

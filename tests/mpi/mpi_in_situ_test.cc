@@ -82,6 +82,40 @@ TEST(InSituC, SameAsTheSingleEngine) {
   EXPECT_NE(std::string(error).find("overlap"), std::string::npos) << error;
 }
 
+// Every search option by name (vopt_mpi_best_view_with): the knobs the C
+// struct lacks reach the search, and a bad pair is every rank's error.
+TEST(InSituC, SearchTextSetsTheOptionsTheStructLacks) {
+  ASSERT_EQ(MpiSize(), 4);
+  ASSERT_OK_AND_ASSIGN(engine::Volume v, engine::ReadVolume(DataPath("hydrogen.nrrd")));
+  ASSERT_OK_AND_ASSIGN(auto boxes, engine::mpi::EvenDecomposition(GridOf(v), 2, 2, 1));
+  const auto& b = boxes[MpiRank()];
+  const std::vector<float> mine = OwnedNodes(v, b);
+  const vopt_mpi_config d = vopt_mpi_default_config();
+  engine::OptimiserOptions o = Search();
+  const vopt_mpi_config config{.width = 32, .height = 32, .value_bins = 64, .colour_levels = 8,
+                               .step_factor = d.step_factor, .ert = d.ert, .coarse_views = o.coarse_views,
+                               .plane_views = o.plane_views, .starts = o.starts, .max_evals = o.max_evals};
+  o.evals_per_start = 9;
+  o.polish_evals = 0;
+  o.objective = engine::Objective::kMinimize;
+  vopt_mpi_pose pose{};
+  char error[256] = "";
+  const int rc = vopt_mpi_best_view_with(MPI_COMM_WORLD, mine.data(), {b.x0, b.y0, b.z0, b.nx, b.ny, b.nz},
+                                         {v.nx, v.ny, v.nz, v.sx, v.sy, v.sz}, &config,
+                                         "evals_per_start=9, polish_evals=0 objective=minimize", &pose, error,
+                                         sizeof error);
+  ASSERT_EQ(rc, 0) << error;
+  const engine::BestViewResult want = SingleEngineBest(v, SmallConfig(32, 32), o);
+  EXPECT_TRUE(SameBits(want.pose.theta, pose.theta));
+  EXPECT_TRUE(SameBits(want.best.mi.mi_bits, pose.mi_bits));
+  EXPECT_EQ(want.evaluations, pose.evaluations);
+  const int rc2 = vopt_mpi_best_view_with(MPI_COMM_WORLD, mine.data(), {b.x0, b.y0, b.z0, b.nx, b.ny, b.nz},
+                                          {v.nx, v.ny, v.nz, v.sx, v.sy, v.sz}, &config, "polish_evals=-3", &pose,
+                                          error, sizeof error);
+  EXPECT_EQ(rc2, static_cast<int>(engine::StatusCode::kInvalidArgument));
+  EXPECT_NE(std::string(error).find("search: polish_evals -3 invalid"), std::string::npos) << error;
+}
+
 }  // namespace
 }  // namespace vopt::testing
 

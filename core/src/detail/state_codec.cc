@@ -4,6 +4,7 @@
 #include <type_traits>
 
 #include "vopt/engine/metric.h"
+#include "vopt/engine/optimiser_table.h"
 
 namespace vopt::core::detail {
 
@@ -84,6 +85,51 @@ class Reader {
   std::string bad_;
 };
 
+// The optimiser's rows (engine::OptimiserOptionTable()) in the record's
+// order, each as its type's fixed width: int32 (kInt, and kChoice as an
+// enum), double, uint8 (kBool). The order is the format's: a row the table
+// gains is a new version's (tests/option_table_test.cc fails until it is
+// written here).
+constexpr const char* kOptimiserBeforeSeeds[] = {"objective",  "coarse_views", "scan_width",   "scan_height",
+                                                 "plane_views", "starts",       "basin_sep_deg"};
+constexpr const char* kOptimiserAfterSeeds[] = {"max_evals",    "evals_per_start", "prune_rounds",    "prune_margin",
+                                                "polish_evals", "tol_deg",         "initial_step_deg", "speculate"};
+
+const engine::OptimiserOptionRow& OptimiserRow(const char* name) { return *engine::FindOptimiserOption(name); }
+
+void PutOption(Writer& w, const engine::OptimiserOptionRow& row, const engine::OptimiserOptions& o) {
+  const double v = row.get(o);
+  switch (row.spec.type) {
+    case engine::OptionType::kInt:
+    case engine::OptionType::kChoice:
+      w.Put<int32_t>(static_cast<int32_t>(v));
+      break;
+    case engine::OptionType::kDouble:
+      w.Put<double>(v);
+      break;
+    case engine::OptionType::kBool:
+      w.Put<uint8_t>(v != 0.0);
+      break;
+  }
+}
+
+void GetOption(Reader& r, const engine::OptimiserOptionRow& row, engine::OptimiserOptions& o) {
+  switch (row.spec.type) {
+    case engine::OptionType::kInt:
+      row.set(o, r.Get<int32_t>());
+      break;
+    case engine::OptionType::kChoice:
+      row.set(o, static_cast<double>(r.GetEnum<int>(static_cast<int>(row.spec.choices.size()), row.spec.name)));
+      break;
+    case engine::OptionType::kDouble:
+      row.set(o, r.Get<double>());
+      break;
+    case engine::OptionType::kBool:
+      row.set(o, r.Get<uint8_t>() != 0 ? 1.0 : 0.0);
+      break;
+  }
+}
+
 void PutSettings(Writer& w, const SceneSettings& s) {
   const auto& tf = s.tf_spec;
   w.Put<int32_t>(tf.table_size);
@@ -113,26 +159,13 @@ void PutSettings(Writer& w, const SceneSettings& s) {
   w.Put<uint8_t>(m.empty_space_skipping);
   w.PutEnum(static_cast<int>(m.sampling));
   const auto& o = s.optimiser;
-  w.PutEnum(static_cast<int>(o.objective));
-  w.Put<int32_t>(o.coarse_views);
-  w.Put<int32_t>(o.scan_width);
-  w.Put<int32_t>(o.scan_height);
-  w.Put<int32_t>(o.plane_views);
-  w.Put<int32_t>(o.starts);
-  w.Put<double>(o.basin_sep_deg);
+  for (const char* name : kOptimiserBeforeSeeds) PutOption(w, OptimiserRow(name), o);
   w.Put<uint32_t>(static_cast<uint32_t>(o.seeds.size()));
   for (const auto& p : o.seeds) {
     w.Put<double>(p.theta);
     w.Put<double>(p.phi);
   }
-  w.Put<int32_t>(o.max_evals);
-  w.Put<int32_t>(o.evals_per_start);
-  w.Put<int32_t>(o.prune_rounds);
-  w.Put<double>(o.prune_margin);
-  w.Put<int32_t>(o.polish_evals);
-  w.Put<double>(o.tol_deg);
-  w.Put<double>(o.initial_step_deg);
-  w.Put<uint8_t>(o.speculate);
+  for (const char* name : kOptimiserAfterSeeds) PutOption(w, OptimiserRow(name), o);
   const auto& st = s.steering;
   w.Put<double>(st.switch_margin);
   w.Put<double>(st.max_turn_deg);
@@ -176,13 +209,7 @@ void GetSettings(Reader& r, SceneSettings& s, int version) {
   m.empty_space_skipping = r.Get<uint8_t>() != 0;
   m.sampling = r.GetEnum<engine::Sampling>(2, "sampling");
   auto& o = s.optimiser;
-  o.objective = r.GetEnum<engine::Objective>(2, "objective");
-  o.coarse_views = r.Get<int32_t>();
-  o.scan_width = r.Get<int32_t>();
-  o.scan_height = r.Get<int32_t>();
-  o.plane_views = r.Get<int32_t>();
-  o.starts = r.Get<int32_t>();
-  o.basin_sep_deg = r.Get<double>();
+  for (const char* name : kOptimiserBeforeSeeds) GetOption(r, OptimiserRow(name), o);
   const uint32_t seeds = r.Get<uint32_t>();
   o.seeds.clear();
   for (uint32_t i = 0; i < seeds && r.Check(false).ok(); ++i) {
@@ -191,14 +218,7 @@ void GetSettings(Reader& r, SceneSettings& s, int version) {
     p.phi = r.Get<double>();
     o.seeds.push_back(p);
   }
-  o.max_evals = r.Get<int32_t>();
-  o.evals_per_start = r.Get<int32_t>();
-  o.prune_rounds = r.Get<int32_t>();
-  o.prune_margin = r.Get<double>();
-  o.polish_evals = r.Get<int32_t>();
-  o.tol_deg = r.Get<double>();
-  o.initial_step_deg = r.Get<double>();
-  o.speculate = r.Get<uint8_t>() != 0;
+  for (const char* name : kOptimiserAfterSeeds) GetOption(r, OptimiserRow(name), o);
   auto& st = s.steering;
   st.switch_margin = r.Get<double>();
   st.max_turn_deg = r.Get<double>();

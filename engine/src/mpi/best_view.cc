@@ -4,6 +4,7 @@
 
 #include "vopt/engine/metric.h"
 #include "vopt/engine/mpi_best_view.h"
+#include "vopt/engine/optimiser_table.h"
 #include "vopt/engine/vopt_mpi.h"
 
 namespace vopt::engine::mpi {
@@ -51,6 +52,12 @@ extern "C" vopt_mpi_config vopt_mpi_default_config(void) {
 extern "C" int vopt_mpi_best_view(MPI_Comm comm, const float* data, vopt_mpi_box box, vopt_mpi_grid grid,
                                   const vopt_mpi_config* config, vopt_mpi_pose* out, char* error,
                                   size_t error_size) {
+  return vopt_mpi_best_view_with(comm, data, box, grid, config, nullptr, out, error, error_size);
+}
+
+extern "C" int vopt_mpi_best_view_with(MPI_Comm comm, const float* data, vopt_mpi_box box, vopt_mpi_grid grid,
+                                       const vopt_mpi_config* config, const char* search, vopt_mpi_pose* out,
+                                       char* error, size_t error_size) {
   auto fail = [&](const Status& s) {
     if (error != nullptr && error_size > 0) {
       const std::string m = s.ToString();
@@ -88,6 +95,11 @@ extern "C" int vopt_mpi_best_view(MPI_Comm comm, const float* data, vopt_mpi_box
   options.plane_views = c.plane_views;
   options.starts = c.starts;
   options.max_evals = c.max_evals;
+  if (search != nullptr) {
+    OptimiserOverrides given;
+    if (Status st = ParseOptimiserText(search, &given, "search"); !st.ok()) return fail(st);
+    options = ApplyOverrides(options, given);
+  }
   const mpi::Brick brick{{grid.nx, grid.ny, grid.nz, grid.sx, grid.sy, grid.sz},
                          {box.x0, box.y0, box.z0, box.nx, box.ny, box.nz},
                          {data, static_cast<size_t>(box.nx) * box.ny * box.nz}};

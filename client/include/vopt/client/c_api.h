@@ -103,6 +103,14 @@ const char* vopt_last_error(const vopt_client* c);
 /* Creates the scene; ALREADY_EXISTS (6) when it exists and exist_ok is 0,
  * success when exist_ok is 1. */
 int vopt_create_scene(vopt_client* c, const char* scene, const vopt_scene_options* o, int exist_ok);
+/* The same with every search option by name (docs/interface.md, "Search
+ * options": the option table's names and domains): `search` is NAME=VALUE
+ * pairs separated by commas or spaces, e.g. "coarse_views=64, starts=4,
+ * objective=minimize", applied over o's fields; NULL or "" for none. A
+ * new option needs no new field here. An unknown name or a value outside
+ * its domain is INVALID_ARGUMENT (3), vopt_last_error naming the pair. */
+int vopt_create_scene_with(vopt_client* c, const char* scene, const vopt_scene_options* o, const char* search,
+                           int exist_ok);
 int vopt_delete_scene(vopt_client* c, const char* scene);
 
 /* Pushes nx*ny*nz elements of dtype (x fastest) and waits until it landed. */

@@ -122,11 +122,10 @@ struct BestViewResult {
   std::vector<int> start_of_view;
 };
 
-// Preconditions: max_evals >= 1, tol_deg > 0, starts >= 0, coarse_views >= 0,
-// and at least one start (a seed or coarse_views >= 1 with starts >= 1);
-// scan_width and scan_height both 0 or both in [1, 16384]; evals_per_start
-// 0 or >= 3; prune_rounds >= 0, prune_margin >= 0; polish_evals >= 0;
-// basin_sep_deg in [0, 180]; plane_views in [0, 100000], a multiple of 4. Messages name the field and its value.
+// Every field in its row's domain (optimiser_table.h; docs/interface.md),
+// scan_width and scan_height both 0 or both set, finite seeds, and at least
+// one start (a seed, or coarse_views >= 1 with starts >= 1). Messages name
+// the field and its value.
 // The scan runs when coarse_views >= 1 and starts >= 1, always in full;
 // then the seeds, starts and steps share max_evals (seeds beyond it are
 // dropped; a run stops when its next step would exceed it).

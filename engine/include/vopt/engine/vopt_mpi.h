@@ -56,6 +56,16 @@ int vopt_mpi_best_view(MPI_Comm comm, const float* data, vopt_mpi_box brick, vop
                        const vopt_mpi_config* config, vopt_mpi_pose* out, char* error,
                        size_t error_size);
 
+/* The same with every search option by name over config's (docs/interface.md
+ * "Optimiser options": the option table's names and domains): `search` is
+ * NAME=VALUE pairs separated by commas or spaces, e.g. "evals_per_start=12,
+ * polish_evals=5"; NULL or "" for none. A new option needs no new field
+ * here. An unknown name or a value outside its domain is INVALID_ARGUMENT
+ * (3) on every rank, the message naming the pair. */
+int vopt_mpi_best_view_with(MPI_Comm comm, const float* data, vopt_mpi_box brick, vopt_mpi_grid grid,
+                            const vopt_mpi_config* config, const char* search, vopt_mpi_pose* out, char* error,
+                            size_t error_size);
+
 #ifdef __cplusplus
 }
 #endif
