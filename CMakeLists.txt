@@ -75,6 +75,7 @@ find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 add_subdirectory(engine)
+add_subdirectory(model)
 add_subdirectory(core)
 if(VOPT_BUILD_SERVICE)
   add_subdirectory(proto)

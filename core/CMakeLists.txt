@@ -15,5 +15,5 @@ add_library(vopt_core
   src/detail/view_cache.cc)
 target_include_directories(vopt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                      PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(vopt_core PUBLIC vopt_engine PRIVATE Threads::Threads)
+target_link_libraries(vopt_core PUBLIC vopt_engine vopt_model PRIVATE Threads::Threads)
 target_compile_options(vopt_core PRIVATE -Wall -Wextra)

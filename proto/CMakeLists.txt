@@ -27,5 +27,5 @@ set(VOPT_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "vopt .proto root"
 # conversion (the CRC-32C of PushTimestep is the engine's, vopt/engine/crc32c.h).
 add_library(vopt_wire src/convert.cc)
 target_include_directories(vopt_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(vopt_wire PUBLIC vopt_proto vopt_core vopt_engine vopt_io)
+target_link_libraries(vopt_wire PUBLIC vopt_proto vopt_model vopt_engine vopt_io)
 target_compile_options(vopt_wire PRIVATE -Wall -Wextra)

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "sample_stats.h"
+#include "vopt/core/scene_settings.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/engine.h"
 #include "vopt/server/server.h"

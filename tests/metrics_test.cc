@@ -27,6 +27,7 @@
 
 #include "service_fixtures.h"
 #include "grpc/reflection/v1/reflection.grpc.pb.h"
+#include "vopt/core/scene_settings.h"
 #include "vopt/client/client.h"
 #include "vopt/server/server.h"
 #include "vopt/v1/view_optimiser.grpc.pb.h"

@@ -22,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "vopt/core/scene_settings.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/io.h"

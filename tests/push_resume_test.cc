@@ -13,6 +13,7 @@
 #include "service_util.h"
 #include "status_matchers.h"
 #include "synthetic.h"
+#include "vopt/core/scene_settings.h"
 #include "vopt/client/client.h"
 #include "vopt/server/server.h"
 

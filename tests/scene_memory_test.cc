@@ -13,6 +13,7 @@
 #include <string>
 
 #include "service_fixtures.h"
+#include "vopt/core/scene_settings.h"
 
 namespace {
 

@@ -1,6 +1,7 @@
 // Service tests: review findings (cancelled streams, renders past their
 // deadline, huge dims, a second server on a bound port, f64 range).
 #include "service_test_prelude.h"
+#include "vopt/core/scene_settings.h"
 
 
 // Review finding 1: a stream cancelled after its first message must not leave

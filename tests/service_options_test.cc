@@ -1,6 +1,7 @@
 // Service tests: search options (scene defaults and query overrides),
 // queueing, deadlines, concurrent queries during pushes, drain.
 #include "service_test_prelude.h"
+#include "vopt/core/scene_settings.h"
 
 namespace {
 

@@ -1,6 +1,7 @@
 // Service tests: tokens, health, ACLs, the async pusher, TLS and mutual
 // TLS, unix sockets.
 #include "service_test_prelude.h"
+#include "vopt/core/scene_settings.h"
 
 namespace {
 

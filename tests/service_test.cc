@@ -2,6 +2,7 @@
 // images so they are quick): every RPC, camera terms, pushes, limits.
 #include "service_test_prelude.h"
 #include "test_util.h"
+#include "vopt/core/scene_settings.h"
 
 namespace {
 

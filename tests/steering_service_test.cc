@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "synthetic.h"
+#include "vopt/core/scene_settings.h"
 #include "vopt/client/client.h"
 #include "vopt/server/server.h"
 

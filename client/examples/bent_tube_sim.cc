@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
   s.optimiser.max_evals = o.max_evals;
   s.optimiser.coarse_views = 12;
   s.optimiser.starts = 2;
-  s.auto_search = vopt::core::AutoSearch::kAlways;
+  s.auto_search = vopt::model::AutoSearch::kAlways;
   auto created = client->CreateScene(o.scene, s);
   if (!created.ok() && created.status().code() != vopt::engine::StatusCode::kAlreadyExists) {
     Die(created.status().message());

@@ -156,7 +156,7 @@ std::unique_ptr<vopt::client::Client> ConnectService(const Options& o, const eng
     s.optimiser.coarse_views = search.coarse_views;
     s.optimiser.starts = search.starts;
     s.optimiser.max_evals = search.max_evals;
-    s.auto_search = vopt::core::AutoSearch::kNever;
+    s.auto_search = vopt::model::AutoSearch::kNever;
     (void)(*c)->DeleteScene(kScene);
     if (auto made = (*c)->CreateScene(kScene, s); !made.ok()) Die(made.status().ToString());
   }

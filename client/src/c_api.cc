@@ -172,9 +172,9 @@ int vopt_create_scene_with(vopt_client* c, const char* scene, const vopt_scene_o
     if (o->max_evals != -1) s.optimiser.max_evals = o->max_evals;
     if (o->coarse_views != -1) s.optimiser.coarse_views = o->coarse_views;
     if (o->starts != -1) s.optimiser.starts = o->starts;
-    s.auto_search = o->auto_best_view == 0   ? vopt::core::AutoSearch::kNever
-                    : o->auto_best_view == 2 ? vopt::core::AutoSearch::kAlways
-                                             : vopt::core::AutoSearch::kWhenWatched;
+    s.auto_search = o->auto_best_view == 0   ? vopt::model::AutoSearch::kNever
+                    : o->auto_best_view == 2 ? vopt::model::AutoSearch::kAlways
+                                             : vopt::model::AutoSearch::kWhenWatched;
     if (Status st = ToBinning(*o, &s.metric); !st.ok()) return Code(c, st);
   }
   if (search != nullptr) {

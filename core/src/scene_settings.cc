@@ -7,29 +7,6 @@
 
 namespace vopt::core {
 
-const char* ToString(AutoSearch a) {
-  switch (a) {
-    case AutoSearch::kWhenWatched: return "watched";
-    case AutoSearch::kAlways: return "always";
-    case AutoSearch::kNever: return "never";
-  }
-  return "?";
-}
-
-engine::StatusOr<AutoSearch> ParseAutoSearch(const std::string& s, const std::string& field) {
-  if (s == "watched") return AutoSearch::kWhenWatched;
-  if (s == "always") return AutoSearch::kAlways;
-  if (s == "never") return AutoSearch::kNever;
-  return engine::InvalidArgument(field + " '" + engine::Printable(s) + "' invalid: expected watched, always or never");
-}
-
-SceneSettings DefaultSceneSettings() {
-  SceneSettings s;
-  auto tf = engine::BuildTransferFunction(s.tf_spec);
-  if (tf.ok()) s.view.tf = std::move(tf).value();
-  return s;
-}
-
 engine::Status ValidateSteeringOptions(const SteeringOptions& s, const std::string& field) {
   if (!std::isfinite(s.switch_margin) || s.switch_margin < 0 || s.switch_margin > 1) {
     return engine::InvalidArgument(field + ".switch_margin " + engine::NumberText(s.switch_margin) +

@@ -42,12 +42,16 @@ ViewConfig ScanConfig(const ViewConfig& query, const OptimiserOptions& o) {
 }
 
 Status ValidateOptimiserOptions(const OptimiserOptions& o) {
+  // The scan's image as one value first: both 0 or both in the rows' domain.
+  const OptionSpec& side = FindOptimiserOption("scan_width")->spec;
+  if ((o.scan_width == 0) != (o.scan_height == 0) || !CheckValue(side, o.scan_width, "").ok() ||
+      !CheckValue(side, o.scan_height, "").ok()) {
+    return InvalidArgument("scan_width x scan_height " + std::to_string(o.scan_width) + "x" +
+                           std::to_string(o.scan_height) + " invalid: both 0 (the query's image) or both in [1, " +
+                           ValueText(side, side.hi) + "]");
+  }
   for (const auto& row : OptimiserOptionTable()) {
     VOPT_RETURN_IF_ERROR(CheckValue(row.spec, row.get(o), row.spec.name));
-  }
-  if ((o.scan_width == 0) != (o.scan_height == 0)) {
-    return InvalidArgument("scan_width x scan_height " + std::to_string(o.scan_width) + "x" +
-                           std::to_string(o.scan_height) + " invalid: both 0 (the query's image) or both set");
   }
   for (const Pose& s : o.seeds) {
     if (!std::isfinite(s.theta) || !std::isfinite(s.phi)) {

@@ -234,10 +234,10 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
                         MergeOptimiser(search_defaults, c.optimiser(), field + ".optimiser"));
   if (c.history_size() != 0) s.history_size = c.history_size();  // 0: the default
   VOPT_RETURN_IF_ERROR(KnownEnum<pb::AutoSearch>(c.auto_search(), field + ".auto_search"));
-  s.auto_search = c.auto_search() == pb::AUTO_SEARCH_ALWAYS  ? core::AutoSearch::kAlways
-                  : c.auto_search() == pb::AUTO_SEARCH_NEVER ? core::AutoSearch::kNever
-                                                             : core::AutoSearch::kWhenWatched;
-  if (c.disable_auto_best_view()) s.auto_search = core::AutoSearch::kNever;
+  s.auto_search = c.auto_search() == pb::AUTO_SEARCH_ALWAYS  ? model::AutoSearch::kAlways
+                  : c.auto_search() == pb::AUTO_SEARCH_NEVER ? model::AutoSearch::kNever
+                                                             : model::AutoSearch::kWhenWatched;
+  if (c.disable_auto_best_view()) s.auto_search = model::AutoSearch::kNever;
   const auto& st = c.steering();
   if (st.has_switch_margin()) s.steering.switch_margin = st.switch_margin().value();
   s.steering.max_turn_deg = st.max_turn_deg();
@@ -288,10 +288,10 @@ pb::SceneConfig ToProto(const SceneSettings& s) {
   m->set_disable_empty_space_skipping(!e.empty_space_skipping);
   *c.mutable_optimiser() = ToProto(s.optimiser);
   c.set_history_size(s.history_size);
-  c.set_auto_search(s.auto_search == core::AutoSearch::kAlways  ? pb::AUTO_SEARCH_ALWAYS
-                    : s.auto_search == core::AutoSearch::kNever ? pb::AUTO_SEARCH_NEVER
+  c.set_auto_search(s.auto_search == model::AutoSearch::kAlways  ? pb::AUTO_SEARCH_ALWAYS
+                    : s.auto_search == model::AutoSearch::kNever ? pb::AUTO_SEARCH_NEVER
                                                                 : pb::AUTO_SEARCH_WHEN_WATCHED);
-  c.set_disable_auto_best_view(s.auto_search == core::AutoSearch::kNever);
+  c.set_disable_auto_best_view(s.auto_search == model::AutoSearch::kNever);
   auto* st = c.mutable_steering();
   st->mutable_switch_margin()->set_value(s.steering.switch_margin);
   st->set_max_turn_deg(s.steering.max_turn_deg);
@@ -415,7 +415,7 @@ Status CheckSceneName(const std::string& name, const std::string& field) {
   return Status::Ok();
 }
 
-void ToProto(const core::SteeringMove& m, const std::vector<engine::CameraTerms>& path_cameras, pb::SteeringMove* out) {
+void ToProto(const model::SteeringMove& m, const std::vector<engine::CameraTerms>& path_cameras, pb::SteeringMove* out) {
   out->set_warm(m.warm);
   if (m.warm) ToProto(m.previous, out->mutable_previous());
   out->set_moved_deg(m.moved_deg);
@@ -430,8 +430,8 @@ void ToProto(const core::SteeringMove& m, const std::vector<engine::CameraTerms>
   for (const auto& c : path_cameras) ToProto(c, out->add_path_cameras());
 }
 
-core::SteeringMove FromProto(const pb::SteeringMove& m, std::vector<engine::CameraTerms>* path_cameras) {
-  core::SteeringMove r;
+model::SteeringMove FromProto(const pb::SteeringMove& m, std::vector<engine::CameraTerms>* path_cameras) {
+  model::SteeringMove r;
   r.warm = m.warm();
   r.previous = FromProto(m.previous());
   r.moved_deg = m.moved_deg();

@@ -37,5 +37,5 @@ vopt_fuzz_harness(vti SOURCES volume_fuzz.cc LIBS vopt_io DEFS VOPT_FUZZ_READER=
 vopt_fuzz_harness(metaimage SOURCES volume_fuzz.cc LIBS vopt_io DEFS VOPT_FUZZ_READER=4)
 vopt_fuzz_harness(tf SOURCES tf_fuzz.cc LIBS vopt_io vopt_engine)
 if(VOPT_BUILD_SERVICE)
-  vopt_fuzz_harness(request SOURCES request_fuzz.cc LIBS vopt_wire vopt_engine vopt_io)
+  vopt_fuzz_harness(request SOURCES request_fuzz.cc LIBS vopt_wire vopt_core vopt_engine vopt_io)
 endif()

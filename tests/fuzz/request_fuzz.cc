@@ -21,6 +21,7 @@
 #include <google/protobuf/stubs/logging.h>
 
 #include "fuzz_util.h"
+#include "vopt/core/scene_settings.h"
 #include "vopt/engine/engine.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/optimiser.h"

@@ -15,6 +15,7 @@
 #include "server_process.h"
 #include "status_matchers.h"
 #include "test_util.h"
+#include "vopt/core/scene_settings.h"
 #include "vopt/client/c_api.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/io.h"

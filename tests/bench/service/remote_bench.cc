@@ -20,6 +20,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "vopt/core/scene_settings.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/crc32c.h"
 #include "vopt/engine/engine.h"

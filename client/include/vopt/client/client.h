@@ -22,13 +22,12 @@
 #include <thread>
 #include <vector>
 
-#include "vopt/core/scene_settings.h"
-#include "vopt/core/steering.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/limits.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/status.h"
 #include "vopt/engine/types.h"
+#include "vopt/model/scene_settings.h"
 
 namespace vopt::client {
 
@@ -76,8 +75,8 @@ struct SceneSettings {
   engine::OptimiserOverrides optimiser;
   int history_size = engine::kDefaultHistorySize;
   // When the server searches after a push and streams the pose to watchers.
-  core::AutoSearch auto_search = core::AutoSearch::kWhenWatched;
-  core::SteeringOptions steering;  // how the steering pose follows the data
+  model::AutoSearch auto_search = model::AutoSearch::kWhenWatched;
+  model::SteeringOptions steering;  // how the steering pose follows the data
 };
 
 struct Dims {
@@ -123,7 +122,7 @@ struct StepResult {
   std::optional<engine::CameraTerms> camera;
   // How the steering pose moved from the previous step's (unset from a
   // server that does not send it).
-  std::optional<core::SteeringMove> move;
+  std::optional<model::SteeringMove> move;
   std::vector<engine::CameraTerms> path_cameras;  // of move->path
   // How sure the answer is (docs/spec.md §6; the search's, as converged):
   // 0 and unset from a server that does not send them, and for a pose kept
@@ -215,7 +214,7 @@ struct BestViewResult {
   std::optional<RegretInfo> setting_error;  // when it asked for a setting error
   // With warm start, pose is the steering pose and this says how it moved
   // from the scene's previous one (move->warm false: the global best).
-  std::optional<core::SteeringMove> move;
+  std::optional<model::SteeringMove> move;
   std::vector<engine::CameraTerms> path_cameras;
   int total_evaluations = 0;  // the steering's local refinement included
   // How sure the search's answer is (docs/spec.md §6 "How sure an answer

@@ -50,20 +50,7 @@ engine::StatusOr<ScoredView> ClimbRobustScore(const engine::BatchEvaluator& eval
                                               const engine::OptimiserOptions& options, const ScoredView& from,
                                               int* evaluations);
 
-// How a steering answer moved from the previous pose.
-struct SteeringMove {
-  bool warm = false;             // there was a previous pose (else the global best)
-  engine::Pose previous;         // when warm
-  double moved_deg = 0.0;        // great circle, previous pose to the answer
-  bool switched_basin = false;   // the answer left the previous pose's basin
-  bool turn_limited = false;     // max_turn_deg held the answer back
-  bool searched = true;          // false: kept without a search (identical or unchanged data)
-  std::string reason;            // one line: why it moved (or not)
-  double local_bits = 0.0;       // the refined previous basin's best MI
-  double global_bits = 0.0;      // the global search's best MI
-  double range_bits = 0.0;       // max - min MI over the views the search saw
-  std::vector<engine::Pose> path;  // path_points poses strictly between previous and the answer
-};
+using model::SteeringMove;  // how a steering answer moved (vopt/model/scene_settings.h)
 
 struct SteeringAnswer {
   engine::BestViewAnswer global;  // the global search (and its reference scan, if asked)

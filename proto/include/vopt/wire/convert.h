@@ -6,13 +6,12 @@
 #include <array>
 #include <string>
 
-#include "vopt/core/scene_settings.h"
-#include "vopt/core/steering.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/limits.h"
 #include "vopt/engine/optimiser.h"
 #include "vopt/engine/status.h"
 #include "vopt/engine/types.h"
+#include "vopt/model/scene_settings.h"
 #include "vopt/v1/view_optimiser.pb.h"
 
 namespace vopt::wire {
@@ -24,9 +23,9 @@ using engine::StatusOr;
 using engine::kMaxChunkBytes;
 using engine::kDefaultHistorySize;
 
-// A scene's configuration in engine terms (the scene core's).
-using SceneSettings = core::SceneSettings;
-using core::DefaultSceneSettings;
+// A scene's configuration in engine terms (the model's: vopt/model/scene_settings.h).
+using SceneSettings = model::SceneSettings;
+using model::DefaultSceneSettings;
 
 // field: the name of c in messages, e.g. "config". Checks what the wire
 // form alone can get wrong (negative sizes, unknown enums, non-finite
@@ -73,8 +72,8 @@ StatusOr<engine::DataType> FromProto(pb::DataType t, const std::string& field);
 pb::DataType ToProto(engine::DataType t);
 
 // A steering answer's move (SteeringMove), with the cameras of its path.
-void ToProto(const core::SteeringMove& m, const std::vector<engine::CameraTerms>& path_cameras, pb::SteeringMove* out);
-core::SteeringMove FromProto(const pb::SteeringMove& m, std::vector<engine::CameraTerms>* path_cameras = nullptr);
+void ToProto(const model::SteeringMove& m, const std::vector<engine::CameraTerms>& path_cameras, pb::SteeringMove* out);
+model::SteeringMove FromProto(const pb::SteeringMove& m, std::vector<engine::CameraTerms>* path_cameras = nullptr);
 
 // A timestep's geometry: INVALID_ARGUMENT naming header.sx, .sy or .sz
 // when a spacing is not finite or is negative (0 means the default, 1), and
