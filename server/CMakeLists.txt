@@ -11,12 +11,13 @@ add_library(vopt_server_lib
   src/held_uploads.cc
   src/idle_watch.cc
   src/metrics.cc
+  src/latency_recorder.cc
   src/push_reactor.cc
   src/reflection_v1.cc
   src/server.cc
   src/service.cc
   src/status_map.cc
-  src/volume_store.cc)
+  src/push_staging.cc)
 target_include_directories(vopt_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(vopt_server_lib

@@ -15,7 +15,7 @@
 #include <string>
 #include <utility>
 
-#include "volume_store.h"
+#include "push_staging.h"
 
 namespace vopt::server {
 

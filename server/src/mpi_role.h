@@ -42,4 +42,14 @@ class MpiRole {
   virtual void Stop(const engine::Status& status) = 0;
 };
 
+// FAILED_PRECONDITION for a call a rank > 0 refuses (all but brick pushes),
+// naming rank 0's address.
+inline engine::Status NotLeaderStatus(const MpiRole& role) {
+  const std::string leader = role.leader_address();
+  return engine::FailedPrecondition("this is rank " + std::to_string(role.rank()) +
+                                    " of an MPI service (vopt-server --mpi), which takes only brick pushes "
+                                    "(header.brick): send every other call to rank 0 at " +
+                                    (leader.empty() ? std::string("its address") : leader));
+}
+
 }  // namespace vopt::server

@@ -8,7 +8,7 @@
 #include <utility>
 
 #include "core_convert.h"
-#include "service.h"
+#include "push_reactor.h"
 #include "status_map.h"
 #include "vopt/engine/number_text.h"
 
@@ -21,19 +21,26 @@ namespace {
 double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 }  // namespace
 
+PushPath::PushPath(const ServerOptions& options, MpiRole* role_in, std::atomic<int>* in_flight_in,
+                   Metrics* metrics_in)
+    : role(role_in), in_flight(in_flight_in), metrics(metrics_in),
+      held(options.resume_hold, options.max_held_uploads), idle(options.push_idle_timeout) {
+  limits.max_volume_bytes = options.max_volume_bytes;
+  limits.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
+}
+
 class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
  public:
   // caller: the ACL's entry for the caller's token (null: no ACL).
-  PushReactor(ServiceImpl* svc, grpc::CallbackServerContext* ctx, pb::PushTimestepResponse* resp,
+  PushReactor(PushPath& path, grpc::CallbackServerContext* ctx, pb::PushTimestepResponse* resp,
               const Acl::Caller* caller)
-      : svc_(svc), ctx_(ctx), resp_(resp), caller_(caller), t0_(Clock::now()),
-        idle_id_(svc_->push_idle_.Watch(ctx)) {
-    ++svc_->in_flight_;
+      : path_(path), ctx_(ctx), resp_(resp), caller_(caller), t0_(Clock::now()), idle_id_(path_.idle.Watch(ctx)) {
+    ++*path_.in_flight;
     StartRead(&req_);
   }
 
   void OnReadDone(bool ok) override {
-    svc_->push_idle_.Touch(idle_id_);
+    path_.idle.Touch(idle_id_);
     if (!ok) {
       End();
       return;
@@ -51,10 +58,10 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
   }
 
   void OnDone() override {
-    svc_->push_idle_.Forget(idle_id_);
+    path_.idle.Forget(idle_id_);
     staged_.reset();
-    if (upload_) svc_->held_.Closed(upload_->first, upload_->second);  // after any Hold
-    --svc_->in_flight_;
+    if (upload_) path_.held.Closed(upload_->first, upload_->second);  // after any Hold
+    --*path_.in_flight;
     delete this;
   }
 
@@ -65,24 +72,24 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     VOPT_RETURN_IF_ERROR(wire::CheckSceneName(name, "header.scene"));
     VOPT_RETURN_IF_ERROR(Permit(caller_, name, kAclPush));
     const pb::TimestepHeader& h = req_.header();
-    MpiRole* role = svc_->role_;
+    MpiRole* role = path_.role;
     if (h.has_brick() && !role) {
       return engine::FailedPrecondition("header.brick: this server is not an MPI service (vopt-server --mpi): push "
                                         "the whole volume, without header.brick");
     }
-    if (!h.has_brick() && role && role->rank() > 0) return svc_->NotLeader();
-    if (svc_->core_) VOPT_RETURN_IF_ERROR(svc_->core_->GetScene(name).status());
+    if (!h.has_brick() && role && role->rank() > 0) return NotLeaderStatus(*role);
+    if (path_.core) VOPT_RETURN_IF_ERROR(path_.core->GetScene(name).status());
     if (!h.upload_id().empty()) VOPT_RETURN_IF_ERROR(wire::CheckSceneName(h.upload_id(), "header.upload_id"));
     if (!h.upload_id().empty()) {
       upload_.emplace(name, h.upload_id());
-      svc_->held_.Opened(name, h.upload_id());
+      path_.held.Opened(name, h.upload_id());
     }
-    std::unique_ptr<StagedPush> held = h.upload_id().empty() ? nullptr : svc_->held_.Take(name, h.upload_id());
+    std::unique_ptr<StagedPush> held = h.upload_id().empty() ? nullptr : path_.held.Take(name, h.upload_id());
     if (h.resume_offset() > 0) return Resume(std::move(held));
     held.reset();  // a fresh start of that upload: what was held goes
-    std::vector<float> recycled = h.has_brick() ? std::vector<float>() : svc_->core_->TakeSpare(name);
-    auto staged = StagedPush::Begin(req_.header(), svc_->staging_limits_, &svc_->staging_, &recycled);
-    if (!recycled.empty()) svc_->core_->GiveSpare(name, std::move(recycled));  // not used: give it back
+    std::vector<float> recycled = h.has_brick() ? std::vector<float>() : path_.core->TakeSpare(name);
+    auto staged = StagedPush::Begin(req_.header(), path_.limits, &path_.staging, &recycled);
+    if (!recycled.empty()) path_.core->GiveSpare(name, std::move(recycled));  // not used: give it back
     if (!staged.ok()) return staged.status();
     staged_ = std::move(staged).value();
     return Status::Ok();
@@ -113,7 +120,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
                                      std::to_string(held->received()) + " bytes of " + id + " (GetUploadOffset)");
     }
     if (!s.ok()) {
-      svc_->held_.Hold(std::move(held));
+      path_.held.Hold(std::move(held));
       return s;
     }
     resumed_offset_ = h.resume_offset();
@@ -123,13 +130,13 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
 
   void Fail(const Status& s) {
     staged_.reset();  // frees the buffer now
-    ++svc_->stats_.pushes_failed;
+    ++path_.counters.failed;
     spdlog::warn("event=push_failed code={} message=\"{}\"", engine::StatusCodeName(s.code()), engine::WithoutControlBytes(s.message()));
     Finish(ToGrpcStatus(s));
   }
 
   void End() {
-    svc_->push_idle_.Forget(idle_id_);  // nothing more to read: landing is not idleness
+    path_.idle.Forget(idle_id_);  // nothing more to read: landing is not idleness
     if (!staged_) return Fail(engine::InvalidArgument("PushTimestep stream ended before its header"));
     if (ctx_->IsCancelled()) {
       const bool resumable = !staged_->header().upload_id().empty() && staged_->received() < staged_->total();
@@ -139,7 +146,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
         const Status s = engine::Cancelled("push of step " + std::to_string(staged_->header().step()) +
                                            " broken after " + std::to_string(staged_->received()) + " of " +
                                            std::to_string(staged_->total()) + " bytes (held for a resume)");
-        svc_->held_.Hold(std::move(staged_));
+        path_.held.Hold(std::move(staged_));
         return Fail(s);
       }
       return Fail(engine::Cancelled("push of step " + std::to_string(staged_->header().step()) + " cancelled after " +
@@ -161,11 +168,11 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
       const pb::BrickPlacement& b = header.brick();
       BrickPush push{header.scene(), header.step(), b.x0(), b.y0(), b.z0(), b.global_nx(), b.global_ny(),
                      b.global_nz(), std::move(volume).value(), meta};
-      if (Status s = svc_->role_->AddBrick(std::move(push), landed); !s.ok()) Fail(s);
+      if (Status s = path_.role->AddBrick(std::move(push), landed); !s.ok()) Fail(s);
       return;
     }
     // Lands before any query's next batch; never refused for a full query queue.
-    svc_->core_->Land(header.scene(), std::move(volume).value(), meta, landed);
+    path_.core->Land(header.scene(), std::move(volume).value(), meta, landed);
   }
 
   // The push's answer once its timestep landed (or was refused).
@@ -178,10 +185,10 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     resp_->set_land_ms(r->land_ms);
     resp_->set_identical(r->identical);
     resp_->set_resumed_offset(resumed_offset_);
-    ++svc_->stats_.pushes;
-    svc_->stats_.push_bytes += r->info.meta.bytes;
-    svc_->stats_.push.Add(ms);
-    svc_->metrics_.OnTimestepLanded(header.scene(), r->info.meta.bytes, ms, r->land_ms);
+    ++path_.counters.pushes;
+    path_.counters.bytes += r->info.meta.bytes;
+    path_.counters.latency.Add(ms);
+    path_.metrics->OnTimestepLanded(header.scene(), r->info.meta.bytes, ms, r->land_ms);
     spdlog::info(
         "event=push scene={} step={} bytes={} ms={:.1f} receive_ms={:.1f} land_ms={:.1f} "
         "identical={} mb_per_s={:.0f}",
@@ -190,25 +197,22 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     Finish(grpc::Status::OK);
   }
 
-  ServiceImpl* svc_;
+  PushPath& path_;
   grpc::CallbackServerContext* ctx_;
   pb::PushTimestepResponse* resp_;
   const Acl::Caller* caller_;  // the ACL's; lives as long as the server
   Clock::time_point t0_;
-  const uint64_t idle_id_;  // in svc_->push_idle_ while the stream reads
+  const uint64_t idle_id_;  // in path_.idle while the stream reads
   pb::PushTimestepRequest req_;
   std::unique_ptr<StagedPush> staged_;
   uint64_t resumed_offset_ = 0;
-  std::optional<std::pair<std::string, std::string>> upload_;  // (scene, upload_id): open in svc_->held_
+  std::optional<std::pair<std::string, std::string>> upload_;  // (scene, upload_id): open in path_.held
 };
 
-grpc::ServerReadReactor<pb::PushTimestepRequest>* ServiceImpl::PushTimestep(grpc::CallbackServerContext* ctx,
-                                                                            pb::PushTimestepResponse* resp) {
-  const Acl::Caller* caller = nullptr;
-  if (Status s = Admit(ctx, &caller, /*push=*/true); !s.ok()) {
-    return new RejectedRead<pb::PushTimestepRequest>(ToGrpcStatus(s));
-  }
-  return new PushReactor(this, ctx, resp, caller);
+grpc::ServerReadReactor<pb::PushTimestepRequest>* StartPush(PushPath& path, grpc::CallbackServerContext* ctx,
+                                                           pb::PushTimestepResponse* resp,
+                                                           const Acl::Caller* caller) {
+  return new PushReactor(path, ctx, resp, caller);
 }
 
 }  // namespace vopt::server

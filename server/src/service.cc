@@ -136,45 +136,10 @@ class WatchSink : public core::SteeringSink {
 
 }  // namespace
 
-// ------------------------------------------------------------ latency stats
-
-void LatencyRecorder::Add(double ms) {
-  std::lock_guard<std::mutex> lock(mu_);
-  ++count_;
-  sum_ += ms;
-  max_ = std::max(max_, ms);
-  constexpr size_t kWindow = 4096;
-  if (window_.size() < kWindow) {
-    window_.push_back(ms);
-  } else {
-    window_[next_] = ms;
-    next_ = (next_ + 1) % kWindow;
-  }
-}
-
-void LatencyRecorder::Fill(pb::LatencyStats* out) const {
-  std::vector<double> w;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    out->set_count(count_);
-    out->set_mean_ms(count_ ? sum_ / static_cast<double>(count_) : 0.0);
-    out->set_max_ms(max_);
-    w = window_;
-  }
-  if (w.empty()) return;
-  std::sort(w.begin(), w.end());
-  out->set_p50_ms(w[w.size() / 2]);
-  out->set_p99_ms(w[std::min(w.size() - 1, static_cast<size_t>(w.size() * 0.99))]);
-}
-
 // ------------------------------------------------------------ lifecycle
 
 ServiceImpl::ServiceImpl(const ServerOptions& options, Gate gate, MpiRole* role)
-    : options_(options), gate_(std::move(gate)), role_(role), held_(options.resume_hold, options.max_held_uploads),
-      push_idle_(options.push_idle_timeout) {
-  staging_limits_.max_volume_bytes = options.max_volume_bytes;
-  staging_limits_.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
-}
+    : options_(options), gate_(std::move(gate)), role_(role), push_(options, role, &in_flight_, &metrics_) {}
 
 ServiceImpl::~ServiceImpl() {
   metrics_.SetGaugeSource(nullptr);  // no scrape reads the core from here on
@@ -221,6 +186,7 @@ Status ServiceImpl::Init() {
                  engine::WithoutControlBytes(options_.state_dir), state->scenes, state->timesteps,
                  state->skipped.size(), state->ms);
   }
+  push_.core = core_.get();
   if (role_) role_->SetCore(core_.get());
   metrics_.SetGaugeSource([this] { return SampleGauges(); });
   ready_ = true;
@@ -242,13 +208,7 @@ bool ServiceImpl::WaitInFlight(std::chrono::milliseconds timeout) {
   return !core_ || core_->WaitIdle(std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()));
 }
 
-Status ServiceImpl::NotLeader() const {
-  const std::string leader = role_->leader_address();
-  return engine::FailedPrecondition("this is rank " + std::to_string(role_->rank()) +
-                                    " of an MPI service (vopt-server --mpi), which takes only brick pushes "
-                                    "(header.brick): send every other call to rank 0 at " +
-                                    (leader.empty() ? std::string("its address") : leader));
-}
+Status ServiceImpl::NotLeader() const { return NotLeaderStatus(*role_); }
 
 Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx, const Acl::Caller** caller, bool push) const {
   if (Status s = gate_.Check(ctx->client_metadata(), caller); !s.ok()) return s;
@@ -326,12 +286,21 @@ grpc::ServerUnaryReactor* ServiceImpl::UpdateScene(grpc::CallbackServerContext* 
   return FinishNow(ctx, Status::Ok());
 }
 
+grpc::ServerReadReactor<pb::PushTimestepRequest>* ServiceImpl::PushTimestep(grpc::CallbackServerContext* ctx,
+                                                                            pb::PushTimestepResponse* resp) {
+  const Acl::Caller* caller = nullptr;
+  if (Status s = Admit(ctx, &caller, /*push=*/true); !s.ok()) {
+    return new RejectedRead<pb::PushTimestepRequest>(ToGrpcStatus(s));
+  }
+  return StartPush(push_, ctx, resp, caller);
+}
+
 grpc::ServerUnaryReactor* ServiceImpl::GetUploadOffset(grpc::CallbackServerContext* ctx,
                                                        const pb::GetUploadOffsetRequest* req,
                                                        pb::GetUploadOffsetResponse* resp) {
   if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclPush); !s.ok()) return FinishNow(ctx, s);
   if (Status s = wire::CheckSceneName(req->upload_id(), "upload_id"); !s.ok()) return FinishNow(ctx, s);
-  const auto held = held_.OffsetOf(req->scene(), req->upload_id(), HeldUploads::kCloseWait);
+  const auto held = push_.held.OffsetOf(req->scene(), req->upload_id(), HeldUploads::kCloseWait);
   resp->set_offset(held.received);
   resp->set_total_bytes(held.total);
   return FinishNow(ctx, Status::Ok());
@@ -552,14 +521,14 @@ grpc::ServerUnaryReactor* ServiceImpl::GetStats(grpc::CallbackServerContext* ctx
   if (Status s = Admit(ctx); !s.ok()) return FinishNow(ctx, s);
   const core::SceneCore::Counters c = core_->counters();
   resp->set_engine(engine_desc_);
-  resp->set_pushes(stats_.pushes);
-  resp->set_pushes_failed(stats_.pushes_failed);
-  resp->set_push_bytes(stats_.push_bytes);
+  resp->set_pushes(push_.counters.pushes);
+  resp->set_pushes_failed(push_.counters.failed);
+  resp->set_push_bytes(push_.counters.bytes);
   resp->set_queries(c.queries);
   resp->set_queries_failed(c.queries_failed);
   resp->set_queries_rejected(c.queries_rejected);
   resp->set_evaluations(c.evaluations);
-  stats_.push.Fill(resp->mutable_push_latency());
+  push_.counters.latency.Fill(resp->mutable_push_latency());
   stats_.evaluate.Fill(resp->mutable_evaluate_latency());
   stats_.best.Fill(resp->mutable_best_view_latency());
   stats_.map.Fill(resp->mutable_map_latency());
@@ -569,8 +538,8 @@ grpc::ServerUnaryReactor* ServiceImpl::GetStats(grpc::CallbackServerContext* ctx
   resp->set_device_free_bytes(mem.free_bytes);
   resp->set_resident_bytes(std::max<uint64_t>(mem.resident_bytes, c.resident_bytes));
   resp->set_spare_bytes(c.spare_bytes);
-  resp->set_staging_bytes(staging_.bytes.load());
-  resp->set_pushes_in_progress(staging_.pushes.load());
+  resp->set_staging_bytes(push_.staging.bytes.load());
+  resp->set_pushes_in_progress(push_.staging.pushes.load());
   resp->set_scenes(c.scenes);
   resp->set_watchers(c.watchers);
   resp->set_queue_depth(c.queued);
@@ -588,7 +557,7 @@ Metrics::Gauges ServiceImpl::SampleGauges() const {
   g.device_free_bytes = mem.free_bytes;
   g.scenes = c.scenes;
   g.resident_bytes = std::max<uint64_t>(mem.resident_bytes, c.resident_bytes);
-  g.staging_bytes = staging_.bytes.load();
+  g.staging_bytes = push_.staging.bytes.load();
   g.executor_depth = c.queued;
   return g;
 }

@@ -15,10 +15,11 @@
 #include "auth.h"
 #include "held_uploads.h"
 #include "idle_watch.h"
+#include "latency_recorder.h"
 #include "metrics.h"
 #include "mpi_role.h"
+#include "push_reactor.h"
 #include "streams.h"
-#include "volume_store.h"
 #include "vopt/core/scene_core.h"
 #include "vopt/server/server.h"
 #include "vopt/v1/view_optimiser.grpc.pb.h"
@@ -27,20 +28,6 @@
 namespace vopt::server {
 
 namespace pb = ::vopt::v1;
-
-// Latency samples of one kind of call (a window of the latest 4096).
-class LatencyRecorder {
- public:
-  void Add(double ms);
-  void Fill(pb::LatencyStats* out) const;
-
- private:
-  mutable std::mutex mu_;
-  uint64_t count_ = 0;
-  double sum_ = 0, max_ = 0;
-  std::vector<double> window_;
-  size_t next_ = 0;
-};
 
 class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
  public:
@@ -92,8 +79,6 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
                                      pb::Stats*) override;
 
  private:
-  friend class PushReactor;
-
   // Auth, readiness and drain: the status every call checks first. With an
   // ACL, *caller (when given) is the caller's entry (else null: anything).
   // On ranks > 0 of an MPI service only pushes (of bricks) are admitted.
@@ -115,17 +100,13 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   std::string engine_desc_;
   uint64_t max_resident_bytes_ = 0;
   std::unique_ptr<core::SceneCore> core_;
-  StagingLimits staging_limits_;
-  StagingAccount staging_;
-  HeldUploads held_;  // after staging_: a held push gives its share back as it goes
-  IdleWatch push_idle_;
   std::atomic<bool> ready_{false}, draining_{false};
   std::atomic<int> in_flight_{0};
+  PushPath push_;  // what every PushTimestep reactor is handed
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 
   struct Counters {
-    std::atomic<uint64_t> pushes{0}, pushes_failed{0}, push_bytes{0};
-    LatencyRecorder push, evaluate, best, map, render;
+    LatencyRecorder evaluate, best, map, render;  // the pushes': push_.counters
   } stats_;
 
   // Last: the /metrics exposer stops before anything its scrapes read goes.

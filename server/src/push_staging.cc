@@ -1,4 +1,4 @@
-#include "volume_store.h"
+#include "push_staging.h"
 
 #include <cmath>
 #include <cstdint>
