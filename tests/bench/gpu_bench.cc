@@ -6,6 +6,7 @@
 //   gpu_bench [--quick] [--min-size N] [--max-size N] [--profile] [--no-search]
 //             [--hist run|shared|global] [--block 256|64|32] [--order row|centre]
 //             [--binning nearest|linear] [--sample-offset centre|r2] [--bins B]
+//   gpu_bench --linear-ab [--linear-sinks run128,run,noflush] [--map-reps N]
 //
 // For each volume (synthetic N^3 float and the ironprot volume upsampled
 // trilinearly to N^3, N = 128, 256, 512, 1024) and image (256^2, 512^2,
@@ -170,6 +171,76 @@ SearchTiming TimeSearch(Engine& e, const ResidentVolume& v, const ViewConfig& c,
   return t;
 }
 
+// --linear-ab: LINEAR binning's sinks (VOPT_CUDA_LINEAR, march_kernel.h's
+// LinearSink) against NEAREST in one process, on synth256 and ironprot-up256
+// at 512^2: per estimator and sink the batch's kernel ms per view and its
+// ratio to the render-only kernel, one view's kernel ms, the 36 x 36 map and
+// the default best view (medians), and whether the batch's MIs equal the
+// first sink's bit for bit (`noflush`, a diagnostic, writes no counts).
+void LinearAb(Engine& engine, const ViewConfig& base, const std::vector<std::string>& sinks, int map_reps) {
+  std::printf("\n| volume | binning / offset | LINEAR sink | hist ms/view | render-only ms/view | ratio | 1 view ms | "
+              "map 36x36 wall ms | map kernel ms | best view wall ms | best view kernel ms | evals | rounds | "
+              "MI equal to the first sink's |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::fflush(stdout);
+  for (const char* name : {"synth256", "ironprot-up256"}) {
+    Volume host;
+    if (name[0] == 'i') {
+      auto src = ReadVolume(vopt::testing::DataPath("ironprot.nrrd"));
+      if (!src.ok()) continue;
+      host = Upsample(src.value(), 256);
+    } else {
+      host = Synthetic(256);
+    }
+    auto up = engine.Upload(host, NanPolicy::kReject);
+    if (!up.ok()) {
+      std::printf("skip %s: %s\n", name, up.status().ToString().c_str());
+      continue;
+    }
+    const auto& vol = *up.value();
+    struct Row {
+      Binning b;
+      SampleOffset o;
+      std::string sink;
+    };
+    std::vector<Row> rows = {{Binning::kNearest, SampleOffset::kCentre, "-"}, {Binning::kNearest, SampleOffset::kR2, "-"}};
+    for (const auto& k : sinks) rows.push_back({Binning::kLinear, SampleOffset::kR2, k});
+    const auto poses = FibonacciViews(29);
+    std::vector<double> run_mi;
+    for (const Row& row : rows) {
+      ViewConfig c = base;
+      c.camera.width = c.camera.height = 512;
+      c.metric.binning = row.b;
+      c.metric.sample_offset = row.o;
+      setenv("VOPT_CUDA_LINEAR", row.sink == "-" ? "run" : row.sink.c_str(), 1);
+      const Timing h = TimeBatch(engine, vol, c, poses, "default", 5);
+      const Timing r = TimeBatch(engine, vol, c, poses, "none", 5);
+      const std::vector<Pose> one(poses.begin(), poses.begin() + 1);
+      const Timing s1 = TimeBatch(engine, vol, c, one, "default", 15);
+      std::string equal = "-";
+      if (row.b == Binning::kLinear) {
+        std::vector<double> mi;
+        for (const auto& x : h.results) mi.push_back(x.mi.mi_bits);
+        if (run_mi.empty()) run_mi = mi;
+        equal = mi == run_mi ? "yes" : "NO";
+      }
+      MapTiming map;
+      SearchTiming search;
+      const bool diagnostic = row.sink == "noflush";  // its counts are not the histogram
+      if (!diagnostic) {
+        map = TimeMap(engine, vol, c, map_reps);
+        search = TimeSearch(engine, vol, c, 5);
+      }
+      std::printf("| %s | %s / %s | %s | %.3f | %.3f | %.2f | %.3f | %.0f | %.0f | %.1f | %.1f | %d | %d | %s |\n", name,
+                  ToString(row.b), ToString(row.o), row.sink.c_str(), h.kernel_ms_per_view, r.kernel_ms_per_view,
+                  h.kernel_ms_per_view / r.kernel_ms_per_view, s1.kernel_ms_per_view, map.wall_ms, map.kernel_ms,
+                  search.wall_ms, search.kernel_ms, search.evaluations, search.rounds, equal.c_str());
+      std::fflush(stdout);
+    }
+    unsetenv("VOPT_CUDA_LINEAR");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -177,6 +248,9 @@ int main(int argc, char** argv) {
   int max_size = 1024, min_size = 128;
   bool profile = false;  // one row (synth256 at 512^2) and exit: for ncu
   bool no_search = false;  // table only: no map or search per row, no target section
+  bool linear_ab = false;  // LinearAb only
+  std::vector<std::string> linear_sinks = {"run128", "run", "noflush"};
+  int map_reps = 3;
   MetricOptions metric;  // --binning, --sample-offset (docs/spec.md §3-4); else the defaults
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) quick = true;
@@ -187,6 +261,16 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--block") == 0 && i + 1 < argc) g_default_kernel.block = argv[++i];
     if (std::strcmp(argv[i], "--order") == 0 && i + 1 < argc) g_default_kernel.order = argv[++i];
     if (std::strcmp(argv[i], "--no-search") == 0) no_search = true;
+    if (std::strcmp(argv[i], "--linear-ab") == 0) linear_ab = true;
+    if (std::strcmp(argv[i], "--linear-sinks") == 0 && i + 1 < argc) {
+      linear_sinks.clear();
+      for (std::string list = argv[++i]; !list.empty();) {
+        const size_t comma = list.find(',');
+        linear_sinks.push_back(list.substr(0, comma));
+        list = comma == std::string::npos ? "" : list.substr(comma + 1);
+      }
+    }
+    if (std::strcmp(argv[i], "--map-reps") == 0 && i + 1 < argc) map_reps = std::atoi(argv[++i]);
     if (std::strcmp(argv[i], "--binning") == 0 && i + 1 < argc) {
       metric.binning = std::strcmp(argv[++i], "linear") == 0 ? Binning::kLinear : Binning::kNearest;
     }
@@ -218,6 +302,10 @@ int main(int argc, char** argv) {
     auto spec = ReadTransferFunction(vopt::testing::DataPath("tf_rainbow.json"));
     auto tf = BuildTransferFunction(spec.ok() ? spec.value() : DefaultTransferFunctionSpec());
     base.tf = tf.value();
+  }
+  if (linear_ab) {
+    LinearAb(engine, base, linear_sinks, map_reps);
+    return 0;
   }
 
   struct Case {

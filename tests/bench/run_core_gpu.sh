@@ -15,12 +15,16 @@
 # shard I of N of issue 12's case set on the CUDA engine (accuracy_study
 # --cases issue12, stopped after ISSUE12_S seconds, default what is left of
 # T less 45 s; ISSUE12_STRATEGIES=A,B picks strategies by name, spaces
-# allowed); merge the shards' $OUT/study/issue12-cuda-shard*.csv here with
+# allowed; ISSUE12_REPS timed runs a query, default 3); merge the shards' $OUT/study/issue12-cuda-shard*.csv here with
 # `accuracy_study --merge`. T (default 560) is the call's budget in seconds:
 # later parts shrink or are skipped to end inside it. PACK=1 leaves one
 # tarball, $OUT/logs.tgz (a device call returns at most 8 files).
 # SKIP_STEERING=1 leaves out `vopt best --reference` and the steering and
 # scheduling benchmarks. Unpacks .carry.tgz when .carry/bin is missing.
+# LINEAR_AB=1 runs `gpu_bench --linear-ab` (LINEAR binning's kernel sinks
+# against NEAREST; LINEAR_SINKS=a,b picks them) right after the conformance
+# tests, and LINEAR_CONFORMANCE="run128 lean ..." the variants build's
+# conformance suite once under each VOPT_CUDA_LINEAR sink named.
 #   SERVICE=1 STUDY=1 tests/bench/run_core_gpu.sh
 #   ISSUE12=1/2 SKIP_CORE=1 tests/bench/run_core_gpu.sh
 #   PACK=1 BENCH=1 SERVICE=1 ISSUE12=1/2 tests/bench/run_core_gpu.sh   (one call)
@@ -53,6 +57,21 @@ if [ "${SKIP_CORE:-0}" != 1 ]; then
     echo "conformance_gpu_variants_test rc=$?"
   } > "$OUT/tests.log" 2>&1
   grep -E "rc=|PASSED|FAILED" "$OUT/tests.log"
+fi
+if [ "${LINEAR_AB:-0}" = 1 ] && [ "$(left)" -gt 60 ]; then
+  timeout "$(cap "${LINEAR_AB_S:-300}" 20)" "$BIN/gpu_bench" --linear-ab ${LINEAR_SINKS:+--linear-sinks "$LINEAR_SINKS"} \
+    > "$OUT/linear_ab.log" 2>&1
+  echo "gpu_bench --linear-ab rc=$?" >> "$OUT/linear_ab.log"
+  cat "$OUT/linear_ab.log"
+fi
+for l in ${LINEAR_CONFORMANCE:-}; do
+  [ "$(left)" -gt 40 ] || break
+  echo "=== conformance_gpu_variants_test with VOPT_CUDA_LINEAR=$l" >> "$OUT/linear_tests.log"
+  VOPT_CUDA_LINEAR=$l timeout "$(cap 90 10)" "$BIN/conformance_gpu_variants_test" --gtest_brief=1 >> "$OUT/linear_tests.log" 2>&1
+  echo "VOPT_CUDA_LINEAR=$l rc=$?" >> "$OUT/linear_tests.log"
+  grep -E "rc=|PASSED|FAILED|tests ran" "$OUT/linear_tests.log" | tail -4
+done
+if [ "${SKIP_CORE:-0}" != 1 ]; then
   if [ "${BENCH:-0}" = 1 ] && [ "$(left)" -gt 170 ]; then
     { timeout 60 "$BIN/texture_caster" --size 256 --image 512 --views 16; echo "texture_caster rc=$?"
       timeout "$(cap 150)" "$BIN/gpu_bench" --quick --max-size 256; echo "gpu_bench rc=$?"; } > "$OUT/bench.log" 2>&1
@@ -100,7 +119,7 @@ if [ "${SKIP_CORE:-0}" != 1 ]; then
 fi
 if [ -n "${ISSUE12:-}" ] && [ "$(left)" -gt 100 ]; then
   S=${ISSUE12_S:-$(( $(left) - 45 ))}
-  timeout $((S + 40)) "$BIN/accuracy_study" --cases issue12 --engine cuda --shard "$ISSUE12" --reps 3 --setting-scan 300 \
+  timeout $((S + 40)) "$BIN/accuracy_study" --cases issue12 --engine cuda --shard "$ISSUE12" --reps "${ISSUE12_REPS:-3}" --setting-scan 300 \
     --max-seconds "$S" ${ISSUE12_STRATEGIES:+--strategies "$ISSUE12_STRATEGIES"} --out "$OUT/study" > "$OUT/issue12.log" 2>&1
   echo "issue12 study rc=$?" >> "$OUT/issue12.log"
   tail -3 "$OUT/issue12.log"

@@ -12,8 +12,9 @@ namespace vopt::engine::cuda_variants {
 
 // The CUDA engine with the kernel variant read from the environment on
 // every EvaluateViews, ViewHistogram and Render: VOPT_CUDA_HIST
-// (run|shared|global|none), VOPT_CUDA_BLOCK (64|32|256) and VOPT_CUDA_ORDER
-// (centre|row); unset or empty is the production engine's default (the
+// (run|shared|global|none), VOPT_CUDA_BLOCK (64|32|256), VOPT_CUDA_ORDER
+// (centre|row) and VOPT_CUDA_LINEAR (run128|run|noflush: binning = LINEAR's
+// kernel under `run`; noflush writes no counts); unset or empty is the production engine's default (the
 // first of each), any other value INVALID_ARGUMENT naming the variable.
 // UNAVAILABLE as CreateEngine(EngineKind::kCuda).
 StatusOr<std::unique_ptr<Engine>> MakeCudaEngine(const EngineOptions& options = {});

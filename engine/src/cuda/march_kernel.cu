@@ -38,23 +38,41 @@ struct TileShape {
 };
 constexpr int kThreadsPerSm = 1024;  // 64 registers per thread
 
-// The RunLengthSink target of `run`: the view's global histogram.
-struct GlobalTarget {
-  unsigned long long* counts;
-  __device__ void Add(unsigned cell, unsigned n) {
-    atomicAdd(counts + cell, static_cast<unsigned long long>(n));
-  }
-};
+// kLinear: kNearest for NEAREST binning, else the LinearSink of binning =
+// LINEAR (a.params.linear_bins). kRun128 (the default) halves the bound's
+// threads per SM: 96 registers, no spill; measured 1-10 % faster than kRun's
+// 64 registers with 68 bytes spilled (H100, docs/benchmarks.md 2026-12-24
+// 23:17 UTC).
+constexpr int kNearest = -1;
+constexpr int Lin(LinearSink s) { return static_cast<int>(s); }
+constexpr int ThreadsPerSm(int linear) { return linear == Lin(LinearSink::kRun128) ? 512 : kThreadsPerSm; }
+constexpr int TableSlots(Hist h) { return h == Hist::kShared ? kHashSlots : 1; }
 
-// kLinear: binning = LINEAR (a.params.linear_bins), a separate instance so
-// the NEAREST kernel keeps its registers.
-template <class Sampler, Hist kHist, int kThreads, bool kLinear>
-__global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
+// Marches the ray into kLinear's sink and flushes it.
+template <int kLinear, class Sampler>
+__device__ RayOutcome MarchLinear(const KernelArgs& a, const Sampler& sampler, const Ray& ray,
+                                  unsigned long long* hist) {
+  auto go = [&](auto sink) {
+    const RayOutcome o = kernels::MarchRay(a.params, sampler, ray, sink);
+    sink.Flush();
+    return o;
+  };
+  if constexpr (kLinear == Lin(LinearSink::kNoFlush)) {
+    return go(LeanLinearRunSink<InertTarget>{{hist}, a.colour_bins});
+  } else {
+    return go(kernels::LinearRunSink<GlobalTarget, unsigned>{{hist}, a.colour_bins});
+  }
+}
+
+template <class Sampler, Hist kHist, int kThreads, int kLinear>
+__global__ void __launch_bounds__(kThreads, ThreadsPerSm(kLinear) / kThreads)
     MarchKernel(KernelArgs a, Sampler sampler) {
   static_assert(kHist != Hist::kShared || kThreads == kBlockThreads);
   using Tile = TileShape<kThreads>;
-  __shared__ unsigned s_keys[kHist == Hist::kShared ? kHashSlots : 1];
-  __shared__ unsigned s_vals[kHist == Hist::kShared ? kHashSlots : 1];
+  constexpr int kSlots = TableSlots(kHist);
+  constexpr bool kTable = kSlots > 1;
+  __shared__ unsigned s_keys[kSlots];
+  __shared__ unsigned s_vals[kSlots];
   // Row order: block (x, y) is tile x of view y. Centre-first: the blocks in
   // launch order take every view's first tile, then every view's second...
   int view = blockIdx.y, tile = a.first_tile + static_cast<int>(blockIdx.x);
@@ -66,8 +84,8 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
   const CameraFrame& f = a.frames[view];
   unsigned long long* hist = a.hist + static_cast<size_t>(view) * a.cells;
   const int tid = threadIdx.x;
-  if constexpr (kHist == Hist::kShared) {
-    for (int s = tid; s < kHashSlots; s += kBlockThreads) {
+  if constexpr (kTable) {
+    for (int s = tid; s < kSlots; s += kThreads) {
       s_keys[s] = 0u;
       s_vals[s] = 0u;
     }
@@ -89,10 +107,8 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
     } else if constexpr (kHist == Hist::kGlobal) {
       GlobalSink sink{hist, a.colour_bins};
       o = kernels::MarchRay(a.params, sampler, ray, sink);
-    } else if constexpr (kHist == Hist::kRun && kLinear) {
-      kernels::LinearRunSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
-      o = kernels::MarchRay(a.params, sampler, ray, sink);
-      sink.Flush();
+    } else if constexpr (kHist == Hist::kRun && kLinear != kNearest) {
+      o = MarchLinear<kLinear>(a, sampler, ray, hist);
     } else if constexpr (kHist == Hist::kRun) {
       kernels::RunLengthSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
       o = kernels::MarchRay(a.params, sampler, ray, sink);
@@ -106,11 +122,11 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
     skipped = o.skipped;
     if (a.image != nullptr) a.image[static_cast<size_t>(j) * f.width + i] = make_float4(o.r, o.g, o.b, o.a);
   }
-  if constexpr (kHist == Hist::kShared) {
+  if constexpr (kTable) {
     __syncthreads();
-    for (int s = tid; s < kHashSlots; s += kBlockThreads) {
-      const unsigned k = s_keys[s];
-      if (k != 0u) atomicAdd(hist + (k - 1u), static_cast<unsigned long long>(s_vals[s]));
+    for (int s = tid; s < kSlots; s += kThreads) {
+      const unsigned k = s_keys[s], n = s_vals[s];
+      if (k != 0u && n != 0u) atomicAdd(hist + (k - 1u), static_cast<unsigned long long>(n));
     }
   }
   const unsigned long long m = WarpSum(marched), k = WarpSum(skipped);
@@ -120,37 +136,61 @@ __global__ void __launch_bounds__(kThreads, kThreadsPerSm / kThreads)
   }
 }
 
+template <class Sampler, int kThreads, int kLinear>
+Status LaunchRun(dim3 grid, const KernelArgs& a, const Sampler& s, cudaStream_t stream) {
+  MarchKernel<Sampler, Hist::kRun, kThreads, kLinear><<<grid, kThreads, 0, stream>>>(a, s);
+  return Status::Ok();
+}
+
+// binning = LINEAR's kernel under kRun: the production engine has
+// kDefaultLinearSink's only.
+template <class Sampler, int kThreads>
+Status LaunchLinear(LinearSink l, dim3 grid, const KernelArgs& a, const Sampler& s, cudaStream_t stream) {
+#if VOPT_CUDA_VARIANTS
+  switch (l) {
+    case LinearSink::kRun128: return LaunchRun<Sampler, kThreads, Lin(LinearSink::kRun128)>(grid, a, s, stream);
+    case LinearSink::kRun: return LaunchRun<Sampler, kThreads, Lin(LinearSink::kRun)>(grid, a, s, stream);
+    case LinearSink::kNoFlush: return LaunchRun<Sampler, kThreads, Lin(LinearSink::kNoFlush)>(grid, a, s, stream);
+  }
+#else
+  if (l == kDefaultLinearSink) return LaunchRun<Sampler, kThreads, Lin(kDefaultLinearSink)>(grid, a, s, stream);
+#endif
+  return Internal("LINEAR sink " + std::to_string(static_cast<int>(l)) + " is not in this build for blocks of " +
+                  std::to_string(kThreads) + " threads");
+}
+
 // The production engine instantiates kRun and kNone only; the variants
 // build every sink.
 template <class Sampler, int kThreads>
-Status LaunchShape(Hist h, dim3 grid, const KernelArgs& a, const Sampler& s, cudaStream_t stream) {
-  switch (h) {
+Status LaunchShape(const MarchShape& shape, dim3 grid, const KernelArgs& a, const Sampler& s, cudaStream_t stream) {
+  switch (shape.hist) {
     case Hist::kNone:
-      MarchKernel<Sampler, Hist::kNone, kThreads, false><<<grid, kThreads, 0, stream>>>(a, s);
+      MarchKernel<Sampler, Hist::kNone, kThreads, kNearest><<<grid, kThreads, 0, stream>>>(a, s);
       break;
     case Hist::kRun:
       if (a.params.linear_bins) {
-        MarchKernel<Sampler, Hist::kRun, kThreads, true><<<grid, kThreads, 0, stream>>>(a, s);
+        const Status st = LaunchLinear<Sampler, kThreads>(shape.linear, grid, a, s, stream);
+        if (!st.ok()) return st;
       } else {
-        MarchKernel<Sampler, Hist::kRun, kThreads, false><<<grid, kThreads, 0, stream>>>(a, s);
+        MarchKernel<Sampler, Hist::kRun, kThreads, kNearest><<<grid, kThreads, 0, stream>>>(a, s);
       }
       break;
 #if VOPT_CUDA_VARIANTS
     case Hist::kGlobal:
-      MarchKernel<Sampler, Hist::kGlobal, kThreads, false><<<grid, kThreads, 0, stream>>>(a, s);
+      MarchKernel<Sampler, Hist::kGlobal, kThreads, kNearest><<<grid, kThreads, 0, stream>>>(a, s);
       break;
     case Hist::kShared:
       // The table's 32-bit counts would overflow with LINEAR's 2^24 a sample.
       if (a.params.linear_bins) return Internal("the shared-table kernel counts NEAREST binning only");
       if constexpr (kThreads == kBlockThreads) {
-        MarchKernel<Sampler, Hist::kShared, kThreads, false><<<grid, kThreads, 0, stream>>>(a, s);
+        MarchKernel<Sampler, Hist::kShared, kThreads, kNearest><<<grid, kThreads, 0, stream>>>(a, s);
       } else {
         return Internal("the shared-table kernel needs blocks of " + std::to_string(kBlockThreads) + " threads");
       }
       break;
 #endif
     default:
-      return Internal("histogram variant " + std::to_string(static_cast<int>(h)) +
+      return Internal("histogram variant " + std::to_string(static_cast<int>(shape.hist)) +
                       " is not in the production engine (gpu_bench's variants build has it)");
   }
   VOPT_CUDA(cudaGetLastError());
@@ -164,11 +204,11 @@ Status LaunchSampler(const MarchShape& shape, dim3 grid, const KernelArgs& a, co
                      cudaStream_t stream) {
   const int threads = shape.threads();
 #if VOPT_CUDA_VARIANTS
-  if (threads == 32) return LaunchShape<Sampler, 32>(shape.hist, grid, a, s, stream);
-  if (threads == 64) return LaunchShape<Sampler, 64>(shape.hist, grid, a, s, stream);
-  return LaunchShape<Sampler, 256>(shape.hist, grid, a, s, stream);
+  if (threads == 32) return LaunchShape<Sampler, 32>(shape, grid, a, s, stream);
+  if (threads == 64) return LaunchShape<Sampler, 64>(shape, grid, a, s, stream);
+  return LaunchShape<Sampler, 256>(shape, grid, a, s, stream);
 #else
-  if (threads == 64) return LaunchShape<Sampler, 64>(shape.hist, grid, a, s, stream);
+  if (threads == 64) return LaunchShape<Sampler, 64>(shape, grid, a, s, stream);
   return Internal("blocks of " + std::to_string(threads) +
                   " threads are not in the production engine (gpu_bench's variants build has them)");
 #endif

@@ -46,7 +46,13 @@ Status ShapeFromEnv(const kernels::MarchParams& params, MarchShape* shape) {
   constexpr int kBlocks[] = {64, 32, 256};
   VOPT_ASSIGN_OR_RETURN(const int b, EnvChoice("VOPT_CUDA_BLOCK", {"64", "32", "256"}));
   VOPT_ASSIGN_OR_RETURN(const int o, EnvChoice("VOPT_CUDA_ORDER", {"centre", "row"}));
+  // LINEAR binning's sink (march_kernel.h, LinearSink); the first is the
+  // production engine's.
+  constexpr LinearSink kLinear[] = {LinearSink::kRun128, LinearSink::kRun, LinearSink::kNoFlush};
+  static_assert(kLinear[0] == kDefaultLinearSink);
+  VOPT_ASSIGN_OR_RETURN(const int l, EnvChoice("VOPT_CUDA_LINEAR", {"run128", "run", "noflush"}));
   shape->hist = kHists[h];
+  shape->linear = kLinear[l];
   shape->block_threads = kBlocks[b];
   shape->centre_first = o == 0;
   // Per-block counts live in 32-bit shared slots: the block's samples

@@ -22,6 +22,19 @@ enum class Hist : int {
   kShared = 3,  // runs, then a per-block shared-memory hash table, flushed once
 };
 
+// How a LINEAR-binning sample (docs/spec.md §4: up to 16 weighted cells)
+// reaches the view's histogram under kRun: kernels::LinearRunSink's run
+// sums, one global atomic per non-zero sum of a run, in a kernel instance of
+// its own (so the NEAREST kernel keeps its registers) built for one of two
+// occupancies. The production engine builds kDefaultLinearSink only; the
+// variants build reads VOPT_CUDA_LINEAR (docs/gpu.md, "Variants").
+enum class LinearSink : int {
+  kRun128 = 0,   // 512 threads an SM (up to 128 registers; 96 used, no spill)
+  kRun = 1,      // 1024 threads an SM (64 registers, 68 bytes spilled): the default up to 2026-12-24
+  kNoFlush = 2,  // diagnostic: the run sums (LeanLinearRunSink), no histogram writes (counts wrong)
+};
+constexpr LinearSink kDefaultLinearSink = LinearSink::kRun128;
+
 // Block shapes: 256 threads = a 16 x 16 pixel tile, 64 = 8 x 8, 32 = 8 x 4.
 // A warp always covers 8 x 4 pixels. Small blocks let the block scheduler
 // balance the tail of a launch of few views (rays differ in length).
@@ -33,6 +46,7 @@ constexpr int kBlockThreads = 256;  // the shared-table variant's block
 // VOPT_CUDA_HIST, VOPT_CUDA_BLOCK and VOPT_CUDA_ORDER.
 struct MarchShape {
   Hist hist = Hist::kRun;
+  LinearSink linear = kDefaultLinearSink;  // under binning = LINEAR
   int block_threads = 64;
   bool centre_first = true;  // tile order
   // Threads per block: 256 for the shared table.
