@@ -4,71 +4,66 @@ folder, or $VOPT_PROTO_DIR) with grpc_tools.protoc, into vopt/_proto/, and
 their imports rewritten into that namespace (no top-level vopt.v1 or grpc
 package). No pyproject.toml on purpose: pip then builds with the installed
 setuptools, so `pip install ./client/python` needs no package index."""
+import importlib.util
 import os
-import re
-import shutil
 import sys
-import tempfile
-
-from setuptools import setup
-from setuptools.command.build_py import build_py
-from setuptools.command.develop import develop
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-PROTOS = {  # proto file -> module name under vopt._proto
-    "vopt/v1/view_optimiser.proto": "view_optimiser",
-    "grpc/health/v1/health.proto": "health",
-}
 
 
-def find_proto_dir():
-    candidates = [os.environ.get("VOPT_PROTO_DIR"), os.path.join(HERE, "..", "..", "proto")]
-    for d in candidates:
-        if d and os.path.isfile(os.path.join(d, "vopt", "v1", "view_optimiser.proto")):
-            return os.path.abspath(d)
-    sys.exit("vopt setup.py: proto/vopt/v1/view_optimiser.proto not found (looked in %s); build from the "
-             "repository's client/python or set VOPT_PROTO_DIR to its proto/ folder"
-             % ", ".join(os.path.abspath(d) for d in candidates if d))
+def _load_generator():
+    """vopt/_proto/_generate.py (the stub generator the package shares),
+    loaded by path: the vopt package itself is not importable yet."""
+    spec = importlib.util.spec_from_file_location("_vopt_generate", os.path.join(HERE, "vopt", "_proto", "_generate.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_gen = _load_generator()
+
+
+def check_build_modules():
+    """What building needs and Debian's packages give /usr/bin/python3
+    only: refused with the fix named, before setuptools' own error
+    ("invalid command 'bdist_wheel'") says nothing of the cause."""
+    if any(a in ("sdist", "--help", "-h", "--version", "--name", "clean") for a in sys.argv[1:]):
+        return
+    needed = [("setuptools", "python3-setuptools"), ("grpc_tools", "python3-grpc-tools")]
+    if any(cmd in sys.argv for cmd in ("bdist_wheel", "dist_info")):
+        needed.append(("wheel", "python3-wheel"))
+    missing = []
+    for module, package in needed:
+        try:
+            __import__(module)
+        except ImportError:
+            missing.append((module, package))
+    if missing:
+        sys.exit("vopt setup.py: %s cannot import %s (Debian: %s). Debian's Python packages serve /usr/bin/python3 "
+                 "only; a python3 from pyenv or conda, and a venv made from it, cannot see them. Make the venv with "
+                 "Debian's interpreter:\n    /usr/bin/python3 -m venv --system-site-packages ~/vopt-env\n"
+                 "    ~/vopt-env/bin/pip install --no-build-isolation --no-deps ./client/python"
+                 % (sys.executable, ", ".join(m for m, _ in missing), " ".join(p for _, p in missing)))
 
 
 def generate_stubs(out_dir):
     """Generates vopt/_proto/*_pb2.py and *_pb2_grpc.py into out_dir."""
+    proto_dir = _gen.find_proto_dir(HERE)
+    if proto_dir is None:
+        sys.exit("vopt setup.py: proto/vopt/v1/view_optimiser.proto not found (looked in %s); build from the "
+                 "repository's client/python or set VOPT_PROTO_DIR to its proto/ folder"
+                 % ", ".join(os.path.abspath(d) for d in _gen.proto_candidates(HERE)))
     try:
-        from grpc_tools import protoc
-        import grpc_tools
-    except ImportError:
-        sys.exit("vopt setup.py: grpc_tools is needed to build (Debian: apt-get install python3-grpc-tools)")
-    proto_dir = find_proto_dir()
-    includes = [proto_dir, os.path.join(os.path.dirname(grpc_tools.__file__), "_proto"), "/usr/include"]
-    includes = [d for d in includes if os.path.isfile(os.path.join(d, "google", "protobuf", "wrappers.proto"))
-                or d == proto_dir]
-    tmp = tempfile.mkdtemp(prefix="vopt-protoc-")
-    try:
-        args = ["grpc_tools.protoc"] + ["-I" + d for d in includes] + [
-            "--python_out=" + tmp, "--grpc_python_out=" + tmp] + list(PROTOS)
-        if protoc.main(args) != 0:
-            sys.exit("vopt setup.py: grpc_tools.protoc failed: %s" % " ".join(args))
-        os.makedirs(out_dir, exist_ok=True)
-        # from vopt.v1 import view_optimiser_pb2 as X  ->  from vopt._proto import view_optimiser_pb2 as X
-        packages = {os.path.dirname(p).replace("/", "."): m for p, m in PROTOS.items()}
-        for proto, module in PROTOS.items():
-            for suffix in ("_pb2.py", "_pb2_grpc.py"):
-                src = os.path.join(tmp, os.path.dirname(proto), module + suffix)
-                with open(src) as f:
-                    text = f.read()
-                for pkg in packages:
-                    text = re.sub(r"^from %s import " % re.escape(pkg), "from vopt._proto import ", text,
-                                  flags=re.M)
-                    text = re.sub(r"^import %s\.(\w+)" % re.escape(pkg), r"import vopt._proto.\1", text, flags=re.M)
-                left = [line for line in text.splitlines()
-                        if re.match(r"\s*(from|import)\s+(%s)\b" % "|".join(re.escape(p) for p in packages), line)]
-                if left:
-                    sys.exit("vopt setup.py: imports left outside vopt._proto in %s: %s" % (src, left))
-                with open(os.path.join(out_dir, module + suffix), "w") as f:
-                    f.write("# Generated by grpc_tools.protoc from %s (vopt setup.py); do not edit.\n" % proto)
-                    f.write(text)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        _gen.generate_stubs(proto_dir, out_dir)
+    except _gen.StubError as e:
+        sys.exit("vopt setup.py: %s" % e)
+
+
+check_build_modules()
+
+from setuptools import setup  # noqa: E402 - after the check, which names what is missing
+from setuptools.command.build_py import build_py  # noqa: E402
+from setuptools.command.develop import develop  # noqa: E402
 
 
 class BuildPy(build_py):

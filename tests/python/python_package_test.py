@@ -37,6 +37,10 @@ def main():
     shutil.copytree(os.path.join(a.source, "client", "python"), os.path.join(tree, "client", "python"), ignore=ignore)
     shutil.copytree(os.path.join(a.source, "proto"), os.path.join(tree, "proto"))
     shutil.copytree(os.path.join(a.source, "client", "paraview"), os.path.join(tree, "client", "paraview"))
+    # The README's lines the suite runs as written (the ColorMaps.json line on data/ironprot.nrrd).
+    shutil.copy(os.path.join(a.source, "README.md"), os.path.join(tree, "README.md"))
+    os.makedirs(os.path.join(tree, "data"))
+    shutil.copy(os.path.join(a.source, "data", "ironprot.nrrd"), os.path.join(tree, "data", "ironprot.nrrd"))
     venv = os.path.join(a.work, "venv")
     env = dict(os.environ, PIP_DISABLE_PIP_VERSION_CHECK="1", PIP_NO_CACHE_DIR="1")
     env.pop("VOPT_PROTO_DIR", None)

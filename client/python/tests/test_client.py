@@ -279,7 +279,8 @@ def test_evaluate_pose_forms(client, scene):
     assert client.evaluate(scene, (0.1, 0.2))[0] == e[0]
     assert client.evaluate(scene, vopt.Pose(0.1, 0.2)).shape == (1,)
     # a pose outside [-pi/2, pi/2] comes back canonical
-    c = client.evaluate(scene, (0.1, math.pi - 0.2)).views[0]
+    with pytest.warns(vopt.AngleUnitWarning):  # valid, but most likely degrees: said so
+        c = client.evaluate(scene, (0.1, math.pi - 0.2)).views[0]
     assert (c.theta, c.phi) == pytest.approx((0.1 + math.pi - 2 * math.pi, 0.2))
 
 

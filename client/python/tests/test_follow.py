@@ -48,6 +48,14 @@ def test_follow_steers_a_series_as_it_is_written(server, tmp_path, fmt, through_
         assert on_disk["theta"] == rec["theta"] and on_disk["step"] == rec["step"]
         assert len(on_disk["eye"]) == 3 and len(on_disk["view_up"]) == 3 and on_disk["view_angle_deg"] > 0
         assert on_disk["mi_bits"] > 0
+        # The move and its reason, as `vopt best --json` has them (issue 38, item 8)
+        move = on_disk["move"]
+        assert set(move) == {"warm", "moved_deg", "switched_basin", "turn_limited", "searched", "reason", "path"}
+        assert isinstance(move["reason"], str) and move["reason"]
+        assert move["warm"] == (rec["step"] != 40) and on_disk["warm_started"] == move["warm"]
+        assert move["moved_deg"] >= 0 and isinstance(move["path"], list)
+        assert on_disk["flat_landscape"] is False
+        assert rec["move"] == move
     c = vopt.Client(server.address)
     info = c.get_scene(scene)
     assert info.current.step == 43
@@ -111,3 +119,74 @@ def test_follow_refuses_bad_arguments(server, tmp_path):
                         "--server", server.address, "--scene", "bad", "--settle", "0.2", "--poll", "0.1",
                         "--count", "1"], capture_output=True, text=True, timeout=60)
     assert "2 3-D datasets" in p.stderr and "--dataset" in p.stderr, p.stderr
+
+
+# ------------------------------------------------------------ issue 38, items 6 and 7
+
+SCRIPT = os.path.normpath(os.path.join(HERE, "..", "vopt", "follow.py"))  # the checkout's file
+
+
+def test_follow_help_needs_only_the_standard_library():
+    # -I -S: no site-packages at all (no grpc, no numpy, no vopt installed):
+    # what `vopt follow --help` meets on a machine without the package.
+    p = subprocess.run(["/usr/bin/python3", "-I", "-S", SCRIPT, "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith("usage: vopt follow") and "--dataset" in p.stdout and "--pattern" in p.stdout
+    assert "(default: None)" not in p.stdout
+    assert "(default: the only 3-D one) (default" not in p.stdout.replace("\n", " ")
+    for line in p.stdout.replace("\n                        ", " ").splitlines():
+        assert line.count("default") <= 1, line
+    # Without the package, the arguments are read and the message says what to install, in one line.
+    p = subprocess.run(["/usr/bin/python3", "-I", "-S", SCRIPT, "/", "--scene", "x", "--server", "127.0.0.1:1"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1 and "cannot import the vopt package" in p.stderr and "/usr/bin/python3 -m venv" in p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_follow_runs_from_a_checkout_as_a_script(server, tmp_path):
+    np = pytest.importorskip("numpy")
+    pytest.importorskip("grpc_tools", reason="generating the stubs from proto/ needs python3-grpc-tools")
+    if not os.path.isfile(os.path.join(HERE, "..", "..", "..", "proto", "vopt", "v1", "view_optimiser.proto")):
+        pytest.skip("no proto/ beside client/python")
+    from conftest import blobs
+    np.save(str(tmp_path / "out_0007.npy"), blobs((12, 14, 16)))
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
+    # /usr/bin/python3 -I: no PYTHONPATH, no venv: the script finds the package in the folder it sits in
+    p = subprocess.run(["/usr/bin/python3", "-I", SCRIPT, str(tmp_path), "--pattern", "out_*.npy", "--server",
+                        server.address, "--scene", "follow-script", "--settle", "0.2", "--poll", "0.1", "--count", "1",
+                        "--stream", "-", "--create", '{"width": 32, "height": 32}'],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 0, p.stderr
+    rec = json.loads(p.stdout.splitlines()[-1])
+    assert rec["step"] == 7 and os.path.exists(str(tmp_path / "out_0007.pose.json"))
+    assert os.listdir(str(tmp_path / "cache" / "vopt")), "the stubs were not generated into the cache"
+
+
+def test_follow_wrong_dataset_fails_with_a_clear_status(server, tmp_path):
+    h5py = pytest.importorskip("h5py")
+    import numpy as np
+    for k in range(2):
+        with h5py.File(str(tmp_path / ("out_%04d.h5" % k)), "w") as f:
+            f["T"] = np.random.default_rng(k).random((6, 6, 6), dtype=np.float32)
+    p = subprocess.run([sys.executable, "-m", "vopt.follow", str(tmp_path), "--pattern", "out_*.h5", "--dataset",
+                        "/nope", "--server", server.address, "--scene", "bad-dataset", "--settle", "0.2",
+                        "--poll", "0.1", "--count", "2"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1, (p.returncode, p.stderr)  # every file failed: not 0
+    lines = p.stderr.splitlines()
+    for k in range(2):
+        name = str(tmp_path / ("out_%04d.h5" % k))
+        line = [l for l in lines if name in l and "files failed" not in l]
+        assert len(line) == 1 and line[0].count("out_%04d.h5" % k) == 1, lines  # the name once
+        assert "no dataset named '/nope'" in line[0] and "/T" in line[0], line[0]
+    assert "2 of 2 files failed" in p.stderr
+    # One good file and one bad: still 1, and the summary counts the bad one
+    with h5py.File(str(tmp_path / "out_0002.h5"), "w") as f:
+        f["other"] = np.zeros((6, 6, 6), np.float32)
+    p = subprocess.run([sys.executable, "-m", "vopt.follow", str(tmp_path), "--pattern", "out_000[12].h5",
+                        "--dataset", "/T", "--server", server.address, "--scene", "bad-dataset", "--settle", "0.2",
+                        "--poll", "0.1", "--count", "2", "--no-pose-files"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1 and "1 of 2 files failed" in p.stderr, p.stderr
+    # --create that is not JSON is an argument error, not a traceback
+    p = subprocess.run([sys.executable, "-m", "vopt.follow", str(tmp_path), "--server", server.address, "--scene",
+                        "x", "--create", "{width: 1}"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "--create" in p.stderr and "Traceback" not in p.stderr

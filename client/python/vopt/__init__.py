@@ -20,6 +20,7 @@ from ._png import decode_png
 from ._pusher import AsyncPusher, Counters, PushOutcome
 from ._types import (BestView, Evaluation, Image, Move, Pose, PushResult, Regret, SceneInfo, SteeringPose, TimestepInfo,
                      UploadOffset, View, ViewMap)
+from ._warnings import AngleUnitWarning, FlatLandscapeWarning, SceneConfigWarning, VoptWarning
 
 __version__ = "0.1.0"
 
@@ -30,5 +31,6 @@ __all__ = [
     "Error", "Cancelled", "Unknown", "InvalidArgument", "DeadlineExceeded", "NotFound", "AlreadyExists",
     "PermissionDenied", "ResourceExhausted", "FailedPrecondition", "Aborted", "OutOfRange", "Unimplemented",
     "Internal", "Unavailable", "DataLoss", "Unauthenticated",
+    "VoptWarning", "AngleUnitWarning", "FlatLandscapeWarning", "SceneConfigWarning",
     "crc32c", "CRC32C_BACKEND", "decode_png", "DEFAULT_ADDRESS", "MAX_CHUNK_BYTES", "SCENE_KEYS",
 ]

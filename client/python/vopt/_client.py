@@ -4,20 +4,22 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Tuple, Union
 
 import grpc
 import numpy as np
 
-from ._errors import Error, effective_code, from_rpc_error, invalid
-from ._messages import (_camera, _has, _margin, _move, _optimiser_dict, _optimiser_message, _scene,
-                        _scene_config, _steering, _to_dict, _view)
+from ._errors import AlreadyExists, Error, NotFound, effective_code, from_rpc_error, invalid
+from ._messages import (_camera, _flat_message, _has, _margin, _move, _optimiser_dict, _optimiser_message, _scene,
+                        _scene_config, _steering, _tf_message, _to_dict, _view)
 from ._png import decode_png
 from ._proto import view_optimiser_pb2 as pb
 from ._proto import view_optimiser_pb2_grpc as pbg
 from ._push import PushCalls
 from ._types import BestView, Evaluation, Image, Pose, Regret, SceneInfo, SteeringPose, ViewMap, pose_list
 from ._volume import boolean, integer, name as _name, number
+from ._warnings import FlatLandscapeWarning, SceneConfigWarning
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 MAX_CHUNK_BYTES = 4 << 20  # the server's limit per PushTimestep chunk
@@ -32,6 +34,50 @@ def _health_modules():
     except ImportError:
         from ._proto import health_pb2, health_pb2_grpc  # type: ignore
     return health_pb2, health_pb2_grpc
+
+
+def _flat(best: Any, views: List[Any], move: Any, effective: Any) -> bool:
+    """Whether a search's landscape is flat: the MI range of the views it
+    saw is 0 (a warm move's range_bits, else the views returned), or, with
+    neither at hand, the maximum it found is 0 bits or sees no visible
+    sample (so every view does)."""
+    if move is not None and move.warm and move.searched:
+        return move.range_bits == 0.0
+    if views:
+        mis = [v.mi_bits for v in views]
+        return max(mis) == min(mis)
+    maximize = _optimiser_dict(effective).get("objective", "maximize") == "maximize"
+    return bool(maximize and (best.empty or best.mi_bits == 0.0))
+
+
+def _same_tf(asked: Any, held: Dict[str, Any]) -> bool:
+    a = _tf_message(asked)
+    points = [(p.x, list(p.rgba)) for p in a.points]
+    held_points = [(p["x"], list(p["rgba"])) for p in held.get("points", [])]
+    return (points == held_points and (a.table_size or 256) == (held.get("table_size") or 256)
+            and (a.density or 1.0) == (held.get("density") or 1.0))
+
+
+def _config_differences(asked: Dict[str, Any], held: Dict[str, Any]) -> List[str]:
+    """The keywords of ``asked`` whose value differs from the resolved
+    configuration ``held`` (as "key=held (asked value)"), compared on the
+    wire's encoding (so 'Nearest' and 'nearest' agree)."""
+    out = []
+    asked = dict(asked)
+    if "auto_best_view" in asked and "auto_search" not in asked and asked["auto_best_view"] is not None:
+        asked["auto_search"] = "always" if asked.pop("auto_best_view") else "never"
+    for key, value in asked.items():
+        if value is None or key == "auto_best_view" or (key == "estimator" and value == "auto"):
+            continue  # None: the default, whatever the scene holds; "auto": resolved by the server
+        if key == "tf":
+            same = _same_tf(value, held.get("tf") or {})
+        else:
+            same = (_scene_config({key: value}).SerializeToString(deterministic=True) ==
+                    _scene_config({key: held.get(key)}).SerializeToString(deterministic=True)) \
+                if held.get(key) is not None else False
+        if not same:
+            out.append("%s=%r (asked %r)" % (key, "<its own>" if key == "tf" else held.get(key), value))
+    return out
 
 
 # ------------------------------------------------------------ the client
@@ -58,7 +104,11 @@ class Watch(Iterator[SteeringPose]):
             if self._cancelled and e.code() == grpc.StatusCode.CANCELLED:
                 raise StopIteration from None
             raise from_rpc_error(e) from None
-        return _steering(msg, self._scene)
+        pose = _steering(msg, self._scene)
+        if pose.flat_landscape:
+            warnings.warn(_flat_message(self._scene, pose.step, "every view its search evaluated scored the same",
+                                        pose.mi_bits), FlatLandscapeWarning, stacklevel=2)
+        return pose
 
     def cancel(self) -> None:
         """Ends the stream (safe from another thread, and more than once)."""
@@ -181,8 +231,13 @@ class Client(PushCalls):
 
     # -------------------------------------------------------- scenes
 
-    def create_scene(self, name: str, **config: Any) -> SceneInfo:
+    def create_scene(self, name: str, *, exist_ok: bool = False, **config: Any) -> SceneInfo:
         """Creates a scene and returns it with its resolved configuration.
+
+        ``exist_ok=True``: a scene of that name already on the server is
+        returned as it is (get-or-create, so a script can run twice); where
+        its configuration differs from the keywords given, a
+        ``SceneConfigWarning`` names the keys (``update_scene`` changes it).
 
         Keywords (each optional; unset: docs/spec.md's default):
         ``tf`` (a dict in the project's TF JSON form, a list of
@@ -206,9 +261,26 @@ class Client(PushCalls):
         steering options ``switch_margin`` (default 0.01 of the MI range),
         ``max_turn_deg``, ``path_points`` and ``min_change``. An unknown keyword
         raises ``InvalidArgument`` naming it. Raises ``AlreadyExists`` if the
-        name is taken."""
+        name is taken (unless ``exist_ok``)."""
         req = pb.CreateSceneRequest(name=_name(name, "name"), config=_scene_config(config))
-        return _scene(self._call(self._stub.CreateScene, req, None, retry=False))
+        if not boolean(exist_ok, "exist_ok"):
+            return _scene(self._call(self._stub.CreateScene, req, None, retry=False))
+        for _ in range(3):  # a scene deleted between the two calls is created again
+            try:
+                return _scene(self._call(self._stub.CreateScene, req, None, retry=False))
+            except AlreadyExists:
+                pass
+            try:
+                info = self.get_scene(name)
+            except NotFound:
+                continue
+            differ = _config_differences(config, info.config)
+            if differ:
+                warnings.warn("scene %r already exists and is kept as it is (exist_ok=True), with %s; "
+                              "update_scene(%r, ...) changes it" % (name, "; ".join(differ), name),
+                              SceneConfigWarning, stacklevel=2)
+            return info
+        raise Error("ABORTED", "scene %r: created and deleted by someone else three times over" % name)
 
     def update_scene(self, name: str, **config: Any) -> SceneInfo:
         """Replaces a scene's configuration (the keywords of ``create_scene``;
@@ -232,15 +304,17 @@ class Client(PushCalls):
     # -------------------------------------------------------- queries
 
     def evaluate(self, scene: str, poses: Union[PoseLike, Iterable[PoseLike], np.ndarray], *,
-                 timeout: Optional[float] = None) -> Evaluation:
+                 degrees: bool = False, timeout: Optional[float] = None) -> Evaluation:
         """The metric of one or more poses on the scene's current timestep.
 
         ``poses``: a ``Pose``, a ``(theta, phi)`` pair (radians), a dict, a
-        list of those, or an ``(n, 2)`` array. Returns an ``Evaluation``: a
+        list of those, or an ``(n, 2)`` array; ``degrees=True``: the numbers
+        are degrees (radians otherwise: ``|theta| > 2*pi`` or ``|phi| > pi/2``
+        then gives an ``AngleUnitWarning``). Returns an ``Evaluation``: a
         float64 numpy array of MI in bits, shape ``(n,)``, with ``views``
         (every term of each) and ``step``. Raises ``FailedPrecondition``
         before the scene's first timestep."""
-        items = pose_list(poses)
+        items = pose_list(poses, degrees=degrees, call="evaluate")
         if not items:
             raise invalid("poses", "at least one pose needed")
         req = pb.EvaluateViewRequest(scene=_name(scene, "scene"), poses=[pb.Pose(theta=t, phi=p) for t, p in items])
@@ -255,7 +329,7 @@ class Client(PushCalls):
                   objective: Optional[str] = None, seeds: Iterable[PoseLike] = (), warm_start: bool = True,
                   include_views: bool = True, reference: bool = False, reference_views: int = 0,
                   setting_error: bool = False, setting_size: Tuple[int, int] = (1024, 1024),
-                  setting_step: float = 0.25, timeout: Optional[float] = None) -> BestView:
+                  setting_step: float = 0.25, degrees: bool = False, timeout: Optional[float] = None) -> BestView:
         """The server's best-view search (Nelder-Mead after a coarse scan) on
         the current timestep; returns a ``BestView`` (a ``Pose``: ``theta``,
         ``phi`` in radians, ``mi_bits``, ``step``, the camera terms, and the
@@ -273,7 +347,11 @@ class Client(PushCalls):
         ``setting_step``, and the returned pose under it, in
         ``setting_error``. How sure the answer is (docs/spec.md §6):
         ``noise_bits`` and ``margin_bits`` (``None`` when the search
-        evaluated no view a basin separation away)."""
+        evaluated no view a basin separation away). ``degrees=True``: the
+        ``seeds`` are in degrees (the answer is radians, as always;
+        ``theta_deg``/``phi_deg`` give degrees). ``flat_landscape``: every view the
+        search evaluated scored the same MI, so the pose is arbitrary (a
+        ``FlatLandscapeWarning`` says so too)."""
         if boolean(setting_error, "setting_error") and not reference:
             raise invalid("setting_error", "needs reference=True: it is measured with the reference scan")
         sw, sh = (integer(setting_size[0], "setting_size[0]", 1), integer(setting_size[1], "setting_size[1]", 1)) \
@@ -281,7 +359,8 @@ class Client(PushCalls):
         opts = {"coarse_views": coarse_views, "starts": starts, "max_evals": max_evals, "tol_deg": tol_deg,
                 "initial_step_deg": initial_step_deg, "speculate": speculate, "objective": objective}
         req = pb.BestViewRequest(scene=_name(scene, "scene"), optimiser=_optimiser_message(opts),
-                                 seeds=[pb.Pose(theta=t, phi=p) for t, p in pose_list(list(seeds), "seeds")],
+                                 seeds=[pb.Pose(theta=t, phi=p) for t, p in
+                                        pose_list(list(seeds), "seeds", degrees=degrees, call="best_view")],
                                  no_warm_start=not boolean(warm_start, "warm_start"),
                                  omit_views=not boolean(include_views, "include_views"),
                                  reference=boolean(reference, "reference"),
@@ -298,16 +377,22 @@ class Client(PushCalls):
                           returned_mi_bits=g.returned_mi_bits)
         regret = regret_of(r.regret) if r.HasField("regret") else None
         setting = regret_of(r.setting_error) if r.HasField("setting_error") else None
+        move = _move(r.move) if _has(r, "move") else None
+        views = [_view(v, r.step) for v in r.views]
+        flat = _flat(best, views, move, r.effective_options)
+        if flat:
+            warnings.warn(_flat_message(scene, r.step, "every view the search evaluated scored the same",
+                                        best.mi_bits, best.empty),
+                          FlatLandscapeWarning, stacklevel=2)
         return BestView(theta=r.pose.theta, phi=r.pose.phi, mi_bits=best.mi_bits, step=r.step, eye=best.eye,
                         focal_point=best.focal_point, view_up=best.view_up, view_angle_deg=best.view_angle_deg,
                         best=best, evaluations=r.evaluations, scan_evaluations=r.scan_evaluations, launches=r.launches,
                         starts=r.starts,
                         converged=r.converged, warm_started=r.warm_started,
-                        views=[_view(v, r.step) for v in r.views], regret=regret, setting_error=setting,
+                        views=views, regret=regret, setting_error=setting,
                         effective_options=_optimiser_dict(r.effective_options), engine=r.engine,
                         engine_ms=r.engine_ms, server_ms=r.server_ms,
-                        move=_move(r.move) if _has(r, "move") else None,
-                        noise_bits=getattr(r, "noise_bits", 0.0), margin_bits=_margin(r))
+                        move=move, noise_bits=getattr(r, "noise_bits", 0.0), margin_bits=_margin(r), flat_landscape=flat)
 
     def map(self, scene: str, grid: Tuple[int, int] = (36, 36), *, fibonacci: Optional[int] = None,
             timeout: Optional[float] = None) -> ViewMap:
@@ -339,22 +424,33 @@ class Client(PushCalls):
             mi = mi.reshape(shape)
             theta = theta.reshape(shape)[0].copy()
             phi = phi.reshape(shape)[:, 0].copy()
-        return ViewMap(mi, theta=theta, phi=phi, views=views,
-                       best=views[r.best_index] if 0 <= r.best_index < len(views) else None,
+        best = views[r.best_index] if 0 <= r.best_index < len(views) else None
+        flat = bool(mi.size) and float(mi.max()) == float(mi.min())
+        if flat:
+            warnings.warn(_flat_message(scene, r.step, "all %d views of the map score the same" % mi.size,
+                                        float(mi.reshape(-1)[0]), all(v.empty for v in views)),
+                          FlatLandscapeWarning, stacklevel=2)
+        return ViewMap(mi, theta=theta, phi=phi, views=views, best=best,
                        worst=views[r.worst_index] if 0 <= r.worst_index < len(views) else None,
                        set_name=r.set_name, label=r.label, step=r.step, engine=r.engine, engine_ms=r.engine_ms,
-                       server_ms=r.server_ms)
+                       server_ms=r.server_ms, flat_landscape=flat)
 
     def render(self, scene: str, pose: Optional[PoseLike] = None, *, width: int = 0, height: int = 0,
-               best: bool = False, timeout: Optional[float] = None) -> Image:
+               best: bool = False, degrees: bool = False, timeout: Optional[float] = None) -> Image:
         """Renders a pose (or, with ``best=True``, the scene's latest best
         pose) and returns an ``Image``: an ``(height, width, 4)`` uint8 RGBA
         numpy array, row 0 at the top, with ``.png`` (the PNG bytes),
-        ``.pose`` and ``.step``. ``width``/``height`` 0: the scene's."""
+        ``.pose`` and ``.step``. ``width``/``height`` 0: the scene's.
+        ``degrees=True``: ``pose`` is ``(theta, phi)`` in degrees (radians
+        otherwise: ``|theta| > 2*pi`` or ``|phi| > pi/2`` then gives an
+        ``AngleUnitWarning``)."""
         req = pb.RenderViewRequest(scene=_name(scene, "scene"), width=integer(width, "width"),
                                    height=integer(height, "height"), use_best_pose=boolean(best, "best"))
         if pose is not None:
-            (t, p), = pose_list(pose, "pose")
+            items = pose_list(pose, "pose", degrees=degrees, call="render")
+            if len(items) != 1:
+                raise invalid("pose", "one pose needed, got %d" % len(items))
+            (t, p), = items
             req.pose.theta, req.pose.phi = t, p
         elif not best:
             raise invalid("pose", "a pose is needed unless best=True")

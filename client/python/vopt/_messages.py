@@ -42,6 +42,16 @@ SCENE_KEYS = (["tf"] + list(_CAMERA_KEYS) + list(_METRIC_KEYS) +
               list(_STEERING_KEYS))
 
 
+_MAX_TURN_DEG_DEFAULT = 60.0  # SteeringOptions.max_turn_deg unset (view_optimiser.proto)
+
+
+def _is_message(msg: Any, field: str) -> bool:
+    """Whether a field of msg is a message (a wrapper with presence) rather
+    than a plain scalar: the package runs against either form of the proto."""
+    f = msg.DESCRIPTOR.fields_by_name.get(field)
+    return f is not None and f.message_type is not None
+
+
 def _enum(key: str, value: Any) -> int:
     _, table = _ENUMS[key]
     v = str(value).lower().replace("-", "_") if isinstance(value, str) else None
@@ -153,7 +163,11 @@ def _scene_config(config: Dict[str, Any]) -> "pb.SceneConfig":
     if config.get("switch_margin") is not None:
         st.switch_margin.value = number(config["switch_margin"], "switch_margin")
     if config.get("max_turn_deg") is not None:
-        st.max_turn_deg = number(config["max_turn_deg"], "max_turn_deg")
+        v = number(config["max_turn_deg"], "max_turn_deg")
+        if _is_message(st, "max_turn_deg"):  # a DoubleValue (unset: the server's default)
+            st.max_turn_deg.value = v
+        else:  # the older plain double
+            st.max_turn_deg = v
     if config.get("path_points") is not None:
         st.path_points = integer(config["path_points"], "path_points")
     if config.get("min_change") is not None:
@@ -192,7 +206,10 @@ def _config_dict(c: "pb.SceneConfig") -> Dict[str, Any]:
     out["auto_best_view"] = out["auto_search"] == "always"
     st = c.steering
     out["switch_margin"] = st.switch_margin.value if st.HasField("switch_margin") else 0.01
-    out["max_turn_deg"] = st.max_turn_deg
+    if _is_message(st, "max_turn_deg"):
+        out["max_turn_deg"] = st.max_turn_deg.value if st.HasField("max_turn_deg") else _MAX_TURN_DEG_DEFAULT
+    else:
+        out["max_turn_deg"] = st.max_turn_deg
     out["path_points"] = st.path_points
     out["min_change"] = st.min_change
     return out
@@ -239,10 +256,32 @@ def _margin(msg: Any) -> Optional[float]:
 
 
 def _steering(s: Any, scene: str) -> SteeringPose:
+    move = _move(s.move) if _has(s, "move") else None
     return SteeringPose(theta=s.pose.theta, phi=s.pose.phi, mi_bits=s.mi_bits, step=s.step, scene=scene,
                         evaluations=s.evaluations, converged=s.converged, elapsed_ms=s.elapsed_ms,
-                        unix_ms=s.unix_ms, move=_move(s.move) if _has(s, "move") else None,
-                        noise_bits=getattr(s, "noise_bits", 0.0), margin_bits=_margin(s), **_camera(s))
+                        unix_ms=s.unix_ms, move=move,
+                        noise_bits=getattr(s, "noise_bits", 0.0), margin_bits=_margin(s),
+                        flat_landscape=_steering_flat(s.mi_bits, move), **_camera(s))
+
+
+def _steering_flat(mi_bits: float, move: Optional[Move]) -> Optional[bool]:
+    """A steering pose's landscape is flat when its search saw an MI range
+    of 0 (a warm move), or its best view scores exactly 0 bits (the first
+    pose, under maximize); None where unknown (a pose kept without a search)."""
+    if move is not None and not move.searched:
+        return None
+    if move is not None and move.warm:
+        return move.range_bits == 0.0
+    return mi_bits == 0.0
+
+
+def _flat_message(scene: str, step: Optional[int], what: str, mi_bits: Optional[float],
+                  empty: Optional[bool] = None) -> str:
+    """FlatLandscapeWarning's text: what was flat, why it usually is, what to change."""
+    why = "no view sees a visible sample" if empty else "every view scores %.4g bits" % (mi_bits or 0.0)
+    return ("scene %r, step %s: the MI landscape is flat (%s: %s), so the pose is arbitrary. The field is constant, "
+            "or the transfer function (tf) or fixed_range hides all of it: compare get_scene(%r).current's "
+            "value_min/value_max with the scene's tf and fixed_range" % (scene, step, what, why, scene))
 
 
 def _timestep(t: "pb.TimestepInfo") -> TimestepInfo:

@@ -31,16 +31,21 @@ class PushCalls:
 
 
     def push(self, scene: str, array: Any, step: int, spacing: Sequence[float] = (1.0, 1.0, 1.0),
-             origin: Sequence[float] = (0.0, 0.0, 0.0), *,
+             origin: Sequence[float] = (0.0, 0.0, 0.0), *, layout: Optional[str] = None,
              progress: Optional[Callable[[int, int], None]] = None,
              timeout: Optional[float] = None) -> PushResult:
         """Sends ``array`` as timestep ``step`` of ``scene`` and returns once it landed.
 
-        ``array``: a 3-D numpy array indexed ``[z, y, x]`` in C order
-        (numpy's default: x varies fastest), or a Fortran-ordered array
-        indexed ``[x, y, z]`` (detected from its flags: the same memory
-        layout, sent as it is). A non-contiguous array is copied in C order
-        and read as ``[z, y, x]``. dtype uint8, uint16, int16, int32, float32
+        ``array``: a 3-D numpy array. ``layout`` says how it is indexed:
+        ``"zyx"`` (``array[z, y, x]``, numpy's C order, x fastest) or
+        ``"xyz"`` (``array[x, y, z]``, Fortran's), whatever its memory order
+        (copied where that is not x fastest). ``layout=None`` (the default)
+        reads it from the memory order: C-contiguous is ``[z, y, x]``,
+        Fortran-contiguous ``[x, y, z]`` (the same bytes, sent as they are),
+        a strided view (``a[::2, ::2, ::2]``) as the array it was cut from;
+        a view in neither order is refused (give ``layout``). A C-ordered
+        array indexed ``[x, y, z]`` cannot be told from its memory: push it
+        with ``layout="xyz"``. dtype uint8, uint16, int16, int32, float32
         or float64, either byte order; any other dtype raises
         ``InvalidArgument`` (convert with ``.astype(numpy.float32)``).
         ``spacing`` (positive) and ``origin`` are ``(x, y, z)`` in world
@@ -51,7 +56,7 @@ class PushCalls:
         last stream began); with ``push_resumes=0`` it is sent once more,
         whole. Bad inputs raise ``InvalidArgument`` naming the parameter
         before anything is sent."""
-        vol = prepare_volume(array)
+        vol = prepare_volume(array, layout=layout)
         return self._push_volume(_name(scene, "scene"), integer(step, "step", -2 ** 63, 2 ** 63 - 1), vol,
                                  vec3(spacing, "spacing", positive=True), vec3(origin, "origin"),
                                  progress, timeout)

@@ -75,13 +75,14 @@ class AsyncPusher:
         self._thread.start()
 
     def push(self, array: Any, step: int, spacing: Sequence[float] = (1.0, 1.0, 1.0),
-             origin: Sequence[float] = (0.0, 0.0, 0.0), *, timeout: Optional[float] = None) -> bool:
-        """Copies ``array`` (as ``Client.push`` takes it) and queues it as
+             origin: Sequence[float] = (0.0, 0.0, 0.0), *, layout: Optional[str] = None,
+             timeout: Optional[float] = None) -> bool:
+        """Copies ``array`` (as ``Client.push`` takes it, ``layout`` too) and queues it as
         timestep ``step``. Returns True once queued; with policy "block"
         and a ``timeout`` (seconds), False if no room came in time. Bad
         inputs raise ``InvalidArgument`` here, at once; send failures are
         counted and kept in ``last_error``."""
-        item = _Item(integer(step, "step"), prepare_volume(array, copy=True), vec3(spacing, "spacing", positive=True),
+        item = _Item(integer(step, "step"), prepare_volume(array, copy=True, layout=layout), vec3(spacing, "spacing", positive=True),
                      vec3(origin, "origin"))
         with self._cv:
             if self._closed:

@@ -3,6 +3,8 @@ attributes, and numpy arrays (with their metadata) for maps and renders."""
 from __future__ import annotations
 
 import dataclasses
+import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
@@ -45,6 +47,16 @@ class Pose:
     def to_dict(self) -> Dict[str, Any]:
         """The fields as a dict (the CLI's JSON names)."""
         return _asdict(self)
+
+    @property
+    def theta_deg(self) -> float:
+        """``theta`` in degrees."""
+        return math.degrees(self.theta)
+
+    @property
+    def phi_deg(self) -> float:
+        """``phi`` in degrees."""
+        return math.degrees(self.phi)
 
     def __iter__(self):  # theta, phi = pose
         yield self.theta
@@ -103,6 +115,10 @@ class SteeringPose(Pose):
     # and None for a pose kept without a search.
     noise_bits: float = 0.0
     margin_bits: Optional[float] = None
+    # True when every view its search evaluated scored the same MI (the pose
+    # is arbitrary: FlatLandscapeWarning); None when unknown (a pose kept
+    # without a search, or a server that reports no move).
+    flat_landscape: Optional[bool] = None
 
 
 @dataclass
@@ -149,6 +165,10 @@ class BestView(Pose):
     # evaluated a basin separation away (None: the search evaluated none).
     noise_bits: float = 0.0
     margin_bits: Optional[float] = None
+    # True when every view the search evaluated scored the same MI (usually
+    # 0 bits: no view sees a visible sample), so the pose is arbitrary; a
+    # FlatLandscapeWarning says so too.
+    flat_landscape: bool = False
 
 
 @dataclass
@@ -262,10 +282,12 @@ class ViewMap(_Annotated):
     up), column ``j`` yaw ``theta[j]`` (from -pi) -- so ``m[i, j]`` is the
     view ``(theta[j], phi[i])``; a Fibonacci set shape ``(n,)`` with
     ``theta``/``phi`` of the same shape. ``views`` holds every ``View`` in
-    the server's order (theta fastest), ``best``/``worst`` the extremes."""
+    the server's order (theta fastest), ``best``/``worst`` the extremes;
+    ``flat_landscape``: every view has the same MI (a ``FlatLandscapeWarning``
+    too)."""
 
     _attrs = ("theta", "phi", "views", "best", "worst", "set_name", "label", "step", "engine",
-              "engine_ms", "server_ms")
+              "engine_ms", "server_ms", "flat_landscape")
     theta: np.ndarray
     phi: np.ndarray
     views: List[View]
@@ -277,6 +299,7 @@ class ViewMap(_Annotated):
     engine: str
     engine_ms: float
     server_ms: float
+    flat_landscape: bool  # every view the same MI (FlatLandscapeWarning)
 
 
 class Image(_Annotated):
@@ -297,14 +320,27 @@ class Image(_Annotated):
             f.write(self.png)
 
 
-def pose_list(poses: Any, param: str = "poses") -> List[Tuple[float, float]]:
-    """Normalises a pose or a sequence of poses into ``[(theta, phi), ...]``:
-    a ``Pose``, a ``(theta, phi)`` pair, a dict with ``theta``/``phi``, a
-    list of those, or an ``(n, 2)`` array."""
+def pose_list(poses: Any, param: str = "poses", *, degrees: bool = False, call: str = "",
+              stacklevel: int = 3) -> List[Tuple[float, float]]:
+    """Normalises a pose or a sequence of poses into ``[(theta, phi), ...]``
+    in radians: a ``Pose``, a ``(theta, phi)`` pair, a dict with
+    ``theta``/``phi``, a list of those, or an ``(n, 2)`` array.
+
+    ``degrees``: the numbers given are degrees (converted here); a ``Pose``
+    object is radians whatever ``degrees`` says, so it is refused then.
+    In radians, a pose with ``|theta| > 2*pi`` or ``|phi| > pi/2`` gives one
+    ``AngleUnitWarning`` per call (``call`` names it): most likely degrees
+    by mistake. Such a pose is valid, taken as its canonical twin."""
     from ._errors import invalid
+    from ._volume import boolean
+    degrees = boolean(degrees, "degrees")
 
     def one(p: Any, where: str) -> Tuple[float, float]:
         if isinstance(p, Pose):
+            if degrees:
+                raise invalid(where, "a vopt.Pose is in radians (results are): degrees=True applies to "
+                              "(theta, phi) pairs, dicts and arrays; pass the Pose with degrees=False, or "
+                              "(pose.theta_deg, pose.phi_deg)")
             t, f = p.theta, p.phi
         elif isinstance(p, dict):
             if "theta" not in p or "phi" not in p:
@@ -323,19 +359,36 @@ def pose_list(poses: Any, param: str = "poses") -> List[Tuple[float, float]]:
             raise invalid(where, "theta and phi must be finite, got (%r, %r)" % (t, f))
         return t, f
 
-    if isinstance(poses, (Pose, dict)):
-        return [one(poses, param)]
-    if isinstance(poses, np.ndarray):
-        if poses.ndim == 1 and poses.shape == (2,):
-            return [one(poses, param)]
-        if poses.ndim != 2 or poses.shape[1] != 2:
-            raise invalid(param, "an array of poses must have shape (n, 2), got %s" % (poses.shape,))
-        return [one(p, "%s[%d]" % (param, i)) for i, p in enumerate(poses)]
-    if isinstance(poses, Sequence) and len(poses) == 2 and all(
-            isinstance(x, (int, float, np.floating, np.integer)) for x in poses):
-        return [one(poses, param)]
-    try:
-        items = list(poses)
-    except TypeError:
-        raise invalid(param, "expected a pose or a sequence of poses, got %r" % (poses,)) from None
-    return [one(p, "%s[%d]" % (param, i)) for i, p in enumerate(items)]
+    def items() -> List[Tuple[str, Any]]:
+        if isinstance(poses, (Pose, dict)):
+            return [(param, poses)]
+        if isinstance(poses, np.ndarray):
+            if poses.ndim == 1 and poses.shape == (2,):
+                return [(param, poses)]
+            if poses.ndim != 2 or poses.shape[1] != 2:
+                raise invalid(param, "an array of poses must have shape (n, 2), got %s" % (poses.shape,))
+            return [("%s[%d]" % (param, i), p) for i, p in enumerate(poses)]
+        if isinstance(poses, Sequence) and len(poses) == 2 and all(
+                isinstance(x, (int, float, np.floating, np.integer)) and not isinstance(x, bool) for x in poses):
+            return [(param, poses)]
+        try:
+            listed = list(poses)
+        except TypeError:
+            raise invalid(param, "expected a pose or a sequence of poses, got %r" % (poses,)) from None
+        return [("%s[%d]" % (param, i), p) for i, p in enumerate(listed)]
+
+    named = items()
+    out = [one(p, where) for where, p in named]
+    if degrees:
+        return [(math.radians(t), math.radians(f)) for t, f in out]
+    odd = [(where, tf) for (where, _), tf in zip(named, out)
+           if abs(tf[0]) > 2 * math.pi or abs(tf[1]) > math.pi / 2]
+    if odd:
+        from ._warnings import AngleUnitWarning
+        where, (t, f) = odd[0]
+        what = "%s = (%g, %g)" % (where, t, f) if len(out) == 1 else \
+            "%d of %d poses, the first %s = (%g, %g)," % (len(odd), len(out), where, t, f)
+        warnings.warn("%s%s has |theta| > 2*pi or |phi| > pi/2 radians: degrees by mistake? Poses are radians; "
+                      "pass degrees=True to give degrees (the pose is taken as its canonical twin)"
+                      % (call + ": " if call else "", what), AngleUnitWarning, stacklevel=stacklevel)
+    return out

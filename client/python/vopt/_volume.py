@@ -40,18 +40,42 @@ class Volume:
         return int(self.data.size)
 
 
-def prepare_volume(array: Any, copy: bool = False, param: str = "array") -> Volume:
+LAYOUTS = ("zyx", "xyz")
+
+
+def _stride_layout(array: np.ndarray) -> Optional[str]:
+    """A strided view's indexing from its memory order: "zyx" when its
+    strides shrink along the axes (as a C array's, or a view of one),
+    "xyz" when they grow (a Fortran array's, or a view of one), None when
+    neither (axes of one node do not count)."""
+    strides = [abs(s) for s, n in zip(array.strides, array.shape) if n > 1]
+    if all(a >= b for a, b in zip(strides, strides[1:])):
+        return "zyx"
+    if all(a <= b for a, b in zip(strides, strides[1:])):
+        return "xyz"
+    return None
+
+
+def prepare_volume(array: Any, copy: bool = False, param: str = "array", layout: Optional[str] = None) -> Volume:
     """Checks ``array`` and lays it out for the wire.
 
     - 3-D, every axis at least 1 and at most 2**31 - 1;
     - dtype uint8, uint16, int16, int32, float32 or float64 (any byte
       order; big-endian data is byte-swapped); any other dtype is refused
       (convert with ``.astype(numpy.float32)`` first);
-    - C-contiguous: indexed ``[z, y, x]`` (x fastest, numpy's default);
-      Fortran-contiguous (and not C-contiguous): indexed ``[x, y, z]``, the
-      same memory layout, sent as it is; neither (a strided view): copied in
-      C order and read as ``[z, y, x]``.
+    - ``layout`` says how the array is indexed, whatever its memory order:
+      ``"zyx"`` (``a[k, j, i]`` is node ``(i, j, k)``: numpy's C order) or
+      ``"xyz"`` (``a[i, j, k]``: Fortran's); it is copied where its memory
+      is not x fastest already (a transposed or strided array);
+    - ``layout=None`` reads it from the memory order: C-contiguous is
+      ``[z, y, x]``, Fortran-contiguous ``[x, y, z]`` (the same bytes, sent
+      as they are), a strided view as the array it was cut from (strides
+      shrinking along the axes: ``[z, y, x]``; growing: ``[x, y, z]``);
+      strides in neither order are refused: give ``layout``.
     """
+    if layout is not None and layout not in LAYOUTS:
+        raise invalid("layout", "expected 'zyx' (a[z, y, x], numpy's C order) or 'xyz' (a[x, y, z], Fortran's), "
+                      "got %r" % (layout,))
     if not isinstance(array, np.ndarray):
         try:
             array = np.asarray(array)
@@ -69,23 +93,31 @@ def prepare_volume(array: Any, copy: bool = False, param: str = "array") -> Volu
         raise invalid(param, "dtype %s not supported: use uint8, uint16, int16, int32, float32 or float64 "
                       "(e.g. array.astype(numpy.float32))" % array.dtype)
     little = native.newbyteorder("<")
-    if array.flags.c_contiguous:
-        order = "C"
-        nz, ny, nx = array.shape
-    elif array.flags.f_contiguous:
-        order = "F"
-        nx, ny, nz = array.shape
-    else:
-        order = "C"
-        array = np.ascontiguousarray(array)
-        nz, ny, nx = array.shape
-    if array.dtype != little:
-        array = array.astype(little, order="K")  # a copy, in the same memory order
+    if layout is None:
+        if array.flags.c_contiguous:
+            layout = "zyx"
+        elif array.flags.f_contiguous:
+            layout = "xyz"
+        else:
+            layout = _stride_layout(array)
+            if layout is None:
+                raise invalid(param, "a view whose strides %s are in neither C order ([z, y, x]) nor Fortran order "
+                              "([x, y, z]): say how it is indexed with layout='zyx' or layout='xyz'"
+                              % (tuple(array.strides),))
+    # The array's axes as (z, y, x): x must be the fastest in memory.
+    zyx = array if layout == "zyx" else array.transpose(2, 1, 0)
+    nz, ny, nx = zyx.shape
+    if not zyx.flags.c_contiguous:
+        zyx = np.ascontiguousarray(zyx, dtype=little)  # the copy in wire order (big-endian swapped too)
+        copy = False
+    if zyx.dtype != little:
+        zyx = zyx.astype(little)  # C-contiguous already: a copy in the same order
         copy = False
     elif copy:
-        array = array.copy(order="K")
-    flat = array.reshape(-1, order=order)  # a view: memory order is already x fastest
-    return Volume(data=flat.view(np.uint8), dtype=DTYPES[native], dims=(nx, ny, nz), order=order)
+        zyx = zyx.copy()
+    flat = zyx.reshape(-1)  # a view: memory order is x fastest
+    return Volume(data=flat.view(np.uint8), dtype=DTYPES[native], dims=(nx, ny, nz),
+                  order="C" if layout == "zyx" else "F")
 
 
 def vec3(value: Any, param: str, positive: bool = False) -> Tuple[float, float, float]:

@@ -24,6 +24,15 @@ code as everywhere else. Arrays are ``[z, y, x]`` (x fastest), as the
 simulation's C or numpy code writes them; ``spacing`` and ``origin``
 attributes of an HDF5 dataset (or NetCDF variable), ``(x, y, z)``, are used
 when present, else ``--spacing`` / ``--origin``.
+
+Each pose file holds the pose, its camera terms, the search's facts and,
+as ``vopt best --json`` has them, ``warm_started`` and ``move`` (how far
+the pose turned and why). A file that fails is reported on stderr and
+skipped; the exit status is then 1 (0: every file steered).
+
+``--help`` needs nothing beyond the standard library, and this file also
+runs as a script from a checkout (``python3 client/python/vopt/follow.py``),
+finding the package in the folder it sits in.
 """
 from __future__ import annotations
 
@@ -39,12 +48,19 @@ import shutil
 import subprocess
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence, TextIO, Tuple
+import warnings
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, TextIO, Tuple
 
-import numpy as np
+if __name__ == "__main__" and not __package__:
+    # Run as a file (python3 client/python/vopt/follow.py): the package is
+    # the folder this file sits in, not whatever else is on sys.path.
+    _HERE = os.path.dirname(os.path.abspath(__file__))
+    if sys.path and os.path.abspath(sys.path[0] or os.curdir) == _HERE:
+        sys.path.pop(0)  # its siblings (_types.py, ...) are not top-level modules
+    sys.path.insert(0, os.path.dirname(_HERE))
 
-from ._client import Client
-from ._errors import Error
+if TYPE_CHECKING:  # the package (grpc, numpy) is imported once the arguments are read: --help needs neither
+    from vopt._client import Client
 
 
 class InvalidArgument(ValueError):
@@ -61,28 +77,32 @@ def step_of(name: str) -> Optional[int]:
 
 
 def _vec3(value: Any, what: str) -> Tuple[float, float, float]:
+    import numpy as np
     v = tuple(float(x) for x in np.asarray(value, dtype=float).reshape(-1))
     if len(v) != 3:
         raise InvalidArgument("%s has %d values: expected 3 (x, y, z)" % (what, len(v)))
     return v  # type: ignore[return-value]
 
 
-def _pick(candidates: List[Tuple[str, Any]], dataset: Optional[str], path: str, kind: str) -> Tuple[str, Any]:
+def _pick(candidates: List[Tuple[str, Any]], dataset: Optional[str], kind: str) -> Tuple[str, Any]:
+    """The candidate --dataset names, else the only one. Messages leave the
+    file's name to the caller, which puts it in front once."""
     if dataset:
         for name, obj in candidates:
             if name == dataset or name == dataset.lstrip("/"):
                 return name, obj
-        raise InvalidArgument("%s: no %s named %r (3-D ones: %s)" %
-                              (path, kind, dataset, ", ".join(n for n, _ in candidates) or "none"))
+        raise InvalidArgument("no %s named %r (--dataset); its 3-D %ss: %s" %
+                              (kind, dataset, kind, ", ".join(n for n, _ in candidates) or "none"))
     if len(candidates) != 1:
-        raise InvalidArgument("%s: %d 3-D %ss (%s): name one with --dataset" %
-                              (path, len(candidates), kind, ", ".join(n for n, _ in candidates) or "none"))
+        raise InvalidArgument("%d 3-D %ss (%s): name one with --dataset" %
+                              (len(candidates), kind, ", ".join(n for n, _ in candidates) or "none"))
     return candidates[0]
 
 
-def read_native(path: str, dataset: Optional[str]) -> Tuple[np.ndarray, Dict[str, Any]]:
+def read_native(path: str, dataset: Optional[str]) -> Tuple[Any, Dict[str, Any]]:
     """Reads an HDF5, NetCDF or .npy file: the ``[z, y, x]`` array and its
     ``spacing`` / ``origin`` attributes where it has them."""
+    import numpy as np
     lower = path.lower()
     attrs: Dict[str, Any] = {}
     if lower.endswith(".npy"):
@@ -93,10 +113,10 @@ def read_native(path: str, dataset: Optional[str]) -> Tuple[np.ndarray, Dict[str
             found: List[Tuple[str, Any]] = []
             f.visititems(lambda n, o: found.append(("/" + n, o))
                          if isinstance(o, h5py.Dataset) and o.ndim == 3 else None)
-            name, ds = _pick(found, "/" + dataset.lstrip("/") if dataset else None, path, "dataset")
+            name, ds = _pick(found, "/" + dataset.lstrip("/") if dataset else None, "dataset")
             for key in ("spacing", "origin"):
                 if key in ds.attrs:
-                    attrs[key] = _vec3(ds.attrs[key], "%s: %s attribute %s" % (path, name, key))
+                    attrs[key] = _vec3(ds.attrs[key], "%s attribute %s" % (name, key))
             return np.asarray(ds[()]), attrs
     import netCDF4  # python3-netcdf4
     with netCDF4.Dataset(path, "r") as f:
@@ -107,14 +127,14 @@ def read_native(path: str, dataset: Optional[str]) -> Tuple[np.ndarray, Dict[str
                 shape = shape[1:]
             if len(shape) == 3:
                 found.append((name, var))
-        name, var = _pick(found, dataset, path, "variable")
+        name, var = _pick(found, dataset, "variable")
         var.set_auto_mask(False)
         data = np.asarray(var[:])
         if data.ndim == 4:
             data = data[0]
         for key in ("spacing", "origin"):
             if key in var.ncattrs():
-                attrs[key] = _vec3(var.getncattr(key), "%s: %s attribute %s" % (path, name, key))
+                attrs[key] = _vec3(var.getncattr(key), "%s attribute %s" % (name, key))
         return data, attrs
 
 
@@ -159,6 +179,7 @@ class Follower:
         self.seen: Dict[str, Tuple[int, float, float]] = {}  # path: (size, mtime, first time seen so)
         self.counter = 0
         self.attempts: Dict[str, int] = {}
+        self.failed: List[str] = []  # the files that failed, in order
 
     def candidates(self) -> List[str]:
         names = [n for n in os.listdir(self.a.directory) if fnmatch.fnmatch(n, self.a.pattern)]
@@ -195,8 +216,22 @@ class Follower:
                 cmd += ["--array", self.a.dataset]
             p = subprocess.run(cmd, capture_output=True, text=True)
             if p.returncode != 0:
-                raise InvalidArgument(p.stderr.strip().removeprefix("vopt: ") or "vopt push failed")
-        best = self.client.best_view(self.a.scene, include_views=False)
+                message = p.stderr.strip().removeprefix("vopt: ") or "vopt push failed (exit %d)" % p.returncode
+                for name in (path, os.path.abspath(path)):  # the caller names the file once
+                    message = message.removeprefix(name + ": ")
+                raise InvalidArgument(message)
+        from vopt._warnings import VoptWarning
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always", VoptWarning)
+            best = self.client.best_view(self.a.scene, include_views=False)
+        for w in said:  # one line each, with the file's name, as the errors
+            print("vopt follow: %s: warning: %s" % (path, w.message), file=sys.stderr)
+        move = None
+        if best.move is not None:
+            m = best.move
+            move = {"warm": m.warm, "moved_deg": m.moved_deg, "switched_basin": m.switched_basin,
+                    "turn_limited": m.turn_limited, "searched": m.searched, "reason": m.reason,
+                    "path": [{"theta": t, "phi": f} for t, f in m.path]}
         record = {"file": os.path.abspath(path), "scene": self.a.scene, "step": best.step,
                   "theta": best.theta, "phi": best.phi, "mi_bits": best.mi_bits,
                   "eye": list(best.eye) if best.eye is not None else None,
@@ -204,7 +239,8 @@ class Follower:
                   "view_up": list(best.view_up) if best.view_up is not None else None,
                   "view_angle_deg": best.view_angle_deg,
                   "evaluations": best.evaluations, "converged": best.converged,
-                  "noise_bits": best.noise_bits, "margin_bits": best.margin_bits}
+                  "noise_bits": best.noise_bits, "margin_bits": best.margin_bits,
+                  "warm_started": best.warm_started, "move": move, "flat_landscape": best.flat_landscape}
         if not self.a.no_pose_files:
             stem = path[: -len(os.path.splitext(path)[1])] if os.path.splitext(path)[1] else path
             target = stem + ".pose.json"
@@ -219,7 +255,16 @@ class Follower:
             self.out.flush()
         return record
 
+    def finish(self, steered: int) -> int:
+        """The exit status: 0 when every file steered, else 1 (with a count)."""
+        if not self.failed:
+            return 0
+        print("vopt follow: %d of %d files failed (the first: %s)" % (len(self.failed), steered, self.failed[0]),
+              file=sys.stderr)
+        return 1
+
     def run(self) -> int:
+        from vopt._errors import Error
         watcher: Optional[Inotify] = None
         if not self.a.poll_only:
             try:
@@ -247,11 +292,13 @@ class Follower:
                             self.seen.pop(path, None)
                             break
                         print("vopt follow: %s: %s" % (path, e), file=sys.stderr)
+                        self.failed.append(path)
                         if self.a.stop_on_error:
                             return 1
                     except (Error, ValueError) as e:
                         msg = "%s: %s" % (path, e.message if isinstance(e, Error) else e)
                         print("vopt follow: " + msg.replace("\n", "; "), file=sys.stderr)
+                        self.failed.append(path)
                         if self.a.stop_on_error:
                             return 1
                     self.done.add(path)
@@ -259,9 +306,9 @@ class Follower:
                     progressed = True
                     idle_since = now
                     if self.a.count and steered >= self.a.count:
-                        return 0
+                        return self.finish(steered)
                 if self.a.idle_exit and not progressed and now - idle_since >= self.a.idle_exit:
-                    return 0
+                    return self.finish(steered)
                 if progressed:
                     continue
                 # A pending file is re-checked after its settle time even if
@@ -276,20 +323,33 @@ class Follower:
                 watcher.close()
 
 
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Appends "(default: X)" where a default says something: not for
+    None or False, nor where the help names its default itself."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if ("default" not in text and action.default not in (None, False, "", argparse.SUPPRESS)
+                and action.option_strings and action.nargs != 0):
+            text += " (default: %(default)s)"
+        return text
+
+
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="vopt follow", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                                 epilog="\n\n".join(__doc__.split("\n\n")[1:]).strip(),
+                                 formatter_class=_HelpFormatter)
     ap.add_argument("directory", metavar="DIR", help="the folder the simulation writes its timesteps into")
     ap.add_argument("--pattern", default="*", help="file names to take (shell pattern)")
     ap.add_argument("--dataset", default=None,
                     help="HDF5 dataset path / NetCDF variable / VTK array name (default: the only 3-D one)")
-    ap.add_argument("--server", default=os.environ.get("VOPT_SERVER", ""), help="vopt-server address")
+    ap.add_argument("--server", default=os.environ.get("VOPT_SERVER", ""), help="vopt-server address (default: $VOPT_SERVER)")
     ap.add_argument("--scene", required=True, help="the scene to push into (created when missing)")
     ap.add_argument("--token-file", default=None, help="bearer token file (default $VOPT_TOKEN)")
     ap.add_argument("--spacing", type=float, nargs=3, default=(1.0, 1.0, 1.0), metavar=("SX", "SY", "SZ"),
-                    help="voxel spacing when the file has none")
+                    help="voxel spacing when the file has none (default: 1 1 1)")
     ap.add_argument("--origin", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("OX", "OY", "OZ"),
-                    help="origin when the file has none")
+                    help="origin when the file has none (default: 0 0 0)")
     ap.add_argument("--marker", default="", help="a file counts as complete once FILE+MARKER exists (e.g. .done)")
     ap.add_argument("--settle", type=float, default=1.0,
                     help="without a marker: seconds a file's size and time must stay unchanged")
@@ -313,15 +373,34 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     for name in ("settle", "poll"):
         if not getattr(a, name) > 0:
             ap.error("--%s must be > 0 seconds" % name)
+    try:
+        a.create_config = json.loads(a.create) if a.create else {}
+    except ValueError as e:
+        ap.error("--create %s: not JSON (%s)" % (a.create, e))
+    if not isinstance(a.create_config, dict):
+        ap.error("--create %s: expected a JSON object of scene options, e.g. '{\"width\": 128}'" % a.create)
     return a
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     a = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        from vopt._client import Client
+        from vopt._errors import Error
+    except ImportError as e:
+        print("vopt follow: %s cannot import the vopt package (%s). Install it into a venv made by Debian's "
+              "interpreter (/usr/bin/python3 -m venv --system-site-packages ~/vopt-env; ~/vopt-env/bin/pip install "
+              "--no-build-isolation --no-deps ./client/python; see client/python/README.md) and name that "
+              "interpreter in $VOPT_PYTHON" % (sys.executable, e), file=sys.stderr)
+        return 1
     token = None
     if a.token_file:
-        with open(a.token_file) as f:
-            token = f.read().strip()
+        try:
+            with open(a.token_file) as f:
+                token = f.read().strip()
+        except OSError as e:
+            print("vopt follow: --token-file %s: %s" % (a.token_file, e.strerror or e), file=sys.stderr)
+            return 2
     try:
         client = Client(a.server, token=token)
         try:
@@ -329,7 +408,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         except Error as e:
             if e.code != "NOT_FOUND":
                 raise
-            client.create_scene(a.scene, **(json.loads(a.create) if a.create else {}))
+            client.create_scene(a.scene, **a.create_config)
         out: Optional[TextIO] = None
         if a.stream == "-":
             out = sys.stdout
