@@ -14,6 +14,7 @@ add_library(vopt_engine
   src/optimiser_table.cc
   src/option_spec.cc
   src/search_strategy.cc
+  src/search_state.cc
   src/answer_confidence.cc
   src/reference.cc
   src/queries.cc

@@ -3,6 +3,11 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "detail/scene_core_impl.h"
 #include "vopt/core/scene_core.h"
@@ -29,6 +34,228 @@ std::pair<double, double> FiniteRange(const engine::Volume& v) {
     hi = std::max<double>(hi, x);
   }
   return {lo, hi};
+}
+
+Status DeletedDuringPush(const Scene& s) {
+  return engine::NotFound("scene '" + s.name + "' was deleted during the push");
+}
+
+// What a landing reads of the scene before it starts.
+struct Landing {
+  engine::NanPolicy nan;
+  SteeringOptions steering;
+  bool identical = false;  // same data and config as the current timestep: kept, no upload or search
+};
+
+StatusOr<Landing> BeginLanding(const Scene& s, const TimestepMeta& meta, const engine::Volume& volume,
+                               const SceneCore::ResidentUpload* upload) {
+  std::lock_guard<std::mutex> lock(s.mu);
+  if (s.deleted) return DeletedDuringPush(s);
+  Landing l;
+  l.nan = s.settings.view.metric.nan_policy;
+  l.steering = s.settings.steering;
+  // Same bytes, geometry and config as the current timestep, whose
+  // steering pose is known: keep it, without an upload or a search.
+  l.identical = upload == nullptr && s.volume && SameData(s.info, meta, volume) && s.last_pose &&
+                s.last_pose_generation == s.generation && s.last_pose_config == s.config_version &&
+                !s.history.empty();
+  return l;
+}
+
+// An identical push: the current timestep takes the new step number and
+// its result is recorded again for it (none if the scene was deleted).
+std::optional<StepResult> KeepIdentical(Scene& s, const TimestepMeta& meta, int64_t received_unix_ms) {
+  std::lock_guard<std::mutex> lock(s.mu);
+  // Landings are one at a time (the lander): the current timestep is still the identical one.
+  if (s.deleted || s.history.empty()) return std::nullopt;
+  const int64_t previous = s.info.meta.step;
+  s.info.meta.step = meta.step;
+  s.info.received_unix_ms = received_unix_ms;
+  StepResult r = s.history.back();
+  r.step = meta.step;
+  r.evaluations = 0;
+  r.elapsed_ms = 0;
+  r.unix_ms = s.info.received_unix_ms;
+  r.move = SteeringMove{};
+  r.move.warm = true;
+  r.move.previous = r.pose;
+  r.move.searched = false;
+  r.move.reason = "identical to step " + std::to_string(previous) + " (CRC-32C, dims and config): pose kept";
+  r.path_cameras.clear();
+  return r;
+}
+
+StatusOr<LandReply> LandIdentical(SceneCore::Impl& impl, Scene& s, const TimestepMeta& meta,
+                                  int64_t received_unix_ms, Clock::time_point t0) {
+  VOPT_RETURN_IF_ERROR(impl.CommitTimestep(s));
+  const std::optional<StepResult> kept = KeepIdentical(s, meta, received_unix_ms);
+  if (!kept) return DeletedDuringPush(s);
+  ++impl.counters.skipped_searches;
+  Snap snap;
+  {
+    std::lock_guard<std::mutex> lock(s.mu);
+    snap.step = s.info.meta.step;
+    snap.generation = s.generation;
+  }
+  impl.Record(s, snap, *kept, /*steer=*/false, /*notify=*/true);
+  LandReply reply;
+  {
+    std::lock_guard<std::mutex> lock(s.mu);
+    reply.info = s.info;
+  }
+  reply.identical = true;
+  reply.land_ms = MsSince(t0);
+  return reply;
+}
+
+// The min_change trigger's histograms: *own over this timestep's range (for
+// the next), and the change from the previous timestep, over its range (1
+// without the trigger or a previous histogram).
+double ChangeOf(const Scene& s, const SteeringOptions& steering, const SceneCore::ResidentUpload* upload,
+                const engine::Volume& volume, detail::ValueHistogram* own) {
+  double change = 1.0;
+  if (steering.min_change > 0 && upload == nullptr) {
+    const auto [lo, hi] = FiniteRange(volume);
+    *own = detail::HistogramOf(volume, lo, hi);
+    std::lock_guard<std::mutex> lock(s.mu);
+    if (!s.histogram.p.empty()) {
+      change = detail::TotalVariation(s.histogram, detail::HistogramOf(volume, s.histogram.lo, s.histogram.hi));
+    }
+  }
+  return change;
+}
+
+// --max-resident-bytes: the other scenes' timesteps, and this one's in
+// place of the scene's current. A refused step is dropped.
+Status CheckResidentBudget(SceneCore::Impl& impl, const std::shared_ptr<Scene>& s, const TimestepMeta& meta,
+                           const engine::Volume& volume) {
+  if (impl.options.max_resident_bytes == 0) return Status::Ok();
+  uint64_t others = 0;
+  {
+    std::lock_guard<std::mutex> lock(impl.mu);
+    for (const auto& [n, x] : impl.scenes) {
+      if (x == s) continue;
+      std::lock_guard<std::mutex> l2(x->mu);
+      if (x->volume) others += x->volume->device_bytes;
+    }
+  }
+  const uint64_t needed = static_cast<uint64_t>(volume.voxel_count()) * sizeof(float);
+  if (others + needed <= impl.options.max_resident_bytes) return Status::Ok();
+  impl.DropTimestep(*s);
+  return engine::ResourceExhausted(
+      "step " + std::to_string(meta.step) + " of scene '" + s->name + "' refused: its " + std::to_string(needed) +
+      " bytes with the other scenes' " + std::to_string(others) + " would pass --max-resident-bytes " +
+      std::to_string(impl.options.max_resident_bytes) + " (the scene keeps its current timestep)");
+}
+
+// `buffer` becomes the next push's staging buffer, unless the scene has one.
+void KeepSpare(Scene& s, std::vector<float>& buffer) {
+  if (buffer.empty()) return;
+  std::lock_guard<std::mutex> lock(s.mu);
+  if (!s.deleted && s.spare.empty()) s.spare = std::move(buffer);
+}
+
+// The timestep made resident (an engine turn), or dropped when that fails.
+StatusOr<std::shared_ptr<const engine::ResidentVolume>> UploadTimestep(SceneCore::Impl& impl, Scene& s,
+                                                                      const TimestepMeta& meta,
+                                                                      engine::Volume& volume, engine::NanPolicy nan,
+                                                                      const SceneCore::ResidentUpload* upload) {
+  StatusOr<std::shared_ptr<const engine::ResidentVolume>> resident = engine::Internal("not uploaded");
+  {
+    auto turn = impl.turns.Take(/*priority=*/true);
+    const auto u0 = Clock::now();
+    // The CPU engine takes the buffer as its resident copy; the CUDA engine
+    // copies it to the device and leaves it for the next push's spare.
+    resident = upload ? (*upload)(nan) : impl.engine->UploadOwned(std::move(volume), nan);
+    if (impl.options.on_engine_call) impl.options.on_engine_call(CoreOptions::kUpload, MsSince(u0), 0);
+  }
+  if (!resident.ok()) {
+    impl.DropTimestep(s);
+    return resident.status().WithContext("step " + std::to_string(meta.step));
+  }
+  KeepSpare(s, volume.data);  // an engine that copied (CUDA) left it
+  return resident;
+}
+
+TimestepInfo GeometryOf(const TimestepMeta& meta, const engine::Volume& volume) {
+  TimestepInfo info;
+  info.meta = meta;
+  info.nx = volume.nx;
+  info.ny = volume.ny;
+  info.nz = volume.nz;
+  info.sx = volume.sx;
+  info.sy = volume.sy;
+  info.sz = volume.sz;
+  info.origin = {volume.ox, volume.oy, volume.oz};
+  return info;
+}
+
+void AddResidentTerms(const engine::ResidentVolume& r, int64_t received_unix_ms, TimestepInfo* info) {
+  info->value_min = r.value_min;
+  info->value_max = r.value_max;
+  info->nan_nodes = r.nan_nodes;
+  info->device_bytes = r.device_bytes;
+  info->received_unix_ms = received_unix_ms;
+}
+
+// What follows a swap: the automatic search, or the pose kept (min_change).
+struct AfterSwap {
+  uint64_t generation = 0;
+  bool search = false, keep = false;
+  std::string keep_reason;
+  std::shared_ptr<const engine::ResidentVolume> old;  // the replaced timestep, released outside the lock
+};
+
+// The atomic swap: the new timestep (`resident`, moved from) becomes the scene's.
+StatusOr<AfterSwap> Swap(SceneCore::Impl& impl, Scene& s, const TimestepInfo& info,
+                         std::shared_ptr<const engine::ResidentVolume>& resident, const SteeringOptions& steering,
+                         const detail::ValueHistogram& own, double change) {
+  AfterSwap a;
+  std::lock_guard<std::mutex> lock(s.mu);
+  if (s.deleted) return DeletedDuringPush(s);
+  a.old = std::move(s.volume);
+  s.volume = std::move(resident);
+  s.info = info;
+  a.generation = ++s.generation;
+  if (steering.min_change > 0) s.histogram = own;
+  const core::AutoSearch mode = s.settings.auto_search;
+  a.search = mode == core::AutoSearch::kAlways ||
+             (mode == core::AutoSearch::kWhenWatched && impl.LiveWatchers(s) > 0);
+  if (a.search && s.last_pose && change < steering.min_change) {
+    char b[160];
+    std::snprintf(b, sizeof b, "unchanged: value histograms %.4f apart (total variation) < min_change %.4f: pose kept",
+                  change, steering.min_change);
+    a.keep_reason = b;
+    a.keep = true;
+    a.search = false;
+  }
+  return a;
+}
+
+// The replaced timestep's storage, if no query still holds it, becomes the
+// next push's staging buffer (no page faults on a steady stream).
+void Reclaim(SceneCore::Impl& impl, Scene& s, std::shared_ptr<const engine::ResidentVolume> old) {
+  std::vector<float> reclaimed;
+  {
+    auto turn = impl.turns.Take(true);
+    reclaimed = impl.engine->ReclaimStorage(std::move(old));
+  }
+  KeepSpare(s, reclaimed);
+}
+
+// The swap's follow-up on the scene's strand.
+void PostAfterSwap(SceneCore::Impl& impl, const std::shared_ptr<Scene>& s, const AfterSwap& a) {
+  SceneCore::Impl* const core = &impl;
+  const uint64_t generation = a.generation;
+  if (a.search) {
+    std::shared_ptr<void> work = impl.options.begin_work ? impl.options.begin_work(s->name) : nullptr;
+    s->strand.Post([core, s, generation, work] { core->AutoSearch(s, generation); }, /*background=*/true);
+  }
+  if (a.keep) {
+    ++impl.counters.skipped_searches;
+    const std::string keep_reason = a.keep_reason;
+    s->strand.Post([core, s, generation, keep_reason] { core->KeepPose(s, generation, keep_reason); }, true);
+  }
 }
 
 }  // namespace
@@ -64,178 +291,28 @@ void SceneCore::LandResident(const std::string& name, engine::Volume geometry, R
 void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume volume, TimestepMeta meta,
                              const Done<LandReply>& done, const SceneCore::ResidentUpload* upload) {
   const auto t0 = Clock::now();
-  engine::NanPolicy nan;
-  SteeringOptions steering;
-  std::optional<StepResult> kept;  // an identical push's result
-  bool identical = false;
-  {
-    std::lock_guard<std::mutex> lock(s->mu);
-    if (s->deleted) return done(engine::NotFound("scene '" + s->name + "' was deleted during the push"));
-    nan = s->settings.view.metric.nan_policy;
-    steering = s->settings.steering;
-    // Same bytes, geometry and config as the current timestep, whose
-    // steering pose is known: keep it, without an upload or a search.
-    identical = upload == nullptr && s->volume && SameData(s->info, meta, volume) && s->last_pose &&
-                s->last_pose_generation == s->generation && s->last_pose_config == s->config_version &&
-                !s->history.empty();
-  }
+  const StatusOr<Landing> landing = BeginLanding(*s, meta, volume, upload);
+  if (!landing.ok()) return done(landing.status());
   const int64_t received_unix_ms = UnixMs();
   // Durable: on disk (not yet visible) before anything changes; visible
   // (renamed) before the scene's timestep does.
   if (Status st = StageTimestep(*s, meta, received_unix_ms, volume); !st.ok()) return done(st);
-  if (identical) {
-    if (Status st = CommitTimestep(*s); !st.ok()) return done(st);
-    std::lock_guard<std::mutex> lock(s->mu);
-    // Landings are one at a time (the lander): the current timestep is still the identical one.
-    if (!s->deleted && !s->history.empty()) {
-      const int64_t previous = s->info.meta.step;
-      s->info.meta.step = meta.step;
-      s->info.received_unix_ms = received_unix_ms;
-      StepResult r = s->history.back();
-      r.step = meta.step;
-      r.evaluations = 0;
-      r.elapsed_ms = 0;
-      r.unix_ms = s->info.received_unix_ms;
-      r.move = SteeringMove{};
-      r.move.warm = true;
-      r.move.previous = r.pose;
-      r.move.searched = false;
-      r.move.reason = "identical to step " + std::to_string(previous) + " (CRC-32C, dims and config): pose kept";
-      r.path_cameras.clear();
-      kept = r;
-    }
-  }
-  if (identical && !kept) return done(engine::NotFound("scene '" + s->name + "' was deleted during the push"));
-  if (kept) {
-    ++counters.skipped_searches;
-    Snap snap;
-    {
-      std::lock_guard<std::mutex> lock(s->mu);
-      snap.step = s->info.meta.step;
-      snap.generation = s->generation;
-    }
-    Record(*s, snap, *kept, /*steer=*/false, /*notify=*/true);
-    LandReply reply;
-    {
-      std::lock_guard<std::mutex> lock(s->mu);
-      reply.info = s->info;
-    }
-    reply.identical = true;
-    reply.land_ms = MsSince(t0);
-    return done(std::move(reply));
-  }
+  if (landing->identical) return done(LandIdentical(*this, *s, meta, received_unix_ms, t0));
 
-  // The min_change trigger's histograms, over the previous timestep's range
-  // (to compare) and over this one's (for the next).
   detail::ValueHistogram own;
-  double change = 1.0;
-  if (steering.min_change > 0 && upload == nullptr) {
-    const auto [lo, hi] = FiniteRange(volume);
-    own = detail::HistogramOf(volume, lo, hi);
-    std::lock_guard<std::mutex> lock(s->mu);
-    if (!s->histogram.p.empty()) {
-      change = detail::TotalVariation(s->histogram, detail::HistogramOf(volume, s->histogram.lo, s->histogram.hi));
-    }
-  }
-
-  if (options.max_resident_bytes > 0) {
-    // The other scenes' timesteps, and this one's in place of the scene's current.
-    uint64_t others = 0;
-    {
-      std::lock_guard<std::mutex> lock(mu);
-      for (const auto& [n, x] : scenes) {
-        if (x == s) continue;
-        std::lock_guard<std::mutex> l2(x->mu);
-        if (x->volume) others += x->volume->device_bytes;
-      }
-    }
-    const uint64_t needed = static_cast<uint64_t>(volume.voxel_count()) * sizeof(float);
-    if (others + needed > options.max_resident_bytes) {
-      DropTimestep(*s);
-      return done(engine::ResourceExhausted(
-          "step " + std::to_string(meta.step) + " of scene '" + s->name + "' refused: its " + std::to_string(needed) +
-          " bytes with the other scenes' " + std::to_string(others) + " would pass --max-resident-bytes " +
-          std::to_string(options.max_resident_bytes) + " (the scene keeps its current timestep)"));
-    }
-  }
-
-  TimestepInfo info;
-  info.meta = meta;
-  info.nx = volume.nx;
-  info.ny = volume.ny;
-  info.nz = volume.nz;
-  info.sx = volume.sx;
-  info.sy = volume.sy;
-  info.sz = volume.sz;
-  info.origin = {volume.ox, volume.oy, volume.oz};
-  StatusOr<std::shared_ptr<const engine::ResidentVolume>> resident = engine::Internal("not uploaded");
-  {
-    auto turn = turns.Take(/*priority=*/true);
-    const auto u0 = Clock::now();
-    // The CPU engine takes the buffer as its resident copy; the CUDA engine
-    // copies it to the device and leaves it for the next push's spare.
-    resident = upload ? (*upload)(nan) : engine->UploadOwned(std::move(volume), nan);
-    if (options.on_engine_call) options.on_engine_call(CoreOptions::kUpload, MsSince(u0), 0);
-  }
-  if (!resident.ok()) {
-    DropTimestep(*s);
-    return done(resident.status().WithContext("step " + std::to_string(meta.step)));
-  }
-  if (!volume.data.empty()) {  // an engine that copied (CUDA) left it: the next push's buffer
-    std::lock_guard<std::mutex> lock(s->mu);
-    if (!s->deleted && s->spare.empty()) s->spare = std::move(volume.data);
-  }
-  const auto& r = **resident;
-  info.value_min = r.value_min;
-  info.value_max = r.value_max;
-  info.nan_nodes = r.nan_nodes;
-  info.device_bytes = r.device_bytes;
-  info.received_unix_ms = received_unix_ms;
+  const double change = ChangeOf(*s, landing->steering, upload, volume, &own);
+  if (Status st = CheckResidentBudget(*this, s, meta, volume); !st.ok()) return done(st);
+  TimestepInfo info = GeometryOf(meta, volume);
+  auto resident = UploadTimestep(*this, *s, meta, volume, landing->nan, upload);
+  if (!resident.ok()) return done(resident.status());
+  AddResidentTerms(**resident, received_unix_ms, &info);
   // The commit point: from here a restart serves this timestep.
   if (Status st = CommitTimestep(*s); !st.ok()) return done(st);
 
-  uint64_t generation = 0;
-  bool search = false, keep = false;
-  std::string keep_reason;
-  std::shared_ptr<const engine::ResidentVolume> old;  // released outside the lock
-  {
-    std::lock_guard<std::mutex> lock(s->mu);
-    if (s->deleted) return done(engine::NotFound("scene '" + s->name + "' was deleted during the push"));
-    old = std::move(s->volume);
-    s->volume = std::move(resident).value();  // the atomic swap
-    s->info = info;
-    generation = ++s->generation;
-    if (steering.min_change > 0) s->histogram = own;
-    const core::AutoSearch a = s->settings.auto_search;
-    search = a == core::AutoSearch::kAlways || (a == core::AutoSearch::kWhenWatched && LiveWatchers(*s) > 0);
-    if (search && s->last_pose && change < steering.min_change) {
-      char b[160];
-      std::snprintf(b, sizeof b, "unchanged: value histograms %.4f apart (total variation) < min_change %.4f: pose kept",
-                    change, steering.min_change);
-      keep_reason = b;
-      keep = true;
-      search = false;
-    }
-  }
-  // The replaced timestep's storage, if no query still holds it, becomes the
-  // next push's staging buffer (no page faults on a steady stream).
-  std::vector<float> reclaimed;
-  {
-    auto turn = turns.Take(true);
-    reclaimed = engine->ReclaimStorage(std::move(old));
-  }
-  if (!reclaimed.empty()) {
-    std::lock_guard<std::mutex> lock(s->mu);
-    if (!s->deleted && s->spare.empty()) s->spare = std::move(reclaimed);
-  }
-  if (search) {
-    std::shared_ptr<void> work = options.begin_work ? options.begin_work(s->name) : nullptr;
-    s->strand.Post([this, s, generation, work] { AutoSearch(s, generation); }, /*background=*/true);
-  }
-  if (keep) {
-    ++counters.skipped_searches;
-    s->strand.Post([this, s, generation, keep_reason] { KeepPose(s, generation, keep_reason); }, true);
-  }
+  auto swapped = Swap(*this, *s, info, *resident, landing->steering, own, change);
+  if (!swapped.ok()) return done(swapped.status());
+  Reclaim(*this, *s, std::move(swapped->old));
+  PostAfterSwap(*this, s, *swapped);
   LandReply reply;
   reply.info = info;
   reply.land_ms = MsSince(t0);

@@ -254,6 +254,196 @@ StatusOr<Candidate> PolishScore(const engine::BatchEvaluator& evaluate, const en
   return BestScored(seen, better);
 }
 
+// The terms every step of the steering choice shares.
+struct Choice {
+  const engine::BatchEvaluator& evaluate;
+  const engine::OptimiserOptions& options;
+  const SteeringOptions& steering;
+  const engine::BestViewResult& far;  // the global search
+  bool maximise;
+
+  // How much better a is than b under the objective.
+  double Gain(double a, double b) const { return maximise ? a - b : b - a; }
+  bool Better(double a, double b) const { return Gain(a, b) > 0; }
+  auto better() const {
+    return [this](double a, double b) { return Better(a, b); };
+  }
+  // A scan at another image size (start_of_view -2) measures another metric.
+  bool Comparable(size_t i) const { return i >= far.start_of_view.size() || far.start_of_view[i] != -2; }
+  auto comparable() const {
+    return [this](size_t i) { return Comparable(i); };
+  }
+};
+
+// The answer's pose from its chosen view, and with a reference its regret
+// (the pose returned's, not the global search's).
+void SetPose(const Choice& c, SteeringAnswer* out) {
+  out->pose = engine::CanonicalPose(out->chosen.pose);
+  if (out->global.reference) {
+    out->global.regret =
+        engine::ComputeRegret(*out->global.reference, out->pose, out->chosen.mi.mi_bits, c.options.objective);
+  }
+}
+
+// Without a previous pose: the global best, or for a steering pose (the
+// first pose of a camera) the best-scored of the global search's basins.
+Status ChooseFirst(const Choice& c, bool steering_pose, SteeringAnswer* out) {
+  out->chosen = c.far.best;
+  out->evaluations = c.far.evaluations;
+  out->move.reason = "no previous pose: the global best";
+  if (steering_pose) {
+    std::vector<Candidate> global = GlobalBasins(c.far, c.better(), c.comparable());
+    VOPT_RETURN_IF_ERROR(Score(c.evaluate, global, &out->evaluations));
+    VOPT_ASSIGN_OR_RETURN(const Candidate top, PolishScore(c.evaluate, c.options, BestScored(global, c.better()),
+                                                           c.better(), &out->evaluations));
+    out->chosen = top.view;
+    out->move.reason = "no previous pose: the best-scored of the global search's basins (robust score " +
+                       Bits(top.score) + ")";
+  }
+  out->move.global_bits = c.far.best.mi.mi_bits;
+  out->move.local_bits = out->chosen.mi.mi_bits;
+  SetPose(c, out);
+  return Status();
+}
+
+// The candidates of the choice, scored robustly (RobustScore): the previous
+// pose's basin's first, then the global search's distinct basins.
+struct Candidates {
+  engine::BestViewResult near;  // the basin's refinement
+  std::vector<Candidate> all;
+  size_t basin_size = 0;
+
+  std::span<const Candidate> basin() const { return std::span<const Candidate>(all).first(basin_size); }
+  std::span<const Candidate> global() const { return std::span<const Candidate>(all).subspan(basin_size); }
+};
+
+// The previous pose's basin: its best view near the previous pose (the
+// previous pose itself, or a view of the global search within
+// kNeighbourDeg of it: the field may have moved), refined by Nelder-Mead;
+// its candidates (its refined best, the previous pose, its next best views)
+// and the global search's distinct basins, scored.
+StatusOr<Candidates> ScoreCandidates(const Choice& c, Pose previous, int* evaluations) {
+  VOPT_ASSIGN_OR_RETURN(auto at_previous, c.evaluate(std::span<const Pose>(&previous, 1)));
+  if (at_previous.size() != 1) {
+    return engine::Internal("steering: the evaluator returned no view for the previous pose");
+  }
+  ViewResult start = at_previous[0];
+  for (size_t i = 0; i < c.far.views.size(); ++i) {
+    const ViewResult& v = c.far.views[i];
+    if (c.Comparable(i) && engine::GreatCircleAngle(previous, v.pose) * kDeg <= kNeighbourDeg &&
+        c.Better(v.mi.mi_bits, start.mi.mi_bits)) {
+      start = v;
+    }
+  }
+  // One plain Nelder-Mead run: none of the global search's additions.
+  const engine::OptimiserOptions local = PlainRun(c.options, start.pose, kLocalEvals, kLocalStepDeg);
+  Candidates cs;
+  VOPT_ASSIGN_OR_RETURN(cs.near, engine::FindBestView(c.evaluate, local));
+  *evaluations = c.far.evaluations + 1 + cs.near.evaluations;
+
+  cs.all = {{cs.near.best, 0.0}, {at_previous[0], 0.0}};
+  AddDistinct(cs.near.views, kBasinCandidates - 2, kRobustDeg, c.better(), [](size_t) { return true; }, &cs.all);
+  cs.basin_size = cs.all.size();
+  const std::vector<Candidate> global_basins = GlobalBasins(c.far, c.better(), c.comparable());
+  cs.all.insert(cs.all.end(), global_basins.begin(), global_basins.end());
+  VOPT_RETURN_IF_ERROR(Score(c.evaluate, cs.all, evaluations));
+  return cs;
+}
+
+// The range the margin is a fraction of: the best score to the worst view seen.
+double RangeOf(const Choice& c, const Candidates& cs) {
+  double worst = cs.all[0].score, best_score = cs.all[0].score;
+  for (const auto& x : cs.all) best_score = c.Better(x.score, best_score) ? x.score : best_score;
+  for (const auto& v : cs.near.views) worst = c.Better(worst, v.mi.mi_bits) ? v.mi.mi_bits : worst;
+  for (size_t i = 0; i < c.far.views.size(); ++i) {
+    if (c.Comparable(i)) worst = c.Better(worst, c.far.views[i].mi.mi_bits) ? c.far.views[i].mi.mi_bits : worst;
+  }
+  return std::max(0.0, c.Gain(best_score, worst));
+}
+
+// Among the basin's candidates within the noise of its best score, the one
+// nearest the previous pose (a quarter of the margin is taken as noise).
+const Candidate& KeptCandidate(const Choice& c, Pose previous, std::span<const Candidate> basin, double range) {
+  const double noise = 0.25 * c.steering.switch_margin * range;
+  const Candidate* top = &BestScored(basin, c.better());
+  const Candidate* kept = top;
+  for (const auto& x : basin) {
+    if (c.Gain(top->score, x.score) <= noise &&
+        engine::GreatCircleAngle(previous, x.view.pose) < engine::GreatCircleAngle(previous, kept->view.pose)) {
+      kept = &x;
+    }
+  }
+  return *kept;
+}
+
+// The basin kept, or the best other one when it leads by more than the
+// margin, climbed on the robust score: out->chosen and the move's reason.
+Status KeepOrSwitch(const Choice& c, Pose previous, const Candidates& cs, SteeringAnswer* out) {
+  const double range = RangeOf(c, cs);
+  const Candidate& kept = KeptCandidate(c, previous, cs.basin(), range);
+  const Candidate& other = BestScored(cs.global(), c.better());
+
+  SteeringMove& m = out->move;
+  m.warm = true;
+  m.previous = engine::CanonicalPose(previous);
+  m.local_bits = kept.view.mi.mi_bits;
+  m.global_bits = c.far.best.mi.mi_bits;
+  m.range_bits = range;
+
+  const double margin = c.steering.switch_margin;
+  const double g = c.Gain(other.score, kept.score);
+  const bool other_basin = engine::GreatCircleAngle(other.view.pose, kept.view.pose) * kDeg > kSameBasinDeg;
+  const double fraction = range > 0 ? g / range : 0.0;
+  const std::string scores = " (robust scores " + Bits(other.score) + " against " + Bits(kept.score) + ")";
+  const bool switching = g > margin * range && g > 0;
+  VOPT_ASSIGN_OR_RETURN(const Candidate win,
+                        PolishScore(c.evaluate, c.options, switching ? other : kept, c.better(), &out->evaluations));
+  out->chosen = win.view;
+  if (switching) {
+    m.switched_basin = other_basin;
+    m.reason = other_basin ? "switched basin: the best other is " + Bits(g) + " (" + Percent(fraction) +
+                                 " of the range) over the current one, above the margin " + Percent(margin) + scores
+                           : "refined in the current basin";
+  } else {
+    m.reason = other_basin ? "kept basin: the best other is " + Bits(g) + " (" + Percent(fraction) +
+                                 " of the range), within the margin " + Percent(margin) + scores
+                           : "kept basin: it holds the best";
+  }
+  return Status();
+}
+
+// The turn limit: the best-scored view within max_turn_deg of the previous
+// pose (the views seen there, and the point that far along the great circle
+// towards the answer), when the answer is further.
+Status LimitTurn(const Choice& c, Pose previous, const Candidates& cs, SteeringAnswer* out) {
+  const double angle = engine::GreatCircleAngle(previous, out->chosen.pose) * kDeg;
+  if (c.steering.max_turn_deg <= 0 || angle <= c.steering.max_turn_deg) return Status();
+  const Cone limit{previous, c.steering.max_turn_deg};
+  const Pose held = IntoCone(out->chosen.pose, limit);
+  VOPT_ASSIGN_OR_RETURN(auto views, c.evaluate(std::span<const Pose>(&held, 1)));
+  if (views.size() != 1) return engine::Internal("steering: the evaluator returned no view for the held pose");
+  ++out->evaluations;
+  auto within = [&](const ViewResult& v) { return Within(v.pose, limit); };
+  std::vector<Candidate> cone{{views[0], 0.0}};
+  AddDistinct(c.far.views, kGlobalCandidates, kSameBasinDeg, c.better(),
+              [&](size_t i) { return c.Comparable(i) && within(c.far.views[i]); }, &cone);
+  std::vector<Candidate> scored_within;
+  for (const auto& x : cs.all) {
+    if (within(x.view)) scored_within.push_back(x);
+  }
+  VOPT_RETURN_IF_ERROR(Score(c.evaluate, cone, &out->evaluations));
+  cone.insert(cone.end(), scored_within.begin(), scored_within.end());
+  VOPT_ASSIGN_OR_RETURN(const Candidate pick, PolishScore(c.evaluate, c.options, BestScored(cone, c.better()),
+                                                          c.better(), &out->evaluations, limit));
+  out->chosen = pick.view;
+  out->move.turn_limited = true;
+  char b[128];
+  std::snprintf(b, sizeof b, "; turn held to %.1f deg of %.1f: the best view within it, %.1f deg away",
+                c.steering.max_turn_deg, angle, engine::GreatCircleAngle(previous, pick.view.pose) * kDeg);
+  out->move.reason += b;
+  return Status();
+}
+
 }  // namespace
 
 StatusOr<ScoredView> ClimbRobustScore(const engine::BatchEvaluator& evaluate, const engine::OptimiserOptions& options,
@@ -270,151 +460,21 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                        const std::optional<engine::ReferenceOptions>& reference,
                                        const engine::BatchEvaluator& scan_evaluate) {
   SteeringAnswer out;
-  const bool maximise = options.objective == engine::Objective::kMaximize;
-  // gain(a, b): how much better a is than b under the objective.
-  auto gain = [maximise](double a, double b) { return maximise ? a - b : b - a; };
-  auto better = [&](double a, double b) { return gain(a, b) > 0; };
-
   // 1. The global search, as without a previous pose.
   VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference, scan_evaluate));
-  const engine::BestViewResult& far = out.global.search;
-  // A scan at another image size (start_of_view -2) measures another metric.
-  auto comparable = [&](size_t i) { return i >= far.start_of_view.size() || far.start_of_view[i] != -2; };
+  const Choice c{evaluate, options, steering, out.global.search, options.objective == engine::Objective::kMaximize};
   if (!previous) {
-    out.chosen = far.best;
-    out.evaluations = far.evaluations;
-    out.move.reason = "no previous pose: the global best";
-    if (steering_pose) {  // the first pose of a camera: the best-scored basin
-      std::vector<Candidate> global = GlobalBasins(far, better, comparable);
-      VOPT_RETURN_IF_ERROR(Score(evaluate, global, &out.evaluations));
-      VOPT_ASSIGN_OR_RETURN(const Candidate top,
-                            PolishScore(evaluate, options, BestScored(global, better), better, &out.evaluations));
-      out.chosen = top.view;
-      out.move.reason = "no previous pose: the best-scored of the global search's basins (robust score " +
-                        Bits(top.score) + ")";
-    }
-    out.pose = engine::CanonicalPose(out.chosen.pose);
-    out.move.global_bits = far.best.mi.mi_bits;
-    out.move.local_bits = out.chosen.mi.mi_bits;
-    if (out.global.reference) {
-      out.global.regret = engine::ComputeRegret(*out.global.reference, out.pose, out.chosen.mi.mi_bits, options.objective);
-    }
+    VOPT_RETURN_IF_ERROR(ChooseFirst(c, steering_pose, &out));
     return out;
   }
-
-  // 2. The previous pose's basin: its best view near the previous pose (the
-  // previous pose itself, or a view of the global search within
-  // kNeighbourDeg of it: the field may have moved), refined by Nelder-Mead.
-  VOPT_ASSIGN_OR_RETURN(auto at_previous, evaluate(std::span<const Pose>(&*previous, 1)));
-  if (at_previous.size() != 1) return engine::Internal("steering: the evaluator returned no view for the previous pose");
-  ViewResult start = at_previous[0];
-  for (size_t i = 0; i < far.views.size(); ++i) {
-    const ViewResult& v = far.views[i];
-    if (comparable(i) && engine::GreatCircleAngle(*previous, v.pose) * kDeg <= kNeighbourDeg &&
-        better(v.mi.mi_bits, start.mi.mi_bits)) {
-      start = v;
-    }
-  }
-  // One plain Nelder-Mead run: none of the global search's additions.
-  const engine::OptimiserOptions local = PlainRun(options, start.pose, kLocalEvals, kLocalStepDeg);
-  VOPT_ASSIGN_OR_RETURN(engine::BestViewResult near, engine::FindBestView(evaluate, local));
-  out.evaluations = far.evaluations + 1 + near.evaluations;
-
-  // 3. The candidates, scored robustly (RobustScore): the basin's (its
-  // refined best, the previous pose, its next best views) and the global
-  // search's distinct basins.
-  std::vector<Candidate> all{{near.best, 0.0}, {at_previous[0], 0.0}};
-  AddDistinct(near.views, kBasinCandidates - 2, kRobustDeg, better, [](size_t) { return true; }, &all);
-  const size_t basin_size = all.size();
-  const std::vector<Candidate> global_basins = GlobalBasins(far, better, comparable);
-  all.insert(all.end(), global_basins.begin(), global_basins.end());
-  VOPT_RETURN_IF_ERROR(Score(evaluate, all, &out.evaluations));
-  const std::span<const Candidate> basin = std::span<const Candidate>(all).first(basin_size);
-  const std::span<const Candidate> global = std::span<const Candidate>(all).subspan(basin_size);
-
-  // The range the margin is a fraction of: the best score to the worst view seen.
-  double worst = all[0].score, best_score = all[0].score;
-  for (const auto& c : all) best_score = better(c.score, best_score) ? c.score : best_score;
-  for (const auto& v : near.views) worst = better(worst, v.mi.mi_bits) ? v.mi.mi_bits : worst;
-  for (size_t i = 0; i < far.views.size(); ++i) {
-    if (comparable(i)) worst = better(worst, far.views[i].mi.mi_bits) ? far.views[i].mi.mi_bits : worst;
-  }
-  const double range = std::max(0.0, gain(best_score, worst));
-
-  // Among the basin's candidates within the noise of its best score, the
-  // one nearest the previous pose (a quarter of the margin is taken as noise).
-  const double noise = 0.25 * steering.switch_margin * range;
-  const Candidate* top = &BestScored(basin, better);
-  const Candidate* kept = top;
-  for (const auto& c : basin) {
-    if (gain(top->score, c.score) <= noise &&
-        engine::GreatCircleAngle(*previous, c.view.pose) < engine::GreatCircleAngle(*previous, kept->view.pose)) {
-      kept = &c;
-    }
-  }
-  const Candidate* other = &BestScored(global, better);
-
-  SteeringMove& m = out.move;
-  m.warm = true;
-  m.previous = engine::CanonicalPose(*previous);
-  m.local_bits = kept->view.mi.mi_bits;
-  m.global_bits = far.best.mi.mi_bits;
-  m.range_bits = range;
-
-  const double g = gain(other->score, kept->score);
-  const bool other_basin = engine::GreatCircleAngle(other->view.pose, kept->view.pose) * kDeg > kSameBasinDeg;
-  const double fraction = range > 0 ? g / range : 0.0;
-  const std::string scores = " (robust scores " + Bits(other->score) + " against " + Bits(kept->score) + ")";
-  const bool switching = g > steering.switch_margin * range && g > 0;
-  VOPT_ASSIGN_OR_RETURN(const Candidate win, PolishScore(evaluate, options, switching ? *other : *kept, better, &out.evaluations));
-  out.chosen = win.view;
-  if (switching) {
-    m.switched_basin = other_basin;
-    m.reason = other_basin ? "switched basin: the best other is " + Bits(g) + " (" + Percent(fraction) +
-                                 " of the range) over the current one, above the margin " +
-                                 Percent(steering.switch_margin) + scores
-                           : "refined in the current basin";
-  } else {
-    m.reason = other_basin ? "kept basin: the best other is " + Bits(g) + " (" + Percent(fraction) +
-                                 " of the range), within the margin " + Percent(steering.switch_margin) + scores
-                           : "kept basin: it holds the best";
-  }
-
-  // 4. The turn limit: the best-scored view within max_turn_deg of the
-  // previous pose (the views seen there, and the point that far along the
-  // great circle towards the answer).
-  const double angle = engine::GreatCircleAngle(*previous, out.chosen.pose) * kDeg;
-  if (steering.max_turn_deg > 0 && angle > steering.max_turn_deg) {
-    const Cone limit{*previous, steering.max_turn_deg};
-    const Pose held = IntoCone(out.chosen.pose, limit);
-    VOPT_ASSIGN_OR_RETURN(auto views, evaluate(std::span<const Pose>(&held, 1)));
-    if (views.size() != 1) return engine::Internal("steering: the evaluator returned no view for the held pose");
-    ++out.evaluations;
-    auto within = [&](const ViewResult& v) { return Within(v.pose, limit); };
-    std::vector<Candidate> cone{{views[0], 0.0}};
-    AddDistinct(far.views, kGlobalCandidates, kSameBasinDeg, better,
-                [&](size_t i) { return comparable(i) && within(far.views[i]); }, &cone);
-    std::vector<Candidate> scored_within;
-    for (const auto& c : all) {
-      if (within(c.view)) scored_within.push_back(c);
-    }
-    VOPT_RETURN_IF_ERROR(Score(evaluate, cone, &out.evaluations));
-    cone.insert(cone.end(), scored_within.begin(), scored_within.end());
-    VOPT_ASSIGN_OR_RETURN(const Candidate pick,
-                          PolishScore(evaluate, options, BestScored(cone, better), better, &out.evaluations, limit));
-    out.chosen = pick.view;
-    m.turn_limited = true;
-    char b[128];
-    std::snprintf(b, sizeof b, "; turn held to %.1f deg of %.1f: the best view within it, %.1f deg away",
-                  steering.max_turn_deg, angle, engine::GreatCircleAngle(*previous, pick.view.pose) * kDeg);
-    m.reason += b;
-  }
-  out.pose = engine::CanonicalPose(out.chosen.pose);
-  if (out.global.reference) {  // the regret of the pose returned, not of the global search's
-    out.global.regret = engine::ComputeRegret(*out.global.reference, out.pose, out.chosen.mi.mi_bits, options.objective);
-  }
-  m.moved_deg = engine::GreatCircleAngle(*previous, out.pose) * kDeg;
-  m.path = GreatCirclePath(*previous, out.pose, steering.path_points);
+  // 2. The previous pose's basin; 3. the candidates, and the basin kept or
+  // left; 4. the turn limit.
+  VOPT_ASSIGN_OR_RETURN(const Candidates cs, ScoreCandidates(c, *previous, &out.evaluations));
+  VOPT_RETURN_IF_ERROR(KeepOrSwitch(c, *previous, cs, &out));
+  VOPT_RETURN_IF_ERROR(LimitTurn(c, *previous, cs, &out));
+  SetPose(c, &out);
+  out.move.moved_deg = engine::GreatCircleAngle(*previous, out.pose) * kDeg;
+  out.move.path = GreatCirclePath(*previous, out.pose, steering.path_points);
   return out;
 }
 
