@@ -10,6 +10,9 @@
 #include <filesystem>
 #include <string>
 
+#include "vopt/engine/io.h"
+#include "vopt/engine/types.h"
+
 namespace vopt {
 
 struct Run {
@@ -32,6 +35,25 @@ inline Run Vopt(const std::string& args) {
   if (e) fclose(e);
   std::filesystem::remove(err_path);
   return r;
+}
+
+// A file name in the temporary folder, unique to this process.
+inline std::string TempPath(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / (std::to_string(::getpid()) + "_" + name)).string();
+}
+
+// An n^3 volume of f(i, j, k), written as NRRD to TempPath(name).
+template <class F>
+std::string WriteVolume(const std::string& name, int n, F f) {
+  engine::Volume v;
+  v.nx = v.ny = v.nz = n;
+  v.data.resize(v.voxel_count());
+  for (int k = 0; k < v.nz; ++k)
+    for (int j = 0; j < v.ny; ++j)
+      for (int i = 0; i < v.nx; ++i) v.data[i + v.nx * (j + v.ny * static_cast<size_t>(k))] = f(i, j, k);
+  const std::string path = TempPath(name);
+  if (!engine::WriteNrrd(path, v, false).ok()) return "";
+  return path;
 }
 
 }  // namespace vopt

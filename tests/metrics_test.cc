@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -590,6 +591,151 @@ TEST(ReflectionV1Test, NeedsTheTokenWhenOneIsSet) {
     EXPECT_TRUE(right.services.count("vopt.v1.ViewOptimiser")) << method;
   }
   (*started)->Drain();
+}
+
+// ------------------------------------------------------------ steering quality
+
+// Issue 38 item 14: the steering-quality series of each scene, scraped
+// against what two watchers received: the latest MI, the move, basin
+// switches, searches skipped (identical push, min_change), the search's
+// noise and margin, and the poses published (per scene, once per watcher).
+// The metrics' observer is no watcher: a watched-mode scene with no watcher
+// still does not search.
+TEST(MetricsTest, SteeringQualitySeriesPerScene) {
+  auto started = Server::Start(MetricsOptions());
+  ASSERT_TRUE(started.ok()) << started.status().ToString();
+  auto& server = *started;
+  const int port = server->metrics_port();
+  auto c = Connect(*server);
+  SceneSettings s = vopt::testing::SmallScene();  // kWhenWatched: searches while watched
+  s.steering.min_change = 0.2;
+  ASSERT_TRUE(c->CreateScene("steer", s).ok());
+
+  Scrape fresh(port);
+  ASSERT_TRUE(fresh.ok());
+  for (const char* name : {"vopt_steering_poses_total", "vopt_steering_poses_published_total",
+                           "vopt_steering_basin_switches_total", "vopt_steering_moved_degrees_total"}) {
+    EXPECT_EQ(fresh.Value(name, {{"scene", "steer"}}), 0) << name;
+  }
+  for (const char* reason : {"identical", "min_change"}) {
+    EXPECT_EQ(fresh.Value("vopt_steering_skipped_searches_total", {{"scene", "steer"}, {"reason", reason}}), 0)
+        << reason;
+  }
+  for (const char* name : {"vopt_steering_mi_bits", "vopt_steering_moved_degrees", "vopt_steering_noise_bits",
+                           "vopt_steering_margin_bits", "vopt_steering_range_bits"}) {
+    const auto v = fresh.Get(name, {{"scene", "steer"}});
+    ASSERT_TRUE(v) << name << " missing: " << fresh.raw().substr(0, 2000);
+    EXPECT_TRUE(std::isnan(*v)) << name << " before the first pose: " << *v;
+  }
+
+  // No watcher: a watched-mode scene does not search, the observer notwithstanding.
+  const auto v0 = TestVolume(20);
+  ASSERT_TRUE(c->PushTimestep("steer", 0, v0.data.data(), DataType::kF32, {v0.nx, v0.ny, v0.nz}).ok());
+  std::this_thread::sleep_for(200ms);
+  Scrape unwatched(port);
+  EXPECT_EQ(unwatched.Value("vopt_steering_poses_total", {{"scene", "steer"}}), 0);
+  EXPECT_EQ(unwatched.Value("vopt_watchers"), 0);
+  auto stats = c->GetStats();
+  ASSERT_TRUE(stats.ok());
+  EXPECT_EQ(stats->watchers, 0) << "the metrics' observer is not a watcher";
+
+  // Two watchers.
+  std::mutex mu;
+  std::vector<vopt::client::SteeringPose> a_poses;
+  int b_count = 0;
+  auto a = c->StartWatch("steer", [&](const vopt::client::SteeringPose& p) {
+    std::lock_guard<std::mutex> lock(mu);
+    a_poses.push_back(p);
+  });
+  auto b = c->StartWatch("steer", [&](const vopt::client::SteeringPose&) {
+    std::lock_guard<std::mutex> lock(mu);
+    ++b_count;
+  });
+  double watchers = 0;
+  for (int i = 0; i < 500 && watchers != 2; ++i) {
+    watchers = Scrape(port).Value("vopt_watchers");
+    if (watchers != 2) std::this_thread::sleep_for(10ms);
+  }
+  ASSERT_EQ(watchers, 2);
+  auto wait_for = [&](size_t n) {
+    for (int i = 0; i < 3000; ++i) {
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (a_poses.size() >= n && b_count >= static_cast<int>(n)) return true;
+      }
+      std::this_thread::sleep_for(10ms);
+    }
+    return false;
+  };
+  // Step 1: a search (the first pose). Step 2: the same data (identical).
+  // Step 3: nearly the same values (min_change). Step 4: other values (a
+  // warm search).
+  auto v3 = v0, v4 = v0;
+  for (size_t i = 0; i < v3.data.size(); ++i) {
+    v3.data[i] += 1e-6f * static_cast<float>(i % 7);
+    v4.data[i] = 1.0f - v0.data[i] * v0.data[i] + 0.3f * static_cast<float>((i * 37) % 11) / 11.0f;
+  }
+  const vopt::engine::Volume* steps[] = {&v0, &v0, &v3, &v4};
+  for (int k = 0; k < 4; ++k) {
+    const auto& v = *steps[k];
+    ASSERT_TRUE(c->PushTimestep("steer", k + 1, v.data.data(), DataType::kF32, {v.nx, v.ny, v.nz}).ok()) << k;
+    ASSERT_TRUE(wait_for(static_cast<size_t>(k + 1))) << "step " << k + 1 << " never reached both watchers";
+  }
+  std::vector<vopt::client::SteeringPose> got;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    got = a_poses;
+  }
+  ASSERT_EQ(got.size(), 4u);
+  for (const auto& p : got) ASSERT_TRUE(p.move) << p.step;
+  ASSERT_TRUE(got[0].move->searched);
+  ASSERT_FALSE(got[1].move->searched) << got[1].move->reason;
+  ASSERT_FALSE(got[2].move->searched) << got[2].move->reason;
+  ASSERT_TRUE(got[3].move->searched) << got[3].move->reason;
+  double moved = 0;
+  int switches = 0;
+  for (const auto& p : got) {
+    moved += p.move->moved_deg;
+    switches += p.move->switched_basin ? 1 : 0;
+  }
+
+  Scrape sc(port);
+  ASSERT_TRUE(sc.ok());
+  const L scene = {{"scene", "steer"}};
+  EXPECT_EQ(sc.Value("vopt_steering_poses_total", scene), 4);
+  EXPECT_EQ(sc.Value("vopt_steering_poses_published_total", scene), 8) << "4 poses, 2 watchers";
+  EXPECT_EQ(sc.Value("vopt_steering_skipped_searches_total", {{"scene", "steer"}, {"reason", "identical"}}), 1);
+  EXPECT_EQ(sc.Value("vopt_steering_skipped_searches_total", {{"scene", "steer"}, {"reason", "min_change"}}), 1);
+  EXPECT_EQ(sc.Value("vopt_steering_basin_switches_total", scene), switches);
+  EXPECT_NEAR(sc.Value("vopt_steering_moved_degrees_total", scene), moved, 1e-6 * (1 + moved));
+  const auto& last = got.back();
+  EXPECT_NEAR(sc.Value("vopt_steering_mi_bits", scene), last.mi_bits, 1e-9);
+  EXPECT_NEAR(sc.Value("vopt_steering_moved_degrees", scene), last.move->moved_deg, 1e-9);
+  EXPECT_NEAR(sc.Value("vopt_steering_noise_bits", scene), last.noise_bits, 1e-9);
+  EXPECT_NEAR(sc.Value("vopt_steering_range_bits", scene), last.move->range_bits, 1e-9);
+  const auto margin = sc.Get("vopt_steering_margin_bits", scene);
+  ASSERT_TRUE(margin);
+  if (last.margin_bits) {
+    EXPECT_NEAR(*margin, *last.margin_bits, 1e-9);
+  } else {
+    EXPECT_TRUE(std::isnan(*margin)) << *margin;
+  }
+  EXPECT_GT(last.mi_bits, 0);
+
+  // An explicit BestView records a steering pose too; watchers do not get it.
+  auto best = c->BestView("steer");
+  ASSERT_TRUE(best.ok()) << best.status().ToString();
+  Scrape after(port);
+  EXPECT_EQ(after.Value("vopt_steering_poses_total", scene), 5);
+  EXPECT_EQ(after.Value("vopt_steering_poses_published_total", scene), 8);
+  EXPECT_NEAR(after.Value("vopt_steering_mi_bits", scene), best->best.mi.mi_bits, 1e-9);
+
+  a->Stop();
+  b->Stop();
+  ASSERT_TRUE(c->DeleteScene("steer").ok());
+  Scrape gone(port);
+  EXPECT_FALSE(gone.AnyWithLabel("scene", "steer")) << "a deleted scene's steering series are removed";
+  server->Drain();
 }
 
 }  // namespace

@@ -46,6 +46,16 @@ struct SceneFacts {
   engine::Estimator estimator = engine::Estimator::kMillerMadow;  // the one in effect, never kAuto
   engine::Binning binning = engine::MetricOptions{}.binning;
   engine::SampleOffset sample_offset = engine::MetricOptions{}.sample_offset;
+  // For the warnings about what the answer sees (a constant field, hidden data).
+  engine::CountMode count = engine::MetricOptions{}.count;
+  double ert = 0;
+  std::string tf_source;  // local: "built-in" or the --tf file; remote: empty (the scene's)
+  bool fixed_range = false;
+  // The value range the transfer function spans: the fixed range, else the
+  // timestep's finite min and max (unset when unknown).
+  std::optional<std::pair<double, double>> value_range;
+  // The timestep's finite min and max (unset when unknown).
+  std::optional<std::pair<double, double>> data_range;
 };
 
 struct BestQuery {
@@ -72,6 +82,8 @@ struct BestReply {
   std::optional<core::SteeringMove> move;  // remote, with warm start: how the steering pose moved
   std::optional<RegretReport> regret;
   std::optional<RegretReport> setting;  // the setting error (--setting-error)
+  // The search options that ran (the budget "not converged" refers to).
+  std::optional<engine::OptimiserOptions> effective;
   CallMeta meta;
 };
 

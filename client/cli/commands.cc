@@ -1,8 +1,10 @@
 #include "commands.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <span>
 
 #include "vopt/plot/plot.h"
 #include "vopt/engine/io.h"
@@ -41,6 +43,139 @@ void AddMetricJson(const SceneFacts& facts, nlohmann::json* j) {
 
 std::string StepSuffix(const CallMeta& meta) {
   return meta.step ? "  [step " + std::to_string(*meta.step) + "]" : "";
+}
+
+// Beside every MI of the text output: the image and the estimator it was
+// measured with.
+std::string Tag(const SceneFacts& f) { return MiTag(f.width, f.height, f.estimator); }
+
+std::string RangeText(const std::pair<double, double>& r) {
+  char b[96];
+  std::snprintf(b, sizeof b, "[%g, %g]", r.first, r.second);
+  return b;
+}
+
+// An MI range at most this wide is flat (a constant field scores exactly 0
+// in every view; rounding leaves at most a few ulps).
+constexpr double kFlatBits = 1e-12;
+
+// Why every view scores the same, from what the CLI knows of the data.
+std::string FlatCause(const SceneFacts& f, bool remote) {
+  if (f.data_range && f.data_range->first == f.data_range->second) {
+    char b[96];
+    std::snprintf(b, sizeof b, "The field is constant (every value is %g).", f.data_range->first);
+    return b;
+  }
+  std::string where = f.data_range ? " over " + RangeText(*f.data_range) : "";
+  if (remote) {
+    return "The field varies" + where + ", but the scene's transfer function or fixed range hides it: they are "
+           "set when the scene is created (vopt push FILE --scene NAME --tf FILE --range LO:HI).";
+  }
+  return "The field varies" + where + ", but the transfer function (" + f.tf_source + ")" +
+         (f.fixed_range ? " or --range " + RangeText(*f.value_range) : std::string()) +
+         " hides it: check --tf and --range.";
+}
+
+std::string FlatWarning(const std::string& what, double bits, const SceneFacts& f, bool remote) {
+  char b[256];
+  std::snprintf(b, sizeof b, "the MI landscape is flat: %s scored %.6g bits, so the pose is arbitrary. ", what.c_str(),
+                bits);
+  return b + FlatCause(f, remote);
+}
+
+// Whether a search saw a flat landscape: the MI range of the views it saw
+// is 0 (a warm steering move's range, else the views returned), or, under
+// maximize, its best view scores 0 bits.
+bool FlatSearch(const engine::BestViewResult& s, const std::optional<core::SteeringMove>& move, bool maximize) {
+  bool flat = false;
+  if (move && move->warm && move->searched) {
+    flat = move->range_bits <= kFlatBits;
+  } else if (!s.views.empty()) {
+    double lo = s.views[0].mi.mi_bits, hi = lo;
+    for (const auto& v : s.views) {
+      lo = std::min(lo, v.mi.mi_bits);
+      hi = std::max(hi, v.mi.mi_bits);
+    }
+    flat = hi - lo <= kFlatBits;
+  }
+  return flat || (maximize && s.best.mi.mi_bits <= kFlatBits);
+}
+
+// Fewer than this share of the ray samples visible: the transfer function
+// hides most of the data.
+constexpr double kFewVisible = 0.01;
+
+// The warning when fewer than 1 % of the ray samples of `views` are
+// visible (opacity above 0), saying which option to change; empty when
+// they are not, or when it cannot be told (count all counts every sample,
+// early ray termination skips samples behind opaque ones).
+std::string HiddenDataWarning(std::span<const engine::ViewResult> views, const std::string& which,
+                              const SceneFacts& f, bool remote) {
+  if (f.count != engine::CountMode::kVisible || f.ert > 0) return "";
+  double visible = 0, all = 0;
+  for (const auto& v : views) {
+    visible += static_cast<double>(v.mi.samples);
+    all += static_cast<double>(v.samples_marched + v.samples_skipped);
+  }
+  if (all <= 0 || visible >= kFewVisible * all) return "";
+  char b[160];
+  std::snprintf(b, sizeof b, "only %.2f%% of the ray samples of %s are visible (opacity above 0): ",
+                100.0 * visible / all, which.c_str());
+  const std::string range = f.value_range ? " " + RangeText(*f.value_range) : "";
+  if (remote) {
+    return b + std::string("the scene's transfer function is transparent over most of its value range") + range +
+           ", so faint data is not seen: give the scene a transfer function with opacity at the low values, or a "
+           "fixed range around the data to see, when it is created (vopt push FILE --scene NAME --tf FILE --range "
+           "LO:HI)";
+  }
+  if (f.tf_source == "built-in") {
+    return b + std::string("the built-in transfer function is transparent below 15% of the value range") + range +
+           ", so faint data (a thin gas, a low-density cloud) is not seen: give --tf FILE with opacity at the low "
+           "values, or --range LO:HI around the values to see";
+  }
+  return b + std::string("the transfer function ") + f.tf_source + " is transparent over most of the value range" +
+         range + ": give its low values opacity, or --range LO:HI around the values to see";
+}
+
+// What "not converged" means and what to change, from the options that
+// ran: the Nelder-Mead run that found the best view stopped before its
+// simplex shrank below tol_deg, because the search's budget (max_evals) was
+// spent, or because the run hit its own cap (evals_per_start, polish_evals)
+// or was pruned (prune_rounds).
+std::string NotConvergedNote(const engine::BestViewResult& s, const std::optional<engine::OptimiserOptions>& o) {
+  if (!o) {
+    return "not converged: the Nelder-Mead run that found the best view stopped before its simplex shrank below "
+           "--tol (its budget ran out); the pose is the best view evaluated. Raise --max-evals or "
+           "--evals-per-start, or loosen --tol.";
+  }
+  const int search = s.evaluations - s.scan_evaluations;
+  char tol[64];
+  std::snprintf(tol, sizeof tol, "%g", o->tol_deg);
+  std::string why, change;
+  // A step takes up to 2 evaluations: fewer left and the runs stop.
+  if (o->max_evals - search < 3) {
+    why = "the search's budget is spent (" + std::to_string(search) + " of --max-evals " +
+          std::to_string(o->max_evals) + " evaluations after the scan)";
+    change = "raise --max-evals (e.g. " + std::to_string(2 * o->max_evals) + ")";
+    if (o->evals_per_start > 0) change += " or --evals-per-start (now " + std::to_string(o->evals_per_start) + ")";
+  } else {
+    std::string caps;
+    if (o->evals_per_start > 0) caps += "--evals-per-start " + std::to_string(o->evals_per_start) + " per start";
+    if (o->polish_evals > 0) caps += (caps.empty() ? "" : ", ") + std::string("--polish ") +
+                                     std::to_string(o->polish_evals) + " for the final run";
+    why = "only " + std::to_string(search) + " of --max-evals " + std::to_string(o->max_evals) +
+          " evaluations were used, so the run hit its own budget" + (caps.empty() ? "" : " (" + caps + ")") +
+          (o->prune_rounds > 0 ? " or was pruned (--prune-rounds " + std::to_string(o->prune_rounds) + ")" : "");
+    change = o->evals_per_start > 0 ? "raise --evals-per-start (0: no cap)" : "raise --polish";
+    if (o->prune_rounds > 0) change += ", turn pruning off (--prune-rounds 0)";
+  }
+  return "not converged: the Nelder-Mead run that found the best view stopped before its simplex spanned less than "
+         "--tol " + std::string(tol) + " deg: " + why + ". The pose is the best view evaluated, not a located "
+         "maximum; for a converged answer " + change + ", or loosen --tol.";
+}
+
+bool Maximize(const std::optional<engine::OptimiserOptions>& o) {
+  return !o || o->objective == engine::Objective::kMaximize;
 }
 
 }  // namespace
@@ -84,19 +219,24 @@ int RunEval(Backend& backend, const Output& out, Pose pose) {
   auto r = backend.Evaluate(std::span<const Pose>(&pose, 1), &meta);
   if (!r.ok()) return out.Fail(r.status());
   const ViewResult& v = (*r)[0];
+  auto facts = backend.Facts();
+  if (!facts.ok()) return out.Fail(facts.status());
   if (out.json()) {
-    auto facts = backend.Facts();
-    if (!facts.ok()) return out.Fail(facts.status());
     auto j = ViewJson(v);
+    out.AddDegreesJson(v.pose, &j);
     AddMeta(backend, meta, &j);
     AddMetricJson(*facts, &j);
     out.Print(j);
   } else {
-    std::printf("theta %.6f phi %.6f  mi %.6f bits (plug-in %.6f)  H(X) %.4f H(Y) %.4f  samples %llu%s%s\n",
-                v.pose.theta, v.pose.phi, v.mi.mi_bits, v.mi.mi_plugin_bits, v.mi.h_x_bits, v.mi.h_y_bits,
-                static_cast<unsigned long long>(v.mi.samples), v.mi.empty ? "  (empty view)" : "",
+    std::printf("%s  mi %.6f bits %s (plug-in %.6f)  H(X) %.4f H(Y) %.4f  samples %llu%s%s\n",
+                out.PoseText(v.pose).c_str(), v.mi.mi_bits, Tag(*facts).c_str(), v.mi.mi_plugin_bits, v.mi.h_x_bits,
+                v.mi.h_y_bits, static_cast<unsigned long long>(v.mi.samples), v.mi.empty ? "  (empty view)" : "",
                 StepSuffix(meta).c_str());
   }
+  if (facts->data_range && facts->data_range->first == facts->data_range->second) {
+    out.Warn(FlatCause(*facts, backend.remote()) + " Every view scores 0 bits.");
+  }
+  if (auto w = HiddenDataWarning(*r, "this view", *facts, backend.remote()); !w.empty()) out.Warn(w);
   return 0;
 }
 
@@ -114,14 +254,17 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
     if (!bytes.ok()) return out.Fail(bytes.status());
     if (auto st = WriteBytes(png, *bytes); !st.ok()) return out.Fail(st);
   }
+  auto facts = backend.Facts();
+  if (!facts.ok()) return out.Fail(facts.status());
+  const bool flat = FlatSearch(s, b->move, Maximize(b->effective));
   if (out.json()) {
-    auto facts = backend.Facts();
-    if (!facts.ok()) return out.Fail(facts.status());
     nlohmann::json views = nlohmann::json::array();
     for (const auto& v : s.views) views.push_back(PoseMiJson(v));
     nlohmann::json j = {{"theta", s.pose.theta},   {"phi", s.pose.phi},         {"mi_bits", s.best.mi.mi_bits},
                         {"evaluations", s.evaluations}, {"scan_evaluations", s.scan_evaluations},
-                        {"launches", s.batches},   {"starts", s.starts},      {"converged", s.converged}, {"views", views}};
+                        {"launches", s.batches},   {"starts", s.starts},      {"converged", s.converged}, {"views", views},
+                        {"flat_landscape", flat}};
+    out.AddDegreesJson(s.pose, &j);
     AddCameraJson(s.best.camera, &j);
     if (backend.remote()) j["warm_started"] = b->warm_started;
     AddMoveJson(b->move, &j);
@@ -162,11 +305,13 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
     }
     out.Print(j);
   } else {
-    std::printf("best view theta %.6f phi %.6f  mi %.6f bits  (%d evaluations: %d scan + %d search, %d starts, %s%s, "
+    std::printf("best view %s  mi %.6f bits %s  (%d evaluations: %d scan + %d search, %d starts, %s%s, "
                 "%.0f ms)%s\n",
-                s.pose.theta, s.pose.phi, s.best.mi.mi_bits, s.evaluations, s.scan_evaluations,
-                s.evaluations - s.scan_evaluations, s.starts, s.converged ? "converged" : "not converged",
-                b->warm_started ? ", warm-started" : "", b->meta.elapsed_ms, StepSuffix(b->meta).c_str());
+                out.PoseText(s.pose).c_str(), s.best.mi.mi_bits, Tag(*facts).c_str(), s.evaluations,
+                s.scan_evaluations, s.evaluations - s.scan_evaluations, s.starts,
+                s.converged ? "converged" : "not converged", b->warm_started ? ", warm-started" : "",
+                b->meta.elapsed_ms, StepSuffix(b->meta).c_str());
+    if (!s.converged) std::printf("%s\n", NotConvergedNote(s, b->effective).c_str());
     // How sure the answer is (docs/spec.md §6): views closer in MI than the
     // noise are a tie at this image; a margin below it leaves the basin open.
     if (s.margin_bits) {
@@ -178,20 +323,32 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
     }
     if (b->regret) {
       const RegretReport& g = *b->regret;
-      std::printf("reference theta %.6f phi %.6f  mi %.6f bits  (F(%d) refined, %d evaluations)\n"
+      std::printf("reference %s  mi %.6f bits %s  (F(%d) refined, %d evaluations)\n"
                   "regret %.6f bits = %.4f%% of the sphere's range %.6f bits, %.2f deg from the reference best\n",
-                  g.reference_pose.theta, g.reference_pose.phi, g.reference_bits, g.scan_views, g.evaluations,
+                  out.PoseText(g.reference_pose).c_str(), g.reference_bits, Tag(*facts).c_str(), g.scan_views,
+                  g.evaluations,
                   g.regret.bits, 100.0 * g.regret.fraction, g.max_bits - g.min_bits, g.regret.angle_deg);
     }
     if (b->setting) {
       const RegretReport& g = *b->setting;
       const engine::ReferenceOptions& r = *query.reference;
-      std::printf("setting error at %dx%d, step %g: the answer has %.6f bits, the reference best %.6f bits "
-                  "(theta %.6f phi %.6f): %.6f bits = %.4f%% of that sphere's range %.6f bits\n",
-                  r.setting_width, r.setting_height, r.setting_step_factor, g.returned_bits, g.reference_bits,
-                  g.reference_pose.theta, g.reference_pose.phi, g.regret.bits, 100.0 * g.regret.fraction,
-                  g.max_bits - g.min_bits);
+      const std::string tag = MiTag(r.setting_width, r.setting_height, facts->estimator);
+      std::printf("setting error at %dx%d, step %g: the answer has %.6f bits %s, the reference best %.6f bits %s "
+                  "(%s): %.6f bits = %.4f%% of that sphere's range %.6f bits\n",
+                  r.setting_width, r.setting_height, r.setting_step_factor, g.returned_bits, tag.c_str(),
+                  g.reference_bits, tag.c_str(), out.PoseText(g.reference_pose).c_str(), g.regret.bits,
+                  100.0 * g.regret.fraction, g.max_bits - g.min_bits);
     }
+  }
+  if (flat) {
+    const std::string what = s.views.empty() ? std::string("the best view the search found")
+                                             : "every one of the " + std::to_string(s.views.size()) +
+                                                   " views the search evaluated";
+    out.Warn(FlatWarning(what, s.best.mi.mi_bits, *facts, backend.remote()));
+  }
+  if (auto w = HiddenDataWarning(std::span<const ViewResult>(&s.best, 1), "the best view", *facts, backend.remote());
+      !w.empty()) {
+    out.Warn(w);
   }
   return 0;
 }
@@ -212,6 +369,9 @@ int RunMap(Backend& backend, const Output& out, const ViewSetSpec& set, const Be
     if (!facts.ok()) return out.Fail(facts.status());
     if (auto st = engine::WritePng(png, MapPicture(*m, &optimised->search, *facts)); !st.ok()) return out.Fail(st);
   }
+  auto facts = backend.Facts();
+  if (!facts.ok()) return out.Fail(facts.status());
+  const bool flat = FlatMap(*m);
   if (out.json()) {
     nlohmann::json js = nlohmann::json::array();
     for (const auto& v : views) js.push_back(PoseMiJson(v));
@@ -219,10 +379,9 @@ int RunMap(Backend& backend, const Output& out, const ViewSetSpec& set, const Be
                         {"views", js},
                         {"best", PoseMiCameraJson(views[r.best])},
                         {"worst", PoseMiCameraJson(views[r.worst])},
-                        {"median", PoseMiCameraJson(views[r.median])}};
+                        {"median", PoseMiCameraJson(views[r.median])},
+                        {"flat_landscape", flat}};
     AddMeta(backend, m->meta, &j);
-    auto facts = backend.Facts();
-    if (!facts.ok()) return out.Fail(facts.status());
     AddMetricJson(*facts, &j);
     if (optimised) {
       j["optimiser_best"] = PoseMiCameraJson(optimised->search.best);
@@ -232,14 +391,33 @@ int RunMap(Backend& backend, const Output& out, const ViewSetSpec& set, const Be
     }
     out.Print(j);
   } else {
-    std::printf("%s %s: %zu views in %.0f ms%s\n  best   theta %.6f phi %.6f mi %.6f\n"
-                "  median theta %.6f phi %.6f mi %.6f\n  worst  theta %.6f phi %.6f mi %.6f\n",
-                m->set_name.c_str(), m->label.c_str(), views.size(), m->meta.elapsed_ms, StepSuffix(m->meta).c_str(),
-                views[r.best].pose.theta, views[r.best].pose.phi, views[r.best].mi.mi_bits,
-                views[r.median].pose.theta, views[r.median].pose.phi, views[r.median].mi.mi_bits,
-                views[r.worst].pose.theta, views[r.worst].pose.phi, views[r.worst].mi.mi_bits);
+    const std::string tag = Tag(*facts);
+    std::printf("%s %s: %zu views in %.0f ms%s\n", m->set_name.c_str(), m->label.c_str(), views.size(),
+                m->meta.elapsed_ms, StepSuffix(m->meta).c_str());
+    for (const auto& [name, i] : {std::pair<const char*, size_t>{"best  ", r.best}, {"median", r.median},
+                                  {"worst ", r.worst}}) {
+      std::printf("  %s %s mi %.6f bits %s\n", name, out.PoseText(views[i].pose).c_str(), views[i].mi.mi_bits,
+                  tag.c_str());
+    }
   }
+  WarnAboutMap(*m, *facts, backend.remote(), out);
   return 0;
+}
+
+bool FlatMap(const MapReply& map) {
+  const auto& views = map.map.views;
+  if (views.empty()) return false;
+  const double best = views[map.map.ranking.best].mi.mi_bits, worst = views[map.map.ranking.worst].mi.mi_bits;
+  return std::fabs(best - worst) <= kFlatBits || std::max(best, worst) <= kFlatBits;
+}
+
+void WarnAboutMap(const MapReply& map, const SceneFacts& facts, bool remote, const Output& out) {
+  const auto& views = map.map.views;
+  if (FlatMap(map)) {
+    out.Warn(FlatWarning("every one of the " + std::to_string(views.size()) + " views of the map",
+                         views[map.map.ranking.best].mi.mi_bits, facts, remote));
+  }
+  if (auto w = HiddenDataWarning(views, "the map's views", facts, remote); !w.empty()) out.Warn(w);
 }
 
 int RunRender(Backend& backend, const Output& out, Pose pose, int width, int height, bool use_best,
@@ -250,11 +428,12 @@ int RunRender(Backend& backend, const Output& out, Pose pose, int width, int hei
   if (auto st = WriteBytes(png, *bytes); !st.ok()) return out.Fail(st);
   if (out.json()) {
     nlohmann::json j = {{"theta", pose.theta}, {"phi", pose.phi}, {"png", png}};
+    out.AddDegreesJson(pose, &j);
     AddCameraJson(meta.camera, &j);
     AddMeta(backend, meta, &j);
     out.Print(j);
   } else {
-    std::printf("wrote %s (theta %.6f phi %.6f)%s\n", png.c_str(), pose.theta, pose.phi, StepSuffix(meta).c_str());
+    std::printf("wrote %s (%s)%s\n", png.c_str(), out.PoseText(pose).c_str(), StepSuffix(meta).c_str());
   }
   return 0;
 }

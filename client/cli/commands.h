@@ -33,4 +33,11 @@ std::string FactsTitle(const SceneFacts& facts);
 
 engine::Image MapPicture(const MapReply& map, const engine::BestViewResult* search, const SceneFacts& facts);
 
+// A map answer's landscape is flat: its best and worst views score the
+// same, or its best view scores 0 bits.
+bool FlatMap(const MapReply& map);
+// The warnings about a map (unless --quiet): a flat landscape, and fewer
+// than 1 % of its ray samples visible (naming the option to change).
+void WarnAboutMap(const MapReply& map, const SceneFacts& facts, bool remote, const Output& out);
+
 }  // namespace vopt::cli

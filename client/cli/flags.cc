@@ -101,6 +101,7 @@ StatusOr<engine::Volume> VolumeFlags::Read(size_t i) const {
     if (cli::Given(dtype_) || cli::Given(spacing_)) return InvalidArgument("options --dtype and --spacing need --dims (raw volumes only)");
     engine::VolumeReadOptions o;
     o.array = array;
+    o.refuse_ambiguous = true;  // several arrays, none active: --array names one (as vopt follow does)
     return engine::ReadVolume(path, o);
   }
   if (!array.empty()) return InvalidArgument("option --array does not apply to raw volumes (--dims)");
@@ -423,8 +424,8 @@ StatusOr<ViewSetFlags::Set> ViewSetFlags::Resolve() const {
 
 void PoseFlags::Add(CLI::App* parent, bool required) {
   CLI::App* app = parent->add_option_group("Pose");
-  theta_ = app->add_option("--theta", theta, "yaw about +y (radians)");
-  phi_ = app->add_option("--phi", phi, "pitch from the xz-plane (radians)");
+  theta_ = app->add_option("--theta", theta, "yaw about +y (radians; degrees with --deg)");
+  phi_ = app->add_option("--phi", phi, "pitch from the xz-plane (radians; degrees with --deg)");
   if (required) {
     theta_->required();
     phi_->required();
@@ -434,6 +435,32 @@ void PoseFlags::Add(CLI::App* parent, bool required) {
 }
 
 bool PoseFlags::given() const { return Given(theta_); }
+
+CLI::Option* AddDegreesFlag(CLI::App* app, bool* deg) {
+  return app->add_flag("--deg", *deg, "the angles given (--theta, --phi, --from) are degrees, not radians");
+}
+
+StatusOr<engine::Pose> PoseFromAngles(double theta, double phi, bool deg, const std::string& flags,
+                                      std::string* warning) {
+  warning->clear();
+  if (!std::isfinite(theta) || !std::isfinite(phi)) {
+    return InvalidArgument("option " + flags + " invalid: angles must be finite numbers");
+  }
+  if (deg) return engine::Pose{theta * M_PI / 180.0, phi * M_PI / 180.0};
+  const bool big_theta = std::fabs(theta) > 2 * M_PI, big_phi = std::fabs(phi) > M_PI / 2;
+  if (big_theta || big_phi) {
+    const engine::Pose c = engine::CanonicalPose({theta, phi});
+    char b[320];
+    std::snprintf(b, sizeof b,
+                  "option %s read as radians, but %s%s%s %s like degrees: the view is theta %.4f phi %.4f "
+                  "(radians, wrapped; %.1f and %.1f degrees); add --deg if you meant degrees",
+                  flags.c_str(), big_theta ? "|theta| > 2*pi" : "", big_theta && big_phi ? " and " : "",
+                  big_phi ? "|phi| > pi/2" : "", big_theta && big_phi ? "look" : "looks", c.theta, c.phi,
+                  c.theta * 180.0 / M_PI, c.phi * 180.0 / M_PI);
+    *warning = b;
+  }
+  return engine::Pose{theta, phi};
+}
 
 void RemoteFlags::Add(CLI::App* parent, bool with_scene) {
   CLI::App* app = parent->add_option_group("Remote (a scene on a vopt-server)");

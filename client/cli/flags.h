@@ -150,7 +150,7 @@ struct ViewSetFlags {
   CLI::Option *grid_ = nullptr, *fibonacci_ = nullptr;
 };
 
-// --theta RAD --phi RAD.
+// --theta RAD --phi RAD (degrees with --deg).
 struct PoseFlags {
   double theta = 0, phi = 0;
   void Add(CLI::App* app, bool required);
@@ -159,6 +159,18 @@ struct PoseFlags {
  private:
   CLI::Option *theta_ = nullptr, *phi_ = nullptr;
 };
+
+// --deg: the angles a command takes (--theta/--phi, --from THETA,PHI) are
+// degrees. Registered on eval, render and best.
+CLI::Option* AddDegreesFlag(CLI::App* app, bool* deg);
+
+// The pose an angle pair gives, in radians: converted from degrees when
+// `deg`. Without --deg a pair with |theta| > 2*pi or |phi| > pi/2 reads like
+// degrees given by mistake (--theta 90 --phi 30): *warning (else empty)
+// says so, names `flags` ("--theta 90 --phi 30", "--from 90,30"), the view
+// it wraps to and --deg. Non-finite angles: INVALID_ARGUMENT naming `flags`.
+StatusOr<engine::Pose> PoseFromAngles(double theta, double phi, bool deg, const std::string& flags,
+                                      std::string* warning);
 
 // --server ADDR (default $VOPT_SERVER) --scene NAME --token-file FILE
 // --tls-ca FILE --tls-cert FILE --tls-key FILE --timeout S.

@@ -34,6 +34,7 @@ Status LocalBackend::Load(const engine::Volume& volume, const std::string& name)
   auto landed = core::LandNow(*core_, kScene, volume, core::TimestepMeta{});
   if (!landed.ok()) return landed.status().WithContext(name);
   name_ = name;
+  data_range_ = std::make_pair(landed->info.value_min, landed->info.value_max);
   return Status::Ok();
 }
 
@@ -45,6 +46,13 @@ StatusOr<SceneFacts> LocalBackend::Facts() {
   f.estimator = engine::EffectiveEstimator(scene_.config.metric);
   f.binning = scene_.config.metric.binning;
   f.sample_offset = scene_.config.metric.sample_offset;
+  const engine::MetricOptions& m = scene_.config.metric;
+  f.count = m.count;
+  f.ert = m.ert;
+  f.tf_source = scene_.tf_source;
+  f.fixed_range = m.fixed_range;
+  f.data_range = data_range_;
+  f.value_range = m.fixed_range ? std::make_optional(std::make_pair(m.range_lo, m.range_hi)) : data_range_;
   return f;
 }
 
@@ -81,6 +89,7 @@ StatusOr<BestReply> LocalBackend::BestView(const BestQuery& query) {
   reply.meta.elapsed_ms = MsSince(t);
   reply.meta.engine_ms = a.engine_ms;
   reply.search = std::move(a.answer.search);
+  reply.effective = a.effective;
   auto report = [&](const engine::ReferenceResult& ref, const engine::Regret& regret, double returned) {
     RegretReport g;
     g.regret = regret;

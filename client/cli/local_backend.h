@@ -39,6 +39,7 @@ class LocalBackend : public Backend {
   std::unique_ptr<core::SceneCore> core_;
   SceneArgs scene_;
   std::string name_;
+  std::optional<std::pair<double, double>> data_range_;  // the loaded timestep's finite min, max
 };
 
 }  // namespace vopt::cli

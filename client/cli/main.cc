@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,7 @@ struct QueryCommand {
   std::string png, out_dir;
   bool no_warm_start = false;
   bool use_best = false;
+  bool deg = false;  // --deg (eval, render, best)
   CLI::Option* no_warm_start_opt = nullptr;
   CLI::Option* use_best_opt = nullptr;
 };
@@ -120,7 +122,8 @@ StatusOr<std::unique_ptr<Backend>> OpenBackend(QueryCommand& c, const Output& ou
 }
 
 // The query's search options; a preset's are those of the backend's engine.
-StatusOr<BestQuery> SearchQuery(QueryCommand& c, Backend& b) {
+// --from in radians (converted under --deg; warned about when it looks like degrees).
+StatusOr<BestQuery> SearchQuery(QueryCommand& c, Backend& b, const Output& out) {
   BestQuery q;
   engine::EngineKind kind = engine::EngineKind::kCpu;
   if (!c.scene.preset.empty()) {
@@ -128,6 +131,11 @@ StatusOr<BestQuery> SearchQuery(QueryCommand& c, Backend& b) {
   }
   VOPT_ASSIGN_OR_RETURN(q.overrides, c.optimiser.Overrides(c.scene.preset, kind));
   VOPT_ASSIGN_OR_RETURN(q.seeds, c.optimiser.Seeds());
+  for (engine::Pose& p : q.seeds) {
+    std::string warning;
+    VOPT_ASSIGN_OR_RETURN(p, PoseFromAngles(p.theta, p.phi, c.deg, "--from " + c.optimiser.from, &warning));
+    if (!warning.empty()) out.Warn(warning);
+  }
   q.warm_start = !c.no_warm_start;
   return q;
 }
@@ -143,8 +151,19 @@ StatusOr<ViewSetSpec> ViewSet(QueryCommand& c) {
   return v;
 }
 
+// --theta/--phi in radians (converted under --deg; warned about when they look like degrees).
+StatusOr<engine::Pose> PoseOf(QueryCommand& c, const Output& out) {
+  std::ostringstream given;
+  given << "--theta " << c.pose.theta << " --phi " << c.pose.phi;
+  std::string warning;
+  VOPT_ASSIGN_OR_RETURN(engine::Pose p, PoseFromAngles(c.pose.theta, c.pose.phi, c.deg, given.str(), &warning));
+  if (!warning.empty()) out.Warn(warning);
+  return p;
+}
+
 int Run(QueryCommand& c) {
-  const Output out(c.output.json, c.output.quiet);
+  Output out(c.output.json, c.output.quiet);
+  out.set_degrees(c.deg);
   const std::string name = c.app->get_name();
   if (name == "report") {
     SceneArgs scene;
@@ -157,23 +176,33 @@ int Run(QueryCommand& c) {
     auto backend = LocalBackend::Create(*scene_args, &note);
     if (!backend.ok()) return out.Fail(backend.status());
     if (c.output.verbose && !note.empty()) std::cerr << "vopt: " << note << std::endl;
-    auto search = SearchQuery(c, **backend);
+    auto search = SearchQuery(c, **backend, out);
     if (!search.ok()) return out.Fail(search.status());
     return RunReport(**backend, out, c.volume, *scene_args, *set, *search, c.out_dir);
   }
   auto backend = OpenBackend(c, out);
   if (!backend.ok()) return out.Fail(backend.status());
   Backend& b = **backend;
-  if (name == "eval") return RunEval(b, out, {c.pose.theta, c.pose.phi});
+  if (name == "eval") {
+    auto pose = PoseOf(c, out);
+    if (!pose.ok()) return out.Fail(pose.status());
+    return RunEval(b, out, *pose);
+  }
   if (name == "render") {
     if (!c.use_best && !c.pose.given()) {
       return out.Fail(engine::InvalidArgument("render needs --theta RAD --phi RAD (or --best for a scene's latest best pose)"));
     }
+    engine::Pose pose{c.pose.theta, c.pose.phi};
+    if (c.pose.given()) {
+      auto p = PoseOf(c, out);
+      if (!p.ok()) return out.Fail(p.status());
+      pose = *p;
+    }
     const int w = c.scene.SizeGiven() ? c.scene.width : 0;
     const int h = c.scene.SizeGiven() ? c.scene.height : 0;
-    return RunRender(b, out, {c.pose.theta, c.pose.phi}, b.remote() ? w : 0, b.remote() ? h : 0, c.use_best, c.png);
+    return RunRender(b, out, pose, b.remote() ? w : 0, b.remote() ? h : 0, c.use_best, c.png);
   }
-  auto search = SearchQuery(c, b);
+  auto search = SearchQuery(c, b, out);
   if (!search.ok()) return out.Fail(search.status());
   if (name == "best") {
     auto ref = c.reference.Options();
@@ -204,13 +233,15 @@ int Main(int argc, char** argv) {
   std::vector<std::unique_ptr<QueryCommand>> queries;
 
   auto* eval = AddQuery(app, queries, "eval", "the MI of one view",
-                        "vopt eval FILE|--scene NAME --theta RAD --phi RAD [options]");
+                        "vopt eval FILE|--scene NAME --theta RAD --phi RAD [--deg] [options]");
   eval->pose.Add(eval->app, true);
+  AddDegreesFlag(eval->app, &eval->deg);
 
   auto* best = AddQuery(app, queries, "best", "the best view: Nelder-Mead from the best views of a coarse scan",
                         "vopt best FILE|--scene NAME [--preset P] [--starts K] [--coarse N] [--max-evals N] "
                         "[--reference] [--png OUT] [options]");
   best->optimiser.Add(best->app, true);
+  AddDegreesFlag(best->app, &best->deg);
   best->reference.Add(best->app);
   best->app->add_option("--png", best->png, "write the best view's image");
   best->no_warm_start_opt = best->app->add_flag("--no-warm-start", best->no_warm_start,
@@ -223,8 +254,9 @@ int Main(int argc, char** argv) {
   map->app->add_option("--png", map->png, "draw the sphere map (the search runs too: its answer and path are drawn)");
 
   auto* render = AddQuery(app, queries, "render", "the image of one view",
-                          "vopt render FILE|--scene NAME --theta RAD --phi RAD --png OUT [options]");
+                          "vopt render FILE|--scene NAME --theta RAD --phi RAD [--deg] --png OUT [options]");
   render->pose.Add(render->app, false);
+  AddDegreesFlag(render->app, &render->deg);
   render->app->add_option("--png", render->png, "the image file to write")->required();
   render->use_best_opt =
       render->app->add_flag("--best", render->use_best, "remote: render the scene's latest best pose");

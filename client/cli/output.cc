@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -47,6 +48,29 @@ void Output::Print(const nlohmann::json& j) const {
 
 void Output::Warn(const std::string& line) const {
   if (!quiet_) std::cerr << "vopt: warning: " << OneLine(line) << std::endl;
+}
+
+std::string Output::PoseText(const engine::Pose& p) const {
+  char b[128];
+  if (degrees_) {
+    std::snprintf(b, sizeof b, "theta %.6f phi %.6f (%.4f deg, %.4f deg)", p.theta, p.phi, p.theta * 180.0 / M_PI,
+                  p.phi * 180.0 / M_PI);
+  } else {
+    std::snprintf(b, sizeof b, "theta %.6f phi %.6f", p.theta, p.phi);
+  }
+  return b;
+}
+
+void Output::AddDegreesJson(const engine::Pose& p, nlohmann::json* j) const {
+  if (!degrees_) return;
+  (*j)["theta_deg"] = p.theta * 180.0 / M_PI;
+  (*j)["phi_deg"] = p.phi * 180.0 / M_PI;
+}
+
+std::string MiTag(int width, int height, engine::Estimator estimator) {
+  char b[96];
+  std::snprintf(b, sizeof b, "[%dx%d %s]", width, height, engine::ToString(estimator));
+  return b;
 }
 
 void AddMoveJson(const std::optional<core::SteeringMove>& move, nlohmann::json* j) {

@@ -19,6 +19,14 @@ class Output {
   Output(bool json, bool quiet) : json_(json), quiet_(quiet) {}
   bool json() const { return json_; }
   bool quiet() const { return quiet_; }
+  // --deg: the text output gives each pose in degrees too, the JSON adds
+  // theta_deg and phi_deg.
+  void set_degrees(bool on) { degrees_ = on; }
+  bool degrees() const { return degrees_; }
+  // "theta 0.523599 phi 0.349066", with --deg " (30.0000 deg, 20.0000 deg)" after it.
+  std::string PoseText(const engine::Pose& p) const;
+  // theta_deg and phi_deg into *j under --deg.
+  void AddDegreesJson(const engine::Pose& p, nlohmann::json* j) const;
 
   // Prints the failure and returns the exit code (1).
   int Fail(const engine::Status& status) const;
@@ -27,7 +35,13 @@ class Output {
 
  private:
   bool json_, quiet_;
+  bool degrees_ = false;
 };
+
+// What an MI was measured at, printed beside it in the text output (the
+// same view scores differently at another image size or estimator):
+// "[256x256 miller-madow]".
+std::string MiTag(int width, int height, engine::Estimator estimator);
 
 // The metric fields of docs/interface.md "eval".
 // docs/spec.md §2's camera terms as "eye", "focal_point", "view_up" (arrays

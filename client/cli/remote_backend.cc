@@ -90,6 +90,12 @@ StatusOr<SceneFacts> RemoteBackend::Facts() {
   f.estimator = engine::EffectiveEstimator(info->settings.metric);
   f.binning = info->settings.metric.binning;
   f.sample_offset = info->settings.metric.sample_offset;
+  const engine::MetricOptions& m = info->settings.metric;
+  f.count = m.count;
+  f.ert = m.ert;
+  f.fixed_range = m.fixed_range;
+  if (info->has_timestep) f.data_range = std::make_pair(info->current.value_min, info->current.value_max);
+  f.value_range = m.fixed_range ? std::make_optional(std::make_pair(m.range_lo, m.range_hi)) : f.data_range;
   return f;
 }
 
@@ -139,6 +145,7 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
   reply.search.views = b->views;
   reply.warm_started = b->warm_started;
   reply.move = b->move;
+  reply.effective = b->effective_options;
   Fill(b->info, &reply.meta);
   auto report = [&](const client::RegretInfo& r) {
     RegretReport g;

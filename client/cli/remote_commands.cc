@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <optional>
 
 #include "remote_backend.h"
 #include "vopt/client/client.h"
@@ -25,6 +26,15 @@ nlohmann::json StepJson(const client::StepResult& h) {
   AddMoveJson(h.move, &j);
   AddConfidenceJson(h.noise_bits, h.margin_bits, &j);
   return j;
+}
+
+// A steering pose's landscape is flat when its search saw an MI range of 0
+// (a warm move), or its view scores 0 bits (a first pose); unknown (unset)
+// for a pose kept without a search. As the Python package's flat_landscape.
+std::optional<bool> FlatPose(const client::StepResult& p) {
+  if (p.move && !p.move->searched) return std::nullopt;
+  if (p.move && p.move->warm) return p.move->range_bits <= 1e-12;
+  return p.mi_bits <= 1e-12;
 }
 
 // vopt push --brick: one brick of step --timestep to the rank at --server
@@ -234,7 +244,9 @@ int RunScenes(const RemoteFlags& remote, const Output& out) {
     }
     if (!s.history.empty()) {
       const auto& h = s.history.back();
-      std::printf("  best theta %.4f phi %.4f mi %.4f (step %lld)", h.pose.theta, h.pose.phi, h.mi_bits,
+      std::printf("  best theta %.4f phi %.4f mi %.4f bits %s (step %lld)", h.pose.theta, h.pose.phi, h.mi_bits,
+                  MiTag(s.settings.camera.width, s.settings.camera.height, engine::EffectiveEstimator(s.settings.metric))
+                      .c_str(),
                   static_cast<long long>(h.step));
     }
     std::printf("\n");
@@ -247,24 +259,36 @@ int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool lates
   if (count < 0) return out.Fail(engine::InvalidArgument("option --count must be >= 0 (0: until the stream ends)"));
   auto c = ConnectRemote(remote);
   if (!c.ok()) return out.Fail(c.status());
+  // The image and estimator the poses' MI is measured with (the scene's).
+  auto info = (*c)->GetScene(remote.scene);
+  if (!info.ok()) return out.Fail(ExplainRemote(info.status(), (*c)->address(), remote.timeout));
+  const std::string tag = MiTag(info->settings.camera.width, info->settings.camera.height,
+                                engine::EffectiveEstimator(info->settings.metric));
   int seen = 0;
   auto st = (*c)->WatchBestView(
       remote.scene,
       [&](const client::SteeringPose& p) {
+        const std::optional<bool> flat = FlatPose(p);
         if (out.json()) {
           nlohmann::json j = {{"scene", p.scene},         {"step", p.step},
                               {"theta", p.pose.theta},    {"phi", p.pose.phi},
                               {"mi_bits", p.mi_bits},     {"evaluations", p.evaluations},
-                              {"converged", p.converged}, {"elapsed_ms", p.elapsed_ms}};
+                              {"converged", p.converged}, {"elapsed_ms", p.elapsed_ms},
+                              {"flat_landscape", flat ? nlohmann::json(*flat) : nlohmann::json()}};
           AddCameraJson(p.camera, &j);
           AddMoveJson(p.move, &j);
           AddConfidenceJson(p.noise_bits, p.margin_bits, &j);
           out.Print(j);
         } else {
-          std::printf("step %lld  theta %.6f phi %.6f  mi %.6f bits  (%d evaluations, %.0f ms)\n",
-                      static_cast<long long>(p.step), p.pose.theta, p.pose.phi, p.mi_bits, p.evaluations,
-                      p.elapsed_ms);
+          std::printf("step %lld  theta %.6f phi %.6f  mi %.6f bits %s  (%d evaluations, %.0f ms)\n",
+                      static_cast<long long>(p.step), p.pose.theta, p.pose.phi, p.mi_bits, tag.c_str(),
+                      p.evaluations, p.elapsed_ms);
           std::fflush(stdout);
+        }
+        if (flat && *flat) {
+          out.Warn("step " + std::to_string(p.step) + ": the MI landscape is flat (every view the search saw scored " +
+                   std::to_string(p.mi_bits) + " bits), so the pose is arbitrary: the field is constant, or the "
+                   "scene's transfer function or fixed range hides it");
         }
         ++seen;
         return count <= 0 || seen < count;

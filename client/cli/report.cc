@@ -57,6 +57,7 @@ int RunReport(LocalBackend& backend, const Output& out, const VolumeFlags& volum
     map = std::move(m).value();
     auto facts = backend.Facts();
     if (!facts.ok()) return out.Fail(facts.status());
+    WarnAboutMap(*map, *facts, /*remote=*/false, out);
     if (auto st = write("map.png", MapPicture(*map, &steps[0].best, *facts)); !st.ok()) return out.Fail(st);
     const auto& views = map->map.views;
     const auto& r = map->map.ranking;

@@ -71,7 +71,7 @@ SceneView SceneCore::Impl::ViewOf(const Scene& s) {
   v.has_timestep = s.volume != nullptr;
   v.current = s.info;
   v.history.assign(s.history.begin(), s.history.end());
-  for (const auto& w : s.watchers) v.watchers += w->closed() ? 0 : 1;
+  for (const auto& w : s.watchers) v.watchers += w->watcher() && !w->closed() ? 1 : 0;
   return v;
 }
 
@@ -89,7 +89,19 @@ void ReleaseFreedMemory() {
 int SceneCore::Impl::LiveWatchers(Scene& s) {
   auto& w = s.watchers;
   w.erase(std::remove_if(w.begin(), w.end(), [](const auto& x) { return x->closed(); }), w.end());
-  return static_cast<int>(w.size());
+  return static_cast<int>(std::count_if(w.begin(), w.end(), [](const auto& x) { return x->watcher(); }));
+}
+
+void SceneCore::Impl::NotifyObservers(Scene& s, const StepResult& r) {
+  std::vector<std::shared_ptr<SteeringSink>> observers;
+  {
+    std::lock_guard<std::mutex> lock(s.mu);
+    if (s.deleted) return;
+    for (const auto& w : s.watchers) {
+      if (!w->watcher() && !w->closed()) observers.push_back(w);
+    }
+  }
+  for (auto& o : observers) o->OnPose(s.name, r);
 }
 
 // ------------------------------------------------------------ lifecycle
@@ -288,7 +300,7 @@ SceneCore::Counters SceneCore::counters() const {
     std::lock_guard<std::mutex> l2(s->mu);
     if (s->volume) c.resident_bytes += s->volume->device_bytes;
     c.spare_bytes += s->spare.size() * sizeof(float);
-    for (auto& w : s->watchers) c.watchers += w->closed() ? 0 : 1;
+    for (auto& w : s->watchers) c.watchers += w->watcher() && !w->closed() ? 1 : 0;
   }
   return c;
 }

@@ -180,7 +180,9 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         r.camera = *reply.best.camera;
         r.move = reply.move;
         r.path_cameras = reply.path_cameras;
+        const StepResult recorded = r;
         impl->Record(s, snap, std::move(r), /*steer=*/true, /*notify=*/false);
+        impl->NotifyObservers(s, recorded);  // metrics: every steering pose, the watchers' or not
         return reply;
       });
 }

@@ -11,8 +11,11 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <set>
 
+#include "vopt/core/scene_core.h"
 #include "vopt/v1/view_optimiser.pb.h"
 
 namespace vopt::server {
@@ -90,7 +93,23 @@ const prometheus::Histogram::BucketBoundaries& ThroughputBuckets() {
   return b;
 }
 
+constexpr double kNoValue = std::numeric_limits<double>::quiet_NaN();
+
 }  // namespace
+
+// The scene core's observer: every steering pose of every scene, never a
+// watcher (it makes no kWhenWatched scene search).
+class SteeringObserver final : public core::SteeringSink {
+ public:
+  explicit SteeringObserver(Metrics* m) : m_(m) {}
+  void OnPose(const std::string& scene, const core::StepResult& r) override { m_->OnSteeringPose(scene, r); }
+  void OnEnd(const engine::Status&) override {}
+  bool closed() const override { return false; }
+  bool watcher() const override { return false; }
+
+ private:
+  Metrics* m_;
+};
 
 // What the exposer scrapes: the registry, after the scrape-time gauges are
 // refreshed.
@@ -152,6 +171,34 @@ Metrics::Metrics() : registry_(std::make_shared<prometheus::Registry>()) {
   scenes_ = gauge("vopt_scenes", "scenes held");
   executor_depth_ = gauge("vopt_executor_queue_depth",
                           "tasks waiting or running on the executor (one queue for every scene)");
+  watchers_ = gauge("vopt_watchers", "open WatchBestView streams, every scene together");
+  // Steering quality, per scene.
+  auto counter = [&](const char* name, const char* help) {
+    return &prometheus::BuildCounter().Name(name).Help(help).Register(r);
+  };
+  auto gauges = [&](const char* name, const char* help) {
+    return &prometheus::BuildGauge().Name(name).Help(help).Register(r);
+  };
+  steering_poses_ = counter("vopt_steering_poses_total",
+                            "steering poses recorded: automatic searches, poses kept without a search, explicit "
+                            "BestView answers");
+  published_ = counter("vopt_steering_poses_published_total",
+                       "steering poses queued to the scene's watchers (WatchBestView), once per watcher");
+  moved_total_ = counter("vopt_steering_moved_degrees_total", "great-circle degrees the steering pose moved, summed");
+  switches_ = counter("vopt_steering_basin_switches_total", "steering poses that left the previous pose's basin");
+  skipped_ = counter("vopt_steering_skipped_searches_total",
+                     "steering poses kept without a search, by reason: identical (the same data pushed again) or "
+                     "min_change (value histograms closer than min_change)");
+  steering_mi_ = gauges("vopt_steering_mi_bits", "MI of the latest steering pose (NaN before the first)");
+  moved_ = gauges("vopt_steering_moved_degrees", "how far the latest steering pose moved from the previous one");
+  noise_ = gauges("vopt_steering_noise_bits",
+                  "the latest search's noise_bits: MI change under 0.1 degree moves (NaN before the first search)");
+  margin_ = gauges("vopt_steering_margin_bits",
+                   "the latest search's margin_bits: the answer's lead over the best view a basin away (NaN when "
+                   "it evaluated none there, or before the first search)");
+  range_ = gauges("vopt_steering_range_bits",
+                  "max - min MI over the views the latest search saw (0: a flat landscape; NaN before the first)");
+  observer_ = std::make_shared<SteeringObserver>(this);
   // Every vopt RPC's OK series and histogram exist from the start, so that
   // rate() sees the first call.
   for (const auto& m : Names().vopt_methods()) OnRpcDone(m, 0, -1);
@@ -191,6 +238,7 @@ void Metrics::Refresh() {
   staging_->Set(static_cast<double>(g.staging_bytes));
   scenes_->Set(static_cast<double>(g.scenes));
   executor_depth_->Set(static_cast<double>(g.executor_depth));
+  watchers_->Set(static_cast<double>(g.watchers));
 }
 
 void Metrics::OnRpcDone(const std::string& rpc, int grpc_code, double seconds) {
@@ -230,6 +278,18 @@ void Metrics::OnSceneCreated(const std::string& scene) {
   SceneSeries s;
   s.landed = &landed_->Add({{"scene", scene}});
   s.depth = &queue_depth_->Add({{"scene", scene}});
+  s.poses = &steering_poses_->Add({{"scene", scene}});
+  s.published = &published_->Add({{"scene", scene}});
+  s.moved_total = &moved_total_->Add({{"scene", scene}});
+  s.switches = &switches_->Add({{"scene", scene}});
+  s.skipped_identical = &skipped_->Add({{"scene", scene}, {"reason", "identical"}});
+  s.skipped_min_change = &skipped_->Add({{"scene", scene}, {"reason", "min_change"}});
+  s.mi = &steering_mi_->Add({{"scene", scene}});
+  s.moved = &moved_->Add({{"scene", scene}});
+  s.noise = &noise_->Add({{"scene", scene}});
+  s.margin = &margin_->Add({{"scene", scene}});
+  s.range = &range_->Add({{"scene", scene}});
+  for (prometheus::Gauge* g : {s.mi, s.moved, s.noise, s.margin, s.range}) g->Set(kNoValue);
   s.epoch = next_epoch_++;
   scene_series_[scene] = s;
 }
@@ -238,9 +298,50 @@ void Metrics::OnSceneDeleted(const std::string& scene) {
   std::lock_guard<std::mutex> lock(mu_);
   auto it = scene_series_.find(scene);
   if (it == scene_series_.end()) return;
-  landed_->Remove(it->second.landed);
-  queue_depth_->Remove(it->second.depth);
+  const SceneSeries& s = it->second;
+  landed_->Remove(s.landed);
+  queue_depth_->Remove(s.depth);
+  steering_poses_->Remove(s.poses);
+  published_->Remove(s.published);
+  moved_total_->Remove(s.moved_total);
+  switches_->Remove(s.switches);
+  skipped_->Remove(s.skipped_identical);
+  skipped_->Remove(s.skipped_min_change);
+  steering_mi_->Remove(s.mi);
+  moved_->Remove(s.moved);
+  noise_->Remove(s.noise);
+  margin_->Remove(s.margin);
+  range_->Remove(s.range);
   scene_series_.erase(it);
+}
+
+void Metrics::OnSteeringPose(const std::string& scene, const core::StepResult& r) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = scene_series_.find(scene);
+  if (it == scene_series_.end()) return;
+  const SceneSeries& s = it->second;
+  s.poses->Increment();
+  s.mi->Set(r.mi_bits);
+  s.moved->Set(r.move.moved_deg);
+  if (r.move.moved_deg > 0) s.moved_total->Increment(r.move.moved_deg);
+  if (r.move.switched_basin) s.switches->Increment();
+  if (!r.move.searched) {
+    // The core's two reasons for keeping a pose (core/src/scene_land.cc):
+    // "identical to step N ..." and "unchanged: ... < min_change ...".
+    (r.move.reason.rfind("identical", 0) == 0 ? s.skipped_identical : s.skipped_min_change)->Increment();
+    return;  // no search: its noise, margin and range stay the last search's
+  }
+  s.noise->Set(r.noise_bits);
+  s.margin->Set(r.margin_bits ? *r.margin_bits : kNoValue);
+  // A first pose (no previous one) carries no range: the global search's
+  // views are not in the step result.
+  s.range->Set(r.move.warm ? r.move.range_bits : kNoValue);
+}
+
+void Metrics::OnPosePublished(const std::string& scene) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = scene_series_.find(scene);
+  if (it != scene_series_.end()) it->second.published->Increment();
 }
 
 std::shared_ptr<Metrics::WorkToken> Metrics::BeginWork(const std::string& scene) {

@@ -38,6 +38,11 @@ template <typename T>
 class Family;
 }  // namespace prometheus
 
+namespace vopt::core {
+class SteeringSink;
+struct StepResult;
+}  // namespace vopt::core
+
 namespace vopt::server {
 
 class Metrics {
@@ -60,6 +65,7 @@ class Metrics {
     uint64_t staging_bytes = 0;       // pushes in progress
     int64_t scenes = 0;
     int64_t executor_depth = 0;       // tasks waiting or running on the one executor
+    int64_t watchers = 0;             // open WatchBestView streams, every scene together
   };
   void SetGaugeSource(std::function<Gauges()> source);
 
@@ -77,6 +83,18 @@ class Metrics {
   void OnSceneCreated(const std::string& scene);
   void OnSceneDeleted(const std::string& scene);
 
+  // Steering quality (vopt_steering_*{scene}): every steering pose a scene
+  // records, whether an automatic search found it, it was kept without a
+  // search (an identical push, min_change) or an explicit BestView found
+  // it. Only for a scene that exists.
+  void OnSteeringPose(const std::string& scene, const core::StepResult& r);
+  // A pose queued to one watcher of the scene (WatchBestView): counted once
+  // per watcher.
+  void OnPosePublished(const std::string& scene);
+  // The scene core's observer (SteeringSink::watcher() false) feeding
+  // OnSteeringPose; one for every scene, added with SceneCore::Watch.
+  std::shared_ptr<core::SteeringSink> steering_observer() const { return observer_; }
+
   // Work queued or running for a scene (vopt_queue_depth{scene}): counted
   // while the token lives. Null (nothing counted) for an unknown scene.
   class WorkToken;
@@ -91,6 +109,10 @@ class Metrics {
   struct SceneSeries {
     prometheus::Counter* landed = nullptr;
     prometheus::Gauge* depth = nullptr;
+    // Steering quality.
+    prometheus::Counter *poses = nullptr, *published = nullptr, *moved_total = nullptr, *switches = nullptr;
+    prometheus::Counter *skipped_identical = nullptr, *skipped_min_change = nullptr;
+    prometheus::Gauge *mi = nullptr, *moved = nullptr, *noise = nullptr, *margin = nullptr, *range = nullptr;
     uint64_t epoch = 0;
   };
   void EndWork(const std::string& scene, uint64_t epoch);
@@ -108,7 +130,10 @@ class Metrics {
   prometheus::Family<prometheus::Gauge>* queue_depth_;
   prometheus::Family<prometheus::Counter>* landed_;
   prometheus::Counter* engine_seconds_[kEngineCalls];
-  prometheus::Gauge *resident_, *device_total_, *device_free_, *staging_, *scenes_, *executor_depth_;
+  prometheus::Gauge *resident_, *device_total_, *device_free_, *staging_, *scenes_, *executor_depth_, *watchers_;
+  prometheus::Family<prometheus::Counter> *steering_poses_, *published_, *moved_total_, *switches_, *skipped_;
+  prometheus::Family<prometheus::Gauge> *steering_mi_, *moved_, *noise_, *margin_, *range_;
+  std::shared_ptr<core::SteeringSink> observer_;
 
   std::mutex mu_;  // guards the three maps
   std::map<std::string, SceneSeries> scene_series_;

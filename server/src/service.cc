@@ -121,17 +121,19 @@ void FillMap(const core::MapReply& r, const std::string& engine, pb::MapViewsRes
 // WatchBestView's stream as the core's sink.
 class WatchSink : public core::SteeringSink {
  public:
-  explicit WatchSink(std::shared_ptr<WriteStream<pb::SteeringPose>> s) : stream_(std::move(s)) {}
+  WatchSink(std::shared_ptr<WriteStream<pb::SteeringPose>> s, Metrics* metrics)
+      : stream_(std::move(s)), metrics_(metrics) {}
   void OnPose(const std::string& scene, const core::StepResult& r) override {
     pb::SteeringPose p;
     ToProto(scene, r, &p);
-    stream_->Send(std::move(p));
+    if (stream_->Send(std::move(p))) metrics_->OnPosePublished(scene);
   }
   void OnEnd(const Status& s) override { stream_->Close(ToGrpcStatus(s)); }
   bool closed() const override { return stream_->closed(); }
 
  private:
   std::shared_ptr<WriteStream<pb::SteeringPose>> stream_;
+  Metrics* metrics_;
 };
 
 }  // namespace
@@ -181,7 +183,10 @@ Status ServiceImpl::Init() {
   for (const auto& f : state->removed) spdlog::info("event=state_removed file=\"{}\"", engine::WithoutControlBytes(f));
   for (const auto& f : state->skipped) spdlog::warn("event=state_skipped reason=\"{}\"", engine::WithoutControlBytes(f));
   if (!options_.state_dir.empty()) {
-    for (const auto& v : core_->ListScenes()) metrics_.OnSceneCreated(v.name);
+    for (const auto& v : core_->ListScenes()) {
+      metrics_.OnSceneCreated(v.name);
+      (void)core_->Watch(v.name, metrics_.steering_observer(), false);  // steering-quality series
+    }
     spdlog::info("event=state_loaded dir=\"{}\" scenes={} timesteps={} skipped={} ms={:.0f}",
                  engine::WithoutControlBytes(options_.state_dir), state->scenes, state->timesteps,
                  state->skipped.size(), state->ms);
@@ -246,6 +251,7 @@ grpc::ServerUnaryReactor* ServiceImpl::CreateScene(grpc::CallbackServerContext* 
   auto view = core_->CreateScene(req->name(), std::move(settings).value());
   if (!view.ok()) return FinishNow(ctx, view.status());
   metrics_.OnSceneCreated(req->name());
+  (void)core_->Watch(req->name(), metrics_.steering_observer(), false);  // steering-quality series
   ToProto(*view, engine_desc_, resp);
   spdlog::info("event=scene_created scene={}", req->name());
   return FinishNow(ctx, Status::Ok());
@@ -508,7 +514,7 @@ grpc::ServerWriteReactor<pb::SteeringPose>* ServiceImpl::WatchBestView(grpc::Cal
   auto reject = [](const Status& s) { return new RejectedWrite<pb::SteeringPose>(ToGrpcStatus(s)); };
   if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return reject(s);
   auto stream = WriteStream<pb::SteeringPose>::Create(64);
-  if (Status s = core_->Watch(req->scene(), std::make_shared<WatchSink>(stream), req->send_latest()); !s.ok()) {
+  if (Status s = core_->Watch(req->scene(), std::make_shared<WatchSink>(stream, &metrics_), req->send_latest()); !s.ok()) {
     stream->Close(ToGrpcStatus(s));
     return stream.get();
   }
@@ -559,6 +565,7 @@ Metrics::Gauges ServiceImpl::SampleGauges() const {
   g.resident_bytes = std::max<uint64_t>(mem.resident_bytes, c.resident_bytes);
   g.staging_bytes = push_.staging.bytes.load();
   g.executor_depth = c.queued;
+  g.watchers = c.watchers;
   return g;
 }
 

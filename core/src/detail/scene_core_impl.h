@@ -92,7 +92,11 @@ class SceneCore::Impl {
   // Adds r to the history; when `steer` the scene's steering pose becomes
   // r.pose (if the timestep is still current); notify: to the watchers.
   void Record(Scene& s, const Snap& snap, StepResult r, bool steer, bool notify);
-  int LiveWatchers(Scene& s);  // s.mu held; drops closed sinks
+  // r to the scene's observers only (SteeringSink::watcher() false): the
+  // poses that Record keeps from the watchers (explicit BestView's).
+  void NotifyObservers(Scene& s, const StepResult& r);
+  // s.mu held; drops closed sinks; the watchers left (observers not counted).
+  int LiveWatchers(Scene& s);
   size_t TurnViews() const;
 
   // Durable state (scene_state.cc); each is OK at once without state_dir.

@@ -186,18 +186,19 @@ uint64_t Word(const uint8_t* p, size_t size, bool big_endian) {
   return v;
 }
 
-}  // namespace
+// The VTKFile element's form of the data.
+struct FileForm {
+  bool big_endian = false;
+  size_t word = 4;  // header words: UInt32 or UInt64
+  bool zlib = false;
+};
 
-StatusOr<Volume> ReadVti(const std::string& path, const VolumeReadOptions& options) {
-  std::string file;
-  VOPT_RETURN_IF_ERROR(ReadWholeFile(path, &file));
-  const std::string_view text(file);
-  size_t pos = 0;
+// Finds <VTKFile> (from *pos) and reads its attributes.
+Status ReadVtkFileTag(std::string_view text, const std::string& path, size_t* pos, FileForm* form) {
   Tag tag;
   Status status;
-  // <VTKFile>
   bool found = false;
-  while (!found && NextTag(text, &pos, &tag, path, &status)) found = tag.name == "VTKFile";
+  while (!found && NextTag(text, pos, &tag, path, &status)) found = tag.name == "VTKFile";
   VOPT_RETURN_IF_ERROR(status);
   if (!found) return InvalidArgument(path + ": xml without a <VTKFile> element: not a VTK file");
   const std::string* type = tag.Attr("type");
@@ -205,132 +206,170 @@ StatusOr<Volume> ReadVti(const std::string& path, const VolumeReadOptions& optio
     return InvalidArgument(path + ": VTKFile type \"" + (type ? Printable(*type) : "") +
                            "\" not supported (ImageData)");
   }
-  bool big_endian = false;
   if (const std::string* bo = tag.Attr("byte_order")) {
     if (*bo != "LittleEndian" && *bo != "BigEndian") {
       return InvalidArgument(path + ": VTKFile byte_order \"" + Printable(*bo) +
                              "\" not supported (LittleEndian, BigEndian)");
     }
-    big_endian = *bo == "BigEndian";
+    form->big_endian = *bo == "BigEndian";
   }
-  size_t word = 4;
   if (const std::string* ht = tag.Attr("header_type")) {
     if (*ht != "UInt32" && *ht != "UInt64") {
       return InvalidArgument(path + ": VTKFile header_type \"" + Printable(*ht) +
                              "\" not supported (UInt32, UInt64)");
     }
-    word = *ht == "UInt64" ? 8 : 4;
+    form->word = *ht == "UInt64" ? 8 : 4;
   }
-  bool zlib = false;
   if (const std::string* c = tag.Attr("compressor")) {
     if (!c->empty() && *c != "vtkZLibDataCompressor") {
       return InvalidArgument(path + ": VTKFile compressor \"" + Printable(*c) +
                              "\" not supported (vtkZLibDataCompressor)");
     }
-    zlib = !c->empty();
+    form->zlib = !c->empty();
   }
+  return Status::Ok();
+}
 
+// What the elements after <VTKFile> give: the image's geometry, the point
+// data's arrays, and where the appended data start.
+struct Layout {
   std::vector<double> extent, origin = {0, 0, 0}, spacing = {1, 1, 1};
-  bool have_image = false, in_point_data = false;
+  bool have_image = false;
   int pieces = 0;
-  std::string active;
+  std::string active;  // PointData Scalars=
   std::vector<ArrayRef> arrays;
   std::string appended_encoding;
   size_t appended_start = std::string_view::npos;  // just past '_'
+};
+
+Status ReadImageData(const Tag& tag, const std::string& path, Layout* l) {
+  l->have_image = true;
+  const std::string* we = tag.Attr("WholeExtent");
+  if (we == nullptr) return InvalidArgument(path + ": ImageData WholeExtent missing");
+  VOPT_RETURN_IF_ERROR(Numbers(path, "ImageData", "WholeExtent", *we, 6, &l->extent));
+  if (const std::string* o = tag.Attr("Origin")) {
+    VOPT_RETURN_IF_ERROR(Numbers(path, "ImageData", "Origin", *o, 3, &l->origin));
+  }
+  if (const std::string* s = tag.Attr("Spacing")) {
+    VOPT_RETURN_IF_ERROR(Numbers(path, "ImageData", "Spacing", *s, 3, &l->spacing));
+  }
+  if (const std::string* d = tag.Attr("Direction")) {
+    std::vector<double> dir;  // checked, then ignored (see io.h)
+    VOPT_RETURN_IF_ERROR(Numbers(path, "ImageData", "Direction", *d, 9, &dir));
+  }
+  return Status::Ok();
+}
+
+Status ReadPiece(const Tag& tag, const std::string& path, Layout* l) {
+  if (++l->pieces > 1) {
+    return Unimplemented(path +
+                         ": ImageData with several Pieces not supported (one Piece; "
+                         "merge them with vtkXMLImageDataWriter)");
+  }
+  const std::string* pe = tag.Attr("Extent");
+  std::vector<double> piece;
+  if (pe != nullptr) VOPT_RETURN_IF_ERROR(Numbers(path, "Piece", "Extent", *pe, 6, &piece));
+  if (pe != nullptr && piece != l->extent) {
+    return Unimplemented(path + ": Piece Extent \"" + Printable(*pe) +
+                         "\" not supported: only a Piece covering the WholeExtent is read");
+  }
+  return Status::Ok();
+}
+
+StatusOr<ArrayRef> ReadDataArray(const Tag& tag, std::string_view text, const std::string& path) {
+  ArrayRef a;
+  if (const std::string* v = tag.Attr("Name")) a.name = *v;
+  if (const std::string* v = tag.Attr("type")) a.type = *v;
+  a.format = tag.Attr("format") ? *tag.Attr("format") : "ascii";
+  if (const std::string* v = tag.Attr("NumberOfComponents")) {
+    if (!ParseU64(*v, &a.components) || a.components == 0) {
+      return InvalidArgument(path + ": DataArray '" + Printable(a.name, 40) +
+                             "' NumberOfComponents \"" + Printable(*v) +
+                             "\" invalid (a positive integer)");
+    }
+  }
+  if (a.format == "appended") {
+    const std::string* off = tag.Attr("offset");
+    if (off == nullptr || !ParseU64(*off, &a.offset)) {
+      return InvalidArgument(path + ": DataArray '" + Printable(a.name, 40) + "' offset \"" +
+                             (off ? Printable(*off) : "") +
+                             "\" invalid (a byte offset into AppendedData)");
+    }
+  } else if (a.format == "ascii" || a.format == "binary") {
+    if (!tag.self_closing) {
+      const size_t lt = text.find('<', tag.end);
+      a.inline_text =
+          text.substr(tag.end, (lt == std::string_view::npos ? text.size() : lt) - tag.end);
+    }
+  } else {
+    return InvalidArgument(path + ": DataArray '" + Printable(a.name, 40) + "' format \"" +
+                           Printable(a.format) + "\" not supported (ascii, binary, appended)");
+  }
+  return a;
+}
+
+Status ReadAppendedData(const Tag& tag, std::string_view text, const std::string& path, Layout* l) {
+  l->appended_encoding = tag.Attr("encoding") ? *tag.Attr("encoding") : "raw";
+  if (l->appended_encoding != "raw" && l->appended_encoding != "base64") {
+    return InvalidArgument(path + ": AppendedData encoding \"" + Printable(l->appended_encoding) +
+                           "\" not supported (raw, base64)");
+  }
+  size_t i = tag.end;
+  while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
+  if (i >= text.size() || text[i] != '_') {
+    return InvalidArgument(path + ": AppendedData malformed: expected '_' before the data");
+  }
+  l->appended_start = i + 1;
+  return Status::Ok();
+}
+
+// The elements from *pos to AppendedData (raw bytes follow it: no more
+// tags) or the end.
+Status ReadElements(std::string_view text, size_t pos, const std::string& path, Layout* l) {
+  Tag tag;
+  Status status;
+  bool in_point_data = false;
   while (NextTag(text, &pos, &tag, path, &status)) {
     if (tag.closing) {
       if (tag.name == "PointData") in_point_data = false;
       continue;
     }
     if (tag.name == "ImageData") {
-      have_image = true;
-      const std::string* we = tag.Attr("WholeExtent");
-      if (we == nullptr) return InvalidArgument(path + ": ImageData WholeExtent missing");
-      VOPT_RETURN_IF_ERROR(Numbers(path, "ImageData", "WholeExtent", *we, 6, &extent));
-      if (const std::string* o = tag.Attr("Origin")) {
-        VOPT_RETURN_IF_ERROR(Numbers(path, "ImageData", "Origin", *o, 3, &origin));
-      }
-      if (const std::string* s = tag.Attr("Spacing")) {
-        VOPT_RETURN_IF_ERROR(Numbers(path, "ImageData", "Spacing", *s, 3, &spacing));
-      }
-      if (const std::string* d = tag.Attr("Direction")) {
-        std::vector<double> dir;  // checked, then ignored (see io.h)
-        VOPT_RETURN_IF_ERROR(Numbers(path, "ImageData", "Direction", *d, 9, &dir));
-      }
+      VOPT_RETURN_IF_ERROR(ReadImageData(tag, path, l));
     } else if (tag.name == "Piece") {
-      if (++pieces > 1) {
-        return Unimplemented(path + ": ImageData with several Pieces not supported (one Piece; "
-                             "merge them with vtkXMLImageDataWriter)");
-      }
-      const std::string* pe = tag.Attr("Extent");
-      std::vector<double> piece;
-      if (pe != nullptr) VOPT_RETURN_IF_ERROR(Numbers(path, "Piece", "Extent", *pe, 6, &piece));
-      if (pe != nullptr && piece != extent) {
-        return Unimplemented(path + ": Piece Extent \"" + Printable(*pe) +
-                             "\" not supported: only a Piece covering the WholeExtent is read");
-      }
+      VOPT_RETURN_IF_ERROR(ReadPiece(tag, path, l));
     } else if (tag.name == "PointData") {
       in_point_data = !tag.self_closing;
-      if (const std::string* s = tag.Attr("Scalars")) active = *s;
+      if (const std::string* s = tag.Attr("Scalars")) l->active = *s;
     } else if (tag.name == "DataArray" && in_point_data) {
-      ArrayRef a;
-      if (const std::string* v = tag.Attr("Name")) a.name = *v;
-      if (const std::string* v = tag.Attr("type")) a.type = *v;
-      a.format = tag.Attr("format") ? *tag.Attr("format") : "ascii";
-      if (const std::string* v = tag.Attr("NumberOfComponents")) {
-        if (!ParseU64(*v, &a.components) || a.components == 0) {
-          return InvalidArgument(path + ": DataArray '" + Printable(a.name, 40) +
-                                 "' NumberOfComponents \"" + Printable(*v) +
-                                 "\" invalid (a positive integer)");
-        }
-      }
-      if (a.format == "appended") {
-        const std::string* off = tag.Attr("offset");
-        if (off == nullptr || !ParseU64(*off, &a.offset)) {
-          return InvalidArgument(path + ": DataArray '" + Printable(a.name, 40) + "' offset \"" +
-                                 (off ? Printable(*off) : "") +
-                                 "\" invalid (a byte offset into AppendedData)");
-        }
-      } else if (a.format == "ascii" || a.format == "binary") {
-        if (!tag.self_closing) {
-          const size_t lt = text.find('<', tag.end);
-          a.inline_text = text.substr(tag.end, (lt == std::string_view::npos ? text.size() : lt) -
-                                                   tag.end);
-        }
-      } else {
-        return InvalidArgument(path + ": DataArray '" + Printable(a.name, 40) + "' format \"" +
-                               Printable(a.format) + "\" not supported (ascii, binary, appended)");
-      }
-      arrays.push_back(a);
+      VOPT_ASSIGN_OR_RETURN(ArrayRef a, ReadDataArray(tag, text, path));
+      l->arrays.push_back(a);
     } else if (tag.name == "AppendedData") {
-      appended_encoding = tag.Attr("encoding") ? *tag.Attr("encoding") : "raw";
-      if (appended_encoding != "raw" && appended_encoding != "base64") {
-        return InvalidArgument(path + ": AppendedData encoding \"" +
-                               Printable(appended_encoding) + "\" not supported (raw, base64)");
-      }
-      size_t i = tag.end;
-      while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
-      if (i >= text.size() || text[i] != '_') {
-        return InvalidArgument(path + ": AppendedData malformed: expected '_' before the data");
-      }
-      appended_start = i + 1;
-      break;  // raw bytes follow: no more tags
+      VOPT_RETURN_IF_ERROR(ReadAppendedData(tag, text, path, l));
+      break;
     }
   }
   VOPT_RETURN_IF_ERROR(status);
-  if (!have_image) return InvalidArgument(path + ": VTKFile without an ImageData element");
+  if (!l->have_image) return InvalidArgument(path + ": VTKFile without an ImageData element");
+  return Status::Ok();
+}
 
-  // The extent, spacing and origin.
+// The extent, spacing and origin, checked.
+struct Grid {
   uint64_t dims[3];
+  size_t voxels = 0;
+  std::array<double, 3> spacing, origin;
+};
+
+StatusOr<Grid> GridOf(const Layout& l, const std::string& path) {
+  Grid g;
   int64_t lo[3];
   for (int a = 0; a < 3; ++a) {
-    const double e0 = extent[2 * a], e1 = extent[2 * a + 1];
+    const double e0 = l.extent[2 * a], e1 = l.extent[2 * a + 1];
     // VTK's extents are ints: a value outside int's range (or not finite) is
     // refused before any conversion.
     constexpr double kExtentLimit = 2147483647.0;
-    const auto is_int = [](double e) {
-      return std::fabs(e) <= kExtentLimit && e == std::trunc(e);
-    };
+    const auto is_int = [](double e) { return std::fabs(e) <= kExtentLimit && e == std::trunc(e); };
     if (!is_int(e0) || !is_int(e1) || e1 < e0) {
       return InvalidArgument(path + ": ImageData WholeExtent invalid on axis " + "xyz"[a] + " (" +
                              NumberText(e0) + " " + NumberText(e1) +
@@ -338,36 +377,160 @@ StatusOr<Volume> ReadVti(const std::string& path, const VolumeReadOptions& optio
                              ">= its start");
     }
     lo[a] = static_cast<int64_t>(e0);
-    dims[a] = static_cast<uint64_t>(static_cast<int64_t>(e1) - lo[a]) + 1;
+    g.dims[a] = static_cast<uint64_t>(static_cast<int64_t>(e1) - lo[a]) + 1;
   }
-  size_t voxels = 0;
-  VOPT_RETURN_IF_ERROR(CheckDims(path, dims[0], dims[1], dims[2], &voxels));
-  const std::array<double, 3> sp = {spacing[0], spacing[1], spacing[2]};
-  VOPT_RETURN_IF_ERROR(CheckSpacing(path, sp));
-  std::array<double, 3> org;
-  for (int a = 0; a < 3; ++a) org[a] = origin[a] + static_cast<double>(lo[a]) * spacing[a];
-  VOPT_RETURN_IF_ERROR(CheckOrigin(path, org));
+  VOPT_RETURN_IF_ERROR(CheckDims(path, g.dims[0], g.dims[1], g.dims[2], &g.voxels));
+  g.spacing = {l.spacing[0], l.spacing[1], l.spacing[2]};
+  VOPT_RETURN_IF_ERROR(CheckSpacing(path, g.spacing));
+  for (int a = 0; a < 3; ++a) g.origin[a] = l.origin[a] + static_cast<double>(lo[a]) * l.spacing[a];
+  VOPT_RETURN_IF_ERROR(CheckOrigin(path, g.origin));
+  return g;
+}
 
-  // The array to read.
+// The array to read: options.array, else the active scalars, else the first.
+StatusOr<const ArrayRef*> ChooseArray(const Layout& l, const VolumeReadOptions& options,
+                                      const std::string& path) {
   std::vector<std::string> names;
-  for (const ArrayRef& a : arrays) names.push_back(a.name);
-  const std::string& want = !options.array.empty() ? options.array : active;
-  const ArrayRef* chosen = nullptr;
-  for (const ArrayRef& a : arrays) {
-    if (a.name == want) {
-      chosen = &a;
-      break;
-    }
+  for (const ArrayRef& a : l.arrays) names.push_back(a.name);
+  const std::string& want = !options.array.empty() ? options.array : l.active;
+  for (const ArrayRef& a : l.arrays) {
+    if (a.name == want) return &a;
   }
-  if (chosen == nullptr) {
-    if (!options.array.empty()) return UnknownArray(path, options.array, names);
-    if (!active.empty()) {
-      return InvalidArgument(path + ": PointData Scalars \"" + Printable(active, 40) +
-                             "\" names no DataArray: the file has " + QuotedList(names));
-    }
-    if (arrays.empty()) return InvalidArgument(path + ": no PointData DataArray to read");
-    chosen = &arrays.front();
+  if (!options.array.empty()) return UnknownArray(path, options.array, names);
+  if (!l.active.empty()) {
+    return InvalidArgument(path + ": PointData Scalars \"" + Printable(l.active, 40) +
+                           "\" names no DataArray: the file has " + QuotedList(names));
   }
+  if (l.arrays.empty()) return InvalidArgument(path + ": no PointData DataArray to read");
+  std::vector<std::string> scalars;
+  for (const ArrayRef& a : l.arrays) {
+    if (a.components == 1) scalars.push_back(a.name);
+  }
+  if (options.refuse_ambiguous && scalars.size() > 1) {
+    return InvalidArgument(path + ": " + std::to_string(scalars.size()) + " scalar point arrays and none marked "
+                           "active (no PointData Scalars=): " + QuotedList(scalars) + "; choose one by name (--array NAME)");
+  }
+  return &l.arrays.front();
+}
+
+// A binary array's bytes, [header][data]: inline (base64) or in the
+// appended section (raw or base64). Base64 is decoded into *decoded.
+StatusOr<std::string_view> ArrayBytes(const ArrayRef& a, const Layout& l, std::string_view text,
+                                      const std::string& what, std::vector<uint8_t>* decoded) {
+  auto as_view = [&] {
+    return std::string_view(reinterpret_cast<const char*>(decoded->data()), decoded->size());
+  };
+  if (a.format == "binary") {
+    VOPT_RETURN_IF_ERROR(DecodeBase64(a.inline_text, what, decoded));
+    return as_view();
+  }
+  if (l.appended_start == std::string_view::npos) {
+    return InvalidArgument(what + " format \"appended\" but the file has no AppendedData");
+  }
+  size_t end = text.size();
+  if (l.appended_encoding == "raw") {
+    const size_t close = text.rfind("</AppendedData>");
+    if (close != std::string_view::npos && close >= l.appended_start) end = close;
+  } else {
+    end = std::min(end, text.find('<', l.appended_start));
+  }
+  const std::string_view section = text.substr(l.appended_start, end - l.appended_start);
+  if (a.offset > section.size()) {
+    return DataLoss(what + " offset " + std::to_string(a.offset) +
+                    " truncated: AppendedData holds only " + HumanBytes(section.size()));
+  }
+  if (l.appended_encoding == "raw") return section.substr(a.offset);
+  uint64_t stop = section.size();  // the next array's offset
+  for (const ArrayRef& b : l.arrays) {
+    if (b.format == "appended" && b.offset > a.offset) stop = std::min(stop, b.offset);
+  }
+  VOPT_RETURN_IF_ERROR(DecodeBase64(section.substr(a.offset, stop - a.offset), what, decoded));
+  return as_view();
+}
+
+// A binary array's bytes and what they must hold.
+struct Payload {
+  std::string_view bytes;
+  const std::string& what;  // "<path>: DataArray '<name>'", for messages
+  const std::string& type;  // the array's type name
+  const Grid& grid;
+  uint64_t expected;  // the data's size
+  size_t word;
+  bool big_endian;
+
+  const uint8_t* data() const { return reinterpret_cast<const uint8_t*>(bytes.data()); }
+  uint64_t WordAt(uint64_t offset) const { return Word(data() + offset, word, big_endian); }
+  std::string Dims() const { return DimsString(grid.dims[0], grid.dims[1], grid.dims[2]); }
+  Status Need(uint64_t n, const std::string& part) const {
+    if (bytes.size() < n) {
+      return DataLoss(what + " truncated: its " + part + " needs " + HumanBytes(n) + " but only " +
+                      HumanBytes(bytes.size()) + " are there");
+    }
+    return Status::Ok();
+  }
+};
+
+// [byte count][data].
+Status ReadUncompressed(const Payload& p, ElementSink* sink) {
+  const std::string word_name = p.word == 8 ? "UInt64" : "UInt32";
+  VOPT_RETURN_IF_ERROR(p.Need(p.word, word_name + " byte count header"));
+  const uint64_t n = p.WordAt(0);
+  if (n != p.expected) {
+    return InvalidArgument(p.what + " byte count " + std::to_string(n) + " invalid: WholeExtent " +
+                           p.Dims() + " of " + p.type + " needs " + std::to_string(p.expected));
+  }
+  VOPT_RETURN_IF_ERROR(p.Need(p.word + n, "data"));
+  sink->Add(p.data() + p.word, static_cast<size_t>(n));
+  return sink->RangeStatus(p.what);
+}
+
+// [blocks][block size][last block size][compressed size of each block][blocks].
+Status ReadZlibBlocks(const Payload& p, ElementSink* sink) {
+  const size_t word = p.word;
+  VOPT_RETURN_IF_ERROR(p.Need(3 * word, "compression header"));
+  const uint64_t blocks = p.WordAt(0);
+  const uint64_t block_size = p.WordAt(word);
+  const uint64_t last_size = p.WordAt(2 * word);
+  const uint64_t total =
+      blocks == 0 ? 0 : (blocks - 1) * block_size + (last_size == 0 ? block_size : last_size);
+  if (blocks > p.bytes.size() || block_size == 0 || total != p.expected ||
+      (last_size > block_size)) {
+    return InvalidArgument(p.what + " compression header invalid: " + std::to_string(blocks) +
+                           " blocks of " + std::to_string(block_size) + " (last " +
+                           std::to_string(last_size) + ") but WholeExtent " + p.Dims() + " of " +
+                           p.type + " needs " + HumanBytes(p.expected));
+  }
+  VOPT_RETURN_IF_ERROR(p.Need((3 + blocks) * word, "compression header"));
+  uint64_t at = (3 + blocks) * word;
+  for (uint64_t b = 0; b < blocks; ++b) {
+    const uint64_t csize = p.WordAt((3 + b) * word);
+    const std::string block = p.what + " zlib block " + std::to_string(b);
+    if (csize > p.bytes.size() - at) {
+      return DataLoss(block + " truncated: it needs " + HumanBytes(csize) + " but only " +
+                      HumanBytes(p.bytes.size() - at) + " are left");
+    }
+    const uint64_t usize = b + 1 == blocks && last_size != 0 ? last_size : block_size;
+    MemoryStream in(p.data() + at, static_cast<size_t>(csize));
+    VOPT_RETURN_IF_ERROR(ReadCompressed(in, block, Codec::kZlib, "zlib", 0, usize, sink));
+    at += csize;
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+StatusOr<Volume> ReadVti(const std::string& path, const VolumeReadOptions& options) {
+  std::string file;
+  VOPT_RETURN_IF_ERROR(ReadWholeFile(path, &file));
+  const std::string_view text(file);
+  size_t pos = 0;
+  FileForm form;
+  VOPT_RETURN_IF_ERROR(ReadVtkFileTag(text, path, &pos, &form));
+  Layout layout;
+  VOPT_RETURN_IF_ERROR(ReadElements(text, pos, path, &layout));
+  VOPT_ASSIGN_OR_RETURN(const Grid grid, GridOf(layout, path));
+  VOPT_ASSIGN_OR_RETURN(const ArrayRef* chosen, ChooseArray(layout, options, path));
+
   const ArrayRef& a = *chosen;
   const std::string what = path + ": DataArray '" + Printable(a.name, 40) + "'";
   if (a.components != 1) return NotScalarArray(path, a.name, a.components);
@@ -377,101 +540,20 @@ StatusOr<Volume> ReadVti(const std::string& path, const VolumeReadOptions& optio
                            "\" not supported (Int8, UInt8, Int16, UInt16, Int32, UInt32, "
                            "Float32, Float64)");
   }
-  fmt.big_endian = big_endian;
-  Volume volume = EmptyVolume(dims, sp, org);
-  const uint64_t expected = uint64_t{voxels} * fmt.size();
-
+  fmt.big_endian = form.big_endian;
+  Volume volume = EmptyVolume(grid.dims, grid.spacing, grid.origin);
   if (a.format == "ascii") {
     MemoryStream in(a.inline_text.data(), a.inline_text.size());
-    VOPT_RETURN_IF_ERROR(ReadAscii(in, what, voxels, a.inline_text.size(), &volume.data));
+    VOPT_RETURN_IF_ERROR(ReadAscii(in, what, grid.voxels, a.inline_text.size(), &volume.data));
     return volume;
   }
-  // The array's bytes: [header][data].
   std::vector<uint8_t> decoded;
-  std::string_view bytes;
-  if (a.format == "binary") {
-    VOPT_RETURN_IF_ERROR(DecodeBase64(a.inline_text, what, &decoded));
-    bytes = std::string_view(reinterpret_cast<const char*>(decoded.data()), decoded.size());
-  } else {
-    if (appended_start == std::string_view::npos) {
-      return InvalidArgument(what + " format \"appended\" but the file has no AppendedData");
-    }
-    size_t end = text.size();
-    if (appended_encoding == "raw") {
-      const size_t close = text.rfind("</AppendedData>");
-      if (close != std::string_view::npos && close >= appended_start) end = close;
-    } else {
-      end = std::min(end, text.find('<', appended_start));
-    }
-    const std::string_view section = text.substr(appended_start, end - appended_start);
-    if (a.offset > section.size()) {
-      return DataLoss(what + " offset " + std::to_string(a.offset) +
-                      " truncated: AppendedData holds only " + HumanBytes(section.size()));
-    }
-    if (appended_encoding == "raw") {
-      bytes = section.substr(a.offset);
-    } else {
-      uint64_t stop = section.size();  // the next array's offset
-      for (const ArrayRef& b : arrays) {
-        if (b.format == "appended" && b.offset > a.offset) stop = std::min(stop, b.offset);
-      }
-      VOPT_RETURN_IF_ERROR(
-          DecodeBase64(section.substr(a.offset, stop - a.offset), what, &decoded));
-      bytes = std::string_view(reinterpret_cast<const char*>(decoded.data()), decoded.size());
-    }
-  }
-  const auto* p = reinterpret_cast<const uint8_t*>(bytes.data());
-  const std::string word_name = word == 8 ? "UInt64" : "UInt32";
-  auto need = [&](uint64_t n, const std::string& part) -> Status {
-    if (bytes.size() < n) {
-      return DataLoss(what + " truncated: its " + part + " needs " + HumanBytes(n) +
-                      " but only " + HumanBytes(bytes.size()) + " are there");
-    }
-    return Status::Ok();
-  };
-  ElementSink sink(fmt, voxels, &volume.data);
-  if (!zlib) {
-    VOPT_RETURN_IF_ERROR(need(word, word_name + " byte count header"));
-    const uint64_t n = Word(p, word, big_endian);
-    if (n != expected) {
-      return InvalidArgument(what + " byte count " + std::to_string(n) + " invalid: WholeExtent " +
-                             DimsString(dims[0], dims[1], dims[2]) + " of " + a.type +
-                             " needs " + std::to_string(expected));
-    }
-    VOPT_RETURN_IF_ERROR(need(word + n, "data"));
-    sink.Add(p + word, static_cast<size_t>(n));
-    VOPT_RETURN_IF_ERROR(sink.RangeStatus(what));
-    return volume;
-  }
-  // [blocks][block size][last block size][compressed size of each block].
-  VOPT_RETURN_IF_ERROR(need(3 * word, "compression header"));
-  const uint64_t blocks = Word(p, word, big_endian);
-  const uint64_t block_size = Word(p + word, word, big_endian);
-  const uint64_t last_size = Word(p + 2 * word, word, big_endian);
-  const uint64_t total =
-      blocks == 0 ? 0 : (blocks - 1) * block_size + (last_size == 0 ? block_size : last_size);
-  if (blocks > bytes.size() || block_size == 0 || total != expected ||
-      (last_size > block_size)) {
-    return InvalidArgument(what + " compression header invalid: " + std::to_string(blocks) +
-                           " blocks of " + std::to_string(block_size) + " (last " +
-                           std::to_string(last_size) + ") but WholeExtent " +
-                           DimsString(dims[0], dims[1], dims[2]) + " of " + a.type + " needs " +
-                           HumanBytes(expected));
-  }
-  VOPT_RETURN_IF_ERROR(need((3 + blocks) * word, "compression header"));
-  uint64_t at = (3 + blocks) * word;
-  for (uint64_t b = 0; b < blocks; ++b) {
-    const uint64_t csize = Word(p + (3 + b) * word, word, big_endian);
-    const std::string block = what + " zlib block " + std::to_string(b);
-    if (csize > bytes.size() - at) {
-      return DataLoss(block + " truncated: it needs " + HumanBytes(csize) + " but only " +
-                      HumanBytes(bytes.size() - at) + " are left");
-    }
-    const uint64_t usize = b + 1 == blocks && last_size != 0 ? last_size : block_size;
-    MemoryStream in(p + at, static_cast<size_t>(csize));
-    VOPT_RETURN_IF_ERROR(ReadCompressed(in, block, Codec::kZlib, "zlib", 0, usize, &sink));
-    at += csize;
-  }
+  VOPT_ASSIGN_OR_RETURN(const std::string_view bytes, ArrayBytes(a, layout, text, what, &decoded));
+  const Payload payload{bytes,     what,           a.type, grid, uint64_t{grid.voxels} * fmt.size(),
+                        form.word, form.big_endian};
+  ElementSink sink(fmt, grid.voxels, &volume.data);
+  VOPT_RETURN_IF_ERROR(form.zlib ? ReadZlibBlocks(payload, &sink)
+                                 : ReadUncompressed(payload, &sink));
   return volume;
 }
 

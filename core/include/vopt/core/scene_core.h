@@ -208,6 +208,11 @@ class SteeringSink {
   virtual void OnEnd(const engine::Status& status) = 0;
   // A closed sink is dropped at the next pose.
   virtual bool closed() const = 0;
+  // False for an observer (the server's metrics): it gets every pose the
+  // watchers get and the poses explicit BestView queries record, but it is
+  // no watcher: SceneView::watchers and Counters::watchers do not count it,
+  // and a kWhenWatched scene does not search for it.
+  virtual bool watcher() const { return true; }
 };
 
 class SceneCore {

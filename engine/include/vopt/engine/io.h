@@ -48,6 +48,11 @@ struct VolumeReadOptions {
   // not have is refused (NOT_FOUND) listing the arrays it has; formats with
   // one unnamed array (NRRD, MetaImage) refuse any non-empty name.
   std::string array;
+  // With `array` empty: refuse (INVALID_ARGUMENT, listing them) a file
+  // where "its first array" would be a guess: several one-component point
+  // arrays and none marked active (a .vti without PointData Scalars=, a
+  // legacy file without SCALARS). The CLI sets it.
+  bool refuse_ambiguous = false;
 };
 
 // Reads one 3-D scalar volume, the format chosen by the file's first bytes
