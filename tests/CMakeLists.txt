@@ -38,6 +38,7 @@ vopt_add_test(optimiser_test SOURCES optimiser_test.cc answer_confidence_test.cc
 vopt_add_test(search_strategy_test SOURCES search_strategy_test.cc LIBS vopt_engine)
 vopt_add_test(option_table_test SOURCES option_table_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(scene_core_test SOURCES scene_core_test.cc LIBS vopt_core vopt_engine)
+vopt_add_test(steering_pace_test SOURCES steering_pace_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(scene_settings_test SOURCES scene_settings_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(scene_state_test SOURCES scene_state_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(golden_test SOURCES golden_test.cc LIBS vopt_engine vopt_io nlohmann_json::nlohmann_json)
@@ -96,17 +97,22 @@ if(TARGET vopt_engine_cuda_variants)
   target_compile_definitions(conformance_gpu_variants_test PRIVATE VOPT_CONFORMANCE_GPU=1
                              VOPT_CONFORMANCE_CUDA_VARIANTS=1)
 endif()
-vopt_add_test(cli_test SOURCES cli_test.cc LIBS vopt_io nlohmann_json::nlohmann_json)
-if(TARGET cli_test AND TARGET vopt)
-  target_compile_definitions(cli_test PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>"
-                             VOPT_TEST_FILES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/formats")
-  add_dependencies(cli_test vopt)
-endif()
-vopt_add_test(cli_options_test SOURCES cli_options_test.cc LIBS vopt_engine vopt_io nlohmann_json::nlohmann_json)
-if(TARGET cli_options_test AND TARGET vopt)
-  target_compile_definitions(cli_options_test PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>" VOPT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  add_dependencies(cli_options_test vopt)
-endif()
+# The CLI as a user runs it (VOPT_CLI_PATH: this build's vopt; the source
+# tree and the format samples for the tests that read them).
+function(vopt_add_cli_test name)
+  vopt_add_test(${name} SOURCES ${name}.cc LIBS vopt_engine vopt_io nlohmann_json::nlohmann_json)
+  if(TARGET ${name} AND TARGET vopt)
+    target_compile_definitions(${name} PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>" VOPT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                               VOPT_TEST_FILES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/formats")
+    add_dependencies(${name} vopt)
+  endif()
+endfunction()
+vopt_add_cli_test(cli_test)
+# Issue 38's CLI items (a scientist's first day): --deg, flat landscapes, the
+# ambiguous .vti, the MI's image and estimator, "not converged", hidden data.
+vopt_add_cli_test(cli_first_day_test)
+# The search flags and docs/interface.md's table from the option table.
+vopt_add_cli_test(cli_options_test)
 # docs/spec.md §2's camera terms checked with a real VTK: vopt render's
 # eye/focal point/view-up/view angle given to a vtkCamera, the silhouettes
 # compared. Needs VTK's Python module (python3-paraview or python3-vtk9) and numpy (exit 77 = skipped, with the reason)
@@ -132,6 +138,11 @@ if(VOPT_BUILD_SERVICE)
     vopt_add_test(push_kill_test SOURCES push_kill_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_io)
     target_compile_definitions(push_kill_test PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>")
     add_dependencies(push_kill_test vopt)
+    # Issue 38's CLI items in remote mode.
+    vopt_add_test(cli_first_day_remote_test SOURCES cli_first_day_remote_test.cc
+                  LIBS vopt_server_lib vopt_client vopt_io nlohmann_json::nlohmann_json)
+    target_compile_definitions(cli_first_day_remote_test PRIVATE VOPT_CLI_PATH="$<TARGET_FILE:vopt>")
+    add_dependencies(cli_first_day_remote_test vopt)
   endif()
   # /metrics (--metrics-listen) and reflection v1; runs the vopt-server
   # executable for the exit on a taken metrics port.

@@ -325,11 +325,15 @@ void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t gener
   const auto t0 = Clock::now();
   ++counters.auto_searches;
   engine::EvalControl control;
-  // Stops for a newer timestep, a deletion, a drain, or an explicit query
-  // of this scene waiting (which runs first; the search then starts over).
-  control.cancelled = [this, s, generation] {
+  // Runs to its end on this timestep whatever lands meanwhile (docs/design.md
+  // "Scheduling": the next search starts on the latest timestep). Stops for
+  // a deletion, a drain, an explicit query of this scene waiting (which runs
+  // first; the search is then queued again), or a scene searched only while
+  // watched losing its last watcher.
+  control.cancelled = [this, s] {
     std::lock_guard<std::mutex> lock(s->mu);
-    return s->deleted || draining.load() || s->generation != generation || s->strand.waiting() > 0;
+    const bool unwatched = s->settings.auto_search == core::AutoSearch::kWhenWatched && LiveWatchers(*s) == 0;
+    return s->deleted || draining.load() || s->strand.waiting() > 0 || unwatched;
   };
   double engine_ms = 0;
   int cached = 0;
@@ -396,7 +400,9 @@ void SceneCore::Impl::Record(Scene& s, const Snap& snap, StepResult r, bool stee
   {
     std::lock_guard<std::mutex> lock(s.mu);
     if (s.deleted) return;
-    if (steer && s.generation == snap.generation) {
+    // The newest pose so far (a search on an older timestep that ended
+    // after a newer push is still the latest answer), under the config in use.
+    if (steer && snap.generation >= s.last_pose_generation && snap.config_version == s.config_version) {
       s.last_pose = r.pose;
       s.last_pose_generation = snap.generation;
       s.last_pose_config = snap.config_version;

@@ -240,7 +240,7 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
   if (c.disable_auto_best_view()) s.auto_search = model::AutoSearch::kNever;
   const auto& st = c.steering();
   if (st.has_switch_margin()) s.steering.switch_margin = st.switch_margin().value();
-  s.steering.max_turn_deg = st.max_turn_deg();
+  if (st.has_max_turn_deg()) s.steering.max_turn_deg = st.max_turn_deg().value();
   s.steering.path_points = st.path_points();
   s.steering.min_change = st.min_change();
   // The ranges of the settings (view, optimiser, history, steering) are the
@@ -294,7 +294,7 @@ pb::SceneConfig ToProto(const SceneSettings& s) {
   c.set_disable_auto_best_view(s.auto_search == model::AutoSearch::kNever);
   auto* st = c.mutable_steering();
   st->mutable_switch_margin()->set_value(s.steering.switch_margin);
-  st->set_max_turn_deg(s.steering.max_turn_deg);
+  st->mutable_max_turn_deg()->set_value(s.steering.max_turn_deg);
   st->set_path_points(s.steering.path_points);
   st->set_min_change(s.steering.min_change);
   return c;

@@ -27,6 +27,34 @@ engine::BestViewResult SingleEngineBest(const engine::Volume& v, const engine::V
   return *r;
 }
 
+// hydrogen split 2 x 2 x 1: this rank's box and nodes, and the C config of
+// Search() at 32^2 (64 value bins, 8 levels).
+struct CCase {
+  engine::Volume v;
+  engine::mpi::Box b;
+  std::vector<float> mine;
+  vopt_mpi_config config;
+  vopt_mpi_box box() const { return {b.x0, b.y0, b.z0, b.nx, b.ny, b.nz}; }
+  vopt_mpi_grid grid() const { return {v.nx, v.ny, v.nz, v.sx, v.sy, v.sz}; }
+};
+
+CCase HydrogenCCase() {
+  CCase c;
+  auto v = engine::ReadVolume(DataPath("hydrogen.nrrd"));
+  EXPECT_TRUE(v.ok()) << v.status().ToString();
+  c.v = std::move(v).value();
+  auto boxes = engine::mpi::EvenDecomposition(GridOf(c.v), 2, 2, 1);
+  EXPECT_TRUE(boxes.ok()) << boxes.status().ToString();
+  c.b = (*boxes)[MpiRank()];
+  c.mine = OwnedNodes(c.v, c.b);
+  const vopt_mpi_config d = vopt_mpi_default_config();
+  const engine::OptimiserOptions o = Search();
+  c.config = {.width = 32, .height = 32, .value_bins = 64, .colour_levels = 8, .step_factor = d.step_factor,
+              .ert = d.ert, .coarse_views = o.coarse_views, .plane_views = o.plane_views, .starts = o.starts,
+              .max_evals = o.max_evals};
+  return c;
+}
+
 class InSitu : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(InSitu, TwoByTwoByOneGivesTheSingleEnginePose) {
@@ -53,15 +81,11 @@ INSTANTIATE_TEST_SUITE_P(SharedVolumes, InSitu, ::testing::Values("hydrogen.nrrd
 // The C form: the same call through vopt_mpi_best_view.
 TEST(InSituC, SameAsTheSingleEngine) {
   ASSERT_EQ(MpiSize(), 4);
-  ASSERT_OK_AND_ASSIGN(engine::Volume v, engine::ReadVolume(DataPath("hydrogen.nrrd")));
-  ASSERT_OK_AND_ASSIGN(auto boxes, engine::mpi::EvenDecomposition(GridOf(v), 2, 2, 1));
-  const auto& b = boxes[MpiRank()];
-  const std::vector<float> mine = OwnedNodes(v, b);
-  const vopt_mpi_config d = vopt_mpi_default_config();
-  const engine::OptimiserOptions o = Search();
-  const vopt_mpi_config config{.width = 32, .height = 32, .value_bins = 64, .colour_levels = 8,
-                               .step_factor = d.step_factor, .ert = d.ert, .coarse_views = o.coarse_views,
-                               .plane_views = o.plane_views, .starts = o.starts, .max_evals = o.max_evals};
+  const CCase cc = HydrogenCCase();
+  const auto& v = cc.v;
+  const auto& b = cc.b;
+  const std::vector<float>& mine = cc.mine;
+  const vopt_mpi_config& config = cc.config;
   vopt_mpi_pose pose{};
   char error[256] = "";
   const int rc = vopt_mpi_best_view(MPI_COMM_WORLD, mine.data(), {b.x0, b.y0, b.z0, b.nx, b.ny, b.nz},
@@ -86,32 +110,23 @@ TEST(InSituC, SameAsTheSingleEngine) {
 // struct lacks reach the search, and a bad pair is every rank's error.
 TEST(InSituC, SearchTextSetsTheOptionsTheStructLacks) {
   ASSERT_EQ(MpiSize(), 4);
-  ASSERT_OK_AND_ASSIGN(engine::Volume v, engine::ReadVolume(DataPath("hydrogen.nrrd")));
-  ASSERT_OK_AND_ASSIGN(auto boxes, engine::mpi::EvenDecomposition(GridOf(v), 2, 2, 1));
-  const auto& b = boxes[MpiRank()];
-  const std::vector<float> mine = OwnedNodes(v, b);
-  const vopt_mpi_config d = vopt_mpi_default_config();
+  const CCase cc = HydrogenCCase();
   engine::OptimiserOptions o = Search();
-  const vopt_mpi_config config{.width = 32, .height = 32, .value_bins = 64, .colour_levels = 8,
-                               .step_factor = d.step_factor, .ert = d.ert, .coarse_views = o.coarse_views,
-                               .plane_views = o.plane_views, .starts = o.starts, .max_evals = o.max_evals};
   o.evals_per_start = 9;
   o.polish_evals = 0;
   o.objective = engine::Objective::kMinimize;
   vopt_mpi_pose pose{};
   char error[256] = "";
-  const int rc = vopt_mpi_best_view_with(MPI_COMM_WORLD, mine.data(), {b.x0, b.y0, b.z0, b.nx, b.ny, b.nz},
-                                         {v.nx, v.ny, v.nz, v.sx, v.sy, v.sz}, &config,
+  const int rc = vopt_mpi_best_view_with(MPI_COMM_WORLD, cc.mine.data(), cc.box(), cc.grid(), &cc.config,
                                          "evals_per_start=9, polish_evals=0 objective=minimize", &pose, error,
                                          sizeof error);
   ASSERT_EQ(rc, 0) << error;
-  const engine::BestViewResult want = SingleEngineBest(v, SmallConfig(32, 32), o);
+  const engine::BestViewResult want = SingleEngineBest(cc.v, SmallConfig(32, 32), o);
   EXPECT_TRUE(SameBits(want.pose.theta, pose.theta));
   EXPECT_TRUE(SameBits(want.best.mi.mi_bits, pose.mi_bits));
   EXPECT_EQ(want.evaluations, pose.evaluations);
-  const int rc2 = vopt_mpi_best_view_with(MPI_COMM_WORLD, mine.data(), {b.x0, b.y0, b.z0, b.nx, b.ny, b.nz},
-                                          {v.nx, v.ny, v.nz, v.sx, v.sy, v.sz}, &config, "polish_evals=-3", &pose,
-                                          error, sizeof error);
+  const int rc2 = vopt_mpi_best_view_with(MPI_COMM_WORLD, cc.mine.data(), cc.box(), cc.grid(), &cc.config,
+                                          "polish_evals=-3", &pose, error, sizeof error);
   EXPECT_EQ(rc2, static_cast<int>(engine::StatusCode::kInvalidArgument));
   EXPECT_NE(std::string(error).find("search: polish_evals -3 invalid"), std::string::npos) << error;
 }

@@ -7,3 +7,8 @@ target_link_libraries(service_bench PRIVATE vopt_engine vopt_wire)
 target_compile_definitions(service_bench PRIVATE VOPT_SERVER_BIN="$<TARGET_FILE:vopt-server>")
 add_dependencies(service_bench vopt-server)
 target_include_directories(service_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+# The steering at the simulation's pace: an AsyncPusher at several rates,
+# watchers on the scene (tests/bench/service/pace_bench.cc).
+add_executable(pace_bench pace_bench.cc)
+target_link_libraries(pace_bench PRIVATE vopt_server_lib vopt_client vopt_engine Threads::Threads)
+target_include_directories(pace_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)

@@ -76,7 +76,7 @@ struct SceneSettings {
   int history_size = engine::kDefaultHistorySize;
   // When the server searches after a push and streams the pose to watchers.
   model::AutoSearch auto_search = model::AutoSearch::kWhenWatched;
-  model::SteeringOptions steering;  // how the steering pose follows the data
+  model::SteeringOptions steering{.max_turn_deg = model::kDefaultMaxTurnDeg};  // how the steering pose follows the data
 };
 
 struct Dims {

@@ -33,7 +33,8 @@ struct SteeringOptions {
   // this fraction of the MI range the search saw (0: always take the
   // better one). Chosen from the steering benchmark (docs/benchmarks.md).
   double switch_margin = 0.01;
-  // Most the pose turns in one timestep (great circle, degrees); 0: no limit.
+  // Most the pose turns in one timestep (great circle, degrees); 0: no limit
+  // (a scene's default is kDefaultMaxTurnDeg, below).
   double max_turn_deg = 0.0;
   // Intermediate poses along the great circle from the previous pose to the
   // new one, for cameras that animate between steps (0: none; at most 64).
@@ -44,11 +45,17 @@ struct SteeringOptions {
   double min_change = 0.0;
 };
 
+// A scene's turn limit unless its creator sets one: a camera can follow the
+// pose (the steering benchmark, docs/benchmarks.md "The turn limit's
+// default": at the query image of 512^2 the unlimited default's poses
+// turned at most 66 deg a step, and at 64^2 they flip by up to 134 deg).
+inline constexpr double kDefaultMaxTurnDeg = 60.0;
+
 struct SceneSettings {
   engine::TransferFunctionSpec tf_spec = engine::DefaultTransferFunctionSpec();
   engine::ViewConfig view;  // view.tf built from tf_spec
   engine::OptimiserOptions optimiser;
-  SteeringOptions steering;
+  SteeringOptions steering{.max_turn_deg = kDefaultMaxTurnDeg};
   int history_size = engine::kDefaultHistorySize;
   AutoSearch auto_search = AutoSearch::kWhenWatched;
 };

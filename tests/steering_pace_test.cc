@@ -1,0 +1,111 @@
+// The automatic search at the simulation's pace (docs/design.md
+// "Scheduling"): a search that has started runs to its end on its timestep
+// and publishes that pose while newer pushes land; the next search starts
+// on the latest timestep. Checked with an engine slowed so that one search
+// lasts many pushes.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <map>
+#include <thread>
+
+#include "scene_fixtures.h"
+#include "scene_test_engine.h"
+#include "status_matchers.h"
+#include "synthetic.h"
+#include "vopt/core/scene_core.h"
+
+namespace vopt::core {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+int64_t UnixMsNow() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// A field that changes a little every step (no identical-push skip).
+engine::Volume Step(int64_t k) {
+  engine::Volume v = testing::MakeBlobs(16);
+  for (size_t i = 0; i < v.data.size(); i += 7) v.data[i] += 0.001f * static_cast<float>(k % 50);
+  return v;
+}
+
+// A watcher that can hang up.
+class ClosingCollect : public Collect {
+ public:
+  bool closed() const override { return gone.load(); }
+  std::atomic<bool> gone{false};
+};
+
+// Pushes every 20 ms, each search many times longer (each engine call
+// slowed by 5 ms): while the pushes keep coming the watcher gets pose after
+// pose (before, each push cancelled the running search and none came until
+// the pushes stopped), in order, never repeated, each for a timestep landed
+// before the pose was published. (The pace itself, poses a second against
+// push rates, is tests/bench's; this asserts no timing.)
+TEST(SteeringPace, PushesFasterThanASearchNeverStarveTheWatcher) {
+  auto e = std::make_unique<LoggingEngine>(std::chrono::milliseconds(5));
+  SceneCore core(std::move(e), CoreOptions{});
+  SceneSettings s = testing::SmallSettings(AutoSearch::kAlways);
+  ASSERT_OK(core.CreateScene("sim", s).status());
+  auto sink = std::make_shared<Collect>();
+  ASSERT_OK(core.Watch("sim", sink, false));
+  std::map<int64_t, int64_t> landed_ms;
+  const auto give_up = Clock::now() + std::chrono::seconds(90);
+  constexpr size_t kPoses = 4;
+  int64_t k = 0;
+  size_t during = 0;  // poses received while pushing
+  while (Clock::now() < give_up && during < kPoses) {
+    ++k;
+    ASSERT_OK(LandNow(core, "sim", Step(k), testing::MetaOf(k, 0)).status());
+    landed_ms[k] = UnixMsNow();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::lock_guard<std::mutex> lock(sink->mu);
+    during = sink->got.size();
+  }
+  EXPECT_GE(during, kPoses) << "pushed " << k << " steps";
+  // The last timestep's pose comes too, once the pushes stop.
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  while (Clock::now() < deadline) {
+    {
+      std::lock_guard<std::mutex> lock(sink->mu);
+      if (!sink->got.empty() && sink->got.back().step == k) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::lock_guard<std::mutex> lock(sink->mu);
+  ASSERT_FALSE(sink->got.empty());
+  EXPECT_EQ(sink->got.back().step, k);
+  EXPECT_LT(sink->got.size(), static_cast<size_t>(k)) << "a pose per push: the pushes were not faster than a search";
+  for (size_t i = 0; i < sink->got.size(); ++i) {
+    const StepResult& r = sink->got[i];
+    ASSERT_TRUE(landed_ms.count(r.step)) << r.step;
+    EXPECT_LE(landed_ms[r.step], r.unix_ms + 5) << "step " << r.step;  // landed before its pose
+    if (i > 0) EXPECT_GT(r.step, sink->got[i - 1].step);          // in order, none repeated
+  }
+}
+
+// A scene that searches only while watched stops searching when its last
+// watcher hangs up, even mid-search.
+TEST(SteeringPace, AHungUpWatcherLeavesNoSearchRunning) {
+  auto e = std::make_unique<LoggingEngine>(std::chrono::milliseconds(60));  // a search of about a second
+  LoggingEngine* engine = e.get();
+  SceneCore core(std::move(e), CoreOptions{});
+  ASSERT_OK(core.CreateScene("sim", testing::SmallSettings(AutoSearch::kWhenWatched)).status());
+  auto sink = std::make_shared<ClosingCollect>();
+  ASSERT_OK(core.Watch("sim", sink, false));
+  ASSERT_OK(LandNow(core, "sim", Step(1), testing::MetaOf(1, 0)).status());
+  ASSERT_TRUE(sink->WaitFor(1));
+  ASSERT_OK(LandNow(core, "sim", Step(2), testing::MetaOf(2, 0)).status());
+  std::this_thread::sleep_for(std::chrono::milliseconds(40));  // the search on step 2 is running
+  sink->gone = true;
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const size_t after = engine->views();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(engine->views(), after) << "the engine still evaluates for nobody";
+}
+
+}  // namespace
+}  // namespace vopt::core
