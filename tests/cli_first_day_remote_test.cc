@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <cstdlib>
 #include <string>
 
 #include "cli_run.h"
@@ -92,6 +93,17 @@ TEST_F(CliFirstDayRemote, DegTagsFlatAndHiddenData) {
   EXPECT_NE(hidden.err.find("of the ray samples of this view are visible"), std::string::npos) << hidden.err;
   EXPECT_NE(hidden.err.find("--scene NAME --tf FILE --range LO:HI"), std::string::npos) << hidden.err;
   for (const auto& f : {blob, constant, faint}) std::filesystem::remove(f);
+}
+
+// Item 6: `vopt follow --help` works where the Python package is not
+// installed (the source tree's script runs; its help needs only the
+// standard library).
+TEST(CliFollow, HelpWorksWithoutTheInstalledPackage) {
+  ASSERT_EQ(setenv("VOPT_PYTHON", "/usr/bin/python3", 1), 0);
+  const auto r = Vopt("follow --help");
+  unsetenv("VOPT_PYTHON");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("--pattern"), std::string::npos) << r.out << r.err;
 }
 
 }  // namespace

@@ -14,6 +14,10 @@
 #include "vopt/client/client.h"
 #include "vopt/engine/number_text.h"
 
+#ifndef VOPT_SOURCE_DIR
+#define VOPT_SOURCE_DIR ""  // the source tree this vopt was built from (CMake sets it)
+#endif
+
 namespace vopt::cli {
 namespace {
 
@@ -188,18 +192,30 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
 
 int RunFollow(const char* self, const std::vector<std::string>& args) {
   const Output out(false, false);
+  // Debian's interpreter first: pyenv's or conda's cannot see Debian's
+  // python3-grpcio and friends.
   const char* env = std::getenv("VOPT_PYTHON");
-  const std::string python = env != nullptr && *env != '\0' ? env : "python3";
+  const std::string python = env != nullptr && *env != '\0'              ? env
+                             : access("/usr/bin/python3", X_OK) == 0 ? "/usr/bin/python3"
+                                                                      : "python3";
+  std::vector<std::string> words = {python};
   const std::string probe = "'" + python + "' -c 'import vopt.follow' >/dev/null 2>&1";
-  if (std::system(probe.c_str()) != 0) {
+  // Without the package installed: the script of this build's source tree,
+  // which finds its own package (its --help needs only the standard library).
+  const std::string script = std::string(VOPT_SOURCE_DIR) + "/client/python/vopt/follow.py";
+  if (std::system(probe.c_str()) == 0) {
+    words.insert(words.end(), {"-m", "vopt.follow"});
+  } else if (*VOPT_SOURCE_DIR != '\0' && access(script.c_str(), R_OK) == 0) {
+    words.push_back(script);
+  } else {
     return out.Fail(engine::FailedPrecondition(
-        "vopt follow needs the Python package: pip install ./client/python (see client/python/README.md), "
-        "or name an interpreter that has it in $VOPT_PYTHON"));
+        "vopt follow needs the Python package vopt: /usr/bin/python3 -m venv --system-site-packages ~/vopt-env && "
+        "~/vopt-env/bin/pip install --no-index ./client/python, then VOPT_PYTHON=~/vopt-env/bin/python "
+        "(client/python/README.md)"));
   }
   char resolved[4096];
   const ssize_t n = readlink("/proc/self/exe", resolved, sizeof resolved - 1);
   const std::string cli = n > 0 ? std::string(resolved, static_cast<size_t>(n)) : std::string(self);
-  std::vector<std::string> words = {python, "-m", "vopt.follow"};
   words.insert(words.end(), args.begin(), args.end());
   words.push_back("--vopt");
   words.push_back(cli);
