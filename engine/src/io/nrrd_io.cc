@@ -130,6 +130,74 @@ StatusOr<std::vector<std::string>> ExpandPattern(const std::string& path, const 
   return names;
 }
 
+// One "field: value" line of the header into *f; where names the line.
+Status SetField(const std::string& where, const std::string& field, const std::string& value,
+                NrrdFields* f) {
+  if (field == "type") {
+    f->type_name = value;
+  } else if (field == "dimension") {
+    if (!ParseI64(value, &f->dimension) || f->dimension < 1) {
+      return InvalidArgument(where + ": dimension '" + Printable(value) +
+                             "' is not a positive number");
+    }
+    f->dimension_text = value;
+  } else if (field == "sizes") {
+    f->sizes_text = value;
+  } else if (field == "spacings") {
+    f->spacings_text = value;
+  } else if (field == "space directions") {
+    f->directions_text = value;
+  } else if (field == "space origin") {
+    f->origin_text = value;
+  } else if (field == "space") {
+    f->space_text = value;
+  } else if (field == "space dimension") {
+    f->space_dimension_text = value;
+  } else if (field == "kinds") {
+    f->kinds_text = value;
+  } else if (field == "endian") {
+    f->endian = Lower(value);
+    if (f->endian != "little" && f->endian != "big") {
+      return InvalidArgument(where + ": endian '" + Printable(value) +
+                             "' unknown: expected 'little' or 'big'");
+    }
+  } else if (field == "encoding") {
+    f->encoding = Lower(value);
+  } else if (field == "data file" || field == "datafile") {
+    f->detached = true;
+    f->data_file_text = value;
+    const std::vector<std::string> w = SplitWords(value);
+    f->list = !w.empty() && w[0] == "LIST";
+  } else if (field == "byte skip" || field == "byteskip") {
+    if (!ParseI64(value, &f->byte_skip) || f->byte_skip < -1) {
+      return InvalidArgument(where + ": byte skip '" + Printable(value) +
+                             "' invalid: expected -1 or >= 0");
+    }
+  } else if (field == "line skip" || field == "lineskip") {
+    if (!ParseI64(value, &f->line_skip) || f->line_skip < 0) {
+      return InvalidArgument(where + ": line skip '" + Printable(value) +
+                             "' invalid: expected >= 0");
+    }
+  } else if (field == "block size" || field == "blocksize") {
+    // Only used by type "block", which is refused.
+  } else if (field == "content" ||
+             field == "min" || field == "max" || field == "old min" || field == "oldmin" ||
+             field == "old max" || field == "oldmax" || field == "number" ||
+             field == "sample units" || field == "sampleunits" || field == "thicknesses" ||
+             field == "axis mins" || field == "axismins" || field == "axis maxs" ||
+             field == "axismaxs" || field == "centers" || field == "centerings" ||
+             field == "labels" || field == "units" || field == "space units" ||
+             field == "measurement frame") {
+    // Known fields that do not change how the samples are read.
+  } else {
+    return InvalidArgument(where + ": unknown field '" + Printable(field) + "'");
+  }
+  return Status::Ok();
+}
+
+// The magic line, then fields to the blank line (attached data) or the end
+// of the file (a detached header; after "data file: LIST" the lines left are
+// the file names).
 Status ParseHeader(std::ifstream& in, const std::string& path, NrrdFields* f) {
   HeaderReader header(in, path);
   std::string line;
@@ -163,65 +231,7 @@ Status ParseHeader(std::ifstream& in, const std::string& path, NrrdFields* f) {
     }
     const std::string field = Lower(Trim(l.substr(0, colon)));
     const std::string value(Trim(l.substr(std::min(l.size(), colon + 2))));
-    if (field == "type") {
-      f->type_name = value;
-    } else if (field == "dimension") {
-      if (!ParseI64(value, &f->dimension) || f->dimension < 1) {
-        return InvalidArgument(where + ": dimension '" + Printable(value) +
-                               "' is not a positive number");
-      }
-      f->dimension_text = value;
-    } else if (field == "sizes") {
-      f->sizes_text = value;
-    } else if (field == "spacings") {
-      f->spacings_text = value;
-    } else if (field == "space directions") {
-      f->directions_text = value;
-    } else if (field == "space origin") {
-      f->origin_text = value;
-    } else if (field == "space") {
-      f->space_text = value;
-    } else if (field == "space dimension") {
-      f->space_dimension_text = value;
-    } else if (field == "kinds") {
-      f->kinds_text = value;
-    } else if (field == "endian") {
-      f->endian = Lower(value);
-      if (f->endian != "little" && f->endian != "big") {
-        return InvalidArgument(where + ": endian '" + Printable(value) +
-                               "' unknown: expected 'little' or 'big'");
-      }
-    } else if (field == "encoding") {
-      f->encoding = Lower(value);
-    } else if (field == "data file" || field == "datafile") {
-      f->detached = true;
-      f->data_file_text = value;
-      const std::vector<std::string> w = SplitWords(value);
-      f->list = !w.empty() && w[0] == "LIST";
-    } else if (field == "byte skip" || field == "byteskip") {
-      if (!ParseI64(value, &f->byte_skip) || f->byte_skip < -1) {
-        return InvalidArgument(where + ": byte skip '" + Printable(value) +
-                               "' invalid: expected -1 or >= 0");
-      }
-    } else if (field == "line skip" || field == "lineskip") {
-      if (!ParseI64(value, &f->line_skip) || f->line_skip < 0) {
-        return InvalidArgument(where + ": line skip '" + Printable(value) +
-                               "' invalid: expected >= 0");
-      }
-    } else if (field == "block size" || field == "blocksize") {
-      // Only used by type "block", which is refused.
-    } else if (field == "content" ||
-               field == "min" || field == "max" || field == "old min" || field == "oldmin" ||
-               field == "old max" || field == "oldmax" || field == "number" ||
-               field == "sample units" || field == "sampleunits" || field == "thicknesses" ||
-               field == "axis mins" || field == "axismins" || field == "axis maxs" ||
-               field == "axismaxs" || field == "centers" || field == "centerings" ||
-               field == "labels" || field == "units" || field == "space units" ||
-               field == "measurement frame") {
-      // Known fields that do not change how the samples are read.
-    } else {
-      return InvalidArgument(where + ": unknown field '" + Printable(field) + "'");
-    }
+    VOPT_RETURN_IF_ERROR(SetField(where, field, value, f));
   }
   if (!status.ok()) return status;
   if (!blank_seen && !f->detached) {
@@ -361,12 +371,9 @@ Status ReadDataFile(std::ifstream& in, uint64_t file_size, const std::string& wh
   return ReadRaw(in, where, &sink);
 }
 
-}  // namespace
-
-StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t file_size,
-                          const VolumeReadOptions& options) {
-  NrrdFields f;
-  VOPT_RETURN_IF_ERROR(ParseHeader(in, path, &f));
+// No array name, and the fields every header needs.
+Status CheckRequired(const std::string& path, const NrrdFields& f,
+                     const VolumeReadOptions& options) {
   if (!options.array.empty()) {
     return InvalidArgument(path + ": array '" + Printable(options.array, 40) +
                            "' not found: a NRRD file has one unnamed array (give no array name)");
@@ -375,8 +382,11 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
   if (f.dimension < 0) return InvalidArgument(path + ": required field 'dimension' missing");
   if (f.sizes_text.empty()) return InvalidArgument(path + ": required field 'sizes' missing");
   if (f.encoding.empty()) return InvalidArgument(path + ": required field 'encoding' missing");
-  VOPT_ASSIGN_OR_RETURN(ElementFormat fmt, ParseNrrdType(path, f.type_name));
+  return Status::Ok();
+}
 
+// "sizes": one non-negative integer per axis of "dimension".
+StatusOr<std::vector<uint64_t>> ParseSizes(const std::string& path, const NrrdFields& f) {
   const std::vector<std::string> words = SplitWords(f.sizes_text);
   std::vector<uint64_t> sizes;
   for (const std::string& w : words) {
@@ -392,12 +402,34 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
                            std::to_string(f.dimension) + " numbers (dimension " +
                            f.dimension_text + ")");
   }
-  VOPT_RETURN_IF_ERROR(CheckAxes(path, f, sizes));
-  const uint64_t dims[3] = {sizes[0], sizes[1], sizes[2]};
-  size_t voxels = 0;
-  VOPT_RETURN_IF_ERROR(CheckDims(path, dims[0], dims[1], dims[2], &voxels));
+  return sizes;
+}
 
-  VOPT_RETURN_IF_ERROR(CheckSpace(path, f));
+// "space directions" "(a,b,c) (d,e,f) (g,h,i)": each axis' spacing is its
+// vector's length.
+Status SpacingOfDirections(const std::string& path, const NrrdFields& f,
+                           std::array<double, 3>* spacing) {
+  std::string_view rest = f.directions_text;
+  const std::string bad =
+      path + ": space directions '" + Printable(f.directions_text) + "' invalid: ";
+  for (int axis = 0; axis < 3; ++axis) {
+    rest = Trim(rest);
+    if (rest.substr(0, 4) == "none") {
+      return InvalidArgument(bad + "axis " + std::to_string(axis) +
+                             " is 'none' but all 3 axes of a volume are spatial");
+    }
+    std::vector<double> v;
+    VOPT_RETURN_IF_ERROR(ParseVector(bad, &rest, &v));
+    double sum = 0.0;
+    for (double x : v) sum += x * x;
+    (*spacing)[axis] = std::sqrt(sum);
+  }
+  if (!Trim(rest).empty()) return InvalidArgument(bad + "expected exactly 3 vectors");
+  return Status::Ok();
+}
+
+// The spacing from "spacings" or "space directions" (not both), else 1 1 1.
+StatusOr<std::array<double, 3>> ParseSpacing(const std::string& path, const NrrdFields& f) {
   std::array<double, 3> spacing = {1.0, 1.0, 1.0};
   if (!f.spacings_text.empty() && !f.directions_text.empty()) {
     return InvalidArgument(path + ": spacings '" + Printable(f.spacings_text) +
@@ -418,25 +450,14 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
       }
     }
   } else if (!f.directions_text.empty()) {
-    // "(a,b,c) (d,e,f) (g,h,i)": each axis' spacing is its vector's length.
-    std::string_view rest = f.directions_text;
-    const std::string bad =
-        path + ": space directions '" + Printable(f.directions_text) + "' invalid: ";
-    for (int axis = 0; axis < 3; ++axis) {
-      rest = Trim(rest);
-      if (rest.substr(0, 4) == "none") {
-        return InvalidArgument(bad + "axis " + std::to_string(axis) +
-                               " is 'none' but all 3 axes of a volume are spatial");
-      }
-      std::vector<double> v;
-      VOPT_RETURN_IF_ERROR(ParseVector(bad, &rest, &v));
-      double sum = 0.0;
-      for (double x : v) sum += x * x;
-      spacing[axis] = std::sqrt(sum);
-    }
-    if (!Trim(rest).empty()) return InvalidArgument(bad + "expected exactly 3 vectors");
+    VOPT_RETURN_IF_ERROR(SpacingOfDirections(path, f, &spacing));
   }
   VOPT_RETURN_IF_ERROR(CheckSpacing(path, spacing));
+  return spacing;
+}
+
+// "space origin": one vector, else 0 0 0.
+StatusOr<std::array<double, 3>> ParseOrigin(const std::string& path, const NrrdFields& f) {
   std::array<double, 3> origin = {0.0, 0.0, 0.0};
   if (!f.origin_text.empty()) {
     std::string_view rest = f.origin_text;
@@ -447,7 +468,12 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
     for (size_t i = 0; i < v.size(); ++i) origin[i] = v[i];
     VOPT_RETURN_IF_ERROR(CheckOrigin(path, origin));
   }
+  return origin;
+}
 
+// The encoding, byte skip -1 only with raw, and the byte order into *fmt
+// (needed for elements of more than one byte, except in ascii).
+Status CheckEncoding(const std::string& path, const NrrdFields& f, ElementFormat* fmt) {
   const bool ascii = f.encoding == "ascii" || f.encoding == "text" || f.encoding == "txt";
   const bool compressed =
       f.encoding == "gzip" || f.encoding == "gz" || f.encoding == "bzip2" || f.encoding == "bz2";
@@ -459,51 +485,60 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
     return InvalidArgument(path + ": byte skip -1 with encoding '" + Printable(f.encoding) +
                            "' unsupported: -1 (the data end the file) needs raw encoding");
   }
-  if (!ascii && fmt.size() > 1) {
+  if (!ascii && fmt->size() > 1) {
     if (f.endian.empty()) {
       return InvalidArgument(path + ": required field 'endian' missing (type " +
                              Printable(f.type_name) + " has more than one byte)");
     }
-    fmt.big_endian = f.endian == "big";
+    fmt->big_endian = f.endian == "big";
   }
+  return Status::Ok();
+}
 
-  Volume volume = EmptyVolume(dims, spacing, origin);
-  if (!f.detached) {
-    VOPT_RETURN_IF_ERROR(ReadDataFile(in, file_size, path, f, fmt, voxels, &volume.data));
-    return volume;
-  }
-
-  // Detached data: the file names and how many axes each file holds.
-  std::vector<std::string> names;
+// A detached header's data files ("data file": one name, LIST or the printf
+// form) and how many axes each holds (*subdim).
+Status DataFileNames(const std::string& path, const NrrdFields& f,
+                     std::vector<std::string>* names, int64_t* subdim) {
   const std::vector<std::string> w = SplitWords(f.data_file_text);
-  int64_t subdim = f.dimension;
+  *subdim = f.dimension;
   const std::string bad = path + ": data file '" + Printable(f.data_file_text) + "' invalid: ";
   auto parse_subdim = [&](const std::string& s) -> Status {
-    if (!ParseI64(s, &subdim) || subdim < 1 || subdim > f.dimension) {
+    if (!ParseI64(s, subdim) || *subdim < 1 || *subdim > f.dimension) {
       return InvalidArgument(bad + "subdim '" + Printable(s) + "' must be 1 to " +
                              std::to_string(f.dimension));
     }
     return Status::Ok();
   };
   if (f.list) {
-    subdim = f.dimension - 1;
+    *subdim = f.dimension - 1;
     if (w.size() > 2) return InvalidArgument(bad + "expected 'LIST [subdim]'");
     if (w.size() == 2) VOPT_RETURN_IF_ERROR(parse_subdim(w[1]));
-    names = f.list_files;
-    if (names.size() > kMaxDataFiles) return InvalidArgument(bad + "too many files listed");
+    *names = f.list_files;
+    if (names->size() > kMaxDataFiles) return InvalidArgument(bad + "too many files listed");
   } else if (w.size() >= 4) {
-    subdim = f.dimension - 1;
+    *subdim = f.dimension - 1;
     if (w.size() > 5) return InvalidArgument(bad + "expected 'format min max step [subdim]'");
     if (w.size() == 5) VOPT_RETURN_IF_ERROR(parse_subdim(w[4]));
-    VOPT_ASSIGN_OR_RETURN(names, ExpandPattern(path, f.data_file_text, w));
+    VOPT_ASSIGN_OR_RETURN(*names, ExpandPattern(path, f.data_file_text, w));
   } else if (w.size() == 1) {
-    names.push_back(std::string(Trim(f.data_file_text)));
+    names->push_back(std::string(Trim(f.data_file_text)));
   } else if (w.empty()) {
     return InvalidArgument(bad + "empty: expected a file name, LIST or 'format min max step'");
   } else {
     // A name with spaces is one file.
-    names.push_back(std::string(Trim(f.data_file_text)));
+    names->push_back(std::string(Trim(f.data_file_text)));
   }
+  return Status::Ok();
+}
+
+// Detached data: as many files as the axes beyond subdim need, each read in
+// turn into data.
+Status ReadDetached(const std::string& path, const NrrdFields& f, const ElementFormat& fmt,
+                    const std::vector<uint64_t>& sizes, size_t voxels, std::vector<float>* data) {
+  std::vector<std::string> names;
+  int64_t subdim = 0;
+  VOPT_RETURN_IF_ERROR(DataFileNames(path, f, &names, &subdim));
+  const std::string bad = path + ": data file '" + Printable(f.data_file_text) + "' invalid: ";
   uint64_t per_file = 1, files_needed = 1;
   for (int64_t a = 0; a < f.dimension; ++a) (a < subdim ? per_file : files_needed) *= sizes[a];
   if (names.size() != files_needed) {
@@ -511,15 +546,15 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
                            Printable(f.sizes_text) + "' with subdim " + std::to_string(subdim) +
                            " need " + std::to_string(files_needed));
   }
-  volume.data.clear();
-  volume.data.reserve(std::min<size_t>(voxels, kChunkBytes));
+  data->clear();
+  data->reserve(std::min<size_t>(voxels, kChunkBytes));
   std::vector<float> part;
   for (const std::string& name : names) {
     const std::string full = SiblingPath(path, name);
     const std::string where = path + ": data file '" + Printable(full, 200) + "'";
-    std::ifstream data;
-    uint64_t data_size = 0;
-    const Status open = OpenForReading(full, &data, &data_size);
+    std::ifstream file;
+    uint64_t file_size = 0;
+    const Status open = OpenForReading(full, &file, &file_size);
     if (!open.ok()) {
       return Status(open.code(), where + (open.code() == StatusCode::kNotFound
                                               ? ": no such file (named by 'data file: " +
@@ -527,12 +562,40 @@ StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t f
                                               : ": cannot be read"));
     }
     VOPT_RETURN_IF_ERROR(
-        ReadDataFile(data, data_size, where, f, fmt, static_cast<size_t>(per_file), &part));
+        ReadDataFile(file, file_size, where, f, fmt, static_cast<size_t>(per_file), &part));
     if (names.size() == 1) {
-      volume.data.swap(part);
+      data->swap(part);
     } else {
-      volume.data.insert(volume.data.end(), part.begin(), part.end());
+      data->insert(data->end(), part.begin(), part.end());
     }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+StatusOr<Volume> ReadNrrd(std::ifstream& in, const std::string& path, uint64_t file_size,
+                          const VolumeReadOptions& options) {
+  NrrdFields f;
+  VOPT_RETURN_IF_ERROR(ParseHeader(in, path, &f));
+  VOPT_RETURN_IF_ERROR(CheckRequired(path, f, options));
+  VOPT_ASSIGN_OR_RETURN(ElementFormat fmt, ParseNrrdType(path, f.type_name));
+  VOPT_ASSIGN_OR_RETURN(const std::vector<uint64_t> sizes, ParseSizes(path, f));
+  VOPT_RETURN_IF_ERROR(CheckAxes(path, f, sizes));
+  const uint64_t dims[3] = {sizes[0], sizes[1], sizes[2]};
+  size_t voxels = 0;
+  VOPT_RETURN_IF_ERROR(CheckDims(path, dims[0], dims[1], dims[2], &voxels));
+  VOPT_RETURN_IF_ERROR(CheckSpace(path, f));
+  std::array<double, 3> spacing, origin;
+  VOPT_ASSIGN_OR_RETURN(spacing, ParseSpacing(path, f));
+  VOPT_ASSIGN_OR_RETURN(origin, ParseOrigin(path, f));
+  VOPT_RETURN_IF_ERROR(CheckEncoding(path, f, &fmt));
+
+  Volume volume = EmptyVolume(dims, spacing, origin);
+  if (f.detached) {
+    VOPT_RETURN_IF_ERROR(ReadDetached(path, f, fmt, sizes, voxels, &volume.data));
+  } else {
+    VOPT_RETURN_IF_ERROR(ReadDataFile(in, file_size, path, f, fmt, voxels, &volume.data));
   }
   return volume;
 }

@@ -54,154 +54,221 @@ SparseHistogram Merge(const std::vector<std::pair<uint32_t, uint64_t>>& records,
   return h;
 }
 
-}  // namespace
+// One call of RunChain: this rank's segments, marched in chunks while the
+// states between them are exchanged, then the histograms merged.
+class ChainRun {
+ public:
+  ChainRun(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::MarchParams& p,
+           std::span<const kernels::CameraFrame> frames, bool keep_final, ChainOutput* out)
+      : comm_(comm), tag_(tag), v_(v), p_(p), frames_(frames), keep_final_(keep_final), out_(out),
+        nv_(frames.size()),
+        pixels_(nv_ == 0 ? 0 : static_cast<size_t>(frames[0].width) * frames[0].height),
+        // A rendered colour is always the whole chain's.
+        chained_(keep_final || !p.colour_sample || p.ert <= 1.0f),
+        colour_bins_(p.colour_levels * p.colour_levels * p.colour_levels),
+        sampler_{v.data.data(),
+                 v.nx, v.ny, v.nz,
+                 v.stored.x0, v.stored.y0, v.stored.z0,
+                 static_cast<size_t>(v.stored.nx),
+                 static_cast<size_t>(v.stored.nx) * v.stored.ny} {}
 
-void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::MarchParams& p,
-              std::span<const kernels::CameraFrame> frames, bool keep_final, ChainOutput* out) {
-  const size_t nv = frames.size();
-  const size_t pixels = nv == 0 ? 0 : static_cast<size_t>(frames[0].width) * frames[0].height;
-  // A rendered colour is always the whole chain's.
-  const bool chained = keep_final || !p.colour_sample || p.ert <= 1.0f;
-  const int colour_bins = p.colour_levels * p.colour_levels * p.colour_levels;
-  const BrickSampler sampler{v.data.data(),
-                             v.nx, v.ny, v.nz,
-                             v.stored.x0, v.stored.y0, v.stored.z0,
-                             static_cast<size_t>(v.stored.nx),
-                             static_cast<size_t>(v.stored.nx) * v.stored.ny};
-  *out = ChainOutput{};
-  out->marched.assign(nv, 0);
-  out->skipped.assign(nv, 0);
-  if (keep_final) out->final_rgb.assign(nv * pixels, {0.0f, 0.0f, 0.0f});
+  void Run();
 
+ private:
   // This rank's segments of every ray, and (chained) where each ray goes next.
-  std::vector<Segment> segments;
-  std::vector<int32_t> segment_of_ray(chained ? nv * pixels : 0, -1);
-  const kernels::Vec3 zero{0.0f, 0.0f, 0.0f};
-  for (size_t view = 0; view < nv; ++view) {
-    const kernels::CameraFrame& f = frames[view];
-    for (int j = 0; j < f.height; ++j) {
-      for (int i = 0; i < f.width; ++i) {
-        const kernels::Ray ray = kernels::PixelSampleRay(f, p, i, j);
-        float t0, t1;
-        if (!kernels::IntersectBox(ray, zero, p.box_hi, &t0, &t1)) continue;
-        const int n = kernels::SampleCount(t0, t1, p.step, ray.offset);
-        int kb, ke;
-        if (!FindSegment(p, ray, t0, n, v.cells, &kb, &ke)) continue;
-        const uint32_t id = static_cast<uint32_t>(view * pixels + static_cast<size_t>(j) * f.width + i);
-        int next = -1;
-        if (ke < n && chained) {
-          const SampleCell c = CellOfSample(p, ray, t0, ke);
-          next = v.owners->Owner(c.i, c.j, c.k);
-        }
-        if (chained) segment_of_ray[id] = static_cast<int32_t>(segments.size());
-        segments.push_back({id, kb, ke, t0, ke < n ? next : -1});
-      }
-    }
-  }
-  out->stats.segments = segments.size();
-
-  std::vector<std::vector<std::pair<uint32_t, uint64_t>>> records(nv);
-  const kernels::RayOutcome zero_state{0.0f, 0.0f, 0.0f, 0.0f, 0u, 0u};
-  std::vector<std::vector<StateMessage>> outbox(v.boxes.size());
-  std::vector<std::vector<StateMessage>> in_flight;  // sent, not yet completed
-  std::vector<MPI_Request> requests;
-  double march_ms = 0.0;
-
+  void FindSegments();
+  // The segments that start their ray (all of them when not chained) are
+  // ready; the others wait for a state.
+  void QueueFirstSegments();
   // Marches one segment from its incoming state; queues the state behind it.
-  auto march = [&](const Segment& s, const kernels::RayOutcome& in) {
-    const size_t view = s.ray / pixels, pixel = s.ray % pixels;
-    const kernels::CameraFrame& f = frames[view];
-    const kernels::Ray ray =
-        kernels::PixelSampleRay(f, p, static_cast<int>(pixel % f.width), static_cast<int>(pixel / f.width));
-    const kernels::RayOutcome o = kernels::WithCountingSink<uint64_t>(
-        p, RecordTarget{&records[view]}, colour_bins,
-        [&](auto& sink) { return kernels::MarchSegment(p, sampler, ray, s.t0, s.k_begin, s.k_end, in, sink); });
-    out->marched[view] += o.marched;
-    out->skipped[view] += o.skipped;
-    if (s.next >= 0) {
-      outbox[s.next].push_back({s.ray, o.r, o.g, o.b, o.a});
-    } else if (keep_final) {
-      out->final_rgb[s.ray] = {o.r, o.g, o.b};
-    }
-  };
+  void March(const Segment& s, const kernels::RayOutcome& in);
+  // Up to kChunk ready segments.
+  void MarchChunk();
+  // Sends the queued states, then takes the states that came (waiting for
+  // one when nothing is left to march); true when every state has come and
+  // every segment is marched.
+  bool Exchange();
+  // Takes one arrived message of states into ready_.
+  void Take(const MPI_Status& st);
+  // Waits for the sends; the histograms and timings into out_.
+  void Finish();
 
-  size_t expected = 0;  // states this rank waits for
-  std::vector<std::pair<int32_t, kernels::RayOutcome>> ready;  // segments with their incoming state
-  for (size_t idx = 0; idx < segments.size(); ++idx) {
-    if (!chained || segments[idx].k_begin == 0) {
-      ready.push_back({static_cast<int32_t>(idx), zero_state});
-    } else {
-      ++expected;
-    }
-  }
-  size_t received = 0;
-  std::vector<StateMessage> inbox;
-  double exchange_ms = 0.0;
-  // Takes one arrived message of states into `ready`.
-  auto take = [&](const MPI_Status& st) {
-    int bytes = 0;
-    MPI_Get_count(&st, MPI_BYTE, &bytes);
-    inbox.resize(static_cast<size_t>(bytes) / sizeof(StateMessage));
-    MPI_Recv(inbox.data(), bytes, MPI_BYTE, st.MPI_SOURCE, tag, comm, MPI_STATUS_IGNORE);
-    for (const StateMessage& m : inbox) ready.push_back({segment_of_ray[m.ray], {m.r, m.g, m.b, m.a, 0u, 0u}});
-    received += inbox.size();
-  };
   // Segments are marched kChunk at a time and their states sent after each
   // chunk, so the ranks behind start while this one still marches: a view
   // seen along a column of p bricks then costs about one brick's march plus
   // p - 1 chunks, not p bricks' marches one after the other.
-  constexpr size_t kChunk = 2048;
-  size_t head = 0;  // ready[head, end) are still to march
+  static constexpr size_t kChunk = 2048;
+
+  const MPI_Comm comm_;
+  const int tag_;
+  const BrickVolume& v_;
+  const kernels::MarchParams& p_;
+  const std::span<const kernels::CameraFrame> frames_;
+  const bool keep_final_;
+  ChainOutput* const out_;
+  const size_t nv_;
+  const size_t pixels_;
+  const bool chained_;
+  const int colour_bins_;
+  const BrickSampler sampler_;
+
+  std::vector<Segment> segments_;
+  std::vector<int32_t> segment_of_ray_;
+  std::vector<std::vector<std::pair<uint32_t, uint64_t>>> records_;
+  std::vector<std::vector<StateMessage>> outbox_;
+  std::vector<std::vector<StateMessage>> in_flight_;  // sent, not yet completed
+  std::vector<MPI_Request> requests_;
+  size_t expected_ = 0;  // states this rank waits for
+  size_t received_ = 0;
+  std::vector<std::pair<int32_t, kernels::RayOutcome>> ready_;  // segments with their incoming state
+  size_t head_ = 0;  // ready_[head_, end) are still to march
+  std::vector<StateMessage> inbox_;
+  double march_ms_ = 0.0;
+  double exchange_ms_ = 0.0;
+};
+
+void ChainRun::Run() {
+  *out_ = ChainOutput{};
+  out_->marched.assign(nv_, 0);
+  out_->skipped.assign(nv_, 0);
+  if (keep_final_) out_->final_rgb.assign(nv_ * pixels_, {0.0f, 0.0f, 0.0f});
+  FindSegments();
+  out_->stats.segments = segments_.size();
+
+  records_.resize(nv_);
+  outbox_.resize(v_.boxes.size());
+  QueueFirstSegments();
   while (true) {
     const auto t_march = Clock::now();
-    const size_t end = std::min(ready.size(), head + kChunk);
-    for (; head < end; ++head) march(segments[ready[head].first], ready[head].second);
-    if (head == ready.size()) {
-      ready.clear();
-      head = 0;
-    }
-    march_ms += MsSince(t_march);
+    MarchChunk();
+    march_ms_ += MsSince(t_march);
     const auto t_exchange = Clock::now();
-    for (size_t dest = 0; dest < outbox.size(); ++dest) {
-      if (outbox[dest].empty()) continue;
-      in_flight.push_back(std::move(outbox[dest]));
-      outbox[dest].clear();
-      const auto& msg = in_flight.back();
-      requests.emplace_back();
-      MPI_Isend(msg.data(), static_cast<int>(msg.size() * sizeof(StateMessage)), MPI_BYTE,
-                static_cast<int>(dest), tag, comm, &requests.back());
-      out->stats.state_messages += 1;
-      out->stats.state_bytes += msg.size() * sizeof(StateMessage);
-    }
-    const bool idle = ready.empty();
-    if (idle && received == expected) {
-      exchange_ms += MsSince(t_exchange);
-      break;
-    }
-    if (idle) {  // nothing to march: wait for one message
-      ++out->stats.rounds;
-      MPI_Status st;
-      MPI_Probe(MPI_ANY_SOURCE, tag, comm, &st);
-      take(st);
-    }
-    // Then take every message already here.
-    for (int arrived = 1; received < expected;) {
-      MPI_Status st;
-      MPI_Iprobe(MPI_ANY_SOURCE, tag, comm, &arrived, &st);
-      if (!arrived) break;
-      take(st);
-    }
-    exchange_ms += MsSince(t_exchange);
+    const bool done = Exchange();
+    exchange_ms_ += MsSince(t_exchange);
+    if (done) break;
   }
-  const auto t_wait = Clock::now();
-  MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
-  exchange_ms += MsSince(t_wait);
+  Finish();
+}
 
-  out->hist.resize(nv);
-  std::vector<uint64_t> scratch(static_cast<size_t>(p.value_bins) * colour_bins, 0);
-  for (size_t view = 0; view < nv; ++view) out->hist[view] = Merge(records[view], &scratch);
-  out->stats.march_ms = march_ms;
-  out->stats.exchange_ms = exchange_ms;
+void ChainRun::FindSegments() {
+  segment_of_ray_.assign(chained_ ? nv_ * pixels_ : 0, -1);
+  const kernels::Vec3 zero{0.0f, 0.0f, 0.0f};
+  for (size_t view = 0; view < nv_; ++view) {
+    const kernels::CameraFrame& f = frames_[view];
+    for (int j = 0; j < f.height; ++j) {
+      for (int i = 0; i < f.width; ++i) {
+        const kernels::Ray ray = kernels::PixelSampleRay(f, p_, i, j);
+        float t0, t1;
+        if (!kernels::IntersectBox(ray, zero, p_.box_hi, &t0, &t1)) continue;
+        const int n = kernels::SampleCount(t0, t1, p_.step, ray.offset);
+        int kb, ke;
+        if (!FindSegment(p_, ray, t0, n, v_.cells, &kb, &ke)) continue;
+        const uint32_t id = static_cast<uint32_t>(view * pixels_ + static_cast<size_t>(j) * f.width + i);
+        int next = -1;
+        if (ke < n && chained_) {
+          const SampleCell c = CellOfSample(p_, ray, t0, ke);
+          next = v_.owners->Owner(c.i, c.j, c.k);
+        }
+        if (chained_) segment_of_ray_[id] = static_cast<int32_t>(segments_.size());
+        segments_.push_back({id, kb, ke, t0, ke < n ? next : -1});
+      }
+    }
+  }
+}
+
+void ChainRun::QueueFirstSegments() {
+  const kernels::RayOutcome zero_state{0.0f, 0.0f, 0.0f, 0.0f, 0u, 0u};
+  for (size_t idx = 0; idx < segments_.size(); ++idx) {
+    if (!chained_ || segments_[idx].k_begin == 0) {
+      ready_.push_back({static_cast<int32_t>(idx), zero_state});
+    } else {
+      ++expected_;
+    }
+  }
+}
+
+void ChainRun::March(const Segment& s, const kernels::RayOutcome& in) {
+  const size_t view = s.ray / pixels_, pixel = s.ray % pixels_;
+  const kernels::CameraFrame& f = frames_[view];
+  const kernels::Ray ray =
+      kernels::PixelSampleRay(f, p_, static_cast<int>(pixel % f.width), static_cast<int>(pixel / f.width));
+  const kernels::RayOutcome o = kernels::WithCountingSink<uint64_t>(
+      p_, RecordTarget{&records_[view]}, colour_bins_,
+      [&](auto& sink) { return kernels::MarchSegment(p_, sampler_, ray, s.t0, s.k_begin, s.k_end, in, sink); });
+  out_->marched[view] += o.marched;
+  out_->skipped[view] += o.skipped;
+  if (s.next >= 0) {
+    outbox_[s.next].push_back({s.ray, o.r, o.g, o.b, o.a});
+  } else if (keep_final_) {
+    out_->final_rgb[s.ray] = {o.r, o.g, o.b};
+  }
+}
+
+void ChainRun::MarchChunk() {
+  const size_t end = std::min(ready_.size(), head_ + kChunk);
+  for (; head_ < end; ++head_) March(segments_[ready_[head_].first], ready_[head_].second);
+  if (head_ == ready_.size()) {
+    ready_.clear();
+    head_ = 0;
+  }
+}
+
+bool ChainRun::Exchange() {
+  for (size_t dest = 0; dest < outbox_.size(); ++dest) {
+    if (outbox_[dest].empty()) continue;
+    in_flight_.push_back(std::move(outbox_[dest]));
+    outbox_[dest].clear();
+    const auto& msg = in_flight_.back();
+    requests_.emplace_back();
+    MPI_Isend(msg.data(), static_cast<int>(msg.size() * sizeof(StateMessage)), MPI_BYTE,
+              static_cast<int>(dest), tag_, comm_, &requests_.back());
+    out_->stats.state_messages += 1;
+    out_->stats.state_bytes += msg.size() * sizeof(StateMessage);
+  }
+  const bool idle = ready_.empty();
+  if (idle && received_ == expected_) return true;
+  if (idle) {  // nothing to march: wait for one message
+    ++out_->stats.rounds;
+    MPI_Status st;
+    MPI_Probe(MPI_ANY_SOURCE, tag_, comm_, &st);
+    Take(st);
+  }
+  // Then take every message already here.
+  for (int arrived = 1; received_ < expected_;) {
+    MPI_Status st;
+    MPI_Iprobe(MPI_ANY_SOURCE, tag_, comm_, &arrived, &st);
+    if (!arrived) break;
+    Take(st);
+  }
+  return false;
+}
+
+void ChainRun::Take(const MPI_Status& st) {
+  int bytes = 0;
+  MPI_Get_count(&st, MPI_BYTE, &bytes);
+  inbox_.resize(static_cast<size_t>(bytes) / sizeof(StateMessage));
+  MPI_Recv(inbox_.data(), bytes, MPI_BYTE, st.MPI_SOURCE, tag_, comm_, MPI_STATUS_IGNORE);
+  for (const StateMessage& m : inbox_) ready_.push_back({segment_of_ray_[m.ray], {m.r, m.g, m.b, m.a, 0u, 0u}});
+  received_ += inbox_.size();
+}
+
+void ChainRun::Finish() {
+  const auto t_wait = Clock::now();
+  MPI_Waitall(static_cast<int>(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
+  exchange_ms_ += MsSince(t_wait);
+
+  out_->hist.resize(nv_);
+  std::vector<uint64_t> scratch(static_cast<size_t>(p_.value_bins) * colour_bins_, 0);
+  for (size_t view = 0; view < nv_; ++view) out_->hist[view] = Merge(records_[view], &scratch);
+  out_->stats.march_ms = march_ms_;
+  out_->stats.exchange_ms = exchange_ms_;
+}
+
+}  // namespace
+
+void RunChain(MPI_Comm comm, int tag, const BrickVolume& v, const kernels::MarchParams& p,
+              std::span<const kernels::CameraFrame> frames, bool keep_final, ChainOutput* out) {
+  ChainRun(comm, tag, v, p, frames, keep_final, out).Run();
 }
 
 }  // namespace vopt::engine::mpi::detail
