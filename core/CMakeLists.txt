@@ -7,6 +7,7 @@ add_library(vopt_core
   src/scene_settings.cc
   src/scene_state.cc
   src/steering.cc
+  src/paced_sink.cc
   src/detail/engine_turns.cc
   src/detail/state_codec.cc
   src/detail/state_dir.cc

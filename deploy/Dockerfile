@@ -40,6 +40,10 @@ EXPOSE 50051
 EXPOSE 9464
 # Health: grpc.health.v1 on the same port (Kubernetes grpc probes, or
 # grpc_health_probe). SIGTERM drains in-flight work, then stops.
+# The default command serves the container's port open (--insecure-open:
+# without it vopt-server refuses an address beyond loopback with no token
+# or mutual TLS); only the port mapping decides who reaches it. Give
+# --auth-token-file (a mounted secret) or TLS instead before exposing it.
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["/usr/local/bin/vopt-server"]
-CMD ["--listen", "0.0.0.0:50051", "--engine", "auto", "--max-volume-bytes", "8G", "--log-level", "info"]
+CMD ["--listen", "0.0.0.0:50051", "--insecure-open", "--engine", "auto", "--max-volume-bytes", "8G", "--log-level", "info"]

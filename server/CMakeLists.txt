@@ -17,6 +17,7 @@ add_library(vopt_server_lib
   src/server.cc
   src/service.cc
   src/status_map.cc
+  src/startup_checks.cc
   src/push_staging.cc)
 target_include_directories(vopt_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -36,9 +36,11 @@ vopt_add_test(mi_test SOURCES mi_test.cc LIBS vopt_engine)
 vopt_add_test(engine_test SOURCES engine_test.cc LIBS vopt_engine vopt_io)
 vopt_add_test(optimiser_test SOURCES optimiser_test.cc answer_confidence_test.cc LIBS vopt_engine vopt_io)
 vopt_add_test(search_strategy_test SOURCES search_strategy_test.cc LIBS vopt_engine)
+vopt_add_test(search_budget_test SOURCES search_budget_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(option_table_test SOURCES option_table_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(scene_core_test SOURCES scene_core_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(steering_pace_test SOURCES steering_pace_test.cc LIBS vopt_core vopt_engine)
+vopt_add_test(paced_sink_test SOURCES paced_sink_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(scene_settings_test SOURCES scene_settings_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(scene_state_test SOURCES scene_state_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(golden_test SOURCES golden_test.cc LIBS vopt_engine vopt_io nlohmann_json::nlohmann_json)
@@ -160,6 +162,23 @@ if(VOPT_BUILD_SERVICE)
   if(TARGET durable_server_test AND TARGET vopt-server)
     target_compile_definitions(durable_server_test PRIVATE VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>")
     add_dependencies(durable_server_test vopt-server)
+  endif()
+  # Issue 36 against a vopt-server process: an open --listen needs a token,
+  # mutual TLS or --insecure-open; malformed PEMs are named; a .step of
+  # another scene is skipped; steps do not go backwards; header-only pushes
+  # take no memory and are bounded by the staging budget.
+  vopt_add_test(server_safety_test SOURCES server_safety_test.cc LIBS vopt_server_lib vopt_client vopt_proto)
+  if(TARGET server_safety_test AND TARGET vopt-server)
+    target_compile_definitions(server_safety_test PRIVATE VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>")
+    add_dependencies(server_safety_test vopt-server)
+  endif()
+  # Issue 36's fair shares against a vopt-server process: one client's full
+  # queue does not refuse another client's query; pushes arriving back to
+  # back leave another scene's queries their engine turns.
+  vopt_add_test(fair_share_test SOURCES fair_share_test.cc LIBS vopt_server_lib vopt_client)
+  if(TARGET fair_share_test AND TARGET vopt-server)
+    target_compile_definitions(fair_share_test PRIVATE VOPT_SERVER_PATH="$<TARGET_FILE:vopt-server>")
+    add_dependencies(fair_share_test vopt-server)
   endif()
   # The C API compiled as C, and the Python interop test, each against a
   # vopt-server started by tests/python/run_with_server.py.

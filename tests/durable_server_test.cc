@@ -88,6 +88,7 @@ class Reference {
     core::TimestepMeta meta;
     meta.step = step;
     meta.bytes = static_cast<uint64_t>(kSide) * kSide * kSide * 4;
+    meta.replace = true;  // the reference lands steps in any order
     auto land = core::LandNow(*core_, "ref", StepVolume(step), meta);
     EXPECT_TRUE(land.ok()) << land.status().message();
     if (land.ok()) e.info = land->info;

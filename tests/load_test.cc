@@ -146,7 +146,10 @@ TEST(LoadTest, ManyClientsMixingPushesAndQueriesGetTheSingleClientAnswers) {
         if (op < 2) {
           const int64_t step = next_step.fetch_add(1);
           const auto& vol = volumes[step % kVolumes];
-          auto r = (*c)->PushTimestep(scene, step, vol.data(), DataType::kF32, {n, n, n});
+          // Steps come from one counter shared by every client: racing
+          // pushes land in any order (replace: a lower step is not refused).
+          auto r = (*c)->PushTimestep(scene, step, vol.data(), DataType::kF32, {n, n, n}, {}, {},
+                                      vopt::client::PushOptions{.replace = true});
           st = r.status();
         } else if (op < 7) {
           vopt::client::CallInfo info;

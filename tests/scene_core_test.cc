@@ -7,10 +7,12 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <map>
 #include <mutex>
 #include <numbers>
 #include <thread>
 
+#include "../core/src/detail/engine_turns.h"
 #include "status_matchers.h"
 #include "scene_fixtures.h"
 #include "scene_test_engine.h"
@@ -246,6 +248,80 @@ TEST(SceneCoreTest, QueueBoundIsResourceExhausted) {
   }
   while (done < 5) std::this_thread::sleep_for(std::chrono::milliseconds(2));
   EXPECT_EQ(exhausted.load(), 3);
+}
+
+// Pushes and queries alternate on the engine (docs/design.md
+// "Scheduling"): a priority turn (a landing) goes before ordinary ones,
+// except right after a priority turn, when a waiting ordinary one goes first.
+TEST(EngineTurnsTest, AfterALandingAWaitingQueryGoesFirst) {
+  core::detail::EngineTurns turns;
+  std::mutex mu;
+  std::vector<std::string> order;
+  auto take = [&](const std::string& who, bool priority) {
+    return std::thread([&, who, priority] {
+      auto t = turns.Take(priority);
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        order.push_back(who);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    });
+  };
+  std::vector<std::thread> threads;
+  {
+    auto held = turns.Take(false);  // a query's turn holds the engine
+    threads.push_back(take("push1", true));
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    threads.push_back(take("query", false));
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    threads.push_back(take("push2", true));
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  }
+  for (auto& t : threads) t.join();
+  // push1 first (pushes before queries), then the query (it waited through
+  // a push's turn) before push2.
+  EXPECT_EQ(order, (std::vector<std::string>{"push1", "query", "push2"}));
+}
+
+// Fair shares (docs/service.md "Execution"): a client's own cap, and the
+// total that never refuses a client with nothing waiting or running.
+TEST(SceneCoreTest, QueueSharesArePerClient) {
+  auto e = std::make_unique<LoggingEngine>(std::chrono::milliseconds(30));
+  CoreOptions o;
+  o.max_queued_queries = 3;
+  o.max_client_queries = 2;
+  SceneCore core(std::move(e), o);
+  ASSERT_OK(core.CreateScene("a", Small()).status());
+  ASSERT_OK(LandNow(core, "a", testing::MakeBlobs(12), Meta(0, 1)).status());
+  std::mutex mu;
+  std::map<std::string, std::vector<std::string>> refused;  // client -> messages
+  std::atomic<int> done{0};
+  auto submit = [&](const std::string& client, int views) {
+    QueryControl c;
+    c.client = client;
+    core.Map("a", engine::FibonacciViews(views), nullptr, c, [&, client](engine::StatusOr<MapReply> r) {
+      if (!r.ok()) {
+        EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted) << r.status().message();
+        std::lock_guard<std::mutex> lock(mu);
+        refused[client].push_back(r.status().message());
+      }
+      ++done;
+    });
+  };
+  for (int i = 0; i < 3; ++i) submit("x", 64 + i);  // x's third: past its own cap
+  submit("y", 70);                                  // total 3: y's first gets in
+  submit("z", 71);                                  // as does z's (total 4)
+  submit("y", 72);                                  // y's second: past the total
+  while (done < 6) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  ASSERT_EQ(refused["x"].size(), 1u);
+  EXPECT_NE(refused["x"][0].find("client x already has 2 queries waiting or running (--max-client-queries 2)"),
+            std::string::npos)
+      << refused["x"][0];
+  EXPECT_EQ(refused["z"].size(), 0u);
+  ASSERT_EQ(refused["y"].size(), 1u);
+  EXPECT_NE(refused["y"][0].find("(--max-concurrent-queries 3), 1 of them from client y"), std::string::npos)
+      << refused["y"][0];
+  EXPECT_EQ(core.counters().queued, 0);
 }
 
 TEST(SceneCoreTest, ResidentBudgetRefusesAPushAndKeepsWhatWasAccepted) {

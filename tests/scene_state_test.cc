@@ -9,8 +9,10 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
 
 #include "status_matchers.h"
@@ -19,6 +21,7 @@
 #include "vopt/core/scene_core.h"
 #include "vopt/engine/crc32c.h"
 #include "vopt/engine/engine.h"
+#include "vopt/engine/optimiser_table.h"
 
 namespace vopt::core {
 namespace {
@@ -129,19 +132,39 @@ TEST_F(StateDirTest, BinningSampleOffsetAndTheAutoEstimatorComeBack) {
   EXPECT_EQ(paper.settings.view.metric.sample_offset, engine::SampleOffset::kCentre);
 }
 
-// A scene file as the version before binning and sample offset wrote it:
-// magic VOPTSCN1 and the settings without those two trailing enums.
-void RewriteAsVersion1(const std::string& path) {
+// The bytes version 3 appended to version 2's settings: the automatic
+// search's budget, then every optimiser row not among version 2's
+// positional ones by name (a frozen list: version 2's format).
+size_t Version3Tail() {
+  static const std::set<std::string> v2 = {"objective",    "coarse_views",    "scan_width",   "scan_height",
+                                           "plane_views",  "starts",          "basin_sep_deg", "max_evals",
+                                           "evals_per_start", "prune_rounds", "prune_margin", "polish_evals",
+                                           "tol_deg",      "initial_step_deg", "speculate"};
+  size_t tail = sizeof(double) + sizeof(uint32_t);
+  for (const auto& row : engine::OptimiserOptionTable()) {
+    if (!v2.contains(row.spec.name)) tail += sizeof(uint32_t) + std::string(row.spec.name).size() + sizeof(double);
+  }
+  return tail;
+}
+
+// A scene file as an older version wrote it: `magic` and the settings
+// without the last `strip` bytes of today's.
+void RewriteAs(const std::string& path, const std::string& magic, size_t strip) {
   std::ifstream in(path, std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  ASSERT_EQ(bytes.substr(0, 8), "VOPTSCN2");
-  constexpr size_t kHead = 16, kCrc = 4, kNew = 2 * sizeof(int32_t);
-  const std::string payload = bytes.substr(kHead, bytes.size() - kHead - kCrc - kNew);
+  ASSERT_EQ(bytes.substr(0, 8), "VOPTSCN3");
+  constexpr size_t kHead = 16, kCrc = 4;
+  const std::string payload = bytes.substr(kHead, bytes.size() - kHead - kCrc - strip);
   const uint64_t length = payload.size();
-  std::string out = "VOPTSCN1" + std::string(reinterpret_cast<const char*>(&length), sizeof length) + payload;
+  std::string out = magic + std::string(reinterpret_cast<const char*>(&length), sizeof length) + payload;
   const uint32_t crc = Crc32c(out.data(), out.size());
   out.append(reinterpret_cast<const char*>(&crc), sizeof crc);
   std::ofstream(path, std::ios::binary | std::ios::trunc) << out;
+}
+
+// Version 1: before binning and sample offset (two trailing enums).
+void RewriteAsVersion1(const std::string& path) {
+  RewriteAs(path, "VOPTSCN1", Version3Tail() + 2 * sizeof(int32_t));
 }
 
 // It keeps the estimator it was measured with: nearest bins, centred samples.
@@ -171,7 +194,60 @@ TEST_F(StateDirTest, AVersion1SceneFileLoadsWithTheDefaults) {
   std::ifstream f(File("old.scene"), std::ios::binary);
   std::string magic(8, '\0');
   f.read(magic.data(), 8);
-  EXPECT_EQ(magic, "VOPTSCN2");
+  EXPECT_EQ(magic, "VOPTSCN3");
+}
+
+// Version 2 (before the budgets): the budgets' defaults.
+TEST_F(StateDirTest, AVersion2SceneFileLoadsWithTheBudgetsDefaults) {
+  {
+    auto core = Open();
+    SceneSettings s = Small();
+    s.optimiser.pose_budget_ms = 250;
+    s.auto_budget_ms = 40;
+    s.view.metric.value_bins = 40;
+    ASSERT_OK(core->CreateScene("two", s).status());
+  }
+  RewriteAs(File("two.scene"), "VOPTSCN2", Version3Tail());
+  SceneCore::StateReport report;
+  auto core = Open(&report);
+  EXPECT_EQ(report.scenes, 1);
+  EXPECT_TRUE(report.skipped.empty()) << report.skipped[0];
+  ASSERT_OK_AND_ASSIGN(SceneView two, core->GetScene("two"));
+  EXPECT_EQ(two.settings.view.metric.value_bins, 40);
+  EXPECT_EQ(two.settings.optimiser.pose_budget_ms, engine::OptimiserOptions{}.pose_budget_ms);
+  EXPECT_EQ(two.settings.auto_budget_ms, SceneSettings{}.auto_budget_ms);
+}
+
+// The options written by name come back, and a name this version lacks (a
+// newer version's file) skips the scene naming the option.
+TEST_F(StateDirTest, OptionsByNameRoundTripAndAnUnknownOneIsNamed) {
+  {
+    auto core = Open();
+    SceneSettings s = Small();
+    s.optimiser.pose_budget_ms = 250;
+    s.auto_budget_ms = 40;
+    ASSERT_OK(core->CreateScene("named", s).status());
+    ASSERT_OK(core->CreateScene("newer", s).status());
+  }
+  {
+    // Rename the option in newer.scene (same length: the frame's CRC is redone).
+    std::ifstream in(File("newer.scene"), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t at = bytes.find("pose_budget_ms");
+    ASSERT_NE(at, std::string::npos);
+    bytes.replace(at, 14, "pose_budget_xx");
+    const uint32_t crc = Crc32c(bytes.data(), bytes.size() - 4);
+    std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+    std::ofstream(File("newer.scene"), std::ios::binary | std::ios::trunc) << bytes;
+  }
+  SceneCore::StateReport report;
+  auto core = Open(&report);
+  EXPECT_EQ(report.scenes, 1);
+  ASSERT_OK_AND_ASSIGN(SceneView named, core->GetScene("named"));
+  EXPECT_EQ(named.settings.optimiser.pose_budget_ms, 250);
+  EXPECT_EQ(named.settings.auto_budget_ms, 40);
+  ASSERT_EQ(report.skipped.size(), 1u);
+  EXPECT_NE(report.skipped[0].find("pose_budget_xx"), std::string::npos) << report.skipped[0];
 }
 
 TEST_F(StateDirTest, ARefusedPushLeavesTheKeptTimestep) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdio>
 #include <map>
 #include <thread>
 
@@ -31,6 +32,10 @@ engine::Volume Step(int64_t k) {
   for (size_t i = 0; i < v.data.size(); i += 7) v.data[i] += 0.001f * static_cast<float>(k % 50);
   return v;
 }
+
+// Step k's checksum as the push would carry it: distinct per step (equal
+// ones make the push identical to the current timestep: kept, no search).
+uint32_t Crc(int64_t k) { return static_cast<uint32_t>(1000 + k); }
 
 // A watcher that can hang up.
 class ClosingCollect : public Collect {
@@ -59,7 +64,7 @@ TEST(SteeringPace, PushesFasterThanASearchNeverStarveTheWatcher) {
   size_t during = 0;  // poses received while pushing
   while (Clock::now() < give_up && during < kPoses) {
     ++k;
-    ASSERT_OK(LandNow(core, "sim", Step(k), testing::MetaOf(k, 0)).status());
+    ASSERT_OK(LandNow(core, "sim", Step(k), testing::MetaOf(k, Crc(k))).status());
     landed_ms[k] = UnixMsNow();
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     std::lock_guard<std::mutex> lock(sink->mu);
@@ -87,6 +92,82 @@ TEST(SteeringPace, PushesFasterThanASearchNeverStarveTheWatcher) {
   }
 }
 
+// The case: a search of about 200 ms, pushes every 20 ms for 2 s.
+// A pose comes every search duration: at least 8 in the 2 s when a search
+// takes 200 ms (scaled by the search's measured time where the machine is
+// slower), in order, none repeated, each for a timestep that had landed
+// when its search began.
+TEST(SteeringPace, AWatcherGetsAPoseEverySearchWhilePushesCome) {
+  auto e = std::make_unique<LoggingEngine>(std::chrono::milliseconds(2));
+  SceneCore core(std::move(e), CoreOptions{});
+  SceneSettings s = testing::SmallSettings(AutoSearch::kAlways);
+  s.auto_budget_ms = 0;  // the policy alone
+  ASSERT_OK(core.CreateScene("sim", s).status());
+  ASSERT_OK(LandNow(core, "sim", Step(0), testing::MetaOf(0, Crc(0))).status());
+  // One search's duration on a new timestep, warm-started as the automatic one is.
+  ASSERT_OK(BestViewNow(core, "sim", BestViewQuery{}).status());
+  ASSERT_OK(LandNow(core, "sim", Step(1), testing::MetaOf(1, Crc(1))).status());
+  const auto t_solo = Clock::now();
+  ASSERT_OK(BestViewNow(core, "sim", BestViewQuery{}).status());
+  const double solo_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_solo).count();
+  auto sink = std::make_shared<Collect>();
+  std::map<int64_t, int64_t> landed_ms = {{0, 0}, {1, 0}};  // before the watch: a pose of step 1 may come
+  ASSERT_OK(core.Watch("sim", sink, false));
+  const auto t0 = Clock::now();
+  int64_t k = 1;
+  while (Clock::now() - t0 < std::chrono::seconds(2)) {
+    ++k;
+    landed_ms[k] = UnixMsNow();  // its push began: no search of it can begin before
+    ASSERT_OK(LandNow(core, "sim", Step(k), testing::MetaOf(k, Crc(k))).status());
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::vector<StepResult> got;
+  {
+    std::lock_guard<std::mutex> lock(sink->mu);
+    got = sink->got;
+  }
+  const double expected = 2000.0 / std::max(solo_ms, 200.0);  // 10 at 200 ms a search
+  EXPECT_GE(static_cast<double>(got.size()), 0.8 * expected) << "search " << solo_ms << " ms, " << k << " pushes";
+  std::printf("search %.0f ms, %lld pushes, %zu poses\n", solo_ms, static_cast<long long>(k), got.size());
+  EXPECT_LT(got.size(), static_cast<size_t>(k - 1));
+  for (size_t i = 0; i < got.size(); ++i) {
+    ASSERT_TRUE(landed_ms.count(got[i].step)) << got[i].step;
+    EXPECT_LE(landed_ms[got[i].step], got[i].unix_ms - static_cast<int64_t>(got[i].elapsed_ms) + 5)
+        << "step " << got[i].step << "'s search began before its push";
+    if (i > 0) EXPECT_GT(got[i].step, got[i - 1].step);
+  }
+}
+
+// Under its budget the automatic search answers the best pose so far,
+// marked budget_limited, in far less time than the search without one.
+TEST(SteeringPace, TheAutomaticSearchAnswersWithinItsBudget) {
+  auto e = std::make_unique<LoggingEngine>(std::chrono::milliseconds(10));
+  SceneCore core(std::move(e), CoreOptions{});
+  SceneSettings timed = testing::SmallSettings(AutoSearch::kAlways);
+  timed.auto_budget_ms = 100;
+  SceneSettings untimed = timed;
+  untimed.auto_budget_ms = 0;
+  ASSERT_OK(core.CreateScene("timed", timed).status());
+  ASSERT_OK(core.CreateScene("untimed", untimed).status());
+  auto a = std::make_shared<Collect>(), b = std::make_shared<Collect>();
+  ASSERT_OK(core.Watch("timed", a, false));
+  ASSERT_OK(core.Watch("untimed", b, false));
+  for (int64_t k = 1; k <= 2; ++k) {  // the second pose is a warm steering pose
+    ASSERT_OK(LandNow(core, "timed", Step(k), testing::MetaOf(k, Crc(k))).status());
+    ASSERT_TRUE(a->WaitFor(static_cast<size_t>(k)));
+    ASSERT_OK(LandNow(core, "untimed", Step(k), testing::MetaOf(k, Crc(k))).status());
+    ASSERT_TRUE(b->WaitFor(static_cast<size_t>(k)));
+  }
+  std::lock_guard<std::mutex> la(a->mu), lb(b->mu);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_TRUE(a->got[i].budget_limited) << i;
+    EXPECT_FALSE(b->got[i].budget_limited) << i;
+    EXPECT_LT(a->got[i].evaluations, b->got[i].evaluations) << i;
+    EXPECT_LT(a->got[i].elapsed_ms, 0.5 * b->got[i].elapsed_ms) << i;
+  }
+  EXPECT_TRUE(a->got[1].move.warm);
+}
+
 // A scene that searches only while watched stops searching when its last
 // watcher hangs up, even mid-search.
 TEST(SteeringPace, AHungUpWatcherLeavesNoSearchRunning) {
@@ -96,9 +177,9 @@ TEST(SteeringPace, AHungUpWatcherLeavesNoSearchRunning) {
   ASSERT_OK(core.CreateScene("sim", testing::SmallSettings(AutoSearch::kWhenWatched)).status());
   auto sink = std::make_shared<ClosingCollect>();
   ASSERT_OK(core.Watch("sim", sink, false));
-  ASSERT_OK(LandNow(core, "sim", Step(1), testing::MetaOf(1, 0)).status());
+  ASSERT_OK(LandNow(core, "sim", Step(1), testing::MetaOf(1, Crc(1))).status());
   ASSERT_TRUE(sink->WaitFor(1));
-  ASSERT_OK(LandNow(core, "sim", Step(2), testing::MetaOf(2, 0)).status());
+  ASSERT_OK(LandNow(core, "sim", Step(2), testing::MetaOf(2, Crc(2))).status());
   std::this_thread::sleep_for(std::chrono::milliseconds(40));  // the search on step 2 is running
   sink->gone = true;
   std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -4,6 +4,7 @@
 // are refused naming the field.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -157,6 +158,53 @@ TEST(SteeringServiceTest, NoAutomaticSearchWithoutAWatcher) {
   auto stats = c->GetStats();
   ASSERT_TRUE(stats.ok());
   EXPECT_EQ(stats->evaluations, 0u);
+}
+
+}  // namespace
+
+namespace {
+
+// WatchBestView with a rate: the display track's poses between two
+// published ones, and the published ones themselves; a rate out of range
+// refused naming rate_hz.
+TEST(SteeringServiceTest, AWatchRateGivesTheDisplayTrack) {
+  auto server = Start();
+  auto c = Connect(*server);
+  ASSERT_TRUE(c->CreateScene("track", Small()).ok());
+  const auto bad = c->WatchBestView("track", [](const vopt::client::SteeringPose&) { return false; }, false, 500);
+  EXPECT_EQ(bad.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.message().find("rate_hz"), std::string::npos) << bad.message();
+  std::mutex mu;
+  std::vector<vopt::client::SteeringPose> got;
+  auto watch = c->StartWatch(
+      "track",
+      [&](const vopt::client::SteeringPose& p) {
+        std::lock_guard<std::mutex> lock(mu);
+        got.push_back(p);
+      },
+      false, 60);
+  std::this_thread::sleep_for(100ms);
+  auto published = [&] {
+    std::lock_guard<std::mutex> lock(mu);
+    return std::count_if(got.begin(), got.end(), [](const auto& p) { return !p.interpolated; });
+  };
+  for (int64_t step = 0; step < 3; ++step) {
+    ASSERT_TRUE(Push(*c, "track", step, vopt::testing::MakeOrbitingBlobs(20, static_cast<int>(step))).ok());
+    for (int i = 0; i < 12000 && published() <= step; ++i) std::this_thread::sleep_for(10ms);  // a hang guard
+    ASSERT_GT(published(), step);
+  }
+  watch->Stop();
+  std::lock_guard<std::mutex> lock(mu);
+  ASSERT_FALSE(got.front().interpolated);
+  ASSERT_FALSE(got.back().interpolated);
+  int between = 0;
+  for (const auto& p : got) {
+    if (!p.interpolated) continue;
+    ++between;
+    EXPECT_FALSE(p.move.has_value());
+    EXPECT_TRUE(p.camera.has_value());
+  }
+  EXPECT_GT(between, 0) << "no pose between the published ones at 60 Hz";
 }
 
 }  // namespace

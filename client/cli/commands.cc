@@ -9,6 +9,7 @@
 #include "vopt/plot/plot.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/metric.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::cli {
 namespace {
@@ -263,7 +264,7 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
     nlohmann::json j = {{"theta", s.pose.theta},   {"phi", s.pose.phi},         {"mi_bits", s.best.mi.mi_bits},
                         {"evaluations", s.evaluations}, {"scan_evaluations", s.scan_evaluations},
                         {"launches", s.batches},   {"starts", s.starts},      {"converged", s.converged}, {"views", views},
-                        {"flat_landscape", flat}};
+                        {"flat_landscape", flat}, {"budget_limited", s.budget_limited}};
     out.AddDegreesJson(s.pose, &j);
     AddCameraJson(s.best.camera, &j);
     if (backend.remote()) j["warm_started"] = b->warm_started;
@@ -311,7 +312,13 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
                 s.scan_evaluations, s.evaluations - s.scan_evaluations, s.starts,
                 s.converged ? "converged" : "not converged", b->warm_started ? ", warm-started" : "",
                 b->meta.elapsed_ms, StepSuffix(b->meta).c_str());
-    if (!s.converged) std::printf("%s\n", NotConvergedNote(s, b->effective).c_str());
+    if (s.budget_limited) {
+      const std::string ms = b->effective ? engine::NumberText(b->effective->pose_budget_ms, 6) + " ms " : "";
+      std::printf("pose budget %sspent: the best view after %d evaluations (--pose-budget)\n", ms.c_str(),
+                  s.evaluations);
+    } else if (!s.converged) {
+      std::printf("%s\n", NotConvergedNote(s, b->effective).c_str());
+    }
     // How sure the answer is (docs/spec.md §6): views closer in MI than the
     // noise are a tie at this image; a margin below it leaves the basin open.
     if (s.margin_bits) {

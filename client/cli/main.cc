@@ -15,6 +15,8 @@
 #include "output.h"
 #include "report.h"
 #include "vopt/engine/engine.h"
+#include "vopt/engine/limits.h"
+#include "vopt/engine/number_text.h"
 #ifdef VOPT_WITH_REMOTE
 #include "remote_backend.h"
 #include "remote_commands.h"
@@ -296,6 +298,14 @@ int Main(int argc, char** argv) {
       ->check(CLI::IsMember({"watched", "always", "never"}))
       ->default_str("watched");
   push->add_flag("--no-auto-best", push_flags.no_auto_best, "no best-view search after a push (--auto-search never)");
+  push->add_option("--auto-budget", push_flags.auto_budget_ms,
+                   "the automatic search's latency budget in ms when --pose-budget is 0: the best view so far once "
+                   "it is spent (0: none; when created)")
+      ->check(CLI::Range(0.0, engine::kMaxPoseBudgetMs))
+      ->default_str(engine::NumberText(engine::kDefaultAutoBudgetMs, 6));
+  push->add_flag("--replace", push_flags.replace,
+                 "accept a --timestep lower than the scene's latest (it replaces the scene's timestep; without it "
+                 "the server refuses a step that goes backwards)");
   push->add_option("--brick", push_flags.brick,
                    "push FILE as one brick of step --timestep to the rank of vopt-server --mpi at --server: its "
                    "offset X0,Y0,Z0 in the global grid (with --global-dims; the scene must exist on rank 0); returns "
@@ -325,6 +335,11 @@ int Main(int argc, char** argv) {
   watch_remote.Add(watch, true);
   watch->add_option("--count", watch_count, "stop after this many poses (0: until the stream ends)");
   watch->add_flag("--latest", watch_latest, "start with the scene's latest pose");
+  double watch_rate = 0;
+  watch->add_option("--rate", watch_rate,
+                    "a display track at HZ poses a second: between two published poses, interpolated ones along the "
+                    "great circle (printed, not counted by --count; 0: only the published poses)")
+      ->check(CLI::Range(0.0, engine::kMaxWatchRateHz));
 #endif
 
   try {
@@ -368,7 +383,9 @@ int Main(int argc, char** argv) {
   }
   if (follow->parsed()) return RunFollow(argv[0], follow->remaining());
   if (scenes->parsed()) return RunScenes(scenes_remote, Output(scenes_out.json, scenes_out.quiet));
-  if (watch->parsed()) return RunWatch(watch_remote, Output(watch_out.json, watch_out.quiet), watch_count, watch_latest);
+  if (watch->parsed()) {
+    return RunWatch(watch_remote, Output(watch_out.json, watch_out.quiet), watch_count, watch_latest, watch_rate);
+  }
 #endif
   return Output(false, false).Fail(engine::InvalidArgument("no command given (vopt --help lists them)"));
 }

@@ -142,6 +142,7 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
   reply.search.converged = b->converged;
   reply.search.noise_bits = b->noise_bits;
   reply.search.margin_bits = b->margin_bits;
+  reply.search.budget_limited = b->budget_limited;
   reply.search.views = b->views;
   reply.warm_started = b->warm_started;
   reply.move = b->move;

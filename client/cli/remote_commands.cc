@@ -25,11 +25,26 @@ using engine::StatusCode;
 
 nlohmann::json StepJson(const client::StepResult& h) {
   nlohmann::json j = {{"step", h.step}, {"theta", h.pose.theta}, {"phi", h.pose.phi}, {"mi_bits", h.mi_bits},
-                      {"evaluations", h.evaluations}, {"converged", h.converged}, {"elapsed_ms", h.elapsed_ms}};
+                      {"evaluations", h.evaluations}, {"converged", h.converged}, {"elapsed_ms", h.elapsed_ms},
+                      {"budget_limited", h.budget_limited}};
   AddCameraJson(h.camera, &j);
   AddMoveJson(h.move, &j);
   AddConfidenceJson(h.noise_bits, h.margin_bits, &j);
   return j;
+}
+
+// A display track's pose between two published ones (watch --rate).
+void PrintTrackPose(const Output& out, const client::SteeringPose& p) {
+  if (out.json()) {
+    nlohmann::json j = {{"scene", p.scene}, {"step", p.step}, {"theta", p.pose.theta}, {"phi", p.pose.phi},
+                        {"interpolated", true}};
+    AddCameraJson(p.camera, &j);
+    out.Print(j);
+  } else {
+    std::printf("  towards step %lld  theta %.6f phi %.6f  (interpolated)\n", static_cast<long long>(p.step),
+                p.pose.theta, p.pose.phi);
+    std::fflush(stdout);
+  }
 }
 
 // A steering pose's landscape is flat when its search saw an MI range of 0
@@ -137,6 +152,7 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
     auto when = core::ParseAutoSearch(push.no_auto_best ? "never" : push.auto_search, "--auto-search");
     if (!when.ok()) return explain(when.status());
     s.auto_search = *when;
+    s.auto_budget_ms = push.auto_budget_ms;
     auto made = cl.CreateScene(remote.scene, s);
     if (!made.ok() && made.status().code() != StatusCode::kAlreadyExists) return explain(made.status());
     created = made.ok();
@@ -164,7 +180,8 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
   if (push.timestep) step = *push.timestep;
   ProgressBar bar("push " + remote.scene, out);
   auto pushed = cl.PushTimestep(remote.scene, step, v->data.data(), engine::DataType::kF32, {v->nx, v->ny, v->nz},
-                                {v->sx, v->sy, v->sz}, {v->ox, v->oy, v->oz}, [&](uint64_t done, uint64_t total) { bar.Update(done, total); });
+                                {v->sx, v->sy, v->sz}, {v->ox, v->oy, v->oz}, client::PushOptions{.replace = push.replace},
+                                [&](uint64_t done, uint64_t total) { bar.Update(done, total); });
   if (!pushed.ok()) return explain(pushed.status());
   const double mb_s = static_cast<double>(pushed->timestep.bytes) / 1e3 / std::max(1e-3, pushed->elapsed_ms);
   if (out.json()) {
@@ -270,7 +287,7 @@ int RunScenes(const RemoteFlags& remote, const Output& out) {
   return 0;
 }
 
-int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool latest) {
+int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool latest, double rate_hz) {
   if (remote.scene.empty()) return out.Fail(engine::InvalidArgument("watch needs --scene NAME"));
   if (count < 0) return out.Fail(engine::InvalidArgument("option --count must be >= 0 (0: until the stream ends)"));
   auto c = ConnectRemote(remote);
@@ -284,21 +301,26 @@ int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool lates
   auto st = (*c)->WatchBestView(
       remote.scene,
       [&](const client::SteeringPose& p) {
+        if (p.interpolated) {  // a display track's pose (--rate): not counted
+          PrintTrackPose(out, p);
+          return true;
+        }
         const std::optional<bool> flat = FlatPose(p);
         if (out.json()) {
           nlohmann::json j = {{"scene", p.scene},         {"step", p.step},
                               {"theta", p.pose.theta},    {"phi", p.pose.phi},
                               {"mi_bits", p.mi_bits},     {"evaluations", p.evaluations},
                               {"converged", p.converged}, {"elapsed_ms", p.elapsed_ms},
+                              {"budget_limited", p.budget_limited},
                               {"flat_landscape", flat ? nlohmann::json(*flat) : nlohmann::json()}};
           AddCameraJson(p.camera, &j);
           AddMoveJson(p.move, &j);
           AddConfidenceJson(p.noise_bits, p.margin_bits, &j);
           out.Print(j);
         } else {
-          std::printf("step %lld  theta %.6f phi %.6f  mi %.6f bits %s  (%d evaluations, %.0f ms)\n",
+          std::printf("step %lld  theta %.6f phi %.6f  mi %.6f bits %s  (%d evaluations, %.0f ms%s)\n",
                       static_cast<long long>(p.step), p.pose.theta, p.pose.phi, p.mi_bits, tag.c_str(),
-                      p.evaluations, p.elapsed_ms);
+                      p.evaluations, p.elapsed_ms, p.budget_limited ? ", budget-limited" : "");
           std::fflush(stdout);
         }
         if (flat && *flat) {
@@ -309,7 +331,7 @@ int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool lates
         ++seen;
         return count <= 0 || seen < count;
       },
-      latest);
+      latest, rate_hz);
   if (!st.ok()) return out.Fail(ExplainRemote(st, (*c)->address(), remote.timeout));
   return 0;
 }

@@ -19,6 +19,8 @@ struct PushFlags {
   int history = engine::kDefaultHistorySize;
   std::string auto_search = "watched";  // --auto-search (when created)
   bool no_auto_best = false;            // --no-auto-best: auto_search never
+  double auto_budget_ms = engine::kDefaultAutoBudgetMs;  // --auto-budget (when created)
+  bool replace = false;                 // --replace: a step lower than the scene's latest replaces it
   // --brick X0,Y0,Z0 --global-dims NXxNYxNZ: one brick, to a rank of
   // `vopt-server --mpi` (empty: a whole timestep).
   std::string brick, global_dims;
@@ -28,7 +30,8 @@ int RunPush(const RemoteFlags& remote, const Output& out, const VolumeFlags& vol
             const OptimiserFlags& optimiser, const PushFlags& push);
 int RunScenes(const RemoteFlags& remote, const Output& out);
 // count 0: until the stream ends; latest: start with the scene's latest pose.
-int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool latest);
+// rate_hz > 0: the display track's interpolated poses too (not counted in count).
+int RunWatch(const RemoteFlags& remote, const Output& out, int count, bool latest, double rate_hz);
 
 // vopt follow ARGS: runs `python3 -m vopt.follow ARGS --vopt SELF` ($VOPT_PYTHON
 // names another interpreter); the Python package must be importable. Returns

@@ -36,6 +36,7 @@ wire::SceneSettings ToWire(const SceneSettings& s) {
   w.optimiser = engine::ApplyOverrides(engine::OptimiserOptions{}, s.optimiser);  // replaced by ConfigOf's
   w.history_size = s.history_size;
   w.auto_search = s.auto_search;
+  w.auto_budget_ms = s.auto_budget_ms;
   w.steering = s.steering;
   return w;
 }
@@ -58,6 +59,7 @@ SceneSettings FromWire(const pb::SceneConfig& c) {
   s.optimiser = engine::OverridesOf(w->optimiser);
   s.history_size = w->history_size;
   s.auto_search = w->auto_search;
+  s.auto_budget_ms = w->auto_budget_ms;
   s.steering = w->steering;
   return s;
 }
@@ -99,6 +101,7 @@ void CopyStepFields(const Proto& p, StepResult* r) {
   if (p.has_move()) r->move = wire::FromProto(p.move(), &r->path_cameras);
   r->noise_bits = p.noise_bits();
   if (p.has_margin_bits()) r->margin_bits = p.margin_bits().value();
+  r->budget_limited = p.budget_limited();
 }
 
 SceneInfo FromProto(const pb::Scene& s) {
@@ -120,6 +123,7 @@ SteeringPose FromProto(const pb::SteeringPose& p) {
   SteeringPose r;
   r.scene = p.scene();
   CopyStepFields(p, &r);
+  r.interpolated = p.interpolated();
   return r;
 }
 
@@ -137,6 +141,7 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
   b.converged = r.converged();
   b.noise_bits = r.noise_bits();
   if (r.has_margin_bits()) b.margin_bits = r.margin_bits().value();
+  b.budget_limited = r.budget_limited();
   b.warm_started = r.warm_started();
   for (const auto& v : r.views()) b.views.push_back(wire::FromProto(v));
   auto regret = [](const pb::Regret& g) {
@@ -450,10 +455,11 @@ struct Watch::State {
 };
 
 Status Client::WatchBestView(const std::string& scene, const std::function<bool(const SteeringPose&)>& on_pose,
-                             bool send_latest) {
+                             bool send_latest, double rate_hz) {
   pb::WatchBestViewRequest req;
   req.set_scene(scene);
   req.set_send_latest(send_latest);
+  req.set_rate_hz(rate_hz);
   grpc::ClientContext ctx;
   impl_->Prepare(&ctx, std::chrono::milliseconds(0));  // no deadline: a watch lasts
   auto reader = impl_->stub->WatchBestView(&ctx, req);
@@ -472,15 +478,16 @@ Status Client::WatchBestView(const std::string& scene, const std::function<bool(
 }
 
 std::unique_ptr<Watch> Client::StartWatch(const std::string& scene, std::function<void(const SteeringPose&)> on_pose,
-                                          bool send_latest) {
+                                          bool send_latest, double rate_hz) {
   std::unique_ptr<Watch> w(new Watch());
   w->state_ = std::make_shared<Watch::State>();
   auto state = w->state_;
   Impl* impl = impl_.get();
-  w->thread_ = std::thread([impl, state, scene, on_pose = std::move(on_pose), send_latest] {
+  w->thread_ = std::thread([impl, state, scene, on_pose = std::move(on_pose), send_latest, rate_hz] {
     pb::WatchBestViewRequest req;
     req.set_scene(scene);
     req.set_send_latest(send_latest);
+    req.set_rate_hz(rate_hz);
     grpc::ClientContext ctx;
     impl->Prepare(&ctx, std::chrono::milliseconds(0));
     {

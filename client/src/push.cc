@@ -79,18 +79,25 @@ StatusOr<UploadOffset> Client::GetUploadOffset(const std::string& scene, const s
 StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,
                                           engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
                                           const std::function<void(uint64_t, uint64_t)>& progress) {
-  return Push(scene, step, data, dtype, dims, spacing, origin, nullptr, progress);
+  return Push(scene, step, data, dtype, dims, spacing, origin, nullptr, PushOptions{}, progress);
+}
+
+StatusOr<PushResult> Client::PushTimestep(const std::string& scene, int64_t step, const void* data,
+                                          engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
+                                          const PushOptions& options,
+                                          const std::function<void(uint64_t, uint64_t)>& progress) {
+  return Push(scene, step, data, dtype, dims, spacing, origin, nullptr, options, progress);
 }
 
 StatusOr<PushResult> Client::PushBrick(const std::string& scene, int64_t step, const void* data,
                                        engine::DataType dtype, Dims dims, BrickPlacement placement, Spacing spacing,
                                        Origin origin, const std::function<void(uint64_t, uint64_t)>& progress) {
-  return Push(scene, step, data, dtype, dims, spacing, origin, &placement, progress);
+  return Push(scene, step, data, dtype, dims, spacing, origin, &placement, PushOptions{}, progress);
 }
 
 StatusOr<PushResult> Client::Push(const std::string& scene, int64_t step, const void* data,
                                   engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
-                                  const BrickPlacement* brick,
+                                  const BrickPlacement* brick, const PushOptions& options,
                                   const std::function<void(uint64_t, uint64_t)>& progress) {
   const auto t0 = Clock::now();
   StatusOr<uint64_t> checked = CheckPush(dims, dtype, data, spacing, origin);
@@ -113,6 +120,7 @@ StatusOr<PushResult> Client::Push(const std::string& scene, int64_t step, const 
   h->mutable_origin()->set_z(origin.oz);
   h->set_total_bytes(total);
   h->set_crc32c(Crc32c(data, total));
+  h->set_replace(options.replace);
   if (brick != nullptr) {
     auto* b = h->mutable_brick();
     b->set_x0(brick->x0);

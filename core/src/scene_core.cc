@@ -9,6 +9,7 @@
 
 #include "detail/scene_core_impl.h"
 #include "vopt/engine/camera_terms.h"
+#include "vopt/engine/number_text.h"
 #include "vopt/engine/presets.h"
 
 namespace vopt::core {
@@ -41,11 +42,48 @@ Status Explain(const QueryControl& control, Status s) {
   return s;
 }
 
+Status CheckStepOrder(const std::string& scene, const int64_t* latest, int64_t step, bool replace) {
+  if (latest == nullptr || step >= *latest || replace) return Status::Ok();
+  return engine::FailedPrecondition("step " + std::to_string(step) + " of scene '" + scene +
+                                    "' refused: lower than its latest step " + std::to_string(*latest) +
+                                    " (steps never go backwards; push with replace to replace it, e.g. a rerun)");
+}
+
 StatusOr<std::shared_ptr<Scene>> SceneCore::Impl::Find(const std::string& name) const {
   std::lock_guard<std::mutex> lock(mu);
   auto it = scenes.find(name);
   if (it == scenes.end()) return engine::NotFound("scene '" + name + "' not found");
   return it->second;
+}
+
+Status SceneCore::Impl::AdmitQuery(const std::string& client, const char* what) {
+  std::lock_guard<std::mutex> lock(admit_mu);
+  auto it = client_queries.find(client);
+  const int mine = it == client_queries.end() ? 0 : it->second;
+  const std::string who = client.empty() ? "the client" : "client " + engine::Printable(client);
+  if (options.max_client_queries > 0 && mine >= options.max_client_queries) {
+    return engine::ResourceExhausted(std::string(what) + " refused: " + who + " already has " + std::to_string(mine) +
+                                     " queries waiting or running (--max-client-queries " +
+                                     std::to_string(options.max_client_queries) + ")");
+  }
+  // The total refuses only a client that already has a query in: another
+  // client's first query always gets in (at most one per client past it).
+  if (mine > 0 && queued.load() >= options.max_queued_queries) {
+    return engine::ResourceExhausted(std::string(what) + " refused: " + std::to_string(queued.load()) +
+                                     " queries already waiting or running (--max-concurrent-queries " +
+                                     std::to_string(options.max_queued_queries) + "), " + std::to_string(mine) +
+                                     " of them from " + who);
+  }
+  ++queued;
+  ++client_queries[client];
+  return Status::Ok();
+}
+
+void SceneCore::Impl::ReleaseQuery(const std::string& client) {
+  std::lock_guard<std::mutex> lock(admit_mu);
+  --queued;
+  auto it = client_queries.find(client);
+  if (it != client_queries.end() && --it->second <= 0) client_queries.erase(it);
 }
 
 StatusOr<Snap> SceneCore::Impl::Take(const Scene& s) {

@@ -51,6 +51,7 @@ StatusOr<Landing> BeginLanding(const Scene& s, const TimestepMeta& meta, const e
                                const SceneCore::ResidentUpload* upload) {
   std::lock_guard<std::mutex> lock(s.mu);
   if (s.deleted) return DeletedDuringPush(s);
+  VOPT_RETURN_IF_ERROR(CheckStepOrder(s.name, s.volume ? &s.info.meta.step : nullptr, meta.step, meta.replace));
   Landing l;
   l.nan = s.settings.view.metric.nan_policy;
   l.steering = s.settings.steering;
@@ -339,7 +340,9 @@ void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t gener
   int cached = 0;
   auto evaluate = Evaluator(*s, *snap, snap->settings.view, control, CoreOptions::kBestView, &engine_ms, &cached);
   const engine::CameraOptions& cam = snap->settings.view.camera;
-  const engine::OptimiserOptions opt = engine::ForImage(snap->settings.optimiser, cam.width, cam.height);
+  engine::OptimiserOptions opt = engine::ForImage(snap->settings.optimiser, cam.width, cam.height);
+  // The scene's budget, else the automatic search's own (docs/design.md "Scheduling").
+  if (opt.pose_budget_ms <= 0) opt.pose_budget_ms = snap->settings.auto_budget_ms;
   auto scan = ScanEvaluator(*s, *snap, opt, control, &engine_ms, &cached);
   auto answer = SteerBestView(evaluate, opt, snap->last_pose, /*steering_pose=*/true,
                               snap->settings.steering,
@@ -358,6 +361,7 @@ void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t gener
   r.converged = answer->global.search.converged;
   r.noise_bits = answer->global.search.noise_bits;
   r.margin_bits = answer->global.search.margin_bits;
+  r.budget_limited = answer->budget_limited;
   r.elapsed_ms = MsSince(t0);
   r.unix_ms = UnixMs();
   r.camera = CameraOf(*snap, snap->settings.view.camera, r.pose);

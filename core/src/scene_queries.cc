@@ -165,6 +165,7 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
           reply.path_cameras.push_back(impl->CameraOf(snap, snap.settings.view.camera, p));
         }
         reply.evaluations = a.evaluations;
+        reply.budget_limited = a.budget_limited;
         reply.step = snap.step;
 
         StepResult r;
@@ -175,6 +176,7 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         r.converged = reply.answer.search.converged;
         r.noise_bits = reply.answer.search.noise_bits;
         r.margin_bits = reply.answer.search.margin_bits;
+        r.budget_limited = reply.budget_limited;
         r.elapsed_ms = MsSince(t0);
         r.unix_ms = UnixMs();
         r.camera = *reply.best.camera;

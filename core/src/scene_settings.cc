@@ -34,6 +34,11 @@ engine::Status ValidateSceneSettings(const SceneSettings& s, const std::string& 
     return engine::InvalidArgument(field + ".history_size " + std::to_string(s.history_size) +
                                    " invalid: must be in [1, " + std::to_string(engine::kMaxHistorySize) + "]");
   }
+  if (!std::isfinite(s.auto_budget_ms) || s.auto_budget_ms < 0 || s.auto_budget_ms > engine::kMaxPoseBudgetMs) {
+    return engine::InvalidArgument(field + ".auto_budget_ms " + engine::NumberText(s.auto_budget_ms) +
+                                   " invalid: must be in [0, " + engine::NumberText(engine::kMaxPoseBudgetMs) +
+                                   "] ms (0: none)");
+  }
   return ValidateSteeringOptions(s.steering, field + ".steering");
 }
 

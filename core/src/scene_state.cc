@@ -19,9 +19,12 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 constexpr std::string_view kSceneMagic(detail::kSceneMagic, detail::kMagicBytes);
-// The scene formats LoadState reads, version 1 first.
-constexpr std::string_view kSceneMagics[] = {{detail::kSceneMagicV1, detail::kMagicBytes}, kSceneMagic};
+// The scene formats LoadState reads, version 1 first (index + 1: the version).
+constexpr std::string_view kSceneMagics[] = {
+    {detail::kSceneMagicV1, detail::kMagicBytes}, {detail::kSceneMagicV2, detail::kMagicBytes}, kSceneMagic};
 constexpr std::string_view kTimestepMagic(detail::kTimestepMagic, detail::kMagicBytes);
+// The timestep formats LoadState reads, version 1 first.
+constexpr std::string_view kTimestepMagics[] = {{detail::kTimestepMagicV1, detail::kMagicBytes}, kTimestepMagic};
 
 std::string SceneFile(const std::string& name) { return name + detail::kSceneSuffix; }
 std::string TimestepFile(const std::string& name) { return name + detail::kTimestepSuffix; }
@@ -83,7 +86,7 @@ Status SceneCore::Impl::KeepSettings(Scene& s, const SceneSettings& settings) {
 Status SceneCore::Impl::StageTimestep(const Scene& s, const TimestepMeta& meta, int64_t received_unix_ms,
                                       const engine::Volume& v) const {
   if (!durable()) return Status::Ok();
-  const std::string head = detail::EncodeTimestepHeader(meta, received_unix_ms, v);
+  const std::string head = detail::EncodeTimestepHeader(s.name, meta, received_unix_ms, v);
   const std::span<const char> parts[] = {
       Bytes(head), {reinterpret_cast<const char*>(v.data.data()), v.data.size() * sizeof(float)}};
   return store->WriteTemp(TimestepFile(s.name), kTimestepMagic, parts)
@@ -175,9 +178,11 @@ StatusOr<SceneCore::StateReport> SceneCore::LoadState() {
     if (!std::binary_search(steps.begin(), steps.end(), name)) continue;
 
     const std::string sfile = dir.PathOf(TimestepFile(name));
-    auto tpayload = dir.Read(TimestepFile(name), kTimestepMagic);
-    StatusOr<detail::TimestepRecord> t = tpayload.ok() ? detail::DecodeTimestep(*tpayload, sfile)
-                                                       : StatusOr<detail::TimestepRecord>(tpayload.status());
+    size_t tformat = 0;
+    auto tpayload = dir.Read(TimestepFile(name), kTimestepMagics, &tformat);
+    StatusOr<detail::TimestepRecord> t =
+        tpayload.ok() ? detail::DecodeTimestep(*tpayload, sfile, static_cast<int>(tformat) + 1, name)
+                      : StatusOr<detail::TimestepRecord>(tpayload.status());
     tpayload = std::vector<char>();  // the copy in t is the one kept
     if (!t.ok()) {
       report.skipped.push_back(sfile + ": " + t.status().message());

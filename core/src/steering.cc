@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -31,6 +32,11 @@ constexpr int kScanCandidates = 48;
 // stencil) and first step.
 constexpr int kPolishEvals = 16;
 constexpr double kPolishStepDeg = 6.0;
+
+// The latency budget (pose_budget_ms) shared by every step is spent.
+bool Spent(const engine::OptimiserOptions& o) {
+  return o.deadline && std::chrono::steady_clock::now() >= *o.deadline;
+}
 
 std::array<double, 3> Direction(Pose p) {
   return {std::cos(p.phi) * std::sin(p.theta), std::sin(p.phi), std::cos(p.phi) * std::cos(p.theta)};
@@ -168,11 +174,12 @@ void AddDistinct(std::span<const ViewResult> views, int count, double sep_deg, B
 
 // The global search's basins: far.best and the best view of each of its
 // Nelder-Mead runs (and of the views outside any run), the best first, up to
-// kGlobalCandidates, then its kScanCandidates best views of any kind (the
+// kGlobalCandidates, then its `scan_candidates` best views of any kind (the
 // scan's: the basin of best score is not always one a run climbed), all
 // more than kSameBasinDeg apart, among those `allowed`.
 template <class Better, class Allowed>
-std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better better, Allowed allowed) {
+std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better better, Allowed allowed,
+                                    int scan_candidates) {
   std::vector<ViewResult> run_best;
   std::vector<int> run_of;
   for (size_t i = 0; i < far.views.size(); ++i) {
@@ -189,7 +196,7 @@ std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better be
   }
   std::vector<Candidate> out{{far.best, 0.0}};
   AddDistinct(run_best, kGlobalCandidates - 1, kSameBasinDeg, better, [](size_t) { return true; }, &out);
-  AddDistinct(far.views, kScanCandidates, kSameBasinDeg, better, allowed, &out);
+  AddDistinct(far.views, scan_candidates, kSameBasinDeg, better, allowed, &out);
   return out;
 }
 
@@ -230,9 +237,10 @@ Pose IntoCone(Pose p, const std::optional<Cone>& cone) {
 // point with its stencil in one batch), inside `cone` when given (a point
 // outside is scored at the cone's edge, IntoCone); returns the best-scored
 // point's own view and score, `from` itself when nothing scored better.
+// *limited (when given) is set when the latency budget cut the climb.
 template <class Better>
 StatusOr<Candidate> PolishScore(const engine::BatchEvaluator& evaluate, const engine::OptimiserOptions& options,
-                                const Candidate& from, Better better, int* evaluations,
+                                const Candidate& from, Better better, int* evaluations, bool* limited,
                                 const std::optional<Cone>& cone = std::nullopt) {
   std::vector<Candidate> seen{from};
   engine::BatchEvaluator scored = [&](std::span<const Pose> asked) -> StatusOr<std::vector<ViewResult>> {
@@ -250,7 +258,9 @@ StatusOr<Candidate> PolishScore(const engine::BatchEvaluator& evaluate, const en
     }
     return out;
   };
-  VOPT_RETURN_IF_ERROR(engine::FindBestView(scored, PlainRun(options, from.view.pose, kPolishEvals, kPolishStepDeg)).status());
+  VOPT_ASSIGN_OR_RETURN(const auto climb,
+                        engine::FindBestView(scored, PlainRun(options, from.view.pose, kPolishEvals, kPolishStepDeg)));
+  if (limited != nullptr && climb.budget_limited) *limited = true;
   return BestScored(seen, better);
 }
 
@@ -261,6 +271,7 @@ struct Choice {
   const SteeringOptions& steering;
   const engine::BestViewResult& far;  // the global search
   bool maximise;
+  bool* limited;  // set when the latency budget cut a step (SteeringAnswer::budget_limited)
 
   // How much better a is than b under the objective.
   double Gain(double a, double b) const { return maximise ? a - b : b - a; }
@@ -272,6 +283,13 @@ struct Choice {
   bool Comparable(size_t i) const { return i >= far.start_of_view.size() || far.start_of_view[i] != -2; }
   auto comparable() const {
     return [this](size_t i) { return Comparable(i); };
+  }
+  // The global search's basins to score: without the best scan views once
+  // the latency budget is spent.
+  std::vector<Candidate> Basins() const {
+    const bool spent = Spent(options);
+    if (spent) *limited = true;
+    return GlobalBasins(far, better(), comparable(), spent ? 0 : kScanCandidates);
   }
 };
 
@@ -292,10 +310,10 @@ Status ChooseFirst(const Choice& c, bool steering_pose, SteeringAnswer* out) {
   out->evaluations = c.far.evaluations;
   out->move.reason = "no previous pose: the global best";
   if (steering_pose) {
-    std::vector<Candidate> global = GlobalBasins(c.far, c.better(), c.comparable());
+    std::vector<Candidate> global = c.Basins();
     VOPT_RETURN_IF_ERROR(Score(c.evaluate, global, &out->evaluations));
     VOPT_ASSIGN_OR_RETURN(const Candidate top, PolishScore(c.evaluate, c.options, BestScored(global, c.better()),
-                                                           c.better(), &out->evaluations));
+                                                           c.better(), &out->evaluations, c.limited));
     out->chosen = top.view;
     out->move.reason = "no previous pose: the best-scored of the global search's basins (robust score " +
                        Bits(top.score) + ")";
@@ -339,12 +357,13 @@ StatusOr<Candidates> ScoreCandidates(const Choice& c, Pose previous, int* evalua
   const engine::OptimiserOptions local = PlainRun(c.options, start.pose, kLocalEvals, kLocalStepDeg);
   Candidates cs;
   VOPT_ASSIGN_OR_RETURN(cs.near, engine::FindBestView(c.evaluate, local));
+  if (cs.near.budget_limited) *c.limited = true;
   *evaluations = c.far.evaluations + 1 + cs.near.evaluations;
 
   cs.all = {{cs.near.best, 0.0}, {at_previous[0], 0.0}};
   AddDistinct(cs.near.views, kBasinCandidates - 2, kRobustDeg, c.better(), [](size_t) { return true; }, &cs.all);
   cs.basin_size = cs.all.size();
-  const std::vector<Candidate> global_basins = GlobalBasins(c.far, c.better(), c.comparable());
+  const std::vector<Candidate> global_basins = c.Basins();
   cs.all.insert(cs.all.end(), global_basins.begin(), global_basins.end());
   VOPT_RETURN_IF_ERROR(Score(c.evaluate, cs.all, evaluations));
   return cs;
@@ -397,7 +416,8 @@ Status KeepOrSwitch(const Choice& c, Pose previous, const Candidates& cs, Steeri
   const std::string scores = " (robust scores " + Bits(other.score) + " against " + Bits(kept.score) + ")";
   const bool switching = g > margin * range && g > 0;
   VOPT_ASSIGN_OR_RETURN(const Candidate win,
-                        PolishScore(c.evaluate, c.options, switching ? other : kept, c.better(), &out->evaluations));
+                        PolishScore(c.evaluate, c.options, switching ? other : kept, c.better(), &out->evaluations,
+                                    c.limited));
   out->chosen = win.view;
   if (switching) {
     m.switched_basin = other_basin;
@@ -434,7 +454,7 @@ Status LimitTurn(const Choice& c, Pose previous, const Candidates& cs, SteeringA
   VOPT_RETURN_IF_ERROR(Score(c.evaluate, cone, &out->evaluations));
   cone.insert(cone.end(), scored_within.begin(), scored_within.end());
   VOPT_ASSIGN_OR_RETURN(const Candidate pick, PolishScore(c.evaluate, c.options, BestScored(cone, c.better()),
-                                                          c.better(), &out->evaluations, limit));
+                                                          c.better(), &out->evaluations, c.limited, limit));
   out->chosen = pick.view;
   out->move.turn_limited = true;
   char b[128];
@@ -450,7 +470,7 @@ StatusOr<ScoredView> ClimbRobustScore(const engine::BatchEvaluator& evaluate, co
                                       const ScoredView& from, int* evaluations) {
   const bool maximise = options.objective == engine::Objective::kMaximize;
   return PolishScore(evaluate, options, from, [maximise](double a, double b) { return maximise ? a > b : a < b; },
-                     evaluations);
+                     evaluations, nullptr);
 }
 
 StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
@@ -460,9 +480,14 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                        const std::optional<engine::ReferenceOptions>& reference,
                                        const engine::BatchEvaluator& scan_evaluate) {
   SteeringAnswer out;
+  // Every step shares the latency budget: its clock starts here.
+  engine::OptimiserOptions timed = options;
+  timed.deadline = engine::SearchDeadline(options);
   // 1. The global search, as without a previous pose.
-  VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, options, reference, scan_evaluate));
-  const Choice c{evaluate, options, steering, out.global.search, options.objective == engine::Objective::kMaximize};
+  VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, timed, reference, scan_evaluate));
+  out.budget_limited = out.global.search.budget_limited;
+  const Choice c{evaluate, timed, steering, out.global.search, timed.objective == engine::Objective::kMaximize,
+                 &out.budget_limited};
   if (!previous) {
     VOPT_RETURN_IF_ERROR(ChooseFirst(c, steering_pose, &out));
     return out;

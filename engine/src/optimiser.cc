@@ -14,6 +14,14 @@ bool OptimiserOverrides::empty() const {
   return true;
 }
 
+std::optional<std::chrono::steady_clock::time_point> SearchDeadline(const OptimiserOptions& o) {
+  if (o.deadline) return o.deadline;
+  if (o.pose_budget_ms <= 0) return std::nullopt;
+  return std::chrono::steady_clock::now() +
+         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+             std::chrono::duration<double, std::milli>(o.pose_budget_ms));
+}
+
 OptimiserOptions ApplyOverrides(OptimiserOptions base, const OptimiserOverrides& v) {
   for (const auto& row : OptimiserOptionTable()) {
     if (const auto x = row.get_override(v)) row.set(base, *x);

@@ -91,6 +91,9 @@ const std::array kRows = {
         {"initial_step_deg", kDouble, 0, 90, false, 0, 1, "degrees",
          "0: half the scan's spacing, or 10 degrees without a scan", "the initial simplex's step",
          "--initial-step", "DEG"}),
+    Row<&O::pose_budget_ms, &V::pose_budget_ms>(
+        {"pose_budget_ms", kDouble, 0, kMaxPoseBudgetMs, false, 0, 1, "ms", "0: none",
+         "a latency budget: the search answers its best view so far once this is spent", "--pose-budget", "MS"}),
     Row<&O::objective, &V::objective>({"objective", kChoice, 0, 0, false, 0, 1, "", "",
                                        "take the highest (maximize) or the lowest (minimize) MI as best",
                                        nullptr, "", kObjectives}),

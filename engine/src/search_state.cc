@@ -18,6 +18,7 @@ SearchState::SearchState(const BatchEvaluator& evaluate, const OptimiserOptions&
       scan_evaluate_(scan_evaluate),
       sign_(options.objective == Objective::kMaximize ? -1.0 : 1.0),
       tol_(options.tol_deg * kDeg),
+      deadline_(SearchDeadline(options)),
       best_f_(std::numeric_limits<double>::infinity()),
       lo_f_(std::numeric_limits<double>::infinity()),
       hi_f_(-std::numeric_limits<double>::infinity()),
@@ -43,6 +44,17 @@ Status SearchState::Begin() {
 
 int SearchState::Budget() const {
   return o_.max_evals - (static_cast<int>(out_.views.size()) - out_.scan_evaluations);
+}
+
+bool SearchState::Spent() const { return deadline_ && std::chrono::steady_clock::now() >= *deadline_; }
+
+void SearchState::StopForTime() {
+  for (Run& run : runs_) {
+    if (run.simplex.done()) continue;
+    run.simplex.Stop();
+    run.stopped = true;
+    out_.budget_limited = true;
+  }
 }
 
 StatusOr<std::vector<ViewResult>> SearchState::Call(const BatchEvaluator& evaluator, std::span<const Pose> poses) {
@@ -87,7 +99,8 @@ Status SearchState::Scan() {
   const int n = o_.coarse_views;  // in full, whatever the budget
   auto scan = FibonacciViews(n);
   for (const Pose& p : PlaneViews(o_.plane_views)) scan.push_back(p);
-  VOPT_ASSIGN_OR_RETURN(auto rs, Call(low_res ? scan_evaluate_ : evaluate_, scan));
+  VOPT_ASSIGN_OR_RETURN(auto rs, EvaluateScan(scan));
+  scan.resize(rs.size());
   const auto f = Record(rs, std::vector<int>(scan.size(), low_res ? -2 : -1), !low_res);
   out_.scan_evaluations = static_cast<int>(scan.size());
   scan_range_ = *std::max_element(f.begin(), f.end()) - *std::min_element(f.begin(), f.end());
@@ -95,6 +108,22 @@ Status SearchState::Scan() {
   if (step_ == 0.0) step_ = 0.5 * spacing;
   PickBasins(scan, f);
   return Status::Ok();
+}
+
+StatusOr<std::vector<ViewResult>> SearchState::EvaluateScan(const std::vector<Pose>& scan) {
+  const BatchEvaluator& evaluator = o_.scan_width > 0 ? scan_evaluate_ : evaluate_;
+  if (!deadline_) return Call(evaluator, scan);
+  std::vector<ViewResult> rs;
+  for (size_t i = 0; i < scan.size(); i += kScanChunk) {
+    if (i > 0 && Spent()) {
+      out_.budget_limited = true;
+      break;
+    }
+    const size_t n = std::min<size_t>(kScanChunk, scan.size() - i);
+    VOPT_ASSIGN_OR_RETURN(auto chunk, Call(evaluator, std::span<const Pose>(scan).subspan(i, n)));
+    rs.insert(rs.end(), chunk.begin(), chunk.end());
+  }
+  return rs;
 }
 
 void SearchState::PickBasins(const std::vector<Pose>& scan, const std::vector<double>& f) {
@@ -126,6 +155,7 @@ void SearchState::StartRuns() {
 // their order and the budget are the same either way.
 
 StatusOr<bool> SearchState::Round() {
+  if (Spent()) StopForTime();
   const Batch batch = PlanRound();
   if (batch.poses.empty()) return false;
   ++out_.rounds;
@@ -246,6 +276,10 @@ bool SearchState::BeginPolish() {
   // A fresh simplex, a quarter of the starts' step, at the best view; its
   // start was evaluated already.
   if (o_.polish_evals < 3 || best_index_ < 0 || Budget() < 2) return false;
+  if (Spent()) {
+    out_.budget_limited = true;
+    return false;
+  }
   const ViewResult b = out_.views[best_index_];
   runs_.emplace_back(Start{Vertex{b.pose, best_f_}, false}, 0.25 * step_, o_.polish_evals, /*is_polish=*/true);
   return true;

@@ -5,6 +5,8 @@
 // after any round and go on later.
 #pragma once
 
+#include <chrono>
+#include <optional>
 #include <span>
 #include <utility>
 #include <vector>
@@ -71,6 +73,10 @@ class SearchState {
 
   // The Nelder-Mead budget left: the scan's views never count.
   int Budget() const;
+  // The latency budget (pose_budget_ms) is spent.
+  bool Spent() const;
+  // Ends every live run: the latency budget is spent (budget_limited).
+  void StopForTime();
   // One evaluator call, counted, its size checked.
   StatusOr<std::vector<ViewResult>> Call(const BatchEvaluator& evaluator, std::span<const Pose> poses);
   // Records a batch (views and owners) and returns its values to minimise;
@@ -80,6 +86,9 @@ class SearchState {
 
   Status EvaluateSeeds();
   Status Scan();
+  // The scan's views in one batch, or with a latency budget in chunks of
+  // kScanChunk until it is spent: the results of the views evaluated.
+  StatusOr<std::vector<ViewResult>> EvaluateScan(const std::vector<Pose>& scan);
   // Greedy: the best scan view, then the next best at least the basin
   // separation from every start already taken (seeds included).
   void PickBasins(const std::vector<Pose>& scan, const std::vector<double>& f);
@@ -108,6 +117,7 @@ class SearchState {
   const BatchEvaluator& scan_evaluate_;
   const double sign_;  // values are minimised: -MI when maximising
   const double tol_;   // radians
+  const std::optional<std::chrono::steady_clock::time_point> deadline_;
 
   BestViewResult out_;
   int best_index_ = -1;  // the best comparable view (at the query's resolution)

@@ -243,6 +243,7 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
   if (st.has_max_turn_deg()) s.steering.max_turn_deg = st.max_turn_deg().value();
   s.steering.path_points = st.path_points();
   s.steering.min_change = st.min_change();
+  if (c.has_auto_budget_ms()) s.auto_budget_ms = c.auto_budget_ms().value();
   // The ranges of the settings (view, optimiser, history, steering) are the
   // scene core's to check (core::ValidateSceneSettings, at create and update).
   return s;
@@ -297,6 +298,7 @@ pb::SceneConfig ToProto(const SceneSettings& s) {
   st->mutable_max_turn_deg()->set_value(s.steering.max_turn_deg);
   st->set_path_points(s.steering.path_points);
   st->set_min_change(s.steering.min_change);
+  c.mutable_auto_budget_ms()->set_value(s.auto_budget_ms);
   return c;
 }
 

@@ -189,4 +189,16 @@ engine::Status Permit(const Acl::Caller* caller, std::string_view scene, AclActi
                                                                    " scene '" + engine::Printable(scene) + "' (--acl)");
 }
 
+std::string ClientOf(const grpc::CallbackServerContext& ctx, const Acl::Caller* caller) {
+  if (caller != nullptr) return "token sha256:" + caller->sha256.substr(0, 16);
+  std::string peer = ctx.peer();  // "ipv4:1.2.3.4:PORT", "ipv6:[::1]:PORT", "unix:PATH"
+  if (peer.rfind("ipv4:", 0) == 0 || peer.rfind("ipv6:", 0) == 0) {
+    const auto colon = peer.rfind(':');
+    if (colon != std::string::npos && colon > 5) peer.resize(colon);
+  } else if (peer.rfind("unix:", 0) == 0) {
+    peer = "unix:";
+  }
+  return peer;
+}
+
 }  // namespace vopt::server

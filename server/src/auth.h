@@ -81,4 +81,11 @@ struct Gate {
 // token). A null caller (no ACL) may do everything.
 engine::Status Permit(const Acl::Caller* caller, std::string_view scene, AclAction a);
 
+// Who a caller is, for its shares (docs/service.md "Memory", "Execution"):
+// a push's staging (StagingAccount) and its explicit queries
+// (core::QueryControl::client) are counted against it. The ACL caller (a
+// prefix of its token's SHA-256) with an ACL (caller non-null), else the
+// peer's host without the port (every unix-socket peer is one client).
+std::string ClientOf(const grpc::CallbackServerContext& ctx, const Acl::Caller* caller);
+
 }  // namespace vopt::server

@@ -37,6 +37,7 @@ void StepFields(const core::StepResult& r, Proto* out) {
   wire::ToProto(r.move, r.path_cameras, out->mutable_move());
   out->set_noise_bits(r.noise_bits);
   if (r.margin_bits) out->mutable_margin_bits()->set_value(*r.margin_bits);
+  out->set_budget_limited(r.budget_limited);
 }
 }  // namespace
 
@@ -45,6 +46,8 @@ void ToProto(const core::StepResult& r, pb::StepResult* out) { StepFields(r, out
 void ToProto(const std::string& scene, const core::StepResult& r, pb::SteeringPose* out) {
   out->set_scene(scene);
   StepFields(r, out);
+  out->set_interpolated(r.interpolated);
+  if (r.interpolated) out->clear_move();
 }
 
 void ToProto(const core::SceneView& v, const std::string& engine, pb::Scene* out) {
@@ -86,6 +89,7 @@ void ToProto(const core::BestViewReply& r, bool omit_views, pb::BestViewResponse
   out->set_converged(s.converged);
   out->set_noise_bits(s.noise_bits);
   if (s.margin_bits) out->mutable_margin_bits()->set_value(*s.margin_bits);
+  out->set_budget_limited(r.budget_limited);
   if (!omit_views) {
     for (const auto& v : s.views) wire::ToProto(v, out->add_views());
   }

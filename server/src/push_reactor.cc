@@ -25,8 +25,18 @@ PushPath::PushPath(const ServerOptions& options, MpiRole* role_in, std::atomic<i
                    Metrics* metrics_in)
     : role(role_in), in_flight(in_flight_in), metrics(metrics_in),
       held(options.resume_hold, options.max_held_uploads), idle(options.push_idle_timeout) {
-  limits.max_volume_bytes = options.max_volume_bytes;
-  limits.max_staging_bytes = std::max<uint64_t>(2 * options.max_volume_bytes, uint64_t{1} << 30);
+  limits = StagingLimitsFor(options);
+}
+
+StagingLimits StagingLimitsFor(const ServerOptions& options) {
+  StagingLimits l;
+  l.max_volume_bytes = options.max_volume_bytes;
+  const uint64_t twice = options.max_volume_bytes > UINT64_MAX / 2 ? UINT64_MAX : 2 * options.max_volume_bytes;
+  l.max_staging_bytes = options.max_staging_bytes > 0 ? options.max_staging_bytes
+                                                      : std::max<uint64_t>(twice, uint64_t{1} << 30);
+  l.max_client_staging_bytes =
+      options.max_client_staging_bytes > 0 ? options.max_client_staging_bytes : l.max_staging_bytes / 2;
+  return l;
 }
 
 class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
@@ -78,7 +88,13 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
                                         "the whole volume, without header.brick");
     }
     if (!h.has_brick() && role && role->rank() > 0) return NotLeaderStatus(*role);
-    if (path_.core) VOPT_RETURN_IF_ERROR(path_.core->GetScene(name).status());
+    if (path_.core) {
+      // Refused before any data is sent; the landing checks again (authoritative).
+      auto scene = path_.core->GetScene(name);
+      VOPT_RETURN_IF_ERROR(scene.status());
+      VOPT_RETURN_IF_ERROR(core::CheckStepOrder(name, scene->has_timestep ? &scene->current.meta.step : nullptr,
+                                                h.step(), h.replace()));
+    }
     if (!h.upload_id().empty()) VOPT_RETURN_IF_ERROR(wire::CheckSceneName(h.upload_id(), "header.upload_id"));
     if (!h.upload_id().empty()) {
       upload_.emplace(name, h.upload_id());
@@ -88,7 +104,8 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     if (h.resume_offset() > 0) return Resume(std::move(held));
     held.reset();  // a fresh start of that upload: what was held goes
     std::vector<float> recycled = h.has_brick() ? std::vector<float>() : path_.core->TakeSpare(name);
-    auto staged = StagedPush::Begin(req_.header(), path_.limits, &path_.staging, &recycled);
+    auto staged = StagedPush::Begin(req_.header(), path_.limits, &path_.staging, &recycled,
+                                    ClientOf(*ctx_, caller_));
     if (!recycled.empty()) path_.core->GiveSpare(name, std::move(recycled));  // not used: give it back
     if (!staged.ok()) return staged.status();
     staged_ = std::move(staged).value();
@@ -160,6 +177,7 @@ class PushReactor : public grpc::ServerReadReactor<pb::PushTimestepRequest> {
     meta.dtype = staged_->dtype();
     meta.bytes = staged_->received();
     meta.crc32c = header.crc32c();
+    meta.replace = header.replace();
     staged_.reset();
     if (!volume.ok()) return Fail(volume.status());
     const double receive_ms = MsSince(t0_);

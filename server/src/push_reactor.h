@@ -27,6 +27,10 @@ struct PushCounters {
   LatencyRecorder latency;
 };
 
+// ServerOptions' staging limits with their defaults applied (the rule is
+// ServerOptions', stated once there).
+StagingLimits StagingLimitsFor(const ServerOptions& options);
+
 struct PushPath {
   PushPath(const ServerOptions& options, MpiRole* role, std::atomic<int>* in_flight, Metrics* metrics);
 

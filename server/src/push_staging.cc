@@ -3,9 +3,11 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <algorithm>
 #include <new>
 
 #include "vopt/engine/crc32c.h"
+#include "vopt/engine/number_text.h"
 
 namespace vopt::server {
 
@@ -54,7 +56,8 @@ Status CheckBrick(const wire::pb::TimestepHeader& h) {
 StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::TimestepHeader& h,
                                                         const StagingLimits& limits,
                                                         StagingAccount* account,
-                                                        std::vector<float>* recycled) {
+                                                        std::vector<float>* recycled,
+                                                        const std::string& client) {
   VOPT_RETURN_IF_ERROR(wire::CheckSceneName(h.scene(), "header.scene"));
   VOPT_ASSIGN_OR_RETURN(engine::DataType dtype, wire::FromProto(h.dtype(), "header.dtype"));
   const int dims[3] = {h.nx(), h.ny(), h.nz()};
@@ -90,15 +93,11 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
   const uint64_t reserve = dtype == engine::DataType::kF32
                                ? h.total_bytes()
                                : h.total_bytes() + static_cast<uint64_t>(float_bytes);
-  uint64_t before = account->bytes.fetch_add(reserve);
-  if (before + reserve > limits.max_staging_bytes) {
-    account->bytes.fetch_sub(reserve);
-    return engine::ResourceExhausted("pushes in progress already hold " + Bytes(before) +
-                                     "; another " + Bytes(reserve) + " exceeds the staging budget of " +
-                                     Bytes(limits.max_staging_bytes));
-  }
+  VOPT_RETURN_IF_ERROR(account->Reserve(client, reserve, limits)
+                           .WithContext("push of step " + std::to_string(h.step()) + " to scene '" + h.scene() + "'"));
   std::unique_ptr<StagedPush> p(new StagedPush());
   p->account_ = account;
+  p->client_ = client;
   p->reserved_ = reserve;
   account->pushes.fetch_add(1);
   p->header_ = h;
@@ -114,14 +113,17 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
   p->volume_.oz = h.origin().z();
   try {
     const bool reuse = recycled != nullptr && recycled->size() == static_cast<size_t>(voxels);
+    // Address space only: the pages are touched (and counted in the RSS)
+    // as chunks land in them (Append), so a stream that sends a header and
+    // stops holds its reservation in the budget, not memory.
     if (dtype == engine::DataType::kF32) {
       if (reuse) {
-        p->volume_.data = std::move(*recycled);
+        p->volume_.data = std::move(*recycled);  // resident already (the scene's spare)
       } else {
-        p->volume_.data.resize(static_cast<size_t>(voxels));
+        p->volume_.data.reserve(static_cast<size_t>(voxels));
       }
     } else {
-      p->raw_.reset(new uint8_t[h.total_bytes()]);
+      p->raw_.reset(new uint8_t[h.total_bytes()]);  // default-initialised: untouched
       if (reuse) p->float_buffer_ = std::move(*recycled);
     }
   } catch (const std::bad_alloc&) {
@@ -138,10 +140,46 @@ void StagedPush::Release() {
   float_buffer_ = std::vector<float>();
   raw_.reset();
   if (account_ != nullptr) {
-    account_->bytes.fetch_sub(reserved_);
+    account_->Return(client_, reserved_);
     account_->pushes.fetch_sub(1);
     account_ = nullptr;
   }
+}
+
+Status StagingAccount::Reserve(const std::string& client, uint64_t n, const StagingLimits& limits) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const uint64_t held = bytes.load();
+  if (held + n > limits.max_staging_bytes) {
+    return engine::ResourceExhausted("it needs " + Bytes(n) + " of staging; pushes in progress already hold " +
+                                     Bytes(held) + " of the staging budget --max-staging-bytes " +
+                                     std::to_string(limits.max_staging_bytes));
+  }
+  auto it = by_client_.find(client);
+  const uint64_t mine = it == by_client_.end() ? 0 : it->second;
+  if (mine + n > limits.max_client_staging_bytes) {
+    return engine::ResourceExhausted("it needs " + Bytes(n) + " of staging; client " + engine::Printable(client) +
+                                     " already holds " + Bytes(mine) + " of its share --max-client-staging-bytes " +
+                                     std::to_string(limits.max_client_staging_bytes));
+  }
+  by_client_[client] = mine + n;
+  bytes.fetch_add(n);
+  return Status::Ok();
+}
+
+void StagingAccount::Return(const std::string& client, uint64_t n) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = by_client_.find(client);
+  if (it != by_client_.end()) {
+    it->second -= std::min(it->second, n);
+    if (it->second == 0) by_client_.erase(it);
+  }
+  bytes.fetch_sub(n);
+}
+
+uint64_t StagingAccount::ClientBytes(const std::string& client) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = by_client_.find(client);
+  return it == by_client_.end() ? 0 : it->second;
 }
 
 Status StagedPush::Append(std::string_view chunk) {
@@ -152,6 +190,12 @@ Status StagedPush::Append(std::string_view chunk) {
   if (received_ + chunk.size() > total()) {
     return InvalidArgument("chunk invalid: the stream carries more than header.total_bytes " +
                            std::to_string(total()));
+  }
+  if (!raw_) {
+    // The floats the bytes so far reach into (a chunk may end mid-float);
+    // within the capacity reserved at Begin: no reallocation.
+    const size_t floats = static_cast<size_t>((received_ + chunk.size() + sizeof(float) - 1) / sizeof(float));
+    if (volume_.data.size() < floats) volume_.data.resize(floats);
   }
   uint8_t* base = raw_ ? raw_.get() : reinterpret_cast<uint8_t*>(volume_.data.data());
   // One pass over the chunk: copied into place and checksummed together.

@@ -8,8 +8,10 @@
 #include "auth.h"
 #include "health.h"
 #include "metrics.h"
+#include "push_reactor.h"
 #include "reflection_v1.h"
 #include "service.h"
+#include "vopt/server/startup_checks.h"
 #include "vopt/wire/convert.h"
 
 namespace vopt::server {
@@ -30,6 +32,10 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
     return engine::InvalidArgument("--max-concurrent-queries " + std::to_string(options.max_concurrent_queries) +
                                    " invalid: must be >= 1");
   }
+  if (options.max_client_queries < 0) {
+    return engine::InvalidArgument("--max-client-queries " + std::to_string(options.max_client_queries) +
+                                   " invalid: must be >= 0 (0: half of --max-concurrent-queries)");
+  }
   if (options.max_volume_bytes < 8) {
     return engine::InvalidArgument("--max-volume-bytes " + std::to_string(options.max_volume_bytes) + " invalid: too small");
   }
@@ -41,6 +47,7 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
         "--tls-client-ca needs TLS: give --tls-cert and --tls-key too (client certificates are checked in the TLS "
         "handshake)");
   }
+  VOPT_RETURN_IF_ERROR(CheckOpenListen(options));
   if (options.tune_malloc) {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
@@ -110,7 +117,10 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   const bool is_unix = options.listen.rfind("unix:", 0) == 0;
   if (!server->grpc_server_ || (!is_unix && port == 0)) {
     return engine::Unavailable("cannot listen on '" + options.listen +
-                               "': the address is in use (another server?) or invalid");
+                               "': the address is in use (another server?) or invalid" +
+                               (options.tls_cert_pem.empty() ? ""
+                                                             : ", or gRPC refused the TLS credentials (does "
+                                                               "--tls-key belong to --tls-cert?)"));
   }
   server->SetHealth(false);  // starting
   server->port_ = port;
@@ -128,10 +138,13 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   server->SetHealth(true);
   spdlog::info(
       "event=serving address={} tls={} mtls={} auth={} acl_tokens={} open_health={} max_volume_bytes={} max_resident_bytes={} max_scenes={} "
-      "max_concurrent_queries={}",
+      "max_concurrent_queries={} max_client_queries={} max_staging_bytes={} max_client_staging_bytes={} "
+      "push_idle_timeout_ms={} insecure_open={}",
       server->address_, !options.tls_cert_pem.empty(), !options.tls_client_ca_pem.empty(), gate.needed(),
       gate.acl ? gate.acl->callers() : 0, options.open_health, options.max_volume_bytes,
-      server->service_->max_resident_bytes(), options.max_scenes, options.max_concurrent_queries);
+      server->service_->max_resident_bytes(), options.max_scenes, options.max_concurrent_queries,
+      MaxClientQueries(options), StagingLimitsFor(options).max_staging_bytes, StagingLimitsFor(options).max_client_staging_bytes,
+      options.push_idle_timeout.count(), options.insecure_open);
   if (!options.metrics_listen.empty()) {
     spdlog::info("event=metrics_serving listen={} port={} path=/metrics", options.metrics_listen,
                  server->service_->metrics().port());

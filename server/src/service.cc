@@ -10,6 +10,7 @@
 
 #include "auth.h"
 #include "core_convert.h"
+#include "vopt/core/paced_sink.h"
 #include "status_map.h"
 #include "vopt/engine/io.h"
 #include "vopt/engine/limits.h"
@@ -33,11 +34,13 @@ grpc::ServerUnaryReactor* FinishNow(grpc::CallbackServerContext* ctx, const Stat
   return r;
 }
 
-// A unary call's cancellation and deadline (ctx lives until Finish).
-core::QueryControl ControlOf(grpc::CallbackServerContext* ctx) {
+// A unary call's cancellation and deadline (ctx lives until Finish), and
+// its client (ClientOf: whose share it counts against).
+core::QueryControl ControlOf(grpc::CallbackServerContext* ctx, std::string client) {
   core::QueryControl c;
   c.cancelled = [ctx] { return ctx->IsCancelled(); };
   c.deadline = ctx->deadline();
+  c.client = std::move(client);
   return c;
 }
 
@@ -46,10 +49,12 @@ core::QueryControl ControlOf(grpc::CallbackServerContext* ctx) {
 // so the query never touches ctx: the deadline is taken now, a cancel is
 // seen through the stream (kept alive by the query).
 template <class T>
-core::QueryControl ControlOf(grpc::CallbackServerContext* ctx, const std::shared_ptr<WriteStream<T>>& stream) {
+core::QueryControl ControlOf(grpc::CallbackServerContext* ctx, const std::shared_ptr<WriteStream<T>>& stream,
+                             std::string client) {
   core::QueryControl c;
   c.cancelled = [stream] { return stream->closed(); };
   c.deadline = ctx->deadline();
+  c.client = std::move(client);
   return c;
 }
 
@@ -126,7 +131,7 @@ class WatchSink : public core::SteeringSink {
   void OnPose(const std::string& scene, const core::StepResult& r) override {
     pb::SteeringPose p;
     ToProto(scene, r, &p);
-    if (stream_->Send(std::move(p))) metrics_->OnPosePublished(scene);
+    if (stream_->Send(std::move(p)) && !r.interpolated) metrics_->OnPosePublished(scene);
   }
   void OnEnd(const Status& s) override { stream_->Close(ToGrpcStatus(s)); }
   bool closed() const override { return stream_->closed(); }
@@ -169,6 +174,7 @@ Status ServiceImpl::Init() {
   }
   max_resident_bytes_ = co.max_resident_bytes;
   co.max_queued_queries = std::max(1, options_.max_concurrent_queries);
+  co.max_client_queries = MaxClientQueries(options_);
   co.on_engine_call = [this](core::CoreOptions::Call call, double ms, size_t) {
     static constexpr Metrics::EngineCall kKinds[] = {Metrics::kEvaluate, Metrics::kBestView, Metrics::kMap,
                                                      Metrics::kRender, Metrics::kUpload};
@@ -224,11 +230,13 @@ Status ServiceImpl::Admit(grpc::CallbackServerContext* ctx, const Acl::Caller** 
 }
 
 Status ServiceImpl::AdmitScene(grpc::CallbackServerContext* ctx, const std::string& scene, const char* field,
-                               AclAction action) const {
+                               AclAction action, std::string* client) const {
   const Acl::Caller* caller = nullptr;
   VOPT_RETURN_IF_ERROR(Admit(ctx, &caller));
   VOPT_RETURN_IF_ERROR(wire::CheckSceneName(scene, field));
-  return Permit(caller, scene, action);
+  VOPT_RETURN_IF_ERROR(Permit(caller, scene, action));
+  if (client != nullptr) *client = ClientOf(*ctx, caller);
+  return Status::Ok();
 }
 
 void ServiceImpl::Finished(const char* what, const Status& s, Clock::time_point t0, LatencyRecorder* lat) {
@@ -326,7 +334,8 @@ grpc::ServerUnaryReactor* ServiceImpl::DeleteScene(grpc::CallbackServerContext* 
 grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext* ctx,
                                                     const pb::EvaluateViewRequest* req,
                                                     pb::EvaluateViewResponse* resp) {
-  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return FinishNow(ctx, s);
+  std::string client;
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery, &client); !s.ok()) return FinishNow(ctx, s);
   if (req->poses_size() < 1 || req->poses_size() > engine::kMaxEvaluatePoses) {
     return FinishNow(ctx, engine::InvalidArgument("poses has " + std::to_string(req->poses_size()) +
                                                   " entries: expected 1 to " + std::to_string(engine::kMaxEvaluatePoses)));
@@ -339,7 +348,7 @@ grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext*
   auto* reactor = ctx->DefaultReactor();
   const auto t0 = Clock::now();
   ++in_flight_;
-  core_->Evaluate(req->scene(), std::move(poses), ControlOf(ctx), [=, this](StatusOr<core::EvaluateReply> r) {
+  core_->Evaluate(req->scene(), std::move(poses), ControlOf(ctx, client), [=, this](StatusOr<core::EvaluateReply> r) {
     Finished("EvaluateView", r.status(), t0, &stats_.evaluate);
     if (r.ok()) {
       for (const auto& v : r->views) wire::ToProto(v, resp->add_views());
@@ -356,14 +365,15 @@ grpc::ServerUnaryReactor* ServiceImpl::EvaluateView(grpc::CallbackServerContext*
 
 grpc::ServerUnaryReactor* ServiceImpl::BestView(grpc::CallbackServerContext* ctx, const pb::BestViewRequest* req,
                                                 pb::BestViewResponse* resp) {
-  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return FinishNow(ctx, s);
+  std::string client;
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery, &client); !s.ok()) return FinishNow(ctx, s);
   auto query = QueryOf(*req);
   if (!query.ok()) return FinishNow(ctx, query.status());
   auto* reactor = ctx->DefaultReactor();
   const auto t0 = Clock::now();
   const bool omit = req->omit_views();
   ++in_flight_;
-  core_->BestView(req->scene(), std::move(query).value(), ControlOf(ctx),
+  core_->BestView(req->scene(), std::move(query).value(), ControlOf(ctx, client),
                   [=, this](StatusOr<core::BestViewReply> r) {
                     Finished("BestView", r.status(), t0, &stats_.best);
                     if (r.ok()) {
@@ -380,7 +390,8 @@ grpc::ServerUnaryReactor* ServiceImpl::BestView(grpc::CallbackServerContext* ctx
 grpc::ServerWriteReactor<pb::BestViewEvent>* ServiceImpl::BestViewStream(grpc::CallbackServerContext* ctx,
                                                                          const pb::BestViewRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::BestViewEvent>(ToGrpcStatus(s)); };
-  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return reject(s);
+  std::string client;
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery, &client); !s.ok()) return reject(s);
   auto query = QueryOf(*req);
   if (!query.ok()) return reject(query.status());
   auto stream = WriteStream<pb::BestViewEvent>::Create(16);
@@ -399,7 +410,7 @@ grpc::ServerWriteReactor<pb::BestViewEvent>* ServiceImpl::BestViewStream(grpc::C
   const auto t0 = Clock::now();
   const bool omit = req->omit_views();
   ++in_flight_;
-  core_->BestView(req->scene(), std::move(query).value(), ControlOf(ctx, stream),
+  core_->BestView(req->scene(), std::move(query).value(), ControlOf(ctx, stream, client),
                   [=, this](StatusOr<core::BestViewReply> r) {
                     Finished("BestViewStream", r.status(), t0, &stats_.best);
                     if (r.ok()) {
@@ -417,13 +428,14 @@ grpc::ServerWriteReactor<pb::BestViewEvent>* ServiceImpl::BestViewStream(grpc::C
 
 grpc::ServerUnaryReactor* ServiceImpl::MapViews(grpc::CallbackServerContext* ctx, const pb::MapViewsRequest* req,
                                                 pb::MapViewsResponse* resp) {
-  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return FinishNow(ctx, s);
+  std::string client;
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery, &client); !s.ok()) return FinishNow(ctx, s);
   auto poses = PosesOf(*req, resp);
   if (!poses.ok()) return FinishNow(ctx, poses.status());
   auto* reactor = ctx->DefaultReactor();
   const auto t0 = Clock::now();
   ++in_flight_;
-  core_->Map(req->scene(), std::move(poses).value(), nullptr, ControlOf(ctx), [=, this](StatusOr<core::MapReply> r) {
+  core_->Map(req->scene(), std::move(poses).value(), nullptr, ControlOf(ctx, client), [=, this](StatusOr<core::MapReply> r) {
     Finished("MapViews", r.status(), t0, &stats_.map);
     if (r.ok()) {
       FillMap(*r, engine_desc_, resp);
@@ -438,7 +450,8 @@ grpc::ServerUnaryReactor* ServiceImpl::MapViews(grpc::CallbackServerContext* ctx
 grpc::ServerWriteReactor<pb::MapViewsEvent>* ServiceImpl::MapViewsStream(grpc::CallbackServerContext* ctx,
                                                                          const pb::MapViewsRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::MapViewsEvent>(ToGrpcStatus(s)); };
-  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return reject(s);
+  std::string client;
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery, &client); !s.ok()) return reject(s);
   auto head = std::make_shared<pb::MapViewsResponse>();  // set name and label
   auto poses = PosesOf(*req, head.get());
   if (!poses.ok()) return reject(poses.status());
@@ -451,7 +464,7 @@ grpc::ServerWriteReactor<pb::MapViewsEvent>* ServiceImpl::MapViewsStream(grpc::C
   };
   const auto t0 = Clock::now();
   ++in_flight_;
-  core_->Map(req->scene(), std::move(poses).value(), progress, ControlOf(ctx, stream),
+  core_->Map(req->scene(), std::move(poses).value(), progress, ControlOf(ctx, stream, client),
              [=, this](StatusOr<core::MapReply> r) {
                Finished("MapViewsStream", r.status(), t0, &stats_.map);
                if (r.ok()) {
@@ -470,7 +483,8 @@ grpc::ServerWriteReactor<pb::MapViewsEvent>* ServiceImpl::MapViewsStream(grpc::C
 
 grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* ctx, const pb::RenderViewRequest* req,
                                                   pb::RenderViewResponse* resp) {
-  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return FinishNow(ctx, s);
+  std::string client;
+  if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery, &client); !s.ok()) return FinishNow(ctx, s);
   if (Status s = wire::CheckPose(req->pose(), "pose"); !s.ok()) return FinishNow(ctx, s);
   const int most = engine::kMaxImageSide;
   if (req->width() < 0 || req->width() > most || req->height() < 0 || req->height() > most) {
@@ -486,7 +500,7 @@ grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* c
   auto* reactor = ctx->DefaultReactor();
   const auto t0 = Clock::now();
   ++in_flight_;
-  core_->Render(req->scene(), q, ControlOf(ctx), [=, this](StatusOr<core::RenderReply> r) {
+  core_->Render(req->scene(), q, ControlOf(ctx, client), [=, this](StatusOr<core::RenderReply> r) {
     Status s = r.status();
     if (r.ok()) {
       auto png = engine::EncodePng(r->image);
@@ -513,8 +527,11 @@ grpc::ServerWriteReactor<pb::SteeringPose>* ServiceImpl::WatchBestView(grpc::Cal
                                                                        const pb::WatchBestViewRequest* req) {
   auto reject = [](const Status& s) { return new RejectedWrite<pb::SteeringPose>(ToGrpcStatus(s)); };
   if (Status s = AdmitScene(ctx, req->scene(), "scene", kAclQuery); !s.ok()) return reject(s);
+  if (Status s = core::ValidateWatchRate(req->rate_hz(), "rate_hz"); !s.ok()) return reject(s);
   auto stream = WriteStream<pb::SteeringPose>::Create(64);
-  if (Status s = core_->Watch(req->scene(), std::make_shared<WatchSink>(stream, &metrics_), req->send_latest()); !s.ok()) {
+  std::shared_ptr<core::SteeringSink> sink = std::make_shared<WatchSink>(stream, &metrics_);
+  if (req->rate_hz() > 0) sink = std::make_shared<core::PacedSink>(std::move(sink), req->rate_hz());
+  if (Status s = core_->Watch(req->scene(), std::move(sink), req->send_latest()); !s.ok()) {
     stream->Close(ToGrpcStatus(s));
     return stream.get();
   }

@@ -87,9 +87,10 @@ class ServiceImpl final : public pb::ViewOptimiser::CallbackService {
   // FAILED_PRECONDITION on ranks > 0 of an MPI service: what they refuse.
   engine::Status NotLeader() const;
   // Admit, the scene name checked (`field` names it), then the ACL: may the
-  // caller do `action` to it.
+  // caller do `action` to it. *client (when given): who the caller is
+  // (ClientOf), for its share of the queries.
   engine::Status AdmitScene(grpc::CallbackServerContext* ctx, const std::string& scene, const char* field,
-                            AclAction action) const;
+                            AclAction action, std::string* client = nullptr) const;
   // A finished query: counted, logged when it failed, timed.
   void Finished(const char* what, const engine::Status& s, std::chrono::steady_clock::time_point t0,
                 LatencyRecorder* lat);

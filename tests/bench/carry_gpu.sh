@@ -11,7 +11,7 @@ set -euo pipefail
 B=${1:-build-cuda}
 DEST=${2:-.carry}
 mkdir -p "$DEST/bin" "$DEST/lib"
-for f in server/vopt-server tests/bench/service/service_bench tests/bench/gpu_bench tests/conformance_gpu_test \
+for f in server/vopt-server tests/bench/service/service_bench tests/bench/service/pace_bench tests/bench/gpu_bench tests/conformance_gpu_test \
          tests/conformance_gpu_variants_test client/cli/vopt \
          tests/bench/steering_bench tests/bench/scheduling_bench tests/bench/accuracy/accuracy_study tests/bench/crc32c_bench tests/bench/texture_caster; do
   if [ -x "$B/$f" ]; then cp "$B/$f" "$DEST/bin/"; strip --strip-debug "$DEST/bin/$(basename "$f")" 2>/dev/null || true
@@ -19,7 +19,7 @@ for f in server/vopt-server tests/bench/service/service_bench tests/bench/gpu_be
 done
 git rev-parse HEAD > "$DEST/bin/COMMIT"
 git status --porcelain --untracked-files=no | grep -q . && echo "+uncommitted" >> "$DEST/bin/COMMIT"
-for f in "$DEST"/bin/vopt-server "$DEST"/bin/service_bench "$DEST"/bin/vopt "$DEST"/bin/conformance_gpu_test \
+for f in "$DEST"/bin/vopt-server "$DEST"/bin/service_bench "$DEST"/bin/pace_bench "$DEST"/bin/vopt "$DEST"/bin/conformance_gpu_test \
          "$DEST"/bin/accuracy_study; do
   [ -x "$f" ] || continue
   ldd "$f" | awk '/=> \//{print $3}'

@@ -21,6 +21,7 @@
 //
 //   steering_bench [--engine cpu|cuda] [--sizes 64,128] [--images 64,128] [--margins 0,0.003,0.01,0.03]
 //                  [--max-turns 60] (rows at the default margin with max_turn_deg)
+//                  [--budgets 250,500] (rows at the default steering with pose_budget_ms; none by default)
 //                  [--jitters 0.1,0.5] (the noise floor's camera moves, degrees)
 //                  [--bins B] [--levels L] (the metric's; default the scene's)
 //                  [--coarse N] (the search's scan views; default the scene's)
@@ -289,7 +290,7 @@ int main(int argc, char** argv) {
   bool quick = false, sizes_given = false, images_given = false, margins_given = false, robust_given = false;
   bool robust = true;
   std::vector<double> sizes = {64, 128}, images = {64, 128}, margins = {0, 0.003, 0.01, 0.03},
-                      max_turns = {60}, jitters = {0.1, 0.5};
+                      max_turns = {60}, jitters = {0.1, 0.5}, budgets = {};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") {
@@ -310,6 +311,7 @@ int main(int argc, char** argv) {
     else if (a == "--fields") fields = steering_follow::ParseFields(v);
     else if (a == "--robust") robust = v != "0", robust_given = true;
     else if (a == "--max-turns") max_turns = List(a, v);
+    else if (a == "--budgets") budgets = List(a, v);
     else if (a == "--jitters") jitters = List(a, v);
     else if (a == "--verbose") verbose = v == "1";
     else if (a == "--bins") bins = std::atoi(v.c_str());
@@ -364,7 +366,7 @@ int main(int argc, char** argv) {
         // One scene per margin, one for the cold global best, one for the map.
         std::vector<Series> series;
         std::vector<std::string> names;
-        auto make = [&](const std::string& name, double margin, double max_turn = 0) {
+        auto make = [&](const std::string& name, double margin, double max_turn = 0, double budget_ms = 0) {
           core::SceneSettings s = core::DefaultSceneSettings();
           s.view.camera.width = s.view.camera.height = img;
           if (bins > 0) s.view.metric.value_bins = bins;
@@ -375,6 +377,7 @@ int main(int argc, char** argv) {
           s.auto_search = core::AutoSearch::kNever;
           s.steering.switch_margin = margin;
           s.steering.max_turn_deg = max_turn;
+          s.optimiser.pose_budget_ms = budget_ms;
           (void)core.DeleteScene(name);
           Check(core.CreateScene(name, s).status(), "scene " + name);
           names.push_back(name);
@@ -390,6 +393,14 @@ int main(int argc, char** argv) {
           char b[64];
           std::snprintf(b, sizeof b, "margin %.3g, max turn %.3g", core::DefaultSceneSettings().steering.switch_margin, t);
           series.push_back({b});
+        }
+        for (double b : budgets) {  // the default steering under a latency budget
+          const core::SteeringOptions st = core::DefaultSceneSettings().steering;
+          make("budget" + std::to_string(b), st.switch_margin, st.max_turn_deg, b);
+          char label[80];
+          std::snprintf(label, sizeof label, "margin %.3g, max turn %.3g, pose budget %.0f ms", st.switch_margin,
+                        st.max_turn_deg, b);
+          series.push_back({label});
         }
         make("cold", 0.01);
         series.push_back({"none (global best)"});

@@ -228,6 +228,16 @@ def test_push_server_side_errors(client, scene):
     assert not client.get_scene(scene).has_timestep
 
 
+def test_push_steps_do_not_go_backwards_unless_replace(client, scene):
+    client.push(scene, blobs(), 5)
+    with pytest.raises(vopt.FailedPrecondition, match="step 3 .* latest step 5"):
+        client.push(scene, blobs(), 3)
+    assert client.get_scene(scene).current.step == 5  # nothing accepted is lost
+    assert client.push(scene, blobs(), 5).step == 5  # the same step again: accepted
+    assert client.push(scene, blobs(), 3, replace=True).step == 3
+    assert client.get_scene(scene).current.step == 3
+
+
 def test_crc32c_fallback_matches_and_server_accepts(client, scene, monkeypatch):
     import vopt._crc32c as crc
     rng = np.random.default_rng(1)

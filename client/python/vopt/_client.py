@@ -254,10 +254,15 @@ class Client(PushCalls):
         ``empty_space_skipping`` (bool), the optimiser defaults
         ``coarse_views``, ``starts``, ``max_evals``, ``tol_deg``,
         ``initial_step_deg``, ``speculate``, ``objective`` ('maximize' |
-        'minimize'), ``history_size``, ``auto_search`` (when the server
+        'minimize'), ``pose_budget_ms`` (a latency budget for every search
+        of the scene; 0, the default: none), ``history_size``,
+        ``auto_search`` (when the server
         searches after a push and streams the pose to watchers: 'watched',
         the default, while a watch is open; 'always'; 'never';
-        ``auto_best_view=True``/``False`` is 'always'/'never'), and the
+        ``auto_best_view=True``/``False`` is 'always'/'never'),
+        ``auto_budget_ms`` (the automatic search's budget when
+        ``pose_budget_ms`` is 0: default 500 ms, a pose a second on the CPU;
+        0: none), and the
         steering options ``switch_margin`` (default 0.01 of the MI range),
         ``max_turn_deg``, ``path_points`` and ``min_change``. An unknown keyword
         raises ``InvalidArgument`` naming it. Raises ``AlreadyExists`` if the
@@ -326,7 +331,8 @@ class Client(PushCalls):
     def best_view(self, scene: str, *, coarse_views: Optional[int] = None, starts: Optional[int] = None,
                   max_evals: Optional[int] = None, tol_deg: Optional[float] = None,
                   initial_step_deg: Optional[float] = None, speculate: Optional[bool] = None,
-                  objective: Optional[str] = None, seeds: Iterable[PoseLike] = (), warm_start: bool = True,
+                  objective: Optional[str] = None, pose_budget_ms: Optional[float] = None,
+                  seeds: Iterable[PoseLike] = (), warm_start: bool = True,
                   include_views: bool = True, reference: bool = False, reference_views: int = 0,
                   setting_error: bool = False, setting_size: Tuple[int, int] = (1024, 1024),
                   setting_step: float = 0.25, degrees: bool = False, timeout: Optional[float] = None) -> BestView:
@@ -339,7 +345,9 @@ class Client(PushCalls):
         one by one (unset: the scene's; ``effective_options`` says what ran):
         ``coarse_views``, ``starts``, ``max_evals`` (Nelder-Mead evaluations
         after the scan), ``tol_deg``, ``initial_step_deg``, ``speculate``,
-        ``objective``. ``seeds``: extra starting poses. ``warm_start``: seed
+        ``objective``, ``pose_budget_ms`` (a latency budget: the best view
+        so far once it is spent, with ``budget_limited`` True; 0: none).
+        ``seeds``: extra starting poses. ``warm_start``: seed
         with the scene's previous best. ``include_views``: return every
         evaluation. ``reference``: also run the dense reference scan and
         fill ``regret``. ``setting_error`` (with ``reference``): the same
@@ -357,7 +365,8 @@ class Client(PushCalls):
         sw, sh = (integer(setting_size[0], "setting_size[0]", 1), integer(setting_size[1], "setting_size[1]", 1)) \
             if setting_error else (0, 0)
         opts = {"coarse_views": coarse_views, "starts": starts, "max_evals": max_evals, "tol_deg": tol_deg,
-                "initial_step_deg": initial_step_deg, "speculate": speculate, "objective": objective}
+                "initial_step_deg": initial_step_deg, "speculate": speculate, "objective": objective,
+                "pose_budget_ms": pose_budget_ms}
         req = pb.BestViewRequest(scene=_name(scene, "scene"), optimiser=_optimiser_message(opts),
                                  seeds=[pb.Pose(theta=t, phi=p) for t, p in
                                         pose_list(list(seeds), "seeds", degrees=degrees, call="best_view")],
@@ -392,7 +401,8 @@ class Client(PushCalls):
                         views=views, regret=regret, setting_error=setting,
                         effective_options=_optimiser_dict(r.effective_options), engine=r.engine,
                         engine_ms=r.engine_ms, server_ms=r.server_ms,
-                        move=move, noise_bits=getattr(r, "noise_bits", 0.0), margin_bits=_margin(r), flat_landscape=flat)
+                        move=move, noise_bits=getattr(r, "noise_bits", 0.0), margin_bits=_margin(r), flat_landscape=flat,
+                        budget_limited=getattr(r, "budget_limited", False))
 
     def map(self, scene: str, grid: Tuple[int, int] = (36, 36), *, fibonacci: Optional[int] = None,
             timeout: Optional[float] = None) -> ViewMap:
@@ -462,13 +472,22 @@ class Client(PushCalls):
         return Image(rgba, png=bytes(r.png), step=r.step, engine_ms=r.engine_ms,
                      pose=Pose(theta=r.pose.theta, phi=r.pose.phi, step=r.step, **_camera(r)))
 
-    def watch(self, scene: str, *, latest: bool = False) -> Watch:
+    def watch(self, scene: str, *, latest: bool = False, rate_hz: float = 0.0) -> Watch:
         """An iterator of ``SteeringPose``: one each time a timestep of
         ``scene`` lands and the server's search for it ends (``latest``:
-        first the newest known one). No deadline; ``cancel()`` it or use it
-        in a ``with`` block. An unknown scene raises ``NotFound`` on the
-        first ``next()``."""
+        first the newest known one). ``rate_hz`` > 0 (at most 120): a
+        display track for a renderer that draws every frame: between two
+        published poses, poses at that rate along the great circle
+        (``interpolated`` True; the track ends on each published pose and
+        lags the newest by one publication interval). No deadline;
+        ``cancel()`` it or use it in a ``with`` block. An unknown scene
+        raises ``NotFound`` on the first ``next()``."""
+        rate = number(rate_hz, "rate_hz")
+        if not 0.0 <= rate <= 120.0:
+            raise invalid("rate_hz", "expected poses a second in [0, 120] (0: each published pose), got %r" % (rate_hz,))
         req = pb.WatchBestViewRequest(scene=_name(scene, "scene"), send_latest=boolean(latest, "latest"))
+        if rate > 0:
+            req.rate_hz = rate
         return Watch(self._stub.WatchBestView(req, metadata=self._metadata), scene)
 
     # -------------------------------------------------------- operations

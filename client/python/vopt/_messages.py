@@ -33,16 +33,17 @@ _AUTO_SEARCH = {"watched": 0, "always": 1, "never": 2}
 _OPTIMISER_KEYS = {"coarse_views": int, "starts": int, "max_evals": int, "tol_deg": float,
                    "initial_step_deg": float, "speculate": bool, "scan_width": int, "scan_height": int,
                    "basin_sep_deg": float, "evals_per_start": int, "prune_rounds": int, "prune_margin": float,
-                   "polish_evals": int, "plane_views": int}
+                   "polish_evals": int, "plane_views": int, "pose_budget_ms": float}
 #: Every keyword ``create_scene``/``update_scene`` take.
 SCENE_KEYS = (["tf"] + list(_CAMERA_KEYS) + list(_METRIC_KEYS) +
               ["count", "colour", "estimator", "fixed_range", "nan_policy", "sampling", "binning", "sample_offset",
                "empty_space_skipping"] +
-              list(_OPTIMISER_KEYS) + ["objective", "history_size", "auto_best_view", "auto_search"] +
+              list(_OPTIMISER_KEYS) + ["objective", "history_size", "auto_best_view", "auto_search", "auto_budget_ms"] +
               list(_STEERING_KEYS))
 
 
 _MAX_TURN_DEG_DEFAULT = 60.0  # SteeringOptions.max_turn_deg unset (view_optimiser.proto)
+_AUTO_BUDGET_MS_DEFAULT = 500.0  # SceneConfig.auto_budget_ms unset (view_optimiser.proto)
 
 
 def _is_message(msg: Any, field: str) -> bool:
@@ -159,6 +160,8 @@ def _scene_config(config: Dict[str, Any]) -> "pb.SceneConfig":
         if config["auto_search"] not in _AUTO_SEARCH:
             raise invalid("auto_search", "expected watched, always or never, got %r" % (config["auto_search"],))
         c.auto_search = _AUTO_SEARCH[config["auto_search"]]
+    if config.get("auto_budget_ms") is not None:
+        c.auto_budget_ms.value = number(config["auto_budget_ms"], "auto_budget_ms")
     st = c.steering
     if config.get("switch_margin") is not None:
         st.switch_margin.value = number(config["switch_margin"], "switch_margin")
@@ -204,6 +207,8 @@ def _config_dict(c: "pb.SceneConfig") -> Dict[str, Any]:
     names = {v: k for k, v in _AUTO_SEARCH.items()}
     out["auto_search"] = "never" if c.disable_auto_best_view else names.get(c.auto_search, "watched")
     out["auto_best_view"] = out["auto_search"] == "always"
+    if _is_message(c, "auto_budget_ms"):
+        out["auto_budget_ms"] = c.auto_budget_ms.value if c.HasField("auto_budget_ms") else _AUTO_BUDGET_MS_DEFAULT
     st = c.steering
     out["switch_margin"] = st.switch_margin.value if st.HasField("switch_margin") else 0.01
     if _is_message(st, "max_turn_deg"):
@@ -261,6 +266,8 @@ def _steering(s: Any, scene: str) -> SteeringPose:
                         evaluations=s.evaluations, converged=s.converged, elapsed_ms=s.elapsed_ms,
                         unix_ms=s.unix_ms, move=move,
                         noise_bits=getattr(s, "noise_bits", 0.0), margin_bits=_margin(s),
+                        budget_limited=getattr(s, "budget_limited", False),
+                        interpolated=getattr(s, "interpolated", False),
                         flat_landscape=_steering_flat(s.mi_bits, move), **_camera(s))
 
 

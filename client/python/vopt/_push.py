@@ -33,7 +33,7 @@ class PushCalls:
     def push(self, scene: str, array: Any, step: int, spacing: Sequence[float] = (1.0, 1.0, 1.0),
              origin: Sequence[float] = (0.0, 0.0, 0.0), *, layout: Optional[str] = None,
              progress: Optional[Callable[[int, int], None]] = None,
-             timeout: Optional[float] = None) -> PushResult:
+             timeout: Optional[float] = None, replace: bool = False) -> PushResult:
         """Sends ``array`` as timestep ``step`` of ``scene`` and returns once it landed.
 
         ``array``: a 3-D numpy array. ``layout`` says how it is indexed:
@@ -54,16 +54,19 @@ class PushCalls:
         the server how much of it arrived and sends the rest, up to
         ``push_resumes`` times (``PushResult.resumed_offset``: where the
         last stream began); with ``push_resumes=0`` it is sent once more,
-        whole. Bad inputs raise ``InvalidArgument`` naming the parameter
-        before anything is sent."""
+        whole. Steps never go backwards per scene: a ``step`` lower than
+        the scene's latest raises ``FailedPrecondition`` naming both, unless
+        ``replace=True`` (the push then replaces the scene's timestep, e.g. a
+        rerun); the same step again is accepted either way. Bad inputs raise
+        ``InvalidArgument`` naming the parameter before anything is sent."""
         vol = prepare_volume(array, layout=layout)
         return self._push_volume(_name(scene, "scene"), integer(step, "step", -2 ** 63, 2 ** 63 - 1), vol,
                                  vec3(spacing, "spacing", positive=True), vec3(origin, "origin"),
-                                 progress, timeout)
+                                 progress, timeout, replace=bool(replace))
 
     def _push_volume(self, scene: str, step: int, vol: Volume, spacing: Tuple[float, float, float],
                      origin: Tuple[float, float, float], progress: Optional[Callable[[int, int], None]],
-                     timeout: Optional[float]) -> PushResult:
+                     timeout: Optional[float], replace: bool = False) -> PushResult:
         nx, ny, nz = vol.dims
         header = pb.TimestepHeader(scene=scene, step=step, nx=nx, ny=ny, nz=nz, dtype=pb.DataType.Value(vol.dtype),
                                    sx=spacing[0], sy=spacing[1], sz=spacing[2], total_bytes=vol.nbytes,
@@ -72,6 +75,10 @@ class PushCalls:
             if "origin" not in pb.TimestepHeader.DESCRIPTOR.fields_by_name:
                 raise invalid("origin", "this build's proto has no TimestepHeader.origin")
             header.origin.x, header.origin.y, header.origin.z = origin
+        if replace:
+            if "replace" not in pb.TimestepHeader.DESCRIPTOR.fields_by_name:
+                raise invalid("replace", "this build's proto has no TimestepHeader.replace")
+            header.replace = True
         chunk = self.chunk_bytes
         data = vol.data
         total = vol.nbytes

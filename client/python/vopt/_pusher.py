@@ -11,7 +11,7 @@ from typing import Any, Callable, Deque, Optional, Sequence, Tuple
 from ._client import Client
 from ._errors import Error, error, invalid
 from ._types import PushResult
-from ._volume import Volume, integer, name, prepare_volume, vec3
+from ._volume import Volume, boolean, integer, name, prepare_volume, vec3
 
 
 @dataclass
@@ -41,6 +41,7 @@ class _Item:
     volume: Volume
     spacing: Tuple[float, float, float]
     origin: Tuple[float, float, float]
+    replace: bool = False
 
 
 class AsyncPusher:
@@ -76,14 +77,14 @@ class AsyncPusher:
 
     def push(self, array: Any, step: int, spacing: Sequence[float] = (1.0, 1.0, 1.0),
              origin: Sequence[float] = (0.0, 0.0, 0.0), *, layout: Optional[str] = None,
-             timeout: Optional[float] = None) -> bool:
-        """Copies ``array`` (as ``Client.push`` takes it, ``layout`` too) and queues it as
-        timestep ``step``. Returns True once queued; with policy "block"
+             timeout: Optional[float] = None, replace: bool = False) -> bool:
+        """Copies ``array`` (as ``Client.push`` takes it, ``layout`` and
+        ``replace`` too) and queues it as timestep ``step``. Returns True once queued; with policy "block"
         and a ``timeout`` (seconds), False if no room came in time. Bad
         inputs raise ``InvalidArgument`` here, at once; send failures are
         counted and kept in ``last_error``."""
         item = _Item(integer(step, "step"), prepare_volume(array, copy=True, layout=layout), vec3(spacing, "spacing", positive=True),
-                     vec3(origin, "origin"))
+                     vec3(origin, "origin"), boolean(replace, "replace"))
         with self._cv:
             if self._closed:
                 raise error("FAILED_PRECONDITION", "AsyncPusher for %r is closed" % self.scene)
@@ -151,7 +152,7 @@ class AsyncPusher:
             outcome = PushOutcome(step=item.step)
             try:
                 outcome.result = self.client._push_volume(self.scene, item.step, item.volume, item.spacing,
-                                                          item.origin, None, None)
+                                                          item.origin, None, None, item.replace)
             except Error as e:
                 outcome.error = e
             except Exception as e:  # noqa: BLE001 - never let the thread die silently

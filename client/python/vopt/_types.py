@@ -115,6 +115,12 @@ class SteeringPose(Pose):
     # and None for a pose kept without a search.
     noise_bits: float = 0.0
     margin_bits: Optional[float] = None
+    # The latency budget ran out (the scene's pose_budget_ms, else its
+    # auto_budget_ms): the best view its search found in time.
+    budget_limited: bool = False
+    # A watch(rate_hz=...) track's pose between two published ones: pose and
+    # camera interpolated, the rest the published pose's it moves towards.
+    interpolated: bool = False
     # True when every view its search evaluated scored the same MI (the pose
     # is arbitrary: FlatLandscapeWarning); None when unknown (a pose kept
     # without a search, or a server that reports no move).
@@ -165,6 +171,8 @@ class BestView(Pose):
     # evaluated a basin separation away (None: the search evaluated none).
     noise_bits: float = 0.0
     margin_bits: Optional[float] = None
+    # pose_budget_ms ran out before the search's end: the best view so far.
+    budget_limited: bool = False
     # True when every view the search evaluated scored the same MI (usually
     # 0 bits: no view sees a visible sample), so the pose is arbitrary; a
     # FlatLandscapeWarning says so too.

@@ -9,11 +9,13 @@ EngineTurns::Turn EngineTurns::Take(bool priority) {
   queue.push_back(ticket);
   cv_.wait(lock, [&] {
     if (busy_) return false;
-    if (!priority_.empty()) return priority_.front() == ticket;
+    const bool ordinary_first = last_priority_ && !ordinary_.empty();
+    if (!priority_.empty() && !ordinary_first) return priority_.front() == ticket;
     return ordinary_.front() == ticket;
   });
   queue.pop_front();
   busy_ = true;
+  last_priority_ = priority;
   return Turn(this);
 }
 

@@ -1,7 +1,10 @@
 // The engine, one holder at a time: a caller takes a turn per batch, in
 // arrival order (which, with each scene's worker asking for one batch at a
 // time, is round-robin across scenes); priority turns (landing pushes) go
-// before every ordinary one.
+// before every ordinary one, except right after a priority turn, when the
+// first ordinary turn waiting (a query's or a search's) goes first: pushes
+// and queries alternate while both wait, so pushes arriving back to back
+// never keep a query from the engine.
 #pragma once
 
 #include <condition_variable>
@@ -36,6 +39,7 @@ class EngineTurns {
   std::mutex mu_;
   std::condition_variable cv_;
   bool busy_ = false;
+  bool last_priority_ = false;  // the last turn given was a priority one
   uint64_t next_ticket_ = 0;
   std::deque<uint64_t> priority_, ordinary_;
 };

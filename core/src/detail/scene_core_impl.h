@@ -131,8 +131,17 @@ class SceneCore::Impl {
 
   std::optional<detail::StateDir> store;  // with state_dir, from LoadState
 
+  // Admission of an explicit query (docs/design.md "Scheduling"): counted
+  // against its client and the total, or RESOURCE_EXHAUSTED naming the
+  // limit (--max-client-queries: the client's own; --max-concurrent-queries:
+  // the total, which never refuses a client with nothing waiting or running).
+  engine::Status AdmitQuery(const std::string& client, const char* what);
+  void ReleaseQuery(const std::string& client);
+
   std::atomic<bool> draining{false};
-  std::atomic<int> queued{0};
+  std::atomic<int> queued{0};  // explicit queries admitted, waiting or running
+  std::mutex admit_mu;         // guards client_queries, and queued's changes
+  std::map<std::string, int> client_queries;  // the clients with queries admitted
   struct {
     std::atomic<uint64_t> queries{0}, queries_failed{0}, queries_rejected{0}, evaluations{0}, cached_views{0};
     std::atomic<uint64_t> auto_searches{0}, skipped_searches{0};
@@ -161,12 +170,9 @@ void SceneCore::Impl::Submit(const std::string& name, const char* what, QueryCon
     ++counters.queries_failed;
     return done(snap.status());
   }
-  if (queued.fetch_add(1) >= options.max_queued_queries) {
-    --queued;
+  if (engine::Status admitted = AdmitQuery(control.client, what); !admitted.ok()) {
     ++counters.queries_rejected;
-    return done(engine::ResourceExhausted(std::string(what) + " refused: " +
-                                          std::to_string(options.max_queued_queries) +
-                                          " queries already waiting or running (--max-concurrent-queries)"));
+    return done(std::move(admitted));
   }
   auto task = [this, s, what, control, done, work = std::move(work)] {
     auto run = [&]() -> engine::StatusOr<R> {
@@ -189,11 +195,11 @@ void SceneCore::Impl::Submit(const std::string& name, const char* what, QueryCon
     }
     if (deleted) ReleaseFreedMemory();  // perhaps the last holder of the scene's timestep
     if (!r.ok()) ++counters.queries_failed;
-    --queued;
+    ReleaseQuery(control.client);
     done(std::move(r));
   };
   if (!s->strand.Post(std::move(task))) {
-    --queued;
+    ReleaseQuery(control.client);
     done(engine::Unavailable("server is stopping"));
   }
 }

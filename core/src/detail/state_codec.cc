@@ -1,9 +1,13 @@
 #include "detail/state_codec.h"
 
+#include <cstdio>
 #include <cstring>
+#include <string_view>
 #include <type_traits>
 
+#include "vopt/engine/crc32c.h"
 #include "vopt/engine/metric.h"
+#include "vopt/engine/number_text.h"
 #include "vopt/engine/optimiser_table.h"
 
 namespace vopt::core::detail {
@@ -67,6 +71,10 @@ class Reader {
     return s;
   }
   std::span<const char> Rest() const { return in_.subspan(pos_); }
+  size_t pos() const { return pos_; }
+  void MarkBad(std::string why) {
+    if (bad_.empty()) bad_ = std::move(why);
+  }
   // OK, or DATA_LOSS naming the file; with `all`, trailing bytes are damage too.
   Status Check(bool all) const {
     if (short_) return engine::DataLoss("'" + file_ + "' damaged: the record ends early");
@@ -85,17 +93,61 @@ class Reader {
   std::string bad_;
 };
 
-// The optimiser's rows (engine::OptimiserOptionTable()) in the record's
-// order, each as its type's fixed width: int32 (kInt, and kChoice as an
-// enum), double, uint8 (kBool). The order is the format's: a row the table
-// gains is a new version's (tests/option_table_test.cc fails until it is
-// written here).
+// The optimiser's rows (engine::OptimiserOptionTable()) of versions 1 and 2
+// in the record's order, each as its type's fixed width: int32 (kInt, and
+// kChoice as an enum), double, uint8 (kBool). Since version 3 every other
+// row follows at the end by name (NamedOptions): a row the table gains is
+// written there with no new version.
 constexpr const char* kOptimiserBeforeSeeds[] = {"objective",  "coarse_views", "scan_width",   "scan_height",
                                                  "plane_views", "starts",       "basin_sep_deg"};
 constexpr const char* kOptimiserAfterSeeds[] = {"max_evals",    "evals_per_start", "prune_rounds",    "prune_margin",
                                                 "polish_evals", "tol_deg",         "initial_step_deg", "speculate"};
 
 const engine::OptimiserOptionRow& OptimiserRow(const char* name) { return *engine::FindOptimiserOption(name); }
+
+bool Positional(std::string_view name) {
+  for (const char* n : kOptimiserBeforeSeeds) {
+    if (name == n) return true;
+  }
+  for (const char* n : kOptimiserAfterSeeds) {
+    if (name == n) return true;
+  }
+  return false;
+}
+
+// Version 3: a count, then (name, value as a double) for every row not
+// written by position.
+void PutNamedOptions(Writer& w, const engine::OptimiserOptions& o) {
+  std::vector<const engine::OptimiserOptionRow*> named;
+  for (const auto& row : engine::OptimiserOptionTable()) {
+    if (!Positional(row.spec.name)) named.push_back(&row);
+  }
+  w.Put<uint32_t>(static_cast<uint32_t>(named.size()));
+  for (const auto* row : named) {
+    w.PutString(row->spec.name);
+    w.Put<double>(row->get(o));
+  }
+}
+
+// A name the table lacks (a newer version's file) or a value outside the
+// row's domain marks the record bad.
+void GetNamedOptions(Reader& r, engine::OptimiserOptions& o) {
+  const uint32_t n = r.Get<uint32_t>();
+  for (uint32_t i = 0; i < n && r.Check(false).ok(); ++i) {
+    const std::string name = r.GetString();
+    const double v = r.Get<double>();
+    const engine::OptimiserOptionRow* row = engine::FindOptimiserOption(name);
+    if (row == nullptr || Positional(name)) {
+      r.MarkBad("optimiser option '" + engine::Printable(name) + "' unknown (a newer version's file?)");
+      continue;
+    }
+    if (!engine::CheckValue(row->spec, v, "optimiser." + name).ok()) {
+      r.MarkBad("optimiser option " + name + " " + engine::NumberText(v) + " out of its domain");
+      continue;
+    }
+    row->set(o, v);
+  }
+}
 
 void PutOption(Writer& w, const engine::OptimiserOptionRow& row, const engine::OptimiserOptions& o) {
   const double v = row.get(o);
@@ -175,6 +227,8 @@ void PutSettings(Writer& w, const SceneSettings& s) {
   w.PutEnum(static_cast<int>(s.auto_search));
   w.PutEnum(static_cast<int>(m.binning));  // version 2
   w.PutEnum(static_cast<int>(m.sample_offset));
+  w.Put<double>(s.auto_budget_ms);  // version 3
+  PutNamedOptions(w, o);
 }
 
 void GetSettings(Reader& r, SceneSettings& s, int version) {
@@ -235,6 +289,9 @@ void GetSettings(Reader& r, SceneSettings& s, int version) {
   }
   m.binning = r.GetEnum<engine::Binning>(2, "binning");
   m.sample_offset = r.GetEnum<engine::SampleOffset>(2, "sample offset");
+  if (version < 3) return;  // the budgets' defaults
+  s.auto_budget_ms = r.Get<double>();
+  GetNamedOptions(r, o);
 }
 
 }  // namespace
@@ -263,8 +320,10 @@ StatusOr<SceneRecord> DecodeScene(std::span<const char> payload, const std::stri
   return rec;
 }
 
-std::string EncodeTimestepHeader(const TimestepMeta& meta, int64_t received_unix_ms, const engine::Volume& v) {
+std::string EncodeTimestepHeader(const std::string& scene, const TimestepMeta& meta, int64_t received_unix_ms,
+                                 const engine::Volume& v) {
   Writer w;
+  w.PutString(scene);
   w.Put<int64_t>(meta.step);
   w.PutEnum(static_cast<int>(meta.dtype));
   w.Put<uint64_t>(meta.bytes);
@@ -281,12 +340,17 @@ std::string EncodeTimestepHeader(const TimestepMeta& meta, int64_t received_unix
   w.Put<double>(v.oy);
   w.Put<double>(v.oz);
   w.Put<uint64_t>(v.voxel_count());
-  return w.take();
+  std::string head = w.take();
+  const uint32_t crc = Crc32c(head.data(), head.size());
+  head.append(reinterpret_cast<const char*>(&crc), sizeof crc);
+  return head;
 }
 
-StatusOr<TimestepRecord> DecodeTimestep(std::span<const char> payload, const std::string& file) {
+StatusOr<TimestepRecord> DecodeTimestep(std::span<const char> payload, const std::string& file, int version,
+                                        const std::string& scene) {
   Reader r(payload, file);
   TimestepRecord t;
+  if (version >= 2) t.scene = r.GetString();
   t.meta.step = r.Get<int64_t>();
   t.meta.dtype = r.GetEnum<engine::DataType>(6, "data type");
   t.meta.bytes = r.Get<uint64_t>();
@@ -305,6 +369,20 @@ StatusOr<TimestepRecord> DecodeTimestep(std::span<const char> payload, const std
   v.oy = r.Get<double>();
   v.oz = r.Get<double>();
   const uint64_t count = r.Get<uint64_t>();
+  if (version >= 2) {
+    const size_t head = r.pos();
+    const uint32_t stored = r.Get<uint32_t>();
+    VOPT_RETURN_IF_ERROR(r.Check(/*all=*/false));
+    if (const uint32_t crc = Crc32c(payload.data(), head); crc != stored) {
+      char b[80];
+      std::snprintf(b, sizeof b, "header CRC-32C %08x, the file says %08x", crc, stored);
+      return engine::DataLoss("'" + file + "' damaged: " + b);
+    }
+    if (t.scene != scene) {
+      return engine::DataLoss("'" + file + "' holds a timestep of scene '" + engine::Printable(t.scene) +
+                              "', expected scene '" + engine::Printable(scene) + "' (copied from another scene?)");
+    }
+  }
   VOPT_RETURN_IF_ERROR(r.Check(/*all=*/false));
   if (v.nx < 1 || v.ny < 1 || v.nz < 1 || count != v.voxel_count()) {
     return engine::DataLoss("'" + file + "' damaged: dims " + std::to_string(v.nx) + "x" + std::to_string(v.ny) + "x" +

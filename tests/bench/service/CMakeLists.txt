@@ -12,3 +12,10 @@ target_include_directories(service_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 add_executable(pace_bench pace_bench.cc)
 target_link_libraries(pace_bench PRIVATE vopt_server_lib vopt_client vopt_engine Threads::Threads)
 target_include_directories(pace_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+# Load and abuse (issue 36): header-only pushes, one client's full queue, a
+# large render and a 48-client mix, each against the other clients' evals
+# (tests/bench/service/abuse_bench.cc; --server-bin runs an executable).
+find_package(spdlog REQUIRED)  # to quiet the in-process server's event lines
+add_executable(abuse_bench abuse_bench.cc)
+target_link_libraries(abuse_bench PRIVATE vopt_server_lib vopt_client vopt_engine vopt_proto spdlog::spdlog Threads::Threads)
+target_include_directories(abuse_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)

@@ -7,9 +7,14 @@
 // watcher (the median over watchers), push-to-pose latency p50/p99 (from a
 // push's acknowledgement to the first pose for that or a later timestep),
 // the age of a pose's timestep when received (p50, max), pushes the
-// pusher dropped, and the steering pose's largest turn.
+// pusher dropped, the steering pose's largest turn, the longest gap
+// between two poses a watcher received while the pushes came, and the share
+// of poses their latency budget cut (budget_limited). Each row under each
+// of the scene auto_budget_ms values given (--auto-budgets; by default the
+// default budget alone).
 //
 //   pace_bench [--engine cpu|cuda] [--size 64] [--image 64] [--rates 2,5,10,30] [--watchers 1,4] [--seconds 10]
+//              [--auto-budgets 0,500]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -22,6 +27,7 @@
 #include "synthetic.h"
 #include "vopt/client/client.h"
 #include "vopt/engine/camera_terms.h"
+#include "vopt/engine/limits.h"
 #include "vopt/server/server.h"
 
 namespace {
@@ -53,22 +59,32 @@ struct Arrival {
   int64_t step;
   Clock::time_point at;
   vopt::engine::Pose pose;
+  bool budget_limited;
 };
 
 struct Row {
   double rate;
   int watchers;
-  double poses_per_s, latency_p50, latency_p99, age_p50, age_max, max_turn;
-  uint64_t pushed, dropped;
+  double budget_ms;
+  double max_gap_ms = 0, limited_share = 0;
+  double poses_per_s = 0, latency_p50 = 0, latency_p99 = 0, age_p50 = 0, age_max = 0, max_turn = 0;
+  uint64_t pushed = 0, dropped = 0;
 };
 
-Row RunOne(const std::string& address, double rate, int watchers, double seconds, int size, int image) {
+// One orbit of the field, 10 deg a push, made once: a 256^3 field takes
+// longer to make than a 30 Hz push period.
+using Orbit = std::vector<vopt::engine::Volume>;
+
+Row RunOne(const std::string& address, double rate, int watchers, double budget_ms, double seconds, const Orbit& orbit,
+           int image) {
   vopt::client::ClientOptions co;
   co.address = address;
   auto client = std::move(Client::Connect(co)).value();
-  const std::string scene = "pace-" + std::to_string(static_cast<int>(rate)) + "-" + std::to_string(watchers);
+  const std::string scene = "pace-" + std::to_string(static_cast<int>(rate)) + "-" + std::to_string(watchers) + "-" +
+                            std::to_string(static_cast<int>(budget_ms));
   vopt::client::SceneSettings s;
   s.camera.width = s.camera.height = image;
+  s.auto_budget_ms = budget_ms;
   s.auto_search = vopt::model::AutoSearch::kWhenWatched;
   if (auto r = client->CreateScene(scene, s); !r.ok()) {
     std::fprintf(stderr, "create: %s\n", r.status().ToString().c_str());
@@ -81,7 +97,7 @@ Row RunOne(const std::string& address, double rate, int watchers, double seconds
   for (int w = 0; w < watchers; ++w) {
     ws.push_back(client->StartWatch(scene, [&, w](const vopt::client::SteeringPose& p) {
       std::lock_guard<std::mutex> lock(mu);
-      got[w].push_back({p.step, Clock::now(), p.pose});
+      got[w].push_back({p.step, Clock::now(), p.pose, p.budget_limited});
     }));
   }
   vopt::client::AsyncPusher pusher(client.get(), scene, 2, vopt::client::AsyncPusher::Policy::kDropOldest,
@@ -94,7 +110,7 @@ Row RunOne(const std::string& address, double rate, int watchers, double seconds
   const auto period = std::chrono::duration<double>(1.0 / rate);
   int64_t step = 0;
   while (Clock::now() - t0 < std::chrono::duration<double>(seconds)) {
-    const vopt::engine::Volume v = vopt::testing::MakeOrbitingBlobs(size, static_cast<int>(step), 10.0);
+    const vopt::engine::Volume& v = orbit[static_cast<size_t>(step) % orbit.size()];
     (void)pusher.Push(step, v.data.data(), vopt::engine::DataType::kF32, {v.nx, v.ny, v.nz});
     ++step;
     std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(period * static_cast<double>(step)));
@@ -103,14 +119,24 @@ Row RunOne(const std::string& address, double rate, int watchers, double seconds
   pusher.Flush();
   std::this_thread::sleep_for(std::chrono::seconds(1));
   for (auto& w : ws) w->Stop();
-  Row row{rate, watchers, 0, 0, 0, 0, 0, 0, pusher.counters().pushed, pusher.counters().dropped};
+  Row row{rate, watchers, budget_ms};
+  row.pushed = pusher.counters().pushed;
+  row.dropped = pusher.counters().dropped;
   std::lock_guard<std::mutex> lock(mu);
   std::vector<double> per_s, latency, age, turns;
+  size_t poses = 0, limited = 0;
   for (const auto& list : got) {
     int in_window = 0;
+    Clock::time_point last = t0;
     for (size_t i = 0; i < list.size(); ++i) {
       const Arrival& a = list[i];
-      if (a.at <= t1) ++in_window;
+      ++poses;
+      limited += a.budget_limited ? 1 : 0;
+      if (a.at <= t1) {
+        ++in_window;
+        row.max_gap_ms = std::max(row.max_gap_ms, Ms(last, a.at));
+        last = a.at;
+      }
       if (acked.count(a.step)) age.push_back(Ms(acked[a.step], a.at));
       if (i > 0) turns.push_back(vopt::engine::GreatCircleAngle(list[i - 1].pose, a.pose) * 180.0 / 3.141592653589793);
     }
@@ -121,6 +147,7 @@ Row RunOne(const std::string& address, double rate, int watchers, double seconds
       if (it != list.end()) latency.push_back(Ms(at, it->at));
     }
   }
+  row.limited_share = poses > 0 ? static_cast<double>(limited) / static_cast<double>(poses) : 0.0;
   row.poses_per_s = Quantile(per_s, 0.5);
   row.latency_p50 = Quantile(latency, 0.5);
   row.latency_p99 = Quantile(latency, 0.99);
@@ -134,7 +161,7 @@ Row RunOne(const std::string& address, double rate, int watchers, double seconds
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string engine = "cpu", rates = "2,5,10,30", watchers = "1,4";
+  std::string engine = "cpu", rates = "2,5,10,30", watchers = "1,4", budgets;
   int size = 64, image = 64;
   double seconds = 10;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -145,6 +172,7 @@ int main(int argc, char** argv) {
     else if (k == "--rates") rates = v;
     else if (k == "--watchers") watchers = v;
     else if (k == "--seconds") seconds = std::atof(v.c_str());
+    else if (k == "--auto-budgets") budgets = v;
     else {
       std::fprintf(stderr, "pace_bench: unknown option %s\n", k.c_str());
       return 2;
@@ -160,15 +188,23 @@ int main(int argc, char** argv) {
   }
   std::printf("engine %s, %d^3 orbiting blobs (10 deg a push), image %d^2, %g s a row, AsyncPusher drop-oldest (2)\n\n",
               engine.c_str(), size, image, seconds);
-  std::printf("| push rate (Hz) | watchers | pushed | dropped | poses/s per watcher | push-to-pose p50 / p99 (ms) | "
-              "pose age p50 / max (ms) | max turn (deg) |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf("| push rate (Hz) | watchers | auto_budget_ms | pushed | dropped | poses/s per watcher | longest gap (ms) "
+              "| push-to-pose p50 / p99 (ms) | pose age p50 / max (ms) | max turn (deg) | budget-limited |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+  Orbit orbit;
+  for (int k = 0; k < 36; ++k) orbit.push_back(vopt::testing::MakeOrbitingBlobs(size, k, 10.0));
+  const std::vector<double> budget_list =
+      budgets.empty() ? std::vector<double>{vopt::engine::kDefaultAutoBudgetMs} : Numbers(budgets);
   for (double r : Numbers(rates)) {
     for (double w : Numbers(watchers)) {
-      const Row row = RunOne((*server)->address(), r, static_cast<int>(w), seconds, size, image);
-      std::printf("| %g | %d | %llu | %llu | %.2f | %.0f / %.0f | %.0f / %.0f | %.1f |\n", row.rate, row.watchers,
-                  static_cast<unsigned long long>(row.pushed), static_cast<unsigned long long>(row.dropped),
-                  row.poses_per_s, row.latency_p50, row.latency_p99, row.age_p50, row.age_max, row.max_turn);
-      std::fflush(stdout);
+      for (double b : budget_list) {
+        const Row row = RunOne((*server)->address(), r, static_cast<int>(w), b, seconds, orbit, image);
+        std::printf("| %g | %d | %g | %llu | %llu | %.2f | %.0f | %.0f / %.0f | %.0f / %.0f | %.1f | %.0f %% |\n",
+                    row.rate, row.watchers, row.budget_ms, static_cast<unsigned long long>(row.pushed),
+                    static_cast<unsigned long long>(row.dropped), row.poses_per_s, row.max_gap_ms, row.latency_p50,
+                    row.latency_p99, row.age_p50, row.age_max, row.max_turn, 100.0 * row.limited_share);
+        std::fflush(stdout);
+      }
     }
   }
   return 0;

@@ -76,6 +76,9 @@ struct SceneSettings {
   int history_size = engine::kDefaultHistorySize;
   // When the server searches after a push and streams the pose to watchers.
   model::AutoSearch auto_search = model::AutoSearch::kWhenWatched;
+  // The automatic search's latency budget when the search sets no
+  // pose_budget_ms (0: none).
+  double auto_budget_ms = engine::kDefaultAutoBudgetMs;
   model::SteeringOptions steering{.max_turn_deg = model::kDefaultMaxTurnDeg};  // how the steering pose follows the data
 };
 
@@ -129,6 +132,9 @@ struct StepResult {
   // without a search.
   double noise_bits = 0;
   std::optional<double> margin_bits;
+  // The latency budget ran out (pose_budget_ms, or the automatic search's
+  // auto_budget_ms): the best view so far.
+  bool budget_limited = false;
 };
 
 struct SceneInfo {
@@ -138,6 +144,15 @@ struct SceneInfo {
   TimestepInfo current;
   std::vector<StepResult> history;  // oldest first
   std::string engine;
+};
+
+// How a push lands (PushTimestep).
+struct PushOptions {
+  // Steps never go backwards per scene: a step lower than the scene's
+  // latest is refused FAILED_PRECONDITION naming both, unless replace (the
+  // push then replaces the scene's timestep, e.g. a rerun from an earlier
+  // step). The same step again is accepted either way.
+  bool replace = false;
 };
 
 struct PushResult {
@@ -223,6 +238,7 @@ struct BestViewResult {
   // was, or a server that does not send it).
   double noise_bits = 0;
   std::optional<double> margin_bits;
+  bool budget_limited = false;  // pose_budget_ms ran out: the best view so far
   CallInfo info;
 };
 
@@ -250,6 +266,9 @@ struct RenderResult {
 // A step's best-view result as WatchBestView streams it, with its scene.
 struct SteeringPose : StepResult {
   std::string scene;
+  // With a watch rate: a display track's pose between two published ones
+  // (pose and camera interpolated; the rest the published pose's).
+  bool interpolated = false;
 };
 
 struct ServerStats {
@@ -289,6 +308,11 @@ class Client {
   // A push that breaks is resumed (ClientOptions::push_resumes); another
   // error ends it, as does a resume the server refuses (its bytes expired:
   // then the push starts over once, from offset 0, within the same budget).
+  // The same with PushOptions (replace: a step lower than the scene's latest).
+  StatusOr<PushResult> PushTimestep(const std::string& scene, int64_t step, const void* data,
+                                    engine::DataType dtype, Dims dims, Spacing spacing, Origin origin,
+                                    const PushOptions& options,
+                                    const std::function<void(uint64_t, uint64_t)>& progress = nullptr);
   // The same at origin (0, 0, 0).
   StatusOr<PushResult> PushTimestep(const std::string& scene, int64_t step, const void* data,
                                     engine::DataType dtype, Dims dims, Spacing spacing = {},
@@ -328,11 +352,13 @@ class Client {
 
   // Blocks, calling on_pose for every steering pose, until on_pose returns
   // false, the stream ends, or Cancel() on the returned handle's twin.
+  // rate_hz > 0: a display track at that many poses a second
+  // (WatchBestViewRequest.rate_hz; docs/service.md "Steering").
   Status WatchBestView(const std::string& scene, const std::function<bool(const SteeringPose&)>& on_pose,
-                       bool send_latest = false);
+                       bool send_latest = false, double rate_hz = 0);
   // The same on a thread of its own; stop it with Watch::Stop().
   std::unique_ptr<Watch> StartWatch(const std::string& scene, std::function<void(const SteeringPose&)> on_pose,
-                                    bool send_latest = false);
+                                    bool send_latest = false, double rate_hz = 0);
 
   struct Impl;
 
@@ -340,7 +366,7 @@ class Client {
   explicit Client(std::unique_ptr<Impl> impl);
   StatusOr<PushResult> Push(const std::string& scene, int64_t step, const void* data, engine::DataType dtype,
                             Dims dims, Spacing spacing, Origin origin, const BrickPlacement* brick,
-                            const std::function<void(uint64_t, uint64_t)>& progress);
+                            const PushOptions& options, const std::function<void(uint64_t, uint64_t)>& progress);
   std::unique_ptr<Impl> impl_;
   friend class Watch;
 };

@@ -60,8 +60,13 @@ inline size_t TurnViewsFor(int turn_views, engine::EngineKind kind) {
 struct CoreOptions {
   int max_scenes = engine::kDefaultMaxScenes;
   // Explicit queries waiting or running, all scenes together; beyond it
-  // RESOURCE_EXHAUSTED.
+  // RESOURCE_EXHAUSTED, except for a client with none waiting or running
+  // (QueryControl::client): one client's queue never refuses another's
+  // first query.
   int max_queued_queries = 16;
+  // One client's explicit queries waiting or running; beyond it
+  // RESOURCE_EXHAUSTED. 0: no cap of its own (max_queued_queries).
+  int max_client_queries = 0;
   size_t view_cache_entries = engine::kViewCacheEntries;  // per scene; 0: no cache
   int turn_views = 0;  // views per engine turn; 0: kCpuTurnViews or kCudaTurnViews by engine
   // Every scene's resident timesteps together (engine bytes); a push that
@@ -85,6 +90,9 @@ struct CoreOptions {
 struct QueryControl {
   std::function<bool()> cancelled;  // may be empty
   std::chrono::system_clock::time_point deadline = std::chrono::system_clock::time_point::max();
+  // Who the query is counted against (CoreOptions::max_client_queries): the
+  // server's name of the caller; every query without one is one client.
+  std::string client;
 };
 
 // A timestep as pushed: what the transport knows besides the values.
@@ -93,7 +101,16 @@ struct TimestepMeta {
   engine::DataType dtype = engine::DataType::kF32;
   uint64_t bytes = 0;                   // raw bytes received
   std::optional<uint32_t> crc32c;       // of the raw bytes (pushes carry it)
+  // Set: a step lower than the scene's current one lands (and replaces it);
+  // unset, such a landing is refused (CheckStepOrder). Not kept.
+  bool replace = false;
 };
+
+// Steps never go backwards per scene (docs/service.md "Step order"): OK
+// when the scene has no timestep (latest null), `step` >= *latest, or
+// `replace`; else FAILED_PRECONDITION naming the scene and both steps.
+// Negative steps are allowed and ordered as integers.
+engine::Status CheckStepOrder(const std::string& scene, const int64_t* latest, int64_t step, bool replace);
 
 struct TimestepInfo {
   TimestepMeta meta;
@@ -123,6 +140,11 @@ struct StepResult {
   // search (unchanged data); an identical push keeps the previous step's.
   double noise_bits = 0;
   std::optional<double> margin_bits;
+  // The latency budget ran out: the best view so far (SteeringAnswer's).
+  bool budget_limited = false;
+  // A display track's pose between two published ones (PacedSink): the
+  // pose and camera are interpolated, the rest is the published pose's.
+  bool interpolated = false;
 };
 
 struct SceneView {
@@ -174,6 +196,7 @@ struct BestViewReply {
   SteeringMove move;
   std::vector<engine::CameraTerms> path_cameras;
   int evaluations = 0;                  // the local refinement's included
+  bool budget_limited = false;          // pose_budget_ms ran out (SteeringAnswer's)
   int64_t step = 0;
   double engine_ms = 0;
 };

@@ -58,6 +58,10 @@ struct SteeringAnswer {
   engine::Pose pose;              // canonical
   SteeringMove move;
   int evaluations = 0;            // all views evaluated, the local refinement's included
+  // options.pose_budget_ms ran out before a step's end (the global search's,
+  // the basin's refinement, the scoring or a climb): each step after that
+  // made only its least (docs/design.md "Steering").
+  bool budget_limited = false;
 };
 
 // With a reference, global.regret is the returned pose's.

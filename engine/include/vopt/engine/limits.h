@@ -26,6 +26,16 @@ inline constexpr uint64_t kDefaultMaxVolumeBytes = uint64_t{4} << 30;
 inline constexpr size_t kMaxChunkBytes = size_t{4} << 20;
 // Scenes one server holds (default of --max-scenes).
 inline constexpr int kDefaultMaxScenes = 64;
+// A search's latency budget (pose_budget_ms, auto_budget_ms): at most an hour.
+inline constexpr double kMaxPoseBudgetMs = 3600000;
+// The automatic search's budget when the scene sets none (auto_budget_ms):
+// a pose at least once a second on the CPU at the defaults
+// (docs/benchmarks.md, "The steering at the simulation's pace").
+inline constexpr double kDefaultAutoBudgetMs = 500;
+// WatchBestView's rate (poses a second of a display track) and the longest
+// transition between two published poses on it.
+inline constexpr double kMaxWatchRateHz = 120;
+inline constexpr double kMaxPacedTransitionS = 2.0;
 // Evaluated views a scene caches for its current timestep.
 inline constexpr size_t kViewCacheEntries = 65536;
 

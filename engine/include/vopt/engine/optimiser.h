@@ -2,6 +2,7 @@
 // more starts, with every step's candidates evaluated in one batch.
 #pragma once
 
+#include <chrono>
 #include <functional>
 #include <optional>
 #include <span>
@@ -60,6 +61,17 @@ struct OptimiserOptions {
   // not counted, recorded or budgeted); worth it where a batch of four views
   // costs little more than one (a GPU), not on the CPU.
   bool speculate = false;
+  // A latency budget (0: none): once this many milliseconds have passed
+  // since the search began, it stops at the next batch boundary and answers
+  // its best view so far (BestViewResult::budget_limited; docs/spec.md §6
+  // "Budget"): the scan in chunks of kScanChunk views, then each finished
+  // round can only improve the answer. A search whose budget is never spent
+  // is the search without one, view for view.
+  double pose_budget_ms = 0;
+  // The instant the budget ends, when a caller already started the clock
+  // (steering's sub-searches share their query's). Not a user's option:
+  // FindBestView takes it over pose_budget_ms when set.
+  std::optional<std::chrono::steady_clock::time_point> deadline;
   // After the search, say how sure its answer is (BestViewResult's
   // noise_bits, one more batch, and margin_bits; docs/spec.md §6). Not a
   // user's option (not on the wire or in OverridesOf): the engine's own
@@ -67,6 +79,15 @@ struct OptimiserOptions {
   // results are not answers, turn it off.
   bool measure_confidence = true;
 };
+
+// With a budget, the scan is evaluated in chunks of this many views (in
+// order: the Fibonacci views, then the plane views), the budget checked
+// between two.
+inline constexpr int kScanChunk = 64;
+
+// The deadline of a search with these options starting now: options.deadline
+// when set, else now + pose_budget_ms when that is > 0, else none.
+std::optional<std::chrono::steady_clock::time_point> SearchDeadline(const OptimiserOptions& options);
 
 // Evaluates a batch of poses; results in order.
 using BatchEvaluator = std::function<StatusOr<std::vector<ViewResult>>(std::span<const Pose>)>;
@@ -81,6 +102,7 @@ struct OptimiserOverrides {
   std::optional<int> scan_width, scan_height, plane_views, evals_per_start, prune_rounds, polish_evals;
   std::optional<double> basin_sep_deg, prune_margin;
   std::optional<bool> speculate;
+  std::optional<double> pose_budget_ms;
 
   bool empty() const;
 };
@@ -107,6 +129,9 @@ struct BestViewResult {
   int pruned = 0;               // starts stopped because they could not beat the best
   int polish_evaluations = 0;   // the polish run's
   bool converged = false;       // the best view's run met tol
+  // pose_budget_ms ran out before the search's end: the scan, a round or
+  // the polish was not made (the answer is the best view so far).
+  bool budget_limited = false;
   // How sure the answer is (docs/spec.md §6): the largest MI change under
   // noise_evaluations moves of 0.1 degree (one batch after the search,
   // counted in `batches` but not in `views` or `evaluations`, never the

@@ -58,6 +58,9 @@ struct SceneSettings {
   SteeringOptions steering{.max_turn_deg = kDefaultMaxTurnDeg};
   int history_size = engine::kDefaultHistorySize;
   AutoSearch auto_search = AutoSearch::kWhenWatched;
+  // The automatic search's latency budget when optimiser.pose_budget_ms is 0
+  // (0: none): docs/design.md "Scheduling".
+  double auto_budget_ms = engine::kDefaultAutoBudgetMs;
 };
 
 // Defaults of docs/spec.md with the TF built.

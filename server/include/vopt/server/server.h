@@ -4,6 +4,7 @@
 // signals; tests start it in-process on a loopback port.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -47,11 +48,31 @@ struct ServerOptions {
   // found by HTTP/2 keepalive: a ping after keepalive_time without traffic,
   // the connection closed when no answer comes within keepalive_timeout
   // (keepalive_time 0: no pings).
-  std::chrono::milliseconds push_idle_timeout{30000};
+  std::chrono::milliseconds push_idle_timeout{5000};
   std::chrono::milliseconds keepalive_time{60000};
   std::chrono::milliseconds keepalive_timeout{20000};
-  // Queries waiting or running at once; beyond it RESOURCE_EXHAUSTED.
+  // Staging (docs/service.md "Memory"): a push reserves its staging (its
+  // raw bytes, plus the float copy for types other than f32) at its header
+  // against max_staging_bytes (every push in progress together; 0: the
+  // larger of 2 x max_volume_bytes and 1 GiB) and against its client's share
+  // max_client_staging_bytes (0: half of max_staging_bytes); past either it
+  // is refused RESOURCE_EXHAUSTED. A client is the ACL caller (its token)
+  // with --acl, else the peer's host (every port of it; every unix-socket
+  // peer is one client). Memory itself is taken as chunks arrive.
+  uint64_t max_staging_bytes = 0;
+  uint64_t max_client_staging_bytes = 0;
+  // Listening beyond loopback (not 127.0.0.0/8, ::1, localhost or unix:)
+  // needs a token (auth_token or acl_text) or mutual TLS; true: allowed
+  // without (--insecure-open).
+  bool insecure_open = false;
+  // Explicit queries waiting or running at once, every client together;
+  // beyond it RESOURCE_EXHAUSTED, except for a client with none waiting or
+  // running (its first query always gets in).
   int max_concurrent_queries = 16;
+  // One client's explicit queries waiting or running at once (a client as
+  // for the staging share above); beyond it RESOURCE_EXHAUSTED. 0: half of
+  // max_concurrent_queries, at least 1 (MaxClientQueries).
+  int max_client_queries = 0;
   // Non-empty: every call needs `authorization: Bearer <auth_token>`.
   std::string auth_token;
   // Non-empty: the --acl file's text (docs/service.md "Security"): the
@@ -78,6 +99,11 @@ struct ServerOptions {
   // "HOST:PORT" (port 0 picks one); docs/service.md "Metrics".
   std::string metrics_listen;
 };
+
+// max_client_queries with its default applied (the rule stated there).
+inline int MaxClientQueries(const ServerOptions& o) {
+  return o.max_client_queries > 0 ? o.max_client_queries : std::max(1, o.max_concurrent_queries / 2);
+}
 
 class ServiceImpl;
 class MpiRole;
