@@ -126,8 +126,10 @@ TEST(SteeringPace, AWatcherGetsAPoseEverySearchWhilePushesCome) {
     std::lock_guard<std::mutex> lock(sink->mu);
     got = sink->got;
   }
-  const double expected = 2000.0 / std::max(solo_ms, 200.0);  // 10 at 200 ms a search
-  EXPECT_GE(static_cast<double>(got.size()), 0.8 * expected) << "search " << solo_ms << " ms, " << k << " pushes";
+  // 10 at 200 ms a search; none owed where one search outlasts the pushes
+  // (a sanitizer's build on a loaded machine).
+  const double expected = 2000.0 / std::max(solo_ms, 200.0);
+  EXPECT_GE(got.size(), static_cast<size_t>(0.8 * expected)) << "search " << solo_ms << " ms, " << k << " pushes";
   std::printf("search %.0f ms, %lld pushes, %zu poses\n", solo_ms, static_cast<long long>(k), got.size());
   EXPECT_LT(got.size(), static_cast<size_t>(k - 1));
   for (size_t i = 0; i < got.size(); ++i) {
