@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -345,7 +346,15 @@ TEST_F(ServerSafetyTest, HeaderOnlyPushesTakeNoMemory) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   EXPECT_TRUE(staged) << "no push was ever admitted";
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // A sanitizer's shadow of the staging's address-space reservations (an
+  // eighth of each 4 GiB under AddressSanitizer: 512 MiB) counts in the RSS
+  // there: the bound is the plain build's (the test stage's run).
+  std::printf("RSS %llu MB under a sanitizer (before the pushes %llu MB): not bounded here\n",
+              static_cast<unsigned long long>(rss_max >> 20), static_cast<unsigned long long>(rss0 >> 20));
+#else
   EXPECT_LT(rss_max, uint64_t{300} << 20) << "RSS before the pushes " << rss0;
+#endif
   EXPECT_LT(query_max_ms, 50.0);
   for (auto& s : streams) s.thread.join();
   int refused = 0, ended = 0;
