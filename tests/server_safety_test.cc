@@ -355,7 +355,12 @@ TEST_F(ServerSafetyTest, HeaderOnlyPushesTakeNoMemory) {
 #else
   EXPECT_LT(rss_max, uint64_t{300} << 20) << "RSS before the pushes " << rss0;
 #endif
-  EXPECT_LT(query_max_ms, 50.0);
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  constexpr double kQueryBoundMs = 500.0;  // a sanitizer's build: 10x the plain build's bound
+#else
+  constexpr double kQueryBoundMs = 50.0;   // the bound (the stall before was about 24 s)
+#endif
+  EXPECT_LT(query_max_ms, kQueryBoundMs);
   for (auto& s : streams) s.thread.join();
   int refused = 0, ended = 0;
   for (const auto& s : streams) {
