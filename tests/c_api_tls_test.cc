@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "service_fixtures.h"
 #include "test_util.h"
@@ -133,6 +134,28 @@ TEST(CApiTest, BestViewSaysHowSureTheAnswerIs) {
   EXPECT_EQ(vopt_latest_pose_confidence(nullptr, "iron", &step, &ltheta, &lphi, &lmi, nullptr, &latest), 3);
   vopt_close(c);
   server->Drain();
+}
+
+// Steps never go backwards: a lower step is refused naming both, unless
+// pushed with vopt_push_replace, which replaces the scene's timestep.
+TEST(CApiTest, ALowerStepIsRefusedUnlessItReplaces) {
+  Plain p;
+  ASSERT_TRUE(p.server);
+  ASSERT_NE(p.c, nullptr) << LastError(nullptr);
+  vopt_client* c = p.c;
+  p.o.width = p.o.height = 16;
+  p.o.auto_best_view = 0;
+  ASSERT_EQ(vopt_create_scene(c, "rerun", &p.o, 0), 0) << LastError(c);
+  std::vector<float> field(8 * 8 * 8);
+  for (size_t i = 0; i < field.size(); ++i) field[i] = static_cast<float>(i % 7);
+  ASSERT_EQ(vopt_push(c, "rerun", 5, field.data(), VOPT_F32, 8, 8, 8, 1, 1, 1), 0) << LastError(c);
+  EXPECT_EQ(vopt_push(c, "rerun", 3, field.data(), VOPT_F32, 8, 8, 8, 1, 1, 1), 9);  // FAILED_PRECONDITION
+  const std::string refused = LastError(c);
+  EXPECT_NE(refused.find('3'), std::string::npos) << refused;
+  EXPECT_NE(refused.find('5'), std::string::npos) << refused;
+  ASSERT_EQ(vopt_push_replace(c, "rerun", 3, field.data(), VOPT_F32, 8, 8, 8, 1, 1, 1, 0, 0, 0), 0) << LastError(c);
+  // The scene's latest step is now 3: 4 is accepted without replacing.
+  EXPECT_EQ(vopt_push(c, "rerun", 4, field.data(), VOPT_F32, 8, 8, 8, 1, 1, 1), 0) << LastError(c);
 }
 
 TEST(CApiTlsTest, ServerTls) {

@@ -143,5 +143,30 @@ TEST(SearchBudget, TheSteeringPoseSharesTheBudget) {
   EXPECT_TRUE(cut.move.warm);
 }
 
+// The global search has half the budget, so the steps after it keep time:
+// none of its batches but its first chunk and its confidence batch begins
+// after half the budget, and the previous basin's refinement and the
+// climbs make rounds after it.
+TEST(SearchBudget, TheSteeringStepsAfterTheGlobalSearchKeepTheirShare) {
+  SlowLandscape slow{std::chrono::milliseconds(10)};
+  OptimiserOptions o = Defaults();
+  o.pose_budget_ms = 600;  // the global search alone takes more than half of it (about 40 batches)
+  const Pose previous{0.7, 0.3};
+  core::SteeringOptions st;
+  const Clock::time_point t0 = Clock::now();
+  const auto cut = core::SteerBestView(slow.Evaluator(), o, previous, true, st).value();
+  EXPECT_TRUE(cut.budget_limited);
+  ASSERT_TRUE(cut.global.search.budget_limited) << "the global search ran to its end within half the budget";
+  const size_t global_batches = static_cast<size_t>(cut.global.search.batches);
+  ASSERT_GE(global_batches, 3u);
+  ASSERT_GT(slow.began.size(), global_batches);
+  // Its last search batch (the one before its confidence batch) began within its share.
+  EXPECT_LT(slow.began[global_batches - 2] - t0, std::chrono::milliseconds(300));
+  // After it: the previous pose, the basin's start, the scores and the
+  // climb's start at least, and rounds of the refinement and the climbs.
+  EXPECT_GE(slow.began.size() - global_batches, 6u);
+  EXPECT_GT(cut.evaluations - cut.global.search.evaluations, 40);
+}
+
 }  // namespace
 }  // namespace vopt

@@ -300,9 +300,10 @@ int Main(int argc, char** argv) {
   push->add_flag("--no-auto-best", push_flags.no_auto_best, "no best-view search after a push (--auto-search never)");
   push->add_option("--auto-budget", push_flags.auto_budget_ms,
                    "the automatic search's latency budget in ms when --pose-budget is 0: the best view so far once "
-                   "it is spent (0: none; when created)")
-      ->check(CLI::Range(0.0, engine::kMaxPoseBudgetMs))
-      ->default_str(engine::NumberText(engine::kDefaultAutoBudgetMs, 6));
+                   "it is spent (0: none; when created; default: the server engine's, " +
+                       engine::NumberText(engine::kDefaultAutoBudgetMs, 6) + " on the CPU, " +
+                       engine::NumberText(engine::kDefaultCudaAutoBudgetMs, 6) + " on CUDA)")
+      ->check(CLI::Range(0.0, engine::kMaxPoseBudgetMs));
   push->add_flag("--replace", push_flags.replace,
                  "accept a --timestep lower than the scene's latest (it replaces the scene's timestep; without it "
                  "the server refuses a step that goes backwards)");

@@ -19,7 +19,7 @@ struct PushFlags {
   int history = engine::kDefaultHistorySize;
   std::string auto_search = "watched";  // --auto-search (when created)
   bool no_auto_best = false;            // --no-auto-best: auto_search never
-  double auto_budget_ms = engine::kDefaultAutoBudgetMs;  // --auto-budget (when created)
+  std::optional<double> auto_budget_ms;  // --auto-budget (when created; none: the server engine's)
   bool replace = false;                 // --replace: a step lower than the scene's latest replaces it
   // --brick X0,Y0,Z0 --global-dims NXxNYxNZ: one brick, to a rank of
   // `vopt-server --mpi` (empty: a whole timestep).

@@ -195,13 +195,27 @@ int vopt_push(vopt_client* c, const char* scene, int64_t step, const void* data,
   return vopt_push_origin(c, scene, step, data, dtype, nx, ny, nz, sx, sy, sz, 0.0, 0.0, 0.0);
 }
 
-int vopt_push_origin(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
-                     int ny, int nz, double sx, double sy, double sz, double ox, double oy, double oz) {
+namespace {
+int Push(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx, int ny, int nz,
+         double sx, double sy, double sz, double ox, double oy, double oz, bool replace) {
   if (!c || !scene) return 3;
   DataType t;
   if (!ToDataType(dtype, &t)) return Code(c, vopt::engine::InvalidArgument("dtype " + std::to_string(dtype) + " unknown"));
-  auto r = c->client->PushTimestep(scene, step, data, t, {nx, ny, nz}, {sx, sy, sz}, {ox, oy, oz});
+  vopt::client::PushOptions options;
+  options.replace = replace;
+  auto r = c->client->PushTimestep(scene, step, data, t, {nx, ny, nz}, {sx, sy, sz}, {ox, oy, oz}, options);
   return Code(c, r.status());
+}
+}  // namespace
+
+int vopt_push_origin(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
+                     int ny, int nz, double sx, double sy, double sz, double ox, double oy, double oz) {
+  return Push(c, scene, step, data, dtype, nx, ny, nz, sx, sy, sz, ox, oy, oz, /*replace=*/false);
+}
+
+int vopt_push_replace(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
+                      int ny, int nz, double sx, double sy, double sz, double ox, double oy, double oz) {
+  return Push(c, scene, step, data, dtype, nx, ny, nz, sx, sy, sz, ox, oy, oz, /*replace=*/true);
 }
 
 int vopt_push_brick(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx, int ny,

@@ -36,16 +36,20 @@ wire::SceneSettings ToWire(const SceneSettings& s) {
   w.optimiser = engine::ApplyOverrides(engine::OptimiserOptions{}, s.optimiser);  // replaced by ConfigOf's
   w.history_size = s.history_size;
   w.auto_search = s.auto_search;
-  w.auto_budget_ms = s.auto_budget_ms;
   w.steering = s.steering;
   return w;
 }
 
-// The wire form of s, its search holding only the fields s sets (the server
-// fills the rest from its engine's default search).
+// The wire form of s, its search and automatic budget holding only what s
+// sets (the server fills the rest from its engine's defaults).
 pb::SceneConfig ConfigOf(const SceneSettings& s) {
   pb::SceneConfig c = wire::ToProto(ToWire(s));
   *c.mutable_optimiser() = wire::ToProto(s.optimiser);
+  if (s.auto_budget_ms) {
+    c.mutable_auto_budget_ms()->set_value(*s.auto_budget_ms);
+  } else {
+    c.clear_auto_budget_ms();
+  }
   return c;
 }
 

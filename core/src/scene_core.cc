@@ -166,6 +166,7 @@ std::string SceneCore::engine_description() const { return impl_->engine->descri
 engine::EngineKind SceneCore::engine_kind() const { return impl_->engine->kind(); }
 
 engine::OptimiserOptions SceneCore::DefaultSearch() const { return engine::DefaultSearch(impl_->engine->kind()); }
+double SceneCore::DefaultAutoBudgetMs() const { return engine::DefaultAutoBudgetMs(impl_->engine->kind()); }
 engine::MemoryInfo SceneCore::Memory() const { return impl_->engine->Memory(); }
 
 void SceneCore::BeginDrain() {

@@ -33,9 +33,23 @@ constexpr int kScanCandidates = 48;
 constexpr int kPolishEvals = 16;
 constexpr double kPolishStepDeg = 6.0;
 
-// The latency budget (pose_budget_ms) shared by every step is spent.
-bool Spent(const engine::OptimiserOptions& o) {
-  return o.deadline && std::chrono::steady_clock::now() >= *o.deadline;
+// The shares of a steering pose's latency budget (pose_budget_ms), from the
+// query's start: each step stops at its share, so that the steps after the
+// global search keep time (docs/spec.md §6 "Budget"). The robust-score
+// climbs have the whole budget.
+constexpr double kGlobalShare = 0.5;   // the global search
+constexpr double kBasinShare = 0.65;   // the previous basin's refinement
+constexpr double kScoringShare = 0.8;  // scoring the global search's best scan views
+// With a budget, the best scan views are scored this many a batch.
+constexpr int kScoreChunk = 16;
+
+using Clock = std::chrono::steady_clock;
+
+// The instant `share` of the budget from `start` to `deadline` ends.
+std::optional<Clock::time_point> StageEnd(Clock::time_point start, const std::optional<Clock::time_point>& deadline,
+                                          double share) {
+  if (!deadline) return std::nullopt;
+  return start + std::chrono::duration_cast<Clock::duration>((*deadline - start) * share);
 }
 
 std::array<double, 3> Direction(Pose p) {
@@ -174,12 +188,11 @@ void AddDistinct(std::span<const ViewResult> views, int count, double sep_deg, B
 
 // The global search's basins: far.best and the best view of each of its
 // Nelder-Mead runs (and of the views outside any run), the best first, up to
-// kGlobalCandidates, then its `scan_candidates` best views of any kind (the
-// scan's: the basin of best score is not always one a run climbed), all
-// more than kSameBasinDeg apart, among those `allowed`.
+// kGlobalCandidates (*runs of them), then its kScanCandidates best views of
+// any kind (the scan's: the basin of best score is not always one a run
+// climbed), all more than kSameBasinDeg apart, among those `allowed`.
 template <class Better, class Allowed>
-std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better better, Allowed allowed,
-                                    int scan_candidates) {
+std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better better, Allowed allowed, size_t* runs) {
   std::vector<ViewResult> run_best;
   std::vector<int> run_of;
   for (size_t i = 0; i < far.views.size(); ++i) {
@@ -196,7 +209,8 @@ std::vector<Candidate> GlobalBasins(const engine::BestViewResult& far, Better be
   }
   std::vector<Candidate> out{{far.best, 0.0}};
   AddDistinct(run_best, kGlobalCandidates - 1, kSameBasinDeg, better, [](size_t) { return true; }, &out);
-  AddDistinct(far.views, scan_candidates, kSameBasinDeg, better, allowed, &out);
+  *runs = out.size();
+  AddDistinct(far.views, kScanCandidates, kSameBasinDeg, better, allowed, &out);
   return out;
 }
 
@@ -272,6 +286,10 @@ struct Choice {
   const engine::BestViewResult& far;  // the global search
   bool maximise;
   bool* limited;  // set when the latency budget cut a step (SteeringAnswer::budget_limited)
+  Clock::time_point start;  // when the query began (the budget's shares count from it)
+
+  // The instant `share` of the latency budget ends (none without one).
+  std::optional<Clock::time_point> Stage(double share) const { return StageEnd(start, options.deadline, share); }
 
   // How much better a is than b under the objective.
   double Gain(double a, double b) const { return maximise ? a - b : b - a; }
@@ -284,14 +302,30 @@ struct Choice {
   auto comparable() const {
     return [this](size_t i) { return Comparable(i); };
   }
-  // The global search's basins to score: without the best scan views once
-  // the latency budget is spent.
-  std::vector<Candidate> Basins() const {
-    const bool spent = Spent(options);
-    if (spent) *limited = true;
-    return GlobalBasins(far, better(), comparable(), spent ? 0 : kScanCandidates);
-  }
+  // The global search's basins to score (*runs of them its runs' bests).
+  std::vector<Candidate> Basins(size_t* runs) const { return GlobalBasins(far, better(), comparable(), runs); }
 };
+
+// Scores *cs (Score): without a budget in one batch; with one, its first
+// `must` in one batch, then the rest (the global search's best scan views,
+// best first) kScoreChunk a batch while the scoring's share of the budget
+// lasts, dropping those left unscored.
+Status ScoreInTime(const Choice& c, std::vector<Candidate>* cs, size_t must, int* evaluations) {
+  if (!c.options.deadline) return Score(c.evaluate, *cs, evaluations);
+  size_t done = std::min(must, cs->size());
+  VOPT_RETURN_IF_ERROR(Score(c.evaluate, std::span<Candidate>(*cs).first(done), evaluations));
+  const auto stop = c.Stage(kScoringShare);
+  while (done < cs->size() && !engine::DeadlinePassed(stop)) {
+    const size_t n = std::min<size_t>(kScoreChunk, cs->size() - done);
+    VOPT_RETURN_IF_ERROR(Score(c.evaluate, std::span<Candidate>(*cs).subspan(done, n), evaluations));
+    done += n;
+  }
+  if (done < cs->size()) {
+    *c.limited = true;
+    cs->resize(done);
+  }
+  return Status();
+}
 
 // The answer's pose from its chosen view, and with a reference its regret
 // (the pose returned's, not the global search's).
@@ -310,8 +344,9 @@ Status ChooseFirst(const Choice& c, bool steering_pose, SteeringAnswer* out) {
   out->evaluations = c.far.evaluations;
   out->move.reason = "no previous pose: the global best";
   if (steering_pose) {
-    std::vector<Candidate> global = c.Basins();
-    VOPT_RETURN_IF_ERROR(Score(c.evaluate, global, &out->evaluations));
+    size_t runs = 0;
+    std::vector<Candidate> global = c.Basins(&runs);
+    VOPT_RETURN_IF_ERROR(ScoreInTime(c, &global, runs, &out->evaluations));
     VOPT_ASSIGN_OR_RETURN(const Candidate top, PolishScore(c.evaluate, c.options, BestScored(global, c.better()),
                                                            c.better(), &out->evaluations, c.limited));
     out->chosen = top.view;
@@ -354,7 +389,8 @@ StatusOr<Candidates> ScoreCandidates(const Choice& c, Pose previous, int* evalua
     }
   }
   // One plain Nelder-Mead run: none of the global search's additions.
-  const engine::OptimiserOptions local = PlainRun(c.options, start.pose, kLocalEvals, kLocalStepDeg);
+  engine::OptimiserOptions local = PlainRun(c.options, start.pose, kLocalEvals, kLocalStepDeg);
+  local.deadline = c.Stage(kBasinShare);
   Candidates cs;
   VOPT_ASSIGN_OR_RETURN(cs.near, engine::FindBestView(c.evaluate, local));
   if (cs.near.budget_limited) *c.limited = true;
@@ -363,9 +399,10 @@ StatusOr<Candidates> ScoreCandidates(const Choice& c, Pose previous, int* evalua
   cs.all = {{cs.near.best, 0.0}, {at_previous[0], 0.0}};
   AddDistinct(cs.near.views, kBasinCandidates - 2, kRobustDeg, c.better(), [](size_t) { return true; }, &cs.all);
   cs.basin_size = cs.all.size();
-  const std::vector<Candidate> global_basins = c.Basins();
+  size_t runs = 0;
+  const std::vector<Candidate> global_basins = c.Basins(&runs);
   cs.all.insert(cs.all.end(), global_basins.begin(), global_basins.end());
-  VOPT_RETURN_IF_ERROR(Score(c.evaluate, cs.all, evaluations));
+  VOPT_RETURN_IF_ERROR(ScoreInTime(c, &cs.all, cs.basin_size + runs, evaluations));
   return cs;
 }
 
@@ -481,13 +518,16 @@ StatusOr<SteeringAnswer> SteerBestView(const engine::BatchEvaluator& evaluate,
                                        const engine::BatchEvaluator& scan_evaluate) {
   SteeringAnswer out;
   // Every step shares the latency budget: its clock starts here.
+  const Clock::time_point start = Clock::now();
   engine::OptimiserOptions timed = options;
   timed.deadline = engine::SearchDeadline(options);
-  // 1. The global search, as without a previous pose.
-  VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, timed, reference, scan_evaluate));
+  // 1. The global search, as without a previous pose, in its share of the budget.
+  engine::OptimiserOptions global = timed;
+  global.deadline = StageEnd(start, timed.deadline, kGlobalShare);
+  VOPT_ASSIGN_OR_RETURN(out.global, engine::AnswerBestView(evaluate, global, reference, scan_evaluate));
   out.budget_limited = out.global.search.budget_limited;
   const Choice c{evaluate, timed, steering, out.global.search, timed.objective == engine::Objective::kMaximize,
-                 &out.budget_limited};
+                 &out.budget_limited, start};
   if (!previous) {
     VOPT_RETURN_IF_ERROR(ChooseFirst(c, steering_pose, &out));
     return out;

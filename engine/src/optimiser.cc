@@ -22,6 +22,10 @@ std::optional<std::chrono::steady_clock::time_point> SearchDeadline(const Optimi
              std::chrono::duration<double, std::milli>(o.pose_budget_ms));
 }
 
+bool DeadlinePassed(const std::optional<std::chrono::steady_clock::time_point>& deadline) {
+  return deadline && std::chrono::steady_clock::now() >= *deadline;
+}
+
 OptimiserOptions ApplyOverrides(OptimiserOptions base, const OptimiserOverrides& v) {
   for (const auto& row : OptimiserOptionTable()) {
     if (const auto x = row.get_override(v)) row.set(base, *x);

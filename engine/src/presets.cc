@@ -3,6 +3,7 @@
 #include <array>
 
 #include "vopt/engine/engine.h"  // EngineKind
+#include "vopt/engine/limits.h"
 #include "vopt/engine/number_text.h"
 
 namespace vopt::engine {
@@ -116,6 +117,10 @@ OptimiserOptions DefaultSearch(EngineKind kind) {
   OptimiserOptions o;
   ApplyPreset(Presets(kind)[1], &o);
   return o;
+}
+
+double DefaultAutoBudgetMs(EngineKind kind) {
+  return kind == EngineKind::kCuda ? kDefaultCudaAutoBudgetMs : kDefaultAutoBudgetMs;
 }
 
 const std::vector<Preset>& Presets() { return Presets(EngineKind::kCpu); }

@@ -46,7 +46,7 @@ int SearchState::Budget() const {
   return o_.max_evals - (static_cast<int>(out_.views.size()) - out_.scan_evaluations);
 }
 
-bool SearchState::Spent() const { return deadline_ && std::chrono::steady_clock::now() >= *deadline_; }
+bool SearchState::Spent() const { return DeadlinePassed(deadline_); }
 
 void SearchState::StopForTime() {
   for (Run& run : runs_) {

@@ -136,7 +136,7 @@ StatusOr<engine::OptimiserOptions> MergeOptimiser(const engine::OptimiserOptions
 pb::OptimiserOptions ToProto(const engine::OptimiserOptions& o) { return ToProto(engine::OverridesOf(o)); }
 
 StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field,
-                                  const engine::OptimiserOptions& search_defaults) {
+                                  const engine::OptimiserOptions& search_defaults, double auto_budget_default) {
   SceneSettings s;
   // Transfer function.
   const auto& tf = c.tf();
@@ -243,7 +243,7 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
   if (st.has_max_turn_deg()) s.steering.max_turn_deg = st.max_turn_deg().value();
   s.steering.path_points = st.path_points();
   s.steering.min_change = st.min_change();
-  if (c.has_auto_budget_ms()) s.auto_budget_ms = c.auto_budget_ms().value();
+  s.auto_budget_ms = c.has_auto_budget_ms() ? c.auto_budget_ms().value() : auto_budget_default;
   // The ranges of the settings (view, optimiser, history, steering) are the
   // scene core's to check (core::ValidateSceneSettings, at create and update).
   return s;

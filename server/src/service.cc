@@ -254,7 +254,7 @@ void ServiceImpl::Finished(const char* what, const Status& s, Clock::time_point 
 grpc::ServerUnaryReactor* ServiceImpl::CreateScene(grpc::CallbackServerContext* ctx,
                                                    const pb::CreateSceneRequest* req, pb::Scene* resp) {
   if (Status s = AdmitScene(ctx, req->name(), "name", kAclPush); !s.ok()) return FinishNow(ctx, s);
-  auto settings = wire::FromProto(req->config(), "config", core_->DefaultSearch());
+  auto settings = wire::FromProto(req->config(), "config", core_->DefaultSearch(), core_->DefaultAutoBudgetMs());
   if (!settings.ok()) return FinishNow(ctx, settings.status());
   auto view = core_->CreateScene(req->name(), std::move(settings).value());
   if (!view.ok()) return FinishNow(ctx, view.status());
@@ -289,7 +289,7 @@ grpc::ServerUnaryReactor* ServiceImpl::UpdateScene(grpc::CallbackServerContext* 
   if (Status s = AdmitScene(ctx, req->name(), "name", kAclPush); !s.ok()) return FinishNow(ctx, s);
   auto before = core_->GetScene(req->name());
   if (!before.ok()) return FinishNow(ctx, before.status());
-  auto settings = wire::FromProto(req->config(), "config", core_->DefaultSearch());
+  auto settings = wire::FromProto(req->config(), "config", core_->DefaultSearch(), core_->DefaultAutoBudgetMs());
   if (!settings.ok()) return FinishNow(ctx, settings.status());
   const bool nan_changed = before->settings.view.metric.nan_policy != settings->view.metric.nan_policy;
   auto view = core_->UpdateScene(req->name(), std::move(settings).value());

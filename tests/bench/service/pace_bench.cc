@@ -10,8 +10,8 @@
 // pusher dropped, the steering pose's largest turn, the longest gap
 // between two poses a watcher received while the pushes came, and the share
 // of poses their latency budget cut (budget_limited). Each row under each
-// of the scene auto_budget_ms values given (--auto-budgets; by default the
-// default budget alone).
+// of the scene auto_budget_ms values given (--auto-budgets; -1: unset, the
+// engine's default, engine::DefaultAutoBudgetMs; by default that alone).
 //
 //   pace_bench [--engine cpu|cuda] [--size 64] [--image 64] [--rates 2,5,10,30] [--watchers 1,4] [--seconds 10]
 //              [--auto-budgets 0,500]
@@ -84,7 +84,7 @@ Row RunOne(const std::string& address, double rate, int watchers, double budget_
                             std::to_string(static_cast<int>(budget_ms));
   vopt::client::SceneSettings s;
   s.camera.width = s.camera.height = image;
-  s.auto_budget_ms = budget_ms;
+  if (budget_ms >= 0) s.auto_budget_ms = budget_ms;  // else the server engine's default
   s.auto_search = vopt::model::AutoSearch::kWhenWatched;
   if (auto r = client->CreateScene(scene, s); !r.ok()) {
     std::fprintf(stderr, "create: %s\n", r.status().ToString().c_str());
@@ -194,13 +194,14 @@ int main(int argc, char** argv) {
   Orbit orbit;
   for (int k = 0; k < 36; ++k) orbit.push_back(vopt::testing::MakeOrbitingBlobs(size, k, 10.0));
   const std::vector<double> budget_list =
-      budgets.empty() ? std::vector<double>{vopt::engine::kDefaultAutoBudgetMs} : Numbers(budgets);
+      budgets.empty() ? std::vector<double>{-1.0} : Numbers(budgets);
   for (double r : Numbers(rates)) {
     for (double w : Numbers(watchers)) {
       for (double b : budget_list) {
         const Row row = RunOne((*server)->address(), r, static_cast<int>(w), b, seconds, orbit, image);
-        std::printf("| %g | %d | %g | %llu | %llu | %.2f | %.0f | %.0f / %.0f | %.0f / %.0f | %.1f | %.0f %% |\n",
-                    row.rate, row.watchers, row.budget_ms, static_cast<unsigned long long>(row.pushed),
+        const std::string budget = row.budget_ms < 0 ? "default" : std::to_string(static_cast<int>(row.budget_ms));
+        std::printf("| %g | %d | %s | %llu | %llu | %.2f | %.0f | %.0f / %.0f | %.0f / %.0f | %.1f | %.0f %% |\n",
+                    row.rate, row.watchers, budget.c_str(), static_cast<unsigned long long>(row.pushed),
                     static_cast<unsigned long long>(row.dropped), row.poses_per_s, row.max_gap_ms, row.latency_p50,
                     row.latency_p99, row.age_p50, row.age_max, row.max_turn, 100.0 * row.limited_share);
         std::fflush(stdout);

@@ -120,6 +120,12 @@ int vopt_push(vopt_client* c, const char* scene, int64_t step, const void* data,
  * (vopt_push puts it at 0, 0, 0). */
 int vopt_push_origin(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
                      int ny, int nz, double sx, double sy, double sz, double ox, double oy, double oz);
+/* Steps never go backwards per scene: a step lower than the scene's latest
+ * is FAILED_PRECONDITION (9), vopt_last_error naming both. This push (as
+ * vopt_push_origin) replaces the scene's timestep with such a step instead,
+ * e.g. a rerun from an earlier step. */
+int vopt_push_replace(vopt_client* c, const char* scene, int64_t step, const void* data, int dtype, int nx,
+                      int ny, int nz, double sx, double sy, double sz, double ox, double oy, double oz);
 
 /* One brick (nx*ny*nz elements, the brick's; each >= 1) of a timestep, at
  * offset (x0, y0, z0) of the global grid gnx*gny*gnz, to the rank of an MPI

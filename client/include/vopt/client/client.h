@@ -77,8 +77,9 @@ struct SceneSettings {
   // When the server searches after a push and streams the pose to watchers.
   model::AutoSearch auto_search = model::AutoSearch::kWhenWatched;
   // The automatic search's latency budget when the search sets no
-  // pose_budget_ms (0: none).
-  double auto_budget_ms = engine::kDefaultAutoBudgetMs;
+  // pose_budget_ms (0: none; unset: the server engine's,
+  // engine::DefaultAutoBudgetMs). A SceneInfo from the server has it set.
+  std::optional<double> auto_budget_ms;
   model::SteeringOptions steering{.max_turn_deg = model::kDefaultMaxTurnDeg};  // how the steering pose follows the data
 };
 

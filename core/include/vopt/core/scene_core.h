@@ -251,6 +251,9 @@ class SceneCore {
   // engine::DefaultSearch of this core's engine: the base of every scene's
   // search options that the caller does not set.
   engine::OptimiserOptions DefaultSearch() const;
+  // engine::DefaultAutoBudgetMs of this core's engine: a scene's
+  // auto_budget_ms where its creator sets none on the wire.
+  double DefaultAutoBudgetMs() const;
 
   // With CoreOptions::state_dir: opens (creates) the directory and loads
   // every scene kept there with its timestep, each file's CRC-32C and

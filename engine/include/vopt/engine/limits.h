@@ -28,10 +28,14 @@ inline constexpr size_t kMaxChunkBytes = size_t{4} << 20;
 inline constexpr int kDefaultMaxScenes = 64;
 // A search's latency budget (pose_budget_ms, auto_budget_ms): at most an hour.
 inline constexpr double kMaxPoseBudgetMs = 3600000;
-// The automatic search's budget when the scene sets none (auto_budget_ms):
-// a pose at least once a second on the CPU at the defaults
-// (docs/benchmarks.md, "The steering at the simulation's pace").
+// The automatic search's budget when the scene sets none (auto_budget_ms),
+// per engine (engine::DefaultAutoBudgetMs). The CPU's (and the MPI
+// engine's): a pose at least once a second at the defaults; the CUDA
+// engine's: at least 5 a second and push-to-pose under 100 ms at 10 pushes
+// a second on an H100 at 256^3/512^2 (docs/benchmarks.md, "The steering at
+// the simulation's pace").
 inline constexpr double kDefaultAutoBudgetMs = 500;
+inline constexpr double kDefaultCudaAutoBudgetMs = 60;
 // WatchBestView's rate (poses a second of a display track) and the longest
 // transition between two published poses on it.
 inline constexpr double kMaxWatchRateHz = 120;

@@ -89,6 +89,9 @@ inline constexpr int kScanChunk = 64;
 // when set, else now + pose_budget_ms when that is > 0, else none.
 std::optional<std::chrono::steady_clock::time_point> SearchDeadline(const OptimiserOptions& options);
 
+// The latency budget ending at `deadline` is spent (false without one).
+bool DeadlinePassed(const std::optional<std::chrono::steady_clock::time_point>& deadline);
+
 // Evaluates a batch of poses; results in order.
 using BatchEvaluator = std::function<StatusOr<std::vector<ViewResult>>(std::span<const Pose>)>;
 

@@ -42,6 +42,11 @@ enum class EngineKind;  // vopt/engine/engine.h
 // unset search options takes them from here.
 OptimiserOptions DefaultSearch(EngineKind kind);
 
+// The automatic search's latency budget of an engine's scenes that set none
+// (SceneSettings::auto_budget_ms unset on the wire): kDefaultCudaAutoBudgetMs
+// for CUDA, else kDefaultAutoBudgetMs (vopt/engine/limits.h).
+double DefaultAutoBudgetMs(EngineKind kind);
+
 // fast, balanced, accurate (in that order) for engine `kind` (kAuto: the
 // CPU's). The image, metric and step fields are every engine's; the search
 // fields come from each engine's own study (docs/accuracy/README.md for the

@@ -31,9 +31,12 @@ using model::DefaultSceneSettings;
 // form alone can get wrong (negative sizes, unknown enums, non-finite
 // numbers, the TF); the settings' ranges are core::ValidateSceneSettings's,
 // applied by the scene core at create and update. search_defaults: what
-// unset fields of c.optimiser take (the engine's engine::DefaultSearch).
+// unset fields of c.optimiser take (the engine's engine::DefaultSearch);
+// auto_budget_default: what an unset c.auto_budget_ms takes (the engine's
+// engine::DefaultAutoBudgetMs).
 StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& field = "config",
-                                  const engine::OptimiserOptions& search_defaults = {});
+                                  const engine::OptimiserOptions& search_defaults = {},
+                                  double auto_budget_default = engine::kDefaultAutoBudgetMs);
 // Every field explicit (the resolved form).
 pb::SceneConfig ToProto(const SceneSettings& s);
 
