@@ -2,6 +2,7 @@
 // queueing, deadlines, concurrent queries during pushes, drain.
 #include "service_test_prelude.h"
 #include "vopt/core/scene_settings.h"
+#include "vopt/engine/presets.h"
 
 namespace {
 
@@ -437,3 +438,36 @@ TEST(ServiceTest, SceneConfigCarriesBinningAndSampleOffset) {
 }
 
 }  // namespace
+
+// The automatic search's budget unset on the wire is the server engine's
+// (engine::DefaultAutoBudgetMs: CPU 500, CUDA 60); one set, 0 included,
+// stays. Through the client: a scene created without one reads the CPU
+// server's back, and one with 40 reads 40.
+TEST(WireConvert, AnUnsetAutoBudgetIsTheEnginesDefault) {
+  using vopt::engine::DefaultAutoBudgetMs, vopt::engine::DefaultSearch, vopt::engine::EngineKind;
+  EXPECT_EQ(DefaultAutoBudgetMs(EngineKind::kCpu), 500.0);
+  EXPECT_EQ(DefaultAutoBudgetMs(EngineKind::kCuda), 60.0);
+  pb::SceneConfig c;
+  for (EngineKind k : {EngineKind::kCpu, EngineKind::kCuda}) {
+    auto unset = vopt::wire::FromProto(c, "config", DefaultSearch(k), DefaultAutoBudgetMs(k));
+    ASSERT_TRUE(unset.ok()) << unset.status().ToString();
+    EXPECT_EQ(unset->auto_budget_ms, DefaultAutoBudgetMs(k));
+  }
+  c.mutable_auto_budget_ms()->set_value(0);
+  auto none = vopt::wire::FromProto(c, "config", DefaultSearch(EngineKind::kCuda), 60);
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(none->auto_budget_ms, 0.0);
+
+  auto server = StartServer();
+  auto client = Connect(*server);
+  SceneSettings s = SmallScene();
+  ASSERT_FALSE(s.auto_budget_ms.has_value());
+  ASSERT_TRUE(client->CreateScene("unset", s).ok());
+  s.auto_budget_ms = 40;
+  ASSERT_TRUE(client->CreateScene("forty", s).ok());
+  auto a = client->GetScene("unset");
+  auto b = client->GetScene("forty");
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->settings.auto_budget_ms, DefaultAutoBudgetMs(EngineKind::kCpu));
+  EXPECT_EQ(b->settings.auto_budget_ms, 40.0);
+}
