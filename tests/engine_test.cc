@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <thread>
 
 #include "kernels/march.h"
 #include "synthetic.h"
@@ -178,6 +179,42 @@ TEST(CpuEngine, BatchEqualsOneByOne) {
     EXPECT_EQ(one[0].mi.mi_bits, batch[i].mi.mi_bits);
     EXPECT_EQ(one[0].samples_marched, batch[i].samples_marched);
   }
+}
+
+// A long call is split into turns (EvalControl::yield, once each
+// kYieldPixels of work, from the calling thread): a 600^2 render and each
+// 600^2 view yield (360k pixels: five slabs or passes each), a 48^2 batch never,
+// and the answers are the same with or without the hook (a large batch of
+// 4 views, split per view, equals each view alone).
+TEST(CpuEngine, LongCallsYieldBetweenSlabsAndAnswerTheSame) {
+  auto e = Cpu(2);
+  auto v = e->Upload(testing::MakeBlobs(32), NanPolicy::kReject).value();
+  const std::thread::id caller = std::this_thread::get_id();
+  int yields = 0;
+  bool on_caller = true;
+  EvalControl hook;
+  hook.yield = [&] {
+    ++yields;
+    on_caller = on_caller && std::this_thread::get_id() == caller;
+  };
+  const ViewConfig big = SmallConfig(600);
+  const Pose pose{0.7, 0.3};
+  const auto img = e->Render(*v, big, pose, hook).value();
+  EXPECT_GE(yields, 4);
+  EXPECT_EQ(img.rgba, e->Render(*v, big, pose).value().rgba);
+  yields = 0;
+  const auto poses = FibonacciViews(4);  // >= 2 x threads, but over kWholeViewPixels: per view
+  const auto batch = e->EvaluateViews(*v, big, poses, hook).value();
+  EXPECT_GE(yields, 4 * 4);
+  EXPECT_TRUE(on_caller);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const auto one = e->EvaluateViews(*v, big, std::span(&poses[i], 1)).value();
+    EXPECT_EQ(one[0].mi.samples, batch[i].mi.samples) << i;
+    EXPECT_EQ(one[0].mi.mi_bits, batch[i].mi.mi_bits) << i;
+  }
+  yields = 0;
+  ASSERT_TRUE(e->EvaluateViews(*v, SmallConfig(48), FibonacciViews(8), hook).ok());
+  EXPECT_EQ(yields, 0);
 }
 
 TEST(CpuEngine, CanonicalPoseEquivalence) {

@@ -283,6 +283,31 @@ TEST(EngineTurnsTest, AfterALandingAWaitingQueryGoesFirst) {
   EXPECT_EQ(order, (std::vector<std::string>{"push1", "query", "push2"}));
 }
 
+// A long call lends the engine mid-call (Turn::Yield): with another turn
+// waiting it goes first and the yielder resumes after it; with none
+// waiting the yield keeps the turn.
+TEST(EngineTurnsTest, AYieldLetsAWaitingTurnGoFirst) {
+  core::detail::EngineTurns turns;
+  std::mutex mu;
+  std::vector<std::string> order;
+  auto note = [&](const std::string& what) {
+    std::lock_guard<std::mutex> lock(mu);
+    order.push_back(what);
+  };
+  auto render = turns.Take(false);
+  render.Yield();  // no one waits
+  note("render, first half");
+  std::thread other([&] {
+    auto t = turns.Take(false);
+    note("other scene's eval");
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));  // it waits for the engine
+  render.Yield();
+  note("render, second half");
+  other.join();
+  EXPECT_EQ(order, (std::vector<std::string>{"render, first half", "other scene's eval", "render, second half"}));
+}
+
 // Fair shares (docs/service.md "Execution"): a client's own cap, and the
 // total that never refuses a client with nothing waiting or running.
 TEST(SceneCoreTest, QueueSharesArePerClient) {

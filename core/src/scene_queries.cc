@@ -14,6 +14,16 @@ using engine::StatusOr;
 using engine::ViewResult;
 using Clock = std::chrono::steady_clock;
 
+namespace {
+// `control` with its yield lending the engine from `turn` (a long engine
+// call, a large render or view, is split into turns: engine::EvalControl::yield).
+engine::EvalControl Lending(const engine::EvalControl& control, detail::EngineTurns::Turn* turn) {
+  engine::EvalControl lent = control;
+  lent.yield = [turn] { turn->Yield(); };
+  return lent;
+}
+}  // namespace
+
 size_t SceneCore::Impl::TurnViews() const {
   return TurnViewsFor(options.turn_views, engine->kind());
 }
@@ -59,7 +69,7 @@ engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, co
       {
         auto turn = turns.Take(/*priority=*/false);
         const auto e0 = Clock::now();
-        r = engine->EvaluateViews(*snap.volume, view, part, control);
+        r = engine->EvaluateViews(*snap.volume, view, part, Lending(control, &turn));
         ms = MsSince(e0);
       }
       *engine_ms += ms;
@@ -223,7 +233,7 @@ void SceneCore::Render(const std::string& name, RenderQuery query, QueryControl 
         {
           auto turn = impl->turns.Take(false);
           const auto e0 = Clock::now();
-          VOPT_ASSIGN_OR_RETURN(reply.image, impl->engine->Render(*snap.volume, view, pose, c));
+          VOPT_ASSIGN_OR_RETURN(reply.image, impl->engine->Render(*snap.volume, view, pose, Lending(c, &turn)));
           reply.engine_ms = MsSince(e0);
         }
         if (impl->options.on_engine_call) impl->options.on_engine_call(CoreOptions::kRender, reply.engine_ms, 1);

@@ -4,6 +4,19 @@ namespace vopt::core::detail {
 
 EngineTurns::Turn EngineTurns::Take(bool priority) {
   std::unique_lock<std::mutex> lock(mu_);
+  Wait(lock, priority);
+  return Turn(this, priority);
+}
+
+void EngineTurns::Pass(bool priority) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (priority_.empty() && ordinary_.empty()) return;  // no one waits: keep the turn
+  busy_ = false;
+  cv_.notify_all();
+  Wait(lock, priority);
+}
+
+void EngineTurns::Wait(std::unique_lock<std::mutex>& lock, bool priority) {
   const uint64_t ticket = next_ticket_++;
   auto& queue = priority ? priority_ : ordinary_;
   queue.push_back(ticket);
@@ -16,7 +29,6 @@ EngineTurns::Turn EngineTurns::Take(bool priority) {
   queue.pop_front();
   busy_ = true;
   last_priority_ = priority;
-  return Turn(this);
 }
 
 void EngineTurns::Release() {

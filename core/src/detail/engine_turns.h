@@ -18,16 +18,23 @@ class EngineTurns {
  public:
   class Turn {
    public:
-    explicit Turn(EngineTurns* owner) : owner_(owner) {}
-    Turn(Turn&& o) noexcept : owner_(o.owner_) { o.owner_ = nullptr; }
+    Turn(EngineTurns* owner, bool priority) : owner_(owner), priority_(priority) {}
+    Turn(Turn&& o) noexcept : owner_(o.owner_), priority_(o.priority_) { o.owner_ = nullptr; }
     Turn(const Turn&) = delete;
     Turn& operator=(const Turn&) = delete;
     ~Turn() {
       if (owner_) owner_->Release();
     }
+    // Mid-call (engine::EvalControl::yield): when another turn waits, gives
+    // the engine to it and blocks until this one's turn comes again (at the
+    // back of its queue); else returns at once.
+    void Yield() {
+      if (owner_) owner_->Pass(priority_);
+    }
 
    private:
     EngineTurns* owner_;
+    bool priority_;
   };
 
   // Blocks until the engine is the caller's.
@@ -35,6 +42,9 @@ class EngineTurns {
 
  private:
   void Release();
+  void Pass(bool priority);
+  // Queues a ticket of `priority` and waits until the engine is free and its turn.
+  void Wait(std::unique_lock<std::mutex>& lock, bool priority);
 
   std::mutex mu_;
   std::condition_variable cv_;

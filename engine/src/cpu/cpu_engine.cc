@@ -92,6 +92,27 @@ constexpr int kTile = 16;
 // (16k pixels, well under a millisecond).
 constexpr int kTilesPerPoll = 64;
 
+// A view's tiles go to the workers in passes of this many (kYieldPixels
+// pixels), the control's yield called between two.
+constexpr int kTilesPerPass = static_cast<int>(kYieldPixels / (kTile * kTile));
+
+// Calls control.yield once each kYieldPixels pixels of work (Add), from the
+// calling thread.
+class YieldEvery {
+ public:
+  explicit YieldEvery(const EvalControl& control) : control_(control) {}
+  void Add(size_t pixels) {
+    done_ += pixels;
+    if (done_ < kYieldPixels) return;
+    done_ = 0;
+    if (control_.yield) control_.yield();
+  }
+
+ private:
+  const EvalControl& control_;
+  size_t done_ = 0;
+};
+
 int TileCount(const kernels::CameraFrame& f) {
   return ((f.width + kTile - 1) / kTile) * ((f.height + kTile - 1) / kTile);
 }
@@ -189,7 +210,9 @@ class CpuEngine : public Engine {
       if (control.cancelled()) stop = true;
       return stop.load(std::memory_order_relaxed);
     };
-    if (poses.size() >= 2 * static_cast<size_t>(threads_)) {
+    const size_t pixels = static_cast<size_t>(config.camera.width) * config.camera.height;
+    YieldEvery yield(control);
+    if (poses.size() >= 2 * static_cast<size_t>(threads_) && pixels <= kWholeViewPixels) {
       // Many views: each worker takes whole views, so nothing is merged,
       // and polls cancellation every kTilesPerPoll tiles of its view.
       std::atomic<size_t> next{0};
@@ -219,7 +242,9 @@ class CpuEngine : public Engine {
         const auto t = Clock::now();
         SparseCounts counts(0);
         RowStats s;
-        VOPT_RETURN_IF_ERROR(OneView(*v, p, config, poses[idx], &counts, &s, cancelled));
+        const Status one = OneView(*v, p, config, poses[idx], &counts, &s, cancelled, &yield);
+        if (stop) break;  // cancelled: said below with the views done
+        VOPT_RETURN_IF_ERROR(one);
         results[idx] = Finish(CanonicalPose(poses[idx]), &counts, config, s, MsSince(t));
         report();
       }
@@ -240,7 +265,7 @@ class CpuEngine : public Engine {
     h.colour_bins = p.colour_bins;
     RowStats s;
     SparseCounts counts(0);
-    VOPT_RETURN_IF_ERROR(OneView(*v, p, config, pose, &counts, &s, [] { return false; }));
+    VOPT_RETURN_IF_ERROR(OneView(*v, p, config, pose, &counts, &s, [] { return false; }, nullptr));
     if (result != nullptr) *result = Finish(CanonicalPose(pose), &counts, config, s, MsSince(t));
     h.counts = std::move(counts.counts);
     return h;
@@ -256,14 +281,15 @@ class CpuEngine : public Engine {
     Image img;
     img.width = frame.width;
     img.height = frame.height;
-    // The image is made in slabs of rows (~1M pixels): each slab's memory is
+    // The image is made in slabs of rows (about kYieldPixels pixels, the
+    // control's yield called between two): each slab's memory is
     // touched only when it is reached (first-touch page faults of a 1 GiB
     // 16384^2 image take about a second), and within a slab rows go one at a
     // time to the workers, which poll cancellation every band of ~16k
     // pixels. A render past its deadline stops within milliseconds.
     const size_t total = static_cast<size_t>(img.width) * img.height * 4;
     img.rgba.reserve(total);
-    const int slab = std::max(1, (1 << 20) / std::max(1, frame.width));
+    const int slab = std::max(1, static_cast<int>(kYieldPixels) / std::max(1, frame.width));
     const int band = std::max(1, 16384 / std::max(1, frame.width));
     std::atomic<bool> stop{false};
     std::atomic<int> rows_done{0};
@@ -276,6 +302,7 @@ class CpuEngine : public Engine {
     };
     for (int j0 = 0; j0 < frame.height && !stop; j0 += slab) {
       const int j1 = std::min(frame.height, j0 + slab);
+      if (j0 > 0 && control.yield) control.yield();
       if (poll()) break;
       img.rgba.resize(static_cast<size_t>(j1) * frame.width * 4, 255);
       std::atomic<int> next_row{j0};
@@ -329,28 +356,33 @@ class CpuEngine : public Engine {
   }
 
   // One view split into tiles over the workers, each with its own
-  // histogram, summed at the end (integer sums: order does not matter).
+  // histogram, summed at the end (integer sums: order does not matter); the
+  // tiles in passes of kTilesPerPass, *yield told of each (when given).
   template <class IsCancelled>
   Status OneView(const CpuVolume& v, const Prepared& p, const ViewConfig& config, Pose pose,
-                 SparseCounts* counts, RowStats* stats, IsCancelled&& cancelled) const {
+                 SparseCounts* counts, RowStats* stats, IsCancelled&& cancelled, YieldEvery* yield) const {
     const auto frame = MakeCameraFrame(v, config.camera, CanonicalPose(pose));
     const int tiles = TileCount(frame);
     std::vector<SparseCounts> partial(threads_, SparseCounts(0));
     std::vector<RowStats> row_stats(threads_);
-    std::atomic<int> next{0};
     std::atomic<bool> stopped{false};
-    RunWorkers([&](int w) {
-      partial[w].counts.assign(p.cells, 0);
-      for (int b; (b = next.fetch_add(1)) < tiles;) {
-        if (cancelled()) {
-          stopped = true;
-          return;
+    for (int t0 = 0; t0 < tiles && !stopped; t0 += kTilesPerPass) {
+      const int t1 = std::min(tiles, t0 + kTilesPerPass);
+      if (t0 > 0 && yield != nullptr) yield->Add(static_cast<size_t>(kTilesPerPass) * kTile * kTile);
+      std::atomic<int> next{t0};
+      RunWorkers([&](int w) {
+        if (t0 == 0) partial[w].counts.assign(p.cells, 0);  // by its worker: first touch
+        for (int b; (b = next.fetch_add(1)) < t1;) {
+          if (cancelled()) {
+            stopped = true;
+            return;
+          }
+          const RowStats s = MarchTiles(p, frame, b, b + 1, &partial[w]);
+          row_stats[w].marched += s.marched;
+          row_stats[w].skipped += s.skipped;
         }
-        const RowStats s = MarchTiles(p, frame, b, b + 1, &partial[w]);
-        row_stats[w].marched += s.marched;
-        row_stats[w].skipped += s.skipped;
-      }
-    });
+      });
+    }
     if (stopped) return Cancelled("evaluation cancelled");
     *counts = std::move(partial[0]);
     for (int w = 1; w < threads_; ++w) {

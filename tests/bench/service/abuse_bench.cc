@@ -11,13 +11,17 @@
 //   queue      one client sends 16 BestViews of 10^5 scan views; another
 //              client evaluates another scene;
 //   render     one client renders 4096^2 (--render) of one scene; another
-//              client evaluates another scene (a render is one engine turn);
+//              client evaluates another scene (the render lends the engine
+//              between slabs of rows: engine::EvalControl::yield);
+//   view       one client evaluates one view of a scene configured at
+//              --render^2; another client evaluates another scene (the
+//              view lends the engine between passes of its tiles);
 //   mix        48 clients (--clients) for 20 s (--mix-seconds) over four
 //              scenes: 20 % pushes, 50 % EvaluateView of 3 poses, 30 %
 //              BestView; the evals' latency against one client's alone.
 //
 //   abuse_bench [--seconds 4] [--mix-seconds 20] [--clients 48] [--render 4096] [--threads 2]
-//               [--cases header,queue,render,mix] [--server-bin PATH]
+//               [--cases header,queue,render,view,mix] [--server-bin PATH]
 #include <grpcpp/grpcpp.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -61,7 +65,7 @@ double Quantile(std::vector<double> v, double q) {
 struct Options {
   double seconds = 4, mix_seconds = 20;
   int clients = 48, render = 4096, threads = 2;
-  std::string cases = "header,queue,render,mix", server_bin;
+  std::string cases = "header,queue,render,view,mix", server_bin;
 };
 
 // Latencies and outcomes of one client's calls (thread-safe).
@@ -356,6 +360,24 @@ Row RenderCase(const Options& o, const Target& target, Client& probe, std::pair<
   return row;
 }
 
+// Client r0 evaluates one view of scene "bigview" (--render^2).
+Row ViewCase(const Options& o, const Target& target, Client& probe, std::pair<double, double> solo) {
+  auto viewer = Connect(target.address(), "r0", std::chrono::seconds(300));
+  std::string outcome;
+  Row row = Probe(target, probe, "one " + std::to_string(o.render) + "^2 view, another scene's evals", solo, [&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    const auto t0 = Clock::now();
+    auto r = viewer->EvaluateViews("bigview", {{0.4, 0.3}});
+    char b[160];
+    std::snprintf(b, sizeof b, "view %s in %.0f ms", r.ok() ? "answered" : r.status().ToString().c_str(),
+                  MsSince(t0));
+    outcome = b;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  });
+  row.note += outcome;
+  return row;
+}
+
 // --clients clients over scenes mix0..mix3: 20 % pushes, 50 % evals of 3
 // poses (measured), 30 % BestViews.
 Row MixCase(const Options& o, const Target& target, const std::vector<vopt::engine::Volume>& volumes,
@@ -484,13 +506,16 @@ int main(int argc, char** argv) {
   if (!target.Start(o, tokens)) return 1;
   auto admin = Connect(target.address(), "admin");
   auto probe = Connect(target.address(), "probe");
-  std::vector<std::string> scenes = {"eval", "long", "render", "mix0", "mix1", "mix2", "mix3"};
+  std::vector<std::string> scenes = {"eval", "long", "render", "bigview", "mix0", "mix1", "mix2", "mix3"};
   for (int i = 0; i < 8; ++i) scenes.push_back("big" + std::to_string(i));
   const auto small = vopt::testing::MakeBlobs(24);
   for (const auto& s : scenes) {
-    auto r = admin->CreateScene(s, Quiet());
+    auto settings = Quiet();
+    if (s == "bigview") settings.camera.width = settings.camera.height = o.render;
+    auto r = admin->CreateScene(s, settings);
     if (!r.ok()) return std::fprintf(stderr, "abuse_bench: %s\n", r.status().ToString().c_str()), 1;
-    if (s.rfind("big", 0) != 0) Push(*admin, s, 1, s == "render" ? vopt::testing::MakeBlobs(64) : small);
+    const bool big = s == "render" || s == "bigview";
+    if (s.rfind("big", 0) != 0 || s == "bigview") Push(*admin, s, 1, big ? vopt::testing::MakeBlobs(64) : small);
   }
   std::printf("abuse_bench: %s server, CPU engine, %d threads, %u cores; cases %s\n",
               o.server_bin.empty() ? "in-process" : o.server_bin.c_str(), o.threads,
@@ -505,6 +530,8 @@ int main(int argc, char** argv) {
   if (Wants(o, "queue")) rows.push_back(QueueCase(o, target, *probe, solo));
   WaitIdle(*admin);
   if (Wants(o, "render")) rows.push_back(RenderCase(o, target, *probe, solo));
+  WaitIdle(*admin);
+  if (Wants(o, "view")) rows.push_back(ViewCase(o, target, *probe, solo));
   WaitIdle(*admin);
   if (Wants(o, "mix")) {
     const auto mix_solo = Solo(*probe, "mix0", 3, 1.5);

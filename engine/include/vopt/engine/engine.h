@@ -66,7 +66,20 @@ struct EvalControl {
   std::function<bool()> cancelled;
   // Called with (views done, views total) as a batch progresses.
   std::function<void(size_t, size_t)> progress;
+  // Called between parts of a long call, from the calling thread with no
+  // worker running (CPU: after each slab of about kYieldPixels pixels of a
+  // render, or of a view's tiles; CUDA: never, a call is one launch): the
+  // caller may lend the engine to other work there and return when it is
+  // its turn again (core's engine turns). The call's state is kept.
+  std::function<void()> yield;
 };
+
+// The pixels of work between two EvalControl::yield calls of the CPU engine
+// (256^2: about 10 ms on two threads at the defaults). A batch of views of
+// at most kWholeViewPixels pixels each (512^2) goes whole views to the
+// workers, never yielding (its turn is its views: core's turn_views).
+inline constexpr size_t kYieldPixels = size_t{1} << 16;
+inline constexpr size_t kWholeViewPixels = size_t{1} << 18;
 
 struct MemoryInfo {
   size_t total_bytes = 0;
