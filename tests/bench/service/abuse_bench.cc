@@ -342,16 +342,18 @@ Row QueueCase(const Options& o, const Target& target, Client& probe, std::pair<d
   return row;
 }
 
-// Client r0 renders one view of scene "render" at --render^2.
-Row RenderCase(const Options& o, const Target& target, Client& probe, std::pair<double, double> solo) {
-  auto renderer = Connect(target.address(), "r0", std::chrono::seconds(300));
+// Client r0 makes one long call (`call`, on its own client: what, e.g.
+// "render"), 200 ms after the probe starts, while the probe evaluates.
+Row OneLongCall(const Target& target, Client& probe, std::pair<double, double> solo, const std::string& name,
+                const std::string& what, const std::function<vopt::engine::Status(Client&)>& call) {
+  auto caller = Connect(target.address(), "r0", std::chrono::seconds(300));
   std::string outcome;
-  Row row = Probe(target, probe, "a " + std::to_string(o.render) + "^2 RenderView, another scene's evals", solo, [&] {
+  Row row = Probe(target, probe, name, solo, [&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     const auto t0 = Clock::now();
-    auto r = renderer->RenderView("render", {0.4, 0.3}, o.render, o.render);
+    const vopt::engine::Status st = call(*caller);
     char b[160];
-    std::snprintf(b, sizeof b, "render %s in %.0f ms", r.ok() ? "answered" : r.status().ToString().c_str(),
+    std::snprintf(b, sizeof b, "%s %s in %.0f ms", what.c_str(), st.ok() ? "answered" : st.ToString().c_str(),
                   MsSince(t0));
     outcome = b;
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -360,22 +362,16 @@ Row RenderCase(const Options& o, const Target& target, Client& probe, std::pair<
   return row;
 }
 
+// Client r0 renders one view of scene "render" at --render^2.
+Row RenderCase(const Options& o, const Target& target, Client& probe, std::pair<double, double> solo) {
+  return OneLongCall(target, probe, solo, "a " + std::to_string(o.render) + "^2 RenderView, another scene's evals",
+                     "render", [&](Client& c) { return c.RenderView("render", {0.4, 0.3}, o.render, o.render).status(); });
+}
+
 // Client r0 evaluates one view of scene "bigview" (--render^2).
 Row ViewCase(const Options& o, const Target& target, Client& probe, std::pair<double, double> solo) {
-  auto viewer = Connect(target.address(), "r0", std::chrono::seconds(300));
-  std::string outcome;
-  Row row = Probe(target, probe, "one " + std::to_string(o.render) + "^2 view, another scene's evals", solo, [&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    const auto t0 = Clock::now();
-    auto r = viewer->EvaluateViews("bigview", {{0.4, 0.3}});
-    char b[160];
-    std::snprintf(b, sizeof b, "view %s in %.0f ms", r.ok() ? "answered" : r.status().ToString().c_str(),
-                  MsSince(t0));
-    outcome = b;
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  });
-  row.note += outcome;
-  return row;
+  return OneLongCall(target, probe, solo, "one " + std::to_string(o.render) + "^2 view, another scene's evals",
+                     "view", [](Client& c) { return c.EvaluateViews("bigview", {{0.4, 0.3}}).status(); });
 }
 
 // --clients clients over scenes mix0..mix3: 20 % pushes, 50 % evals of 3
