@@ -18,13 +18,9 @@ namespace vopt::server {
 
 namespace {
 constexpr const char* kServiceName = "vopt.v1.ViewOptimiser";
-}  // namespace
 
-void Server::SetHealth(bool serving) {
-  health_->SetServing(serving);  // every service, and ""
-}
-
-engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, MpiRole* role) {
+// The options' ranges and pairings, each error naming its flag.
+engine::Status CheckServerOptions(const ServerOptions& options) {
   if (options.max_scenes < 1) {
     return engine::InvalidArgument("--max-scenes " + std::to_string(options.max_scenes) + " invalid: must be >= 1");
   }
@@ -47,20 +43,46 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
         "--tls-client-ca needs TLS: give --tls-cert and --tls-key too (client certificates are checked in the TLS "
         "handshake)");
   }
-  VOPT_RETURN_IF_ERROR(CheckOpenListen(options));
+  return CheckOpenListen(options);
+}
+
+// Who may call: the token, or the ACL (one of the two).
+engine::StatusOr<Gate> GateOf(const ServerOptions& options) {
+  Gate gate{options.auth_token, nullptr};
+  if (options.acl_text.empty()) return gate;
+  if (!options.auth_token.empty()) {
+    return engine::InvalidArgument("--acl and --auth-token-file: give one (the ACL lists every accepted token; "
+                                   "give an admin token a '* all' line)");
+  }
+  auto acl = Acl::Parse(options.acl_text, options.acl_source);
+  if (!acl.ok()) return acl.status();
+  gate.acl = std::move(acl).value();
+  return gate;
+}
+
+// TLS (mutual with a client CA) or none.
+std::shared_ptr<grpc::ServerCredentials> CredentialsOf(const ServerOptions& options) {
+  if (options.tls_cert_pem.empty()) return grpc::InsecureServerCredentials();
+  grpc::SslServerCredentialsOptions ssl;
+  ssl.pem_key_cert_pairs.push_back({options.tls_key_pem, options.tls_cert_pem});
+  if (!options.tls_client_ca_pem.empty()) {  // mutual TLS
+    ssl.pem_root_certs = options.tls_client_ca_pem;
+    ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  return grpc::SslServerCredentials(ssl);
+}
+}  // namespace
+
+void Server::SetHealth(bool serving) {
+  health_->SetServing(serving);  // every service, and ""
+}
+
+engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, MpiRole* role) {
+  VOPT_RETURN_IF_ERROR(CheckServerOptions(options));
+  VOPT_ASSIGN_OR_RETURN(const Gate gate, GateOf(options));
   if (options.tune_malloc) {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  }
-  Gate gate{options.auth_token, nullptr};
-  if (!options.acl_text.empty()) {
-    if (!options.auth_token.empty()) {
-      return engine::InvalidArgument("--acl and --auth-token-file: give one (the ACL lists every accepted token; "
-                                     "give an admin token a '* all' line)");
-    }
-    auto acl = Acl::Parse(options.acl_text, options.acl_source);
-    if (!acl.ok()) return acl.status();
-    gate.acl = std::move(acl).value();
   }
   std::unique_ptr<Server> server(new Server());
   server->service_ = std::make_unique<ServiceImpl>(options, gate, role);
@@ -75,20 +97,8 @@ engine::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& opt
   const bool health_needs_token = gate.needed() && !options.open_health;
   grpc::EnableDefaultHealthCheckService(false);
   grpc::ServerBuilder builder;
-  std::shared_ptr<grpc::ServerCredentials> creds;
-  if (!options.tls_cert_pem.empty()) {
-    grpc::SslServerCredentialsOptions ssl;
-    ssl.pem_key_cert_pairs.push_back({options.tls_key_pem, options.tls_cert_pem});
-    if (!options.tls_client_ca_pem.empty()) {  // mutual TLS
-      ssl.pem_root_certs = options.tls_client_ca_pem;
-      ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
-    }
-    creds = grpc::SslServerCredentials(ssl);
-  } else {
-    creds = grpc::InsecureServerCredentials();
-  }
   int port = 0;
-  builder.AddListeningPort(options.listen, creds, &port);
+  builder.AddListeningPort(options.listen, CredentialsOf(options), &port);
   // gRPC sets SO_REUSEPORT by default: a second server on the same port
   // would start and take half the new connections. Off, the bind fails.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
