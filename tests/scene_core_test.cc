@@ -283,6 +283,31 @@ TEST(EngineTurnsTest, AfterALandingAWaitingQueryGoesFirst) {
   EXPECT_EQ(order, (std::vector<std::string>{"push1", "query", "push2"}));
 }
 
+// Ordinary turns rotate over keys (clients): the oldest ticket of the key
+// served least recently goes next, so a client with three scenes busy
+// (three tickets) does not keep another client's one waiting behind them.
+TEST(EngineTurnsTest, OrdinaryTurnsRotateOverClients) {
+  core::detail::EngineTurns turns;
+  std::mutex mu;
+  std::vector<std::string> order;
+  std::vector<std::thread> threads;
+  {
+    auto held = turns.Take(false, "x");
+    for (const char* who : {"a1", "a2", "b1", "b2", "c1"}) {
+      const std::string key(1, who[0]);
+      threads.emplace_back([&, who, key] {
+        auto t = turns.Take(false, key);
+        std::lock_guard<std::mutex> lock(mu);
+        order.push_back(who);
+      });
+      std::this_thread::sleep_for(std::chrono::milliseconds(40));  // queued in this order
+    }
+  }
+  for (auto& t : threads) t.join();
+  // FIFO would be a1 a2 b1 b2 c1.
+  EXPECT_EQ(order, (std::vector<std::string>{"a1", "b1", "c1", "a2", "b2"}));
+}
+
 // A long call lends the engine mid-call (Turn::Yield): with another turn
 // waiting it goes first and the yielder resumes after it; with none
 // waiting the yield keeps the turn.

@@ -323,6 +323,7 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
 void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t generation) {
   auto snap = Take(*s);
   if (!snap.ok() || snap->generation != generation) return;  // a newer step has its own search
+  snap->turn_key = SearchTurnKey(s->name);
   const auto t0 = Clock::now();
   ++counters.auto_searches;
   engine::EvalControl control;
@@ -373,6 +374,7 @@ void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t gener
 void SceneCore::Impl::KeepPose(const std::shared_ptr<Scene>& s, uint64_t generation, std::string reason) {
   auto snap = Take(*s);
   if (!snap.ok() || snap->generation != generation || !snap->last_pose) return;
+  snap->turn_key = SearchTurnKey(s->name);
   const auto t0 = Clock::now();
   engine::EvalControl control;
   control.cancelled = [this, s] { return draining.load(); };

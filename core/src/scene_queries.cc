@@ -67,7 +67,7 @@ engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, co
       StatusOr<std::vector<ViewResult>> r = engine::Internal("not evaluated");
       double ms = 0;
       {
-        auto turn = turns.Take(/*priority=*/false);
+        auto turn = turns.Take(/*priority=*/false, snap.turn_key);
         const auto e0 = Clock::now();
         r = engine->EvaluateViews(*snap.volume, view, part, Lending(control, &turn));
         ms = MsSince(e0);
@@ -231,7 +231,7 @@ void SceneCore::Render(const std::string& name, RenderQuery query, QueryControl 
         }
         RenderReply reply;
         {
-          auto turn = impl->turns.Take(false);
+          auto turn = impl->turns.Take(false, snap.turn_key);
           const auto e0 = Clock::now();
           VOPT_ASSIGN_OR_RETURN(reply.image, impl->engine->Render(*snap.volume, view, pose, Lending(c, &turn)));
           reply.engine_ms = MsSince(e0);

@@ -54,7 +54,13 @@ struct Snap {
   int64_t step = 0;
   std::array<double, 3> origin{};
   std::optional<engine::Pose> last_pose;
+  // Whose engine turns the work on it takes (EngineTurns' rotation): an
+  // explicit query's client, or the scene's automatic search (SearchTurnKey).
+  std::string turn_key;
 };
+
+// The turn key of a scene's automatic search: no client's name starts so.
+inline std::string SearchTurnKey(const std::string& scene) { return std::string("\x01search ") + scene; }
 
 class SceneCore::Impl {
  public:
@@ -183,6 +189,7 @@ void SceneCore::Impl::Submit(const std::string& name, const char* what, QueryCon
         return engine::DeadlineExceeded(std::string(what) + ": deadline exceeded while queued");
       }
       VOPT_ASSIGN_OR_RETURN(Snap snap, Take(*s));
+      snap.turn_key = control.client;
       engine::StatusOr<R> r = work(*s, snap, ToEvalControl(control));
       if (!r.ok()) return Explain(control, r.status());
       return r;
