@@ -156,6 +156,7 @@ TEST(CApiTest, ALowerStepIsRefusedUnlessItReplaces) {
   ASSERT_EQ(vopt_push_replace(c, "rerun", 3, field.data(), VOPT_F32, 8, 8, 8, 1, 1, 1, 0, 0, 0), 0) << LastError(c);
   // The scene's latest step is now 3: 4 is accepted without replacing.
   EXPECT_EQ(vopt_push(c, "rerun", 4, field.data(), VOPT_F32, 8, 8, 8, 1, 1, 1), 0) << LastError(c);
+  vopt_close(c);
 }
 
 TEST(CApiTlsTest, ServerTls) {
