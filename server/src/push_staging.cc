@@ -133,7 +133,10 @@ StatusOr<std::unique_ptr<StagedPush>> StagedPush::Begin(const wire::pb::Timestep
   return p;
 }
 
-StagedPush::~StagedPush() { Release(); }
+StagedPush::~StagedPush() {
+  std::lock_guard<std::mutex> lock(mu_);
+  Release();
+}
 
 void StagedPush::Release() {
   volume_.data = std::vector<float>();
@@ -183,6 +186,7 @@ uint64_t StagingAccount::ClientBytes(const std::string& client) const {
 }
 
 Status StagedPush::Append(std::string_view chunk) {
+  std::lock_guard<std::mutex> lock(mu_);
   if (chunk.size() > wire::kMaxChunkBytes) {
     return InvalidArgument("chunk of " + Bytes(chunk.size()) + " invalid: at most " +
                            Bytes(wire::kMaxChunkBytes) + " per chunk");
@@ -205,6 +209,7 @@ Status StagedPush::Append(std::string_view chunk) {
 }
 
 StatusOr<engine::Volume> StagedPush::Finish() {
+  std::lock_guard<std::mutex> lock(mu_);
   if (received_ != total()) {
     Status s = engine::DataLoss("push of step " + std::to_string(header_.step()) +
                                 " ended after " + Bytes(received_) + " of " + Bytes(total()));

@@ -77,13 +77,22 @@ class StagedPush {
 
   const wire::pb::TimestepHeader& header() const { return header_; }
   engine::DataType dtype() const { return dtype_; }
-  uint64_t received() const { return received_; }
+  uint64_t received() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return received_;
+  }
   uint64_t total() const { return header_.total_bytes(); }
 
  private:
   StagedPush() = default;
   void Release();
 
+  // The reactor's callbacks (Append, then Finish or the destructor) run on
+  // gRPC's threads one after another: gRPC orders them, but its
+  // synchronisation is not visible to ThreadSanitizer (the system gRPC is
+  // not instrumented), so the chunks' writes and the handoff of the buffer
+  // take this lock (uncontended: once per chunk of up to 4 MiB).
+  mutable std::mutex mu_;
   wire::pb::TimestepHeader header_;
   engine::DataType dtype_ = engine::DataType::kF32;
   StagingAccount* account_ = nullptr;
