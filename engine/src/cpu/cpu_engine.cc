@@ -96,23 +96,6 @@ constexpr int kTilesPerPoll = 64;
 // pixels), the control's yield called between two.
 constexpr int kTilesPerPass = static_cast<int>(kYieldPixels / (kTile * kTile));
 
-// Calls control.yield once each kYieldPixels pixels of work (Add), from the
-// calling thread.
-class YieldEvery {
- public:
-  explicit YieldEvery(const EvalControl& control) : control_(control) {}
-  void Add(size_t pixels) {
-    done_ += pixels;
-    if (done_ < kYieldPixels) return;
-    done_ = 0;
-    if (control_.yield) control_.yield();
-  }
-
- private:
-  const EvalControl& control_;
-  size_t done_ = 0;
-};
-
 int TileCount(const kernels::CameraFrame& f) {
   return ((f.width + kTile - 1) / kTile) * ((f.height + kTile - 1) / kTile);
 }
@@ -211,7 +194,6 @@ class CpuEngine : public Engine {
       return stop.load(std::memory_order_relaxed);
     };
     const size_t pixels = static_cast<size_t>(config.camera.width) * config.camera.height;
-    YieldEvery yield(control);
     if (poses.size() >= 2 * static_cast<size_t>(threads_) && pixels <= kWholeViewPixels) {
       // Many views: each worker takes whole views, so nothing is merged,
       // and polls cancellation every kTilesPerPoll tiles of its view.
@@ -242,7 +224,7 @@ class CpuEngine : public Engine {
         const auto t = Clock::now();
         SparseCounts counts(0);
         RowStats s;
-        const Status one = OneView(*v, p, config, poses[idx], &counts, &s, cancelled, &yield);
+        const Status one = OneView(*v, p, config, poses[idx], &counts, &s, cancelled, control.yield);
         if (stop) break;  // cancelled: said below with the views done
         VOPT_RETURN_IF_ERROR(one);
         results[idx] = Finish(CanonicalPose(poses[idx]), &counts, config, s, MsSince(t));
@@ -357,10 +339,10 @@ class CpuEngine : public Engine {
 
   // One view split into tiles over the workers, each with its own
   // histogram, summed at the end (integer sums: order does not matter); the
-  // tiles in passes of kTilesPerPass, *yield told of each (when given).
+  // tiles in passes of kTilesPerPass, `yield` (when set) called between two.
   template <class IsCancelled>
   Status OneView(const CpuVolume& v, const Prepared& p, const ViewConfig& config, Pose pose,
-                 SparseCounts* counts, RowStats* stats, IsCancelled&& cancelled, YieldEvery* yield) const {
+                 SparseCounts* counts, RowStats* stats, IsCancelled&& cancelled, const std::function<void()>& yield) const {
     const auto frame = MakeCameraFrame(v, config.camera, CanonicalPose(pose));
     const int tiles = TileCount(frame);
     std::vector<SparseCounts> partial(threads_, SparseCounts(0));
@@ -368,7 +350,7 @@ class CpuEngine : public Engine {
     std::atomic<bool> stopped{false};
     for (int t0 = 0; t0 < tiles && !stopped; t0 += kTilesPerPass) {
       const int t1 = std::min(tiles, t0 + kTilesPerPass);
-      if (t0 > 0 && yield != nullptr) yield->Add(static_cast<size_t>(kTilesPerPass) * kTile * kTile);
+      if (t0 > 0 && yield) yield();
       std::atomic<int> next{t0};
       RunWorkers([&](int w) {
         if (t0 == 0) partial[w].counts.assign(p.cells, 0);  // by its worker: first touch
