@@ -101,13 +101,26 @@ TEST(SceneCoreTest, AutomaticSearchRunsOnlyWhileWatched) {
   ASSERT_TRUE(f.core->WaitIdle(std::chrono::seconds(60)));
   EXPECT_EQ(f.core->counters().auto_searches, 0u);
   EXPECT_EQ(f.engine->views(), 0u);
+  // The first watcher's arrival searches the timestep that landed unwatched.
   auto sink = std::make_shared<Collect>();
   ASSERT_OK(f.core->Watch("a", sink, false));
-  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(1, 2)).status());
   ASSERT_TRUE(sink->WaitFor(1));
-  EXPECT_EQ(sink->got[0].step, 1);
+  EXPECT_EQ(sink->got[0].step, 0);
   EXPECT_TRUE(sink->got[0].move.searched);
+  // A second watcher of a timestep already published searches nothing more.
+  auto second = std::make_shared<Collect>();
+  ASSERT_OK(f.core->Watch("a", second, false));
+  ASSERT_TRUE(f.core->WaitIdle(std::chrono::seconds(60)));
   EXPECT_EQ(f.core->counters().auto_searches, 1u);
+  {
+    std::lock_guard<std::mutex> lock(second->mu);
+    EXPECT_TRUE(second->got.empty());
+  }
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(1, 2)).status());
+  ASSERT_TRUE(sink->WaitFor(2));
+  EXPECT_EQ(sink->got[1].step, 1);
+  EXPECT_TRUE(sink->got[1].move.searched);
+  EXPECT_EQ(f.core->counters().auto_searches, 2u);
   ASSERT_OK(f.core->DeleteScene("a"));
   EXPECT_TRUE(sink->ended);
 }

@@ -312,13 +312,22 @@ Status SceneCore::Watch(const std::string& name, std::shared_ptr<SteeringSink> s
   if (impl_->draining) return engine::Unavailable("server is draining");
   VOPT_ASSIGN_OR_RETURN(auto s, impl_->Find(name));
   std::optional<StepResult> latest;
+  uint64_t search = 0;  // the timestep this watcher's arrival searches, if any
   {
     std::lock_guard<std::mutex> lock(s->mu);
     if (s->deleted) return engine::NotFound("scene '" + name + "' was deleted");
     if (send_latest && !s->history.empty()) latest = s->history.back();
+    // The first watcher of a scene searched only while watched, whose
+    // current timestep landed unwatched, starts that timestep's search.
+    const bool first = sink->watcher() && impl_->LiveWatchers(*s) == 0;
+    if (first && s->volume && s->settings.auto_search == core::AutoSearch::kWhenWatched &&
+        s->published_generation < s->generation) {
+      search = s->generation;
+    }
     s->watchers.push_back(sink);
   }
   if (latest) sink->OnPose(name, *latest);
+  if (search) impl_->PostSearch(s, search);
   return Status::Ok();
 }
 

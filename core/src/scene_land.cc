@@ -248,10 +248,7 @@ void Reclaim(SceneCore::Impl& impl, Scene& s, std::shared_ptr<const engine::Resi
 void PostAfterSwap(SceneCore::Impl& impl, const std::shared_ptr<Scene>& s, const AfterSwap& a) {
   SceneCore::Impl* const core = &impl;
   const uint64_t generation = a.generation;
-  if (a.search) {
-    std::shared_ptr<void> work = impl.options.begin_work ? impl.options.begin_work(s->name) : nullptr;
-    s->strand.Post([core, s, generation, work] { core->AutoSearch(s, generation); }, /*background=*/true);
-  }
+  if (a.search) impl.PostSearch(s, generation);
   if (a.keep) {
     ++impl.counters.skipped_searches;
     const std::string keep_reason = a.keep_reason;
@@ -320,7 +317,16 @@ void SceneCore::Impl::DoLand(const std::shared_ptr<Scene>& s, engine::Volume vol
   done(std::move(reply));
 }
 
+void SceneCore::Impl::PostSearch(const std::shared_ptr<Scene>& s, uint64_t generation) {
+  std::shared_ptr<void> work = options.begin_work ? options.begin_work(s->name) : nullptr;
+  s->strand.Post([this, s, generation, work] { AutoSearch(s, generation); }, /*background=*/true);
+}
+
 void SceneCore::Impl::AutoSearch(const std::shared_ptr<Scene>& s, uint64_t generation) {
+  {
+    std::lock_guard<std::mutex> lock(s->mu);
+    if (s->published_generation >= generation) return;  // searched already (a watcher's arrival queued it twice)
+  }
   auto snap = Take(*s);
   if (!snap.ok() || snap->generation != generation) return;  // a newer step has its own search
   snap->turn_key = SearchTurnKey(s->name);
@@ -424,6 +430,7 @@ void SceneCore::Impl::Record(Scene& s, const Snap& snap, StepResult r, bool stee
     if (notify) {
       LiveWatchers(s);
       sinks = s.watchers;
+      s.published_generation = std::max(s.published_generation, snap.generation);
     }
   }
   for (auto& w : sinks) w->OnPose(s.name, r);

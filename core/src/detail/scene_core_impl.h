@@ -35,6 +35,7 @@ struct Scene {
   std::optional<engine::Pose> last_pose;  // the steering pose
   uint64_t last_pose_generation = 0;      // the timestep it was found on
   uint64_t last_pose_config = ~0ull;      // and under which config
+  uint64_t published_generation = 0;      // the newest timestep whose pose its watchers were sent
   detail::ValueHistogram histogram;       // the current timestep's (min_change only)
   std::vector<std::shared_ptr<SteeringSink>> watchers;
   bool deleted = false;
@@ -93,6 +94,8 @@ class SceneCore::Impl {
               const SceneCore::ResidentUpload* upload = nullptr);
   // The automatic search of timestep `generation`, on the scene's strand.
   void AutoSearch(const std::shared_ptr<Scene>& s, uint64_t generation);
+  // Queues AutoSearch on the scene's strand, as background work.
+  void PostSearch(const std::shared_ptr<Scene>& s, uint64_t generation);
   // The steering pose kept without a search (min_change): measured at the new timestep.
   void KeepPose(const std::shared_ptr<Scene>& s, uint64_t generation, std::string reason);
   // Adds r to the history; when `steer` the scene's steering pose becomes
