@@ -667,19 +667,20 @@ TEST(MetricsTest, SteeringQualitySeriesPerScene) {
     }
     return false;
   };
-  // Step 1: a search (the first pose). Step 2: the same data (identical).
-  // Step 3: nearly the same values (min_change). Step 4: other values (a
-  // warm search).
+  // Step 0, landed unwatched: the watchers' arrival searches it (the first
+  // pose). Step 1: the same data (identical). Step 2: nearly the same values
+  // (min_change). Step 3: other values (a warm search).
+  ASSERT_TRUE(wait_for(1)) << "the watchers' arrival did not search step 0";
   auto v3 = v0, v4 = v0;
   for (size_t i = 0; i < v3.data.size(); ++i) {
     v3.data[i] += 1e-6f * static_cast<float>(i % 7);
     v4.data[i] = 1.0f - v0.data[i] * v0.data[i] + 0.3f * static_cast<float>((i * 37) % 11) / 11.0f;
   }
-  const vopt::engine::Volume* steps[] = {&v0, &v0, &v3, &v4};
-  for (int k = 0; k < 4; ++k) {
+  const vopt::engine::Volume* steps[] = {&v0, &v3, &v4};
+  for (int k = 0; k < 3; ++k) {
     const auto& v = *steps[k];
     ASSERT_TRUE(c->PushTimestep("steer", k + 1, v.data.data(), DataType::kF32, {v.nx, v.ny, v.nz}).ok()) << k;
-    ASSERT_TRUE(wait_for(static_cast<size_t>(k + 1))) << "step " << k + 1 << " never reached both watchers";
+    ASSERT_TRUE(wait_for(static_cast<size_t>(k + 2))) << "step " << k + 1 << " never reached both watchers";
   }
   std::vector<vopt::client::SteeringPose> got;
   {

@@ -125,6 +125,20 @@ TEST(SceneCoreTest, AutomaticSearchRunsOnlyWhileWatched) {
   EXPECT_TRUE(sink->ended);
 }
 
+TEST(SceneCoreTest, AWatcherAfterAnExplicitBestViewSearchesNothingMore) {
+  Fixture f;
+  ASSERT_OK(f.core->CreateScene("a", Small(AutoSearch::kWhenWatched)).status());
+  ASSERT_OK(LandNow(*f.core, "a", testing::MakeBlobs(16), Meta(0, 1)).status());
+  ASSERT_OK(BestViewNow(*f.core, "a", {}).status());  // the timestep's steering pose
+  auto sink = std::make_shared<Collect>();
+  ASSERT_OK(f.core->Watch("a", sink, /*send_latest=*/true));
+  ASSERT_TRUE(sink->WaitFor(1));  // the explicit pose, sent as the latest
+  ASSERT_TRUE(f.core->WaitIdle(std::chrono::seconds(60)));
+  EXPECT_EQ(f.core->counters().auto_searches, 0u);
+  std::lock_guard<std::mutex> lock(sink->mu);
+  EXPECT_EQ(sink->got.size(), 1u);
+}
+
 TEST(SceneCoreTest, MinChangeKeepsThePoseWhenTheDataBarelyMoved) {
   Fixture f;
   SceneSettings s = Small(AutoSearch::kAlways);

@@ -318,10 +318,13 @@ Status SceneCore::Watch(const std::string& name, std::shared_ptr<SteeringSink> s
     if (s->deleted) return engine::NotFound("scene '" + name + "' was deleted");
     if (send_latest && !s->history.empty()) latest = s->history.back();
     // The first watcher of a scene searched only while watched, whose
-    // current timestep landed unwatched, starts that timestep's search.
+    // current timestep landed unwatched and has no steering pose yet (an
+    // explicit BestView's counts), starts that timestep's search.
     const bool first = sink->watcher() && impl_->LiveWatchers(*s) == 0;
-    if (first && s->volume && s->settings.auto_search == core::AutoSearch::kWhenWatched &&
-        s->published_generation < s->generation) {
+    const bool posed = s->published_generation >= s->generation ||
+                       (s->last_pose && s->last_pose_generation == s->generation &&
+                        s->last_pose_config == s->config_version);
+    if (first && s->volume && s->settings.auto_search == core::AutoSearch::kWhenWatched && !posed) {
       search = s->generation;
     }
     s->watchers.push_back(sink);
