@@ -15,6 +15,7 @@ add_library(vopt_engine
   src/option_spec.cc
   src/search_strategy.cc
   src/search_state.cc
+  src/top_views.cc
   src/answer_confidence.cc
   src/reference.cc
   src/queries.cc

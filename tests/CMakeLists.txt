@@ -34,7 +34,7 @@ endfunction()
 vopt_add_test(kernels_test SOURCES kernels_test.cc kernels_estimator_test.cc LIBS vopt_engine)
 vopt_add_test(mi_test SOURCES mi_test.cc LIBS vopt_engine)
 vopt_add_test(engine_test SOURCES engine_test.cc LIBS vopt_engine vopt_io)
-vopt_add_test(optimiser_test SOURCES optimiser_test.cc answer_confidence_test.cc LIBS vopt_engine vopt_io)
+vopt_add_test(optimiser_test SOURCES optimiser_test.cc answer_confidence_test.cc top_views_test.cc LIBS vopt_engine vopt_io)
 vopt_add_test(search_strategy_test SOURCES search_strategy_test.cc LIBS vopt_engine)
 vopt_add_test(search_budget_test SOURCES search_budget_test.cc LIBS vopt_core vopt_engine)
 vopt_add_test(option_table_test SOURCES option_table_test.cc LIBS vopt_core vopt_engine)
@@ -67,7 +67,7 @@ if(EXISTS /usr/bin/python3)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/golden/paraview_tf_reference.py
                    --check ${CMAKE_CURRENT_SOURCE_DIR}/tf_io_test.cc)
 endif()
-vopt_add_test(plot_test SOURCES plot_test.cc LIBS vopt_plot vopt_io)
+vopt_add_test(plot_test SOURCES plot_test.cc contact_sheet_test.cc LIBS vopt_plot vopt_io)
 # File formats (volumes, transfer functions, PNG): the shipped data, files the
 # tests write, the small files committed under data/formats (see its
 # README.md) and, where VTK's Python module is installed (python3-paraview or
@@ -132,6 +132,7 @@ if(VOPT_BUILD_SERVICE)
   vopt_add_test(drain_test SOURCES drain_test.cc ../client/cli/remote_backend.cc
                 LIBS vopt_server_lib vopt_client vopt_proto vopt_cli_lib)
   vopt_add_test(c_api_tls_test SOURCES c_api_tls_test.cc LIBS vopt_server_lib vopt_client)
+  vopt_add_test(best_n_service_test SOURCES best_n_service_test.cc LIBS vopt_server_lib vopt_client)
   vopt_add_test(option_wire_test SOURCES option_wire_test.cc LIBS vopt_server_lib vopt_client vopt_proto vopt_wire)
   vopt_add_test(scene_memory_test SOURCES scene_memory_test.cc LIBS vopt_server_lib vopt_client)
   vopt_add_test(steering_service_test SOURCES steering_service_test.cc LIBS vopt_server_lib vopt_client)

@@ -3,6 +3,8 @@
 // and docs/interface.md's table is what `vopt options` prints.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -10,6 +12,7 @@
 
 #include "cli_run.h"
 #include "test_util.h"
+#include "vopt/engine/io.h"
 #include "vopt/engine/optimiser_table.h"
 
 namespace vopt {
@@ -71,6 +74,52 @@ TEST(CliOptions, FlagsAreCheckedAgainstTheirRow) {
   const auto near = Vopt(base + "--coarse 16 --plane-views 0 --starts 6 --json");
   ASSERT_EQ(near.code, 0) << near.err;
   EXPECT_LT(nlohmann::json::parse(wide.out)["starts"].get<int>(), nlohmann::json::parse(near.out)["starts"].get<int>());
+}
+
+// Best-N (--top, --min-separation, two rows of the table): the JSON's
+// top_views, best first, far enough apart, with camera terms; the text's list.
+TEST(CliOptions, TopGivesDistinctViews) {
+  const std::string base = "best " + Iron() + " --width 32 --height 32 --engine cpu --coarse 32 --plane-views 0 "
+                           "--starts 5 --top 4 --min-separation 30 ";
+  const auto j = Vopt(base + "--json");
+  ASSERT_EQ(j.code, 0) << j.err;
+  const auto top = nlohmann::json::parse(j.out)["top_views"];
+  ASSERT_GE(top.size(), 2u) << j.out.substr(0, 400);
+  ASSERT_LE(top.size(), 4u);
+  EXPECT_EQ(top[0]["mi_bits"], nlohmann::json::parse(j.out)["mi_bits"]);
+  for (size_t i = 0; i < top.size(); ++i) {
+    ASSERT_TRUE(top[i].contains("eye")) << i;
+    const engine::Pose a{top[i]["theta"].get<double>(), top[i]["phi"].get<double>()};
+    for (size_t k = 0; k < i; ++k) {
+      const engine::Pose b{top[k]["theta"].get<double>(), top[k]["phi"].get<double>()};
+      EXPECT_GE(engine::GreatCircleAngle(a, b) * 180.0 / 3.14159265358979323846, 30.0) << i << " " << k;
+    }
+  }
+  const auto t = Vopt(base);
+  ASSERT_EQ(t.code, 0) << t.err;
+  EXPECT_NE(t.out.find("top " + std::to_string(top.size()) + " distinct views at least 30 deg apart:"),
+            std::string::npos)
+      << t.out;
+  // --png with the views: their contact sheet (tiles of 32 x 32 renders in
+  // cells of 64, a title band, a caption under each).
+  const std::string sheet = ::testing::TempDir() + "/top_sheet.png";
+  const auto p = Vopt(base + "--png " + sheet);
+  ASSERT_EQ(p.code, 0) << p.err;
+  auto img = engine::ReadPng(sheet);
+  ASSERT_TRUE(img.ok()) << img.status().ToString();
+  const int n = static_cast<int>(top.size());
+  const int cols = static_cast<int>(std::ceil(std::sqrt(n))), rows = (n + cols - 1) / cols;
+  EXPECT_EQ(img->width, 10 + cols * 74);
+  EXPECT_EQ(img->height, 38 + rows * 64);
+  for (int i = 0; i < n; ++i) {
+    const int x = 10 + (i % cols) * 74 + 16, y = 38 + (i / cols) * 64;
+    const uint8_t* centre = &img->rgba[(static_cast<size_t>(y + 16) * img->width + x + 16) * 4];
+    EXPECT_FALSE(centre[0] == 255 && centre[1] == 255 && centre[2] == 255) << "tile " << i << " is blank";
+  }
+  std::filesystem::remove(sheet);
+  const auto bad = Vopt("best " + Iron() + " --width 16 --height 16 --engine cpu --top 0");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("option --top 0 invalid: must be in [1, 100]"), std::string::npos) << bad.err;
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <numbers>
 #include <span>
 
 #include "vopt/plot/plot.h"
@@ -241,6 +242,158 @@ int RunEval(Backend& backend, const Output& out, Pose pose) {
   return 0;
 }
 
+namespace {
+
+// The best distinct views (--top), best first.
+void PrintTopViews(const Output& out, const engine::BestViewResult& s, const std::optional<engine::OptimiserOptions>& o,
+                   const SceneFacts& facts) {
+  const std::string apart = o ? " at least " + engine::NumberText(o->min_separation_deg, 6) + " deg apart" : "";
+  std::printf("top %zu distinct views%s:\n", s.top_views.size(), apart.c_str());
+  for (size_t i = 0; i < s.top_views.size(); ++i) {
+    const engine::ViewResult& v = s.top_views[i];
+    const double from = engine::GreatCircleAngle(s.top_views[0].pose, v.pose) * 180.0 / std::numbers::pi;
+    std::printf("  %zu. %s  mi %.6f bits %s  %.1f deg from the best\n", i + 1, out.PoseText(v.pose).c_str(),
+                v.mi.mi_bits, Tag(facts).c_str(), from);
+  }
+  if (o && static_cast<int>(s.top_views.size()) < o->top) {
+    std::printf("%d asked: the search's runs end closer than that (more --starts, or a smaller --min-separation)\n",
+                o->top);
+  }
+}
+
+// The contact sheet of the best distinct views (--top with --png): each
+// rendered at the scene's image, captioned with its rank, pose and MI.
+Status WriteTopSheet(Backend& backend, const engine::BestViewResult& s, const SceneFacts& facts,
+                     const std::optional<engine::OptimiserOptions>& o, const std::string& png) {
+  std::vector<plot::SheetTile> tiles;
+  for (size_t i = 0; i < s.top_views.size(); ++i) {
+    Pose pose = s.top_views[i].pose;
+    CallMeta meta;
+    VOPT_ASSIGN_OR_RETURN(auto bytes, backend.RenderPng(&pose, 0, 0, false, &meta));
+    VOPT_ASSIGN_OR_RETURN(engine::Image image, engine::DecodePng(bytes, "the render of top view " + std::to_string(i + 1)));
+    char caption[160];
+    std::snprintf(caption, sizeof caption, "%zu. θ %.1f° φ %.1f° · %.4f bits", i + 1,
+                  s.top_views[i].pose.theta * 180.0 / std::numbers::pi, s.top_views[i].pose.phi * 180.0 / std::numbers::pi,
+                  s.top_views[i].mi.mi_bits);
+    tiles.push_back({std::move(image), caption});
+  }
+  plot::SheetStyle style;
+  style.title = "top " + std::to_string(tiles.size()) + " views" +
+                (o ? " ≥ " + engine::NumberText(o->min_separation_deg, 6) + "° apart" : std::string()) + " · " +
+                FactsTitle(facts);
+  return engine::WritePng(png, plot::DrawContactSheet(tiles, style));
+}
+
+// The best view's JSON (vopt best --json).
+nlohmann::json BestJson(const Backend& backend, const Output& out, const BestQuery& query, const BestReply& reply,
+                        const SceneFacts& facts, bool flat) {
+  const engine::BestViewResult& s = reply.search;
+  nlohmann::json views = nlohmann::json::array();
+  for (const auto& v : s.views) views.push_back(PoseMiJson(v));
+  nlohmann::json j = {{"theta", s.pose.theta},   {"phi", s.pose.phi},         {"mi_bits", s.best.mi.mi_bits},
+                      {"evaluations", s.evaluations}, {"scan_evaluations", s.scan_evaluations},
+                      {"launches", s.batches},   {"starts", s.starts},      {"converged", s.converged}, {"views", views},
+                      {"flat_landscape", flat}, {"budget_limited", s.budget_limited}};
+  out.AddDegreesJson(s.pose, &j);
+  AddCameraJson(s.best.camera, &j);
+  if (backend.remote()) j["warm_started"] = reply.warm_started;
+  AddMoveJson(reply.move, &j);
+  AddConfidenceJson(s.noise_bits, s.margin_bits, &j);
+  AddMeta(backend, reply.meta, &j);
+  AddMetricJson(facts, &j);
+  if (reply.regret) {
+    const RegretReport& g = *reply.regret;
+    j["regret_bits"] = g.regret.bits;
+    // JSON has no infinity: a zero-range sphere with positive regret gives null.
+    j["regret_fraction"] = std::isfinite(g.regret.fraction) ? nlohmann::json(g.regret.fraction) : nlohmann::json();
+    j["angle_deg"] = g.regret.angle_deg;
+    j["reference_theta"] = g.reference_pose.theta;
+    j["reference_phi"] = g.reference_pose.phi;
+    j["reference_mi_bits"] = g.reference_bits;
+    j["reference_min_bits"] = g.min_bits;
+    j["reference_max_bits"] = g.max_bits;
+    j["reference_views"] = g.scan_views;
+    j["reference_evaluations"] = g.evaluations;
+  }
+  if (reply.setting) {
+    const RegretReport& g = *reply.setting;
+    const engine::ReferenceOptions& r = *query.reference;
+    j["setting_error"] = {
+        {"bits", g.regret.bits},
+        {"fraction", std::isfinite(g.regret.fraction) ? nlohmann::json(g.regret.fraction) : nlohmann::json()},
+        {"angle_deg", g.regret.angle_deg},
+        {"returned_mi_bits", g.returned_bits},
+        {"reference_theta", g.reference_pose.theta},
+        {"reference_phi", g.reference_pose.phi},
+        {"reference_mi_bits", g.reference_bits},
+        {"reference_min_bits", g.min_bits},
+        {"reference_max_bits", g.max_bits},
+        {"reference_evaluations", g.evaluations},
+        {"width", r.setting_width},
+        {"height", r.setting_height},
+        {"step_factor", r.setting_step_factor}};
+  }
+  if (s.top_views.size() > 1 || (reply.effective && reply.effective->top > 1)) {
+    nlohmann::json top = nlohmann::json::array();
+    for (const auto& v : s.top_views) {
+      nlohmann::json t = PoseMiJson(v);
+      out.AddDegreesJson(v.pose, &t);
+      AddCameraJson(v.camera, &t);
+      top.push_back(t);
+    }
+    j["top_views"] = top;
+  }
+  return j;
+}
+
+// The best view as text.
+void PrintBest(const Output& out, const BestQuery& query, const BestReply& reply, const SceneFacts& facts) {
+  const engine::BestViewResult& s = reply.search;
+  std::printf("best view %s  mi %.6f bits %s  (%d evaluations: %d scan + %d search, %d starts, %s%s, "
+              "%.0f ms)%s\n",
+              out.PoseText(s.pose).c_str(), s.best.mi.mi_bits, Tag(facts).c_str(), s.evaluations,
+              s.scan_evaluations, s.evaluations - s.scan_evaluations, s.starts,
+              s.converged ? "converged" : "not converged", reply.warm_started ? ", warm-started" : "",
+              reply.meta.elapsed_ms, StepSuffix(reply.meta).c_str());
+  if (s.budget_limited) {
+    const std::string ms = reply.effective ? engine::NumberText(reply.effective->pose_budget_ms, 6) + " ms " : "";
+    std::printf("pose budget %sspent: the best view after %d evaluations (--pose-budget)\n", ms.c_str(),
+                s.evaluations);
+  } else if (!s.converged) {
+    std::printf("%s\n", NotConvergedNote(s, reply.effective).c_str());
+  }
+  // How sure the answer is (docs/spec.md §6): views closer in MI than the
+  // noise are a tie at this image; a margin below it leaves the basin open.
+  if (s.margin_bits) {
+    const bool open = *s.margin_bits < s.noise_bits;
+    std::printf("noise %.6f bits, margin %.6f bits over the best view a basin away%s\n", s.noise_bits,
+                *s.margin_bits, open ? " (below the noise: the best basin is not decided)" : "");
+  } else {
+    std::printf("noise %.6f bits, no margin (no view evaluated a basin away)\n", s.noise_bits);
+  }
+  if (reply.regret) {
+    const RegretReport& g = *reply.regret;
+    std::printf("reference %s  mi %.6f bits %s  (F(%d) refined, %d evaluations)\n"
+                "regret %.6f bits = %.4f%% of the sphere's range %.6f bits, %.2f deg from the reference best\n",
+                out.PoseText(g.reference_pose).c_str(), g.reference_bits, Tag(facts).c_str(), g.scan_views,
+                g.evaluations,
+                g.regret.bits, 100.0 * g.regret.fraction, g.max_bits - g.min_bits, g.regret.angle_deg);
+  }
+  if (reply.setting) {
+    const RegretReport& g = *reply.setting;
+    const engine::ReferenceOptions& r = *query.reference;
+    const std::string tag = MiTag(r.setting_width, r.setting_height, facts.estimator);
+    std::printf("setting error at %dx%d, step %g: the answer has %.6f bits %s, the reference best %.6f bits %s "
+                "(%s): %.6f bits = %.4f%% of that sphere's range %.6f bits\n",
+                r.setting_width, r.setting_height, r.setting_step_factor, g.returned_bits, tag.c_str(),
+                g.reference_bits, tag.c_str(), out.PoseText(g.reference_pose).c_str(), g.regret.bits,
+                100.0 * g.regret.fraction, g.max_bits - g.min_bits);
+  }
+  if (s.top_views.size() > 1 || (reply.effective && reply.effective->top > 1)) PrintTopViews(out, s, reply.effective, facts);
+}
+
+}  // namespace
+
 int RunBest(Backend& backend, const Output& out, const BestQuery& query, const std::string& png) {
   ProgressBar bar(query.reference ? "best view + reference scan" : "best view", out);
   BestQuery q = query;
@@ -248,104 +401,22 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
   auto b = backend.BestView(q);
   if (!b.ok()) return out.Fail(b.status());
   const engine::BestViewResult& s = b->search;
-  if (!png.empty()) {
+  auto facts = backend.Facts();
+  if (!facts.ok()) return out.Fail(facts.status());
+  if (!png.empty() && s.top_views.size() > 1) {
+    if (Status st = WriteTopSheet(backend, s, *facts, b->effective, png); !st.ok()) return out.Fail(st);
+  } else if (!png.empty()) {
     Pose pose = s.pose;
     CallMeta render_meta;
     auto bytes = backend.RenderPng(&pose, 0, 0, false, &render_meta);
     if (!bytes.ok()) return out.Fail(bytes.status());
     if (auto st = WriteBytes(png, *bytes); !st.ok()) return out.Fail(st);
   }
-  auto facts = backend.Facts();
-  if (!facts.ok()) return out.Fail(facts.status());
   const bool flat = FlatSearch(s, b->move, Maximize(b->effective));
   if (out.json()) {
-    nlohmann::json views = nlohmann::json::array();
-    for (const auto& v : s.views) views.push_back(PoseMiJson(v));
-    nlohmann::json j = {{"theta", s.pose.theta},   {"phi", s.pose.phi},         {"mi_bits", s.best.mi.mi_bits},
-                        {"evaluations", s.evaluations}, {"scan_evaluations", s.scan_evaluations},
-                        {"launches", s.batches},   {"starts", s.starts},      {"converged", s.converged}, {"views", views},
-                        {"flat_landscape", flat}, {"budget_limited", s.budget_limited}};
-    out.AddDegreesJson(s.pose, &j);
-    AddCameraJson(s.best.camera, &j);
-    if (backend.remote()) j["warm_started"] = b->warm_started;
-    AddMoveJson(b->move, &j);
-    AddConfidenceJson(s.noise_bits, s.margin_bits, &j);
-    AddMeta(backend, b->meta, &j);
-    AddMetricJson(*facts, &j);
-    if (b->regret) {
-      const RegretReport& g = *b->regret;
-      j["regret_bits"] = g.regret.bits;
-      // JSON has no infinity: a zero-range sphere with positive regret gives null.
-      j["regret_fraction"] = std::isfinite(g.regret.fraction) ? nlohmann::json(g.regret.fraction) : nlohmann::json();
-      j["angle_deg"] = g.regret.angle_deg;
-      j["reference_theta"] = g.reference_pose.theta;
-      j["reference_phi"] = g.reference_pose.phi;
-      j["reference_mi_bits"] = g.reference_bits;
-      j["reference_min_bits"] = g.min_bits;
-      j["reference_max_bits"] = g.max_bits;
-      j["reference_views"] = g.scan_views;
-      j["reference_evaluations"] = g.evaluations;
-    }
-    if (b->setting) {
-      const RegretReport& g = *b->setting;
-      const engine::ReferenceOptions& r = *query.reference;
-      j["setting_error"] = {
-          {"bits", g.regret.bits},
-          {"fraction", std::isfinite(g.regret.fraction) ? nlohmann::json(g.regret.fraction) : nlohmann::json()},
-          {"angle_deg", g.regret.angle_deg},
-          {"returned_mi_bits", g.returned_bits},
-          {"reference_theta", g.reference_pose.theta},
-          {"reference_phi", g.reference_pose.phi},
-          {"reference_mi_bits", g.reference_bits},
-          {"reference_min_bits", g.min_bits},
-          {"reference_max_bits", g.max_bits},
-          {"reference_evaluations", g.evaluations},
-          {"width", r.setting_width},
-          {"height", r.setting_height},
-          {"step_factor", r.setting_step_factor}};
-    }
-    out.Print(j);
+    out.Print(BestJson(backend, out, query, *b, *facts, flat));
   } else {
-    std::printf("best view %s  mi %.6f bits %s  (%d evaluations: %d scan + %d search, %d starts, %s%s, "
-                "%.0f ms)%s\n",
-                out.PoseText(s.pose).c_str(), s.best.mi.mi_bits, Tag(*facts).c_str(), s.evaluations,
-                s.scan_evaluations, s.evaluations - s.scan_evaluations, s.starts,
-                s.converged ? "converged" : "not converged", b->warm_started ? ", warm-started" : "",
-                b->meta.elapsed_ms, StepSuffix(b->meta).c_str());
-    if (s.budget_limited) {
-      const std::string ms = b->effective ? engine::NumberText(b->effective->pose_budget_ms, 6) + " ms " : "";
-      std::printf("pose budget %sspent: the best view after %d evaluations (--pose-budget)\n", ms.c_str(),
-                  s.evaluations);
-    } else if (!s.converged) {
-      std::printf("%s\n", NotConvergedNote(s, b->effective).c_str());
-    }
-    // How sure the answer is (docs/spec.md §6): views closer in MI than the
-    // noise are a tie at this image; a margin below it leaves the basin open.
-    if (s.margin_bits) {
-      const bool open = *s.margin_bits < s.noise_bits;
-      std::printf("noise %.6f bits, margin %.6f bits over the best view a basin away%s\n", s.noise_bits,
-                  *s.margin_bits, open ? " (below the noise: the best basin is not decided)" : "");
-    } else {
-      std::printf("noise %.6f bits, no margin (no view evaluated a basin away)\n", s.noise_bits);
-    }
-    if (b->regret) {
-      const RegretReport& g = *b->regret;
-      std::printf("reference %s  mi %.6f bits %s  (F(%d) refined, %d evaluations)\n"
-                  "regret %.6f bits = %.4f%% of the sphere's range %.6f bits, %.2f deg from the reference best\n",
-                  out.PoseText(g.reference_pose).c_str(), g.reference_bits, Tag(*facts).c_str(), g.scan_views,
-                  g.evaluations,
-                  g.regret.bits, 100.0 * g.regret.fraction, g.max_bits - g.min_bits, g.regret.angle_deg);
-    }
-    if (b->setting) {
-      const RegretReport& g = *b->setting;
-      const engine::ReferenceOptions& r = *query.reference;
-      const std::string tag = MiTag(r.setting_width, r.setting_height, facts->estimator);
-      std::printf("setting error at %dx%d, step %g: the answer has %.6f bits %s, the reference best %.6f bits %s "
-                  "(%s): %.6f bits = %.4f%% of that sphere's range %.6f bits\n",
-                  r.setting_width, r.setting_height, r.setting_step_factor, g.returned_bits, tag.c_str(),
-                  g.reference_bits, tag.c_str(), out.PoseText(g.reference_pose).c_str(), g.regret.bits,
-                  100.0 * g.regret.fraction, g.max_bits - g.min_bits);
-    }
+    PrintBest(out, query, *b, *facts);
   }
   if (flat) {
     const std::string what = s.views.empty() ? std::string("the best view the search found")

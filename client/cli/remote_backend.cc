@@ -144,6 +144,7 @@ StatusOr<BestReply> RemoteBackend::BestView(const BestQuery& query) {
   reply.search.margin_bits = b->margin_bits;
   reply.search.budget_limited = b->budget_limited;
   reply.search.views = b->views;
+  reply.search.top_views = b->top_views;
   reply.warm_started = b->warm_started;
   reply.move = b->move;
   reply.effective = b->effective_options;

@@ -253,6 +253,28 @@ int vopt_best_view_confidence(vopt_client* c, const char* scene, double* theta, 
   return 0;
 }
 
+int vopt_best_view_top(vopt_client* c, const char* scene, const char* search, vopt_view* views, int capacity,
+                       int* count) {
+  if (!c || !scene || capacity < 0 || (capacity > 0 && !views)) return 3;
+  vopt::client::BestViewRequest req;
+  req.include_views = false;
+  if (search != nullptr) {
+    if (Status st = vopt::engine::ParseOptimiserText(search, &req.options, "search"); !st.ok()) return Code(c, st);
+  }
+  auto r = c->client->BestView(scene, req);
+  if (!r.ok()) return Code(c, r.status());
+  const int n = static_cast<int>(r->top_views.size());
+  for (int i = 0; i < n && i < capacity; ++i) {
+    const vopt::engine::ViewResult& v = r->top_views[i];
+    views[i].theta = v.pose.theta;
+    views[i].phi = v.pose.phi;
+    views[i].mi_bits = v.mi.mi_bits;
+    ToC(v.camera, &views[i].camera);
+  }
+  if (count) *count = n;
+  return 0;
+}
+
 int vopt_evaluate(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits) {
   return vopt_evaluate_camera(c, scene, theta, phi, mi_bits, nullptr);
 }

@@ -148,6 +148,7 @@ BestViewResult FromProto(const pb::BestViewResponse& r) {
   b.budget_limited = r.budget_limited();
   b.warm_started = r.warm_started();
   for (const auto& v : r.views()) b.views.push_back(wire::FromProto(v));
+  for (const auto& v : r.top_views()) b.top_views.push_back(wire::FromProto(v));
   auto regret = [](const pb::Regret& g) {
     return RegretInfo{g.regret_bits(), g.regret_fraction(), g.angle_deg(),      wire::FromProto(g.reference_pose()),
                       g.reference_mi_bits(), g.min_bits(), g.max_bits(), g.reference_evaluations(),

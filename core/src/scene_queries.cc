@@ -160,6 +160,7 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         VOPT_ASSIGN_OR_RETURN(SteeringAnswer a, SteerBestView(evaluate, opt, previous, query.warm_start, snap.settings.steering,
                                                               query.reference, scan));
         reply.answer = std::move(a.global);
+        for (auto& v : reply.answer.search.top_views) v.camera = impl->CameraOf(snap, snap.settings.view.camera, v.pose);
         reply.best = a.chosen;
         reply.best.camera = impl->CameraOf(snap, snap.settings.view.camera, a.pose);
         reply.pose = a.pose;

@@ -94,6 +94,12 @@ const std::array kRows = {
     Row<&O::pose_budget_ms, &V::pose_budget_ms>(
         {"pose_budget_ms", kDouble, 0, kMaxPoseBudgetMs, false, 0, 1, "ms", "0: none",
          "a latency budget: the search answers its best view so far once this is spent", "--pose-budget", "MS"}),
+    Row<&O::top, &V::top>({"top", kInt, 1, kMaxTopViews, false, 0, 1, "", "1: the answer only",
+                           "best-N: the answer, then each run's best view far enough from every view taken",
+                           "--top", "N"}),
+    Row<&O::min_separation_deg, &V::min_separation_deg>(
+        {"min_separation_deg", kDouble, 0, 180, true, 0, 1, "degrees", "",
+         "the least great-circle distance between two of the top views", "--min-separation", "DEG"}),
     Row<&O::objective, &V::objective>({"objective", kChoice, 0, 0, false, 0, 1, "", "",
                                        "take the highest (maximize) or the lowest (minimize) MI as best",
                                        nullptr, "", kObjectives}),

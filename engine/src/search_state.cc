@@ -314,6 +314,7 @@ StatusOr<BestViewResult> SearchState::Finish() {
   out_.best = out_.views[best_index_];
   out_.pose = CanonicalPose(out_.best.pose);
   out_.converged = Converged();
+  out_.top_views = DistinctBestViews(out_, o_);
   if (o_.measure_confidence) VOPT_RETURN_IF_ERROR(MeasureConfidence(evaluate_, o_, &out_));
   return std::move(out_);
 }

@@ -93,6 +93,7 @@ void ToProto(const core::BestViewReply& r, bool omit_views, pb::BestViewResponse
   if (!omit_views) {
     for (const auto& v : s.views) wire::ToProto(v, out->add_views());
   }
+  for (const auto& v : s.top_views) wire::ToProto(v, out->add_top_views());
   out->set_engine_ms(r.engine_ms);
   out->set_warm_started(r.warm_started);
   out->set_step(r.step);

@@ -338,6 +338,31 @@ def test_best_view(client, scene):
         client.best_view(scene, objective="best")
 
 
+def _direction(p):
+    """A pose's view direction (docs/spec.md §2)."""
+    return (math.cos(p.phi) * math.sin(p.theta), math.sin(p.phi), math.cos(p.phi) * math.cos(p.theta))
+
+
+def test_best_view_top(client, scene):
+    """Best-N (docs/spec.md §6): top_views, best first, at least
+    min_separation_deg apart, each with its MI and camera terms."""
+    client.push(scene, blobs(), 4)
+    b = client.best_view(scene, warm_start=False, include_views=False, coarse_views=32, starts=4, max_evals=80,
+                         top=3, min_separation_deg=20)
+    assert b.effective_options["top"] == 3 and b.effective_options["min_separation_deg"] == 20
+    assert 1 <= len(b.top_views) <= 3 and b.top_views[0].mi_bits == b.mi_bits
+    for i, v in enumerate(b.top_views):
+        assert v.eye is not None and v.view_angle_deg > 0
+        if i:
+            assert v.mi_bits <= b.top_views[i - 1].mi_bits
+        for u in b.top_views[:i]:
+            cos = sum(a * c for a, c in zip(_direction(u), _direction(v)))
+            assert math.degrees(math.acos(max(-1.0, min(1.0, cos)))) >= 20 - 1e-9
+    assert len(client.best_view(scene, warm_start=False, include_views=False).top_views) == 1
+    with pytest.raises(vopt.InvalidArgument, match="top"):
+        client.best_view(scene, top=0)
+
+
 def test_best_view_says_how_sure_the_answer_is(client, scene):
     """docs/spec.md §6: noise_bits (a float, > 0 here) and margin_bits (a float
     after a scan of the sphere; None when the search evaluated no view a

@@ -332,6 +332,7 @@ class Client(PushCalls):
                   max_evals: Optional[int] = None, tol_deg: Optional[float] = None,
                   initial_step_deg: Optional[float] = None, speculate: Optional[bool] = None,
                   objective: Optional[str] = None, pose_budget_ms: Optional[float] = None,
+                  top: Optional[int] = None, min_separation_deg: Optional[float] = None,
                   seeds: Iterable[PoseLike] = (), warm_start: bool = True,
                   include_views: bool = True, reference: bool = False, reference_views: int = 0,
                   setting_error: bool = False, setting_size: Tuple[int, int] = (1024, 1024),
@@ -346,7 +347,10 @@ class Client(PushCalls):
         ``coarse_views``, ``starts``, ``max_evals`` (Nelder-Mead evaluations
         after the scan), ``tol_deg``, ``initial_step_deg``, ``speculate``,
         ``objective``, ``pose_budget_ms`` (a latency budget: the best view
-        so far once it is spent, with ``budget_limited`` True; 0: none).
+        so far once it is spent, with ``budget_limited`` True; 0: none),
+        ``top`` and ``min_separation_deg`` (best-N: ``top_views`` holds the
+        search's answer and then each run's best view at least that many
+        degrees from every view taken, up to ``top``; docs/spec.md §6).
         ``seeds``: extra starting poses. ``warm_start``: seed
         with the scene's previous best. ``include_views``: return every
         evaluation. ``reference``: also run the dense reference scan and
@@ -366,7 +370,7 @@ class Client(PushCalls):
             if setting_error else (0, 0)
         opts = {"coarse_views": coarse_views, "starts": starts, "max_evals": max_evals, "tol_deg": tol_deg,
                 "initial_step_deg": initial_step_deg, "speculate": speculate, "objective": objective,
-                "pose_budget_ms": pose_budget_ms}
+                "pose_budget_ms": pose_budget_ms, "top": top, "min_separation_deg": min_separation_deg}
         req = pb.BestViewRequest(scene=_name(scene, "scene"), optimiser=_optimiser_message(opts),
                                  seeds=[pb.Pose(theta=t, phi=p) for t, p in
                                         pose_list(list(seeds), "seeds", degrees=degrees, call="best_view")],
@@ -402,7 +406,8 @@ class Client(PushCalls):
                         effective_options=_optimiser_dict(r.effective_options), engine=r.engine,
                         engine_ms=r.engine_ms, server_ms=r.server_ms,
                         move=move, noise_bits=getattr(r, "noise_bits", 0.0), margin_bits=_margin(r), flat_landscape=flat,
-                        budget_limited=getattr(r, "budget_limited", False))
+                        budget_limited=getattr(r, "budget_limited", False),
+                        top_views=[_view(v, r.step) for v in getattr(r, "top_views", [])])
 
     def map(self, scene: str, grid: Tuple[int, int] = (36, 36), *, fibonacci: Optional[int] = None,
             timeout: Optional[float] = None) -> ViewMap:

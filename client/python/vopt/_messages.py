@@ -33,7 +33,8 @@ _AUTO_SEARCH = {"watched": 0, "always": 1, "never": 2}
 _OPTIMISER_KEYS = {"coarse_views": int, "starts": int, "max_evals": int, "tol_deg": float,
                    "initial_step_deg": float, "speculate": bool, "scan_width": int, "scan_height": int,
                    "basin_sep_deg": float, "evals_per_start": int, "prune_rounds": int, "prune_margin": float,
-                   "polish_evals": int, "plane_views": int, "pose_budget_ms": float}
+                   "polish_evals": int, "plane_views": int, "pose_budget_ms": float, "top": int,
+                   "min_separation_deg": float}
 #: Every keyword ``create_scene``/``update_scene`` take.
 SCENE_KEYS = (["tf"] + list(_CAMERA_KEYS) + list(_METRIC_KEYS) +
               ["count", "colour", "estimator", "fixed_range", "nan_policy", "sampling", "binning", "sample_offset",

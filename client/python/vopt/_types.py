@@ -177,6 +177,10 @@ class BestView(Pose):
     # 0 bits: no view sees a visible sample), so the pose is arbitrary; a
     # FlatLandscapeWarning says so too.
     flat_landscape: bool = False
+    # The search's best distinct views (best_view's top, min_separation_deg),
+    # best first, each with its MI and camera terms; the first is the
+    # search's own answer (a warm-started steering pose may be another).
+    top_views: List[View] = field(default_factory=list)
 
 
 @dataclass

@@ -199,6 +199,21 @@ Status WritePng(const std::string& path, const Image& image) {
   return Status::Ok();
 }
 
+namespace {
+
+// The rest of a PNG whose signature was read from `file`, which it closes.
+StatusOr<Image> DecodeAndClose(FILE* file, const std::string& what) {
+  Image image;
+  std::vector<png_bytep> rows;
+  ErrorState err;
+  const bool ok = DecodeFrom(file, &image, &rows, &err);
+  std::fclose(file);
+  if (!ok) return InvalidArgument(what + ": corrupt png: " + err.message);
+  return image;
+}
+
+}  // namespace
+
 StatusOr<Image> ReadPng(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return NotFound(path + ": no such file");
@@ -215,13 +230,17 @@ StatusOr<Image> ReadPng(const std::string& path) {
     std::fclose(file);
     return InvalidArgument(path + ": not a png file (bad signature)");
   }
-  Image image;
-  std::vector<png_bytep> rows;
-  ErrorState err;
-  const bool ok = DecodeFrom(file, &image, &rows, &err);
-  std::fclose(file);
-  if (!ok) return InvalidArgument(path + ": corrupt png: " + err.message);
-  return image;
+  return DecodeAndClose(file, path);
+}
+
+StatusOr<Image> DecodePng(const std::vector<uint8_t>& bytes, const std::string& what) {
+  if (bytes.size() < 8 || png_sig_cmp(bytes.data(), 0, 8) != 0) {
+    return InvalidArgument(what + ": not a png (bad signature)");
+  }
+  FILE* file = fmemopen(const_cast<uint8_t*>(bytes.data()), bytes.size(), "rb");
+  if (file == nullptr) return Internal(what + ": cannot read the png from memory: " + std::strerror(errno));
+  std::fseek(file, 8, SEEK_SET);
+  return DecodeAndClose(file, what);
 }
 
 }  // namespace vopt::engine

@@ -156,6 +156,21 @@ int vopt_best_view_camera(vopt_client* c, const char* scene, double* theta, doub
 int vopt_best_view_confidence(vopt_client* c, const char* scene, double* theta, double* phi, double* mi_bits,
                               vopt_camera* camera, vopt_confidence* confidence);
 
+/* One of the best distinct views (vopt_best_view_top). */
+typedef struct vopt_view {
+  double theta, phi, mi_bits;
+  vopt_camera camera;
+} vopt_view;
+
+/* Best-N: a best-view search with the name=value optimiser options
+ * `search` over the scene's (NULL or "": none; e.g. "top=4,
+ * min_separation_deg=30"; docs/spec.md §6 "Best-N views"). Writes at most
+ * `capacity` of its best distinct views into views, best first (the first
+ * is the search's own answer), and how many it has into *count (may exceed
+ * capacity; count may be NULL). */
+int vopt_best_view_top(vopt_client* c, const char* scene, const char* search, vopt_view* views, int capacity,
+                       int* count);
+
 /* The metric of one pose. */
 int vopt_evaluate(vopt_client* c, const char* scene, double theta, double phi, double* mi_bits);
 /* The same with the pose's camera terms (camera may be NULL). */

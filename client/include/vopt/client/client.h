@@ -226,6 +226,10 @@ struct BestViewResult {
   engine::OptimiserOptions effective_options;
   bool converged = false, warm_started = false;
   std::vector<engine::ViewResult> views;
+  // The search's best distinct views (effective_options.top and
+  // min_separation_deg), best first, with camera terms; empty from a
+  // server that sends none.
+  std::vector<engine::ViewResult> top_views;
   std::optional<RegretInfo> regret;  // when the request asked for reference
   std::optional<RegretInfo> setting_error;  // when it asked for a setting error
   // With warm start, pose is the steering pose and this says how it moved

@@ -158,5 +158,8 @@ StatusOr<std::vector<std::string>> ListTransferFunctionPresets(const std::string
 StatusOr<std::vector<uint8_t>> EncodePng(const Image& image);
 Status WritePng(const std::string& path, const Image& image);
 StatusOr<Image> ReadPng(const std::string& path);
+// PNG bytes in memory (EncodePng's, a RenderView reply's) to RGBA8; `what`
+// names them in messages.
+StatusOr<Image> DecodePng(const std::vector<uint8_t>& bytes, const std::string& what);
 
 }  // namespace vopt::engine

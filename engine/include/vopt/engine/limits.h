@@ -28,6 +28,8 @@ inline constexpr size_t kMaxChunkBytes = size_t{4} << 20;
 inline constexpr int kDefaultMaxScenes = 64;
 // A search's latency budget (pose_budget_ms, auto_budget_ms): at most an hour.
 inline constexpr double kMaxPoseBudgetMs = 3600000;
+// Best-N: at most this many distinct views in one answer (top).
+inline constexpr int kMaxTopViews = 100;
 // The automatic search's budget when the scene sets none (auto_budget_ms),
 // per engine (engine::DefaultAutoBudgetMs). The CPU's (and the MPI
 // engine's): a pose at least once a second at the defaults; the CUDA

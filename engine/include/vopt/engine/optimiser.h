@@ -68,6 +68,12 @@ struct OptimiserOptions {
   // round can only improve the answer. A search whose budget is never spent
   // is the search without one, view for view.
   double pose_budget_ms = 0;
+  // Best-N (BestViewResult::top_views): the answer and then, best first,
+  // each run's best view at least min_separation_deg (great-circle) from
+  // every view taken, until `top` are taken (fewer when the runs' ends are
+  // closer). Chooses among views the search made; evaluates none.
+  int top = 1;
+  double min_separation_deg = 30;
   // The instant the budget ends, when a caller already started the clock
   // (steering's sub-searches share their query's). Not a user's option:
   // FindBestView takes it over pose_budget_ms when set.
@@ -106,6 +112,8 @@ struct OptimiserOverrides {
   std::optional<double> basin_sep_deg, prune_margin;
   std::optional<bool> speculate;
   std::optional<double> pose_budget_ms;
+  std::optional<int> top;
+  std::optional<double> min_separation_deg;
 
   bool empty() const;
 };
@@ -148,7 +156,15 @@ struct BestViewResult {
   // scan_width x scan_height (never the answer), else the run it belongs to
   // (the polish is run `starts`).
   std::vector<int> start_of_view;
+  // The search's best distinct views (options.top, min_separation_deg;
+  // DistinctBestViews): best first, the first the answer's `best`.
+  std::vector<ViewResult> top_views;
 };
+
+// The answer's view, then the best view of each run (start_of_view >= 0)
+// at least options.min_separation_deg from every view taken, in the
+// objective's order (ties: the lower run), until options.top are taken.
+std::vector<ViewResult> DistinctBestViews(const BestViewResult& r, const OptimiserOptions& options);
 
 // Every field in its row's domain (optimiser_table.h; docs/interface.md),
 // scan_width and scan_height both 0 or both set, finite seeds, and at least

@@ -145,4 +145,24 @@ engine::Image DrawSphereMap(const std::vector<MapPoint>& views, const std::vecto
                             const std::vector<std::pair<double, double>>& path,
                             const SphereMapStyle& style = {});
 
+// ---- A contact sheet: views side by side in a grid, row by row, each
+// with a one-line caption under it, under a title (vopt best --top --png).
+
+struct SheetTile {
+  engine::Image image;  // RGBA8, copied pixel for pixel (alpha dropped)
+  std::string caption;
+};
+
+struct SheetStyle {
+  int columns = 0;    // 0: ceil(sqrt(n)), at most 4
+  std::string title;  // "" : none
+};
+
+// Where tile i's top-left pixel lands (centred in its cell).
+std::pair<int, int> SheetTileOrigin(const std::vector<SheetTile>& tiles, size_t i, const SheetStyle& style = {});
+
+// On white, at one device pixel per pixel: 10 px margins, a 28 px title
+// band when there is a title, a 22 px caption band under each cell.
+engine::Image DrawContactSheet(const std::vector<SheetTile>& tiles, const SheetStyle& style = {});
+
 }  // namespace vopt::plot
