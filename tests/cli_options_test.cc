@@ -20,20 +20,22 @@ namespace {
 
 std::string Iron() { return vopt::testing::DataPath("ironprot.nrrd"); }
 
-TEST(CliOptions, InterfaceDocHoldsTheGeneratedTable) {
-  const auto r = Vopt("options");
-  ASSERT_EQ(r.code, 0) << r.err;
+TEST(CliOptions, InterfaceDocHoldsTheGeneratedTables) {
   std::ifstream f(std::string(VOPT_SOURCE_DIR) + "/docs/interface.md");
   std::stringstream ss;
   ss << f.rdbuf();
   const std::string doc = ss.str();
-  const size_t begin = doc.find("<!-- options:optimiser begin");
-  const size_t end = doc.find("<!-- options:optimiser end -->");
-  ASSERT_NE(begin, std::string::npos);
-  ASSERT_NE(end, std::string::npos);
-  const size_t first = doc.find('\n', begin) + 1;
-  EXPECT_EQ(doc.substr(first, end - first), r.out)
-      << "docs/interface.md's optimiser table is stale: paste `vopt options` between its markers";
+  for (const auto& [group, command] : {std::pair{"optimiser", "options"}, std::pair{"steering", "options --steering"}}) {
+    const auto r = Vopt(command);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const size_t begin = doc.find(std::string("<!-- options:") + group + " begin");
+    const size_t end = doc.find(std::string("<!-- options:") + group + " end -->");
+    ASSERT_NE(begin, std::string::npos) << group;
+    ASSERT_NE(end, std::string::npos) << group;
+    const size_t first = doc.find('\n', begin) + 1;
+    EXPECT_EQ(doc.substr(first, end - first), r.out)
+        << "docs/interface.md's " << group << " table is stale: paste `vopt " << command << "` between its markers";
+  }
 }
 
 TEST(CliOptions, EveryRowHasAFlagInHelpAndJson) {

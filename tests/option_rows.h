@@ -1,4 +1,5 @@
-// Test values for every row of engine::OptimiserOptionTable(): one in its
+// Test values for every row of engine::OptimiserOptionTable() and
+// model::SteeringOptionTable(): one in its
 // domain that differs from the default, and ones just outside it, so a test
 // can walk the table and a row a layer forgot fails.
 #pragma once
@@ -7,14 +8,13 @@
 #include <vector>
 
 #include "vopt/engine/optimiser_table.h"
+#include "vopt/model/steering_table.h"
 
 namespace vopt::testing {
 
-// A value in row's domain other than its default (OptimiserOptions{}),
-// chosen so that all rows' values together are valid options.
-inline double NonDefault(const engine::OptimiserOptionRow& row) {
-  const engine::OptionSpec& s = row.spec;
-  const double d = row.get(engine::OptimiserOptions{});
+// A value in spec's domain other than its default d, chosen so that all
+// rows' values together are valid options.
+inline double NonDefaultValue(const engine::OptionSpec& s, double d) {
   switch (s.type) {
     case engine::OptionType::kBool:
       return d != 0.0 ? 0.0 : 1.0;
@@ -31,8 +31,19 @@ inline double NonDefault(const engine::OptimiserOptionRow& row) {
   return d;
 }
 
+// The optimiser's rows: other than OptimiserOptions{}'s.
+inline double NonDefault(const engine::OptimiserOptionRow& row) {
+  return NonDefaultValue(row.spec, row.get(engine::OptimiserOptions{}));
+}
+
+// The steering rows: other than a scene's default (SceneSettings{}.steering).
+inline double NonDefault(const model::SteeringOptionRow& row) {
+  return NonDefaultValue(row.spec, row.get(model::SceneSettings{}.steering));
+}
+
 // Values just outside row's domain (none for booleans).
-inline std::vector<double> OutOfDomain(const engine::OptimiserOptionRow& row) {
+template <class Row>
+std::vector<double> OutOfDomain(const Row& row) {
   const engine::OptionSpec& s = row.spec;
   switch (s.type) {
     case engine::OptionType::kBool:

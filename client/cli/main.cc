@@ -3,6 +3,7 @@
 // NAME (with --server or $VOPT_SERVER) asks a vopt-server.
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <optional>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -222,18 +223,8 @@ constexpr const char* kFooter =
     "or $VOPT_SERVER (remote mode), whose scene options were set when the scene was created.\n"
     "Errors: one line on stderr (and under --json a {\"error\": {\"code\", \"message\"}} object on stdout), exit 1.";
 
-}  // namespace
-
-int Main(int argc, char** argv) {
-  CLI::App app{"vopt: the best view of a volume by mutual information (Cartwright, Chen and Hill), in-process or "
-               "from a vopt-server"};
-  app.name("vopt");
-  app.set_version_flag("--version", Version());
-  app.require_subcommand(1);
-  app.option_defaults()->always_capture_default();
-  app.footer(kFooter);
-  std::vector<std::unique_ptr<QueryCommand>> queries;
-
+// The query commands (eval, best, map, render, report), each a QueryCommand.
+void AddQueries(CLI::App& app, std::vector<std::unique_ptr<QueryCommand>>& queries) {
   auto* eval = AddQuery(app, queries, "eval", "the MI of one view",
                         "vopt eval FILE|--scene NAME --theta RAD --phi RAD [--deg] [options]");
   eval->pose.Add(eval->app, true);
@@ -268,28 +259,39 @@ int Main(int argc, char** argv) {
   report->view_set.Add(report->app);
   report->optimiser.Add(report->app, false);
   report->app->add_option("--out", report->out_dir, "the folder to write index.md and the pictures into")->required();
-
-  auto* options = app.add_subcommand("options", "print every search option: name, CLI flag, default, domain");
-  options->footer("usage: vopt options [--json]");
-  bool options_json = false;
-  options->add_flag("--json", options_json, "as JSON: {\"optimiser\": [{\"name\", \"type\", \"default\", ...}]}");
+}
 
 #ifdef VOPT_WITH_REMOTE
-  auto* push = app.add_subcommand("push", "push a volume FILE as a timestep of a scene (created when missing)");
-  push->footer("usage: vopt push FILE --scene NAME [--server ADDR] [--timestep N] [scene options]");
-  OutputFlags push_out;
+// The remote-only commands (push, scenes, follow, watch) and their flags.
+struct RemoteCommands {
+  CLI::App *push = nullptr, *scenes = nullptr, *follow = nullptr, *watch = nullptr;
+  OutputFlags push_out, scenes_out, watch_out;
   VolumeFlags push_volume;
   SceneFlags push_scene;
   OptimiserFlags push_optimiser;
-  RemoteFlags push_remote;
+  RemoteFlags push_remote, scenes_remote, watch_remote;
   PushFlags push_flags;
   int64_t timestep = 0;
+  CLI::Option* timestep_opt = nullptr;
+  int watch_count = 0;
+  bool watch_latest = false;
+  double watch_rate = 0;
+
+  void Add(CLI::App& app);
+  void AddPush(CLI::App& app);
+  // The parsed command's exit code, or nullopt when none of these was given.
+  std::optional<int> Run(const char* argv0);
+};
+
+void RemoteCommands::AddPush(CLI::App& app) {
+  push = app.add_subcommand("push", "push a volume FILE as a timestep of a scene (created when missing)");
+  push->footer("usage: vopt push FILE --scene NAME [--server ADDR] [--timestep N] [scene options]");
   push_out.Add(push);
   push_volume.Add(push);
   push_remote.Add(push, true);
   push_scene.Add(push);
   push_optimiser.Add(push, false);
-  auto* timestep_opt = push->add_option("--timestep", timestep, "the timestep's number (default: the scene's next)");
+  timestep_opt = push->add_option("--timestep", timestep, "the timestep's number (default: the scene's next)");
   timestep_opt->default_str("next");
   push->add_option("--history", push_flags.history, "per-timestep results the scene keeps (when created)");
   push->add_option("--auto-search", push_flags.auto_search,
@@ -312,35 +314,89 @@ int Main(int argc, char** argv) {
                    "offset X0,Y0,Z0 in the global grid (with --global-dims; the scene must exist on rank 0); returns "
                    "once every rank's brick of the step landed");
   push->add_option("--global-dims", push_flags.global_dims, "with --brick: the global grid's NXxNYxNZ");
+}
 
-  auto* scenes = app.add_subcommand("scenes", "list a server's scenes");
-  OutputFlags scenes_out;
-  RemoteFlags scenes_remote;
+void RemoteCommands::Add(CLI::App& app) {
+  AddPush(app);
+  scenes = app.add_subcommand("scenes", "list a server's scenes");
   scenes_out.Add(scenes);
   scenes_remote.Add(scenes, false);
 
   // follow lives in the Python package (it reads HDF5 and NetCDF through
   // h5py and netCDF4): the arguments go to `python3 -m vopt.follow`.
-  auto* follow = app.add_subcommand("follow", "steer a simulation that writes a file per timestep (Python package)");
+  follow = app.add_subcommand("follow", "steer a simulation that writes a file per timestep (Python package)");
   follow->prefix_command();
   follow->set_help_flag();  // --help goes to the Python side, which lists every option
   follow->footer("usage: vopt follow DIR --pattern 'out_*.h5' [--dataset /T] --server ADDR --scene NAME "
                  "(vopt follow --help lists every option)");
 
-  auto* watch = app.add_subcommand("watch", "print a steering pose each time a timestep of the scene lands");
-  OutputFlags watch_out;
-  RemoteFlags watch_remote;
-  int watch_count = 0;
-  bool watch_latest = false;
+  watch = app.add_subcommand("watch", "print a steering pose each time a timestep of the scene lands");
   watch_out.Add(watch);
   watch_remote.Add(watch, true);
   watch->add_option("--count", watch_count, "stop after this many poses (0: until the stream ends)");
   watch->add_flag("--latest", watch_latest, "start with the scene's latest pose");
-  double watch_rate = 0;
   watch->add_option("--rate", watch_rate,
                     "a display track at HZ poses a second: between two published poses, interpolated ones along the "
                     "great circle (printed, not counted by --count; 0: only the published poses)")
       ->check(CLI::Range(0.0, engine::kMaxWatchRateHz));
+}
+
+std::optional<int> RemoteCommands::Run(const char* argv0) {
+  if (push->parsed()) {
+    if (timestep_opt->count()) push_flags.timestep = timestep;
+    return RunPush(push_remote, Output(push_out.json, push_out.quiet), push_volume, push_scene, push_optimiser,
+                   push_flags);
+  }
+  if (follow->parsed()) return RunFollow(argv0, follow->remaining());
+  if (scenes->parsed()) return RunScenes(scenes_remote, Output(scenes_out.json, scenes_out.quiet));
+  if (watch->parsed()) {
+    return RunWatch(watch_remote, Output(watch_out.json, watch_out.quiet), watch_count, watch_latest, watch_rate);
+  }
+  return std::nullopt;
+}
+#endif
+
+// A parse error as one line naming the subcommand and its usage (and under
+// --json an error object).
+int ParseFailure(CLI::App& app, int argc, char** argv, const CLI::ParseError& e) {
+  bool json = false;
+  for (int i = 1; i < argc; ++i) json = json || std::string(argv[i]) == "--json";
+  std::string where;
+  std::string usage = "vopt COMMAND [options]; vopt --help lists the commands";
+  for (const auto* sub : app.get_subcommands()) {
+    where += (where.empty() ? "" : " ") + sub->get_name();
+    std::string footer = sub->get_footer();
+    if (footer.rfind("usage: ", 0) == 0) footer = footer.substr(7);
+    usage = (footer.empty() ? "vopt " + sub->get_name() + " [options]" : footer) + "; vopt " + sub->get_name() +
+            " --help lists every option";
+  }
+  return Output(json, false).Fail(engine::InvalidArgument((where.empty() ? "" : where + ": ") + e.what() + " (usage: " + usage + ")"));
+}
+
+}  // namespace
+
+int Main(int argc, char** argv) {
+  CLI::App app{"vopt: the best view of a volume by mutual information (Cartwright, Chen and Hill), in-process or "
+               "from a vopt-server"};
+  app.name("vopt");
+  app.set_version_flag("--version", Version());
+  app.require_subcommand(1);
+  app.option_defaults()->always_capture_default();
+  app.footer(kFooter);
+  std::vector<std::unique_ptr<QueryCommand>> queries;
+
+  AddQueries(app, queries);
+
+  auto* options = app.add_subcommand("options", "print every search (or steering) option: name, CLI flag, default, domain");
+  options->footer("usage: vopt options [--steering] [--json]");
+  bool options_json = false, options_steering = false;
+  options->add_flag("--json", options_json,
+                    "as JSON: {\"optimiser\": [{\"name\", \"type\", \"default\", ...}], \"steering\": [...]}");
+  options->add_flag("--steering", options_steering, "the steering options' table (a scene's) instead of the search's");
+
+#ifdef VOPT_WITH_REMOTE
+  RemoteCommands remote;
+  remote.Add(app);
 #endif
 
   try {
@@ -352,41 +408,21 @@ int Main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    bool json = false;
-    for (int i = 1; i < argc; ++i) json = json || std::string(argv[i]) == "--json";
-    std::string where;
-    std::string usage = "vopt COMMAND [options]; vopt --help lists the commands";
-    for (const auto* sub : app.get_subcommands()) {
-      where += (where.empty() ? "" : " ") + sub->get_name();
-      std::string footer = sub->get_footer();
-      if (footer.rfind("usage: ", 0) == 0) footer = footer.substr(7);
-      usage = (footer.empty() ? "vopt " + sub->get_name() + " [options]" : footer) + "; vopt " + sub->get_name() +
-              " --help lists every option";
-    }
-    return Output(json, false).Fail(engine::InvalidArgument((where.empty() ? "" : where + ": ") + e.what() + " (usage: " + usage + ")"));
+    return ParseFailure(app, argc, argv, e);
   }
   for (auto& q : queries) {
     if (q->app->parsed()) return Run(*q);
   }
   if (options->parsed()) {
     if (options_json) {
-      Output(true, false).Print(OptimiserOptionsJson());
+      Output(true, false).Print(OptionsJson());
     } else {
-      std::cout << OptimiserOptionsMarkdown();
+      std::cout << (options_steering ? SteeringOptionsMarkdown() : OptimiserOptionsMarkdown());
     }
     return 0;
   }
 #ifdef VOPT_WITH_REMOTE
-  if (push->parsed()) {
-    if (timestep_opt->count()) push_flags.timestep = timestep;
-    return RunPush(push_remote, Output(push_out.json, push_out.quiet), push_volume, push_scene, push_optimiser,
-                   push_flags);
-  }
-  if (follow->parsed()) return RunFollow(argv[0], follow->remaining());
-  if (scenes->parsed()) return RunScenes(scenes_remote, Output(scenes_out.json, scenes_out.quiet));
-  if (watch->parsed()) {
-    return RunWatch(watch_remote, Output(watch_out.json, watch_out.quiet), watch_count, watch_latest, watch_rate);
-  }
+  if (auto code = remote.Run(argv[0])) return *code;
 #endif
   return Output(false, false).Fail(engine::InvalidArgument("no command given (vopt --help lists them)"));
 }

@@ -2,6 +2,7 @@
 
 #include "flags.h"
 #include "vopt/engine/optimiser_table.h"
+#include "vopt/model/steering_table.h"
 
 namespace vopt::cli {
 namespace {
@@ -31,58 +32,69 @@ std::string FlagOf(const engine::OptionSpec& s) {
   return "";
 }
 
+// A table's row as markdown: name, CLI flag, default, domain (and note), doc.
+std::string MarkdownRow(const engine::OptionSpec& s, double def) {
+  std::string domain = engine::DomainText(s);
+  if (*s.note) domain += std::string(" (") + s.note + ")";
+  const std::string flag = FlagOf(s);
+  return "| `" + std::string(s.name) + "` | " + (flag.empty() ? std::string("—") : "`" + flag + "`") + " | " +
+         engine::ValueText(s, def) + " | " + domain + " | " + s.doc + " |\n";
+}
+
+nlohmann::json JsonRow(const engine::OptionSpec& s, double v) {
+  nlohmann::json j = {{"name", s.name}, {"type", TypeName(s.type)}, {"flag", FlagOf(s)},
+                      {"domain", engine::DomainText(s)}, {"note", s.note}, {"doc", s.doc}};
+  switch (s.type) {
+    case engine::OptionType::kInt:
+      j["default"] = static_cast<long long>(v);
+      j["min"] = s.lo;
+      j["max"] = s.hi;
+      break;
+    case engine::OptionType::kDouble:
+      j["default"] = v;
+      j["min"] = s.lo;
+      j["max"] = s.hi;
+      break;
+    case engine::OptionType::kBool:
+      j["default"] = v != 0.0;
+      break;
+    case engine::OptionType::kChoice:
+      j["default"] = engine::ValueText(s, v);
+      j["choices"] = nlohmann::json::array();
+      for (const char* c : s.choices) j["choices"].push_back(c);
+      break;
+  }
+  return j;
+}
+
+constexpr const char* kHeader =
+    "| option | CLI | default | domain | |\n"
+    "| --- | --- | --- | --- | --- |\n";
+
 }  // namespace
 
 std::string OptimiserOptionsMarkdown() {
   const engine::OptimiserOptions d;
-  std::string out =
-      "| option | CLI | default | domain | |\n"
-      "| --- | --- | --- | --- | --- |\n";
-  for (const auto& row : engine::OptimiserOptionTable()) {
-    const engine::OptionSpec& s = row.spec;
-    std::string domain = engine::DomainText(s);
-    if (*s.note) domain += std::string(" (") + s.note + ")";
-    out += "| `" + std::string(s.name) + "` | `" + FlagOf(s) + "` | " + engine::ValueText(s, row.get(d)) + " | " +
-           domain + " | " + s.doc + " |\n";
-  }
+  std::string out = kHeader;
+  for (const auto& row : engine::OptimiserOptionTable()) out += MarkdownRow(row.spec, row.get(d));
   return out;
 }
 
-nlohmann::json OptimiserOptionsJson() {
+std::string SteeringOptionsMarkdown() {
+  const model::SteeringOptions d = model::SceneSettings{}.steering;
+  std::string out = kHeader;
+  for (const auto& row : model::SteeringOptionTable()) out += MarkdownRow(row.spec, row.get(d));
+  return out;
+}
+
+nlohmann::json OptionsJson() {
   const engine::OptimiserOptions d;
-  nlohmann::json rows = nlohmann::json::array();
-  for (const auto& row : engine::OptimiserOptionTable()) {
-    const engine::OptionSpec& s = row.spec;
-    nlohmann::json j = {{"name", s.name},
-                        {"type", TypeName(s.type)},
-                        {"flag", FlagOf(s)},
-                        {"domain", engine::DomainText(s)},
-                        {"note", s.note},
-                        {"doc", s.doc}};
-    const double v = row.get(d);
-    switch (s.type) {
-      case engine::OptionType::kInt:
-        j["default"] = static_cast<long long>(v);
-        j["min"] = s.lo;
-        j["max"] = s.hi;
-        break;
-      case engine::OptionType::kDouble:
-        j["default"] = v;
-        j["min"] = s.lo;
-        j["max"] = s.hi;
-        break;
-      case engine::OptionType::kBool:
-        j["default"] = v != 0.0;
-        break;
-      case engine::OptionType::kChoice:
-        j["default"] = engine::ValueText(s, v);
-        j["choices"] = nlohmann::json::array();
-        for (const char* c : s.choices) j["choices"].push_back(c);
-        break;
-    }
-    rows.push_back(std::move(j));
-  }
-  return {{"optimiser", rows}};
+  nlohmann::json optimiser = nlohmann::json::array();
+  for (const auto& row : engine::OptimiserOptionTable()) optimiser.push_back(JsonRow(row.spec, row.get(d)));
+  const model::SteeringOptions sd = model::SceneSettings{}.steering;
+  nlohmann::json steering = nlohmann::json::array();
+  for (const auto& row : model::SteeringOptionTable()) steering.push_back(JsonRow(row.spec, row.get(sd)));
+  return {{"optimiser", optimiser}, {"steering", steering}};
 }
 
 }  // namespace vopt::cli

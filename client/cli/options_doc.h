@@ -1,7 +1,7 @@
 // `vopt options`: the option tables (engine/include/vopt/engine/
-// optimiser_table.h) as docs/interface.md prints them and as JSON (for the
+// optimiser_table.h, model/steering_table.h) as docs/interface.md prints them and as JSON (for the
 // Python package's test and other tools). docs/interface.md's table between
-// its "options:optimiser" markers is this output; tests/cli_options_doc_test.sh
+// its "options:optimiser" (and "options:steering") markers is this output; tests/cli_options_doc_test.sh
 // fails when they differ.
 #pragma once
 
@@ -14,8 +14,13 @@ namespace vopt::cli {
 // meaning), the composite flags' rows under their flag.
 std::string OptimiserOptionsMarkdown();
 
-// [{"name", "type" (int|double|bool|choice), "default", "flag", "domain",
-//   "doc", ["choices"]}], in the table's order.
-nlohmann::json OptimiserOptionsJson();
+// The steering options' table (model/steering_table.h; no CLI flags: they
+// are a scene's, set through the service's clients).
+std::string SteeringOptionsMarkdown();
+
+// {"optimiser": rows, "steering": rows}, each row {"name", "type"
+// (int|double|bool|choice), "default", "flag", "domain", "note", "doc",
+// ["min", "max" | "choices"]}, in the tables' order.
+nlohmann::json OptionsJson();
 
 }  // namespace vopt::cli

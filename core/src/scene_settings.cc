@@ -4,25 +4,13 @@
 
 #include "vopt/engine/metric.h"
 #include "vopt/engine/number_text.h"
+#include "vopt/model/steering_table.h"
 
 namespace vopt::core {
 
 engine::Status ValidateSteeringOptions(const SteeringOptions& s, const std::string& field) {
-  if (!std::isfinite(s.switch_margin) || s.switch_margin < 0 || s.switch_margin > 1) {
-    return engine::InvalidArgument(field + ".switch_margin " + engine::NumberText(s.switch_margin) +
-                                   " invalid: must be in [0, 1] (a fraction of the MI range)");
-  }
-  if (!std::isfinite(s.max_turn_deg) || s.max_turn_deg < 0 || s.max_turn_deg > 180) {
-    return engine::InvalidArgument(field + ".max_turn_deg " + engine::NumberText(s.max_turn_deg) +
-                                   " invalid: must be in [0, 180] (0: no limit)");
-  }
-  if (s.path_points < 0 || s.path_points > 64) {
-    return engine::InvalidArgument(field + ".path_points " + std::to_string(s.path_points) +
-                                   " invalid: must be in [0, 64]");
-  }
-  if (!std::isfinite(s.min_change) || s.min_change < 0 || s.min_change > 1) {
-    return engine::InvalidArgument(field + ".min_change " + engine::NumberText(s.min_change) +
-                                   " invalid: must be in [0, 1] (a total-variation distance; 0: always search)");
+  for (const auto& row : model::SteeringOptionTable()) {
+    VOPT_RETURN_IF_ERROR(engine::CheckValue(row.spec, row.get(s), field + "." + row.spec.name));
   }
   return engine::Status::Ok();
 }

@@ -116,10 +116,7 @@ bool IsSeparator(char c) { return c == ',' || c == ' ' || c == '\t' || c == '\n'
 std::span<const OptimiserOptionRow> OptimiserOptionTable() { return kRows; }
 
 const OptimiserOptionRow* FindOptimiserOption(std::string_view name) {
-  for (const auto& r : kRows) {
-    if (name == r.spec.name) return &r;
-  }
-  return nullptr;
+  return FindRow(OptimiserOptionTable(), name);
 }
 
 Status ParseOptimiserText(std::string_view text, OptimiserOverrides* out, const std::string& context) {

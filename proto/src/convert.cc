@@ -9,6 +9,7 @@
 #include "vopt/engine/metric.h"
 #include "vopt/engine/number_text.h"
 #include "vopt/engine/optimiser_table.h"
+#include "vopt/model/steering_table.h"
 
 namespace vopt::wire {
 
@@ -55,53 +56,72 @@ Status CheckPose(const pb::Pose& p, const std::string& field) {
   return Finite(p.phi(), field + ".phi");
 }
 
-// The optimiser's fields by reflection, one per row of
-// engine::OptimiserOptionTable(): the wire field of the row's name, a
-// wrapper (Int32Value, DoubleValue, BoolValue: unset when absent) or the
-// Objective enum (unset when UNSPECIFIED; OBJECTIVE_<CHOICE> otherwise).
+// Options by reflection, one field per table row (engine::OptimiserOptionTable(),
+// model::SteeringOptionTable()): the wire field of the row's name, a
+// wrapper (Int32Value, DoubleValue, BoolValue: unset when absent), a plain
+// scalar (always set), or the Objective enum (unset when UNSPECIFIED;
+// OBJECTIVE_<CHOICE> otherwise).
 namespace {
 
 using google::protobuf::FieldDescriptor;
+using google::protobuf::Message;
 
-const FieldDescriptor* WireField(const engine::OptimiserOptionRow& row) {
-  const FieldDescriptor* f = pb::OptimiserOptions::descriptor()->FindFieldByName(row.spec.name);
-  if (f == nullptr) std::abort();  // tests/option_table_test.cc: every row has its field
+const FieldDescriptor* WireField(const google::protobuf::Descriptor* d, const char* name) {
+  const FieldDescriptor* f = d->FindFieldByName(name);
+  if (f == nullptr) std::abort();  // tests/option_table_test.cc, option_wire_test.cc: every row has its field
   return f;
 }
 
-std::optional<double> WireValue(const pb::OptimiserOptions& o, const FieldDescriptor* f) {
+std::optional<double> Scalar(const Message& m, const FieldDescriptor* f) {
+  const auto* refl = m.GetReflection();
+  switch (f->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_INT32:
+      return refl->GetInt32(m, f);
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+      return refl->GetDouble(m, f);
+    case FieldDescriptor::CPPTYPE_BOOL:
+      return refl->GetBool(m, f) ? 1.0 : 0.0;
+    default:
+      std::abort();  // tests/option_table_test.cc: no other type
+  }
+}
+
+void SetScalar(Message* m, const FieldDescriptor* f, double v) {
+  const auto* refl = m->GetReflection();
+  if (f->cpp_type() == FieldDescriptor::CPPTYPE_INT32) refl->SetInt32(m, f, static_cast<int>(v));
+  if (f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) refl->SetDouble(m, f, v);
+  if (f->cpp_type() == FieldDescriptor::CPPTYPE_BOOL) refl->SetBool(m, f, v != 0.0);
+}
+
+std::optional<double> WireValue(const Message& o, const FieldDescriptor* f) {
   const auto* refl = o.GetReflection();
   if (f->type() == FieldDescriptor::TYPE_ENUM) {
     const int v = refl->GetEnumValue(o, f);
     if (v == 0) return std::nullopt;
     return v - 1;  // OBJECTIVE_MAXIMIZE = 1: the row's choice 0
   }
+  if (f->message_type() == nullptr) return Scalar(o, f);
   if (!refl->HasField(o, f)) return std::nullopt;
-  const auto& m = refl->GetMessage(o, f);
-  const FieldDescriptor* value = m.GetDescriptor()->FindFieldByName("value");
-  switch (value->cpp_type()) {
-    case FieldDescriptor::CPPTYPE_INT32:
-      return m.GetReflection()->GetInt32(m, value);
-    case FieldDescriptor::CPPTYPE_DOUBLE:
-      return m.GetReflection()->GetDouble(m, value);
-    case FieldDescriptor::CPPTYPE_BOOL:
-      return m.GetReflection()->GetBool(m, value) ? 1.0 : 0.0;
-    default:
-      std::abort();  // tests/option_table_test.cc: no other wrapper
-  }
+  const Message& m = refl->GetMessage(o, f);
+  return Scalar(m, m.GetDescriptor()->FindFieldByName("value"));
 }
 
-void SetWireValue(pb::OptimiserOptions* o, const FieldDescriptor* f, double v) {
+void SetWireValue(Message* o, const FieldDescriptor* f, double v) {
   const auto* refl = o->GetReflection();
   if (f->type() == FieldDescriptor::TYPE_ENUM) {
     refl->SetEnumValue(o, f, static_cast<int>(v) + 1);
     return;
   }
-  auto* m = refl->MutableMessage(o, f);
-  const FieldDescriptor* value = m->GetDescriptor()->FindFieldByName("value");
-  if (value->cpp_type() == FieldDescriptor::CPPTYPE_INT32) m->GetReflection()->SetInt32(m, value, static_cast<int>(v));
-  if (value->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) m->GetReflection()->SetDouble(m, value, v);
-  if (value->cpp_type() == FieldDescriptor::CPPTYPE_BOOL) m->GetReflection()->SetBool(m, value, v != 0.0);
+  if (f->message_type() == nullptr) {
+    SetScalar(o, f, v);
+    return;
+  }
+  Message* m = refl->MutableMessage(o, f);
+  SetScalar(m, m->GetDescriptor()->FindFieldByName("value"), v);
+}
+
+const FieldDescriptor* WireField(const engine::OptimiserOptionRow& row) {
+  return WireField(pb::OptimiserOptions::descriptor(), row.spec.name);
 }
 
 }  // namespace
@@ -238,11 +258,10 @@ StatusOr<SceneSettings> FromProto(const pb::SceneConfig& c, const std::string& f
                   : c.auto_search() == pb::AUTO_SEARCH_NEVER ? model::AutoSearch::kNever
                                                              : model::AutoSearch::kWhenWatched;
   if (c.disable_auto_best_view()) s.auto_search = model::AutoSearch::kNever;
-  const auto& st = c.steering();
-  if (st.has_switch_margin()) s.steering.switch_margin = st.switch_margin().value();
-  if (st.has_max_turn_deg()) s.steering.max_turn_deg = st.max_turn_deg().value();
-  s.steering.path_points = st.path_points();
-  s.steering.min_change = st.min_change();
+  for (const auto& row : model::SteeringOptionTable()) {
+    const auto v = WireValue(c.steering(), WireField(pb::SteeringOptions::descriptor(), row.spec.name));
+    if (v) row.set(s.steering, *v);
+  }
   s.auto_budget_ms = c.has_auto_budget_ms() ? c.auto_budget_ms().value() : auto_budget_default;
   // The ranges of the settings (view, optimiser, history, steering) are the
   // scene core's to check (core::ValidateSceneSettings, at create and update).
@@ -293,11 +312,10 @@ pb::SceneConfig ToProto(const SceneSettings& s) {
                     : s.auto_search == model::AutoSearch::kNever ? pb::AUTO_SEARCH_NEVER
                                                                 : pb::AUTO_SEARCH_WHEN_WATCHED);
   c.set_disable_auto_best_view(s.auto_search == model::AutoSearch::kNever);
-  auto* st = c.mutable_steering();
-  st->mutable_switch_margin()->set_value(s.steering.switch_margin);
-  st->mutable_max_turn_deg()->set_value(s.steering.max_turn_deg);
-  st->set_path_points(s.steering.path_points);
-  st->set_min_change(s.steering.min_change);
+  for (const auto& row : model::SteeringOptionTable()) {
+    SetWireValue(c.mutable_steering(), WireField(pb::SteeringOptions::descriptor(), row.spec.name),
+                 row.get(s.steering));
+  }
   c.mutable_auto_budget_ms()->set_value(s.auto_budget_ms);
   return c;
 }

@@ -23,3 +23,17 @@ def test_every_row_is_a_keyword_of_its_type(vopt_cli):
         assert name in keys, "row %s has no Python keyword" % name
         assert keys.pop(name) is _TYPES[row["type"]], name
     assert not keys, "keywords without a row: %s" % sorted(keys)
+
+
+def test_every_steering_row_is_a_scene_keyword_of_its_type_and_default(vopt_cli):
+    table = json.loads(subprocess.check_output([vopt_cli, "options", "--json"]))["steering"]
+    keys = dict(_messages._STEERING_KEYS)
+    for row in table:
+        name = row["name"]
+        assert name in keys, "steering row %s has no Python keyword" % name
+        assert keys.pop(name) is _TYPES[row["type"]], name
+        assert name in _messages.SCENE_KEYS, name
+    assert not keys, "steering keywords without a row: %s" % sorted(keys)
+    defaults = {r["name"]: r["default"] for r in table}
+    assert _messages._SWITCH_MARGIN_DEFAULT == defaults["switch_margin"]
+    assert _messages._MAX_TURN_DEG_DEFAULT == defaults["max_turn_deg"]

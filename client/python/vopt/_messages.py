@@ -43,6 +43,8 @@ SCENE_KEYS = (["tf"] + list(_CAMERA_KEYS) + list(_METRIC_KEYS) +
               list(_STEERING_KEYS))
 
 
+# The steering table's defaults (model/src/steering_table.cc; test_options_table checks them).
+_SWITCH_MARGIN_DEFAULT = 0.01  # SteeringOptions.switch_margin unset (view_optimiser.proto)
 _MAX_TURN_DEG_DEFAULT = 60.0  # SteeringOptions.max_turn_deg unset (view_optimiser.proto)
 _AUTO_BUDGET_MS_DEFAULT = 500.0  # SceneConfig.auto_budget_ms unset (view_optimiser.proto)
 
@@ -211,7 +213,7 @@ def _config_dict(c: "pb.SceneConfig") -> Dict[str, Any]:
     if _is_message(c, "auto_budget_ms"):
         out["auto_budget_ms"] = c.auto_budget_ms.value if c.HasField("auto_budget_ms") else _AUTO_BUDGET_MS_DEFAULT
     st = c.steering
-    out["switch_margin"] = st.switch_margin.value if st.HasField("switch_margin") else 0.01
+    out["switch_margin"] = st.switch_margin.value if st.HasField("switch_margin") else _SWITCH_MARGIN_DEFAULT
     if _is_message(st, "max_turn_deg"):
         out["max_turn_deg"] = st.max_turn_deg.value if st.HasField("max_turn_deg") else _MAX_TURN_DEG_DEFAULT
     else:

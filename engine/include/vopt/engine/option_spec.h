@@ -54,4 +54,13 @@ Status CheckValue(const OptionSpec& spec, double value, const std::string& field
 // name `field` and quote the text.
 StatusOr<double> ParseValue(const OptionSpec& spec, std::string_view text, const std::string& field);
 
+// The row of a table (rows with a `spec`) named `name`, or null.
+template <class Row>
+const Row* FindRow(std::span<const Row> rows, std::string_view name) {
+  for (const Row& r : rows) {
+    if (name == r.spec.name) return &r;
+  }
+  return nullptr;
+}
+
 }  // namespace vopt::engine
