@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "vopt/engine/limits.h"
 #include "vopt/engine/metric.h"
 #include "vopt/engine/presets.h"
 #include "vopt/engine/transfer_function_check.h"
@@ -401,8 +402,9 @@ void ViewSetFlags::Add(CLI::App* parent) {
 StatusOr<ViewSetFlags::Set> ViewSetFlags::Resolve() const {
   Set s;
   if (Given(fibonacci_)) {
-    if (fibonacci < 1 || fibonacci > 1000000) {
-      return InvalidArgument("option --fibonacci value " + std::to_string(fibonacci) + " invalid: must be in [1, 1000000]");
+    if (fibonacci < 1 || fibonacci > engine::kMaxMapViews) {
+      return InvalidArgument("option --fibonacci value " + std::to_string(fibonacci) + " invalid: must be in [1, " +
+                             std::to_string(engine::kMaxMapViews) + "]");
     }
     s.name = "fibonacci";
     s.n = fibonacci;
@@ -412,9 +414,10 @@ StatusOr<ViewSetFlags::Set> ViewSetFlags::Resolve() const {
   }
   char x = 0, extra = 0;
   if (std::sscanf(grid.c_str(), "%d%c%d%c", &s.n_theta, &x, &s.n_phi, &extra) != 3 || (x != 'x' && x != 'X') ||
-      s.n_theta < 1 || s.n_phi < 1 || static_cast<long long>(s.n_theta) * s.n_phi > 1000000) {
+      s.n_theta < 1 || s.n_phi < 1 || static_cast<long long>(s.n_theta) * s.n_phi > engine::kMaxMapViews) {
     return InvalidArgument("option --grid value '" + engine::Printable(grid) +
-                           "' invalid: expected NTHETAxNPHI, e.g. 36x36, at most 1000000 views");
+                           "' invalid: expected NTHETAxNPHI, e.g. 36x36, at most " +
+                           std::to_string(engine::kMaxMapViews) + " views");
   }
   s.name = "grid";
   s.label = std::to_string(s.n_theta) + "x" + std::to_string(s.n_phi);

@@ -13,9 +13,9 @@
 namespace vopt::engine {
 
 Status ValidateReferenceOptions(const ReferenceOptions& o) {
-  if (o.scan_views < 1 || o.scan_views > 1000000) {
-    return InvalidArgument("reference scan views " + std::to_string(o.scan_views) +
-                           " invalid: must be in [1, 1000000]");
+  if (o.scan_views < 1 || o.scan_views > kMaxReferenceViews) {
+    return InvalidArgument("reference scan views " + std::to_string(o.scan_views) + " invalid: must be in [1, " +
+                           std::to_string(kMaxReferenceViews) + "]");
   }
   if (o.plane_views < 0 || o.plane_views > 100000 || o.plane_views % 4 != 0) {
     return InvalidArgument("reference plane views " + std::to_string(o.plane_views) +
