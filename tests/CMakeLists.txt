@@ -59,6 +59,12 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME deploy_lists_in_step
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py ${CMAKE_SOURCE_DIR})
 endif()
+# The house's function length: no function over 120 lines (a brace-matching scan).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME functions_fit_120_lines
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/function_length_test.py ${CMAKE_SOURCE_DIR}
+                   engine core server model proto client)
+endif()
 vopt_add_test(tf_io_test SOURCES tf_io_test.cc LIBS vopt_io)
 # tf_io_test's reference colours are what this script computes from
 # ParaView's formulas.
