@@ -244,6 +244,11 @@ int RunEval(Backend& backend, const Output& out, Pose pose) {
 
 namespace {
 
+// Whether the answer shows its best distinct views: more than one found, or more asked for.
+bool ShowsTop(const BestReply& reply) {
+  return reply.search.top_views.size() > 1 || (reply.effective && reply.effective->top > 1);
+}
+
 // The best distinct views (--top), best first.
 void PrintTopViews(const Output& out, const engine::BestViewResult& s, const std::optional<engine::OptimiserOptions>& o,
                    const SceneFacts& facts) {
@@ -333,7 +338,7 @@ nlohmann::json BestJson(const Backend& backend, const Output& out, const BestQue
         {"height", r.setting_height},
         {"step_factor", r.setting_step_factor}};
   }
-  if (s.top_views.size() > 1 || (reply.effective && reply.effective->top > 1)) {
+  if (ShowsTop(reply)) {
     nlohmann::json top = nlohmann::json::array();
     for (const auto& v : s.top_views) {
       nlohmann::json t = PoseMiJson(v);
@@ -389,7 +394,7 @@ void PrintBest(const Output& out, const BestQuery& query, const BestReply& reply
                 g.reference_bits, tag.c_str(), out.PoseText(g.reference_pose).c_str(), g.regret.bits,
                 100.0 * g.regret.fraction, g.max_bits - g.min_bits);
   }
-  if (s.top_views.size() > 1 || (reply.effective && reply.effective->top > 1)) PrintTopViews(out, s, reply.effective, facts);
+  if (ShowsTop(reply)) PrintTopViews(out, s, reply.effective, facts);
 }
 
 }  // namespace

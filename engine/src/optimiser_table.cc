@@ -9,26 +9,6 @@
 namespace vopt::engine {
 namespace {
 
-template <class T>
-double ToNumber(T v) {
-  if constexpr (std::is_enum_v<T>) {
-    return static_cast<double>(static_cast<int>(v));
-  } else {
-    return static_cast<double>(v);
-  }
-}
-
-template <class T>
-T FromNumber(double v) {
-  if constexpr (std::is_enum_v<T>) {
-    return static_cast<T>(static_cast<int>(v));
-  } else if constexpr (std::is_same_v<T, bool>) {
-    return v != 0.0;
-  } else {
-    return static_cast<T>(v);
-  }
-}
-
 // A row over OptimiserOptions::*kOption and OptimiserOverrides::*kOverride.
 template <auto kOption, auto kOverride>
 constexpr OptimiserOptionRow Row(OptionSpec spec) {

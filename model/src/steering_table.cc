@@ -9,8 +9,8 @@ namespace {
 template <auto kOption>
 constexpr SteeringOptionRow Row(engine::OptionSpec spec) {
   using T = std::remove_cvref_t<decltype(SteeringOptions{}.*kOption)>;
-  return {spec, [](const SteeringOptions& o) { return static_cast<double>(o.*kOption); },
-          [](SteeringOptions& o, double v) { o.*kOption = static_cast<T>(v); }};
+  return {spec, [](const SteeringOptions& o) { return engine::ToNumber(o.*kOption); },
+          [](SteeringOptions& o, double v) { o.*kOption = engine::FromNumber<T>(v); }};
 }
 
 using S = SteeringOptions;

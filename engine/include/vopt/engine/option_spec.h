@@ -8,6 +8,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
 
 #include "vopt/engine/status.h"
 
@@ -53,6 +54,28 @@ Status CheckValue(const OptionSpec& spec, double value, const std::string& field
 // A value from text ("128", "0.25", "true", "minimize"), checked; messages
 // name `field` and quote the text.
 StatusOr<double> ParseValue(const OptionSpec& spec, std::string_view text, const std::string& field);
+
+// A member's value as a table row holds it (ints, booleans and enums
+// exactly), and back.
+template <class T>
+double ToNumber(T v) {
+  if constexpr (std::is_enum_v<T>) {
+    return static_cast<double>(static_cast<int>(v));
+  } else {
+    return static_cast<double>(v);
+  }
+}
+
+template <class T>
+T FromNumber(double v) {
+  if constexpr (std::is_enum_v<T>) {
+    return static_cast<T>(static_cast<int>(v));
+  } else if constexpr (std::is_same_v<T, bool>) {
+    return v != 0.0;
+  } else {
+    return static_cast<T>(v);
+  }
+}
 
 // The row of a table (rows with a `spec`) named `name`, or null.
 template <class Row>
