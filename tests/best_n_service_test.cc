@@ -78,6 +78,10 @@ TEST(BestNServiceTest, TopViewsAreDistinctBestFirstWithCameras) {
   // A capacity under the count: as many written, the count all of them.
   ASSERT_EQ(vopt_best_view_top(c, "n", "top=4, min_separation_deg=25", views.data(), 1, &count), 0);
   EXPECT_EQ(count, static_cast<int>(b->top_views.size()));
+  EXPECT_EQ(vopt_best_view_top(c, "n", "top=4", views.data(), -1, &count), 3);
+  EXPECT_NE(std::string(vopt_last_error(c)).find("capacity -1 invalid"), std::string::npos) << vopt_last_error(c);
+  EXPECT_EQ(vopt_best_view_top(c, "n", "top=4", nullptr, 2, &count), 3);
+  EXPECT_NE(std::string(vopt_last_error(c)).find("capacity 2 needs views"), std::string::npos) << vopt_last_error(c);
   EXPECT_EQ(vopt_best_view_top(c, "n", "top=0", views.data(), 8, &count), 3);
   EXPECT_NE(std::string(vopt_last_error(c)).find("top"), std::string::npos) << vopt_last_error(c);
   vopt_close(c);

@@ -255,7 +255,12 @@ int vopt_best_view_confidence(vopt_client* c, const char* scene, double* theta, 
 
 int vopt_best_view_top(vopt_client* c, const char* scene, const char* search, vopt_view* views, int capacity,
                        int* count) {
-  if (!c || !scene || capacity < 0 || (capacity > 0 && !views)) return 3;
+  if (!c || !scene) return 3;
+  if (capacity < 0 || (capacity > 0 && !views)) {
+    return Code(c, vopt::engine::InvalidArgument("vopt_best_view_top: capacity " + std::to_string(capacity) +
+                                                 (capacity < 0 ? " invalid: must be at least 0"
+                                                               : " needs views: it is NULL")));
+  }
   vopt::client::BestViewRequest req;
   req.include_views = false;
   if (search != nullptr) {

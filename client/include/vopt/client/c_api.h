@@ -167,7 +167,8 @@ typedef struct vopt_view {
  * min_separation_deg=30"; docs/spec.md §6 "Best-N views"). Writes at most
  * `capacity` of its best distinct views into views, best first (the first
  * is the search's own answer), and how many it has into *count (may exceed
- * capacity; count may be NULL). */
+ * capacity; count may be NULL). A capacity below 0, or above 0 with views
+ * NULL, is INVALID_ARGUMENT (3) naming it. */
 int vopt_best_view_top(vopt_client* c, const char* scene, const char* search, vopt_view* views, int capacity,
                        int* count);
 
