@@ -9,6 +9,7 @@ add_library(vopt_engine
   src/transfer_function_check.cc
   src/camera_frame.cc
   src/mi.cc
+  src/view_metrics.cc
   src/view_sets.cc
   src/optimiser.cc
   src/optimiser_table.cc

@@ -92,15 +92,15 @@ foreach(t io_test io_errors_test tf_file_test png_test io_nrrd_test io_vti_test 
 endforeach()
 target_compile_definitions(io_errors_test PRIVATE VOPT_FUZZ_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
 # The conformance suite: CPU instantiation for CI, CUDA instantiation (label gpu).
-vopt_add_test(conformance_test SOURCES conformance_test.cc conformance_work_test.cc conformance_estimator_test.cc LIBS vopt_engine vopt_io)
-vopt_add_test(conformance_gpu_test SOURCES conformance_test.cc conformance_work_test.cc conformance_estimator_test.cc LIBS vopt_engine vopt_io LABELS gpu)
+vopt_add_test(conformance_test SOURCES conformance_test.cc conformance_work_test.cc conformance_estimator_test.cc conformance_metric_test.cc LIBS vopt_engine vopt_io)
+vopt_add_test(conformance_gpu_test SOURCES conformance_test.cc conformance_work_test.cc conformance_estimator_test.cc conformance_metric_test.cc LIBS vopt_engine vopt_io LABELS gpu)
 if(TARGET conformance_gpu_test)
   target_compile_definitions(conformance_gpu_test PRIVATE VOPT_CONFORMANCE_GPU=1)
 endif()
 # The same suite on gpu_bench's build of the CUDA engine, whose kernel variant
 # VOPT_CUDA_HIST/BLOCK/ORDER choose (tests/bench/run_gpu.sh VARIANTS=1).
 if(TARGET vopt_engine_cuda_variants)
-  vopt_add_test(conformance_gpu_variants_test SOURCES conformance_test.cc conformance_work_test.cc conformance_estimator_test.cc
+  vopt_add_test(conformance_gpu_variants_test SOURCES conformance_test.cc conformance_work_test.cc conformance_estimator_test.cc conformance_metric_test.cc
                 LIBS vopt_engine_cuda_variants vopt_engine vopt_io LABELS gpu)
   target_compile_definitions(conformance_gpu_variants_test PRIVATE VOPT_CONFORMANCE_GPU=1
                              VOPT_CONFORMANCE_CUDA_VARIANTS=1)

@@ -111,7 +111,12 @@ nlohmann::json ViewJson(const engine::ViewResult& v) {
           {"occupied_cells", v.mi.occupied_cells},
           {"samples_marched", v.samples_marched},
           {"samples_skipped", v.samples_skipped},
-          {"empty", v.mi.empty}};
+          {"empty", v.mi.empty},
+          {"viewpoint_entropy_bits", v.mi.viewpoint_entropy_bits},
+          {"lightness_entropy_bits", v.mi.lightness_entropy_bits},
+          {"depth_entropy_bits", v.mi.depth_entropy_bits},
+          {"vmi_bits", v.mi.vmi_bits},
+          {"dds", v.mi.dds}};
   AddCameraJson(v.camera, &j);
   return j;
 }

@@ -93,6 +93,9 @@ StatusOr<Snap> SceneCore::Impl::Take(const Scene& s) {
   Snap snap;
   snap.volume = s.volume;
   snap.settings = s.settings;
+  // The scene's metric is its search's (docs/spec.md §5 "Other metrics"):
+  // every evaluation of the snapshot measures it, unless a query says another.
+  snap.settings.view = engine::WithMetric(snap.settings.view, snap.settings.optimiser);
   snap.config_version = s.config_version;
   snap.generation = s.generation;
   snap.step = s.info.meta.step;

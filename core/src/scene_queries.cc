@@ -32,7 +32,7 @@ engine::BatchEvaluator SceneCore::Impl::ScanEvaluator(Scene& s, const Snap& snap
                                                       const engine::EvalControl& control, double* engine_ms,
                                                       int* cached) {
   if (opt.scan_width <= 0 || opt.scan_height <= 0) return nullptr;
-  return Evaluator(s, snap, engine::ScanConfig(snap.settings.view, opt), control, CoreOptions::kBestView, engine_ms, cached);
+  return Evaluator(s, snap, engine::ScanConfig(engine::WithMetric(snap.settings.view, opt), opt), control, CoreOptions::kBestView, engine_ms, cached);
 }
 
 engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, const engine::ViewConfig& view,
@@ -42,7 +42,7 @@ engine::BatchEvaluator SceneCore::Impl::Evaluator(Scene& s, const Snap& snap, co
              -> StatusOr<std::vector<ViewResult>> {
     if (control.cancelled && control.cancelled()) return engine::Cancelled("cancelled between batches");
     const int w = view.camera.width, h = view.camera.height;
-    s.cache.Key(snap.generation, snap.config_version);
+    s.cache.Key(snap.generation, snap.config_version, view.metric.view_metric);
     std::vector<ViewResult> out(poses.size());
     std::vector<Pose> miss;
     std::vector<size_t> where;
@@ -124,7 +124,7 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         reply.warm_started = previous.has_value();
 
         int cached = 0;
-        auto inner = impl->Evaluator(s, snap, snap.settings.view, c, CoreOptions::kBestView, &reply.engine_ms, &cached);
+        auto inner = impl->Evaluator(s, snap, engine::WithMetric(snap.settings.view, opt), c, CoreOptions::kBestView, &reply.engine_ms, &cached);
         engine::BatchEvaluator scan = impl->ScanEvaluator(s, snap, opt, c, &reply.engine_ms, &cached);
         BestViewProgress prog;
         prog.max_evals = opt.max_evals;
@@ -168,7 +168,7 @@ void SceneCore::BestView(const std::string& name, BestViewQuery query, QueryCont
         if (query.reference && query.reference->setting_width > 0) {
           engine::ReferenceOptions ro = *query.reference;
           ro.objective = opt.objective;
-          auto fine = impl->Evaluator(s, snap, engine::SettingReferenceConfig(snap.settings.view, ro), c,
+          auto fine = impl->Evaluator(s, snap, engine::SettingReferenceConfig(engine::WithMetric(snap.settings.view, opt), ro), c,
                                       CoreOptions::kBestView, &reply.engine_ms, &cached, /*use_cache=*/false);
           VOPT_ASSIGN_OR_RETURN(reply.answer.setting, engine::MeasureSettingError(fine, a.pose, ro));
         }

@@ -35,6 +35,12 @@ struct MarchParams {
   bool r2_offset;      // sample_offset = R2 (SampleOffset), else u = 0.5
   float ert;           // early termination threshold; > 1 when off
 
+  // docs/spec.md §5 "Other metrics": RayOutcome::depth is tracked (and a
+  // Contributes sink is handed each visible sample's weight) only when set;
+  // the depth bins' near end and scale (kDepthBins / (far - near)).
+  bool view_metrics;
+  float depth_near, depth_scale;
+
   // Empty-space skipping, one byte per brick of 2^brick_shift cells a side: 0 when a
   // sample in it may be visible; s > 0 when no sample is visible in any brick
   // within Chebyshev distance s - 1 of it (so a ray may jump out of that
@@ -52,7 +58,15 @@ struct RayOutcome {
   float r, g, b, a;    // composited, premultiplied, over black
   uint32_t marched;    // samples whose value was computed
   uint32_t skipped;    // samples jumped over (empty space or termination)
+  // Under view_metrics: t of the first counted sample after which a >= 1/2
+  // (docs/spec.md §5 "Other metrics"); negative while there is none.
+  float depth = -1.0f;
 };
+
+// A sink that also takes each visible sample's contribution (1 - A) alpha
+// to its pixel, with the sample's NEAREST value bin (the vmi metric).
+template <class S>
+concept Contributes = requires(S& s) { s.Contribute(0, 0.0f); };
 
 // docs/spec.md §4's LINEAR binning of one counted sample: the lower bin of
 // each axis (value, r, g, b) and the integer weight a (0..64) of the upper
@@ -290,7 +304,7 @@ template <class Sampler, class Sink>
 VOPT_HD RayOutcome MarchSegment(const MarchParams& p, const Sampler& sample, const Ray& ray,
                                 float t0, int k_begin, int k_end, RayOutcome in,
                                 Sink& sink) {
-  RayOutcome out{in.r, in.g, in.b, in.a, 0u, 0u};
+  RayOutcome out{in.r, in.g, in.b, in.a, 0u, 0u, in.depth};
   if (in.a >= p.ert) {  // terminated in front: the sequential march stopped there
     out.skipped = static_cast<uint32_t>(k_end - k_begin);
     return out;
@@ -341,7 +355,9 @@ VOPT_HD RayOutcome MarchSegment(const MarchParams& p, const Sampler& sample, con
       cg += weight * c.g;
       cb += weight * c.b;
       ca += weight;
+      if constexpr (Contributes<Sink>) sink.Contribute(ValueBin(v, p.value_bins), weight);
     }
+    if (p.view_metrics && out.depth < 0.0f && ca >= 0.5f) out.depth = t;
     const float br = p.colour_sample ? alpha * c.r : cr;
     const float bg = p.colour_sample ? alpha * c.g : cg;
     const float bb = p.colour_sample ? alpha * c.b : cb;
@@ -364,10 +380,22 @@ VOPT_HD RayOutcome MarchSegment(const MarchParams& p, const Sampler& sample, con
   return out;
 }
 
+// NEAREST and LINEAR sinks with a contribution run beside them: counted
+// samples go to `inner`, visible samples' contributions to `run`
+// (kernels/view_metrics.h's ContributionRun).
+template <class Inner, class Run>
+struct ContributingSink {
+  Inner& inner;
+  Run& run;
+  VOPT_HD void Count(int x, int y) { inner.Count(x, y); }
+  VOPT_HD void CountLinear(const LinearBins& l) { inner.CountLinear(l); }
+  VOPT_HD void Contribute(int x, float weight) { run.Add(x, weight); }
+};
+
 template <class Sampler, class Sink>
 VOPT_HD RayOutcome MarchRay(const MarchParams& p, const Sampler& sample, const Ray& ray,
                             Sink& sink) {
-  const RayOutcome zero_state{0.0f, 0.0f, 0.0f, 0.0f, 0u, 0u};
+  const RayOutcome zero_state{0.0f, 0.0f, 0.0f, 0.0f, 0u, 0u, -1.0f};
   float t0, t1;
   const Vec3 zero{0.0f, 0.0f, 0.0f};
   if (!IntersectBox(ray, zero, p.box_hi, &t0, &t1)) return zero_state;

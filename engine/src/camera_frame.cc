@@ -8,6 +8,7 @@
 #include <string>
 
 #include "kernels/march.h"
+#include "kernels/view_metrics.h"
 #include "vopt/engine/camera_terms.h"
 #include "vopt/engine/limits.h"
 #include "vopt/engine/metric.h"
@@ -64,6 +65,10 @@ Status ValidateEstimatorOptions(const MetricOptions& m) {
   if (m.sample_offset != SampleOffset::kCentre && m.sample_offset != SampleOffset::kR2) {
     return InvalidArgument("sample_offset " + std::to_string(static_cast<int>(m.sample_offset)) +
                            " invalid: must be centre or r2");
+  }
+  if (static_cast<int>(m.view_metric) < 0 || m.view_metric > ViewMetric::kVmi) {
+    return InvalidArgument("metric " + std::to_string(static_cast<int>(m.view_metric)) +
+                           " invalid: must be data_colour_mi, viewpoint_entropy, depth_entropy, data_entropy, dds or vmi");
   }
   if (m.binning == Binning::kLinear && m.estimator == Estimator::kMillerMadow) {
     return InvalidArgument(
@@ -284,6 +289,13 @@ kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& 
   const double extent = glm::length(BoxExtent(v));
   const double reach = c.camera.distance * 0.5 * extent + extent;  // farthest t in the box
   p.skip_margin = static_cast<float>(1e-3 * min_spacing + 4e-6 * reach);
+  // docs/spec.md §5 "Other metrics": depths over [max(0, (d - 1) R), (d + 1) R],
+  // the bounding sphere seen from the eye, in double, rounded once.
+  p.view_metrics = c.metric.view_metric != ViewMetric::kDataColourMi;
+  const double radius = 0.5 * extent, d = c.camera.distance;
+  const double near = std::max(0.0, (d - 1.0) * radius), far = (d + 1.0) * radius;
+  p.depth_near = static_cast<float>(near);
+  p.depth_scale = static_cast<float>(kernels::kDepthBins / (far - near));
   return p;
 }
 

@@ -14,6 +14,11 @@ bool OptimiserOverrides::empty() const {
   return true;
 }
 
+ViewConfig WithMetric(ViewConfig view, const OptimiserOptions& options) {
+  view.metric.view_metric = options.metric;
+  return view;
+}
+
 std::optional<std::chrono::steady_clock::time_point> SearchDeadline(const OptimiserOptions& o) {
   if (o.deadline) return o.deadline;
   if (o.pose_budget_ms <= 0) return std::nullopt;

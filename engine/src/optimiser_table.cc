@@ -29,6 +29,9 @@ using V = OptimiserOverrides;
 using enum OptionType;
 constexpr double kMillion = 1000000;
 constexpr std::array<const char*, 2> kObjectives = {"maximize", "minimize"};
+// ViewMetric's order (docs/spec.md §5 "Other metrics").
+constexpr std::array<const char*, 6> kMetrics = {"data_colour_mi", "viewpoint_entropy", "depth_entropy",
+                                                 "data_entropy",   "dds",               "vmi"};
 
 const std::array kRows = {
     Row<&O::coarse_views, &V::coarse_views>(
@@ -83,6 +86,10 @@ const std::array kRows = {
     Row<&O::objective, &V::objective>({"objective", kChoice, 0, 0, false, 0, 1, "", "",
                                        "take the highest (maximize) or the lowest (minimize) MI as best",
                                        nullptr, "", kObjectives}),
+    Row<&O::metric, &V::metric>({"metric", kChoice, 0, 0, false, 0, 1, "", "",
+                                 "what a view's score measures (docs/spec.md §5): the data-colour MI or another "
+                                 "metric of the same pass",
+                                 "--metric", "NAME", kMetrics}),
     Row<&O::speculate, &V::speculate>(
         {"speculate", kBool, 0, 0, false, 0, 1, "", "",
          "evaluate a reflection's follow-ups in its batch: the same search in fewer, wider batches",

@@ -15,6 +15,17 @@ const char* ToString(Sampling m) { return m == Sampling::kFast ? "fast" : "exact
 const char* ToString(Objective m) { return m == Objective::kMinimize ? "minimize" : "maximize"; }
 const char* ToString(Binning m) { return m == Binning::kLinear ? "linear" : "nearest"; }
 const char* ToString(SampleOffset m) { return m == SampleOffset::kR2 ? "r2" : "centre"; }
+const char* ToString(ViewMetric m) {
+  switch (m) {
+    case ViewMetric::kDataColourMi: return "data_colour_mi";
+    case ViewMetric::kViewpointEntropy: return "viewpoint_entropy";
+    case ViewMetric::kDepthEntropy: return "depth_entropy";
+    case ViewMetric::kDataEntropy: return "data_entropy";
+    case ViewMetric::kDds: return "dds";
+    case ViewMetric::kVmi: return "vmi";
+  }
+  return "?";
+}
 
 Estimator EffectiveEstimator(const MetricOptions& m) {
   if (m.estimator != Estimator::kAuto) return m.estimator;

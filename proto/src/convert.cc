@@ -374,6 +374,11 @@ void ToProto(const engine::ViewResult& v, pb::ViewMetrics* out) {
   out->set_empty(v.mi.empty);
   out->set_elapsed_ms(v.elapsed_ms);
   if (v.camera) ToProto(*v.camera, out->mutable_camera());
+  out->set_viewpoint_entropy_bits(v.mi.viewpoint_entropy_bits);
+  out->set_lightness_entropy_bits(v.mi.lightness_entropy_bits);
+  out->set_depth_entropy_bits(v.mi.depth_entropy_bits);
+  out->set_vmi_bits(v.mi.vmi_bits);
+  out->set_dds(v.mi.dds);
 }
 
 engine::ViewResult FromProto(const pb::ViewMetrics& m) {
@@ -391,6 +396,11 @@ engine::ViewResult FromProto(const pb::ViewMetrics& m) {
   v.samples_skipped = m.samples_skipped();
   v.elapsed_ms = m.elapsed_ms();
   if (m.has_camera()) v.camera = FromProto(m.camera());
+  v.mi.viewpoint_entropy_bits = m.viewpoint_entropy_bits();
+  v.mi.lightness_entropy_bits = m.lightness_entropy_bits();
+  v.mi.depth_entropy_bits = m.depth_entropy_bits();
+  v.mi.vmi_bits = m.vmi_bits();
+  v.mi.dds = m.dds();
   return v;
 }
 

@@ -9,8 +9,8 @@ ViewCache::PoseKey ViewCache::KeyOf(int width, int height, engine::Pose p) {
   return {width, height, std::bit_cast<uint64_t>(c.theta + 0.0), std::bit_cast<uint64_t>(c.phi + 0.0)};  // -0 is 0
 }
 
-void ViewCache::Key(uint64_t generation, uint64_t config_version) {
-  const auto k = std::make_pair(generation, config_version);
+void ViewCache::Key(uint64_t generation, uint64_t config_version, engine::ViewMetric metric) {
+  const auto k = std::make_tuple(generation, config_version, metric);
   if (k == key_) return;
   key_ = k;
   map_.clear();

@@ -18,7 +18,7 @@ class ViewCache {
 
   // Entries of another key (timestep generation, config version) are
   // dropped first.
-  void Key(uint64_t generation, uint64_t config_version);
+  void Key(uint64_t generation, uint64_t config_version, engine::ViewMetric metric);
   // By image size (a scan may run at its own) and exact canonical pose.
   const engine::ViewResult* Find(int width, int height, engine::Pose p) const;
   void Put(int width, int height, const engine::ViewResult& v);  // a full cache starts over
@@ -38,7 +38,7 @@ class ViewCache {
   static PoseKey KeyOf(int width, int height, engine::Pose p);
 
   size_t capacity_;
-  std::pair<uint64_t, uint64_t> key_{~0ull, ~0ull};
+  std::tuple<uint64_t, uint64_t, engine::ViewMetric> key_{~0ull, ~0ull, engine::ViewMetric::kDataColourMi};
   std::unordered_map<PoseKey, engine::ViewResult, Hash> map_;
 };
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "kernels/march.h"
+#include "kernels/view_metrics.h"
 #include "vopt/engine/metric.h"
 
 namespace vopt::engine {
@@ -55,6 +56,12 @@ struct CountsTarget {
   void Add(uint32_t cell, uint64_t n) { counts->Add(cell, n); }
 };
 
+// docs/spec.md §5 "Other metrics": a view's count array (MetricLayout).
+struct ArrayTarget {
+  uint64_t* counts;
+  void Add(uint32_t i, uint64_t n) { counts[i] += n; }
+};
+
 // Per-view constants: the march parameters with host pointers set.
 struct Prepared {
   kernels::MarchParams params;
@@ -63,6 +70,8 @@ struct Prepared {
   kernels::TrilinearSampler sampler;
   int colour_bins = 0;
   size_t cells = 0;
+  kernels::MetricLayout layout;
+  size_t metric_size = 0;  // 0: data_colour_mi, no count array
 };
 
 Prepared Prepare(const CpuVolume& v, const ViewConfig& c) {
@@ -77,6 +86,8 @@ Prepared Prepare(const CpuVolume& v, const ViewConfig& c) {
   const int l = c.metric.colour_levels;
   p.colour_bins = l * l * l;
   p.cells = static_cast<size_t>(c.metric.value_bins) * p.colour_bins;
+  p.layout = {p.colour_bins, c.metric.value_bins};
+  p.metric_size = MetricCountsSize(c.metric);
   return p;
 }
 
@@ -101,10 +112,10 @@ int TileCount(const kernels::CameraFrame& f) {
 }
 
 // Marches tiles [tile0, tile1) of one view (row-major over the image) into
-// the binning's sink.
-template <class Sink>
+// the binning's sink, calling pixel(outcome) after each ray.
+template <class Sink, class Pixel>
 RowStats MarchTilesInto(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
-                        Sink& sink) {
+                        Sink& sink, Pixel&& pixel) {
   RowStats s;
   const int tiles_x = (f.width + kTile - 1) / kTile;
   for (int tile = tile0; tile < tile1; ++tile) {
@@ -116,17 +127,36 @@ RowStats MarchTilesInto(const Prepared& p, const kernels::CameraFrame& f, int ti
         const kernels::RayOutcome o = kernels::MarchRay(p.params, p.sampler, ray, sink);
         s.marched += o.marched;
         s.skipped += o.skipped;
+        pixel(o);
       }
     }
   }
   return s;
 }
 
+// The joint histogram into `counts`; with a count array (metric_counts,
+// p.metric_size entries) also each pixel's bins and each visible sample's
+// contribution (docs/spec.md §5 "Other metrics").
 RowStats MarchTiles(const Prepared& p, const kernels::CameraFrame& f, int tile0, int tile1,
-                    SparseCounts* counts) {
-  return kernels::WithCountingSink<uint64_t>(p.params, CountsTarget{counts}, p.colour_bins,
-                                             [&](auto& sink) { return MarchTilesInto(p, f, tile0, tile1, sink); });
+                    SparseCounts* counts, uint64_t* metric_counts) {
+  return kernels::WithCountingSink<uint64_t>(p.params, CountsTarget{counts}, p.colour_bins, [&](auto& sink) {
+    if (metric_counts == nullptr) return MarchTilesInto(p, f, tile0, tile1, sink, [](const kernels::RayOutcome&) {});
+    kernels::ContributionRun<ArrayTarget> run{{metric_counts}, p.layout};
+    kernels::ContributingSink<std::remove_reference_t<decltype(sink)>, decltype(run)> both{sink, run};
+    const RowStats s = MarchTilesInto(p, f, tile0, tile1, both, [&](const kernels::RayOutcome& o) {
+      kernels::CountPixel(p.params, p.layout, o, [&](int i, uint32_t n) { metric_counts[i] += n; });
+    });
+    run.Flush();
+    return s;
+  });
 }
+
+// A worker's count array for one view (empty under data_colour_mi).
+struct MetricCounts {
+  std::vector<uint64_t> counts;
+  uint64_t* data() { return counts.empty() ? nullptr : counts.data(); }
+  void Clear() { std::fill(counts.begin(), counts.end(), 0); }
+};
 
 class CpuEngine : public Engine {
  public:
@@ -200,21 +230,24 @@ class CpuEngine : public Engine {
       std::atomic<size_t> next{0};
       RunWorkers([&](int) {
         SparseCounts counts(p.cells);
+        MetricCounts metric{std::vector<uint64_t>(p.metric_size, 0)};
         for (size_t idx; (idx = next.fetch_add(1)) < poses.size();) {
           if (cancelled()) return;
           const auto t = Clock::now();
           counts.Clear();
+          metric.Clear();
           const Pose pose = CanonicalPose(poses[idx]);
           const auto frame = MakeCameraFrame(*v, config.camera, pose);
           const int tiles = TileCount(frame);
           RowStats s;
           for (int t0 = 0; t0 < tiles; t0 += kTilesPerPoll) {
             if (t0 > 0 && cancelled()) return;
-            const RowStats part = MarchTiles(p, frame, t0, std::min(tiles, t0 + kTilesPerPoll), &counts);
+            const RowStats part =
+                MarchTiles(p, frame, t0, std::min(tiles, t0 + kTilesPerPoll), &counts, metric.data());
             s.marched += part.marched;
             s.skipped += part.skipped;
           }
-          results[idx] = Finish(pose, &counts, config, s, MsSince(t));
+          results[idx] = Finish(pose, &counts, metric.data(), config, s, MsSince(t));
           report();
         }
       });
@@ -223,11 +256,12 @@ class CpuEngine : public Engine {
         if (cancelled()) break;
         const auto t = Clock::now();
         SparseCounts counts(0);
+        MetricCounts metric;
         RowStats s;
-        const Status one = OneView(*v, p, config, poses[idx], &counts, &s, cancelled, control.yield);
+        const Status one = OneView(*v, p, config, poses[idx], &counts, &metric, &s, cancelled, control.yield);
         if (stop) break;  // cancelled: said below with the views done
         VOPT_RETURN_IF_ERROR(one);
-        results[idx] = Finish(CanonicalPose(poses[idx]), &counts, config, s, MsSince(t));
+        results[idx] = Finish(CanonicalPose(poses[idx]), &counts, metric.data(), config, s, MsSince(t));
         report();
       }
     }
@@ -247,8 +281,9 @@ class CpuEngine : public Engine {
     h.colour_bins = p.colour_bins;
     RowStats s;
     SparseCounts counts(0);
-    VOPT_RETURN_IF_ERROR(OneView(*v, p, config, pose, &counts, &s, [] { return false; }, nullptr));
-    if (result != nullptr) *result = Finish(CanonicalPose(pose), &counts, config, s, MsSince(t));
+    MetricCounts metric;
+    VOPT_RETURN_IF_ERROR(OneView(*v, p, config, pose, &counts, &metric, &s, [] { return false; }, nullptr));
+    if (result != nullptr) *result = Finish(CanonicalPose(pose), &counts, metric.data(), config, s, MsSince(t));
     h.counts = std::move(counts.counts);
     return h;
   }
@@ -342,10 +377,12 @@ class CpuEngine : public Engine {
   // tiles in passes of kTilesPerPass, `yield` (when set) called between two.
   template <class IsCancelled>
   Status OneView(const CpuVolume& v, const Prepared& p, const ViewConfig& config, Pose pose,
-                 SparseCounts* counts, RowStats* stats, IsCancelled&& cancelled, const std::function<void()>& yield) const {
+                 SparseCounts* counts, MetricCounts* metric, RowStats* stats, IsCancelled&& cancelled,
+                 const std::function<void()>& yield) const {
     const auto frame = MakeCameraFrame(v, config.camera, CanonicalPose(pose));
     const int tiles = TileCount(frame);
     std::vector<SparseCounts> partial(threads_, SparseCounts(0));
+    std::vector<MetricCounts> partial_metric(threads_, MetricCounts{std::vector<uint64_t>(p.metric_size, 0)});
     std::vector<RowStats> row_stats(threads_);
     std::atomic<bool> stopped{false};
     for (int t0 = 0; t0 < tiles && !stopped; t0 += kTilesPerPass) {
@@ -359,7 +396,7 @@ class CpuEngine : public Engine {
             stopped = true;
             return;
           }
-          const RowStats s = MarchTiles(p, frame, b, b + 1, &partial[w]);
+          const RowStats s = MarchTiles(p, frame, b, b + 1, &partial[w], partial_metric[w].data());
           row_stats[w].marched += s.marched;
           row_stats[w].skipped += s.skipped;
         }
@@ -370,6 +407,10 @@ class CpuEngine : public Engine {
     for (int w = 1; w < threads_; ++w) {
       for (uint32_t cell : partial[w].touched) counts->Add(cell, partial[w].counts[cell]);
     }
+    *metric = std::move(partial_metric[0]);
+    for (int w = 1; w < threads_; ++w) {
+      for (size_t i = 0; i < p.metric_size; ++i) metric->counts[i] += partial_metric[w].counts[i];
+    }
     for (const auto& s : row_stats) {
       stats->marched += s.marched;
       stats->skipped += s.skipped;
@@ -377,13 +418,14 @@ class CpuEngine : public Engine {
     return Status::Ok();
   }
 
-  static ViewResult Finish(Pose pose, SparseCounts* counts, const ViewConfig& c,
+  static ViewResult Finish(Pose pose, SparseCounts* counts, const uint64_t* metric_counts, const ViewConfig& c,
                            const RowStats& s, double ms) {
     ViewResult r;
     r.pose = pose;
     const int l = c.metric.colour_levels;
     r.mi = ComputeMi(counts->counts.data(), c.metric.value_bins, l * l * l, c.metric,
                      &counts->SortedCells());
+    if (metric_counts != nullptr) FinishViewMetrics(metric_counts, c.metric, &r.mi);
     r.samples_marched = s.marched;
     r.samples_skipped = s.skipped;
     r.elapsed_ms = ms;

@@ -206,6 +206,11 @@ class CudaEngine : public Engine {
     if (p.shape.hist == Hist::kNone) p.shape.hist = Hist::kRun;  // this call's point is the counts
     const Pose canon = CanonicalPose(pose);
     VOPT_RETURN_IF_ERROR(RunChunk(*v, config, p, std::span(&canon, 1), nullptr));
+    std::vector<uint64_t> metric(p.metric_size);
+    if (p.metric_size > 0) {
+      VOPT_CUDA(cudaMemcpyAsync(metric.data(), metric_.ptr, p.metric_size * sizeof(uint64_t),
+                                cudaMemcpyDeviceToHost, stream_));
+    }
     JointHistogram h;
     h.value_bins = config.metric.value_bins;
     h.colour_bins = p.colour_bins;
@@ -218,6 +223,7 @@ class CudaEngine : public Engine {
     if (result != nullptr) {
       result->pose = canon;
       result->mi = ComputeMi(h.counts.data(), h.value_bins, h.colour_bins, config.metric);
+      if (p.metric_size > 0) FinishViewMetrics(metric.data(), config.metric, &result->mi);
       result->samples_marched = stats[0];
       result->samples_skipped = stats[1];
       result->elapsed_ms = MsSince(t);
@@ -238,6 +244,7 @@ class CudaEngine : public Engine {
     Prepared p;
     VOPT_RETURN_IF_ERROR(Prepare(*v, config, &p));
     p.shape.hist = Hist::kNone;
+    p.metric_size = 0;  // an image counts nothing
     const Pose canon = CanonicalPose(pose);
     const int width = config.camera.width, height = config.camera.height;
     const size_t pixels = static_cast<size_t>(width) * height;
@@ -289,6 +296,8 @@ class CudaEngine : public Engine {
     int colour_bins = 0;
     size_t cells = 0;
     MarchShape shape;  // the production engine's: the default
+    kernels::MetricLayout layout;
+    size_t metric_size = 0;  // per view; 0 under data_colour_mi
     bool fast = false;
     cudaTextureObject_t tex = 0;
   };
@@ -311,6 +320,8 @@ class CudaEngine : public Engine {
     const int l = c.metric.colour_levels;
     p->colour_bins = l * l * l;
     p->cells = static_cast<size_t>(c.metric.value_bins) * p->colour_bins;
+    p->layout = {p->colour_bins, c.metric.value_bins};
+    p->metric_size = MetricCountsSize(c.metric);
 #if VOPT_CUDA_VARIANTS
     VOPT_RETURN_IF_ERROR(ShapeFromEnv(p->params, &p->shape));
 #endif
@@ -418,6 +429,10 @@ class CudaEngine : public Engine {
       }
       VOPT_CUDA(cudaMemsetAsync(stats_.ptr, 0, 2 * n * sizeof(uint64_t), stream_));
     }
+    if (p.metric_size > 0) {
+      VOPT_RETURN_IF_ERROR(metric_.Reserve(n * p.metric_size));
+      if (row0 == 0) VOPT_CUDA(cudaMemsetAsync(metric_.ptr, 0, n * p.metric_size * sizeof(uint64_t), stream_));
+    }
     KernelArgs a{};
     a.params = p.params;
     a.frames = frames_.ptr;
@@ -426,6 +441,8 @@ class CudaEngine : public Engine {
     a.colour_bins = p.colour_bins;
     a.stats = stats_.ptr;
     a.image = image;
+    a.metric_counts = p.metric_size > 0 ? metric_.ptr : nullptr;
+    a.layout = p.layout;
     const int w = c.camera.width, h = c.camera.height;
     MarchSampling s;
     s.fast = p.fast;
@@ -476,9 +493,18 @@ class CudaEngine : public Engine {
     } else {
       std::memset(sums_host_.ptr, 0, n * sizeof(kernels::MiSums));  // render-only: empty views
     }
+    if (p.metric_size > 0) {
+      VOPT_RETURN_IF_ERROR(metric_host_.Reserve(n * p.metric_size));
+      VOPT_CUDA(cudaMemcpyAsync(metric_host_.ptr, metric_.ptr, n * p.metric_size * sizeof(uint64_t),
+                                cudaMemcpyDeviceToHost, stream_));
+    }
     VOPT_CUDA(cudaStreamSynchronize(stream_));
     for (size_t k = 0; k < n; ++k) {
       out[k].mi = FinishMi(sums_host_.ptr[k], c.metric);
+      if (p.metric_size > 0) {
+        FinishViewMetrics(reinterpret_cast<const uint64_t*>(metric_host_.ptr) + k * p.metric_size, c.metric,
+                          &out[k].mi);
+      }
       out[k].samples_marched = stats_host_.ptr[2 * k];
       out[k].samples_skipped = stats_host_.ptr[2 * k + 1];
     }
@@ -508,6 +534,8 @@ class CudaEngine : public Engine {
   DeviceBuffer<kernels::MiSums> sums_;
   PinnedBuffer<kernels::MiSums> sums_host_;
   DeviceBuffer<float4> image_;
+  DeviceBuffer<unsigned long long> metric_;  // the chunk's view metric counts
+  PinnedBuffer<unsigned long long> metric_host_;
   DeviceBuffer<int> tile_order_;
   std::array<int, 4> order_key_{};  // tiles_x, tiles_y, tile w, tile h
 };

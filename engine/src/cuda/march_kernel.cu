@@ -48,12 +48,30 @@ constexpr int Lin(LinearSink s) { return static_cast<int>(s); }
 constexpr int ThreadsPerSm(int linear) { return linear == Lin(LinearSink::kRun128) ? 512 : kThreadsPerSm; }
 constexpr int TableSlots(Hist h) { return h == Hist::kShared ? kHashSlots : 1; }
 
+// Marches the ray into `sink`; with kMetrics also each visible sample's
+// contribution into the view's count array `mc`, and the pixel's bins.
+template <bool kMetrics, class Sampler, class Sink>
+__device__ RayOutcome MarchInto(const KernelArgs& a, const Sampler& sampler, const Ray& ray, Sink& sink,
+                                unsigned long long* mc) {
+  if constexpr (kMetrics) {
+    kernels::ContributionRun<GlobalTarget> run{{mc}, a.layout};
+    kernels::ContributingSink<Sink, decltype(run)> both{sink, run};
+    const RayOutcome o = kernels::MarchRay(a.params, sampler, ray, both);
+    run.Flush();
+    kernels::CountPixel(a.params, a.layout, o,
+                        [&](int i, uint32_t n) { atomicAdd(mc + i, static_cast<unsigned long long>(n)); });
+    return o;
+  } else {
+    return kernels::MarchRay(a.params, sampler, ray, sink);
+  }
+}
+
 // Marches the ray into kLinear's sink and flushes it.
-template <int kLinear, class Sampler>
+template <int kLinear, bool kMetrics, class Sampler>
 __device__ RayOutcome MarchLinear(const KernelArgs& a, const Sampler& sampler, const Ray& ray,
-                                  unsigned long long* hist) {
+                                  unsigned long long* hist, unsigned long long* mc) {
   auto go = [&](auto sink) {
-    const RayOutcome o = kernels::MarchRay(a.params, sampler, ray, sink);
+    const RayOutcome o = MarchInto<kMetrics>(a, sampler, ray, sink, mc);
     sink.Flush();
     return o;
   };
@@ -64,9 +82,10 @@ __device__ RayOutcome MarchLinear(const KernelArgs& a, const Sampler& sampler, c
   }
 }
 
-template <class Sampler, Hist kHist, int kThreads, int kLinear>
+template <class Sampler, Hist kHist, int kThreads, int kLinear, bool kMetrics = false>
 __global__ void __launch_bounds__(kThreads, ThreadsPerSm(kLinear) / kThreads)
     MarchKernel(KernelArgs a, Sampler sampler) {
+  static_assert(!kMetrics || kHist == Hist::kRun);
   static_assert(kHist != Hist::kShared || kThreads == kBlockThreads);
   using Tile = TileShape<kThreads>;
   constexpr int kSlots = TableSlots(kHist);
@@ -83,6 +102,7 @@ __global__ void __launch_bounds__(kThreads, ThreadsPerSm(kLinear) / kThreads)
   }
   const CameraFrame& f = a.frames[view];
   unsigned long long* hist = a.hist + static_cast<size_t>(view) * a.cells;
+  unsigned long long* mc = kMetrics ? a.metric_counts + static_cast<size_t>(view) * a.layout.size() : nullptr;
   const int tid = threadIdx.x;
   if constexpr (kTable) {
     for (int s = tid; s < kSlots; s += kThreads) {
@@ -108,10 +128,10 @@ __global__ void __launch_bounds__(kThreads, ThreadsPerSm(kLinear) / kThreads)
       GlobalSink sink{hist, a.colour_bins};
       o = kernels::MarchRay(a.params, sampler, ray, sink);
     } else if constexpr (kHist == Hist::kRun && kLinear != kNearest) {
-      o = MarchLinear<kLinear>(a, sampler, ray, hist);
+      o = MarchLinear<kLinear, kMetrics>(a, sampler, ray, hist, mc);
     } else if constexpr (kHist == Hist::kRun) {
       kernels::RunLengthSink<GlobalTarget, unsigned> sink{{hist}, a.colour_bins};
-      o = kernels::MarchRay(a.params, sampler, ray, sink);
+      o = MarchInto<kMetrics>(a, sampler, ray, sink, mc);
       sink.Flush();
     } else {
       kernels::RunLengthSink<SharedTable, unsigned> sink{{s_keys, s_vals, hist}, a.colour_bins};
@@ -159,6 +179,18 @@ Status LaunchLinear(LinearSink l, dim3 grid, const KernelArgs& a, const Sampler&
                   std::to_string(kThreads) + " threads");
 }
 
+// The view metrics' kernel: kRun with the default LINEAR sink, blocks of 64.
+template <class Sampler>
+Status LaunchMetrics(dim3 grid, const KernelArgs& a, const Sampler& s, cudaStream_t stream) {
+  if (a.params.linear_bins) {
+    MarchKernel<Sampler, Hist::kRun, 64, Lin(kDefaultLinearSink), true><<<grid, 64, 0, stream>>>(a, s);
+  } else {
+    MarchKernel<Sampler, Hist::kRun, 64, kNearest, true><<<grid, 64, 0, stream>>>(a, s);
+  }
+  VOPT_CUDA(cudaGetLastError());
+  return Status::Ok();
+}
+
 // The production engine instantiates kRun and kNone only; the variants
 // build every sink.
 template <class Sampler, int kThreads>
@@ -203,6 +235,12 @@ template <class Sampler>
 Status LaunchSampler(const MarchShape& shape, dim3 grid, const KernelArgs& a, const Sampler& s,
                      cudaStream_t stream) {
   const int threads = shape.threads();
+  if (a.metric_counts != nullptr) {
+    if (threads != 64) {
+      return Internal("the view metrics' kernel has blocks of 64 threads only, not " + std::to_string(threads));
+    }
+    return LaunchMetrics(grid, a, s, stream);
+  }
 #if VOPT_CUDA_VARIANTS
   if (threads == 32) return LaunchShape<Sampler, 32>(shape, grid, a, s, stream);
   if (threads == 64) return LaunchShape<Sampler, 64>(shape, grid, a, s, stream);

@@ -206,6 +206,11 @@ class MpiEngineImpl : public MpiEngine {
     const auto* v = dynamic_cast<const detail::BrickVolume*>(&volume);
     Status local = ValidateViewConfig(config);
     if (v == nullptr) local = FailedPrecondition("volume was not uploaded to the mpi engine");
+    if (local.ok() && config.metric.view_metric != ViewMetric::kDataColourMi) {
+      local = Unimplemented(std::string("metric ") + ToString(config.metric.view_metric) +
+                            " unavailable on the mpi engine: it computes data_colour_mi only (the other metrics "
+                            "count whole pixels, which no rank holds)");
+    }
     if (local.ok() && control.cancelled && control.cancelled()) local = Cancelled("evaluation cancelled");
     VOPT_RETURN_IF_ERROR(detail::AgreeStatus(comm_, local));
     const uint64_t digest = DigestOf(config, poses);

@@ -97,6 +97,15 @@ MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, cons
                    const std::vector<uint32_t>* cells = nullptr);
 MiResult FinishMi(const kernels::MiSums& sums, const MetricOptions& metric);
 
+// docs/spec.md §5 "Other metrics": the length of a view's count array
+// (kernels::MetricLayout) under `metric`, 0 for data_colour_mi (nothing is
+// counted beside the joint histogram then).
+size_t MetricCountsSize(const MetricOptions& metric);
+// Fills r's other metrics from a view's count array (MetricCountsSize
+// entries) and r's joint-histogram entropies, and makes r->mi_bits the
+// value of metric.view_metric. Does nothing under data_colour_mi.
+void FinishViewMetrics(const uint64_t* counts, const MetricOptions& metric, MiResult* r);
+
 // Counts one LINEAR sample adds in all: 64^4 (docs/spec.md §4).
 inline constexpr uint64_t kLinearSampleWeight = uint64_t{1} << 24;
 

@@ -15,6 +15,9 @@ namespace vopt::engine {
 
 struct OptimiserOptions {
   Objective objective = Objective::kMaximize;
+  // What the search climbs (docs/spec.md §5 "Other metrics"): the layer that
+  // evaluates copies it into MetricOptions::view_metric (WithMetric).
+  ViewMetric metric = ViewMetric::kDataColourMi;
   // The scan: coarse_views Fibonacci views (0: no scan) in one batch, at
   // scan_width x scan_height (0 x 0: the query's image; a lower resolution
   // needs FindBestView's scan_evaluate, and its values only pick the basins:
@@ -98,6 +101,10 @@ std::optional<std::chrono::steady_clock::time_point> SearchDeadline(const Optimi
 // The latency budget ending at `deadline` is spent (false without one).
 bool DeadlinePassed(const std::optional<std::chrono::steady_clock::time_point>& deadline);
 
+// The view configuration a search under `options` evaluates with: `view`
+// with options.metric as its view_metric.
+ViewConfig WithMetric(ViewConfig view, const OptimiserOptions& options);
+
 // Evaluates a batch of poses; results in order.
 using BatchEvaluator = std::function<StatusOr<std::vector<ViewResult>>(std::span<const Pose>)>;
 
@@ -106,6 +113,7 @@ using BatchEvaluator = std::function<StatusOr<std::vector<ViewResult>>(std::span
 // Seeds are not here: a query passes its own.
 struct OptimiserOverrides {
   std::optional<Objective> objective;
+  std::optional<ViewMetric> metric;
   std::optional<int> coarse_views, starts, max_evals;
   std::optional<double> tol_deg, initial_step_deg;
   std::optional<int> scan_width, scan_height, plane_views, evals_per_start, prune_rounds, polish_evals;

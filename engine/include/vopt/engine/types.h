@@ -28,6 +28,9 @@ enum class Binning { kNearest, kLinear };
 // docs/spec.md §3: where along the ray the samples sit, t_k = t0 + (k + u)
 // Delta: u = 0.5 (kCentre) or the pixel's R2 low-discrepancy offset (kR2).
 enum class SampleOffset { kCentre, kR2 };
+// docs/spec.md §5 "Other metrics": what a view's score measures. The
+// optimiser's `metric` row chooses it; an evaluation reports it as mi_bits.
+enum class ViewMetric { kDataColourMi, kViewpointEntropy, kDepthEntropy, kDataEntropy, kDds, kVmi };
 
 const char* ToString(CountMode m);
 const char* ToString(ColourMode m);
@@ -37,6 +40,7 @@ const char* ToString(Sampling m);
 const char* ToString(Objective m);
 const char* ToString(Binning m);
 const char* ToString(SampleOffset m);
+const char* ToString(ViewMetric m);
 
 // One timestep on the host: nx*ny*nz floats, x fastest.
 struct Volume {
@@ -100,6 +104,10 @@ struct MetricOptions {
   // (docs/benchmarks.md "Stability"); NEAREST + CENTRE is the paper's.
   Binning binning = Binning::kLinear;
   SampleOffset sample_offset = SampleOffset::kR2;
+  // What the score measures: not a scene option of its own but the search's
+  // (OptimiserOptions::metric), copied here by the layer that builds the
+  // evaluations (the core's snapshot, the CLI), so the engines see it.
+  ViewMetric view_metric = ViewMetric::kDataColourMi;
 };
 
 // The estimator in effect: kAuto resolved by the binning (never kAuto).
@@ -153,6 +161,13 @@ struct MiResult {
   uint64_t occupied_x = 0;      // Kx
   uint64_t occupied_y = 0;      // Ky
   bool empty = true;            // N == 0
+  // docs/spec.md §5 "Other metrics", made only when the view's metric is
+  // not data_colour_mi (0 otherwise); mi_bits is then the metric's value.
+  double viewpoint_entropy_bits = 0.0;
+  double lightness_entropy_bits = 0.0;
+  double depth_entropy_bits = 0.0;
+  double vmi_bits = 0.0;
+  double dds = 0.0;             // in [0, 1]
 };
 
 struct ViewResult {

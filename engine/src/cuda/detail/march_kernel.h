@@ -8,6 +8,7 @@
 
 #include "cuda/detail/cuda_common.h"
 #include "kernels/march.h"
+#include "kernels/view_metrics.h"
 
 namespace vopt::engine::cuda_detail {
 inline namespace VOPT_CUDA_BUILD {
@@ -64,6 +65,11 @@ struct KernelArgs {
   int first_tile;                // row order only: the launch's first tile (a band of rows)
   unsigned long long* stats;     // per view: marched, skipped
   float4* image;                 // Render only: width x height, else null
+  // docs/spec.md §5 "Other metrics": views x layout.size() counts, or null
+  // under data_colour_mi. Set, the launch is the run-length kernel of 64
+  // threads a block whatever the shape says (the only one built with them).
+  unsigned long long* metric_counts;
+  kernels::MetricLayout layout;
 };
 
 // The sampler: the fast path's texture when `fast`, else
