@@ -33,6 +33,7 @@ endfunction()
 
 vopt_add_test(kernels_test SOURCES kernels_test.cc kernels_estimator_test.cc LIBS vopt_engine)
 vopt_add_test(mi_test SOURCES mi_test.cc LIBS vopt_engine)
+vopt_add_test(view_metrics_test SOURCES view_metrics_test.cc LIBS vopt_engine)
 vopt_add_test(engine_test SOURCES engine_test.cc LIBS vopt_engine vopt_io)
 vopt_add_test(optimiser_test SOURCES optimiser_test.cc answer_confidence_test.cc top_views_test.cc LIBS vopt_engine vopt_io)
 vopt_add_test(search_strategy_test SOURCES search_strategy_test.cc LIBS vopt_engine)

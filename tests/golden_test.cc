@@ -11,6 +11,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <utility>
 #include <vector>
 
 #include "test_util.h"
@@ -170,6 +171,113 @@ TEST(Golden, BinningAndSampleOffsetMatchTheIndependentReference) {
   }
   std::printf("largest |difference|: linear %.2e bits, nearest %.2e bits\n", worst_linear, worst_nearest);
   EXPECT_EQ(checked, 16);
+}
+
+// docs/spec.md §5 "Other metrics" against expected.json's "metric_cases":
+// every volume at an axis and an off-axis pose under the engine defaults
+// (binning LINEAR, sample_offset R2, distance 4, named in each case). Any
+// metric but data_colour_mi makes the engine fill all five fields, and its
+// score (mi_bits) is then that metric's field; under data_colour_mi they are
+// 0 and mi_bits is the MI.
+//
+// Tolerances, from measurement (CPU engine against reference.py, float
+// against double, on these 6 cases):
+// - Pixel entropies (colour, lightness, depth): every one of the 6 x 48^2
+//   pixels lands in the reference's bins; the entropies agree to 3e-15 (the
+//   summation). A pixel at a bin edge may still move to a neighbouring bin
+//   under float rounding: reference.py with its rays jittered by 1e-6
+//   (relative) moves one pixel and an entropy by up to 1.1e-3 (the worst
+//   single move of 48^2 pixels is (log2 48^2 + log2 e) / 48^2 = 5.5e-3).
+//   2e-3 admits about one such pixel per case and still fails the nearest
+//   wrong readings tried there: Rec. 601 lightness weights (up to 2e-2 off),
+//   255 depth bins (8.7e-3), t_half half a step early (6.2e-3).
+// - vmi: measured up to 2.5e-4 bits. A visible sample at a NEAREST value
+//   bin edge moves its whole contribution to S[x] and its count to M[x]: on
+//   ironprot at (0, 0) the 2.5e-4 is one sample (w = 0.11, v Bx = 443.99998
+//   in double, 2e-5 below the edge, under one float ulp of v Bx) in bin 444
+//   instead of 443, which alone gives the engine's value to 6 digits.
+//   reference.py with its sample positions rounded to float moves vmi by up
+//   to 1.2e-4, with its rays jittered by 1e-7 (relative) by up to 6.5e-4.
+//   1e-3 is 4x the measured difference, above that spread, and still fails
+//   floor(w 65536) without the + 0.5 (1.6e-3 and 2.0e-3 off on hydrogen).
+// - dds: measured 1.7e-6 (H(X) under LINEAR, whose tolerance is 2e-4 above);
+//   the pixel entropies' 2e-3 over log2 257 or log2 256, and H(X)'s over
+//   log2 512, each a third: 1e-4. Its combination of the engine's own fields
+//   is checked to 1e-12.
+TEST(Golden, OtherMetricsMatchTheFloat64Reference) {
+  const auto golden = ReadGolden();
+  ASSERT_TRUE(golden.contains("metric_cases")) << "expected.json has no metric_cases";
+  const ViewConfig base = GoldenConfig(golden);
+  auto engine = CreateEngine(EngineKind::kCpu).value();
+  Volumes volumes{engine.get(), {}};
+  struct Field {
+    const char* key;
+    double MiResult::*member;
+    double tol;
+    double worst = 0.0;
+  };
+  Field fields[] = {{"viewpoint_entropy_bits", &MiResult::viewpoint_entropy_bits, 2e-3},
+                    {"lightness_entropy_bits", &MiResult::lightness_entropy_bits, 2e-3},
+                    {"depth_entropy_bits", &MiResult::depth_entropy_bits, 2e-3},
+                    {"vmi_bits", &MiResult::vmi_bits, 1e-3},
+                    {"dds", &MiResult::dds, 1e-4}};
+  int checked = 0;
+  for (const auto& g : golden["metric_cases"]) {
+    ViewConfig c = base;
+    ASSERT_TRUE(ApplyOptions(g, &c.metric));
+    c.camera.distance = g["distance"];
+    const std::string name = g["volume"];
+    const ResidentVolume* vol = volumes.Get(name);
+    ASSERT_NE(vol, nullptr);
+    const Pose p{g["theta"], g["phi"]};
+    const std::string label = name + " theta " + std::to_string(p.theta) + " phi " + std::to_string(p.phi);
+    SCOPED_TRACE(label);
+    auto evaluate = [&](ViewMetric m) {
+      ViewConfig cm = c;
+      cm.metric.view_metric = m;
+      auto rs = engine->EvaluateViews(*vol, cm, std::span(&p, 1));
+      EXPECT_TRUE(rs.ok()) << rs.status().ToString();
+      return rs.ok() ? (*rs)[0].mi : MiResult{};
+    };
+    const MiResult r = evaluate(ViewMetric::kViewpointEntropy);
+    ++checked;
+    EXPECT_EQ(r.samples, g["samples"].get<uint64_t>());
+    EXPECT_NEAR(r.mi_plugin_bits, g["mi_plugin_bits"].get<double>(), 1e-4);  // the data-colour MI, kept
+    EXPECT_NEAR(r.h_x_bits, g["h_x_bits"].get<double>(), 2e-4);
+    std::printf("%-36s", label.c_str());
+    for (Field& f : fields) {
+      const double want = g[f.key].get<double>(), got = r.*f.member;
+      EXPECT_NEAR(got, want, f.tol) << f.key;
+      f.worst = std::max(f.worst, std::abs(got - want));
+      std::printf(" %s %.6f vs %.6f (|d| %.1e)", f.key, got, want, std::abs(got - want));
+    }
+    std::printf("\n");
+    EXPECT_NEAR(r.dds,
+                (r.depth_entropy_bits / std::log2(257.0) + r.h_x_bits / std::log2(c.metric.value_bins) +
+                 r.lightness_entropy_bits / std::log2(256.0)) / 3,
+                1e-12);
+    // The score is the metric's own field (data_entropy: §5's H(X)).
+    EXPECT_EQ(r.mi_bits, r.viewpoint_entropy_bits);
+    const std::pair<ViewMetric, double MiResult::*> scores[] = {
+        {ViewMetric::kDepthEntropy, &MiResult::depth_entropy_bits},
+        {ViewMetric::kDataEntropy, &MiResult::h_x_bits},
+        {ViewMetric::kDds, &MiResult::dds},
+        {ViewMetric::kVmi, &MiResult::vmi_bits}};
+    for (const auto& [metric, member] : scores) {
+      const MiResult s = evaluate(metric);
+      EXPECT_EQ(s.mi_bits, s.*member) << ToString(metric);
+      EXPECT_EQ(s.*member, r.*member) << ToString(metric) << ": the metric changes the score, not the counts";
+    }
+    // data_colour_mi counts none of it: the five fields are 0, the score the MI.
+    const MiResult d = evaluate(ViewMetric::kDataColourMi);
+    for (const Field& f : fields) EXPECT_EQ(d.*f.member, 0.0) << f.key;
+    EXPECT_EQ(d.mi_bits, r.mi_plugin_bits);
+    EXPECT_NEAR(d.mi_bits, g["mi_bits"].get<double>(), 1e-4);
+  }
+  std::printf("largest |difference|:");
+  for (const Field& f : fields) std::printf(" %s %.2e", f.key, f.worst);
+  std::printf("\n");
+  EXPECT_EQ(checked, 6);
 }
 
 // Plug-in MI and entropies of a joint histogram, in bits, written out plainly

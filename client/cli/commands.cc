@@ -249,6 +249,21 @@ bool ShowsTop(const BestReply& reply) {
   return reply.search.top_views.size() > 1 || (reply.effective && reply.effective->top > 1);
 }
 
+// What the search's scores measure (docs/spec.md §5 "Other metrics"): "mi",
+// or the other metric's name.
+std::string ScoreName(const std::optional<engine::OptimiserOptions>& o) {
+  if (!o || o->metric == engine::ViewMetric::kDataColourMi) return "mi";
+  return engine::ToString(o->metric);
+}
+
+// The score's unit and tag: "bits [256x256 plugin]" for the MI, "bits
+// [256x256]" for another entropy, "[256x256]" for dds (a fraction).
+std::string Unit(const std::optional<engine::OptimiserOptions>& o, const SceneFacts& facts) {
+  if (ScoreName(o) == "mi") return "bits " + Tag(facts);
+  const std::string image = "[" + std::to_string(facts.width) + "x" + std::to_string(facts.height) + "]";
+  return o->metric == engine::ViewMetric::kDds ? image : "bits " + image;
+}
+
 // The best distinct views (--top), best first.
 void PrintTopViews(const Output& out, const engine::BestViewResult& s, const std::optional<engine::OptimiserOptions>& o,
                    const SceneFacts& facts) {
@@ -257,8 +272,8 @@ void PrintTopViews(const Output& out, const engine::BestViewResult& s, const std
   for (size_t i = 0; i < s.top_views.size(); ++i) {
     const engine::ViewResult& v = s.top_views[i];
     const double from = engine::GreatCircleAngle(s.top_views[0].pose, v.pose) * 180.0 / std::numbers::pi;
-    std::printf("  %zu. %s  mi %.6f bits %s  %.1f deg from the best\n", i + 1, out.PoseText(v.pose).c_str(),
-                v.mi.mi_bits, Tag(facts).c_str(), from);
+    std::printf("  %zu. %s  %s %.6f %s  %.1f deg from the best\n", i + 1, out.PoseText(v.pose).c_str(),
+                ScoreName(o).c_str(), v.mi.mi_bits, Unit(o, facts).c_str(), from);
   }
   if (o && static_cast<int>(s.top_views.size()) < o->top) {
     std::printf("%d asked: the search's runs end closer than that (more --starts, or a smaller --min-separation)\n",
@@ -277,9 +292,10 @@ Status WriteTopSheet(Backend& backend, const engine::BestViewResult& s, const Sc
     VOPT_ASSIGN_OR_RETURN(auto bytes, backend.RenderPng(&pose, 0, 0, false, &meta));
     VOPT_ASSIGN_OR_RETURN(engine::Image image, engine::DecodePng(bytes, "the render of top view " + std::to_string(i + 1)));
     char caption[160];
-    std::snprintf(caption, sizeof caption, "%zu. θ %.1f° φ %.1f° · %.4f bits", i + 1,
+    std::snprintf(caption, sizeof caption, "%zu. θ %.1f° φ %.1f° · %s %.4f%s", i + 1,
                   s.top_views[i].pose.theta * 180.0 / std::numbers::pi, s.top_views[i].pose.phi * 180.0 / std::numbers::pi,
-                  s.top_views[i].mi.mi_bits);
+                  ScoreName(o).c_str(), s.top_views[i].mi.mi_bits,
+                  o && o->metric == engine::ViewMetric::kDds ? "" : " bits");
     tiles.push_back({std::move(image), caption});
   }
   plot::SheetStyle style;
@@ -306,6 +322,7 @@ nlohmann::json BestJson(const Backend& backend, const Output& out, const BestQue
   AddConfidenceJson(s.noise_bits, s.margin_bits, &j);
   AddMeta(backend, reply.meta, &j);
   AddMetricJson(facts, &j);
+  j["metric"] = reply.effective ? engine::ToString(reply.effective->metric) : "data_colour_mi";
   if (reply.regret) {
     const RegretReport& g = *reply.regret;
     j["regret_bits"] = g.regret.bits;
@@ -354,9 +371,10 @@ nlohmann::json BestJson(const Backend& backend, const Output& out, const BestQue
 // The best view as text.
 void PrintBest(const Output& out, const BestQuery& query, const BestReply& reply, const SceneFacts& facts) {
   const engine::BestViewResult& s = reply.search;
-  std::printf("best view %s  mi %.6f bits %s  (%d evaluations: %d scan + %d search, %d starts, %s%s, "
+  std::printf("best view %s  %s %.6f %s  (%d evaluations: %d scan + %d search, %d starts, %s%s, "
               "%.0f ms)%s\n",
-              out.PoseText(s.pose).c_str(), s.best.mi.mi_bits, Tag(facts).c_str(), s.evaluations,
+              out.PoseText(s.pose).c_str(), ScoreName(reply.effective).c_str(), s.best.mi.mi_bits,
+              Unit(reply.effective, facts).c_str(), s.evaluations,
               s.scan_evaluations, s.evaluations - s.scan_evaluations, s.starts,
               s.converged ? "converged" : "not converged", reply.warm_started ? ", warm-started" : "",
               reply.meta.elapsed_ms, StepSuffix(reply.meta).c_str());

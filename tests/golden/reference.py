@@ -8,11 +8,14 @@ and the sample counts of a small view; then the same under the options
 binning (NEAREST | LINEAR, docs/spec.md §4) and sample_offset (CENTRE | R2,
 §3), each case naming its options and the estimator in effect (AUTO: §5);
 then "hand_cases", tiny made-up volumes whose numbers golden_test.cc also
-derives by hand. Regenerate with
+derives by hand; then "metric_cases", §5 "Other metrics" (the pixels' colour,
+lightness and depth entropies, vmi and dds) on every volume at two poses
+under the engine defaults. Regenerate with
     python3 tests/golden/reference.py data tests/golden/expected.json
 or check that the committed file is what this script computes with
     python3 tests/golden/reference.py data tests/golden/expected.json --check
 """
+import collections
 import gzip
 import json
 import math
@@ -31,6 +34,12 @@ OPTION_VOLUMES = ["neghip.nrrd", "hydrogen.nrrd"]
 OPTION_POSES = [(0.0, 0.0), (0.9, 0.35)]
 OPTIONS = [("nearest", "centre"), ("nearest", "r2"), ("linear", "centre"), ("linear", "r2")]
 ESTIMATOR = {"nearest": "miller-madow", "linear": "plugin"}  # AUTO's choice, §5
+# §5 "Other metrics": every volume at the option poses, under the engine
+# defaults (binning LINEAR, sample_offset R2, distance 4: the metrics' depth
+# bins depend on it), named in each case. Their R2 marches of the option
+# volumes are the option cases', made once.
+METRIC_POSES = OPTION_POSES
+METRIC_OPTIONS = {"binning": "linear", "sample_offset": "r2", "distance": 4.0}
 # Hand cases: a z ramp (node (i,j,k) = k) of 3 x 3 x 5 seen down its axis by a
 # single ray through nodes (1,1,k), 4 samples at z = 3.5 .. 0.5, TF r = v with
 # opacity 0.5 (alpha exactly 0.5 at step_factor 1), 2 value bins, 2 levels:
@@ -125,18 +134,27 @@ def r2_offsets(width, height):
     return u
 
 
-def march(vol, sp, table, density, theta, phi, step_factor=0.5, offset="centre", width=W, height=H):
-    """§2-§3: the counted samples of one view, (v, C) with C the ray's
-    composited colour just after the sample (count = VISIBLE, colour =
-    COMPOSITE), in the order they are met (step by step over every ray)."""
+# One view's march. v, C: the counted samples (count = VISIBLE), their value
+# and the ray's composited colour just after the sample (colour = COMPOSITE),
+# in the order they are met (step by step over every ray); w: each one's
+# contribution (1 - A) alpha, A before it is composited (§5 "Other metrics").
+# Per pixel (row-major from the top-left, all W H): rgb, the final C; t_half,
+# the t of the first counted sample after whose compositing A >= 0.5 (NaN
+# when A never gets there or the ray misses the box). R: the bounding radius.
+March = collections.namedtuple("March", "v C w rgb t_half R")
+
+
+def march(vol, sp, table, density, theta, phi, step_factor=0.5, offset="centre", width=W, height=H,
+          distance=4.0):
+    """§2-§3: the samples and pixels of one view, a March (above)."""
     nz_, ny_, nx_ = vol.shape
     n = np.array([nx_, ny_, nz_])
     s = np.array(sp)
     box = (n - 1) * s
     c = box / 2
     R = np.linalg.norm(box) / 2
-    eye = c + 4.0 * R * np.array([math.cos(phi) * math.sin(theta), math.sin(phi),
-                                  math.cos(phi) * math.cos(theta)])
+    eye = c + distance * R * np.array([math.cos(phi) * math.sin(theta), math.sin(phi),
+                                       math.cos(phi) * math.cos(theta)])
     fwd = (c - eye) / np.linalg.norm(c - eye)
     right = np.array([math.cos(theta), 0.0, -math.sin(theta)])
     up = np.cross(right, fwd)
@@ -163,7 +181,8 @@ def march(vol, sp, table, density, theta, phi, step_factor=0.5, offset="centre",
     C = np.zeros((len(u), 3))
     A = np.zeros(len(u))
     tsz = len(table)
-    vs, cs = [], []
+    vs, cs, ws = [], [], []
+    t_half = np.full(len(u), np.nan)
     k = 0
     while True:
         t = t0 + (k + offs) * delta
@@ -194,10 +213,16 @@ def march(vol, sp, table, density, theta, phi, step_factor=0.5, offset="centre",
         A[idx] += wv
         vs.append(v[visible])
         cs.append(C[idx[visible]])
+        ws.append(wv[visible])
+        # A only grows at counted samples, so the first step with A >= 0.5
+        # after a counted sample is the one that reached it.
+        reached = idx[visible & (A[idx] >= 0.5)]
+        reached = reached[np.isnan(t_half[reached])]
+        t_half[reached] = t[reached]
         k += 1
     if not vs:
-        return np.zeros(0), np.zeros((0, 3))
-    return np.concatenate(vs), np.concatenate(cs)
+        return March(np.zeros(0), np.zeros((0, 3)), np.zeros(0), C, t_half, R)
+    return March(np.concatenate(vs), np.concatenate(cs), np.concatenate(ws), C, t_half, R)
 
 
 def histogram_nearest(v, C, bins=512, levels=8):
@@ -259,7 +284,7 @@ def view(vol, sp, table, density, theta, phi, bins=512, levels=8, step_factor=0.
     made (the binning does not change what is marched)."""
     if samples is None:
         samples = march(vol, sp, table, density, theta, phi, step_factor, offset, width, height)
-    v, C = samples
+    v, C = samples.v, samples.C
     if binning == "nearest":
         return mutual_information(histogram_nearest(v, C, bins, levels))
     if binning == "linear":
@@ -267,11 +292,55 @@ def view(vol, sp, table, density, theta, phi, bins=512, levels=8, step_factor=0.
     raise ValueError(f"binning {binning!r}: expected nearest or linear")
 
 
+def plain_entropy(counts):
+    """§5 "Other metrics": -sum (n/T) log2(n/T) over the non-zero bins, in
+    bits, T the histogram's total."""
+    n = counts[counts > 0].astype(np.float64)
+    if len(n) == 0:
+        return 0.0
+    p = n / n.sum()
+    return float(-np.sum(p * np.log2(p)))
+
+
+def other_metrics(m, h_x_bits, bins=512, levels=8, distance=4.0):
+    """§5 "Other metrics" of one view from its March m; h_x_bits is §5's H(X)
+    under the view's binning (data_entropy, and a term of dds)."""
+    rgb = np.clip(m.rgb, 0, 1)
+    # Pixels: colour bin with §4's q (L^3 bins; black, bin 0, when nothing
+    # was seen), lightness bin (256), depth bin (257: 256 when no t_half).
+    q = np.minimum(levels - 1, np.floor(levels * rgb).astype(int))
+    colour = (q[:, 0] * levels + q[:, 1]) * levels + q[:, 2]
+    light = 0.2126 * rgb[:, 0] + 0.7152 * rgb[:, 1] + 0.0722 * rgb[:, 2]
+    light_bin = np.minimum(255, np.floor(256 * light).astype(int))
+    near = max(0.0, (distance - 1) * m.R)
+    far = (distance + 1) * m.R
+    scale = 256 / (far - near)
+    seen = ~np.isnan(m.t_half)
+    depth_bin = np.full(len(m.t_half), 256)
+    depth_bin[seen] = np.minimum(255, np.floor(np.clip((m.t_half[seen] - near) * scale, 0, 255)).astype(int))
+    h_c = plain_entropy(np.bincount(colour, minlength=levels ** 3))
+    h_l = plain_entropy(np.bincount(light_bin, minlength=256))
+    h_d = plain_entropy(np.bincount(depth_bin, minlength=257))
+    # Contributions: every visible sample's NEAREST value bin x; 1 to M[x],
+    # floor(w 65536 + 0.5) to S[x].
+    x = np.minimum(bins - 1, np.floor(m.v * bins).astype(int))
+    met = np.bincount(x, minlength=bins).astype(np.float64)
+    seen_w = np.bincount(x, weights=np.floor(m.w * 65536 + 0.5), minlength=bins)
+    vmi = 0.0
+    if seen_w.sum() > 0:
+        ps, pm = seen_w / seen_w.sum(), met / met.sum()
+        k = seen_w > 0
+        vmi = max(0.0, float(np.sum(ps[k] * np.log2(ps[k] / pm[k]))))
+    dds = (h_d / math.log2(257) + h_x_bits / math.log2(bins) + h_l / math.log2(256)) / 3
+    return {"viewpoint_entropy_bits": h_c, "lightness_entropy_bits": h_l, "depth_entropy_bits": h_d,
+            "vmi_bits": vmi, "dds": dds, "pixels_at_half": int(seen.sum())}
+
+
 def differences(result, committed):
     """(section, case, key, computed, committed) for every number off by more
     than 1e-9, every other value not equal, every key on one side only."""
     bad = []
-    for sec in ("cases", "hand_cases"):
+    for sec in ("cases", "hand_cases", "metric_cases"):
         got, want = result[sec], committed.get(sec, [])
         if len(got) != len(want):
             bad.append((sec, "number of cases", len(got), len(want)))
@@ -320,6 +389,22 @@ def main():
                           "sample_offset": offset, "estimator": ESTIMATOR[binning]})
                 cases.append(r)
                 print(name, theta, phi, binning, offset, r["mi_bits"], r["samples"], flush=True)
+    metric_cases = []
+    assert METRIC_OPTIONS["distance"] == 4.0, "the marches above, reused here, are at distance 4"
+    for name in VOLUMES:
+        vol, sp = volumes[name] if name in volumes else read_nrrd(f"{data_dir}/{name}")
+        for theta, phi in METRIC_POSES:
+            key = name, theta, phi, METRIC_OPTIONS["sample_offset"]
+            if key not in marches:
+                marches[key] = march(vol, sp, table, density, theta, phi, offset=key[3],
+                                     distance=METRIC_OPTIONS["distance"])
+            r = view(vol, sp, table, density, theta, phi, binning=METRIC_OPTIONS["binning"], samples=marches[key])
+            r.update(other_metrics(marches[key], r["h_x_bits"], distance=METRIC_OPTIONS["distance"]))
+            r.update({"volume": name, "theta": theta, "phi": phi, **METRIC_OPTIONS,
+                      "estimator": ESTIMATOR[METRIC_OPTIONS["binning"]]})
+            metric_cases.append(r)
+            print(name, theta, phi, "H_c", r["viewpoint_entropy_bits"], "H_l", r["lightness_entropy_bits"],
+                  "H_d", r["depth_entropy_bits"], "vmi", r["vmi_bits"], "dds", r["dds"], flush=True)
     hand = []
     for h in HAND_CASES:
         nx, ny, nz = h["size"]
@@ -331,14 +416,15 @@ def main():
         r.setdefault("estimator", ESTIMATOR[h["binning"]])
         hand.append(dict(h, **r))
         print(h["name"], r["mi_bits"], r["samples"], flush=True)
-    result = {"width": W, "height": H, "tf": "tf_rainbow.json", "cases": cases, "hand_cases": hand}
+    result = {"width": W, "height": H, "tf": "tf_rainbow.json", "cases": cases, "hand_cases": hand,
+              "metric_cases": metric_cases}
     if check:
         committed = json.load(open(out))
         bad = differences(result, committed)
         if bad:
             print("golden file differs from the reference:", bad[:5])
             sys.exit(1)
-        print(f"{len(cases)} golden cases and {len(hand)} hand cases reproduced")
+        print(f"{len(cases)} golden cases, {len(hand)} hand cases and {len(metric_cases)} metric cases reproduced")
         return
     json.dump(result, open(out, "w"), indent=1)
 
