@@ -1,7 +1,7 @@
 # The accuracy study (issue 5): `accuracy_study` regenerates docs/accuracy/;
 # `accuracy_study --quick` (about a minute) is registered as a ctest.
 if(TARGET vopt_plot)
-  add_executable(accuracy_study accuracy_study.cc knob_report.cc strategy_study.cc gpu_cases.cc issue12_study.cc)
+  add_executable(accuracy_study accuracy_study.cc knob_report.cc strategy_study.cc gpu_cases.cc issue12_study.cc metric_study.cc)
   target_link_libraries(accuracy_study PRIVATE vopt_plot vopt_engine vopt_io Threads::Threads)
   target_include_directories(accuracy_study PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/client/examples)
   target_compile_definitions(accuracy_study PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}"
@@ -19,4 +19,7 @@ if(TARGET vopt_plot)
            COMMAND accuracy_study --merge ${CMAKE_CURRENT_BINARY_DIR}/issue12-quick/issue12-cpu-shard1of2.csv
                    --out ${CMAKE_CURRENT_BINARY_DIR}/issue12-quick)
   set_tests_properties(accuracy_study_issue12_merge PROPERTIES TIMEOUT 30 FIXTURES_REQUIRED issue12_csv)
+  add_test(NAME accuracy_study_metrics_smoke
+           COMMAND accuracy_study --cases metrics --quick --volumes orbiting --out ${CMAKE_CURRENT_BINARY_DIR}/metrics-quick)
+  set_tests_properties(accuracy_study_metrics_smoke PROPERTIES TIMEOUT 120)
 endif()

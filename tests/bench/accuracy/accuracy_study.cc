@@ -8,6 +8,8 @@
 //   accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B]
 //                  [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--list] [--out DIR] [--engine cuda]
 //   accuracy_study --merge A.csv,B.csv [--out DIR]   (the shards' CSVs as one section)
+//   accuracy_study --cases metrics [--quick] [--volumes A,B] [--out DIR] [--engine cuda]
+//     (metric_study.h: each view metric's regret and the agreement between metrics)
 //     (issue12_study.h: the study on the GPU's case set, gpu_cases.h)
 //
 // The search strategies (issue 12, strategy_study.cc) run per case after the
@@ -47,6 +49,7 @@
 
 #include "issue12_study.h"
 #include "knob_report.h"
+#include "metric_study.h"
 #include "strategy_study.h"
 #include "study_util.h"
 #include "synthetic.h"
@@ -178,7 +181,8 @@ int main(int argc, char** argv) {
       only_sizes = argv[++i];
     } else if (a == "--volumes" && i + 1 < argc) {
       only_volumes = argv[++i];
-    } else if (a == "--cases" && i + 1 < argc && (std::string(argv[i + 1]) == "issue12" || std::string(argv[i + 1]) == "knobs")) {
+    } else if (a == "--cases" && i + 1 < argc && (std::string(argv[i + 1]) == "issue12" || std::string(argv[i + 1]) == "knobs" ||
+                                                   std::string(argv[i + 1]) == "metrics")) {
       cases = argv[++i];
     } else if (study::ParseIssue12Flag(argc, argv, &i, &i12)) {
     } else if (a == "--out" && i + 1 < argc) {
@@ -188,6 +192,7 @@ int main(int argc, char** argv) {
     } else {
       std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--knobs K,..] [--volumes A,B] [--sizes 64,128] [--out DIR] [--engine cpu|cuda|auto]\n"
                    "       accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B] [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--list] [--out DIR] [--engine cpu|cuda|auto]\n"
+                   "       accuracy_study --cases metrics [--quick] [--volumes A,B] [--out DIR] [--engine cpu|cuda|auto]\n"
                    "       accuracy_study --merge A.csv,B.csv [--out DIR]\n";
       return 2;
     }
@@ -206,6 +211,11 @@ int main(int argc, char** argv) {
   const auto t_start = Clock::now();
   if (!i12.merge.empty()) return i12.out_dir = out_dir, study::MergeIssue12(i12);
   auto engine = Take(CreateEngine(kind), "creating the engine");
+  if (cases == "metrics") {
+    study::MetricStudyOptions mo{s.quick, only_volumes, out_dir, args,
+                                 std::filesystem::path(argv[0]).parent_path().string()};
+    return study::RunMetricStudy(engine.get(), mo);
+  }
   if (cases == "issue12") {
     i12.quick = s.quick;
     i12.volumes = only_volumes;

@@ -22,30 +22,6 @@ using Clock = std::chrono::steady_clock;
 
 double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-// The card (cudaGetDeviceProperties' name, which the CUDA engine's
-// description carries after "cuda:N ") or the CPU's model.
-std::string Card(const Engine& engine) {
-  const std::string d = engine.description();
-  if (engine.kind() == EngineKind::kCuda) {
-    const auto space = d.find(' ');
-    return space == std::string::npos ? d : d.substr(space + 1);
-  }
-  std::ifstream info("/proc/cpuinfo");
-  for (std::string line; std::getline(info, line);) {
-    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
-      return line.substr(line.find(':') + 2) + ", " + d;
-    }
-  }
-  return d;
-}
-
-std::string UtcNow() {
-  const std::time_t t = std::time(nullptr);
-  char b[32];
-  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return b;
-}
-
 bool Listed(const std::string& list, const std::string& name) {
   if (list.empty()) return true;
   std::stringstream names(list);

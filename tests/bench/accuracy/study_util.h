@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <span>
@@ -30,6 +32,30 @@ template <class T>
 inline T Take(StatusOr<T> r, const std::string& what) {
   Check(r.status(), what);
   return std::move(r).value();
+}
+
+// The card (cudaGetDeviceProperties' name, which the CUDA engine's
+// description carries after "cuda:N ") or the CPU's model.
+inline std::string Card(const Engine& engine) {
+  const std::string d = engine.description();
+  if (engine.kind() == EngineKind::kCuda) {
+    const auto space = d.find(' ');
+    return space == std::string::npos ? d : d.substr(space + 1);
+  }
+  std::ifstream info("/proc/cpuinfo");
+  for (std::string line; std::getline(info, line);) {
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      return line.substr(line.find(':') + 2) + ", " + d;
+    }
+  }
+  return d;
+}
+
+inline std::string UtcNow() {
+  const std::time_t t = std::time(nullptr);
+  char b[32];
+  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return b;
 }
 
 // The commit the binary was built from: the COMMIT file next to it where
