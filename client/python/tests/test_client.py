@@ -363,6 +363,57 @@ def test_best_view_top(client, scene):
         client.best_view(scene, top=0)
 
 
+def test_metric(client, scene):
+    """docs/spec.md §5 "Other metrics": ``metric`` per query and per scene;
+    mi_bits is then that metric's value, with the five fields filled."""
+    client.push(scene, blobs(), 5)
+    plain = client.evaluate(scene, [(0.3, 0.2)]).views[0]
+    assert plain.mi_bits > 0 and plain.mi_plugin_bits > 0
+    assert (plain.viewpoint_entropy_bits, plain.lightness_entropy_bits, plain.depth_entropy_bits, plain.vmi_bits,
+            plain.dds) == (0.0, 0.0, 0.0, 0.0, 0.0)  # under data_colour_mi none is made
+    assert client.get_scene(scene).config["metric"] == "data_colour_mi"
+    b = client.best_view(scene, metric="depth_entropy", warm_start=False)
+    assert b.effective_options["metric"] == "depth_entropy"
+    assert b.mi_bits == b.best.mi_bits == b.best.depth_entropy_bits > 0
+    assert 0.0 <= b.best.dds <= 1.0 and b.best.viewpoint_entropy_bits > 0 and b.best.lightness_entropy_bits > 0
+    assert b.best.mi_plugin_bits > 0  # still the data-colour MI
+    assert all(v.mi_bits == v.depth_entropy_bits and 0.0 <= v.dds <= 1.0 for v in b.views)
+    assert max(v.mi_bits for v in b.views) == pytest.approx(b.mi_bits)
+    # The override was this call's: the scene's own metric is unchanged.
+    assert client.best_view(scene, warm_start=False, include_views=False).effective_options["metric"] == \
+        "data_colour_mi"
+    with pytest.raises(vopt.InvalidArgument, match="metric: expected one of 'data_colour_mi', 'viewpoint_entropy', "
+                                                   "'depth_entropy', 'data_entropy', 'dds', 'vmi', got 'nope'"):
+        client.best_view(scene, metric="nope")
+
+
+def test_metric_of_a_scene(client):
+    name = "metric-vmi"
+    small = dict(width=32, height=32, value_bins=64, coarse_views=8, max_evals=12, plane_views=0, evals_per_start=0,
+                 prune_rounds=0, polish_evals=0)
+    s = client.create_scene(name, metric="vmi", objective="minimize", **small)
+    try:
+        assert s.config["metric"] == "vmi" and s.config["objective"] == "minimize"
+        client.push(name, blobs(), 1)
+        e = client.evaluate(name, [(0.3, 0.2), (-1.0, 0.5)])
+        for v in e.views:
+            assert v.mi_bits == v.vmi_bits >= 0.0 and 0.0 <= v.dds <= 1.0 and v.depth_entropy_bits > 0
+        assert list(e) == [v.vmi_bits for v in e.views]
+        b = client.best_view(name, warm_start=False, include_views=False)
+        assert b.effective_options["metric"] == "vmi" and b.mi_bits == b.best.vmi_bits
+        # update_scene takes it as well (and, not a merge, drops it when left out).
+        assert client.update_scene(name, metric="Viewpoint-Entropy", **small).config["metric"] == "viewpoint_entropy"
+        v = client.evaluate(name, [(0.3, 0.2)]).views[0]
+        assert v.mi_bits == v.viewpoint_entropy_bits > 0
+        assert client.update_scene(name, **small).config["metric"] == "data_colour_mi"
+        with pytest.raises(vopt.InvalidArgument, match="metric: expected one of"):
+            client.update_scene(name, metric="nope")
+        with pytest.raises(vopt.InvalidArgument, match="metric"):
+            client.create_scene("metric-bad", metric=3)
+    finally:
+        client.delete_scene(name)
+
+
 def test_best_view_says_how_sure_the_answer_is(client, scene):
     """docs/spec.md §6: noise_bits (a float, > 0 here) and margin_bits (a float
     after a scan of the sphere; None when the search evaluated no view a

@@ -18,6 +18,9 @@ def test_every_row_is_a_keyword_of_its_type(vopt_cli):
         if row["type"] == "choice":
             assert name in _messages._ENUMS, name
             assert sorted(_messages._ENUMS[name][1]) == sorted(row["choices"]), name
+            # The wire's enum is the row's choice + 1 (0: UNSPECIFIED, unset; proto/src/convert.cc).
+            numbers = {c: i + 1 for i, c in enumerate(row["choices"])}
+            assert _messages._ENUMS[name][1] == numbers, name
             assert name in _messages.SCENE_KEYS, name
             continue
         assert name in keys, "row %s has no Python keyword" % name

@@ -254,7 +254,10 @@ class Client(PushCalls):
         ``empty_space_skipping`` (bool), the optimiser defaults
         ``coarse_views``, ``starts``, ``max_evals``, ``tol_deg``,
         ``initial_step_deg``, ``speculate``, ``objective`` ('maximize' |
-        'minimize'), ``pose_budget_ms`` (a latency budget for every search
+        'minimize'), ``metric`` (what a view's score, ``mi_bits``, measures:
+        'data_colour_mi', the default, | 'viewpoint_entropy' |
+        'depth_entropy' | 'data_entropy' | 'dds' | 'vmi'; docs/spec.md §5
+        "Other metrics"), ``pose_budget_ms`` (a latency budget for every search
         of the scene; 0, the default: none), ``history_size``,
         ``auto_search`` (when the server
         searches after a push and streams the pose to watchers: 'watched',
@@ -331,7 +334,8 @@ class Client(PushCalls):
     def best_view(self, scene: str, *, coarse_views: Optional[int] = None, starts: Optional[int] = None,
                   max_evals: Optional[int] = None, tol_deg: Optional[float] = None,
                   initial_step_deg: Optional[float] = None, speculate: Optional[bool] = None,
-                  objective: Optional[str] = None, pose_budget_ms: Optional[float] = None,
+                  objective: Optional[str] = None, metric: Optional[str] = None,
+                  pose_budget_ms: Optional[float] = None,
                   top: Optional[int] = None, min_separation_deg: Optional[float] = None,
                   seeds: Iterable[PoseLike] = (), warm_start: bool = True,
                   include_views: bool = True, reference: bool = False, reference_views: int = 0,
@@ -346,7 +350,8 @@ class Client(PushCalls):
         one by one (unset: the scene's; ``effective_options`` says what ran):
         ``coarse_views``, ``starts``, ``max_evals`` (Nelder-Mead evaluations
         after the scan), ``tol_deg``, ``initial_step_deg``, ``speculate``,
-        ``objective``, ``pose_budget_ms`` (a latency budget: the best view
+        ``objective``, ``metric`` (what ``mi_bits`` measures, as
+        ``create_scene``'s), ``pose_budget_ms`` (a latency budget: the best view
         so far once it is spent, with ``budget_limited`` True; 0: none),
         ``top`` and ``min_separation_deg`` (best-N: ``top_views`` holds the
         search's answer and then each run's best view at least that many
@@ -369,7 +374,7 @@ class Client(PushCalls):
         sw, sh = (integer(setting_size[0], "setting_size[0]", 1), integer(setting_size[1], "setting_size[1]", 1)) \
             if setting_error else (0, 0)
         opts = {"coarse_views": coarse_views, "starts": starts, "max_evals": max_evals, "tol_deg": tol_deg,
-                "initial_step_deg": initial_step_deg, "speculate": speculate, "objective": objective,
+                "initial_step_deg": initial_step_deg, "speculate": speculate, "objective": objective, "metric": metric,
                 "pose_budget_ms": pose_budget_ms, "top": top, "min_separation_deg": min_separation_deg}
         req = pb.BestViewRequest(scene=_name(scene, "scene"), optimiser=_optimiser_message(opts),
                                  seeds=[pb.Pose(theta=t, phi=p) for t, p in

@@ -24,6 +24,10 @@ _ENUMS: Dict[str, Tuple[str, Dict[str, int]]] = {
     "binning": ("BINNING", {"nearest": pb.BINNING_NEAREST, "linear": pb.BINNING_LINEAR}),
     "sample_offset": ("SAMPLE_OFFSET", {"centre": pb.SAMPLE_OFFSET_CENTRE, "r2": pb.SAMPLE_OFFSET_R2}),
     "objective": ("OBJECTIVE", {"maximize": pb.OBJECTIVE_MAXIMIZE, "minimize": pb.OBJECTIVE_MINIMIZE}),
+    # What a view's score (mi_bits) measures (docs/spec.md §5 "Other metrics"); unset (UNSPECIFIED): data_colour_mi.
+    "metric": ("METRIC", {"data_colour_mi": pb.METRIC_DATA_COLOUR_MI, "viewpoint_entropy": pb.METRIC_VIEWPOINT_ENTROPY,
+                          "depth_entropy": pb.METRIC_DEPTH_ENTROPY, "data_entropy": pb.METRIC_DATA_ENTROPY,
+                          "dds": pb.METRIC_DDS, "vmi": pb.METRIC_VMI}),
 }
 _CAMERA_KEYS = {"width": ("width", int), "height": ("height", int), "fov_y_deg": ("fov_y_deg", float),
                 "distance": ("distance", float)}
@@ -39,7 +43,8 @@ _OPTIMISER_KEYS = {"coarse_views": int, "starts": int, "max_evals": int, "tol_de
 SCENE_KEYS = (["tf"] + list(_CAMERA_KEYS) + list(_METRIC_KEYS) +
               ["count", "colour", "estimator", "fixed_range", "nan_policy", "sampling", "binning", "sample_offset",
                "empty_space_skipping"] +
-              list(_OPTIMISER_KEYS) + ["objective", "history_size", "auto_best_view", "auto_search", "auto_budget_ms"] +
+              list(_OPTIMISER_KEYS) + ["objective", "metric", "history_size", "auto_best_view", "auto_search",
+                                       "auto_budget_ms"] +
               list(_STEERING_KEYS))
 
 
@@ -126,6 +131,8 @@ def _optimiser_message(opts: Dict[str, Any]) -> "pb.OptimiserOptions":
         getattr(msg, key).CopyFrom(wrapper(value=v))
     if opts.get("objective") is not None:
         msg.objective = _enum("objective", opts["objective"])
+    if opts.get("metric") is not None:
+        msg.metric = _enum("metric", opts["metric"])
     return msg
 
 
@@ -187,6 +194,7 @@ def _optimiser_dict(o: "pb.OptimiserOptions") -> Dict[str, Any]:
         if o.HasField(key):
             out[key] = getattr(o, key).value
     out["objective"] = _enum_name("objective", o.objective) or "maximize"
+    out["metric"] = _enum_name("metric", o.metric) or "data_colour_mi"
     return out
 
 
@@ -247,7 +255,9 @@ def _view(v: "pb.ViewMetrics", step: Optional[int]) -> View:
     return View(theta=v.pose.theta, phi=v.pose.phi, mi_bits=v.mi_bits, step=step, mi_plugin_bits=v.mi_plugin_bits,
                 h_x_bits=v.h_x_bits, h_y_bits=v.h_y_bits, h_xy_bits=v.h_xy_bits, samples=v.samples,
                 occupied_cells=v.occupied_cells, samples_marched=v.samples_marched,
-                samples_skipped=v.samples_skipped, empty=v.empty, elapsed_ms=v.elapsed_ms, **_camera(v))
+                samples_skipped=v.samples_skipped, empty=v.empty, elapsed_ms=v.elapsed_ms,
+                viewpoint_entropy_bits=v.viewpoint_entropy_bits, lightness_entropy_bits=v.lightness_entropy_bits,
+                depth_entropy_bits=v.depth_entropy_bits, vmi_bits=v.vmi_bits, dds=v.dds, **_camera(v))
 
 
 def _move(m: Any) -> Move:

@@ -78,6 +78,16 @@ class View(Pose):
     samples_skipped: int = 0
     empty: bool = False
     elapsed_ms: float = 0.0
+    # docs/spec.md §5 "Other metrics": made when the metric in effect is not
+    # data_colour_mi (0.0 otherwise), mi_bits then being that metric's value
+    # and mi_plugin_bits still the data-colour MI. Entropies in bits of the
+    # pixels' colours, lightness and depths; vmi_bits the divergence of what
+    # the pixels show from what the rays meet; dds in [0, 1].
+    viewpoint_entropy_bits: float = 0.0
+    lightness_entropy_bits: float = 0.0
+    depth_entropy_bits: float = 0.0
+    vmi_bits: float = 0.0
+    dds: float = 0.0
 
 
 @dataclass
