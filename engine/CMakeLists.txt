@@ -10,6 +10,7 @@ add_library(vopt_engine
   src/camera_frame.cc
   src/mi.cc
   src/view_metrics.cc
+  src/image.cc
   src/view_sets.cc
   src/optimiser.cc
   src/optimiser_table.cc

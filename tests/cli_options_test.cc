@@ -103,7 +103,8 @@ TEST(CliOptions, TopGivesDistinctViews) {
             std::string::npos)
       << t.out;
   // --png with the views: their contact sheet (tiles of 32 x 32 renders in
-  // cells of 64, a title band, a caption under each).
+  // cells of 64, a title band, a caption under each, the colour bar's
+  // 46 px band under the grid; --plain: no band).
   const std::string sheet = ::testing::TempDir() + "/top_sheet.png";
   const auto p = Vopt(base + "--png " + sheet);
   ASSERT_EQ(p.code, 0) << p.err;
@@ -112,12 +113,17 @@ TEST(CliOptions, TopGivesDistinctViews) {
   const int n = static_cast<int>(top.size());
   const int cols = static_cast<int>(std::ceil(std::sqrt(n))), rows = (n + cols - 1) / cols;
   EXPECT_EQ(img->width, 10 + cols * 74);
-  EXPECT_EQ(img->height, 38 + rows * 64);
+  EXPECT_EQ(img->height, 38 + rows * 64 + 46);
   for (int i = 0; i < n; ++i) {
     const int x = 10 + (i % cols) * 74 + 16, y = 38 + (i / cols) * 64;
     const uint8_t* centre = &img->rgba[(static_cast<size_t>(y + 16) * img->width + x + 16) * 4];
     EXPECT_FALSE(centre[0] == 255 && centre[1] == 255 && centre[2] == 255) << "tile " << i << " is blank";
   }
+  const auto plain = Vopt(base + "--png " + sheet + " --plain");
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  img = engine::ReadPng(sheet);
+  ASSERT_TRUE(img.ok()) << img.status().ToString();
+  EXPECT_EQ(img->height, 38 + rows * 64);
   std::filesystem::remove(sheet);
   const auto bad = Vopt("best " + Iron() + " --width 16 --height 16 --engine cpu --top 0");
   EXPECT_NE(bad.code, 0);

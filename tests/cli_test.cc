@@ -180,6 +180,127 @@ TEST(Cli, RenderWritesAPng) {
   std::filesystem::remove(png);
 }
 
+// --transparent (docs/spec.md §3): alpha 0 where the rays saw nothing,
+// between 0 and 255 over the data; the opaque render has alpha 255 everywhere
+// and equals the transparent one composited over black; the annotation
+// drawn over a transparent render is opaque.
+TEST(Cli, TransparentRendersCarryTheOpacity) {
+  const std::string opaque = TempPath("opaque.png"), clear = TempPath("clear.png"), drawn = TempPath("drawn.png");
+  const std::string args = " --theta 0.4 --phi 0.3 --width 64 --height 64 --engine cpu --quiet --png ";
+  ASSERT_EQ(Vopt("render " + Iron() + args + opaque + " --plain").code, 0);
+  ASSERT_EQ(Vopt("render " + Iron() + args + clear + " --plain --transparent").code, 0);
+  ASSERT_EQ(Vopt("render " + Iron() + args + drawn + " --transparent").code, 0);
+  auto o = engine::ReadPng(opaque), t = engine::ReadPng(clear), d = engine::ReadPng(drawn);
+  ASSERT_TRUE(o.ok() && t.ok() && d.ok());
+  int translucent = 0, worst = 0;
+  for (size_t q = 0; q < o->rgba.size(); q += 4) {
+    EXPECT_EQ(o->rgba[q + 3], 255);
+    translucent += t->rgba[q + 3] > 0 && t->rgba[q + 3] < 255;
+    for (int k = 0; k < 3; ++k) {
+      const int back = static_cast<int>(std::lround(t->rgba[q + k] * t->rgba[q + 3] / 255.0));
+      worst = std::max(worst, std::abs(back - static_cast<int>(o->rgba[q + k])));
+    }
+  }
+  EXPECT_EQ(t->rgba[3], 0);  // the top-left corner: background
+  EXPECT_GT(translucent, 0);
+  EXPECT_LE(worst, 2);
+  int opaque_drawn = 0;
+  for (size_t q = 0; q < d->rgba.size(); q += 4) opaque_drawn += d->rgba[q + 3] == 255 && t->rgba[q + 3] == 0;
+  EXPECT_GT(opaque_drawn, 0);  // the outline over the empty background
+}
+
+// Issue 37 item 4, pictures that explain themselves: a constant field
+// under a transparent TF renders black, so what is drawn is the
+// annotation. At theta = phi = 0 the box's front face is an axis-aligned
+// rectangle whose corners are where docs/spec.md §2 puts them; the colour
+// bar shows the TF's end colours; --plain is the raw render.
+TEST(Cli, RenderIsAnnotatedUnlessPlain) {
+  engine::Volume v;
+  v.nx = 9;
+  v.ny = 7;
+  v.nz = 5;
+  v.data.assign(v.voxel_count(), 0.0f);
+  const std::string vol = TempPath("annotate.nrrd"), tf = TempPath("annotate_tf.json");
+  ASSERT_TRUE(engine::WriteNrrd(vol, v, false).ok());
+  std::ofstream(tf) << R"({"table_size": 256, "points": [{"x": 0, "rgba": [1, 0, 0, 0]}, {"x": 1, "rgba": [0, 1, 0, 0]}]})";
+  const std::string png = TempPath("annotated.png"), raw = TempPath("plain.png");
+  const std::string args = " --theta 0 --phi 0 --distance 6 --tf " + tf + " --range 0:1 --engine cpu --quiet";
+  auto r = Vopt("render " + vol + args + " --png " + png);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = Vopt("render " + vol + args + " --png " + raw + " --plain");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto im = engine::ReadPng(png), plain = engine::ReadPng(raw);
+  ASSERT_TRUE(im.ok() && plain.ok());
+  ASSERT_EQ(im->width, 256);
+  ASSERT_EQ(im->height, 256);
+  ASSERT_EQ(plain->width, 256);
+  auto at = [](const engine::Image& i, int x, int y) { return &i.rgba[(static_cast<size_t>(y) * i.width + x) * 4]; };
+  for (int y = 0; y < 256; ++y)
+    for (int x = 0; x < 256; ++x) ASSERT_EQ(at(*plain, x, y)[0] + at(*plain, x, y)[1] + at(*plain, x, y)[2], 0);
+  // §2 at theta = phi = 0: eye = c + d R (0, 0, 1), fwd = -z, right = +x,
+  // up = +y; a point (x, y, z) lands at column W/2 (1 + (x - cx) / (D a W/H))
+  // and row H/2 (1 - (y - cy) / (D a)), D = eye_z - z, a = tan(fov / 2).
+  const double cx = 4, cy = 3, cz = 2, radius = std::sqrt(cx * cx + cy * cy + cz * cz);
+  const double depth = cz + 6 * radius - 4, a = std::tan(15.0 * M_PI / 180.0);
+  auto bright = [](const uint8_t* p) { return p[0] >= 180 && p[1] >= 180 && p[2] >= 180; };
+  for (const auto& [x, y] : {std::pair{0.0, 0.0}, std::pair{8.0, 0.0}, std::pair{0.0, 6.0}, std::pair{8.0, 6.0}}) {
+    const double col = 128 * (1 + (x - cx) / (depth * a)), row = 128 * (1 - (y - cy) / (depth * a));
+    const int i = static_cast<int>(std::floor(col)), j = static_cast<int>(std::floor(row));
+    EXPECT_TRUE(bright(at(*im, i, j))) << "corner (" << x << ", " << y << ") at " << col << ", " << row;
+    const int ox = x > cx ? 4 : -4, oy = y > cy ? -4 : 4;  // 4 px outside the corner
+    EXPECT_EQ(at(*im, i + ox, j + oy)[0], 0) << "outside corner (" << x << ", " << y << ")";
+  }
+  EXPECT_EQ(at(*im, 128, 128)[0], 0) << "the face's inside";
+  // The colour bar (bottom right): the TF's colours at the range's ends, red
+  // left of green; the title over the top rows.
+  int red_x = -1, green_x = -1;
+  for (int y = 128; y < 256; ++y) {
+    for (int x = 128; x < 256; ++x) {
+      const uint8_t* p = at(*im, x, y);
+      if (p[0] == 255 && p[1] == 0 && p[2] == 0 && red_x < 0) red_x = x;
+      if (p[0] == 0 && p[1] == 255 && p[2] == 0) green_x = std::max(green_x, x);
+    }
+  }
+  EXPECT_GE(red_x, 0) << "no TF low-end colour";
+  EXPECT_GT(green_x, red_x + 40) << "no TF high-end colour right of the low end";
+  int title = 0;
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 256; ++x) title += bright(at(*im, x, y));
+  EXPECT_GT(title, 40) << "no title";
+  for (const auto& f : {vol, tf, png, raw}) std::filesystem::remove(f);
+}
+
+TEST(Cli, PngSizeSizesThePictureAndIsChecked) {
+  const std::string png = TempPath("png_size.png");
+  auto r = Vopt("render " + Iron() + " --theta 0.3 --phi 0.2 --width 24 --height 24 --engine cpu --png-size 320x200 "
+                "--png " + png);
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto im = engine::ReadPng(png);
+  ASSERT_TRUE(im.ok());
+  EXPECT_EQ(im->width, 320);
+  EXPECT_EQ(im->height, 200);
+  r = Vopt("best " + Iron() + " --width 16 --height 16 --max-evals 8 --coarse 16 --plane-views 0 --engine cpu "
+           "--png-size 200x120 --png " + png + " --plain");
+  ASSERT_EQ(r.code, 0) << r.err;
+  im = engine::ReadPng(png);
+  ASSERT_TRUE(im.ok());
+  EXPECT_EQ(im->width, 200);
+  EXPECT_EQ(im->height, 120);
+  std::filesystem::remove(png);
+  for (const auto& [flags, message] :
+       {std::pair<std::string, std::string>{"--png-size 320by200", "option --png-size '320by200' invalid: expected WxH"},
+        {"--png-size 0x200", "option --png-size '0x200' invalid: each side must be in [1, 16384]"},
+        {"--png-size 320x20000", "option --png-size '320x20000' invalid"}}) {
+    const auto bad = Vopt("render " + Iron() + " --theta 0 --phi 0 --engine cpu --png " + png + " " + flags);
+    EXPECT_EQ(bad.code, 1) << flags;
+    EXPECT_NE(bad.err.find(message), std::string::npos) << flags << ": " << bad.err;
+    EXPECT_FALSE(std::filesystem::exists(png)) << flags;
+  }
+  const auto alone = Vopt("best " + Iron() + " --width 16 --height 16 --engine cpu --png-size 320x200");
+  EXPECT_EQ(alone.code, 1);
+  EXPECT_NE(alone.err.find("option --png-size applies with --png OUT"), std::string::npos) << alone.err;
+}
+
 TEST(Cli, ErrorsAreOneLineAndNonZero) {
   for (const std::string& args :
        {std::string("eval /no/such/file.nrrd --theta 0 --phi 0"), "eval " + Iron() + " --theta 0",
@@ -325,18 +446,21 @@ TEST(Cli, EvalBestAndMapNameTheirMetric) {
                                              "best " + Iron() + " --coarse 16 --plane-views 0 --max-evals 6",
                                              "map " + Iron() + " --grid 4x3"};
   const engine::MetricOptions defaults;
-  const nlohmann::json default_metric = {{"binning", engine::ToString(defaults.binning)},
+  const nlohmann::json default_metric = {{"name", "data_colour_mi"},
+                                         {"binning", engine::ToString(defaults.binning)},
                                          {"sample_offset", engine::ToString(defaults.sample_offset)},
                                          {"estimator", engine::ToString(engine::EffectiveEstimator(defaults))}};
-  const nlohmann::json nearest = {{"binning", "nearest"}, {"sample_offset", "centre"}, {"estimator", "miller-madow"}};
-  const nlohmann::json linear = {{"binning", "linear"}, {"sample_offset", "r2"}, {"estimator", "plugin"}};
+  const nlohmann::json nearest = {
+      {"name", "data_colour_mi"}, {"binning", "nearest"}, {"sample_offset", "centre"}, {"estimator", "miller-madow"}};
+  const nlohmann::json linear = {
+      {"name", "data_colour_mi"}, {"binning", "linear"}, {"sample_offset", "r2"}, {"estimator", "plugin"}};
   for (const auto& [flags, want] : std::vector<std::pair<std::string, nlohmann::json>>{
            {"", default_metric},
            {" --binning nearest --sample-offset centre", nearest},
            {" --binning linear --sample-offset r2", linear},
            {" --binning linear --sample-offset r2 --estimator auto", linear},
            {" --binning nearest --sample-offset centre --estimator plugin",
-            {{"binning", "nearest"}, {"sample_offset", "centre"}, {"estimator", "plugin"}}}}) {
+            {{"name", "data_colour_mi"}, {"binning", "nearest"}, {"sample_offset", "centre"}, {"estimator", "plugin"}}}}) {
     for (const auto& c : commands) {
       const auto r = Vopt(c + size + flags);
       ASSERT_EQ(r.code, 0) << c << flags << ": " << r.err;
@@ -345,6 +469,21 @@ TEST(Cli, EvalBestAndMapNameTheirMetric) {
       EXPECT_EQ(j["metric"], want) << c << flags;
     }
   }
+  // A search's other metric (docs/spec.md §5 "Other metrics") is named too,
+  // and the text names it beside its score.
+  const auto r = Vopt(commands[1] + size + " --metric depth_entropy");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["metric"]["name"], "depth_entropy");
+  const auto text = Vopt(commands[1] + " --width 16 --height 16 --engine cpu --metric depth_entropy");
+  ASSERT_EQ(text.code, 0) << text.err;
+  char score[64];
+  std::snprintf(score, sizeof score, "depth_entropy %.6f bits [16x16]", j["mi_bits"].get<double>());
+  EXPECT_NE(text.out.find(score), std::string::npos) << score << " in " << text.out;
+  const auto bad = Vopt(commands[1] + size + " --metric depth");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("--metric"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("depth_entropy"), std::string::npos) << bad.err;
 }
 
 // The report names the estimator in effect (never "auto"), the binning and

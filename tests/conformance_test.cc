@@ -183,6 +183,26 @@ TEST_P(Conformance, RenderMatchesReference) {
     EXPECT_EQ(a.value().width, 80);
     EXPECT_EQ(a.value().height, 60);
     EXPECT_TRUE(a.value().rgba == b.value().rgba);
+    // docs/spec.md §3's transparent image: the same on both engines, alpha
+    // from the opacity (0 in the corner, 255 nowhere but where A rounds to
+    // 1), and the straight colour times alpha the opaque image again.
+    ViewConfig clear = c;
+    clear.camera.transparent = true;
+    auto ta = engine_->Render(*dut, clear, p);
+    auto tb = ref_->Render(*ref, clear, p);
+    ASSERT_TRUE(ta.ok() && tb.ok());
+    EXPECT_TRUE(ta->rgba == tb->rgba);
+    EXPECT_EQ(ta->rgba[3], 0);
+    int worst = 0, translucent = 0;
+    for (size_t q = 0; q < ta->rgba.size(); q += 4) {
+      translucent += ta->rgba[q + 3] > 0 && ta->rgba[q + 3] < 255;
+      for (int k = 0; k < 3; ++k) {
+        const int back = static_cast<int>(std::lround(ta->rgba[q + k] * ta->rgba[q + 3] / 255.0));
+        worst = std::max(worst, std::abs(back - static_cast<int>(a->rgba[q + k])));
+      }
+    }
+    EXPECT_GT(translucent, 0);
+    EXPECT_LE(worst, 2);
   }
 }
 

@@ -64,6 +64,36 @@ TEST(ContactSheet, TilesLandWhereTheOriginSaysWithCaptionsAndTitle) {
   EXPECT_FALSE(Inked(plain, 10, 0, 170, 10)) << "a title band without a title";
 }
 
+TEST(ContactSheet, ColourBarBandUnderTheGrid) {
+  std::vector<SheetTile> tiles;
+  for (int i = 0; i < 2; ++i) tiles.push_back({Solid(80, 60, 0, 0, 0), "view"});
+  SheetStyle style;
+  const int bare = DrawContactSheet(tiles, style).height;
+  style.bar.table = {{0.0f, 0.2f, 1.0f, 0.0f}, {1.0f, 0.6f, 0.0f, 1.0f}};
+  style.bar.range = std::make_pair(-1.0, 1.0);
+  const engine::Image sheet = DrawContactSheet(tiles, style);
+  EXPECT_EQ(sheet.height, bare + kSheetBarBand);
+  EXPECT_EQ(SheetTileOrigin(tiles, 1, style), SheetTileOrigin(tiles, 1));  // the grid stays where it was
+  // The band's bar runs from the TF's low-end colour to its high-end one.
+  int lo_x = -1, hi_x = -1;
+  for (int y = bare; y < sheet.height && lo_x < 0; ++y) {
+    for (int x = 0; x < sheet.width; ++x) {
+      const uint8_t* p = At(sheet, x, y);
+      if (p[0] == 0 && p[1] == 51 && p[2] == 255) {
+        lo_x = x;
+        for (int e = x; e < sheet.width; ++e) {
+          const uint8_t* q = At(sheet, e, y);
+          if (q[0] == 255 && q[1] == 153 && q[2] == 0) hi_x = e;
+        }
+        break;
+      }
+    }
+  }
+  EXPECT_GE(lo_x, 0) << "no low-end colour in the band";
+  EXPECT_GT(hi_x, lo_x + 50) << "no high-end colour right of it";
+  EXPECT_TRUE(Inked(sheet, 10, sheet.height - 20, sheet.width - 20, 18)) << "no tick labels";
+}
+
 TEST(ContactSheet, PngBytesDecodeInMemory) {
   const engine::Image im = Solid(7, 5, 10, 20, 30);
   auto bytes = engine::EncodePng(im);

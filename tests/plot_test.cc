@@ -1,5 +1,6 @@
 // vopt_plot: figure sizes, the sphere map's cells, markers and path, tick
-// labels, legends, titles, left-out points, degenerate data, determinism.
+// labels, legends, titles, left-out points, degenerate data, determinism;
+// the annotated view's box outline, triad, colour bar and title.
 // With VOPT_PLOT_SAMPLES=DIR it also writes sample pictures to DIR.
 #include "vopt/plot/plot.h"
 
@@ -20,7 +21,9 @@
 #include <utility>
 #include <vector>
 
+#include "vopt/engine/camera_terms.h"
 #include "vopt/engine/io.h"
+#include "vopt/engine/metric.h"
 
 namespace vopt::plot {
 namespace {
@@ -388,6 +391,242 @@ TEST(LinePlot, OnePointConstantAndEmptySeriesHaveFiniteRanges) {
   const LinePlotLayout one = LayOutLinePlot({Series({3}, {2.5})});
   EXPECT_LT(one.y.lo, 2.5);
   EXPECT_GT(one.y.hi, 2.5);
+}
+
+// ---- The annotated view (vopt render / best --png).
+
+engine::Image Black(int w, int h) {
+  engine::Image im;
+  im.width = w;
+  im.height = h;
+  im.rgba.assign(static_cast<size_t>(w) * h * 4, 0);
+  for (size_t i = 3; i < im.rgba.size(); i += 4) im.rgba[i] = 255;
+  return im;
+}
+
+bool Bright(const Rgb& c) { return c[0] >= 180 && c[1] >= 180 && c[2] >= 180; }
+bool Dark(const Rgb& c) { return c[0] < 40 && c[1] < 40 && c[2] < 40; }
+
+// A box of dims (nx, ny, nz), spacing s, origin o, seen from pose (theta,
+// phi) at distance d (in bounding radii), fov_y degrees: docs/spec.md §2's
+// frame computed here, on its own, and the pixel a world point lands on by
+// inverting its pixel rays.
+struct SpecCamera {
+  std::array<double, 3> c{}, eye{}, fwd{}, right{}, up{};
+  double a = 0;
+  int w = 0, h = 0;
+
+  SpecCamera(std::array<int, 3> n, std::array<double, 3> s, std::array<double, 3> o, double theta, double phi,
+             double d, double fov_deg, int width, int height)
+      : w(width), h(height) {
+    double r2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      c[k] = 0.5 * (n[k] - 1) * s[k];
+      r2 += c[k] * c[k];
+    }
+    const double radius = std::sqrt(r2);
+    const std::array<double, 3> dir{std::cos(phi) * std::sin(theta), std::sin(phi), std::cos(phi) * std::cos(theta)};
+    for (int k = 0; k < 3; ++k) eye[k] = c[k] + d * radius * dir[k];
+    double len = 0;
+    for (int k = 0; k < 3; ++k) len += (c[k] - eye[k]) * (c[k] - eye[k]);
+    for (int k = 0; k < 3; ++k) fwd[k] = (c[k] - eye[k]) / std::sqrt(len);
+    right = {std::cos(theta), 0.0, -std::sin(theta)};
+    up = {right[1] * fwd[2] - right[2] * fwd[1], right[2] * fwd[0] - right[0] * fwd[2],
+          right[0] * fwd[1] - right[1] * fwd[0]};
+    a = std::tan(fov_deg * kPi / 360.0);
+    for (int k = 0; k < 3; ++k) {  // into world coordinates
+      c[k] += o[k];
+      eye[k] += o[k];
+    }
+  }
+  // u = (2(i+0.5)/W - 1) a W/H, w = (1 - 2(j+0.5)/H) a, solved for i + 0.5
+  // and j + 0.5 with u, w the point's offsets along right and up per unit
+  // along fwd.
+  std::array<double, 2> Pixel(const std::array<double, 3>& p) const {
+    double z = 0, x = 0, y = 0;
+    for (int k = 0; k < 3; ++k) {
+      z += (p[k] - eye[k]) * fwd[k];
+      x += (p[k] - eye[k]) * right[k];
+      y += (p[k] - eye[k]) * up[k];
+    }
+    const double u = x / z, v = y / z;
+    return {(u / (a * w / h) + 1.0) * w / 2.0, (1.0 - v / a) * h / 2.0};
+  }
+  engine::CameraTerms Terms(double fov_deg) const {
+    return {eye, c, up, fov_deg};
+  }
+};
+
+std::array<std::array<double, 3>, 2> Box(std::array<int, 3> n, std::array<double, 3> s, std::array<double, 3> o) {
+  std::array<std::array<double, 3>, 2> b{};
+  for (int k = 0; k < 3; ++k) {
+    b[0][k] = o[k];
+    b[1][k] = o[k] + (n[k] - 1) * s[k];
+  }
+  return b;
+}
+
+TEST(Annotation, ProjectionInvertsTheSpecsPixelRaysForTheEnginesCamera) {
+  // The engine's camera terms (what the CLI annotates with) against §2's
+  // frame built here, at poses off the axes and an origin away from 0.
+  const std::array<int, 3> n{40, 25, 16};
+  const std::array<double, 3> s{0.5, 1.0, 2.0}, o{-3.0, 7.0, 100.0};
+  engine::Volume v;
+  v.nx = n[0];
+  v.ny = n[1];
+  v.nz = n[2];
+  v.sx = 0.5f;
+  v.sy = 1.0f;
+  v.sz = 2.0f;
+  v.ox = o[0];
+  v.oy = o[1];
+  v.oz = o[2];
+  engine::CameraOptions cam;
+  cam.width = 320;
+  cam.height = 200;
+  cam.fov_y_deg = 35.0;
+  cam.distance = 3.0;
+  const auto box = Box(n, s, o);
+  for (const auto& [theta, phi] : {std::pair{0.7, 0.3}, std::pair{-2.5, -1.1}, std::pair{3.0, 1.5}}) {
+    const engine::CameraTerms terms = engine::ComputeCameraTerms(cam, v, {theta, phi});
+    const SpecCamera spec(n, s, o, theta, phi, cam.distance, cam.fov_y_deg, cam.width, cam.height);
+    for (int corner = 0; corner < 8; ++corner) {
+      const std::array<double, 3> p{box[corner & 1][0], box[(corner >> 1) & 1][1], box[(corner >> 2) & 1][2]};
+      const auto got = ProjectToImage(terms, cam.width, cam.height, p);
+      ASSERT_TRUE(got.has_value()) << theta << " " << phi << " corner " << corner;
+      const auto want = spec.Pixel(p);
+      EXPECT_NEAR((*got)[0], want[0], 1e-4) << theta << " " << phi << " corner " << corner;
+      EXPECT_NEAR((*got)[1], want[1], 1e-4) << theta << " " << phi << " corner " << corner;
+    }
+  }
+  // Behind the eye: no pixel.
+  const engine::CameraTerms t = engine::ComputeCameraTerms(cam, v, {0.0, 0.0});
+  EXPECT_FALSE(ProjectToImage(t, 320, 200, {t.eye[0], t.eye[1], t.eye[2] + 1.0}).has_value());
+}
+
+TEST(Annotation, OutlineCornersLandWhereTheProjectionSays) {
+  // theta = phi = 0: the box's front face (z = zmax) is an axis-aligned
+  // rectangle; its corners are drawn at the pixels §2 gives them.
+  const std::array<int, 3> n{9, 7, 5};
+  const std::array<double, 3> s{1.0, 1.0, 1.0}, o{2.0, -1.0, 5.0};
+  const int w = 320, h = 240;
+  const SpecCamera spec(n, s, o, 0.0, 0.0, 5.0, 30.0, w, h);
+  ViewAnnotation a;
+  a.camera = spec.Terms(30.0);
+  a.box = Box(n, s, o);
+  a.triad = false;
+  const engine::Image im = AnnotateView(Black(w, h), a);
+  ASSERT_EQ(im.width, w);
+  ASSERT_EQ(im.height, h);
+  const double z = o[2] + (n[2] - 1) * s[2];
+  const double x0 = o[0], x1 = o[0] + (n[0] - 1) * s[0], y0 = o[1], y1 = o[1] + (n[1] - 1) * s[1];
+  const auto tl = spec.Pixel({x0, y1, z}), br = spec.Pixel({x1, y0, z});
+  ASSERT_LT(tl[0] + 20, br[0]);
+  ASSERT_LT(tl[1] + 20, br[1]);
+  for (const auto& [p, out] : {std::pair{tl, std::array<int, 2>{-1, -1}}, std::pair{br, std::array<int, 2>{1, 1}},
+                               std::pair{spec.Pixel({x1, y1, z}), std::array<int, 2>{1, -1}},
+                               std::pair{spec.Pixel({x0, y0, z}), std::array<int, 2>{-1, 1}}}) {
+    const int x = static_cast<int>(std::floor(p[0])), y = static_cast<int>(std::floor(p[1]));
+    EXPECT_TRUE(Bright(PixelAt(im, x, y))) << "corner " << p[0] << ", " << p[1];
+    // Along both edges from the corner (inward), and nothing 4 px outside it.
+    EXPECT_TRUE(Bright(PixelAt(im, x - 6 * out[0], y))) << "edge from " << p[0] << ", " << p[1];
+    EXPECT_TRUE(Bright(PixelAt(im, x, y - 6 * out[1]))) << "edge from " << p[0] << ", " << p[1];
+    EXPECT_TRUE(Dark(PixelAt(im, x + 4 * out[0], y + 4 * out[1]))) << "outside " << p[0] << ", " << p[1];
+  }
+  // The front face's inside is not drawn on, but for the dashed (hidden)
+  // back edges, which are dimmer than the front ones.
+  const auto centre = spec.Pixel({0.5 * (x0 + x1), 0.5 * (y0 + y1), z});
+  EXPECT_TRUE(Dark(PixelAt(im, static_cast<int>(centre[0]), static_cast<int>(centre[1]))));
+  const auto back = spec.Pixel({x0, 0.5 * (y0 + y1), o[2]});
+  int back_ink = 0;
+  for (int dx = -1; dx <= 1; ++dx) {
+    for (int dy = -8; dy <= 8; ++dy) {
+      const Rgb c = PixelAt(im, static_cast<int>(back[0]) + dx, static_cast<int>(back[1]) + dy);
+      back_ink += !Dark(c);
+      EXPECT_LT(c[0], 200) << "a hidden edge drawn as a visible one";
+    }
+  }
+  EXPECT_GT(back_ink, 0) << "no dashed back edge";
+  // Without a camera nothing is drawn.
+  ViewAnnotation none;
+  EXPECT_EQ(AnnotateView(Black(w, h), none).rgba, Black(w, h).rgba);
+}
+
+TEST(Annotation, TriadXAxisIsRedAndPointsRightAtThetaZero) {
+  const int w = 256, h = 256;
+  const SpecCamera spec({9, 9, 9}, {1, 1, 1}, {0, 0, 0}, 0.0, 0.0, 4.0, 30.0, w, h);
+  ViewAnnotation a;
+  a.camera = spec.Terms(30.0);
+  const AnnotationLayout l = LayOutAnnotation(w, h, a);
+  ASSERT_GT(l.triad_length, 10);
+  const engine::Image im = AnnotateView(Black(w, h), a);
+  const int ox = static_cast<int>(l.triad_x), oy = static_cast<int>(l.triad_y);
+  const int half = static_cast<int>(l.triad_length / 2);
+  auto red = [](const Rgb& c) { return c[0] > 180 && c[1] < 90 && c[2] < 90; };
+  auto green = [](const Rgb& c) { return c[1] > 160 && c[0] < 120 && c[2] < 120; };
+  EXPECT_TRUE(red(PixelAt(im, ox + half, oy))) << "x axis to the right";
+  EXPECT_FALSE(red(PixelAt(im, ox - half, oy))) << "x axis to the left";
+  EXPECT_TRUE(green(PixelAt(im, ox, oy - half))) << "y axis up";
+  EXPECT_FALSE(green(PixelAt(im, ox, oy + half))) << "y axis down";
+  // theta = 90 degrees: the eye on +x, right = -z: x points at the viewer,
+  // z to the left.
+  const SpecCamera side({9, 9, 9}, {1, 1, 1}, {0, 0, 0}, kPi / 2, 0.0, 4.0, 30.0, w, h);
+  a.camera = side.Terms(30.0);
+  const engine::Image turned = AnnotateView(Black(w, h), a);
+  auto blue = [](const Rgb& c) { return c[2] > 180 && c[0] < 120; };
+  EXPECT_TRUE(blue(PixelAt(turned, ox - half, oy))) << "z axis to the left";
+  EXPECT_FALSE(red(PixelAt(turned, ox + half, oy)));
+}
+
+TEST(Annotation, ColourBarEndsAreTheTfColoursAtTheRangeEnds) {
+  engine::TransferFunctionSpec spec;
+  spec.points = {{0.0, {0.2, 0.4, 0.8, 0.0}}, {0.5, {0.1, 0.9, 0.1, 0.3}}, {1.0, {1.0, 0.6, 0.2, 0.8}}};
+  auto tf = engine::BuildTransferFunction(spec);
+  ASSERT_TRUE(tf.ok());
+  ViewAnnotation a;
+  a.bar.table = tf->table;
+  a.bar.range = std::make_pair(10.0, 250.0);
+  for (const auto& [w, h] : {std::pair{256, 256}, std::pair{640, 400}, std::pair{1600, 1200}}) {
+    const AnnotationLayout l = LayOutAnnotation(w, h, a);
+    ASSERT_GT(l.bar.width, 20) << w;
+    const engine::Image im = AnnotateView(Black(w, h), a);
+    const int y = l.bar.y + l.bar.height / 2;
+    EXPECT_EQ(PixelAt(im, l.bar.x, y), (Rgb{51, 102, 204})) << w;  // round(255 * (0.2, 0.4, 0.8))
+    EXPECT_EQ(PixelAt(im, l.bar.x + l.bar.width - 1, y), (Rgb{255, 153, 51})) << w;
+    EXPECT_EQ(PixelAt(im, l.bar.x, y), TfColour(tf->table, 0.0));
+    EXPECT_EQ(PixelAt(im, l.bar.x + l.bar.width / 2, y), TfColour(tf->table, (l.bar.width / 2) / (l.bar.width - 1.0)));
+    // Tick labels under the bar, the opacity curve over it (rising to 0.8
+    // at the high end: ink above the bar's right end, none over its left).
+    int labels = 0;
+    for (int yy = l.bar.y + l.bar.height + 2; yy < l.bar_panel.y + l.bar_panel.height; ++yy)
+      for (int x = l.bar_panel.x; x < l.bar_panel.x + l.bar_panel.width; ++x) labels += Bright(PixelAt(im, x, yy));
+    EXPECT_GT(labels, 10) << w;
+    EXPECT_FALSE(Dark(PixelAt(im, l.bar.x + l.bar.width - 2, l.bar.y - 3))) << w;
+    EXPECT_TRUE(Dark(PixelAt(im, l.bar.x + 2, l.bar.y - static_cast<int>(4 * l.k)))) << w;
+  }
+}
+
+TEST(Annotation, TitleIsInkedAndWhatDoesNotFitIsLeftOut) {
+  ViewAnnotation a;
+  a.title = "ironprot.nrrd \u00b7 step 3 \u00b7 \u03b8 30.0\u00b0 \u03c6 20.0\u00b0 \u00b7 mi 3.1234 bits";
+  a.bar.table = {{0, 0, 0, 0}, {1, 1, 1, 1}};
+  a.camera = SpecCamera({9, 9, 9}, {1, 1, 1}, {0, 0, 0}, 0.3, 0.2, 4.0, 30.0, 320, 200).Terms(30.0);
+  const AnnotationLayout l = LayOutAnnotation(320, 200, a);
+  ASSERT_GT(l.title.height, 8);
+  const engine::Image im = AnnotateView(Black(320, 200), a);
+  int inked = 0;
+  for (int y = l.title.y; y < l.title.y + l.title.height; ++y)
+    for (int x = 0; x < 320; ++x) inked += Bright(PixelAt(im, x, y));
+  EXPECT_GT(inked, 50) << "no title";
+  // A 60 x 40 picture keeps only the outline: no title, triad or bar.
+  const AnnotationLayout small = LayOutAnnotation(60, 40, a);
+  EXPECT_EQ(small.title.width, 0);
+  EXPECT_EQ(small.bar.width, 0);
+  EXPECT_EQ(small.triad_length, 0);
+  a.camera.reset();
+  EXPECT_EQ(AnnotateView(Black(60, 40), a).rgba, Black(60, 40).rgba);
+  // Determinism.
+  EXPECT_EQ(AnnotateView(Black(320, 200), a).rgba, AnnotateView(Black(320, 200), a).rgba);
 }
 
 TEST(Figures, DeterministicAndUnicodeText) {

@@ -6,6 +6,7 @@
 // Thread safety: a backend is used from one thread.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -56,6 +57,14 @@ struct SceneFacts {
   std::optional<std::pair<double, double>> value_range;
   // The timestep's finite min and max (unset when unknown).
   std::optional<std::pair<double, double>> data_range;
+  // For the pictures' annotations: the timestep's dims and spacing (the
+  // volume box, docs/spec.md §1; unset when unknown), the transfer
+  // function (local: the flags'; remote: the scene's) and what an
+  // evaluation scores (the scene's metric).
+  std::optional<std::array<int, 3>> dims;
+  std::array<double, 3> spacing{1, 1, 1};
+  std::optional<engine::TransferFunctionSpec> tf;
+  engine::ViewMetric metric = engine::ViewMetric::kDataColourMi;
 };
 
 struct BestQuery {
@@ -114,9 +123,10 @@ class Backend {
   virtual StatusOr<BestReply> BestView(const BestQuery& query) = 0;
   virtual StatusOr<MapReply> Map(const ViewSetSpec& set, const std::function<void(size_t, size_t)>& progress) = 0;
   // PNG bytes of the view at pose; width/height 0: the scene's. With
-  // use_best the scene's latest best pose (remote only) and *pose gets it.
+  // use_best the scene's latest best pose (remote only) and *pose gets it;
+  // transparent: alpha from the opacity (docs/spec.md §3).
   virtual StatusOr<std::vector<uint8_t>> RenderPng(engine::Pose* pose, int width, int height, bool use_best,
-                                                   CallMeta* meta) = 0;
+                                                   bool transparent, CallMeta* meta) = 0;
 };
 
 }  // namespace vopt::cli

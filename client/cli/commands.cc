@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <numbers>
 #include <span>
 
@@ -38,7 +39,8 @@ void AddMeta(const Backend& backend, const CallMeta& meta, nlohmann::json* j) {
 // "metric": the answer's metric choices (binning, sample offset and the
 // estimator in effect, never auto), from the scene's facts.
 void AddMetricJson(const SceneFacts& facts, nlohmann::json* j) {
-  (*j)["metric"] = {{"binning", engine::ToString(facts.binning)},
+  (*j)["metric"] = {{"name", engine::ToString(facts.metric)},
+                    {"binning", engine::ToString(facts.binning)},
                     {"sample_offset", engine::ToString(facts.sample_offset)},
                     {"estimator", engine::ToString(facts.estimator)}};
 }
@@ -180,6 +182,78 @@ bool Maximize(const std::optional<engine::OptimiserOptions>& o) {
   return !o || o->objective == engine::Objective::kMaximize;
 }
 
+// ---- The pictures' annotations (render --png, best --png, the top views'
+// contact sheet): plot::AnnotateView over the engine's render.
+
+// A score as a picture's title gives it: "mi 3.1234 bits", "dds 0.1234".
+std::string ScoreText(engine::ViewMetric metric, double value) {
+  char b[64];
+  std::snprintf(b, sizeof b, " %.4f", value);
+  const std::string name = metric == engine::ViewMetric::kDataColourMi ? "mi" : engine::ToString(metric);
+  return name + b + (metric == engine::ViewMetric::kDds ? "" : " bits");
+}
+
+// "NAME · step N · θ 30.0° φ 20.0° · SCORE": the file's name without its
+// folder, the step where known; the score's image where the picture has
+// another size than the image the score was measured at.
+std::string PictureTitle(const SceneFacts& facts, std::optional<int64_t> step, Pose pose, const std::string& score,
+                         int width, int height) {
+  std::string name = facts.name;
+  if (const auto slash = name.find_last_of('/'); slash != std::string::npos && slash + 1 < name.size()) {
+    name = name.substr(slash + 1);
+  }
+  char angles[96];
+  std::snprintf(angles, sizeof angles, "θ %.1f° φ %.1f°", pose.theta * 180.0 / std::numbers::pi,
+                pose.phi * 180.0 / std::numbers::pi);
+  std::string t = name + (step ? " · step " + std::to_string(*step) : std::string()) + " · " + angles;
+  if (!score.empty()) {
+    t += " · " + score;
+    if (width != facts.width || height != facts.height) {
+      t += " at " + std::to_string(facts.width) + "×" + std::to_string(facts.height);
+    }
+  }
+  return t;
+}
+
+// The transfer function's colour bar over the value range in use.
+plot::TfBar ColourBar(const SceneFacts& facts) {
+  plot::TfBar bar;
+  if (facts.tf) {
+    if (auto built = engine::BuildTransferFunction(*facts.tf); built.ok()) bar.table = std::move(built->table);
+  }
+  bar.range = facts.value_range;
+  return bar;
+}
+
+// The annotations of a view rendered with `camera`: the volume box in world
+// coordinates is the focal point (o + c, docs/spec.md §2) -/+ half its
+// extent (n - 1) s; no camera: no outline and no triad.
+plot::ViewAnnotation Annotation(const SceneFacts& facts, const std::optional<engine::CameraTerms>& camera,
+                                bool bar) {
+  plot::ViewAnnotation a;
+  a.camera = camera;
+  if (camera && facts.dims) {
+    std::array<std::array<double, 3>, 2> box{};
+    for (int k = 0; k < 3; ++k) {
+      const double half = 0.5 * ((*facts.dims)[k] - 1) * facts.spacing[k];
+      box[0][k] = camera->focal_point[k] - half;
+      box[1][k] = camera->focal_point[k] + half;
+    }
+    a.box = box;
+  }
+  if (bar) a.bar = ColourBar(facts);
+  return a;
+}
+
+// A render's PNG bytes decoded and annotated, titled by `title_of` (given
+// the picture's size; none: no title).
+StatusOr<engine::Image> Annotated(const std::vector<uint8_t>& png, plot::ViewAnnotation a, const std::string& what,
+                                  const std::function<std::string(int, int)>& title_of) {
+  VOPT_ASSIGN_OR_RETURN(engine::Image image, engine::DecodePng(png, what));
+  if (title_of) a.title = title_of(image.width, image.height);
+  return plot::AnnotateView(image, a);
+}
+
 }  // namespace
 
 std::string FactsTitle(const SceneFacts& facts) {
@@ -282,15 +356,21 @@ void PrintTopViews(const Output& out, const engine::BestViewResult& s, const std
 }
 
 // The contact sheet of the best distinct views (--top with --png): each
-// rendered at the scene's image, captioned with its rank, pose and MI.
+// rendered at the picture's size (0: the scene's image), captioned with
+// its rank, pose and MI; annotated unless plain (each tile its box outline
+// and triad, the sheet one colour bar).
 Status WriteTopSheet(Backend& backend, const engine::BestViewResult& s, const SceneFacts& facts,
-                     const std::optional<engine::OptimiserOptions>& o, const std::string& png) {
+                     const std::optional<engine::OptimiserOptions>& o, const std::string& png,
+                     const PictureOptions& picture) {
   std::vector<plot::SheetTile> tiles;
   for (size_t i = 0; i < s.top_views.size(); ++i) {
     Pose pose = s.top_views[i].pose;
     CallMeta meta;
-    VOPT_ASSIGN_OR_RETURN(auto bytes, backend.RenderPng(&pose, 0, 0, false, &meta));
-    VOPT_ASSIGN_OR_RETURN(engine::Image image, engine::DecodePng(bytes, "the render of top view " + std::to_string(i + 1)));
+    VOPT_ASSIGN_OR_RETURN(auto bytes, backend.RenderPng(&pose, picture.width, picture.height, false, picture.transparent, &meta));
+    const std::string what = "the render of top view " + std::to_string(i + 1);
+    VOPT_ASSIGN_OR_RETURN(engine::Image image, picture.plain ? engine::DecodePng(bytes, what)
+                                                             : Annotated(bytes, Annotation(facts, meta.camera, false),
+                                                                         what, nullptr));
     char caption[160];
     std::snprintf(caption, sizeof caption, "%zu. θ %.1f° φ %.1f° · %s %.4f%s", i + 1,
                   s.top_views[i].pose.theta * 180.0 / std::numbers::pi, s.top_views[i].pose.phi * 180.0 / std::numbers::pi,
@@ -302,6 +382,7 @@ Status WriteTopSheet(Backend& backend, const engine::BestViewResult& s, const Sc
   style.title = "top " + std::to_string(tiles.size()) + " views" +
                 (o ? " ≥ " + engine::NumberText(o->min_separation_deg, 6) + "° apart" : std::string()) + " · " +
                 FactsTitle(facts);
+  if (!picture.plain) style.bar = ColourBar(facts);
   return engine::WritePng(png, plot::DrawContactSheet(tiles, style));
 }
 
@@ -322,7 +403,7 @@ nlohmann::json BestJson(const Backend& backend, const Output& out, const BestQue
   AddConfidenceJson(s.noise_bits, s.margin_bits, &j);
   AddMeta(backend, reply.meta, &j);
   AddMetricJson(facts, &j);
-  j["metric"] = reply.effective ? engine::ToString(reply.effective->metric) : "data_colour_mi";
+  if (reply.effective) j["metric"]["name"] = engine::ToString(reply.effective->metric);  // the query's
   if (reply.regret) {
     const RegretReport& g = *reply.regret;
     j["regret_bits"] = g.regret.bits;
@@ -417,7 +498,8 @@ void PrintBest(const Output& out, const BestQuery& query, const BestReply& reply
 
 }  // namespace
 
-int RunBest(Backend& backend, const Output& out, const BestQuery& query, const std::string& png) {
+int RunBest(Backend& backend, const Output& out, const BestQuery& query, const std::string& png,
+            const PictureOptions& picture) {
   ProgressBar bar(query.reference ? "best view + reference scan" : "best view", out);
   BestQuery q = query;
   q.progress = [&](size_t done, size_t total) { bar.Update(done, total); };
@@ -427,13 +509,25 @@ int RunBest(Backend& backend, const Output& out, const BestQuery& query, const s
   auto facts = backend.Facts();
   if (!facts.ok()) return out.Fail(facts.status());
   if (!png.empty() && s.top_views.size() > 1) {
-    if (Status st = WriteTopSheet(backend, s, *facts, b->effective, png); !st.ok()) return out.Fail(st);
+    if (Status st = WriteTopSheet(backend, s, *facts, b->effective, png, picture); !st.ok()) return out.Fail(st);
   } else if (!png.empty()) {
     Pose pose = s.pose;
     CallMeta render_meta;
-    auto bytes = backend.RenderPng(&pose, 0, 0, false, &render_meta);
+    auto bytes = backend.RenderPng(&pose, picture.width, picture.height, false, picture.transparent, &render_meta);
     if (!bytes.ok()) return out.Fail(bytes.status());
-    if (auto st = WriteBytes(png, *bytes); !st.ok()) return out.Fail(st);
+    if (picture.plain) {
+      if (auto st = WriteBytes(png, *bytes); !st.ok()) return out.Fail(st);
+    } else {
+      const engine::ViewMetric metric = b->effective ? b->effective->metric : engine::ViewMetric::kDataColourMi;
+      // The search's score, unless (remote) the render ran on another step.
+      const std::string score =
+          render_meta.step == b->meta.step ? ScoreText(metric, s.best.mi.mi_bits) : std::string();
+      const std::optional<int64_t> step = render_meta.step ? render_meta.step : facts->step;
+      auto image = Annotated(*bytes, Annotation(*facts, render_meta.camera, true), "the render of the best view",
+                             [&](int w, int h) { return PictureTitle(*facts, step, pose, score, w, h); });
+      if (!image.ok()) return out.Fail(image.status());
+      if (auto st = engine::WritePng(png, *image); !st.ok()) return out.Fail(st);
+    }
   }
   const bool flat = FlatSearch(s, b->move, Maximize(b->effective));
   if (out.json()) {
@@ -521,12 +615,37 @@ void WarnAboutMap(const MapReply& map, const SceneFacts& facts, bool remote, con
   if (auto w = HiddenDataWarning(views, "the map's views", facts, remote); !w.empty()) out.Warn(w);
 }
 
-int RunRender(Backend& backend, const Output& out, Pose pose, int width, int height, bool use_best,
-              const std::string& png) {
+namespace {
+
+// render's annotated picture: titled with the pose's score, from one
+// evaluation at the scene's image (left out if that fails or, remote, ran
+// on another step than the render).
+Status WriteAnnotatedRender(Backend& backend, Pose pose, const CallMeta& meta, const std::vector<uint8_t>& bytes,
+                            const std::string& png) {
+  VOPT_ASSIGN_OR_RETURN(SceneFacts facts, backend.Facts());
+  std::string score;
+  CallMeta eval_meta;
+  if (auto v = backend.Evaluate(std::span<const Pose>(&pose, 1), &eval_meta);
+      v.ok() && !v->empty() && eval_meta.step == meta.step) {
+    score = ScoreText(facts.metric, (*v)[0].mi.mi_bits);
+  }
+  const std::optional<int64_t> step = meta.step ? meta.step : facts.step;
+  VOPT_ASSIGN_OR_RETURN(engine::Image image,
+                        Annotated(bytes, Annotation(facts, meta.camera, true), "the render",
+                                  [&](int w, int h) { return PictureTitle(facts, step, pose, score, w, h); }));
+  return engine::WritePng(png, image);
+}
+
+}  // namespace
+
+int RunRender(Backend& backend, const Output& out, Pose pose, bool use_best, const std::string& png,
+              const PictureOptions& picture) {
   CallMeta meta;
-  auto bytes = backend.RenderPng(&pose, width, height, use_best, &meta);
+  auto bytes = backend.RenderPng(&pose, picture.width, picture.height, use_best, picture.transparent, &meta);
   if (!bytes.ok()) return out.Fail(bytes.status());
-  if (auto st = WriteBytes(png, *bytes); !st.ok()) return out.Fail(st);
+  if (auto st = picture.plain ? WriteBytes(png, *bytes) : WriteAnnotatedRender(backend, pose, meta, *bytes, png); !st.ok()) {
+    return out.Fail(st);
+  }
   if (out.json()) {
     nlohmann::json j = {{"theta", pose.theta}, {"phi", pose.phi}, {"png", png}};
     out.AddDegreesJson(pose, &j);

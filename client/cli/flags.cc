@@ -49,6 +49,16 @@ Status ParseImageSize(const std::string& text, const char* option, const char* e
 
 bool Given(const CLI::Option* o) { return o != nullptr && o->count() > 0; }
 
+StatusOr<std::pair<int, int>> ParsePngSize(const std::string& text) {
+  int w = 0, h = 0;
+  VOPT_RETURN_IF_ERROR(ParseImageSize(text, "--png-size", "1024x768", &w, &h));
+  if (w < 1 || h < 1 || w > engine::kMaxImageSide || h > engine::kMaxImageSide) {
+    return InvalidArgument("option --png-size '" + engine::Printable(text) + "' invalid: each side must be in [1, " +
+                           std::to_string(engine::kMaxImageSide) + "]");
+  }
+  return std::make_pair(w, h);
+}
+
 StatusOr<std::pair<double, double>> ParsePair(const std::string& text, const std::string& option) {
   const auto comma = text.find_first_of(",:");
   auto bad = [&] {

@@ -186,6 +186,10 @@ struct RemoteFlags {
 // Whether a CLI11 option was given on the command line.
 bool Given(const CLI::Option* o);
 
+// --png-size WxH: a picture's size, each side in [1, engine::kMaxImageSide];
+// otherwise INVALID_ARGUMENT naming the option and the value.
+StatusOr<std::pair<int, int>> ParsePngSize(const std::string& text);
+
 // Two numbers "A,B" (or "A:B") for the option named `option`.
 StatusOr<std::pair<double, double>> ParsePair(const std::string& text, const std::string& option);
 

@@ -35,6 +35,8 @@ Status LocalBackend::Load(const engine::Volume& volume, const std::string& name)
   if (!landed.ok()) return landed.status().WithContext(name);
   name_ = name;
   data_range_ = std::make_pair(landed->info.value_min, landed->info.value_max);
+  dims_ = std::array<int, 3>{landed->info.nx, landed->info.ny, landed->info.nz};
+  spacing_ = {landed->info.sx, landed->info.sy, landed->info.sz};
   return Status::Ok();
 }
 
@@ -53,6 +55,10 @@ StatusOr<SceneFacts> LocalBackend::Facts() {
   f.fixed_range = m.fixed_range;
   f.data_range = data_range_;
   f.value_range = m.fixed_range ? std::make_optional(std::make_pair(m.range_lo, m.range_hi)) : data_range_;
+  f.dims = dims_;
+  f.spacing = spacing_;
+  f.tf = scene_.tf_spec;
+  f.metric = core_->DefaultSearch().metric;
   return f;
 }
 
@@ -123,12 +129,13 @@ StatusOr<MapReply> LocalBackend::Map(const ViewSetSpec& set, const std::function
 }
 
 StatusOr<std::vector<uint8_t>> LocalBackend::RenderPng(engine::Pose* pose, int width, int height, bool use_best,
-                                                       CallMeta* meta) {
+                                                       bool transparent, CallMeta* meta) {
   if (use_best) return engine::InvalidArgument("option --best applies to remote render only (a scene's latest best pose)");
   core::RenderQuery q;
   q.pose = *pose;
   q.width = width;
   q.height = height;
+  q.transparent = transparent;
   const auto t = Clock::now();
   VOPT_ASSIGN_OR_RETURN(core::RenderReply r, core::RenderNow(*core_, kScene, q));
   *pose = r.pose;

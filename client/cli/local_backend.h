@@ -30,7 +30,7 @@ class LocalBackend : public Backend {
   StatusOr<std::vector<engine::ViewResult>> Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) override;
   StatusOr<BestReply> BestView(const BestQuery& query) override;
   StatusOr<MapReply> Map(const ViewSetSpec& set, const std::function<void(size_t, size_t)>& progress) override;
-  StatusOr<std::vector<uint8_t>> RenderPng(engine::Pose* pose, int width, int height, bool use_best,
+  StatusOr<std::vector<uint8_t>> RenderPng(engine::Pose* pose, int width, int height, bool use_best, bool transparent,
                                            CallMeta* meta) override;
 
  private:
@@ -40,6 +40,8 @@ class LocalBackend : public Backend {
   SceneArgs scene_;
   std::string name_;
   std::optional<std::pair<double, double>> data_range_;  // the loaded timestep's finite min, max
+  std::optional<std::array<int, 3>> dims_;                // the loaded timestep's
+  std::array<double, 3> spacing_{1, 1, 1};
 };
 
 }  // namespace vopt::cli

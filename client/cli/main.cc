@@ -49,6 +49,10 @@ struct QueryCommand {
   ViewSetFlags view_set;
   PoseFlags pose;
   std::string png, out_dir;
+  std::string png_size;  // --png-size WxH (render, best)
+  bool plain = false;    // --plain (render, best)
+  bool transparent = false;  // --transparent (render, best)
+  CLI::Option* png_size_opt = nullptr;
   bool no_warm_start = false;
   bool use_best = false;
   bool deg = false;  // --deg (eval, render, best)
@@ -164,10 +168,26 @@ StatusOr<engine::Pose> PoseOf(QueryCommand& c, const Output& out) {
   return p;
 }
 
+// --png-size and --plain (render, best): checked before the scene is opened.
+StatusOr<PictureOptions> Picture(QueryCommand& c) {
+  PictureOptions p;
+  p.plain = c.plain;
+  p.transparent = c.transparent;
+  if (Given(c.png_size_opt)) {
+    if (c.png.empty()) return engine::InvalidArgument("option --png-size applies with --png OUT");
+    VOPT_ASSIGN_OR_RETURN(auto size, ParsePngSize(c.png_size));
+    p.width = size.first;
+    p.height = size.second;
+  }
+  return p;
+}
+
 int Run(QueryCommand& c) {
   Output out(c.output.json, c.output.quiet);
   out.set_degrees(c.deg);
   const std::string name = c.app->get_name();
+  auto picture = Picture(c);
+  if (!picture.ok()) return out.Fail(picture.status());
   if (name == "report") {
     SceneArgs scene;
     auto set = ViewSet(c);
@@ -201,9 +221,17 @@ int Run(QueryCommand& c) {
       if (!p.ok()) return out.Fail(p.status());
       pose = *p;
     }
-    const int w = c.scene.SizeGiven() ? c.scene.width : 0;
-    const int h = c.scene.SizeGiven() ? c.scene.height : 0;
-    return RunRender(b, out, pose, b.remote() ? w : 0, b.remote() ? h : 0, c.use_best, c.png);
+    PictureOptions sized = *picture;
+    if (picture->width > 0) {  // --png-size: the picture's size (local: not the evaluation's)
+      if (b.remote() && c.scene.SizeGiven()) {
+        return out.Fail(engine::InvalidArgument(
+            "options --png-size and --width/--height both size remote render's picture: give one"));
+      }
+    } else if (b.remote() && c.scene.SizeGiven()) {
+      sized.width = c.scene.width;
+      sized.height = c.scene.height;
+    }
+    return RunRender(b, out, pose, c.use_best, c.png, sized);
   }
   auto search = SearchQuery(c, b, out);
   if (!search.ok()) return out.Fail(search.status());
@@ -211,7 +239,7 @@ int Run(QueryCommand& c) {
     auto ref = c.reference.Options();
     if (!ref.ok()) return out.Fail(ref.status());
     search->reference = *ref;
-    return RunBest(b, out, *search, c.png);
+    return RunBest(b, out, *search, c.png, *picture);
   }
   auto set = ViewSet(c);
   if (!set.ok()) return out.Fail(set.status());
@@ -223,6 +251,18 @@ constexpr const char* kFooter =
     "or $VOPT_SERVER (remote mode), whose scene options were set when the scene was created.\n"
     "Errors: one line on stderr (and under --json a {\"error\": {\"code\", \"message\"}} object on stdout), exit 1.";
 
+// --png-size WxH and --plain: the picture of render and best --png.
+void AddPictureFlags(QueryCommand* c) {
+  c->png_size_opt = c->app->add_option(
+      "--png-size", c->png_size,
+      "the picture's size WxH, rendered at that size (default: the scene's image; local mode's --width/--height "
+      "stay the evaluation's)");
+  c->app->add_flag("--transparent", c->transparent,
+                   "alpha from the rays' accumulated opacity (docs/spec.md §3) instead of an opaque black background");
+  c->app->add_flag("--plain", c->plain,
+                   "the raw render: no box outline, axes triad, colour bar or title drawn over it");
+}
+
 // The query commands (eval, best, map, render, report), each a QueryCommand.
 void AddQueries(CLI::App& app, std::vector<std::unique_ptr<QueryCommand>>& queries) {
   auto* eval = AddQuery(app, queries, "eval", "the MI of one view",
@@ -232,11 +272,12 @@ void AddQueries(CLI::App& app, std::vector<std::unique_ptr<QueryCommand>>& queri
 
   auto* best = AddQuery(app, queries, "best", "the best view: Nelder-Mead from the best views of a coarse scan",
                         "vopt best FILE|--scene NAME [--preset P] [--starts K] [--coarse N] [--max-evals N] "
-                        "[--reference] [--png OUT] [options]");
+                        "[--reference] [--png OUT [--png-size WxH] [--plain]] [options]");
   best->optimiser.Add(best->app, true);
   AddDegreesFlag(best->app, &best->deg);
   best->reference.Add(best->app);
   best->app->add_option("--png", best->png, "write the best view's image");
+  AddPictureFlags(best);
   best->no_warm_start_opt = best->app->add_flag("--no-warm-start", best->no_warm_start,
                                                 "remote: do not seed the search with the scene's previous best pose");
 
@@ -247,10 +288,12 @@ void AddQueries(CLI::App& app, std::vector<std::unique_ptr<QueryCommand>>& queri
   map->app->add_option("--png", map->png, "draw the sphere map (the search runs too: its answer and path are drawn)");
 
   auto* render = AddQuery(app, queries, "render", "the image of one view",
-                          "vopt render FILE|--scene NAME --theta RAD --phi RAD [--deg] --png OUT [options]");
+                          "vopt render FILE|--scene NAME --theta RAD --phi RAD [--deg] --png OUT [--png-size WxH] [--plain] "
+                          "[options]");
   render->pose.Add(render->app, false);
   AddDegreesFlag(render->app, &render->deg);
   render->app->add_option("--png", render->png, "the image file to write")->required();
+  AddPictureFlags(render);
   render->use_best_opt =
       render->app->add_flag("--best", render->use_best, "remote: render the scene's latest best pose");
 

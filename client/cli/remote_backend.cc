@@ -96,6 +96,13 @@ StatusOr<SceneFacts> RemoteBackend::Facts() {
   f.fixed_range = m.fixed_range;
   if (info->has_timestep) f.data_range = std::make_pair(info->current.value_min, info->current.value_max);
   f.value_range = m.fixed_range ? std::make_optional(std::make_pair(m.range_lo, m.range_hi)) : f.data_range;
+  if (info->has_timestep) {
+    const client::TimestepInfo& t = info->current;
+    f.dims = std::array<int, 3>{t.dims.nx, t.dims.ny, t.dims.nz};
+    f.spacing = {t.spacing.sx, t.spacing.sy, t.spacing.sz};
+  }
+  f.tf = info->settings.tf;
+  f.metric = info->settings.optimiser.metric.value_or(engine::ViewMetric::kDataColourMi);
   return f;
 }
 
@@ -192,8 +199,8 @@ StatusOr<MapReply> RemoteBackend::Map(const ViewSetSpec& set, const std::functio
 }
 
 StatusOr<std::vector<uint8_t>> RemoteBackend::RenderPng(engine::Pose* pose, int width, int height, bool use_best,
-                                                        CallMeta* meta) {
-  auto img = client_->RenderView(scene_, *pose, width, height, use_best);
+                                                        bool transparent, CallMeta* meta) {
+  auto img = client_->RenderView(scene_, *pose, width, height, use_best, transparent);
   if (!img.ok()) return Explain(img.status());
   *pose = img->pose;
   Fill(img->info, meta);

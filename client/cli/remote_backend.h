@@ -34,7 +34,7 @@ class RemoteBackend : public Backend {
   StatusOr<std::vector<engine::ViewResult>> Evaluate(std::span<const engine::Pose> poses, CallMeta* meta) override;
   StatusOr<BestReply> BestView(const BestQuery& query) override;
   StatusOr<MapReply> Map(const ViewSetSpec& set, const std::function<void(size_t, size_t)>& progress) override;
-  StatusOr<std::vector<uint8_t>> RenderPng(engine::Pose* pose, int width, int height, bool use_best,
+  StatusOr<std::vector<uint8_t>> RenderPng(engine::Pose* pose, int width, int height, bool use_best, bool transparent,
                                            CallMeta* meta) override;
 
  private:

@@ -67,7 +67,7 @@ int RunReport(LocalBackend& backend, const Output& out, const VolumeFlags& volum
              {"worst", views[r.worst].pose, views[r.worst].mi.mi_bits}};
     for (Shot& sh : shots) {
       CallMeta meta;
-      auto png = backend.RenderPng(&sh.pose, 0, 0, false, &meta);
+      auto png = backend.RenderPng(&sh.pose, 0, 0, false, false, &meta);
       if (!png.ok()) return out.Fail(png.status());
       std::ofstream img(dir / (std::string("view_") + sh.name + ".png"), std::ios::binary);
       img.write(reinterpret_cast<const char*>(png->data()), static_cast<std::streamsize>(png->size()));

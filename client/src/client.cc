@@ -386,9 +386,10 @@ StatusOr<MapResult> Client::MapViews(const std::string& scene, const ViewSet& se
 }
 
 StatusOr<RenderResult> Client::RenderView(const std::string& scene, engine::Pose pose, int width, int height,
-                                          bool use_best_pose) {
+                                          bool use_best_pose, bool transparent) {
   const auto t0 = Clock::now();
   pb::RenderViewRequest req;
+  req.set_transparent(transparent);
   req.set_scene(scene);
   wire::ToProto(pose, req.mutable_pose());
   req.set_width(width);

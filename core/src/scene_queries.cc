@@ -224,6 +224,7 @@ void SceneCore::Render(const std::string& name, RenderQuery query, QueryControl 
       [impl, query, name](Scene&, const Snap& snap, const engine::EvalControl& c) -> StatusOr<RenderReply> {
         engine::ViewConfig view = snap.settings.view;
         if (query.width > 0) view.camera.width = query.width;
+        view.camera.transparent = query.transparent;
         if (query.height > 0) view.camera.height = query.height;
         Pose pose = query.pose;
         if (query.use_best) {

@@ -495,6 +495,7 @@ grpc::ServerUnaryReactor* ServiceImpl::RenderView(grpc::CallbackServerContext* c
   core::RenderQuery q;
   q.pose = wire::FromProto(req->pose());
   q.use_best = req->use_best_pose();
+  q.transparent = req->transparent();
   q.width = req->width();
   q.height = req->height();
   auto* reactor = ctx->DefaultReactor();

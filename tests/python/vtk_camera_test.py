@@ -289,7 +289,7 @@ def run_cases(vopt):
         worst_control = 0.0
         for theta, phi in POSES:
             png = os.path.join(work, f"{name}_{theta:+.2f}_{phi:+.2f}.png")
-            cmd = [vopt, "render", path, "--theta", repr(theta), "--phi", repr(phi), "--png", png, "--json",
+            cmd = [vopt, "render", path, "--plain", "--theta", repr(theta), "--phi", repr(phi), "--png", png, "--json",
                    "--width", str(W), "--height", str(H), "--tf", tf_path, "--range", "0:1", "--step", "0.25",
                    "--engine", "cpu", "--quiet"]
             p = subprocess.run(cmd, capture_output=True, text=True)

@@ -32,6 +32,7 @@ SheetLayout LayOut(const std::vector<SheetTile>& tiles, const SheetStyle& style)
   l.top = kPad + (style.title.empty() ? 0 : kTitleBand);
   l.width = kPad + l.columns * (l.cell_w + kPad);
   l.height = l.top + l.rows * (l.cell_h + kPad);
+  if (!style.bar.table.empty()) l.height += kSheetBarBand;
   return l;
 }
 
@@ -56,7 +57,7 @@ engine::Image DrawContactSheet(const std::vector<SheetTile>& tiles, const SheetS
     for (int y = 0; y < im.height; ++y) {
       for (int x = 0; x < im.width; ++x) {
         const uint8_t* p = &im.rgba[(static_cast<size_t>(y) * im.width + x) * 4];
-        fig.SetPixel(x0 + x, y0 + y, Rgb{p[0], p[1], p[2]});
+        fig.SetPixel(x0 + x, y0 + y, Rgb{p[0], p[1], p[2]}, p[3]);
       }
     }
   }
@@ -68,6 +69,11 @@ engine::Image DrawContactSheet(const std::vector<SheetTile>& tiles, const SheetS
     const double size = w > l.cell_w ? detail::kLabelSize * l.cell_w / w : detail::kLabelSize;
     fig.Text(tiles[i].caption, cx, y0 + tiles[i].image.height + 5, size, detail::HAlign::kCentre, detail::VAlign::kTop,
              detail::kInk);
+  }
+  if (!style.bar.table.empty()) {  // the band under the grid: the colour bar, centred
+    const int bw = std::max(16, std::min(l.width - 4 * kPad, 320));
+    const Frame bar{(l.width - bw) / 2, l.height - kSheetBarBand + 16, bw, 8};
+    detail::DrawTfBar(fig, style.bar, bar, 10.0, 9.0, detail::kInk);
   }
   return fig.ToImage();
 }

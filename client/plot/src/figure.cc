@@ -128,17 +128,18 @@ void Figure::Text(const std::string& text, double x, double y, double size, HAli
   cairo_restore(cr_);
 }
 
-void Figure::Title(const std::string& text, double x, double y, double max_width) {
+void Figure::Title(const std::string& text, double x, double y, double max_width, double full_size,
+                   const Rgb& colour, HAlign h, VAlign v) {
   if (text.empty()) return;
-  double size = kTitleSize;
+  double size = full_size;
   const double w = TextWidth(text, size, true);
-  if (w > max_width) size = std::max(kTitleSize * 0.7, size * max_width / w);
+  if (w > max_width) size = std::max(full_size * 0.7, size * max_width / w);
   std::string t = text;
   while (!t.empty() && TextWidth(t + "\u2026", size, true) > max_width && TextWidth(t, size, true) > max_width) {
     PopCodePoint(&t);
   }
   if (t != text) t += "\u2026";
-  Text(t, x, y, size, HAlign::kCentre, VAlign::kTop, kInk, true);
+  Text(t, x, y, size, h, v, colour, true);
 }
 
 void Figure::SetColour(const Rgb& c, double alpha) {
@@ -170,10 +171,13 @@ void Figure::StrokeRect(double x, double y, double w, double h, double width, co
 
 void Figure::BeginPixels() { cairo_surface_flush(surface_); }
 
-void Figure::SetPixel(int x, int y, const Rgb& c) {
+void Figure::SetPixel(int x, int y, const Rgb& c, uint8_t alpha) {
   if (x < 0 || y < 0 || x >= width_ || y >= height_) return;
   auto* p = reinterpret_cast<uint32_t*>(data_ + static_cast<size_t>(y) * stride_) + x;
-  *p = 0xFF000000u | (uint32_t{c[0]} << 16) | (uint32_t{c[1]} << 8) | uint32_t{c[2]};
+  // cairo's ARGB32 is premultiplied.
+  const uint32_t a = alpha;
+  auto pm = [a](uint8_t v) { return (uint32_t{v} * a + 127u) / 255u; };
+  *p = (a << 24) | (pm(c[0]) << 16) | (pm(c[1]) << 8) | pm(c[2]);
 }
 
 void Figure::EndPixels() { cairo_surface_mark_dirty(surface_); }

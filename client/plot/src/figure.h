@@ -50,8 +50,10 @@ class Figure {
   void Text(const std::string& text, double x, double y, double size, HAlign h, VAlign v,
             const Rgb& colour, bool bold = false, bool vertical = false);
   // A title centred at x over at most max_width pixels: shrunk (to 70 %)
-  // and then cut with an ellipsis to fit.
-  void Title(const std::string& text, double x, double y, double max_width);
+  // and then cut with an ellipsis to fit. `size` logical pixels, bold;
+  // kLeft: x is its left end.
+  void Title(const std::string& text, double x, double y, double max_width, double size = kTitleSize,
+             const Rgb& colour = kInk, HAlign h = HAlign::kCentre, VAlign v = VAlign::kTop);
 
   void SetColour(const Rgb& c, double alpha = 1.0);
   void Line(double x0, double y0, double x1, double y1, double width, const Rgb& colour);
@@ -60,7 +62,7 @@ class Figure {
 
   // Direct pixel writes (for rasters): flush before, mark dirty after.
   void BeginPixels();
-  void SetPixel(int x, int y, const Rgb& c);
+  void SetPixel(int x, int y, const Rgb& c, uint8_t alpha = 255);  // straight colour
   void EndPixels();
 
   // Straight (un-premultiplied) RGBA8.
@@ -79,6 +81,15 @@ class Figure {
 // Shape of a marker centred at (x, y), `r` its logical size, filled with
 // `colour` and outlined in black.
 void DrawMarkerShape(Figure& fig, int kind, double x, double y, const Rgb& colour);
+
+// The colour bar of a transfer function (plot.h TfBar) with its strip at
+// `bar` (column bar.x: the range's low end, the last column its high end;
+// the TF's colours copied, opacity left out), its opacity as a filled
+// curve in TF colours over a `curve_height` px strip above it, and value
+// ticks and labels of `tick_size` px under it in `ink`. Nothing without a
+// table.
+void DrawTfBar(Figure& fig, const TfBar& tf, const Frame& bar, double curve_height, double tick_size,
+               const Rgb& ink);
 
 // ---- Ticks.
 

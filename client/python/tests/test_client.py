@@ -472,6 +472,12 @@ def test_render(client, scene):
         pass
     wide = client.render(scene, vopt.Pose(0.5, 0.2), width=40, height=24)
     assert wide.shape == (24, 40, 4)
+    # Transparent: alpha is the opacity (0 in the empty corner, between in the
+    # blobs), and the straight colour times alpha is the opaque render again.
+    clear = client.render(scene, (0.5, 0.2), transparent=True)
+    assert (img[..., 3] == 255).all() and clear[0, 0, 3] == 0 and 0 < clear[16, 16, 3] <= 255
+    back = np.rint(clear[..., :3].astype(float) * clear[..., 3:] / 255.0)
+    assert np.abs(back - img[..., :3]).max() <= 2
     b = client.best_view(scene)
     best = client.render(scene, best=True)
     assert (best.pose.theta, best.pose.phi) == pytest.approx((b.theta, b.phi))

@@ -456,16 +456,20 @@ class Client(PushCalls):
                        server_ms=r.server_ms, flat_landscape=flat)
 
     def render(self, scene: str, pose: Optional[PoseLike] = None, *, width: int = 0, height: int = 0,
-               best: bool = False, degrees: bool = False, timeout: Optional[float] = None) -> Image:
+               best: bool = False, degrees: bool = False, transparent: bool = False,
+               timeout: Optional[float] = None) -> Image:
         """Renders a pose (or, with ``best=True``, the scene's latest best
         pose) and returns an ``Image``: an ``(height, width, 4)`` uint8 RGBA
         numpy array, row 0 at the top, with ``.png`` (the PNG bytes),
         ``.pose`` and ``.step``. ``width``/``height`` 0: the scene's.
         ``degrees=True``: ``pose`` is ``(theta, phi)`` in degrees (radians
         otherwise: ``|theta| > 2*pi`` or ``|phi| > pi/2`` then gives an
-        ``AngleUnitWarning``)."""
+        ``AngleUnitWarning``). ``transparent=True``: alpha is the rays'
+        accumulated opacity and the colour straight (docs/spec.md §3),
+        instead of opaque over black."""
         req = pb.RenderViewRequest(scene=_name(scene, "scene"), width=integer(width, "width"),
-                                   height=integer(height, "height"), use_best_pose=boolean(best, "best"))
+                                   height=integer(height, "height"), use_best_pose=boolean(best, "best"),
+                                   transparent=boolean(transparent, "transparent"))
         if pose is not None:
             items = pose_list(pose, "pose", degrees=degrees, call="render")
             if len(items) != 1:

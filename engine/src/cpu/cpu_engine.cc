@@ -334,11 +334,8 @@ class CpuEngine : public Engine {
           for (int i = 0; i < frame.width; ++i) {
             const auto o =
                 kernels::MarchRay(p.params, p.sampler, kernels::PixelSampleRay(frame, p.params, i, j), sink);
-            uint8_t* px = &img.rgba[(static_cast<size_t>(j) * frame.width + i) * 4];
-            const float c[3] = {o.r, o.g, o.b};
-            for (int k = 0; k < 3; ++k) {
-              px[k] = static_cast<uint8_t>(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
-            }
+            PixelRgba8(o.r, o.g, o.b, o.a, config.camera.transparent,
+                       &img.rgba[(static_cast<size_t>(j) * frame.width + i) * 4]);
           }
           rows_done.fetch_add(1, std::memory_order_relaxed);
         }

@@ -268,10 +268,7 @@ class CudaEngine : public Engine {
     img.height = config.camera.height;
     img.rgba.assign(pixels * 4, 255);
     for (size_t q = 0; q < pixels; ++q) {
-      const float c[3] = {px[q].x, px[q].y, px[q].z};
-      for (int k = 0; k < 3; ++k) {
-        img.rgba[q * 4 + k] = static_cast<uint8_t>(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
-      }
+      PixelRgba8(px[q].x, px[q].y, px[q].z, px[q].w, config.camera.transparent, &img.rgba[q * 4]);
     }
     return img;
   }

@@ -206,6 +206,9 @@ class MpiEngineImpl : public MpiEngine {
     const auto* v = dynamic_cast<const detail::BrickVolume*>(&volume);
     Status local = ValidateViewConfig(config);
     if (v == nullptr) local = FailedPrecondition("volume was not uploaded to the mpi engine");
+    if (local.ok() && config.camera.transparent) {
+      local = Unimplemented("a transparent render is unavailable on the mpi engine: its ranks exchange colour only");
+    }
     if (local.ok() && config.metric.view_metric != ViewMetric::kDataColourMi) {
       local = Unimplemented(std::string("metric ") + ToString(config.metric.view_metric) +
                             " unavailable on the mpi engine: it computes data_colour_mi only (the other metrics "

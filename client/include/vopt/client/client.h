@@ -349,8 +349,10 @@ class Client {
   StatusOr<BestViewResult> BestView(const std::string& scene, const BestViewRequest& request = {});
   StatusOr<MapResult> MapViews(const std::string& scene, const ViewSet& set,
                                const std::function<void(int64_t, int64_t)>& progress = nullptr);
+  // transparent: alpha from the accumulated opacity, straight colour
+  // (docs/spec.md §3), instead of opaque over black.
   StatusOr<RenderResult> RenderView(const std::string& scene, engine::Pose pose, int width = 0,
-                                    int height = 0, bool use_best_pose = false);
+                                    int height = 0, bool use_best_pose = false, bool transparent = false);
   StatusOr<ServerStats> GetStats();
   // grpc.health.v1: OK when the server reports SERVING.
   Status CheckHealth(const std::string& service = "");

@@ -211,6 +211,7 @@ struct RenderQuery {
   engine::Pose pose;
   bool use_best = false;  // the scene's latest steering pose instead
   int width = 0, height = 0;  // 0: the scene's
+  bool transparent = false;   // alpha from the opacity (docs/spec.md §3)
 };
 
 struct RenderReply {

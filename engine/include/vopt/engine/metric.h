@@ -97,6 +97,11 @@ MiResult ComputeMi(const uint64_t* counts, int value_bins, int colour_bins, cons
                    const std::vector<uint32_t>* cells = nullptr);
 MiResult FinishMi(const kernels::MiSums& sums, const MetricOptions& metric);
 
+// docs/spec.md §3's image pixel from a ray's premultiplied (C, A): C over
+// black with alpha 255, or under `transparent` the straight colour C / A
+// (0 where A = 0) with alpha A, each round(255 clamp(x, 0, 1)).
+void PixelRgba8(float r, float g, float b, float a, bool transparent, uint8_t* px);
+
 // docs/spec.md §5 "Other metrics": the length of a view's count array
 // (kernels::MetricLayout) under `metric`, 0 for data_colour_mi (nothing is
 // counted beside the joint histogram then).

@@ -85,6 +85,10 @@ struct CameraOptions {
   double fov_y_deg = 30.0;
   int width = 256;
   int height = 256;
+  // Render only (docs/spec.md §3's image): alpha from the accumulated
+  // opacity and straight colour, instead of C over an opaque black. Set by
+  // the layer that renders (a RenderView's `transparent`); never evaluated.
+  bool transparent = false;
 };
 
 struct MetricOptions {

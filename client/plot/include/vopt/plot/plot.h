@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -145,6 +146,19 @@ engine::Image DrawSphereMap(const std::vector<MapPoint>& views, const std::vecto
                             const std::vector<std::pair<double, double>>& path,
                             const SphereMapStyle& style = {});
 
+// A transfer function's colour bar (annotated views, contact sheets): its table (docs/spec.md §3, RGBA in
+// [0, 1]; empty: no bar) and the value range it spans (unset: unknown, the
+// bar is labelled in normalised values 0 and 1).
+struct TfBar {
+  std::vector<std::array<float, 4>> table;
+  std::optional<std::pair<double, double>> range;
+};
+
+// The TF's colour at normalised value v in [0, 1] (clamped) by §3's lookup
+// (f = v (T-1), m = min(floor f, T-2), linear between m and m+1), each
+// channel round(255 clamp(c, 0, 1)), opacity left out.
+Rgb TfColour(const std::vector<std::array<float, 4>>& table, double v);
+
 // ---- A contact sheet: views side by side in a grid, row by row, each
 // with a one-line caption under it, under a title (vopt best --top --png).
 
@@ -156,13 +170,72 @@ struct SheetTile {
 struct SheetStyle {
   int columns = 0;    // 0: ceil(sqrt(n)), at most 4
   std::string title;  // "" : none
+  TfBar bar;          // the views' transfer function, drawn under the grid (empty table: none)
 };
 
 // Where tile i's top-left pixel lands (centred in its cell).
 std::pair<int, int> SheetTileOrigin(const std::vector<SheetTile>& tiles, size_t i, const SheetStyle& style = {});
 
 // On white, at one device pixel per pixel: 10 px margins, a 28 px title
-// band when there is a title, a 22 px caption band under each cell.
+// band when there is a title, a 22 px caption band under each cell, and
+// with a colour bar (style.bar) a kSheetBarBand px band under the grid
+// holding it.
 engine::Image DrawContactSheet(const std::vector<SheetTile>& tiles, const SheetStyle& style = {});
+
+// ---- An annotated view (vopt render / best --png): the engine's rendered
+// image with, drawn over it, the volume box's outline, an axes triad, the
+// transfer function's colour bar and a title line.
+
+// Where a world point lands in a width x height image seen by the camera
+// whose docs/spec.md §2 terms are `camera` (eye, focal point, view-up,
+// vertical view angle): fwd = normalize(focal - eye), up = view_up,
+// right = fwd x up, a = tan(angle / 2), and with q = p - eye the inverse of
+// §2's pixel rays, u = q.right / q.fwd, w = q.up / q.fwd:
+//   x = W/2 (1 + u H / (a W)),  y = H/2 (1 - w / a),
+// continuous image coordinates (x right, y down: pixel (i, j) covers
+// [i, i+1) x [j, j+1), its ray through (i + 0.5, j + 0.5)). nullopt for a
+// point not in front of the eye (q.fwd <= 0).
+std::optional<std::array<double, 2>> ProjectToImage(const engine::CameraTerms& camera, int width, int height,
+                                                    const std::array<double, 3>& p);
+
+struct ViewAnnotation {
+  // The render's camera (world coordinates); unset: no outline, no triad.
+  std::optional<engine::CameraTerms> camera;
+  // The volume box in world coordinates, {lo, hi} per axis; unset: no outline.
+  std::optional<std::array<std::array<double, 3>, 2>> box;
+  bool triad = true;
+  TfBar bar;
+  std::string title;  // "" : none
+};
+
+// Where AnnotateView puts things in a width x height picture. Sizes scale
+// with k = clamp(sqrt(min(W, H) / 256), 0.7, 6) (1 at 256 x 256); a part
+// that does not fit is left out (its frame empty): the title needs
+// W >= 100 and H >= 60, the triad min(W, H) >= 80, the bar W >= 120 and
+// H >= 80.
+struct AnnotationLayout {
+  double k = 1.0;
+  Frame title;                    // the band across the top (two lines when one does not fit)
+  Frame bar;                      // the colour bar's strip (bottom right): column bar.x is the
+                                  // TF at the range's low end, bar.x + bar.width - 1 its high end
+  Frame bar_panel;                // the bar with its opacity curve and ticks, on a dark panel
+  double triad_x = 0, triad_y = 0;  // the triad's origin (bottom left)
+  double triad_length = 0;          // of an axis lying in the image plane; 0: no triad
+};
+AnnotationLayout LayOutAnnotation(int width, int height, const ViewAnnotation& a);
+
+// The render (RGBA8; alpha dropped) with, in this order: the box's 12 edges
+// projected by ProjectToImage (edges between two faces turned away from the
+// eye dashed, the others solid light grey; clipped at the eye), the title
+// (white on a dark band), the axes triad (x red, y green, z blue, each
+// axis's direction projected by the camera at the focal point, i.e. onto
+// right and up; an axis along the view drawn as a circle, with a dot when
+// it points at the viewer), and the colour bar: the TF's colours across
+// the range, its opacity drawn above the bar as a filled curve, value
+// ticks under it. Same size as the render.
+engine::Image AnnotateView(const engine::Image& render, const ViewAnnotation& a);
+
+// The colour bar band under a contact sheet's grid (DrawContactSheet).
+inline constexpr int kSheetBarBand = 46;
 
 }  // namespace vopt::plot
