@@ -480,6 +480,13 @@ TEST(Cli, EvalBestAndMapNameTheirMetric) {
   char score[64];
   std::snprintf(score, sizeof score, "depth_entropy %.6f bits [16x16]", j["mi_bits"].get<double>());
   EXPECT_NE(text.out.find(score), std::string::npos) << score << " in " << text.out;
+  // A file's map measures --metric too (its scores in [0, 1] under dds).
+  const auto map = nlohmann::json::parse(Vopt(commands[2] + size + " --metric dds").out);
+  EXPECT_EQ(map["metric"]["name"], "dds");
+  for (const auto& v : map["views"]) {
+    EXPECT_GE(v["mi_bits"].get<double>(), 0.0);
+    EXPECT_LE(v["mi_bits"].get<double>(), 1.0);
+  }
   const auto bad = Vopt(commands[1] + size + " --metric depth");
   EXPECT_NE(bad.code, 0);
   EXPECT_NE(bad.err.find("--metric"), std::string::npos) << bad.err;

@@ -16,15 +16,18 @@ constexpr const char* kScene = "local";
 
 }  // namespace
 
-StatusOr<std::unique_ptr<LocalBackend>> LocalBackend::Create(const SceneArgs& scene, std::string* engine_note) {
+StatusOr<std::unique_ptr<LocalBackend>> LocalBackend::Create(const SceneArgs& scene, std::string* engine_note,
+                                                             engine::ViewMetric metric) {
   std::unique_ptr<LocalBackend> b(new LocalBackend());
   b->scene_ = scene;
+  b->metric_ = metric;
   VOPT_ASSIGN_OR_RETURN(auto engine, engine::CreateEngine(scene.engine_kind, {}, engine_note));
   b->core_ = std::make_unique<core::SceneCore>(std::move(engine), core::CoreOptions{});
   core::SceneSettings s = core::DefaultSceneSettings();
   s.tf_spec = scene.tf_spec;
   s.view = scene.config;
   s.optimiser = b->core_->DefaultSearch();
+  s.optimiser.metric = metric;
   s.auto_search = core::AutoSearch::kNever;
   VOPT_RETURN_IF_ERROR(b->core_->CreateScene(kScene, std::move(s)).status());
   return b;
@@ -58,7 +61,7 @@ StatusOr<SceneFacts> LocalBackend::Facts() {
   f.dims = dims_;
   f.spacing = spacing_;
   f.tf = scene_.tf_spec;
-  f.metric = core_->DefaultSearch().metric;
+  f.metric = metric_;
   return f;
 }
 

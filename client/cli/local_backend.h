@@ -17,7 +17,10 @@ class LocalBackend : public Backend {
  public:
   // Creates the engine scene.engine_kind names. *engine_note says why
   // `auto` fell back to the CPU engine, if it did.
-  static StatusOr<std::unique_ptr<LocalBackend>> Create(const SceneArgs& scene, std::string* engine_note);
+  // metric: the scene's (docs/spec.md §5 "Other metrics"), which its maps
+  // and evaluations measure; a search may ask another.
+  static StatusOr<std::unique_ptr<LocalBackend>> Create(const SceneArgs& scene, std::string* engine_note,
+                                                        engine::ViewMetric metric = engine::ViewMetric::kDataColourMi);
 
   // Makes `volume` the scene's timestep (uploads it); `name` is for titles
   // and error messages.
@@ -38,6 +41,7 @@ class LocalBackend : public Backend {
 
   std::unique_ptr<core::SceneCore> core_;
   SceneArgs scene_;
+  engine::ViewMetric metric_ = engine::ViewMetric::kDataColourMi;
   std::string name_;
   std::optional<std::pair<double, double>> data_range_;  // the loaded timestep's finite min, max
   std::optional<std::array<int, 3>> dims_;                // the loaded timestep's

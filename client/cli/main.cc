@@ -92,7 +92,11 @@ StatusOr<std::unique_ptr<LocalBackend>> OpenLocal(QueryCommand& c, const Output&
   VOPT_ASSIGN_OR_RETURN(SceneArgs scene, c.scene.Resolve());
   if (!scene.tf_warning.empty()) out.Warn(scene.tf_warning);
   std::string note;
-  VOPT_ASSIGN_OR_RETURN(auto backend, LocalBackend::Create(scene, &note));
+  // --metric: what the file's maps and evaluations measure too, not only
+  // its searches (the row's value; a preset sets no metric).
+  VOPT_ASSIGN_OR_RETURN(const engine::OptimiserOverrides given, c.optimiser.Overrides("", engine::EngineKind::kCpu));
+  VOPT_ASSIGN_OR_RETURN(auto backend,
+                        LocalBackend::Create(scene, &note, given.metric.value_or(engine::ViewMetric::kDataColourMi)));
   if (c.output.verbose && !note.empty()) std::cerr << "vopt: " << note << std::endl;
   VOPT_ASSIGN_OR_RETURN(engine::Volume volume, c.volume.Read(0));
   VOPT_RETURN_IF_ERROR(backend->Load(volume, c.volume.files[0]));
@@ -240,6 +244,11 @@ int Run(QueryCommand& c) {
     if (!ref.ok()) return out.Fail(ref.status());
     search->reference = *ref;
     return RunBest(b, out, *search, c.png, *picture);
+  }
+  if (b.remote() && search->overrides.metric) {
+    return out.Fail(engine::InvalidArgument(
+        "option --metric does not apply to remote map: a scene's map measures the scene's metric, set when it is "
+        "created (vopt push FILE --scene NAME --metric ...)"));
   }
   auto set = ViewSet(c);
   if (!set.ok()) return out.Fail(set.status());
