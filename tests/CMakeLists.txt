@@ -66,6 +66,11 @@ if(EXISTS /usr/bin/python3)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/function_length_test.py ${CMAKE_SOURCE_DIR}
                    engine core server model proto client)
 endif()
+# The preference kit's agreement script (docs/preference.md) on made-up rankings.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME preference_agreement
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/preference_agreement_test.py ${CMAKE_SOURCE_DIR})
+endif()
 vopt_add_test(tf_io_test SOURCES tf_io_test.cc LIBS vopt_io)
 # tf_io_test's reference colours are what this script computes from
 # ParaView's formulas.

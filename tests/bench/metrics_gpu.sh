@@ -4,7 +4,8 @@
 # suites (the CUDA engine equals the CPU engine bit for bit under every
 # metric), each metric's best-view time on the real volumes (median of
 # REPS runs of `vopt best --engine cuda`, data_colour_mi in the same run),
-# and `accuracy_study --cases metrics`. Results under OUT.
+# and `accuracy_study --cases metrics --kit` (the study and the preference
+# kit, docs/preference.md). Results under OUT.
 #   tar xzf .carry.tgz && LD_LIBRARY_PATH=$PWD/.carry/lib OUT=$OUT tests/bench/metrics_gpu.sh
 set -uo pipefail
 B=${B:-.carry/bin}
@@ -39,4 +40,4 @@ for v in sorted({r["volume"] for r in rows}):
         s = [r["score"] for r in rows if r["volume"] == v and r["metric"] == m]
         print(f"| {v} | {m} | {statistics.median(t):.0f} | {statistics.median(t) / base:.2f} | {float(s[0]):.5f} |")
 PY
-timeout "$STUDY_S" "$B/accuracy_study" --cases metrics --engine cuda --out "$OUT/study" 2>&1 | tail -40
+timeout "$STUDY_S" "$B/accuracy_study" --cases metrics --engine cuda --kit "$OUT/kit" --out "$OUT/study" 2>&1 | tail -40

@@ -1,7 +1,7 @@
 # The accuracy study (issue 5): `accuracy_study` regenerates docs/accuracy/;
 # `accuracy_study --quick` (about a minute) is registered as a ctest.
 if(TARGET vopt_plot)
-  add_executable(accuracy_study accuracy_study.cc knob_report.cc strategy_study.cc gpu_cases.cc issue12_study.cc metric_study.cc)
+  add_executable(accuracy_study accuracy_study.cc knob_report.cc strategy_study.cc gpu_cases.cc issue12_study.cc metric_study.cc preference_kit.cc)
   target_link_libraries(accuracy_study PRIVATE vopt_plot vopt_engine vopt_io Threads::Threads)
   target_include_directories(accuracy_study PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/client/examples)
   target_compile_definitions(accuracy_study PRIVATE VOPT_DATA_DIR="${VOPT_DATA_DIR}"

@@ -8,7 +8,7 @@
 //   accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B]
 //                  [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--list] [--out DIR] [--engine cuda]
 //   accuracy_study --merge A.csv,B.csv [--out DIR]   (the shards' CSVs as one section)
-//   accuracy_study --cases metrics [--quick] [--volumes A,B] [--out DIR] [--engine cuda]
+//   accuracy_study --cases metrics [--quick] [--volumes A,B] [--kit DIR] [--no-reference] [--out DIR] [--engine cuda]
 //     (metric_study.h: each view metric's regret and the agreement between metrics)
 //     (issue12_study.h: the study on the GPU's case set, gpu_cases.h)
 //
@@ -166,6 +166,8 @@ int main(int argc, char** argv) {
   }
   std::string only_volumes, only_sizes, only_knobs;  // comma-separated names (a substring each): a subset, for trying strategies
   std::string cases = "knobs";
+  std::string kit_dir;        // --cases metrics --kit DIR
+  bool no_reference = false;  // --cases metrics --no-reference
   study::Issue12Options i12;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -185,6 +187,10 @@ int main(int argc, char** argv) {
                                                    std::string(argv[i + 1]) == "metrics")) {
       cases = argv[++i];
     } else if (study::ParseIssue12Flag(argc, argv, &i, &i12)) {
+    } else if (a == "--kit" && i + 1 < argc) {
+      kit_dir = argv[++i];
+    } else if (a == "--no-reference") {
+      no_reference = true;
     } else if (a == "--out" && i + 1 < argc) {
       out_dir = argv[++i];
     } else if (a == "--engine" && i + 1 < argc) {
@@ -192,7 +198,7 @@ int main(int argc, char** argv) {
     } else {
       std::cerr << "usage: accuracy_study [--quick] [--no-strategies|--strategies-only] [--knobs K,..] [--volumes A,B] [--sizes 64,128] [--out DIR] [--engine cpu|cuda|auto]\n"
                    "       accuracy_study --cases issue12 [--quick] [--shard I/N] [--max-seconds S] [--reps R] [--strategies A,B] [--setting-scan N] [--volumes A,B] [--sizes 256,512] [--list] [--out DIR] [--engine cpu|cuda|auto]\n"
-                   "       accuracy_study --cases metrics [--quick] [--volumes A,B] [--out DIR] [--engine cpu|cuda|auto]\n"
+                   "       accuracy_study --cases metrics [--quick] [--volumes A,B] [--kit DIR] [--no-reference] [--out DIR] [--engine cpu|cuda|auto]\n"
                    "       accuracy_study --merge A.csv,B.csv [--out DIR]\n";
       return 2;
     }
@@ -213,7 +219,7 @@ int main(int argc, char** argv) {
   auto engine = Take(CreateEngine(kind), "creating the engine");
   if (cases == "metrics") {
     study::MetricStudyOptions mo{s.quick, only_volumes, out_dir, args,
-                                 std::filesystem::path(argv[0]).parent_path().string()};
+                                 std::filesystem::path(argv[0]).parent_path().string(), kit_dir, no_reference};
     return study::RunMetricStudy(engine.get(), mo);
   }
   if (cases == "issue12") {

@@ -1,12 +1,14 @@
 #include "metric_study.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <vector>
 
+#include "preference_kit.h"
 #include "study_util.h"
 #include "synthetic.h"
 #include "test_util.h"
@@ -69,6 +71,7 @@ std::vector<NamedVolume> StudyVolumes(const MetricStudyOptions& o) {
     }
     all.push_back({"neghip turned (y,z,x)", Turned(all[1].volume)});
     all.push_back({"orbiting blobs 64^3", testing::MakeOrbitingBlobs(64, 1)});
+    all.push_back({"blobs 64^3", testing::MakeBlobs(64)});
   }
   std::vector<NamedVolume> out;
   for (auto& v : all) {
@@ -97,7 +100,7 @@ struct Outcome {
 };
 
 Outcome RunCase(Engine* engine, const ResidentVolume& volume, const std::string& name, const MetricCase& m,
-                bool quick) {
+                bool quick, bool reference) {
   ViewConfig config;
   config.tf = Take(BuildTransferFunction(DefaultTransferFunctionSpec()), "default tf");
   if (quick) config.camera.width = config.camera.height = 64;
@@ -120,23 +123,58 @@ Outcome RunCase(Engine* engine, const ResidentVolume& volume, const std::string&
   const auto t0 = Clock::now();
   const BestViewResult search = Take(FindBestView(evaluate, opt, scan_evaluate), name + " search");
   out.search_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  out.returned = search.pose;
+  out.score = search.best.mi.mi_bits;
+  out.evaluations = search.evaluations;
+  if (!reference) {
+    out.reference = search.pose;
+    out.regret_fraction = out.angle_deg = std::nan("");
+    return out;
+  }
   const auto t1 = Clock::now();
   const ReferenceResult ref = Take(ReferenceScan(evaluate, ro), name + " reference");
   out.reference_s = std::chrono::duration<double>(Clock::now() - t1).count();
   const Regret r = ComputeRegret(ref, search.pose, search.best.mi.mi_bits, m.objective);
-  out.returned = search.pose;
   out.reference = ref.best_pose;
-  out.score = search.best.mi.mi_bits;
   out.reference_score = ref.best_bits;
   out.range = ref.range_bits();
   out.regret_fraction = r.fraction;
   out.angle_deg = r.angle_deg;
-  out.evaluations = search.evaluations;
   return out;
 }
 
+std::vector<KitMetric> KitMetrics() {
+  std::vector<KitMetric> k;
+  for (const auto& m : kMetrics) k.push_back({m.metric, m.objective == Objective::kMinimize});
+  return k;
+}
+
+// The metrics' agreement on the preference kit: Kendall's tau between their
+// orders of each volume's kit views, the mean over volumes.
+void WriteKitAgreement(std::ofstream& md, const std::vector<KitVolume>& kit) {
+  if (kit.empty()) return;
+  const auto metrics = KitMetrics();
+  md << "\n## Agreement on the preference kit: Kendall's tau between the metrics' orders of its views\n\n"
+     << "Each volume's " << kit[0].views.size() << " views (each metric's returned view and two random ones; "
+     << "docs/preference.md), ranked by each metric (vmi lowest first), tau-a averaged over " << kit.size()
+     << " volumes.\n\n| |";
+  for (const auto& m : metrics) md << " " << ToString(m.metric) << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < metrics.size(); ++i) md << "---|";
+  md << "\n";
+  char b[32];
+  for (int a = 0; a < static_cast<int>(metrics.size()); ++a) {
+    md << "| " << ToString(metrics[a].metric) << " |";
+    for (int c = 0; c < static_cast<int>(metrics.size()); ++c) {
+      std::snprintf(b, sizeof b, " %.2f |", MeanKendall(kit, metrics, a, c));
+      md << b;
+    }
+    md << "\n";
+  }
+}
+
 void WriteReport(const Engine& engine, const MetricStudyOptions& o, const std::vector<Outcome>& rows,
-                 const std::vector<std::string>& volumes, double minutes) {
+                 const std::vector<std::string>& volumes, const std::vector<KitVolume>& kit, double minutes) {
   const std::string tag = engine.kind() == EngineKind::kCuda ? "cuda" : "cpu";
   std::filesystem::create_directories(o.out_dir);
   std::ofstream md(o.out_dir + "/metrics-" + tag + ".md");
@@ -152,12 +190,18 @@ void WriteReport(const Engine& engine, const MetricStudyOptions& o, const std::v
      << "|---|---|---|---|---|---|---|---|---|\n";
   char b[512];
   for (const Outcome& r : rows) {
-    std::snprintf(b, sizeof b, "| %s | %s | %.5f | %.5f | %.5f | %.2f%% | %.1f | %.2f | %d |\n", r.volume.c_str(),
-                  ToString(r.metric.metric), r.score, r.reference_score, r.range, 100.0 * r.regret_fraction,
-                  r.angle_deg, r.search_s, r.evaluations);
+    if (std::isnan(r.regret_fraction)) {  // --no-reference
+      std::snprintf(b, sizeof b, "| %s | %s | %.5f | - | - | - | - | %.2f | %d |\n", r.volume.c_str(),
+                    ToString(r.metric.metric), r.score, r.search_s, r.evaluations);
+    } else {
+      std::snprintf(b, sizeof b, "| %s | %s | %.5f | %.5f | %.5f | %.2f%% | %.1f | %.2f | %d |\n", r.volume.c_str(),
+                    ToString(r.metric.metric), r.score, r.reference_score, r.range, 100.0 * r.regret_fraction,
+                    r.angle_deg, r.search_s, r.evaluations);
+    }
     md << b;
   }
-  md << "\n## Agreement: degrees between the metrics' reference best views (mean over volumes)\n\n| |";
+  md << "\n## Agreement: degrees between the metrics' " << (o.no_reference ? "returned" : "reference best")
+     << " views (mean over volumes)\n\n| |";
   for (const auto& m : kMetrics) md << " " << ToString(m.metric) << " |";
   md << "\n|---|";
   for (int i = 0; i < kMetricCount; ++i) md << "---|";
@@ -174,6 +218,7 @@ void WriteReport(const Engine& engine, const MetricStudyOptions& o, const std::v
     }
     md << "\n";
   }
+  WriteKitAgreement(md, kit);
   std::ofstream csv(o.out_dir + "/metrics-" + tag + ".csv");
   csv << "volume,metric,objective,score,reference_best,range,regret_fraction,angle_deg,search_s,reference_s,"
          "evaluations,theta,phi,ref_theta,ref_phi\n";
@@ -193,23 +238,32 @@ int RunMetricStudy(Engine* engine, const MetricStudyOptions& o) {
   const auto t0 = Clock::now();
   std::vector<Outcome> rows;
   std::vector<std::string> names;
+  std::vector<KitVolume> kit;
   for (const NamedVolume& nv : StudyVolumes(o)) {
     auto resident = Take(engine->Upload(nv.volume, NanPolicy::kReject), nv.name);
     names.push_back(nv.name);
+    std::vector<KitView> views;
     for (const MetricCase& m : kMetrics) {
-      rows.push_back(RunCase(engine, *resident, nv.name, m, o.quick));
+      rows.push_back(RunCase(engine, *resident, nv.name, m, o.quick, !o.no_reference));
+      views.push_back({ToString(m.metric), rows.back().returned, ""});
       const Outcome& r = rows.back();
       std::printf("%-24s %-18s score %.5f regret %.2f%% angle %.1f deg, search %.2f s, reference %.1f s\n",
                   nv.name.c_str(), ToString(m.metric), r.score, 100.0 * r.regret_fraction, r.angle_deg, r.search_s,
                   r.reference_s);
       std::fflush(stdout);
     }
+    if (!o.kit_dir.empty()) {
+      kit.push_back(Take(MakeKitVolume(*engine, *resident, nv.name, views, KitMetrics(), o.kit_dir,
+                                       1000u + static_cast<unsigned>(names.size())),
+                         nv.name + " kit"));
+    }
   }
+  if (!o.kit_dir.empty()) Check(WriteKitKey(o.kit_dir, kit, KitMetrics()), "the kit's key");
   if (names.empty()) {
     std::fprintf(stderr, "accuracy_study: no volume matches --volumes %s\n", o.volumes.c_str());
     return 1;
   }
-  WriteReport(*engine, o, rows, names, std::chrono::duration<double>(Clock::now() - t0).count() / 60.0);
+  WriteReport(*engine, o, rows, names, kit, std::chrono::duration<double>(Clock::now() - t0).count() / 60.0);
   return 0;
 }
 
