@@ -11,11 +11,12 @@ set -uo pipefail
 B=${B:-.carry/bin}
 OUT=${OUT:-/tmp/metrics_gpu}
 REPS=${REPS:-3}
-STUDY_S=${STUDY_S:-360}
+STUDY_S=${STUDY_S:-360}  # 0: no study; ONLY_STUDY=1: the study alone
 export VOPT_TEST_DATA=${VOPT_TEST_DATA:-$PWD/data}
 mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/card.txt"
 cat "$B/COMMIT" | tee -a "$OUT/card.txt"
+if [ "${ONLY_STUDY:-0}" != 1 ]; then
 "$B/conformance_gpu_test" 2>&1 | grep -E "^\[  (PASSED|FAILED|SKIPPED) |^\[==========\]|Failure|OtherMetrics" > "$OUT/conformance.txt"
 "$B/conformance_gpu_variants_test" --gtest_filter='*OtherMetrics*' 2>&1 |
   grep -E "^\[  (PASSED|FAILED|SKIPPED) |^\[==========\]|Failure" > "$OUT/variants.txt"
@@ -40,4 +41,5 @@ for v in sorted({r["volume"] for r in rows}):
         s = [r["score"] for r in rows if r["volume"] == v and r["metric"] == m]
         print(f"| {v} | {m} | {statistics.median(t):.0f} | {statistics.median(t) / base:.2f} | {float(s[0]):.5f} |")
 PY
-timeout "$STUDY_S" "$B/accuracy_study" --cases metrics --engine cuda --kit "$OUT/kit" --out "$OUT/study" 2>&1 | tail -40
+fi
+[ "$STUDY_S" -gt 0 ] && timeout "$STUDY_S" "$B/accuracy_study" --cases metrics --engine cuda --kit "$OUT/kit" --out "$OUT/study" 2>&1 | tail -40
