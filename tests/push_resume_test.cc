@@ -113,7 +113,12 @@ TEST(PushResumeTest, WithoutResumesABrokenPushFails) {
   ASSERT_OK(c->CreateScene("s", Small()).status());
   auto r = c->PushTimestep("s", 1, v.data.data(), engine::DataType::kF32, {v.nx, v.ny, v.nz});
   EXPECT_EQ(r.status().code(), StatusCode::kUnavailable) << r.status().message();
-  ASSERT_OK_AND_ASSIGN(auto scene, c->GetScene("s"));
+  // Asked of the server itself: the proxy's cut connection may still be
+  // closing for the first client (a GetScene through it then fails with
+  // "Socket closed", which says nothing about the scene).
+  auto direct = Connect("127.0.0.1:" + std::to_string(server->port()));
+  ASSERT_NE(direct, nullptr);
+  ASSERT_OK_AND_ASSIGN(auto scene, direct->GetScene("s"));
   EXPECT_FALSE(scene.has_timestep);
 }
 
