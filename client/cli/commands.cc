@@ -185,12 +185,32 @@ bool Maximize(const std::optional<engine::OptimiserOptions>& o) {
 // ---- The pictures' annotations (render --png, best --png, the top views'
 // contact sheet): plot::AnnotateView over the engine's render.
 
+// What a score measures (docs/spec.md §5 "Other metrics"): "mi", or the
+// other metric's name; a search's, from its effective options.
+std::string MetricName(engine::ViewMetric m) {
+  return m == engine::ViewMetric::kDataColourMi ? "mi" : engine::ToString(m);
+}
+engine::ViewMetric MetricOf(const std::optional<engine::OptimiserOptions>& o) {
+  return o ? o->metric : engine::ViewMetric::kDataColourMi;
+}
+std::string ScoreName(const std::optional<engine::OptimiserOptions>& o) { return MetricName(MetricOf(o)); }
+
+// The score's unit and tag: "bits [256x256 plugin]" for the MI, "bits
+// [256x256]" for another entropy, "[256x256]" for dds (a fraction).
+std::string Unit(engine::ViewMetric m, const SceneFacts& facts) {
+  if (m == engine::ViewMetric::kDataColourMi) return "bits " + Tag(facts);
+  const std::string image = "[" + std::to_string(facts.width) + "x" + std::to_string(facts.height) + "]";
+  return m == engine::ViewMetric::kDds ? image : "bits " + image;
+}
+std::string Unit(const std::optional<engine::OptimiserOptions>& o, const SceneFacts& facts) {
+  return Unit(MetricOf(o), facts);
+}
+
 // A score as a picture's title gives it: "mi 3.1234 bits", "dds 0.1234".
 std::string ScoreText(engine::ViewMetric metric, double value) {
   char b[64];
   std::snprintf(b, sizeof b, " %.4f", value);
-  const std::string name = metric == engine::ViewMetric::kDataColourMi ? "mi" : engine::ToString(metric);
-  return name + b + (metric == engine::ViewMetric::kDds ? "" : " bits");
+  return MetricName(metric) + b + (metric == engine::ViewMetric::kDds ? "" : " bits");
 }
 
 // "NAME · step N · θ 30.0° φ 20.0° · SCORE": the file's name without its
@@ -304,8 +324,9 @@ int RunEval(Backend& backend, const Output& out, Pose pose) {
     AddMetricJson(*facts, &j);
     out.Print(j);
   } else {
-    std::printf("%s  mi %.6f bits %s (plug-in %.6f)  H(X) %.4f H(Y) %.4f  samples %llu%s%s\n",
-                out.PoseText(v.pose).c_str(), v.mi.mi_bits, Tag(*facts).c_str(), v.mi.mi_plugin_bits, v.mi.h_x_bits,
+    std::printf("%s  %s %.6f %s (plug-in mi %.6f)  H(X) %.4f H(Y) %.4f  samples %llu%s%s\n",
+                out.PoseText(v.pose).c_str(), MetricName(facts->metric).c_str(), v.mi.mi_bits,
+                Unit(facts->metric, *facts).c_str(), v.mi.mi_plugin_bits, v.mi.h_x_bits,
                 v.mi.h_y_bits, static_cast<unsigned long long>(v.mi.samples), v.mi.empty ? "  (empty view)" : "",
                 StepSuffix(meta).c_str());
   }
@@ -321,21 +342,6 @@ namespace {
 // Whether the answer shows its best distinct views: more than one found, or more asked for.
 bool ShowsTop(const BestReply& reply) {
   return reply.search.top_views.size() > 1 || (reply.effective && reply.effective->top > 1);
-}
-
-// What the search's scores measure (docs/spec.md §5 "Other metrics"): "mi",
-// or the other metric's name.
-std::string ScoreName(const std::optional<engine::OptimiserOptions>& o) {
-  if (!o || o->metric == engine::ViewMetric::kDataColourMi) return "mi";
-  return engine::ToString(o->metric);
-}
-
-// The score's unit and tag: "bits [256x256 plugin]" for the MI, "bits
-// [256x256]" for another entropy, "[256x256]" for dds (a fraction).
-std::string Unit(const std::optional<engine::OptimiserOptions>& o, const SceneFacts& facts) {
-  if (ScoreName(o) == "mi") return "bits " + Tag(facts);
-  const std::string image = "[" + std::to_string(facts.width) + "x" + std::to_string(facts.height) + "]";
-  return o->metric == engine::ViewMetric::kDds ? image : "bits " + image;
 }
 
 // The best distinct views (--top), best first.
@@ -375,7 +381,7 @@ Status WriteTopSheet(Backend& backend, const engine::BestViewResult& s, const Sc
     std::snprintf(caption, sizeof caption, "%zu. θ %.1f° φ %.1f° · %s %.4f%s", i + 1,
                   s.top_views[i].pose.theta * 180.0 / std::numbers::pi, s.top_views[i].pose.phi * 180.0 / std::numbers::pi,
                   ScoreName(o).c_str(), s.top_views[i].mi.mi_bits,
-                  o && o->metric == engine::ViewMetric::kDds ? "" : " bits");
+                  MetricOf(o) == engine::ViewMetric::kDds ? "" : " bits");
     tiles.push_back({std::move(image), caption});
   }
   plot::SheetStyle style;
