@@ -182,10 +182,12 @@ void WriteReport(const Engine& engine, const MetricStudyOptions& o, const std::v
      << "- Card: **" << Card(engine) << "** · commit `" << GitCommit(o.binary_dir) << "` · " << UtcNow()
      << " · `accuracy_study" << o.args << "` · " << minutes << " minutes. Do not edit by hand: rerun it.\n"
      << "- Per metric (docs/spec.md §5 \"Other metrics\") and volume: the engine's default search (its "
-        "DefaultSearch) with that metric, against the dense reference under the same metric (F(2000) plus "
-        "360 views per coordinate circle, its best 3 refined). vmi is minimised, the others maximised. "
-        "Regret as a fraction of the reference's range; the angle from the returned pose to the reference "
-        "best.\n\n"
+        "DefaultSearch) with that metric"
+     << (o.no_reference ? " (--no-reference: no reference scan, so no regret). "
+                        : ", against the dense reference under the same metric (F(2000) plus 360 views per "
+                          "coordinate circle, its best 3 refined). Regret as a fraction of the reference's range; "
+                          "the angle from the returned pose to the reference best. ")
+     << "vmi is minimised, the others maximised.\n\n"
      << "| volume | metric | score | reference best | range | regret | angle (deg) | search (s) | evals |\n"
      << "|---|---|---|---|---|---|---|---|---|\n";
   char b[512];
