@@ -92,16 +92,28 @@ TEST(ViewMetrics, DepthIsTheFirstSampleReachingHalfOpacity) {
   const std::vector<float> data = h.volume.data;
   const kernels::TrilinearSampler sampler{{data.data(), 3, 3, 5}};
   const kernels::CameraFrame f = MakeCameraFrame(*resident, h.config.camera, {0.0, 0.0});
+  // The other metrics' march: a contributing sink (the engines wrap their
+  // counting sink so; here a null one with the contributions in an array).
+  struct ArrayTarget {
+    std::vector<uint64_t>* counts;
+    void Add(uint32_t i, uint64_t n) { (*counts)[i] += n; }
+  };
+  const kernels::MetricLayout layout{8, 2};
+  std::vector<uint64_t> counts(layout.size(), 0);
   kernels::NullSink sink;
-  const kernels::RayOutcome o = kernels::MarchRay(q, sampler, kernels::PixelSampleRay(f, q, 0, 0), sink);
+  kernels::ContributionRun<ArrayTarget> run{{&counts}, layout};
+  kernels::ContributingSink<kernels::NullSink, decltype(run)> both{sink, run};
+  const kernels::RayOutcome o = kernels::MarchRay(q, sampler, kernels::PixelSampleRay(f, q, 0, 0), both);
+  run.Flush();
+  EXPECT_EQ(counts[layout.met() + 1], 2u);  // HandTracedRay's contributions: 2 samples met in each bin
+  EXPECT_EQ(counts[layout.seen() + 1], 32768u + 16384u);
   EXPECT_NEAR(o.depth, 4.0 * radius - 2.0 + 0.5, 1e-5);
   EXPECT_EQ(kernels::DepthBin(q, o.depth), static_cast<int>(std::floor((4.0 * radius - 1.5 - 3.0 * radius) *
                                                                         256.0 / (2.0 * radius))));
   EXPECT_EQ(kernels::DepthBin(q, -1.0f), kernels::kDepthBins);       // never reached 1/2
   EXPECT_EQ(kernels::DepthBin(q, 1e9f), kernels::kDepthBins - 1);    // clamped at the far end
   EXPECT_EQ(kernels::DepthBin(q, 0.0f), 0);                          // and at the near one
-  // Without view metrics the march tracks no depth.
-  q.view_metrics = false;
+  // The data_colour_mi march (a plain sink) tracks no depth.
   EXPECT_LT(kernels::MarchRay(q, sampler, kernels::PixelSampleRay(f, q, 0, 0), sink).depth, 0.0f);
 }
 

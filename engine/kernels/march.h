@@ -35,10 +35,11 @@ struct MarchParams {
   bool r2_offset;      // sample_offset = R2 (SampleOffset), else u = 0.5
   float ert;           // early termination threshold; > 1 when off
 
-  // docs/spec.md §5 "Other metrics": RayOutcome::depth is tracked (and a
-  // Contributes sink is handed each visible sample's weight) only when set;
-  // the depth bins' near end and scale (kDepthBins / (far - near)).
-  bool view_metrics;
+  // docs/spec.md §5 "Other metrics": the depth bins' near end and scale
+  // (kDepthBins / (far - near)). The other metrics' march is chosen by the
+  // sink's type, not here: a Contributes sink is handed each visible
+  // sample's weight and the ray's depth is tracked; any other sink's march
+  // has neither (the data_colour_mi path).
   float depth_near, depth_scale;
 
   // Empty-space skipping, one byte per brick of 2^brick_shift cells a side: 0 when a
@@ -58,7 +59,7 @@ struct RayOutcome {
   float r, g, b, a;    // composited, premultiplied, over black
   uint32_t marched;    // samples whose value was computed
   uint32_t skipped;    // samples jumped over (empty space or termination)
-  // Under view_metrics: t of the first counted sample after which a >= 1/2
+  // With a Contributes sink: t of the first counted sample after which a >= 1/2
   // (docs/spec.md §5 "Other metrics"); negative while there is none.
   float depth = -1.0f;
 };
@@ -357,7 +358,9 @@ VOPT_HD RayOutcome MarchSegment(const MarchParams& p, const Sampler& sample, con
       ca += weight;
       if constexpr (Contributes<Sink>) sink.Contribute(ValueBin(v, p.value_bins), weight);
     }
-    if (p.view_metrics && out.depth < 0.0f && ca >= 0.5f) out.depth = t;
+    if constexpr (Contributes<Sink>) {
+      if (out.depth < 0.0f && ca >= 0.5f) out.depth = t;
+    }
     const float br = p.colour_sample ? alpha * c.r : cr;
     const float bg = p.colour_sample ? alpha * c.g : cg;
     const float bb = p.colour_sample ? alpha * c.b : cb;

@@ -291,7 +291,6 @@ kernels::MarchParams MakeMarchParams(const ResidentVolume& v, const ViewConfig& 
   p.skip_margin = static_cast<float>(1e-3 * min_spacing + 4e-6 * reach);
   // docs/spec.md §5 "Other metrics": depths over [max(0, (d - 1) R), (d + 1) R],
   // the bounding sphere seen from the eye, in double, rounded once.
-  p.view_metrics = c.metric.view_metric != ViewMetric::kDataColourMi;
   const double radius = 0.5 * extent, d = c.camera.distance;
   const double near = std::max(0.0, (d - 1.0) * radius), far = (d + 1.0) * radius;
   p.depth_near = static_cast<float>(near);

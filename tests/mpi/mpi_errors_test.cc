@@ -129,6 +129,31 @@ TEST(MpiEngine, RanksDisagreeingOnTheViewAreRefused) {
   ASSERT_OK(e->EvaluateViews(*v, c, poses).status());
 }
 
+// What the MPI engine does not compute is refused on every rank, naming
+// it and why (docs/spec.md §3 and §5 "Other metrics"), and the engine still
+// answers the data-colour MI and the opaque render afterwards.
+TEST(MpiEngine, OtherMetricsAndTransparentRendersAreRefused) {
+  ASSERT_OK_AND_ASSIGN(auto e, engine::mpi::CreateMpiEngine(MPI_COMM_WORLD));
+  MyBrick b = BrickOfThisRank();
+  ASSERT_OK_AND_ASSIGN(auto v, e->UploadBrick({kGrid, b.box, b.data}, engine::NanPolicy::kReject));
+  const std::vector<engine::Pose> poses = {{0.1, 0.2}};
+  engine::ViewConfig dds = SmallConfig();
+  dds.metric.view_metric = engine::ViewMetric::kDds;
+  auto r = e->EvaluateViews(*v, dds, poses);
+  EXPECT_EQ(r.status().code(), engine::StatusCode::kUnimplemented);
+  EXPECT_NE(r.status().message().find("metric dds unavailable on the mpi engine"), std::string::npos)
+      << r.status().message();
+  engine::ViewConfig clear = SmallConfig();
+  clear.camera.transparent = true;
+  auto img = e->Render(*v, clear, poses[0]);
+  EXPECT_EQ(img.status().code(), engine::StatusCode::kUnimplemented);
+  EXPECT_NE(img.status().message().find("transparent render is unavailable on the mpi engine"), std::string::npos)
+      << img.status().message();
+  ASSERT_OK(e->EvaluateViews(*v, SmallConfig(), poses).status());
+  ASSERT_OK_AND_ASSIGN(auto opaque, e->Render(*v, SmallConfig(), poses[0]));
+  for (size_t q = 3; q < opaque.rgba.size(); q += 4) ASSERT_EQ(opaque.rgba[q], 255);
+}
+
 }  // namespace
 }  // namespace vopt::testing
 

@@ -171,16 +171,13 @@ class MpiEngineImpl : public MpiEngine {
     img.height = frame.height;
     img.rgba.assign(static_cast<size_t>(img.width) * img.height * 4, 0);
     for (size_t px = 0; px < out.final_rgb.size(); ++px) {
-      for (int k = 0; k < 3; ++k) {
-        img.rgba[px * 4 + k] =
-            static_cast<uint8_t>(std::lround(std::clamp(out.final_rgb[px][k], 0.0f, 1.0f) * 255.0f));
-      }
+      const auto& c = out.final_rgb[px];
+      PixelRgba8(c[0], c[1], c[2], 1.0f, /*transparent=*/false, &img.rgba[px * 4]);  // alpha 255 on every rank
     }
     // Each pixel's colour comes from the one rank that ended its ray (zero
     // elsewhere): the maximum over the ranks is that colour.
     MPI_Allreduce(MPI_IN_PLACE, img.rgba.data(), static_cast<int>(img.rgba.size()), MPI_UNSIGNED_CHAR,
                   MPI_MAX, comm_);
-    for (size_t px = 0; px < out.final_rgb.size(); ++px) img.rgba[px * 4 + 3] = 255;
     return img;
   }
 
