@@ -87,6 +87,25 @@ TEST(OptimiserTableWire, EveryRowRoundTripsAndIsCheckedWithItsPath) {
   }
 }
 
+// A choice row's unknown wire number is refused as sent, naming the field
+// and the enum's values (the objective's and the metric's alike).
+TEST(OptimiserTableWire, UnknownChoicesAreRefusedWithTheirWireNumber) {
+  pb::OptimiserOptions m;
+  m.set_metric(static_cast<pb::Metric>(99));
+  auto r = wire::FromProto(m, "config.optimiser");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().message().rfind("config.optimiser.metric 99 invalid: unknown enum value (expected "
+                                       "METRIC_UNSPECIFIED, METRIC_DATA_COLOUR_MI",
+                                       0),
+            0u)
+      << r.status().message();
+  pb::OptimiserOptions o;
+  o.set_objective(static_cast<pb::Objective>(7));
+  r = wire::FromProto(o, "q");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().message().rfind("q.objective 7 invalid: unknown enum value", 0), 0u) << r.status().message();
+}
+
 TEST(OptimiserTableCApi, CreateSceneWithSetsEveryRowByName) {
   auto server = testing::StartServer();
   ASSERT_TRUE(server);

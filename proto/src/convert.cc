@@ -28,10 +28,8 @@ Status NonNegative(double v, const std::string& field) {
   return Status::Ok();
 }
 
-// The names of wire enum E's values, "A, B or C".
-template <class E>
-std::string EnumChoices() {
-  const auto* d = google::protobuf::GetEnumDescriptor<E>();
+// The names of a wire enum's values, "A, B or C".
+std::string EnumChoices(const google::protobuf::EnumDescriptor* d) {
   std::string out;
   for (int i = 0; i < d->value_count(); ++i) {
     out += (i == 0 ? "" : i + 1 == d->value_count() ? " or " : ", ") + d->value(i)->name();
@@ -39,14 +37,17 @@ std::string EnumChoices() {
   return out;
 }
 
-// INVALID_ARGUMENT naming the field and E's values when v is none of them.
-template <class E>
-Status KnownEnum(int v, const std::string& field) {
-  if (google::protobuf::GetEnumDescriptor<E>()->FindValueByNumber(v) == nullptr) {
+// INVALID_ARGUMENT naming the field and the enum's values when v is none of them.
+Status KnownEnum(const google::protobuf::EnumDescriptor* d, int v, const std::string& field) {
+  if (d->FindValueByNumber(v) == nullptr) {
     return InvalidArgument(field + " " + std::to_string(v) + " invalid: unknown enum value (expected " +
-                           EnumChoices<E>() + ")");
+                           EnumChoices(d) + ")");
   }
   return Status::Ok();
+}
+template <class E>
+Status KnownEnum(int v, const std::string& field) {
+  return KnownEnum(google::protobuf::GetEnumDescriptor<E>(), v, field);
 }
 
 }  // namespace
@@ -127,10 +128,14 @@ const FieldDescriptor* WireField(const engine::OptimiserOptionRow& row) {
 }  // namespace
 
 StatusOr<engine::OptimiserOverrides> FromProto(const pb::OptimiserOptions& o, const std::string& field) {
-  VOPT_RETURN_IF_ERROR(KnownEnum<pb::Objective>(o.objective(), field + ".objective"));
   engine::OptimiserOverrides r;
   for (const auto& row : engine::OptimiserOptionTable()) {
-    const std::optional<double> v = WireValue(o, WireField(row));
+    const FieldDescriptor* f = WireField(row);
+    if (f->type() == FieldDescriptor::TYPE_ENUM) {  // a choice row: its wire number first, as sent
+      VOPT_RETURN_IF_ERROR(
+          KnownEnum(f->enum_type(), o.GetReflection()->GetEnumValue(o, f), field + "." + row.spec.name));
+    }
+    const std::optional<double> v = WireValue(o, f);
     if (!v) continue;
     VOPT_RETURN_IF_ERROR(engine::CheckValue(row.spec, *v, field + "." + row.spec.name));
     row.set_override(r, *v);
